@@ -15,6 +15,7 @@
 
 pub mod diag;
 pub mod ir;
+pub mod sim;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

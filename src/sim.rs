@@ -1,0 +1,528 @@
+//! Simulation of scenarios: consumes an [`ir::Spec`], the designed gains and one
+//! [`ir::Scenario`]; produces a [`Trace`] (one sampled trajectory per run of the uncertain
+//! parameters), which [`csv`] writes as CSV and [`plot`] draws as SVG (method.md sections 2,
+//! 7 and 9; issue 5).
+//!
+//! The closed loop is simulated in original coordinates: the plant (its nonlinear form if
+//! the spec has one, else the linear form) with r integrators of e = y - y_r and the static
+//! law u = sum f_i I^(r-i+1)[e] + f_state (x - x_op) (method.md section 2). The numerical
+//! work is in [`core`], a self-contained file that code generation emits verbatim; this
+//! module only translates the IR into it ([`eval`] compiles the model's expressions).
+//!
+//! Default integrator: Rodas4, an L-stable Rosenbrock method with step-size control
+//! ([`core::Method`] documents all three methods and their error control). It stops exactly
+//! at every output sample and every breakpoint (fault edges, signal starts and stops).
+
+pub mod core;
+pub mod csv;
+pub mod eval;
+pub mod plot;
+
+use crate::diag::{Diagnostic, Diagnostics, Span};
+use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
+use num_traits::ToPrimitive;
+
+use self::core::{Failure, LoopConfig, Method, Settings, Signal, StateLimit, Stats};
+
+/// Default relative tolerance of the adaptive methods (reaches 1e-8 on the paper's
+/// alpha(10 s); see docs/performance.md).
+pub const DEFAULT_RTOL: f64 = 1e-9;
+/// Default absolute tolerance of the adaptive methods.
+pub const DEFAULT_ATOL: f64 = 1e-12;
+/// |state| above this is reported as divergence.
+pub const BLOW_UP: f64 = 1e10;
+
+/// Options that are not part of the scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// Overrides the scenario's `integrator` (default: the scenario's, else Rodas4).
+    pub integrator: Option<Integrator>,
+    pub rtol: f64,
+    pub atol: f64,
+    /// RK4's fixed step; default the scenario's output step.
+    pub rk4_step: Option<f64>,
+    pub max_steps: u64,
+}
+
+impl Default for SimOptions {
+    fn default() -> SimOptions {
+        SimOptions {
+            integrator: None,
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+            rk4_step: None,
+            max_steps: 50_000_000,
+        }
+    }
+}
+
+/// One run of a scenario: sampled signals, one entry per output time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunTrace {
+    /// `CLa=1.5`, or `q1=1 q2=3` for several parameters: the uncertain values of this run.
+    pub label: String,
+    /// The values of all uncertain parameters in this run, in declaration order.
+    pub params: Vec<f64>,
+    pub t: Vec<f64>,
+    /// `states[i][k]`: state i at sample k.
+    pub states: Vec<Vec<f64>>,
+    /// The controller's command (before efficiency faults).
+    pub input: Vec<f64>,
+    pub reference: Vec<f64>,
+    /// e = y - y_r.
+    pub error: Vec<f64>,
+    /// `disturbances[j][k]`.
+    pub disturbances: Vec<Vec<f64>>,
+    /// The product of the active faults' efficiencies (1 without a fault).
+    pub efficiency: Vec<f64>,
+    pub stats: Stats,
+}
+
+/// A name with its unit, for headers and axis labels.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Channel {
+    pub name: String,
+    pub unit: Option<String>,
+}
+
+/// All runs of one scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    pub model: String,
+    pub scenario: String,
+    pub title: Option<String>,
+    pub states: Vec<Channel>,
+    pub input: Channel,
+    pub output: Channel,
+    /// Index of the output among the states when `output NAME` names a state.
+    pub output_state: Option<usize>,
+    pub disturbances: Vec<Channel>,
+    pub method: Method,
+    pub runs: Vec<RunTrace>,
+}
+
+/// The uncertain-parameter values of every run of `scenario`, with their labels, in the
+/// order written (grid: first parameter varies slowest). No `run` line: one nominal run.
+pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
+    let nominal: Vec<f64> = model.params.iter().map(|p| to_f64(&p.nominal)).collect();
+    let mut out = Vec::new();
+    for run in &scenario.runs {
+        match run {
+            Run::Values { param, values } => {
+                let Some(p) = model.params.get(*param) else {
+                    continue;
+                };
+                for v in values {
+                    let value = match v {
+                        RunValue::Min => to_f64(&p.min),
+                        RunValue::Nominal => to_f64(&p.nominal),
+                        RunValue::Max => to_f64(&p.max),
+                        RunValue::Value(x) => *x,
+                    };
+                    let mut q = nominal.clone();
+                    q[*param] = value;
+                    out.push((format!("{}={}", p.name, value), q));
+                }
+            }
+            Run::Grid(k) => {
+                let k = (*k).max(1) as usize;
+                let l = model.params.len();
+                let total = k.pow(l as u32);
+                for idx in 0..total {
+                    let mut q = nominal.clone();
+                    let mut rest = idx;
+                    let mut label = Vec::new();
+                    for (j, p) in model.params.iter().enumerate().rev() {
+                        let i = rest % k;
+                        rest /= k;
+                        if k > 1 {
+                            let (lo, hi) = (to_f64(&p.min), to_f64(&p.max));
+                            q[j] = lo + (hi - lo) * i as f64 / (k - 1) as f64;
+                        }
+                        label.push(format!("{}={}", p.name, q[j]));
+                    }
+                    label.reverse();
+                    out.push((label.join(" "), q));
+                }
+            }
+        }
+    }
+    if out.is_empty() {
+        let label = model
+            .params
+            .iter()
+            .zip(&nominal)
+            .map(|(p, v)| format!("{}={}", p.name, v))
+            .collect::<Vec<_>>()
+            .join(" ");
+        out.push((label, nominal));
+    }
+    out
+}
+
+fn to_f64(q: &num_rational::BigRational) -> f64 {
+    q.to_f64().unwrap_or(f64::NAN)
+}
+
+/// The integrator method the scenario (or the options) ask for.
+pub fn method_of(scenario: &Scenario, options: &SimOptions) -> Method {
+    match options.integrator.or(scenario.integrator) {
+        None | Some(Integrator::Stiff) => Method::Rodas4,
+        Some(Integrator::Rk4) => Method::Rk4,
+        Some(Integrator::DormandPrince) => Method::DormandPrince,
+    }
+}
+
+fn integrator_name(m: Method) -> &'static str {
+    match m {
+        Method::Rodas4 => "Rodas4 (stiff, L-stable Rosenbrock)",
+        Method::Rk4 => "fixed-step RK4",
+        Method::DormandPrince => "Dormand-Prince 5(4)",
+    }
+}
+
+/// The scenario's disturbances as core signals, one per model disturbance.
+fn signals(model: &Model, scenario: &Scenario) -> Vec<Signal> {
+    let mut out = vec![Signal::Zero; model.disturbances.len()];
+    for (j, shape) in &scenario.disturbances {
+        let Some(slot) = out.get_mut(*j) else {
+            continue;
+        };
+        *slot = match shape {
+            SignalShape::Step { amplitude, start } => Signal::Step {
+                amplitude: *amplitude,
+                start: *start,
+            },
+            SignalShape::OneMinusCosine {
+                amplitude,
+                start,
+                length,
+            } => Signal::OneMinusCosine {
+                amplitude: *amplitude,
+                start: *start,
+                length: *length,
+            },
+            SignalShape::Sine {
+                amplitude,
+                frequency,
+                phase,
+                start,
+                stop,
+            } => Signal::Sine {
+                amplitude: *amplitude,
+                frequency: *frequency,
+                phase: *phase,
+                start: *start,
+                stop: *stop,
+            },
+            SignalShape::Table(points) => {
+                let mut p = points.clone();
+                p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Signal::Table(p)
+            }
+            SignalShape::Dryden {
+                sigma,
+                length_scale,
+                airspeed,
+                seed,
+            } => {
+                // Sample at a multiple of the output step near tau / 8, so that the sample
+                // points (the signal's breakpoints) coincide with output times.
+                let tau = length_scale / airspeed;
+                let k = (tau / (8.0 * scenario.step)).floor().max(1.0);
+                Signal::dryden(
+                    *sigma,
+                    *length_scale,
+                    *airspeed,
+                    *seed,
+                    k * scenario.step,
+                    scenario.duration,
+                )
+            }
+        };
+    }
+    out
+}
+
+/// Translates the scenario and one run's parameter values into the core's loop
+/// configuration. Errors if the gains do not match the model.
+pub fn loop_config(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    params: &[f64],
+) -> Result<LoopConfig, Diagnostic> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let r = spec.design.order as usize;
+    if gains.len() != n + r || r == 0 {
+        return Err(Diagnostic::error(
+            "E0503",
+            format!(
+                "{} gains given, but the model has {n} states and reference order {r}",
+                gains.len()
+            ),
+        )
+        .with_primary(model.span, "this model needs n + r gains")
+        .with_note(format!(
+            "the gain vector is f = [f_1..f_{r} (integral gains), f_{}..f_{} (state gains)]",
+            r + 1,
+            n + r
+        )));
+    }
+    if let Some(g) = gains.iter().find(|g| !g.is_finite()) {
+        return Err(
+            Diagnostic::error("E0503", format!("gain {g} is not a finite number"))
+                .with_primary(model.span, "gains for this model"),
+        );
+    }
+    let (x0, u0) = match &model.nonlinear {
+        Some(nl) => (
+            nl.operating_point
+                .states
+                .iter()
+                .map(|e| eval::eval_const(model, params, e))
+                .collect(),
+            eval::eval_const(model, params, &nl.operating_point.input),
+        ),
+        None => (vec![0.0; n], 0.0),
+    };
+    let reference = match &scenario.reference {
+        ir::Reference::Step { amplitude, start } => core::Reference::Step {
+            amplitude: *amplitude,
+            start: *start,
+        },
+        ir::Reference::Ramp { slope, start } => core::Reference::Ramp {
+            slope: *slope,
+            start: *start,
+        },
+        ir::Reference::Poly(c) => core::Reference::Poly(c.clone()),
+    };
+    Ok(LoopConfig {
+        order: r,
+        gains: gains.to_vec(),
+        x0,
+        u0,
+        reference,
+        disturbances: signals(model, scenario),
+        faults: scenario
+            .faults
+            .iter()
+            .map(|f| core::Fault {
+                efficiency: f.efficiency,
+                start: f.start,
+                end: f.end,
+            })
+            .collect(),
+        limits: scenario
+            .limits
+            .entries
+            .iter()
+            .filter(|l| l.state < n)
+            .map(|l| StateLimit {
+                state: l.state,
+                min: l.min.unwrap_or(f64::NEG_INFINITY),
+                max: l.max.unwrap_or(f64::INFINITY),
+                rate: l.rate.map(f64::abs).unwrap_or(f64::INFINITY),
+            })
+            .collect(),
+    })
+}
+
+/// The integrator settings for a scenario.
+pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
+    let method = method_of(scenario, options);
+    Settings {
+        method,
+        rtol: options.rtol,
+        atol: options.atol,
+        h_max: match method {
+            Method::Rk4 => options.rk4_step.unwrap_or(scenario.step),
+            _ => scenario.duration.max(scenario.step),
+        },
+        blow_up: BLOW_UP,
+        max_steps: options.max_steps,
+    }
+}
+
+/// Simulates one run (parameter values `params`) of `scenario`.
+pub fn simulate_run(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    label: &str,
+    params: &[f64],
+    options: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunTrace, Diagnostic> {
+    let model = &spec.model;
+    let config = loop_config(spec, gains, scenario, params)?;
+    let settings = settings(scenario, options);
+    let n = model.states.len();
+    let m = model.disturbances.len();
+    let count = core::sample_times(scenario.duration, scenario.step).len();
+    let mut tr = RunTrace {
+        label: label.to_string(),
+        params: params.to_vec(),
+        t: Vec::with_capacity(count),
+        states: vec![Vec::with_capacity(count); n],
+        input: Vec::with_capacity(count),
+        reference: Vec::with_capacity(count),
+        error: Vec::with_capacity(count),
+        disturbances: vec![Vec::with_capacity(count); m],
+        efficiency: Vec::with_capacity(count),
+        stats: Stats::default(),
+    };
+    let every = (count / 100).max(1);
+    let mut record = |s: &core::Sample<'_>| {
+        tr.t.push(s.t);
+        for (i, xi) in s.x.iter().enumerate() {
+            tr.states[i].push(*xi);
+        }
+        tr.input.push(s.u);
+        tr.reference.push(s.reference);
+        tr.error.push(s.error);
+        for (j, wj) in s.w.iter().enumerate() {
+            tr.disturbances[j].push(*wj);
+        }
+        tr.efficiency.push(config.efficiency(s.t));
+        if s.index % every == 0 {
+            progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
+        }
+    };
+    let result = match eval::NonlinearPlant::new(model, params) {
+        Some(mut plant) => core::run(
+            &mut plant,
+            &config,
+            settings,
+            scenario.duration,
+            scenario.step,
+            &mut record,
+        ),
+        None => match eval::LinearPlant::new(model, params) {
+            Some(mut plant) => core::run(
+                &mut plant,
+                &config,
+                settings,
+                scenario.duration,
+                scenario.step,
+                &mut record,
+            ),
+            None => {
+                return Err(
+                    Diagnostic::error("E0503", "the model has no plant to simulate")
+                        .with_primary(model.span, "neither a nonlinear nor a linear form"),
+                );
+            }
+        },
+    };
+    match result {
+        Ok(stats) => {
+            tr.stats = stats;
+            Ok(tr)
+        }
+        Err(f) => Err(failure_diagnostic(f, scenario, label, settings)),
+    }
+}
+
+fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings) -> Diagnostic {
+    let (code, what, t) = match f {
+        Failure::Diverged { t } => ("E0501", "diverged", t),
+        Failure::StepTooSmall { t } => ("E0502", "stalled: step size fell below round-off", t),
+        Failure::Singular { t } => ("E0502", "stalled: singular iteration matrix", t),
+        Failure::TooManySteps { t } => ("E0502", "stalled: too many steps", t),
+    };
+    let span: Span = scenario.span;
+    let mut d = Diagnostic::error(
+        code,
+        format!(
+            "run `{label}` of scenario `{}` {what} at t = {t} s",
+            scenario.name
+        ),
+    )
+    .with_primary(span, format!("run `{label}` of this scenario"))
+    .with_note(format!(
+        "integrator: {}, output step {} s",
+        integrator_name(s.method),
+        scenario.step
+    ));
+    d = match (code, s.method) {
+        ("E0501", Method::Rk4) | ("E0501", Method::DormandPrince) => d.with_help(
+            "an explicit method is unstable on a stiff loop; use the default stiff integrator \
+             (remove `integrator`) or a smaller step",
+        ),
+        ("E0501", _) => d.with_help(
+            "the closed loop itself is unstable for these parameter values, or the limits or \
+             the fault make it so; check the design's certificate and the scenario",
+        ),
+        _ => d.with_help("loosen the tolerances or check the model for a singularity"),
+    };
+    d
+}
+
+/// Simulates every run of `scenario`. `progress(fraction)` is called now and then with the
+/// fraction of the work done, for a progress bar.
+pub fn simulate(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    options: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Trace, Diagnostics> {
+    let model = &spec.model;
+    let points = run_points(model, scenario);
+    let total = points.len() as f64;
+    let mut runs = Vec::with_capacity(points.len());
+    let mut errors = Vec::new();
+    for (i, (label, params)) in points.iter().enumerate() {
+        let mut p = |f: f64| progress((i as f64 + f) / total);
+        match simulate_run(spec, gains, scenario, label, params, options, &mut p) {
+            Ok(tr) => runs.push(tr),
+            Err(d) => {
+                let stop = d.code == "E0503";
+                errors.push(d);
+                if stop {
+                    break;
+                }
+            }
+        }
+    }
+    progress(1.0);
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let channel = |s: &ir::Signal| Channel {
+        name: s.name.clone(),
+        unit: s.unit.clone(),
+    };
+    let output_state = match model.output.expr.kind {
+        ir::ExprKind::State(i) => Some(i),
+        _ => None,
+    };
+    Ok(Trace {
+        model: model.name.clone(),
+        scenario: scenario.name.clone(),
+        title: scenario.title.clone(),
+        states: model.states.iter().map(channel).collect(),
+        input: channel(&model.input),
+        output: Channel {
+            name: model.output.name.clone(),
+            unit: output_state.and_then(|i| model.states[i].unit.clone()),
+        },
+        output_state,
+        disturbances: model.disturbances.iter().map(channel).collect(),
+        method: method_of(scenario, options),
+        runs,
+    })
+}
+
+/// Finds a scenario by name; `None` picks the first.
+pub fn find_scenario<'s>(spec: &'s Spec, name: Option<&str>) -> Option<&'s Scenario> {
+    match name {
+        Some(n) => spec.scenarios.iter().find(|s| s.name == n),
+        None => spec.scenarios.first(),
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,1090 @@
+//! The self-contained numerical core of the simulator: consumes a plant right-hand side
+//! (trait [`Plant`]), the designed gains and a scenario in plain `f64` data, and produces
+//! the sampled closed-loop trajectory (method.md sections 2 and 9).
+//!
+//! This file uses no crate and nothing outside itself: only `Vec` and `f64` maths. Code
+//! generation (issue 6) emits it verbatim (`include_str!`) into generated simulators, so
+//! that they reproduce the in-process results bit for bit. Keep it that way: no `use`, no
+//! `crate::`, no `super::`.
+//!
+//! Contents: signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
+//! SplitMix64 seed), references (step, ramp, polynomial), the closed loop in original
+//! coordinates (r integrators of e, efficiency faults, position and rate limits), three
+//! integrators (Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the run driver
+//! that integrates exactly to every breakpoint and every output sample.
+
+// ---------------------------------------------------------------------------------------
+// Random numbers and signals
+// ---------------------------------------------------------------------------------------
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fully specified 64-bit generator, so a
+/// seed gives the same gust on every platform and in generated code.
+#[derive(Clone, Debug)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> SplitMix64 {
+        SplitMix64 { state: seed }
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in the open interval (0, 1): 53 random bits, offset by half an ulp.
+    pub fn next_open01(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
+    }
+    /// A standard normal sample (Box-Muller, cosine branch only: one normal per two uniforms,
+    /// which keeps the sequence simple to reproduce).
+    pub fn next_gaussian(&mut self) -> f64 {
+        let u1 = self.next_open01();
+        let u2 = self.next_open01();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
+    }
+}
+
+/// A disturbance signal w(t). Every signal is a smooth function of t between its
+/// breakpoints; [`Signal::value`] takes a `side` time strictly inside the current smooth
+/// piece, which decides the branch at a discontinuity, so integrators only ever see a
+/// smooth input (the driver integrates exactly to every breakpoint).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Signal {
+    Zero,
+    /// `amplitude` for t >= start.
+    Step {
+        amplitude: f64,
+        start: f64,
+    },
+    /// `amplitude / 2 * (1 - cos(2 pi (t - start) / length))` on [start, start + length):
+    /// a single gust with peak `amplitude` at its middle.
+    OneMinusCosine {
+        amplitude: f64,
+        start: f64,
+        length: f64,
+    },
+    /// `amplitude * sin(2 pi frequency (t - start) + phase)` on [start, stop), phase in rad.
+    Sine {
+        amplitude: f64,
+        frequency: f64,
+        phase: f64,
+        start: f64,
+        stop: f64,
+    },
+    /// Piecewise linear through (t, value) points sorted by t, constant outside.
+    Table(Vec<(f64, f64)>),
+    /// Piecewise linear through `values[k]` at `t0 + k dt`, constant outside (pre-sampled
+    /// Dryden turbulence).
+    Sampled {
+        t0: f64,
+        dt: f64,
+        values: Vec<f64>,
+    },
+}
+
+impl Signal {
+    /// Dryden vertical turbulence, pre-sampled every `dt` seconds on [0, duration].
+    ///
+    /// Shaping filter (MIL-F-8785C vertical form) with tau = L / V:
+    /// `H(s) = sigma sqrt(tau) (1 + sqrt(3) tau s) / (1 + tau s)^2`, driven by unit white noise
+    /// (two-sided PSD 1), so the stationary variance is exactly sigma^2. It is realised as
+    /// `H = sigma sqrt(tau) (sqrt(3) a + (1 - sqrt(3)) b)` with the lags `a = n / (1 + tau s)`
+    /// and `b = a / (1 + tau s)`, each advanced by its exact zero-order-hold recurrence
+    /// `a <- phi a + (1 - phi) n`, phi = exp(-dt / tau), with n a SplitMix64 Gaussian scaled by
+    /// 1 / sqrt(dt). The filter first runs for 10 tau (at least 64 samples) so the signal is
+    /// stationary from t = 0.
+    pub fn dryden(
+        sigma: f64,
+        length_scale: f64,
+        airspeed: f64,
+        seed: u64,
+        dt: f64,
+        duration: f64,
+    ) -> Signal {
+        let tau = length_scale / airspeed;
+        let phi = (-dt / tau).exp();
+        let gain = sigma * tau.sqrt();
+        let noise_scale = 1.0 / dt.sqrt();
+        let mut rng = SplitMix64::new(seed);
+        let (mut a, mut b) = (0.0f64, 0.0f64);
+        let warmup = ((10.0 * tau / dt).ceil() as usize).clamp(64, 1_000_000);
+        let samples = (duration / dt).ceil() as usize + 1;
+        let mut values = Vec::with_capacity(samples);
+        for k in 0..warmup + samples {
+            if k >= warmup {
+                values.push(gain * (3.0f64.sqrt() * a + (1.0 - 3.0f64.sqrt()) * b));
+            }
+            let n = rng.next_gaussian() * noise_scale;
+            b = phi * b + (1.0 - phi) * a;
+            a = phi * a + (1.0 - phi) * n;
+        }
+        Signal::Sampled {
+            t0: 0.0,
+            dt,
+            values,
+        }
+    }
+
+    /// w(t) on the smooth piece that contains `side`.
+    pub fn value(&self, t: f64, side: f64) -> f64 {
+        match self {
+            Signal::Zero => 0.0,
+            Signal::Step { amplitude, start } => {
+                if side >= *start {
+                    *amplitude
+                } else {
+                    0.0
+                }
+            }
+            Signal::OneMinusCosine {
+                amplitude,
+                start,
+                length,
+            } => {
+                if side >= *start && side < start + length {
+                    0.5 * amplitude
+                        * (1.0 - (2.0 * core::f64::consts::PI * (t - start) / length).cos())
+                } else {
+                    0.0
+                }
+            }
+            Signal::Sine {
+                amplitude,
+                frequency,
+                phase,
+                start,
+                stop,
+            } => {
+                if side >= *start && side < *stop {
+                    amplitude
+                        * (2.0 * core::f64::consts::PI * frequency * (t - start) + phase).sin()
+                } else {
+                    0.0
+                }
+            }
+            Signal::Table(points) => table_value(points, t, side),
+            Signal::Sampled { t0, dt, values } => {
+                let last = values.len().saturating_sub(1);
+                if values.is_empty() {
+                    return 0.0;
+                }
+                let pos = (side - t0) / dt;
+                if pos < 0.0 {
+                    return values[0];
+                }
+                let k = pos.floor() as usize;
+                if k >= last {
+                    return values[last];
+                }
+                let s = (t - (t0 + k as f64 * dt)) / dt;
+                values[k] + s * (values[k + 1] - values[k])
+            }
+        }
+    }
+
+    /// Appends the times where the signal (or its derivative) is not smooth.
+    pub fn breakpoints(&self, out: &mut Vec<f64>) {
+        match self {
+            Signal::Zero => {}
+            Signal::Step { start, .. } => out.push(*start),
+            Signal::OneMinusCosine { start, length, .. } => {
+                out.push(*start);
+                out.push(start + length);
+            }
+            Signal::Sine { start, stop, .. } => {
+                out.push(*start);
+                out.push(*stop);
+            }
+            Signal::Table(points) => out.extend(points.iter().map(|p| p.0)),
+            Signal::Sampled { t0, dt, values } => {
+                out.extend((0..values.len()).map(|k| t0 + k as f64 * dt));
+            }
+        }
+    }
+}
+
+/// Piecewise-linear table: the piece is chosen by `side`, then evaluated at `t`.
+fn table_value(points: &[(f64, f64)], t: f64, side: f64) -> f64 {
+    match points {
+        [] => 0.0,
+        [only] => only.1,
+        _ => {
+            let last = points.len() - 1;
+            if side < points[0].0 {
+                return points[0].1;
+            }
+            if side >= points[last].0 {
+                return points[last].1;
+            }
+            let mut k = 0;
+            while k + 1 < last && side >= points[k + 1].0 {
+                k += 1;
+            }
+            let (t0, v0) = points[k];
+            let (t1, v1) = points[k + 1];
+            if t1 <= t0 {
+                return v1;
+            }
+            v0 + (t - t0) / (t1 - t0) * (v1 - v0)
+        }
+    }
+}
+
+/// The reference y_r(t) for the output.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reference {
+    /// `amplitude` for t >= start.
+    Step { amplitude: f64, start: f64 },
+    /// `slope (t - start)` for t >= start.
+    Ramp { slope: f64, start: f64 },
+    /// c0 + c1 t + c2 t^2 + ...
+    Poly(Vec<f64>),
+}
+
+impl Reference {
+    pub fn value(&self, t: f64, side: f64) -> f64 {
+        match self {
+            Reference::Step { amplitude, start } => {
+                if side >= *start {
+                    *amplitude
+                } else {
+                    0.0
+                }
+            }
+            Reference::Ramp { slope, start } => {
+                if side >= *start {
+                    slope * (t - start)
+                } else {
+                    0.0
+                }
+            }
+            Reference::Poly(c) => c.iter().rev().fold(0.0, |acc, ci| acc * t + ci),
+        }
+    }
+    pub fn breakpoints(&self, out: &mut Vec<f64>) {
+        match self {
+            Reference::Step { start, .. } | Reference::Ramp { start, .. } => out.push(*start),
+            Reference::Poly(_) => {}
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The closed loop
+// ---------------------------------------------------------------------------------------
+
+/// The plant's right-hand side x' = f(x, u, w) and output y = h(x, w), with the uncertain
+/// parameters already fixed for the run.
+pub trait Plant {
+    fn n_states(&self) -> usize;
+    fn n_disturbances(&self) -> usize;
+    /// Writes f(x, u, w) into `dx`; `u` is the input actually applied (after faults).
+    fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]);
+    /// The tracked output y = h(x, w).
+    fn output(&mut self, x: &[f64], w: &[f64]) -> f64;
+}
+
+/// An actuator efficiency fault: the applied input is `efficiency * u` on [start, end).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fault {
+    pub efficiency: f64,
+    pub start: f64,
+    pub end: f64,
+}
+
+/// Limits on one state. Model: the state's derivative is first clamped to
+/// [-rate, rate]; then at (or beyond) a position bound a derivative pointing outwards is set
+/// to zero, and after every accepted step the state is projected back into [min, max]. Use
+/// infinities for absent limits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateLimit {
+    pub state: usize,
+    pub min: f64,
+    pub max: f64,
+    pub rate: f64,
+}
+
+/// Everything that defines one closed-loop run apart from the plant.
+///
+/// State vector of the closed loop: `[x_1..x_n, z_1..z_r]` with `z_1 = int e`,
+/// `z_k = int z_(k-1)` (so `z_k = I^k[e]`), all integrators starting at zero, the plant at
+/// `x0`. Control law (method.md section 2), in deviations from the operating point:
+/// `u = u0 + sum_(i=1..r) gains[i-1] z_(r-i+1) + sum_j gains[r+j] (x_j - x0_j)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopConfig {
+    /// Reference order r >= 1.
+    pub order: usize,
+    /// f = [f_1..f_r, f_(r+1)..f_(r+n)]: integral gains first, then state gains.
+    pub gains: Vec<f64>,
+    pub x0: Vec<f64>,
+    pub u0: f64,
+    pub reference: Reference,
+    /// One signal per plant disturbance.
+    pub disturbances: Vec<Signal>,
+    pub faults: Vec<Fault>,
+    pub limits: Vec<StateLimit>,
+}
+
+impl LoopConfig {
+    /// The product of the efficiencies of the faults active at `side`.
+    pub fn efficiency(&self, side: f64) -> f64 {
+        self.faults
+            .iter()
+            .filter(|f| side >= f.start && side < f.end)
+            .map(|f| f.efficiency)
+            .product()
+    }
+
+    /// The controller's command u for closed-loop state `y`.
+    pub fn command(&self, y: &[f64]) -> f64 {
+        let r = self.order;
+        let n = self.x0.len();
+        let mut u = self.u0;
+        for i in 0..r {
+            u += self.gains[i] * y[n + (r - 1 - i)];
+        }
+        for j in 0..n {
+            u += self.gains[r + j] * (y[j] - self.x0[j]);
+        }
+        u
+    }
+
+    /// Every time in (0, duration) where an input of the loop is not smooth, sorted.
+    pub fn breakpoints(&self, duration: f64) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.reference.breakpoints(&mut out);
+        for s in &self.disturbances {
+            s.breakpoints(&mut out);
+        }
+        for f in &self.faults {
+            out.push(f.start);
+            out.push(f.end);
+        }
+        out.retain(|t| *t > 0.0 && *t < duration && t.is_finite());
+        out.sort_by(|a, b| a.total_cmp(b));
+        out.dedup();
+        out
+    }
+}
+
+/// A right-hand side y' = F(t, y) for the integrators.
+pub trait Rhs {
+    fn dim(&self) -> usize;
+    /// Announces that the next evaluations lie in [t0, t1], an interval with no breakpoint
+    /// inside it.
+    fn set_interval(&mut self, t0: f64, t1: f64);
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]);
+    /// Projects an accepted state back onto its constraints (position limits).
+    fn project(&mut self, y: &mut [f64]);
+}
+
+/// The plant in closed loop with the controller: an [`Rhs`] of dimension n + r.
+pub struct ClosedLoop<'a, P: Plant> {
+    pub plant: &'a mut P,
+    pub config: &'a LoopConfig,
+    side: f64,
+    w: Vec<f64>,
+}
+
+impl<'a, P: Plant> ClosedLoop<'a, P> {
+    pub fn new(plant: &'a mut P, config: &'a LoopConfig) -> ClosedLoop<'a, P> {
+        let w = vec![0.0; plant.n_disturbances()];
+        ClosedLoop {
+            plant,
+            config,
+            side: 0.0,
+            w,
+        }
+    }
+
+    fn load_disturbances(&mut self, t: f64, side: f64) {
+        for (k, wk) in self.w.iter_mut().enumerate() {
+            *wk = match self.config.disturbances.get(k) {
+                Some(s) => s.value(t, side),
+                None => 0.0,
+            };
+        }
+    }
+
+    /// The recorded quantities at time t (right-continuous: discontinuities at t are
+    /// taken as already happened): (u, y_r, e), with the disturbances left in `w()`.
+    pub fn sample(&mut self, t: f64, y: &[f64]) -> (f64, f64, f64) {
+        let n = self.config.x0.len();
+        self.load_disturbances(t, t);
+        let u = self.config.command(y);
+        let yr = self.config.reference.value(t, t);
+        let out = self.plant.output(&y[..n], &self.w);
+        (u, yr, out - yr)
+    }
+
+    /// The disturbance values loaded by the last evaluation or sample.
+    pub fn w(&self) -> &[f64] {
+        &self.w
+    }
+}
+
+impl<P: Plant> Rhs for ClosedLoop<'_, P> {
+    fn dim(&self) -> usize {
+        self.config.x0.len() + self.config.order
+    }
+    fn set_interval(&mut self, t0: f64, t1: f64) {
+        self.side = 0.5 * (t0 + t1);
+    }
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let cfg = self.config;
+        let n = cfg.x0.len();
+        let side = self.side;
+        self.load_disturbances(t, side);
+        let u = cfg.command(y) * cfg.efficiency(side);
+        let (x, z) = y.split_at(n);
+        let (dx, dz) = dy.split_at_mut(n);
+        self.plant.derivatives(x, u, &self.w, dx);
+        for lim in &cfg.limits {
+            let mut d = dx[lim.state].clamp(-lim.rate, lim.rate);
+            let xi = x[lim.state];
+            if (xi >= lim.max && d > 0.0) || (xi <= lim.min && d < 0.0) {
+                d = 0.0;
+            }
+            dx[lim.state] = d;
+        }
+        let e = self.plant.output(x, &self.w) - cfg.reference.value(t, side);
+        dz[0] = e;
+        for k in 1..cfg.order {
+            dz[k] = z[k - 1];
+        }
+    }
+    fn project(&mut self, y: &mut [f64]) {
+        for lim in &self.config.limits {
+            y[lim.state] = y[lim.state].clamp(lim.min, lim.max);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Dense LU with partial pivoting (row-major n x n)
+// ---------------------------------------------------------------------------------------
+
+/// Factors `a` in place (L unit lower, U upper, row swaps in `piv`). Returns false if a
+/// pivot is exactly zero or not finite.
+pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
+    for k in 0..n {
+        let mut p = k;
+        let mut best = a[k * n + k].abs();
+        for i in k + 1..n {
+            let v = a[i * n + k].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+        }
+        let inv = 1.0 / a[k * n + k];
+        for i in k + 1..n {
+            let l = a[i * n + k] * inv;
+            a[i * n + k] = l;
+            if l != 0.0 {
+                for j in k + 1..n {
+                    a[i * n + j] -= l * a[k * n + j];
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves A x = b in place with the factors from [`lu_factor`].
+pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+    for k in 0..n {
+        b.swap(k, piv[k]);
+    }
+    for i in 1..n {
+        let mut s = b[i];
+        for j in 0..i {
+            s -= a[i * n + j] * b[j];
+        }
+        b[i] = s;
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for j in i + 1..n {
+            s -= a[i * n + j] * b[j];
+        }
+        b[i] = s / a[i * n + i];
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Integrators
+// ---------------------------------------------------------------------------------------
+
+/// The integration methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Rodas4 (Hairer & Wanner, Solving ODEs II, section IV.7): a 6-stage Rosenbrock method
+    /// of order 4 with an embedded order-3 solution, L-stable and stiffly accurate. The
+    /// Jacobian and dF/dt are forward differences at every step. Error control: the
+    /// difference of the two solutions (the last stage), in the RMS norm weighted by
+    /// `atol + rtol max(|y|, |y_new|)`; steps with norm <= 1 are accepted and the next step
+    /// is `h * clamp(0.9 err^(-1/4), 1/6, 5)` (no increase right after a rejection).
+    Rodas4,
+    /// Classical fixed-step Runge-Kutta of order 4; no error control. Each interval between
+    /// stops is split into equal steps no longer than the fixed step.
+    Rk4,
+    /// Dormand-Prince 5(4) (the FSAL pair of DOPRI5), local extrapolation. Error control:
+    /// the order-4/5 difference in the same weighted RMS norm; next step
+    /// `h * clamp(0.9 err^(-1/5), 0.2, 10)`.
+    DormandPrince,
+}
+
+/// Counters of the work done.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    pub steps: u64,
+    pub rejected: u64,
+    pub rhs_evals: u64,
+    pub jacobians: u64,
+}
+
+/// Why an integration stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Failure {
+    /// A state became NaN, infinite or larger than the blow-up bound.
+    Diverged { t: f64 },
+    /// The step-size control drove the step below round-off.
+    StepTooSmall { t: f64 },
+    /// The iteration matrix of the implicit method was singular.
+    Singular { t: f64 },
+    /// More steps than the configured maximum.
+    TooManySteps { t: f64 },
+}
+
+/// Integrator settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    /// RK4's step; also the largest step of the adaptive methods.
+    pub h_max: f64,
+    /// |state| above this counts as divergence.
+    pub blow_up: f64,
+    pub max_steps: u64,
+}
+
+// Rodas4 coefficients, transcribed from Hairer's RODAS (METH = 1).
+const RO_GAMMA: f64 = 0.25;
+const RO_C2: f64 = 0.386;
+const RO_C3: f64 = 0.21;
+const RO_C4: f64 = 0.63;
+const RO_D: [f64; 4] = [0.25, -0.1043, 0.1035, -0.036_200_000_000_000_23];
+const RO_A: [[f64; 4]; 4] = [
+    [1.544, 0.0, 0.0, 0.0],
+    [0.946_678_528_081_582_6, 0.255_701_169_898_328_4, 0.0, 0.0],
+    [
+        3.314_825_187_068_521,
+        2.896_124_015_972_201,
+        0.998_641_913_997_781_7,
+        0.0,
+    ],
+    [
+        1.221_224_509_226_641,
+        6.019_134_481_288_629,
+        12.537_083_329_320_87,
+        -0.687_886_036_105_895,
+    ],
+];
+const RO_C: [[f64; 5]; 5] = [
+    [-5.6688, 0.0, 0.0, 0.0, 0.0],
+    [
+        -2.430_093_356_833_875,
+        -0.206_359_915_709_191_5,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    [
+        -0.107_352_905_815_137_5,
+        -9.594_562_251_023_355,
+        -20.470_286_148_096_16,
+        0.0,
+        0.0,
+    ],
+    [
+        7.496_443_313_967_647,
+        -10.246_804_314_643_52,
+        -33.999_903_528_199_05,
+        11.708_908_932_061_6,
+        0.0,
+    ],
+    [
+        8.083_246_795_921_522,
+        -7.981_132_988_064_893,
+        -31.521_594_328_743_71,
+        16.319_305_431_231_36,
+        -6.058_818_238_834_054,
+    ],
+];
+
+// Dormand-Prince 5(4) coefficients.
+const DP_C: [f64; 6] = [0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const DP_A: [[f64; 6]; 6] = [
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+const DP_E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// An integrator with its work arrays and its step-size proposal, which it carries from one
+/// interval to the next.
+pub struct Stepper {
+    pub settings: Settings,
+    pub stats: Stats,
+    n: usize,
+    h: f64,
+    k: Vec<Vec<f64>>,
+    ytmp: Vec<f64>,
+    ynew: Vec<f64>,
+    f0: Vec<f64>,
+    ft: Vec<f64>,
+    jac: Vec<f64>,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    fsal_valid: bool,
+}
+
+impl Stepper {
+    pub fn new(settings: Settings, n: usize) -> Stepper {
+        Stepper {
+            settings,
+            stats: Stats::default(),
+            n,
+            h: 0.0,
+            k: vec![vec![0.0; n]; 7],
+            ytmp: vec![0.0; n],
+            ynew: vec![0.0; n],
+            f0: vec![0.0; n],
+            ft: vec![0.0; n],
+            jac: vec![0.0; n * n],
+            lu: vec![0.0; n * n],
+            piv: vec![0; n],
+            fsal_valid: false,
+        }
+    }
+
+    /// Integrates `y` from `t0` to exactly `t1` (t1 > t0); the interval must contain no
+    /// breakpoint of the right-hand side in its interior.
+    pub fn advance<R: Rhs>(
+        &mut self,
+        sys: &mut R,
+        t0: f64,
+        y: &mut [f64],
+        t1: f64,
+    ) -> Result<(), Failure> {
+        sys.set_interval(t0, t1);
+        self.fsal_valid = false;
+        match self.settings.method {
+            Method::Rk4 => self.advance_rk4(sys, t0, y, t1),
+            Method::Rodas4 | Method::DormandPrince => self.advance_adaptive(sys, t0, y, t1),
+        }
+    }
+
+    fn check(&self, y: &[f64], t: f64) -> Result<(), Failure> {
+        if y.iter()
+            .all(|v| v.is_finite() && v.abs() <= self.settings.blow_up)
+        {
+            Ok(())
+        } else {
+            Err(Failure::Diverged { t })
+        }
+    }
+
+    fn advance_rk4<R: Rhs>(
+        &mut self,
+        sys: &mut R,
+        t0: f64,
+        y: &mut [f64],
+        t1: f64,
+    ) -> Result<(), Failure> {
+        let n = self.n;
+        let steps = ((t1 - t0) / self.settings.h_max * (1.0 - 1e-12))
+            .ceil()
+            .max(1.0) as u64;
+        let h = (t1 - t0) / steps as f64;
+        for s in 0..steps {
+            let t = t0 + s as f64 * h;
+            let [k1, k2, k3, k4, ..] = &mut self.k[..] else {
+                // Invariant: `k` always holds 7 work vectors (see `new`).
+                return Err(Failure::Singular { t });
+            };
+            sys.eval(t, y, k1);
+            for i in 0..n {
+                self.ytmp[i] = y[i] + 0.5 * h * k1[i];
+            }
+            sys.eval(t + 0.5 * h, &self.ytmp, k2);
+            for i in 0..n {
+                self.ytmp[i] = y[i] + 0.5 * h * k2[i];
+            }
+            sys.eval(t + 0.5 * h, &self.ytmp, k3);
+            for i in 0..n {
+                self.ytmp[i] = y[i] + h * k3[i];
+            }
+            sys.eval(t + h, &self.ytmp, k4);
+            for i in 0..n {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            sys.project(y);
+            self.stats.steps += 1;
+            self.stats.rhs_evals += 4;
+            let t_end = if s + 1 == steps { t1 } else { t + h };
+            self.check(y, t_end)?;
+            if self.stats.steps > self.settings.max_steps {
+                return Err(Failure::TooManySteps { t: t_end });
+            }
+        }
+        Ok(())
+    }
+
+    fn error_norm(&self, err: &[f64], y: &[f64], ynew: &[f64]) -> f64 {
+        let s = &self.settings;
+        let mut sum = 0.0;
+        for i in 0..self.n {
+            let sk = s.atol + s.rtol * y[i].abs().max(ynew[i].abs());
+            let q = err[i] / sk;
+            sum += q * q;
+        }
+        (sum / self.n as f64).sqrt()
+    }
+
+    fn advance_adaptive<R: Rhs>(
+        &mut self,
+        sys: &mut R,
+        t0: f64,
+        y: &mut [f64],
+        t1: f64,
+    ) -> Result<(), Failure> {
+        let mut t = t0;
+        if self.h <= 0.0 {
+            self.h = (1e-4 * (t1 - t0).max(1e-3)).min(self.settings.h_max);
+        }
+        let mut reject = false;
+        let mut new_point = true;
+        loop {
+            let remaining = t1 - t;
+            let last = self.h >= remaining * (1.0 - 1e-10);
+            // Avoid a sliver of a last step: split what is left in two equal steps.
+            let h = if last {
+                remaining
+            } else if 2.0 * self.h > remaining {
+                0.5 * remaining
+            } else {
+                self.h
+            };
+            if h <= 1e-14 * t.abs().max(1.0) {
+                return Err(Failure::StepTooSmall { t });
+            }
+            let err = match self.settings.method {
+                Method::Rodas4 => self.rodas4_step(sys, t, y, h, new_point)?,
+                _ => self.dopri5_step(sys, t, y, h),
+            };
+            let (expo, fac_min, fac_max) = match self.settings.method {
+                Method::Rodas4 => (0.25, 1.0 / 6.0, 5.0),
+                _ => (0.2, 0.2, 10.0),
+            };
+            if err.is_finite() && err <= 1.0 {
+                let t_new = if last { t1 } else { t + h };
+                y.copy_from_slice(&self.ynew);
+                sys.project(y);
+                self.stats.steps += 1;
+                self.check(y, t_new)?;
+                if self.stats.steps > self.settings.max_steps {
+                    return Err(Failure::TooManySteps { t: t_new });
+                }
+                let mut fac = (0.9 * err.max(1e-10).powf(-expo)).clamp(fac_min, fac_max);
+                if reject {
+                    fac = fac.min(1.0);
+                }
+                // A step shortened to land on t1 must not shrink the proposal.
+                if !last || h >= self.h {
+                    self.h = (h * fac).min(self.settings.h_max);
+                } else {
+                    self.h = self.h.max(h * fac).min(self.settings.h_max);
+                }
+                reject = false;
+                new_point = true;
+                t = t_new;
+                if last {
+                    return Ok(());
+                }
+            } else {
+                self.stats.rejected += 1;
+                let fac = if err.is_finite() {
+                    (0.9 * err.powf(-expo)).clamp(fac_min, 1.0)
+                } else {
+                    0.1
+                };
+                self.h = h * fac;
+                reject = true;
+                new_point = false;
+                self.fsal_valid = false;
+            }
+        }
+    }
+
+    /// One Rodas4 step of size h from (t, y) into `ynew`; returns the error norm.
+    /// `new_point` says whether f, dF/dt and the Jacobian must be (re)computed at (t, y).
+    fn rodas4_step<R: Rhs>(
+        &mut self,
+        sys: &mut R,
+        t: f64,
+        y: &[f64],
+        h: f64,
+        new_point: bool,
+    ) -> Result<f64, Failure> {
+        let n = self.n;
+        if new_point {
+            sys.eval(t, y, &mut self.f0);
+            // Forward-difference Jacobian, column by column (Hairer's increment).
+            self.ytmp.copy_from_slice(y);
+            for j in 0..n {
+                let yj = y[j];
+                let delta = (1e-16f64 * yj.abs().max(1e-5)).sqrt();
+                self.ytmp[j] = yj + delta;
+                sys.eval(t, &self.ytmp, &mut self.ft);
+                self.ytmp[j] = yj;
+                for i in 0..n {
+                    self.jac[i * n + j] = (self.ft[i] - self.f0[i]) / delta;
+                }
+            }
+            let dt = (1e-16f64 * t.abs().max(1e-5)).sqrt();
+            sys.eval(t + dt, y, &mut self.ft);
+            for i in 0..n {
+                self.ft[i] = (self.ft[i] - self.f0[i]) / dt;
+            }
+            self.stats.rhs_evals += n as u64 + 2;
+            self.stats.jacobians += 1;
+        }
+        let fac = 1.0 / (h * RO_GAMMA);
+        for i in 0..n * n {
+            self.lu[i] = -self.jac[i];
+        }
+        for i in 0..n {
+            self.lu[i * n + i] += fac;
+        }
+        if !lu_factor(&mut self.lu, n, &mut self.piv) {
+            return Err(Failure::Singular { t });
+        }
+        let cs = [0.0, RO_C2, RO_C3, RO_C4, 1.0, 1.0];
+        let hinv = 1.0 / h;
+        // Stage 1..6: ytmp = y + sum a_sj k_j (stage 6 continues from y5 + k5);
+        // rhs = F(t + c_s h, ytmp) + sum c_sj / h k_j + h d_s dF/dt.
+        for s in 0..6 {
+            if s == 0 {
+                self.k[0].copy_from_slice(&self.f0);
+            } else {
+                if s < 5 {
+                    for i in 0..n {
+                        let mut v = y[i];
+                        for j in 0..s {
+                            v += RO_A[s - 1][j] * self.k[j][i];
+                        }
+                        self.ytmp[i] = v;
+                    }
+                } else {
+                    for i in 0..n {
+                        self.ytmp[i] += self.k[4][i];
+                    }
+                }
+                let (before, after) = self.k.split_at_mut(s);
+                let ks = &mut after[0];
+                sys.eval(t + cs[s] * h, &self.ytmp, ks);
+                self.stats.rhs_evals += 1;
+                for i in 0..n {
+                    let mut v = ks[i];
+                    for (j, kj) in before.iter().enumerate() {
+                        v += RO_C[s - 1][j] * hinv * kj[i];
+                    }
+                    ks[i] = v;
+                }
+            }
+            if s < 4 {
+                let d = h * RO_D[s];
+                for i in 0..n {
+                    self.k[s][i] += d * self.ft[i];
+                }
+            }
+            lu_solve(&self.lu, n, &self.piv, &mut self.k[s]);
+        }
+        for i in 0..n {
+            self.ynew[i] = self.ytmp[i] + self.k[5][i];
+        }
+        Ok(self.error_norm(&self.k[5], y, &self.ynew))
+    }
+
+    /// One Dormand-Prince step of size h from (t, y) into `ynew`; returns the error norm.
+    fn dopri5_step<R: Rhs>(&mut self, sys: &mut R, t: f64, y: &[f64], h: f64) -> f64 {
+        let n = self.n;
+        if !self.fsal_valid {
+            sys.eval(t, y, &mut self.k[0]);
+            self.stats.rhs_evals += 1;
+        }
+        for s in 1..7 {
+            for i in 0..n {
+                let mut v = y[i];
+                for j in 0..s {
+                    v += h * DP_A[s - 1][j] * self.k[j][i];
+                }
+                self.ytmp[i] = v;
+            }
+            let ks = &mut self.k[s];
+            sys.eval(t + DP_C[s - 1] * h, &self.ytmp, ks);
+            self.stats.rhs_evals += 1;
+        }
+        // Stage 7 was evaluated at the 5th-order solution (row 6 of A).
+        self.ynew.copy_from_slice(&self.ytmp);
+        for i in 0..n {
+            let mut e = 0.0;
+            for s in 0..7 {
+                e += DP_E[s] * self.k[s][i];
+            }
+            self.ft[i] = h * e;
+        }
+        let err = self.error_norm(&self.ft, y, &self.ynew);
+        if err.is_finite() && err <= 1.0 {
+            // FSAL: the last stage is F at the new point; keep it as the next first stage.
+            self.k.swap(0, 6);
+            self.fsal_valid = true;
+        } else {
+            self.fsal_valid = false;
+        }
+        err
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The run driver
+// ---------------------------------------------------------------------------------------
+
+/// One recorded output sample.
+pub struct Sample<'a> {
+    /// Index of the sample (t = index * step, the last one clipped to the duration).
+    pub index: usize,
+    pub t: f64,
+    /// The plant states.
+    pub x: &'a [f64],
+    /// The controller's command (before any efficiency fault).
+    pub u: f64,
+    pub reference: f64,
+    /// e = y - y_r.
+    pub error: f64,
+    pub w: &'a [f64],
+}
+
+/// The output times: 0, step, 2 step, ..., duration (the last one clipped).
+pub fn sample_times(duration: f64, step: f64) -> Vec<f64> {
+    let count = (duration / step * (1.0 - 1e-12)).ceil().max(0.0) as usize;
+    let mut times: Vec<f64> = (0..=count)
+        .map(|k| (k as f64 * step).min(duration))
+        .collect();
+    times.dedup();
+    times
+}
+
+/// Simulates one closed-loop run from t = 0 to `duration`, calling `on_sample` at every
+/// output time. The integrator stops exactly at every output time and at every breakpoint of
+/// the loop's inputs; a breakpoint closer than 1e-9 step to an output time is merged into it.
+pub fn run<P: Plant>(
+    plant: &mut P,
+    config: &LoopConfig,
+    settings: Settings,
+    duration: f64,
+    step: f64,
+    on_sample: &mut dyn FnMut(&Sample<'_>),
+) -> Result<Stats, Failure> {
+    let n = config.x0.len();
+    let times = sample_times(duration, step);
+    let breaks = config.breakpoints(duration);
+    let mut stops: Vec<(f64, Option<usize>)> = Vec::with_capacity(times.len() + breaks.len());
+    let mut b = 0;
+    for (k, &t) in times.iter().enumerate() {
+        while b < breaks.len() && breaks[b] < t - 1e-9 * step {
+            stops.push((breaks[b], None));
+            b += 1;
+        }
+        while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
+            b += 1;
+        }
+        stops.push((t, Some(k)));
+    }
+    let mut sys = ClosedLoop::new(plant, config);
+    let dim = sys.dim();
+    let mut y = vec![0.0; dim];
+    y[..n].copy_from_slice(&config.x0);
+    let mut stepper = Stepper::new(settings, dim);
+    let mut t = 0.0;
+    for (t_stop, index) in stops {
+        if t_stop > t {
+            stepper.advance(&mut sys, t, &mut y, t_stop)?;
+            t = t_stop;
+        }
+        if let Some(index) = index {
+            let (u, reference, error) = sys.sample(t, &y);
+            if !(u.is_finite() && error.is_finite()) {
+                return Err(Failure::Diverged { t });
+            }
+            on_sample(&Sample {
+                index,
+                t,
+                x: &y[..n],
+                u,
+                reference,
+                error,
+                w: sys.w(),
+            });
+        }
+    }
+    Ok(stepper.stats)
+}

@@ -1,0 +1,414 @@
+//! Compiles the checked model's expressions (`ir::Expr`, with lets) into a flat register
+//! program for fast f64 evaluation, once per run: constants and uncertain parameters are
+//! folded, common subexpressions are shared, integer powers become multiplications.
+//! Produces [`Program`] and the plants [`NonlinearPlant`] and [`LinearPlant`].
+
+use std::collections::HashMap;
+
+use num_traits::ToPrimitive;
+
+use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
+use crate::sim::core::Plant;
+
+/// One instruction: destination register first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Op {
+    Add(u32, u32, u32),
+    Sub(u32, u32, u32),
+    Mul(u32, u32, u32),
+    Div(u32, u32, u32),
+    Pow(u32, u32, u32),
+    Powi(u32, u32, i32),
+    Neg(u32, u32),
+    Call(Func, u32, u32),
+    Atan2(u32, u32, u32),
+}
+
+/// An operand during compilation: a folded constant or a register.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Val {
+    Const(f64),
+    Reg(u32),
+}
+
+/// Hash key of an operand (constants by their bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Key {
+    Const(u64),
+    Reg(u32),
+}
+
+impl Val {
+    fn key(self) -> Key {
+        match self {
+            Val::Const(c) => Key::Const(c.to_bits()),
+            Val::Reg(r) => Key::Reg(r),
+        }
+    }
+}
+
+/// A compiled straight-line program. Registers `0..inputs` are the inputs (states, then
+/// the input u, then the disturbances); constants and temporaries follow.
+#[derive(Clone, Debug)]
+pub struct Program {
+    ops: Vec<Op>,
+    regs: Vec<f64>,
+    outputs: Vec<u32>,
+}
+
+impl Program {
+    /// Evaluates the program for the given inputs; results are read with [`Program::out`].
+    #[inline]
+    pub fn run(&mut self, x: &[f64], u: f64, w: &[f64]) {
+        let n = x.len();
+        self.regs[..n].copy_from_slice(x);
+        self.regs[n] = u;
+        self.regs[n + 1..n + 1 + w.len()].copy_from_slice(w);
+        let r = &mut self.regs;
+        for op in &self.ops {
+            match *op {
+                Op::Add(d, a, b) => r[d as usize] = r[a as usize] + r[b as usize],
+                Op::Sub(d, a, b) => r[d as usize] = r[a as usize] - r[b as usize],
+                Op::Mul(d, a, b) => r[d as usize] = r[a as usize] * r[b as usize],
+                Op::Div(d, a, b) => r[d as usize] = r[a as usize] / r[b as usize],
+                Op::Pow(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
+                Op::Powi(d, a, k) => r[d as usize] = r[a as usize].powi(k),
+                Op::Neg(d, a) => r[d as usize] = -r[a as usize],
+                Op::Call(f, d, a) => r[d as usize] = call1(f, r[a as usize]),
+                Op::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
+            }
+        }
+    }
+    /// The k-th result of the last run.
+    #[inline]
+    pub fn out(&self, k: usize) -> f64 {
+        self.regs[self.outputs[k] as usize]
+    }
+    /// Number of instructions (for tests and benchmarks).
+    pub fn len(&self) -> usize {
+        self.ops.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.ops.is_empty()
+    }
+}
+
+fn call1(f: Func, a: f64) -> f64 {
+    match f {
+        Func::Sin => a.sin(),
+        Func::Cos => a.cos(),
+        Func::Tan => a.tan(),
+        Func::Exp => a.exp(),
+        Func::Log => a.ln(),
+        Func::Sqrt => a.sqrt(),
+        Func::Abs => a.abs(),
+        Func::Atan => a.atan(),
+        Func::Tanh => a.tanh(),
+        // Atan2 is binary and compiled to Op::Atan2; never reaches here.
+        Func::Atan2 => f64::NAN,
+    }
+}
+
+fn binop(op: BinOp, a: f64, b: f64) -> f64 {
+    match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
+        BinOp::Pow => pow_value(a, b),
+    }
+}
+
+/// a^b with integer exponents done exactly as the compiled program does them.
+fn pow_value(a: f64, b: f64) -> f64 {
+    if b == b.trunc() && b.abs() <= 64.0 {
+        a.powi(b as i32)
+    } else {
+        a.powf(b)
+    }
+}
+
+/// Compiles expressions of one model with fixed parameter values.
+struct Compiler<'m> {
+    model: &'m Model,
+    params: &'m [f64],
+    regs: Vec<f64>,
+    ops: Vec<Op>,
+    consts: HashMap<u64, u32>,
+    cse: HashMap<(u8, u32, Key, Key), u32>,
+    lets: Vec<Option<Val>>,
+    inputs: usize,
+}
+
+impl<'m> Compiler<'m> {
+    fn new(model: &'m Model, params: &'m [f64]) -> Compiler<'m> {
+        let inputs = model.states.len() + 1 + model.disturbances.len();
+        Compiler {
+            model,
+            params,
+            regs: vec![0.0; inputs],
+            ops: Vec::new(),
+            consts: HashMap::new(),
+            cse: HashMap::new(),
+            lets: vec![None; model.lets.len()],
+            inputs,
+        }
+    }
+
+    fn reg_of(&mut self, v: Val) -> u32 {
+        match v {
+            Val::Reg(r) => r,
+            Val::Const(c) => {
+                if let Some(&r) = self.consts.get(&c.to_bits()) {
+                    return r;
+                }
+                let r = self.regs.len() as u32;
+                self.regs.push(c);
+                self.consts.insert(c.to_bits(), r);
+                r
+            }
+        }
+    }
+
+    /// Emits an instruction (or reuses an identical earlier one) and returns its register.
+    fn emit(&mut self, tag: u8, a: Val, b: Val, make: impl FnOnce(u32, u32, u32) -> Op) -> Val {
+        let key = (tag, 0, a.key(), b.key());
+        if let Some(&r) = self.cse.get(&key) {
+            return Val::Reg(r);
+        }
+        let ra = self.reg_of(a);
+        let rb = self.reg_of(b);
+        let d = self.regs.len() as u32;
+        self.regs.push(0.0);
+        self.ops.push(make(d, ra, rb));
+        self.cse.insert(key, d);
+        Val::Reg(d)
+    }
+
+    fn compile(&mut self, e: &Expr) -> Val {
+        let n = self.model.states.len();
+        match &e.kind {
+            ExprKind::Num(q) => Val::Const(q.to_f64().unwrap_or(f64::NAN)),
+            ExprKind::Deg(inner) => match self.compile(inner) {
+                Val::Const(c) => Val::Const(c * std::f64::consts::PI / 180.0),
+                v => self.bin(BinOp::Mul, v, Val::Const(std::f64::consts::PI / 180.0)),
+            },
+            ExprKind::Const(i) => Val::Const(
+                self.model
+                    .consts
+                    .get(*i)
+                    .and_then(|c| c.value.to_f64())
+                    .unwrap_or(f64::NAN),
+            ),
+            ExprKind::Param(i) => Val::Const(self.params.get(*i).copied().unwrap_or(f64::NAN)),
+            ExprKind::State(i) => Val::Reg(*i as u32),
+            ExprKind::Input => Val::Reg(n as u32),
+            ExprKind::Disturbance(i) => Val::Reg((n + 1 + i) as u32),
+            ExprKind::Let(i) => {
+                if let Some(Some(v)) = self.lets.get(*i) {
+                    return *v;
+                }
+                let model = self.model;
+                let v = match model.lets.get(*i) {
+                    Some(l) => self.compile(&l.expr),
+                    None => Val::Const(f64::NAN),
+                };
+                if let Some(slot) = self.lets.get_mut(*i) {
+                    *slot = Some(v);
+                }
+                v
+            }
+            ExprKind::Neg(a) => match self.compile(a) {
+                Val::Const(c) => Val::Const(-c),
+                v => self.emit(1, v, v, |d, a, _| Op::Neg(d, a)),
+            },
+            ExprKind::Binary(op, a, b) => {
+                let a = self.compile(a);
+                let b = self.compile(b);
+                self.bin(*op, a, b)
+            }
+            ExprKind::Call(f, args) => {
+                let vals: Vec<Val> = args.iter().map(|a| self.compile(a)).collect();
+                match (f, vals.as_slice()) {
+                    (Func::Atan2, [Val::Const(a), Val::Const(b)]) => Val::Const(a.atan2(*b)),
+                    (Func::Atan2, [a, b]) => self.emit(2, *a, *b, Op::Atan2),
+                    (_, [Val::Const(a)]) => Val::Const(call1(*f, *a)),
+                    (_, [a]) => {
+                        let func = *f;
+                        self.emit(10 + func as u8, *a, *a, move |d, a, _| Op::Call(func, d, a))
+                    }
+                    // sema checks arities; a wrong one evaluates to NaN and is reported as
+                    // a divergence at t = 0.
+                    _ => Val::Const(f64::NAN),
+                }
+            }
+        }
+    }
+
+    fn bin(&mut self, op: BinOp, a: Val, b: Val) -> Val {
+        if let (Val::Const(x), Val::Const(y)) = (a, b) {
+            return Val::Const(binop(op, x, y));
+        }
+        match (op, a, b) {
+            (BinOp::Add, v, Val::Const(c)) | (BinOp::Add, Val::Const(c), v) if c == 0.0 => v,
+            (BinOp::Sub, v, Val::Const(c)) if c == 0.0 => v,
+            (BinOp::Mul, v, Val::Const(c)) | (BinOp::Mul, Val::Const(c), v) if c == 1.0 => v,
+            (BinOp::Div, v, Val::Const(c)) if c == 1.0 => v,
+            (BinOp::Pow, v, Val::Const(c)) if c == 1.0 => v,
+            (BinOp::Pow, v, Val::Const(c)) if c == 2.0 => {
+                self.emit(3, v, v, |d, a, _| Op::Mul(d, a, a))
+            }
+            (BinOp::Pow, v, Val::Const(c)) if c == c.trunc() && c.abs() <= 64.0 => {
+                let k = c as i32;
+                self.emit(4, v, Val::Const(c), move |d, a, _| Op::Powi(d, a, k))
+            }
+            (BinOp::Pow, v, w) => self.emit(5, v, w, Op::Pow),
+            (BinOp::Add, x, y) => {
+                // Addition and multiplication commute: order operands for sharing.
+                let (x, y) = ordered(x, y);
+                self.emit(6, x, y, Op::Add)
+            }
+            (BinOp::Mul, x, y) => {
+                let (x, y) = ordered(x, y);
+                self.emit(7, x, y, Op::Mul)
+            }
+            (BinOp::Sub, x, y) => self.emit(8, x, y, Op::Sub),
+            (BinOp::Div, x, y) => self.emit(9, x, y, Op::Div),
+        }
+    }
+
+    fn finish(mut self, outputs: Vec<Val>) -> Program {
+        let outputs = outputs.into_iter().map(|v| self.reg_of(v)).collect();
+        debug_assert!(self.regs.len() >= self.inputs);
+        Program {
+            ops: self.ops,
+            regs: self.regs,
+            outputs,
+        }
+    }
+}
+
+fn ordered(x: Val, y: Val) -> (Val, Val) {
+    let kx = match x.key() {
+        Key::Reg(r) => (1, r as u64),
+        Key::Const(b) => (0, b),
+    };
+    let ky = match y.key() {
+        Key::Reg(r) => (1, r as u64),
+        Key::Const(b) => (0, b),
+    };
+    if kx <= ky { (x, y) } else { (y, x) }
+}
+
+/// Compiles `exprs` of `model` (with its lets) for fixed parameter values `params`.
+pub fn compile(model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
+    let mut c = Compiler::new(model, params);
+    let outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
+    c.finish(outs)
+}
+
+/// Evaluates a constant expression (operating point entries) for fixed parameters.
+pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
+    let mut p = compile(model, params, &[e]);
+    let n = model.states.len();
+    let x = vec![0.0; n];
+    let w = vec![0.0; model.disturbances.len()];
+    p.run(&x, 0.0, &w);
+    p.out(0)
+}
+
+/// The nonlinear model `der x = f(x, u, w, q)` with y = h(x, w, q), compiled.
+#[derive(Clone, Debug)]
+pub struct NonlinearPlant {
+    der: Program,
+    output: Program,
+    n: usize,
+    m: usize,
+}
+
+impl NonlinearPlant {
+    /// Compiles the model's nonlinear form for parameter values `params`; `None` if the
+    /// model has no nonlinear form.
+    pub fn new(model: &Model, params: &[f64]) -> Option<NonlinearPlant> {
+        let nl = model.nonlinear.as_ref()?;
+        let ders: Vec<&Expr> = nl.der.iter().collect();
+        Some(NonlinearPlant {
+            der: compile(model, params, &ders),
+            output: compile(model, params, &[&model.output.expr]),
+            n: model.states.len(),
+            m: model.disturbances.len(),
+        })
+    }
+    /// Instructions in the derivative program.
+    pub fn instructions(&self) -> usize {
+        self.der.len()
+    }
+}
+
+impl Plant for NonlinearPlant {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+    fn n_disturbances(&self) -> usize {
+        self.m
+    }
+    fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]) {
+        self.der.run(x, u, w);
+        for (i, d) in dx.iter_mut().enumerate() {
+            *d = self.der.out(i);
+        }
+    }
+    fn output(&mut self, x: &[f64], w: &[f64]) -> f64 {
+        self.output.run(x, 0.0, w);
+        self.output.out(0)
+    }
+}
+
+/// The linear model x' = A x + b u, y = c x, evaluated for fixed parameters.
+/// Disturbances do not enter the linear form.
+#[derive(Clone, Debug)]
+pub struct LinearPlant {
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+    pub c: Vec<f64>,
+    m: usize,
+}
+
+impl LinearPlant {
+    pub fn new(model: &Model, params: &[f64]) -> Option<LinearPlant> {
+        let lin = model.linear.as_ref()?;
+        let ev = |e: &Expr| eval_const(model, params, e);
+        Some(LinearPlant {
+            a: lin
+                .a
+                .iter()
+                .map(|row| row.iter().map(ev).collect())
+                .collect(),
+            b: lin.b.iter().map(ev).collect(),
+            c: lin.c.iter().map(ev).collect(),
+            m: model.disturbances.len(),
+        })
+    }
+}
+
+impl Plant for LinearPlant {
+    fn n_states(&self) -> usize {
+        self.b.len()
+    }
+    fn n_disturbances(&self) -> usize {
+        self.m
+    }
+    fn derivatives(&mut self, x: &[f64], u: f64, _w: &[f64], dx: &mut [f64]) {
+        for (i, d) in dx.iter_mut().enumerate() {
+            let row = &self.a[i];
+            let mut s = self.b[i] * u;
+            for (aij, xj) in row.iter().zip(x) {
+                s += aij * xj;
+            }
+            *d = s;
+        }
+    }
+    fn output(&mut self, x: &[f64], _w: &[f64]) -> f64 {
+        self.c.iter().zip(x).map(|(c, x)| c * x).sum()
+    }
+}
