@@ -140,3 +140,300 @@ fn f16_reference_figures_of_method_section_9() {
     let de_deg = peak(&lo.states[2]).to_degrees();
     assert!((de_deg - 3.81).abs() < 6e-3, "{de_deg}");
 }
+
+/// The paper's linear model (19) in closed loop with u = f1 z + f2 x, z' = alpha - y_r,
+/// solved independently of robc: the exact transition matrix exp(M dt) of the augmented
+/// system [x; z; y_r] (nalgebra's matrix exponential), propagated sample by sample.
+/// Returns alpha at every sample.
+fn linear_closed_loop_alpha(
+    cla: f64,
+    gains: &[f64; 4],
+    yr: f64,
+    dt: f64,
+    steps: usize,
+) -> Vec<f64> {
+    let (rho, s, cbar, m, u, iyy) = (0.65381, 27.87899, 3.450336, 9530.302, 284.4, 73046.53);
+    let (clq, clde, cma, cmq, cmde) = (3.162, 0.55, 0.1146, -2.382, -0.6933);
+    let a = [
+        [
+            -cla * rho * s * u / (2.0 * m),
+            1.0 - cbar * clq * rho * s / (2.0 * m),
+            -clde * rho * s * u / (2.0 * m),
+        ],
+        [
+            cbar * cma * rho * s * u * u / (2.0 * iyy),
+            cbar * cbar * cmq * rho * s * u / (4.0 * iyy),
+            cbar * cmde * rho * s * u * u / (2.0 * iyy),
+        ],
+        [0.0, 0.0, -20.0],
+    ];
+    let b = [0.0, 0.0, 20.0];
+    let mut mat = DMatrix::<f64>::zeros(5, 5);
+    for i in 0..3 {
+        for j in 0..3 {
+            mat[(i, j)] = a[i][j] + b[i] * gains[1 + j];
+        }
+        mat[(i, 3)] = b[i] * gains[0];
+    }
+    mat[(3, 0)] = 1.0;
+    mat[(3, 4)] = -1.0;
+    let phi = (mat * dt).exp();
+    let mut x = DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, yr]);
+    let mut out = vec![0.0];
+    for _ in 0..steps {
+        x = &phi * x;
+        out.push(x[0]);
+    }
+    out
+}
+
+fn overshoot(alpha: &[f64], yr: f64) -> f64 {
+    alpha.iter().fold(f64::NEG_INFINITY, |m, a| m.max(*a)) - yr
+}
+
+#[test]
+fn f16_tracks_the_step_like_the_independent_linear_solution() {
+    let mut sc = step_scenario("track", 10.0, 1e-3, 0.05);
+    sc.runs.push(Run::Values {
+        param: 0,
+        values: vec![RunValue::Min, RunValue::Nominal, RunValue::Max],
+    });
+    let linear = run(
+        &spec(f16_linear_model(), 1, vec![]),
+        &F16_GAINS,
+        &sc,
+        &SimOptions::default(),
+    );
+    let nonlinear = run(
+        &spec(f16_model(), 1, vec![]),
+        &F16_GAINS,
+        &sc,
+        &SimOptions::default(),
+    );
+    for (k, cla) in [1.5, 3.5, 6.0].into_iter().enumerate() {
+        let exact = linear_closed_loop_alpha(cla, &F16_GAINS, 0.05, 1e-3, 10_000);
+        let lin = &linear.runs[k];
+        let non = &nonlinear.runs[k];
+        assert_eq!(lin.label, format!("CLa={cla}"));
+        let (os, fe) = (overshoot(&exact, 0.05), exact[10_000] - 0.05);
+        let (os_l, fe_l) = (overshoot(&lin.states[0], 0.05), *lin.error.last().unwrap());
+        let (os_n, fe_n) = (overshoot(&non.states[0], 0.05), *non.error.last().unwrap());
+        println!(
+            "CLa={cla}: exact os {os:.9} fe {fe:.9} | lin {os_l:.9} {fe_l:.9} | nonlin {os_n:.9} {fe_n:.9}"
+        );
+        // The simulator on the linear form reproduces the exact solution.
+        assert!((os_l - os).abs() <= 1e-9, "overshoot {os_l} vs {os}");
+        assert!((fe_l - fe).abs() <= 1e-9, "final error {fe_l} vs {fe}");
+        let worst = exact
+            .iter()
+            .zip(&lin.states[0])
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst <= 1e-9, "worst |alpha - exact| = {worst:e}");
+        // The nonlinear model at alpha = 0.05 stays close to its linearisation.
+        assert!(
+            (os_n - os).abs() <= 0.05 * os.abs() + 2e-5,
+            "nonlinear overshoot {os_n} vs {os}"
+        );
+        assert!(
+            (fe_n - fe).abs() <= 0.05 * fe.abs() + 2e-5,
+            "nonlinear final error {fe_n} vs {fe}"
+        );
+    }
+}
+
+#[test]
+fn f16_paper_scenario_respects_the_actuator_limits() {
+    let sc = f16_paper_scenario();
+    let tr = run(
+        &spec(f16_model(), 1, vec![]),
+        &F16_GAINS,
+        &sc,
+        &SimOptions::default(),
+    );
+    assert_eq!(tr.runs.len(), 3);
+    let labels: Vec<&str> = tr.runs.iter().map(|r| r.label.as_str()).collect();
+    assert_eq!(labels, ["CLa=1.5", "CLa=3.5", "CLa=6"]);
+    let (pos, rate) = (25f64.to_radians(), 60f64.to_radians());
+    for r in &tr.runs {
+        let de = &r.states[2];
+        assert!(
+            peak(de) <= pos * (1.0 + 1e-12),
+            "{} |de| {}",
+            r.label,
+            peak(de)
+        );
+        for k in 1..de.len() {
+            let slope = (de[k] - de[k - 1]) / (r.t[k] - r.t[k - 1]);
+            assert!(
+                slope.abs() <= rate * (1.0 + 1e-9),
+                "{} rate {slope} at {}",
+                r.label,
+                r.t[k]
+            );
+        }
+        // The gusts are there: 1-cosine peak 10 m/s at t = 5 s, sine on [6, 9).
+        let k5 = 5000;
+        assert!((r.t[k5] - 5.0).abs() < 1e-12);
+        assert!((r.disturbances[0][k5] - 10.0).abs() < 1e-9);
+        assert_eq!(r.disturbances[1][9500], 0.0);
+        // Efficiency 0.2 on [2, 3).
+        assert_eq!(r.efficiency[2500], 0.2);
+        assert_eq!(r.efficiency[3000], 1.0);
+        // Tracking survives the fault and the gusts: back near the command at the end.
+        assert!(
+            r.error.last().unwrap().abs() < 0.02,
+            "{}",
+            r.error.last().unwrap()
+        );
+    }
+}
+
+fn small_trace() -> Trace {
+    let mut sc = f16_paper_scenario();
+    sc.duration = 0.5;
+    sc.step = 0.05;
+    sc.faults[0].start = 0.1;
+    sc.faults[0].end = 0.2;
+    sc.disturbances[0].1 = robc::ir::SignalShape::OneMinusCosine {
+        amplitude: 10.0,
+        start: 0.2,
+        length: 0.2,
+    };
+    run(
+        &spec(f16_model(), 1, vec![]),
+        &F16_GAINS,
+        &sc,
+        &SimOptions::default(),
+    )
+}
+
+#[test]
+fn csv_has_the_header_and_one_row_per_run_and_step() {
+    let tr = small_trace();
+    let csv = sim::csv::to_csv(&tr);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "run,t,alpha,q,de,ue,alpha_ref,e,wg,qg");
+    assert_eq!(lines.len(), 1 + 3 * 11);
+    assert!(
+        lines[1].starts_with("CLa=1.5,0.00000000000e0,"),
+        "{}",
+        lines[1]
+    );
+    assert!(lines[12].starts_with("CLa=3.5,"));
+    for l in &lines[1..] {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!(f.len(), 10);
+        for v in &f[1..] {
+            v.parse::<f64>().expect("a number");
+        }
+        // e = alpha - alpha_ref, both printed with 12 digits.
+        let (a, r, e): (f64, f64, f64) = (
+            f[2].parse().unwrap(),
+            f[6].parse().unwrap(),
+            f[7].parse().unwrap(),
+        );
+        assert!((a - r - e).abs() < 1e-12);
+    }
+    // Deterministic: a second simulation prints the same bytes.
+    assert_eq!(csv, sim::csv::to_csv(&small_trace()));
+}
+
+/// A minimal well-formedness check of XML: every opened element is closed in order.
+fn check_xml(svg: &str) {
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let j = rest.find('>').expect("tag closes");
+        let tag = &rest[..j];
+        rest = &rest[j + 1..];
+        if tag.starts_with('?') || tag.starts_with('!') {
+            continue;
+        }
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "mismatched </{name}>"
+            );
+        } else if !tag.ends_with('/') {
+            let name = tag.split_whitespace().next().unwrap().to_string();
+            stack.push(name);
+        }
+    }
+    assert!(stack.is_empty(), "unclosed {stack:?}");
+}
+
+fn count(hay: &str, needle: &str) -> usize {
+    hay.matches(needle).count()
+}
+
+/// The trimmed contents of every <text> element.
+fn texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .map(|t| {
+            let start = t.find('>').unwrap() + 1;
+            let end = t.find("</text>").unwrap();
+            t[start..end].trim().to_string()
+        })
+        .collect()
+}
+
+/// Number of data series (2 px polylines; axes and legend samples are 1 px).
+fn series_count(svg: &str) -> usize {
+    svg.split("<polyline")
+        .skip(1)
+        .filter(|p| p.split('>').next().unwrap().contains("stroke-width=\"2\""))
+        .count()
+}
+
+#[test]
+fn response_plot_has_a_panel_per_signal_and_a_line_per_run() {
+    let tr = small_trace();
+    let svg = sim::plot::response_svg(&tr).unwrap();
+    check_xml(&svg);
+    assert!(svg.starts_with("<svg"));
+    let texts = texts(&svg);
+    let n = |s: &str| texts.iter().filter(|t| *t == s).count();
+    // Panels: alpha with its command, q, de, the input, the error.
+    for caption in [
+        "alpha and its command",
+        "state q",
+        "state de",
+        "input ue",
+        "tracking error",
+    ] {
+        assert_eq!(n(caption), 1, "{caption}");
+    }
+    for label in ["alpha [rad]", "q [rad/s]", "de [rad]", "ue [rad]"] {
+        assert_eq!(n(label), 1, "{label}");
+    }
+    assert_eq!(n("t [s]"), 5);
+    // Each run is a legend entry in each of the 5 panels; alpha_ref once.
+    assert_eq!(n("CLa=1.5"), 5);
+    assert_eq!(n("CLa=6"), 5);
+    assert_eq!(n("alpha_ref"), 1);
+    // Series: (1 + 3) + 3 * 4 = 16 lines.
+    assert_eq!(series_count(&svg), 16);
+    assert_eq!(count(&svg, "<svg"), 1);
+}
+
+#[test]
+fn inputs_plot_shows_efficiency_and_disturbances() {
+    let tr = small_trace();
+    let svg = sim::plot::inputs_svg(&tr).unwrap();
+    check_xml(&svg);
+    let texts = texts(&svg);
+    for caption in [
+        "ue efficiency",
+        "disturbance wg",
+        "disturbance qg",
+        "wg [m/s]",
+        "efficiency [-]",
+    ] {
+        assert!(texts.iter().any(|t| t == caption), "{caption}");
+    }
+    assert_eq!(series_count(&svg), 3);
+    insta::assert_snapshot!("inputs_plot", svg);
+}

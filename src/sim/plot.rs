@@ -17,7 +17,6 @@ struct Panel {
     title: String,
     y_label: String,
     lines: Vec<(String, usize, Vec<(f64, f64)>)>,
-    dashed_first: bool,
 }
 
 fn axis_label(c: &Channel) -> String {
@@ -63,24 +62,21 @@ pub fn response_svg(trace: &Trace) -> Result<String, Diagnostic> {
         title: format!("{} and its command", trace.output.name),
         y_label: axis_label(&trace.output),
         lines,
-        dashed_first: true,
     });
     for (s, ch) in trace.states.iter().enumerate() {
         if Some(s) == trace.output_state {
             continue;
         }
         panels.push(Panel {
-            title: ch.description_or_name(),
+            title: format!("state {}", ch.name),
             y_label: axis_label(ch),
             lines: per_run(trace, |r| &r.states[s]),
-            dashed_first: false,
         });
     }
     panels.push(Panel {
         title: format!("input {}", trace.input.name),
         y_label: axis_label(&trace.input),
         lines: per_run(trace, |r| &r.input),
-        dashed_first: false,
     });
     let unit = trace.output.unit.clone();
     panels.push(Panel {
@@ -90,7 +86,6 @@ pub fn response_svg(trace: &Trace) -> Result<String, Diagnostic> {
             unit,
         }),
         lines: per_run(trace, |r| &r.error),
-        dashed_first: false,
     });
     draw(trace, "response", &panels)
 }
@@ -104,24 +99,16 @@ pub fn inputs_svg(trace: &Trace) -> Result<String, Diagnostic> {
             title: format!("{} efficiency", trace.input.name),
             y_label: "efficiency [-]".into(),
             lines: vec![("eta".into(), 1, series(&run.t, &run.efficiency))],
-            dashed_first: false,
         });
         for (j, ch) in trace.disturbances.iter().enumerate() {
             panels.push(Panel {
-                title: ch.description_or_name(),
+                title: format!("disturbance {}", ch.name),
                 y_label: axis_label(ch),
                 lines: vec![(ch.name.clone(), 1, series(&run.t, &run.disturbances[j]))],
-                dashed_first: false,
             });
         }
     }
-    draw(trace, "inputs", &panels)
-}
-
-impl Channel {
-    fn description_or_name(&self) -> String {
-        self.name.clone()
-    }
+    draw(trace, "efficiency and disturbances", &panels)
 }
 
 fn per_run(
@@ -156,12 +143,10 @@ fn draw(trace: &Trace, what: &str, panels: &[Panel]) -> Result<String, Diagnosti
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
-        let title = format!(
-            "{} / {}: {}",
-            trace.model,
-            trace.scenario,
-            trace.title.clone().unwrap_or_else(|| what.to_string())
-        );
+        let title = match &trace.title {
+            Some(t) => format!("{} / {} ({what}): {t}", trace.model, trace.scenario),
+            None => format!("{} / {} ({what})", trace.model, trace.scenario),
+        };
         let root = root
             .titled(&title, ("sans-serif", 18))
             .map_err(plot_error)?;
@@ -215,9 +200,10 @@ fn draw_panel(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(plot_error)?;
-    for (k, (label, c, pts)) in panel.lines.iter().enumerate() {
+    // Data lines are 2 px wide, legend samples and axes 1 px.
+    for (label, c, pts) in &panel.lines {
         let col = colour(*c);
-        let style = col.stroke_width(if panel.dashed_first && k == 0 { 1 } else { 2 });
+        let style = col.stroke_width(2);
         let s = chart
             .draw_series(LineSeries::new(pts.iter().copied(), style))
             .map_err(plot_error)?;
