@@ -17,6 +17,7 @@ pub mod core;
 pub mod csv;
 pub mod eval;
 pub mod plot;
+pub mod progress;
 
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
@@ -386,7 +387,7 @@ pub fn simulate_run(
             tr.disturbances[j].push(*wj);
         }
         tr.efficiency.push(config.efficiency(s.t));
-        if s.index % every == 0 {
+        if s.index.is_multiple_of(every) {
             progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
         }
     };
@@ -514,6 +515,37 @@ pub fn simulate(
         method: method_of(scenario, options),
         runs,
     })
+}
+
+/// The text outputs of `robc simulate`: the CSV, the Fig. 4 style response plot and the
+/// Fig. 3 style plot of efficiency and disturbances.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendered {
+    pub csv: String,
+    pub response_svg: String,
+    pub inputs_svg: String,
+}
+
+/// Renders a trace into the outputs of `robc simulate`.
+pub fn render(trace: &Trace) -> Result<Rendered, Diagnostic> {
+    Ok(Rendered {
+        csv: csv::to_csv(trace),
+        response_svg: plot::response_svg(trace)?,
+        inputs_svg: plot::inputs_svg(trace)?,
+    })
+}
+
+/// Parses a `--gains f1,f2,...` list (integral gains first, then state gains).
+pub fn parse_gains(list: &str) -> Result<Vec<f64>, String> {
+    list.split(',')
+        .map(|g| {
+            let g = g.trim();
+            g.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("`{g}` is not a number"))
+        })
+        .collect()
 }
 
 /// Finds a scenario by name; `None` picks the first.

@@ -13,6 +13,9 @@
 //! integrators (Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the run driver
 //! that integrates exactly to every breakpoint and every output sample.
 
+// Index loops are the clearest form of the numerical kernels below.
+#![allow(clippy::needless_range_loop)]
+
 // ---------------------------------------------------------------------------------------
 // Random numbers and signals
 // ---------------------------------------------------------------------------------------
@@ -186,6 +189,29 @@ impl Signal {
         }
     }
 
+    /// Whether the signal is constant on the smooth piece that contains `side`.
+    pub fn is_constant(&self, side: f64) -> bool {
+        match self {
+            Signal::Zero | Signal::Step { .. } => true,
+            Signal::OneMinusCosine { start, length, .. } => side < *start || side >= start + length,
+            Signal::Sine {
+                amplitude,
+                start,
+                stop,
+                ..
+            } => *amplitude == 0.0 || side < *start || side >= *stop,
+            Signal::Table(points) => {
+                points.len() < 2
+                    || side < points[0].0
+                    || side >= points[points.len() - 1].0
+                    || table_value(points, 0.0, side) == table_value(points, 1.0, side)
+            }
+            Signal::Sampled { t0, dt, values } => {
+                values.len() < 2 || side < *t0 || side >= t0 + (values.len() - 1) as f64 * dt
+            }
+        }
+    }
+
     /// Appends the times where the signal (or its derivative) is not smooth.
     pub fn breakpoints(&self, out: &mut Vec<f64>) {
         match self {
@@ -263,6 +289,14 @@ impl Reference {
                 }
             }
             Reference::Poly(c) => c.iter().rev().fold(0.0, |acc, ci| acc * t + ci),
+        }
+    }
+    /// Whether the reference is constant on the smooth piece that contains `side`.
+    pub fn is_constant(&self, side: f64) -> bool {
+        match self {
+            Reference::Step { .. } => true,
+            Reference::Ramp { slope, start } => *slope == 0.0 || side < *start,
+            Reference::Poly(c) => c.iter().skip(1).all(|ci| *ci == 0.0),
         }
     }
     pub fn breakpoints(&self, out: &mut Vec<f64>) {
@@ -353,6 +387,12 @@ impl LoopConfig {
         u
     }
 
+    /// Whether every input of the loop is constant on the smooth piece containing `side`,
+    /// so that the closed loop does not depend on t explicitly there.
+    pub fn autonomous(&self, side: f64) -> bool {
+        self.reference.is_constant(side) && self.disturbances.iter().all(|s| s.is_constant(side))
+    }
+
     /// Every time in (0, duration) where an input of the loop is not smooth, sorted.
     pub fn breakpoints(&self, duration: f64) -> Vec<f64> {
         let mut out = Vec::new();
@@ -378,6 +418,9 @@ pub trait Rhs {
     /// inside it.
     fn set_interval(&mut self, t0: f64, t1: f64);
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]);
+    /// Whether F does not depend on t explicitly on the current interval (then the
+    /// Rosenbrock method skips its dF/dt evaluation).
+    fn autonomous(&self) -> bool;
     /// Projects an accepted state back onto its constraints (position limits).
     fn project(&mut self, y: &mut [f64]);
 }
@@ -434,6 +477,9 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
     fn set_interval(&mut self, t0: f64, t1: f64) {
         self.side = 0.5 * (t0 + t1);
     }
+    fn autonomous(&self) -> bool {
+        self.config.autonomous(self.side)
+    }
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
         let cfg = self.config;
         let n = cfg.x0.len();
@@ -453,9 +499,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         }
         let e = self.plant.output(x, &self.w) - cfg.reference.value(t, side);
         dz[0] = e;
-        for k in 1..cfg.order {
-            dz[k] = z[k - 1];
-        }
+        dz[1..cfg.order].copy_from_slice(&z[..cfg.order - 1]);
     }
     fn project(&mut self, y: &mut [f64]) {
         for lim in &self.config.limits {
@@ -899,12 +943,17 @@ impl Stepper {
                     self.jac[i * n + j] = (self.ft[i] - self.f0[i]) / delta;
                 }
             }
-            let dt = (1e-16f64 * t.abs().max(1e-5)).sqrt();
-            sys.eval(t + dt, y, &mut self.ft);
-            for i in 0..n {
-                self.ft[i] = (self.ft[i] - self.f0[i]) / dt;
+            if sys.autonomous() {
+                self.ft.fill(0.0);
+            } else {
+                let dt = (1e-16f64 * t.abs().max(1e-5)).sqrt();
+                sys.eval(t + dt, y, &mut self.ft);
+                for i in 0..n {
+                    self.ft[i] = (self.ft[i] - self.f0[i]) / dt;
+                }
+                self.stats.rhs_evals += 1;
             }
-            self.stats.rhs_evals += n as u64 + 2;
+            self.stats.rhs_evals += n as u64 + 1;
             self.stats.jacobians += 1;
         }
         let fac = 1.0 / (h * RO_GAMMA);

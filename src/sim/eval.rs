@@ -20,8 +20,35 @@ enum Op {
     Pow(u32, u32, u32),
     Powi(u32, u32, i32),
     Neg(u32, u32),
-    Call(Func, u32, u32),
+    Sin(u32, u32),
+    Cos(u32, u32),
+    Tan(u32, u32),
+    Exp(u32, u32),
+    Log(u32, u32),
+    Sqrt(u32, u32),
+    Abs(u32, u32),
+    Atan(u32, u32),
+    Tanh(u32, u32),
     Atan2(u32, u32, u32),
+}
+
+impl Op {
+    /// The instruction computing `f(a)` into `d`.
+    fn unary(f: Func, d: u32, a: u32) -> Op {
+        match f {
+            Func::Sin => Op::Sin(d, a),
+            Func::Cos => Op::Cos(d, a),
+            Func::Tan => Op::Tan(d, a),
+            Func::Exp => Op::Exp(d, a),
+            Func::Log => Op::Log(d, a),
+            Func::Sqrt => Op::Sqrt(d, a),
+            Func::Abs => Op::Abs(d, a),
+            Func::Atan => Op::Atan(d, a),
+            Func::Tanh => Op::Tanh(d, a),
+            // Binary; compiled to Op::Atan2 before this is reached. Keep a defined value.
+            Func::Atan2 => Op::Atan2(d, a, a),
+        }
+    }
 }
 
 /// An operand during compilation: a folded constant or a register.
@@ -74,7 +101,15 @@ impl Program {
                 Op::Pow(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
                 Op::Powi(d, a, k) => r[d as usize] = r[a as usize].powi(k),
                 Op::Neg(d, a) => r[d as usize] = -r[a as usize],
-                Op::Call(f, d, a) => r[d as usize] = call1(f, r[a as usize]),
+                Op::Sin(d, a) => r[d as usize] = r[a as usize].sin(),
+                Op::Cos(d, a) => r[d as usize] = r[a as usize].cos(),
+                Op::Tan(d, a) => r[d as usize] = r[a as usize].tan(),
+                Op::Exp(d, a) => r[d as usize] = r[a as usize].exp(),
+                Op::Log(d, a) => r[d as usize] = r[a as usize].ln(),
+                Op::Sqrt(d, a) => r[d as usize] = r[a as usize].sqrt(),
+                Op::Abs(d, a) => r[d as usize] = r[a as usize].abs(),
+                Op::Atan(d, a) => r[d as usize] = r[a as usize].atan(),
+                Op::Tanh(d, a) => r[d as usize] = r[a as usize].tanh(),
                 Op::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
             }
         }
@@ -235,7 +270,9 @@ impl<'m> Compiler<'m> {
                     (_, [Val::Const(a)]) => Val::Const(call1(*f, *a)),
                     (_, [a]) => {
                         let func = *f;
-                        self.emit(10 + func as u8, *a, *a, move |d, a, _| Op::Call(func, d, a))
+                        self.emit(10 + func as u8, *a, *a, move |d, a, _| {
+                            Op::unary(func, d, a)
+                        })
                     }
                     // sema checks arities; a wrong one evaluates to NaN and is reported as
                     // a divergence at t = 0.
@@ -251,13 +288,11 @@ impl<'m> Compiler<'m> {
         }
         match (op, a, b) {
             (BinOp::Add, v, Val::Const(c)) | (BinOp::Add, Val::Const(c), v) if c == 0.0 => v,
-            (BinOp::Sub, v, Val::Const(c)) if c == 0.0 => v,
+            (BinOp::Sub, v, Val::Const(0.0)) => v,
             (BinOp::Mul, v, Val::Const(c)) | (BinOp::Mul, Val::Const(c), v) if c == 1.0 => v,
-            (BinOp::Div, v, Val::Const(c)) if c == 1.0 => v,
-            (BinOp::Pow, v, Val::Const(c)) if c == 1.0 => v,
-            (BinOp::Pow, v, Val::Const(c)) if c == 2.0 => {
-                self.emit(3, v, v, |d, a, _| Op::Mul(d, a, a))
-            }
+            (BinOp::Div, v, Val::Const(1.0)) => v,
+            (BinOp::Pow, v, Val::Const(1.0)) => v,
+            (BinOp::Pow, v, Val::Const(2.0)) => self.emit(3, v, v, |d, a, _| Op::Mul(d, a, a)),
             (BinOp::Pow, v, Val::Const(c)) if c == c.trunc() && c.abs() <= 64.0 => {
                 let k = c as i32;
                 self.emit(4, v, Val::Const(c), move |d, a, _| Op::Powi(d, a, k))
@@ -321,7 +356,9 @@ pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
 #[derive(Clone, Debug)]
 pub struct NonlinearPlant {
     der: Program,
-    output: Program,
+    /// The output program, or `None` when the output is simply a state.
+    output: Option<Program>,
+    output_state: usize,
     n: usize,
     m: usize,
 }
@@ -334,7 +371,14 @@ impl NonlinearPlant {
         let ders: Vec<&Expr> = nl.der.iter().collect();
         Some(NonlinearPlant {
             der: compile(model, params, &ders),
-            output: compile(model, params, &[&model.output.expr]),
+            output: match model.output.expr.kind {
+                ExprKind::State(_) => None,
+                _ => Some(compile(model, params, &[&model.output.expr])),
+            },
+            output_state: match model.output.expr.kind {
+                ExprKind::State(i) => i,
+                _ => 0,
+            },
             n: model.states.len(),
             m: model.disturbances.len(),
         })
@@ -359,8 +403,13 @@ impl Plant for NonlinearPlant {
         }
     }
     fn output(&mut self, x: &[f64], w: &[f64]) -> f64 {
-        self.output.run(x, 0.0, w);
-        self.output.out(0)
+        match &mut self.output {
+            Some(p) => {
+                p.run(x, 0.0, w);
+                p.out(0)
+            }
+            None => x.get(self.output_state).copied().unwrap_or(f64::NAN),
+        }
     }
 }
 

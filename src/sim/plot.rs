@@ -12,11 +12,14 @@ use crate::sim::{Channel, Trace};
 const WIDTH: u32 = 900;
 const PANEL_HEIGHT: u32 = 230;
 
-/// One panel: a y-axis label and its lines (legend label, colour index, points).
+/// One line of a panel: legend label, colour index, points.
+type Line = (String, usize, Vec<(f64, f64)>);
+
+/// One panel: a caption, a y-axis label and its lines.
 struct Panel {
     title: String,
     y_label: String,
-    lines: Vec<(String, usize, Vec<(f64, f64)>)>,
+    lines: Vec<Line>,
 }
 
 fn axis_label(c: &Channel) -> String {
@@ -111,10 +114,7 @@ pub fn inputs_svg(trace: &Trace) -> Result<String, Diagnostic> {
     draw(trace, "efficiency and disturbances", &panels)
 }
 
-fn per_run(
-    trace: &Trace,
-    get: impl Fn(&crate::sim::RunTrace) -> &Vec<f64>,
-) -> Vec<(String, usize, Vec<(f64, f64)>)> {
+fn per_run(trace: &Trace, get: impl Fn(&crate::sim::RunTrace) -> &Vec<f64>) -> Vec<Line> {
     trace
         .runs
         .iter()

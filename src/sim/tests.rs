@@ -115,3 +115,20 @@ fn sample_times_hit_the_duration() {
     assert_eq!(sample_times(1.0, 0.3).last(), Some(&1.0));
     assert_eq!(sample_times(10.0, 1e-3).len(), 10_001);
 }
+
+#[test]
+fn core_is_self_contained_for_codegen() {
+    // Code generation emits core.rs verbatim inside a module of the generated crate, so it
+    // may not refer to anything outside itself.
+    let src = include_str!("core.rs");
+    for (no, line) in src.lines().enumerate() {
+        let code = line.split("//").next().unwrap_or("");
+        for banned in ["use ", "crate::", "super::", "std::", "extern crate"] {
+            assert!(
+                !code.contains(banned),
+                "core.rs line {}: `{banned}` in {line}",
+                no + 1
+            );
+        }
+    }
+}

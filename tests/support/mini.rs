@@ -215,6 +215,9 @@ fn signal(name: &str, unit: Option<&str>) -> Signal {
     }
 }
 
+/// A linear form in strings: (A rows, b, c).
+pub type LinearSrc<'a> = (&'a [&'a [&'a str]], &'a [&'a str], &'a [&'a str]);
+
 /// A model description in strings.
 pub struct ModelSrc<'a> {
     pub name: &'a str,
@@ -230,7 +233,7 @@ pub struct ModelSrc<'a> {
     /// Nonlinear `der` right-hand sides (empty: no nonlinear form).
     pub ders: &'a [&'a str],
     /// Linear form (A rows, b, c), if any.
-    pub linear: Option<(&'a [&'a [&'a str]], &'a [&'a str], &'a [&'a str])>,
+    pub linear: Option<LinearSrc<'a>>,
 }
 
 pub fn model(src: &ModelSrc<'_>) -> Model {
