@@ -23,29 +23,35 @@ fn paper(c: &mut Criterion) {
         atol: 1e-16,
         ..SimOptions::default()
     };
-    let fast = sim::simulate(&spec, &mini::F16_GAINS, &sc, &default, &mut |_| {}).unwrap();
+    // Dense output: Rodas4 steps past the 1 ms samples and interpolates them.
+    let dense = SimOptions {
+        dense_output: true,
+        rtol: 1e-7,
+        atol: 1e-10,
+        ..SimOptions::default()
+    };
     let reference = sim::simulate(&spec, &mini::F16_GAINS, &sc, &tight, &mut |_| {}).unwrap();
-    for (a, b) in fast.runs.iter().zip(&reference.runs) {
-        let (x, y) = (a.states[0].last().unwrap(), b.states[0].last().unwrap());
-        println!(
-            "{}: alpha(10 s) = {x:.12}, reference {y:.12}, |error| = {:.2e}; {:?}",
-            a.label,
-            (x - y).abs(),
-            a.stats
-        );
-        assert!((x - y).abs() < 1e-8);
+    for (name, opts) in [("exact stops", &default), ("dense output", &dense)] {
+        let fast = sim::simulate(&spec, &mini::F16_GAINS, &sc, opts, &mut |_| {}).unwrap();
+        for (a, b) in fast.runs.iter().zip(&reference.runs) {
+            let (x, y) = (a.states[0].last().unwrap(), b.states[0].last().unwrap());
+            println!(
+                "{name}, {}: alpha(10 s) = {x:.12}, reference {y:.12}, |error| = {:.2e}; {:?}",
+                a.label,
+                (x - y).abs(),
+                a.stats
+            );
+            assert!((x - y).abs() < 1e-8);
+        }
     }
-    c.bench_function("sim/f16_paper_3_runs", |b| {
-        b.iter(|| {
-            sim::simulate(
-                &spec,
-                black_box(&mini::F16_GAINS),
-                &sc,
-                &default,
-                &mut |_| {},
-            )
-        })
-    });
+    for (name, opts) in [
+        ("sim/f16_paper_3_runs", &default),
+        ("sim/f16_paper_3_runs_dense", &dense),
+    ] {
+        c.bench_function(name, |b| {
+            b.iter(|| sim::simulate(&spec, black_box(&mini::F16_GAINS), &sc, opts, &mut |_| {}))
+        });
+    }
 }
 
 criterion_group! {

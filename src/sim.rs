@@ -43,6 +43,9 @@ pub struct SimOptions {
     /// RK4's fixed step; default the scenario's output step.
     pub rk4_step: Option<f64>,
     pub max_steps: u64,
+    /// Rodas4 only: sample output times from the continuous extension instead of stopping
+    /// at each (see [`core::Settings::dense`]). Off by default.
+    pub dense_output: bool,
 }
 
 impl Default for SimOptions {
@@ -53,6 +56,7 @@ impl Default for SimOptions {
             atol: DEFAULT_ATOL,
             rk4_step: None,
             max_steps: 50_000_000,
+            dense_output: false,
         }
     }
 }
@@ -343,6 +347,7 @@ pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
         },
         blow_up: BLOW_UP,
         max_steps: options.max_steps,
+        dense: options.dense_output,
     }
 }
 

@@ -437,3 +437,43 @@ fn inputs_plot_shows_efficiency_and_disturbances() {
     assert_eq!(series_count(&svg), 3);
     insta::assert_snapshot!("inputs_plot", svg);
 }
+
+#[test]
+fn dense_output_matches_closed_form_and_reference_figures() {
+    let dense = SimOptions {
+        dense_output: true,
+        ..SimOptions::default()
+    };
+    let lin = spec(integrator_plant(), 1, vec![]);
+    let sc = step_scenario("s", 5.0, 0.01, 1.0);
+    let tr = run(&lin, &[-2.0, -3.0], &sc, &dense);
+    assert_eq!(tr.runs[0].t.len(), 501);
+    // Fewer steps than samples, and the continuous extension is accurate at the samples.
+    assert!(tr.runs[0].stats.steps < 500, "{:?}", tr.runs[0].stats);
+    assert_matches_closed_form(&tr, -1.0, -2.0, 1e-7);
+    let sc = step_scenario("stiff", 3.0, 1e-3, 1.0);
+    let tr = run(&lin, &[-6000.0, -6001.0], &sc, &dense);
+    assert_matches_closed_form(&tr, -1.0, -6000.0, 1e-7);
+    let f16 = spec(f16_model(), 1, vec![]);
+    let sc = f16_fault_scenario(&[1.5, 3.0]);
+    let exact = run(&f16, &F16_GAINS, &sc, &SimOptions::default());
+    // With dense output, rtol 1e-7 already meets 1e-8 on alpha(10 s).
+    let loose = SimOptions {
+        rtol: 1e-7,
+        atol: 1e-10,
+        ..dense
+    };
+    let tr = run(&f16, &F16_GAINS, &sc, &loose);
+    for (a, b) in tr.runs.iter().zip(&exact.runs) {
+        assert_eq!(a.t, b.t);
+        assert!(a.stats.steps < b.stats.steps / 2, "{:?}", a.stats);
+        let end = (a.states[0].last().unwrap() - b.states[0].last().unwrap()).abs();
+        assert!(end < 1e-8, "alpha(10 s) differs by {end:e}");
+        let worst = a.states[0]
+            .iter()
+            .zip(&b.states[0])
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        println!("{}: {:?} end {end:e} worst {worst:e}", a.label, a.stats);
+        assert!(worst < 1e-7, "worst sample difference {worst:e}");
+    }
+}

@@ -625,6 +625,10 @@ pub struct Settings {
     /// |state| above this counts as divergence.
     pub blow_up: f64,
     pub max_steps: u64,
+    /// Rodas4 only: step past output times and sample them with the method's continuous
+    /// extension (order 3, Hairer's RODAS dense output) instead of stopping at each.
+    /// Breakpoints and the final time are still hit exactly. Off by default.
+    pub dense: bool,
 }
 
 // Rodas4 coefficients, transcribed from Hairer's RODAS (METH = 1).
@@ -681,6 +685,25 @@ const RO_C: [[f64; 5]; 5] = [
     ],
 ];
 
+// Rodas4 dense output: y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s D2)),
+// D1 = sum h2j k_j, D2 = sum h3j k_j.
+const RO_H: [[f64; 5]; 2] = [
+    [
+        10.126_235_083_445_86,
+        -7.487_995_877_610_167,
+        -34.800_918_615_557_47,
+        -7.992_771_707_568_823,
+        1.025_137_723_295_662,
+    ],
+    [
+        -0.676_280_339_280_125_3,
+        6.087_714_651_680_015,
+        16.430_843_208_924_78,
+        24.767_225_114_183_86,
+        -6.594_389_125_716_872,
+    ],
+];
+
 // Dormand-Prince 5(4) coefficients.
 const DP_C: [f64; 6] = [0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 const DP_A: [[f64; 6]; 6] = [
@@ -722,6 +745,9 @@ const DP_E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
+/// Receives dense-output samples: `(system, index into the times, t, y(t))`.
+pub type DenseSink<'a, R> = dyn FnMut(&mut R, usize, f64, &[f64]) + 'a;
+
 /// An integrator with its work arrays and its step-size proposal, which it carries from one
 /// interval to the next.
 pub struct Stepper {
@@ -738,6 +764,7 @@ pub struct Stepper {
     lu: Vec<f64>,
     piv: Vec<usize>,
     fsal_valid: bool,
+    ydense: Vec<f64>,
 }
 
 impl Stepper {
@@ -756,6 +783,7 @@ impl Stepper {
             lu: vec![0.0; n * n],
             piv: vec![0; n],
             fsal_valid: false,
+            ydense: vec![0.0; n],
         }
     }
 
@@ -772,8 +800,35 @@ impl Stepper {
         self.fsal_valid = false;
         match self.settings.method {
             Method::Rk4 => self.advance_rk4(sys, t0, y, t1),
-            Method::Rodas4 | Method::DormandPrince => self.advance_adaptive(sys, t0, y, t1),
+            Method::Rodas4 | Method::DormandPrince => {
+                self.advance_adaptive(sys, t0, y, t1, &[], &mut |_, _, _, _| {})
+            }
         }
+    }
+
+    /// Like [`Stepper::advance`] with Rodas4, but also samples the solution at every time
+    /// in `times` (sorted, inside (t0, t1)) from the continuous extension, calling
+    /// `emit(sys, k, times[k], y(times[k]))`. Other methods stop at each time instead.
+    pub fn advance_dense<R: Rhs>(
+        &mut self,
+        sys: &mut R,
+        t0: f64,
+        y: &mut [f64],
+        t1: f64,
+        times: &[f64],
+        emit: &mut DenseSink<'_, R>,
+    ) -> Result<(), Failure> {
+        if self.settings.method != Method::Rodas4 {
+            let mut t = t0;
+            for (k, &tk) in times.iter().enumerate() {
+                self.advance(sys, t, y, tk)?;
+                emit(sys, k, tk, y);
+                t = tk;
+            }
+            return self.advance(sys, t, y, t1);
+        }
+        sys.set_interval(t0, t1);
+        self.advance_adaptive(sys, t0, y, t1, times, emit)
     }
 
     fn check(&self, y: &[f64], t: f64) -> Result<(), Failure> {
@@ -849,8 +904,11 @@ impl Stepper {
         t0: f64,
         y: &mut [f64],
         t1: f64,
+        times: &[f64],
+        emit: &mut DenseSink<'_, R>,
     ) -> Result<(), Failure> {
         let mut t = t0;
+        let mut pending = 0;
         if self.h <= 0.0 {
             self.h = (1e-4 * (t1 - t0).max(1e-3)).min(self.settings.h_max);
         }
@@ -880,6 +938,21 @@ impl Stepper {
             };
             if err.is_finite() && err <= 1.0 {
                 let t_new = if last { t1 } else { t + h };
+                if pending < times.len() && times[pending] < t_new {
+                    self.rodas4_dense();
+                    while pending < times.len() && times[pending] < t_new {
+                        let tk = times[pending];
+                        let sk = (tk - t) / h;
+                        for i in 0..self.n {
+                            let (d1, d2) = (self.k[6][i], self.ytmp[i]);
+                            self.ydense[i] = (1.0 - sk) * y[i]
+                                + sk * (self.ynew[i] + (1.0 - sk) * (d1 + sk * d2));
+                        }
+                        sys.project(&mut self.ydense);
+                        emit(sys, pending, tk, &self.ydense);
+                        pending += 1;
+                    }
+                }
                 y.copy_from_slice(&self.ynew);
                 sys.project(y);
                 self.stats.steps += 1;
@@ -1013,6 +1086,20 @@ impl Stepper {
         Ok(self.error_norm(&self.k[5], y, &self.ynew))
     }
 
+    /// After an accepted Rodas4 step: the dense-output vectors D1 (into `k[6]`) and D2 (into
+    /// `ytmp`, free once the step is done).
+    fn rodas4_dense(&mut self) {
+        for i in 0..self.n {
+            let (mut d1, mut d2) = (0.0, 0.0);
+            for j in 0..5 {
+                d1 += RO_H[0][j] * self.k[j][i];
+                d2 += RO_H[1][j] * self.k[j][i];
+            }
+            self.k[6][i] = d1;
+            self.ytmp[i] = d2;
+        }
+    }
+
     /// One Dormand-Prince step of size h from (t, y) into `ynew`; returns the error norm.
     fn dopri5_step<R: Rhs>(&mut self, sys: &mut R, t: f64, y: &[f64], h: f64) -> f64 {
         let n = self.n;
@@ -1082,6 +1169,76 @@ pub fn sample_times(duration: f64, step: f64) -> Vec<f64> {
     times
 }
 
+/// The record of one sample at (t, y).
+fn emit_sample<P: Plant>(
+    sys: &mut ClosedLoop<'_, P>,
+    index: usize,
+    t: f64,
+    y: &[f64],
+    on_sample: &mut dyn FnMut(&Sample<'_>),
+) -> Result<(), Failure> {
+    let n = sys.config.x0.len();
+    let (u, reference, error) = sys.sample(t, y);
+    if !(u.is_finite() && error.is_finite()) {
+        return Err(Failure::Diverged { t });
+    }
+    on_sample(&Sample {
+        index,
+        t,
+        x: &y[..n],
+        u,
+        reference,
+        error,
+        w: sys.w(),
+    });
+    Ok(())
+}
+
+/// Dense-output driver: integrates from breakpoint to breakpoint and samples the output
+/// times in between from the continuous extension.
+fn run_dense<P: Plant>(
+    sys: &mut ClosedLoop<'_, P>,
+    stepper: &mut Stepper,
+    y: &mut [f64],
+    stops: &[(f64, Option<usize>, bool)],
+    on_sample: &mut dyn FnMut(&Sample<'_>),
+) -> Result<(), Failure> {
+    let mut t = 0.0;
+    let mut inner: Vec<(f64, usize)> = Vec::new();
+    let mut failure = None;
+    for (k, &(t_stop, index, breaks)) in stops.iter().enumerate() {
+        // A segment ends at a breakpoint or at the last stop.
+        let segment_end = breaks || k + 1 == stops.len();
+        if !segment_end {
+            if t_stop > t {
+                inner.push((t_stop, index.unwrap_or(0)));
+            } else if let Some(i) = index {
+                emit_sample(sys, i, t, y, on_sample)?;
+            }
+            continue;
+        }
+        if t_stop > t {
+            let times: Vec<f64> = inner.iter().map(|p| p.0).collect();
+            let indices: Vec<usize> = inner.iter().map(|p| p.1).collect();
+            let mut emit = |s: &mut ClosedLoop<'_, P>, j: usize, tj: f64, yj: &[f64]| {
+                if failure.is_none() {
+                    failure = emit_sample(s, indices[j], tj, yj, on_sample).err();
+                }
+            };
+            stepper.advance_dense(sys, t, y, t_stop, &times, &mut emit)?;
+            if let Some(f) = failure {
+                return Err(f);
+            }
+            t = t_stop;
+        }
+        inner.clear();
+        if let Some(i) = index {
+            emit_sample(sys, i, t, y, on_sample)?;
+        }
+    }
+    Ok(())
+}
+
 /// Simulates one closed-loop run from t = 0 to `duration`, calling `on_sample` at every
 /// output time. The integrator stops exactly at every output time and at every breakpoint of
 /// the loop's inputs; a breakpoint closer than 1e-9 step to an output time is merged into it.
@@ -1096,43 +1253,38 @@ pub fn run<P: Plant>(
     let n = config.x0.len();
     let times = sample_times(duration, step);
     let breaks = config.breakpoints(duration);
-    let mut stops: Vec<(f64, Option<usize>)> = Vec::with_capacity(times.len() + breaks.len());
+    // (time, sample index, whether an input breaks there)
+    let mut stops: Vec<(f64, Option<usize>, bool)> = Vec::with_capacity(times.len() + breaks.len());
     let mut b = 0;
     for (k, &t) in times.iter().enumerate() {
         while b < breaks.len() && breaks[b] < t - 1e-9 * step {
-            stops.push((breaks[b], None));
+            stops.push((breaks[b], None, true));
             b += 1;
         }
+        let mut merged = false;
         while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
+            merged = true;
             b += 1;
         }
-        stops.push((t, Some(k)));
+        stops.push((t, Some(k), merged));
     }
     let mut sys = ClosedLoop::new(plant, config);
     let dim = sys.dim();
     let mut y = vec![0.0; dim];
     y[..n].copy_from_slice(&config.x0);
     let mut stepper = Stepper::new(settings, dim);
+    if settings.dense && settings.method == Method::Rodas4 {
+        run_dense(&mut sys, &mut stepper, &mut y, &stops, on_sample)?;
+        return Ok(stepper.stats);
+    }
     let mut t = 0.0;
-    for (t_stop, index) in stops {
+    for (t_stop, index, _) in stops {
         if t_stop > t {
             stepper.advance(&mut sys, t, &mut y, t_stop)?;
             t = t_stop;
         }
         if let Some(index) = index {
-            let (u, reference, error) = sys.sample(t, &y);
-            if !(u.is_finite() && error.is_finite()) {
-                return Err(Failure::Diverged { t });
-            }
-            on_sample(&Sample {
-                index,
-                t,
-                x: &y[..n],
-                u,
-                reference,
-                error,
-                w: sys.w(),
-            });
+            emit_sample(&mut sys, index, t, &y, on_sample)?;
         }
     }
     Ok(stepper.stats)
