@@ -477,3 +477,125 @@ fn dense_output_matches_closed_form_and_reference_figures() {
         assert!(worst < 1e-7, "worst sample difference {worst:e}");
     }
 }
+
+/// x' = -a x + b u with two uncertain parameters.
+fn two_param_plant() -> robc::ir::Model {
+    model(&ModelSrc {
+        name: "lag",
+        consts: &[],
+        params: &[("a", "1", "3", "2"), ("b", "0.5", "1.5", "1")],
+        states: &[("x", "m")],
+        input: ("u", "-"),
+        disturbances: &[("w", "m/s")],
+        output: "x",
+        lets: &[],
+        ders: &["-a * x + b * u + w"],
+        linear: None,
+    })
+}
+
+#[test]
+fn order_two_tracks_a_ramp_like_the_exact_solution() {
+    // x' = u, r = 2: u = f1 I^2[e] + f2 I[e] + f3 x, closed loop (s+1)(s+2)(s+3).
+    let spec = spec(integrator_plant(), 2, vec![]);
+    let mut sc = step_scenario("ramp", 15.0, 0.01, 0.0);
+    sc.reference = robc::ir::Reference::Ramp {
+        slope: 1.0,
+        start: 0.0,
+    };
+    let gains = [-6.0, -11.0, -6.0];
+    let tr = run(&spec, &gains, &sc, &SimOptions::default());
+    // Independent solution: state [I^2 e, I e, x, y_r, 1].
+    let mut m = DMatrix::<f64>::zeros(5, 5);
+    m[(0, 1)] = 1.0;
+    m[(1, 2)] = 1.0;
+    m[(1, 3)] = -1.0;
+    m[(2, 0)] = gains[0];
+    m[(2, 1)] = gains[1];
+    m[(2, 2)] = gains[2];
+    m[(3, 4)] = 1.0;
+    let phi = (m * 0.01).exp();
+    let mut s = DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, 1.0]);
+    let r = &tr.runs[0];
+    for k in 0..r.t.len() {
+        assert!(
+            (r.states[0][k] - s[2]).abs() < 1e-8 * (1.0 + s[2].abs()),
+            "t={}",
+            r.t[k]
+        );
+        assert!((r.reference[k] - s[3]).abs() < 1e-12);
+        s = &phi * s;
+    }
+    // Lemma 1: a ramp is tracked with zero steady-state error for r = 2.
+    assert!(
+        r.error.last().unwrap().abs() < 1e-5,
+        "{}",
+        r.error.last().unwrap()
+    );
+}
+
+#[test]
+fn grid_runs_cover_every_combination_in_order() {
+    let model = two_param_plant();
+    let mut sc = step_scenario("grid", 1.0, 0.1, 1.0);
+    sc.runs = vec![Run::Grid(2)];
+    let points = sim::run_points(&model, &sc);
+    let labels: Vec<&str> = points.iter().map(|p| p.0.as_str()).collect();
+    assert_eq!(labels, ["a=1 b=0.5", "a=1 b=1.5", "a=3 b=0.5", "a=3 b=1.5"]);
+    sc.runs = vec![Run::Values {
+        param: 1,
+        values: vec![RunValue::Min, RunValue::Value(1.25)],
+    }];
+    let points = sim::run_points(&model, &sc);
+    assert_eq!(points[0], ("b=0.5".to_string(), vec![2.0, 0.5]));
+    assert_eq!(points[1], ("b=1.25".to_string(), vec![2.0, 1.25]));
+    // The parameters reach the plant: with u = 0 (zero gains) x' = -a x + w, w = 1 step.
+    sc.runs = vec![Run::Grid(2)];
+    sc.disturbances = vec![(
+        0,
+        robc::ir::SignalShape::Step {
+            amplitude: 1.0,
+            start: 0.0,
+        },
+    )];
+    let tr = run(
+        &spec(model, 1, vec![]),
+        &[0.0, 0.0],
+        &sc,
+        &SimOptions::default(),
+    );
+    for r in &tr.runs {
+        let a = r.params[0];
+        let exact = (1.0 - (-a * 1.0f64).exp()) / a;
+        assert!(
+            (r.states[0].last().unwrap() - exact).abs() < 1e-9,
+            "{}",
+            r.label
+        );
+    }
+}
+
+#[test]
+fn dryden_gusts_are_deterministic_per_seed() {
+    let model = two_param_plant();
+    let mut sc = step_scenario("turb", 5.0, 0.01, 1.0);
+    let dryden = |seed| robc::ir::SignalShape::Dryden {
+        sigma: 2.0,
+        length_scale: 100.0,
+        airspeed: 200.0,
+        seed,
+    };
+    sc.disturbances = vec![(0, dryden(1))];
+    let spec = spec(model, 1, vec![]);
+    let gains = [-4.0, -3.0];
+    let a = sim::csv::to_csv(&run(&spec, &gains, &sc, &SimOptions::default()));
+    let b = sim::csv::to_csv(&run(&spec, &gains, &sc, &SimOptions::default()));
+    assert_eq!(a, b);
+    sc.disturbances = vec![(0, dryden(2))];
+    let tr = run(&spec, &gains, &sc, &SimOptions::default());
+    assert_ne!(a, sim::csv::to_csv(&tr));
+    // A gust is really there and of the right size (sigma 2).
+    let w = &tr.runs[0].disturbances[0];
+    let rms = (w.iter().map(|v| v * v).sum::<f64>() / w.len() as f64).sqrt();
+    assert!(rms > 0.5 && rms < 5.0, "{rms}");
+}
