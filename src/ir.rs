@@ -217,7 +217,8 @@ pub struct Design {
     /// Reference order r >= 1 (1 step, 2 ramp, 3 parabola, ...).
     pub order: u32,
     pub order_span: Span,
-    /// A fixed T (rows as printed in the paper), (n+r+1) x (n+r), to reproduce a design.
+    /// A fixed T (rows as printed in the paper), (n+r+1) x (n+r+1) like A** (method.md
+    /// section 7: the F-16's T is 5 x 5), to reproduce a design.
     /// Checked by synthesis, not trusted.
     pub t: Option<Matrix>,
     pub epsilon: EpsChoice,

@@ -15,6 +15,17 @@
 
 pub mod diag;
 pub mod ir;
+pub mod sema;
+pub mod syntax;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The front end: parses and checks one `.rt` source into the checked model
+/// ([`ir::Spec`]). Stops after parsing at the first syntax error; otherwise returns every
+/// error `sema` finds.
+pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostics> {
+    let _ = file_name; // diagnostics carry spans; the renderer attaches the file name
+    let file = syntax::parse(source).map_err(|d| vec![d])?;
+    sema::check(&file)
+}

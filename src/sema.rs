@@ -1,0 +1,1562 @@
+//! Semantic checks: [`ast::File`](crate::syntax::ast::File) -> [`ir::Spec`], the checked
+//! model. Resolves names and roles, orders lets, checks intervals, shapes, the reference
+//! order, design options and scenarios, and collects every error it finds in one run
+//! (language.md, "Errors the front end must report").
+
+mod exact;
+mod names;
+mod scenario;
+
+pub use names::{did_you_mean, edit_distance};
+
+use crate::diag::{Diagnostic, Diagnostics, Span};
+use crate::ir;
+use crate::syntax::ast::{self, DesignItem, MatrixLit, ModelItem, SignalKind};
+use crate::syntax::limits::{MAX_DECLS, MAX_ORDER, MAX_PARAMS, MAX_STATES};
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+use std::collections::BTreeMap;
+
+/// Checks a parsed file and produces the checked model, or every error found.
+pub fn check(file: &ast::File) -> Result<ir::Spec, Diagnostics> {
+    let mut cx = Checker::default();
+    let spec = cx.file(file);
+    match spec {
+        Some(spec) if !cx.diags.iter().any(Diagnostic::is_error) => Ok(spec),
+        _ => {
+            cx.diags
+                .sort_by_key(|d| d.primary_span().unwrap_or_default());
+            Err(cx.diags)
+        }
+    }
+}
+
+/// What a name denotes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    Const,
+    Param,
+    State,
+    Input,
+    Disturbance,
+    Let,
+    /// `output y = expr`: the output's own name (not usable in expressions).
+    Output,
+}
+
+impl Role {
+    fn noun(self) -> &'static str {
+        match self {
+            Role::Const => "constant",
+            Role::Param => "uncertain parameter",
+            Role::State => "state",
+            Role::Input => "input",
+            Role::Disturbance => "disturbance",
+            Role::Let => "let binding",
+            Role::Output => "output",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Sym {
+    role: Role,
+    index: usize,
+    span: Span,
+}
+
+/// Where an expression appears: decides which roles it may use.
+#[derive(Clone, Copy, Debug)]
+enum Ctx {
+    /// A constant's value: numbers and constants declared before it (index bound).
+    Const(usize),
+    /// An interval bound, nominal value or design number: numbers and constants.
+    Exact(&'static str),
+    /// A matrix entry of the linear form, an operating-point value: + uncertain parameters.
+    Coefficient(&'static str),
+    /// The output map: + states.
+    Output,
+    /// `let` and `der`: everything but the output's own name.
+    Dynamics,
+}
+
+impl Ctx {
+    fn allows(self, role: Role) -> bool {
+        match self {
+            Ctx::Const(_) | Ctx::Exact(_) => role == Role::Const,
+            Ctx::Coefficient(_) => matches!(role, Role::Const | Role::Param),
+            Ctx::Output => matches!(role, Role::Const | Role::Param | Role::State),
+            Ctx::Dynamics => role != Role::Output,
+        }
+    }
+    fn place(self) -> &'static str {
+        match self {
+            Ctx::Const(_) => "a constant",
+            Ctx::Exact(w) | Ctx::Coefficient(w) => w,
+            Ctx::Output => "the output map",
+            Ctx::Dynamics => "the dynamics",
+        }
+    }
+    fn allowed(self) -> &'static str {
+        match self {
+            Ctx::Const(_) => "numbers and constants declared earlier",
+            Ctx::Exact(_) => "numbers and constants",
+            Ctx::Coefficient(_) => "numbers, constants and uncertain parameters",
+            Ctx::Output => "numbers, constants, uncertain parameters and states",
+            Ctx::Dynamics => "constants, parameters, states, the input, disturbances and lets",
+        }
+    }
+}
+
+#[derive(Default)]
+struct Checker {
+    diags: Diagnostics,
+    syms: BTreeMap<String, Sym>,
+    const_values: Vec<BigRational>,
+}
+
+fn err(diags: &mut Diagnostics, d: Diagnostic) {
+    diags.push(d);
+}
+
+impl Checker {
+    fn error(&mut self, d: Diagnostic) {
+        err(&mut self.diags, d);
+    }
+
+    fn file(&mut self, file: &ast::File) -> Option<ir::Spec> {
+        let mut models = Vec::new();
+        let mut designs = Vec::new();
+        let mut scenarios = Vec::new();
+        for item in &file.items {
+            match item {
+                ast::Item::Model(m) => models.push(m),
+                ast::Item::Design(d) => designs.push(d),
+                ast::Item::Scenario(s) => scenarios.push(s),
+            }
+        }
+        for extra in models.iter().skip(1) {
+            self.error(
+                Diagnostic::error("E0111", "a file holds exactly one model")
+                    .with_primary(extra.name.span, "second model")
+                    .with_secondary(models[0].name.span, "first model")
+                    .with_help("put each model in its own .rt file"),
+            );
+        }
+        for extra in designs.iter().skip(1) {
+            self.error(
+                Diagnostic::error("E0111", "a file holds at most one design block")
+                    .with_primary(extra.span, "second design block")
+                    .with_secondary(designs[0].span, "first design block")
+                    .with_help("merge the design options into one block"),
+            );
+        }
+        let Some(model_ast) = models.first() else {
+            self.error(
+                Diagnostic::error("E0110", "the file has no model")
+                    .with_primary(Span::new(0, 0), "expected `model NAME { ... }`")
+                    .with_help("start with `model NAME { state x  input u  output x ... }`"),
+            );
+            return None;
+        };
+        let model = self.model(model_ast);
+        let design = match (designs.first(), &model) {
+            (Some(d), _) => self.design(d, model.as_ref()),
+            (None, _) => {
+                self.error(
+                    Diagnostic::error("E0110", "the file has no design block")
+                        .with_primary(model_ast.name.span, "this model has no design block")
+                        .with_help("add `design { track OUTPUT order 1 }` after the model"),
+                );
+                None
+            }
+        };
+        if scenarios.len() > MAX_DECLS {
+            self.error(too_many("scenarios", scenarios[MAX_DECLS].span, MAX_DECLS));
+        }
+        let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+        let mut checked = Vec::new();
+        for s in &scenarios {
+            if let Some(first) = seen.get(s.name.name.as_str()) {
+                self.error(duplicate(&s.name, *first, "scenario"));
+            } else {
+                seen.insert(&s.name.name, s.name.span);
+            }
+            if let (Some(m), Some(d)) = (&model, &design)
+                && let Some(sc) = scenario::check(self, s, m, d)
+            {
+                checked.push(sc);
+            }
+        }
+        Some(ir::Spec {
+            model: model?,
+            design: design?,
+            scenarios: checked,
+        })
+    }
+
+    // ---- names ------------------------------------------------------------------------------
+
+    /// Declares a name; reports a duplicate (with the first declaration) and returns false.
+    fn declare(&mut self, name: &ast::Ident, role: Role, index: usize) -> bool {
+        if let Some(first) = self.syms.get(&name.name) {
+            let d = duplicate(name, first.span, first.role.noun());
+            self.error(d);
+            return false;
+        }
+        self.syms.insert(
+            name.name.clone(),
+            Sym {
+                role,
+                index,
+                span: name.span,
+            },
+        );
+        true
+    }
+
+    fn unknown_name(&self, name: &str, span: Span, what: &str) -> Diagnostic {
+        let mut d = Diagnostic::error("E0101", format!("unknown name `{name}`"))
+            .with_primary(span, format!("no {what} is called `{name}`"));
+        if let Some(s) = names::suggestion(name, self.syms.keys().map(String::as_str)) {
+            d = d.with_help(s);
+        } else {
+            d = d.with_help(
+                "declare it with `const`, `uncertain`, `state`, `input`, `disturbance` or `let`",
+            );
+        }
+        d
+    }
+
+    fn wrong_role(
+        &self,
+        name: &str,
+        span: Span,
+        sym: Sym,
+        place: &str,
+        allowed: &str,
+    ) -> Diagnostic {
+        Diagnostic::error(
+            "E0103",
+            format!("{} `{name}` cannot be used in {place}", sym.role.noun()),
+        )
+        .with_primary(span, format!("`{name}` is a {}", sym.role.noun()))
+        .with_secondary(sym.span, "declared here")
+        .with_help(format!("{place} may use only {allowed}"))
+    }
+
+    // ---- expressions ------------------------------------------------------------------------
+
+    /// Resolves names in an expression; reports every error in it and returns None if any.
+    fn expr(&mut self, e: &ast::Expr, ctx: Ctx) -> Option<ir::Expr> {
+        use ast::ExprKind as A;
+        use ir::ExprKind as K;
+        let kind = match &e.kind {
+            A::Num(v) => K::Num(v.clone()),
+            A::Name(n) => {
+                let Some(sym) = self.syms.get(n).copied() else {
+                    let d = self.unknown_name(n, e.span, "declaration");
+                    self.error(d);
+                    return None;
+                };
+                if !ctx.allows(sym.role) {
+                    let d = self.wrong_role(n, e.span, sym, ctx.place(), ctx.allowed());
+                    self.error(d);
+                    return None;
+                }
+                if let (Ctx::Const(before), Role::Const) = (ctx, sym.role)
+                    && sym.index >= before
+                {
+                    self.error(
+                        Diagnostic::error(
+                            "E0109",
+                            format!("constant `{n}` is used before it is defined"),
+                        )
+                        .with_primary(e.span, "used here")
+                        .with_secondary(sym.span, "defined later here")
+                        .with_help("move this constant below the one it uses"),
+                    );
+                    return None;
+                }
+                match sym.role {
+                    Role::Const => K::Const(sym.index),
+                    Role::Param => K::Param(sym.index),
+                    Role::State => K::State(sym.index),
+                    Role::Input => K::Input,
+                    Role::Disturbance => K::Disturbance(sym.index),
+                    Role::Let => K::Let(sym.index),
+                    // Ctx::allows rejects Output in every context.
+                    Role::Output => return None,
+                }
+            }
+            A::Neg(a) => K::Neg(Box::new(self.expr(a, ctx)?)),
+            A::Deg(a) => K::Deg(Box::new(self.expr(a, ctx)?)),
+            A::Binary(op, a, b) => {
+                let a = self.expr(a, ctx);
+                let b = self.expr(b, ctx);
+                let (a, b) = (a?, b?);
+                if *op == ir::BinOp::Pow
+                    && let Err(d) = exact::check_exponent(&b, &self.const_values)
+                {
+                    self.error(d);
+                    return None;
+                }
+                K::Binary(*op, Box::new(a), Box::new(b))
+            }
+            A::Call(f, args) => {
+                let resolved: Vec<Option<ir::Expr>> =
+                    args.iter().map(|a| self.expr(a, ctx)).collect();
+                let Some(func) = ir::Func::ALL.iter().copied().find(|g| g.name() == f.name) else {
+                    let mut d =
+                        Diagnostic::error("E0106", format!("unknown function `{}`", f.name))
+                            .with_primary(f.span, "not a built-in function");
+                    d = d.with_help(
+                        names::suggestion(&f.name, ir::Func::ALL.iter().map(|g| g.name()))
+                            .unwrap_or_else(|| {
+                                "the functions are sin cos tan exp log sqrt abs atan atan2 tanh"
+                                    .into()
+                            }),
+                    );
+                    self.error(d);
+                    return None;
+                };
+                if args.len() != func.arity() {
+                    self.error(
+                        Diagnostic::error(
+                            "E0107",
+                            format!(
+                                "`{}` takes {} argument{}, not {}",
+                                func.name(),
+                                func.arity(),
+                                if func.arity() == 1 { "" } else { "s" },
+                                args.len()
+                            ),
+                        )
+                        .with_primary(e.span, "wrong number of arguments"),
+                    );
+                    return None;
+                }
+                K::Call(func, resolved.into_iter().collect::<Option<Vec<_>>>()?)
+            }
+        };
+        Some(ir::Expr { kind, span: e.span })
+    }
+
+    /// Resolves and evaluates an exact expression.
+    fn exact(&mut self, e: &ast::Expr, ctx: Ctx, what: &str) -> Option<(BigRational, ir::Expr)> {
+        let r = self.expr(e, ctx)?;
+        match exact::eval(&r, &self.const_values) {
+            Ok(v) => Some((v, r)),
+            Err(x) => {
+                self.error(x.diagnostic(what));
+                None
+            }
+        }
+    }
+
+    // ---- model ------------------------------------------------------------------------------
+
+    fn model(&mut self, m: &ast::Model) -> Option<ir::Model> {
+        // Pass 1: declare every name (so that lets, ders and outputs may refer forwards).
+        let mut consts = Vec::new();
+        let mut params = Vec::new();
+        let mut states = Vec::new();
+        let mut inputs = Vec::new();
+        let mut disturbances = Vec::new();
+        let mut outputs = Vec::new();
+        let mut lets = Vec::new();
+        let mut ders = Vec::new();
+        let mut ops = Vec::new();
+        let mut matrices: BTreeMap<&str, &ast::MatrixAssign> = BTreeMap::new();
+        for item in &m.items {
+            match item {
+                ModelItem::Const { name, .. } => {
+                    if self.declare(name, Role::Const, consts.len()) {
+                        consts.push(item);
+                    }
+                }
+                ModelItem::Uncertain { name, .. } => {
+                    if self.declare(name, Role::Param, params.len()) {
+                        params.push(item);
+                    }
+                }
+                ModelItem::Signal { kind, name, .. } => {
+                    let (role, list) = match kind {
+                        SignalKind::State => (Role::State, &mut states),
+                        SignalKind::Input => (Role::Input, &mut inputs),
+                        SignalKind::Disturbance => (Role::Disturbance, &mut disturbances),
+                    };
+                    let index = list.len();
+                    if self.declare(name, role, index) {
+                        list.push(item);
+                    }
+                }
+                ModelItem::Output { name, expr, .. } => {
+                    if expr.is_some() {
+                        if self.declare(name, Role::Output, 0) {
+                            outputs.push(item);
+                        }
+                    } else {
+                        outputs.push(item);
+                    }
+                }
+                ModelItem::Let { name, .. } => {
+                    if self.declare(name, Role::Let, lets.len()) {
+                        lets.push(item);
+                    }
+                }
+                ModelItem::Der { .. } => ders.push(item),
+                ModelItem::OperatingPoint { .. } => ops.push(item),
+                ModelItem::Matrix(a) => {
+                    let known = ["A", "b", "c"];
+                    if !known.contains(&a.name.name.as_str()) {
+                        let help = names::suggestion(&a.name.name, known)
+                            .unwrap_or_else(|| "a model assigns only `A`, `b` and `c`".into());
+                        self.error(
+                            Diagnostic::error("E0112", format!("unknown matrix `{}`", a.name.name))
+                                .with_primary(a.name.span, "not a model matrix")
+                                .with_help(help),
+                        );
+                    } else if let Some(first) = matrices.get(a.name.name.as_str()) {
+                        self.error(given_twice(
+                            a.name.span,
+                            first.name.span,
+                            &format!("`{}`", a.name.name),
+                        ));
+                    } else {
+                        matrices.insert(&a.name.name, a);
+                    }
+                }
+            }
+        }
+        // Limits on the number of declarations.
+        if states.len() > MAX_STATES {
+            self.error(too_many(
+                "states",
+                item_span(states[MAX_STATES]),
+                MAX_STATES,
+            ));
+        }
+        if params.len() > MAX_PARAMS {
+            self.error(too_many(
+                "uncertain parameters",
+                item_span(params[MAX_PARAMS]),
+                MAX_PARAMS,
+            ));
+        }
+        for (what, list) in [
+            ("constants", &consts),
+            ("lets", &lets),
+            ("disturbances", &disturbances),
+        ] {
+            if list.len() > MAX_DECLS {
+                self.error(too_many(what, item_span(list[MAX_DECLS]), MAX_DECLS));
+            }
+        }
+
+        // Constants, in order: each may use the earlier ones.
+        let mut ir_consts = Vec::new();
+        for (i, item) in consts.iter().enumerate() {
+            let ModelItem::Const {
+                name,
+                expr,
+                doc,
+                span,
+            } = item
+            else {
+                continue;
+            };
+            let what = format!("constant `{}`", name.name);
+            let (value, expr) = match self.exact(expr, Ctx::Const(i), &what) {
+                Some(x) => x,
+                // Keep indices aligned; the error is already reported.
+                None => (
+                    BigRational::zero(),
+                    ir::Expr {
+                        kind: ir::ExprKind::Num(BigRational::zero()),
+                        span: expr.span,
+                    },
+                ),
+            };
+            self.const_values.push(value.clone());
+            ir_consts.push(ir::Const {
+                name: name.name.clone(),
+                value,
+                expr,
+                unit: doc.unit.as_ref().map(|s| s.value.clone()),
+                description: doc.description.as_ref().map(|s| s.value.clone()),
+                span: *span,
+            });
+        }
+
+        // Uncertain parameters: intervals and nominal values.
+        let mut ir_params = Vec::new();
+        for item in &params {
+            let ModelItem::Uncertain {
+                name,
+                min,
+                max,
+                interval_span,
+                nominal,
+                doc,
+                span,
+            } = item
+            else {
+                continue;
+            };
+            let ctx = Ctx::Exact("an interval bound");
+            let lo = self.exact(min, ctx, "an interval bound");
+            let hi = self.exact(max, ctx, "an interval bound");
+            let nom = nominal.as_ref().map(|n| {
+                (
+                    n.span,
+                    self.exact(n, Ctx::Exact("a nominal value"), "a nominal value"),
+                )
+            });
+            let (Some((lo, _)), Some((hi, _))) = (lo, hi) else {
+                continue;
+            };
+            if lo > hi {
+                self.error(
+                    Diagnostic::error("E0201", format!("the interval of `{}` is empty", name.name))
+                        .with_primary(*interval_span, format!("{} > {}", show(&lo), show(&hi)))
+                        .with_help(format!(
+                            "write the smaller bound first: [{}, {}]",
+                            show(&hi),
+                            show(&lo)
+                        )),
+                );
+                continue;
+            }
+            if lo == hi {
+                self.error(
+                    Diagnostic::error(
+                        "E0202",
+                        format!("the interval of `{}` has no width", name.name),
+                    )
+                    .with_primary(*interval_span, "both bounds are equal")
+                    .with_help(format!(
+                        "a parameter with one value is a constant: `const {} = {}`",
+                        name.name,
+                        show(&lo)
+                    )),
+                );
+                continue;
+            }
+            let nominal_value = match nom {
+                None => (&lo + &hi) / BigRational::from_integer(2.into()),
+                Some((_, None)) => continue,
+                Some((nspan, Some((v, _)))) => {
+                    if v < lo || v > hi {
+                        self.error(
+                            Diagnostic::error(
+                                "E0203",
+                                format!("the nominal value of `{}` is outside its interval", name.name),
+                            )
+                            .with_primary(nspan, format!("{} is not in [{}, {}]", show(&v), show(&lo), show(&hi)))
+                            .with_secondary(*interval_span, "the interval")
+                            .with_help("choose a nominal value inside the interval, or omit it for the midpoint"),
+                        );
+                        continue;
+                    }
+                    v
+                }
+            };
+            ir_params.push(ir::Param {
+                name: name.name.clone(),
+                min: lo,
+                max: hi,
+                nominal: nominal_value,
+                unit: doc.unit.as_ref().map(|s| s.value.clone()),
+                description: doc.description.as_ref().map(|s| s.value.clone()),
+                span: *span,
+            });
+        }
+
+        let signal = |item: &ModelItem| match item {
+            ModelItem::Signal {
+                name, doc, span, ..
+            } => ir::Signal {
+                name: name.name.clone(),
+                unit: doc.unit.as_ref().map(|s| s.value.clone()),
+                description: doc.description.as_ref().map(|s| s.value.clone()),
+                span: *span,
+            },
+            _ => unreachable!("only signal items are collected as signals"),
+        };
+        let ir_states: Vec<ir::Signal> = states.iter().map(|s| signal(s)).collect();
+        let ir_dists: Vec<ir::Signal> = disturbances.iter().map(|s| signal(s)).collect();
+        if ir_states.is_empty() {
+            self.error(
+                Diagnostic::error(
+                    "E0110",
+                    format!("model `{}` declares no state", m.name.name),
+                )
+                .with_primary(m.name.span, "no `state` in this model")
+                .with_help("declare the states in order: `state x1  state x2`"),
+            );
+        }
+        for extra in inputs.iter().skip(1) {
+            self.error(
+                Diagnostic::error("E0111", "a model has exactly one input")
+                    .with_primary(item_name_span(extra), "second input")
+                    .with_secondary(item_name_span(inputs[0]), "first input")
+                    .with_help(
+                        "robc designs single-input controllers; model other inputs as disturbances",
+                    ),
+            );
+        }
+        let ir_input = inputs.first().map(|s| signal(s));
+        if ir_input.is_none() {
+            self.error(
+                Diagnostic::error(
+                    "E0110",
+                    format!("model `{}` declares no input", m.name.name),
+                )
+                .with_primary(m.name.span, "no `input` in this model")
+                .with_help("declare the control input: `input u`"),
+            );
+        }
+        for extra in outputs.iter().skip(1) {
+            self.error(
+                Diagnostic::error("E0111", "a model has exactly one output")
+                    .with_primary(item_name_span(extra), "second output")
+                    .with_secondary(item_name_span(outputs[0]), "first output")
+                    .with_help("robc tracks one output"),
+            );
+        }
+        let ir_output = match outputs.first() {
+            None => {
+                self.error(
+                    Diagnostic::error(
+                        "E0110",
+                        format!("model `{}` declares no output", m.name.name),
+                    )
+                    .with_primary(m.name.span, "no `output` in this model")
+                    .with_help(
+                        "name the tracked output: `output x1` (a state) or `output y = expr`",
+                    ),
+                );
+                None
+            }
+            Some(ModelItem::Output {
+                name,
+                expr: Some(e),
+                span,
+                ..
+            }) => self.expr(e, Ctx::Output).map(|expr| ir::Output {
+                name: name.name.clone(),
+                expr,
+                span: *span,
+            }),
+            Some(ModelItem::Output { name, span, .. }) => {
+                match self.syms.get(&name.name).copied() {
+                    Some(sym) if sym.role == Role::State => Some(ir::Output {
+                        name: name.name.clone(),
+                        expr: ir::Expr {
+                            kind: ir::ExprKind::State(sym.index),
+                            span: name.span,
+                        },
+                        span: *span,
+                    }),
+                    Some(sym) => {
+                        let d = self
+                            .wrong_role(&name.name, name.span, sym, "`output NAME`", "a state")
+                            .with_note("for an output that is not a state write `output y = expr`");
+                        self.error(d);
+                        None
+                    }
+                    None => {
+                        let d = self.unknown_name(&name.name, name.span, "state");
+                        self.error(d);
+                        None
+                    }
+                }
+            }
+            Some(_) => None,
+        };
+
+        // Lets (any order in the source; sorted by dependency below).
+        let mut let_exprs: Vec<Option<ir::Expr>> = Vec::new();
+        for item in &lets {
+            let ModelItem::Let { expr, .. } = item else {
+                continue;
+            };
+            let r = self.expr(expr, Ctx::Dynamics);
+            let_exprs.push(r);
+        }
+        let order = self.order_lets(&lets, &let_exprs);
+
+        // Nonlinear form.
+        let mut der: Vec<Option<(ir::Expr, Span)>> = vec![None; ir_states.len()];
+        let mut der_ok = true;
+        for item in &ders {
+            let ModelItem::Der { name, expr, span } = item else {
+                continue;
+            };
+            let rhs = self.expr(expr, Ctx::Dynamics);
+            match self.syms.get(&name.name).copied() {
+                Some(sym) if sym.role == Role::State => {
+                    if let Some((_, first)) = &der[sym.index] {
+                        self.error(
+                            Diagnostic::error(
+                                "E0207",
+                                format!("`der {}` is given twice", name.name),
+                            )
+                            .with_primary(*span, "second equation")
+                            .with_secondary(*first, "first equation")
+                            .with_help("each state has exactly one `der` equation"),
+                        );
+                        der_ok = false;
+                    } else if let Some(rhs) = rhs {
+                        der[sym.index] = Some((rhs, *span));
+                    } else {
+                        der_ok = false;
+                        // Mark as given so that it is not also reported missing.
+                        der[sym.index] = Some((
+                            ir::Expr {
+                                kind: ir::ExprKind::Num(BigRational::zero()),
+                                span: *span,
+                            },
+                            *span,
+                        ));
+                    }
+                }
+                Some(sym) => {
+                    let d = self.wrong_role(&name.name, name.span, sym, "`der NAME`", "a state");
+                    self.error(d);
+                    der_ok = false;
+                }
+                None => {
+                    let d = self.unknown_name(&name.name, name.span, "state");
+                    self.error(d);
+                    der_ok = false;
+                }
+            }
+        }
+        for extra in ops.iter().skip(1) {
+            self.error(given_twice(
+                item_span(extra),
+                item_span(ops[0]),
+                "the operating point",
+            ));
+        }
+        let mut nonlinear = None;
+        if !ders.is_empty() {
+            for (i, d) in der.iter().enumerate() {
+                if d.is_none() {
+                    self.error(
+                        Diagnostic::error(
+                            "E0206",
+                            format!("state `{}` has no `der` equation", ir_states[i].name),
+                        )
+                        .with_primary(item_name_span(states[i]), "declared here")
+                        .with_help(format!("add `der {} = ...`", ir_states[i].name)),
+                    );
+                    der_ok = false;
+                }
+            }
+            let op = match ops.first() {
+                Some(op) => self.operating_point(op, &states, &inputs, &disturbances),
+                None => {
+                    self.error(
+                        Diagnostic::error("E0209", "the nonlinear model has no operating point")
+                            .with_primary(
+                                item_span(ders[0]),
+                                "`der` equations need an operating point",
+                            )
+                            .with_help("add `operating point { x1 = 0, ..., u = 0 }`"),
+                    );
+                    None
+                }
+            };
+            if let (true, Some(op)) = (der_ok, op) {
+                let (exprs, spans) = der.into_iter().flatten().unzip();
+                nonlinear = Some(ir::Nonlinear {
+                    der: exprs,
+                    der_spans: spans,
+                    operating_point: op,
+                });
+            }
+        } else if let Some(op) = ops.first() {
+            self.error(
+                Diagnostic::error("E0209", "an operating point without `der` equations")
+                    .with_primary(item_span(op), "nothing to linearise here")
+                    .with_help(
+                        "add `der` equations for every state, or remove the operating point",
+                    ),
+            );
+        }
+
+        // Linear form.
+        let linear = self.linear(&matrices, &ir_states, ir_output.as_ref(), m);
+        if ders.is_empty() && matrices.is_empty() {
+            self.error(
+                Diagnostic::error("E0212", format!("model `{}` has no dynamics", m.name.name))
+                    .with_primary(m.name.span, "neither `der` equations nor `A`, `b`")
+                    .with_help("give `der x = ...` for every state with an operating point, or matrices `A`, `b` (and `c`)"),
+            );
+        }
+
+        // Remap let indices to dependency order everywhere they occur.
+        let order = order?;
+        let mut new_index = vec![0; lets.len()];
+        for (new, &old) in order.iter().enumerate() {
+            new_index[old] = new;
+        }
+        let mut ir_lets = Vec::new();
+        for &old in &order {
+            let ModelItem::Let { name, span, .. } = lets[old] else {
+                continue;
+            };
+            let mut e = let_exprs[old].clone()?;
+            remap_lets(&mut e, &new_index);
+            ir_lets.push(ir::Let {
+                name: name.name.clone(),
+                expr: e,
+                span: *span,
+            });
+        }
+        if let Some(nl) = &mut nonlinear {
+            for e in &mut nl.der {
+                remap_lets(e, &new_index);
+            }
+        }
+        let mut output = ir_output?;
+        remap_lets(&mut output.expr, &new_index);
+        if ir_params.len() != params.len() || ir_consts.len() != consts.len() {
+            return None;
+        }
+        if nonlinear.is_none() && linear.is_none() {
+            return None;
+        }
+        Some(ir::Model {
+            name: m.name.name.clone(),
+            title: m.title.as_ref().map(|t| t.value.clone()),
+            span: m.span,
+            consts: ir_consts,
+            params: ir_params,
+            states: ir_states,
+            input: ir_input?,
+            disturbances: ir_dists,
+            output,
+            lets: ir_lets,
+            nonlinear,
+            linear,
+        })
+    }
+
+    /// Sorts lets so that each refers only to earlier ones (declaration order among
+    /// independent lets); reports cycles.
+    fn order_lets(
+        &mut self,
+        lets: &[&ModelItem],
+        exprs: &[Option<ir::Expr>],
+    ) -> Option<Vec<usize>> {
+        let deps: Vec<Vec<usize>> = exprs
+            .iter()
+            .map(|e| {
+                let mut d = Vec::new();
+                if let Some(e) = e {
+                    collect_lets(e, &mut d);
+                }
+                d.sort_unstable();
+                d.dedup();
+                d
+            })
+            .collect();
+        let n = lets.len();
+        let mut placed = vec![false; n];
+        let mut order = Vec::with_capacity(n);
+        loop {
+            let next = (0..n).find(|&i| !placed[i] && deps[i].iter().all(|&j| placed[j]));
+            match next {
+                Some(i) => {
+                    placed[i] = true;
+                    order.push(i);
+                }
+                None => break,
+            }
+        }
+        if order.len() == n {
+            return Some(order);
+        }
+        // Report one cycle: walk unplaced dependencies from the first unplaced let.
+        let start = (0..n).find(|&i| !placed[i])?;
+        let mut path = vec![start];
+        let mut cur = start;
+        let cycle = loop {
+            // Every unplaced let has an unplaced dependency (else it would be placed).
+            let Some(&next) = deps[cur].iter().find(|&&j| !placed[j]) else {
+                break vec![cur];
+            };
+            if let Some(pos) = path.iter().position(|&p| p == next) {
+                break path[pos..].to_vec();
+            }
+            path.push(next);
+            cur = next;
+        };
+        let name = |i: usize| match lets[i] {
+            ModelItem::Let { name, .. } => name,
+            _ => unreachable!("only lets are ordered"),
+        };
+        let chain: Vec<&str> = cycle
+            .iter()
+            .chain(cycle.first())
+            .map(|&i| name(i).name.as_str())
+            .collect();
+        let mut d = Diagnostic::error(
+            "E0108",
+            format!("`let {}` depends on itself", name(cycle[0]).name),
+        )
+        .with_primary(item_span(lets[cycle[0]]), "this let is part of a cycle");
+        for &i in &cycle[1..] {
+            d = d.with_secondary(
+                item_span(lets[i]),
+                format!("`{}` is in the cycle too", name(i).name),
+            );
+        }
+        d = d
+            .with_note(format!("cycle: {}", chain.join(" -> ")))
+            .with_help("a let may use other lets only if they do not use it in turn");
+        self.error(d);
+        None
+    }
+
+    fn operating_point(
+        &mut self,
+        op: &ModelItem,
+        states: &[&ModelItem],
+        inputs: &[&ModelItem],
+        disturbances: &[&ModelItem],
+    ) -> Option<ir::OperatingPoint> {
+        let ModelItem::OperatingPoint { bindings, span } = op else {
+            return None;
+        };
+        let mut st: Vec<Option<ir::Expr>> = vec![None; states.len()];
+        let mut input: Option<ir::Expr> = None;
+        let mut dist: Vec<Option<ir::Expr>> = vec![None; disturbances.len()];
+        let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+        let mut ok = true;
+        for b in bindings {
+            if let Some(first) = seen.get(b.name.name.as_str()) {
+                self.error(given_twice(
+                    b.span,
+                    *first,
+                    &format!("`{}` in the operating point", b.name.name),
+                ));
+                ok = false;
+                continue;
+            }
+            seen.insert(&b.name.name, b.span);
+            let value = self.expr(&b.expr, Ctx::Coefficient("an operating-point value"));
+            ok &= value.is_some();
+            match self.syms.get(&b.name.name).copied() {
+                Some(sym) if sym.role == Role::State => st[sym.index] = value,
+                Some(sym) if sym.role == Role::Input => input = value,
+                Some(sym) if sym.role == Role::Disturbance => dist[sym.index] = value,
+                Some(sym) => {
+                    let d = self.wrong_role(
+                        &b.name.name,
+                        b.name.span,
+                        sym,
+                        "an operating point",
+                        "states, the input and disturbances",
+                    );
+                    self.error(d);
+                    ok = false;
+                }
+                None => {
+                    let d =
+                        self.unknown_name(&b.name.name, b.name.span, "state, input or disturbance");
+                    self.error(d);
+                    ok = false;
+                }
+            }
+        }
+        let mut missing = Vec::new();
+        for (i, s) in st.iter().enumerate() {
+            if s.is_none() && !seen.contains_key(item_name(states[i])) {
+                missing.push(i);
+            }
+        }
+        if !missing.is_empty() {
+            let list: Vec<String> = missing
+                .iter()
+                .map(|&i| format!("`{}`", item_name(states[i])))
+                .collect();
+            let mut d = Diagnostic::error(
+                "E0208",
+                format!("the operating point gives no value for {}", list.join(", ")),
+            )
+            .with_primary(*span, "incomplete operating point");
+            for &i in &missing {
+                d = d.with_secondary(item_name_span(states[i]), "state declared here");
+            }
+            d = d.with_help(format!(
+                "add {} to the operating point",
+                missing
+                    .iter()
+                    .map(|&i| format!("`{} = 0`", item_name(states[i])))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+            self.error(d);
+            ok = false;
+        }
+        if !ok {
+            return None;
+        }
+        let zero = |s: Span| ir::Expr {
+            kind: ir::ExprKind::Num(BigRational::zero()),
+            span: s,
+        };
+        let _ = inputs;
+        Some(ir::OperatingPoint {
+            states: st.into_iter().flatten().collect(),
+            input: input.unwrap_or_else(|| zero(*span)),
+            disturbances: dist
+                .into_iter()
+                .map(|d| d.unwrap_or_else(|| zero(*span)))
+                .collect(),
+            span: *span,
+        })
+    }
+
+    fn linear(
+        &mut self,
+        matrices: &BTreeMap<&str, &ast::MatrixAssign>,
+        states: &[ir::Signal],
+        output: Option<&ir::Output>,
+        m: &ast::Model,
+    ) -> Option<ir::Linear> {
+        if matrices.is_empty() {
+            return None;
+        }
+        let n = states.len();
+        let ctx = Ctx::Coefficient("a matrix entry");
+        let mut ok = true;
+        let a = matrices
+            .get("A")
+            .map(|a| self.matrix_2d(a, n, n, ctx, "n x n, one row and column per state", "E0211"));
+        let b = matrices.get("b").map(|b| self.vector(b, n, ctx));
+        let c = matrices.get("c").map(|c| self.vector(c, n, ctx));
+        for (name, present) in [("A", a.is_some()), ("b", b.is_some())] {
+            if !present {
+                let other = matrices
+                    .values()
+                    .next()
+                    .map_or(m.name.span, |x| x.name.span);
+                self.error(
+                    Diagnostic::error("E0210", format!("the linear form has no `{name}`"))
+                        .with_primary(other, "the linear form starts here")
+                        .with_help(format!(
+                            "give `{name} = [...]` as well, or remove the matrices"
+                        )),
+                );
+                ok = false;
+            }
+        }
+        let c = match c {
+            Some(c) => c,
+            None => match output.map(|o| &o.expr.kind) {
+                Some(ir::ExprKind::State(i)) => Some(
+                    (0..n)
+                        .map(|j| ir::Expr {
+                            kind: ir::ExprKind::Num(if j == *i {
+                                BigRational::one()
+                            } else {
+                                BigRational::zero()
+                            }),
+                            span: output.map_or_else(Span::default, |o| o.span),
+                        })
+                        .collect(),
+                ),
+                Some(_) => {
+                    let span = matrices
+                        .values()
+                        .next()
+                        .map_or(m.name.span, |x| x.name.span);
+                    self.error(
+                        Diagnostic::error("E0210", "the linear form has no `c`")
+                            .with_primary(span, "the linear form starts here")
+                            .with_help("give `c = [...]`: it can be left out only when the output is a state"),
+                    );
+                    None
+                }
+                None => None,
+            },
+        };
+        let (Some(Some(a)), Some(Some(b)), Some(c)) = (a, b, c) else {
+            return None;
+        };
+        if !ok {
+            return None;
+        }
+        let span = matrices
+            .values()
+            .map(|x| x.span)
+            .reduce(Span::to)
+            .unwrap_or_default();
+        Some(ir::Linear { a, b, c, span })
+    }
+
+    fn shape_error(&mut self, code: &'static str, span: Span, what: String, expected: String) {
+        self.error(
+            Diagnostic::error(code, format!("{what} has the wrong shape"))
+                .with_primary(span, format!("expected {expected}"))
+                .with_help("the model's states fix the shapes: A is n x n, b and c have n entries, T is (n + r + 1) x (n + r + 1)"),
+        );
+    }
+
+    fn matrix_2d(
+        &mut self,
+        a: &ast::MatrixAssign,
+        rows: usize,
+        cols: usize,
+        ctx: Ctx,
+        shape: &str,
+        code: &'static str,
+    ) -> Option<Vec<Vec<ir::Expr>>> {
+        let MatrixLit::List(rs, span) = &a.value else {
+            return None;
+        };
+        let what = format!("`{}`", a.name.name);
+        if rs.len() > MAX_STATES + 1 {
+            self.error(too_many(
+                "matrix rows",
+                rs[MAX_STATES + 1].span(),
+                MAX_STATES + 1,
+            ));
+            return None;
+        }
+        if rs.len() != rows {
+            self.shape_error(
+                code,
+                *span,
+                what,
+                format!("{rows} rows ({shape}), found {}", rs.len()),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut ok = true;
+        for r in rs {
+            match r {
+                MatrixLit::List(es, rspan) => {
+                    if es.len() != cols {
+                        self.shape_error(
+                            code,
+                            *rspan,
+                            format!("a row of {what}"),
+                            format!("{cols} entries, found {}", es.len()),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    let mut row = Vec::new();
+                    for e in es {
+                        match e {
+                            MatrixLit::Scalar(e) => match self.expr(e, ctx) {
+                                Some(e) => row.push(e),
+                                None => ok = false,
+                            },
+                            MatrixLit::List(_, s) => {
+                                self.shape_error(
+                                    code,
+                                    *s,
+                                    format!("an entry of {what}"),
+                                    "a number or expression, not a list".into(),
+                                );
+                                ok = false;
+                            }
+                        }
+                    }
+                    out.push(row);
+                }
+                MatrixLit::Scalar(e) => {
+                    self.shape_error(
+                        code,
+                        e.span,
+                        format!("a row of {what}"),
+                        format!("a row `[...]` of {cols} entries"),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        ok.then_some(out)
+    }
+
+    fn vector(&mut self, v: &ast::MatrixAssign, n: usize, ctx: Ctx) -> Option<Vec<ir::Expr>> {
+        let code = "E0211";
+        let MatrixLit::List(es, span) = &v.value else {
+            return None;
+        };
+        let what = format!("`{}`", v.name.name);
+        if es.len() != n {
+            self.shape_error(
+                code,
+                *span,
+                what,
+                format!("{n} entries, one per state, found {}", es.len()),
+            );
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut ok = true;
+        for e in es {
+            match e {
+                MatrixLit::Scalar(e) => match self.expr(e, ctx) {
+                    Some(e) => out.push(e),
+                    None => ok = false,
+                },
+                MatrixLit::List(_, s) => {
+                    self.shape_error(
+                        code,
+                        *s,
+                        format!("an entry of {what}"),
+                        "a number or expression, not a list".into(),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        ok.then_some(out)
+    }
+
+    // ---- design -----------------------------------------------------------------------------
+
+    fn design(&mut self, d: &ast::Design, model: Option<&ir::Model>) -> Option<ir::Design> {
+        let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
+        let mut order = None;
+        let mut t_ast = None;
+        let mut epsilon = ir::EpsChoice::Optimise;
+        let mut core_degree = None;
+        let mut gain_bound = None;
+        let mut ok = true;
+        for item in &d.items {
+            let (key, span) = match item {
+                DesignItem::Track { span, .. } => ("`track`", *span),
+                DesignItem::Matrix(m) => ("`T`", m.span),
+                DesignItem::Epsilon { span, .. } => ("`epsilon`", *span),
+                DesignItem::CoreDegree { span, .. } => ("`core degree`", *span),
+                DesignItem::GainBound { span, .. } => ("`gain bound`", *span),
+            };
+            if let DesignItem::Matrix(m) = item
+                && m.name.name != "T"
+            {
+                self.error(
+                    Diagnostic::error("E0112", format!("unknown design matrix `{}`", m.name.name))
+                        .with_primary(m.name.span, "not a design option")
+                        .with_help(
+                            names::suggestion(&m.name.name, ["T"])
+                                .unwrap_or_else(|| "the design block assigns only `T`".into()),
+                        ),
+                );
+                ok = false;
+                continue;
+            }
+            if let Some(first) = seen.get(key) {
+                self.error(given_twice(span, *first, key));
+                ok = false;
+                continue;
+            }
+            seen.insert(key, span);
+            match item {
+                DesignItem::Track {
+                    name,
+                    order: r,
+                    span,
+                } => {
+                    ok &= self.check_tracked(name, model, "track");
+                    match positive_integer(r) {
+                        Some(v) if v > MAX_ORDER as u64 => {
+                            self.error(too_many(
+                                "orders of the reference",
+                                r.span,
+                                MAX_ORDER as usize,
+                            ));
+                            ok = false;
+                        }
+                        Some(v) if r.unit.is_none() => order = Some((v as u32, r.span)),
+                        _ => {
+                            self.error(
+                                Diagnostic::error(
+                                    "E0213",
+                                    "the reference order must be a whole number r >= 1",
+                                )
+                                .with_primary(r.span, format!("found {}", show_qty(r)))
+                                .with_note("r = 1 tracks steps, r = 2 ramps, r = 3 parabolas")
+                                .with_help("write e.g. `track y order 1`"),
+                            );
+                            ok = false;
+                        }
+                    }
+                    let _ = span;
+                }
+                DesignItem::Matrix(m) => t_ast = Some(m),
+                DesignItem::Epsilon { choice, .. } => match choice {
+                    ast::EpsAst::Optimise => epsilon = ir::EpsChoice::Optimise,
+                    ast::EpsAst::Fraction(q) => {
+                        let v = exact::to_f64(&q.value);
+                        if q.unit.is_some() || !(v > 0.0 && v < 1.0) {
+                            self.error(
+                                Diagnostic::error("E0216", "the epsilon fraction must lie strictly between 0 and 1")
+                                    .with_primary(q.span, format!("found {}", show_qty(q)))
+                                    .with_help("e.g. `epsilon = fraction 0.25` takes a quarter of each admissible bound"),
+                            );
+                            ok = false;
+                        } else {
+                            epsilon = ir::EpsChoice::Fraction(v, q.span);
+                        }
+                    }
+                    ast::EpsAst::List(qs) => {
+                        let mut vals = Vec::new();
+                        for q in qs {
+                            if q.unit.is_some() || !q.value.is_positive() {
+                                self.error(
+                                    Diagnostic::error("E0215", "every epsilon must be a positive number")
+                                        .with_primary(q.span, format!("found {}", show_qty(q)))
+                                        .with_help("the epsilons scale the staircase steps and must be > 0 (method.md section 5)"),
+                                );
+                                ok = false;
+                            } else {
+                                vals.push((q.value.clone(), q.span));
+                            }
+                        }
+                        if qs.is_empty() {
+                            self.error(
+                                Diagnostic::error("E0215", "the epsilon list is empty")
+                                    .with_primary(span, "no values")
+                                    .with_help("give one value per staircase step, or `epsilon = optimise`"),
+                            );
+                            ok = false;
+                        }
+                        epsilon = ir::EpsChoice::Explicit(vals);
+                    }
+                },
+                DesignItem::CoreDegree { value, .. } => match positive_integer(value) {
+                    Some(v) if value.unit.is_none() && v <= MAX_STATES as u64 => {
+                        core_degree = Some(v as u32)
+                    }
+                    _ => {
+                        self.error(out_of_range(
+                            value.span,
+                            "the core degree",
+                            &format!("a whole number from 1 to {MAX_STATES}"),
+                        ));
+                        ok = false;
+                    }
+                },
+                DesignItem::GainBound { value, .. } => {
+                    let v = exact::to_f64(&value.value);
+                    if value.unit.is_some() || !(v > 0.0 && v.is_finite()) {
+                        self.error(out_of_range(
+                            value.span,
+                            "the gain bound",
+                            "a positive number",
+                        ));
+                        ok = false;
+                    } else {
+                        gain_bound = Some(v);
+                    }
+                }
+            }
+        }
+        let Some((order, order_span)) = order else {
+            if !seen.contains_key("`track`") {
+                self.error(
+                    Diagnostic::error("E0110", "the design block does not say what to track")
+                        .with_primary(d.span, "no `track` here")
+                        .with_help("add `track OUTPUT order 1` (r = 1 for steps, 2 for ramps)"),
+                );
+            }
+            return None;
+        };
+        let t = match (t_ast, model) {
+            (Some(m), Some(model)) => {
+                let big_n = model.states.len() + order as usize;
+                let ctx = Ctx::Exact("an entry of T");
+                let shape = format!("(n + r + 1) x (n + r + 1) = {0} x {0}", big_n + 1);
+                let rows = self.matrix_2d(m, big_n + 1, big_n + 1, ctx, &shape, "E0214");
+                let mut exact_rows = Vec::new();
+                let mut t_ok = rows.is_some();
+                for row in rows.unwrap_or_default() {
+                    let mut out = Vec::new();
+                    for e in row {
+                        match exact::eval(&e, &self.const_values) {
+                            Ok(v) => out.push(v),
+                            Err(x) => {
+                                self.error(x.diagnostic("an entry of T"));
+                                t_ok = false;
+                            }
+                        }
+                    }
+                    exact_rows.push(out);
+                }
+                if !t_ok {
+                    return None;
+                }
+                Some(ir::Matrix {
+                    rows: exact_rows,
+                    span: m.span,
+                })
+            }
+            (Some(_), None) => return None,
+            (None, _) => None,
+        };
+        if !ok {
+            return None;
+        }
+        Some(ir::Design {
+            order,
+            order_span,
+            t,
+            epsilon,
+            core_degree,
+            gain_bound,
+            span: d.span,
+        })
+    }
+
+    /// `track NAME` / `reference NAME`: NAME must be the model's output.
+    fn check_tracked(
+        &mut self,
+        name: &ast::Ident,
+        model: Option<&ir::Model>,
+        keyword: &str,
+    ) -> bool {
+        let Some(model) = model else { return true };
+        if name.name == model.output.name {
+            return true;
+        }
+        let mut d = Diagnostic::error(
+            "E0104",
+            format!(
+                "`{keyword} {}` does not name the model's output `{}`",
+                name.name, model.output.name
+            ),
+        )
+        .with_primary(name.span, "not the output")
+        .with_secondary(model.output.span, "the output is declared here");
+        d = match self.syms.get(&name.name) {
+            Some(sym) => d.with_note(format!("`{}` is a {}", name.name, sym.role.noun())),
+            None => d.with_note(format!("`{}` is not declared", name.name)),
+        };
+        self.error(d.with_help(format!("write `{keyword} {}`", model.output.name)));
+        false
+    }
+}
+
+fn positive_integer(q: &ast::Qty) -> Option<u64> {
+    if q.value.is_integer() && q.value.is_positive() {
+        q.value.to_integer().to_u64()
+    } else {
+        None
+    }
+}
+
+fn remap_lets(e: &mut ir::Expr, new_index: &[usize]) {
+    use ir::ExprKind as K;
+    match &mut e.kind {
+        K::Let(i) => *i = new_index[*i],
+        K::Neg(a) | K::Deg(a) => remap_lets(a, new_index),
+        K::Binary(_, a, b) => {
+            remap_lets(a, new_index);
+            remap_lets(b, new_index);
+        }
+        K::Call(_, args) => args.iter_mut().for_each(|a| remap_lets(a, new_index)),
+        _ => {}
+    }
+}
+
+fn collect_lets(e: &ir::Expr, out: &mut Vec<usize>) {
+    use ir::ExprKind as K;
+    match &e.kind {
+        K::Let(i) => out.push(*i),
+        K::Neg(a) | K::Deg(a) => collect_lets(a, out),
+        K::Binary(_, a, b) => {
+            collect_lets(a, out);
+            collect_lets(b, out);
+        }
+        K::Call(_, args) => args.iter().for_each(|a| collect_lets(a, out)),
+        _ => {}
+    }
+}
+
+fn item_span(item: &ModelItem) -> Span {
+    match item {
+        ModelItem::Const { span, .. }
+        | ModelItem::Uncertain { span, .. }
+        | ModelItem::Signal { span, .. }
+        | ModelItem::Output { span, .. }
+        | ModelItem::Let { span, .. }
+        | ModelItem::Der { span, .. }
+        | ModelItem::OperatingPoint { span, .. } => *span,
+        ModelItem::Matrix(m) => m.span,
+    }
+}
+
+fn item_ident(item: &ModelItem) -> Option<&ast::Ident> {
+    match item {
+        ModelItem::Const { name, .. }
+        | ModelItem::Uncertain { name, .. }
+        | ModelItem::Signal { name, .. }
+        | ModelItem::Output { name, .. }
+        | ModelItem::Let { name, .. }
+        | ModelItem::Der { name, .. } => Some(name),
+        ModelItem::Matrix(m) => Some(&m.name),
+        ModelItem::OperatingPoint { .. } => None,
+    }
+}
+
+fn item_name(item: &ModelItem) -> &str {
+    item_ident(item).map_or("", |i| i.name.as_str())
+}
+
+fn item_name_span(item: &ModelItem) -> Span {
+    item_ident(item).map_or_else(|| item_span(item), |i| i.span)
+}
+
+fn duplicate(name: &ast::Ident, first: Span, first_what: &str) -> Diagnostic {
+    Diagnostic::error("E0102", format!("`{}` is declared twice", name.name))
+        .with_primary(name.span, "declared again here")
+        .with_secondary(first, format!("first declared here as a {first_what}"))
+        .with_help("every name in a model is unique across constants, parameters, signals and lets")
+}
+
+fn given_twice(span: Span, first: Span, what: &str) -> Diagnostic {
+    Diagnostic::error("E0111", format!("{what} is given more than once"))
+        .with_primary(span, "given again here")
+        .with_secondary(first, "first given here")
+        .with_help("keep one of them")
+}
+
+fn too_many(what: &str, span: Span, limit: usize) -> Diagnostic {
+    Diagnostic::error("E0006", format!("too many {what}: the limit is {limit}"))
+        .with_primary(span, "over the limit from here on")
+        .with_help("robc's exact algebra grows quickly with size; split or simplify the model")
+}
+
+fn out_of_range(span: Span, what: &str, expected: &str) -> Diagnostic {
+    Diagnostic::error("E0217", format!("{what} is out of range"))
+        .with_primary(span, format!("expected {expected}"))
+}
+
+/// An exact number as a short decimal for messages.
+fn show(v: &BigRational) -> String {
+    if v.is_integer() {
+        v.to_integer().to_string()
+    } else {
+        let f = exact::to_f64(v);
+        format!("{f}")
+    }
+}
+
+fn show_qty(q: &ast::Qty) -> String {
+    match q.unit {
+        Some((u, _)) => format!("{} {}", show(&q.value), u.text()),
+        None => show(&q.value),
+    }
+}

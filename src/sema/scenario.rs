@@ -1,0 +1,831 @@
+//! Scenario checks for `sema`: `ast::Scenario` -> `ir::Scenario`, with units converted to
+//! SI f64 (seconds, hertz, radians, radians per second). Implements the scenario part of
+//! language.md and method.md section 9.
+
+use super::names::suggestion;
+use super::{Checker, Role, given_twice, out_of_range, show_qty};
+use crate::diag::{Diagnostic, Span};
+use crate::ir;
+use crate::syntax::ast::{self, ArgValue, Qty, RunValueAst, ScenarioItem, SignalCall, Unit};
+use crate::syntax::limits::{MAX_DECLS, MAX_SAMPLES};
+use std::collections::BTreeMap;
+
+/// What a quantity measures; decides which units it accepts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Dim {
+    /// A plain number (no unit).
+    Plain,
+    Time,
+    Frequency,
+    /// An amplitude or position: plain, or an angle (deg, rad).
+    Angle,
+    /// A rate: plain, or deg/s, rad/s.
+    Rate,
+}
+
+impl Dim {
+    fn units(self) -> &'static str {
+        match self {
+            Dim::Plain => "no unit",
+            Dim::Time => "s or ms",
+            Dim::Frequency => "Hz",
+            Dim::Angle => "deg or rad",
+            Dim::Rate => "deg/s or rad/s",
+        }
+    }
+}
+
+/// The SI value of a quantity, or E0218 if its unit does not fit.
+fn si(cx: &mut Checker, q: &Qty, dim: Dim) -> Option<f64> {
+    let v = super::exact::to_f64(&q.value);
+    let Some((unit, uspan)) = q.unit else {
+        return Some(v);
+    };
+    let deg = std::f64::consts::PI / 180.0;
+    let value = match (dim, unit) {
+        (Dim::Time, Unit::Second) => Some(v),
+        (Dim::Time, Unit::Millisecond) => Some(v / 1000.0),
+        (Dim::Frequency, Unit::Hertz) => Some(v),
+        (Dim::Angle, Unit::Degree) => Some(v * deg),
+        (Dim::Angle, Unit::Radian) => Some(v),
+        (Dim::Rate, Unit::DegreePerSecond) => Some(v * deg),
+        (Dim::Rate, Unit::RadianPerSecond) => Some(v),
+        _ => None,
+    };
+    if value.is_none() {
+        cx.error(
+            Diagnostic::error(
+                "E0218",
+                format!("the unit `{}` does not fit here", unit.text()),
+            )
+            .with_primary(uspan, format!("expected {}", dim.units()))
+            .with_help("write a plain number (SI units) or a unit of the right kind"),
+        );
+    }
+    value
+}
+
+/// One formal parameter of a signal shape.
+struct Formal {
+    name: &'static str,
+    dim: Dim,
+    default: Option<f64>,
+}
+
+const fn req(name: &'static str, dim: Dim) -> Formal {
+    Formal {
+        name,
+        dim,
+        default: None,
+    }
+}
+const fn opt(name: &'static str, dim: Dim, default: f64) -> Formal {
+    Formal {
+        name,
+        dim,
+        default: Some(default),
+    }
+}
+
+const REFERENCE_SHAPES: &[&str] = &["step", "ramp", "poly"];
+const DISTURBANCE_SHAPES: &[&str] = &["step", "one_minus_cosine", "sine", "table", "dryden"];
+
+/// Binds positional and named arguments to formals; reports E0114 (unknown name), E0115
+/// (missing), E0116 (given twice or of the wrong form) and E0107 (too many).
+fn bind(cx: &mut Checker, call: &SignalCall, formals: &[Formal]) -> Option<Vec<f64>> {
+    let mut slots: Vec<Option<(f64, Span)>> = vec![None; formals.len()];
+    let mut ok = true;
+    let mut positional = 0usize;
+    for a in &call.args {
+        let ArgValue::Qty(q) = &a.value else {
+            cx.error(
+                Diagnostic::error("E0116", "a point `(t, v)` is allowed only in `table(...)`")
+                    .with_primary(a.span, "unexpected point")
+                    .with_help("give a number here"),
+            );
+            ok = false;
+            continue;
+        };
+        let index = match &a.name {
+            Some(n) => match formals.iter().position(|f| f.name == n.name) {
+                Some(i) => i,
+                None => {
+                    let help =
+                        suggestion(&n.name, formals.iter().map(|f| f.name)).unwrap_or_else(|| {
+                            format!(
+                                "`{}` takes {}",
+                                call.name.name,
+                                formals
+                                    .iter()
+                                    .map(|f| format!("`{}`", f.name))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )
+                        });
+                    cx.error(
+                        Diagnostic::error(
+                            "E0114",
+                            format!("`{}` has no argument `{}`", call.name.name, n.name),
+                        )
+                        .with_primary(n.span, "unknown argument")
+                        .with_help(help),
+                    );
+                    ok = false;
+                    continue;
+                }
+            },
+            None => {
+                positional += 1;
+                if positional > formals.len() {
+                    cx.error(
+                        Diagnostic::error(
+                            "E0107",
+                            format!(
+                                "`{}` takes at most {} arguments",
+                                call.name.name,
+                                formals.len()
+                            ),
+                        )
+                        .with_primary(a.span, "one argument too many"),
+                    );
+                    ok = false;
+                    continue;
+                }
+                positional - 1
+            }
+        };
+        if let Some((_, first)) = slots[index] {
+            cx.error(
+                Diagnostic::error(
+                    "E0116",
+                    format!("argument `{}` is given twice", formals[index].name),
+                )
+                .with_primary(a.span, "given again here")
+                .with_secondary(first, "first given here"),
+            );
+            ok = false;
+            continue;
+        }
+        match si(cx, q, formals[index].dim) {
+            Some(v) => slots[index] = Some((v, a.span)),
+            None => ok = false,
+        }
+    }
+    let mut out = Vec::new();
+    for (f, s) in formals.iter().zip(&slots) {
+        match (s, f.default) {
+            (Some((v, _)), _) => out.push(*v),
+            (None, Some(d)) => out.push(d),
+            (None, None) => {
+                if ok {
+                    cx.error(
+                        Diagnostic::error(
+                            "E0115",
+                            format!("`{}` needs the argument `{}`", call.name.name, f.name),
+                        )
+                        .with_primary(call.span, format!("`{}` is missing", f.name))
+                        .with_help(format!("add `{} = ...`", f.name)),
+                    );
+                }
+                ok = false;
+            }
+        }
+    }
+    ok.then_some(out)
+}
+
+fn unknown_shape(cx: &mut Checker, call: &SignalCall, shapes: &[&str], what: &str) {
+    let help = suggestion(&call.name.name, shapes.iter().copied())
+        .unwrap_or_else(|| format!("{what} is one of {}", shapes.join(", ")));
+    cx.error(
+        Diagnostic::error("E0113", format!("unknown signal `{}`", call.name.name))
+            .with_primary(call.name.span, format!("not a {what}"))
+            .with_help(help),
+    );
+}
+
+fn reference(cx: &mut Checker, call: &SignalCall) -> Option<ir::Reference> {
+    match call.name.name.as_str() {
+        "step" => bind(
+            cx,
+            call,
+            &[req("amplitude", Dim::Angle), opt("start", Dim::Time, 0.0)],
+        )
+        .map(|v| ir::Reference::Step {
+            amplitude: v[0],
+            start: v[1],
+        }),
+        "ramp" => bind(
+            cx,
+            call,
+            &[req("slope", Dim::Rate), opt("start", Dim::Time, 0.0)],
+        )
+        .map(|v| ir::Reference::Ramp {
+            slope: v[0],
+            start: v[1],
+        }),
+        "poly" => {
+            let mut coeffs = Vec::new();
+            let mut ok = true;
+            for a in &call.args {
+                match (&a.name, &a.value) {
+                    (None, ArgValue::Qty(q)) => match si(cx, q, Dim::Plain) {
+                        Some(v) => coeffs.push(v),
+                        None => ok = false,
+                    },
+                    _ => {
+                        cx.error(
+                            Diagnostic::error(
+                                "E0116",
+                                "`poly` takes plain coefficients c0, c1, ...",
+                            )
+                            .with_primary(a.span, "expected a number")
+                            .with_help("write e.g. `poly(0, 0.1, 0.01)` for 0 + 0.1 t + 0.01 t^2"),
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            if coeffs.is_empty() && ok {
+                cx.error(
+                    Diagnostic::error("E0115", "`poly` needs at least one coefficient")
+                        .with_primary(call.span, "no coefficients"),
+                );
+                ok = false;
+            }
+            ok.then_some(ir::Reference::Poly(coeffs))
+        }
+        _ => {
+            unknown_shape(cx, call, REFERENCE_SHAPES, "reference shape");
+            None
+        }
+    }
+}
+
+fn disturbance(cx: &mut Checker, call: &SignalCall, duration: f64) -> Option<ir::SignalShape> {
+    use ir::SignalShape as S;
+    match call.name.name.as_str() {
+        "step" => bind(
+            cx,
+            call,
+            &[req("amplitude", Dim::Angle), opt("start", Dim::Time, 0.0)],
+        )
+        .map(|v| S::Step {
+            amplitude: v[0],
+            start: v[1],
+        }),
+        "one_minus_cosine" => bind(
+            cx,
+            call,
+            &[
+                req("amplitude", Dim::Angle),
+                opt("start", Dim::Time, 0.0),
+                req("length", Dim::Time),
+            ],
+        )
+        .map(|v| S::OneMinusCosine {
+            amplitude: v[0],
+            start: v[1],
+            length: v[2],
+        }),
+        "sine" => bind(
+            cx,
+            call,
+            &[
+                req("amplitude", Dim::Angle),
+                req("frequency", Dim::Frequency),
+                opt("phase", Dim::Angle, 0.0),
+                opt("start", Dim::Time, 0.0),
+                opt("stop", Dim::Time, duration),
+            ],
+        )
+        .map(|v| S::Sine {
+            amplitude: v[0],
+            frequency: v[1],
+            phase: v[2],
+            start: v[3],
+            stop: v[4],
+        }),
+        "dryden" => {
+            let v = bind(
+                cx,
+                call,
+                &[
+                    req("sigma", Dim::Plain),
+                    req("length", Dim::Plain),
+                    req("airspeed", Dim::Plain),
+                    opt("seed", Dim::Plain, 0.0),
+                ],
+            )?;
+            let seed = v[3];
+            if !(seed >= 0.0 && seed.fract() == 0.0 && seed < 1.8e19) {
+                cx.error(out_of_range(
+                    call.span,
+                    "the Dryden seed",
+                    "a whole number >= 0",
+                ));
+                return None;
+            }
+            if v[1] <= 0.0 || v[2] <= 0.0 {
+                cx.error(out_of_range(
+                    call.span,
+                    "the Dryden length scale and airspeed",
+                    "positive numbers",
+                ));
+                return None;
+            }
+            Some(S::Dryden {
+                sigma: v[0],
+                length_scale: v[1],
+                airspeed: v[2],
+                seed: seed as u64,
+            })
+        }
+        "table" => {
+            let mut points = Vec::new();
+            let mut ok = true;
+            for a in &call.args {
+                match (&a.name, &a.value) {
+                    (None, ArgValue::Point(t, y, _)) => {
+                        let t = si(cx, t, Dim::Time);
+                        let y = si(cx, y, Dim::Angle);
+                        match (t, y) {
+                            (Some(t), Some(y)) => {
+                                if let Some(&(prev, _)) = points.last()
+                                    && t <= prev
+                                {
+                                    cx.error(out_of_range(
+                                        a.span,
+                                        "a table time",
+                                        "times in increasing order",
+                                    ));
+                                    ok = false;
+                                }
+                                points.push((t, y));
+                            }
+                            _ => ok = false,
+                        }
+                    }
+                    _ => {
+                        cx.error(
+                            Diagnostic::error("E0116", "`table` takes points `(t, v)`")
+                                .with_primary(a.span, "expected `(t, v)`")
+                                .with_help("write e.g. `table((0, 0), (1, 2.5), (3, 0))`"),
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            if points.is_empty() && ok {
+                cx.error(
+                    Diagnostic::error("E0115", "`table` needs at least one point")
+                        .with_primary(call.span, "no points"),
+                );
+                ok = false;
+            }
+            ok.then_some(S::Table(points))
+        }
+        _ => {
+            unknown_shape(cx, call, DISTURBANCE_SHAPES, "disturbance shape");
+            None
+        }
+    }
+}
+
+/// Looks a scenario name up: E0105 if it does not exist, E0103 if it has another role.
+fn lookup(cx: &mut Checker, name: &ast::Ident, role: Role, what: &str) -> Option<usize> {
+    match cx.syms.get(&name.name).copied() {
+        Some(sym) if sym.role == role => Some(sym.index),
+        Some(sym) => {
+            let d = cx.wrong_role(
+                &name.name,
+                name.span,
+                sym,
+                what,
+                &format!("a {}", role.noun()),
+            );
+            cx.error(d);
+            None
+        }
+        None => {
+            let candidates: Vec<&str> = cx
+                .syms
+                .iter()
+                .filter(|(_, s)| s.role == role)
+                .map(|(n, _)| n.as_str())
+                .collect();
+            let help = suggestion(&name.name, candidates.iter().copied()).unwrap_or_else(|| {
+                if candidates.is_empty() {
+                    format!("the model declares no {}", role.noun())
+                } else {
+                    format!("the model's {}s: {}", role.noun(), candidates.join(", "))
+                }
+            });
+            cx.error(
+                Diagnostic::error(
+                    "E0105",
+                    format!(
+                        "the scenario names `{}`, which the model does not declare",
+                        name.name
+                    ),
+                )
+                .with_primary(
+                    name.span,
+                    format!("no {} is called `{}`", role.noun(), name.name),
+                )
+                .with_help(help),
+            );
+            None
+        }
+    }
+}
+
+fn interval(cx: &mut Checker, lo: &Qty, hi: &Qty, dim: Dim, what: &str) -> Option<(f64, f64)> {
+    let a = si(cx, lo, dim);
+    let b = si(cx, hi, dim);
+    let (a, b) = (a?, b?);
+    let span = lo.span.to(hi.span);
+    if a > b {
+        cx.error(
+            Diagnostic::error("E0201", format!("{what} is empty"))
+                .with_primary(span, format!("{} > {}", show_qty(lo), show_qty(hi)))
+                .with_help("write the smaller bound first"),
+        );
+        return None;
+    }
+    if a == b {
+        cx.error(
+            Diagnostic::error("E0202", format!("{what} has no width"))
+                .with_primary(span, "both bounds are equal"),
+        );
+        return None;
+    }
+    Some((a, b))
+}
+
+/// Records a once-only item; reports E0111 if it was given before.
+fn once(
+    cx: &mut Checker,
+    seen: &mut BTreeMap<String, Span>,
+    key: String,
+    span: Span,
+    what: &str,
+) -> bool {
+    if let Some(first) = seen.get(&key) {
+        cx.error(given_twice(span, *first, what));
+        false
+    } else {
+        seen.insert(key, span);
+        true
+    }
+}
+
+/// Checks one scenario against the checked model and design.
+pub(super) fn check(
+    cx: &mut Checker,
+    s: &ast::Scenario,
+    model: &ir::Model,
+    _design: &ir::Design,
+) -> Option<ir::Scenario> {
+    let mut ok = true;
+    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    // Duration first: other items (sine `stop`) default to it.
+    let mut duration = None;
+    let mut step = None;
+    for item in &s.items {
+        match item {
+            ScenarioItem::Duration { value, span } => {
+                if once(cx, &mut seen, "duration".into(), *span, "`duration`") {
+                    match si(cx, value, Dim::Time) {
+                        Some(v) if v > 0.0 && v.is_finite() => duration = Some(v),
+                        Some(_) => {
+                            cx.error(out_of_range(value.span, "the duration", "a positive time"));
+                            ok = false;
+                        }
+                        None => ok = false,
+                    }
+                } else {
+                    ok = false;
+                }
+            }
+            ScenarioItem::Step { value, span } => {
+                if once(cx, &mut seen, "step".into(), *span, "`step`") {
+                    match si(cx, value, Dim::Time) {
+                        Some(v) if v > 0.0 && v.is_finite() => step = Some((v, value.span)),
+                        Some(_) => {
+                            cx.error(out_of_range(value.span, "the step", "a positive time"));
+                            ok = false;
+                        }
+                        None => ok = false,
+                    }
+                } else {
+                    ok = false;
+                }
+            }
+            _ => {}
+        }
+    }
+    if duration.is_none() && !seen.contains_key("duration") {
+        cx.error(
+            Diagnostic::error(
+                "E0110",
+                format!("scenario `{}` has no duration", s.name.name),
+            )
+            .with_primary(s.name.span, "no `duration` in this scenario")
+            .with_help("add e.g. `duration 10 s`"),
+        );
+        ok = false;
+    }
+    let dur = duration.unwrap_or(1.0);
+    let step_value = match step {
+        Some((v, span)) => {
+            if v > dur {
+                cx.error(out_of_range(
+                    span,
+                    "the step",
+                    "a time no longer than the duration",
+                ));
+                ok = false;
+            } else if dur / v > MAX_SAMPLES {
+                cx.error(
+                    Diagnostic::error("E0006", "too many output samples")
+                        .with_primary(span, format!("duration / step is more than {MAX_SAMPLES:e}"))
+                        .with_help("use a larger step: it is the output sample interval, not the integrator's step"),
+                );
+                ok = false;
+            }
+            v
+        }
+        None => (dur / 1000.0).min(0.001),
+    };
+
+    let mut reference_value = None;
+    let mut disturbances = Vec::new();
+    let mut faults = Vec::new();
+    let mut limits = ir::Limits::default();
+    let mut runs = Vec::new();
+    let mut integrator = None;
+    for item in &s.items {
+        match item {
+            ScenarioItem::Duration { .. } | ScenarioItem::Step { .. } => {}
+            ScenarioItem::Reference { name, signal, span } => {
+                if !once(cx, &mut seen, "reference".into(), *span, "`reference`") {
+                    ok = false;
+                    continue;
+                }
+                if cx.syms.contains_key(&name.name) || name.name == model.output.name {
+                    ok &= cx.check_tracked(name, Some(model), "reference");
+                } else {
+                    lookup(cx, name, Role::State, "a reference");
+                    ok = false;
+                }
+                match reference(cx, signal) {
+                    Some(r) => reference_value = Some(r),
+                    None => ok = false,
+                }
+            }
+            ScenarioItem::Disturbance { name, signal, span } => {
+                let index = lookup(cx, name, Role::Disturbance, "`disturbance NAME = ...`");
+                let shape = disturbance(cx, signal, dur);
+                match (index, shape) {
+                    (Some(i), Some(sh)) => {
+                        if once(
+                            cx,
+                            &mut seen,
+                            format!("disturbance {i}"),
+                            *span,
+                            &format!("a signal for `{}`", name.name),
+                        ) {
+                            disturbances.push((i, sh));
+                        } else {
+                            ok = false;
+                        }
+                    }
+                    _ => ok = false,
+                }
+            }
+            ScenarioItem::Fault {
+                input,
+                efficiency,
+                start,
+                end,
+                span,
+            } => {
+                let is_input = lookup(cx, input, Role::Input, "`fault`").is_some();
+                let eta = si(cx, efficiency, Dim::Plain);
+                let window = interval(cx, start, end, Dim::Time, "the fault window");
+                if let Some(e) = eta
+                    && !(0.0..=1.0).contains(&e)
+                {
+                    cx.error(out_of_range(
+                        efficiency.span,
+                        "the efficiency",
+                        "a number from 0 to 1 (1 = healthy)",
+                    ));
+                    ok = false;
+                    continue;
+                }
+                match (is_input, eta, window) {
+                    (true, Some(efficiency), Some((start, end))) => faults.push(ir::Fault {
+                        efficiency,
+                        start,
+                        end,
+                        span: *span,
+                    }),
+                    _ => ok = false,
+                }
+            }
+            ScenarioItem::Limit {
+                state,
+                range,
+                rate,
+                span,
+            } => {
+                let index = lookup(cx, state, Role::State, "`limit`");
+                let mut entry_ok = index.is_some();
+                let (mut min, mut max, mut r) = (None, None, None);
+                if let Some((lo, hi)) = range {
+                    match interval(cx, lo, hi, Dim::Angle, "the limit interval") {
+                        Some((a, b)) => (min, max) = (Some(a), Some(b)),
+                        None => entry_ok = false,
+                    }
+                }
+                if let Some(q) = rate {
+                    match si(cx, q, Dim::Rate) {
+                        Some(v) if v > 0.0 => r = Some(v),
+                        Some(_) => {
+                            cx.error(out_of_range(q.span, "the rate limit", "a positive rate"));
+                            entry_ok = false;
+                        }
+                        None => entry_ok = false,
+                    }
+                }
+                if range.is_none() && rate.is_none() {
+                    cx.error(
+                        Diagnostic::error("E0115", "a limit needs `in [lo, hi]`, `rate R` or both")
+                            .with_primary(*span, "nothing is limited")
+                            .with_help(format!(
+                                "e.g. `limit {} in [-25 deg, 25 deg] rate 60 deg/s`",
+                                state.name
+                            )),
+                    );
+                    entry_ok = false;
+                }
+                match (entry_ok, index) {
+                    (true, Some(i)) => {
+                        if once(
+                            cx,
+                            &mut seen,
+                            format!("limit {i}"),
+                            *span,
+                            &format!("a limit on `{}`", state.name),
+                        ) {
+                            limits.entries.push(ir::Limit {
+                                state: i,
+                                min,
+                                max,
+                                rate: r,
+                                span: *span,
+                            });
+                        } else {
+                            ok = false;
+                        }
+                    }
+                    _ => ok = false,
+                }
+            }
+            ScenarioItem::RunValues { param, values, .. } => {
+                let Some(p) = lookup(cx, param, Role::Param, "`run`") else {
+                    ok = false;
+                    continue;
+                };
+                let Some(info) = model.params.get(p) else {
+                    continue;
+                };
+                let (lo, hi) = (
+                    super::exact::to_f64(&info.min),
+                    super::exact::to_f64(&info.max),
+                );
+                let mut vals = Vec::new();
+                for v in values {
+                    match v {
+                        RunValueAst::Name(n) => match n.name.as_str() {
+                            "min" => vals.push(ir::RunValue::Min),
+                            "nominal" => vals.push(ir::RunValue::Nominal),
+                            "max" => vals.push(ir::RunValue::Max),
+                            other => {
+                                let help = suggestion(other, ["min", "nominal", "max"])
+                                    .unwrap_or_else(|| {
+                                        "write `min`, `nominal`, `max` or a number".into()
+                                    });
+                                cx.error(
+                                    Diagnostic::error(
+                                        "E0113",
+                                        format!("unknown run value `{other}`"),
+                                    )
+                                    .with_primary(n.span, "not min, nominal, max or a number")
+                                    .with_help(help),
+                                );
+                                ok = false;
+                            }
+                        },
+                        RunValueAst::Qty(q) => match si(cx, q, Dim::Plain) {
+                            Some(x) if x >= lo && x <= hi => vals.push(ir::RunValue::Value(x)),
+                            Some(_) => {
+                                cx.error(
+                                    Diagnostic::error(
+                                        "E0219",
+                                        format!(
+                                            "run value {} is outside the interval of `{}`",
+                                            show_qty(q),
+                                            info.name
+                                        ),
+                                    )
+                                    .with_primary(q.span, format!("not in [{lo}, {hi}]"))
+                                    .with_secondary(info.span, "the interval is declared here")
+                                    .with_help(
+                                        "robc certifies the design only on the declared box Q",
+                                    ),
+                                );
+                                ok = false;
+                            }
+                            None => ok = false,
+                        },
+                    }
+                }
+                runs.push(ir::Run::Values {
+                    param: p,
+                    values: vals,
+                });
+            }
+            ScenarioItem::RunGrid { count, .. } => {
+                let n = super::exact::to_f64(&count.value);
+                if count.unit.is_some() || !((1.0..=50.0).contains(&n) && n.fract() == 0.0) {
+                    cx.error(out_of_range(
+                        count.span,
+                        "the grid size",
+                        "a whole number from 1 to 50",
+                    ));
+                    ok = false;
+                } else {
+                    runs.push(ir::Run::Grid(n as u32));
+                }
+            }
+            ScenarioItem::Integrator { name, span } => {
+                if !once(cx, &mut seen, "integrator".into(), *span, "`integrator`") {
+                    ok = false;
+                    continue;
+                }
+                integrator = match name.name.as_str() {
+                    "stiff" => Some(ir::Integrator::Stiff),
+                    "rk4" => Some(ir::Integrator::Rk4),
+                    "dopri" => Some(ir::Integrator::DormandPrince),
+                    other => {
+                        let help = suggestion(other, ["stiff", "rk4", "dopri"])
+                            .unwrap_or_else(|| "the integrators are stiff, rk4 and dopri".into());
+                        cx.error(
+                            Diagnostic::error("E0113", format!("unknown integrator `{other}`"))
+                                .with_primary(name.span, "not an integrator")
+                                .with_help(help),
+                        );
+                        ok = false;
+                        None
+                    }
+                };
+            }
+        }
+    }
+    if runs.len() > MAX_DECLS {
+        ok = false;
+    }
+    if reference_value.is_none() && !seen.contains_key("reference") {
+        cx.error(
+            Diagnostic::error(
+                "E0110",
+                format!("scenario `{}` has no reference", s.name.name),
+            )
+            .with_primary(s.name.span, "no `reference` in this scenario")
+            .with_help(format!(
+                "add e.g. `reference {} = step(1)`",
+                model.output.name
+            )),
+        );
+        ok = false;
+    }
+    if !ok {
+        return None;
+    }
+    Some(ir::Scenario {
+        name: s.name.name.clone(),
+        title: s.title.as_ref().map(|t| t.value.clone()),
+        span: s.span,
+        duration: duration?,
+        step: step_value,
+        reference: reference_value?,
+        disturbances,
+        faults,
+        limits,
+        runs,
+        integrator,
+    })
+}

@@ -1,0 +1,171 @@
+//! Syntax: source text -> [`ast::File`] (owned, with byte spans). Runs the input limits
+//! first (`limits::precheck`), then the pest grammar `grammar/robc.pest`, then lowers the
+//! pairs at once (`lower`). Parsing stops at the first syntax error.
+
+pub mod ast;
+pub mod limits;
+mod lower;
+
+use crate::diag::{Diagnostic, Span};
+use pest::Parser;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/robc.pest"]
+struct RobcParser;
+
+pub(crate) fn span_of(p: &pest::iterators::Pair<Rule>) -> Span {
+    let s = p.as_span();
+    Span::new(s.start(), s.end())
+}
+
+/// Parses a whole `.rt` source into its syntax tree, or returns the first error
+/// (a limit E0002..E0008 or the syntax error E0001).
+pub fn parse(source: &str) -> Result<ast::File, Diagnostic> {
+    limits::precheck(source)?;
+    let mut pairs = RobcParser::parse(Rule::file, source).map_err(|e| syntax_error(source, e))?;
+    // `file` always yields exactly one pair when parsing succeeds.
+    let file = pairs.next().expect("pest returns the file pair on success");
+    lower::file(file)
+}
+
+/// A readable name for a grammar rule in "expected ..." messages.
+fn describe(rule: Rule) -> Option<&'static str> {
+    use Rule::*;
+    Some(match rule {
+        EOI => "end of file",
+        ident => "a name",
+        number => "a number",
+        string => "a string",
+        unit => "a unit in brackets",
+        expr => "an expression",
+        matrix => "a bracketed list `[...]`",
+        qty => "a number",
+        qty_unit => "a unit (s, ms, Hz, deg, rad, deg/s, rad/s)",
+        add | sub | mul | div | pow => "an operator",
+        neg => "`-`",
+        deg => "`deg`",
+        kw_model => "`model`",
+        kw_const => "`const`",
+        kw_uncertain => "`uncertain`",
+        kw_in => "`in`",
+        kw_nominal => "`nominal`",
+        kw_state => "`state`",
+        kw_input => "`input`",
+        kw_disturbance => "`disturbance`",
+        kw_output => "`output`",
+        kw_let => "`let`",
+        kw_der => "`der`",
+        kw_operating => "`operating point`",
+        kw_point => "`point`",
+        kw_design => "`design`",
+        kw_track => "`track`",
+        kw_order => "`order`",
+        kw_epsilon => "`epsilon`",
+        kw_fraction => "`fraction`",
+        kw_optimise => "`optimise`",
+        kw_core => "`core degree`",
+        kw_degree => "`degree`",
+        kw_gain => "`gain bound`",
+        kw_bound => "`bound`",
+        kw_scenario => "`scenario`",
+        kw_duration => "`duration`",
+        kw_step => "`step`",
+        kw_reference => "`reference`",
+        kw_fault => "`fault`",
+        kw_efficiency => "`efficiency`",
+        kw_during => "`during`",
+        kw_limit => "`limit`",
+        kw_rate => "`rate`",
+        kw_run => "`run`",
+        kw_at => "`at`",
+        kw_grid => "`grid`",
+        kw_integrator => "`integrator`",
+        const_decl => "`const`",
+        uncertain_decl => "`uncertain`",
+        state_decl => "`state`",
+        input_decl => "`input`",
+        disturbance_decl | disturbance_signal => "`disturbance`",
+        output_decl => "`output`",
+        let_decl => "`let`",
+        der_decl => "`der`",
+        operating_point => "`operating point`",
+        matrix_assign => "a matrix assignment `NAME = [...]`",
+        model => "`model`",
+        design => "`design`",
+        scenario => "`scenario`",
+        track => "`track`",
+        epsilon => "`epsilon`",
+        core_degree => "`core degree`",
+        gain_bound => "`gain bound`",
+        duration => "`duration`",
+        sample_step => "`step`",
+        reference => "`reference`",
+        fault => "`fault`",
+        limit => "`limit`",
+        run => "`run`",
+        integrator => "`integrator`",
+        call => "a function call",
+        signal => "a signal such as `step(1)`",
+        arg | arg_name => "an argument",
+        point => "a point `(t, v)`",
+        binding => "`NAME = value`",
+        _ => return None,
+    })
+}
+
+fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
+    use pest::error::{ErrorVariant, InputLocation};
+    let (start, end) = match e.location {
+        InputLocation::Pos(p) => (p, p),
+        InputLocation::Span((a, b)) => (a, b),
+    };
+    // Mark one character (or the end of the file).
+    let end = if end > start {
+        end
+    } else {
+        source[start..]
+            .chars()
+            .next()
+            .map_or(start, |c| start + c.len_utf8())
+    };
+    let found = match source[start..].chars().next() {
+        None => "the end of the file".to_string(),
+        Some(_) => {
+            let word: String = source[start..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .take(20)
+                .collect();
+            if word.is_empty() {
+                format!("`{}`", &source[start..end])
+            } else {
+                format!("`{word}`")
+            }
+        }
+    };
+    let expected = match &e.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            let mut names: Vec<&str> = positives.iter().filter_map(|r| describe(*r)).collect();
+            names.sort_unstable();
+            names.dedup();
+            names
+        }
+        ErrorVariant::CustomError { .. } => Vec::new(),
+    };
+    let message = if expected.is_empty() {
+        format!("unexpected {found}")
+    } else {
+        format!("expected {}, found {found}", join_or(&expected))
+    };
+    Diagnostic::error("E0001", message)
+        .with_primary(Span::new(start, end), "unexpected here")
+        .with_help("see docs/language.md for the form of each statement")
+}
+
+fn join_or(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [a] => a.to_string(),
+        [init @ .., last] => format!("{} or {last}", init.join(", ")),
+    }
+}
