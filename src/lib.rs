@@ -29,3 +29,19 @@ pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostic
     let file = syntax::parse(source).map_err(|d| vec![d])?;
     sema::check(&file)
 }
+
+/// Like [`check`] for raw file contents: decodes UTF-8 first (E0009 on invalid bytes) and
+/// returns the text used for rendering diagnostics (lossy when it was not UTF-8) with the
+/// result.
+pub fn check_bytes(file_name: &str, bytes: &[u8]) -> (String, Result<ir::Spec, diag::Diagnostics>) {
+    match std::str::from_utf8(bytes) {
+        Ok(source) => (source.to_string(), check(file_name, source)),
+        Err(e) => {
+            let at = e.valid_up_to();
+            let d = diag::Diagnostic::error("E0009", "the file is not valid UTF-8")
+                .with_primary(diag::Span::new(at, at + 1), "invalid byte here")
+                .with_help("save the spec as UTF-8 text");
+            (String::from_utf8_lossy(bytes).into_owned(), Err(vec![d]))
+        }
+    }
+}

@@ -1,6 +1,10 @@
-//! The `robc` command-line tool.
+//! The `robc` command-line tool: argv -> exit code (see `cli.rs`).
+
+mod cli;
+
+use clap::Parser;
 
 fn main() {
-    eprintln!("robc {}: the command line is being built", robc::VERSION);
-    std::process::exit(2);
+    let cli = cli::Cli::parse();
+    std::process::exit(cli::run(cli));
 }

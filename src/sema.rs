@@ -182,8 +182,9 @@ impl Checker {
             } else {
                 seen.insert(&s.name.name, s.name.span);
             }
-            if let (Some(m), Some(d)) = (&model, &design)
-                && let Some(sc) = scenario::check(self, s, m, d)
+            // Scenarios are checked against the model even when the design block has errors.
+            if let Some(m) = &model
+                && let Some(sc) = scenario::check(self, s, m)
             {
                 checked.push(sc);
             }

@@ -13,9 +13,38 @@ use pest::Parser;
 #[grammar = "../grammar/robc.pest"]
 struct RobcParser;
 
+/// The span of a pair without the whitespace and comments the parser skipped at its end
+/// (pest includes them when a rule ends in an optional part that was absent).
 pub(crate) fn span_of(p: &pest::iterators::Pair<Rule>) -> Span {
     let s = p.as_span();
-    Span::new(s.start(), s.end())
+    Span::new(s.start(), s.start() + trimmed_len(s.as_str()))
+}
+
+/// Length of `text` without trailing whitespace and trailing `//` comments.
+fn trimmed_len(text: &str) -> usize {
+    let mut t = text.trim_end();
+    loop {
+        let line_start = t.rfind('\n').map_or(0, |i| i + 1);
+        let line = &t[line_start..];
+        // A `//` outside a string starts a comment (strings do not span lines).
+        let mut in_string = false;
+        let mut cut = None;
+        let b = line.as_bytes();
+        for i in 0..b.len() {
+            match b[i] {
+                b'"' => in_string = !in_string,
+                b'/' if !in_string && b.get(i + 1) == Some(&b'/') => {
+                    cut = Some(i);
+                    break;
+                }
+                _ => {}
+            }
+        }
+        match cut {
+            Some(i) => t = t[..line_start + i].trim_end(),
+            None => return t.len(),
+        }
+    }
 }
 
 /// Parses a whole `.rt` source into its syntax tree, or returns the first error

@@ -28,12 +28,14 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// The closest candidate within a distance of about a third of the name's length
-/// (at least 1, and case-only differences always count); ties go to the first candidate.
+/// (case-only differences always count); ties go to the first candidate.
 pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<&'a str> {
-    let limit = (name.len() / 3).max(1);
+    // Short names get suggestions only for case differences: `q` is one edit from any
+    // one-letter name, which would be noise.
+    let limit = name.len() / 3;
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
         if c == name {

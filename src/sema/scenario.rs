@@ -485,7 +485,6 @@ pub(super) fn check(
     cx: &mut Checker,
     s: &ast::Scenario,
     model: &ir::Model,
-    _design: &ir::Design,
 ) -> Option<ir::Scenario> {
     let mut ok = true;
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();

@@ -5,7 +5,7 @@
 use super::ast::*;
 use super::limits::{MAX_EXPR_NODES, MAX_NUMBER_EXPONENT, MAX_NUMBER_LEN};
 use super::{Rule, span_of};
-use crate::diag::Diagnostic;
+use crate::diag::{Diagnostic, Span};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::Zero;
@@ -453,7 +453,14 @@ fn signal(pair: Pair<Rule>) -> Res<SignalCall> {
 }
 
 fn qty(pair: Pair<Rule>) -> Res<Qty> {
-    let span = span_of(&pair);
+    // The span of the parts: the pair's own span would include trailing whitespace that
+    // the parser skipped while looking for an optional unit.
+    let span = pair
+        .clone()
+        .into_inner()
+        .map(|p| span_of(&p))
+        .reduce(Span::to)
+        .unwrap_or_else(|| span_of(&pair));
     let mut negative = false;
     let mut value = BigRational::zero();
     let mut unit = None;
