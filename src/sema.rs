@@ -56,6 +56,16 @@ impl Role {
             Role::Output => "output",
         }
     }
+    /// The noun with its indefinite article.
+    fn a_noun(self) -> String {
+        let n = self.noun();
+        let article = if n.starts_with(['a', 'e', 'i', 'o', 'u']) {
+            "an"
+        } else {
+            "a"
+        };
+        format!("{article} {n}")
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -241,7 +251,7 @@ impl Checker {
             "E0103",
             format!("{} `{name}` cannot be used in {place}", sym.role.noun()),
         )
-        .with_primary(span, format!("`{name}` is a {}", sym.role.noun()))
+        .with_primary(span, format!("`{name}` is {}", sym.role.a_noun()))
         .with_secondary(sym.span, "declared here")
         .with_help(format!("{place} may use only {allowed}"))
     }
@@ -297,7 +307,7 @@ impl Checker {
                 let b = self.expr(b, ctx);
                 let (a, b) = (a?, b?);
                 if *op == ir::BinOp::Pow
-                    && let Err(d) = exact::check_exponent(&b, &self.const_values)
+                    && let Err(d) = exact::check_power(&a, &b, &self.const_values)
                 {
                     self.error(d);
                     return None;
@@ -1273,11 +1283,14 @@ impl Checker {
                     ok &= self.check_tracked(name, model, "track");
                     match positive_integer(r) {
                         Some(v) if v > MAX_ORDER as u64 => {
-                            self.error(too_many(
-                                "orders of the reference",
-                                r.span,
-                                MAX_ORDER as usize,
-                            ));
+                            self.error(
+                                Diagnostic::error(
+                                    "E0006",
+                                    format!("reference order {v} is above the limit of {MAX_ORDER}"),
+                                )
+                                .with_primary(r.span, "order too high")
+                                .with_help("the augmented system has n + r states; robc's exact algebra grows quickly with it"),
+                            );
                             ok = false;
                         }
                         Some(v) if r.unit.is_none() => order = Some((v as u32, r.span)),
@@ -1442,7 +1455,7 @@ impl Checker {
         .with_primary(name.span, "not the output")
         .with_secondary(model.output.span, "the output is declared here");
         d = match self.syms.get(&name.name) {
-            Some(sym) => d.with_note(format!("`{}` is a {}", name.name, sym.role.noun())),
+            Some(sym) => d.with_note(format!("`{}` is {}", name.name, sym.role.a_noun())),
             None => d.with_note(format!("`{}` is not declared", name.name)),
         };
         self.error(d.with_help(format!("write `{keyword} {}`", model.output.name)));
@@ -1523,7 +1536,7 @@ fn item_name_span(item: &ModelItem) -> Span {
 fn duplicate(name: &ast::Ident, first: Span, first_what: &str) -> Diagnostic {
     Diagnostic::error("E0102", format!("`{}` is declared twice", name.name))
         .with_primary(name.span, "declared again here")
-        .with_secondary(first, format!("first declared here as a {first_what}"))
+        .with_secondary(first, format!("first declared here ({first_what})"))
         .with_help("every name in a model is unique across constants, parameters, signals and lets")
 }
 

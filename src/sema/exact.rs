@@ -134,8 +134,25 @@ pub fn eval(e: &Expr, consts: &[BigRational]) -> Result<BigRational, NotExact> {
     Ok(v)
 }
 
-/// Checks a constant exponent against the power limit (`x ^ 100000` is refused).
-pub fn check_exponent(exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> {
+/// Checks `base ^ exp`: a constant exponent against the power limit (`x ^ 100000` is
+/// refused), and a constant power against the size of exact values (`(10^60)^60` would be
+/// expanded exactly by the computer algebra).
+pub fn check_power(base: &Expr, exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> {
+    check_exponent(exp, consts)?;
+    if is_constant(base) && is_constant(exp) {
+        let whole = Expr {
+            kind: ExprKind::Binary(BinOp::Pow, Box::new(base.clone()), Box::new(exp.clone())),
+            span: base.span.to(exp.span),
+        };
+        if let Err(e @ NotExact::TooLarge(_)) = eval(&whole, consts) {
+            return Err(e.diagnostic("this power"));
+        }
+    }
+    Ok(())
+}
+
+/// Checks a constant exponent against the power limit.
+fn check_exponent(exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> {
     if !is_constant(exp) {
         return Ok(());
     }

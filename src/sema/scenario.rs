@@ -397,13 +397,7 @@ fn lookup(cx: &mut Checker, name: &ast::Ident, role: Role, what: &str) -> Option
     match cx.syms.get(&name.name).copied() {
         Some(sym) if sym.role == role => Some(sym.index),
         Some(sym) => {
-            let d = cx.wrong_role(
-                &name.name,
-                name.span,
-                sym,
-                what,
-                &format!("a {}", role.noun()),
-            );
+            let d = cx.wrong_role(&name.name, name.span, sym, what, &role.a_noun());
             cx.error(d);
             None
         }

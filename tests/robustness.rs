@@ -1,0 +1,198 @@
+//! The front end never panics and every rejection carries a registered code: random bytes
+//! and random mutations of the examples and cases (deleted, duplicated and swapped lines and
+//! tokens, truncations), more than 100,000 inputs from a fixed seed.
+
+use std::path::Path;
+
+/// xorshift64*: small, seeded, deterministic.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        if n == 0 {
+            0
+        } else {
+            (self.next() % n as u64) as usize
+        }
+    }
+}
+
+fn corpus() -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut stack = vec![
+        Path::new("examples").to_path_buf(),
+        Path::new("tests/cases").to_path_buf(),
+    ];
+    while let Some(d) = stack.pop() {
+        let mut entries: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rt") {
+                out.push(std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// Splits into tokens: runs of word characters, single punctuation, whitespace runs.
+fn tokens(src: &[u8]) -> Vec<&[u8]> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < src.len() {
+        let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'.';
+        let j = if word(src[i]) {
+            let mut j = i;
+            while j < src.len() && word(src[j]) {
+                j += 1;
+            }
+            j
+        } else if src[i].is_ascii_whitespace() {
+            let mut j = i;
+            while j < src.len() && src[j].is_ascii_whitespace() {
+                j += 1;
+            }
+            j
+        } else {
+            i + 1
+        };
+        out.push(&src[i..j]);
+        i = j;
+    }
+    out
+}
+
+fn mutate(rng: &mut Rng, src: &[u8], pool: &[&[u8]]) -> Vec<u8> {
+    match rng.below(8) {
+        // Line edits.
+        0..=2 => {
+            let mut lines: Vec<&[u8]> = src.split(|&b| b == b'\n').collect();
+            let n = lines.len();
+            let (a, b) = (rng.below(n), rng.below(n));
+            match rng.below(3) {
+                0 => {
+                    lines.remove(a);
+                }
+                1 => lines.insert(a, lines[b]),
+                _ => lines.swap(a, b),
+            }
+            lines.join(&b'\n')
+        }
+        // Token edits (also inserting a token from elsewhere in the corpus).
+        3..=6 => {
+            let mut t = tokens(src);
+            let n = t.len();
+            let (a, b) = (rng.below(n), rng.below(n));
+            match rng.below(4) {
+                0 => {
+                    if n > 0 {
+                        t.remove(a);
+                    }
+                }
+                1 => {
+                    if n > 0 {
+                        t.insert(a, t[b]);
+                    }
+                }
+                2 => {
+                    if n > 0 {
+                        t.swap(a, b);
+                    }
+                }
+                _ => t.insert(a.min(n), pool[rng.below(pool.len())]),
+            }
+            t.concat()
+        }
+        // Truncation at any byte (may cut a UTF-8 sequence).
+        _ => src[..rng.below(src.len() + 1)].to_vec(),
+    }
+}
+
+fn random_bytes(rng: &mut Rng) -> Vec<u8> {
+    let len = rng.below(200);
+    let alphabet = b"model state input output der let const uncertain in [](){}=,+-*/^ 0.5e3 deg design track order 1 scenario \"x\" // \n";
+    (0..len)
+        .map(|_| {
+            if rng.below(4) == 0 {
+                rng.next() as u8
+            } else {
+                alphabet[rng.below(alphabet.len())]
+            }
+        })
+        .collect()
+}
+
+/// Checks one input; returns whether it was rejected.
+fn check_one(input: &[u8]) -> bool {
+    let (source, result) = robc::check_bytes("fuzz.rt", input);
+    if let Err(diags) = result {
+        assert!(!diags.is_empty(), "rejected without a diagnostic");
+        for d in &diags {
+            assert!(
+                robc::diag::codes::lookup(d.code).is_some(),
+                "unregistered code {}",
+                d.code
+            );
+            let span = d
+                .primary_span()
+                .unwrap_or_else(|| panic!("{} has no primary label", d.code));
+            assert!(
+                span.start <= span.end && span.end as usize <= source.len() + 1,
+                "{} span {span:?} out of range",
+                d.code
+            );
+        }
+        return true;
+    }
+    false
+}
+
+#[test]
+fn no_panic_and_coded_rejections_on_100k_inputs() {
+    let corpus = corpus();
+    assert!(corpus.len() > 10);
+    let all_tokens: Vec<Vec<u8>> = corpus
+        .iter()
+        .flat_map(|c| tokens(c))
+        .map(<[u8]>::to_vec)
+        .collect();
+    let pool: Vec<&[u8]> = all_tokens.iter().map(Vec::as_slice).collect();
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut rejected = 0usize;
+    let total = 100_000;
+    for i in 0..total {
+        let input = if i % 5 == 0 {
+            random_bytes(&mut rng)
+        } else {
+            let base = &corpus[rng.below(corpus.len())];
+            // Sometimes stack two mutations.
+            let once = mutate(&mut rng, base, &pool);
+            if rng.below(3) == 0 {
+                mutate(&mut rng, &once, &pool)
+            } else {
+                once
+            }
+        };
+        match std::panic::catch_unwind(|| check_one(&input)) {
+            Ok(true) => rejected += 1,
+            Ok(false) => {}
+            Err(_) => panic!("input {i} failed:\n{}", String::from_utf8_lossy(&input)),
+        }
+    }
+    // The mutations must actually exercise rejections and acceptances both.
+    assert!(
+        rejected > total / 2 && rejected < total,
+        "rejected {rejected} of {total}"
+    );
+}
