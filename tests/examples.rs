@@ -29,7 +29,7 @@ fn every_example_checks_clean() {
         check(&p);
         n += 1;
     }
-    assert!(n >= 2, "expected at least two examples, found {n}");
+    assert!(n >= 5, "expected at least five examples, found {n}");
 }
 
 fn rat(n: i64, d: i64) -> BigRational {

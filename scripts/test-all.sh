@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Runs every check robc has: formatting, lints, and the whole test suite.
+# Installs the rustfmt and clippy components first if they are missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_component() {
+    if ! cargo "$1" --version >/dev/null 2>&1; then
+        echo "test-all: installing the missing $2 component" >&2
+        rustup component add "$2"
+    fi
+}
+need_component fmt rustfmt
+need_component clippy clippy
+
+echo "== cargo fmt --check" >&2
+cargo fmt --all --check
+echo "== cargo clippy --all-targets -- -D warnings" >&2
+cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo test --workspace" >&2
+cargo test --workspace
+echo "test-all: everything passed" >&2
