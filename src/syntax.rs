@@ -198,3 +198,91 @@ fn join_or(items: &[&str]) -> String {
         [init @ .., last] => format!("{} or {last}", init.join(", ")),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ast::{ExprKind, Item, ModelItem};
+    use super::*;
+
+    /// Parses `const k = EXPR` and prints the expression tree in prefix form.
+    fn tree(expr: &str) -> String {
+        let src = format!("model m {{ const k = {expr} }}");
+        let file = parse(&src).unwrap_or_else(|d| panic!("{expr}: {d:?}"));
+        let Item::Model(m) = &file.items[0] else {
+            panic!()
+        };
+        let ModelItem::Const { expr, .. } = &m.items[0] else {
+            panic!()
+        };
+        fn show(e: &ast::Expr) -> String {
+            match &e.kind {
+                ExprKind::Num(v) => v.to_string(),
+                ExprKind::Name(n) => n.clone(),
+                ExprKind::Neg(a) => format!("(neg {})", show(a)),
+                ExprKind::Deg(a) => format!("(deg {})", show(a)),
+                ExprKind::Binary(op, a, b) => format!("({op:?} {} {})", show(a), show(b)),
+                ExprKind::Call(f, args) => {
+                    let args: Vec<String> = args.iter().map(show).collect();
+                    format!("({} {})", f.name, args.join(" "))
+                }
+            }
+        }
+        show(expr)
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(tree("a - b - c"), "(Sub (Sub a b) c)");
+        assert_eq!(tree("a + b * c"), "(Add a (Mul b c))");
+        assert_eq!(tree("a / b * c"), "(Mul (Div a b) c)");
+        assert_eq!(tree("2 ^ 3 ^ 2"), "(Pow 2 (Pow 3 2))");
+        assert_eq!(tree("-x ^ 2"), "(neg (Pow x 2))");
+        assert_eq!(tree("x ^ -1"), "(Pow x (neg 1))");
+        assert_eq!(tree("-a * b"), "(Mul (neg a) b)");
+        assert_eq!(tree("25 deg"), "(deg 25)");
+        assert_eq!(tree("-25 deg"), "(neg (deg 25))");
+        assert_eq!(tree("(a + b) * c"), "(Mul (Add a b) c)");
+        assert_eq!(tree("atan2(y, x) + sqrt(2)"), "(Add (atan2 y x) (sqrt 2))");
+    }
+
+    #[test]
+    fn decimals_are_exact() {
+        assert_eq!(tree("0.65381"), "65381/100000");
+        assert_eq!(tree("1.5e-3"), "3/2000");
+        assert_eq!(tree("2E2"), "200");
+        assert_eq!(tree(".5"), "1/2");
+        assert_eq!(tree("3."), "3");
+    }
+
+    #[test]
+    fn keywords_end_at_word_boundaries() {
+        // `constant` is not `const ant`, and a state may be called `step`.
+        assert!(parse("model m { constant = [1] }").is_ok());
+        let f = parse("model m { state step  state rate }").unwrap();
+        let Item::Model(m) = &f.items[0] else {
+            panic!()
+        };
+        assert_eq!(m.items.len(), 2);
+    }
+
+    #[test]
+    fn spans_exclude_trailing_whitespace_and_comments() {
+        let src = "model m {\n  state x   // the state\n  input u\n}";
+        let f = parse(src).unwrap();
+        let Item::Model(m) = &f.items[0] else {
+            panic!()
+        };
+        let ModelItem::Signal { span, .. } = &m.items[0] else {
+            panic!()
+        };
+        assert_eq!(&src[span.range()], "state x");
+    }
+
+    #[test]
+    fn syntax_error_says_what_was_expected() {
+        let d = parse("model m { state }").unwrap_err();
+        assert_eq!(d.code, "E0001");
+        assert!(d.message.contains("a name"), "{}", d.message);
+        assert_eq!(d.primary_span(), Some(Span::new(16, 17)));
+    }
+}

@@ -1,0 +1,105 @@
+//! The `robc` binary: exit codes (0 ok, 1 spec errors, 2 usage/I-O), output formats, explain.
+
+use std::process::{Command, Output};
+
+fn robc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_robc"))
+        .args(args)
+        .env_remove("NO_COLOR")
+        .output()
+        .expect("run robc")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+const BAD: &str = "tests/cases/names/unknown_name_suggest.rt";
+
+#[test]
+fn check_ok_and_errors() {
+    let ok = robc(&["check", "examples/f16.rt"]);
+    assert_eq!(ok.status.code(), Some(0), "{}", text(&ok.stderr));
+    assert!(text(&ok.stderr).contains("ok: `examples/f16.rt`: model f16, 3 states"));
+
+    let bad = robc(&["check", BAD]);
+    assert_eq!(bad.status.code(), Some(1));
+    let err = text(&bad.stderr);
+    assert!(err.contains("error[E0101]: unknown name `omega`"), "{err}");
+    assert!(err.contains("did you mean `omga`?"), "{err}");
+    assert!(err.contains("has 1 error"), "{err}");
+    assert!(!err.contains('\u{1b}'), "no colour when not a terminal");
+}
+
+#[test]
+fn io_and_usage_errors_exit_2() {
+    assert_eq!(robc(&["check", "no/such/file.rt"]).status.code(), Some(2));
+    assert_eq!(robc(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(robc(&["check"]).status.code(), Some(2));
+    assert_eq!(
+        robc(&["--color", "sometimes", "check", BAD]).status.code(),
+        Some(2)
+    );
+    assert_eq!(
+        robc(&["compile", "examples/f16.rt", "--emit", "pdf"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn json_messages() {
+    let out = robc(&["--message-format", "json", "check", BAD]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert_eq!(v[0]["code"], "E0101");
+    assert_eq!(v[0]["labels"][0]["start_pos"]["line"], 9);
+    let ok = robc(&["check", "--message-format", "json", "examples/f16.rt"]);
+    assert_eq!(ok.status.code(), Some(0));
+    assert_eq!(
+        serde_json::from_slice::<serde_json::Value>(&ok.stdout).unwrap(),
+        serde_json::json!([])
+    );
+}
+
+#[test]
+fn colour_choice() {
+    let always = robc(&["--color", "always", "check", BAD]);
+    assert!(text(&always.stderr).contains('\u{1b}'));
+    let never = robc(&["--color", "never", "check", BAD]);
+    assert!(!text(&never.stderr).contains('\u{1b}'));
+}
+
+#[test]
+fn explain() {
+    let out = robc(&["explain", "E0203"]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = text(&out.stdout);
+    assert!(
+        s.starts_with("E0203: nominal value outside its interval"),
+        "{s}"
+    );
+    let unknown = robc(&["explain", "E0999"]);
+    assert_eq!(unknown.status.code(), Some(2));
+}
+
+#[test]
+fn compile_says_what_is_not_implemented() {
+    let out = robc(&["compile", "examples/f16.rt", "--emit", "report,rust"]);
+    assert_eq!(out.status.code(), Some(0));
+    let err = text(&out.stderr);
+    assert!(err.contains("checked `examples/f16.rt`"), "{err}");
+    assert!(err.contains("not implemented yet: --emit report"), "{err}");
+    assert!(err.contains("not implemented yet: --emit rust"), "{err}");
+    assert!(out.stdout.is_empty(), "no placeholder output");
+    let bad = robc(&["compile", BAD]);
+    assert_eq!(bad.status.code(), Some(1));
+}
+
+#[test]
+fn invalid_utf8_is_a_spec_error() {
+    let out = robc(&["check", "tests/cases/limits/not_utf8.rt"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("error[E0009]"));
+}
