@@ -13,6 +13,7 @@
 //!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 
+pub mod cas;
 pub mod diag;
 pub mod ir;
 

@@ -1,0 +1,670 @@
+//! Interval arithmetic with outward rounding: consumes f64 bounds, produces enclosures
+//! (`Interval`, `IntervalBox`) that robc uses wherever it claims "for all q in Q"
+//! (method.md sections 3, 4 and 6).
+//!
+//! Every operation that rounds moves its lower bound down and its upper bound up by at least
+//! one unit in the last place (`f64::next_down` / `f64::next_up`), so the result contains the
+//! exact real result for every point of the inputs. Basic arithmetic and `sqrt` are correctly
+//! rounded by IEEE 754, so one ulp is enough; the transcendental functions (`exp`, `log`,
+//! `sin`, `cos`, `tan`, `atan`, `tanh`, `atan2`) come from the platform's libm, which is not
+//! correctly rounded but is accurate to about one ulp for moderate arguments, so they are
+//! widened by [`LIBM_ULPS`] ulps.
+//!
+//! Partial functions never return a silently wrong enclosure:
+//! - `a / b` (the `Div` operator) returns [`Interval::ENTIRE`] when `b` contains 0 — an
+//!   enclosure of nothing useful but still correct. [`Interval::checked_div`] returns
+//!   [`DomainError::DivisionByZero`] instead; the derivation uses it to prove continuity.
+//! - `sqrt`, `log`, `tan`, `atan2` and `powi` with a negative exponent return a
+//!   [`DomainError`] when the input meets a point outside the function's domain (or a pole).
+
+use std::fmt;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Extra ulps by which results of libm functions are widened (see the module docs).
+pub const LIBM_ULPS: u32 = 4;
+
+/// A closed interval `[lo, hi]` of reals, `lo <= hi`; bounds may be infinite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// Why a partial function has no enclosure on an input interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DomainError {
+    /// The divisor (or base of a negative power) contains 0.
+    DivisionByZero,
+    /// `sqrt` of an interval with negative points.
+    SqrtOfNegative,
+    /// `log` of an interval with points <= 0.
+    LogOfNonPositive,
+    /// `tan` on an interval containing (or too close to decide) a pole pi/2 + k pi.
+    TanPole,
+    /// `atan2(y, x)` on a box that contains the origin or crosses the branch cut
+    /// (x < 0, y = 0), where atan2 is discontinuous.
+    Atan2Discontinuity,
+    /// A NaN bound appeared (an input was not a valid interval).
+    NotANumber,
+}
+
+impl fmt::Display for DomainError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            DomainError::DivisionByZero => "the divisor can be zero",
+            DomainError::SqrtOfNegative => "the argument of sqrt can be negative",
+            DomainError::LogOfNonPositive => "the argument of log can be zero or negative",
+            DomainError::TanPole => "the argument of tan can reach a pole (pi/2 + k pi)",
+            DomainError::Atan2Discontinuity => {
+                "atan2 can be evaluated at the origin or across its branch cut (x < 0, y = 0)"
+            }
+            DomainError::NotANumber => "an interval bound is not a number",
+        })
+    }
+}
+
+impl std::error::Error for DomainError {}
+
+#[inline]
+fn down(x: f64) -> f64 {
+    x.next_down()
+}
+
+#[inline]
+fn up(x: f64) -> f64 {
+    x.next_up()
+}
+
+fn down_n(mut x: f64, n: u32) -> f64 {
+    for _ in 0..n {
+        x = x.next_down();
+    }
+    x
+}
+
+fn up_n(mut x: f64, n: u32) -> f64 {
+    for _ in 0..n {
+        x = x.next_up();
+    }
+    x
+}
+
+/// Product with the set convention 0 * inf = 0 (an endpoint 0 times an unbounded endpoint).
+#[inline]
+fn mul_ext(a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 { 0.0 } else { a * b }
+}
+
+impl Interval {
+    /// The whole real line.
+    pub const ENTIRE: Interval = Interval {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
+    pub const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
+    pub const ONE: Interval = Interval { lo: 1.0, hi: 1.0 };
+
+    /// `[lo, hi]`; the bounds are swapped if given in the wrong order.
+    pub fn new(lo: f64, hi: f64) -> Interval {
+        if lo <= hi {
+            Interval { lo, hi }
+        } else {
+            Interval { lo: hi, hi: lo }
+        }
+    }
+
+    /// The degenerate interval `[x, x]` (exact: `x` is taken as the real number it denotes).
+    pub fn point(x: f64) -> Interval {
+        Interval { lo: x, hi: x }
+    }
+
+    /// An enclosure of a real known only to within one rounding of `x` (for example a
+    /// decimal constant converted to f64): `[next_down(x), next_up(x)]`.
+    pub fn around(x: f64) -> Interval {
+        Interval {
+            lo: down(x),
+            hi: up(x),
+        }
+    }
+
+    fn rounded(lo: f64, hi: f64) -> Interval {
+        Interval {
+            lo: down(lo),
+            hi: up(hi),
+        }
+    }
+
+    fn libm(lo: f64, hi: f64) -> Interval {
+        Interval {
+            lo: down_n(lo, LIBM_ULPS),
+            hi: up_n(hi, LIBM_ULPS),
+        }
+    }
+
+    pub fn is_nan(self) -> bool {
+        self.lo.is_nan() || self.hi.is_nan()
+    }
+
+    /// Whether `x` lies in the interval.
+    pub fn contains(self, x: f64) -> bool {
+        self.lo <= x && x <= self.hi
+    }
+
+    /// Whether `other` is a subset of `self`.
+    pub fn contains_interval(self, other: Interval) -> bool {
+        self.lo <= other.lo && other.hi <= self.hi
+    }
+
+    pub fn contains_zero(self) -> bool {
+        self.contains(0.0)
+    }
+
+    /// Every point is > 0.
+    pub fn is_positive(self) -> bool {
+        self.lo > 0.0
+    }
+
+    /// Every point is < 0.
+    pub fn is_negative(self) -> bool {
+        self.hi < 0.0
+    }
+
+    /// `hi - lo`, rounded up.
+    pub fn width(self) -> f64 {
+        up(self.hi - self.lo)
+    }
+
+    /// A point inside the interval near its centre (finite when the interval is bounded;
+    /// 0 for the entire line; the finite bound for a half line).
+    pub fn midpoint(self) -> f64 {
+        match (self.lo.is_finite(), self.hi.is_finite()) {
+            (true, true) => {
+                let m = self.lo + 0.5 * (self.hi - self.lo);
+                m.clamp(self.lo, self.hi)
+            }
+            (false, false) => 0.0,
+            (true, false) => self.lo,
+            (false, true) => self.hi,
+        }
+    }
+
+    /// The two halves `[lo, m]` and `[m, hi]` at the midpoint.
+    pub fn bisect(self) -> (Interval, Interval) {
+        let m = self.midpoint();
+        (
+            Interval { lo: self.lo, hi: m },
+            Interval { lo: m, hi: self.hi },
+        )
+    }
+
+    /// Largest absolute value of a point (the magnitude).
+    pub fn mag(self) -> f64 {
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// Smallest absolute value of a point (the mignitude).
+    pub fn mig(self) -> f64 {
+        if self.contains_zero() {
+            0.0
+        } else {
+            self.lo.abs().min(self.hi.abs())
+        }
+    }
+
+    /// Smallest interval containing both.
+    pub fn hull(self, other: Interval) -> Interval {
+        Interval {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
+    }
+
+    /// Intersection, or `None` when disjoint.
+    pub fn intersect(self, other: Interval) -> Option<Interval> {
+        let lo = self.lo.max(other.lo);
+        let hi = self.hi.min(other.hi);
+        (lo <= hi).then_some(Interval { lo, hi })
+    }
+
+    /// Pointwise minimum `{min(x, y)}` (exact, no rounding).
+    pub fn min(self, other: Interval) -> Interval {
+        Interval {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.min(other.hi),
+        }
+    }
+
+    /// Pointwise maximum `{max(x, y)}` (exact, no rounding).
+    pub fn max(self, other: Interval) -> Interval {
+        Interval {
+            lo: self.lo.max(other.lo),
+            hi: self.hi.max(other.hi),
+        }
+    }
+
+    /// `self / other`, or an error when `other` contains 0.
+    pub fn checked_div(self, other: Interval) -> Result<Interval, DomainError> {
+        if other.is_nan() || self.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if other.contains_zero() {
+            return Err(DomainError::DivisionByZero);
+        }
+        if self == Interval::ZERO {
+            return Ok(Interval::ZERO);
+        }
+        let c = [
+            self.lo / other.lo,
+            self.lo / other.hi,
+            self.hi / other.lo,
+            self.hi / other.hi,
+        ];
+        Ok(Self::rounded(min4(c), max4(c)))
+    }
+
+    /// `1 / self`, or an error when `self` contains 0.
+    pub fn recip(self) -> Result<Interval, DomainError> {
+        Interval::ONE.checked_div(self)
+    }
+
+    /// `|x|` over the interval (exact).
+    pub fn abs(self) -> Interval {
+        if self.lo >= 0.0 {
+            self
+        } else if self.hi <= 0.0 {
+            -self
+        } else {
+            Interval {
+                lo: 0.0,
+                hi: self.mag(),
+            }
+        }
+    }
+
+    /// `x^2`, tight (never negative).
+    pub fn sqr(self) -> Interval {
+        self.powi_nonneg_exp(2)
+    }
+
+    /// `x^n` for `n >= 0`: tight, computed by repeated outward-rounded multiplication of the
+    /// magnitudes. Even powers are non-negative and use the mignitude as the lower end.
+    fn powi_nonneg_exp(self, n: u32) -> Interval {
+        if n == 0 {
+            return Interval::ONE;
+        }
+        if n == 1 {
+            return self;
+        }
+        // Power of a non-negative interval [a, b], a >= 0: [a^n rounded down, b^n rounded up].
+        let pos_pow =
+            |a: f64, b: f64| -> (f64, f64) { (pow_round(a, n, false), pow_round(b, n, true)) };
+        if self.lo >= 0.0 {
+            let (l, h) = pos_pow(self.lo, self.hi);
+            Interval { lo: l, hi: h }
+        } else if self.hi <= 0.0 {
+            let (l, h) = pos_pow(-self.hi, -self.lo);
+            if n.is_multiple_of(2) {
+                Interval { lo: l, hi: h }
+            } else {
+                Interval { lo: -h, hi: -l }
+            }
+        } else if n.is_multiple_of(2) {
+            Interval {
+                lo: 0.0,
+                hi: pow_round(self.mag(), n, true),
+            }
+        } else {
+            Interval {
+                lo: -pow_round(-self.lo, n, true),
+                hi: pow_round(self.hi, n, true),
+            }
+        }
+    }
+
+    /// `x^n` for any integer `n`; a negative `n` is `1 / x^|n|` and fails when the
+    /// interval contains 0.
+    pub fn powi(self, n: i32) -> Result<Interval, DomainError> {
+        if self.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if n >= 0 {
+            Ok(self.powi_nonneg_exp(n as u32))
+        } else {
+            self.powi_nonneg_exp(n.unsigned_abs()).recip()
+        }
+    }
+
+    pub fn sqrt(self) -> Result<Interval, DomainError> {
+        if self.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if self.lo < 0.0 {
+            return Err(DomainError::SqrtOfNegative);
+        }
+        // sqrt is correctly rounded (IEEE 754): one ulp outward is enough.
+        Ok(Interval {
+            lo: down(self.lo.sqrt()).max(0.0),
+            hi: up(self.hi.sqrt()),
+        })
+    }
+
+    pub fn exp(self) -> Interval {
+        let r = Self::libm(self.lo.exp(), self.hi.exp());
+        Interval {
+            lo: r.lo.max(0.0),
+            hi: r.hi,
+        }
+    }
+
+    pub fn ln(self) -> Result<Interval, DomainError> {
+        if self.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if self.lo <= 0.0 {
+            return Err(DomainError::LogOfNonPositive);
+        }
+        Ok(Self::libm(self.lo.ln(), self.hi.ln()))
+    }
+
+    pub fn sin(self) -> Interval {
+        // sin has maxima at pi/2 + 2k pi and minima at -pi/2 + 2k pi.
+        self.periodic(f64::sin, std::f64::consts::FRAC_PI_2)
+    }
+
+    pub fn cos(self) -> Interval {
+        // cos has maxima at 2k pi and minima at pi + 2k pi.
+        self.periodic(f64::cos, 0.0)
+    }
+
+    /// Shared by sin and cos: `f` has its maxima at `offset + 2k pi` and its minima at
+    /// `offset + (2k+1) pi`. Extrema that are too close to an end to decide are included
+    /// (that only widens the result).
+    fn periodic(self, f: fn(f64) -> f64, offset: f64) -> Interval {
+        use std::f64::consts::PI;
+        let full = Interval::new(-1.0, 1.0);
+        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= 2.0 * PI {
+            return full;
+        }
+        let a = f(self.lo);
+        let b = f(self.hi);
+        let mut lo = a.min(b);
+        let mut hi = a.max(b);
+        // Indices k of the critical points offset + k pi in [lo, hi], conservatively.
+        let slack = 1e-9;
+        let k_lo = ((self.lo - offset) / PI - slack).ceil();
+        let k_hi = ((self.hi - offset) / PI + slack).floor();
+        let mut k = k_lo;
+        while k <= k_hi {
+            if (k as i64).rem_euclid(2) == 0 {
+                hi = 1.0;
+            } else {
+                lo = -1.0;
+            }
+            k += 1.0;
+        }
+        let r = Self::libm(lo, hi);
+        Interval {
+            lo: r.lo.max(-1.0),
+            hi: r.hi.min(1.0),
+        }
+    }
+
+    /// `tan`, or an error when the interval may contain a pole pi/2 + k pi.
+    pub fn tan(self) -> Result<Interval, DomainError> {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        if self.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= PI {
+            return Err(DomainError::TanPole);
+        }
+        let slack = 1e-9;
+        let k_lo = ((self.lo - FRAC_PI_2) / PI - slack).ceil();
+        let k_hi = ((self.hi - FRAC_PI_2) / PI + slack).floor();
+        if k_lo <= k_hi {
+            return Err(DomainError::TanPole);
+        }
+        Ok(Self::libm(self.lo.tan(), self.hi.tan()))
+    }
+
+    pub fn atan(self) -> Interval {
+        use std::f64::consts::FRAC_PI_2;
+        let r = Self::libm(self.lo.atan(), self.hi.atan());
+        // atan's range is (-pi/2, pi/2); up(FRAC_PI_2) > pi/2 keeps the bound valid.
+        Interval {
+            lo: r.lo.max(down(-FRAC_PI_2)),
+            hi: r.hi.min(up(FRAC_PI_2)),
+        }
+    }
+
+    pub fn tanh(self) -> Interval {
+        let r = Self::libm(self.lo.tanh(), self.hi.tanh());
+        Interval {
+            lo: r.lo.max(-1.0),
+            hi: r.hi.min(1.0),
+        }
+    }
+
+    /// `atan2(self, x)` (self is y). Defined when the box does not contain the origin and
+    /// does not meet the branch cut {x < 0, y = 0}; then atan2 is continuous on the box and,
+    /// the box being convex and not containing the origin, its extreme angles are attained at
+    /// corners.
+    pub fn atan2(self, x: Interval) -> Result<Interval, DomainError> {
+        let y = self;
+        if y.is_nan() || x.is_nan() {
+            return Err(DomainError::NotANumber);
+        }
+        if x.contains_zero() && y.contains_zero() {
+            return Err(DomainError::Atan2Discontinuity);
+        }
+        if x.lo < 0.0 && y.contains_zero() {
+            return Err(DomainError::Atan2Discontinuity);
+        }
+        let c = [
+            y.lo.atan2(x.lo),
+            y.lo.atan2(x.hi),
+            y.hi.atan2(x.lo),
+            y.hi.atan2(x.hi),
+        ];
+        if c.iter().any(|v| v.is_nan()) {
+            return Err(DomainError::NotANumber);
+        }
+        Ok(Self::libm(min4(c), max4(c)))
+    }
+}
+
+/// `a^n` for `a >= 0` by binary powering, every product rounded in direction `upward`.
+fn pow_round(a: f64, n: u32, upward: bool) -> f64 {
+    let step = |x: f64| if upward { up(x) } else { down(x).max(0.0) };
+    let mut result = 1.0;
+    let mut base = a;
+    let mut e = n;
+    while e > 0 {
+        if e & 1 == 1 {
+            result = if result == 1.0 {
+                base
+            } else {
+                step(mul_ext(result, base))
+            };
+        }
+        e >>= 1;
+        if e > 0 {
+            base = step(mul_ext(base, base));
+        }
+    }
+    result
+}
+
+fn min4(c: [f64; 4]) -> f64 {
+    c[0].min(c[1]).min(c[2]).min(c[3])
+}
+
+fn max4(c: [f64; 4]) -> f64 {
+    c[0].max(c[1]).max(c[2]).max(c[3])
+}
+
+impl From<f64> for Interval {
+    fn from(x: f64) -> Interval {
+        Interval::point(x)
+    }
+}
+
+impl fmt::Display for Interval {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[{}, {}]", self.lo, self.hi)
+    }
+}
+
+impl Neg for Interval {
+    type Output = Interval;
+    fn neg(self) -> Interval {
+        Interval {
+            lo: -self.hi,
+            hi: -self.lo,
+        }
+    }
+}
+
+impl Add for Interval {
+    type Output = Interval;
+    fn add(self, o: Interval) -> Interval {
+        // x + [0, 0] is exact.
+        if o == Interval::ZERO {
+            return self;
+        }
+        if self == Interval::ZERO {
+            return o;
+        }
+        // A sum that rounds to 0 is exactly 0 (gradual underflow), so 0 is not widened.
+        let (l, h) = (self.lo + o.lo, self.hi + o.hi);
+        Interval {
+            lo: if l == 0.0 { 0.0 } else { down(l) },
+            hi: if h == 0.0 { 0.0 } else { up(h) },
+        }
+    }
+}
+
+impl Sub for Interval {
+    type Output = Interval;
+    fn sub(self, o: Interval) -> Interval {
+        self + (-o)
+    }
+}
+
+impl Mul for Interval {
+    type Output = Interval;
+    fn mul(self, o: Interval) -> Interval {
+        // Products with an exact 0 or 1 are exact.
+        if self == Interval::ZERO || o == Interval::ZERO {
+            return Interval::ZERO;
+        }
+        if self == Interval::ONE {
+            return o;
+        }
+        if o == Interval::ONE {
+            return self;
+        }
+        // Round each corner product outward, except products with an exact 0 factor
+        // (exactly 0; a non-zero product that underflows to 0 is still widened).
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for (x, y) in [
+            (self.lo, o.lo),
+            (self.lo, o.hi),
+            (self.hi, o.lo),
+            (self.hi, o.hi),
+        ] {
+            let p = mul_ext(x, y);
+            if x == 0.0 || y == 0.0 {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            } else {
+                lo = lo.min(down(p));
+                hi = hi.max(up(p));
+            }
+        }
+        Interval { lo, hi }
+    }
+}
+
+/// Division; returns [`Interval::ENTIRE`] when the divisor contains 0 (see
+/// [`Interval::checked_div`] for the checked form).
+impl Div for Interval {
+    type Output = Interval;
+    fn div(self, o: Interval) -> Interval {
+        self.checked_div(o).unwrap_or(Interval::ENTIRE)
+    }
+}
+
+/// A box of intervals, one per uncertain parameter (the box Q or a piece of it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntervalBox(pub Vec<Interval>);
+
+impl IntervalBox {
+    pub fn new(intervals: Vec<Interval>) -> IntervalBox {
+        IntervalBox(intervals)
+    }
+
+    pub fn dim(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Index of the widest side (the first one on ties), `None` for a 0-dimensional box.
+    pub fn widest(&self) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, iv) in self.0.iter().enumerate() {
+            let w = iv.width();
+            if best.is_none_or(|(_, bw)| w > bw) {
+                best = Some((i, w));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// Splits the widest side at its midpoint. A 0-dimensional box is returned twice.
+    pub fn bisect_widest(&self) -> (IntervalBox, IntervalBox) {
+        let mut a = self.clone();
+        let mut b = self.clone();
+        if let Some(i) = self.widest() {
+            let (l, r) = self.0[i].bisect();
+            a.0[i] = l;
+            b.0[i] = r;
+        }
+        (a, b)
+    }
+
+    /// The centre point.
+    pub fn midpoint(&self) -> Vec<f64> {
+        self.0.iter().map(|i| i.midpoint()).collect()
+    }
+
+    /// The 2^dim corners, in binary order (bit i set: upper end of side i).
+    pub fn vertices(&self) -> Vec<Vec<f64>> {
+        let d = self.0.len();
+        (0..(1usize << d))
+            .map(|mask| {
+                (0..d)
+                    .map(|i| {
+                        if mask >> i & 1 == 1 {
+                            self.0[i].hi
+                        } else {
+                            self.0[i].lo
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    pub fn contains(&self, point: &[f64]) -> bool {
+        point.len() == self.0.len() && self.0.iter().zip(point).all(|(i, &x)| i.contains(x))
+    }
+
+    /// Largest side width.
+    pub fn max_width(&self) -> f64 {
+        self.0.iter().map(|i| i.width()).fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests;
