@@ -1,7 +1,24 @@
 //! robc's own computer algebra: consumes exact numbers and expressions (no spans), produces
 //! exact rationals, sparse polynomials over interned symbols and atoms, matrices over them,
 //! and interval enclosures (method.md sections 2-4).
+//!
+//! - [`Rational`]: exact, small-integer fast path;
+//! - [`Poly`] over [`Var`]s interned in a [`Context`] (symbols and atoms such as sin(q),
+//!   sqrt(..), 1/(1+q)); the context does division, roots, functions, differentiation,
+//!   substitution, evaluation and printing;
+//! - [`matrix`]: characteristic polynomial (Berkowitz), determinant, adj(sI - M) b;
+//! - [`interval`]: outward-rounded interval arithmetic;
+//! - [`from_ir`]: `ir::Expr` to `Poly`.
 
+pub mod context;
+pub mod from_ir;
 pub mod interval;
+pub mod matrix;
+pub mod poly;
+pub mod rational;
 
+pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
+pub use matrix::{Matrix, Ring, charpoly, charpoly_and_adj_b, det};
+pub use poly::{Mono, Poly, Var};
+pub use rational::Rational;

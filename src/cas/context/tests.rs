@@ -1,0 +1,156 @@
+use super::*;
+
+fn setup() -> (Context, Poly, Poly) {
+    let mut ctx = Context::new();
+    let x = Poly::var(ctx.symbol("x"));
+    let y = Poly::var(ctx.symbol("y"));
+    (ctx, x, y)
+}
+
+#[test]
+fn chain_rule_through_atoms() {
+    let (mut ctx, x, y) = setup();
+    let xv = ctx.lookup("x").unwrap();
+    // d/dx sin(x^2 y) = 2 x y cos(x^2 y)
+    let arg = x.pow(2).mul(&y);
+    let s = ctx.func(Func::Sin, vec![arg.clone()]).unwrap();
+    let d = ctx.diff(&s, xv);
+    let c = ctx.func(Func::Cos, vec![arg]).unwrap();
+    assert_eq!(d, c.mul(&x).mul(&y).scale(&Rational::int(2)));
+    // d/dx sqrt(x^2 + y^2) = x / sqrt(x^2 + y^2)
+    let r = ctx.root(&x.pow(2).add(&y.pow(2)), 2).unwrap();
+    let dr = ctx.diff(&r, xv);
+    let want = ctx.div(&x, &r).unwrap();
+    assert_eq!(dr, want);
+    // d/dx 1/(1 + x) = -1/(1 + x)^2
+    let inv = ctx.recip(&Poly::one().add(&x)).unwrap();
+    let di = ctx.diff(&inv, xv);
+    assert_eq!(di, inv.pow(2).neg());
+}
+
+#[test]
+fn derivatives_match_finite_differences() {
+    let (mut ctx, x, y) = setup();
+    let xv = ctx.lookup("x").unwrap();
+    let yv = ctx.lookup("y").unwrap();
+    let t = ctx.func(Func::Tan, vec![x.clone()]).unwrap();
+    let e = ctx.func(Func::Exp, vec![x.mul(&y)]).unwrap();
+    let a = ctx.func(Func::Atan2, vec![y.clone(), x.clone()]).unwrap();
+    let l = ctx
+        .func(Func::Log, vec![x.pow(2).add(&Poly::one())])
+        .unwrap();
+    let th = ctx.func(Func::Tanh, vec![y.clone()]).unwrap();
+    let at = ctx.func(Func::Atan, vec![x.mul(&y)]).unwrap();
+    let cr = ctx
+        .pow_rational(&x.add(&Poly::int(3)), &Rational::new(2, 3))
+        .unwrap();
+    let p = t.mul(&e).add(&a).add(&l.mul(&th)).add(&at).add(&cr);
+    let d = ctx.diff(&p, xv);
+    let val = |px: f64| {
+        ctx.eval_f64(&p, &|v| {
+            Some(if v == xv {
+                px
+            } else if v == yv {
+                0.7
+            } else {
+                f64::NAN
+            })
+        })
+    };
+    let h = 1e-6;
+    let fd = (val(0.4 + h) - val(0.4 - h)) / (2.0 * h);
+    let an = ctx.eval_f64(&d, &|v| Some(if v == xv { 0.4 } else { 0.7 }));
+    assert!((fd - an).abs() < 1e-6 * an.abs().max(1.0), "{fd} vs {an}");
+}
+
+#[test]
+fn substitution_folds_constants() {
+    let mut ctx = Context::new();
+    let u = ctx.symbol("U");
+    ctx.set_positive(u, true);
+    let a = ctx.symbol("alpha");
+    let (up, ap) = (Poly::var(u), Poly::var(a));
+    // V = sqrt((U tan(alpha))^2 + U^2) at alpha = 0 is U.
+    let w = up.mul(&ctx.func(Func::Tan, vec![ap.clone()]).unwrap());
+    let v = ctx.root(&w.pow(2).add(&up.pow(2)), 2).unwrap();
+    let map = BTreeMap::from([(a, Poly::zero())]);
+    assert_eq!(ctx.subs(&v, &map).unwrap(), up);
+    let c = ctx.func(Func::Cos, vec![ap.clone()]).unwrap();
+    assert_eq!(ctx.subs(&c.pow(2), &map).unwrap(), Poly::one());
+    // Substituting U = 284.4 gives the exact rational.
+    let map = BTreeMap::from([(u, Poly::constant(Rational::parse("284.4").unwrap()))]);
+    let v2 = ctx.subs(&v, &BTreeMap::from([(a, Poly::zero())])).unwrap();
+    assert_eq!(
+        ctx.subs(&v2, &map).unwrap(),
+        Poly::constant(Rational::parse("284.4").unwrap())
+    );
+}
+
+#[test]
+fn constant_domain_errors() {
+    let mut ctx = Context::new();
+    assert!(matches!(
+        ctx.root(&Poly::int(-4), 2),
+        Err(CasError::Domain(..))
+    ));
+    assert!(matches!(
+        ctx.func(Func::Log, vec![Poly::zero()]),
+        Err(CasError::Domain(..))
+    ));
+    assert_eq!(ctx.recip(&Poly::zero()), Err(CasError::DivisionByZero));
+    assert_eq!(ctx.root(&Poly::int(9), 2).unwrap(), Poly::int(3));
+}
+
+#[test]
+fn interval_evaluation_locates_domain_errors() {
+    let (mut ctx, x, _y) = setup();
+    let xv = ctx.lookup("x").unwrap();
+    let inv = ctx.recip(&Poly::one().add(&x)).unwrap();
+    let s = ctx.root(&x, 2).unwrap();
+    let box1 = |v: Var| (v == xv).then_some(Interval::new(-2.0, 0.0));
+    let r = ctx.eval_interval(&inv, &box1);
+    assert_eq!(r.unwrap_err().1, DomainError::DivisionByZero);
+    assert_eq!(
+        ctx.eval_interval(&s, &box1).unwrap_err().1,
+        DomainError::SqrtOfNegative
+    );
+    let box2 = |v: Var| (v == xv).then_some(Interval::new(1.0, 3.0));
+    let r = ctx.eval_interval(&inv, &box2).unwrap();
+    assert!(r.contains(0.5) && r.contains(0.25));
+}
+
+#[test]
+fn printers() {
+    let mut ctx = Context::new();
+    let m = Poly::var(ctx.symbol("m"));
+    let c = Poly::var(ctx.symbol("C_La"));
+    let rho = Poly::var(ctx.symbol("rho"));
+    let p = ctx
+        .div(&c.mul(&rho), &m.scale(&Rational::int(2)))
+        .unwrap()
+        .neg()
+        .add(&Poly::one());
+    assert_eq!(ctx.print(&p, Style::Plain), "-C_La*rho/(2*m) + 1");
+    assert_eq!(ctx.print(&p, Style::Rust), "-C_La * rho / (2.0 * m) + 1.0");
+    assert_eq!(
+        ctx.print(&p, Style::Latex),
+        "-\\frac{C_{La} \\rho}{2 m} + 1"
+    );
+    let s = ctx.func(Func::Sin, vec![c.clone()]).unwrap();
+    assert_eq!(
+        ctx.print(&s.pow(2).scale(&Rational::new(3, 2)), Style::Plain),
+        "3*sin(C_La)^2/2"
+    );
+    assert_eq!(ctx.print(&s, Style::Rust), "(C_La).sin()");
+}
+
+#[test]
+fn printing_does_not_depend_on_interning_order() {
+    let mut c1 = Context::new();
+    let (a1, b1) = (Poly::var(c1.symbol("a")), Poly::var(c1.symbol("b")));
+    let mut c2 = Context::new();
+    let (b2, a2) = (Poly::var(c2.symbol("b")), Poly::var(c2.symbol("a")));
+    let p1 = a1.add(&b1).pow(3).sub(&a1);
+    let p2 = a2.add(&b2).pow(3).sub(&a2);
+    assert_eq!(c1.print(&p1, Style::Plain), c2.print(&p2, Style::Plain));
+}

@@ -1,0 +1,135 @@
+//! Conversion of checked-model expressions to CAS form: consumes `ir::Expr` (with the
+//! model's lets), produces `Poly` over a [`Context`] in which constants are either named
+//! symbols or their exact values (method.md section 7: both forms of A** are printed).
+
+use super::context::{CasError, Context};
+use super::poly::{Poly, Var};
+use super::rational::Rational;
+use crate::diag::Span;
+use crate::ir::{self, BinOp, ExprKind};
+
+/// How constants enter the algebra.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConstMode {
+    /// Every `const` is a named symbol (the paper's formulas).
+    Symbolic,
+    /// Every `const` is its exact rational value.
+    Values,
+}
+
+/// The name of the symbol for pi (from `deg`); it is a symbol in both modes because it is
+/// not rational.
+pub const PI: &str = "pi";
+
+/// What every name of a model stands for in the CAS.
+#[derive(Clone, Debug)]
+pub struct IrEnv {
+    pub consts: Vec<Poly>,
+    /// The constants' symbols (also in `Values` mode, for printing and substitution).
+    pub const_vars: Vec<Var>,
+    pub params: Vec<Var>,
+    pub states: Vec<Var>,
+    pub input: Var,
+    pub disturbances: Vec<Var>,
+    pub lets: Vec<Poly>,
+    pub pi: Var,
+}
+
+impl IrEnv {
+    /// Interns every name of `model` and converts its lets in order. Symbols are marked
+    /// positive when their value (constants) or whole interval (parameters) is positive.
+    pub fn new(
+        ctx: &mut Context,
+        model: &ir::Model,
+        mode: ConstMode,
+    ) -> Result<IrEnv, (CasError, Span)> {
+        let pi = ctx.symbol(PI);
+        ctx.set_positive(pi, true);
+        let mut consts = Vec::with_capacity(model.consts.len());
+        let mut const_vars = Vec::with_capacity(model.consts.len());
+        for c in &model.consts {
+            let v = ctx.symbol(&c.name);
+            let value = Rational::from(&c.value);
+            ctx.set_positive(v, !value.is_negative() && !value.is_zero());
+            const_vars.push(v);
+            consts.push(match mode {
+                ConstMode::Symbolic => Poly::var(v),
+                ConstMode::Values => Poly::constant(value),
+            });
+        }
+        let params = model
+            .params
+            .iter()
+            .map(|p| {
+                let v = ctx.symbol(&p.name);
+                let lo = Rational::from(&p.min);
+                ctx.set_positive(v, !lo.is_negative() && !lo.is_zero());
+                v
+            })
+            .collect();
+        let states = model.states.iter().map(|s| ctx.symbol(&s.name)).collect();
+        let input = ctx.symbol(&model.input.name);
+        let disturbances = model
+            .disturbances
+            .iter()
+            .map(|s| ctx.symbol(&s.name))
+            .collect();
+        let mut env = IrEnv {
+            consts,
+            const_vars,
+            params,
+            states,
+            input,
+            disturbances,
+            lets: Vec::new(),
+            pi,
+        };
+        for l in &model.lets {
+            let p = env.convert(ctx, &l.expr)?;
+            env.lets.push(p);
+        }
+        Ok(env)
+    }
+
+    /// Converts one expression; errors carry the span of the offending subexpression.
+    pub fn convert(&self, ctx: &mut Context, e: &ir::Expr) -> Result<Poly, (CasError, Span)> {
+        let at = |err: CasError| (err, e.span);
+        Ok(match &e.kind {
+            ExprKind::Num(r) => Poly::constant(Rational::from(r)),
+            ExprKind::Deg(x) => {
+                let x = self.convert(ctx, x)?;
+                x.mul(&Poly::var(self.pi)).scale(&Rational::new(1, 180))
+            }
+            ExprKind::Const(i) => self.consts[*i].clone(),
+            ExprKind::Param(i) => Poly::var(self.params[*i]),
+            ExprKind::State(i) => Poly::var(self.states[*i]),
+            ExprKind::Input => Poly::var(self.input),
+            ExprKind::Disturbance(i) => Poly::var(self.disturbances[*i]),
+            ExprKind::Let(i) => self.lets[*i].clone(),
+            ExprKind::Neg(x) => self.convert(ctx, x)?.neg(),
+            ExprKind::Binary(op, a, b) => {
+                let pa = self.convert(ctx, a)?;
+                let pb = self.convert(ctx, b)?;
+                match op {
+                    BinOp::Add => pa.add(&pb),
+                    BinOp::Sub => pa.sub(&pb),
+                    BinOp::Mul => pa.mul(&pb),
+                    BinOp::Div => ctx.div(&pa, &pb).map_err(|err| (err, b.span))?,
+                    BinOp::Pow => {
+                        let r = pb
+                            .as_constant()
+                            .ok_or((CasError::NonConstantExponent, b.span))?;
+                        ctx.pow_rational(&pa, &r).map_err(at)?
+                    }
+                }
+            }
+            ExprKind::Call(f, args) => {
+                let mut pa = Vec::with_capacity(args.len());
+                for a in args {
+                    pa.push(self.convert(ctx, a)?);
+                }
+                ctx.func(*f, pa).map_err(at)?
+            }
+        })
+    }
+}

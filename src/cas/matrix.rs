@@ -1,0 +1,245 @@
+//! Matrices over a commutative ring (`Poly`, `Rational`, `f64`): consumes square matrices
+//! and vectors, produces the characteristic polynomial (Berkowitz, division free), the
+//! determinant and adj(sI - M) b in Krylov form (method.md section 3).
+
+use super::poly::Poly;
+use super::rational::Rational;
+
+/// The ring operations the division-free algorithms need.
+pub trait Ring: Clone {
+    fn zero() -> Self;
+    fn one() -> Self;
+    fn add(&self, o: &Self) -> Self;
+    fn sub(&self, o: &Self) -> Self;
+    fn mul(&self, o: &Self) -> Self;
+    fn neg(&self) -> Self;
+    fn is_zero(&self) -> bool;
+}
+
+impl Ring for Poly {
+    fn zero() -> Self {
+        Poly::zero()
+    }
+    fn one() -> Self {
+        Poly::one()
+    }
+    fn add(&self, o: &Self) -> Self {
+        Poly::add(self, o)
+    }
+    fn sub(&self, o: &Self) -> Self {
+        Poly::sub(self, o)
+    }
+    fn mul(&self, o: &Self) -> Self {
+        Poly::mul(self, o)
+    }
+    fn neg(&self) -> Self {
+        Poly::neg(self)
+    }
+    fn is_zero(&self) -> bool {
+        Poly::is_zero(self)
+    }
+}
+
+impl Ring for Rational {
+    fn zero() -> Self {
+        Rational::ZERO
+    }
+    fn one() -> Self {
+        Rational::ONE
+    }
+    fn add(&self, o: &Self) -> Self {
+        self + o
+    }
+    fn sub(&self, o: &Self) -> Self {
+        self - o
+    }
+    fn mul(&self, o: &Self) -> Self {
+        self * o
+    }
+    fn neg(&self) -> Self {
+        -self
+    }
+    fn is_zero(&self) -> bool {
+        Rational::is_zero(self)
+    }
+}
+
+impl Ring for f64 {
+    fn zero() -> Self {
+        0.0
+    }
+    fn one() -> Self {
+        1.0
+    }
+    fn add(&self, o: &Self) -> Self {
+        self + o
+    }
+    fn sub(&self, o: &Self) -> Self {
+        self - o
+    }
+    fn mul(&self, o: &Self) -> Self {
+        self * o
+    }
+    fn neg(&self) -> Self {
+        -self
+    }
+    fn is_zero(&self) -> bool {
+        *self == 0.0
+    }
+}
+
+/// A dense row-major matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Matrix<R> {
+    pub rows: usize,
+    pub cols: usize,
+    pub data: Vec<R>,
+}
+
+impl<R: Ring> Matrix<R> {
+    pub fn zeros(rows: usize, cols: usize) -> Matrix<R> {
+        Matrix {
+            rows,
+            cols,
+            data: vec![R::zero(); rows * cols],
+        }
+    }
+
+    pub fn from_rows(rows: Vec<Vec<R>>) -> Matrix<R> {
+        let r = rows.len();
+        let c = rows.first().map_or(0, |x| x.len());
+        Matrix {
+            rows: r,
+            cols: c,
+            data: rows.into_iter().flatten().collect(),
+        }
+    }
+
+    pub fn get(&self, i: usize, j: usize) -> &R {
+        &self.data[i * self.cols + j]
+    }
+
+    pub fn set(&mut self, i: usize, j: usize, v: R) {
+        self.data[i * self.cols + j] = v;
+    }
+
+    pub fn row(&self, i: usize) -> &[R] {
+        &self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// Applies `f` to every entry.
+    pub fn map<S: Ring>(&self, f: impl FnMut(&R) -> S) -> Matrix<S> {
+        Matrix {
+            rows: self.rows,
+            cols: self.cols,
+            data: self.data.iter().map(f).collect(),
+        }
+    }
+
+    /// `self * v`.
+    pub fn mul_vec(&self, v: &[R]) -> Vec<R> {
+        (0..self.rows).map(|i| dot(self.row(i), v)).collect()
+    }
+}
+
+/// Sum of products, skipping zero factors.
+fn dot<R: Ring>(a: &[R], b: &[R]) -> R {
+    let mut acc = R::zero();
+    for (x, y) in a.iter().zip(b) {
+        if !x.is_zero() && !y.is_zero() {
+            acc = acc.add(&x.mul(y));
+        }
+    }
+    acc
+}
+
+/// Coefficients `[1, c_1, ..., c_n]` of det(sI - M) = s^n + c_1 s^(n-1) + ... + c_n, by
+/// Berkowitz's algorithm: no division, O(n^4) ring operations. `m` must be square.
+pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
+    let n = m.rows;
+    if n == 0 {
+        return vec![R::one()];
+    }
+    // Leading 1x1 block: s - m00.
+    let mut poly = vec![R::one(), m.get(0, 0).neg()];
+    for k in 1..n {
+        // Leading (k+1)x(k+1) block [[A_k, C], [R, a]] with A_k the leading k x k block.
+        let c: Vec<R> = (0..k).map(|i| m.get(i, k).clone()).collect();
+        let r: Vec<R> = (0..k).map(|j| m.get(k, j).neg()).collect();
+        let a = m.get(k, k).neg();
+        // items = [1, a, R C, R A C, ..., R A^(k-1) C]  (k + 2 entries).
+        let mut items = Vec::with_capacity(k + 2);
+        items.push(R::one());
+        items.push(a);
+        let mut v = c;
+        for i in 0..k {
+            items.push(dot(&r, &v));
+            if i + 1 < k {
+                v = (0..k)
+                    .map(|row| dot(&m.data[row * m.cols..row * m.cols + k], &v))
+                    .collect();
+            }
+        }
+        // Toeplitz product: new[i] = sum_j items[i - j] * poly[j].
+        let mut next = Vec::with_capacity(k + 2);
+        for i in 0..k + 2 {
+            let mut acc = R::zero();
+            for (j, pj) in poly.iter().enumerate().take(i + 1) {
+                let t = &items[i - j];
+                if !t.is_zero() && !pj.is_zero() {
+                    acc = acc.add(&t.mul(pj));
+                }
+            }
+            next.push(acc);
+        }
+        poly = next;
+    }
+    poly
+}
+
+/// det(M), from the characteristic polynomial: det M = (-1)^n c_n.
+pub fn det<R: Ring>(m: &Matrix<R>) -> R {
+    let cp = charpoly(m);
+    let cn = cp[m.rows].clone();
+    if m.rows % 2 == 1 { cn.neg() } else { cn }
+}
+
+/// adj(sI - M) b in Krylov form, given `cp = charpoly(M)`: returns `v_0..v_(n-1)` with
+/// v_0 = b, v_k = M v_(k-1) + c_k b, so adj(sI - M) b = sum_k s^(n-1-k) v_k. Entry `i` of
+/// the result vector has coefficients `[v_0[i], ..., v_(n-1)[i]]`, s^(n-1) first.
+pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>> {
+    let n = m.rows;
+    let mut vs: Vec<Vec<R>> = Vec::with_capacity(n);
+    if n == 0 {
+        return vs;
+    }
+    vs.push(b.to_vec());
+    for k in 1..n {
+        let mut v = m.mul_vec(&vs[k - 1]);
+        if !cp[k].is_zero() {
+            for (vi, bi) in v.iter_mut().zip(b) {
+                if !bi.is_zero() {
+                    *vi = vi.add(&cp[k].mul(bi));
+                }
+            }
+        }
+        vs.push(v);
+    }
+    vs
+}
+
+/// `(det(sI - M) coefficients, adj(sI - M) b)`: the characteristic polynomial
+/// `[1, c_1..c_n]` and, for every entry `i` of adj(sI - M) b, its `n` coefficients,
+/// s^(n-1) first (method.md section 3).
+pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
+    let cp = charpoly(m);
+    let vs = adj_times_krylov(m, b, &cp);
+    let n = m.rows;
+    let entries = (0..n)
+        .map(|i| vs.iter().map(|v| v[i].clone()).collect())
+        .collect();
+    (cp, entries)
+}
+
+#[cfg(test)]
+mod tests;

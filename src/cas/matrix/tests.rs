@@ -1,0 +1,97 @@
+use super::*;
+use crate::cas::poly::Var;
+use nalgebra::DMatrix;
+use proptest::prelude::*;
+
+/// A random polynomial in 3 symbols: up to 3 terms, small coefficients, degree <= 2 each.
+fn poly_strategy() -> impl Strategy<Value = Poly> {
+    proptest::collection::vec((-3i64..=3, 0i32..=2, 0i32..=2, 0i32..=1), 0..=3).prop_map(|ts| {
+        let mut p = Poly::zero();
+        for (c, e0, e1, e2) in ts {
+            let t = Poly::var_pow(Var(0), e0)
+                .mul(&Poly::var_pow(Var(1), e1))
+                .mul(&Poly::var_pow(Var(2), e2))
+                .scale(&Rational::int(c));
+            p = p.add(&t);
+        }
+        p
+    })
+}
+
+fn matrix_strategy() -> impl Strategy<Value = (Matrix<Poly>, Vec<Poly>, [f64; 3], f64)> {
+    (1usize..=10).prop_flat_map(|n| {
+        (
+            proptest::collection::vec(poly_strategy(), n * n),
+            proptest::collection::vec(poly_strategy(), n),
+            [-1.2f64..1.2, -1.2f64..1.2, -1.2f64..1.2],
+            -2.0f64..2.0,
+        )
+            .prop_map(move |(d, b, pt, s)| {
+                (
+                    Matrix {
+                        rows: n,
+                        cols: n,
+                        data: d,
+                    },
+                    b,
+                    pt,
+                    s,
+                )
+            })
+    })
+}
+
+fn horner(c: &[f64], s: f64) -> f64 {
+    c.iter().fold(0.0, |acc, &x| acc * s + x)
+}
+
+fn close(a: f64, b: f64, scale: f64) -> bool {
+    (a - b).abs() <= 1e-8 * scale.max(1.0)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn agrees_with_nalgebra((m, b, pt, s) in matrix_strategy()) {
+        let n = m.rows;
+        let mf = m.map(|p| p.eval_f64(&pt));
+        let bf: Vec<f64> = b.iter().map(|p| p.eval_f64(&pt)).collect();
+        let (cp, adj) = charpoly_and_adj_b(&m, &b);
+        let cpf: Vec<f64> = cp.iter().map(|p| p.eval_f64(&pt)).collect();
+        let na = DMatrix::from_row_slice(n, n, &mf.data);
+        let si = DMatrix::<f64>::identity(n, n) * s - &na;
+        let scale = si.iter().map(|x| x.abs()).fold(1.0, f64::max).powi(n as i32);
+        // det(sI - M) at s.
+        prop_assert!(close(horner(&cpf, s), si.determinant(), scale), "charpoly");
+        // det(M) itself.
+        prop_assert!(close(det(&m).eval_f64(&pt), na.determinant(), scale));
+        // adj(sI - M) b = det(sI - M) (sI - M)^-1 b, when sI - M is well conditioned.
+        if let Some(inv) = si.clone().try_inverse() {
+            let d = si.determinant();
+            if d.abs() > 1e-3 * scale.min(1e6) {
+                let want = inv * nalgebra::DVector::from_vec(bf.clone()) * d;
+                for i in 0..n {
+                    let ci: Vec<f64> = adj[i].iter().map(|p| p.eval_f64(&pt)).collect();
+                    prop_assert!(close(horner(&ci, s), want[i], scale * 10.0), "adj entry {i}");
+                }
+            }
+        }
+        // The same algorithms over f64 at the point agree with the symbolic ones.
+        let cpn = charpoly(&mf);
+        for (a, b) in cpn.iter().zip(&cpf) {
+            prop_assert!(close(*a, *b, scale));
+        }
+    }
+}
+
+#[test]
+fn exact_rational_identities() {
+    // M = [[1, 2], [3, 4]]: det(sI - M) = s^2 - 5 s - 2; adj(sI - M) b for b = [1, 0]:
+    // adj = [[s - 4, 2], [3, s - 1]] so adj b = [s - 4, 3].
+    let r = |n| Rational::int(n);
+    let m = Matrix::from_rows(vec![vec![r(1), r(2)], vec![r(3), r(4)]]);
+    let (cp, adj) = charpoly_and_adj_b(&m, &[r(1), r(0)]);
+    assert_eq!(cp, vec![r(1), r(-5), r(-2)]);
+    assert_eq!(adj, vec![vec![r(1), r(-4)], vec![r(0), r(3)]]);
+    assert_eq!(det(&m), r(-2));
+}

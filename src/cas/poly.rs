@@ -1,0 +1,447 @@
+//! Sparse multivariate (Laurent) polynomials with exact rational coefficients over interned
+//! variables: consumes [`Var`] ids from a [`super::Context`], produces canonical `Poly`
+//! values (method.md sections 3-4: the entries of A**).
+//!
+//! A monomial is a sorted sparse exponent vector `[(var, exp)]` with non-zero exponents
+//! (negative exponents allowed: `1/m` is `m^-1`). A polynomial is its terms sorted by
+//! monomial with non-zero coefficients, so equal polynomials have equal representations.
+//! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
+//! meaning the context knows.
+
+use super::interval::{DomainError, Interval};
+use super::rational::Rational;
+use smallvec::SmallVec;
+use std::cmp::Ordering;
+
+/// An interned variable: a plain symbol or an atom (see [`super::Context`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Var(pub u32);
+
+impl Var {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A monomial: sorted `(var, exponent)` pairs, no zero exponent.
+pub type Mono = SmallVec<[(Var, i32); 4]>;
+
+/// A sparse polynomial: terms sorted by monomial, no zero coefficient.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Poly {
+    terms: Vec<(Mono, Rational)>,
+}
+
+/// Product of two monomials (merge of sorted exponent vectors).
+pub fn mono_mul(a: &Mono, b: &Mono) -> Mono {
+    if a.is_empty() {
+        return b.clone();
+    }
+    if b.is_empty() {
+        return a.clone();
+    }
+    let mut out = Mono::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].0.cmp(&b[j].0) {
+            Ordering::Less => {
+                out.push(a[i]);
+                i += 1;
+            }
+            Ordering::Greater => {
+                out.push(b[j]);
+                j += 1;
+            }
+            Ordering::Equal => {
+                let e = a[i].1 + b[j].1;
+                if e != 0 {
+                    out.push((a[i].0, e));
+                }
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
+}
+
+impl Poly {
+    pub fn zero() -> Poly {
+        Poly { terms: Vec::new() }
+    }
+
+    pub fn one() -> Poly {
+        Poly::constant(Rational::ONE)
+    }
+
+    pub fn constant(c: Rational) -> Poly {
+        if c.is_zero() {
+            Poly::zero()
+        } else {
+            Poly {
+                terms: vec![(Mono::new(), c)],
+            }
+        }
+    }
+
+    pub fn int(n: i64) -> Poly {
+        Poly::constant(Rational::int(n))
+    }
+
+    /// The variable `v` to the power `e`.
+    pub fn var_pow(v: Var, e: i32) -> Poly {
+        if e == 0 {
+            return Poly::one();
+        }
+        let mut m = Mono::new();
+        m.push((v, e));
+        Poly {
+            terms: vec![(m, Rational::ONE)],
+        }
+    }
+
+    pub fn var(v: Var) -> Poly {
+        Poly::var_pow(v, 1)
+    }
+
+    /// `c * m` for a monomial in canonical form.
+    pub fn term(m: Mono, c: Rational) -> Poly {
+        if c.is_zero() {
+            Poly::zero()
+        } else {
+            Poly {
+                terms: vec![(m, c)],
+            }
+        }
+    }
+
+    /// Builds a polynomial from arbitrary terms (any order, repeats, zeros): sorts and
+    /// combines them into canonical form. Monomials must themselves be canonical.
+    pub fn from_terms(mut terms: Vec<(Mono, Rational)>) -> Poly {
+        terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        let mut out: Vec<(Mono, Rational)> = Vec::with_capacity(terms.len());
+        for (m, c) in terms {
+            match out.last_mut() {
+                Some(last) if last.0 == m => last.1 = &last.1 + &c,
+                _ => {
+                    if let Some(last) = out.last()
+                        && last.1.is_zero()
+                    {
+                        out.pop();
+                    }
+                    out.push((m, c));
+                }
+            }
+        }
+        out.retain(|t| !t.1.is_zero());
+        Poly { terms: out }
+    }
+
+    pub fn terms(&self) -> &[(Mono, Rational)] {
+        &self.terms
+    }
+
+    pub fn into_terms(self) -> Vec<(Mono, Rational)> {
+        self.terms
+    }
+
+    pub fn len(&self) -> usize {
+        self.terms.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// The value if the polynomial is a constant (0 included).
+    pub fn as_constant(&self) -> Option<Rational> {
+        match self.terms.as_slice() {
+            [] => Some(Rational::ZERO),
+            [(m, c)] if m.is_empty() => Some(c.clone()),
+            _ => None,
+        }
+    }
+
+    /// The single term if the polynomial has exactly one.
+    pub fn as_term(&self) -> Option<(&Mono, &Rational)> {
+        match self.terms.as_slice() {
+            [(m, c)] => Some((m, c)),
+            _ => None,
+        }
+    }
+
+    /// `c * self`.
+    pub fn scale(&self, c: &Rational) -> Poly {
+        if c.is_zero() {
+            return Poly::zero();
+        }
+        Poly {
+            terms: self.terms.iter().map(|(m, k)| (m.clone(), k * c)).collect(),
+        }
+    }
+
+    /// `(c * m) * self`: multiplication by one term.
+    pub fn mul_term(&self, m: &Mono, c: &Rational) -> Poly {
+        if c.is_zero() {
+            return Poly::zero();
+        }
+        // Multiplying every monomial by the same monomial keeps the order only when no
+        // exponent cancels; re-sort in general.
+        let terms: Vec<_> = self
+            .terms
+            .iter()
+            .map(|(a, k)| (mono_mul(a, m), k * c))
+            .collect();
+        let sorted = terms.windows(2).all(|w| w[0].0 < w[1].0);
+        if sorted {
+            Poly { terms }
+        } else {
+            Poly::from_terms(terms)
+        }
+    }
+
+    pub fn add(&self, o: &Poly) -> Poly {
+        self.add_scaled(o, &Rational::ONE)
+    }
+
+    pub fn sub(&self, o: &Poly) -> Poly {
+        self.add_scaled(o, &Rational::int(-1))
+    }
+
+    /// `self + k * o` by merging the sorted term lists.
+    pub fn add_scaled(&self, o: &Poly, k: &Rational) -> Poly {
+        if o.is_zero() || k.is_zero() {
+            return self.clone();
+        }
+        let (a, b) = (&self.terms, &o.terms);
+        let mut out = Vec::with_capacity(a.len() + b.len());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() && j < b.len() {
+            match a[i].0.cmp(&b[j].0) {
+                Ordering::Less => {
+                    out.push(a[i].clone());
+                    i += 1;
+                }
+                Ordering::Greater => {
+                    out.push((b[j].0.clone(), &b[j].1 * k));
+                    j += 1;
+                }
+                Ordering::Equal => {
+                    let c = &a[i].1 + &(&b[j].1 * k);
+                    if !c.is_zero() {
+                        out.push((a[i].0.clone(), c));
+                    }
+                    i += 1;
+                    j += 1;
+                }
+            }
+        }
+        out.extend(a[i..].iter().cloned());
+        out.extend(b[j..].iter().map(|(m, c)| (m.clone(), c * k)));
+        Poly { terms: out }
+    }
+
+    pub fn neg(&self) -> Poly {
+        self.scale(&Rational::int(-1))
+    }
+
+    pub fn mul(&self, o: &Poly) -> Poly {
+        if self.is_zero() || o.is_zero() {
+            return Poly::zero();
+        }
+        if let Some((m, c)) = o.as_term() {
+            return self.mul_term(m, c);
+        }
+        if let Some((m, c)) = self.as_term() {
+            return o.mul_term(m, c);
+        }
+        let mut terms = Vec::with_capacity(self.terms.len() * o.terms.len());
+        for (ma, ca) in &self.terms {
+            for (mb, cb) in &o.terms {
+                terms.push((mono_mul(ma, mb), ca * cb));
+            }
+        }
+        Poly::from_terms(terms)
+    }
+
+    /// `self^e` for `e >= 0`.
+    pub fn pow(&self, e: u32) -> Poly {
+        let mut result = Poly::one();
+        let mut base = self.clone();
+        let mut k = e;
+        while k > 0 {
+            if k & 1 == 1 {
+                result = result.mul(&base);
+            }
+            k >>= 1;
+            if k > 0 {
+                base = base.mul(&base);
+            }
+        }
+        result
+    }
+
+    /// Highest exponent of `v` (0 if absent; the lowest if all are negative is not reported).
+    pub fn degree_in(&self, v: Var) -> i32 {
+        self.terms
+            .iter()
+            .map(|(m, _)| exponent_of(m, v))
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Lowest exponent of `v` over the terms (0 if absent).
+    pub fn low_degree_in(&self, v: Var) -> i32 {
+        self.terms
+            .iter()
+            .map(|(m, _)| exponent_of(m, v))
+            .min()
+            .unwrap_or(0)
+    }
+
+    /// Collection in `v`: `result[k]` is the coefficient of `v^k`. `None` if `v` has a
+    /// negative exponent somewhere.
+    pub fn coeffs_in(&self, v: Var) -> Option<Vec<Poly>> {
+        if self.low_degree_in(v) < 0 {
+            return None;
+        }
+        let d = self.degree_in(v).max(0) as usize;
+        let mut parts: Vec<Vec<(Mono, Rational)>> = vec![Vec::new(); d + 1];
+        for (m, c) in &self.terms {
+            let e = exponent_of(m, v);
+            let rest: Mono = m.iter().copied().filter(|(w, _)| *w != v).collect();
+            parts[e as usize].push((rest, c.clone()));
+        }
+        Some(parts.into_iter().map(Poly::from_terms).collect())
+    }
+
+    /// Whether `v` occurs.
+    pub fn contains_var(&self, v: Var) -> bool {
+        self.terms.iter().any(|(m, _)| exponent_of(m, v) != 0)
+    }
+
+    /// The distinct variables, ascending.
+    pub fn vars(&self) -> Vec<Var> {
+        let mut vs: Vec<Var> = self
+            .terms
+            .iter()
+            .flat_map(|(m, _)| m.iter().map(|p| p.0))
+            .collect();
+        vs.sort_unstable();
+        vs.dedup();
+        vs
+    }
+
+    /// Partial derivative treating every variable as independent (atoms are handled by
+    /// [`super::Context::diff`], which adds the chain-rule terms).
+    pub fn diff_var(&self, v: Var) -> Poly {
+        let mut terms = Vec::new();
+        for (m, c) in &self.terms {
+            let e = exponent_of(m, v);
+            if e == 0 {
+                continue;
+            }
+            let mut nm = Mono::new();
+            for &(w, k) in m.iter() {
+                if w == v {
+                    if k != 1 {
+                        nm.push((w, k - 1));
+                    }
+                } else {
+                    nm.push((w, k));
+                }
+            }
+            terms.push((nm, c * &Rational::int(e as i64)));
+        }
+        Poly::from_terms(terms)
+    }
+
+    /// Value at `vals` (indexed by variable id) in f64.
+    pub fn eval_f64(&self, vals: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for (m, c) in &self.terms {
+            let mut t = c.to_f64();
+            for &(v, e) in m.iter() {
+                t *= vals[v.index()].powi(e);
+            }
+            sum += t;
+        }
+        sum
+    }
+
+    /// An enclosure of the value over `vals` (indexed by variable id).
+    pub fn eval_interval(&self, vals: &[Interval]) -> Result<Interval, DomainError> {
+        let mut sum = Interval::ZERO;
+        for (m, c) in &self.terms {
+            let mut t = c.to_interval();
+            for &(v, e) in m.iter() {
+                t = t * vals[v.index()].powi(e)?;
+            }
+            sum = sum + t;
+        }
+        Ok(sum)
+    }
+}
+
+/// The exponent of `v` in `m` (0 if absent).
+pub fn exponent_of(m: &Mono, v: Var) -> i32 {
+    m.iter().find(|p| p.0 == v).map_or(0, |p| p.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn x() -> Poly {
+        Poly::var(Var(0))
+    }
+    fn y() -> Poly {
+        Poly::var(Var(1))
+    }
+
+    #[test]
+    fn canonical_and_cancelling() {
+        let a = x().add(&y()).pow(2);
+        let b = x()
+            .pow(2)
+            .add(&x().mul(&y()).scale(&Rational::int(2)))
+            .add(&y().pow(2));
+        assert_eq!(a, b);
+        assert!(a.sub(&b).is_zero());
+        let inv = Poly::var_pow(Var(0), -1);
+        assert_eq!(inv.mul(&x()), Poly::one());
+    }
+
+    #[test]
+    fn collect_and_differentiate() {
+        // (x + 1)^3 in x: 1, 3, 3, 1.
+        let p = x().add(&Poly::one()).pow(3).mul(&y());
+        let c = p.coeffs_in(Var(0)).unwrap();
+        let want: Vec<Poly> = [1, 3, 3, 1]
+            .iter()
+            .map(|&k| y().scale(&Rational::int(k)))
+            .collect();
+        assert_eq!(c, want);
+        assert_eq!(p.diff_var(Var(1)), x().add(&Poly::one()).pow(3));
+        assert_eq!(
+            Poly::var_pow(Var(0), -2).diff_var(Var(0)),
+            Poly::var_pow(Var(0), -3).scale(&Rational::int(-2))
+        );
+    }
+
+    #[test]
+    fn evaluation() {
+        let p = x().pow(2).sub(&y().scale(&Rational::new(1, 2)));
+        assert_eq!(p.eval_f64(&[3.0, 4.0]), 7.0);
+        let i = p
+            .eval_interval(&[Interval::new(1.0, 2.0), Interval::point(2.0)])
+            .unwrap();
+        assert!(i.contains(0.0) && i.contains(3.0) && i.lo > -0.01 && i.hi < 3.01);
+    }
+}
