@@ -10,6 +10,7 @@
 //! - [`interval`]: outward-rounded interval arithmetic;
 //! - [`from_ir`]: `ir::Expr` to `Poly`.
 
+pub mod compiled;
 pub mod context;
 pub mod from_ir;
 pub mod interval;
@@ -17,6 +18,7 @@ pub mod matrix;
 pub mod poly;
 pub mod rational;
 
+pub use compiled::{Compiled, UnboundSymbol};
 pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
 pub use matrix::{Matrix, Ring, charpoly, charpoly_and_adj_b, det};

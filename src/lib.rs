@@ -14,6 +14,7 @@
 //! Errors at every stage are [`diag::Diagnostic`] values.
 
 pub mod cas;
+pub mod derive;
 pub mod diag;
 pub mod ir;
 pub mod sema;

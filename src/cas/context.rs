@@ -33,6 +33,9 @@ struct VarInfo {
     kind: VarKind,
     /// Known to be > 0 everywhere it is evaluated (used to simplify sqrt(U^2) to U).
     positive: bool,
+    /// The atom this one was derived from (by differentiation or substitution), so that
+    /// errors found on it can be traced back to the source expression.
+    parent: Option<Var>,
 }
 
 /// Errors of the algebra. The CAS has no spans: callers attach them.
@@ -113,6 +116,7 @@ impl Context {
         self.vars.push(VarInfo {
             kind: VarKind::Symbol(name.to_string()),
             positive: false,
+            parent: None,
         });
         self.symbols.insert(name.to_string(), v);
         v
@@ -165,6 +169,7 @@ impl Context {
         self.vars.push(VarInfo {
             kind: VarKind::Atom(a.clone()),
             positive,
+            parent: None,
         });
         self.atoms.insert(a, v);
         v
@@ -307,6 +312,34 @@ impl Context {
         Ok(Poly::var(v))
     }
 
+    /// The atom `v` was derived from, if any (see [`Context::origin_chain`]).
+    pub fn parent(&self, v: Var) -> Option<Var> {
+        self.vars[v.index()].parent
+    }
+
+    /// `v`, its parent, its parent's parent, ... (the atoms it was derived from).
+    pub fn origin_chain(&self, v: Var) -> Vec<Var> {
+        let mut out = vec![v];
+        let mut cur = v;
+        while let Some(p) = self.parent(cur) {
+            if out.contains(&p) {
+                break;
+            }
+            out.push(p);
+            cur = p;
+        }
+        out
+    }
+
+    /// Marks the atoms interned since `since` (that have no parent yet) as derived from `parent`.
+    fn adopt(&mut self, since: usize, parent: Var) {
+        for info in &mut self.vars[since..] {
+            if info.parent.is_none() && matches!(info.kind, VarKind::Atom(_)) {
+                info.parent = Some(parent);
+            }
+        }
+    }
+
     /// Whether variable `w` is `v` or an atom that depends on `v`.
     pub fn depends_on(&self, w: Var, v: Var) -> bool {
         if w == v {
@@ -335,7 +368,9 @@ impl Context {
                 let dw = match memo.get(&w) {
                     Some(d) => d.clone(),
                     None => {
+                        let since = self.vars.len();
                         let d = self.diff_var_atom(w, v);
+                        self.adopt(since, w);
                         memo.insert(w, d.clone());
                         d
                     }
@@ -472,6 +507,7 @@ impl Context {
         if let Some(p) = memo.get(&w) {
             return Ok(p.clone());
         }
+        let since = self.vars.len();
         let img = if map.keys().any(|&v| self.depends_on(w, v)) {
             match self.vars[w.index()].kind.clone() {
                 VarKind::Symbol(_) => Poly::var(w),
@@ -495,6 +531,7 @@ impl Context {
         } else {
             Poly::var(w)
         };
+        self.adopt(since, w);
         memo.insert(w, img.clone());
         Ok(img)
     }

@@ -7,6 +7,8 @@ use super::poly::{Poly, Var};
 use super::rational::Rational;
 use crate::diag::Span;
 use crate::ir::{self, BinOp, ExprKind};
+use std::cell::RefCell;
+use std::collections::BTreeMap;
 
 /// How constants enter the algebra.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -33,6 +35,8 @@ pub struct IrEnv {
     pub disturbances: Vec<Var>,
     pub lets: Vec<Poly>,
     pub pi: Var,
+    /// The source span of the expression that created each atom (the first time).
+    pub origins: RefCell<BTreeMap<Var, Span>>,
 }
 
 impl IrEnv {
@@ -83,6 +87,7 @@ impl IrEnv {
             disturbances,
             lets: Vec::new(),
             pi,
+            origins: RefCell::new(BTreeMap::new()),
         };
         for l in &model.lets {
             let p = env.convert(ctx, &l.expr)?;
@@ -92,7 +97,18 @@ impl IrEnv {
     }
 
     /// Converts one expression; errors carry the span of the offending subexpression.
+    /// Atoms created on the way are recorded in `origins` with their expression's span.
     pub fn convert(&self, ctx: &mut Context, e: &ir::Expr) -> Result<Poly, (CasError, Span)> {
+        let since = ctx.len();
+        let p = self.convert_inner(ctx, e)?;
+        let mut origins = self.origins.borrow_mut();
+        for i in since..ctx.len() {
+            origins.entry(Var(i as u32)).or_insert(e.span);
+        }
+        Ok(p)
+    }
+
+    fn convert_inner(&self, ctx: &mut Context, e: &ir::Expr) -> Result<Poly, (CasError, Span)> {
         let at = |err: CasError| (err, e.span);
         Ok(match &e.kind {
             ExprKind::Num(r) => Poly::constant(Rational::from(r)),

@@ -243,6 +243,56 @@ pub static REGISTRY: &[CodeInfo] = &[
         explanation: "`run P at v` must use values inside P's interval: the design is certified only for q in the box Q.",
     },
     // ---- E03xx: algebra (derivation of A**) ------------------------------------------------
+    CodeInfo {
+        code: "E0301",
+        title: "a coefficient is not continuous on Q: a denominator can vanish",
+        explanation: "Condition (i) of Theorem 1 needs every entry of A** to be continuous on the \
+                      box Q of the uncertain parameters. The entries of A** are polynomials in the \
+                      entries of A(q), b(q) and c(q), so robc checks those: it encloses each entry \
+                      with interval arithmetic over Q, subdividing Q where the enclosure is too \
+                      coarse, and reports this error when some denominator cannot be proven to \
+                      stay away from zero (near the reported value of q, or at the operating \
+                      point). Narrow the interval of the parameter so the denominator keeps one \
+                      sign, or rewrite the model.",
+    },
+    CodeInfo {
+        code: "E0302",
+        title: "a coefficient is not continuous on Q: a function leaves its domain",
+        explanation: "An entry of A(q), b(q) or c(q) applies a function outside its domain for \
+                      some q in Q (or at the operating point): sqrt or log of something that can \
+                      be negative (or zero, for log), tan at a pole pi/2 + k pi, or atan2 at the \
+                      origin or across its branch cut. Then A** is not continuous on Q and \
+                      condition (i) of Theorem 1 fails. The label points at the expression the \
+                      function comes from; narrow the interval of the parameter or rewrite the \
+                      model.",
+    },
+    CodeInfo {
+        code: "E0303",
+        title: "the linear and nonlinear forms of the model disagree",
+        explanation: "The model gives both a nonlinear form (der ... with an operating point) and \
+                      a linear form (A, b, c). robc linearises the nonlinear form by exact \
+                      Jacobians at the operating point and compares every entry with the linear \
+                      form: exactly when the difference simplifies to zero, otherwise numerically \
+                      at the corners and the nominal point of Q. The message names the first \
+                      entry that differs and the note gives the linearised value. Fix one of the \
+                      two forms, or give only one.",
+    },
+    CodeInfo {
+        code: "E0304",
+        title: "the output depends directly on the input",
+        explanation: "robc designs for strictly proper plants y = c(q) x: the derivative of the \
+                      output map with respect to the input must vanish at the operating point. \
+                      Track a state or a function of the states instead.",
+    },
+    CodeInfo {
+        code: "E0305",
+        title: "an expression the algebra cannot represent",
+        explanation: "robc's algebra represents expressions as polynomials over symbols and atoms \
+                      (sin(q), sqrt(..), 1/(1 + q), ...). It cannot represent a power whose \
+                      exponent is not a constant rational number (write exp(b * log(a)) for a^b), \
+                      an integer exponent above 64, or a derived model that still depends on a \
+                      state or input after the operating point is substituted.",
+    },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     // ---- E05xx: simulation ----------------------------------------------------------------
     // ---- E06xx: code generation and I/O ---------------------------------------------------
