@@ -64,11 +64,48 @@ pub enum Command {
         #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Emit::Report])]
         emit: Vec<Emit>,
     },
+    /// Simulate a scenario of a spec in closed loop; write CSV and SVG plots.
+    Simulate {
+        /// The .rt file.
+        file: PathBuf,
+        /// The scenario to run (default: the first).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// Write the trace as CSV here (default: stdout when no --plot is given).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Write the response plot (paper Fig. 4 style) here; the efficiency and
+        /// disturbance plot (Fig. 3 style) goes next to it as NAME-inputs.svg.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// The gains f1,f2,... (integral gains first, then state gains). Required until the
+        /// synthesis stage provides the designed gains.
+        #[arg(long, allow_hyphen_values = true)]
+        gains: String,
+        /// Override the scenario's integrator.
+        #[arg(long, value_enum)]
+        integrator: Option<IntegratorChoice>,
+        /// Sample the output from Rodas4's continuous extension instead of stopping at
+        /// every output step (faster; see docs/performance.md).
+        #[arg(long)]
+        dense: bool,
+    },
     /// Print the long explanation of a diagnostic code, e.g. `robc explain E0101`.
     Explain {
         /// The code, e.g. E0101.
         code: String,
     },
+}
+
+/// The integrators `robc simulate` offers.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorChoice {
+    /// Rodas4, L-stable Rosenbrock with step-size control (the default).
+    Stiff,
+    /// Fixed-step RK4 at the output step.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4).
+    Dopri,
 }
 
 /// The outputs of `robc compile`. Each dispatches to one function in [`emit_one`].
@@ -123,8 +160,143 @@ pub fn run(cli: Cli) -> i32 {
             out_dir,
             emit,
         } => run_compile(&out, file, out_dir.as_deref(), emit),
+        Command::Simulate {
+            file,
+            scenario,
+            csv,
+            plot,
+            gains,
+            integrator,
+            dense,
+        } => run_simulate(
+            &out,
+            &SimulateArgs {
+                file,
+                scenario: scenario.as_deref(),
+                csv: csv.as_deref(),
+                plot: plot.as_deref(),
+                gains,
+                integrator: *integrator,
+                dense: *dense,
+            },
+        ),
         Command::Explain { code } => run_explain(code),
     }
+}
+
+/// The arguments of `robc simulate`.
+struct SimulateArgs<'a> {
+    file: &'a Path,
+    scenario: Option<&'a str>,
+    csv: Option<&'a Path>,
+    plot: Option<&'a Path>,
+    gains: &'a str,
+    integrator: Option<IntegratorChoice>,
+    dense: bool,
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), i32> {
+    std::fs::write(path, text).map_err(|e| {
+        say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
+        EXIT_USAGE
+    })
+}
+
+fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
+    let loaded = match load(args.file) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let spec = match &loaded.result {
+        Ok(spec) => spec,
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, diags);
+            return EXIT_SPEC_ERRORS;
+        }
+    };
+    let gains = match robc::sim::parse_gains(args.gains) {
+        Ok(g) => g,
+        Err(e) => {
+            say_err(&format!("error: --gains: {e}\n"));
+            return EXIT_USAGE;
+        }
+    };
+    let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
+        let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
+        say_err(&match args.scenario {
+            Some(n) => format!(
+                "error: no scenario `{n}` in `{}` (it has: {})\n",
+                loaded.name,
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ),
+            None => format!("error: `{}` has no scenario to simulate\n", loaded.name),
+        });
+        return EXIT_USAGE;
+    };
+    let options = robc::sim::SimOptions {
+        integrator: args.integrator.map(|i| match i {
+            IntegratorChoice::Stiff => robc::ir::Integrator::Stiff,
+            IntegratorChoice::Rk4 => robc::ir::Integrator::Rk4,
+            IntegratorChoice::Dopri => robc::ir::Integrator::DormandPrince,
+        }),
+        dense_output: args.dense,
+        ..robc::sim::SimOptions::default()
+    };
+    let mut bar = robc::sim::progress::ProgressBar::new();
+    let result = robc::sim::simulate(spec, &gains, scenario, &options, &mut |f| bar.update(f));
+    bar.finish();
+    let trace = match result {
+        Ok(t) => t,
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, &diags);
+            return EXIT_SPEC_ERRORS;
+        }
+    };
+    for run in &trace.runs {
+        let last = run.t.len().saturating_sub(1);
+        out.status(&format!(
+            "run {}: e({} s) = {:.6e}, {} steps",
+            run.label,
+            run.t.get(last).copied().unwrap_or(0.0),
+            run.error.get(last).copied().unwrap_or(0.0),
+            run.stats.steps
+        ));
+    }
+    let rendered = match robc::sim::render(&trace) {
+        Ok(r) => r,
+        Err(d) => {
+            out.diagnostics(&loaded.name, &loaded.source, &[d]);
+            return EXIT_SPEC_ERRORS;
+        }
+    };
+    match args.csv {
+        Some(path) => {
+            if let Err(code) = write_file(path, &rendered.csv) {
+                return code;
+            }
+            out.status(&format!("wrote {}", path.display()));
+        }
+        None if args.plot.is_none() => say_out(&rendered.csv),
+        None => {}
+    }
+    if let Some(path) = args.plot {
+        let stem = path.with_extension("");
+        let inputs = PathBuf::from(format!("{}-inputs.svg", stem.display()));
+        for (p, text) in [
+            (path, &rendered.response_svg),
+            (&inputs, &rendered.inputs_svg),
+        ] {
+            if let Err(code) = write_file(p, text) {
+                return code;
+            }
+            out.status(&format!("wrote {}", p.display()));
+        }
+    }
+    EXIT_OK
 }
 
 /// Where and how diagnostics and messages go.

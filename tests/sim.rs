@@ -599,3 +599,23 @@ fn dryden_gusts_are_deterministic_per_seed() {
     let rms = (w.iter().map(|v| v * v).sum::<f64>() / w.len() as f64).sqrt();
     assert!(rms > 0.5 && rms < 5.0, "{rms}");
 }
+
+#[test]
+fn parsed_example_matches_the_hand_built_paper_scenario() {
+    // examples/f16.rt through the front end gives the same simulation as the hand-built
+    // spec: units (deg, Hz), gusts, fault, limits and runs are read the same way.
+    let src = std::fs::read_to_string("examples/f16.rt").unwrap();
+    let parsed = robc::check("examples/f16.rt", &src).unwrap();
+    let mut short = parsed.scenarios[0].clone();
+    short.duration = 1.0;
+    let mut hand = f16_paper_scenario();
+    hand.duration = 1.0;
+    let a = run(&parsed, &F16_GAINS, &short, &SimOptions::default());
+    let b = run(
+        &spec(f16_model(), 1, vec![]),
+        &F16_GAINS,
+        &hand,
+        &SimOptions::default(),
+    );
+    assert_eq!(sim::csv::to_csv(&a), sim::csv::to_csv(&b));
+}

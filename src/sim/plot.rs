@@ -29,8 +29,45 @@ fn axis_label(c: &Channel) -> String {
     }
 }
 
+/// Most points a line is drawn with; longer traces keep each bucket's first, minimum and
+/// maximum point, so peaks survive and the SVG stays small.
+const MAX_POINTS: usize = 3000;
+
 fn series(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
-    t.iter().copied().zip(v.iter().copied()).collect()
+    let pts: Vec<(f64, f64)> = t.iter().copied().zip(v.iter().copied()).collect();
+    if pts.len() <= MAX_POINTS {
+        return pts;
+    }
+    let buckets = MAX_POINTS / 3;
+    let size = pts.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(MAX_POINTS + 1);
+    for chunk in pts.chunks(size) {
+        let first = 0;
+        let (mut lo, mut hi) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if p.1 < chunk[lo].1 {
+                lo = i;
+            }
+            if p.1 > chunk[hi].1 {
+                hi = i;
+            }
+        }
+        let mut idx = [first, lo, hi];
+        idx.sort_unstable();
+        let mut prev = usize::MAX;
+        for i in idx {
+            if i != prev {
+                out.push(chunk[i]);
+                prev = i;
+            }
+        }
+    }
+    if let (Some(last), Some(end)) = (out.last(), pts.last())
+        && last != end
+    {
+        out.push(*end);
+    }
+    out
 }
 
 fn plot_error(e: impl std::fmt::Display) -> Diagnostic {

@@ -1,0 +1,88 @@
+//! `robc simulate`: files written, CSV shape, exit codes, and that the CLI prints what the
+//! library computes for the parsed example.
+
+use std::process::{Command, Output};
+
+fn robc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_robc"))
+        .args(args)
+        .output()
+        .expect("run robc")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+const GAINS: &str = "4450,2250,0,-300";
+
+#[test]
+fn simulate_writes_csv_and_both_plots() {
+    let dir = std::env::temp_dir().join(format!("robc-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("f16.csv");
+    let svg = dir.join("f16.svg");
+    let out = robc(&[
+        "simulate",
+        "examples/f16.rt",
+        "--scenario",
+        "paper",
+        "--gains",
+        GAINS,
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("run CLa=1.5: e(10 s) = "), "{err}");
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines[0], "run,t,alpha,q,de,ue,alpha_ref,e,wg,qg");
+    assert_eq!(lines.len(), 1 + 3 * 10_001);
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+    assert!(
+        std::fs::read_to_string(dir.join("f16-inputs.svg"))
+            .unwrap()
+            .starts_with("<svg")
+    );
+
+    // The CLI prints exactly what the library computes for the parsed spec.
+    let src = std::fs::read_to_string("examples/f16.rt").unwrap();
+    let spec = robc::check("examples/f16.rt", &src).unwrap();
+    let gains = robc::sim::parse_gains(GAINS).unwrap();
+    let trace = robc::sim::simulate(
+        &spec,
+        &gains,
+        &spec.scenarios[0],
+        &robc::sim::SimOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(robc::sim::csv::to_csv(&trace), table);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn simulate_reports_errors_with_codes() {
+    let out = robc(&["simulate", "examples/f16.rt", "--gains", "1,2"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("E0503"), "{}", text(&out.stderr));
+    let out = robc(&[
+        "simulate",
+        "examples/f16.rt",
+        "--gains",
+        GAINS,
+        "--scenario",
+        "x",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("no scenario `x`"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = robc(&["simulate", "examples/f16.rt", "--gains", "1,a"]);
+    assert_eq!(out.status.code(), Some(2));
+}
