@@ -202,17 +202,25 @@ fn write_file(path: &Path, text: &str) -> Result<(), i32> {
     })
 }
 
+/// The checked spec of a loaded file, or its diagnostics printed and the exit code.
+fn checked<'a>(out: &Output, loaded: &'a Loaded) -> Result<&'a robc::ir::Spec, i32> {
+    match &loaded.result {
+        Ok(spec) => Ok(spec),
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, diags);
+            Err(EXIT_SPEC_ERRORS)
+        }
+    }
+}
+
 fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     let loaded = match load(args.file) {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let spec = match &loaded.result {
+    let spec = match checked(out, &loaded) {
         Ok(spec) => spec,
-        Err(diags) => {
-            out.diagnostics(&loaded.name, &loaded.source, diags);
-            return EXIT_SPEC_ERRORS;
-        }
+        Err(code) => return code,
     };
     let gains = match robc::sim::parse_gains(args.gains) {
         Ok(g) => g,
@@ -424,12 +432,9 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         Ok(l) => l,
         Err(code) => return code,
     };
-    let spec = match &loaded.result {
+    let spec = match checked(out, &loaded) {
         Ok(spec) => spec,
-        Err(diags) => {
-            out.diagnostics(&loaded.name, &loaded.source, diags);
-            return EXIT_SPEC_ERRORS;
-        }
+        Err(code) => return code,
     };
     if out.format == MessageFormat::Json {
         say_out("[]\n");

@@ -17,6 +17,8 @@ pub mod core;
 pub mod csv;
 pub mod eval;
 pub mod plot;
+// The terminal bar reads the clock, which wasm32-unknown-unknown does not have.
+#[cfg(not(target_arch = "wasm32"))]
 pub mod progress;
 
 use crate::diag::{Diagnostic, Diagnostics, Span};
