@@ -353,6 +353,77 @@ pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
     }
 }
 
+/// Most output samples per run, and most runs per scenario, the simulator accepts.
+pub const MAX_SAMPLES_PER_RUN: f64 = 1e8;
+pub const MAX_RUNS: usize = 100_000;
+
+/// Checks what the simulator relies on and a hand-built `Spec` might violate (the front end
+/// already guarantees most of it): timing, sizes, shapes and signal parameters.
+pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let bad = |what: String| {
+        Err(Diagnostic::error(
+            "E0505",
+            format!("scenario `{}` cannot be simulated: {what}", scenario.name),
+        )
+        .with_primary(scenario.span, "this scenario"))
+    };
+    let (d, h) = (scenario.duration, scenario.step);
+    if !(d.is_finite() && d > 0.0 && h.is_finite() && h > 0.0) {
+        return bad(format!("duration {d} s and step {h} s must be positive"));
+    }
+    if d / h > MAX_SAMPLES_PER_RUN {
+        return bad(format!("{:.3e} output samples per run", d / h));
+    }
+    let runs: f64 = scenario
+        .runs
+        .iter()
+        .map(|r| match r {
+            Run::Values { values, .. } => values.len() as f64,
+            Run::Grid(k) => f64::from(*k).powi(model.params.len() as i32),
+        })
+        .sum();
+    if runs > MAX_RUNS as f64 {
+        return bad(format!("{runs:.3e} runs (at most {MAX_RUNS})"));
+    }
+    if let Some(nl) = &model.nonlinear
+        && (nl.der.len() != n || nl.operating_point.states.len() != n)
+    {
+        return bad(format!("{} states but {} `der` equations", n, nl.der.len()));
+    }
+    if model.nonlinear.is_none()
+        && let Some(lin) = &model.linear
+        && (lin.a.len() != n
+            || lin.a.iter().any(|row| row.len() != n)
+            || lin.b.len() != n
+            || lin.c.len() != n)
+    {
+        return bad(format!(
+            "the linear form does not have the shape of {n} states"
+        ));
+    }
+    for (_, shape) in &scenario.disturbances {
+        if let SignalShape::Dryden {
+            sigma,
+            length_scale,
+            airspeed,
+            ..
+        } = shape
+            && !(sigma.is_finite()
+                && *length_scale > 0.0
+                && length_scale.is_finite()
+                && *airspeed > 0.0
+                && airspeed.is_finite())
+        {
+            return bad(
+                "Dryden turbulence needs a finite sigma and positive length and airspeed".into(),
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Simulates one run (parameter values `params`) of `scenario`.
 pub fn simulate_run(
     spec: &Spec,
@@ -364,6 +435,7 @@ pub fn simulate_run(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
     let model = &spec.model;
+    validate(spec, scenario)?;
     let config = loop_config(spec, gains, scenario, params)?;
     let settings = settings(scenario, options);
     let n = model.states.len();
@@ -478,6 +550,7 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Trace, Diagnostics> {
     let model = &spec.model;
+    validate(spec, scenario).map_err(|d| vec![d])?;
     let points = run_points(model, scenario);
     let total = points.len() as f64;
     let mut runs = Vec::with_capacity(points.len());
@@ -487,7 +560,7 @@ pub fn simulate(
         match simulate_run(spec, gains, scenario, label, params, options, &mut p) {
             Ok(tr) => runs.push(tr),
             Err(d) => {
-                let stop = d.code == "E0503";
+                let stop = d.code == "E0503" || d.code == "E0505";
                 errors.push(d);
                 if stop {
                     break;

@@ -619,3 +619,49 @@ fn parsed_example_matches_the_hand_built_paper_scenario() {
     );
     assert_eq!(sim::csv::to_csv(&a), sim::csv::to_csv(&b));
 }
+
+#[test]
+fn impossible_scenarios_are_errors_not_panics() {
+    let spec = spec(two_param_plant(), 1, vec![]);
+    let mut sc = step_scenario("bad", 1.0, 0.0, 1.0);
+    let e = sim::simulate(
+        &spec,
+        &[-1.0, -1.0],
+        &sc,
+        &SimOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert_eq!(e[0].code, "E0505");
+    sc.step = 0.1;
+    sc.runs = vec![Run::Grid(1000)];
+    let e = sim::simulate(
+        &spec,
+        &[-1.0, -1.0],
+        &sc,
+        &SimOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert_eq!(e[0].code, "E0505");
+    assert!(e[0].message.contains("runs"), "{}", e[0].message);
+    sc.runs = vec![];
+    sc.disturbances = vec![(
+        0,
+        robc::ir::SignalShape::Dryden {
+            sigma: 1.0,
+            length_scale: 100.0,
+            airspeed: 0.0,
+            seed: 1,
+        },
+    )];
+    let e = sim::simulate(
+        &spec,
+        &[-1.0, -1.0],
+        &sc,
+        &SimOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert_eq!(e[0].code, "E0505");
+}

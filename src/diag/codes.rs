@@ -332,6 +332,16 @@ pub static REGISTRY: &[CodeInfo] = &[
         explanation: "The SVG backend reported an error while drawing a simulation plot. \
                       The message carries the backend's reason.",
     },
+    CodeInfo {
+        code: "E0505",
+        title: "scenario cannot be simulated",
+        explanation: "The scenario asks for something the simulator cannot do: a duration or \
+                      step that is not a positive time, more than 1e8 output samples per run \
+                      or more than 100000 runs, a model whose `der` equations or linear \
+                      matrices do not match its states, or Dryden turbulence with a \
+                      non-positive length scale or airspeed. The front end rejects most of \
+                      these; this code guards specs built through the library API.",
+    },
     // ---- E06xx: code generation and I/O ---------------------------------------------------
     // ---- W0xxx: warnings ------------------------------------------------------------------
 ];
