@@ -35,6 +35,10 @@ pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostic
 /// returns the text used for rendering diagnostics (lossy when it was not UTF-8) with the
 /// result.
 pub fn check_bytes(file_name: &str, bytes: &[u8]) -> (String, Result<ir::Spec, diag::Diagnostics>) {
+    if bytes.len() > syntax::limits::MAX_FILE_BYTES {
+        // Refuse before decoding, and render without the (huge) source text.
+        return (String::new(), Err(vec![syntax::limits::file_too_large()]));
+    }
     match std::str::from_utf8(bytes) {
         Ok(source) => (source.to_string(), check(file_name, source)),
         Err(e) => {

@@ -103,3 +103,15 @@ fn invalid_utf8_is_a_spec_error() {
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("error[E0009]"));
 }
+
+#[test]
+fn oversized_file_is_refused_without_echoing_it() {
+    let path = std::env::temp_dir().join(format!("robc-big-{}.rt", std::process::id()));
+    std::fs::write(&path, " ".repeat(3 << 20)).unwrap();
+    let out = robc(&["check", path.to_str().unwrap()]);
+    std::fs::remove_file(&path).ok();
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("error[E0002]"), "{err}");
+    assert!(err.len() < 1000, "the diagnostic must not print the file ({} bytes)", err.len());
+}

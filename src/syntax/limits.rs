@@ -32,19 +32,21 @@ pub const MAX_DECLS: usize = 1000;
 /// Most output samples of a scenario (duration / step).
 pub const MAX_SAMPLES: f64 = 1e7;
 
+/// E0002: the file is over [`MAX_FILE_BYTES`].
+pub fn file_too_large() -> Diagnostic {
+    // The CLI reads at most one byte past the limit, so the true size is unknown.
+    Diagnostic::error(
+        "E0002",
+        format!("the file is larger than the limit of {MAX_FILE_BYTES} bytes"),
+    )
+    .with_primary(Span::new(0, 0), "file starts here")
+    .with_help("split the spec or remove generated content; specs are small text files")
+}
+
 /// Checks size, nesting and identifier length without recursion.
 pub fn precheck(source: &str) -> Result<(), Diagnostic> {
     if source.len() > MAX_FILE_BYTES {
-        return Err(Diagnostic::error(
-            "E0002",
-            format!(
-                "the file is {} bytes, more than the limit of {} bytes",
-                source.len(),
-                MAX_FILE_BYTES
-            ),
-        )
-        .with_primary(Span::new(0, 0), "file starts here")
-        .with_help("split the spec or remove generated content; specs are small text files"));
+        return Err(file_too_large());
     }
     let bytes = source.as_bytes();
     let mut depth = 0usize;
