@@ -123,6 +123,19 @@ struct Checker {
     diags: Diagnostics,
     syms: BTreeMap<String, Sym>,
     const_values: Vec<BigRational>,
+    /// The output's name and declaration, once known (even if its expression has errors).
+    output: Option<(String, Span)>,
+    /// Interval of each declared uncertain parameter (by declaration index), if it checked.
+    param_ranges: Vec<Option<ParamRange>>,
+}
+
+/// What scenarios need to know about an uncertain parameter.
+#[derive(Clone, Debug)]
+struct ParamRange {
+    name: String,
+    min: BigRational,
+    max: BigRational,
+    span: Span,
 }
 
 fn err(diags: &mut Diagnostics, d: Diagnostic) {
@@ -192,10 +205,9 @@ impl Checker {
             } else {
                 seen.insert(&s.name.name, s.name.span);
             }
-            // Scenarios are checked against the model even when the design block has errors.
-            if let Some(m) = &model
-                && let Some(sc) = scenario::check(self, s, m)
-            {
+            // Scenarios are checked even when the model or the design block has errors, so
+            // that one run reports everything.
+            if let Some(sc) = scenario::check(self, s) {
                 checked.push(sc);
             }
         }
@@ -502,7 +514,8 @@ impl Checker {
 
         // Uncertain parameters: intervals and nominal values.
         let mut ir_params = Vec::new();
-        for item in &params {
+        self.param_ranges = vec![None; params.len()];
+        for (declared, item) in params.iter().enumerate() {
             let ModelItem::Uncertain {
                 name,
                 min,
@@ -573,6 +586,12 @@ impl Checker {
                     v
                 }
             };
+            self.param_ranges[declared] = Some(ParamRange {
+                name: name.name.clone(),
+                min: lo.clone(),
+                max: hi.clone(),
+                span: *span,
+            });
             ir_params.push(ir::Param {
                 name: name.name.clone(),
                 min: lo,
@@ -686,6 +705,16 @@ impl Checker {
             }
             Some(_) => None,
         };
+
+        // Remember the output for `track` and `reference` checks, unless its name is itself
+        // wrong (then those checks would only repeat the error).
+        if let Some(ModelItem::Output {
+            name, span, expr, ..
+        }) = outputs.first()
+            && (ir_output.is_some() || expr.is_some())
+        {
+            self.output = Some((name.name.clone(), *span));
+        }
 
         // Lets (any order in the source; sorted by dependency below).
         let mut let_exprs: Vec<Option<ir::Expr>> = Vec::new();
@@ -1280,7 +1309,7 @@ impl Checker {
                     order: r,
                     span,
                 } => {
-                    ok &= self.check_tracked(name, model, "track");
+                    ok &= self.check_tracked(name, "track");
                     match positive_integer(r) {
                         Some(v) if v > MAX_ORDER as u64 => {
                             self.error(
@@ -1435,30 +1464,27 @@ impl Checker {
     }
 
     /// `track NAME` / `reference NAME`: NAME must be the model's output.
-    fn check_tracked(
-        &mut self,
-        name: &ast::Ident,
-        model: Option<&ir::Model>,
-        keyword: &str,
-    ) -> bool {
-        let Some(model) = model else { return true };
-        if name.name == model.output.name {
+    fn check_tracked(&mut self, name: &ast::Ident, keyword: &str) -> bool {
+        let Some((output, output_span)) = self.output.clone() else {
+            return true;
+        };
+        if name.name == output {
             return true;
         }
         let mut d = Diagnostic::error(
             "E0104",
             format!(
                 "`{keyword} {}` does not name the model's output `{}`",
-                name.name, model.output.name
+                name.name, output
             ),
         )
         .with_primary(name.span, "not the output")
-        .with_secondary(model.output.span, "the output is declared here");
+        .with_secondary(output_span, "the output is declared here");
         d = match self.syms.get(&name.name) {
             Some(sym) => d.with_note(format!("`{}` is {}", name.name, sym.role.a_noun())),
             None => d.with_note(format!("`{}` is not declared", name.name)),
         };
-        self.error(d.with_help(format!("write `{keyword} {}`", model.output.name)));
+        self.error(d.with_help(format!("write `{keyword} {output}`")));
         false
     }
 }

@@ -113,5 +113,9 @@ fn oversized_file_is_refused_without_echoing_it() {
     assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(err.contains("error[E0002]"), "{err}");
-    assert!(err.len() < 1000, "the diagnostic must not print the file ({} bytes)", err.len());
+    assert!(
+        err.len() < 1000,
+        "the diagnostic must not print the file ({} bytes)",
+        err.len()
+    );
 }

@@ -475,11 +475,8 @@ fn once(
 }
 
 /// Checks one scenario against the checked model and design.
-pub(super) fn check(
-    cx: &mut Checker,
-    s: &ast::Scenario,
-    model: &ir::Model,
-) -> Option<ir::Scenario> {
+pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario> {
+    let output = cx.output.as_ref().map(|(n, _)| n.clone());
     let mut ok = true;
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     // Duration first: other items (sine `stop`) default to it.
@@ -566,8 +563,8 @@ pub(super) fn check(
                     ok = false;
                     continue;
                 }
-                if cx.syms.contains_key(&name.name) || name.name == model.output.name {
-                    ok &= cx.check_tracked(name, Some(model), "reference");
+                if cx.syms.contains_key(&name.name) || Some(&name.name) == output.as_ref() {
+                    ok &= cx.check_tracked(name, "reference");
                 } else {
                     lookup(cx, name, Role::State, "a reference");
                     ok = false;
@@ -692,7 +689,9 @@ pub(super) fn check(
                     ok = false;
                     continue;
                 };
-                let Some(info) = model.params.get(p) else {
+                // A parameter whose interval has errors (already reported): skip its values.
+                let Some(info) = cx.param_ranges.get(p).cloned().flatten() else {
+                    ok = false;
                     continue;
                 };
                 let (lo, hi) = (
@@ -800,7 +799,7 @@ pub(super) fn check(
             .with_primary(s.name.span, "no `reference` in this scenario")
             .with_help(format!(
                 "add e.g. `reference {} = step(1)`",
-                model.output.name
+                output.as_deref().unwrap_or("OUTPUT")
             )),
         );
         ok = false;
