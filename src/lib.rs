@@ -14,9 +14,11 @@
 //! Errors at every stage are [`diag::Diagnostic`] values.
 
 pub mod cas;
+pub mod derive;
 pub mod diag;
 pub mod ir;
 pub mod sema;
+pub mod sim;
 pub mod syntax;
 
 /// The version written into reports and generated files.
