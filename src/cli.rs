@@ -269,12 +269,19 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         say_err(&format!("error: cannot create `{}`: {e}\n", dir.display()));
         return EXIT_USAGE;
     }
+    let compilation = match robc::compile_spec(spec.clone()) {
+        Ok(c) => c,
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, &diags);
+            return EXIT_SPEC_ERRORS;
+        }
+    };
     let mut kinds = emit.to_vec();
     kinds.sort();
     kinds.dedup();
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(kind, spec, &loaded, out_dir) {
+        match emit_one(kind, &compilation, &loaded, out_dir) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -304,17 +311,46 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 /// function has printed its diagnostics.
 fn emit_one(
     kind: Emit,
-    _spec: &robc::ir::Spec,
-    _loaded: &Loaded,
-    _out_dir: Option<&Path>,
+    compilation: &robc::Compilation,
+    loaded: &Loaded,
+    out_dir: Option<&Path>,
 ) -> Result<Emitted, i32> {
+    let stem = Path::new(&loaded.name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| compilation.spec.model.name.clone());
     Ok(match kind {
-        Emit::Report => Emitted::NotImplemented("needs derive, synth and verify"),
-        Emit::Json => Emitted::NotImplemented("needs derive, synth and verify"),
+        Emit::Report => text_output(robc::report::text(compilation), out_dir, &stem, "txt")?,
+        Emit::Json => {
+            let mut text = serde_json::to_string_pretty(&robc::report::json(compilation))
+                .expect("a serde_json::Value always serialises");
+            text.push('\n');
+            text_output(text, out_dir, &stem, "json")?
+        }
         Emit::Rust => Emitted::NotImplemented("needs synth and codegen"),
         Emit::Simulator => Emitted::NotImplemented("needs synth and codegen"),
         Emit::Plots => Emitted::NotImplemented("needs synth and sim"),
     })
+}
+
+/// Text goes to stdout, or to `DIR/STEM.EXT` when an output directory was given.
+fn text_output(
+    text: String,
+    out_dir: Option<&Path>,
+    stem: &str,
+    ext: &str,
+) -> Result<Emitted, i32> {
+    match out_dir {
+        None => Ok(Emitted::Stdout(text)),
+        Some(dir) => {
+            let path = dir.join(format!("{stem}.{ext}"));
+            std::fs::write(&path, text).map_err(|e| {
+                say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
+                EXIT_USAGE
+            })?;
+            Ok(Emitted::Files(vec![path]))
+        }
+    }
 }
 
 fn run_explain(code: &str) -> i32 {

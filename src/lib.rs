@@ -17,6 +17,7 @@ pub mod cas;
 pub mod derive;
 pub mod diag;
 pub mod ir;
+pub mod report;
 pub mod sema;
 pub mod sim;
 pub mod syntax;
@@ -51,4 +52,24 @@ pub fn check_bytes(file_name: &str, bytes: &[u8]) -> (String, Result<ir::Spec, d
             (String::from_utf8_lossy(bytes).into_owned(), Err(vec![d]))
         }
     }
+}
+
+/// Everything `robc compile` produces for one spec, stage by stage (method.md sections 2-6).
+#[derive(Clone, Debug)]
+pub struct Compilation {
+    pub spec: ir::Spec,
+    /// A~, b~, det(sI - A~), adj(sI - A~) b~ and A** (method.md sections 2-3).
+    pub derivation: derive::Derivation,
+}
+
+/// The whole chain on a checked spec: derive, design, verify. Stops at the first stage
+/// that reports errors.
+pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
+    let derivation = derive::derive(&spec)?;
+    Ok(Compilation { spec, derivation })
+}
+
+/// The whole chain on source text: [`check`], then [`compile_spec`].
+pub fn compile(file_name: &str, source: &str) -> Result<Compilation, diag::Diagnostics> {
+    compile_spec(check(file_name, source)?)
 }

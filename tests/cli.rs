@@ -85,14 +85,22 @@ fn explain() {
 }
 
 #[test]
-fn compile_says_what_is_not_implemented() {
-    let out = robc(&["compile", "examples/f16.rt", "--emit", "report,rust"]);
+fn compile_emits_the_report_and_json() {
+    let out = robc(&["compile", "examples/f16.rt", "--emit", "report"]);
     assert_eq!(out.status.code(), Some(0));
     let err = text(&out.stderr);
     assert!(err.contains("checked `examples/f16.rt`"), "{err}");
-    assert!(err.contains("not implemented yet: --emit report"), "{err}");
-    assert!(err.contains("not implemented yet: --emit rust"), "{err}");
-    assert!(out.stdout.is_empty(), "no placeholder output");
+    let report = text(&out.stdout);
+    assert!(report.contains("A** (rows s^4 .. s^0"), "{report}");
+    let json = robc(&["compile", "examples/f16.rt", "--emit", "json"]);
+    assert_eq!(json.status.code(), Some(0));
+    let doc: serde_json::Value = serde_json::from_slice(&json.stdout).expect("one JSON object");
+    assert_eq!(doc["n"], 3);
+    assert_eq!(doc["r"], 1);
+    assert_eq!(doc["states"], serde_json::json!(["alpha", "q", "de"]));
+    // A**[s^0, f_1] at the nominal point: 479.272 (method.md section 7).
+    let v = doc["a_star_star"]["nominal"][4][1].as_f64().unwrap();
+    assert!((v - 479.272).abs() < 1e-3, "{v}");
     let bad = robc(&["compile", BAD]);
     assert_eq!(bad.status.code(), Some(1));
 }
