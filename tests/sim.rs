@@ -620,31 +620,23 @@ fn parsed_example_matches_the_hand_built_paper_scenario() {
     assert_eq!(sim::csv::to_csv(&a), sim::csv::to_csv(&b));
 }
 
+/// The first diagnostic of a simulation that must fail.
+fn sim_error(spec: &Spec, gains: &[f64], sc: &Scenario) -> robc::diag::Diagnostic {
+    let mut e = sim::simulate(spec, gains, sc, &SimOptions::default(), &mut |_| {}).unwrap_err();
+    e.remove(0)
+}
+
 #[test]
 fn impossible_scenarios_are_errors_not_panics() {
     let spec = spec(two_param_plant(), 1, vec![]);
+    let gains = [-1.0, -1.0];
     let mut sc = step_scenario("bad", 1.0, 0.0, 1.0);
-    let e = sim::simulate(
-        &spec,
-        &[-1.0, -1.0],
-        &sc,
-        &SimOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap_err();
-    assert_eq!(e[0].code, "E0505");
+    assert_eq!(sim_error(&spec, &gains, &sc).code, "E0505");
     sc.step = 0.1;
     sc.runs = vec![Run::Grid(1000)];
-    let e = sim::simulate(
-        &spec,
-        &[-1.0, -1.0],
-        &sc,
-        &SimOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap_err();
-    assert_eq!(e[0].code, "E0505");
-    assert!(e[0].message.contains("runs"), "{}", e[0].message);
+    let e = sim_error(&spec, &gains, &sc);
+    assert_eq!(e.code, "E0505");
+    assert!(e.message.contains("runs"), "{}", e.message);
     sc.runs = vec![];
     sc.disturbances = vec![(
         0,
@@ -655,13 +647,5 @@ fn impossible_scenarios_are_errors_not_panics() {
             seed: 1,
         },
     )];
-    let e = sim::simulate(
-        &spec,
-        &[-1.0, -1.0],
-        &sc,
-        &SimOptions::default(),
-        &mut |_| {},
-    )
-    .unwrap_err();
-    assert_eq!(e[0].code, "E0505");
+    assert_eq!(sim_error(&spec, &gains, &sc).code, "E0505");
 }
