@@ -16,6 +16,7 @@
 pub mod core;
 pub mod csv;
 pub mod eval;
+pub mod limits;
 pub mod plot;
 // The terminal bar reads the clock, which wasm32-unknown-unknown does not have.
 #[cfg(not(target_arch = "wasm32"))]

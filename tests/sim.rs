@@ -649,3 +649,38 @@ fn impossible_scenarios_are_errors_not_panics() {
     )];
     assert_eq!(sim_error(&spec, &gains, &sc).code, "E0505");
 }
+
+#[test]
+fn limit_check_reports_the_unlimited_peaks() {
+    let spec = spec(f16_model(), 1, vec![]);
+    let sc = f16_paper_scenario();
+    let checks = sim::limits::check(&spec, &F16_GAINS, &sc, &SimOptions::default()).unwrap();
+    assert_eq!(checks.len(), 3);
+    // Independently: simulate without limits and take the peaks from the trace; the rate
+    // from central differences of the 1 ms samples.
+    let mut free = sc.clone();
+    free.limits = Default::default();
+    let tr = run(&spec, &F16_GAINS, &free, &SimOptions::default());
+    for (c, r) in checks.iter().zip(&tr.runs) {
+        assert_eq!(c.run, r.label);
+        assert_eq!(c.state, 2);
+        assert_eq!(c.peak, peak(&r.states[2]));
+        assert!((c.bound - 25f64.to_radians()).abs() < 1e-15);
+        let de = &r.states[2];
+        let fd = (1..de.len() - 1)
+            .map(|k| ((de[k + 1] - de[k - 1]) / 2e-3).abs())
+            .fold(0.0f64, f64::max);
+        assert!(
+            (c.peak_rate - fd).abs() <= 0.02 * fd,
+            "{} vs {fd}",
+            c.peak_rate
+        );
+        println!(
+            "{}: |de| {:.3} deg, |de'| {:.3} deg/s, within {}",
+            c.run,
+            c.peak.to_degrees(),
+            c.peak_rate.to_degrees(),
+            c.within()
+        );
+    }
+}
