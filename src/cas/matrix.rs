@@ -14,6 +14,14 @@ pub trait Ring: Clone {
     fn mul(&self, o: &Self) -> Self;
     fn neg(&self) -> Self;
     fn is_zero(&self) -> bool;
+    /// `sum x_i * y_i` over the pairs (rings with a faster fused form override it).
+    fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
+        let mut acc = Self::zero();
+        for (x, y) in pairs {
+            acc = acc.add(&x.mul(y));
+        }
+        acc
+    }
 }
 
 impl Ring for Poly {
@@ -37,6 +45,9 @@ impl Ring for Poly {
     }
     fn is_zero(&self) -> bool {
         Poly::is_zero(self)
+    }
+    fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
+        Poly::sum_of_products(pairs)
     }
 }
 
@@ -144,13 +155,12 @@ impl<R: Ring> Matrix<R> {
 
 /// Sum of products, skipping zero factors.
 fn dot<R: Ring>(a: &[R], b: &[R]) -> R {
-    let mut acc = R::zero();
-    for (x, y) in a.iter().zip(b) {
-        if !x.is_zero() && !y.is_zero() {
-            acc = acc.add(&x.mul(y));
-        }
-    }
-    acc
+    let pairs: Vec<(&R, &R)> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| !x.is_zero() && !y.is_zero())
+        .collect();
+    R::dot_pairs(&pairs)
 }
 
 /// Coefficients `[1, c_1, ..., c_n]` of det(sI - M) = s^n + c_1 s^(n-1) + ... + c_n, by
@@ -183,14 +193,14 @@ pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
         // Toeplitz product: new[i] = sum_j items[i - j] * poly[j].
         let mut next = Vec::with_capacity(k + 2);
         for i in 0..k + 2 {
-            let mut acc = R::zero();
-            for (j, pj) in poly.iter().enumerate().take(i + 1) {
-                let t = &items[i - j];
-                if !t.is_zero() && !pj.is_zero() {
-                    acc = acc.add(&t.mul(pj));
-                }
-            }
-            next.push(acc);
+            let pairs: Vec<(&R, &R)> = poly
+                .iter()
+                .enumerate()
+                .take(i + 1)
+                .map(|(j, pj)| (&items[i - j], pj))
+                .filter(|(x, y)| !x.is_zero() && !y.is_zero())
+                .collect();
+            next.push(R::dot_pairs(&pairs));
         }
         poly = next;
     }

@@ -261,10 +261,23 @@ impl Poly {
         if let Some((m, c)) = self.as_term() {
             return o.mul_term(m, c);
         }
-        let mut terms = Vec::with_capacity(self.terms.len() * o.terms.len());
-        for (ma, ca) in &self.terms {
-            for (mb, cb) in &o.terms {
-                terms.push((mono_mul(ma, mb), ca * cb));
+        Poly::sum_of_products(&[(self, o)])
+    }
+
+    /// `sum_k a_k * b_k`, accumulated in one pass. When every exponent is non-negative and
+    /// the box of product exponents is small compared with the work, terms are accumulated
+    /// densely (a monomial product is one index addition, integer coefficients in i128);
+    /// otherwise the sparse exponent vectors are merged and sorted.
+    pub fn sum_of_products(pairs: &[(&Poly, &Poly)]) -> Poly {
+        if let Some(p) = packed_sum_of_products(pairs) {
+            return p;
+        }
+        let mut terms = Vec::new();
+        for (a, b) in pairs {
+            for (ma, ca) in &a.terms {
+                for (mb, cb) in &b.terms {
+                    terms.push((mono_mul(ma, mb), ca * cb));
+                }
             }
         }
         Poly::from_terms(terms)
@@ -389,6 +402,135 @@ impl Poly {
     }
 }
 
+/// Both factors of one product as (dense index, coefficient) lists.
+type IndexedPair<'a> = (Vec<(usize, &'a Rational)>, Vec<(usize, &'a Rational)>);
+
+/// The dense fast path of [`Poly::sum_of_products`]; `None` when it does not apply.
+fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
+    let mut vars: Vec<Var> = Vec::new();
+    for (a, b) in pairs {
+        for p in [a, b] {
+            for (m, _) in &p.terms {
+                for &(v, e) in m.iter() {
+                    if e < 0 {
+                        return None;
+                    }
+                    if !vars.contains(&v) {
+                        vars.push(v);
+                    }
+                }
+            }
+        }
+    }
+    if vars.len() > 8 {
+        return None;
+    }
+    vars.sort_unstable();
+    let max_deg = |p: &Poly, vi: usize| -> u64 {
+        p.terms
+            .iter()
+            .map(|(m, _)| exponent_of(m, vars[vi]) as u64)
+            .max()
+            .unwrap_or(0)
+    };
+    // Dense accumulation when the exponent box is small compared with the work: index
+    // = mixed-radix exponent vector, so a monomial product is one integer addition.
+    let mut radix = vec![1usize; vars.len()];
+    for (a, b) in pairs {
+        for (vi, r) in radix.iter_mut().enumerate() {
+            *r = (*r).max((max_deg(a, vi) + max_deg(b, vi) + 1) as usize);
+        }
+    }
+    let mut stride = vec![1usize; vars.len()];
+    let mut size = 1usize;
+    for (vi, r) in radix.iter().enumerate() {
+        stride[vi] = size;
+        size = size.checked_mul(*r)?;
+    }
+    let work: usize = pairs.iter().map(|(a, b)| a.len() * b.len()).sum();
+    if size > (1 << 20) || size > 16 * work + 64 {
+        return None;
+    }
+    let index = |m: &Mono| -> usize {
+        m.iter().fold(0usize, |acc, &(v, e)| {
+            // v is in `vars` (collected above).
+            let vi = vars.binary_search(&v).unwrap_or(0);
+            acc + e as usize * stride[vi]
+        })
+    };
+    let live: Vec<(&Poly, &Poly)> = pairs
+        .iter()
+        .filter(|(a, b)| !a.is_zero() && !b.is_zero())
+        .copied()
+        .collect();
+    let indexed: Vec<IndexedPair<'_>> = live
+        .iter()
+        .map(|(a, b)| {
+            (
+                a.terms.iter().map(|(m, c)| (index(m), c)).collect(),
+                b.terms.iter().map(|(m, c)| (index(m), c)).collect(),
+            )
+        })
+        .collect();
+    let coeffs: Vec<Rational> = integer_accumulate(&indexed, size)
+        .map(|v| v.into_iter().map(|x| Rational::Small(x, 1)).collect())
+        .unwrap_or_else(|| {
+            let mut acc = vec![Rational::ZERO; size];
+            for (ta, tb) in &indexed {
+                for (ka, ca) in ta {
+                    for (kb, cb) in tb {
+                        let slot = &mut acc[ka + kb];
+                        *slot = &*slot + &(*ca * *cb);
+                    }
+                }
+            }
+            acc
+        });
+    let mut terms: Vec<(Mono, Rational)> = Vec::new();
+    for (idx, c) in coeffs.into_iter().enumerate() {
+        if c.is_zero() {
+            continue;
+        }
+        let mut m = Mono::new();
+        let mut rest = idx;
+        for (vi, &v) in vars.iter().enumerate() {
+            let e = rest % radix[vi];
+            rest /= radix[vi];
+            if e != 0 {
+                m.push((v, e as i32));
+            }
+        }
+        terms.push((m, c));
+    }
+    terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    Some(Poly { terms })
+}
+
+/// The integer fast path of the dense accumulation: `None` if a coefficient is not an
+/// integer or an i128 operation would overflow.
+fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i128>> {
+    let int = |c: &Rational| match c {
+        Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => Some(*n),
+        _ => None,
+    };
+    let mut acc = vec![0i128; size];
+    for (ta, tb) in indexed {
+        let tb: Vec<(usize, i128)> = tb
+            .iter()
+            .map(|(k, c)| Some((*k, int(c)?)))
+            .collect::<Option<_>>()?;
+        for (ka, ca) in ta {
+            let ca = int(ca)?;
+            for (kb, cb) in &tb {
+                // |ca|, |cb| < 2^62, so the product fits; the sum is checked.
+                let slot = &mut acc[ka + kb];
+                *slot = slot.checked_add(ca * cb)?;
+            }
+        }
+    }
+    Some(acc)
+}
+
 /// The exponent of `v` in `m` (0 if absent).
 pub fn exponent_of(m: &Mono, v: Var) -> i32 {
     m.iter().find(|p| p.0 == v).map_or(0, |p| p.1)
@@ -433,6 +575,34 @@ mod tests {
             Poly::var_pow(Var(0), -2).diff_var(Var(0)),
             Poly::var_pow(Var(0), -3).scale(&Rational::int(-2))
         );
+    }
+
+    proptest::proptest! {
+        /// Multiplication (dense accumulation, integer and rational coefficients, negative
+        /// exponents falling back to the sparse merge) equals the term-by-term definition.
+        #[test]
+        fn products_match_definition(
+            ta in proptest::collection::vec((-4i64..=4, 1i64..=3, -1i32..=3, 0i32..=2), 0..6),
+            tb in proptest::collection::vec((-4i64..=4, 1i64..=3, 0i32..=3, 0i32..=2), 0..6),
+        ) {
+            let build = |ts: &[(i64, i64, i32, i32)]| {
+                ts.iter().fold(Poly::zero(), |p, &(n, d, e0, e1)| {
+                    p.add(&Poly::var_pow(Var(0), e0).mul(&Poly::var_pow(Var(1), e1)).scale(&Rational::new(n, d)))
+                })
+            };
+            let (a, b) = (build(&ta), build(&tb));
+            let mut terms = Vec::new();
+            for (ma, ca) in a.terms() {
+                for (mb, cb) in b.terms() {
+                    terms.push((mono_mul(ma, mb), ca * cb));
+                }
+            }
+            proptest::prop_assert_eq!(a.mul(&b), Poly::from_terms(terms));
+            proptest::prop_assert_eq!(
+                Poly::sum_of_products(&[(&a, &b), (&b, &a)]),
+                a.mul(&b).scale(&Rational::int(2))
+            );
+        }
     }
 
     #[test]

@@ -2,10 +2,10 @@
 //! decimal-exact inputs, produces canonical `Rational` values (method.md section 3 needs
 //! exact arithmetic for the symbolic part).
 //!
-//! A value is `Small(n, d)` (reduced, `d > 0`, both fit in i64) whenever it fits, and
+//! A value is `Small(n, d)` (reduced, `d > 0`, both fit in i128) whenever it fits, and
 //! `Big(..)` only when it does not, so the representation is canonical and derived equality
-//! and hashing are value equality. Arithmetic on two small values runs in i128 and falls back
-//! to `BigRational` only on overflow.
+//! and hashing are value equality. Arithmetic on two small values uses overflow-checked
+//! i128 operations and falls back to `BigRational` only on overflow.
 
 use num_bigint::BigInt;
 use num_integer::Integer;
@@ -18,13 +18,13 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// An exact rational number in canonical form (see the module docs).
 #[derive(Clone, PartialEq, Eq, Hash)]
 pub enum Rational {
-    Small(i64, i64),
+    Small(i128, i128),
     Big(Box<BigRational>),
 }
 
-fn gcd_i128(mut a: i128, mut b: i128) -> i128 {
-    a = a.abs();
-    b = b.abs();
+/// gcd(|a|, |b|), or `None` in the one case it does not fit in i128 (both i128::MIN or 0).
+fn gcd_u(a: i128, b: i128) -> u128 {
+    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
     while b != 0 {
         let t = a % b;
         a = b;
@@ -33,12 +33,16 @@ fn gcd_i128(mut a: i128, mut b: i128) -> i128 {
     a
 }
 
+fn gcd_i128(a: i128, b: i128) -> i128 {
+    i128::try_from(gcd_u(a, b)).unwrap_or(1)
+}
+
 impl Rational {
     pub const ZERO: Rational = Rational::Small(0, 1);
     pub const ONE: Rational = Rational::Small(1, 1);
 
     pub fn int(n: i64) -> Rational {
-        Rational::Small(n, 1)
+        Rational::Small(n as i128, 1)
     }
 
     /// `n / d`; `d` must not be 0 (returns 0 for `d == 0` rather than panicking — callers
@@ -51,18 +55,18 @@ impl Rational {
         if d == 0 {
             return Rational::ZERO;
         }
-        let g = gcd_i128(n, d);
-        let (mut n, mut d) = (n / g, d / g);
-        if d < 0 {
-            n = -n;
-            d = -d;
-        }
-        match (i64::try_from(n), i64::try_from(d)) {
-            (Ok(n), Ok(d)) => Rational::Small(n, d),
-            _ => Rational::Big(Box::new(BigRational::new_raw(
-                BigInt::from(n),
-                BigInt::from(d),
-            ))),
+        let g = gcd_u(n, d);
+        let normalised = i128::try_from(g).ok().and_then(|g| {
+            let (n, d) = (n / g, d / g);
+            if d < 0 {
+                Some((n.checked_neg()?, d.checked_neg()?))
+            } else {
+                Some((n, d))
+            }
+        });
+        match normalised {
+            Some((n, d)) => Rational::Small(n, d),
+            None => Rational::from_big(BigRational::new(BigInt::from(n), BigInt::from(d))),
         }
     }
 
@@ -73,7 +77,7 @@ impl Rational {
         } else {
             r
         };
-        match (r.numer().to_i64(), r.denom().to_i64()) {
+        match (r.numer().to_i128(), r.denom().to_i128()) {
             (Some(n), Some(d)) => Rational::Small(n, d),
             _ => Rational::Big(Box::new(r)),
         }
@@ -111,7 +115,7 @@ impl Rational {
     /// The value as an i64 if it is an integer that fits.
     pub fn to_i64(&self) -> Option<i64> {
         match self {
-            Rational::Small(n, 1) => Some(*n),
+            Rational::Small(n, 1) => i64::try_from(*n).ok(),
             _ => None,
         }
     }
@@ -160,7 +164,7 @@ impl Rational {
     pub fn recip(&self) -> Option<Rational> {
         match self {
             Rational::Small(0, _) => None,
-            Rational::Small(n, d) => Some(Rational::from_i128(*d as i128, *n as i128)),
+            Rational::Small(n, d) => Some(Rational::from_i128(*d, *n)),
             Rational::Big(b) => Some(Rational::from_big(b.recip())),
         }
     }
@@ -266,7 +270,10 @@ impl Ord for Rational {
     fn cmp(&self, other: &Rational) -> Ordering {
         match (self, other) {
             (Rational::Small(a, b), Rational::Small(c, d)) => {
-                (*a as i128 * *d as i128).cmp(&(*c as i128 * *b as i128))
+                match (a.checked_mul(*d), c.checked_mul(*b)) {
+                    (Some(x), Some(y)) => x.cmp(&y),
+                    _ => self.to_big().cmp(&other.to_big()),
+                }
             }
             _ => self.to_big().cmp(&other.to_big()),
         }
@@ -282,20 +289,19 @@ impl PartialOrd for Rational {
 impl Add for &Rational {
     type Output = Rational;
     fn add(self, o: &Rational) -> Rational {
-        match (self, o) {
-            (Rational::Small(a, b), Rational::Small(c, d)) => {
-                if *b == 1 && *d == 1 {
-                    return match a.checked_add(*c) {
-                        Some(s) => Rational::Small(s, 1),
-                        None => Rational::from_i128(*a as i128 + *c as i128, 1),
-                    };
+        if let (Rational::Small(a, b), Rational::Small(c, d)) = (self, o) {
+            if *b == 1 && *d == 1 {
+                if let Some(s) = a.checked_add(*c) {
+                    return Rational::Small(s, 1);
                 }
-                let (a, b, c, d) = (*a as i128, *b as i128, *c as i128, *d as i128);
-                // |a d|, |c b| < 2^126, so the sum fits in i128.
-                Rational::from_i128(a * d + c * b, b * d)
+            } else if let (Some(ad), Some(cb), Some(bd)) =
+                (a.checked_mul(*d), c.checked_mul(*b), b.checked_mul(*d))
+                && let Some(n) = ad.checked_add(cb)
+            {
+                return Rational::from_i128(n, bd);
             }
-            _ => Rational::from_big(self.to_big() + o.to_big()),
         }
+        Rational::from_big(self.to_big() + o.to_big())
     }
 }
 
@@ -309,18 +315,23 @@ impl Sub for &Rational {
 impl Mul for &Rational {
     type Output = Rational;
     fn mul(self, o: &Rational) -> Rational {
-        match (self, o) {
-            (Rational::Small(a, b), Rational::Small(c, d)) => {
-                if *b == 1 && *d == 1 {
-                    return match a.checked_mul(*c) {
-                        Some(p) => Rational::Small(p, 1),
-                        None => Rational::from_i128(*a as i128 * *c as i128, 1),
-                    };
+        if let (Rational::Small(a, b), Rational::Small(c, d)) = (self, o) {
+            if *b == 1 && *d == 1 {
+                if let Some(p) = a.checked_mul(*c) {
+                    return Rational::Small(p, 1);
                 }
-                Rational::from_i128(*a as i128 * *c as i128, *b as i128 * *d as i128)
+            } else {
+                // Cross-reduce first: (a/g1 * c/g2) / (b/g2 * d/g1) is already reduced.
+                let g1 = gcd_i128(*a, *d).max(1);
+                let g2 = gcd_i128(*c, *b).max(1);
+                if let (Some(n), Some(m)) =
+                    ((a / g1).checked_mul(c / g2), (b / g2).checked_mul(d / g1))
+                {
+                    return Rational::Small(n, m);
+                }
             }
-            _ => Rational::from_big(self.to_big() * o.to_big()),
         }
+        Rational::from_big(self.to_big() * o.to_big())
     }
 }
 
@@ -330,7 +341,7 @@ impl Neg for &Rational {
         match self {
             Rational::Small(n, d) => match n.checked_neg() {
                 Some(m) => Rational::Small(m, *d),
-                None => Rational::from_i128(-(*n as i128), *d as i128),
+                None => Rational::from_big(-self.to_big()),
             },
             Rational::Big(b) => Rational::from_big(-(**b).clone()),
         }

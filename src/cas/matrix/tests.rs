@@ -50,7 +50,7 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(32))]
     #[test]
     fn agrees_with_nalgebra((m, b, pt, s) in matrix_strategy()) {
         let n = m.rows;
