@@ -15,6 +15,22 @@ fn f16_derivation(c: &mut Criterion) {
         |b| b.iter(|| robc::derive::derive(black_box(&spec)).expect("derives")),
     );
     let d = robc::derive::derive(&spec).expect("derives");
+    // The algebra alone (A~, det, adj, A**) from the linearised A, b, c, as SymPy measures it.
+    for (label, forms) in [
+        ("constants exact", &d.numeric),
+        ("constants as symbols", &d.symbolic),
+    ] {
+        c.bench_function(&format!("derive/f16 A** from A, b, c ({label})"), |bench| {
+            bench.iter(|| {
+                robc::derive::build_forms(
+                    black_box(forms.a.clone()),
+                    black_box(forms.b.clone()),
+                    black_box(forms.c.clone()),
+                    1,
+                )
+            })
+        });
+    }
     c.bench_function("derive/f16 A** f64 evaluation", |b| {
         let mut scratch = Vec::new();
         let mut out = vec![0.0; 25];

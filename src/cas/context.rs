@@ -83,6 +83,9 @@ pub enum Style {
     Rust,
     /// LaTeX: `-\frac{C_{La} \rho S U}{2 m}`.
     Latex,
+    /// Like `Plain` with coefficients as decimals to 6 significant digits (for reports;
+    /// not exact): `0.27197*CLa + 20.5031`.
+    Decimal,
 }
 
 /// The interner and the operations that need to know what variables mean.
@@ -707,10 +710,14 @@ impl Context {
         let neg = c.is_negative();
         let c = c.abs();
         let big = c.to_big();
-        let (num, den) = (
-            Rational::from_big(big.numer().clone().into()),
-            Rational::from_big(big.denom().clone().into()),
-        );
+        let (num, den) = if style == Style::Decimal {
+            (c.clone(), Rational::ONE)
+        } else {
+            (
+                Rational::from_big(big.numer().clone().into()),
+                Rational::from_big(big.denom().clone().into()),
+            )
+        };
         // Factors sorted by printed name for a stable order.
         let mut pos: Vec<(String, i32)> = Vec::new();
         let mut negf: Vec<(String, i32)> = Vec::new();
@@ -726,9 +733,17 @@ impl Context {
         negf.sort();
         let sign = if neg { "-" } else { "" };
         match style {
-            Style::Plain | Style::Rust => {
+            Style::Plain | Style::Rust | Style::Decimal => {
                 let rust = style == Style::Rust;
-                let numlit = |r: &Rational| if rust { rust_float(r) } else { r.to_string() };
+                let numlit = |r: &Rational| {
+                    if rust {
+                        rust_float(r)
+                    } else if style == Style::Decimal && !r.is_integer() {
+                        decimal(r.to_f64())
+                    } else {
+                        r.to_string()
+                    }
+                };
                 let powf = |(s, e): &(String, i32)| -> String {
                     if *e == 1 {
                         s.clone()
@@ -800,8 +815,8 @@ impl Context {
                 let inner = self.print_with(p, style, name);
                 match (style, k) {
                     (_, 1) => format!("({inner})"),
-                    (Style::Plain, 2) => format!("sqrt({inner})"),
-                    (Style::Plain, k) => format!("({inner})^(1/{k})"),
+                    (Style::Plain | Style::Decimal, 2) => format!("sqrt({inner})"),
+                    (Style::Plain | Style::Decimal, k) => format!("({inner})^(1/{k})"),
                     (Style::Rust, 2) => format!("({inner}).sqrt()"),
                     (Style::Rust, 3) => format!("({inner}).cbrt()"),
                     (Style::Rust, k) => format!("({inner}).powf(1.0 / {k}.0)"),
@@ -815,7 +830,7 @@ impl Context {
                     .map(|a| self.print_with(a, style, name))
                     .collect();
                 match style {
-                    Style::Plain => format!("{}({})", f.name(), a.join(", ")),
+                    Style::Plain | Style::Decimal => format!("{}({})", f.name(), a.join(", ")),
                     Style::Rust => match f {
                         Func::Atan2 => format!("({}).atan2({})", a[0], a[1]),
                         Func::Log => format!("({}).ln()", a[0]),
@@ -848,6 +863,24 @@ pub fn rust_float(r: &Rational) -> String {
             big.numer().to_string().parse::<f64>().unwrap_or(f64::NAN),
             big.denom().to_string().parse::<f64>().unwrap_or(f64::NAN)
         )
+    }
+}
+
+/// `x` to 6 significant digits, trailing zeros dropped (scientific outside 1e-4..1e9).
+pub fn decimal(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-4..9).contains(&mag) {
+        let s = format!("{:.*}", (5 - mag).max(0) as usize, x);
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.5e}")
     }
 }
 

@@ -269,7 +269,13 @@ impl Poly {
     /// densely (a monomial product is one index addition, integer coefficients in i128);
     /// otherwise the sparse exponent vectors are merged and sorted.
     pub fn sum_of_products(pairs: &[(&Poly, &Poly)]) -> Poly {
-        if let Some(p) = packed_sum_of_products(pairs) {
+        // Below this many monomial products the set-up of the dense path costs more than
+        // it saves.
+        const DENSE_MIN_WORK: usize = 48;
+        let work: usize = pairs.iter().map(|(a, b)| a.len() * b.len()).sum();
+        if work >= DENSE_MIN_WORK
+            && let Some(p) = packed_sum_of_products(pairs)
+        {
             return p;
         }
         let mut terms = Vec::new();

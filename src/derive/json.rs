@@ -74,7 +74,10 @@ pub fn report(d: &Derivation) -> String {
             p.nominal.to_f64()
         );
     }
-    let _ = writeln!(s, "\nLinearised plant (constants substituted):");
+    let _ = writeln!(
+        s,
+        "\nLinearised plant (constants substituted; decimals rounded to 6 digits):"
+    );
     for i in 0..d.n {
         let row: Vec<String> = d
             .numeric
@@ -105,7 +108,7 @@ pub fn report(d: &Derivation) -> String {
             "  s^{}: {}    = {}",
             d.n - k,
             d.ctx.print(p, Style::Plain),
-            d.ctx.print(&d.numeric.open_loop[k], Style::Plain)
+            d.ctx.print(&d.numeric.open_loop[k], Style::Decimal)
         );
     }
     let _ = writeln!(s, "\nA** (rows s^{nn} .. s^0; columns 1, f_1 .. f_{nn}):");
@@ -122,7 +125,7 @@ pub fn report(d: &Derivation) -> String {
                 s,
                 "    [{i},{j}] {}\n          = {}  (nominal {:.6})",
                 d.ctx.print(d.symbolic.a_star_star.get(i, j), Style::Plain),
-                d.ctx.print(p, Style::Plain),
+                d.ctx.print(p, Style::Decimal),
                 vals[i * (nn + 1) + j]
             );
         }

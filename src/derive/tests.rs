@@ -480,3 +480,48 @@ fn derivation_snapshots_of_every_example() {
         insta::assert_snapshot!(format!("report_{name}"), report(&d));
     }
 }
+
+#[test]
+fn several_parameters_degrees_and_order_two() {
+    let src = "model pend {\n  const g = 9.81\n  uncertain L in [0.5, 1.5]\n  uncertain d in [0.1, 0.3] nominal 0.2\n  \
+               state th  state w\n  input u\n  output th\n  der th = w\n  der w = -g/L*sin(th) - d*w + u/L\n  \
+               operating point { th = 10 deg, w = 0, u = g*sin(10 deg) }\n}\ndesign {\n  track th order 2\n}\n";
+    let d = derive_src(src).unwrap();
+    assert_eq!((d.n, d.r, d.params.len()), (2, 2, 2));
+    // A = [[0, 1], [-g cos(th0)/L, -d]], b = [0, 1/L] at th0 = 10 deg.
+    let (at, bt) = d.a_tilde_at(&[1.25, 0.15]);
+    let nn = 4;
+    let want_a10 = -9.81 * (10f64.to_radians()).cos() / 1.25;
+    assert!(
+        (at[3 * nn + 2] - want_a10).abs() < 1e-12,
+        "{}",
+        at[3 * nn + 2]
+    );
+    assert_eq!(at[3 * nn + 3], -0.15);
+    assert_eq!(at[2 * nn + 3], 1.0);
+    assert!((bt[3] - 0.8).abs() < 1e-15);
+    // Row chain of A~ for r = 2: e' = e', e'' = c z.
+    assert_eq!(at[1], 1.0);
+    assert_eq!(at[nn + 2], 1.0);
+    // The basis contains the parameters' monomials and the constant atom cos(pi/18).
+    let printed: Vec<String> = d
+        .basis
+        .iter()
+        .map(|m| {
+            d.ctx
+                .print(&Poly::term(m.clone(), Rational::ONE), Style::Plain)
+        })
+        .collect();
+    assert!(
+        printed.iter().any(|s| s.contains("cos(pi/18)")),
+        "{printed:?}"
+    );
+    assert!(printed.iter().any(|s| s.contains('d')), "{printed:?}");
+    // Every A** entry is enclosed over Q and contains its value at the nominal point.
+    let q = d.q_box();
+    let iv = d.a_star_star_over(&q.0).unwrap();
+    let v = d.a_star_star_at(&d.nominal());
+    for (i, x) in iv.iter().zip(&v) {
+        assert!(i.contains(*x), "{i} does not contain {x}");
+    }
+}

@@ -154,3 +154,16 @@ fn printing_does_not_depend_on_interning_order() {
     let p2 = a2.add(&b2).pow(3).sub(&a2);
     assert_eq!(c1.print(&p1, Style::Plain), c2.print(&p2, Style::Plain));
 }
+
+#[test]
+fn decimal_style_rounds_coefficients() {
+    let mut ctx = Context::new();
+    let q = Poly::var(ctx.symbol("q"));
+    let p = q
+        .scale(&Rational::new(27197, 100000))
+        .add(&Poly::constant(Rational::new(205031, 10000)));
+    assert_eq!(ctx.print(&p, Style::Decimal), "0.27197*q + 20.5031");
+    assert_eq!(decimal(1.0 / 3.0), "0.333333");
+    assert_eq!(decimal(479.27188910), "479.272");
+    assert_eq!(decimal(-2.5e-7), "-2.50000e-7");
+}
