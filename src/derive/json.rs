@@ -84,7 +84,7 @@ pub fn report(d: &Derivation) -> String {
             .a
             .row(i)
             .iter()
-            .map(|p| d.ctx.print(p, Style::Plain))
+            .map(|p| d.ctx.print(p, Style::Decimal))
             .collect();
         let _ = writeln!(s, "  A[{}] = [{}]", i + 1, row.join(", "));
     }
@@ -92,13 +92,13 @@ pub fn report(d: &Derivation) -> String {
         .numeric
         .b
         .iter()
-        .map(|p| d.ctx.print(p, Style::Plain))
+        .map(|p| d.ctx.print(p, Style::Decimal))
         .collect();
     let c: Vec<String> = d
         .numeric
         .c
         .iter()
-        .map(|p| d.ctx.print(p, Style::Plain))
+        .map(|p| d.ctx.print(p, Style::Decimal))
         .collect();
     let _ = writeln!(s, "  b = [{}]\n  c = [{}]", b.join(", "), c.join(", "));
     let _ = writeln!(s, "\nOpen loop det(sI - A), s^{} first:", d.n);
