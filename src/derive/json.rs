@@ -74,14 +74,17 @@ pub fn report(d: &Derivation) -> String {
             p.nominal.to_f64()
         );
     }
-    let _ = writeln!(s, "\nLinearised plant (constants substituted):");
+    let _ = writeln!(
+        s,
+        "\nLinearised plant (constants substituted; decimals rounded to 6 digits):"
+    );
     for i in 0..d.n {
         let row: Vec<String> = d
             .numeric
             .a
             .row(i)
             .iter()
-            .map(|p| d.ctx.print(p, Style::Plain))
+            .map(|p| d.ctx.print(p, Style::Decimal))
             .collect();
         let _ = writeln!(s, "  A[{}] = [{}]", i + 1, row.join(", "));
     }
@@ -89,13 +92,13 @@ pub fn report(d: &Derivation) -> String {
         .numeric
         .b
         .iter()
-        .map(|p| d.ctx.print(p, Style::Plain))
+        .map(|p| d.ctx.print(p, Style::Decimal))
         .collect();
     let c: Vec<String> = d
         .numeric
         .c
         .iter()
-        .map(|p| d.ctx.print(p, Style::Plain))
+        .map(|p| d.ctx.print(p, Style::Decimal))
         .collect();
     let _ = writeln!(s, "  b = [{}]\n  c = [{}]", b.join(", "), c.join(", "));
     let _ = writeln!(s, "\nOpen loop det(sI - A), s^{} first:", d.n);
@@ -105,7 +108,7 @@ pub fn report(d: &Derivation) -> String {
             "  s^{}: {}    = {}",
             d.n - k,
             d.ctx.print(p, Style::Plain),
-            d.ctx.print(&d.numeric.open_loop[k], Style::Plain)
+            d.ctx.print(&d.numeric.open_loop[k], Style::Decimal)
         );
     }
     let _ = writeln!(s, "\nA** (rows s^{nn} .. s^0; columns 1, f_1 .. f_{nn}):");
@@ -122,7 +125,7 @@ pub fn report(d: &Derivation) -> String {
                 s,
                 "    [{i},{j}] {}\n          = {}  (nominal {:.6})",
                 d.ctx.print(d.symbolic.a_star_star.get(i, j), Style::Plain),
-                d.ctx.print(p, Style::Plain),
+                d.ctx.print(p, Style::Decimal),
                 vals[i * (nn + 1) + j]
             );
         }
