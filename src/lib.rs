@@ -16,6 +16,7 @@
 pub mod cas;
 pub mod diag;
 pub mod ir;
+pub mod synth;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

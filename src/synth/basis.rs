@@ -1,0 +1,236 @@
+//! A** written over a basis of functions of q (method.md section 4, "Searching for T"):
+//! consumes exact coefficients C_i[m, j] and a [`FunctionBasis`] (phi_m in f64 and in
+//! intervals), produces linear combinations g(q) = sum_m w_m phi_m(q) that the staircase
+//! search proves positive on Q.
+
+use crate::cas::interval::{Interval, IntervalBox};
+use num_rational::BigRational;
+use num_traits::{ToPrimitive, Zero};
+
+/// The functions phi_0..phi_(M-1) of q over which A** is written. Implemented by the
+/// derivation adapter; tests implement it by hand.
+pub trait FunctionBasis {
+    /// M, the number of basis functions.
+    fn len(&self) -> usize;
+    /// Whether the basis is empty.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// phi_m(q) for every m.
+    fn eval(&self, q: &[f64]) -> Vec<f64>;
+    /// Enclosures of phi_m over the box for every m (outward rounded).
+    fn eval_interval(&self, q: &IntervalBox) -> Vec<Interval>;
+    /// Enclosures of d phi_m / d q_p over the box, `[m][p]`, when the basis can give them;
+    /// they enable the mean-value form.
+    fn gradient_interval(&self, _q: &IntervalBox) -> Option<Vec<Vec<Interval>>> {
+        None
+    }
+    /// A printable name of phi_m (e.g. `1`, `CLa`, `sin(q1)`).
+    fn name(&self, m: usize) -> String;
+}
+
+/// The box Q: names and intervals of the uncertain parameters.
+#[derive(Clone, Debug)]
+pub struct ParamBox {
+    pub names: Vec<String>,
+    pub lo: Vec<f64>,
+    pub hi: Vec<f64>,
+}
+
+impl ParamBox {
+    pub fn dim(&self) -> usize {
+        self.lo.len()
+    }
+    /// Q as an interval box.
+    pub fn to_box(&self) -> IntervalBox {
+        IntervalBox::new(
+            self.lo
+                .iter()
+                .zip(&self.hi)
+                .map(|(&a, &b)| Interval::new(a, b))
+                .collect(),
+        )
+    }
+    /// A tensor grid with `per_dim` points per parameter (vertices included, `per_dim >= 2`),
+    /// in lexicographic order.
+    pub fn grid(&self, per_dim: usize) -> Vec<Vec<f64>> {
+        let per_dim = per_dim.max(2);
+        let d = self.dim();
+        let total = per_dim.pow(d as u32);
+        (0..total)
+            .map(|mut idx| {
+                (0..d)
+                    .map(|p| {
+                        let i = idx % per_dim;
+                        idx /= per_dim;
+                        let t = i as f64 / (per_dim - 1) as f64;
+                        self.lo[p] + t * (self.hi[p] - self.lo[p])
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+    /// Points per dimension so that a grid has at most about `budget` points.
+    pub fn per_dim_for(&self, budget: usize) -> usize {
+        let d = self.dim().max(1) as f64;
+        ((budget as f64).powf(1.0 / d).floor() as usize).max(2)
+    }
+    /// Clamps a point into Q.
+    pub fn clamp(&self, q: &mut [f64]) {
+        for (p, x) in q.iter_mut().enumerate() {
+            *x = x.clamp(self.lo[p], self.hi[p]);
+        }
+    }
+}
+
+/// A** as exact coefficients: `entry(i, j)` is the weight vector over the basis of
+/// A**[i, j](q) = sum_m C_i[m, j] phi_m(q).
+#[derive(Clone, Debug)]
+pub struct CoefficientMatrix {
+    /// N + 1 (rows and columns).
+    pub size: usize,
+    /// M.
+    pub basis_len: usize,
+    /// `coeffs[(i * size + j) * basis_len + m]` = C_i[m, j].
+    pub coeffs: Vec<BigRational>,
+}
+
+impl CoefficientMatrix {
+    /// A zero matrix of the given size over a basis of `basis_len` functions.
+    pub fn zeros(size: usize, basis_len: usize) -> CoefficientMatrix {
+        CoefficientMatrix {
+            size,
+            basis_len,
+            coeffs: vec![BigRational::zero(); size * size * basis_len],
+        }
+    }
+    pub fn get(&self, i: usize, j: usize, m: usize) -> &BigRational {
+        &self.coeffs[(i * self.size + j) * self.basis_len + m]
+    }
+    pub fn set(&mut self, i: usize, j: usize, m: usize, v: BigRational) {
+        self.coeffs[(i * self.size + j) * self.basis_len + m] = v;
+    }
+    /// The weights of row `i` of A** t (a function of q) for a q-independent column t.
+    pub fn row_times(&self, i: usize, t: &[BigRational]) -> Combination {
+        let mut w = vec![BigRational::zero(); self.basis_len];
+        for (j, tj) in t.iter().enumerate() {
+            if tj.is_zero() {
+                continue;
+            }
+            for (m, wm) in w.iter_mut().enumerate() {
+                let c = self.get(i, j, m);
+                if !c.is_zero() {
+                    *wm += c * tj;
+                }
+            }
+        }
+        Combination::new(w)
+    }
+    /// Every row of A** t.
+    pub fn times(&self, t: &[BigRational]) -> Vec<Combination> {
+        (0..self.size).map(|i| self.row_times(i, t)).collect()
+    }
+    /// The linear conditions "row i of A** t vanishes identically" as rows over t, one per
+    /// basis function.
+    pub fn vanishing_conditions(&self, i: usize) -> Vec<Vec<BigRational>> {
+        (0..self.basis_len)
+            .map(|m| (0..self.size).map(|j| self.get(i, j, m).clone()).collect())
+            .filter(|r: &Vec<BigRational>| r.iter().any(|x| !x.is_zero()))
+            .collect()
+    }
+}
+
+/// Encloses an exact rational in an f64 interval.
+pub fn rational_interval(x: &BigRational) -> Interval {
+    if x.is_zero() {
+        return Interval::ZERO;
+    }
+    match x.to_f64() {
+        Some(v) if v.is_finite() && x.is_integer() && v.abs() < 9.0e15 => Interval::point(v),
+        Some(v) if v.is_finite() => Interval::around(v),
+        _ => Interval::ENTIRE,
+    }
+}
+
+/// A function g(q) = sum_m w_m phi_m(q) with exact weights (a row of A** t).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Combination {
+    pub weights: Vec<BigRational>,
+    weights_f64: Vec<f64>,
+    weights_iv: Vec<Interval>,
+}
+
+impl Combination {
+    pub fn new(weights: Vec<BigRational>) -> Combination {
+        let weights_f64 = weights
+            .iter()
+            .map(|w| w.to_f64().unwrap_or(f64::NAN))
+            .collect();
+        let weights_iv = weights.iter().map(rational_interval).collect();
+        Combination {
+            weights,
+            weights_f64,
+            weights_iv,
+        }
+    }
+    /// Whether g vanishes identically (all weights zero; the basis is linearly independent).
+    pub fn is_zero(&self) -> bool {
+        self.weights.iter().all(Zero::is_zero)
+    }
+    /// g(q) from basis values.
+    pub fn eval_with(&self, phi: &[f64]) -> f64 {
+        self.weights_f64.iter().zip(phi).map(|(w, p)| w * p).sum()
+    }
+    /// Natural interval extension from basis enclosures.
+    pub fn enclose_with(&self, phi: &[Interval]) -> Interval {
+        let mut acc = Interval::ZERO;
+        for (w, p) in self.weights_iv.iter().zip(phi) {
+            if *w != Interval::ZERO {
+                acc = acc + *w * *p;
+            }
+        }
+        acc
+    }
+    /// The tightest enclosure robc has of g over the box: the natural extension intersected
+    /// with the mean-value form g(mid) + sum_p g_p(box) (q_p - mid_p) when the basis gives
+    /// gradients.
+    pub fn enclose(&self, basis: &dyn FunctionBasis, q: &IntervalBox) -> Interval {
+        let natural = self.enclose_with(&basis.eval_interval(q));
+        let Some(grad) = basis.gradient_interval(q) else {
+            return natural;
+        };
+        let mid = q.midpoint();
+        let mid_box = IntervalBox::new(mid.iter().map(|&x| Interval::point(x)).collect());
+        let mut mv = self.enclose_with(&basis.eval_interval(&mid_box));
+        for (p, side) in q.0.iter().enumerate() {
+            let mut gp = Interval::ZERO;
+            for (m, w) in self.weights_iv.iter().enumerate() {
+                if *w != Interval::ZERO {
+                    gp = gp + *w * grad[m][p];
+                }
+            }
+            mv = mv + gp * (*side - Interval::point(mid[p]));
+        }
+        natural.intersect(mv).unwrap_or(natural)
+    }
+    /// A printable form `w_0 phi_0 + ...` with f64 weights (6 significant digits).
+    pub fn display(&self, basis: &dyn FunctionBasis) -> String {
+        let mut parts = Vec::new();
+        for (m, w) in self.weights_f64.iter().enumerate() {
+            if self.weights[m].is_zero() {
+                continue;
+            }
+            let name = basis.name(m);
+            parts.push(if name == "1" {
+                crate::synth::sig(*w, 6)
+            } else {
+                format!("{} {}", crate::synth::sig(*w, 6), name)
+            });
+        }
+        if parts.is_empty() {
+            "0".to_string()
+        } else {
+            parts.join(" + ").replace("+ -", "- ")
+        }
+    }
+}

@@ -1,0 +1,664 @@
+//! The staircase search (method.md section 4): consumes A** over a function basis and the
+//! box Q, produces an invertible T whose columns t_0..t_(K-1) make A** T contain a positive
+//! antisymmetric submatrix A* (column k zero above row k, row k positive on Q, the last
+//! column a robustly Hurwitz core), or says which row has no admissible column and why.
+//! A T given in the spec goes through the same proofs (`check_given`).
+
+use super::basis::{CoefficientMatrix, Combination, FunctionBasis, ParamBox};
+use super::linalg;
+use super::positivity::{Limits, Positivity, prove_positive};
+use crate::cas::interval::{Interval, IntervalBox};
+use num_rational::BigRational;
+use num_traits::{One, Signed, Zero};
+
+/// How a positivity condition on a column of A* was decided.
+#[derive(Clone, Debug)]
+pub struct Condition {
+    /// What is positive, e.g. `row 2` or `Delta_2 of the core`.
+    pub what: String,
+    pub outcome: Positivity,
+}
+
+/// One chosen column of A* = A** T.
+#[derive(Clone, Debug)]
+pub struct Column {
+    /// Index of the column of T.
+    pub t_column: usize,
+    /// Its first row that is not identically zero (k for the k-th staircase column).
+    pub leading_row: usize,
+    /// Rows of A** t as functions of q.
+    pub rows: Vec<Combination>,
+    /// The proofs of its positivity conditions.
+    pub conditions: Vec<Condition>,
+}
+
+/// A staircase: T (rows as printed in the paper) and the columns of A** T that form A*.
+#[derive(Clone, Debug)]
+pub struct Staircase {
+    pub t: Vec<Vec<BigRational>>,
+    /// Whether T came from the spec (checked) or from the search.
+    pub given: bool,
+    /// Staircase order: `columns[k]` has leading row k; the last one is the core.
+    pub columns: Vec<Column>,
+    /// Degree d of the Hurwitz-invariant core (1: two positive entries).
+    pub core_degree: usize,
+}
+
+impl Staircase {
+    /// The indices of T's columns used by A*, staircase order (JSON `staircase_columns`).
+    pub fn staircase_columns(&self) -> Vec<usize> {
+        self.columns.iter().map(|c| c.t_column).collect()
+    }
+    /// N + 1.
+    pub fn size(&self) -> usize {
+        self.t.len()
+    }
+}
+
+/// Why no staircase was found (or a given T was rejected).
+#[derive(Clone, Debug, PartialEq)]
+pub enum StaircaseError {
+    /// The search found no admissible column for staircase row `row`.
+    NoColumn { row: usize, reasons: Vec<String> },
+    /// The given T is not (N+1) x (N+1).
+    GivenShape {
+        expected: usize,
+        rows: usize,
+        cols: usize,
+    },
+    /// The given T is singular.
+    GivenSingular,
+    /// The given T has no admissible column for staircase row `row`.
+    GivenNoColumn { row: usize, reasons: Vec<String> },
+}
+
+/// Options of the search.
+#[derive(Clone, Copy, Debug)]
+pub struct SearchOptions {
+    /// Highest core degree tried (`None`: up to N - 1).
+    pub max_core_degree: Option<usize>,
+    pub limits: Limits,
+    /// Largest number of candidate columns proved per staircase row.
+    pub max_candidates: usize,
+}
+
+impl Default for SearchOptions {
+    fn default() -> SearchOptions {
+        SearchOptions {
+            max_core_degree: None,
+            limits: Limits::default(),
+            max_candidates: 400,
+        }
+    }
+}
+
+fn int(n: i64) -> BigRational {
+    BigRational::from_integer(n.into())
+}
+
+fn unit(size: usize, i: usize) -> Vec<BigRational> {
+    let mut v = vec![BigRational::zero(); size];
+    v[i] = BigRational::one();
+    v
+}
+
+/// Formats an exact integer vector like `[0, -1, 0, 0, -1]`.
+pub fn fmt_vec(v: &[BigRational]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+fn fmt_point(p: &[f64], params: &ParamBox) -> String {
+    let parts: Vec<String> = params
+        .names
+        .iter()
+        .zip(p)
+        .map(|(n, x)| format!("{n} = {}", super::sig(*x, 6)))
+        .collect();
+    parts.join(", ")
+}
+
+/// Explains a failed positivity outcome in words.
+fn explain(what: &str, outcome: &Positivity, params: &ParamBox) -> String {
+    match outcome {
+        Positivity::Proven { .. } => format!("{what} is positive on Q"),
+        Positivity::Refuted { point, value } => format!(
+            "{what} is not positive on Q: it is {} at {}",
+            super::sig(*value, 6),
+            fmt_point(point, params)
+        ),
+        Positivity::Undecided { point } => format!(
+            "{what} could not be proven positive (undecided near {})",
+            fmt_point(point, params)
+        ),
+    }
+}
+
+/// Decides whether the combination is positive on Q.
+fn prove_combination(
+    g: &Combination,
+    basis: &dyn FunctionBasis,
+    q: &IntervalBox,
+    limits: Limits,
+) -> Positivity {
+    if g.is_zero() {
+        return Positivity::Refuted {
+            point: q.midpoint(),
+            value: 0.0,
+        };
+    }
+    prove_positive(q, limits, &|b| g.enclose(basis, b))
+}
+
+/// Interval determinant by Laplace expansion over column subsets (small k only).
+fn interval_det(m: &[Vec<Interval>]) -> Interval {
+    let k = m.len();
+    let mut minors = vec![Interval::ZERO; 1 << k];
+    minors[0] = Interval::ONE;
+    for mask in 1usize..(1 << k) {
+        let row = k - mask.count_ones() as usize;
+        let mut acc = Interval::ZERO;
+        let mut sign = true;
+        for c in 0..k {
+            if mask & (1 << c) == 0 {
+                continue;
+            }
+            let term = m[row][c] * minors[mask & !(1 << c)];
+            acc = if sign { acc + term } else { acc - term };
+            sign = !sign;
+        }
+        minors[mask] = acc;
+    }
+    minors[(1 << k) - 1]
+}
+
+/// The Lienard–Chipart conditions of a core polynomial whose coefficients (highest power
+/// first) are `coeffs`, each proven positive on Q: the coefficients, then
+/// Delta_(d-1), Delta_(d-3), ... enclosed from coefficient enclosures.
+fn prove_core(
+    coeffs: &[Combination],
+    basis: &dyn FunctionBasis,
+    q: &IntervalBox,
+    limits: Limits,
+) -> Vec<Condition> {
+    let mut out = Vec::new();
+    let d = coeffs.len() - 1;
+    for (i, c) in coeffs.iter().enumerate() {
+        let outcome = prove_combination(c, basis, q, limits);
+        let failed = !outcome.is_proven();
+        out.push(Condition {
+            what: format!("core coefficient of s^{}", d - i),
+            outcome,
+        });
+        if failed {
+            return out;
+        }
+    }
+    let mut k = d.saturating_sub(1);
+    while k >= 2 {
+        let delta = |b: &IntervalBox| {
+            let a: Vec<Interval> = coeffs.iter().map(|c| c.enclose(basis, b)).collect();
+            let m: Vec<Vec<Interval>> = (0..k)
+                .map(|i| {
+                    (0..k)
+                        .map(|j| {
+                            let idx = 2 * j + 1;
+                            if idx < i || idx - i > d {
+                                Interval::ZERO
+                            } else {
+                                a[idx - i]
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            interval_det(&m)
+        };
+        let outcome = prove_positive(q, limits, &delta);
+        let failed = !outcome.is_proven();
+        out.push(Condition {
+            what: format!("Hurwitz determinant Delta_{k} of the core"),
+            outcome,
+        });
+        if failed {
+            return out;
+        }
+        k = k.saturating_sub(2);
+    }
+    out
+}
+
+/// The conditions a column with leading row `k` must satisfy: row k positive, or, for the
+/// core of degree d (k = N - d), the core polynomial rows k..=N robustly Hurwitz.
+fn column_conditions(
+    rows: &[Combination],
+    k: usize,
+    core: bool,
+    basis: &dyn FunctionBasis,
+    q: &IntervalBox,
+    limits: Limits,
+) -> Vec<Condition> {
+    if core {
+        prove_core(&rows[k..], basis, q, limits)
+    } else {
+        vec![Condition {
+            what: format!("row {k} of A** t"),
+            outcome: prove_combination(&rows[k], basis, q, limits),
+        }]
+    }
+}
+
+fn all_proven(c: &[Condition]) -> bool {
+    c.iter().all(|c| c.outcome.is_proven())
+}
+
+/// Candidate integer columns in the nullspace spanned by `basis_vecs`: combinations of up to
+/// three basis vectors with coefficients in -2..=2, made primitive, sign-normalised
+/// (first nonzero entry positive), deduplicated, sparsest and smallest first.
+fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRational>> {
+    let p = basis_vecs.len();
+    let size = basis_vecs.first().map_or(0, Vec::len);
+    let coeffs = [1i64, 2, -1, -2];
+    let mut out: Vec<Vec<BigRational>> = Vec::new();
+    let push = |v: Vec<BigRational>, out: &mut Vec<Vec<BigRational>>| {
+        if v.iter().all(Zero::is_zero) {
+            return;
+        }
+        let mut v = linalg::primitive(&v);
+        if v.iter()
+            .find(|x| !x.is_zero())
+            .is_some_and(|x| x.is_negative())
+        {
+            v = v.into_iter().map(|x| -x).collect();
+        }
+        if !out.contains(&v) {
+            out.push(v);
+        }
+    };
+    for v in basis_vecs {
+        push(v.clone(), &mut out);
+    }
+    'outer: for i in 0..p {
+        for j in i + 1..p {
+            for &a in &coeffs[..2] {
+                for &b in &coeffs {
+                    let v: Vec<BigRational> = (0..size)
+                        .map(|x| &basis_vecs[i][x] * int(a) + &basis_vecs[j][x] * int(b))
+                        .collect();
+                    push(v, &mut out);
+                }
+            }
+            if out.len() > 4 * limit {
+                break 'outer;
+            }
+        }
+    }
+    if p >= 3 && out.len() < 4 * limit {
+        'outer3: for i in 0..p {
+            for j in i + 1..p {
+                for l in j + 1..p {
+                    for &a in &coeffs[..2] {
+                        for &b in &coeffs {
+                            for &c in &coeffs {
+                                let v: Vec<BigRational> = (0..size)
+                                    .map(|x| {
+                                        &basis_vecs[i][x] * int(a)
+                                            + &basis_vecs[j][x] * int(b)
+                                            + &basis_vecs[l][x] * int(c)
+                                    })
+                                    .collect();
+                                push(v, &mut out);
+                            }
+                        }
+                    }
+                    if out.len() > 4 * limit {
+                        break 'outer3;
+                    }
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| {
+        let key = |v: &Vec<BigRational>| {
+            let nnz = v.iter().filter(|x| !x.is_zero()).count();
+            let max = v
+                .iter()
+                .map(|x| x.abs())
+                .max()
+                .unwrap_or_else(BigRational::zero);
+            (nnz, max, linalg::l1(v))
+        };
+        key(a).cmp(&key(b)).then_with(|| a.cmp(b))
+    });
+    out.truncate(limit);
+    out
+}
+
+/// Searches for the staircase column with leading row `k` (core of degree `d` when
+/// `core`). Returns the column or the reasons for failure.
+fn search_column(
+    a: &CoefficientMatrix,
+    basis: &dyn FunctionBasis,
+    params: &ParamBox,
+    k: usize,
+    core: bool,
+    opts: &SearchOptions,
+    want: usize,
+) -> Result<Vec<(Vec<BigRational>, Column)>, Vec<String>> {
+    let size = a.size;
+    let q = params.to_box();
+    let mut conds = vec![unit(size, 0)];
+    for i in 0..k {
+        conds.extend(a.vanishing_conditions(i));
+    }
+    let ns = linalg::nullspace(&conds, size);
+    if ns.is_empty() {
+        return Err(vec![format!(
+            "no column t with t_0 = 0 makes rows 0..{} of A** t vanish identically",
+            k.saturating_sub(1)
+        )]);
+    }
+    let mid = params
+        .lo
+        .iter()
+        .zip(&params.hi)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect::<Vec<_>>();
+    let phi_mid = basis.eval(&mid);
+    let mut reasons = Vec::new();
+    let mut all_zero = true;
+    let mut found = Vec::new();
+    for v in candidates(&ns, opts.max_candidates) {
+        let rows = a.times(&v);
+        if rows[k].is_zero() {
+            continue;
+        }
+        all_zero = false;
+        // Flip the sign so that the leading entry is positive at the centre of Q.
+        let (v, rows) = if rows[k].eval_with(&phi_mid) < 0.0 {
+            let w: Vec<BigRational> = v.iter().map(|x| -x).collect();
+            let r = a.times(&w);
+            (w, r)
+        } else {
+            (v, rows)
+        };
+        let conditions = column_conditions(&rows, k, core, basis, &q, opts.limits);
+        if all_proven(&conditions) {
+            found.push((
+                v,
+                Column {
+                    t_column: 0,
+                    leading_row: k,
+                    rows,
+                    conditions,
+                },
+            ));
+            if found.len() >= want {
+                break;
+            }
+            continue;
+        }
+        if reasons.len() < 3
+            && let Some(c) = conditions.iter().find(|c| !c.outcome.is_proven())
+        {
+            reasons.push(format!(
+                "t = {}: {}",
+                fmt_vec(&v),
+                explain(&c.what, &c.outcome, params)
+            ));
+        }
+    }
+    if !found.is_empty() {
+        return Ok(found);
+    }
+    if all_zero {
+        reasons.insert(
+            0,
+            format!(
+                "every column t with t_0 = 0 that makes rows 0..{} of A** t vanish also makes \
+                 row {k} vanish (nullspace of dimension {})",
+                k.saturating_sub(1),
+                ns.len()
+            ),
+        );
+    }
+    Err(reasons)
+}
+
+/// Completes independent columns to an invertible T with unit vectors; returns T's rows.
+fn complete(columns: &[Vec<BigRational>]) -> Vec<Vec<BigRational>> {
+    let size = columns[0].len();
+    let mut cols = columns.to_vec();
+    for i in 0..size {
+        if cols.len() == size {
+            break;
+        }
+        let e = unit(size, i);
+        if !linalg::in_span(&cols, &e) {
+            cols.push(e);
+        }
+    }
+    (0..size)
+        .map(|r| cols.iter().map(|c| c[r].clone()).collect())
+        .collect()
+}
+
+/// Finds T (method.md section 4, "Searching for T"): column 0 is e_0; for k = 1.. the
+/// sparsest small-integer column with rows 0..k-1 of A** t identically zero and row k proven
+/// positive on Q; cores of degree 1 first, then higher degrees.
+pub fn search(
+    a: &CoefficientMatrix,
+    basis: &dyn FunctionBasis,
+    params: &ParamBox,
+    opts: &SearchOptions,
+) -> Result<Staircase, StaircaseError> {
+    search_all(a, basis, params, opts, 1).map(|mut v| v.remove(0))
+}
+
+/// Like [`search`], but keeps up to `per_row` admissible columns for every staircase row
+/// and returns the staircases they combine into (at most `per_row`^(K-1), sparsest first),
+/// so that a caller can rank them by closed-loop performance. Never empty on success.
+pub fn search_all(
+    a: &CoefficientMatrix,
+    basis: &dyn FunctionBasis,
+    params: &ParamBox,
+    opts: &SearchOptions,
+    per_row: usize,
+) -> Result<Vec<Staircase>, StaircaseError> {
+    let size = a.size;
+    let n_big = size - 1;
+    let q = params.to_box();
+    let e0 = unit(size, 0);
+    let rows0 = a.times(&e0);
+    let cond0 = column_conditions(&rows0, 0, false, basis, &q, opts.limits);
+    if !all_proven(&cond0) {
+        return Err(StaircaseError::NoColumn {
+            row: 0,
+            reasons: vec![explain("row 0 of A** e_0", &cond0[0].outcome, params)],
+        });
+    }
+    let col0 = (
+        e0,
+        Column {
+            t_column: 0,
+            leading_row: 0,
+            rows: rows0,
+            conditions: cond0,
+        },
+    );
+    let mut options: Vec<Vec<(Vec<BigRational>, Column)>> = vec![vec![col0]];
+    let max_d = opts
+        .max_core_degree
+        .unwrap_or(n_big - 1)
+        .clamp(1, n_big - 1);
+    let mut last_failure = None;
+    for d in 1..=max_d {
+        let core_row = n_big - d;
+        // Rows 1..core_row-1 (reused across degrees: they do not depend on d).
+        while options.len() < core_row {
+            let k = options.len();
+            match search_column(a, basis, params, k, false, opts, per_row) {
+                Ok(c) => options.push(c),
+                Err(reasons) => return Err(StaircaseError::NoColumn { row: k, reasons }),
+            }
+        }
+        options.truncate(core_row);
+        match search_column(a, basis, params, core_row, true, opts, per_row) {
+            Ok(cores) => {
+                let mut all_rows = options.clone();
+                all_rows.push(cores);
+                return Ok(combine(&all_rows, d));
+            }
+            Err(mut reasons) => {
+                reasons.insert(0, format!("no robustly Hurwitz core of degree {d}"));
+                last_failure = Some(StaircaseError::NoColumn {
+                    row: core_row,
+                    reasons,
+                });
+            }
+        }
+    }
+    Err(last_failure.unwrap_or(StaircaseError::NoColumn {
+        row: n_big - 1,
+        reasons: vec!["no core degree allowed".into()],
+    }))
+}
+
+/// Every combination of one admissible column per row (first choices first), completed.
+fn combine(rows: &[Vec<(Vec<BigRational>, Column)>], d: usize) -> Vec<Staircase> {
+    let mut picks: Vec<Vec<usize>> = vec![Vec::new()];
+    for r in rows {
+        picks = picks
+            .into_iter()
+            .flat_map(|p| {
+                (0..r.len()).map(move |i| {
+                    let mut q = p.clone();
+                    q.push(i);
+                    q
+                })
+            })
+            .collect();
+    }
+    picks.sort_by_key(|p| (p.iter().sum::<usize>(), p.clone()));
+    picks
+        .into_iter()
+        .map(|p| {
+            let cols: Vec<&(Vec<BigRational>, Column)> =
+                p.iter().zip(rows).map(|(&i, r)| &r[i]).collect();
+            let vecs: Vec<Vec<BigRational>> = cols.iter().map(|c| c.0.clone()).collect();
+            // Distinct leading rows make the columns of A** T, hence of T, independent.
+            debug_assert_eq!(linalg::rank(&vecs), vecs.len());
+            let t = complete(&vecs);
+            let columns = cols
+                .into_iter()
+                .enumerate()
+                .map(|(i, (_, c))| Column {
+                    t_column: i,
+                    ..c.clone()
+                })
+                .collect();
+            Staircase {
+                t,
+                given: false,
+                columns,
+                core_degree: d,
+            }
+        })
+        .collect()
+}
+
+/// Checks a T given in the spec (rows as printed): shape, invertibility, and a staircase
+/// among the columns of A** T with every positivity condition proven (lowest core degree
+/// first, the first admissible column of T for each row).
+pub fn check_given(
+    a: &CoefficientMatrix,
+    basis: &dyn FunctionBasis,
+    params: &ParamBox,
+    t: &[Vec<BigRational>],
+    opts: &SearchOptions,
+) -> Result<Staircase, StaircaseError> {
+    let size = a.size;
+    let n_big = size - 1;
+    if t.len() != size || t.iter().any(|r| r.len() != size) {
+        return Err(StaircaseError::GivenShape {
+            expected: size,
+            rows: t.len(),
+            cols: t.iter().map(Vec::len).max().unwrap_or(0),
+        });
+    }
+    if !linalg::is_invertible(t) {
+        return Err(StaircaseError::GivenSingular);
+    }
+    let q = params.to_box();
+    let cols: Vec<Vec<Combination>> = (0..size)
+        .map(|j| {
+            let tj: Vec<BigRational> = t.iter().map(|r| r[j].clone()).collect();
+            a.times(&tj)
+        })
+        .collect();
+    let leading: Vec<Option<usize>> = cols
+        .iter()
+        .map(|rows| rows.iter().position(|r| !r.is_zero()))
+        .collect();
+    let max_d = opts
+        .max_core_degree
+        .unwrap_or(n_big - 1)
+        .clamp(1, n_big - 1);
+    let mut failure = None;
+    'degree: for d in 1..=max_d {
+        let core_row = n_big - d;
+        let mut picked = Vec::new();
+        for k in 0..=core_row {
+            let core = k == core_row;
+            let mut reasons = Vec::new();
+            let mut found = None;
+            for j in (0..size).filter(|&j| leading[j] == Some(k)) {
+                let conditions = column_conditions(&cols[j], k, core, basis, &q, opts.limits);
+                if all_proven(&conditions) {
+                    found = Some(Column {
+                        t_column: j,
+                        leading_row: k,
+                        rows: cols[j].clone(),
+                        conditions,
+                    });
+                    break;
+                }
+                if let Some(c) = conditions.iter().find(|c| !c.outcome.is_proven()) {
+                    reasons.push(format!(
+                        "column {j} of T: {}",
+                        explain(&c.what, &c.outcome, params)
+                    ));
+                }
+            }
+            match found {
+                Some(c) => picked.push(c),
+                None => {
+                    if reasons.is_empty() {
+                        reasons.push(format!(
+                            "no column of A** T has row {k} as its first nonzero row"
+                        ));
+                    }
+                    if core {
+                        reasons.insert(0, format!("no robustly Hurwitz core of degree {d}"));
+                    }
+                    let err = StaircaseError::GivenNoColumn { row: k, reasons };
+                    if core {
+                        failure = Some(err);
+                        continue 'degree;
+                    }
+                    return Err(err);
+                }
+            }
+        }
+        return Ok(Staircase {
+            t: t.to_vec(),
+            given: true,
+            columns: picked,
+            core_degree: d,
+        });
+    }
+    Err(failure.unwrap_or(StaircaseError::GivenNoColumn {
+        row: n_big - 1,
+        reasons: vec!["no core degree allowed".into()],
+    }))
+}
