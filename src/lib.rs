@@ -17,6 +17,7 @@ pub mod cas;
 pub mod diag;
 pub mod ir;
 pub mod synth;
+pub mod verify;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,196 @@
+//! Verification tests on hand-built plants (the F-16 of method.md section 7 written out in
+//! f64 here, independently of synth's fixtures).
+
+use super::*;
+
+/// A~(q) = A0 + q A1, b~ constant: one uncertain parameter entering affinely.
+struct Affine {
+    a0: Vec<Vec<f64>>,
+    a1: Vec<Vec<f64>>,
+    b: Vec<f64>,
+}
+
+impl ClosedLoopPlant for Affine {
+    fn dim(&self) -> usize {
+        self.b.len()
+    }
+    fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let a = self
+            .a0
+            .iter()
+            .zip(&self.a1)
+            .map(|(r0, r1)| r0.iter().zip(r1).map(|(x, y)| x + q[0] * y).collect())
+            .collect();
+        (a, self.b.clone())
+    }
+    fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        let iv = |x: f64| {
+            if x == 0.0 || x.fract() == 0.0 {
+                Interval::point(x)
+            } else {
+                Interval::around(x)
+            }
+        };
+        let a = self
+            .a0
+            .iter()
+            .zip(&self.a1)
+            .map(|(r0, r1)| {
+                r0.iter()
+                    .zip(r1)
+                    .map(|(&x, &y)| iv(x) + q.0[0] * iv(y))
+                    .collect()
+            })
+            .collect();
+        Some((a, self.b.iter().map(|&x| iv(x)).collect()))
+    }
+}
+
+/// The F-16 short period with r = 1: x~ = [e, alpha', q', de'] (method.md sections 2, 7).
+fn f16() -> Affine {
+    let (rho, s, cbar, m, u, iyy) = (0.65381, 27.87899, 3.450336, 9530.302, 284.4, 73046.53);
+    let (clq, clde, cma, cmq, cmde) = (3.162, 0.55, 0.1146, -2.382, -0.6933);
+    let z = 0.0;
+    let a0 = vec![
+        vec![z, 1.0, z, z],
+        vec![
+            z,
+            z,
+            1.0 - cbar * clq * rho * s / (2.0 * m),
+            -clde * rho * s * u / (2.0 * m),
+        ],
+        vec![
+            z,
+            cbar * cma * rho * s * u * u / (2.0 * iyy),
+            cbar * cbar * cmq * rho * s * u / (4.0 * iyy),
+            cbar * cmde * rho * s * u * u / (2.0 * iyy),
+        ],
+        vec![z, z, z, -20.0],
+    ];
+    let mut a1 = vec![vec![z; 4]; 4];
+    a1[1][1] = -rho * s * u / (2.0 * m);
+    Affine {
+        a0,
+        a1,
+        b: vec![z, z, z, 20.0],
+    }
+}
+
+fn f16_box() -> IntervalBox {
+    IntervalBox::new(vec![Interval::new(1.5, 6.0)])
+}
+
+fn names() -> Vec<String> {
+    vec!["CLa".to_string()]
+}
+
+#[test]
+fn the_papers_gains_are_certified_but_barely() {
+    let c = verify(
+        &f16(),
+        &[4450.0, 2250.0, 0.0, -300.0],
+        &f16_box(),
+        &names(),
+        &Options::default(),
+    );
+    assert!(c.certified, "{}", report(&c));
+    // method.md section 7: slowest poles -0.0019 +- 13.3j at CLa = 1.5, damping ~1.5e-4.
+    assert!(
+        (c.worst_spectral_abscissa + 0.0019).abs() < 1e-4,
+        "{}",
+        report(&c)
+    );
+    assert_eq!(c.worst_at, vec![1.5]);
+    assert!(c.min_damping_ratio > 1.0e-4 && c.min_damping_ratio < 2.0e-4);
+    let e = eigenvalues(&f16(), &[4450.0, 2250.0, 0.0, -300.0], &[3.0]);
+    let sa = e.iter().map(|x| x.0).fold(f64::NEG_INFINITY, f64::max);
+    assert!((sa + 0.203).abs() < 2e-3, "CLa = 3: {sa}");
+    let json = to_json(&c);
+    assert_eq!(json["certified"], serde_json::json!(true));
+    assert_eq!(json["worst_at"]["CLa"], serde_json::json!(1.5));
+}
+
+#[test]
+fn a_gain_that_destabilises_part_of_q_gets_a_counterexample() {
+    // eps_2 far beyond its region: f = [(1 + 0.9 - 0.5)/0.0004, 0.9/0.0004, 0, -0.5/0.0004]
+    let f = [3500.0, 2250.0, 0.0, -1250.0];
+    let c = verify(&f16(), &f, &f16_box(), &names(), &Options::default());
+    assert!(!c.certified);
+    match &c.proof {
+        Proof::Counterexample { q, abscissa } => {
+            assert!(*abscissa > 0.0);
+            let e = eigenvalues(&f16(), &f, q);
+            assert!(e.iter().any(|x| x.0 > 0.0));
+        }
+        other => panic!("expected a counterexample, got {other:?}"),
+    }
+    assert_eq!(
+        to_diagnostic(&c, crate::diag::Span::new(0, 1))
+            .unwrap()
+            .code,
+        "E0408"
+    );
+}
+
+#[test]
+fn kharitonov_and_routh_agree_with_known_polynomials() {
+    assert!(routh_hurwitz_exact(&[1.0, 10.0, 35.0, 50.0, 24.0])); // (s+1)(s+2)(s+3)(s+4)
+    assert!(!routh_hurwitz_exact(&[1.0, 1.0, 1.0, 2.0]));
+    assert!(!routh_hurwitz_exact(&[1.0, 0.0, 1.0])); // s^2 + 1: marginal
+    assert!(routh_hurwitz_exact(&[2.0, 3.0]));
+    // s^3 + a s^2 + b s + c: Hurwitz iff ab > c; the box a in [2, 3], b in [2, 3], c in [1, 3.9]
+    // has the worst vertex a = b = 2, c = 3.9 (4 > 3.9): Hurwitz; c up to 4.1 is not.
+    let iv = |a, b| Interval::new(a, b);
+    assert!(kharitonov_hurwitz(&[
+        Interval::ONE,
+        iv(2.0, 3.0),
+        iv(2.0, 3.0),
+        iv(1.0, 3.9)
+    ]));
+    assert!(!kharitonov_hurwitz(&[
+        Interval::ONE,
+        iv(2.0, 3.0),
+        iv(2.0, 3.0),
+        iv(1.0, 4.1)
+    ]));
+}
+
+#[test]
+fn interval_charpoly_encloses_the_exact_one() {
+    // [[1, 2], [3, 4]]: s^2 - 5 s - 2
+    let m = vec![
+        vec![Interval::point(1.0), Interval::point(2.0)],
+        vec![Interval::point(3.0), Interval::point(4.0)],
+    ];
+    let c = charpoly_interval(&m);
+    assert!(c[1].contains(-5.0) && c[2].contains(-2.0));
+    assert!(c[1].width() < 1e-12 && c[2].width() < 1e-12);
+    // With feedback b f = [0; 1] [1, 1]: M = [[1, 2], [4, 5]], s^2 - 6 s - 3.
+    let b = [Interval::ZERO, Interval::ONE];
+    let f = [Interval::ONE, Interval::ONE];
+    let c = closed_loop_charpoly_interval(&m, &b, &f);
+    assert!(c[1].contains(-6.0) && c[2].contains(-3.0), "{c:?}");
+}
+
+proptest::proptest! {
+    #[test]
+    fn routh_agrees_with_eigenvalues(roots in proptest::collection::vec((-5.0f64..5.0, 0.0f64..3.0), 1..4)) {
+        // real-coefficient polynomial from conjugate pairs (re +- im j)
+        let mut p = vec![1.0];
+        for &(re, im) in &roots {
+            let q = [1.0, -2.0 * re, re * re + im * im];
+            let mut out = vec![0.0; p.len() + 2];
+            for (i, a) in p.iter().enumerate() {
+                for (j, b) in q.iter().enumerate() {
+                    out[i + j] += a * b;
+                }
+            }
+            p = out;
+        }
+        let stable = roots.iter().all(|r| r.0 < -1e-6);
+        let unstable = roots.iter().any(|r| r.0 > 1e-6);
+        if stable || unstable {
+            proptest::prop_assert_eq!(routh_hurwitz_exact(&p), stable);
+        }
+    }
+}
