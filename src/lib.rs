@@ -17,8 +17,8 @@ pub mod cas;
 pub mod diag;
 pub mod ir;
 pub mod sema;
-pub mod synth;
 pub mod syntax;
+pub mod synth;
 pub mod verify;
 
 /// The version written into reports and generated files.

@@ -725,4 +725,4 @@ pub fn to_json(d: &Design) -> serde_json::Value {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -41,13 +41,14 @@ impl ParamBox {
     pub fn dim(&self) -> usize {
         self.lo.len()
     }
-    /// Q as an interval box.
+    /// Q as an interval box, widened by one ulp at each end so that it contains the exact
+    /// box even when the decimal ends were rounded to f64.
     pub fn to_box(&self) -> IntervalBox {
         IntervalBox::new(
             self.lo
                 .iter()
                 .zip(&self.hi)
-                .map(|(&a, &b)| Interval::new(a, b))
+                .map(|(&a, &b)| Interval::new(a.next_down(), b.next_up()))
                 .collect(),
         )
     }

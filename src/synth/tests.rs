@@ -192,19 +192,18 @@ fn interpolate(xs: &[Q], ys: &[Q]) -> Vec<Q> {
 
 /// The F-16 short-period plant of method.md section 7 at C_La = cla, with r = 1.
 pub(crate) fn f16_plant(cla: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
+    f16_plant2(cla, &dec("0.1146"))
+}
+
+/// The F-16 with C_ma uncertain as well (two parameters).
+pub(crate) fn f16_plant2(cla: &Q, cma: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
     let rho = dec("0.65381");
     let s = dec("27.87899");
     let cbar = dec("3.450336");
     let m = dec("9530.302");
     let u = dec("284.4");
     let iyy = dec("73046.53");
-    let (clq, clde, cma, cmq, cmde) = (
-        dec("3.162"),
-        dec("0.55"),
-        dec("0.1146"),
-        dec("-2.382"),
-        dec("-0.6933"),
-    );
+    let (clq, clde, cmq, cmde) = (dec("3.162"), dec("0.55"), dec("-2.382"), dec("-0.6933"));
     let two = q(2);
     let a = vec![
         vec![
@@ -213,7 +212,7 @@ pub(crate) fn f16_plant(cla: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
             -&clde * &rho * &s * &u / (&two * &m),
         ],
         vec![
-            &cbar * &cma * &rho * &s * &u * &u / (&two * &iyy),
+            &cbar * cma * &rho * &s * &u * &u / (&two * &iyy),
             &cbar * &cbar * &cmq * &rho * &s * &u / (q(4) * &iyy),
             &cbar * &cmde * &rho * &s * &u * &u / (&two * &iyy),
         ],
@@ -499,4 +498,163 @@ fn a_given_singular_t_is_rejected() {
     let opts = design_options(Some(t), ir::EpsChoice::Optimise);
     let err = synthesise(&p, &opts).unwrap_err();
     assert_eq!(to_diagnostic(&err, &p, &opts).code, "E0403");
+}
+
+/// Monomials k^a c^b (a, b <= degree) of two parameters, index a * (degree + 1) + b.
+pub(crate) struct Monomials2 {
+    pub degree: usize,
+    pub names: [String; 2],
+}
+
+impl FunctionBasis for Monomials2 {
+    fn len(&self) -> usize {
+        (self.degree + 1).pow(2)
+    }
+    fn eval(&self, x: &[f64]) -> Vec<f64> {
+        let d = self.degree as i32;
+        (0..=d)
+            .flat_map(|a| (0..=d).map(move |b| x[0].powi(a) * x[1].powi(b)))
+            .collect()
+    }
+    fn eval_interval(&self, q: &IntervalBox) -> Vec<Interval> {
+        let d = self.degree as i32;
+        let p = |i: Interval, e: i32| i.powi(e).unwrap_or(Interval::ENTIRE);
+        (0..=d)
+            .flat_map(|a| (0..=d).map(move |b| p(q.0[0], a) * p(q.0[1], b)))
+            .collect()
+    }
+    fn name(&self, m: usize) -> String {
+        let (a, b) = (m / (self.degree + 1), m % (self.degree + 1));
+        match (a, b) {
+            (0, 0) => "1".into(),
+            _ => format!("{}^{a} {}^{b}", self.names[0], self.names[1]),
+        }
+    }
+}
+
+/// A** over Monomials2 from a plant polynomial in two parameters (exact tensor
+/// interpolation on the integer grid 0..=degree squared).
+pub(crate) fn a_star_star_poly2(
+    plant: &dyn Fn(&Q, &Q) -> (Vec<Vec<Q>>, Vec<Q>),
+    degree: usize,
+) -> CoefficientMatrix {
+    let pts: Vec<Q> = (0..=degree).map(|k| q(k as i64)).collect();
+    let vals: Vec<Vec<Vec<Vec<Q>>>> = pts
+        .iter()
+        .map(|x| {
+            pts.iter()
+                .map(|y| {
+                    let (a, b) = plant(x, y);
+                    a_star_star_at(&a, &b)
+                })
+                .collect()
+        })
+        .collect();
+    let size = vals[0][0].len();
+    let nb = degree + 1;
+    let mut cm = CoefficientMatrix::zeros(size, nb * nb);
+    for i in 0..size {
+        for j in 0..size {
+            // interpolate in y for every x, then in x for every power of y
+            let in_y: Vec<Vec<Q>> = (0..nb)
+                .map(|xi| {
+                    let ys: Vec<Q> = (0..nb).map(|yi| vals[xi][yi][i][j].clone()).collect();
+                    interpolate(&pts, &ys)
+                })
+                .collect();
+            for b in 0..nb {
+                let col: Vec<Q> = (0..nb).map(|xi| in_y[xi][b].clone()).collect();
+                for (a, c) in interpolate(&pts, &col).into_iter().enumerate() {
+                    cm.set(i, j, a * nb + b, c);
+                }
+            }
+        }
+    }
+    cm
+}
+
+/// Mass-spring-damper with uncertain stiffness k and damping c (two parameters), r = 1.
+pub(crate) fn spring_plant(k: &Q, c: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
+    let a = vec![vec![q(0), q(1)], vec![-k.clone(), -c.clone()]];
+    augment(&a, &[q(0), q(1)], &[q(1), q(0)], 1)
+}
+
+pub(crate) fn spring_params() -> ParamBox {
+    ParamBox {
+        names: vec!["k".into(), "c".into()],
+        lo: vec![1.0, 0.5],
+        hi: vec![4.0, 2.0],
+    }
+}
+
+#[test]
+fn two_parameter_regions_are_the_worst_case_over_the_box() {
+    // The F-16 with C_La in [1.5, 6] and C_ma in [0.1, 0.13], the paper's T, fraction rule.
+    let a = a_star_star_poly2(&|x: &Q, y: &Q| f16_plant2(x, &(y / q(100))), 2);
+    let basis = Monomials2 {
+        degree: 2,
+        names: ["CLa".into(), "Cma100".into()],
+    };
+    let params = ParamBox {
+        names: vec!["CLa".into(), "Cma100".into()],
+        lo: vec![1.5, 10.0],
+        hi: vec![6.0, 13.0],
+    };
+    let p = Problem {
+        a_star_star: &a,
+        basis: &basis,
+        params: &params,
+        order: 1,
+        states: vec!["alpha".into(), "q".into(), "de".into()],
+        output: "alpha".into(),
+        span: Span::new(0, 1),
+    };
+    let opts = design_options(
+        Some(paper_t()),
+        ir::EpsChoice::Fraction(0.5, Span::default()),
+    );
+    let d = synthesise(&p, &opts).expect("solvable with the paper's T");
+    assert!(d.margin < 0.0);
+    let finite = d
+        .steps
+        .iter()
+        .flat_map(|s| &s.region.intervals)
+        .filter(|(_, h)| h.value.is_finite())
+        .count();
+    assert!(finite >= 2, "{}", report(&d));
+    // Check every finite region end against a dense sample of Q: no q may admit less.
+    for (j, s) in d.steps.iter().enumerate() {
+        let earlier: Vec<f64> = d.steps[..j].iter().map(|s| s.eps).collect();
+        for (lo, hi) in &s.region.intervals {
+            for q0 in 0..=40 {
+                for q1 in 0..=40 {
+                    let qv = [1.5 + 4.5 * q0 as f64 / 40.0, 10.0 + 3.0 * q1 as f64 / 40.0];
+                    let at = eps::a_star_at(&d.staircase, &basis, &qv);
+                    let (lead, rest) = eps::step_polynomial(&at, j + 1, &earlier);
+                    let e = eps::admissible_at(&lead, &rest);
+                    // the region's interval is inside some interval of E(q)
+                    let covered = e.iter().any(|&(l, h)| {
+                        l <= lo.value * (1.0 + 1e-9) && h >= hi.value * (1.0 - 1e-9)
+                    });
+                    assert!(
+                        covered,
+                        "step {}: {:?} not inside E({qv:?}) = {e:?}",
+                        j + 1,
+                        (lo, hi)
+                    );
+                }
+            }
+            if let Some(at) = &hi.at {
+                // the end is attained: at its q, E(q) has an end equal to it
+                let a_at = eps::a_star_at(&d.staircase, &basis, at);
+                let (lead, rest) = eps::step_polynomial(&a_at, j + 1, &earlier);
+                let e = eps::admissible_at(&lead, &rest);
+                assert!(
+                    e.iter().any(|&(_, h)| close(h, hi.value, 1e-6)),
+                    "{e:?} vs {}",
+                    hi.value
+                );
+            }
+        }
+    }
 }

@@ -3,10 +3,10 @@
 
 use super::*;
 
-/// A~(q) = A0 + q A1, b~ constant: one uncertain parameter entering affinely.
+/// A~(q) = A0 + sum_p q_p A_p, b~ constant: uncertain parameters entering affinely.
 struct Affine {
     a0: Vec<Vec<f64>>,
-    a1: Vec<Vec<f64>>,
+    a1: Vec<Vec<Vec<f64>>>,
     b: Vec<f64>,
 }
 
@@ -15,12 +15,14 @@ impl ClosedLoopPlant for Affine {
         self.b.len()
     }
     fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
-        let a = self
-            .a0
-            .iter()
-            .zip(&self.a1)
-            .map(|(r0, r1)| r0.iter().zip(r1).map(|(x, y)| x + q[0] * y).collect())
-            .collect();
+        let mut a = self.a0.clone();
+        for (ap, qp) in self.a1.iter().zip(q) {
+            for (row, rp) in a.iter_mut().zip(ap) {
+                for (x, y) in row.iter_mut().zip(rp) {
+                    *x += qp * y;
+                }
+            }
+        }
         (a, self.b.clone())
     }
     fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
@@ -31,17 +33,20 @@ impl ClosedLoopPlant for Affine {
                 Interval::around(x)
             }
         };
-        let a = self
+        let mut a: Vec<Vec<Interval>> = self
             .a0
             .iter()
-            .zip(&self.a1)
-            .map(|(r0, r1)| {
-                r0.iter()
-                    .zip(r1)
-                    .map(|(&x, &y)| iv(x) + q.0[0] * iv(y))
-                    .collect()
-            })
+            .map(|r| r.iter().map(|&x| iv(x)).collect())
             .collect();
+        for (ap, qp) in self.a1.iter().zip(&q.0) {
+            for (row, rp) in a.iter_mut().zip(ap) {
+                for (x, &y) in row.iter_mut().zip(rp) {
+                    if y != 0.0 {
+                        *x = *x + *qp * iv(y);
+                    }
+                }
+            }
+        }
         Some((a, self.b.iter().map(|&x| iv(x)).collect()))
     }
 }
@@ -71,7 +76,7 @@ fn f16() -> Affine {
     a1[1][1] = -rho * s * u / (2.0 * m);
     Affine {
         a0,
-        a1,
+        a1: vec![a1],
         b: vec![z, z, z, 20.0],
     }
 }
@@ -193,4 +198,50 @@ proptest::proptest! {
             proptest::prop_assert_eq!(routh_hurwitz_exact(&p), stable);
         }
     }
+}
+
+#[test]
+fn a_two_parameter_design_from_synth_is_certified_on_the_whole_box() {
+    use crate::synth::tests as fx;
+    // Mass-spring-damper, k in [1, 4], c in [0.5, 2]; x~ = [e, x', v'].
+    let a = fx::a_star_star_poly2(&fx::spring_plant, 2);
+    let basis = fx::Monomials2 {
+        degree: 2,
+        names: ["k".into(), "c".into()],
+    };
+    let params = fx::spring_params();
+    let p = crate::synth::Problem {
+        a_star_star: &a,
+        basis: &basis,
+        params: &params,
+        order: 1,
+        states: vec!["x".into(), "v".into()],
+        output: "x".into(),
+        span: crate::diag::Span::new(0, 1),
+    };
+    let opts = fx::design_options(None, crate::ir::EpsChoice::Optimise);
+    let d = crate::synth::synthesise(&p, &opts).expect("solvable");
+    let z = 0.0;
+    let plant = Affine {
+        a0: vec![vec![z, 1.0, z], vec![z, z, 1.0], vec![z, z, z]],
+        a1: vec![
+            vec![vec![z; 3], vec![z; 3], vec![z, -1.0, z]],
+            vec![vec![z; 3], vec![z; 3], vec![z, z, -1.0]],
+        ],
+        b: vec![z, z, 1.0],
+    };
+    let q = IntervalBox::new(vec![Interval::new(1.0, 4.0), Interval::new(0.5, 2.0)]);
+    let names = vec!["k".to_string(), "c".to_string()];
+    let c = verify(&plant, &d.gains, &q, &names, &Options::default());
+    assert!(c.certified, "{}", report(&c));
+    // The sweep and the synthesis estimate agree on the margin (different code paths).
+    assert!(
+        (c.worst_spectral_abscissa - d.margin).abs() <= 0.05 * d.margin.abs(),
+        "{} vs {}",
+        c.worst_spectral_abscissa,
+        d.margin
+    );
+    // A gain scaled to positive feedback is caught.
+    let bad: Vec<f64> = d.gains.iter().map(|g| -g).collect();
+    assert!(!verify(&plant, &bad, &q, &names, &Options::default()).certified);
 }
