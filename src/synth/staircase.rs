@@ -662,3 +662,79 @@ pub fn check_given(
         reasons: vec!["no core degree allowed".into()],
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Basis {1, q} on one parameter.
+    struct Affine1;
+    impl FunctionBasis for Affine1 {
+        fn len(&self) -> usize {
+            2
+        }
+        fn eval(&self, q: &[f64]) -> Vec<f64> {
+            vec![1.0, q[0]]
+        }
+        fn eval_interval(&self, q: &IntervalBox) -> Vec<Interval> {
+            vec![Interval::ONE, q.0[0]]
+        }
+        fn name(&self, m: usize) -> String {
+            ["1", "q"][m].into()
+        }
+    }
+
+    fn comb(c0: i64, c1: i64) -> Combination {
+        Combination::new(vec![int(c0), int(c1)])
+    }
+
+    #[test]
+    fn higher_degree_cores_are_proven_by_lienard_chipart() {
+        let q = IntervalBox::new(vec![Interval::new(0.0, 1.0)]);
+        // s^2 + (2 + q) s + 1: robustly Hurwitz.
+        let c = prove_core(
+            &[comb(1, 0), comb(2, 1), comb(1, 0)],
+            &Affine1,
+            &q,
+            Limits::default(),
+        );
+        assert!(all_proven(&c) && c.len() == 3, "{c:?}");
+        // s^3 + (1 + q) s^2 + s + 1.5: Delta_2 = 1 + q - 1.5 < 0 at q = 0.
+        let half = Combination::new(vec![BigRational::new(3.into(), 2.into()), int(0)]);
+        let c = prove_core(
+            &[comb(1, 0), comb(1, 1), comb(1, 0), half.clone()],
+            &Affine1,
+            &q,
+            Limits::default(),
+        );
+        assert!(!all_proven(&c));
+        assert!(c.last().unwrap().what.contains("Delta_2"), "{c:?}");
+        // s^3 + (2 + q) s^2 + s + 1.5: Delta_2 = 2 + q - 1.5 > 0 on Q.
+        let c = prove_core(
+            &[comb(1, 0), comb(2, 1), comb(1, 0), half],
+            &Affine1,
+            &q,
+            Limits::default(),
+        );
+        assert!(all_proven(&c), "{c:?}");
+    }
+
+    #[test]
+    fn candidates_are_sparse_first_and_primitive() {
+        let basis = vec![vec![int(0), int(2), int(0)], vec![int(0), int(1), int(3)]];
+        let c = candidates(&basis, 50);
+        // [0, 2, 0] / 2 and ([0, 2, 0] - 2 [0, 1, 3]) / -6 are the two unit columns.
+        assert!(c[..2].contains(&vec![int(0), int(1), int(0)]));
+        assert!(c[..2].contains(&vec![int(0), int(0), int(1)]));
+        assert!(c.iter().all(|v| {
+            v.iter()
+                .find(|x| !x.is_zero())
+                .is_some_and(|x| x.is_positive())
+        }));
+        let nnz: Vec<usize> = c
+            .iter()
+            .map(|v| v.iter().filter(|x| !x.is_zero()).count())
+            .collect();
+        assert!(nnz.windows(2).all(|w| w[0] <= w[1]));
+    }
+}

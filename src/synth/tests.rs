@@ -2,6 +2,9 @@
 //! the derivation: A** is computed here exactly from A~(q), b~(q) by Faddeev–LeVerrier at
 //! rational points and interpolated to monomials in one uncertain parameter.
 
+// Test fixtures index small exact matrices directly.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 use super::basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use super::*;
 use crate::cas::interval::{Interval, IntervalBox};
@@ -657,4 +660,32 @@ fn two_parameter_regions_are_the_worst_case_over_the_box() {
             }
         }
     }
+}
+
+#[test]
+fn a_given_t_with_a_negative_staircase_entry_is_rejected_with_the_point() {
+    let a = f16_a_star_star();
+    let basis = cla();
+    let params = f16_params();
+    let p = f16_problem(&a, &basis, &params);
+    // Flip the sign of the paper's columns 2 and 4 (the two with leading row 2): row 2
+    // becomes -2.99 and -482.8.
+    let mut t = paper_t();
+    for row in t.iter_mut() {
+        row[2] = -row[2].clone();
+        row[4] = -row[4].clone();
+    }
+    let opts = design_options(Some(t), ir::EpsChoice::Optimise);
+    let err = synthesise(&p, &opts).unwrap_err();
+    let d = to_diagnostic(&err, &p, &opts);
+    assert_eq!(d.code, "E0404");
+    assert!(d.message.contains("row 2"), "{}", d.message);
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("column 2 of T") && n.contains("CLa =")),
+        "{:?}",
+        d.notes
+    );
+    assert_eq!(d.primary_span(), Some(Span::new(10, 20)));
 }
