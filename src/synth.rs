@@ -10,6 +10,7 @@
 
 pub mod basis;
 pub mod eps;
+pub mod from_derive;
 pub mod hurwitz;
 pub mod linalg;
 pub mod positivity;
@@ -722,6 +723,30 @@ pub fn to_json(d: &Design) -> serde_json::Value {
         "margin": {"worst_spectral_abscissa": num(d.margin),
                    "at": d.param_names.iter().zip(&d.margin_at).map(|(n, v)| (n.clone(), num(*v))).collect::<serde_json::Map<_, _>>()},
     })
+}
+
+/// The synthesis stage of the pipeline: designs a gain for a checked spec from its
+/// derivation (method.md sections 4, 5 and 8); errors are located diagnostics (E04xx).
+pub fn design(spec: &ir::Spec, d: &crate::derive::Derivation) -> Result<Design, Vec<Diagnostic>> {
+    let Some(basis) = from_derive::DerivedBasis::new(d) else {
+        return Err(vec![Diagnostic::error(
+            "E0401",
+            "the basis functions of A** could not be compiled for the staircase search",
+        )
+        .with_primary(spec.design.span, "no design")]);
+    };
+    let a = from_derive::coefficient_matrix(d);
+    let params = from_derive::param_box(d);
+    let p = Problem {
+        a_star_star: &a,
+        basis: &basis,
+        params: &params,
+        order: d.r,
+        states: d.states.clone(),
+        output: spec.model.output.name.clone(),
+        span: spec.design.span,
+    };
+    synthesise(&p, &spec.design).map_err(|e| vec![to_diagnostic(&e, &p, &spec.design)])
 }
 
 #[cfg(test)]

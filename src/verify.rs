@@ -10,6 +10,8 @@
 //!   Kharitonov's theorem with an exact rational Routh test of the four Kharitonov
 //!   polynomials; boxes that fail are bisected (proven, or a counterexample, or undecided).
 
+pub mod from_derive;
+
 use crate::cas::interval::{Interval, IntervalBox};
 use nalgebra::DMatrix;
 use num_rational::BigRational;
@@ -446,6 +448,14 @@ pub fn to_diagnostic(c: &Certificate, span: crate::diag::Span) -> Option<crate::
             .with_primary(span, "this design")
             .with_note(msg.lines().nth(1).unwrap_or("").to_string()),
     )
+}
+
+/// The verification stage of the pipeline: certifies gains f for a derivation's A~, b~ on
+/// its box Q (outward rounded), with the default limits.
+pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
+    let plant = from_derive::DerivedPlant { derivation: d };
+    let names: Vec<String> = d.uncertain.iter().map(|p| p.name.clone()).collect();
+    verify(&plant, gains, &d.q_box(), &names, &Options::default())
 }
 
 #[cfg(test)]
