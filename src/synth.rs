@@ -289,7 +289,18 @@ fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<
         .map(|q| eps::a_star_at(st, p.basis, q))
         .collect();
     let k = st.columns.len();
+    let x0: Vec<f64> = e0.iter().map(|v| v.ln()).collect();
     let objective = |x: &[f64]| -> f64 {
+        // Stay within EPS_DECADES decades of the start: far smaller epsilons make
+        // degenerate, numerically marginal designs that no proof can certify.
+        let far = x
+            .iter()
+            .zip(&x0)
+            .map(|(a, b)| ((a - b).abs() - EPS_DECADES * std::f64::consts::LN_10).max(0.0))
+            .sum::<f64>();
+        if far > 0.0 {
+            return 1e9 + far;
+        }
         let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
         if e.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return 1e12;
@@ -322,7 +333,6 @@ fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<
         }
         worst
     };
-    let x0: Vec<f64> = e0.iter().map(|v| v.ln()).collect();
     let f0 = objective(&x0);
     let step = vec![0.7; x0.len()];
     let best = eps::nelder_mead(&x0, &step, 300, &objective)
@@ -361,6 +371,14 @@ fn largest_gain(st: &Staircase, steps: &[Step]) -> f64 {
     max_abs(&gains(st, &e))
 }
 
+/// How far (in decades) the optimiser may move each eps from the fraction-rule start.
+const EPS_DECADES: f64 = 3.0;
+
+/// The default gain bound is this many times the smallest largest-|gain| among the
+/// fraction-rule designs (method.md section 8: no gain larger than needed, one decade of
+/// headroom for the optimiser to trade gain for decay rate).
+const DEFAULT_BOUND_FACTOR: f64 = 10.0;
+
 /// How many admissible staircases the optimised rule ranks.
 const MAX_RANKED: usize = 27;
 
@@ -389,13 +407,14 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
                 .take(MAX_RANKED)
                 .filter_map(|st| start_design(&st, p).ok().map(|s| (st, s)))
                 .collect();
-            // Default bound: the smallest largest-|gain| among the fraction-rule designs,
-            // i.e. no gain larger than robc's own rule needed on the best staircase.
+            // Default bound: DEFAULT_BOUND_FACTOR times the smallest largest-|gain| among
+            // the fraction-rule designs of the candidate staircases.
             let bound = options.gain_bound.unwrap_or_else(|| {
-                starts
-                    .iter()
-                    .map(|(st, s)| largest_gain(st, s))
-                    .fold(f64::INFINITY, f64::min)
+                DEFAULT_BOUND_FACTOR
+                    * starts
+                        .iter()
+                        .map(|(st, s)| largest_gain(st, s))
+                        .fold(f64::INFINITY, f64::min)
             });
             let mut best: Option<(f64, Staircase, Vec<Step>)> = None;
             for (st, start) in starts {
@@ -460,7 +479,7 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
                 let start = start_design(&st, p)?;
                 let bound = options
                     .gain_bound
-                    .unwrap_or_else(|| largest_gain(&st, &start));
+                    .unwrap_or_else(|| DEFAULT_BOUND_FACTOR * largest_gain(&st, &start));
                 optimised(&st, p, start, bound).0
             }
         },
@@ -729,11 +748,13 @@ pub fn to_json(d: &Design) -> serde_json::Value {
 /// derivation (method.md sections 4, 5 and 8); errors are located diagnostics (E04xx).
 pub fn design(spec: &ir::Spec, d: &crate::derive::Derivation) -> Result<Design, Vec<Diagnostic>> {
     let Some(basis) = from_derive::DerivedBasis::new(d) else {
-        return Err(vec![Diagnostic::error(
-            "E0401",
-            "the basis functions of A** could not be compiled for the staircase search",
-        )
-        .with_primary(spec.design.span, "no design")]);
+        return Err(vec![
+            Diagnostic::error(
+                "E0401",
+                "the basis functions of A** could not be compiled for the staircase search",
+            )
+            .with_primary(spec.design.span, "no design"),
+        ]);
     };
     let a = from_derive::coefficient_matrix(d);
     let params = from_derive::param_box(d);

@@ -11,6 +11,7 @@
 //!   polynomials; boxes that fail are bisected (proven, or a counterexample, or undecided).
 
 pub mod from_derive;
+pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
 use nalgebra::DMatrix;
@@ -65,6 +66,8 @@ pub enum Proof {
 pub struct Certificate {
     /// True exactly when the interval proof succeeded.
     pub certified: bool,
+    /// How the proof was (or was last) attempted.
+    pub method: Method,
     pub proof: Proof,
     /// Largest real part of a closed-loop eigenvalue over the grid, and where.
     pub worst_spectral_abscissa: f64,
@@ -114,7 +117,7 @@ pub fn eigenvalues(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Vec<(f6
         .collect()
 }
 
-fn abscissa(eigs: &[(f64, f64)]) -> f64 {
+pub(crate) fn abscissa(eigs: &[(f64, f64)]) -> f64 {
     eigs.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
 }
 
@@ -301,8 +304,25 @@ pub fn prove_hurwitz(
     Proof::Proven { boxes }
 }
 
-/// Verifies the gain f on Q: the eigenvalue sweep and the interval proof.
+/// Verifies the gain f on Q: the eigenvalue sweep and the interval proof (Kharitonov).
 pub fn verify(
+    plant: &dyn ClosedLoopPlant,
+    f: &[f64],
+    q: &IntervalBox,
+    param_names: &[String],
+    opts: &Options,
+) -> Certificate {
+    let mut cert = sweep(plant, f, q, param_names, opts);
+    if !matches!(cert.proof, Proof::Counterexample { .. }) {
+        cert.proof = prove_hurwitz(plant, f, q, opts);
+        cert.certified = matches!(cert.proof, Proof::Proven { .. });
+    }
+    cert
+}
+
+/// The eigenvalue sweep alone; the proof field is a counterexample when the sweep found
+/// one, else `Undecided` (not yet proven).
+fn sweep(
     plant: &dyn ClosedLoopPlant,
     f: &[f64],
     q: &IntervalBox,
@@ -329,10 +349,14 @@ pub fn verify(
             abscissa: worst.0,
         }
     } else {
-        prove_hurwitz(plant, f, q, opts)
+        Proof::Undecided {
+            q: worst.1.clone(),
+            reason: "no proof attempted".into(),
+        }
     };
     Certificate {
-        certified: matches!(proof, Proof::Proven { .. }),
+        certified: false,
+        method: Method::Kharitonov,
         proof,
         worst_spectral_abscissa: worst.0,
         worst_at: worst.1,
@@ -375,7 +399,11 @@ pub fn report(c: &Certificate) -> String {
     out.push_str(&match &c.proof {
         Proof::Proven { boxes } => format!(
             "certified: det(sI - A~(q) - b~(q) f) is Hurwitz for every q in Q \
-             (interval proof, Kharitonov on {boxes} boxes)\n"
+             (interval proof, {} on {boxes} boxes)\n",
+            match c.method {
+                Method::Symbolic => "symbolic Lienard-Chipart conditions",
+                Method::Kharitonov => "Kharitonov",
+            }
         ),
         Proof::Counterexample { q, abscissa } => format!(
             "NOT certified: counterexample at {} (closed-loop eigenvalue with real part {})\n",
@@ -415,9 +443,14 @@ fn point_json(names: &[String], q: &[f64]) -> serde_json::Value {
 /// The "verification" object of `--emit json` (issue 4 item 6).
 pub fn to_json(c: &Certificate) -> serde_json::Value {
     let proof = match &c.proof {
-        Proof::Proven { boxes } => {
-            serde_json::json!({"result": "proven", "method": "kharitonov+interval", "boxes": boxes})
-        }
+        Proof::Proven { boxes } => serde_json::json!({
+            "result": "proven",
+            "method": match c.method {
+                Method::Symbolic => "lienard-chipart-symbolic",
+                Method::Kharitonov => "kharitonov",
+            },
+            "boxes": boxes
+        }),
         Proof::Counterexample { q, abscissa } => serde_json::json!({
             "result": "counterexample", "at": point_json(&c.param_names, q), "abscissa": num(*abscissa)
         }),
@@ -450,12 +483,40 @@ pub fn to_diagnostic(c: &Certificate, span: crate::diag::Span) -> Option<crate::
     )
 }
 
+/// How the interval proof was done.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Symbolic Lienard–Chipart conditions of the closed-loop polynomial, bounded below
+    /// by interval arithmetic (mean-value form) with subdivision.
+    Symbolic,
+    /// Interval Faddeev–LeVerrier and Kharitonov's theorem with subdivision.
+    Kharitonov,
+}
+
 /// The verification stage of the pipeline: certifies gains f for a derivation's A~, b~ on
-/// its box Q (outward rounded), with the default limits.
+/// its box Q (outward rounded), with the default limits. The symbolic proof runs first; the
+/// Kharitonov proof is tried when it is undecided.
 pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
     let plant = from_derive::DerivedPlant { derivation: d };
     let names: Vec<String> = d.uncertain.iter().map(|p| p.name.clone()).collect();
-    verify(&plant, gains, &d.q_box(), &names, &Options::default())
+    let opts = Options::default();
+    let q = d.q_box();
+    let mut cert = sweep(&plant, gains, &q, &names, &opts);
+    if matches!(cert.proof, Proof::Counterexample { .. }) {
+        return cert;
+    }
+    let mut proof = symbolic::prove(d, gains, &q, &opts);
+    cert.method = Method::Symbolic;
+    if matches!(proof, Proof::Undecided { .. }) {
+        let k = prove_hurwitz(&plant, gains, &q, &opts);
+        if !matches!(k, Proof::Undecided { .. }) {
+            proof = k;
+            cert.method = Method::Kharitonov;
+        }
+    }
+    cert.certified = matches!(proof, Proof::Proven { .. });
+    cert.proof = proof;
+    cert
 }
 
 #[cfg(test)]

@@ -55,7 +55,11 @@ impl FunctionBasis for DerivedBasis {
     }
     fn gradient_interval(&self, q: &IntervalBox) -> Option<Vec<Vec<Interval>>> {
         let flat = self.gradient.as_ref()?.eval_interval(&q.0).ok()?;
-        Some(flat.chunks(self.n_params).map(<[Interval]>::to_vec).collect())
+        Some(
+            flat.chunks(self.n_params)
+                .map(<[Interval]>::to_vec)
+                .collect(),
+        )
     }
     fn name(&self, m: usize) -> String {
         self.names[m].clone()

@@ -1,0 +1,150 @@
+//! The symbolic Hurwitz proof: consumes a [`Derivation`]'s A~(q), b~(q) (exact polynomials in
+//! q and atoms) and the gains f, and proves det(sI - A~(q) - b~(q) f) Hurwitz on Q. The
+//! closed-loop coefficients and the Lienard–Chipart determinants are computed exactly as
+//! functions of q first (Berkowitz), so interval evaluation meets no cancellation between
+//! intermediate products; each condition is then bounded below on sub-boxes of Q by the
+//! intersection of its natural interval extension and its mean-value form.
+
+use super::{Options, Proof, abscissa, eigenvalues, from_derive::DerivedPlant};
+use crate::cas::{Compiled, Interval, IntervalBox, Matrix, Poly, Rational, charpoly, det};
+use crate::derive::Derivation;
+use num_rational::BigRational;
+
+/// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
+/// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
+/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite.
+pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
+    let n = d.big_n();
+    let fr: Vec<Rational> = f
+        .iter()
+        .map(|&x| BigRational::from_float(x).map(Rational::from_big))
+        .collect::<Option<_>>()?;
+    let at = &d.numeric.a_tilde;
+    let bt = &d.numeric.b_tilde;
+    let mut m: Matrix<Poly> = Matrix::zeros(n, n);
+    for (i, bi) in bt.iter().enumerate() {
+        for (j, fj) in fr.iter().enumerate() {
+            m.set(i, j, at.get(i, j).add(&bi.scale(fj)));
+        }
+    }
+    let cp = charpoly(&m);
+    let mut out: Vec<Poly> = cp[1..].to_vec();
+    let entry = |i: usize, j: usize| -> Poly {
+        // Hurwitz matrix entry (0-based): c_(2j - i + 1), zero outside 0..=N.
+        let k = 2 * j + 1;
+        if k < i || k - i > n {
+            Poly::zero()
+        } else {
+            cp[k - i].clone()
+        }
+    };
+    let mut k = n.saturating_sub(1);
+    while k >= 2 {
+        let mut h: Matrix<Poly> = Matrix::zeros(k, k);
+        for i in 0..k {
+            for j in 0..k {
+                h.set(i, j, entry(i, j));
+            }
+        }
+        out.push(det(&h));
+        k = k.saturating_sub(2);
+    }
+    Some(out)
+}
+
+struct CompiledConditions {
+    values: Compiled,
+    gradient: Option<Compiled>,
+    n_params: usize,
+}
+
+impl CompiledConditions {
+    /// Lower bounds of every condition on the box (mean-value form intersected with the
+    /// natural extension); None on a domain error.
+    fn lower_bounds(&self, q: &IntervalBox) -> Option<Vec<f64>> {
+        let natural = self.values.eval_interval(&q.0).ok()?;
+        let Some(g) = &self.gradient else {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        };
+        let Ok(grad) = g.eval_interval(&q.0) else {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        };
+        let mid = q.midpoint();
+        let mid_iv: Vec<Interval> = mid.iter().map(|&x| Interval::point(x)).collect();
+        let at_mid = self.values.eval_interval(&mid_iv).ok()?;
+        Some(
+            natural
+                .iter()
+                .enumerate()
+                .map(|(c, nat)| {
+                    let mut mv = at_mid[c];
+                    for p in 0..self.n_params {
+                        mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
+                    }
+                    nat.lo.max(mv.lo)
+                })
+                .collect(),
+        )
+    }
+}
+
+/// Proves the closed loop Hurwitz on `q` by bounding every symbolic condition below on a
+/// subdivision of Q.
+pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proof {
+    let Some(conds) = conditions(d, f) else {
+        return Proof::Undecided {
+            q: q.midpoint(),
+            reason: "a gain is not a finite number".into(),
+        };
+    };
+    let Ok(values) = d.compile(&conds) else {
+        return Proof::Undecided {
+            q: q.midpoint(),
+            reason: "the closed-loop conditions could not be compiled".into(),
+        };
+    };
+    let mut ctx = d.ctx.clone();
+    let grads: Vec<Poly> = conds
+        .iter()
+        .flat_map(|c| d.params.iter().map(|&v| ctx.diff(c, v)).collect::<Vec<_>>())
+        .collect();
+    let gradient = Compiled::new(&ctx, &grads, &d.params).ok();
+    let cc = CompiledConditions {
+        values,
+        gradient,
+        n_params: d.params.len(),
+    };
+    let plant = DerivedPlant { derivation: d };
+    let mut stack = vec![(q.clone(), 0u32)];
+    let mut boxes = 0usize;
+    while let Some((b, depth)) = stack.pop() {
+        boxes += 1;
+        if cc
+            .lower_bounds(&b)
+            .is_some_and(|lb| lb.iter().all(|&x| x > 0.0))
+        {
+            continue;
+        }
+        let mid = b.midpoint();
+        let sa = abscissa(&eigenvalues(&plant, f, &mid));
+        if sa > 0.0 {
+            return Proof::Counterexample {
+                q: mid,
+                abscissa: sa,
+            };
+        }
+        if depth >= opts.max_depth || boxes >= opts.max_boxes || b.max_width() == 0.0 {
+            return Proof::Undecided {
+                q: mid,
+                reason: format!(
+                    "a Lienard-Chipart condition stayed unproven after {depth} bisections \
+                     ({boxes} boxes); worst eigenvalue real part there {sa:.3e}"
+                ),
+            };
+        }
+        let (l, r) = b.bisect_widest();
+        stack.push((r, depth + 1));
+        stack.push((l, depth + 1));
+    }
+    Proof::Proven { boxes }
+}
