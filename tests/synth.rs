@@ -1,6 +1,7 @@
 //! Synthesis and verification on the shipped examples (issue 4): every example gets a
-//! certified design; the F-16 reproduces method.md section 7; the error cases in
-//! tests/synth_cases/ fail with their stated codes.
+//! certified design (its report snapshot-tested); the F-16 reproduces method.md section 7;
+//! examples/f16_auto.rt, designed by robc alone, beats the paper; the error cases in
+//! tests/synth_cases/ fail with the codes stated in their first line.
 
 use robc::{derive, ir, synth, verify};
 use std::path::{Path, PathBuf};
@@ -18,6 +19,15 @@ fn pipeline(path: &Path) -> (String, Result<(ir::Spec, derive::Derivation), Stri
     }
 }
 
+fn designed(path: &str) -> (synth::Design, verify::Certificate) {
+    let (src, r) = pipeline(Path::new(path));
+    let (spec, d) = r.unwrap_or_else(|e| panic!("{path}:\n{e}"));
+    let design = synth::design(&spec, &d)
+        .unwrap_or_else(|e| panic!("{path}:\n{}", robc::diag::render::plain(path, &src, &e)));
+    let cert = verify::certify(&d, &design.gains);
+    (design, cert)
+}
+
 fn examples() -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir("examples")
         .unwrap()
@@ -30,28 +40,97 @@ fn examples() -> Vec<PathBuf> {
 
 #[test]
 fn every_example_gets_a_certified_design() {
-    for path in examples() {
-        let (src, r) = pipeline(&path);
-        let (spec, d) = r.unwrap_or_else(|e| panic!("{}:\n{e}", path.display()));
-        let design = synth::design(&spec, &d).unwrap_or_else(|e| {
-            panic!(
-                "{}:\n{}",
-                path.display(),
-                robc::diag::render::plain(&path.display().to_string(), &src, &e)
-            )
-        });
-        let cert = verify::certify(&d, &design.gains);
-        eprintln!(
-            "== {}\n{}{}",
-            path.display(),
-            synth::report(&design),
-            verify::report(&cert)
-        );
+    let paths = examples();
+    assert!(paths.len() >= 6, "{paths:?}");
+    for path in paths {
+        let p = path.display().to_string();
+        let (design, cert) = designed(&p);
+        assert!(cert.certified, "{p}: {}", verify::report(&cert));
+        // The synthesis estimate and the independent sweep agree on the margin.
         assert!(
-            cert.certified,
-            "{}: {}",
-            path.display(),
-            verify::report(&cert)
+            (cert.worst_spectral_abscissa - design.margin).abs()
+                <= 0.02 * design.margin.abs() + 1e-6,
+            "{p}: {} vs {}",
+            cert.worst_spectral_abscissa,
+            design.margin
+        );
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        insta::assert_snapshot!(
+            format!("design_{name}"),
+            format!("{}{}", synth::report(&design), verify::report(&cert))
         );
     }
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs()
+}
+
+#[test]
+fn f16_with_the_papers_t_and_eps_reproduces_section_7() {
+    let (d, c) = designed("examples/f16.rt");
+    let json = synth::to_json(&d);
+    assert_eq!(json["t"][1], serde_json::json!([0.0, -1.0, 1.0, 1.0, 1.0]));
+    assert_eq!(json["staircase_columns"], serde_json::json!([0, 1, 2, 3]));
+    let r = &json["eps_regions"];
+    assert_eq!(r[0], serde_json::json!([[0.0, null]]));
+    assert!(close(r[1][0][1].as_f64().unwrap(), 0.1246398, 1e-6));
+    assert!(close(r[1][1][0].as_f64().unwrap(), 1.1560112, 1e-6));
+    assert!(close(r[1][1][1].as_f64().unwrap(), 1.9, 1e-9));
+    // robc's 0.00044649855; the paper prints 0.000446414 (method.md section 7).
+    assert!(close(r[2][0][1].as_f64().unwrap(), 0.00044649855, 1e-7));
+    assert_eq!(json["eps"], serde_json::json!([0.9, 0.12, 0.0004]));
+    assert_eq!(
+        json["gains"],
+        serde_json::json!([4450.0, 2250.0, 0.0, -300.0])
+    );
+    assert!(c.certified);
+    assert!((c.worst_spectral_abscissa + 0.0019).abs() < 1e-4);
+    assert_eq!(c.worst_at, vec![1.5]);
+    let v = verify::to_json(&c);
+    assert_eq!(v["certified"], serde_json::json!(true));
+    assert_eq!(v["worst_at"]["CLa"], serde_json::json!(1.5));
+    assert!(v["min_damping_ratio"].as_f64().unwrap() < 2e-4);
+}
+
+#[test]
+fn f16_auto_finds_t_and_beats_the_paper() {
+    let (d, c) = designed("examples/f16_auto.rt");
+    assert!(!d.staircase.given);
+    assert!(c.certified, "{}", verify::report(&c));
+    assert!(c.worst_spectral_abscissa <= -1.0, "{}", verify::report(&c));
+    assert!(d.gains.iter().all(|g| g.abs() <= 4450.0), "{:?}", d.gains);
+}
+
+/// The expected codes of a case, from its first line `// expect: error E0401 [...]`.
+fn expectation(src: &str, path: &Path) -> Vec<String> {
+    let first = src.lines().next().unwrap_or_default();
+    let rest = first.strip_prefix("// expect: error").unwrap_or_else(|| {
+        panic!(
+            "{}: first line must be `// expect: error CODE`",
+            path.display()
+        )
+    });
+    rest.split_whitespace().map(str::to_string).collect()
+}
+
+#[test]
+fn synthesis_error_cases() {
+    insta::glob!("synth_cases/*.rt", |path| {
+        let (src, r) = pipeline(path);
+        let expected = expectation(&src, path);
+        let (spec, d) =
+            r.unwrap_or_else(|e| panic!("{}: front end or derive failed:\n{e}", path.display()));
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let diags = match synth::design(&spec, &d) {
+            Ok(design) => panic!(
+                "{name}: expected {expected:?}, got a design:\n{}",
+                synth::report(&design)
+            ),
+            Err(diags) => diags,
+        };
+        let codes: Vec<String> = diags.iter().map(|d| d.code.to_string()).collect();
+        assert_eq!(codes, expected, "{name}");
+        insta::assert_snapshot!(robc::diag::render::plain(&name, &src, &diags));
+    });
 }
