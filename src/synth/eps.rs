@@ -52,73 +52,77 @@ fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Vec<f64> {
 /// An open interval (lo, hi) of admissible eps; `hi = inf` when unbounded.
 pub type Span = (f64, f64);
 
-/// Refines the boundary between an admissible `pass` and an inadmissible `fail` by bisection
-/// on the Hurwitz test itself, to full f64 precision.
-fn bisect_boundary(lead: &[f64], rest: &[f64], mut pass: f64, mut fail: f64) -> f64 {
-    for _ in 0..200 {
-        let mid = 0.5 * (pass + fail);
-        if mid == pass || mid == fail {
+/// Polishes a root of `p` (lowest power first) near `x` by a few Newton steps, keeping the
+/// start when Newton wanders off.
+fn polish(p: &[f64], x: f64) -> f64 {
+    let d: Vec<f64> = p
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(k, c)| k as f64 * c)
+        .collect();
+    let mut y = x;
+    for _ in 0..4 {
+        let dv = hurwitz::eval_poly(&d, y);
+        if dv == 0.0 || !dv.is_finite() {
             break;
         }
-        if hurwitz::is_hurwitz(&combine(lead, rest, mid)) {
-            pass = mid;
-        } else {
-            fail = mid;
+        let next = y - hurwitz::eval_poly(p, y) / dv;
+        if !next.is_finite() || (next - x).abs() > 1e-6 * x.abs() {
+            break;
         }
+        y = next;
     }
-    0.5 * (pass + fail)
+    y
 }
 
 /// E_j(q) for one q: the admissible eps > 0 as sorted disjoint open intervals. Breakpoints
-/// are the positive real roots of every Lienard–Chipart condition (a polynomial in eps);
-/// each piece between breakpoints is tested, and boundaries are refined by bisection.
+/// are the positive real roots of every Lienard–Chipart condition (a polynomial in eps),
+/// polished by Newton; each piece between breakpoints is tested with the Hurwitz test
+/// itself, and adjacent admissible pieces are merged when their common breakpoint is
+/// admissible too.
 pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
     let mut breaks: Vec<f64> = hurwitz::conditions_in_eps(rest, lead)
         .iter()
-        .flat_map(|p| hurwitz::positive_root_candidates(p))
+        .flat_map(|p| {
+            hurwitz::positive_root_candidates(p)
+                .into_iter()
+                .map(|r| polish(p, r))
+                .collect::<Vec<_>>()
+        })
+        .filter(|r| *r > 0.0)
         .collect();
     breaks.push(0.0);
     breaks.sort_by(f64::total_cmp);
     breaks.dedup();
     let test = |e: f64| hurwitz::is_hurwitz(&combine(lead, rest, e));
-    // Sample point of each piece (the last piece is unbounded).
-    let pieces: Vec<(f64, f64, f64)> = breaks
-        .iter()
-        .enumerate()
-        .map(|(i, &lo)| {
-            let hi = breaks.get(i + 1).copied().unwrap_or(f64::INFINITY);
-            let probe = if hi.is_finite() {
-                0.5 * (lo + hi)
-            } else {
-                2.0 * lo + 1.0
-            };
-            (lo, hi, probe)
-        })
-        .collect();
-    let pass: Vec<bool> = pieces.iter().map(|p| test(p.2)).collect();
     let mut out: Vec<Span> = Vec::new();
-    let mut i = 0;
-    while i < pieces.len() {
-        if !pass[i] {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i + 1 < pieces.len() && pass[i + 1] && test(pieces[i].1) {
-            i += 1;
-        }
-        let lo = if start == 0 {
-            0.0
+    let mut open: Option<f64> = None;
+    for (i, &lo) in breaks.iter().enumerate() {
+        let hi = breaks.get(i + 1).copied().unwrap_or(f64::INFINITY);
+        let probe = if hi.is_finite() {
+            0.5 * (lo + hi)
         } else {
-            bisect_boundary(lead, rest, pieces[start].2, pieces[start - 1].2)
+            2.0 * lo + 1.0
         };
-        let hi = if i + 1 == pieces.len() {
-            f64::INFINITY
-        } else {
-            bisect_boundary(lead, rest, pieces[i].2, pieces[i + 1].2)
-        };
-        out.push((lo, hi));
-        i += 1;
+        if test(probe) {
+            match open {
+                // Continue the current interval only through an admissible breakpoint.
+                Some(_) if test(lo) => {}
+                Some(start) => {
+                    out.push((start, lo));
+                    open = Some(lo);
+                }
+                None => open = Some(lo),
+            }
+        } else if let Some(start) = open.take() {
+            out.push((start, lo));
+        }
+        if !hi.is_finite() {
+            if let Some(start) = open.take() {
+                out.push((start, f64::INFINITY));
+            }
+        }
     }
     out
 }
@@ -235,8 +239,8 @@ pub fn golden_section(mut lo: f64, mut hi: f64, f: &dyn Fn(f64) -> f64) -> (f64,
     let mut x1 = hi - g * (hi - lo);
     let mut x2 = lo + g * (hi - lo);
     let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..80 {
-        if (hi - lo) <= 1e-12 * (lo.abs() + hi.abs()).max(1e-300) {
+    for _ in 0..60 {
+        if (hi - lo) <= 1e-9 * (lo.abs() + hi.abs()).max(1e-300) {
             break;
         }
         if f1 <= f2 {

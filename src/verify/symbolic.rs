@@ -52,18 +52,44 @@ pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
     Some(out)
 }
 
-struct CompiledConditions {
+struct CompiledConditions<'a> {
+    d: &'a Derivation,
+    conds: &'a [Poly],
     values: Compiled,
-    gradient: Option<Compiled>,
+    /// Compiled on first need (most proofs finish with the natural extension).
+    gradient: std::cell::OnceCell<Option<Compiled>>,
     n_params: usize,
 }
 
-impl CompiledConditions {
+impl CompiledConditions<'_> {
+    fn gradient(&self) -> Option<&Compiled> {
+        self.gradient
+            .get_or_init(|| {
+                let mut ctx = self.d.ctx.clone();
+                let grads: Vec<Poly> = self
+                    .conds
+                    .iter()
+                    .flat_map(|c| {
+                        self.d
+                            .params
+                            .iter()
+                            .map(|&v| ctx.diff(c, v))
+                            .collect::<Vec<_>>()
+                    })
+                    .collect();
+                Compiled::new(&ctx, &grads, &self.d.params).ok()
+            })
+            .as_ref()
+    }
+
     /// Lower bounds of every condition on the box (mean-value form intersected with the
     /// natural extension); None on a domain error.
     fn lower_bounds(&self, q: &IntervalBox) -> Option<Vec<f64>> {
         let natural = self.values.eval_interval(&q.0).ok()?;
-        let Some(g) = &self.gradient else {
+        if natural.iter().all(|i| i.lo > 0.0) {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        }
+        let Some(g) = self.gradient() else {
             return Some(natural.iter().map(|i| i.lo).collect());
         };
         let Ok(grad) = g.eval_interval(&q.0) else {
@@ -103,15 +129,11 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
             reason: "the closed-loop conditions could not be compiled".into(),
         };
     };
-    let mut ctx = d.ctx.clone();
-    let grads: Vec<Poly> = conds
-        .iter()
-        .flat_map(|c| d.params.iter().map(|&v| ctx.diff(c, v)).collect::<Vec<_>>())
-        .collect();
-    let gradient = Compiled::new(&ctx, &grads, &d.params).ok();
     let cc = CompiledConditions {
+        d,
+        conds: &conds,
         values,
-        gradient,
+        gradient: std::cell::OnceCell::new(),
         n_params: d.params.len(),
     };
     let plant = DerivedPlant { derivation: d };
