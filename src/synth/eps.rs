@@ -118,10 +118,10 @@ pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
         } else if let Some(start) = open.take() {
             out.push((start, lo));
         }
-        if !hi.is_finite() {
-            if let Some(start) = open.take() {
-                out.push((start, f64::INFINITY));
-            }
+        if !hi.is_finite()
+            && let Some(start) = open.take()
+        {
+            out.push((start, f64::INFINITY));
         }
     }
     out
