@@ -136,6 +136,12 @@ pub enum SynthError {
     EmptyRegion {
         step: usize,
     },
+    /// The spec's `gain bound` cannot be met; `needed` is the largest |gain| of the best
+    /// design robc found.
+    GainBound {
+        bound: f64,
+        needed: f64,
+    },
 }
 
 fn fraction_pick(region: &Region, theta: f64) -> Option<f64> {
@@ -480,7 +486,14 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
                 let bound = options
                     .gain_bound
                     .unwrap_or_else(|| DEFAULT_BOUND_FACTOR * largest_gain(&st, &start));
-                optimised(&st, p, start, bound).0
+                let (steps, ok) = optimised(&st, p, start, bound);
+                if !ok {
+                    return Err(SynthError::GainBound {
+                        bound,
+                        needed: largest_gain(&st, &steps),
+                    });
+                }
+                steps
             }
         },
     };
@@ -577,6 +590,16 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::Design) -> Dia
             .with_primary(span, format!("admissible: {}", region.display()))
             .with_help("choose a value inside the region, or leave epsilon out to let robc choose")
         }
+        SynthError::GainBound { bound, needed } => Diagnostic::error(
+            "E0409",
+            format!(
+                "no admissible design found keeps every |gain| <= {}: the best one needs {}",
+                sig(*bound, 6),
+                sig(*needed, 6)
+            ),
+        )
+        .with_primary(options.span, "in this design")
+        .with_help("raise `gain bound`, or give the epsilons explicitly"),
         SynthError::EmptyRegion { step } => Diagnostic::error(
             "E0407",
             format!("eps step {step} has no admissible value on Q"),

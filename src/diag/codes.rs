@@ -355,6 +355,16 @@ pub static REGISTRY: &[CodeInfo] = &[
                       than double precision resolves.",
     },
     CodeInfo {
+        code: "E0409",
+        title: "gain bound cannot be met",
+        explanation: "The optimised eps choice (method.md section 8) keeps every gain within \
+                      the spec's `gain bound`. robc found no admissible sequence of epsilons \
+                      whose gains all stay within it: with the staircase chosen, the gains \
+                      scale like 1 / eps_(K-1), and the last eps is bounded by its admissible \
+                      region. The message gives the largest |gain| of the best design found. \
+                      Raise the bound or give the epsilons explicitly.",
+    },
+    CodeInfo {
         code: "E0408",
         title: "design not certified",
         explanation: "The verification (method.md section 6, independent of the synthesis) \
