@@ -117,7 +117,7 @@ pub fn eigenvalues(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Vec<(f6
         .collect()
 }
 
-pub(crate) fn abscissa(eigs: &[(f64, f64)]) -> f64 {
+fn abscissa(eigs: &[(f64, f64)]) -> f64 {
     eigs.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
 }
 
@@ -262,7 +262,8 @@ pub fn kharitonov_hurwitz(coeffs: &[Interval]) -> bool {
     })
 }
 
-/// Proves det(sI - A~(q) - b~(q) f) Hurwitz on the box `q` by subdivision.
+/// Proves det(sI - A~(q) - b~(q) f) Hurwitz on the box `q` by subdivision, with
+/// Kharitonov's theorem on the interval coefficient enclosure of each box.
 pub fn prove_hurwitz(
     plant: &dyn ClosedLoopPlant,
     f: &[f64],
@@ -270,14 +271,36 @@ pub fn prove_hurwitz(
     opts: &Options,
 ) -> Proof {
     let f_iv: Vec<Interval> = f.iter().map(|&x| Interval::point(x)).collect();
+    subdivide(
+        plant,
+        f,
+        q,
+        opts,
+        "the coefficient enclosure stayed non-Hurwitz",
+        &|b| {
+            plant.enclose(b).is_some_and(|(a, bt)| {
+                kharitonov_hurwitz(&closed_loop_charpoly_interval(&a, &bt, &f_iv))
+            })
+        },
+    )
+}
+
+/// The branch and bound shared by both proofs: a box is done when `box_ok` proves it;
+/// otherwise its centre is checked for a counterexample (an eigenvalue of A~ + b~ f with
+/// positive real part) and it is bisected, up to the depth and box limits.
+pub(crate) fn subdivide(
+    plant: &dyn ClosedLoopPlant,
+    f: &[f64],
+    q: &IntervalBox,
+    opts: &Options,
+    failure: &str,
+    box_ok: &dyn Fn(&IntervalBox) -> bool,
+) -> Proof {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        let ok = plant.enclose(&b).is_some_and(|(a, bt)| {
-            kharitonov_hurwitz(&closed_loop_charpoly_interval(&a, &bt, &f_iv))
-        });
-        if ok {
+        if box_ok(&b) {
             continue;
         }
         let mid = b.midpoint();
@@ -292,8 +315,8 @@ pub fn prove_hurwitz(
             return Proof::Undecided {
                 q: mid,
                 reason: format!(
-                    "the coefficient enclosure stayed non-Hurwitz after {depth} bisections \
-                     ({boxes} boxes); worst eigenvalue real part there {sa:.3e}"
+                    "{failure} after {depth} bisections ({boxes} boxes); worst eigenvalue \
+                     real part there {sa:.3e}"
                 ),
             };
         }

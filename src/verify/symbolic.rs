@@ -5,7 +5,7 @@
 //! intermediate products; each condition is then bounded below on sub-boxes of Q by the
 //! intersection of its natural interval extension and its mean-value form.
 
-use super::{Options, Proof, abscissa, eigenvalues, from_derive::DerivedPlant};
+use super::{Options, Proof, from_derive::DerivedPlant, subdivide};
 use crate::cas::{Compiled, Interval, IntervalBox, Matrix, Poly, Rational, charpoly, det};
 use crate::derive::Derivation;
 use num_rational::BigRational;
@@ -137,36 +137,15 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         n_params: d.params.len(),
     };
     let plant = DerivedPlant { derivation: d };
-    let mut stack = vec![(q.clone(), 0u32)];
-    let mut boxes = 0usize;
-    while let Some((b, depth)) = stack.pop() {
-        boxes += 1;
-        if cc
-            .lower_bounds(&b)
-            .is_some_and(|lb| lb.iter().all(|&x| x > 0.0))
-        {
-            continue;
-        }
-        let mid = b.midpoint();
-        let sa = abscissa(&eigenvalues(&plant, f, &mid));
-        if sa > 0.0 {
-            return Proof::Counterexample {
-                q: mid,
-                abscissa: sa,
-            };
-        }
-        if depth >= opts.max_depth || boxes >= opts.max_boxes || b.max_width() == 0.0 {
-            return Proof::Undecided {
-                q: mid,
-                reason: format!(
-                    "a Lienard-Chipart condition stayed unproven after {depth} bisections \
-                     ({boxes} boxes); worst eigenvalue real part there {sa:.3e}"
-                ),
-            };
-        }
-        let (l, r) = b.bisect_widest();
-        stack.push((r, depth + 1));
-        stack.push((l, depth + 1));
-    }
-    Proof::Proven { boxes }
+    subdivide(
+        &plant,
+        f,
+        q,
+        opts,
+        "a Lienard-Chipart condition stayed unproven",
+        &|b| {
+            cc.lower_bounds(b)
+                .is_some_and(|lb| lb.iter().all(|&x| x > 0.0))
+        },
+    )
 }
