@@ -21,6 +21,8 @@ pub mod report;
 pub mod sema;
 pub mod sim;
 pub mod syntax;
+pub mod synth;
+pub mod verify;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -60,13 +62,28 @@ pub struct Compilation {
     pub spec: ir::Spec,
     /// A~, b~, det(sI - A~), adj(sI - A~) b~ and A** (method.md sections 2-3).
     pub derivation: derive::Derivation,
+    /// T, the staircase, eps regions and choices, gains (method.md sections 4, 5, 8).
+    pub design: synth::Design,
+    /// The independent check of the gains over Q (method.md section 6); `certified` is
+    /// always true in a returned `Compilation`: an uncertified design is an error (E0408).
+    pub certificate: verify::Certificate,
 }
 
 /// The whole chain on a checked spec: derive, design, verify. Stops at the first stage
 /// that reports errors.
 pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
     let derivation = derive::derive(&spec)?;
-    Ok(Compilation { spec, derivation })
+    let design = synth::design(&spec, &derivation)?;
+    let certificate = verify::certify(&derivation, &design.gains);
+    if let Some(d) = verify::to_diagnostic(&certificate, spec.design.span) {
+        return Err(vec![d]);
+    }
+    Ok(Compilation {
+        spec,
+        derivation,
+        design,
+        certificate,
+    })
 }
 
 /// The whole chain on source text: [`check`], then [`compile_spec`].

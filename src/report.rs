@@ -7,11 +7,17 @@ use serde_json::Value;
 
 /// The JSON document of `robc compile --emit json`: one object whose fields are those of
 /// every stage (derivation: "model", "n", "r", "states", "uncertain", "open_loop",
-/// "a_star_star", ...), plus "robc" (the version).
+/// "a_star_star", ...; synthesis: "t", "staircase_columns", "eps_regions", "eps", "gains",
+/// ...; "verification"), plus "robc" (the version).
 pub fn json(c: &Compilation) -> Value {
     let mut doc = serde_json::Map::new();
     doc.insert("robc".into(), Value::String(crate::VERSION.into()));
     merge(&mut doc, crate::derive::to_json(&c.derivation));
+    merge(&mut doc, crate::synth::to_json(&c.design));
+    doc.insert(
+        "verification".into(),
+        crate::verify::to_json(&c.certificate),
+    );
     Value::Object(doc)
 }
 
@@ -28,6 +34,13 @@ pub fn text(c: &Compilation) -> String {
             .unwrap_or_default()
     );
     s.push_str(&crate::derive::report(&c.derivation));
+    s.push('\n');
+    s.push_str(&crate::synth::report(&c.design));
+    s.push('\n');
+    s.push_str(&crate::verify::report(&c.certificate));
+    if !s.ends_with('\n') {
+        s.push('\n');
+    }
     s
 }
 

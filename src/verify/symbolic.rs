@@ -1,0 +1,151 @@
+//! The symbolic Hurwitz proof: consumes a [`Derivation`]'s A~(q), b~(q) (exact polynomials in
+//! q and atoms) and the gains f, and proves det(sI - A~(q) - b~(q) f) Hurwitz on Q. The
+//! closed-loop coefficients and the Lienard–Chipart determinants are computed exactly as
+//! functions of q first (Berkowitz), so interval evaluation meets no cancellation between
+//! intermediate products; each condition is then bounded below on sub-boxes of Q by the
+//! intersection of its natural interval extension and its mean-value form.
+
+use super::{Options, Proof, from_derive::DerivedPlant, subdivide};
+use crate::cas::{Compiled, Interval, IntervalBox, Matrix, Poly, Rational, charpoly, det};
+use crate::derive::Derivation;
+use num_rational::BigRational;
+
+/// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
+/// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
+/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite.
+pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
+    let n = d.big_n();
+    let fr: Vec<Rational> = f
+        .iter()
+        .map(|&x| BigRational::from_float(x).map(Rational::from_big))
+        .collect::<Option<_>>()?;
+    let at = &d.numeric.a_tilde;
+    let bt = &d.numeric.b_tilde;
+    let mut m: Matrix<Poly> = Matrix::zeros(n, n);
+    for (i, bi) in bt.iter().enumerate() {
+        for (j, fj) in fr.iter().enumerate() {
+            m.set(i, j, at.get(i, j).add(&bi.scale(fj)));
+        }
+    }
+    let cp = charpoly(&m);
+    let mut out: Vec<Poly> = cp[1..].to_vec();
+    let entry = |i: usize, j: usize| -> Poly {
+        // Hurwitz matrix entry (0-based): c_(2j - i + 1), zero outside 0..=N.
+        let k = 2 * j + 1;
+        if k < i || k - i > n {
+            Poly::zero()
+        } else {
+            cp[k - i].clone()
+        }
+    };
+    let mut k = n.saturating_sub(1);
+    while k >= 2 {
+        let mut h: Matrix<Poly> = Matrix::zeros(k, k);
+        for i in 0..k {
+            for j in 0..k {
+                h.set(i, j, entry(i, j));
+            }
+        }
+        out.push(det(&h));
+        k = k.saturating_sub(2);
+    }
+    Some(out)
+}
+
+struct CompiledConditions<'a> {
+    d: &'a Derivation,
+    conds: &'a [Poly],
+    values: Compiled,
+    /// Compiled on first need (most proofs finish with the natural extension).
+    gradient: std::cell::OnceCell<Option<Compiled>>,
+    n_params: usize,
+}
+
+impl CompiledConditions<'_> {
+    fn gradient(&self) -> Option<&Compiled> {
+        self.gradient
+            .get_or_init(|| {
+                let mut ctx = self.d.ctx.clone();
+                let grads: Vec<Poly> = self
+                    .conds
+                    .iter()
+                    .flat_map(|c| {
+                        self.d
+                            .params
+                            .iter()
+                            .map(|&v| ctx.diff(c, v))
+                            .collect::<Vec<_>>()
+                    })
+                    .collect();
+                Compiled::new(&ctx, &grads, &self.d.params).ok()
+            })
+            .as_ref()
+    }
+
+    /// Lower bounds of every condition on the box (mean-value form intersected with the
+    /// natural extension); None on a domain error.
+    fn lower_bounds(&self, q: &IntervalBox) -> Option<Vec<f64>> {
+        let natural = self.values.eval_interval(&q.0).ok()?;
+        if natural.iter().all(|i| i.lo > 0.0) {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        }
+        let Some(g) = self.gradient() else {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        };
+        let Ok(grad) = g.eval_interval(&q.0) else {
+            return Some(natural.iter().map(|i| i.lo).collect());
+        };
+        let mid = q.midpoint();
+        let mid_iv: Vec<Interval> = mid.iter().map(|&x| Interval::point(x)).collect();
+        let at_mid = self.values.eval_interval(&mid_iv).ok()?;
+        Some(
+            natural
+                .iter()
+                .enumerate()
+                .map(|(c, nat)| {
+                    let mut mv = at_mid[c];
+                    for p in 0..self.n_params {
+                        mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
+                    }
+                    nat.lo.max(mv.lo)
+                })
+                .collect(),
+        )
+    }
+}
+
+/// Proves the closed loop Hurwitz on `q` by bounding every symbolic condition below on a
+/// subdivision of Q.
+pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proof {
+    let Some(conds) = conditions(d, f) else {
+        return Proof::Undecided {
+            q: q.midpoint(),
+            reason: "a gain is not a finite number".into(),
+        };
+    };
+    let Ok(values) = d.compile(&conds) else {
+        return Proof::Undecided {
+            q: q.midpoint(),
+            reason: "the closed-loop conditions could not be compiled".into(),
+        };
+    };
+    let cc = CompiledConditions {
+        d,
+        conds: &conds,
+        values,
+        gradient: std::cell::OnceCell::new(),
+        n_params: d.params.len(),
+    };
+    let plant = DerivedPlant { derivation: d };
+    subdivide(
+        &plant,
+        f,
+        q,
+        opts,
+        "a Lienard-Chipart condition stayed unproven",
+        &|b| {
+            cc.lower_bounds(b)
+                .is_some_and(|lb| lb.iter().all(|&x| x > 0.0))
+        },
+    )
+}
