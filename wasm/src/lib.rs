@@ -1,6 +1,204 @@
-//! robc-wasm: the robc compiler exposed to the browser playground.
+//! robc-wasm: the robc compiler for the browser playground. Consumes spec source text (and a
+//! scenario name), produces the JSON documents of [`schema`]: structured diagnostics with
+//! editor positions, the rendered text, and one slot per pipeline stage.
 //!
-//! Consumes spec source text, produces JSON-serialisable results; the wasm-bindgen
-//! bindings are added with the playground.
+//! The wasm-bindgen exports are thin wrappers over plain Rust functions ([`compile_result`],
+//! [`simulate_result`]) that the native tests call directly. A panic in wasm32 traps (the
+//! crate is built with `panic = "abort"`); the panic hook hands the message to JavaScript
+//! first, and the playground's worker reports it and starts a fresh instance.
+
+pub mod position;
+pub mod schema;
+mod summary;
+
+use robc::diag::{Diagnostic, Severity};
+use schema::{CompileResult, Diag, DiagLabel, SimulateResult};
+use wasm_bindgen::prelude::*;
 
 pub use robc::VERSION;
+
+/// The file name diagnostics are rendered with.
+pub const FILE_NAME: &str = "playground.rt";
+
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/examples.rs"));
+}
+
+/// Every `examples/*.rt` of the repository, embedded at build time: (name, file, source).
+pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] {
+    embedded::EXAMPLES
+}
+
+/// Stages whose results are not produced by this build yet; the page says so instead of
+/// showing an empty view. Entries are removed as the stages are wired into
+/// [`compile_result`] and [`simulate_result`].
+pub const PENDING_STAGES: &[&str] = &["derive", "synth", "verify", "codegen", "sim"];
+
+/// Compiles one spec as far as the pipeline goes and collects everything the page shows.
+pub fn compile_result(source: &str) -> CompileResult {
+    let mut result = CompileResult {
+        robc_version: VERSION,
+        pending_stages: PENDING_STAGES.to_vec(),
+        ..CompileResult::default()
+    };
+    let mut diagnostics = Vec::new();
+    match robc::check(FILE_NAME, source) {
+        Ok(spec) => {
+            result.stages.push("check");
+            result.model = Some(summary::model_summary(&spec));
+        }
+        Err(errors) => diagnostics = errors,
+    }
+    finish_diagnostics(
+        source,
+        &diagnostics,
+        &mut result.diagnostics,
+        &mut result.rendered,
+    );
+    result.ok = !diagnostics.iter().any(Diagnostic::is_error);
+    result
+}
+
+/// Runs one scenario of a spec (the first when `scenario` is empty).
+pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
+    let mut result = SimulateResult {
+        robc_version: VERSION,
+        ..SimulateResult::default()
+    };
+    let mut diagnostics = Vec::new();
+    match robc::check(FILE_NAME, source) {
+        Ok(spec) => {
+            let found = if scenario.is_empty() {
+                spec.scenarios.first()
+            } else {
+                spec.scenarios.iter().find(|s| s.name == scenario)
+            };
+            match found {
+                Some(s) => {
+                    result.scenario = Some(summary::scenario_info(s));
+                    result.error = Some(
+                        "simulation is not wired into the playground in this build".to_string(),
+                    );
+                }
+                None if spec.scenarios.is_empty() => {
+                    result.error = Some("the spec declares no scenario".to_string());
+                }
+                None => {
+                    let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
+                    result.error = Some(format!(
+                        "no scenario named `{scenario}`; the spec declares {}",
+                        names.join(", ")
+                    ));
+                }
+            }
+        }
+        Err(errors) => diagnostics = errors,
+    }
+    finish_diagnostics(
+        source,
+        &diagnostics,
+        &mut result.diagnostics,
+        &mut result.rendered,
+    );
+    result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
+    result
+}
+
+/// Converts diagnostics for the page and renders them as the command line does.
+fn finish_diagnostics(
+    source: &str,
+    diagnostics: &[Diagnostic],
+    out: &mut Vec<Diag>,
+    rendered: &mut String,
+) {
+    out.extend(diagnostics.iter().map(|d| to_diag(source, d)));
+    *rendered = robc::diag::render::plain(FILE_NAME, source, diagnostics);
+}
+
+fn to_diag(source: &str, d: &Diagnostic) -> Diag {
+    Diag {
+        severity: match d.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+            Severity::Note => "note",
+        },
+        code: d.code,
+        title: robc::diag::codes::lookup(d.code).map(|c| c.title),
+        message: d.message.clone(),
+        labels: d
+            .labels
+            .iter()
+            .map(|l| DiagLabel {
+                primary: l.primary,
+                message: l.message.clone(),
+                start: position::position(source, l.span.start as usize),
+                end: position::position(source, l.span.end as usize),
+            })
+            .collect(),
+        notes: d.notes.clone(),
+        help: d.help.clone(),
+    }
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> String {
+    // The schema types hold only strings, numbers, options and vectors, and non-finite
+    // floats serialise as null: serialisation cannot fail.
+    serde_json::to_string(value).expect("schema types always serialise")
+}
+
+/// `compile(source)`: the JSON of [`CompileResult`].
+#[wasm_bindgen]
+pub fn compile(source: &str) -> String {
+    to_json(&compile_result(source))
+}
+
+/// `simulate(source, scenario)`: the JSON of [`SimulateResult`].
+#[wasm_bindgen]
+pub fn simulate(source: &str, scenario: &str) -> String {
+    to_json(&simulate_result(source, scenario))
+}
+
+/// `examples()`: JSON array of `{name, file, source}`, sorted by file name.
+#[wasm_bindgen]
+pub fn examples() -> String {
+    let list: Vec<serde_json::Value> = examples_list()
+        .iter()
+        .map(|(name, file, source)| serde_json::json!({"name": name, "file": file, "source": source}))
+        .collect();
+    to_json(&list)
+}
+
+/// `explain(code)`: the registry's long explanation of a diagnostic code, or "".
+#[wasm_bindgen]
+pub fn explain(code: &str) -> String {
+    robc::diag::codes::lookup(code).map_or_else(String::new, |c| {
+        format!("{}: {}\n\n{}", c.code, c.title, c.explanation)
+    })
+}
+
+/// `version()`: the robc version.
+#[wasm_bindgen]
+pub fn version() -> String {
+    VERSION.to_string()
+}
+
+#[wasm_bindgen(
+    inline_js = "export function robc_report_panic(m) { globalThis.__robcLastPanic = m; }"
+)]
+extern "C" {
+    fn robc_report_panic(message: &str);
+}
+
+/// Installs the panic hook that hands the panic message to JavaScript before the trap.
+#[wasm_bindgen(start)]
+pub fn start() {
+    #[cfg(target_arch = "wasm32")]
+    std::panic::set_hook(Box::new(|info| robc_report_panic(&info.to_string())));
+}
+
+/// Panics on purpose. Used only by the browser test to check that the worker survives a
+/// panic (reports it and re-instantiates the module).
+#[wasm_bindgen]
+pub fn debug_panic() {
+    panic!("debug_panic called: checking that the playground survives a panic");
+}

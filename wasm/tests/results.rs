@@ -1,0 +1,163 @@
+//! The JSON contract between robc-wasm and the playground page, checked natively (the same
+//! Rust runs in the browser): every embedded example compiles, errors carry editor
+//! positions, every slot the page reads is present, simulation requests are answered.
+
+use robc_wasm::{compile, compile_result, examples_list, simulate_result};
+use std::path::Path;
+
+fn examples_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("examples")
+}
+
+#[test]
+fn every_examples_file_is_embedded_in_file_name_order() {
+    let mut on_disk: Vec<String> = std::fs::read_dir(examples_dir())
+        .expect("examples/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|f| f.ends_with(".rt"))
+        .collect();
+    on_disk.sort();
+    let embedded: Vec<&str> = examples_list().iter().map(|(_, file, _)| *file).collect();
+    assert_eq!(embedded, on_disk);
+    for (name, file, source) in examples_list() {
+        assert_eq!(format!("{name}.rt"), *file);
+        let disk =
+            std::fs::read_to_string(examples_dir().join(file)).expect("listed file is readable");
+        assert_eq!(*source, disk, "{file} is embedded verbatim");
+    }
+}
+
+#[test]
+fn every_example_compiles_without_errors_and_is_summarised() {
+    assert!(!examples_list().is_empty());
+    for (name, file, source) in examples_list() {
+        let r = compile_result(source);
+        assert!(r.ok, "{file}:\n{}", r.rendered);
+        assert!(
+            r.diagnostics.iter().all(|d| d.severity != "error"),
+            "{file}"
+        );
+        assert_eq!(r.stages.first(), Some(&"check"), "{file}");
+        let model = r
+            .model
+            .unwrap_or_else(|| panic!("{file}: a checked spec has a model summary"));
+        assert!(!model.states.is_empty(), "{name}");
+        assert_eq!(
+            model.augmented_order,
+            model.states.len() + model.order as usize
+        );
+        for p in &model.params {
+            assert!(
+                p.min < p.max && p.min <= p.nominal && p.nominal <= p.max,
+                "{name}: {}",
+                p.name
+            );
+        }
+    }
+}
+
+#[test]
+fn the_f16_summary_has_the_paper_s_box_and_order() {
+    let (_, _, f16) = examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .expect("f16 example");
+    let m = compile_result(f16).model.expect("f16 checks");
+    let names: Vec<&str> = m.states.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["alpha", "q", "de"]);
+    assert_eq!(m.params.len(), 1);
+    assert_eq!((m.params[0].min, m.params[0].max), (1.5, 6.0));
+    assert_eq!((m.order, m.augmented_order), (1, 4));
+    assert!(m.t_given);
+}
+
+#[test]
+fn an_introduced_error_is_located_at_its_line_in_every_unit() {
+    let (_, _, f16) = examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .expect("f16 example");
+    let lines: Vec<&str> = f16.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.trim_start().starts_with("model"))
+        .expect("a model line");
+    // Non-ASCII before the error checks that the editor offset counts UTF-16 units.
+    let mut broken: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    broken.insert(at + 1, "    // δ𝛼 comment before the error".into());
+    broken.insert(at + 2, "    const @@ = 1".into());
+    let source = broken.join("\n");
+    let r = compile_result(&source);
+    assert!(!r.ok);
+    let d = r
+        .diagnostics
+        .iter()
+        .find(|d| d.severity == "error")
+        .expect("an error");
+    let label = d
+        .labels
+        .iter()
+        .find(|l| l.primary)
+        .expect("a primary label");
+    assert_eq!(label.start.line, at + 3, "{}", r.rendered);
+    let byte = label.start.offset;
+    assert_eq!(label.start.utf16, source[..byte].encode_utf16().count());
+    assert!(
+        r.rendered.contains(d.code),
+        "the rendered text names the code"
+    );
+    assert!(d.title.is_some(), "the code is registered");
+}
+
+#[test]
+fn the_json_has_every_slot_the_page_reads() {
+    let json: serde_json::Value = serde_json::from_str(&compile("garbage")).expect("valid JSON");
+    for key in [
+        "robc_version",
+        "ok",
+        "stages",
+        "pending_stages",
+        "diagnostics",
+        "rendered",
+        "model",
+        "derivation",
+        "eps_regions",
+        "gains",
+        "verification",
+        "generated",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(json["ok"], false);
+    assert!(
+        json["diagnostics"]
+            .as_array()
+            .is_some_and(|d| !d.is_empty())
+    );
+}
+
+#[test]
+fn simulate_names_the_scenarios_when_asked_for_an_unknown_one() {
+    let (_, _, f16) = examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .expect("f16 example");
+    let r = simulate_result(f16, "no_such_scenario");
+    assert!(!r.ok);
+    let error = r.error.expect("an error");
+    assert!(error.contains("no_such_scenario"), "{error}");
+    let first = simulate_result(f16, "");
+    assert!(
+        first.scenario.is_some(),
+        "the first scenario is used by default"
+    );
+}
+
+#[test]
+fn simulate_reports_source_errors_as_diagnostics() {
+    let r = simulate_result("model {", "");
+    assert!(!r.ok && !r.diagnostics.is_empty() && r.runs.is_empty());
+}
