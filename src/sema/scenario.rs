@@ -397,13 +397,7 @@ fn lookup(cx: &mut Checker, name: &ast::Ident, role: Role, what: &str) -> Option
     match cx.syms.get(&name.name).copied() {
         Some(sym) if sym.role == role => Some(sym.index),
         Some(sym) => {
-            let d = cx.wrong_role(
-                &name.name,
-                name.span,
-                sym,
-                what,
-                &format!("a {}", role.noun()),
-            );
+            let d = cx.wrong_role(&name.name, name.span, sym, what, &role.a_noun());
             cx.error(d);
             None
         }
@@ -485,7 +479,6 @@ pub(super) fn check(
     cx: &mut Checker,
     s: &ast::Scenario,
     model: &ir::Model,
-    _design: &ir::Design,
 ) -> Option<ir::Scenario> {
     let mut ok = true;
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
