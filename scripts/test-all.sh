@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every check robc has: formatting, lints, and the whole test suite.
+# Runs every check robc has: formatting, lints, the whole test suite, and the playground's
+# browser test (wasm/test.sh: builds the WebAssembly page and drives headless Chromium).
 # Installs the rustfmt and clippy components first if they are missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,4 +20,6 @@ echo "== cargo clippy --all-targets -- -D warnings" >&2
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test --workspace" >&2
 cargo test --workspace
+echo "== bash wasm/test.sh" >&2
+bash wasm/test.sh
 echo "test-all: everything passed" >&2

@@ -41,21 +41,16 @@ pub fn compile_result(source: &str) -> CompileResult {
         pending_stages: PENDING_STAGES.to_vec(),
         ..CompileResult::default()
     };
-    let mut diagnostics = Vec::new();
-    match robc::check(FILE_NAME, source) {
+    let diagnostics = match robc::check(FILE_NAME, source) {
         Ok(spec) => {
             result.stages.push("check");
             result.model = Some(summary::model_summary(&spec));
+            Vec::new()
         }
-        Err(errors) => diagnostics = errors,
-    }
-    finish_diagnostics(
-        source,
-        &diagnostics,
-        &mut result.diagnostics,
-        &mut result.rendered,
-    );
+        Err(errors) => errors,
+    };
     result.ok = !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
     result
 }
 
@@ -65,8 +60,7 @@ pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
         robc_version: VERSION,
         ..SimulateResult::default()
     };
-    let mut diagnostics = Vec::new();
-    match robc::check(FILE_NAME, source) {
+    let diagnostics = match robc::check(FILE_NAME, source) {
         Ok(spec) => {
             let found = if scenario.is_empty() {
                 spec.scenarios.first()
@@ -91,28 +85,21 @@ pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
                     ));
                 }
             }
+            Vec::new()
         }
-        Err(errors) => diagnostics = errors,
-    }
-    finish_diagnostics(
-        source,
-        &diagnostics,
-        &mut result.diagnostics,
-        &mut result.rendered,
-    );
+        Err(errors) => errors,
+    };
     result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
     result
 }
 
-/// Converts diagnostics for the page and renders them as the command line does.
-fn finish_diagnostics(
-    source: &str,
-    diagnostics: &[Diagnostic],
-    out: &mut Vec<Diag>,
-    rendered: &mut String,
-) {
-    out.extend(diagnostics.iter().map(|d| to_diag(source, d)));
-    *rendered = robc::diag::render::plain(FILE_NAME, source, diagnostics);
+/// The diagnostics for the page, and as the command line renders them.
+fn convert_diagnostics(source: &str, diagnostics: &[Diagnostic]) -> (Vec<Diag>, String) {
+    (
+        diagnostics.iter().map(|d| to_diag(source, d)).collect(),
+        robc::diag::render::plain(FILE_NAME, source, diagnostics),
+    )
 }
 
 fn to_diag(source: &str, d: &Diagnostic) -> Diag {
