@@ -16,6 +16,7 @@
 pub mod diag;
 pub mod ir;
 pub mod sema;
+pub mod sim;
 pub mod syntax;
 
 /// The version written into reports and generated files.
