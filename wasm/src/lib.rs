@@ -10,9 +10,12 @@
 pub mod position;
 pub mod schema;
 mod summary;
+pub mod traces;
 
-use robc::diag::{Diagnostic, Severity};
-use schema::{CompileResult, Diag, DiagLabel, SimulateResult};
+use robc::diag::{Diagnostic, Diagnostics, Severity};
+use robc::ir::{Scenario, Spec};
+use robc::sim::SimOptions;
+use schema::{CompileResult, Diag, DiagLabel, SimRun, SimulateResult};
 use wasm_bindgen::prelude::*;
 
 pub use robc::VERSION;
@@ -54,44 +57,95 @@ pub fn compile_result(source: &str) -> CompileResult {
     result
 }
 
-/// Runs one scenario of a spec (the first when `scenario` is empty).
+/// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
+/// design.
 pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
     let mut result = SimulateResult {
         robc_version: VERSION,
         ..SimulateResult::default()
     };
     let diagnostics = match robc::check(FILE_NAME, source) {
-        Ok(spec) => {
-            let found = if scenario.is_empty() {
-                spec.scenarios.first()
-            } else {
-                spec.scenarios.iter().find(|s| s.name == scenario)
-            };
-            match found {
-                Some(s) => {
-                    result.scenario = Some(summary::scenario_info(s));
-                    result.error = Some(
-                        "simulation is not wired into the playground in this build".to_string(),
-                    );
-                }
-                None if spec.scenarios.is_empty() => {
-                    result.error = Some("the spec declares no scenario".to_string());
-                }
-                None => {
-                    let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
-                    result.error = Some(format!(
-                        "no scenario named `{scenario}`; the spec declares {}",
-                        names.join(", ")
-                    ));
-                }
-            }
-            Vec::new()
-        }
+        Ok(spec) => simulate_checked(&spec, scenario, None, &mut result),
         Err(errors) => errors,
     };
     result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
     (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
     result
+}
+
+/// Runs one scenario with gains the caller gives (integral gains first, then the states), to
+/// try gains other than the design's: the same result as [`simulate_result`] otherwise.
+pub fn simulate_with_gains_result(source: &str, scenario: &str, gains: &[f64]) -> SimulateResult {
+    let mut result = SimulateResult {
+        robc_version: VERSION,
+        ..SimulateResult::default()
+    };
+    let diagnostics = match robc::check(FILE_NAME, source) {
+        Ok(spec) => simulate_checked(&spec, scenario, Some(gains), &mut result),
+        Err(errors) => errors,
+    };
+    result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    result
+}
+
+fn simulate_checked(
+    spec: &Spec,
+    scenario: &str,
+    given: Option<&[f64]>,
+    result: &mut SimulateResult,
+) -> Diagnostics {
+    let found = if scenario.is_empty() {
+        spec.scenarios.first()
+    } else {
+        spec.scenarios.iter().find(|s| s.name == scenario)
+    };
+    let Some(s) = found else {
+        let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
+        result.error = Some(if names.is_empty() {
+            "the spec declares no scenario".to_string()
+        } else {
+            format!(
+                "no scenario named `{scenario}`; the spec declares {}",
+                names.join(", ")
+            )
+        });
+        return Vec::new();
+    };
+    result.scenario = Some(summary::scenario_info(s));
+    let Some(gains) = given.map(<[f64]>::to_vec).or_else(|| design_gains(spec)) else {
+        result.error = Some(
+            "simulation needs the design's gains, and this build does not run the synthesis yet"
+                .to_string(),
+        );
+        return Vec::new();
+    };
+    match simulate_spec(spec, s, &gains) {
+        Ok(runs) => {
+            result.runs = runs;
+            Vec::new()
+        }
+        Err(errors) => errors,
+    }
+}
+
+/// The gain vector f of the spec's design (method.md section 5). `None` until the
+/// derivation and synthesis stages are wired into the playground; then it is the gains
+/// that [`compile_result`] reports.
+fn design_gains(_spec: &Spec) -> Option<Vec<f64>> {
+    None
+}
+
+/// Simulates every run of `scenario` with the gains `f` (integral gains first, then the
+/// states, as in [`schema::Gains`]) and converts the traces for the page.
+pub fn simulate_spec(
+    spec: &Spec,
+    scenario: &Scenario,
+    gains: &[f64],
+) -> Result<Vec<SimRun>, Diagnostics> {
+    let trace = robc::sim::simulate(spec, gains, scenario, &SimOptions::default(), &mut |_| {})?;
+    let names: Vec<String> = spec.model.params.iter().map(|p| p.name.clone()).collect();
+    Ok(traces::sim_runs(&trace, &names))
 }
 
 /// The diagnostics for the page, and as the command line renders them.
@@ -143,6 +197,13 @@ pub fn compile(source: &str) -> String {
 #[wasm_bindgen]
 pub fn simulate(source: &str, scenario: &str) -> String {
     to_json(&simulate_result(source, scenario))
+}
+
+/// `simulate_with_gains(source, scenario, gains)`: the JSON of [`SimulateResult`] for the
+/// given gain vector instead of the design's.
+#[wasm_bindgen]
+pub fn simulate_with_gains(source: &str, scenario: &str, gains: Vec<f64>) -> String {
+    to_json(&simulate_with_gains_result(source, scenario, &gains))
 }
 
 /// `examples()`: JSON array of `{name, file, source}`, sorted by file name.

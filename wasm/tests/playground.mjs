@@ -125,18 +125,38 @@ try {
     check('the generated code downloads', download.suggestedFilename().endsWith('.rs'), download.suggestedFilename());
     await shot(page, '04-f16-code.png');
   } else skip('the generated code is shown and downloads', 'the compile result has no generated slot');
-  const simPending = (r.pending_stages || []).includes('sim');
-  if (r.model && r.model.scenarios.length && (!simPending || REQUIRE_FULL)) {
+  // The simulation view on real traces, with the paper's F-16 gains typed in (method.md
+  // section 7): runs whether or not the synthesis is wired in.
+  if (f16 && r.model && r.model.scenarios.length) {
     await tab(page, 'simulation');
+    await page.fill('#gains', '4450, 2250, 0, -300');
+    await page.evaluate(() => { window.robcPlayground.state.sim = null; });
     await page.click('#run');
     await page.waitForFunction(() => window.robcPlayground.state.sim !== null, null, { timeout: 120000 });
     const sim = await page.evaluate(() => window.robcPlayground.state.sim);
-    check('the simulation runs', sim.ok && sim.runs.length >= 1, sim.error || '');
+    const runsWanted = r.model.params.length ? 3 : 1; // f16: run CLa at min, nominal, max
+    check('the F-16 scenario simulates with the paper\'s gains', sim.ok && sim.runs.length === runsWanted, sim.error || JSON.stringify(sim.diagnostics));
     const paths = await page.locator('svg.robc-plot path.trace').evaluateAll((ps) => ps.map((p) => (p.getAttribute('d') || '').length));
-    check('the simulation plot renders', paths.length >= 1 && paths.every((n) => n > 50), `${paths.length} traces`);
+    const panels = await page.locator('svg.robc-plot').count();
+    check('the simulation plots render (a panel per signal, a trace per run)', panels >= 4 && paths.length >= panels * runsWanted - runsWanted && paths.every((n) => n > 50), `${panels} panels, ${paths.length} traces`);
+    check('the plot shows the reference dashed', (await page.locator('svg.robc-plot path.trace[stroke-dasharray="5 4"]').count()) >= 1);
     perf.simulate_ms = await page.evaluate(() => window.robcPlayground.state.timings.simulateMs);
-    await shot(page, '05-f16-simulation.png');
-  } else skip('the simulation plot renders', simPending ? 'this build does not run the simulation' : 'no scenario');
+    await shot(page, '05-f16-simulation-paper-gains.png');
+    await page.fill('#gains', '');
+  }
+  const simPending = (r.pending_stages || []).includes('sim');
+  if (r.model && r.model.scenarios.length && (!simPending || REQUIRE_FULL)) {
+    await tab(page, 'simulation');
+    await page.evaluate(() => { window.robcPlayground.state.sim = null; });
+    await page.click('#run');
+    await page.waitForFunction(() => window.robcPlayground.state.sim !== null, null, { timeout: 120000 });
+    const sim = await page.evaluate(() => window.robcPlayground.state.sim);
+    check('the simulation runs with the design\'s gains', sim.ok && sim.runs.length >= 1, sim.error || '');
+    const paths = await page.locator('svg.robc-plot path.trace').evaluateAll((ps) => ps.map((p) => (p.getAttribute('d') || '').length));
+    check('the simulation plot of the design renders', paths.length >= 1 && paths.every((n) => n > 50), `${paths.length} traces`);
+    perf.simulate_ms = await page.evaluate(() => window.robcPlayground.state.timings.simulateMs);
+    await shot(page, '05-f16-simulation-design.png');
+  } else skip('the simulation plot of the design renders', simPending ? 'this build does not run the simulation' : 'no scenario');
 
   // ---- an error is shown at the right line ----------------------------------------------
   if (f16) {
@@ -231,7 +251,7 @@ console.log(`\n  .wasm size: ${kib(raw)} raw (target < 1.5 MB), ${kib(gz)} gzipp
 if (perf.edit_to_result_ms_median !== undefined) {
   console.log(`  f16 edit -> results: median ${perf.edit_to_result_ms_median.toFixed(1)} ms, max ${perf.edit_to_result_ms_max.toFixed(1)} ms (target < 100 ms); compile in the worker: median ${perf.compile_ms_median.toFixed(2)} ms; stages: ${perf.stages.join(', ')}`);
 }
-if (perf.simulate_ms !== undefined) console.log(`  f16 simulation (scenario 1) in the worker: ${perf.simulate_ms.toFixed(0)} ms`);
+if (perf.simulate_ms !== undefined) console.log(`  f16 simulation (first scenario, all runs) in the worker: ${perf.simulate_ms.toFixed(0)} ms`);
 fs.writeFileSync(path.join(DIST, 'performance.json'), `${JSON.stringify(perf, null, 2)}\n`);
 if (process.env.ROBC_UPDATE_PERF === '1') updatePerformanceDoc(perf);
 console.log(`\n${passed} passed, ${failed} failed, ${skipped} skipped`);

@@ -161,3 +161,67 @@ fn simulate_reports_source_errors_as_diagnostics() {
     let r = simulate_result("model {", "");
     assert!(!r.ok && !r.diagnostics.is_empty() && r.runs.is_empty());
 }
+
+/// The paper's gains for the F-16 (method.md section 7): the conversion is checked on a
+/// real simulation, independently of whether the synthesis is wired in.
+const F16_PAPER_GAINS: [f64; 4] = [4450.0, 2250.0, 0.0, -300.0];
+
+#[test]
+fn f16_traces_become_panels_with_the_output_its_reference_and_the_fault() {
+    let (_, _, f16) = examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .expect("f16 example");
+    let spec = robc::check("f16.rt", f16).expect("f16 checks");
+    let scenario = spec.scenarios.first().expect("f16 has a scenario");
+    let runs = robc_wasm::simulate_spec(&spec, scenario, &F16_PAPER_GAINS)
+        .expect("the paper's loop simulates");
+    let direct = robc::sim::simulate(
+        &spec,
+        &F16_PAPER_GAINS,
+        scenario,
+        &Default::default(),
+        &mut |_| {},
+    )
+    .expect("the paper's loop simulates");
+    assert_eq!(runs.len(), direct.runs.len());
+    let out_state = direct
+        .output_state
+        .expect("f16's output is the state alpha");
+    for (run, raw) in runs.iter().zip(&direct.runs) {
+        assert!(run.t.len() <= robc_wasm::traces::MAX_SAMPLES && run.samples == raw.t.len());
+        assert_eq!(run.t.first(), raw.t.first());
+        assert_eq!(run.t.last(), raw.t.last(), "the last sample is kept");
+        assert_eq!(run.params.len(), spec.model.params.len());
+        let panel = |p: &str| {
+            run.signals
+                .iter()
+                .filter(|s| s.panel == p)
+                .collect::<Vec<_>>()
+        };
+        let out = panel(&spec.model.output.name);
+        assert_eq!(out.len(), 2, "the output and its reference share a panel");
+        assert_eq!(out[1].style, Some("reference"));
+        // The output series (e + y_r) is the state alpha wherever a sample was kept.
+        let stride_ok = run.t.iter().zip(&out[0].values).all(|(t, y)| {
+            let k = raw
+                .t
+                .iter()
+                .position(|x| x == t)
+                .expect("kept samples are samples");
+            (y - raw.states[out_state][k]).abs() <= 1e-12
+        });
+        assert!(stride_ok, "{}", run.label);
+        assert!(
+            !panel("efficiency").is_empty(),
+            "the elevator fault is plotted"
+        );
+        for d in &spec.model.disturbances {
+            assert_eq!(panel(&d.name).len(), 1, "{} acts in the scenario", d.name);
+        }
+        for s in &run.signals {
+            assert_eq!(s.values.len(), run.t.len(), "{}", s.name);
+            assert!(s.values.iter().all(|v| v.is_finite()), "{}", s.name);
+        }
+    }
+}

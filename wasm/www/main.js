@@ -183,12 +183,21 @@ async function runSimulation() {
   const out = $('sim-output');
   $('run').disabled = true;
   $('sim-status').textContent = 'simulating…';
-  const reply = await client.request('simulate', { source: source(), scenario: $('scenario').value });
+  const typed = $('gains').value.trim();
+  const gains = typed ? typed.split(/[\s,;]+/).filter(Boolean).map(Number) : null;
+  if (gains && gains.some((g) => !Number.isFinite(g))) {
+    $('sim-status').textContent = 'gains must be numbers separated by commas';
+    $('run').disabled = false;
+    return;
+  }
+  const reply = await client.request('simulate', { source: source(), scenario: $('scenario').value, gains });
   $('run').disabled = false;
   if (!reply.ok) { $('sim-status').textContent = reply.panic ? `panicked: ${reply.panic}` : reply.error; return; }
   state.sim = reply.result;
   state.timings.simulateMs = reply.ms;
-  $('sim-status').textContent = reply.result.ok ? `${reply.result.runs.length} run(s) in ${reply.ms.toFixed(0)} ms` : (reply.result.error || 'the spec has errors');
+  const r = reply.result;
+  const problems = r.diagnostics.map((d) => `${d.code}: ${d.message}`).join('; ');
+  $('sim-status').textContent = r.ok ? `${r.runs.length} run(s) in ${reply.ms.toFixed(0)} ms${gains ? ' with the gains given' : ''}` : (r.error || problems || 'the spec has errors');
   renderSimulation(out, reply.result);
 }
 $('run').addEventListener('click', runSimulation);

@@ -49,7 +49,7 @@ function reduce(t, y, x0, x1, columns) {
  * Draws one panel. `series`: [{label, colour, dashed, t, values}].
  * Returns the <svg> element (class robc-plot).
  */
-export function linePlot({ title, unit, series, width = 560, height = 200 }) {
+export function linePlot({ title, unit, series, width = 440, height = 190 }) {
   const m = { l: 58, r: 12, t: 26, b: 30 };
   const svg = el('svg', { viewBox: `0 0 ${width} ${height}`, class: 'robc-plot', role: 'img', 'aria-label': title });
   el('rect', { x: 0, y: 0, width, height, fill: '#fff' }, svg);

@@ -195,6 +195,9 @@ export function renderSimulation(root, sim) {
   root.replaceChildren();
   if (!sim) return;
   if (sim.error) root.append(h('p', { class: 'notice pending' }, sim.error));
+  if (sim.diagnostics && sim.diagnostics.length) {
+    root.append(h('div', { class: 'notice pending' }, sim.diagnostics.map((d) => h('div', {}, `${d.severity}[${d.code}]: ${d.message}${d.help ? ` (help: ${d.help})` : ''}`))));
+  }
   if (!sim.runs || !sim.runs.length) return;
   const panels = new Map();
   sim.runs.forEach((run, r) => {

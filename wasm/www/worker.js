@@ -14,7 +14,11 @@ self.onmessage = async (event) => {
     let json;
     switch (kind) {
       case 'compile': json = robc.compile(event.data.source); break;
-      case 'simulate': json = robc.simulate(event.data.source, event.data.scenario || ''); break;
+      case 'simulate':
+        json = event.data.gains
+          ? robc.simulate_with_gains(event.data.source, event.data.scenario || '', Float64Array.from(event.data.gains))
+          : robc.simulate(event.data.source, event.data.scenario || '');
+        break;
       case 'examples': json = robc.examples(); break;
       case 'explain': json = JSON.stringify(robc.explain(event.data.code)); break;
       case 'version': json = JSON.stringify(robc.version()); break;
