@@ -35,7 +35,7 @@ pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] 
 /// Stages whose results are not produced by this build yet; the page says so instead of
 /// showing an empty view. Entries are removed as the stages are wired into
 /// [`compile_result`] and [`simulate_result`].
-pub const PENDING_STAGES: &[&str] = &["derive", "synth", "verify", "codegen", "sim"];
+pub const PENDING_STAGES: &[&str] = &["synth", "verify", "codegen", "sim"];
 
 /// Compiles one spec as far as the pipeline goes and collects everything the page shows.
 pub fn compile_result(source: &str) -> CompileResult {
@@ -48,7 +48,14 @@ pub fn compile_result(source: &str) -> CompileResult {
         Ok(spec) => {
             result.stages.push("check");
             result.model = Some(summary::model_summary(&spec));
-            Vec::new()
+            match robc::derive::derive(&spec) {
+                Ok(derivation) => {
+                    result.stages.push("derive");
+                    result.derivation = Some(summary::derivation_view(&derivation));
+                    Vec::new()
+                }
+                Err(errors) => errors,
+            }
         }
         Err(errors) => errors,
     };

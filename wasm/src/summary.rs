@@ -1,7 +1,11 @@
-//! The checked model (`robc::ir::Spec`) summarised for the page's model view.
+//! The checked model (`robc::ir::Spec`) summarised for the page's model view, and the
+//! derivation (`robc::derive::Derivation`) as printed matrices for the derivation view.
 
-use crate::schema::{ModelSummary, Param, Quantity, ScenarioInfo, SignalInfo};
+use crate::schema::{
+    Derivation, MatrixView, ModelSummary, Param, Quantity, ScenarioInfo, SignalInfo,
+};
 use num_traits::ToPrimitive;
+use robc::cas::{Matrix, Poly, Rational, Style};
 use robc::ir::{EpsChoice, Scenario, Signal, Spec};
 
 fn f64_of(r: &num_rational::BigRational) -> f64 {
@@ -80,5 +84,114 @@ pub fn model_summary(spec: &Spec) -> ModelSummary {
         t_given: spec.design.t.is_some(),
         epsilon,
         scenarios: spec.scenarios.iter().map(scenario_info).collect(),
+    }
+}
+
+/// A** (method.md section 3) with rows s^N .. s^0 and columns 1, f_1 .. f_N, symbolic (the
+/// constants as names) and numeric (the constants substituted, the parameters kept).
+pub fn derivation_view(d: &robc::derive::Derivation) -> Derivation {
+    let big_n = d.big_n();
+    let print = |m: &Matrix<Poly>, entry: &dyn Fn(&Poly) -> String| -> Vec<Vec<String>> {
+        (0..m.rows)
+            .map(|i| m.row(i).iter().map(entry).collect())
+            .collect()
+    };
+    let exact = |p: &Poly| d.print(p, Style::Plain);
+    let decimal = |p: &Poly| decimal(d, p);
+    let mut col_labels = vec!["1".to_string()];
+    col_labels.extend((1..=d.r).map(|i| {
+        let k = d.r - i + 1;
+        let integral = if k == 1 {
+            "int e".to_string()
+        } else {
+            format!("int^{k} e")
+        };
+        format!("f{i} ({integral})")
+    }));
+    col_labels.extend(
+        d.states
+            .iter()
+            .enumerate()
+            .map(|(k, s)| format!("f{} ({s})", d.r + k + 1)),
+    );
+    Derivation {
+        a_star_star: MatrixView {
+            row_labels: (0..=big_n).rev().map(|p| format!("s^{p}")).collect(),
+            col_labels,
+            entries: print(&d.symbolic.a_star_star, &exact),
+            numeric: Some(print(&d.numeric.a_star_star, &decimal)),
+        },
+        t: None,
+        a_star: None,
+        notes: vec![format!(
+            "N = n + r = {} + {} = {big_n}; every entry of A** is continuous on Q (condition (i) of Theorem 1).",
+            d.n, d.r
+        )],
+    }
+}
+
+/// `x` to 6 significant digits, in exponent form only when very small or large.
+fn sig6(x: f64) -> String {
+    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+    let a = rounded.abs();
+    if a != 0.0 && !(1e-4..1e7).contains(&a) {
+        format!("{rounded:.5e}")
+    } else {
+        format!("{rounded}")
+    }
+}
+
+/// A polynomial with its coefficients to 6 significant digits, as method.md section 7
+/// prints A** (`0.27197*CLa + 20.5031`): highest degree first, then by the factors' names.
+fn decimal(d: &robc::derive::Derivation, p: &Poly) -> String {
+    if p.is_zero() {
+        return "0".to_string();
+    }
+    let mut terms: Vec<(i64, String, f64)> = p
+        .terms()
+        .iter()
+        .map(|(m, c)| {
+            let degree = m.iter().map(|&(_, e)| i64::from(e)).sum::<i64>();
+            let factors = if m.is_empty() {
+                String::new()
+            } else {
+                d.print(&Poly::term(m.clone(), Rational::from(1)), Style::Plain)
+            };
+            (-degree, factors, c.to_f64())
+        })
+        .collect();
+    terms.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
+    let mut out = String::new();
+    for (i, (_, factors, c)) in terms.iter().enumerate() {
+        let magnitude = sig6(c.abs());
+        let term = match (factors.is_empty(), magnitude.as_str()) {
+            (true, _) => magnitude,
+            (false, "1") => factors.clone(),
+            (false, _) => format!("{magnitude}*{factors}"),
+        };
+        let sign = match (i, *c < 0.0) {
+            (0, true) => "-",
+            (0, false) => "",
+            (_, true) => " - ",
+            (_, false) => " + ",
+        };
+        out.push_str(sign);
+        out.push_str(&term);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sig6;
+
+    #[test]
+    fn six_significant_digits() {
+        assert_eq!(sig6(20.503_149), "20.5031");
+        assert_eq!(sig6(0.271_970_4), "0.27197");
+        assert_eq!(sig6(479.272_3), "479.272");
+        assert_eq!(sig6(0.000_446_498_55), "0.000446499");
+        assert_eq!(sig6(1.5e-7), "1.50000e-7");
+        assert_eq!(sig6(0.0), "0");
     }
 }

@@ -225,3 +225,48 @@ fn f16_traces_become_panels_with_the_output_its_reference_and_the_fault() {
         }
     }
 }
+
+#[test]
+fn every_example_shows_a_star_star_with_its_structural_zeros() {
+    for (name, _, source) in examples_list() {
+        let r = compile_result(source);
+        let model = r.model.as_ref().expect("checks");
+        let d = r
+            .derivation
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: {}", r.rendered));
+        let a = &d.a_star_star;
+        let nn = model.augmented_order + 1;
+        assert_eq!((a.row_labels.len(), a.col_labels.len()), (nn, nn), "{name}");
+        for m in [Some(&a.entries), a.numeric.as_ref()].into_iter().flatten() {
+            assert_eq!(m.len(), nn);
+            // det(sI - A~) is monic and adj(sI - A~) b~ has degree <= N - 1 (method.md 3).
+            assert_eq!(m[0][0], "1", "{name}");
+            assert!(m[0][1..].iter().all(|x| x == "0"), "{name}: {:?}", m[0]);
+            // det(sI - A~) = s^r det(sI - A): its last r coefficients vanish.
+            for row in &m[nn - model.order as usize..] {
+                assert_eq!(row[0], "0", "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn f16_numeric_a_star_star_prints_the_figures_of_method_md() {
+    let (_, _, f16) = examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .expect("f16 example");
+    let d = compile_result(f16).derivation.expect("f16 derives");
+    let m = d.a_star_star.numeric.expect("numeric form");
+    // method.md section 7: rows s^4 .. s^0, columns 1, f_1 .. f_4.
+    assert_eq!(m[1][0], "0.27197*CLa + 20.5031");
+    assert_eq!(m[1][4], "-20");
+    assert_eq!(m[2][2], "2.99167");
+    assert_eq!(m[2][3], "482.804");
+    assert_eq!(m[3][1], "2.99167");
+    assert_eq!(m[3][2], "479.272");
+    assert_eq!(m[4][1], "479.272");
+    assert_eq!(d.a_star_star.col_labels[1], "f1 (int e)");
+    assert_eq!(d.a_star_star.col_labels[2], "f2 (alpha)");
+}
