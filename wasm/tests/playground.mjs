@@ -187,6 +187,9 @@ try {
     check('the editor underlines it inline at that line', inline === expectedLine, `underline at line ${inline}`);
     check('the lint gutter marks it', (await page.locator('.cm-lint-marker-error').count()) >= 1);
     check('the status shows the error count', (await page.textContent('#status')).includes('error'));
+    await page.click(`#view-problems .diag.error[data-line="${expectedLine}"] button.code`);
+    await page.waitForSelector('#view-problems .explain', { timeout: 10000 });
+    check('the code button shows the long explanation', ((await page.textContent('#view-problems .explain')) || '').startsWith(first.code));
     await shot(page, '06-error.png');
   }
 
