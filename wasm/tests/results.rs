@@ -5,6 +5,15 @@
 use robc_wasm::{compile, compile_result, examples_list, simulate_result};
 use std::path::Path;
 
+/// The paper's F-16 example (examples/f16.rt) as embedded.
+fn f16_source() -> &'static str {
+    examples_list()
+        .iter()
+        .find(|(n, _, _)| *n == "f16")
+        .map(|(_, _, s)| *s)
+        .expect("the f16 example is embedded")
+}
+
 fn examples_dir() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("..")
@@ -61,10 +70,7 @@ fn every_example_compiles_without_errors_and_is_summarised() {
 
 #[test]
 fn the_f16_summary_has_the_paper_s_box_and_order() {
-    let (_, _, f16) = examples_list()
-        .iter()
-        .find(|(n, _, _)| *n == "f16")
-        .expect("f16 example");
+    let f16 = f16_source();
     let m = compile_result(f16).model.expect("f16 checks");
     let names: Vec<&str> = m.states.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["alpha", "q", "de"]);
@@ -76,10 +82,7 @@ fn the_f16_summary_has_the_paper_s_box_and_order() {
 
 #[test]
 fn an_introduced_error_is_located_at_its_line_in_every_unit() {
-    let (_, _, f16) = examples_list()
-        .iter()
-        .find(|(n, _, _)| *n == "f16")
-        .expect("f16 example");
+    let f16 = f16_source();
     let lines: Vec<&str> = f16.lines().collect();
     let at = lines
         .iter()
@@ -141,10 +144,7 @@ fn the_json_has_every_slot_the_page_reads() {
 
 #[test]
 fn simulate_names_the_scenarios_when_asked_for_an_unknown_one() {
-    let (_, _, f16) = examples_list()
-        .iter()
-        .find(|(n, _, _)| *n == "f16")
-        .expect("f16 example");
+    let f16 = f16_source();
     let r = simulate_result(f16, "no_such_scenario");
     assert!(!r.ok);
     let error = r.error.expect("an error");
@@ -168,10 +168,7 @@ const F16_PAPER_GAINS: [f64; 4] = [4450.0, 2250.0, 0.0, -300.0];
 
 #[test]
 fn f16_traces_become_panels_with_the_output_its_reference_and_the_fault() {
-    let (_, _, f16) = examples_list()
-        .iter()
-        .find(|(n, _, _)| *n == "f16")
-        .expect("f16 example");
+    let f16 = f16_source();
     let spec = robc::check("f16.rt", f16).expect("f16 checks");
     let scenario = spec.scenarios.first().expect("f16 has a scenario");
     let runs = robc_wasm::simulate_spec(&spec, scenario, &F16_PAPER_GAINS)
@@ -253,10 +250,7 @@ fn every_example_shows_a_star_star_with_its_structural_zeros() {
 
 #[test]
 fn f16_numeric_a_star_star_prints_the_figures_of_method_md() {
-    let (_, _, f16) = examples_list()
-        .iter()
-        .find(|(n, _, _)| *n == "f16")
-        .expect("f16 example");
+    let f16 = f16_source();
     let d = compile_result(f16).derivation.expect("f16 derives");
     let m = d.a_star_star.numeric.expect("numeric form");
     // method.md section 7: rows s^4 .. s^0, columns 1, f_1 .. f_4.
