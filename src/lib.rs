@@ -20,6 +20,8 @@ pub mod ir;
 pub mod sema;
 pub mod sim;
 pub mod syntax;
+pub mod synth;
+pub mod verify;
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
