@@ -35,7 +35,7 @@ pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] 
 /// Stages whose results are not produced by this build yet; the page says so instead of
 /// showing an empty view. Entries are removed as the stages are wired into
 /// [`compile_result`] and [`simulate_result`].
-pub const PENDING_STAGES: &[&str] = &["synth", "verify", "codegen", "sim"];
+pub const PENDING_STAGES: &[&str] = &["codegen"];
 
 /// Compiles one spec as far as the pipeline goes and collects everything the page shows.
 pub fn compile_result(source: &str) -> CompileResult {
@@ -51,8 +51,10 @@ pub fn compile_result(source: &str) -> CompileResult {
             match robc::derive::derive(&spec) {
                 Ok(derivation) => {
                     result.stages.push("derive");
-                    result.derivation = Some(summary::derivation_view(&derivation));
-                    Vec::new()
+                    let mut view = summary::derivation_view(&derivation);
+                    let diagnostics = design_and_verify(&spec, &derivation, &mut view, &mut result);
+                    result.derivation = Some(view);
+                    diagnostics
                 }
                 Err(errors) => errors,
             }
@@ -62,6 +64,30 @@ pub fn compile_result(source: &str) -> CompileResult {
     result.ok = !diagnostics.iter().any(Diagnostic::is_error);
     (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
     result
+}
+
+/// Synthesis (T, eps regions, gains) and its independent verification, into the slots of
+/// `result`; T joins the derivation view. Returns the diagnostics of both stages.
+fn design_and_verify(
+    spec: &Spec,
+    derivation: &robc::derive::Derivation,
+    view: &mut schema::Derivation,
+    result: &mut CompileResult,
+) -> Diagnostics {
+    let design = match robc::synth::design(spec, derivation) {
+        Ok(design) => design,
+        Err(errors) => return errors,
+    };
+    result.stages.push("synth");
+    summary::add_staircase(view, &design);
+    result.eps_regions = Some(summary::eps_regions(&design));
+    result.gains = Some(summary::gains(&design));
+    let certificate = robc::verify::certify(derivation, &design.gains);
+    result.stages.push("verify");
+    result.verification = Some(summary::verification(&certificate));
+    robc::verify::to_diagnostic(&certificate, spec.design.span)
+        .into_iter()
+        .collect()
 }
 
 /// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
@@ -122,7 +148,7 @@ fn simulate_checked(
     result.scenario = Some(summary::scenario_info(s));
     let Some(gains) = given.map(<[f64]>::to_vec).or_else(|| design_gains(spec)) else {
         result.error = Some(
-            "simulation needs the design's gains, and this build does not run the synthesis yet"
+            "the spec has no design to simulate (see the Problems view); type gains to try some"
                 .to_string(),
         );
         return Vec::new();
@@ -136,11 +162,11 @@ fn simulate_checked(
     }
 }
 
-/// The gain vector f of the spec's design (method.md section 5). `None` until the
-/// derivation and synthesis stages are wired into the playground; then it is the gains
-/// that [`compile_result`] reports.
-fn design_gains(_spec: &Spec) -> Option<Vec<f64>> {
-    None
+/// The gain vector f of the spec's design (method.md section 5): the gains that
+/// [`compile_result`] reports, or `None` when the spec has no design.
+fn design_gains(spec: &Spec) -> Option<Vec<f64>> {
+    let derivation = robc::derive::derive(spec).ok()?;
+    robc::synth::design(spec, &derivation).ok().map(|d| d.gains)
 }
 
 /// Simulates every run of `scenario` with the gains `f` (integral gains first, then the

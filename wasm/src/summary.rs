@@ -1,12 +1,17 @@
 //! The checked model (`robc::ir::Spec`) summarised for the page's model view, and the
-//! derivation (`robc::derive::Derivation`) as printed matrices for the derivation view.
+//! derivation (`robc::derive::Derivation`) as printed matrices for the derivation view, the
+//! design (`robc::synth::Design`) and certificate (`robc::verify::Certificate`) for the
+//! design view.
 
 use crate::schema::{
-    Derivation, MatrixView, ModelSummary, Param, Quantity, ScenarioInfo, SignalInfo,
+    Derivation, EpsRegion, Gains, Interval, MatrixView, ModelSummary, NamedValue, Param, Quantity,
+    ScenarioInfo, SignalInfo, Verification,
 };
 use num_traits::ToPrimitive;
 use robc::cas::{Matrix, Poly, Rational, Style};
 use robc::ir::{EpsChoice, Scenario, Signal, Spec};
+use robc::synth::Design;
+use robc::verify::{Certificate, Proof};
 
 fn f64_of(r: &num_rational::BigRational) -> f64 {
     // Exact rationals from decimal literals always have an f64 approximation; an absurdly
@@ -179,6 +184,134 @@ fn decimal(d: &robc::derive::Derivation, p: &Poly) -> String {
         out.push_str(&term);
     }
     out
+}
+
+fn named(names: &[String], values: &[f64]) -> Vec<NamedValue> {
+    names
+        .iter()
+        .zip(values)
+        .map(|(name, &value)| NamedValue {
+            name: name.clone(),
+            value,
+        })
+        .collect()
+}
+
+fn at(names: &[String], values: &[f64]) -> String {
+    let parts: Vec<String> = named(names, values)
+        .iter()
+        .map(|v| format!("{} = {}", v.name, sig6(v.value)))
+        .collect();
+    parts.join(", ")
+}
+
+/// Adds T (method.md section 4) and where A* sits in A**T to the derivation view.
+pub fn add_staircase(view: &mut Derivation, design: &Design) {
+    let st = &design.staircase;
+    let cols = st.t.first().map_or(0, Vec::len);
+    view.t = Some(MatrixView {
+        row_labels: view.a_star_star.col_labels.clone(),
+        col_labels: (1..=cols).map(|j| format!("t{j}")).collect(),
+        entries: st
+            .t
+            .iter()
+            .map(|row| row.iter().map(|x| x.to_string()).collect())
+            .collect(),
+        numeric: None,
+    });
+    let used: Vec<String> = st
+        .staircase_columns()
+        .iter()
+        .map(|c| format!("t{}", c + 1))
+        .collect();
+    view.notes.push(format!(
+        "T {}: A* is the columns {} of A**T (staircase order, core of degree {} last).",
+        if st.given {
+            "given in the spec and checked"
+        } else {
+            "found by the search"
+        },
+        used.join(", "),
+        st.core_degree
+    ));
+}
+
+/// The admissible region of every eps step and the value chosen (method.md section 5).
+pub fn eps_regions(design: &Design) -> Vec<EpsRegion> {
+    design
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(k, step)| {
+            let binding = step
+                .region
+                .intervals
+                .iter()
+                .find(|(lo, hi)| lo.value < step.eps && step.eps < hi.value)
+                .and_then(|(_, hi)| hi.at.as_deref());
+            EpsRegion {
+                step: k as u32 + 1,
+                intervals: step
+                    .region
+                    .intervals
+                    .iter()
+                    .map(|(lo, hi)| Interval {
+                        lo: lo.value,
+                        hi: hi.value.is_finite().then_some(hi.value),
+                    })
+                    .collect(),
+                text: step.region.display(),
+                chosen: Some(step.eps),
+                worst_case: binding.map(|q| at(&design.param_names, q)),
+            }
+        })
+        .collect()
+}
+
+/// The gains f and the control law (method.md sections 2 and 5).
+pub fn gains(design: &Design) -> Gains {
+    let r = design.order;
+    let labels = (0..design.gains.len())
+        .map(|i| {
+            if i < r {
+                match r - i {
+                    1 => "int e".to_string(),
+                    k => format!("int^{k} e"),
+                }
+            } else {
+                design.states.get(i - r).cloned().unwrap_or_default()
+            }
+        })
+        .collect();
+    Gains {
+        labels,
+        values: design.gains.clone(),
+        law: robc::synth::control_law(design),
+    }
+}
+
+/// The certificate of the independent verification (method.md section 6).
+pub fn verification(c: &Certificate) -> Verification {
+    let status = match c.proof {
+        Proof::Proven { .. } => "certified",
+        Proof::Counterexample { .. } => "counterexample",
+        Proof::Undecided { .. } => "undecided",
+    };
+    let report = robc::verify::report(c);
+    let mut lines = report.lines().map(str::to_string);
+    let summary = lines.next().unwrap_or_default();
+    let worst_q = match &c.proof {
+        Proof::Counterexample { q, .. } | Proof::Undecided { q, .. } => q.clone(),
+        Proof::Proven { .. } => c.worst_at.clone(),
+    };
+    Verification {
+        status,
+        summary,
+        spectral_abscissa: Some(c.worst_spectral_abscissa),
+        damping: Some(c.min_damping_ratio),
+        worst_q: Some(named(&c.param_names, &worst_q)),
+        details: lines.collect(),
+    }
 }
 
 #[cfg(test)]

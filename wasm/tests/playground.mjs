@@ -266,7 +266,7 @@ function updatePerformanceDoc(p) {
   const end = '<!-- playground:end -->';
   const fmt = (v, d = 1) => (v === undefined ? 'not measured' : `${v.toFixed(d)} ms`);
   const section = [begin, '## Browser playground (wasm/)', '',
-    `Measured by \`wasm/test.sh\` in headless Chromium (${new Date().toISOString().slice(0, 10)}); stages run: ${(p.stages || []).join(', ') || 'n/a'}.`, '',
+    `Measured by \`wasm/test.sh\` in headless Chromium (${new Date().toISOString().slice(0, 10)}, ${os.cpus().length} cores, load average ${os.loadavg()[0].toFixed(1)} while other builds ran); stages run in compile(): ${(p.stages || []).join(', ') || 'n/a'}. Timings scale with the load; the wasm build is opt-level \"z\".`, '',
     '| quantity | measured | target |', '| --- | --- | --- |',
     `| robc_wasm_bg.wasm, raw | ${(p.wasm_bytes / 1024).toFixed(0)} KiB | < 1.5 MB |`,
     `| robc_wasm_bg.wasm, gzip -9 | ${(p.wasm_gzip_bytes / 1024).toFixed(0)} KiB | < 500 kB |`,

@@ -264,3 +264,67 @@ fn f16_numeric_a_star_star_prints_the_figures_of_method_md() {
     assert_eq!(d.a_star_star.col_labels[1], "f1 (int e)");
     assert_eq!(d.a_star_star.col_labels[2], "f2 (alpha)");
 }
+
+#[test]
+fn f16_design_view_has_the_papers_gains_regions_and_a_certificate() {
+    let r = compile_result(f16_source());
+    assert!(r.ok, "{}", r.rendered);
+    assert_eq!(r.stages, ["check", "derive", "synth", "verify"]);
+    let g = r.gains.expect("gains");
+    // method.md section 7: f = [4450, 2250, 0, -300].
+    for (got, want) in g.values.iter().zip([4450.0, 2250.0, 0.0, -300.0]) {
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+            "{:?}",
+            g.values
+        );
+    }
+    assert_eq!(g.labels, ["int e", "alpha", "q", "de"]);
+    let eps = r.eps_regions.expect("eps regions");
+    assert_eq!(eps.len(), 3);
+    assert_eq!(eps[0].intervals.len(), 1);
+    assert_eq!(eps[0].intervals[0].hi, None, "step 1 is (0, inf)");
+    assert!(
+        eps[1].text.contains("0.124639") && eps[1].text.contains("1.15601"),
+        "{}",
+        eps[1].text
+    );
+    assert!(eps[2].text.contains("0.0004464"), "{}", eps[2].text);
+    assert_eq!(
+        eps.iter().map(|e| e.chosen).collect::<Vec<_>>(),
+        [Some(0.9), Some(0.12), Some(0.0004)]
+    );
+    let v = r.verification.expect("verification");
+    assert_eq!(v.status, "certified", "{}", v.summary);
+    let t = r.derivation.expect("derivation").t.expect("T");
+    assert_eq!(
+        t.entries[1],
+        ["0", "-1", "1", "1", "1"],
+        "the paper's T, rows as printed"
+    );
+}
+
+#[test]
+fn every_example_is_designed_and_verified_or_says_why() {
+    for (name, _, source) in examples_list() {
+        let r = compile_result(source);
+        assert!(r.ok, "{name}: {}", r.rendered);
+        let v = r
+            .verification
+            .unwrap_or_else(|| panic!("{name}: no verification"));
+        let g = r.gains.expect("gains");
+        assert_eq!(
+            g.values.len(),
+            r.model.as_ref().expect("model").augmented_order,
+            "{name}"
+        );
+        assert_eq!(v.status, "certified", "{name}: {}", v.summary);
+    }
+}
+
+#[test]
+fn simulate_uses_the_design_s_gains() {
+    let r = simulate_result(f16_source(), "");
+    assert!(r.ok, "{:?} {}", r.error, r.rendered);
+    assert_eq!(r.runs.len(), 3, "run CLa at min, nominal, max");
+}
