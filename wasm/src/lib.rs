@@ -1,6 +1,285 @@
-//! robc-wasm: the robc compiler exposed to the browser playground.
+//! robc-wasm: the robc compiler for the browser playground. Consumes spec source text (and a
+//! scenario name), produces the JSON documents of [`schema`]: structured diagnostics with
+//! editor positions, the rendered text, and one slot per pipeline stage.
 //!
-//! Consumes spec source text, produces JSON-serialisable results; the wasm-bindgen
-//! bindings are added with the playground.
+//! The wasm-bindgen exports are thin wrappers over plain Rust functions ([`compile_result`],
+//! [`simulate_result`]) that the native tests call directly. A panic in wasm32 traps (the
+//! crate is built with `panic = "abort"`); the panic hook hands the message to JavaScript
+//! first, and the playground's worker reports it and starts a fresh instance.
+
+pub mod position;
+pub mod schema;
+mod summary;
+pub mod traces;
+
+use robc::diag::{Diagnostic, Diagnostics, Severity};
+use robc::ir::{Scenario, Spec};
+use robc::sim::SimOptions;
+use schema::{CompileResult, Diag, DiagLabel, SimRun, SimulateResult};
+use wasm_bindgen::prelude::*;
 
 pub use robc::VERSION;
+
+/// The file name diagnostics are rendered with.
+pub const FILE_NAME: &str = "playground.rt";
+
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/examples.rs"));
+}
+
+/// Every `examples/*.rt` of the repository, embedded at build time: (name, file, source).
+pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] {
+    embedded::EXAMPLES
+}
+
+/// Stages whose results are not produced by this build yet; the page says so instead of
+/// showing an empty view. Entries are removed as the stages are wired into
+/// [`compile_result`] and [`simulate_result`].
+pub const PENDING_STAGES: &[&str] = &["codegen"];
+
+/// Compiles one spec as far as the pipeline goes and collects everything the page shows.
+pub fn compile_result(source: &str) -> CompileResult {
+    let mut result = CompileResult {
+        robc_version: VERSION,
+        pending_stages: PENDING_STAGES.to_vec(),
+        ..CompileResult::default()
+    };
+    let diagnostics = match robc::check(FILE_NAME, source) {
+        Ok(spec) => {
+            result.stages.push("check");
+            result.model = Some(summary::model_summary(&spec));
+            match robc::derive::derive(&spec) {
+                Ok(derivation) => {
+                    result.stages.push("derive");
+                    let mut view = summary::derivation_view(&derivation);
+                    let diagnostics = design_and_verify(&spec, &derivation, &mut view, &mut result);
+                    result.derivation = Some(view);
+                    diagnostics
+                }
+                Err(errors) => errors,
+            }
+        }
+        Err(errors) => errors,
+    };
+    result.ok = !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    result
+}
+
+/// Synthesis (T, eps regions, gains) and its independent verification, into the slots of
+/// `result`; T joins the derivation view. Returns the diagnostics of both stages.
+fn design_and_verify(
+    spec: &Spec,
+    derivation: &robc::derive::Derivation,
+    view: &mut schema::Derivation,
+    result: &mut CompileResult,
+) -> Diagnostics {
+    let design = match robc::synth::design(spec, derivation) {
+        Ok(design) => design,
+        Err(errors) => return errors,
+    };
+    result.stages.push("synth");
+    summary::add_staircase(view, &design);
+    result.eps_regions = Some(summary::eps_regions(&design));
+    result.gains = Some(summary::gains(&design));
+    let certificate = robc::verify::certify(derivation, &design.gains);
+    result.stages.push("verify");
+    result.verification = Some(summary::verification(&certificate));
+    robc::verify::to_diagnostic(&certificate, spec.design.span)
+        .into_iter()
+        .collect()
+}
+
+/// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
+/// design.
+pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
+    let mut result = SimulateResult {
+        robc_version: VERSION,
+        ..SimulateResult::default()
+    };
+    let diagnostics = match robc::check(FILE_NAME, source) {
+        Ok(spec) => simulate_checked(&spec, scenario, None, &mut result),
+        Err(errors) => errors,
+    };
+    result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    result
+}
+
+/// Runs one scenario with gains the caller gives (integral gains first, then the states), to
+/// try gains other than the design's: the same result as [`simulate_result`] otherwise.
+pub fn simulate_with_gains_result(source: &str, scenario: &str, gains: &[f64]) -> SimulateResult {
+    let mut result = SimulateResult {
+        robc_version: VERSION,
+        ..SimulateResult::default()
+    };
+    let diagnostics = match robc::check(FILE_NAME, source) {
+        Ok(spec) => simulate_checked(&spec, scenario, Some(gains), &mut result),
+        Err(errors) => errors,
+    };
+    result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    result
+}
+
+fn simulate_checked(
+    spec: &Spec,
+    scenario: &str,
+    given: Option<&[f64]>,
+    result: &mut SimulateResult,
+) -> Diagnostics {
+    let found = if scenario.is_empty() {
+        spec.scenarios.first()
+    } else {
+        spec.scenarios.iter().find(|s| s.name == scenario)
+    };
+    let Some(s) = found else {
+        let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
+        result.error = Some(if names.is_empty() {
+            "the spec declares no scenario".to_string()
+        } else {
+            format!(
+                "no scenario named `{scenario}`; the spec declares {}",
+                names.join(", ")
+            )
+        });
+        return Vec::new();
+    };
+    result.scenario = Some(summary::scenario_info(s));
+    let Some(gains) = given.map(<[f64]>::to_vec).or_else(|| design_gains(spec)) else {
+        result.error = Some(
+            "the spec has no design to simulate (see the Problems view); type gains to try some"
+                .to_string(),
+        );
+        return Vec::new();
+    };
+    match simulate_spec(spec, s, &gains) {
+        Ok(runs) => {
+            result.runs = runs;
+            Vec::new()
+        }
+        Err(errors) => errors,
+    }
+}
+
+/// The gain vector f of the spec's design (method.md section 5): the gains that
+/// [`compile_result`] reports, or `None` when the spec has no design.
+fn design_gains(spec: &Spec) -> Option<Vec<f64>> {
+    let derivation = robc::derive::derive(spec).ok()?;
+    robc::synth::design(spec, &derivation).ok().map(|d| d.gains)
+}
+
+/// Simulates every run of `scenario` with the gains `f` (integral gains first, then the
+/// states, as in [`schema::Gains`]) and converts the traces for the page.
+pub fn simulate_spec(
+    spec: &Spec,
+    scenario: &Scenario,
+    gains: &[f64],
+) -> Result<Vec<SimRun>, Diagnostics> {
+    let trace = robc::sim::simulate(spec, gains, scenario, &SimOptions::default(), &mut |_| {})?;
+    let names: Vec<String> = spec.model.params.iter().map(|p| p.name.clone()).collect();
+    Ok(traces::sim_runs(&trace, &names))
+}
+
+/// The diagnostics for the page, and as the command line renders them.
+fn convert_diagnostics(source: &str, diagnostics: &[Diagnostic]) -> (Vec<Diag>, String) {
+    (
+        diagnostics.iter().map(|d| to_diag(source, d)).collect(),
+        robc::diag::render::plain(FILE_NAME, source, diagnostics),
+    )
+}
+
+fn to_diag(source: &str, d: &Diagnostic) -> Diag {
+    Diag {
+        severity: match d.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+            Severity::Note => "note",
+        },
+        code: d.code,
+        title: robc::diag::codes::lookup(d.code).map(|c| c.title),
+        message: d.message.clone(),
+        labels: d
+            .labels
+            .iter()
+            .map(|l| DiagLabel {
+                primary: l.primary,
+                message: l.message.clone(),
+                start: position::position(source, l.span.start as usize),
+                end: position::position(source, l.span.end as usize),
+            })
+            .collect(),
+        notes: d.notes.clone(),
+        help: d.help.clone(),
+    }
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> String {
+    // The schema types hold only strings, numbers, options and vectors, and non-finite
+    // floats serialise as null: serialisation cannot fail.
+    serde_json::to_string(value).expect("schema types always serialise")
+}
+
+/// `compile(source)`: the JSON of [`CompileResult`].
+#[wasm_bindgen]
+pub fn compile(source: &str) -> String {
+    to_json(&compile_result(source))
+}
+
+/// `simulate(source, scenario)`: the JSON of [`SimulateResult`].
+#[wasm_bindgen]
+pub fn simulate(source: &str, scenario: &str) -> String {
+    to_json(&simulate_result(source, scenario))
+}
+
+/// `simulate_with_gains(source, scenario, gains)`: the JSON of [`SimulateResult`] for the
+/// given gain vector instead of the design's.
+#[wasm_bindgen]
+pub fn simulate_with_gains(source: &str, scenario: &str, gains: Vec<f64>) -> String {
+    to_json(&simulate_with_gains_result(source, scenario, &gains))
+}
+
+/// `examples()`: JSON array of `{name, file, source}`, sorted by file name.
+#[wasm_bindgen]
+pub fn examples() -> String {
+    let list: Vec<serde_json::Value> = examples_list()
+        .iter()
+        .map(|(name, file, source)| serde_json::json!({"name": name, "file": file, "source": source}))
+        .collect();
+    to_json(&list)
+}
+
+/// `explain(code)`: the registry's long explanation of a diagnostic code, or "".
+#[wasm_bindgen]
+pub fn explain(code: &str) -> String {
+    robc::diag::codes::lookup(code).map_or_else(String::new, |c| {
+        format!("{}: {}\n\n{}", c.code, c.title, c.explanation)
+    })
+}
+
+/// `version()`: the robc version.
+#[wasm_bindgen]
+pub fn version() -> String {
+    VERSION.to_string()
+}
+
+#[wasm_bindgen(
+    inline_js = "export function robc_report_panic(m) { globalThis.__robcLastPanic = m; }"
+)]
+extern "C" {
+    fn robc_report_panic(message: &str);
+}
+
+/// Installs the panic hook that hands the panic message to JavaScript before the trap.
+#[wasm_bindgen(start)]
+pub fn start() {
+    #[cfg(target_arch = "wasm32")]
+    std::panic::set_hook(Box::new(|info| robc_report_panic(&info.to_string())));
+}
+
+/// Panics on purpose. Used only by the browser test to check that the worker survives a
+/// panic (reports it and re-instantiates the module).
+#[wasm_bindgen]
+pub fn debug_panic() {
+    panic!("debug_panic called: checking that the playground survives a panic");
+}
