@@ -222,6 +222,17 @@ impl Checker {
 
     /// Declares a name; reports a duplicate (with the first declaration) and returns false.
     fn declare(&mut self, name: &ast::Ident, role: Role, index: usize) -> bool {
+        if RESERVED.contains(&name.name.as_str()) {
+            self.error(
+                Diagnostic::error("E0117", format!("`{}` is a reserved name", name.name))
+                    .with_primary(name.span, "cannot be declared")
+                    .with_help(format!(
+                        "`{}` is the number pi; choose another name",
+                        name.name
+                    )),
+            );
+            return false;
+        }
         if let Some(first) = self.syms.get(&name.name) {
             let d = duplicate(name, first.span, first.role.noun());
             self.error(d);
@@ -1558,6 +1569,9 @@ fn item_name(item: &ModelItem) -> &str {
 fn item_name_span(item: &ModelItem) -> Span {
     item_ident(item).map_or_else(|| item_span(item), |i| i.span)
 }
+
+/// Names a spec cannot declare: the CAS gives them a meaning of its own.
+const RESERVED: &[&str] = &[crate::cas::from_ir::PI];
 
 fn duplicate(name: &ast::Ident, first: Span, first_what: &str) -> Diagnostic {
     Diagnostic::error("E0102", format!("`{}` is declared twice", name.name))

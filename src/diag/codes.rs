@@ -146,6 +146,11 @@ pub static REGISTRY: &[CodeInfo] = &[
         title: "argument given twice or of the wrong form",
         explanation: "A signal argument was given twice (once by position and once by name, or twice by name), or has the wrong form: points `(t, v)` belong only in `table(...)`, and `table`/`poly` take only positional entries.",
     },
+    CodeInfo {
+        code: "E0117",
+        title: "reserved name",
+        explanation: "The name is reserved by robc and cannot be declared: `pi` stands for the number pi (it is what `deg` multiplies by, kept exact as a symbol during the derivation). Choose another name.",
+    },
     // ---- E02xx: model and uncertainty -----------------------------------------------------
     CodeInfo {
         code: "E0201",
