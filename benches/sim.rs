@@ -23,15 +23,16 @@ fn paper(c: &mut Criterion) {
         atol: 1e-16,
         ..SimOptions::default()
     };
-    // Dense output: Rodas4 steps past the 1 ms samples and interpolates them.
-    let dense = SimOptions {
-        dense_output: true,
-        rtol: 1e-7,
-        atol: 1e-10,
+    // Stopping exactly at every 1 ms sample instead of interpolating (`--no-dense`).
+    let exact = SimOptions {
+        dense_output: false,
         ..SimOptions::default()
     };
     let reference = sim::simulate(&spec, &mini::F16_GAINS, &sc, &tight, &mut |_| {}).unwrap();
-    for (name, opts) in [("exact stops", &default), ("dense output", &dense)] {
+    for (name, opts) in [
+        ("default (dense output)", &default),
+        ("exact stops", &exact),
+    ] {
         let fast = sim::simulate(&spec, &mini::F16_GAINS, &sc, opts, &mut |_| {}).unwrap();
         for (a, b) in fast.runs.iter().zip(&reference.runs) {
             let (x, y) = (a.states[0].last().unwrap(), b.states[0].last().unwrap());
@@ -46,7 +47,7 @@ fn paper(c: &mut Criterion) {
     }
     for (name, opts) in [
         ("sim/f16_paper_3_runs", &default),
-        ("sim/f16_paper_3_runs_dense", &dense),
+        ("sim/f16_paper_3_runs_exact_stops", &exact),
     ] {
         c.bench_function(name, |b| {
             b.iter(|| sim::simulate(&spec, black_box(&mini::F16_GAINS), &sc, opts, &mut |_| {}))

@@ -85,10 +85,10 @@ pub enum Command {
         /// Override the scenario's integrator.
         #[arg(long, value_enum)]
         integrator: Option<IntegratorChoice>,
-        /// Sample the output from Rodas4's continuous extension instead of stopping at
-        /// every output step (faster; see docs/performance.md).
+        /// Stop the integrator exactly at every output step instead of sampling the output
+        /// from Rodas4's continuous extension (slower; see docs/performance.md).
         #[arg(long)]
-        dense: bool,
+        no_dense: bool,
     },
     /// Print the long explanation of a diagnostic code, e.g. `robc explain E0101`.
     Explain {
@@ -167,7 +167,7 @@ pub fn run(cli: Cli) -> i32 {
             plot,
             gains,
             integrator,
-            dense,
+            no_dense,
         } => run_simulate(
             &out,
             &SimulateArgs {
@@ -177,7 +177,7 @@ pub fn run(cli: Cli) -> i32 {
                 plot: plot.as_deref(),
                 gains,
                 integrator: *integrator,
-                dense: *dense,
+                dense: !*no_dense,
             },
         ),
         Command::Explain { code } => run_explain(code),

@@ -11,7 +11,8 @@
 //!
 //! Default integrator: Rodas4, an L-stable Rosenbrock method with step-size control
 //! ([`core::Method`] documents all three methods and their error control). It stops exactly
-//! at every output sample and every breakpoint (fault edges, signal starts and stops).
+//! at every breakpoint (fault edges, signal starts and stops) and samples the output times
+//! in between from its continuous extension ([`SimOptions::dense_output`]).
 
 pub mod core;
 pub mod csv;
@@ -28,11 +29,12 @@ use num_traits::ToPrimitive;
 
 use self::core::{Failure, LoopConfig, Method, Settings, Signal, StateLimit, Stats};
 
-/// Default relative tolerance of the adaptive methods (reaches 1e-8 on the paper's
-/// alpha(10 s); see docs/performance.md).
-pub const DEFAULT_RTOL: f64 = 1e-9;
+/// Default relative tolerance of the adaptive methods. With dense output it keeps the
+/// paper scenario's alpha within about 1.4e-9 of a tight reference at every sample and
+/// 1.3e-10 at 10 s (docs/performance.md).
+pub const DEFAULT_RTOL: f64 = 1e-8;
 /// Default absolute tolerance of the adaptive methods.
-pub const DEFAULT_ATOL: f64 = 1e-12;
+pub const DEFAULT_ATOL: f64 = 1e-11;
 /// |state| above this is reported as divergence.
 pub const BLOW_UP: f64 = 1e10;
 
@@ -47,7 +49,8 @@ pub struct SimOptions {
     pub rk4_step: Option<f64>,
     pub max_steps: u64,
     /// Rodas4 only: sample output times from the continuous extension instead of stopping
-    /// at each (see [`core::Settings::dense`]). Off by default.
+    /// at each (see [`core::Settings::dense`]). On by default; `false` stops the
+    /// integrator exactly at every output sample (`robc simulate --no-dense`).
     pub dense_output: bool,
 }
 
@@ -59,7 +62,7 @@ impl Default for SimOptions {
             atol: DEFAULT_ATOL,
             rk4_step: None,
             max_steps: 50_000_000,
-            dense_output: false,
+            dense_output: true,
         }
     }
 }

@@ -33,6 +33,14 @@ fn run(spec: &Spec, gains: &[f64], sc: &Scenario, opts: &SimOptions) -> Trace {
 
 /// Closed loop of x' = u with u = f1 z + f2 x, z' = x - 1: poles p1, p2 roots of
 /// s^2 - f2 s - f1. x(t) = 1 + c1 e^(p1 t) + c2 e^(p2 t), x(0) = 0, x'(0) = 0.
+/// The default options, but stopping exactly at every output sample.
+fn exact_stops() -> SimOptions {
+    SimOptions {
+        dense_output: false,
+        ..SimOptions::default()
+    }
+}
+
 fn closed_form(p1: f64, p2: f64, t: f64) -> f64 {
     let c1 = p2 / (p1 - p2);
     let c2 = -p1 / (p1 - p2);
@@ -228,7 +236,8 @@ fn f16_tracks_the_step_like_the_independent_linear_solution() {
             .iter()
             .zip(&lin.states[0])
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(worst <= 1e-9, "worst |alpha - exact| = {worst:e}");
+        // Issue 5's accuracy target; the default (dense output, rtol 1e-8) gives ~1.3e-9.
+        assert!(worst <= 1e-8, "worst |alpha - exact| = {worst:e}");
         // The nonlinear model at alpha = 0.05 stays close to its linearisation.
         assert!(
             (os_n - os).abs() <= 0.05 * os.abs() + 2e-5,
@@ -440,10 +449,9 @@ fn inputs_plot_shows_efficiency_and_disturbances() {
 
 #[test]
 fn dense_output_matches_closed_form_and_reference_figures() {
-    let dense = SimOptions {
-        dense_output: true,
-        ..SimOptions::default()
-    };
+    // Dense output is the default.
+    let dense = SimOptions::default();
+    assert!(dense.dense_output);
     let lin = spec(integrator_plant(), 1, vec![]);
     let sc = step_scenario("s", 5.0, 0.01, 1.0);
     let tr = run(&lin, &[-2.0, -3.0], &sc, &dense);
@@ -456,7 +464,7 @@ fn dense_output_matches_closed_form_and_reference_figures() {
     assert_matches_closed_form(&tr, -1.0, -6000.0, 1e-7);
     let f16 = spec(f16_model(), 1, vec![]);
     let sc = f16_fault_scenario(&[1.5, 3.0]);
-    let exact = run(&f16, &F16_GAINS, &sc, &SimOptions::default());
+    let exact = run(&f16, &F16_GAINS, &sc, &exact_stops());
     // With dense output, rtol 1e-7 already meets 1e-8 on alpha(10 s).
     let loose = SimOptions {
         rtol: 1e-7,

@@ -627,7 +627,8 @@ pub struct Settings {
     pub max_steps: u64,
     /// Rodas4 only: step past output times and sample them with the method's continuous
     /// extension (order 3, Hairer's RODAS dense output) instead of stopping at each.
-    /// Breakpoints and the final time are still hit exactly. Off by default.
+    /// Breakpoints and the final time are still hit exactly. `false`: stop exactly at
+    /// every output time.
     pub dense: bool,
 }
 
