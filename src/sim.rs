@@ -108,6 +108,9 @@ pub struct Trace {
     /// Index of the output among the states when `output NAME` names a state.
     pub output_state: Option<usize>,
     pub disturbances: Vec<Channel>,
+    /// The states the scenario gives a rate limit, in state order (their rates get a panel
+    /// of the response plot, like the elevator rate of the paper's Fig. 4).
+    pub rate_limited: Vec<usize>,
     pub method: Method,
     pub runs: Vec<RunTrace>,
 }
@@ -596,6 +599,18 @@ pub fn simulate(
         },
         output_state,
         disturbances: model.disturbances.iter().map(channel).collect(),
+        rate_limited: {
+            let mut v: Vec<usize> = scenario
+                .limits
+                .entries
+                .iter()
+                .filter(|l| l.rate.is_some() && l.state < model.states.len())
+                .map(|l| l.state)
+                .collect();
+            v.sort_unstable();
+            v.dedup();
+            v
+        },
         method: method_of(scenario, options),
         runs,
     })

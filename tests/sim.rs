@@ -405,26 +405,41 @@ fn response_plot_has_a_panel_per_signal_and_a_line_per_run() {
     assert!(svg.starts_with("<svg"));
     let texts = texts(&svg);
     let n = |s: &str| texts.iter().filter(|t| *t == s).count();
-    // Panels: alpha with its command, q, de, the input, the error.
+    // Panels (the paper's Fig. 4): alpha with its command, q, de, the rate of the
+    // rate-limited de, the input, the error.
+    assert_eq!(tr.rate_limited, vec![2]);
     for caption in [
         "alpha and its command",
         "state q",
         "state de",
+        "rate of de",
         "input ue",
         "tracking error",
     ] {
         assert_eq!(n(caption), 1, "{caption}");
     }
-    for label in ["alpha [rad]", "q [rad/s]", "de [rad]", "ue [rad]"] {
+    for label in [
+        "alpha [rad]",
+        "q [rad/s]",
+        "de [rad]",
+        "de rate [rad/s]",
+        "ue [rad]",
+    ] {
         assert_eq!(n(label), 1, "{label}");
     }
-    assert_eq!(n("t [s]"), 5);
-    // Each run is a legend entry in each of the 5 panels; alpha_ref once.
-    assert_eq!(n("CLa=1.5"), 5);
-    assert_eq!(n("CLa=6"), 5);
+    assert_eq!(n("t [s]"), 6);
+    // Each run is a legend entry in each of the 6 panels; alpha_ref once.
+    assert_eq!(n("CLa=1.5"), 6);
+    assert_eq!(n("CLa=6"), 6);
     assert_eq!(n("alpha_ref"), 1);
-    // Series: (1 + 3) + 3 * 4 = 16 lines.
+    // Series: (1 + 3) + 3 * 5 = 19 lines.
+    assert_eq!(series_count(&svg), 19);
+    // Without limits there is no rate panel.
+    let mut free = tr.clone();
+    free.rate_limited.clear();
+    let svg = sim::plot::response_svg(&free).unwrap();
     assert_eq!(series_count(&svg), 16);
+    assert!(!svg.contains("rate of de"));
     assert_eq!(count(&svg, "<svg"), 1);
 }
 

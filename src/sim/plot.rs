@@ -1,7 +1,7 @@
 //! Draws a [`Trace`] as SVG with plotters' SVG backend, like the paper's figures
 //! (method.md section 9): [`response_svg`] is Fig. 4 (the output with its command, every
-//! other state, the input, the tracking error: a panel per signal, a line per run, legend,
-//! labelled axes with units) and [`inputs_svg`] is Fig. 3 (the efficiency schedule and every
+//! other state, the rate of every rate-limited state, the input, the tracking error: a panel
+//! per signal, a line per run, legend, labelled axes with units) and [`inputs_svg`] is Fig. 3 (the efficiency schedule and every
 //! disturbance signal).
 
 use plotters::prelude::*;
@@ -70,6 +70,22 @@ fn series(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
+/// The rate of a sampled signal for drawing: central differences inside, one-sided at the
+/// ends (second order on a uniform grid; the exact peaks are in [`crate::sim::limits`]).
+fn rate(t: &[f64], v: &[f64]) -> Vec<f64> {
+    let m = t.len().min(v.len());
+    (0..m)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(m - 1));
+            if b > a && t[b] > t[a] {
+                (v[b] - v[a]) / (t[b] - t[a])
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
 fn plot_error(e: impl std::fmt::Display) -> Diagnostic {
     Diagnostic::error("E0504", format!("drawing the plot failed: {e}"))
 }
@@ -111,6 +127,30 @@ pub fn response_svg(trace: &Trace) -> Result<String, Diagnostic> {
             title: format!("state {}", ch.name),
             y_label: axis_label(ch),
             lines: per_run(trace, |r| &r.states[s]),
+        });
+    }
+    for &s in &trace.rate_limited {
+        let Some(ch) = trace.states.get(s) else {
+            continue;
+        };
+        panels.push(Panel {
+            title: format!("rate of {}", ch.name),
+            y_label: axis_label(&Channel {
+                name: format!("{} rate", ch.name),
+                unit: ch.unit.as_ref().map(|u| format!("{u}/s")),
+            }),
+            lines: trace
+                .runs
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    (
+                        r.label.clone(),
+                        i + 1,
+                        series(&r.t, &rate(&r.t, &r.states[s])),
+                    )
+                })
+                .collect(),
         });
     }
     panels.push(Panel {
