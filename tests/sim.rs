@@ -707,3 +707,118 @@ fn limit_check_reports_the_unlimited_peaks() {
         );
     }
 }
+
+/// A plant using every function and operator the compiler knows, for the exact Jacobian.
+fn every_function_plant() -> robc::ir::Model {
+    model(&ModelSrc {
+        name: "funcs",
+        consts: &[("c", "0.7")],
+        params: &[("p", "1", "3", "2")],
+        states: &[("a", "-"), ("b", "-"), ("d", "-")],
+        input: ("u", "-"),
+        disturbances: &[("w", "-")],
+        output: "a",
+        lets: &[("s", "sqrt(a^2 + 1 + w^2)")],
+        ders: &[
+            "sin(a) * cos(b) + tan(d / 3) - exp(-a * b) + log(2 + b^2) / s + u * p",
+            "abs(a - 0.3) * atan(b) + tanh(d) * u - atan2(a, 2 + b^2) + (1.5 + d^2)^c",
+            "-a / (1 + d^2) + b^3 * u - 4 * d + w * a^(-2)",
+        ],
+        linear: None,
+    })
+}
+
+#[test]
+fn exact_jacobian_matches_central_differences() {
+    use robc::sim::core::{ClosedLoop, LoopConfig, Plant, Reference, Rhs, StateLimit};
+    use robc::sim::eval::NonlinearPlant;
+    let m = every_function_plant();
+    let mut plant = NonlinearPlant::new(&m, &[2.5]).unwrap();
+    let mut rng = robc::sim::core::SplitMix64::new(7);
+    let n = 3;
+    for _ in 0..50 {
+        let mut x: Vec<f64> = (0..n).map(|_| 2.0 * rng.next_open01() - 1.0).collect();
+        x[0] += 1.0; // keep a^(-2) away from 0
+        let u = 2.0 * rng.next_open01() - 1.0;
+        let w = [rng.next_open01()];
+        let (mut f, mut jx, mut ju) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
+        assert!(plant.jacobian(&x, u, &w, &mut f, &mut jx, &mut ju));
+        let mut f_ref = vec![0.0; n];
+        plant.derivatives(&x, u, &w, &mut f_ref);
+        assert_eq!(f, f_ref, "values of the Jacobian program");
+        let h = 1e-6;
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        for j in 0..=n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            let (mut up, mut um) = (u, u);
+            if j < n {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up += h;
+                um -= h;
+            }
+            plant.derivatives(&xp, up, &w, &mut fp);
+            plant.derivatives(&xm, um, &w, &mut fm);
+            for i in 0..n {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let exact = if j < n { jx[i * n + j] } else { ju[i] };
+                assert!(
+                    (fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()),
+                    "d f{i} / d in{j}: exact {exact}, differences {fd}"
+                );
+            }
+        }
+    }
+    // The closed loop (r = 2, a fault, an active rate limit on d) against differences of
+    // its right-hand side.
+    let config = LoopConfig {
+        order: 2,
+        gains: vec![-1.0, -2.0, -3.0, 0.5, -0.25],
+        x0: vec![1.0, 0.0, 0.0],
+        u0: 0.1,
+        reference: Reference::Ramp {
+            slope: 0.5,
+            start: 0.0,
+        },
+        disturbances: vec![robc::sim::core::Signal::Zero],
+        faults: vec![robc::sim::core::Fault {
+            efficiency: 0.5,
+            start: 0.0,
+            end: 10.0,
+        }],
+        limits: vec![StateLimit {
+            state: 2,
+            min: -10.0,
+            max: 10.0,
+            rate: 1e-3,
+        }],
+    };
+    let mut sys = ClosedLoop::new(&mut plant, &config);
+    sys.set_interval(0.0, 1.0);
+    let y = [1.2, 0.3, -0.4, 0.2, -0.1];
+    let dim = 5;
+    let (mut f, mut jac) = (vec![0.0; dim], vec![0.0; dim * dim]);
+    assert!(sys.jacobian(0.5, &y, &mut f, &mut jac));
+    let mut f_ref = vec![0.0; dim];
+    sys.eval(0.5, &y, &mut f_ref);
+    assert_eq!(f, f_ref);
+    assert_eq!(f[2].abs(), 1e-3, "the rate limit is active");
+    let h = 1e-6;
+    let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
+    for j in 0..dim {
+        let (mut yp, mut ym) = (y, y);
+        yp[j] += h;
+        ym[j] -= h;
+        sys.eval(0.5, &yp, &mut fp);
+        sys.eval(0.5, &ym, &mut fm);
+        for i in 0..dim {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let exact = jac[i * dim + j];
+            assert!(
+                (fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()),
+                "closed loop d F{i} / d y{j}: exact {exact}, differences {fd}"
+            );
+        }
+    }
+}

@@ -320,6 +320,25 @@ pub trait Plant {
     fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]);
     /// The tracked output y = h(x, w).
     fn output(&mut self, x: &[f64], w: &[f64]) -> f64;
+    /// Optional exact Jacobian: writes f(x, u, w) into `dx`, df/dx (row-major n x n) into
+    /// `jx` and df/du into `ju`, and returns true. The default returns false, and the
+    /// stiff integrator then uses forward differences of [`Plant::derivatives`].
+    fn jacobian(
+        &mut self,
+        _x: &[f64],
+        _u: f64,
+        _w: &[f64],
+        _dx: &mut [f64],
+        _jx: &mut [f64],
+        _ju: &mut [f64],
+    ) -> bool {
+        false
+    }
+    /// Optional exact gradient dh/dx of the output into `g` (length n); returns true. The
+    /// default returns false (forward differences are used).
+    fn output_gradient(&mut self, _x: &[f64], _w: &[f64], _g: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// An actuator efficiency fault: the applied input is `efficiency * u` on [start, end).
@@ -423,6 +442,11 @@ pub trait Rhs {
     fn autonomous(&self) -> bool;
     /// Projects an accepted state back onto its constraints (position limits).
     fn project(&mut self, y: &mut [f64]);
+    /// Optional exact Jacobian: writes F(t, y) into `f` and dF/dy (row-major) into `jac`
+    /// and returns true; the default returns false (forward differences are used).
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _f: &mut [f64], _jac: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// The plant in closed loop with the controller: an [`Rhs`] of dimension n + r.
@@ -431,16 +455,24 @@ pub struct ClosedLoop<'a, P: Plant> {
     pub config: &'a LoopConfig,
     side: f64,
     w: Vec<f64>,
+    /// Work arrays of [`Rhs::jacobian`]: df/dx, df/du, dh/dx.
+    jx: Vec<f64>,
+    ju: Vec<f64>,
+    gh: Vec<f64>,
 }
 
 impl<'a, P: Plant> ClosedLoop<'a, P> {
     pub fn new(plant: &'a mut P, config: &'a LoopConfig) -> ClosedLoop<'a, P> {
         let w = vec![0.0; plant.n_disturbances()];
+        let n = config.x0.len();
         ClosedLoop {
             plant,
             config,
             side: 0.0,
             w,
+            jx: vec![0.0; n * n],
+            ju: vec![0.0; n],
+            gh: vec![0.0; n],
         }
     }
 
@@ -505,6 +537,61 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         for lim in &self.config.limits {
             y[lim.state] = y[lim.state].clamp(lim.min, lim.max);
         }
+    }
+    /// The exact closed-loop Jacobian from the plant's (method.md section 2): with
+    /// u = eta (u0 + sum f_i z_(r-i+1) + sum f_(r+j) (x_j - x0_j)),
+    /// dF_x/dx = f_x + eta f_u f_state, dF_x/dz_k = eta f_u f_(r-k), de/dx = h_x and the
+    /// integrator chain z_k' = z_(k-1). A limited state whose derivative is clamped to its
+    /// rate or stopped at a position bound has a zero row, as the clamped F has.
+    fn jacobian(&mut self, t: f64, y: &[f64], f: &mut [f64], jac: &mut [f64]) -> bool {
+        let cfg = self.config;
+        let n = cfg.x0.len();
+        let r = cfg.order;
+        let dim = n + r;
+        let side = self.side;
+        self.load_disturbances(t, side);
+        let eta = cfg.efficiency(side);
+        let u = cfg.command(y) * eta;
+        let (x, z) = y.split_at(n);
+        if !self
+            .plant
+            .jacobian(x, u, &self.w, &mut f[..n], &mut self.jx, &mut self.ju)
+            || !self.plant.output_gradient(x, &self.w, &mut self.gh)
+        {
+            return false;
+        }
+        jac[..dim * dim].fill(0.0);
+        for i in 0..n {
+            let fu = self.ju[i] * eta;
+            let row = &mut jac[i * dim..(i + 1) * dim];
+            for j in 0..n {
+                row[j] = self.jx[i * n + j] + fu * cfg.gains[r + j];
+            }
+            for k in 0..r {
+                row[n + k] = fu * cfg.gains[r - 1 - k];
+            }
+        }
+        for lim in &cfg.limits {
+            let s = lim.state;
+            let mut d = f[s].clamp(-lim.rate, lim.rate);
+            let clamped = d != f[s];
+            let xi = x[s];
+            let stopped = (xi >= lim.max && d > 0.0) || (xi <= lim.min && d < 0.0);
+            if stopped {
+                d = 0.0;
+            }
+            f[s] = d;
+            if clamped || stopped {
+                jac[s * dim..(s + 1) * dim].fill(0.0);
+            }
+        }
+        f[n] = self.plant.output(x, &self.w) - cfg.reference.value(t, side);
+        jac[n * dim..n * dim + n].copy_from_slice(&self.gh);
+        for k in 1..r {
+            f[n + k] = z[k - 1];
+            jac[(n + k) * dim + n + k - 1] = 1.0;
+        }
+        true
     }
 }
 
@@ -578,7 +665,9 @@ pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
 pub enum Method {
     /// Rodas4 (Hairer & Wanner, Solving ODEs II, section IV.7): a 6-stage Rosenbrock method
     /// of order 4 with an embedded order-3 solution, L-stable and stiffly accurate. The
-    /// Jacobian and dF/dt are forward differences at every step. Error control: the
+    /// Jacobian is evaluated at every step: exact when the plant provides
+    /// [`Plant::jacobian`] and [`Plant::output_gradient`], else forward differences; dF/dt
+    /// is a forward difference (skipped where the loop is autonomous). Error control: the
     /// difference of the two solutions (the last stage), in the RMS norm weighted by
     /// `atol + rtol max(|y|, |y_new|)`; steps with norm <= 1 are accepted and the next step
     /// is `h * clamp(0.9 err^(-1/4), 1/6, 5)` (no increase right after a rejection).
@@ -1004,18 +1093,24 @@ impl Stepper {
     ) -> Result<f64, Failure> {
         let n = self.n;
         if new_point {
-            sys.eval(t, y, &mut self.f0);
-            // Forward-difference Jacobian, column by column (Hairer's increment).
-            self.ytmp.copy_from_slice(y);
-            for j in 0..n {
-                let yj = y[j];
-                let delta = (1e-16f64 * yj.abs().max(1e-5)).sqrt();
-                self.ytmp[j] = yj + delta;
-                sys.eval(t, &self.ytmp, &mut self.ft);
-                self.ytmp[j] = yj;
-                for i in 0..n {
-                    self.jac[i * n + j] = (self.ft[i] - self.f0[i]) / delta;
+            if sys.jacobian(t, y, &mut self.f0, &mut self.jac) {
+                // The exact Jacobian, with F evaluated alongside it.
+                self.stats.rhs_evals += 1;
+            } else {
+                sys.eval(t, y, &mut self.f0);
+                // Forward-difference Jacobian, column by column (Hairer's increment).
+                self.ytmp.copy_from_slice(y);
+                for j in 0..n {
+                    let yj = y[j];
+                    let delta = (1e-16f64 * yj.abs().max(1e-5)).sqrt();
+                    self.ytmp[j] = yj + delta;
+                    sys.eval(t, &self.ytmp, &mut self.ft);
+                    self.ytmp[j] = yj;
+                    for i in 0..n {
+                        self.jac[i * n + j] = (self.ft[i] - self.f0[i]) / delta;
+                    }
                 }
+                self.stats.rhs_evals += n as u64 + 1;
             }
             if sys.autonomous() {
                 self.ft.fill(0.0);
@@ -1027,7 +1122,6 @@ impl Stepper {
                 }
                 self.stats.rhs_evals += 1;
             }
-            self.stats.rhs_evals += n as u64 + 1;
             self.stats.jacobians += 1;
         }
         let fac = 1.0 / (h * RO_GAMMA);

@@ -30,6 +30,8 @@ enum Op {
     Atan(u32, u32),
     Tanh(u32, u32),
     Atan2(u32, u32, u32),
+    /// signum with sign(0) = 0 (the derivative of abs).
+    Sign(u32, u32),
 }
 
 impl Op {
@@ -111,6 +113,16 @@ impl Program {
                 Op::Atan(d, a) => r[d as usize] = r[a as usize].atan(),
                 Op::Tanh(d, a) => r[d as usize] = r[a as usize].tanh(),
                 Op::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
+                Op::Sign(d, a) => {
+                    let v = r[a as usize];
+                    r[d as usize] = if v > 0.0 {
+                        1.0
+                    } else if v < 0.0 {
+                        -1.0
+                    } else {
+                        v
+                    }
+                }
             }
         }
     }
@@ -312,6 +324,244 @@ impl<'m> Compiler<'m> {
         }
     }
 
+    fn unary(&mut self, f: Func, a: Val) -> Val {
+        match a {
+            Val::Const(c) => Val::Const(call1(f, c)),
+            v => self.emit(10 + f as u8, v, v, move |d, a, _| Op::unary(f, d, a)),
+        }
+    }
+
+    // Gradient arithmetic: like `bin`, but exact zeros are dropped (a derivative that is
+    // structurally zero stays a constant 0 and costs nothing).
+    fn gadd(&mut self, a: Val, b: Val) -> Val {
+        match (a, b) {
+            (Val::Const(0.0), v) | (v, Val::Const(0.0)) => v,
+            _ => self.bin(BinOp::Add, a, b),
+        }
+    }
+    fn gsub(&mut self, a: Val, b: Val) -> Val {
+        match (a, b) {
+            (v, Val::Const(0.0)) => v,
+            (Val::Const(0.0), v) => self.gneg(v),
+            _ => self.bin(BinOp::Sub, a, b),
+        }
+    }
+    fn gmul(&mut self, a: Val, b: Val) -> Val {
+        match (a, b) {
+            (Val::Const(0.0), _) | (_, Val::Const(0.0)) => Val::Const(0.0),
+            _ => self.bin(BinOp::Mul, a, b),
+        }
+    }
+    fn gneg(&mut self, a: Val) -> Val {
+        match a {
+            Val::Const(c) => Val::Const(-c),
+            v => self.emit(1, v, v, |d, a, _| Op::Neg(d, a)),
+        }
+    }
+
+    /// Forward-mode differentiation of the compiled program with respect to the first
+    /// `dirs` inputs: emits the derivative instructions after the value instructions and
+    /// returns d(output)/d(input j) for every output and j < dirs.
+    fn gradient(&mut self, outputs: &[Val], dirs: usize) -> Vec<Vec<Val>> {
+        let zero = Val::Const(0.0);
+        let mut grad: Vec<Vec<Val>> = vec![Vec::new(); self.regs.len()];
+        for (j, g) in grad.iter_mut().enumerate().take(self.inputs) {
+            *g = (0..dirs)
+                .map(|k| Val::Const(if k == j { 1.0 } else { 0.0 }))
+                .collect();
+        }
+        let get = |grad: &Vec<Vec<Val>>, r: u32, k: usize| -> Val {
+            grad.get(r as usize)
+                .and_then(|g| g.get(k))
+                .copied()
+                .unwrap_or(zero)
+        };
+        let ops = self.ops.clone();
+        for op in ops {
+            let (d, out): (u32, Vec<Val>) = match op {
+                Op::Add(d, a, b) => (
+                    d,
+                    (0..dirs)
+                        .map(|k| {
+                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                            self.gadd(ga, gb)
+                        })
+                        .collect(),
+                ),
+                Op::Sub(d, a, b) => (
+                    d,
+                    (0..dirs)
+                        .map(|k| {
+                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                            self.gsub(ga, gb)
+                        })
+                        .collect(),
+                ),
+                Op::Mul(d, a, b) => (
+                    d,
+                    (0..dirs)
+                        .map(|k| {
+                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                            let x = self.gmul(Val::Reg(b), ga);
+                            let y = self.gmul(Val::Reg(a), gb);
+                            self.gadd(x, y)
+                        })
+                        .collect(),
+                ),
+                Op::Div(d, a, b) => (
+                    d,
+                    // (ga - (a/b) gb) / b
+                    (0..dirs)
+                        .map(|k| {
+                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                            let y = self.gmul(Val::Reg(d), gb);
+                            let num = self.gsub(ga, y);
+                            match num {
+                                Val::Const(0.0) => zero,
+                                v => self.bin(BinOp::Div, v, Val::Reg(b)),
+                            }
+                        })
+                        .collect(),
+                ),
+                Op::Pow(d, a, b) => {
+                    // d (b ga / a + ln(a) gb)
+                    let ln_a = self.unary(Func::Log, Val::Reg(a));
+                    (
+                        d,
+                        (0..dirs)
+                            .map(|k| {
+                                let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                                let x = self.gmul(Val::Reg(b), ga);
+                                let x = match x {
+                                    Val::Const(0.0) => zero,
+                                    v => self.bin(BinOp::Div, v, Val::Reg(a)),
+                                };
+                                let y = self.gmul(ln_a, gb);
+                                let s = self.gadd(x, y);
+                                self.gmul(Val::Reg(d), s)
+                            })
+                            .collect(),
+                    )
+                }
+                Op::Powi(d, a, p) => {
+                    // p a^(p-1) ga
+                    let base = match p - 1 {
+                        0 => Val::Const(1.0),
+                        1 => Val::Reg(a),
+                        q => self.emit(4, Val::Reg(a), Val::Const(f64::from(q)), move |d, a, _| {
+                            Op::Powi(d, a, q)
+                        }),
+                    };
+                    let c = self.gmul(base, Val::Const(f64::from(p)));
+                    (
+                        d,
+                        (0..dirs)
+                            .map(|k| {
+                                let ga = get(&grad, a, k);
+                                self.gmul(c, ga)
+                            })
+                            .collect(),
+                    )
+                }
+                Op::Neg(d, a) => (
+                    d,
+                    (0..dirs)
+                        .map(|k| {
+                            let ga = get(&grad, a, k);
+                            self.gneg(ga)
+                        })
+                        .collect(),
+                ),
+                Op::Sin(d, a)
+                | Op::Cos(d, a)
+                | Op::Tan(d, a)
+                | Op::Exp(d, a)
+                | Op::Log(d, a)
+                | Op::Sqrt(d, a)
+                | Op::Abs(d, a)
+                | Op::Atan(d, a)
+                | Op::Tanh(d, a) => {
+                    if (0..dirs).all(|k| get(&grad, a, k) == zero) {
+                        (d, vec![zero; dirs])
+                    } else {
+                        let (x, y) = (Val::Reg(a), Val::Reg(d));
+                        let one = Val::Const(1.0);
+                        // The derivative f'(a) as a value.
+                        let fp = match op {
+                            Op::Sin(..) => self.unary(Func::Cos, x),
+                            Op::Cos(..) => {
+                                let s = self.unary(Func::Sin, x);
+                                self.gneg(s)
+                            }
+                            Op::Tan(..) => {
+                                let y2 = self.bin(BinOp::Mul, y, y);
+                                self.bin(BinOp::Add, one, y2)
+                            }
+                            Op::Exp(..) => y,
+                            Op::Log(..) => self.bin(BinOp::Div, one, x),
+                            Op::Sqrt(..) => {
+                                let two_y = self.bin(BinOp::Mul, Val::Const(2.0), y);
+                                self.bin(BinOp::Div, one, two_y)
+                            }
+                            Op::Abs(..) => self.emit(30, x, x, |d, a, _| Op::Sign(d, a)),
+                            Op::Atan(..) => {
+                                let x2 = self.bin(BinOp::Mul, x, x);
+                                let den = self.bin(BinOp::Add, one, x2);
+                                self.bin(BinOp::Div, one, den)
+                            }
+                            _ => {
+                                let y2 = self.bin(BinOp::Mul, y, y);
+                                self.bin(BinOp::Sub, one, y2)
+                            }
+                        };
+                        (
+                            d,
+                            (0..dirs)
+                                .map(|k| {
+                                    let ga = get(&grad, a, k);
+                                    self.gmul(fp, ga)
+                                })
+                                .collect(),
+                        )
+                    }
+                }
+                Op::Atan2(d, a, b) => {
+                    // (b ga - a gb) / (a^2 + b^2)
+                    let a2 = self.bin(BinOp::Mul, Val::Reg(a), Val::Reg(a));
+                    let b2 = self.bin(BinOp::Mul, Val::Reg(b), Val::Reg(b));
+                    let den = self.bin(BinOp::Add, a2, b2);
+                    (
+                        d,
+                        (0..dirs)
+                            .map(|k| {
+                                let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
+                                let x = self.gmul(Val::Reg(b), ga);
+                                let y = self.gmul(Val::Reg(a), gb);
+                                match self.gsub(x, y) {
+                                    Val::Const(0.0) => zero,
+                                    v => self.bin(BinOp::Div, v, den),
+                                }
+                            })
+                            .collect(),
+                    )
+                }
+                // Only emitted by this function, after the value instructions.
+                Op::Sign(d, _) => (d, vec![zero; dirs]),
+            };
+            if grad.len() <= d as usize {
+                grad.resize(d as usize + 1, Vec::new());
+            }
+            grad[d as usize] = out;
+        }
+        outputs
+            .iter()
+            .map(|v| match v {
+                Val::Const(_) => vec![zero; dirs],
+                Val::Reg(r) => (0..dirs).map(|k| get(&grad, *r, k)).collect(),
+            })
+            .collect()
+    }
+
     fn finish(mut self, outputs: Vec<Val>) -> Program {
         let outputs = outputs.into_iter().map(|v| self.reg_of(v)).collect();
         debug_assert!(self.regs.len() >= self.inputs);
@@ -342,6 +592,23 @@ pub fn compile(model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
     c.finish(outs)
 }
 
+/// Compiles `exprs` together with their derivatives with respect to the first `dirs`
+/// inputs (states, then u): outputs `0..m` are the values, then `m + i * dirs + j` is
+/// d expr_i / d input_j (forward-mode differentiation of the straight-line program, so
+/// value and derivatives share every subexpression).
+pub fn compile_with_gradient(
+    model: &Model,
+    params: &[f64],
+    exprs: &[&Expr],
+    dirs: usize,
+) -> Program {
+    let mut c = Compiler::new(model, params);
+    let mut outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
+    let grads = c.gradient(&outs, dirs);
+    outs.extend(grads.into_iter().flatten());
+    c.finish(outs)
+}
+
 /// Evaluates a constant expression (operating point entries) for fixed parameters.
 pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
     let mut p = compile(model, params, &[e]);
@@ -356,8 +623,13 @@ pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
 #[derive(Clone, Debug)]
 pub struct NonlinearPlant {
     der: Program,
+    /// f and its derivatives with respect to the states and u (see
+    /// [`compile_with_gradient`]).
+    der_jac: Program,
     /// The output program, or `None` when the output is simply a state.
     output: Option<Program>,
+    /// The output and its gradient with respect to the states.
+    output_grad: Option<Program>,
     output_state: usize,
     n: usize,
     m: usize,
@@ -369,12 +641,14 @@ impl NonlinearPlant {
     pub fn new(model: &Model, params: &[f64]) -> Option<NonlinearPlant> {
         let nl = model.nonlinear.as_ref()?;
         let ders: Vec<&Expr> = nl.der.iter().collect();
+        let n = model.states.len();
+        let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(NonlinearPlant {
             der: compile(model, params, &ders),
-            output: match model.output.expr.kind {
-                ExprKind::State(_) => None,
-                _ => Some(compile(model, params, &[&model.output.expr])),
-            },
+            der_jac: compile_with_gradient(model, params, &ders, n + 1),
+            output: (!output_is_state).then(|| compile(model, params, &[&model.output.expr])),
+            output_grad: (!output_is_state)
+                .then(|| compile_with_gradient(model, params, &[&model.output.expr], n)),
             output_state: match model.output.expr.kind {
                 ExprKind::State(i) => i,
                 _ => 0,
@@ -410,6 +684,44 @@ impl Plant for NonlinearPlant {
             }
             None => x.get(self.output_state).copied().unwrap_or(f64::NAN),
         }
+    }
+    fn jacobian(
+        &mut self,
+        x: &[f64],
+        u: f64,
+        w: &[f64],
+        dx: &mut [f64],
+        jx: &mut [f64],
+        ju: &mut [f64],
+    ) -> bool {
+        let n = self.n;
+        let p = &mut self.der_jac;
+        p.run(x, u, w);
+        for i in 0..n {
+            dx[i] = p.out(i);
+            let base = n + i * (n + 1);
+            for j in 0..n {
+                jx[i * n + j] = p.out(base + j);
+            }
+            ju[i] = p.out(base + n);
+        }
+        true
+    }
+    fn output_gradient(&mut self, x: &[f64], w: &[f64], g: &mut [f64]) -> bool {
+        match &mut self.output_grad {
+            Some(p) => {
+                p.run(x, 0.0, w);
+                for (j, gj) in g.iter_mut().enumerate() {
+                    *gj = p.out(1 + j);
+                }
+            }
+            None => {
+                for (j, gj) in g.iter_mut().enumerate() {
+                    *gj = if j == self.output_state { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        true
     }
 }
 
@@ -459,5 +771,26 @@ impl Plant for LinearPlant {
     }
     fn output(&mut self, x: &[f64], _w: &[f64]) -> f64 {
         self.c.iter().zip(x).map(|(c, x)| c * x).sum()
+    }
+    fn jacobian(
+        &mut self,
+        x: &[f64],
+        u: f64,
+        w: &[f64],
+        dx: &mut [f64],
+        jx: &mut [f64],
+        ju: &mut [f64],
+    ) -> bool {
+        self.derivatives(x, u, w, dx);
+        let n = self.b.len();
+        for (i, row) in self.a.iter().enumerate() {
+            jx[i * n..(i + 1) * n].copy_from_slice(row);
+        }
+        ju.copy_from_slice(&self.b);
+        true
+    }
+    fn output_gradient(&mut self, _x: &[f64], _w: &[f64], g: &mut [f64]) -> bool {
+        g.copy_from_slice(&self.c);
+        true
     }
 }
