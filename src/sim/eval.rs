@@ -81,7 +81,10 @@ impl Val {
 #[derive(Clone, Debug)]
 pub struct Program {
     ops: Vec<Op>,
+    /// Padded to a power of two, so that `index & mask` is always in bounds.
     regs: Vec<f64>,
+    /// `regs.len() - 1`.
+    mask: usize,
     outputs: Vec<u32>,
 }
 
@@ -93,29 +96,35 @@ impl Program {
         self.regs[..n].copy_from_slice(x);
         self.regs[n] = u;
         self.regs[n + 1..n + 1 + w.len()].copy_from_slice(w);
-        let r = &mut self.regs;
+        // Register indices are masked: the slice has exactly mask + 1 entries, so the
+        // optimiser drops every bounds check (the compiler only emits indices below the
+        // register count, so the mask never changes an index).
+        let m = self.mask;
+        let r = &mut self.regs[..=m];
         for op in &self.ops {
             match *op {
-                Op::Add(d, a, b) => r[d as usize] = r[a as usize] + r[b as usize],
-                Op::Sub(d, a, b) => r[d as usize] = r[a as usize] - r[b as usize],
-                Op::Mul(d, a, b) => r[d as usize] = r[a as usize] * r[b as usize],
-                Op::Div(d, a, b) => r[d as usize] = r[a as usize] / r[b as usize],
-                Op::Pow(d, a, b) => r[d as usize] = r[a as usize].powf(r[b as usize]),
-                Op::Powi(d, a, k) => r[d as usize] = r[a as usize].powi(k),
-                Op::Neg(d, a) => r[d as usize] = -r[a as usize],
-                Op::Sin(d, a) => r[d as usize] = r[a as usize].sin(),
-                Op::Cos(d, a) => r[d as usize] = r[a as usize].cos(),
-                Op::Tan(d, a) => r[d as usize] = r[a as usize].tan(),
-                Op::Exp(d, a) => r[d as usize] = r[a as usize].exp(),
-                Op::Log(d, a) => r[d as usize] = r[a as usize].ln(),
-                Op::Sqrt(d, a) => r[d as usize] = r[a as usize].sqrt(),
-                Op::Abs(d, a) => r[d as usize] = r[a as usize].abs(),
-                Op::Atan(d, a) => r[d as usize] = r[a as usize].atan(),
-                Op::Tanh(d, a) => r[d as usize] = r[a as usize].tanh(),
-                Op::Atan2(d, a, b) => r[d as usize] = r[a as usize].atan2(r[b as usize]),
+                Op::Add(d, a, b) => r[d as usize & m] = r[a as usize & m] + r[b as usize & m],
+                Op::Sub(d, a, b) => r[d as usize & m] = r[a as usize & m] - r[b as usize & m],
+                Op::Mul(d, a, b) => r[d as usize & m] = r[a as usize & m] * r[b as usize & m],
+                Op::Div(d, a, b) => r[d as usize & m] = r[a as usize & m] / r[b as usize & m],
+                Op::Pow(d, a, b) => r[d as usize & m] = r[a as usize & m].powf(r[b as usize & m]),
+                Op::Powi(d, a, k) => r[d as usize & m] = r[a as usize & m].powi(k),
+                Op::Neg(d, a) => r[d as usize & m] = -r[a as usize & m],
+                Op::Sin(d, a) => r[d as usize & m] = r[a as usize & m].sin(),
+                Op::Cos(d, a) => r[d as usize & m] = r[a as usize & m].cos(),
+                Op::Tan(d, a) => r[d as usize & m] = r[a as usize & m].tan(),
+                Op::Exp(d, a) => r[d as usize & m] = r[a as usize & m].exp(),
+                Op::Log(d, a) => r[d as usize & m] = r[a as usize & m].ln(),
+                Op::Sqrt(d, a) => r[d as usize & m] = r[a as usize & m].sqrt(),
+                Op::Abs(d, a) => r[d as usize & m] = r[a as usize & m].abs(),
+                Op::Atan(d, a) => r[d as usize & m] = r[a as usize & m].atan(),
+                Op::Tanh(d, a) => r[d as usize & m] = r[a as usize & m].tanh(),
+                Op::Atan2(d, a, b) => {
+                    r[d as usize & m] = r[a as usize & m].atan2(r[b as usize & m])
+                }
                 Op::Sign(d, a) => {
-                    let v = r[a as usize];
-                    r[d as usize] = if v > 0.0 {
+                    let v = r[a as usize & m];
+                    r[d as usize & m] = if v > 0.0 {
                         1.0
                     } else if v < 0.0 {
                         -1.0
@@ -565,8 +574,11 @@ impl<'m> Compiler<'m> {
     fn finish(mut self, outputs: Vec<Val>) -> Program {
         let outputs = outputs.into_iter().map(|v| self.reg_of(v)).collect();
         debug_assert!(self.regs.len() >= self.inputs);
+        let size = self.regs.len().next_power_of_two();
+        self.regs.resize(size, 0.0);
         Program {
             ops: self.ops,
+            mask: size - 1,
             regs: self.regs,
             outputs,
         }
