@@ -368,6 +368,31 @@ impl<'m> Compiler<'m> {
         }
     }
 
+    /// `f(compiler, d a / d in_k, d b / d in_k)` for every direction k.
+    fn map2(
+        &mut self,
+        grad: &[Vec<Val>],
+        a: u32,
+        b: u32,
+        dirs: usize,
+        f: impl Fn(&mut Self, Val, Val) -> Val,
+    ) -> Vec<Val> {
+        (0..dirs)
+            .map(|k| f(self, grad_of(grad, a, k), grad_of(grad, b, k)))
+            .collect()
+    }
+
+    /// `f(compiler, d a / d in_k)` for every direction k.
+    fn map1(
+        &mut self,
+        grad: &[Vec<Val>],
+        a: u32,
+        dirs: usize,
+        f: impl Fn(&mut Self, Val) -> Val,
+    ) -> Vec<Val> {
+        (0..dirs).map(|k| f(self, grad_of(grad, a, k))).collect()
+    }
+
     /// Forward-mode differentiation of the compiled program with respect to the first
     /// `dirs` inputs: emits the derivative instructions after the value instructions and
     /// returns d(output)/d(input j) for every output and j < dirs.
@@ -379,77 +404,45 @@ impl<'m> Compiler<'m> {
                 .map(|k| Val::Const(if k == j { 1.0 } else { 0.0 }))
                 .collect();
         }
-        let get = |grad: &Vec<Vec<Val>>, r: u32, k: usize| -> Val {
-            grad.get(r as usize)
-                .and_then(|g| g.get(k))
-                .copied()
-                .unwrap_or(zero)
-        };
         let ops = self.ops.clone();
         for op in ops {
             let (d, out): (u32, Vec<Val>) = match op {
-                Op::Add(d, a, b) => (
-                    d,
-                    (0..dirs)
-                        .map(|k| {
-                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                            self.gadd(ga, gb)
-                        })
-                        .collect(),
-                ),
-                Op::Sub(d, a, b) => (
-                    d,
-                    (0..dirs)
-                        .map(|k| {
-                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                            self.gsub(ga, gb)
-                        })
-                        .collect(),
-                ),
+                Op::Add(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gadd(ga, gb))),
+                Op::Sub(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gsub(ga, gb))),
                 Op::Mul(d, a, b) => (
                     d,
-                    (0..dirs)
-                        .map(|k| {
-                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                            let x = self.gmul(Val::Reg(b), ga);
-                            let y = self.gmul(Val::Reg(a), gb);
-                            self.gadd(x, y)
-                        })
-                        .collect(),
+                    self.map2(&grad, a, b, dirs, |c, ga, gb| {
+                        let x = c.gmul(Val::Reg(b), ga);
+                        let y = c.gmul(Val::Reg(a), gb);
+                        c.gadd(x, y)
+                    }),
                 ),
                 Op::Div(d, a, b) => (
                     d,
                     // (ga - (a/b) gb) / b
-                    (0..dirs)
-                        .map(|k| {
-                            let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                            let y = self.gmul(Val::Reg(d), gb);
-                            let num = self.gsub(ga, y);
-                            match num {
-                                Val::Const(0.0) => zero,
-                                v => self.bin(BinOp::Div, v, Val::Reg(b)),
-                            }
-                        })
-                        .collect(),
+                    self.map2(&grad, a, b, dirs, |c, ga, gb| {
+                        let y = c.gmul(Val::Reg(d), gb);
+                        match c.gsub(ga, y) {
+                            Val::Const(0.0) => zero,
+                            v => c.bin(BinOp::Div, v, Val::Reg(b)),
+                        }
+                    }),
                 ),
                 Op::Pow(d, a, b) => {
                     // d (b ga / a + ln(a) gb)
                     let ln_a = self.unary(Func::Log, Val::Reg(a));
                     (
                         d,
-                        (0..dirs)
-                            .map(|k| {
-                                let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                                let x = self.gmul(Val::Reg(b), ga);
-                                let x = match x {
-                                    Val::Const(0.0) => zero,
-                                    v => self.bin(BinOp::Div, v, Val::Reg(a)),
-                                };
-                                let y = self.gmul(ln_a, gb);
-                                let s = self.gadd(x, y);
-                                self.gmul(Val::Reg(d), s)
-                            })
-                            .collect(),
+                        self.map2(&grad, a, b, dirs, |c, ga, gb| {
+                            let x = c.gmul(Val::Reg(b), ga);
+                            let x = match x {
+                                Val::Const(0.0) => zero,
+                                v => c.bin(BinOp::Div, v, Val::Reg(a)),
+                            };
+                            let y = c.gmul(ln_a, gb);
+                            let s = c.gadd(x, y);
+                            c.gmul(Val::Reg(d), s)
+                        }),
                     )
                 }
                 Op::Powi(d, a, p) => {
@@ -461,26 +454,10 @@ impl<'m> Compiler<'m> {
                             Op::Powi(d, a, q)
                         }),
                     };
-                    let c = self.gmul(base, Val::Const(f64::from(p)));
-                    (
-                        d,
-                        (0..dirs)
-                            .map(|k| {
-                                let ga = get(&grad, a, k);
-                                self.gmul(c, ga)
-                            })
-                            .collect(),
-                    )
+                    let coef = self.gmul(base, Val::Const(f64::from(p)));
+                    (d, self.map1(&grad, a, dirs, |c, ga| c.gmul(coef, ga)))
                 }
-                Op::Neg(d, a) => (
-                    d,
-                    (0..dirs)
-                        .map(|k| {
-                            let ga = get(&grad, a, k);
-                            self.gneg(ga)
-                        })
-                        .collect(),
-                ),
+                Op::Neg(d, a) => (d, self.map1(&grad, a, dirs, |c, ga| c.gneg(ga))),
                 Op::Sin(d, a)
                 | Op::Cos(d, a)
                 | Op::Tan(d, a)
@@ -490,7 +467,7 @@ impl<'m> Compiler<'m> {
                 | Op::Abs(d, a)
                 | Op::Atan(d, a)
                 | Op::Tanh(d, a) => {
-                    if (0..dirs).all(|k| get(&grad, a, k) == zero) {
+                    if (0..dirs).all(|k| grad_of(&grad, a, k) == zero) {
                         (d, vec![zero; dirs])
                     } else {
                         let (x, y) = (Val::Reg(a), Val::Reg(d));
@@ -523,15 +500,7 @@ impl<'m> Compiler<'m> {
                                 self.bin(BinOp::Sub, one, y2)
                             }
                         };
-                        (
-                            d,
-                            (0..dirs)
-                                .map(|k| {
-                                    let ga = get(&grad, a, k);
-                                    self.gmul(fp, ga)
-                                })
-                                .collect(),
-                        )
+                        (d, self.map1(&grad, a, dirs, |c, ga| c.gmul(fp, ga)))
                     }
                 }
                 Op::Atan2(d, a, b) => {
@@ -541,17 +510,14 @@ impl<'m> Compiler<'m> {
                     let den = self.bin(BinOp::Add, a2, b2);
                     (
                         d,
-                        (0..dirs)
-                            .map(|k| {
-                                let (ga, gb) = (get(&grad, a, k), get(&grad, b, k));
-                                let x = self.gmul(Val::Reg(b), ga);
-                                let y = self.gmul(Val::Reg(a), gb);
-                                match self.gsub(x, y) {
-                                    Val::Const(0.0) => zero,
-                                    v => self.bin(BinOp::Div, v, den),
-                                }
-                            })
-                            .collect(),
+                        self.map2(&grad, a, b, dirs, |c, ga, gb| {
+                            let x = c.gmul(Val::Reg(b), ga);
+                            let y = c.gmul(Val::Reg(a), gb);
+                            match c.gsub(x, y) {
+                                Val::Const(0.0) => zero,
+                                v => c.bin(BinOp::Div, v, den),
+                            }
+                        }),
                     )
                 }
                 // Only emitted by this function, after the value instructions.
@@ -566,7 +532,7 @@ impl<'m> Compiler<'m> {
             .iter()
             .map(|v| match v {
                 Val::Const(_) => vec![zero; dirs],
-                Val::Reg(r) => (0..dirs).map(|k| get(&grad, *r, k)).collect(),
+                Val::Reg(r) => (0..dirs).map(|k| grad_of(&grad, *r, k)).collect(),
             })
             .collect()
     }
@@ -583,6 +549,14 @@ impl<'m> Compiler<'m> {
             outputs,
         }
     }
+}
+
+/// d register / d input k, zero where nothing was recorded (constants, disturbances).
+fn grad_of(grad: &[Vec<Val>], r: u32, k: usize) -> Val {
+    grad.get(r as usize)
+        .and_then(|g| g.get(k))
+        .copied()
+        .unwrap_or(Val::Const(0.0))
 }
 
 fn ordered(x: Val, y: Val) -> (Val, Val) {
