@@ -61,6 +61,36 @@ fn simulate_writes_csv_and_both_plots() {
     )
     .unwrap();
     assert_eq!(robc::sim::csv::to_csv(&trace), table);
+    // The response plot has the paper's elevator-rate panel.
+    assert!(
+        std::fs::read_to_string(&svg)
+            .unwrap()
+            .contains("rate of de")
+    );
+
+    // `--no-dense` stops at every sample: the same rows, alpha within the accuracy target.
+    let out = robc(&[
+        "simulate",
+        "examples/f16.rt",
+        "--scenario",
+        "paper",
+        "--gains",
+        GAINS,
+        "--no-dense",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let exact = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = exact.lines().collect();
+    assert_eq!(rows.len(), lines.len());
+    for (a, b) in rows.iter().zip(&lines).skip(1) {
+        let (fa, fb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!(fa[..2], fb[..2], "run and t");
+        let (xa, xb): (f64, f64) = (fa[2].parse().unwrap(), fb[2].parse().unwrap());
+        assert!((xa - xb).abs() < 1e-8, "alpha {xa} vs {xb} at {}", fa[1]);
+    }
+    assert_ne!(exact, table, "--no-dense takes a different path");
     std::fs::remove_dir_all(&dir).ok();
 }
 
