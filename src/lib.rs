@@ -17,6 +17,7 @@ pub mod cas;
 pub mod diag;
 pub mod ir;
 pub mod sema;
+pub mod sim;
 pub mod syntax;
 
 /// The version written into reports and generated files.
