@@ -78,9 +78,10 @@ pub enum Emit {
     Report,
     /// The same content as machine-readable JSON.
     Json,
-    /// Rust controller source.
+    /// Rust source: one module per model with the controller, the plant and the scenario
+    /// simulator (the files `robc::Config` writes in a build script).
     Rust,
-    /// Rust simulator source.
+    /// The same module as `rust` (its `sim` submodule is the simulator).
     Simulator,
     /// Simulation plots (SVG) for each scenario.
     Plots,
@@ -152,19 +153,13 @@ impl Output {
                 say_out(&format!("{}\n", diag::render::json(name, source, diags)))
             }
             MessageFormat::Human => {
-                let text = if self.colour {
-                    diag::render::colored(name, source, diags)
-                } else {
-                    diag::render::plain(name, source, diags)
-                };
-                say_err(&text);
-                let errors = diags.iter().filter(|d| d.is_error()).count();
-                if errors > 0 {
-                    say_err(&format!(
-                        "error: `{name}` has {errors} error{}\n",
-                        if errors == 1 { "" } else { "s" }
-                    ));
-                }
+                // The same text a build script prints through robc::Config.
+                say_err(&diag::render::for_terminal(
+                    name,
+                    source,
+                    diags,
+                    self.colour,
+                ));
             }
         }
     }
@@ -272,9 +267,13 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     let mut kinds = emit.to_vec();
     kinds.sort();
     kinds.dedup();
+    // `rust` and `simulator` write the same module (controller, plant and simulator).
+    if kinds.contains(&Emit::Rust) {
+        kinds.retain(|k| *k != Emit::Simulator);
+    }
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(kind, spec, &loaded, out_dir) {
+        match emit_one(kind, spec, &loaded, out_dir, out) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -304,17 +303,56 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 /// function has printed its diagnostics.
 fn emit_one(
     kind: Emit,
-    _spec: &robc::ir::Spec,
-    _loaded: &Loaded,
-    _out_dir: Option<&Path>,
+    spec: &robc::ir::Spec,
+    loaded: &Loaded,
+    out_dir: Option<&Path>,
+    out: &Output,
 ) -> Result<Emitted, i32> {
     Ok(match kind {
         Emit::Report => Emitted::NotImplemented("needs derive, synth and verify"),
         Emit::Json => Emitted::NotImplemented("needs derive, synth and verify"),
-        Emit::Rust => Emitted::NotImplemented("needs synth and codegen"),
-        Emit::Simulator => Emitted::NotImplemented("needs synth and codegen"),
+        // One module holds controller, plant and simulator: both kinds write the files
+        // `robc::Config::new().compile(..)` writes.
+        Emit::Rust | Emit::Simulator => emit_rust(spec, loaded, out_dir, out)?,
         Emit::Plots => Emitted::NotImplemented("needs synth and sim"),
     })
+}
+
+/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults),
+/// written into the output directory, or printed to stdout without one.
+fn emit_rust(
+    spec: &robc::ir::Spec,
+    loaded: &Loaded,
+    out_dir: Option<&Path>,
+    out: &Output,
+) -> Result<Emitted, i32> {
+    let options = robc::codegen::Options::default();
+    let generated = match robc::build::generate_spec(spec, &loaded.name, &options) {
+        Ok(g) => g,
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, &diags);
+            return Err(EXIT_SPEC_ERRORS);
+        }
+    };
+    let Some(dir) = out_dir else {
+        return Ok(Emitted::Stdout(
+            generated
+                .files
+                .iter()
+                .map(|f| f.contents.as_str())
+                .collect(),
+        ));
+    };
+    let mut files = Vec::new();
+    for f in &generated.files {
+        let path = dir.join(&f.path);
+        if let Err(e) = robc::build::write_if_changed(&path, &f.contents) {
+            say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
+            return Err(EXIT_USAGE);
+        }
+        files.push(path);
+    }
+    Ok(Emitted::Files(files))
 }
 
 fn run_explain(code: &str) -> i32 {

@@ -13,7 +13,9 @@
 //!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 
+pub mod build;
 pub mod cas;
+pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod ir;
@@ -22,6 +24,8 @@ pub mod sim;
 pub mod syntax;
 pub mod synth;
 pub mod verify;
+
+pub use build::{Config, generate};
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -402,6 +402,15 @@ pub static REGISTRY: &[CodeInfo] = &[
                       The message carries the backend's reason.",
     },
     // ---- E06xx: code generation and I/O ---------------------------------------------------
+    CodeInfo {
+        code: "E0601",
+        title: "design does not fit the model",
+        explanation: "The design handed to code generation has a different number of gains \
+                      than the model needs (n + r: r integral gains, then one gain per \
+                      state in declaration order) or a gain that is not a finite number. \
+                      This points at a mismatch between the synthesis result and the \
+                      checked model rather than at the spec itself.",
+    },
     // ---- W0xxx: warnings ------------------------------------------------------------------
 ];
 

@@ -82,6 +82,20 @@ pub fn colored(file_name: &str, source: &str, diags: &[Diagnostic]) -> String {
     render(file_name, source, diags, true)
 }
 
+/// What `robc check` prints on a terminal (or, with `colour` false, into a pipe or a build
+/// script's stderr): the rendered diagnostics and, if there are errors, a summary line.
+pub fn for_terminal(file_name: &str, source: &str, diags: &[Diagnostic], colour: bool) -> String {
+    let mut text = render(file_name, source, diags, colour);
+    let errors = diags.iter().filter(|d| d.is_error()).count();
+    if errors > 0 {
+        text.push_str(&format!(
+            "error: `{file_name}` has {errors} error{}\n",
+            if errors == 1 { "" } else { "s" }
+        ));
+    }
+    text
+}
+
 /// A position as 1-based line and column (columns count characters).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct LineCol {

@@ -1,0 +1,6 @@
+//! Compiles ../f16.rt with robc's build API into `$OUT_DIR/robc/f16.rs` (rewritten only when
+//! it changes; cargo reruns this script when the spec changes).
+
+fn main() -> std::io::Result<()> {
+    robc::Config::new().compile(&["../f16.rt"])
+}

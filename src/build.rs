@@ -1,0 +1,190 @@
+//! The public API for builds (architecture.md, "Public API for builds"; modelled on
+//! prost-build): consumes `.rt` specs (paths for [`Config::compile`], source text for the
+//! pure [`generate`]) and produces the generated Rust modules of [`crate::codegen`],
+//! written to the output directory only when their contents change.
+//!
+//! In a build script:
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() -> std::io::Result<()> {
+//!     robc::Config::new().compile(&["../f16.rt"])
+//! }
+//! // src/lib.rs: pub mod f16 { include!(concat!(env!("OUT_DIR"), "/robc/f16.rs")); }
+//! ```
+
+use crate::codegen::{self, DesignSummary, Generated};
+use crate::diag::{self, Diagnostics};
+use crate::ir::Spec;
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// The design that code generation uses for `spec`: derivation, synthesis and the
+/// independent verification (method.md sections 3 to 6), summarised for the generated docs.
+pub fn design_summary(spec: &Spec) -> Result<DesignSummary, Diagnostics> {
+    let derivation = crate::derive::derive(spec)?;
+    let design = crate::synth::design(spec, &derivation)?;
+    let cert = crate::verify::certify(&derivation, &design.gains);
+    Ok(DesignSummary::new(&design, &cert))
+}
+
+/// Checks `source` (named `name` in diagnostics and in the generated header), designs the
+/// controller and generates its Rust module with the default options (controller, plant
+/// and simulator). Pure: touches no files; the CLI and the playground use it.
+pub fn generate(name: &str, source: &str) -> Result<Generated, Diagnostics> {
+    generate_with(name, source, &codegen::Options::default())
+}
+
+/// [`generate`] with explicit options.
+pub fn generate_with(
+    name: &str,
+    source: &str,
+    options: &codegen::Options,
+) -> Result<Generated, Diagnostics> {
+    let spec = crate::check(name, source)?;
+    generate_spec(&spec, name, options)
+}
+
+/// Generation for an already checked spec.
+pub fn generate_spec(
+    spec: &Spec,
+    name: &str,
+    options: &codegen::Options,
+) -> Result<Generated, Diagnostics> {
+    let design = design_summary(spec)?;
+    codegen::generate(spec, &design, options, name).map_err(|d| vec![d])
+}
+
+/// Writes `contents` to `path` unless the file already holds exactly these bytes (so that
+/// cargo and editors see no change). Returns whether it wrote.
+pub fn write_if_changed(path: &Path, contents: &str) -> io::Result<bool> {
+    if std::fs::read(path).is_ok_and(|old| old == contents.as_bytes()) {
+        return Ok(false);
+    }
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(path, contents)?;
+    Ok(true)
+}
+
+/// Writes every file of `generated` under `dir`; returns the paths written (unchanged files
+/// are not rewritten and not listed).
+pub fn write_generated(dir: &Path, generated: &Generated) -> io::Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for f in &generated.files {
+        let path = dir.join(&f.path);
+        if write_if_changed(&path, &f.contents)? {
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
+
+/// Builder for build scripts: `Config::new().out_dir(..).compile(&[..])`.
+#[derive(Clone, Debug, Default)]
+pub struct Config {
+    out_dir: Option<PathBuf>,
+    options: codegen::Options,
+    no_rerun: bool,
+}
+
+impl Config {
+    /// Defaults: output in `$OUT_DIR/robc`, controller, plant and simulator emitted,
+    /// `cargo:rerun-if-changed` printed for every spec.
+    pub fn new() -> Config {
+        Config::default()
+    }
+
+    /// The directory for the generated files (default `$OUT_DIR/robc`).
+    pub fn out_dir(&mut self, dir: impl Into<PathBuf>) -> &mut Config {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Whether to emit `pub mod sim` (the scenario simulator, needs `std`; default on).
+    /// Turning it on also turns on the plant.
+    pub fn emit_simulator(&mut self, on: bool) -> &mut Config {
+        self.options.simulator = on;
+        if on {
+            self.options.plant = true;
+        }
+        self
+    }
+
+    /// Whether to emit `pub mod plant` (needs `std`; default on). With the plant and the
+    /// simulator off the module uses `core` only and fits a `no_std` crate.
+    pub fn emit_plant(&mut self, on: bool) -> &mut Config {
+        self.options.plant = on;
+        if !on {
+            self.options.simulator = false;
+        }
+        self
+    }
+
+    /// Whether to print `cargo:rerun-if-changed=<spec>` for every spec (default on).
+    pub fn emit_rerun_directives(&mut self, on: bool) -> &mut Config {
+        self.no_rerun = !on;
+        self
+    }
+
+    /// The generation options this configuration stands for.
+    pub fn options(&self) -> &codegen::Options {
+        &self.options
+    }
+
+    /// Pure generation with this configuration's options (no files touched).
+    pub fn generate(&self, name: &str, source: &str) -> Result<Generated, Diagnostics> {
+        generate_with(name, source, &self.options)
+    }
+
+    /// Compiles every spec and writes `<model>.rs` for each into the output directory,
+    /// only when its content changed. A spec with errors prints the same rendered
+    /// diagnostics as `robc check` to stderr (cargo shows them when the build fails) and
+    /// makes the call return an error after all specs were tried.
+    pub fn compile(&self, specs: &[impl AsRef<Path>]) -> io::Result<()> {
+        let dir = match &self.out_dir {
+            Some(d) => d.clone(),
+            None => match std::env::var_os("OUT_DIR") {
+                Some(d) => PathBuf::from(d).join("robc"),
+                None => {
+                    return Err(io::Error::other(
+                        "robc::Config: OUT_DIR is not set (not in a build script); call out_dir()",
+                    ));
+                }
+            },
+        };
+        let mut failed = Vec::new();
+        for spec in specs {
+            let path = spec.as_ref();
+            if !self.no_rerun {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
+            let name = path.display().to_string();
+            let bytes = std::fs::read(path)
+                .map_err(|e| io::Error::new(e.kind(), format!("cannot read `{name}`: {e}")))?;
+            let (source, checked) = crate::check_bytes(&name, &bytes);
+            let result = checked.and_then(|spec| generate_spec(&spec, &name, &self.options));
+            match result {
+                Ok(generated) => {
+                    write_generated(&dir, &generated)?;
+                }
+                Err(diags) => {
+                    eprint!(
+                        "{}",
+                        diag::render::for_terminal(&name, &source, &diags, false)
+                    );
+                    failed.push(name);
+                }
+            }
+        }
+        if failed.is_empty() {
+            Ok(())
+        } else {
+            Err(io::Error::other(format!(
+                "robc: {} has errors (diagnostics above)",
+                failed.join(", ")
+            )))
+        }
+    }
+}

@@ -1,0 +1,774 @@
+//! Rust code generation (issue 6): consumes the checked model ([`ir::Spec`]) and a finished
+//! design ([`DesignSummary`]: gains, eps regions, certificate) and produces one Rust module
+//! per model ([`Generated`]), as source text that touches no files.
+//!
+//! Layout of the generated module (`<model>.rs`, meant for
+//! `include!(concat!(env!("OUT_DIR"), "/robc/<model>.rs"))`):
+//! - top level, `core` only (`no_std`): names and sizes, the gains as documented constants,
+//!   the operating point and the [`Controller`](#controller) with its r integrator states;
+//! - `pub mod plant` (needs `std` for the `f64` functions): the model's constants with their
+//!   descriptions, the uncertain parameters, and `Model` with the plant's derivatives
+//!   (nonlinear form when the spec has one, else the linear form) and its output, computing
+//!   exactly what the in-process simulator computes (see [`expr`]);
+//! - `pub mod sim` (needs `std`): the simulator's numerical core (`src/sim/core.rs`
+//!   verbatim, in a second file `robc_sim_core.rs` that the module `include!`s, shared by
+//!   every model), every scenario of the spec, and a CSV writer that prints what
+//!   `robc simulate` prints.
+//!
+//! The controller implements method.md section 2's law
+//! `u = u_op + sum_i f_i I^(r-i+1)[e] + sum_j f_(r+j) (x_j - x_op,j)`.
+
+pub mod expr;
+pub mod rust;
+
+use crate::diag::Diagnostic;
+use crate::ir::{Model, Spec};
+use crate::sim;
+use num_traits::ToPrimitive;
+use rust::{Scope, array, comment, f64_lit, str_lit};
+use std::fmt::Write;
+
+/// The simulator core, emitted verbatim into generated simulators.
+const SIM_CORE: &str = include_str!("sim/core.rs");
+
+/// What code generation needs from synthesis and verification (method.md sections 5, 6).
+/// Built from `synth::Design` and `verify::Certificate` by [`DesignSummary::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct DesignSummary {
+    /// f = [f_1..f_r, f_(r+1)..f_(r+n)] in x~ coordinates: the r integral gains first (f_i
+    /// multiplies I^(r-i+1)[e]), then one gain per state in declaration order.
+    pub gains: Vec<f64>,
+    /// The eps steps, step 1 first.
+    pub eps: Vec<EpsStep>,
+    /// How the gains were obtained and checked, in one line (e.g. the T used).
+    pub provenance: String,
+    /// True when the interval proof certified p(s, q, f) Hurwitz on all of Q.
+    pub certified: bool,
+    /// The certificate in words, starting with "certified" or "NOT certified" (printed into
+    /// the docs).
+    pub certificate: String,
+    /// Worst closed-loop spectral abscissa over the verification grid, if computed.
+    pub worst_spectral_abscissa: Option<f64>,
+}
+
+/// One eps step (method.md section 5): its admissible region over Q as open intervals
+/// `(lo, hi)` (`None` for +inf) and the value chosen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpsStep {
+    pub region: Vec<(f64, Option<f64>)>,
+    pub value: f64,
+    /// Why this value (explicit, fraction rule, optimised).
+    pub rule: String,
+}
+
+/// Generation options (the `robc::Config` setters map onto these).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// Emit `pub mod plant` (needs `std`).
+    pub plant: bool,
+    /// Emit `pub mod sim` (needs `std`; implies `plant`).
+    pub simulator: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            plant: true,
+            simulator: true,
+        }
+    }
+}
+
+/// One generated file: a path relative to the output directory and its contents.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GeneratedFile {
+    pub path: String,
+    pub contents: String,
+}
+
+/// Everything generated for one spec.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Generated {
+    /// The model's name (the module's file stem).
+    pub model: String,
+    pub files: Vec<GeneratedFile>,
+}
+
+impl DesignSummary {
+    /// The summary of a synthesis result and its independent certificate.
+    pub fn new(design: &crate::synth::Design, cert: &crate::verify::Certificate) -> DesignSummary {
+        let st = &design.staircase;
+        let provenance = format!(
+            "{} T, staircase on its columns {:?}, core degree {}",
+            if st.given {
+                "the spec's fixed"
+            } else {
+                "robc's searched"
+            },
+            st.staircase_columns(),
+            st.core_degree
+        );
+        DesignSummary {
+            gains: design.gains.clone(),
+            eps: design
+                .steps
+                .iter()
+                .map(|s| EpsStep {
+                    region: s
+                        .region
+                        .intervals
+                        .iter()
+                        .map(|(lo, hi)| (lo.value, hi.value.is_finite().then_some(hi.value)))
+                        .collect(),
+                    value: s.eps,
+                    rule: s.rule.describe(),
+                })
+                .collect(),
+            provenance,
+            certified: cert.certified,
+            certificate: crate::verify::report(cert).trim_end().replace('\n', "; "),
+            worst_spectral_abscissa: Some(cert.worst_spectral_abscissa),
+        }
+    }
+}
+
+/// Generates the module for `spec` with `design`. `file_name` is the spec's path as the
+/// header should show it. Pure: no file system, deterministic (same input, same bytes).
+pub fn generate(
+    spec: &Spec,
+    design: &DesignSummary,
+    options: &Options,
+    file_name: &str,
+) -> Result<Generated, Diagnostic> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let r = spec.design.order as usize;
+    if design.gains.len() != n + r || design.gains.iter().any(|g| !g.is_finite()) {
+        return Err(Diagnostic::error(
+            "E0601",
+            format!(
+                "the design has {} gains, but code generation needs {} finite gains (r = {r} integral gains, then {n} state gains)",
+                design.gains.len(),
+                n + r
+            ),
+        )
+        .with_primary(model.span, "this model"));
+    }
+    let mut out = String::new();
+    header(&mut out, spec, file_name);
+    controller(&mut out, spec, design);
+    if options.plant || options.simulator {
+        plant(&mut out, model);
+    }
+    if options.simulator {
+        simulator(&mut out, spec, design)?;
+    }
+    let mut files = vec![GeneratedFile {
+        path: format!("{}.rs", model.name),
+        contents: out,
+    }];
+    if options.simulator {
+        files.push(GeneratedFile {
+            path: scenarios::CORE_FILE.to_string(),
+            contents: scenarios::core_file(),
+        });
+    }
+    Ok(Generated {
+        model: model.name.clone(),
+        files,
+    })
+}
+
+fn nominal(model: &Model) -> Vec<f64> {
+    model
+        .params
+        .iter()
+        .map(|p| p.nominal.to_f64().unwrap_or(f64::NAN))
+        .collect()
+}
+
+fn header(out: &mut String, spec: &Spec, file_name: &str) {
+    let m = &spec.model;
+    let _ = writeln!(
+        out,
+        "// @generated by robc {} from {file_name}",
+        crate::VERSION
+    );
+    out.push_str(&comment(
+        "//",
+        &format!(
+            "Do not edit: robc rewrites this file from the spec. Include it with \
+             `include!(concat!(env!(\"OUT_DIR\"), \"/robc/{}.rs\"))`.",
+            m.name
+        ),
+        0,
+    ));
+    out.push_str("//\n");
+    let title = m
+        .title
+        .as_deref()
+        .map(|t| format!(" ({t})"))
+        .unwrap_or_default();
+    out.push_str(&comment(
+        "//",
+        &format!(
+            "Model `{}`{title}: n = {} states, reference order r = {}, {} uncertain parameter(s).",
+            m.name,
+            m.states.len(),
+            spec.design.order,
+            m.params.len()
+        ),
+        0,
+    ));
+    out.push('\n');
+}
+
+/// `pub const NAME: TYPE = VALUE;` with docs, at top level or in a module (`indent`).
+fn constant(out: &mut String, indent: usize, doc: &str, name: &str, ty: &str, value: &str) {
+    out.push_str(&comment("///", doc, indent));
+    let _ = writeln!(
+        out,
+        "{}pub const {name}: {ty} = {value};",
+        " ".repeat(indent)
+    );
+}
+
+fn array_const(
+    out: &mut String,
+    indent: usize,
+    doc: &str,
+    name: &str,
+    elem: &str,
+    items: &[String],
+) {
+    out.push_str(&comment("///", doc, indent));
+    let head = format!(
+        "{}pub const {name}: [{elem}; {}] = ",
+        " ".repeat(indent),
+        items.len()
+    );
+    let _ = writeln!(out, "{head}{}", array(items, head.len(), indent, ";"));
+}
+
+fn lits(v: &[f64]) -> Vec<String> {
+    v.iter().map(|x| f64_lit(*x)).collect()
+}
+
+fn strs<'a>(v: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    v.into_iter().map(str_lit).collect()
+}
+
+/// A number for the docs: 8 significant digits, in exponent form when small or large.
+fn doc_num(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let rounded: f64 = format!("{x:.7e}").parse().unwrap_or(x);
+    if (1e-4..1e8).contains(&rounded.abs()) {
+        format!("{rounded}")
+    } else {
+        format!("{rounded:e}")
+    }
+}
+
+fn region_text(region: &[(f64, Option<f64>)]) -> String {
+    if region.is_empty() {
+        return "not computed".into();
+    }
+    region
+        .iter()
+        .map(|(lo, hi)| match hi {
+            Some(h) => format!("({}, {})", doc_num(*lo), doc_num(*h)),
+            None => format!("({}, inf)", doc_num(*lo)),
+        })
+        .collect::<Vec<_>>()
+        .join(" U ")
+}
+
+fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
+    let m = &spec.model;
+    let n = m.states.len();
+    let r = spec.design.order as usize;
+    constant(
+        out,
+        0,
+        "Number of plant states n (the length of x).",
+        "N_STATES",
+        "usize",
+        &n.to_string(),
+    );
+    constant(
+        out,
+        0,
+        "Reference order r: the controller integrates the tracking error r times, so it tracks \
+         every polynomial reference of degree below r with zero steady-state error (method.md \
+         section 2).",
+        "ORDER",
+        "usize",
+        &r.to_string(),
+    );
+    array_const(
+        out,
+        0,
+        "The states, in the order of the state vector x.",
+        "STATE_NAMES",
+        "&str",
+        &strs(m.states.iter().map(|s| s.name.as_str())),
+    );
+    constant(
+        out,
+        0,
+        "The control input u.",
+        "INPUT_NAME",
+        "&str",
+        &str_lit(&m.input.name),
+    );
+    constant(
+        out,
+        0,
+        "The tracked output y.",
+        "OUTPUT_NAME",
+        "&str",
+        &str_lit(&m.output.name),
+    );
+    out.push('\n');
+
+    // The gains with their provenance.
+    let mut doc = format!(
+        "The robust tracking gains f = [f_1..f_r | f_(r+1)..f_(r+n)] (method.md sections 2 \
+         and 5): f_i multiplies I^(r-i+1)[e], the (r-i+1)-fold integral of e = y - y_ref, then \
+         one gain per state in the order of [`STATE_NAMES`].\n\nDesign: {}.\n",
+        design.provenance
+    );
+    for (k, step) in design.eps.iter().enumerate() {
+        let _ = write!(
+            doc,
+            "\neps_{}: admissible over Q: {}; chosen {} ({}).",
+            k + 1,
+            region_text(&step.region),
+            doc_num(step.value),
+            step.rule
+        );
+    }
+    // The certificate's own words start with "certified" or "NOT certified".
+    let _ = write!(
+        doc,
+        "\n\nCertificate (method.md section 6): {}.",
+        design.certificate
+    );
+    if let Some(a) = design.worst_spectral_abscissa {
+        let _ = write!(
+            doc,
+            " Worst closed-loop spectral abscissa over Q: {}.",
+            doc_num(a)
+        );
+    }
+    array_const(out, 0, &doc, "GAINS", "f64", &lits(&design.gains));
+    out.push('\n');
+
+    // The operating point at the nominal parameters.
+    let q = nominal(m);
+    let (x_op, u_op) = match &m.nonlinear {
+        Some(nl) => (
+            nl.operating_point
+                .states
+                .iter()
+                .map(|e| sim::eval::eval_const(m, &q, e))
+                .collect(),
+            sim::eval::eval_const(m, &q, &nl.operating_point.input),
+        ),
+        None => (vec![0.0; n], 0.0),
+    };
+    array_const(
+        out,
+        0,
+        "The operating point x_op at the nominal uncertain parameters: the law feeds back \
+         x - x_op.",
+        "OPERATING_STATE",
+        "f64",
+        &lits(&x_op),
+    );
+    constant(
+        out,
+        0,
+        "The input u_op at the operating point.",
+        "OPERATING_INPUT",
+        "f64",
+        &f64_lit(u_op),
+    );
+    out.push('\n');
+    out.push_str(CONTROLLER);
+}
+
+/// The controller: fixed text over the constants above (rustfmt-formatted by hand; a test
+/// runs rustfmt on every generated module).
+const CONTROLLER: &str = r#"/// The robust tracking controller in original coordinates (method.md section 2):
+/// `u = u_op + sum_i GAINS[i] z_(r-i) + sum_j GAINS[r+j] (x_j - x_op,j)` with `z_k = I^k[e]`
+/// the k-fold integral of e = y - y_ref (`z` below holds z_1..z_r, all zero at start).
+///
+/// Discretisation: [`Controller::update`] holds e at its newest sample over the elapsed
+/// interval dt and advances the integrator chain by its exact solution,
+/// `z_k <- sum_(j<k) z_(k-j) dt^j / j! + e dt^k / k!` (for r = 1 the backward-rectangle rule
+/// `z_1 <- z_1 + e dt`), then returns the law at the new integrator states and the measured
+/// x. As dt -> 0 this is the continuous-time law the certificate covers; the certificate
+/// says nothing about sampling. Uses `core` only (`no_std`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller {
+    z: [f64; ORDER],
+    x_op: [f64; N_STATES],
+    u_op: f64,
+}
+
+impl Controller {
+    /// A controller at rest (integrators zero) around [`OPERATING_STATE`].
+    pub const fn new() -> Controller {
+        Controller::with_operating_point(OPERATING_STATE, OPERATING_INPUT)
+    }
+
+    /// A controller around another operating point (e.g. one that depends on the actual
+    /// uncertain parameters).
+    pub const fn with_operating_point(x_op: [f64; N_STATES], u_op: f64) -> Controller {
+        Controller {
+            z: [0.0; ORDER],
+            x_op,
+            u_op,
+        }
+    }
+
+    /// Sets the integrators back to zero.
+    pub fn reset(&mut self) {
+        self.z = [0.0; ORDER];
+    }
+
+    /// The integrator states z_1..z_r (z_k = I^k[e]).
+    pub fn integrators(&self) -> &[f64; ORDER] {
+        &self.z
+    }
+
+    /// Advances the integrators by `dt` seconds with the new measurements (the reference
+    /// y_ref, the output y and the state x) and returns the command u.
+    pub fn update(&mut self, reference: f64, y: f64, x: &[f64; N_STATES], dt: f64) -> f64 {
+        let e = y - reference;
+        let old = self.z;
+        for (k, zk) in self.z.iter_mut().enumerate() {
+            // term = dt^j / j! while summing z_(k+1-j), then dt^(k+1) / (k+1)!.
+            let mut term = 1.0;
+            let mut acc = 0.0;
+            for j in 0..=k {
+                acc += old[k - j] * term;
+                term *= dt / (j + 1) as f64;
+            }
+            *zk = acc + e * term;
+        }
+        self.command(x)
+    }
+
+    /// The command for the current integrator states and the state x (no time step).
+    pub fn command(&self, x: &[f64; N_STATES]) -> f64 {
+        let mut u = self.u_op;
+        for (i, g) in GAINS[..ORDER].iter().enumerate() {
+            u += g * self.z[ORDER - 1 - i];
+        }
+        for ((g, xj), x_op) in GAINS[ORDER..].iter().zip(x).zip(&self.x_op) {
+            u += g * (xj - x_op);
+        }
+        u
+    }
+}
+
+impl Default for Controller {
+    fn default() -> Controller {
+        Controller::new()
+    }
+}
+"#;
+
+fn plant(out: &mut String, model: &Model) {
+    let n = model.states.len();
+    let md = model.disturbances.len();
+    let l = model.params.len();
+    out.push('\n');
+    out.push_str(&comment(
+        "///",
+        "The plant: the model's constants, its uncertain parameters and its dynamics x' = f(x, u, \
+         w, q), y = h(x, w, q), computed with exactly the operations of robc's in-process \
+         simulator. Needs `std` (for the `f64` functions).",
+        0,
+    ));
+    out.push_str("pub mod plant {\n");
+    let mut consts = Scope::default();
+    let const_names: Vec<String> = model
+        .consts
+        .iter()
+        .map(|c| consts.constant(&c.name))
+        .collect();
+    for (c, name) in model.consts.iter().zip(&const_names) {
+        let mut doc = match &c.description {
+            Some(d) => format!("{d} (spec: `{}`", c.name),
+            None => format!("Constant `{}` of the spec", c.name),
+        };
+        if let Some(u) = &c.unit {
+            let _ = write!(doc, ", unit {u}");
+        }
+        doc.push_str(if c.description.is_some() { ")." } else { "." });
+        constant(
+            out,
+            4,
+            &doc,
+            name,
+            "f64",
+            &f64_lit(c.value.to_f64().unwrap_or(f64::NAN)),
+        );
+    }
+    if !model.consts.is_empty() {
+        out.push('\n');
+    }
+    constant(
+        out,
+        4,
+        "Number of uncertain parameters l.",
+        "N_PARAMS",
+        "usize",
+        &l.to_string(),
+    );
+    constant(
+        out,
+        4,
+        "Number of disturbance inputs.",
+        "N_DISTURBANCES",
+        "usize",
+        &md.to_string(),
+    );
+    let f = |q: &num_rational::BigRational| f64_lit(q.to_f64().unwrap_or(f64::NAN));
+    array_const(
+        out,
+        4,
+        "The uncertain parameters q, in declaration order.",
+        "PARAM_NAMES",
+        "&str",
+        &strs(model.params.iter().map(|p| p.name.as_str())),
+    );
+    array_const(
+        out,
+        4,
+        "Lower ends of the box Q.",
+        "PARAM_MIN",
+        "f64",
+        &model.params.iter().map(|p| f(&p.min)).collect::<Vec<_>>(),
+    );
+    array_const(
+        out,
+        4,
+        "Nominal values.",
+        "PARAM_NOMINAL",
+        "f64",
+        &model
+            .params
+            .iter()
+            .map(|p| f(&p.nominal))
+            .collect::<Vec<_>>(),
+    );
+    array_const(
+        out,
+        4,
+        "Upper ends of the box Q.",
+        "PARAM_MAX",
+        "f64",
+        &model.params.iter().map(|p| f(&p.max)).collect::<Vec<_>>(),
+    );
+    array_const(
+        out,
+        4,
+        "The disturbance inputs (used in simulation only).",
+        "DISTURBANCE_NAMES",
+        "&str",
+        &strs(model.disturbances.iter().map(|s| s.name.as_str())),
+    );
+    out.push('\n');
+
+    let bindings = |param_src: &str, states: bool, input: bool| expr::Bindings {
+        consts: const_names.clone(),
+        params: (0..l).map(|i| format!("{param_src}[{i}]")).collect(),
+        states: states.then(|| (0..n).map(|i| format!("x[{i}]")).collect()),
+        input: input.then(|| "u".to_string()),
+        disturbances: states.then(|| (0..md).map(|j| format!("w[{j}]")).collect()),
+    };
+    let reserved = [
+        "x", "u", "w", "dx", "self", "params", "a", "b", "c", "y", "s",
+    ];
+    let mut uses_powv = false;
+
+    let (fields, new_body, der_body, out_body) = match (&model.nonlinear, &model.linear) {
+        (Some(nl), _) => {
+            let mut low =
+                expr::Lowering::new(model, bindings("self.params", true, true), &reserved);
+            let outs: Vec<(String, expr::P)> = nl
+                .der
+                .iter()
+                .enumerate()
+                .map(|(i, e)| (format!("dx[{i}]"), low.lower(e).0))
+                .collect();
+            uses_powv |= low.uses_powv;
+            let der = low.finish(outs, 12);
+            let mut low =
+                expr::Lowering::new(model, bindings("self.params", true, false), &reserved);
+            let y = low.lower(&model.output.expr).0;
+            uses_powv |= low.uses_powv;
+            let body = low.finish(vec![(String::new(), y)], 12);
+            let fields = format!("        params: [f64; {l}],\n");
+            let new_body = "            Model { params }\n".to_string();
+            (fields, new_body, der, body)
+        }
+        (None, Some(lin)) => {
+            // Entries evaluated once per parameter set, then the simulator's loop order.
+            let mut low = expr::Lowering::new(model, bindings("params", false, false), &reserved);
+            let mut outs = Vec::new();
+            for (i, row) in lin.a.iter().enumerate() {
+                for (j, e) in row.iter().enumerate() {
+                    outs.push((format!("a[{i}][{j}]"), low.lower(e).0));
+                }
+            }
+            for (i, e) in lin.b.iter().enumerate() {
+                outs.push((format!("b[{i}]"), low.lower(e).0));
+            }
+            for (i, e) in lin.c.iter().enumerate() {
+                outs.push((format!("c[{i}]"), low.lower(e).0));
+            }
+            uses_powv |= low.uses_powv;
+            let body = low.finish(outs, 12);
+            let fields = format!(
+                "        a: [[f64; {n}]; {n}],\n        b: [f64; {n}],\n        c: [f64; {n}],\n"
+            );
+            let new_body = format!(
+                "            let mut a = [[0.0; {n}]; {n}];\n            let mut b = [0.0; {n}];\n            let mut c = [0.0; {n}];\n{body}            Model {{ a, b, c }}\n"
+            );
+            (
+                fields,
+                new_body,
+                LINEAR_DER.to_string(),
+                LINEAR_OUT.to_string(),
+            )
+        }
+        (None, None) => (
+            String::new(),
+            "            Model {}\n".into(),
+            String::new(),
+            "            0.0\n".into(),
+        ),
+    };
+    let p = |body: &str, v: &str| {
+        if has_token(body, v) {
+            v.to_string()
+        } else {
+            format!("_{v}")
+        }
+    };
+
+    out.push_str(&comment(
+        "///",
+        "The plant with the uncertain parameters fixed (one run).",
+        4,
+    ));
+    out.push_str("    #[derive(Clone, Debug, PartialEq)]\n    pub struct Model {\n");
+    out.push_str(&fields);
+    out.push_str("    }\n\n    impl Model {\n");
+    out.push_str(&comment(
+        "///",
+        "The plant at parameter values `params` (in the order of [`PARAM_NAMES`]).",
+        8,
+    ));
+    let _ = writeln!(
+        out,
+        "        pub fn new({}: [f64; {l}]) -> Model {{",
+        p(&new_body, "params")
+    );
+    out.push_str(&new_body);
+    out.push_str("        }\n\n");
+    out.push_str(&comment("///", "The plant at the nominal parameters.", 8));
+    out.push_str(
+        "        pub fn nominal() -> Model {\n            Model::new(PARAM_NOMINAL)\n        }\n\n",
+    );
+    out.push_str(&comment(
+        "///",
+        "Writes x' = f(x, u, w) into `dx`; `u` is the input actually applied.",
+        8,
+    ));
+    let sig = format!(
+        "        pub fn derivatives(&self, {}: &[f64; {n}], {}: f64, {}: &[f64; {md}], dx: &mut [f64; {n}]) {{",
+        p(&der_body, "x"),
+        p(&der_body, "u"),
+        p(&der_body, "w")
+    );
+    out.push_str(&fn_signature(&sig, 8));
+    out.push_str(&der_body);
+    out.push_str("        }\n\n");
+    out.push_str(&comment("///", "The tracked output y = h(x, w).", 8));
+    let sig = format!(
+        "        pub fn output(&self, {}: &[f64; {n}], {}: &[f64; {md}]) -> f64 {{",
+        p(&out_body, "x"),
+        p(&out_body, "w")
+    );
+    out.push_str(&fn_signature(&sig, 8));
+    out.push_str(&out_body);
+    out.push_str("        }\n    }\n");
+    if uses_powv {
+        out.push_str(POWV);
+    }
+    out.push_str("}\n");
+}
+
+/// The linear form's derivative loop, in the in-process simulator's order.
+const LINEAR_DER: &str =
+    "            for ((d, row), bi) in dx.iter_mut().zip(&self.a).zip(&self.b) {
+                let mut s = bi * u;
+                for (aij, xj) in row.iter().zip(x) {
+                    s += aij * xj;
+                }
+                *d = s;
+            }
+";
+const LINEAR_OUT: &str = "            self.c.iter().zip(x).map(|(c, x)| c * x).sum()\n";
+
+/// Whether identifier `v` occurs in `body` as a whole token.
+fn has_token(body: &str, v: &str) -> bool {
+    body.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .any(|t| t == v)
+}
+
+/// A `fn` signature line, broken one parameter per line when it is too long (rustfmt's
+/// layout).
+fn fn_signature(line: &str, indent: usize) -> String {
+    if line.len() <= rust::MAX_WIDTH {
+        return format!("{line}\n");
+    }
+    let (head, rest) = line.split_once('(').unwrap_or((line, ""));
+    let (params, tail) = rest.rsplit_once(')').unwrap_or((rest, ""));
+    let pad = " ".repeat(indent + 4);
+    let mut s = format!("{head}(\n");
+    for p in params.split(", ") {
+        let _ = writeln!(s, "{pad}{p},");
+    }
+    let _ = writeln!(s, "{}){tail}", " ".repeat(indent));
+    s
+}
+
+const POWV: &str = r#"
+    /// a^b as robc's simulator computes it for a parameter-dependent exponent.
+    fn powv(a: f64, b: f64) -> f64 {
+        if b == 1.0 {
+            a
+        } else if b == 2.0 {
+            a * a
+        } else if b == b.trunc() && b.abs() <= 64.0 {
+            a.powi(b as i32)
+        } else {
+            a.powf(b)
+        }
+    }
+"#;
+
+pub mod scenarios;
+use scenarios::simulator;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,202 @@
+//! Small Rust-source building blocks for the generator: consumes names and numbers, produces
+//! identifiers that compile without warnings, round-trip exact `f64` literals, and array and
+//! doc-comment text laid out the way rustfmt (default configuration) lays it out.
+
+use std::collections::BTreeSet;
+
+/// The widest line rustfmt allows (its default `max_width`).
+pub const MAX_WIDTH: usize = 100;
+/// rustfmt's default `array_width` (60% of `max_width`).
+const ARRAY_WIDTH: usize = 60;
+/// rustfmt's default `short_array_element_width_threshold`.
+const SHORT_ELEMENT: usize = 10;
+
+/// Rust's strict and reserved keywords (2024 edition), which cannot be identifiers.
+const KEYWORDS: &[&str] = &[
+    "abstract", "as", "async", "await", "become", "box", "break", "const", "continue", "crate",
+    "do", "dyn", "else", "enum", "extern", "false", "final", "fn", "for", "gen", "if", "impl",
+    "in", "let", "loop", "macro", "match", "mod", "move", "mut", "override", "priv", "pub", "ref",
+    "return", "self", "static", "struct", "super", "trait", "true", "try", "type", "typeof",
+    "unsafe", "unsized", "use", "virtual", "where", "while", "yield",
+];
+
+/// A round-trip exact `f64` literal: the shortest decimal that parses back to the same bits
+/// (Rust's `Debug` form, which always has a `.` or an exponent, so it is a float literal).
+/// Non-finite values become the `f64` associated constants.
+pub fn f64_lit(v: f64) -> String {
+    if v.is_nan() {
+        "f64::NAN".to_string()
+    } else if v == f64::INFINITY {
+        "f64::INFINITY".to_string()
+    } else if v == f64::NEG_INFINITY {
+        "f64::NEG_INFINITY".to_string()
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// A Rust string literal for `s` (escaped with `Debug`, which Rust source accepts).
+pub fn str_lit(s: &str) -> String {
+    format!("{s:?}")
+}
+
+/// Keeps ASCII letters, digits and `_`; anything else becomes `_`; a leading digit gets a
+/// `_` in front.
+fn sanitize(name: &str) -> String {
+    let mut out: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if out.is_empty() || out.starts_with(|c: char| c.is_ascii_digit()) {
+        out.insert(0, '_');
+    }
+    out
+}
+
+/// Hands out identifiers that are unique within one scope, are not keywords and are not in
+/// a reserved set (the function's own parameters).
+#[derive(Debug, Default)]
+pub struct Scope {
+    taken: BTreeSet<String>,
+}
+
+impl Scope {
+    pub fn new(reserved: &[&str]) -> Scope {
+        Scope {
+            taken: reserved.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    fn claim(&mut self, base: String) -> String {
+        let base = if KEYWORDS.contains(&base.as_str()) {
+            format!("{base}_")
+        } else {
+            base
+        };
+        let mut name = base.clone();
+        let mut k = 2;
+        while self.taken.contains(&name) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        self.taken.insert(name.clone());
+        name
+    }
+
+    /// A snake_case local (lower-cased), e.g. `Vt` -> `vt`.
+    pub fn local(&mut self, name: &str) -> String {
+        self.claim(sanitize(name).to_ascii_lowercase())
+    }
+
+    /// An UPPER_CASE constant, e.g. `cbar` -> `CBAR`.
+    pub fn constant(&mut self, name: &str) -> String {
+        self.claim(sanitize(name).to_ascii_uppercase())
+    }
+}
+
+/// `items` as an array expression starting at column `start` (the column of `[`), followed
+/// by `tail` (e.g. `;`), indented by `indent` spaces, laid out like rustfmt: on one line
+/// when it fits in `array_width`, else mixed (several short items per line) when every item
+/// is short, else one item per line.
+pub fn array(items: &[String], start: usize, indent: usize, tail: &str) -> String {
+    let one_line = format!("[{}]", items.join(", "));
+    let inner: usize =
+        items.iter().map(|s| s.len()).sum::<usize>() + 2 * items.len().saturating_sub(1);
+    if items.is_empty()
+        || (inner <= ARRAY_WIDTH && start + one_line.len() + tail.len() <= MAX_WIDTH)
+    {
+        return format!("{one_line}{tail}");
+    }
+    let pad = " ".repeat(indent + 4);
+    let mut out = String::from("[\n");
+    if items.iter().all(|s| s.len() <= SHORT_ELEMENT) {
+        let mut line = String::new();
+        for item in items {
+            let piece = format!("{item},");
+            if !line.is_empty() && pad.len() + line.len() + 1 + piece.len() > MAX_WIDTH {
+                out.push_str(&format!("{pad}{line}\n"));
+                line.clear();
+            }
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(&piece);
+        }
+        out.push_str(&format!("{pad}{line}\n"));
+    } else {
+        for item in items {
+            out.push_str(&format!("{pad}{item},\n"));
+        }
+    }
+    out.push_str(&" ".repeat(indent));
+    out.push(']');
+    out.push_str(tail);
+    out
+}
+
+/// Word-wraps `text` into `///` (or `//!`, `//`) comment lines of at most [`MAX_WIDTH`]
+/// columns at indentation `indent`. Empty lines in `text` are kept as paragraph breaks.
+pub fn comment(prefix: &str, text: &str, indent: usize) -> String {
+    let pad = " ".repeat(indent);
+    let width = MAX_WIDTH.saturating_sub(indent + prefix.len() + 1).max(20);
+    let mut out = String::new();
+    for para in text.split('\n') {
+        if para.trim().is_empty() {
+            out.push_str(&format!("{pad}{prefix}\n"));
+            continue;
+        }
+        let mut line = String::new();
+        for word in para.split_whitespace() {
+            if !line.is_empty() && line.len() + 1 + word.len() > width {
+                out.push_str(&format!("{pad}{prefix} {line}\n"));
+                line.clear();
+            }
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+        out.push_str(&format!("{pad}{prefix} {line}\n"));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn literals_round_trip() {
+        for v in [
+            0.65381,
+            284.4,
+            20.0,
+            1e-5,
+            -300.0,
+            1.0 / 3.0,
+            6.02e23,
+            5e-324,
+        ] {
+            let s = f64_lit(v);
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
+            assert!(
+                s.contains('.') || s.contains('e'),
+                "{s} is not a float literal"
+            );
+        }
+        assert_eq!(f64_lit(f64::NAN), "f64::NAN");
+    }
+
+    #[test]
+    fn names_are_unique_and_not_keywords() {
+        let mut s = Scope::new(&["x"]);
+        assert_eq!(s.local("x"), "x_2");
+        assert_eq!(s.local("Vt"), "vt");
+        assert_eq!(s.local("vt"), "vt_2");
+        assert_eq!(s.local("type"), "type_");
+        assert_eq!(s.local("2b"), "_2b");
+        let mut c = Scope::default();
+        assert_eq!(c.constant("m"), "M");
+        assert_eq!(c.constant("M"), "M_2");
+    }
+}
