@@ -148,6 +148,14 @@ fn compare_csv(got: &str, want: &str) -> (usize, usize) {
     (same, total)
 }
 
+/// What `robc simulate` prints for scenario `sc`: the in-process simulator's CSV with the
+/// default options.
+fn in_process_csv(spec: &Spec, gains: &[f64], sc: &robc::ir::Scenario) -> String {
+    let options = robc::sim::SimOptions::default();
+    let trace = robc::sim::simulate(spec, gains, sc, &options, &mut |_| {}).unwrap();
+    robc::sim::csv::to_csv(&trace)
+}
+
 fn run(cmd: &mut Command) -> String {
     let out = cmd
         .output()
@@ -269,15 +277,7 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
         let design = robc::build::design_summary(&ex.spec).unwrap();
         for sc in &ex.spec.scenarios {
             let got = run(Command::new(&bin).args([&ex.spec.model.name, &sc.name]));
-            let trace = robc::sim::simulate(
-                &ex.spec,
-                &design.gains,
-                sc,
-                &robc::sim::SimOptions::default(),
-                &mut |_| {},
-            )
-            .unwrap();
-            let want = robc::sim::csv::to_csv(&trace);
+            let want = in_process_csv(&ex.spec, &design.gains, sc);
             let (same, total) = compare_csv(&got, &want);
             assert!(total > 0);
             eprintln!(
@@ -301,4 +301,41 @@ fn a_spec_with_errors_gives_diagnostics_not_code() {
         text.contains("Iyz") && text.contains("error: `f16.rt` has"),
         "{text}"
     );
+}
+
+/// The example crate `examples/f16-controller` (issue 6, item 3): its real build.rs compiles
+/// ../f16.rt with `robc::Config`, and its binary prints the CSV of the in-process simulator
+/// for the paper scenario (what `robc simulate examples/f16.rt --scenario paper` prints):
+/// same header, same rows, numbers equal to 1e-9 relative. Built in release mode in this
+/// test's target directory (the first run compiles robc as a build dependency, a few
+/// minutes; later runs are incremental).
+#[test]
+fn example_crate_prints_the_in_process_csv() {
+    let target = match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"),
+    };
+    run(cargo(Path::new(env!("CARGO_MANIFEST_DIR")))
+        .args(["build", "--release", "-p", "f16-controller", "--target-dir"])
+        .arg(&target));
+    let bin = target
+        .join("release")
+        .join(format!("f16-controller{}", std::env::consts::EXE_SUFFIX));
+    let got = run(&mut Command::new(&bin));
+    let ex = load(Path::new("examples/f16.rt"));
+    let design = robc::build::design_summary(&ex.spec).unwrap();
+    let sc = ex
+        .spec
+        .scenarios
+        .iter()
+        .find(|s| s.name == "paper")
+        .unwrap();
+    let want = in_process_csv(&ex.spec, &design.gains, sc);
+    assert_eq!(
+        got.lines().count(),
+        1 + 3 * 10_001,
+        "3 runs of 10 s at 1 ms, both ends"
+    );
+    let (same, total) = compare_csv(&got, &want);
+    eprintln!("f16-controller: {same} of {total} numbers bit-identical");
 }

@@ -437,3 +437,250 @@ fn inputs_plot_shows_efficiency_and_disturbances() {
     assert_eq!(series_count(&svg), 3);
     insta::assert_snapshot!("inputs_plot", svg);
 }
+
+#[test]
+fn dense_output_matches_closed_form_and_reference_figures() {
+    let dense = SimOptions {
+        dense_output: true,
+        ..SimOptions::default()
+    };
+    let lin = spec(integrator_plant(), 1, vec![]);
+    let sc = step_scenario("s", 5.0, 0.01, 1.0);
+    let tr = run(&lin, &[-2.0, -3.0], &sc, &dense);
+    assert_eq!(tr.runs[0].t.len(), 501);
+    // Fewer steps than samples, and the continuous extension is accurate at the samples.
+    assert!(tr.runs[0].stats.steps < 500, "{:?}", tr.runs[0].stats);
+    assert_matches_closed_form(&tr, -1.0, -2.0, 1e-7);
+    let sc = step_scenario("stiff", 3.0, 1e-3, 1.0);
+    let tr = run(&lin, &[-6000.0, -6001.0], &sc, &dense);
+    assert_matches_closed_form(&tr, -1.0, -6000.0, 1e-7);
+    let f16 = spec(f16_model(), 1, vec![]);
+    let sc = f16_fault_scenario(&[1.5, 3.0]);
+    let exact = run(&f16, &F16_GAINS, &sc, &SimOptions::default());
+    // With dense output, rtol 1e-7 already meets 1e-8 on alpha(10 s).
+    let loose = SimOptions {
+        rtol: 1e-7,
+        atol: 1e-10,
+        ..dense
+    };
+    let tr = run(&f16, &F16_GAINS, &sc, &loose);
+    for (a, b) in tr.runs.iter().zip(&exact.runs) {
+        assert_eq!(a.t, b.t);
+        assert!(a.stats.steps < b.stats.steps / 2, "{:?}", a.stats);
+        let end = (a.states[0].last().unwrap() - b.states[0].last().unwrap()).abs();
+        assert!(end < 1e-8, "alpha(10 s) differs by {end:e}");
+        let worst = a.states[0]
+            .iter()
+            .zip(&b.states[0])
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        println!("{}: {:?} end {end:e} worst {worst:e}", a.label, a.stats);
+        assert!(worst < 1e-7, "worst sample difference {worst:e}");
+    }
+}
+
+/// x' = -a x + b u with two uncertain parameters.
+fn two_param_plant() -> robc::ir::Model {
+    model(&ModelSrc {
+        name: "lag",
+        consts: &[],
+        params: &[("a", "1", "3", "2"), ("b", "0.5", "1.5", "1")],
+        states: &[("x", "m")],
+        input: ("u", "-"),
+        disturbances: &[("w", "m/s")],
+        output: "x",
+        lets: &[],
+        ders: &["-a * x + b * u + w"],
+        linear: None,
+    })
+}
+
+#[test]
+fn order_two_tracks_a_ramp_like_the_exact_solution() {
+    // x' = u, r = 2: u = f1 I^2[e] + f2 I[e] + f3 x, closed loop (s+1)(s+2)(s+3).
+    let spec = spec(integrator_plant(), 2, vec![]);
+    let mut sc = step_scenario("ramp", 15.0, 0.01, 0.0);
+    sc.reference = robc::ir::Reference::Ramp {
+        slope: 1.0,
+        start: 0.0,
+    };
+    let gains = [-6.0, -11.0, -6.0];
+    let tr = run(&spec, &gains, &sc, &SimOptions::default());
+    // Independent solution: state [I^2 e, I e, x, y_r, 1].
+    let mut m = DMatrix::<f64>::zeros(5, 5);
+    m[(0, 1)] = 1.0;
+    m[(1, 2)] = 1.0;
+    m[(1, 3)] = -1.0;
+    m[(2, 0)] = gains[0];
+    m[(2, 1)] = gains[1];
+    m[(2, 2)] = gains[2];
+    m[(3, 4)] = 1.0;
+    let phi = (m * 0.01).exp();
+    let mut s = DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, 1.0]);
+    let r = &tr.runs[0];
+    for k in 0..r.t.len() {
+        assert!(
+            (r.states[0][k] - s[2]).abs() < 1e-8 * (1.0 + s[2].abs()),
+            "t={}",
+            r.t[k]
+        );
+        assert!((r.reference[k] - s[3]).abs() < 1e-12);
+        s = &phi * s;
+    }
+    // Lemma 1: a ramp is tracked with zero steady-state error for r = 2.
+    assert!(
+        r.error.last().unwrap().abs() < 1e-5,
+        "{}",
+        r.error.last().unwrap()
+    );
+}
+
+#[test]
+fn grid_runs_cover_every_combination_in_order() {
+    let model = two_param_plant();
+    let mut sc = step_scenario("grid", 1.0, 0.1, 1.0);
+    sc.runs = vec![Run::Grid(2)];
+    let points = sim::run_points(&model, &sc);
+    let labels: Vec<&str> = points.iter().map(|p| p.0.as_str()).collect();
+    assert_eq!(labels, ["a=1 b=0.5", "a=1 b=1.5", "a=3 b=0.5", "a=3 b=1.5"]);
+    sc.runs = vec![Run::Values {
+        param: 1,
+        values: vec![RunValue::Min, RunValue::Value(1.25)],
+    }];
+    let points = sim::run_points(&model, &sc);
+    assert_eq!(points[0], ("b=0.5".to_string(), vec![2.0, 0.5]));
+    assert_eq!(points[1], ("b=1.25".to_string(), vec![2.0, 1.25]));
+    // The parameters reach the plant: with u = 0 (zero gains) x' = -a x + w, w = 1 step.
+    sc.runs = vec![Run::Grid(2)];
+    sc.disturbances = vec![(
+        0,
+        robc::ir::SignalShape::Step {
+            amplitude: 1.0,
+            start: 0.0,
+        },
+    )];
+    let tr = run(
+        &spec(model, 1, vec![]),
+        &[0.0, 0.0],
+        &sc,
+        &SimOptions::default(),
+    );
+    for r in &tr.runs {
+        let a = r.params[0];
+        let exact = (1.0 - (-a * 1.0f64).exp()) / a;
+        assert!(
+            (r.states[0].last().unwrap() - exact).abs() < 1e-9,
+            "{}",
+            r.label
+        );
+    }
+}
+
+#[test]
+fn dryden_gusts_are_deterministic_per_seed() {
+    let model = two_param_plant();
+    let mut sc = step_scenario("turb", 5.0, 0.01, 1.0);
+    let dryden = |seed| robc::ir::SignalShape::Dryden {
+        sigma: 2.0,
+        length_scale: 100.0,
+        airspeed: 200.0,
+        seed,
+    };
+    sc.disturbances = vec![(0, dryden(1))];
+    let spec = spec(model, 1, vec![]);
+    let gains = [-4.0, -3.0];
+    let a = sim::csv::to_csv(&run(&spec, &gains, &sc, &SimOptions::default()));
+    let b = sim::csv::to_csv(&run(&spec, &gains, &sc, &SimOptions::default()));
+    assert_eq!(a, b);
+    sc.disturbances = vec![(0, dryden(2))];
+    let tr = run(&spec, &gains, &sc, &SimOptions::default());
+    assert_ne!(a, sim::csv::to_csv(&tr));
+    // A gust is really there and of the right size (sigma 2).
+    let w = &tr.runs[0].disturbances[0];
+    let rms = (w.iter().map(|v| v * v).sum::<f64>() / w.len() as f64).sqrt();
+    assert!(rms > 0.5 && rms < 5.0, "{rms}");
+}
+
+#[test]
+fn parsed_example_matches_the_hand_built_paper_scenario() {
+    // examples/f16.rt through the front end gives the same simulation as the hand-built
+    // spec: units (deg, Hz), gusts, fault, limits and runs are read the same way.
+    let src = std::fs::read_to_string("examples/f16.rt").unwrap();
+    let parsed = robc::check("examples/f16.rt", &src).unwrap();
+    let mut short = parsed.scenarios[0].clone();
+    short.duration = 1.0;
+    let mut hand = f16_paper_scenario();
+    hand.duration = 1.0;
+    let a = run(&parsed, &F16_GAINS, &short, &SimOptions::default());
+    let b = run(
+        &spec(f16_model(), 1, vec![]),
+        &F16_GAINS,
+        &hand,
+        &SimOptions::default(),
+    );
+    assert_eq!(sim::csv::to_csv(&a), sim::csv::to_csv(&b));
+}
+
+/// The first diagnostic of a simulation that must fail.
+fn sim_error(spec: &Spec, gains: &[f64], sc: &Scenario) -> robc::diag::Diagnostic {
+    let mut e = sim::simulate(spec, gains, sc, &SimOptions::default(), &mut |_| {}).unwrap_err();
+    e.remove(0)
+}
+
+#[test]
+fn impossible_scenarios_are_errors_not_panics() {
+    let spec = spec(two_param_plant(), 1, vec![]);
+    let gains = [-1.0, -1.0];
+    let mut sc = step_scenario("bad", 1.0, 0.0, 1.0);
+    assert_eq!(sim_error(&spec, &gains, &sc).code, "E0505");
+    sc.step = 0.1;
+    sc.runs = vec![Run::Grid(1000)];
+    let e = sim_error(&spec, &gains, &sc);
+    assert_eq!(e.code, "E0505");
+    assert!(e.message.contains("runs"), "{}", e.message);
+    sc.runs = vec![];
+    sc.disturbances = vec![(
+        0,
+        robc::ir::SignalShape::Dryden {
+            sigma: 1.0,
+            length_scale: 100.0,
+            airspeed: 0.0,
+            seed: 1,
+        },
+    )];
+    assert_eq!(sim_error(&spec, &gains, &sc).code, "E0505");
+}
+
+#[test]
+fn limit_check_reports_the_unlimited_peaks() {
+    let spec = spec(f16_model(), 1, vec![]);
+    let sc = f16_paper_scenario();
+    let checks = sim::limits::check(&spec, &F16_GAINS, &sc, &SimOptions::default()).unwrap();
+    assert_eq!(checks.len(), 3);
+    // Independently: simulate without limits and take the peaks from the trace; the rate
+    // from central differences of the 1 ms samples.
+    let mut free = sc.clone();
+    free.limits = Default::default();
+    let tr = run(&spec, &F16_GAINS, &free, &SimOptions::default());
+    for (c, r) in checks.iter().zip(&tr.runs) {
+        assert_eq!(c.run, r.label);
+        assert_eq!(c.state, 2);
+        assert_eq!(c.peak, peak(&r.states[2]));
+        assert!((c.bound - 25f64.to_radians()).abs() < 1e-15);
+        let de = &r.states[2];
+        let fd = (1..de.len() - 1)
+            .map(|k| ((de[k + 1] - de[k - 1]) / 2e-3).abs())
+            .fold(0.0f64, f64::max);
+        assert!(
+            (c.peak_rate - fd).abs() <= 0.02 * fd,
+            "{} vs {fd}",
+            c.peak_rate
+        );
+        println!(
+            "{}: |de| {:.3} deg, |de'| {:.3} deg/s, within {}",
+            c.run,
+            c.peak.to_degrees(),
+            c.peak_rate.to_degrees(),
+            c.within()
+        );
+    }
+}

@@ -13,6 +13,7 @@
 
 use super::rust::{self, Scope, f64_lit};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
+use crate::sim::eval::{binop, call1};
 use num_traits::ToPrimitive;
 
 /// Longest method call or helper call kept on one line (rustfmt's `fn_call_width` and
@@ -432,22 +433,6 @@ fn outputs_tail(out: &str) -> bool {
     !last.starts_with("let ") && !last.contains(" = ")
 }
 
-/// The simulator's folding of a unary call.
-fn call1(f: Func, a: f64) -> f64 {
-    match f {
-        Func::Sin => a.sin(),
-        Func::Cos => a.cos(),
-        Func::Tan => a.tan(),
-        Func::Exp => a.exp(),
-        Func::Log => a.ln(),
-        Func::Sqrt => a.sqrt(),
-        Func::Abs => a.abs(),
-        Func::Atan => a.atan(),
-        Func::Tanh => a.tanh(),
-        Func::Atan2 => f64::NAN,
-    }
-}
-
 fn method_name(f: Func) -> &'static str {
     match f {
         Func::Sin => "sin",
@@ -460,23 +445,6 @@ fn method_name(f: Func) -> &'static str {
         Func::Atan => "atan",
         Func::Atan2 => "atan2",
         Func::Tanh => "tanh",
-    }
-}
-
-/// The simulator's folding of a binary operation (integer powers with `powi`).
-fn binop(op: BinOp, a: f64, b: f64) -> f64 {
-    match op {
-        BinOp::Add => a + b,
-        BinOp::Sub => a - b,
-        BinOp::Mul => a * b,
-        BinOp::Div => a / b,
-        BinOp::Pow => {
-            if b == b.trunc() && b.abs() <= 64.0 {
-                a.powi(b as i32)
-            } else {
-                a.powf(b)
-            }
-        }
     }
 }
 

@@ -219,12 +219,13 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         };
         let _ = writeln!(
             out,
-            "{pad}let settings = Settings {{\n{pad}    method: Method::{method},\n{pad}    rtol: {},\n{pad}    atol: {},\n{pad}    h_max: {},\n{pad}    blow_up: {},\n{pad}    max_steps: {},\n{pad}}};",
+            "{pad}let settings = Settings {{\n{pad}    method: Method::{method},\n{pad}    rtol: {},\n{pad}    atol: {},\n{pad}    h_max: {},\n{pad}    blow_up: {},\n{pad}    max_steps: {},\n{pad}    dense: {},\n{pad}}};",
             f64_lit(settings.rtol),
             f64_lit(settings.atol),
             f64_lit(settings.h_max),
             f64_lit(settings.blow_up),
-            settings.max_steps
+            settings.max_steps,
+            settings.dense
         );
         let mut runs = Vec::new();
         for (i, (label, params)) in points.iter().enumerate() {

@@ -128,7 +128,9 @@ impl Program {
     }
 }
 
-fn call1(f: Func, a: f64) -> f64 {
+/// A unary function as the simulator evaluates (and folds) it; code generation folds with
+/// the same function so that generated plants compute the same bits.
+pub(crate) fn call1(f: Func, a: f64) -> f64 {
     match f {
         Func::Sin => a.sin(),
         Func::Cos => a.cos(),
@@ -144,7 +146,8 @@ fn call1(f: Func, a: f64) -> f64 {
     }
 }
 
-fn binop(op: BinOp, a: f64, b: f64) -> f64 {
+/// A binary operation as the simulator folds it (shared with code generation).
+pub(crate) fn binop(op: BinOp, a: f64, b: f64) -> f64 {
     match op {
         BinOp::Add => a + b,
         BinOp::Sub => a - b,
