@@ -188,3 +188,39 @@ impl Config {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_are_written_only_when_they_change() {
+        let dir = std::env::temp_dir().join(format!("robc-build-test-{}", std::process::id()));
+        let path = dir.join("robc").join("m.rs");
+        assert!(write_if_changed(&path, "a").unwrap());
+        assert!(!write_if_changed(&path, "a").unwrap());
+        assert!(write_if_changed(&path, "b").unwrap());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "b");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn compile_writes_the_generated_files_and_reports_spec_errors() {
+        let dir = std::env::temp_dir().join(format!("robc-compile-test-{}", std::process::id()));
+        let mut config = Config::new();
+        config.out_dir(&dir).emit_rerun_directives(false);
+        config.compile(&["examples/f16.rt"]).unwrap();
+        let written = std::fs::read_to_string(dir.join("f16.rs")).unwrap();
+        let pure = generate(
+            "examples/f16.rt",
+            &std::fs::read_to_string("examples/f16.rt").unwrap(),
+        )
+        .unwrap();
+        assert_eq!(written, pure.files[0].contents);
+        assert!(dir.join("robc_sim_core.rs").exists());
+        let bad = dir.join("bad.rt");
+        std::fs::write(&bad, "model m {").unwrap();
+        assert!(config.compile(&[&bad]).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -156,6 +156,47 @@ fn in_process_csv(spec: &Spec, gains: &[f64], sc: &robc::ir::Scenario) -> String
     robc::sim::csv::to_csv(&trace)
 }
 
+/// A check function per model, written into the temporary crate (`{m}`: the model).
+const CHECK_CONTROLLER: &str = r#"/// The generated controller of `{m}` against the simulator core's control law and the
+/// exact solution of its integrator chain.
+pub fn check_controller_{m}() -> Result<(), String> {
+    use {m} as g;
+    let def = g::sim::scenario(g::sim::SCENARIOS[0]).ok_or("no scenario")?;
+    let run = &def.runs[0];
+    let mut config = def.config.clone();
+    config.x0 = run.x0.to_vec();
+    config.u0 = run.u0;
+    let mut c = g::Controller::with_operating_point(run.x0, run.u0);
+    let mut x = run.x0;
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi += 0.01 * (i as f64 + 1.0);
+    }
+    // e = 1 held for 100 steps of 0.01 s: z_k(1 s) = 1 / k!.
+    let mut u = 0.0;
+    for _ in 0..100 {
+        u = c.update(0.0, 1.0, &x, 0.01);
+    }
+    let mut fact = 1.0;
+    for (k, z) in c.integrators().iter().enumerate() {
+        fact *= (k + 1) as f64;
+        if (z - 1.0 / fact).abs() > 1e-12 {
+            return Err(format!("z_{} = {z}, want {}", k + 1, 1.0 / fact));
+        }
+    }
+    let mut y = x.to_vec();
+    y.extend_from_slice(c.integrators());
+    let want = config.command(&y);
+    if (u - want).abs() > 1e-12 * want.abs().max(1.0) {
+        return Err(format!("u = {u}, the core's law gives {want}"));
+    }
+    c.reset();
+    if c.integrators().iter().any(|z| *z != 0.0) {
+        return Err("reset left the integrators non-zero".into());
+    }
+    Ok(())
+}
+"#;
+
 fn run(cmd: &mut Command) -> String {
     let out = cmd
         .output()
@@ -194,6 +235,7 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
         "//! Every example's controller, in a no_std crate.\n#![no_std]\n#![deny(warnings)]\n",
     );
     let mut dispatch = String::new();
+    let mut checks = String::new();
     for ex in &exs {
         let m = &ex.spec.model.name;
         for f in &generate(ex, &Options::default()).files {
@@ -217,6 +259,10 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
         dispatch.push_str(&format!(
             "        \"{m}\" => gen_std::{m}::sim::csv(scenario).map(|r| r.map_err(|f| f.label)),\n"
         ));
+        std_lib.push_str(&CHECK_CONTROLLER.replace("{m}", m));
+        checks.push_str(&format!(
+            "        if let Err(e) = gen_std::check_controller_{m}() {{\n            eprintln!(\"{m}: {{e}}\");\n            std::process::exit(1);\n        }}\n"
+        ));
     }
     // The controller in a no_std crate, used so that nothing is dead code.
     nostd_lib.push_str(&format!(
@@ -224,7 +270,7 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
         m = exs[0].spec.model.name
     ));
     let main = format!(
-        "//! Prints the CSV of scenario ARGV[2] of model ARGV[1].\nfn main() {{\n    let args: Vec<String> = std::env::args().collect();\n    let scenario = args[2].as_str();\n    let csv = match args[1].as_str() {{\n{dispatch}        _ => None,\n    }};\n    match csv {{\n        Some(Ok(text)) => print!(\"{{text}}\"),\n        Some(Err(label)) => {{\n            eprintln!(\"run {{label}} failed\");\n            std::process::exit(1);\n        }}\n        None => std::process::exit(2),\n    }}\n}}\n"
+        "//! Prints the CSV of scenario ARGV[2] of model ARGV[1].\nfn main() {{\n    let args: Vec<String> = std::env::args().collect();\n    if args[1] == \"controller\" {{\n{checks}        return;\n    }}\n    let scenario = args[2].as_str();\n    let csv = match args[1].as_str() {{\n{dispatch}        _ => None,\n    }};\n    match csv {{\n        Some(Ok(text)) => print!(\"{{text}}\"),\n        Some(Err(label)) => {{\n            eprintln!(\"run {{label}} failed\");\n            std::process::exit(1);\n        }}\n        None => std::process::exit(2),\n    }}\n}}\n"
     );
     let files = [
         (
@@ -273,6 +319,8 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
     let bin = target
         .join("debug")
         .join(format!("gen-std{}", std::env::consts::EXE_SUFFIX));
+    // The controllers: the core's law and the exact integrator chain.
+    run(Command::new(&bin).arg("controller"));
     for ex in &exs {
         let design = robc::build::design_summary(&ex.spec).unwrap();
         for sc in &ex.spec.scenarios {

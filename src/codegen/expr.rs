@@ -303,8 +303,8 @@ impl<'m> Lowering<'m> {
             BinOp::Mul if sig_b && ka.known() == Some(-1.0) => (neg(b), kb),
             BinOp::Div if sig_a && kb.known() == Some(1.0) => (a, ka),
             BinOp::Pow if sig_a => match kb {
-                Kind::Known(c) if c == 1.0 => (a, ka),
-                Kind::Known(c) if c == 2.0 => {
+                Kind::Known(1.0) => (a, ka),
+                Kind::Known(2.0) => {
                     let a = self.atom(a);
                     (bin('*', a.clone(), a), kind)
                 }
@@ -403,7 +403,8 @@ impl<'m> Lowering<'m> {
         let mut p = p;
         loop {
             let text = print(&p, stmts);
-            let fits = indent + head.len() + text.len() + 1 <= rust::MAX_WIDTH;
+            // The statement and its `;` within the width.
+            let fits = indent + head.len() + text.len() < rust::MAX_WIDTH;
             if fits && calls_fit(&p, stmts) {
                 out.push_str(&format!("{}{head}{text};\n", " ".repeat(indent)));
                 return;
