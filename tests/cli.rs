@@ -127,3 +127,21 @@ fn oversized_file_is_refused_without_echoing_it() {
         err.len()
     );
 }
+
+#[test]
+fn compile_emit_rust_writes_the_files_of_the_build_api() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-emit-rust");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let out = robc(&["compile", "examples/f16.rt", "-o", d, "--emit", "rust"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let source = std::fs::read_to_string("examples/f16.rt").unwrap();
+    let generated = robc::generate("examples/f16.rt", &source).unwrap();
+    for f in &generated.files {
+        let written = std::fs::read_to_string(dir.join(&f.path)).unwrap();
+        assert_eq!(written, f.contents, "{}", f.path);
+    }
+    // A spec whose design fails prints diagnostics and exits 1, writing nothing.
+    let bad = robc(&["compile", BAD, "-o", d, "--emit", "rust"]);
+    assert_eq!(bad.status.code(), Some(1));
+}
