@@ -4,6 +4,9 @@
 
 use super::poly::Poly;
 use super::rational::Rational;
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_traits::One;
 
 /// The ring operations the division-free algorithms need.
 pub trait Ring: Clone {
@@ -21,6 +24,11 @@ pub trait Ring: Clone {
             acc = acc.add(&x.mul(y));
         }
         acc
+    }
+    /// [`charpoly_and_adj_b`] in this ring; rings with a cheaper route than the generic
+    /// one ([`charpoly_and_adj_b_generic`]) override it.
+    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
+        charpoly_and_adj_b_generic(m, b)
     }
 }
 
@@ -48,6 +56,41 @@ impl Ring for Poly {
     }
     fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
         Poly::sum_of_products(pairs)
+    }
+    /// With rational coefficients, clears denominators first: for integers d, e with dM
+    /// and eb integral, c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k)
+    /// (induction on the Krylov recurrence), so the O(n^4) products run on integers with
+    /// no gcd and only the results are divided, once per term.
+    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
+        let lcm_of = |ps: &[Poly]| {
+            ps.iter()
+                .fold(BigInt::one(), |l, p| l.lcm(&p.denominator_lcm()))
+        };
+        let (d, e) = (lcm_of(&m.data), lcm_of(b));
+        if d.is_one() && e.is_one() {
+            return charpoly_and_adj_b_generic(m, b);
+        }
+        let (d, e) = (Rational::from_integer(d), Rational::from_integer(e));
+        let m_int = m.map(|p| p.scale(&d));
+        let b_int: Vec<Poly> = b.iter().map(|p| p.scale(&e)).collect();
+        let (mut cp, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int);
+        // d, e >= 1 (lcms of denominators), so the reciprocals exist.
+        let d_inv = d.recip().unwrap_or(Rational::ONE);
+        let e_inv = e.recip().unwrap_or(Rational::ONE);
+        let mut d_pow = Rational::ONE;
+        for k in 0..cp.len() {
+            if k > 0 {
+                cp[k] = cp[k].scale(&d_pow);
+            }
+            let f = &d_pow * &e_inv;
+            for entry in adj.iter_mut() {
+                if let Some(v) = entry.get_mut(k) {
+                    *v = v.scale(&f);
+                }
+            }
+            d_pow = &d_pow * &d_inv;
+        }
+        (cp, adj)
     }
 }
 
@@ -242,6 +285,11 @@ pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>
 /// `[1, c_1..c_n]` and, for every entry `i` of adj(sI - M) b, its `n` coefficients,
 /// s^(n-1) first (method.md section 3).
 pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
+    R::charpoly_and_adj_b_in(m, b)
+}
+
+/// [`charpoly_and_adj_b`] by Berkowitz and the Krylov recurrence directly in `R`.
+pub fn charpoly_and_adj_b_generic<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
     let cp = charpoly(m);
     let vs = adj_times_krylov(m, b, &cp);
     let n = m.rows;

@@ -10,6 +10,9 @@
 
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_traits::{One, Zero};
 use smallvec::SmallVec;
 use std::cmp::Ordering;
 
@@ -174,6 +177,18 @@ impl Poly {
             [(m, c)] => Some((m, c)),
             _ => None,
         }
+    }
+
+    /// The least common multiple of the coefficients' denominators (1 when every
+    /// coefficient is an integer).
+    pub fn denominator_lcm(&self) -> BigInt {
+        let mut l = BigInt::one();
+        for (_, c) in &self.terms {
+            if !c.is_integer() {
+                l = l.lcm(&c.denom());
+            }
+        }
+        l
     }
 
     /// `c * self`.
@@ -480,6 +495,7 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
         .collect();
     let coeffs: Vec<Rational> = integer_accumulate(&indexed, size)
         .map(|v| v.into_iter().map(|x| Rational::Small(x, 1)).collect())
+        .or_else(|| bigint_accumulate(&indexed, size))
         .unwrap_or_else(|| {
             let mut acc = vec![Rational::ZERO; size];
             for (ta, tb) in &indexed {
@@ -535,6 +551,26 @@ fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i1
         }
     }
     Some(acc)
+}
+
+/// The big-integer path of the dense accumulation (integer coefficients too large for
+/// i128, e.g. after clearing denominators): no gcd anywhere. `None` if a coefficient is
+/// not an integer.
+fn bigint_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<Rational>> {
+    let mut acc = vec![BigInt::zero(); size];
+    for (ta, tb) in indexed {
+        let tb: Vec<(usize, BigInt)> = tb
+            .iter()
+            .map(|(k, c)| Some((*k, c.to_integer()?)))
+            .collect::<Option<_>>()?;
+        for (ka, ca) in ta {
+            let ca = ca.to_integer()?;
+            for (kb, cb) in &tb {
+                acc[ka + kb] += &ca * cb;
+            }
+        }
+    }
+    Some(acc.into_iter().map(Rational::from_integer).collect())
 }
 
 /// The exponent of `v` in `m` (0 if absent).

@@ -83,6 +83,48 @@ impl Rational {
         }
     }
 
+    /// The integer `n` (small when it fits in i128).
+    pub fn from_integer(n: BigInt) -> Rational {
+        match n.to_i128() {
+            Some(k) => Rational::Small(k, 1),
+            None => Rational::Big(Box::new(BigRational::from_integer(n))),
+        }
+    }
+
+    /// From a `BigRational` that is already reduced with a positive denominator (every
+    /// result of `BigRational` arithmetic on reduced operands is): skips the gcd.
+    fn from_reduced_big(r: BigRational) -> Rational {
+        match (r.numer().to_i128(), r.denom().to_i128()) {
+            (Some(n), Some(d)) => Rational::Small(n, d),
+            _ => Rational::Big(Box::new(r)),
+        }
+    }
+
+    /// The denominator (positive; 1 for integers).
+    pub fn denom(&self) -> BigInt {
+        match self {
+            Rational::Small(_, d) => BigInt::from(*d),
+            Rational::Big(b) => b.denom().clone(),
+        }
+    }
+
+    /// The numerator (sign included).
+    fn numer_big(&self) -> BigInt {
+        match self {
+            Rational::Small(n, _) => BigInt::from(*n),
+            Rational::Big(b) => b.numer().clone(),
+        }
+    }
+
+    /// The integer value if the value is an integer (small or big).
+    pub fn to_integer(&self) -> Option<BigInt> {
+        match self {
+            Rational::Small(n, 1) => Some(BigInt::from(*n)),
+            Rational::Big(b) if b.is_integer() => Some(b.numer().clone()),
+            _ => None,
+        }
+    }
+
     pub fn to_big(&self) -> BigRational {
         match self {
             Rational::Small(n, d) => BigRational::new_raw(BigInt::from(*n), BigInt::from(*d)),
@@ -165,7 +207,7 @@ impl Rational {
         match self {
             Rational::Small(0, _) => None,
             Rational::Small(n, d) => Some(Rational::from_i128(*d, *n)),
-            Rational::Big(b) => Some(Rational::from_big(b.recip())),
+            Rational::Big(b) => Some(Rational::from_reduced_big(b.recip())),
         }
     }
 
@@ -301,7 +343,12 @@ impl Add for &Rational {
                 return Rational::from_i128(n, bd);
             }
         }
-        Rational::from_big(self.to_big() + o.to_big())
+        if self.is_integer() && o.is_integer() {
+            // num-rational reduces even integer sums by a binary gcd with 1, which costs
+            // a shift per bit; integers need none.
+            return Rational::from_integer(self.numer_big() + o.numer_big());
+        }
+        Rational::from_reduced_big(self.to_big() + o.to_big())
     }
 }
 
@@ -331,7 +378,21 @@ impl Mul for &Rational {
                 }
             }
         }
-        Rational::from_big(self.to_big() * o.to_big())
+        // Cross-reduction as num-rational does, but skipping the gcds with a denominator
+        // 1 (a binary gcd with 1 costs a shift per bit of the other operand).
+        let (a, b, c, d) = (self.numer_big(), self.denom(), o.numer_big(), o.denom());
+        let g1 = if d.is_one() { BigInt::one() } else { a.gcd(&d) };
+        let g2 = if b.is_one() { BigInt::one() } else { c.gcd(&b) };
+        let (n, m) = if g1.is_one() && g2.is_one() {
+            (a * c, b * d)
+        } else {
+            ((&a / &g1) * (&c / &g2), (&b / &g2) * (&d / &g1))
+        };
+        if m.is_one() {
+            return Rational::from_integer(n);
+        }
+        // a/b and c/d are reduced, so (a/g1)(c/g2) and (b/g2)(d/g1) are coprime.
+        Rational::from_reduced_big(BigRational::new_raw(n, m))
     }
 }
 
@@ -343,7 +404,7 @@ impl Neg for &Rational {
                 Some(m) => Rational::Small(m, *d),
                 None => Rational::from_big(-self.to_big()),
             },
-            Rational::Big(b) => Rational::from_big(-(**b).clone()),
+            Rational::Big(b) => Rational::from_reduced_big(-(**b).clone()),
         }
     }
 }
@@ -421,6 +482,20 @@ mod tests {
             if c != 0 {
                 prop_assert_eq!(x.checked_div(&y).unwrap().to_big(), &bx / &by);
             }
+        }
+    }
+
+    proptest! {
+        /// The big path (values beyond i128: cubes of i64 ratios), integers included.
+        #[test]
+        fn big_agrees_with_bigrational(a in any::<i64>(), b in 1i64..i64::MAX, c in any::<i64>(), d in 1i64..i64::MAX, int_a: bool, int_c: bool) {
+            let (b, d) = (if int_a { 1 } else { b }, if int_c { 1 } else { d });
+            let (x, y) = (Rational::new(a, b).pow(3).unwrap(), Rational::new(c, d).pow(3).unwrap());
+            let (bx, by) = (big(a, b).pow(3), big(c, d).pow(3));
+            prop_assert_eq!(&x * &y, Rational::from_big(&bx * &by));
+            prop_assert_eq!(&x + &y, Rational::from_big(&bx + &by));
+            prop_assert_eq!(&x - &y, Rational::from_big(&bx - &by));
+            prop_assert_eq!((&x * &y).to_big(), &bx * &by);
         }
     }
 

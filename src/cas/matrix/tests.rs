@@ -95,3 +95,37 @@ fn exact_rational_identities() {
     assert_eq!(adj, vec![vec![r(1), r(-4)], vec![r(0), r(3)]]);
     assert_eq!(det(&m), r(-2));
 }
+
+/// A random polynomial with rational coefficients whose denominators differ (so the
+/// denominator-clearing route of `charpoly_and_adj_b` for `Poly` is taken).
+fn rational_poly_strategy() -> impl Strategy<Value = Poly> {
+    proptest::collection::vec((-30i64..=30, 1i64..=12, 0i32..=2, 0i32..=1), 0..=3).prop_map(|ts| {
+        let mut p = Poly::zero();
+        for (c, d, e0, e1) in ts {
+            let t = Poly::var_pow(Var(0), e0)
+                .mul(&Poly::var_pow(Var(1), e1))
+                .scale(&Rational::new(c, d * 1_000_003));
+            p = p.add(&t);
+        }
+        p
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Clearing denominators (integers scaled back by d^k and e d^k) gives exactly the
+    /// result of Berkowitz and Krylov run directly over the rationals.
+    #[test]
+    fn cleared_denominators_are_exact(
+        (n, data, b) in (1usize..=6).prop_flat_map(|n| (
+            Just(n),
+            proptest::collection::vec(rational_poly_strategy(), n * n),
+            proptest::collection::vec(rational_poly_strategy(), n),
+        ))
+    ) {
+        let m = Matrix { rows: n, cols: n, data };
+        prop_assert_eq!(charpoly_and_adj_b(&m, &b), charpoly_and_adj_b_generic(&m, &b));
+        let (cp, _) = charpoly_and_adj_b(&m, &b);
+        prop_assert_eq!(cp, charpoly(&m));
+    }
+}
