@@ -70,9 +70,14 @@ impl Ring for Poly {
         if d.is_one() && e.is_one() {
             return charpoly_and_adj_b_generic(m, b);
         }
+        // d and e are common multiples of the denominators, so the scaling is exact.
+        let scaled = |p: &Poly, l: &BigInt| {
+            p.scale_to_integers(l)
+                .unwrap_or_else(|| p.scale(&Rational::from_integer(l.clone())))
+        };
+        let m_int = m.map(|p| scaled(p, &d));
+        let b_int: Vec<Poly> = b.iter().map(|p| scaled(p, &e)).collect();
         let (d, e) = (Rational::from_integer(d), Rational::from_integer(e));
-        let m_int = m.map(|p| p.scale(&d));
-        let b_int: Vec<Poly> = b.iter().map(|p| p.scale(&e)).collect();
         let (mut cp, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int);
         // d, e >= 1 (lcms of denominators), so the reciprocals exist.
         let d_inv = d.recip().unwrap_or(Rational::ONE);

@@ -185,10 +185,30 @@ impl Poly {
         let mut l = BigInt::one();
         for (_, c) in &self.terms {
             if !c.is_integer() {
-                l = l.lcm(&c.denom());
+                let d = c.denom();
+                // Usually d already divides l (shared constants): one division, no gcd.
+                if !(&l % &d).is_zero() {
+                    l = l.lcm(&d);
+                }
             }
         }
         l
+    }
+
+    /// `l * self` for a common multiple `l` of the coefficients' denominators (see
+    /// [`Poly::denominator_lcm`]): integer coefficients by exact division, no gcd. `None`
+    /// if `l` is not such a multiple.
+    pub fn scale_to_integers(&self, l: &BigInt) -> Option<Poly> {
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, c)| {
+                let (q, r) = l.div_rem(&c.denom());
+                r.is_zero()
+                    .then(|| (m.clone(), Rational::from_integer(c.numer() * q)))
+            })
+            .collect::<Option<_>>()?;
+        Some(Poly { terms })
     }
 
     /// `c * self`.

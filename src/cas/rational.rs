@@ -109,7 +109,7 @@ impl Rational {
     }
 
     /// The numerator (sign included).
-    fn numer_big(&self) -> BigInt {
+    pub fn numer(&self) -> BigInt {
         match self {
             Rational::Small(n, _) => BigInt::from(*n),
             Rational::Big(b) => b.numer().clone(),
@@ -346,7 +346,7 @@ impl Add for &Rational {
         if self.is_integer() && o.is_integer() {
             // num-rational reduces even integer sums by a binary gcd with 1, which costs
             // a shift per bit; integers need none.
-            return Rational::from_integer(self.numer_big() + o.numer_big());
+            return Rational::from_integer(self.numer() + o.numer());
         }
         Rational::from_reduced_big(self.to_big() + o.to_big())
     }
@@ -380,7 +380,7 @@ impl Mul for &Rational {
         }
         // Cross-reduction as num-rational does, but skipping the gcds with a denominator
         // 1 (a binary gcd with 1 costs a shift per bit of the other operand).
-        let (a, b, c, d) = (self.numer_big(), self.denom(), o.numer_big(), o.denom());
+        let (a, b, c, d) = (self.numer(), self.denom(), o.numer(), o.denom());
         let g1 = if d.is_one() { BigInt::one() } else { a.gcd(&d) };
         let g2 = if b.is_one() { BigInt::one() } else { c.gcd(&b) };
         let (n, m) = if g1.is_one() && g2.is_one() {
