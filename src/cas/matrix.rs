@@ -83,9 +83,9 @@ impl Ring for Poly {
         let d_inv = d.recip().unwrap_or(Rational::ONE);
         let e_inv = e.recip().unwrap_or(Rational::ONE);
         let mut d_pow = Rational::ONE;
-        for k in 0..cp.len() {
+        for (k, ck) in cp.iter_mut().enumerate() {
             if k > 0 {
-                cp[k] = cp[k].scale(&d_pow);
+                *ck = ck.scale(&d_pow);
             }
             let f = &d_pow * &e_inv;
             for entry in adj.iter_mut() {

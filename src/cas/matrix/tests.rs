@@ -6,15 +6,21 @@ use proptest::prelude::*;
 /// A random polynomial in 3 symbols: up to 3 terms, small coefficients, degree <= 2 each.
 fn poly_strategy() -> impl Strategy<Value = Poly> {
     proptest::collection::vec((-3i64..=3, 0i32..=2, 0i32..=2, 0i32..=1), 0..=3).prop_map(|ts| {
-        let mut p = Poly::zero();
-        for (c, e0, e1, e2) in ts {
-            let t = Poly::var_pow(Var(0), e0)
-                .mul(&Poly::var_pow(Var(1), e1))
-                .mul(&Poly::var_pow(Var(2), e2))
-                .scale(&Rational::int(c));
-            p = p.add(&t);
-        }
-        p
+        poly_from(
+            ts.into_iter()
+                .map(|(c, e0, e1, e2)| (Rational::int(c), [e0, e1, e2])),
+        )
+    })
+}
+
+/// `sum c * x0^e0 * x1^e1 * x2^e2` over the terms.
+fn poly_from(terms: impl Iterator<Item = (Rational, [i32; 3])>) -> Poly {
+    terms.fold(Poly::zero(), |p, (c, [e0, e1, e2])| {
+        let t = Poly::var_pow(Var(0), e0)
+            .mul(&Poly::var_pow(Var(1), e1))
+            .mul(&Poly::var_pow(Var(2), e2))
+            .scale(&c);
+        p.add(&t)
     })
 }
 
@@ -100,14 +106,10 @@ fn exact_rational_identities() {
 /// denominator-clearing route of `charpoly_and_adj_b` for `Poly` is taken).
 fn rational_poly_strategy() -> impl Strategy<Value = Poly> {
     proptest::collection::vec((-30i64..=30, 1i64..=12, 0i32..=2, 0i32..=1), 0..=3).prop_map(|ts| {
-        let mut p = Poly::zero();
-        for (c, d, e0, e1) in ts {
-            let t = Poly::var_pow(Var(0), e0)
-                .mul(&Poly::var_pow(Var(1), e1))
-                .scale(&Rational::new(c, d * 1_000_003));
-            p = p.add(&t);
-        }
-        p
+        poly_from(
+            ts.into_iter()
+                .map(|(c, d, e0, e1)| (Rational::new(c, d * 1_000_003), [e0, e1, 0])),
+        )
     })
 }
 
