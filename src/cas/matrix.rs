@@ -77,23 +77,15 @@ impl Ring for Poly {
         };
         let m_int = m.map(|p| scaled(p, &d));
         let b_int: Vec<Poly> = b.iter().map(|p| scaled(p, &e)).collect();
-        let (d, e) = (Rational::from_integer(d), Rational::from_integer(e));
         let (mut cp, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int);
-        // d, e >= 1 (lcms of denominators), so the reciprocals exist.
-        let d_inv = d.recip().unwrap_or(Rational::ONE);
-        let e_inv = e.recip().unwrap_or(Rational::ONE);
-        let mut d_pow = Rational::ONE;
-        for (k, ck) in cp.iter_mut().enumerate() {
-            if k > 0 {
-                *ck = ck.scale(&d_pow);
+        let one = BigInt::one();
+        for (k, ck) in cp.iter_mut().enumerate().skip(1) {
+            *ck = ck.div_by_power(&d, k as u32, &one);
+        }
+        for entry in adj.iter_mut() {
+            for (k, v) in entry.iter_mut().enumerate() {
+                *v = v.div_by_power(&d, k as u32, &e);
             }
-            let f = &d_pow * &e_inv;
-            for entry in adj.iter_mut() {
-                if let Some(v) = entry.get_mut(k) {
-                    *v = v.scale(&f);
-                }
-            }
-            d_pow = &d_pow * &d_inv;
         }
         (cp, adj)
     }

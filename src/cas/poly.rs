@@ -211,6 +211,30 @@ impl Poly {
         Some(Poly { terms })
     }
 
+    /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
+    /// [`Poly::scale_to_integers`] after k products. A coefficient coprime to d and e is
+    /// coprime to e d^k, which a gcd with the small d and e (after one remainder) decides;
+    /// only the others need the gcd with e d^k.
+    pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
+        let big_d = e * num_traits::pow(d.clone(), k as usize);
+        let inv = Rational::from_coprime(BigInt::one(), big_d.clone());
+        let coprime = |c: &BigInt, m: &BigInt| m.is_one() || (c % m).gcd(m).is_one();
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, c)| {
+                let q = match c.to_integer() {
+                    Some(ci) if (k == 0 || coprime(&ci, d)) && coprime(&ci, e) => {
+                        Rational::from_coprime(ci, big_d.clone())
+                    }
+                    _ => c * &inv,
+                };
+                (m.clone(), q)
+            })
+            .collect();
+        Poly { terms }
+    }
+
     /// `c * self`.
     pub fn scale(&self, c: &Rational) -> Poly {
         if c.is_zero() {

@@ -100,6 +100,14 @@ impl Rational {
         }
     }
 
+    /// `n / d` for coprime `n` and `d > 0` (the caller has established both): no gcd.
+    pub(crate) fn from_coprime(n: BigInt, d: BigInt) -> Rational {
+        if d.is_one() {
+            return Rational::from_integer(n);
+        }
+        Rational::from_reduced_big(BigRational::new_raw(n, d))
+    }
+
     /// The denominator (positive; 1 for integers).
     pub fn denom(&self) -> BigInt {
         match self {
