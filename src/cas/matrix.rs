@@ -4,6 +4,9 @@
 
 use super::poly::Poly;
 use super::rational::Rational;
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_traits::One;
 
 /// The ring operations the division-free algorithms need.
 pub trait Ring: Clone {
@@ -21,6 +24,11 @@ pub trait Ring: Clone {
             acc = acc.add(&x.mul(y));
         }
         acc
+    }
+    /// [`charpoly_and_adj_b`] in this ring; rings with a cheaper route than the generic
+    /// one ([`charpoly_and_adj_b_generic`]) override it.
+    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
+        charpoly_and_adj_b_generic(m, b)
     }
 }
 
@@ -48,6 +56,38 @@ impl Ring for Poly {
     }
     fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
         Poly::sum_of_products(pairs)
+    }
+    /// With rational coefficients, clears denominators first: for integers d, e with dM
+    /// and eb integral, c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k)
+    /// (induction on the Krylov recurrence), so the O(n^4) products run on integers with
+    /// no gcd and only the results are divided, once per term.
+    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
+        let lcm_of = |ps: &[Poly]| {
+            ps.iter()
+                .fold(BigInt::one(), |l, p| l.lcm(&p.denominator_lcm()))
+        };
+        let (d, e) = (lcm_of(&m.data), lcm_of(b));
+        if d.is_one() && e.is_one() {
+            return charpoly_and_adj_b_generic(m, b);
+        }
+        // d and e are common multiples of the denominators, so the scaling is exact.
+        let scaled = |p: &Poly, l: &BigInt| {
+            p.scale_to_integers(l)
+                .unwrap_or_else(|| p.scale(&Rational::from_integer(l.clone())))
+        };
+        let m_int = m.map(|p| scaled(p, &d));
+        let b_int: Vec<Poly> = b.iter().map(|p| scaled(p, &e)).collect();
+        let (mut cp, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int);
+        let one = BigInt::one();
+        for (k, ck) in cp.iter_mut().enumerate().skip(1) {
+            *ck = ck.div_by_power(&d, k as u32, &one);
+        }
+        for entry in adj.iter_mut() {
+            for (k, v) in entry.iter_mut().enumerate() {
+                *v = v.div_by_power(&d, k as u32, &e);
+            }
+        }
+        (cp, adj)
     }
 }
 
@@ -242,6 +282,11 @@ pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>
 /// `[1, c_1..c_n]` and, for every entry `i` of adj(sI - M) b, its `n` coefficients,
 /// s^(n-1) first (method.md section 3).
 pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
+    R::charpoly_and_adj_b_in(m, b)
+}
+
+/// [`charpoly_and_adj_b`] by Berkowitz and the Krylov recurrence directly in `R`.
+pub fn charpoly_and_adj_b_generic<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
     let cp = charpoly(m);
     let vs = adj_times_krylov(m, b, &cp);
     let n = m.rows;

@@ -10,6 +10,9 @@
 
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_traits::{One, Zero};
 use smallvec::SmallVec;
 use std::cmp::Ordering;
 
@@ -174,6 +177,62 @@ impl Poly {
             [(m, c)] => Some((m, c)),
             _ => None,
         }
+    }
+
+    /// The least common multiple of the coefficients' denominators (1 when every
+    /// coefficient is an integer).
+    pub fn denominator_lcm(&self) -> BigInt {
+        let mut l = BigInt::one();
+        for (_, c) in &self.terms {
+            if !c.is_integer() {
+                let d = c.denom();
+                // Usually d already divides l (shared constants): one division, no gcd.
+                if !(&l % &d).is_zero() {
+                    l = l.lcm(&d);
+                }
+            }
+        }
+        l
+    }
+
+    /// `l * self` for a common multiple `l` of the coefficients' denominators (see
+    /// [`Poly::denominator_lcm`]): integer coefficients by exact division, no gcd. `None`
+    /// if `l` is not such a multiple.
+    pub fn scale_to_integers(&self, l: &BigInt) -> Option<Poly> {
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, c)| {
+                let (q, r) = l.div_rem(&c.denom());
+                r.is_zero()
+                    .then(|| (m.clone(), Rational::from_integer(c.numer() * q)))
+            })
+            .collect::<Option<_>>()?;
+        Some(Poly { terms })
+    }
+
+    /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
+    /// [`Poly::scale_to_integers`] after k products. A coefficient coprime to d and e is
+    /// coprime to e d^k, which a gcd with the small d and e (after one remainder) decides;
+    /// only the others need the gcd with e d^k.
+    pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
+        let big_d = e * num_traits::pow(d.clone(), k as usize);
+        let inv = Rational::from_coprime(BigInt::one(), big_d.clone());
+        let coprime = |c: &BigInt, m: &BigInt| m.is_one() || (c % m).gcd(m).is_one();
+        let terms = self
+            .terms
+            .iter()
+            .map(|(m, c)| {
+                let q = match c.to_integer() {
+                    Some(ci) if (k == 0 || coprime(&ci, d)) && coprime(&ci, e) => {
+                        Rational::from_coprime(ci, big_d.clone())
+                    }
+                    _ => c * &inv,
+                };
+                (m.clone(), q)
+            })
+            .collect();
+        Poly { terms }
     }
 
     /// `c * self`.
@@ -480,6 +539,7 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
         .collect();
     let coeffs: Vec<Rational> = integer_accumulate(&indexed, size)
         .map(|v| v.into_iter().map(|x| Rational::Small(x, 1)).collect())
+        .or_else(|| bigint_accumulate(&indexed, size))
         .unwrap_or_else(|| {
             let mut acc = vec![Rational::ZERO; size];
             for (ta, tb) in &indexed {
@@ -535,6 +595,26 @@ fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i1
         }
     }
     Some(acc)
+}
+
+/// The big-integer path of the dense accumulation (integer coefficients too large for
+/// i128, e.g. after clearing denominators): no gcd anywhere. `None` if a coefficient is
+/// not an integer.
+fn bigint_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<Rational>> {
+    let mut acc = vec![BigInt::zero(); size];
+    for (ta, tb) in indexed {
+        let tb: Vec<(usize, BigInt)> = tb
+            .iter()
+            .map(|(k, c)| Some((*k, c.to_integer()?)))
+            .collect::<Option<_>>()?;
+        for (ka, ca) in ta {
+            let ca = ca.to_integer()?;
+            for (kb, cb) in &tb {
+                acc[ka + kb] += &ca * cb;
+            }
+        }
+    }
+    Some(acc.into_iter().map(Rational::from_integer).collect())
 }
 
 /// The exponent of `v` in `m` (0 if absent).
