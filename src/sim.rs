@@ -27,7 +27,7 @@ use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
 use num_traits::ToPrimitive;
 
-use self::core::{Failure, LoopConfig, Method, Settings, Signal, StateLimit, Stats};
+use self::core::{Failure, LoopConfig, Method, Plant, Settings, Signal, StateLimit, Stats};
 
 /// Default relative tolerance of the adaptive methods. With dense output it keeps the
 /// paper scenario's alpha within about 1.4e-9 of a tight reference at every sample and
@@ -52,6 +52,12 @@ pub struct SimOptions {
     /// at each (see [`core::Settings::dense`]). On by default; `false` stops the
     /// integrator exactly at every output sample (`robc simulate --no-dense`).
     pub dense_output: bool,
+    /// Rodas4 only: use the plant's exact Jacobian (forward-mode differentiation of the
+    /// compiled model) instead of finite differences. Off by default so that `robc
+    /// simulate` and the simulators robc generates (which use the same core with
+    /// finite differences) agree bit for bit; on, it needs about 6.6 instead of 10.6
+    /// evaluations per step for the same accuracy.
+    pub exact_jacobian: bool,
 }
 
 impl Default for SimOptions {
@@ -63,7 +69,44 @@ impl Default for SimOptions {
             rk4_step: None,
             max_steps: 50_000_000,
             dense_output: true,
+            exact_jacobian: false,
         }
+    }
+}
+
+/// A compiled plant behind `dyn`, with its exact Jacobian switched on or off
+/// ([`SimOptions::exact_jacobian`]); without it the core differentiates numerically.
+struct DynPlant<'p> {
+    plant: &'p mut dyn Plant,
+    exact_jacobian: bool,
+}
+
+impl Plant for DynPlant<'_> {
+    fn n_states(&self) -> usize {
+        self.plant.n_states()
+    }
+    fn n_disturbances(&self) -> usize {
+        self.plant.n_disturbances()
+    }
+    fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]) {
+        self.plant.derivatives(x, u, w, dx)
+    }
+    fn output(&mut self, x: &[f64], w: &[f64]) -> f64 {
+        self.plant.output(x, w)
+    }
+    fn jacobian(
+        &mut self,
+        x: &[f64],
+        u: f64,
+        w: &[f64],
+        dx: &mut [f64],
+        jx: &mut [f64],
+        ju: &mut [f64],
+    ) -> bool {
+        self.exact_jacobian && self.plant.jacobian(x, u, w, dx, jx, ju)
+    }
+    fn output_gradient(&mut self, x: &[f64], w: &[f64], g: &mut [f64]) -> bool {
+        self.exact_jacobian && self.plant.output_gradient(x, w, g)
     }
 }
 
@@ -477,24 +520,23 @@ pub fn simulate_run(
             progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
         }
     };
-    let result = match eval::NonlinearPlant::new(model, params) {
-        Some(mut plant) => core::run(
-            &mut plant,
+    let mut run = |plant: &mut dyn Plant| {
+        core::run(
+            &mut DynPlant {
+                plant,
+                exact_jacobian: options.exact_jacobian,
+            },
             &config,
             settings,
             scenario.duration,
             scenario.step,
             &mut record,
-        ),
+        )
+    };
+    let result = match eval::NonlinearPlant::new(model, params) {
+        Some(mut plant) => run(&mut plant),
         None => match eval::LinearPlant::new(model, params) {
-            Some(mut plant) => core::run(
-                &mut plant,
-                &config,
-                settings,
-                scenario.duration,
-                scenario.step,
-                &mut record,
-            ),
+            Some(mut plant) => run(&mut plant),
             None => {
                 return Err(
                     Diagnostic::error("E0503", "the model has no plant to simulate")
