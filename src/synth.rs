@@ -58,6 +58,12 @@ pub struct Problem<'a> {
     pub span: Span,
 }
 
+/// A test of a candidate gain vector (x~ coordinates, as [`Design::gains`]) against limits
+/// that synthesis cannot see, e.g. a scenario's actuator position and rate limits checked by
+/// simulation (method.md section 8). The pipeline builds it (from `sim`); synthesis only
+/// calls it. `true` means the gains respect every limit.
+pub type Feasibility<'a> = &'a dyn Fn(&[f64]) -> bool;
+
 /// Which rule chose an eps (method.md section 8).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Rule {
@@ -66,8 +72,9 @@ pub enum Rule {
     /// theta times the upper end of the interval that starts at 0 (1 when it is unbounded).
     Fraction(f64),
     /// Jointly optimised: the smallest worst-case spectral abscissa over a grid of Q with
-    /// every |gain| <= `gain_bound`.
-    Optimised { gain_bound: f64 },
+    /// every |gain| <= `gain_bound`; `limits` when the design was also required to pass a
+    /// [`Feasibility`] test (the scenarios' actuator limits).
+    Optimised { gain_bound: f64, limits: bool },
 }
 
 impl Rule {
@@ -75,9 +82,14 @@ impl Rule {
         match self {
             Rule::Explicit => "explicit (spec)".into(),
             Rule::Fraction(t) => format!("fraction rule, theta = {}", sig(*t, 6)),
-            Rule::Optimised { gain_bound } => format!(
-                "optimised: max worst-case decay rate, |gain| <= {}",
-                sig(*gain_bound, 6)
+            Rule::Optimised { gain_bound, limits } => format!(
+                "optimised: max worst-case decay rate, |gain| <= {}{}",
+                sig(*gain_bound, 6),
+                if *limits {
+                    ", within the scenarios' actuator limits"
+                } else {
+                    ""
+                }
             ),
         }
     }
@@ -271,10 +283,22 @@ fn by_fraction(
 
 /// The optimised default (method.md section 8): from the fraction rule (theta = 1/4),
 /// Nelder–Mead over log eps minimising the worst spectral abscissa over a grid of Q, with
-/// every intermediate step Hurwitz on the grid and every |gain| within `bound`. Returns the
-/// steps and whether they respect the bound.
-fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<Step>, bool) {
-    let rule = Rule::Optimised { gain_bound: bound };
+/// every intermediate step Hurwitz on the grid and every |gain| within `bound`. With a
+/// `feasible` test, a candidate that fails it is infeasible too; the test (a simulation) is
+/// only run for a candidate that would improve on the best feasible value found so far, so
+/// most iterations cost no simulation. Returns the steps and whether they respect the bound
+/// (and pass the test).
+fn optimised(
+    st: &Staircase,
+    p: &Problem,
+    start: Vec<Step>,
+    bound: f64,
+    feasible: Option<Feasibility<'_>>,
+) -> (Vec<Step>, bool) {
+    let rule = Rule::Optimised {
+        gain_bound: bound,
+        limits: feasible.is_some(),
+    };
     let relabel = |steps: Vec<Step>| -> Vec<Step> {
         steps
             .into_iter()
@@ -285,10 +309,13 @@ fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<
             .collect()
     };
     let e0: Vec<f64> = start.iter().map(|s| s.eps).collect();
-    let start_ok = max_abs(&gains(st, &e0)) <= bound * (1.0 + 1e-9);
+    let passes = |g: &[f64]| feasible.is_none_or(|f| f(g));
+    let start_ok = max_abs(&gains(st, &e0)) <= bound * (1.0 + 1e-9) && passes(&gains(st, &e0));
     if start.is_empty() {
-        return (start, true);
+        return (start, start_ok);
     }
+    // The best objective value of a candidate that passed `feasible`.
+    let best_feasible = std::cell::Cell::new(f64::INFINITY);
     let grid = coarse_grid(p.params);
     let a_grid: Vec<eps::AStarAt> = grid
         .iter()
@@ -337,6 +364,15 @@ fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<
         if violations > 0 || over > 0.0 {
             return 1e6 + violations as f64 + 1e3 * over;
         }
+        if let Some(f) = feasible
+            && worst < best_feasible.get()
+        {
+            if !f(&gains(st, &e)) {
+                // Infeasible, but ranked by its decay rate so the simplex still moves.
+                return 1e5 + worst;
+            }
+            best_feasible.set(worst);
+        }
         worst
     };
     let f0 = objective(&x0);
@@ -359,12 +395,86 @@ fn optimised(st: &Staircase, p: &Problem, start: Vec<Step>, bound: f64) -> (Vec<
                 rule: rule.clone(),
             });
         }
-        if steps.len() == k - 1 {
+        if steps.len() == k - 1 && passes(&gains(st, &e)) {
             return (steps, true);
         }
     }
     // The starting design is kept (its eps are inside their regions by construction).
     (relabel(start), start_ok)
+}
+
+/// The optimised design of every candidate staircase (with the `feasible` test, if any), and
+/// the one with the smallest worst-case spectral abscissa on the coarse grid.
+fn best_optimised(
+    p: &Problem,
+    starts: &[(Staircase, Vec<Step>)],
+    bound: f64,
+    feasible: Option<Feasibility<'_>>,
+) -> Option<(f64, Staircase, Vec<Step>)> {
+    let mut best: Option<(f64, Staircase, Vec<Step>)> = None;
+    for (st, start) in starts {
+        let (steps, ok) = optimised(st, p, start.clone(), bound, feasible);
+        if !ok {
+            continue;
+        }
+        let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
+        let (m, _) = worst_abscissa(st, p.basis, &coarse_grid(p.params), &e);
+        if best.as_ref().is_none_or(|(bm, _, _)| m < *bm) {
+            best = Some((m, st.clone(), steps));
+        }
+    }
+    best
+}
+
+/// The optimised choice under a [`Feasibility`] test. The unconstrained optimum is kept
+/// (relabelled) when it already passes; otherwise the staircases are optimised again with
+/// the test inside the objective. When nothing passes, the unconstrained optimum stays,
+/// labelled as not limited, so the report shows the violation.
+fn limited_optimum(
+    p: &Problem,
+    starts: &[(Staircase, Vec<Step>)],
+    bound: f64,
+    feasible: Feasibility<'_>,
+    free: Option<(f64, Staircase, Vec<Step>)>,
+) -> Option<(f64, Staircase, Vec<Step>)> {
+    let label = |steps: Vec<Step>| -> Vec<Step> {
+        steps
+            .into_iter()
+            .map(|s| Step {
+                rule: Rule::Optimised {
+                    gain_bound: bound,
+                    limits: true,
+                },
+                ..s
+            })
+            .collect()
+    };
+    if let Some((m, st, steps)) = &free {
+        let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
+        if feasible(&gains(st, &e)) {
+            return Some((*m, st.clone(), label(steps.clone())));
+        }
+    }
+    // Each test is a simulation: remember the gains that passed (the optimiser re-checks
+    // its result) and stop testing after MAX_LIMIT_TESTS, counting as infeasible, so a
+    // spec whose limits no design meets costs a bounded time.
+    let passed = std::cell::RefCell::new(Vec::<Vec<f64>>::new());
+    let tests = std::cell::Cell::new(0usize);
+    let budgeted = |g: &[f64]| -> bool {
+        if passed.borrow().iter().any(|p| p.as_slice() == g) {
+            return true;
+        }
+        if tests.get() >= MAX_LIMIT_TESTS {
+            return false;
+        }
+        tests.set(tests.get() + 1);
+        let ok = feasible(g);
+        if ok {
+            passed.borrow_mut().push(g.to_vec());
+        }
+        ok
+    };
+    best_optimised(p, starts, bound, Some(&budgeted)).or(free)
 }
 
 /// The fraction-rule design that starts the optimiser (theta = 1/4).
@@ -385,6 +495,10 @@ const EPS_DECADES: f64 = 3.0;
 /// headroom for the optimiser to trade gain for decay rate).
 const DEFAULT_BOUND_FACTOR: f64 = 10.0;
 
+/// How many limit tests (simulations) the optimised rule may run under a [`Feasibility`]
+/// test; the F-16 of examples/f16_auto.rt needs about 400.
+const MAX_LIMIT_TESTS: usize = 1500;
+
 /// How many admissible staircases the optimised rule ranks.
 const MAX_RANKED: usize = 27;
 
@@ -394,6 +508,18 @@ fn coarse_grid(params: &ParamBox) -> Vec<Vec<f64>> {
 
 /// Runs the synthesis: T (checked when given, else searched), eps regions and choice, gains.
 pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthError> {
+    synthesise_with(p, options, None)
+}
+
+/// [`synthesise`] with a [`Feasibility`] test for the optimised eps choice (method.md
+/// section 8): the default rule then only accepts designs that pass it. When no candidate
+/// passes, the best design without the test is returned and labelled as not limited (the
+/// caller reports the violation). Explicit and fraction-rule eps are never altered.
+pub fn synthesise_with(
+    p: &Problem,
+    options: &ir::Design,
+    feasible: Option<Feasibility<'_>>,
+) -> Result<Design, SynthError> {
     let opts = SearchOptions {
         max_core_degree: options.core_degree.map(|d| d as usize),
         ..SearchOptions::default()
@@ -422,17 +548,9 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
                         .map(|(st, s)| largest_gain(st, s))
                         .fold(f64::INFINITY, f64::min)
             });
-            let mut best: Option<(f64, Staircase, Vec<Step>)> = None;
-            for (st, start) in starts {
-                let (steps, ok) = optimised(&st, p, start, bound);
-                if !ok {
-                    continue;
-                }
-                let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
-                let (m, _) = worst_abscissa(&st, p.basis, &coarse_grid(p.params), &e);
-                if best.as_ref().is_none_or(|(bm, _, _)| m < *bm) {
-                    best = Some((m, st, steps));
-                }
+            let mut best = best_optimised(p, &starts, bound, None);
+            if let Some(f) = feasible {
+                best = limited_optimum(p, &starts, bound, f, best);
             }
             match best {
                 Some((_, st, steps)) => {
@@ -486,7 +604,13 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
                 let bound = options
                     .gain_bound
                     .unwrap_or_else(|| DEFAULT_BOUND_FACTOR * largest_gain(&st, &start));
-                let (steps, ok) = optimised(&st, p, start, bound);
+                let (mut steps, mut ok) = (Vec::new(), false);
+                if let Some(f) = feasible {
+                    (steps, ok) = optimised(&st, p, start.clone(), bound, Some(f));
+                }
+                if !ok {
+                    (steps, ok) = optimised(&st, p, start, bound, None);
+                }
                 if !ok {
                     return Err(SynthError::GainBound {
                         bound,
@@ -770,6 +894,16 @@ pub fn to_json(d: &Design) -> serde_json::Value {
 /// The synthesis stage of the pipeline: designs a gain for a checked spec from its
 /// derivation (method.md sections 4, 5 and 8); errors are located diagnostics (E04xx).
 pub fn design(spec: &ir::Spec, d: &crate::derive::Derivation) -> Result<Design, Vec<Diagnostic>> {
+    design_with(spec, d, None)
+}
+
+/// [`design`] with a [`Feasibility`] test for the optimised eps choice (see
+/// [`synthesise_with`]).
+pub fn design_with(
+    spec: &ir::Spec,
+    d: &crate::derive::Derivation,
+    feasible: Option<Feasibility<'_>>,
+) -> Result<Design, Vec<Diagnostic>> {
     let Some(basis) = from_derive::DerivedBasis::new(d) else {
         return Err(vec![
             Diagnostic::error(
@@ -790,7 +924,8 @@ pub fn design(spec: &ir::Spec, d: &crate::derive::Derivation) -> Result<Design, 
         output: spec.model.output.name.clone(),
         span: spec.design.span,
     };
-    synthesise(&p, &spec.design).map_err(|e| vec![to_diagnostic(&e, &p, &spec.design)])
+    synthesise_with(&p, &spec.design, feasible)
+        .map_err(|e| vec![to_diagnostic(&e, &p, &spec.design)])
 }
 
 #[cfg(test)]
