@@ -67,22 +67,35 @@ pub struct Compilation {
     /// The independent check of the gains over Q (method.md section 6); `certified` is
     /// always true in a returned `Compilation`: an uncertified design is an error (E0408).
     pub certificate: verify::Certificate,
+    /// The designed gains against every scenario's actuator limits (issue 5 item 3): one
+    /// entry per scenario with limits, checked by a full-accuracy simulation.
+    pub limits: Vec<sim::limits::ScenarioLimits>,
 }
 
 /// The whole chain on a checked spec: derive, design, verify. Stops at the first stage
 /// that reports errors.
 pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
     let derivation = derive::derive(&spec)?;
-    let design = synth::design(&spec, &derivation)?;
+    // The optimised eps choice must keep every scenario run within its actuator limits
+    // (method.md section 8): synthesis calls this test, built here from the simulator.
+    let feasible = |gains: &[f64]| sim::limits::feasible(&spec, gains);
+    let limited = sim::limits::has_limits(&spec);
+    let design = synth::design_with(
+        &spec,
+        &derivation,
+        if limited { Some(&feasible) } else { None },
+    )?;
     let certificate = verify::certify(&derivation, &design.gains);
     if let Some(d) = verify::to_diagnostic(&certificate, spec.design.span) {
         return Err(vec![d]);
     }
+    let limits = sim::limits::check_all(&spec, &design.gains)?;
     Ok(Compilation {
         spec,
         derivation,
         design,
         certificate,
+        limits,
     })
 }
 

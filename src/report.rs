@@ -8,7 +8,8 @@ use serde_json::Value;
 /// The JSON document of `robc compile --emit json`: one object whose fields are those of
 /// every stage (derivation: "model", "n", "r", "states", "uncertain", "open_loop",
 /// "a_star_star", ...; synthesis: "t", "staircase_columns", "eps_regions", "eps", "gains",
-/// ...; "verification"), plus "robc" (the version).
+/// ...; "verification"; "limits": per limited scenario and run, the peak |value| and
+/// |rate| against each bound, see [`crate::sim::limits::to_json`]), plus "robc" (the version).
 pub fn json(c: &Compilation) -> Value {
     let mut doc = serde_json::Map::new();
     doc.insert("robc".into(), Value::String(crate::VERSION.into()));
@@ -17,6 +18,10 @@ pub fn json(c: &Compilation) -> Value {
     doc.insert(
         "verification".into(),
         crate::verify::to_json(&c.certificate),
+    );
+    doc.insert(
+        "limits".into(),
+        crate::sim::limits::to_json(&c.spec, &c.limits),
     );
     Value::Object(doc)
 }
@@ -40,6 +45,11 @@ pub fn text(c: &Compilation) -> String {
     s.push_str(&crate::verify::report(&c.certificate));
     if !s.ends_with('\n') {
         s.push('\n');
+    }
+    let limits = crate::sim::limits::report(&c.spec, &c.limits);
+    if !limits.is_empty() {
+        s.push('\n');
+        s.push_str(&limits);
     }
     s
 }

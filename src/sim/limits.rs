@@ -122,3 +122,162 @@ fn record(peaks: &mut [(f64, f64, f64)], limited: &[&crate::ir::Limit], x: &[f64
         p.2 = p.2.max(dx[l.state].abs());
     }
 }
+
+/// The limit checks of one scenario (issue 5 item 3): every run and limited state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioLimits {
+    pub scenario: String,
+    pub checks: Vec<LimitCheck>,
+}
+
+impl ScenarioLimits {
+    /// Whether every run keeps every limited state strictly inside its bounds.
+    pub fn within(&self) -> bool {
+        self.checks.iter().all(LimitCheck::within)
+    }
+}
+
+/// Whether any scenario of `spec` limits a state's position or rate.
+pub fn has_limits(spec: &Spec) -> bool {
+    spec.scenarios.iter().any(|s| !s.limits.entries.is_empty())
+}
+
+/// The full-accuracy check of `gains` against every scenario that has limits (default
+/// [`SimOptions`]: the scenario's integrator at its default tolerances).
+pub fn check_all(spec: &Spec, gains: &[f64]) -> Result<Vec<ScenarioLimits>, Diagnostics> {
+    let options = SimOptions::default();
+    let mut out = Vec::new();
+    for scenario in spec
+        .scenarios
+        .iter()
+        .filter(|s| !s.limits.entries.is_empty())
+    {
+        out.push(ScenarioLimits {
+            scenario: scenario.name.clone(),
+            checks: check(spec, gains, scenario, &options)?,
+        });
+    }
+    Ok(out)
+}
+
+/// During the eps search, a candidate must keep its peaks below this fraction of each bound:
+/// the search simulates at [`SEARCH_RTOL`], so the margin covers its error and the final
+/// full-accuracy check ([`check_all`]) confirms.
+pub const SEARCH_MARGIN: f64 = 0.98;
+/// The relative tolerance of the simulations inside the eps search.
+pub const SEARCH_RTOL: f64 = 1e-5;
+
+/// The feasibility test the pipeline hands to synthesis (method.md section 8): every run of
+/// every limited scenario, simulated cheaply (Rodas4 with dense output at [`SEARCH_RTOL`]),
+/// keeps each limited state and its rate below [`SEARCH_MARGIN`] times the bound. A run
+/// that diverges or cannot be simulated is infeasible.
+pub fn feasible(spec: &Spec, gains: &[f64]) -> bool {
+    let options = SimOptions {
+        integrator: Some(crate::ir::Integrator::Stiff),
+        rtol: SEARCH_RTOL,
+        atol: SEARCH_RTOL * 1e-3,
+        dense_output: true,
+        ..SimOptions::default()
+    };
+    spec.scenarios
+        .iter()
+        .filter(|s| !s.limits.entries.is_empty())
+        .all(|scenario| match check(spec, gains, scenario, &options) {
+            Ok(checks) => checks.iter().all(|c| {
+                c.peak < SEARCH_MARGIN * c.bound && c.peak_rate < SEARCH_MARGIN * c.rate_bound
+            }),
+            Err(_) => false,
+        })
+}
+
+/// A value in the state's unit, with degrees added for radians.
+fn show(v: f64, unit: &str) -> String {
+    let base = format!("{} {unit}", crate::synth::sig(v, 4));
+    match unit {
+        "rad" => format!("{base} = {} deg", crate::synth::sig(v.to_degrees(), 4)),
+        "rad/s" => format!("{base} = {} deg/s", crate::synth::sig(v.to_degrees(), 4)),
+        _ => base,
+    }
+}
+
+fn bound_text(v: f64, unit: &str) -> String {
+    if v.is_finite() {
+        show(v, unit)
+    } else {
+        "none".into()
+    }
+}
+
+/// The human report section: per scenario, whether every run stays within its limits, then
+/// one line per run and limited state with the peaks against the bounds.
+pub fn report(spec: &Spec, limits: &[ScenarioLimits]) -> String {
+    let mut s = String::new();
+    if limits.is_empty() {
+        return s;
+    }
+    s.push_str("Actuator limits (simulated with the designed gains, limits removed):\n");
+    for sl in limits {
+        s.push_str(&format!(
+            "  scenario {}: {}\n",
+            sl.scenario,
+            if sl.within() {
+                "every run stays within its limits"
+            } else {
+                "LIMITS VIOLATED: the unlimited response exceeds a bound (the limits act and the certified linear behaviour does not apply)"
+            }
+        ));
+        for c in &sl.checks {
+            let st = &spec.model.states[c.state];
+            let unit = st.unit.as_deref().unwrap_or("");
+            let rate_unit = if unit.is_empty() {
+                "1/s".to_string()
+            } else {
+                format!("{unit}/s")
+            };
+            s.push_str(&format!(
+                "    run {}: |{}| <= {} (limit {}), |{}'| <= {} (limit {}){}\n",
+                c.run,
+                st.name,
+                show(c.peak, unit),
+                bound_text(c.bound, unit),
+                st.name,
+                show(c.peak_rate, &rate_unit),
+                bound_text(c.rate_bound, &rate_unit),
+                if c.within() { "" } else { "  VIOLATED" }
+            ));
+        }
+    }
+    s
+}
+
+fn num(x: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(x)
+        .map(serde_json::Value::Number)
+        .unwrap_or(serde_json::Value::Null)
+}
+
+/// The JSON field "limits": one object per limited scenario, {"scenario", "within",
+/// "runs": [{"run", "state", "peak", "bound", "peak_rate", "rate_bound", "within"}]} in SI
+/// units of the state; an absent bound is null.
+pub fn to_json(spec: &Spec, limits: &[ScenarioLimits]) -> serde_json::Value {
+    serde_json::Value::Array(
+        limits
+            .iter()
+            .map(|sl| {
+                serde_json::json!({
+                    "scenario": sl.scenario,
+                    "within": sl.within(),
+                    "runs": sl.checks.iter().map(|c| serde_json::json!({
+                        "run": c.run,
+                        "state": spec.model.states[c.state].name,
+                        "peak": num(c.peak),
+                        "bound": num(c.bound),
+                        "peak_rate": num(c.peak_rate),
+                        "rate_bound": num(c.rate_bound),
+                        "within": c.within(),
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect(),
+    )
+}
