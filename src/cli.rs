@@ -78,10 +78,10 @@ pub enum Command {
         /// disturbance plot (Fig. 3 style) goes next to it as NAME-inputs.svg.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// The gains f1,f2,... (integral gains first, then state gains). Required until the
-        /// synthesis stage provides the designed gains.
+        /// Override the designed gains with f1,f2,... (integral gains first, then state
+        /// gains). Default: run the whole pipeline and simulate the designed, certified gains.
         #[arg(long, allow_hyphen_values = true)]
-        gains: String,
+        gains: Option<String>,
         /// Override the scenario's integrator.
         #[arg(long, value_enum)]
         integrator: Option<IntegratorChoice>,
@@ -175,7 +175,7 @@ pub fn run(cli: Cli) -> i32 {
                 scenario: scenario.as_deref(),
                 csv: csv.as_deref(),
                 plot: plot.as_deref(),
-                gains,
+                gains: gains.as_deref(),
                 integrator: *integrator,
                 dense: *dense,
             },
@@ -190,7 +190,7 @@ struct SimulateArgs<'a> {
     scenario: Option<&'a str>,
     csv: Option<&'a Path>,
     plot: Option<&'a Path>,
-    gains: &'a str,
+    gains: Option<&'a str>,
     integrator: Option<IntegratorChoice>,
     dense: bool,
 }
@@ -222,12 +222,33 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         Ok(spec) => spec,
         Err(code) => return code,
     };
-    let gains = match robc::sim::parse_gains(args.gains) {
-        Ok(g) => g,
-        Err(e) => {
-            say_err(&format!("error: --gains: {e}\n"));
-            return EXIT_USAGE;
-        }
+    let gains = match args.gains {
+        Some(list) => match robc::sim::parse_gains(list) {
+            Ok(g) => g,
+            Err(e) => {
+                say_err(&format!("error: --gains: {e}\n"));
+                return EXIT_USAGE;
+            }
+        },
+        // No override: the designed gains of the whole pipeline.
+        None => match robc::compile_spec(spec.clone()) {
+            Ok(c) => {
+                out.status(&format!(
+                    "designed gains f = [{}]",
+                    c.design
+                        .gains
+                        .iter()
+                        .map(|g| robc::synth::sig(*g, 6))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+                c.design.gains
+            }
+            Err(diags) => {
+                out.diagnostics(&loaded.name, &loaded.source, &diags);
+                return EXIT_SPEC_ERRORS;
+            }
+        },
     };
     let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
         let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
@@ -453,12 +474,19 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             return EXIT_SPEC_ERRORS;
         }
     };
+    for sl in compilation.limits.iter().filter(|sl| !sl.within()) {
+        out.status(&format!(
+            "warning: scenario `{}`: the designed controller exceeds an actuator limit in \
+             simulation (see the report's limits section)",
+            sl.scenario
+        ));
+    }
     let mut kinds = emit.to_vec();
     kinds.sort();
     kinds.dedup();
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(kind, &compilation, &loaded, out_dir) {
+        match emit_one(out, kind, &compilation, &loaded, out_dir) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -487,6 +515,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 /// One output kind. Each later stage fills in its arm; errors are exit codes after the
 /// function has printed its diagnostics.
 fn emit_one(
+    out: &Output,
     kind: Emit,
     compilation: &robc::Compilation,
     loaded: &Loaded,
@@ -506,8 +535,58 @@ fn emit_one(
         }
         Emit::Rust => Emitted::NotImplemented("needs synth and codegen"),
         Emit::Simulator => Emitted::NotImplemented("needs synth and codegen"),
-        Emit::Plots => Emitted::NotImplemented("needs synth and sim"),
+        Emit::Plots => plots(out, compilation, loaded, out_dir, &stem)?,
     })
+}
+
+/// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
+/// (`STEM-SCENARIO.csv`, `STEM-SCENARIO.svg`, `STEM-SCENARIO-inputs.svg`) written to the
+/// output directory, or to the current directory when none was given.
+fn plots(
+    out: &Output,
+    compilation: &robc::Compilation,
+    loaded: &Loaded,
+    out_dir: Option<&Path>,
+    stem: &str,
+) -> Result<Emitted, i32> {
+    let spec = &compilation.spec;
+    if spec.scenarios.is_empty() {
+        say_err(&format!(
+            "error: --emit plots: `{}` has no scenario to simulate\n",
+            loaded.name
+        ));
+        return Err(EXIT_USAGE);
+    }
+    let dir = out_dir.unwrap_or(Path::new("."));
+    let mut files = Vec::new();
+    for scenario in &spec.scenarios {
+        let trace = robc::sim::simulate(
+            spec,
+            &compilation.design.gains,
+            scenario,
+            &robc::sim::SimOptions::default(),
+            &mut |_| {},
+        )
+        .and_then(|t| robc::sim::render(&t).map_err(|d| vec![d]));
+        let rendered = match trace {
+            Ok(r) => r,
+            Err(diags) => {
+                out.diagnostics(&loaded.name, &loaded.source, &diags);
+                return Err(EXIT_SPEC_ERRORS);
+            }
+        };
+        let base = format!("{stem}-{}", scenario.name);
+        for (name, text) in [
+            (format!("{base}.csv"), &rendered.csv),
+            (format!("{base}.svg"), &rendered.response_svg),
+            (format!("{base}-inputs.svg"), &rendered.inputs_svg),
+        ] {
+            let path = dir.join(name);
+            write_file(&path, text)?;
+            files.push(path);
+        }
+    }
+    Ok(Emitted::Files(files))
 }
 
 /// Text goes to stdout, or to `DIR/STEM.EXT` when an output directory was given.

@@ -86,3 +86,86 @@ fn simulate_reports_errors_with_codes() {
     let out = robc(&["simulate", "examples/f16.rt", "--gains", "1,a"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn simulate_without_gains_uses_the_designed_controller() {
+    let dir = std::env::temp_dir().join(format!("robc-sim-designed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("lin.csv");
+    let out = robc(&[
+        "simulate",
+        "examples/f16_linear.rt",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("designed gains f = ["));
+    // The same as simulating the pipeline's gains in the library.
+    let src = std::fs::read_to_string("examples/f16_linear.rt").unwrap();
+    let c = robc::compile("examples/f16_linear.rt", &src).unwrap();
+    let trace = robc::sim::simulate(
+        &c.spec,
+        &c.design.gains,
+        &c.spec.scenarios[0],
+        &robc::sim::SimOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(
+        robc::sim::csv::to_csv(&trace),
+        std::fs::read_to_string(&csv).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn compile_emit_plots_writes_csv_and_both_svgs_per_scenario() {
+    let dir = std::env::temp_dir().join(format!("robc-plots-{}", std::process::id()));
+    let out = robc(&[
+        "compile",
+        "examples/f16_linear.rt",
+        "--emit",
+        "plots",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("f16_linear-nominal_step.csv")).unwrap();
+    assert!(csv.starts_with("run,t,"));
+    for svg in [
+        "f16_linear-nominal_step.svg",
+        "f16_linear-nominal_step-inputs.svg",
+    ] {
+        assert!(
+            std::fs::read_to_string(dir.join(svg))
+                .unwrap()
+                .starts_with("<svg"),
+            "{svg}"
+        );
+    }
+    assert!(!text(&out.stderr).contains("not implemented"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn compile_emit_plots_without_a_scenario_is_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("robc-noscen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("m.rt");
+    std::fs::write(
+        &spec,
+        "model m {\n  uncertain a in [1, 2]\n  state x\n  input u\n  output x\n  der x = a * x + u\n  operating point { x = 0, u = 0 }\n}\ndesign { track x order 1 }\n",
+    )
+    .unwrap();
+    let out = robc(&[
+        "compile",
+        spec.to_str().unwrap(),
+        "--emit",
+        "plots",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("has no scenario to simulate"));
+    std::fs::remove_dir_all(&dir).ok();
+}
