@@ -85,10 +85,10 @@ pub enum Command {
         /// Override the scenario's integrator.
         #[arg(long, value_enum)]
         integrator: Option<IntegratorChoice>,
-        /// Sample the output from Rodas4's continuous extension instead of stopping at
-        /// every output step (faster; see docs/performance.md).
+        /// Stop the integrator exactly at every output step instead of sampling the output
+        /// from Rodas4's continuous extension (slower; see docs/performance.md).
         #[arg(long)]
-        dense: bool,
+        no_dense: bool,
     },
     /// Print the long explanation of a diagnostic code, e.g. `robc explain E0101`.
     Explain {
@@ -115,9 +115,10 @@ pub enum Emit {
     Report,
     /// The same content as machine-readable JSON.
     Json,
-    /// Rust controller source.
+    /// Rust source: one module per model with the controller, the plant and the scenario
+    /// simulator (the files `robc::Config` writes in a build script).
     Rust,
-    /// Rust simulator source.
+    /// The same module as `rust` (its `sim` submodule is the simulator).
     Simulator,
     /// Simulation plots (SVG) for each scenario.
     Plots,
@@ -167,7 +168,7 @@ pub fn run(cli: Cli) -> i32 {
             plot,
             gains,
             integrator,
-            dense,
+            no_dense,
         } => run_simulate(
             &out,
             &SimulateArgs {
@@ -177,7 +178,7 @@ pub fn run(cli: Cli) -> i32 {
                 plot: plot.as_deref(),
                 gains: gains.as_deref(),
                 integrator: *integrator,
-                dense: *dense,
+                dense: !*no_dense,
             },
         ),
         Command::Explain { code } => run_explain(code),
@@ -353,19 +354,13 @@ impl Output {
                 say_out(&format!("{}\n", diag::render::json(name, source, diags)))
             }
             MessageFormat::Human => {
-                let text = if self.colour {
-                    diag::render::colored(name, source, diags)
-                } else {
-                    diag::render::plain(name, source, diags)
-                };
-                say_err(&text);
-                let errors = diags.iter().filter(|d| d.is_error()).count();
-                if errors > 0 {
-                    say_err(&format!(
-                        "error: `{name}` has {errors} error{}\n",
-                        if errors == 1 { "" } else { "s" }
-                    ));
-                }
+                // The same text a build script prints through robc::Config.
+                say_err(&diag::render::for_terminal(
+                    name,
+                    source,
+                    diags,
+                    self.colour,
+                ));
             }
         }
     }
@@ -484,9 +479,13 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     let mut kinds = emit.to_vec();
     kinds.sort();
     kinds.dedup();
+    // `rust` and `simulator` write the same module (controller, plant and simulator).
+    if kinds.contains(&Emit::Rust) {
+        kinds.retain(|k| *k != Emit::Simulator);
+    }
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(out, kind, &compilation, &loaded, out_dir) {
+        match emit_one(kind, &compilation, &loaded, out_dir, out) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -515,11 +514,11 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 /// One output kind. Each later stage fills in its arm; errors are exit codes after the
 /// function has printed its diagnostics.
 fn emit_one(
-    out: &Output,
     kind: Emit,
     compilation: &robc::Compilation,
     loaded: &Loaded,
     out_dir: Option<&Path>,
+    out: &Output,
 ) -> Result<Emitted, i32> {
     let stem = Path::new(&loaded.name)
         .file_stem()
@@ -533,10 +532,48 @@ fn emit_one(
             text.push('\n');
             text_output(text, out_dir, &stem, "json")?
         }
-        Emit::Rust => Emitted::NotImplemented("needs synth and codegen"),
-        Emit::Simulator => Emitted::NotImplemented("needs synth and codegen"),
+        // One module holds controller, plant and simulator: both kinds write the files
+        // `robc::Config::new().compile(..)` writes.
+        Emit::Rust | Emit::Simulator => emit_rust(&compilation.spec, loaded, out_dir, out)?,
         Emit::Plots => plots(out, compilation, loaded, out_dir, &stem)?,
     })
+}
+
+/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults),
+/// written into the output directory, or printed to stdout without one.
+fn emit_rust(
+    spec: &robc::ir::Spec,
+    loaded: &Loaded,
+    out_dir: Option<&Path>,
+    out: &Output,
+) -> Result<Emitted, i32> {
+    let options = robc::codegen::Options::default();
+    let generated = match robc::build::generate_spec(spec, &loaded.name, &options) {
+        Ok(g) => g,
+        Err(diags) => {
+            out.diagnostics(&loaded.name, &loaded.source, &diags);
+            return Err(EXIT_SPEC_ERRORS);
+        }
+    };
+    let Some(dir) = out_dir else {
+        return Ok(Emitted::Stdout(
+            generated
+                .files
+                .iter()
+                .map(|f| f.contents.as_str())
+                .collect(),
+        ));
+    };
+    let mut files = Vec::new();
+    for f in &generated.files {
+        let path = dir.join(&f.path);
+        if let Err(e) = robc::build::write_if_changed(&path, &f.contents) {
+            say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
+            return Err(EXIT_USAGE);
+        }
+        files.push(path);
+    }
+    Ok(Emitted::Files(files))
 }
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs

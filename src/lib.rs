@@ -12,8 +12,13 @@
 //! 7. `sim`, `codegen`, `report`: simulation traces, Rust code, reports and plots.
 //!
 //! Errors at every stage are [`diag::Diagnostic`] values.
+//!
+//! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
+//! [`generate`] returns the same files as text ([`build`], [`codegen`]).
 
+pub mod build;
 pub mod cas;
+pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod ir;
@@ -23,6 +28,8 @@ pub mod sim;
 pub mod syntax;
 pub mod synth;
 pub mod verify;
+
+pub use build::{Config, generate};
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -33,6 +33,14 @@ fn run(spec: &Spec, gains: &[f64], sc: &Scenario, opts: &SimOptions) -> Trace {
 
 /// Closed loop of x' = u with u = f1 z + f2 x, z' = x - 1: poles p1, p2 roots of
 /// s^2 - f2 s - f1. x(t) = 1 + c1 e^(p1 t) + c2 e^(p2 t), x(0) = 0, x'(0) = 0.
+/// The default options, but stopping exactly at every output sample.
+fn exact_stops() -> SimOptions {
+    SimOptions {
+        dense_output: false,
+        ..SimOptions::default()
+    }
+}
+
 fn closed_form(p1: f64, p2: f64, t: f64) -> f64 {
     let c1 = p2 / (p1 - p2);
     let c2 = -p1 / (p1 - p2);
@@ -228,7 +236,8 @@ fn f16_tracks_the_step_like_the_independent_linear_solution() {
             .iter()
             .zip(&lin.states[0])
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(worst <= 1e-9, "worst |alpha - exact| = {worst:e}");
+        // Issue 5's accuracy target; the default (dense output, rtol 1e-8) gives ~1.3e-9.
+        assert!(worst <= 1e-8, "worst |alpha - exact| = {worst:e}");
         // The nonlinear model at alpha = 0.05 stays close to its linearisation.
         assert!(
             (os_n - os).abs() <= 0.05 * os.abs() + 2e-5,
@@ -396,26 +405,41 @@ fn response_plot_has_a_panel_per_signal_and_a_line_per_run() {
     assert!(svg.starts_with("<svg"));
     let texts = texts(&svg);
     let n = |s: &str| texts.iter().filter(|t| *t == s).count();
-    // Panels: alpha with its command, q, de, the input, the error.
+    // Panels (the paper's Fig. 4): alpha with its command, q, de, the rate of the
+    // rate-limited de, the input, the error.
+    assert_eq!(tr.rate_limited, vec![2]);
     for caption in [
         "alpha and its command",
         "state q",
         "state de",
+        "rate of de",
         "input ue",
         "tracking error",
     ] {
         assert_eq!(n(caption), 1, "{caption}");
     }
-    for label in ["alpha [rad]", "q [rad/s]", "de [rad]", "ue [rad]"] {
+    for label in [
+        "alpha [rad]",
+        "q [rad/s]",
+        "de [rad]",
+        "de rate [rad/s]",
+        "ue [rad]",
+    ] {
         assert_eq!(n(label), 1, "{label}");
     }
-    assert_eq!(n("t [s]"), 5);
-    // Each run is a legend entry in each of the 5 panels; alpha_ref once.
-    assert_eq!(n("CLa=1.5"), 5);
-    assert_eq!(n("CLa=6"), 5);
+    assert_eq!(n("t [s]"), 6);
+    // Each run is a legend entry in each of the 6 panels; alpha_ref once.
+    assert_eq!(n("CLa=1.5"), 6);
+    assert_eq!(n("CLa=6"), 6);
     assert_eq!(n("alpha_ref"), 1);
-    // Series: (1 + 3) + 3 * 4 = 16 lines.
+    // Series: (1 + 3) + 3 * 5 = 19 lines.
+    assert_eq!(series_count(&svg), 19);
+    // Without limits there is no rate panel.
+    let mut free = tr.clone();
+    free.rate_limited.clear();
+    let svg = sim::plot::response_svg(&free).unwrap();
     assert_eq!(series_count(&svg), 16);
+    assert!(!svg.contains("rate of de"));
     assert_eq!(count(&svg, "<svg"), 1);
 }
 
@@ -440,10 +464,9 @@ fn inputs_plot_shows_efficiency_and_disturbances() {
 
 #[test]
 fn dense_output_matches_closed_form_and_reference_figures() {
-    let dense = SimOptions {
-        dense_output: true,
-        ..SimOptions::default()
-    };
+    // Dense output is the default.
+    let dense = SimOptions::default();
+    assert!(dense.dense_output);
     let lin = spec(integrator_plant(), 1, vec![]);
     let sc = step_scenario("s", 5.0, 0.01, 1.0);
     let tr = run(&lin, &[-2.0, -3.0], &sc, &dense);
@@ -456,7 +479,7 @@ fn dense_output_matches_closed_form_and_reference_figures() {
     assert_matches_closed_form(&tr, -1.0, -6000.0, 1e-7);
     let f16 = spec(f16_model(), 1, vec![]);
     let sc = f16_fault_scenario(&[1.5, 3.0]);
-    let exact = run(&f16, &F16_GAINS, &sc, &SimOptions::default());
+    let exact = run(&f16, &F16_GAINS, &sc, &exact_stops());
     // With dense output, rtol 1e-7 already meets 1e-8 on alpha(10 s).
     let loose = SimOptions {
         rtol: 1e-7,
@@ -682,5 +705,120 @@ fn limit_check_reports_the_unlimited_peaks() {
             c.peak_rate.to_degrees(),
             c.within()
         );
+    }
+}
+
+/// A plant using every function and operator the compiler knows, for the exact Jacobian.
+fn every_function_plant() -> robc::ir::Model {
+    model(&ModelSrc {
+        name: "funcs",
+        consts: &[("c", "0.7")],
+        params: &[("p", "1", "3", "2")],
+        states: &[("a", "-"), ("b", "-"), ("d", "-")],
+        input: ("u", "-"),
+        disturbances: &[("w", "-")],
+        output: "a",
+        lets: &[("s", "sqrt(a^2 + 1 + w^2)")],
+        ders: &[
+            "sin(a) * cos(b) + tan(d / 3) - exp(-a * b) + log(2 + b^2) / s + u * p",
+            "abs(a - 0.3) * atan(b) + tanh(d) * u - atan2(a, 2 + b^2) + (1.5 + d^2)^c",
+            "-a / (1 + d^2) + b^3 * u - 4 * d + w * a^(-2)",
+        ],
+        linear: None,
+    })
+}
+
+#[test]
+fn exact_jacobian_matches_central_differences() {
+    use robc::sim::core::{ClosedLoop, LoopConfig, Plant, Reference, Rhs, StateLimit};
+    use robc::sim::eval::NonlinearPlant;
+    let m = every_function_plant();
+    let mut plant = NonlinearPlant::new(&m, &[2.5]).unwrap();
+    let mut rng = robc::sim::core::SplitMix64::new(7);
+    let n = 3;
+    for _ in 0..50 {
+        let mut x: Vec<f64> = (0..n).map(|_| 2.0 * rng.next_open01() - 1.0).collect();
+        x[0] += 1.0; // keep a^(-2) away from 0
+        let u = 2.0 * rng.next_open01() - 1.0;
+        let w = [rng.next_open01()];
+        let (mut f, mut jx, mut ju) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
+        assert!(plant.jacobian(&x, u, &w, &mut f, &mut jx, &mut ju));
+        let mut f_ref = vec![0.0; n];
+        plant.derivatives(&x, u, &w, &mut f_ref);
+        assert_eq!(f, f_ref, "values of the Jacobian program");
+        let h = 1e-6;
+        let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+        for j in 0..=n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            let (mut up, mut um) = (u, u);
+            if j < n {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up += h;
+                um -= h;
+            }
+            plant.derivatives(&xp, up, &w, &mut fp);
+            plant.derivatives(&xm, um, &w, &mut fm);
+            for i in 0..n {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let exact = if j < n { jx[i * n + j] } else { ju[i] };
+                assert!(
+                    (fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()),
+                    "d f{i} / d in{j}: exact {exact}, differences {fd}"
+                );
+            }
+        }
+    }
+    // The closed loop (r = 2, a fault, an active rate limit on d) against differences of
+    // its right-hand side.
+    let config = LoopConfig {
+        order: 2,
+        gains: vec![-1.0, -2.0, -3.0, 0.5, -0.25],
+        x0: vec![1.0, 0.0, 0.0],
+        u0: 0.1,
+        reference: Reference::Ramp {
+            slope: 0.5,
+            start: 0.0,
+        },
+        disturbances: vec![robc::sim::core::Signal::Zero],
+        faults: vec![robc::sim::core::Fault {
+            efficiency: 0.5,
+            start: 0.0,
+            end: 10.0,
+        }],
+        limits: vec![StateLimit {
+            state: 2,
+            min: -10.0,
+            max: 10.0,
+            rate: 1e-3,
+        }],
+    };
+    let mut sys = ClosedLoop::new(&mut plant, &config);
+    sys.set_interval(0.0, 1.0);
+    let y = [1.2, 0.3, -0.4, 0.2, -0.1];
+    let dim = 5;
+    let (mut f, mut jac) = (vec![0.0; dim], vec![0.0; dim * dim]);
+    assert!(sys.jacobian(0.5, &y, &mut f, &mut jac));
+    let mut f_ref = vec![0.0; dim];
+    sys.eval(0.5, &y, &mut f_ref);
+    assert_eq!(f, f_ref);
+    assert_eq!(f[2].abs(), 1e-3, "the rate limit is active");
+    let h = 1e-6;
+    let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
+    for j in 0..dim {
+        let (mut yp, mut ym) = (y, y);
+        yp[j] += h;
+        ym[j] -= h;
+        sys.eval(0.5, &yp, &mut fp);
+        sys.eval(0.5, &ym, &mut fm);
+        for i in 0..dim {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let exact = jac[i * dim + j];
+            assert!(
+                (fd - exact).abs() <= 1e-6 * (1.0 + exact.abs()),
+                "closed loop d F{i} / d y{j}: exact {exact}, differences {fd}"
+            );
+        }
     }
 }

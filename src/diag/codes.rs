@@ -146,6 +146,11 @@ pub static REGISTRY: &[CodeInfo] = &[
         title: "argument given twice or of the wrong form",
         explanation: "A signal argument was given twice (once by position and once by name, or twice by name), or has the wrong form: points `(t, v)` belong only in `table(...)`, and `table`/`poly` take only positional entries.",
     },
+    CodeInfo {
+        code: "E0117",
+        title: "reserved name",
+        explanation: "The name is reserved by robc and cannot be declared: `pi` stands for the number pi (it is what `deg` multiplies by, kept exact as a symbol during the derivation). Choose another name.",
+    },
     // ---- E02xx: model and uncertainty -----------------------------------------------------
     CodeInfo {
         code: "E0201",
@@ -422,6 +427,15 @@ pub static REGISTRY: &[CodeInfo] = &[
                       these; this code guards specs built through the library API.",
     },
     // ---- E06xx: code generation and I/O ---------------------------------------------------
+    CodeInfo {
+        code: "E0601",
+        title: "design does not fit the model",
+        explanation: "The design handed to code generation has a different number of gains \
+                      than the model needs (n + r: r integral gains, then one gain per \
+                      state in declaration order) or a gain that is not a finite number. \
+                      This points at a mismatch between the synthesis result and the \
+                      checked model rather than at the spec itself.",
+    },
     // ---- W0xxx: warnings ------------------------------------------------------------------
 ];
 
