@@ -199,3 +199,24 @@ fn compile_emit_plots_without_a_scenario_is_a_clear_error() {
     assert!(text(&out.stderr).contains("has no scenario to simulate"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn compile_warns_when_the_design_exceeds_a_limit() {
+    // A rate limit no design meets: compile succeeds, warns, and the report says so.
+    let dir = std::env::temp_dir().join(format!("robc-tight-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("tight.rt");
+    let src = std::fs::read_to_string("examples/f16_auto.rt")
+        .unwrap()
+        .replace("rate 60 deg/s", "rate 5 deg/s");
+    std::fs::write(&spec, src).unwrap();
+    let out = robc(&["compile", spec.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("warning: scenario `paper`: the designed controller exceeds"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(text(&out.stdout).contains("scenario paper: LIMITS VIOLATED"));
+    std::fs::remove_dir_all(&dir).ok();
+}
