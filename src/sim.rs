@@ -74,14 +74,15 @@ impl Default for SimOptions {
     }
 }
 
-/// A compiled plant behind `dyn`, with its exact Jacobian switched on or off
+/// A compiled plant with its exact Jacobian switched on or off
 /// ([`SimOptions::exact_jacobian`]); without it the core differentiates numerically.
-struct DynPlant<'p> {
-    plant: &'p mut dyn Plant,
-    exact_jacobian: bool,
+#[derive(Clone)]
+pub(crate) struct WithJacobian<P> {
+    pub(crate) plant: P,
+    pub(crate) exact: bool,
 }
 
-impl Plant for DynPlant<'_> {
+impl<P: Plant> Plant for WithJacobian<P> {
     fn n_states(&self) -> usize {
         self.plant.n_states()
     }
@@ -103,10 +104,10 @@ impl Plant for DynPlant<'_> {
         jx: &mut [f64],
         ju: &mut [f64],
     ) -> bool {
-        self.exact_jacobian && self.plant.jacobian(x, u, w, dx, jx, ju)
+        self.exact && self.plant.jacobian(x, u, w, dx, jx, ju)
     }
     fn output_gradient(&mut self, x: &[f64], w: &[f64], g: &mut [f64]) -> bool {
-        self.exact_jacobian && self.plant.output_gradient(x, w, g)
+        self.exact && self.plant.output_gradient(x, w, g)
     }
 }
 
@@ -520,30 +521,19 @@ pub fn simulate_run(
             progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
         }
     };
-    let mut run = |plant: &mut dyn Plant| {
-        core::run(
-            &mut DynPlant {
-                plant,
-                exact_jacobian: options.exact_jacobian,
-            },
-            &config,
-            settings,
-            scenario.duration,
-            scenario.step,
-            &mut record,
-        )
-    };
-    let result = match eval::NonlinearPlant::new(model, params) {
-        Some(mut plant) => run(&mut plant),
-        None => match eval::LinearPlant::new(model, params) {
-            Some(mut plant) => run(&mut plant),
-            None => {
-                return Err(
-                    Diagnostic::error("E0503", "the model has no plant to simulate")
-                        .with_primary(model.span, "neither a nonlinear nor a linear form"),
-                );
-            }
-        },
+    let exact = options.exact_jacobian;
+    let (duration, step) = (scenario.duration, scenario.step);
+    let result = if let Some(plant) = eval::NonlinearPlant::new(model, params) {
+        let mut plant = WithJacobian { plant, exact };
+        core::run(&mut plant, &config, settings, duration, step, &mut record)
+    } else if let Some(plant) = eval::LinearPlant::new(model, params) {
+        let mut plant = WithJacobian { plant, exact };
+        core::run(&mut plant, &config, settings, duration, step, &mut record)
+    } else {
+        return Err(
+            Diagnostic::error("E0503", "the model has no plant to simulate")
+                .with_primary(model.span, "neither a nonlinear nor a linear form"),
+        );
     };
     match result {
         Ok(stats) => {

@@ -8,7 +8,7 @@
 use crate::diag::Diagnostics;
 use crate::ir::{Limits, Scenario, Spec};
 use crate::sim::core::{self, Plant};
-use crate::sim::{SimOptions, eval, loop_config, run_points, settings, validate};
+use crate::sim::{SimOptions, WithJacobian, eval, loop_config, run_points, settings, validate};
 
 /// One limited state in one run.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,13 +57,20 @@ pub fn check(
     for (label, params) in run_points(model, scenario) {
         let config = loop_config(spec, gains, &free, &params).map_err(|d| vec![d])?;
         let set = settings(&free, options);
+        let exact = options.exact_jacobian;
         let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
         let result = match (
             eval::NonlinearPlant::new(model, &params),
             eval::LinearPlant::new(model, &params),
         ) {
-            (Some(plant), _) => run_peaks(plant, &config, set, &free, &limited, &mut peaks),
-            (None, Some(plant)) => run_peaks(plant, &config, set, &free, &limited, &mut peaks),
+            (Some(plant), _) => {
+                let plant = WithJacobian { plant, exact };
+                run_peaks(plant, &config, set, &free, &limited, &mut peaks)
+            }
+            (None, Some(plant)) => {
+                let plant = WithJacobian { plant, exact };
+                run_peaks(plant, &config, set, &free, &limited, &mut peaks)
+            }
             (None, None) => Ok(core::Stats::default()),
         };
         if let Err(f) = result {
