@@ -21,5 +21,5 @@ cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test --workspace" >&2
 cargo test --workspace
 echo "== bash wasm/test.sh" >&2
-bash wasm/test.sh
+ROBC_REQUIRE_FULL=1 bash wasm/test.sh
 echo "test-all: everything passed" >&2

@@ -22,10 +22,8 @@ use std::path::{Path, PathBuf};
 /// The design that code generation uses for `spec`: derivation, synthesis and the
 /// independent verification (method.md sections 3 to 6), summarised for the generated docs.
 pub fn design_summary(spec: &Spec) -> Result<DesignSummary, Diagnostics> {
-    let derivation = crate::derive::derive(spec)?;
-    let design = crate::synth::design(spec, &derivation)?;
-    let cert = crate::verify::certify(&derivation, &design.gains);
-    Ok(DesignSummary::new(&design, &cert))
+    let c = crate::compile_spec(spec.clone())?;
+    Ok(DesignSummary::new(&c.design, &c.certificate))
 }
 
 /// Checks `source` (named `name` in diagnostics and in the generated header), designs the

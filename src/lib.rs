@@ -83,15 +83,7 @@ pub struct Compilation {
 /// that reports errors.
 pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
     let derivation = derive::derive(&spec)?;
-    // The optimised eps choice must keep every scenario run within its actuator limits
-    // (method.md section 8): synthesis calls this test, built here from the simulator.
-    let feasible = |gains: &[f64]| sim::limits::feasible(&spec, gains);
-    let limited = sim::limits::has_limits(&spec);
-    let design = synth::design_with(
-        &spec,
-        &derivation,
-        if limited { Some(&feasible) } else { None },
-    )?;
+    let design = design(&spec, &derivation)?;
     let certificate = verify::certify(&derivation, &design.gains);
     if let Some(d) = verify::to_diagnostic(&certificate, spec.design.span) {
         return Err(vec![d]);
@@ -104,6 +96,22 @@ pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
         certificate,
         limits,
     })
+}
+
+/// The synthesis stage as the pipeline runs it: the optimised eps choice must keep every
+/// scenario run within its actuator limits (method.md section 8), so synthesis gets a
+/// feasibility test built here from the simulator.
+pub fn design(
+    spec: &ir::Spec,
+    derivation: &derive::Derivation,
+) -> Result<synth::Design, diag::Diagnostics> {
+    let feasible = |gains: &[f64]| sim::limits::feasible(spec, gains);
+    let limited = sim::limits::has_limits(spec);
+    synth::design_with(
+        spec,
+        derivation,
+        if limited { Some(&feasible) } else { None },
+    )
 }
 
 /// The whole chain on source text: [`check`], then [`compile_spec`].

@@ -35,7 +35,7 @@ pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] 
 /// Stages whose results are not produced by this build yet; the page says so instead of
 /// showing an empty view. Entries are removed as the stages are wired into
 /// [`compile_result`] and [`simulate_result`].
-pub const PENDING_STAGES: &[&str] = &["codegen"];
+pub const PENDING_STAGES: &[&str] = &[];
 
 /// Compiles one spec as far as the pipeline goes and collects everything the page shows.
 pub fn compile_result(source: &str) -> CompileResult {
@@ -74,6 +74,9 @@ fn design_and_verify(
     view: &mut schema::Derivation,
     result: &mut CompileResult,
 ) -> Diagnostics {
+    // The playground compiles on every edit, so it designs without the actuator-limit
+    // simulations of `robc::design` (seconds for specs with limits); the CLI and the
+    // build API respect the limits.
     let design = match robc::synth::design(spec, derivation) {
         Ok(design) => design,
         Err(errors) => return errors,
@@ -85,9 +88,32 @@ fn design_and_verify(
     let certificate = robc::verify::certify(derivation, &design.gains);
     result.stages.push("verify");
     result.verification = Some(summary::verification(&certificate));
-    robc::verify::to_diagnostic(&certificate, spec.design.span)
-        .into_iter()
-        .collect()
+    if let Some(d) = robc::verify::to_diagnostic(&certificate, spec.design.span) {
+        return vec![d];
+    }
+    let summary = robc::codegen::DesignSummary::new(&design, &certificate);
+    match robc::codegen::generate(
+        spec,
+        &summary,
+        &robc::codegen::Options::default(),
+        FILE_NAME,
+    ) {
+        Ok(generated) => {
+            result.stages.push("codegen");
+            result.generated = Some(
+                generated
+                    .files
+                    .into_iter()
+                    .map(|f| schema::GeneratedFile {
+                        file_name: f.path,
+                        code: f.contents,
+                    })
+                    .collect(),
+            );
+            Vec::new()
+        }
+        Err(d) => vec![d],
+    }
 }
 
 /// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
