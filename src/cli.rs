@@ -86,7 +86,7 @@ pub enum Command {
         #[arg(long, value_enum)]
         integrator: Option<IntegratorChoice>,
         /// Stop the integrator exactly at every output step instead of sampling the output
-        /// from Rodas4's continuous extension (slower; see docs/performance.md).
+        /// from Rodas5P's continuous extension (slower; see docs/performance.md).
         #[arg(long)]
         no_dense: bool,
     },
@@ -100,7 +100,7 @@ pub enum Command {
 /// The integrators `robc simulate` offers.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum IntegratorChoice {
-    /// Rodas4, L-stable Rosenbrock with step-size control (the default).
+    /// Rodas5P, L-stable Rosenbrock of order 5 with step-size control (the default).
     Stiff,
     /// Fixed-step RK4 at the output step.
     Rk4,

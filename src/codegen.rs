@@ -710,9 +710,19 @@ fn plant(out: &mut String, model: &Model) {
     );
     out.push_str(&fn_signature(&sig, 8));
     out.push_str(&out_body);
-    out.push_str("        }\n    }\n");
-    if uses_powv {
+    out.push_str("        }\n\n");
+    let (jac, helpers) = match (&model.nonlinear, &model.linear) {
+        (Some(_), _) => jacobian::nonlinear(model),
+        (None, Some(_)) => (jacobian::linear(model), Default::default()),
+        (None, None) => (jacobian::none(model), Default::default()),
+    };
+    out.push_str(&jac);
+    out.push_str("    }\n");
+    if uses_powv || helpers.powv {
         out.push_str(POWV);
+    }
+    if helpers.sign {
+        out.push_str(jacobian::SIGN);
     }
     out.push_str("}\n");
 }
@@ -767,6 +777,7 @@ const POWV: &str = r#"
     }
 "#;
 
+mod jacobian;
 pub mod scenarios;
 use scenarios::simulator;
 

@@ -9,8 +9,9 @@
 //! work is in [`core`], a self-contained file that code generation emits verbatim; this
 //! module only translates the IR into it ([`eval`] compiles the model's expressions).
 //!
-//! Default integrator: Rodas4, an L-stable Rosenbrock method with step-size control
-//! ([`core::Method`] documents all three methods and their error control). It stops exactly
+//! Default integrator: Rodas5P, an L-stable Rosenbrock method of order 5 with step-size
+//! control and the exact Jacobian of the compiled model ([`core::Method`] documents all
+//! four methods and their error control). It stops exactly
 //! at every breakpoint (fault edges, signal starts and stops) and samples the output times
 //! in between from its continuous extension ([`SimOptions::dense_output`]).
 
@@ -30,8 +31,9 @@ use num_traits::ToPrimitive;
 use self::core::{Failure, LoopConfig, Method, Plant, Settings, Signal, StateLimit, Stats};
 
 /// Default relative tolerance of the adaptive methods. With dense output it keeps the
-/// paper scenario's alpha within about 1.4e-9 of a tight reference at every sample and
-/// 1.3e-10 at 10 s (docs/performance.md).
+/// paper scenario's alpha within about 1e-10 of a tight reference at every sample and
+/// 1e-11 at 10 s (Rodas5P; docs/performance.md), and the closed-form tests within 1e-8
+/// relative.
 pub const DEFAULT_RTOL: f64 = 1e-8;
 /// Default absolute tolerance of the adaptive methods.
 pub const DEFAULT_ATOL: f64 = 1e-11;
@@ -41,22 +43,22 @@ pub const BLOW_UP: f64 = 1e10;
 /// Options that are not part of the scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
-    /// Overrides the scenario's `integrator` (default: the scenario's, else Rodas4).
+    /// Overrides the scenario's `integrator` (default: the scenario's, else Rodas5P).
     pub integrator: Option<Integrator>,
     pub rtol: f64,
     pub atol: f64,
     /// RK4's fixed step; default the scenario's output step.
     pub rk4_step: Option<f64>,
     pub max_steps: u64,
-    /// Rodas4 only: sample output times from the continuous extension instead of stopping
-    /// at each (see [`core::Settings::dense`]). On by default; `false` stops the
-    /// integrator exactly at every output sample (`robc simulate --no-dense`).
+    /// Rosenbrock methods only: sample output times from the continuous extension instead
+    /// of stopping at each (see [`core::Settings::dense`]). On by default; `false` stops
+    /// the integrator exactly at every output sample (`robc simulate --no-dense`).
     pub dense_output: bool,
-    /// Rodas4 only: use the plant's exact Jacobian (forward-mode differentiation of the
-    /// compiled model) instead of finite differences. Off by default so that `robc
-    /// simulate` and the simulators robc generates (which use the same core with
-    /// finite differences) agree bit for bit; on, it needs about 6.6 instead of 10.6
-    /// evaluations per step for the same accuracy.
+    /// Rosenbrock methods only: use the plant's exact Jacobian (forward-mode differentiation
+    /// of the compiled model, [`eval::compile_with_gradient`]) instead of finite
+    /// differences. On by default; the simulators robc generates print the same program, so
+    /// `robc simulate` and generated code agree bit for bit. Off, each step needs n + r + 1
+    /// more evaluations of the model.
     pub exact_jacobian: bool,
 }
 
@@ -69,7 +71,7 @@ impl Default for SimOptions {
             rk4_step: None,
             max_steps: 50_000_000,
             dense_output: true,
-            exact_jacobian: false,
+            exact_jacobian: true,
         }
     }
 }
@@ -225,7 +227,7 @@ fn to_f64(q: &num_rational::BigRational) -> f64 {
 /// The integrator method the scenario (or the options) ask for.
 pub fn method_of(scenario: &Scenario, options: &SimOptions) -> Method {
     match options.integrator.or(scenario.integrator) {
-        None | Some(Integrator::Stiff) => Method::Rodas4,
+        None | Some(Integrator::Stiff) => Method::Rodas5P,
         Some(Integrator::Rk4) => Method::Rk4,
         Some(Integrator::DormandPrince) => Method::DormandPrince,
     }
@@ -234,6 +236,7 @@ pub fn method_of(scenario: &Scenario, options: &SimOptions) -> Method {
 fn integrator_name(m: Method) -> &'static str {
     match m {
         Method::Rodas4 => "Rodas4 (stiff, L-stable Rosenbrock)",
+        Method::Rodas5P => "Rodas5P (stiff, L-stable Rosenbrock of order 5)",
         Method::Rk4 => "fixed-step RK4",
         Method::DormandPrince => "Dormand-Prince 5(4)",
     }

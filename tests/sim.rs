@@ -822,3 +822,104 @@ fn exact_jacobian_matches_central_differences() {
         }
     }
 }
+
+/// A parameter as an exponent: the Jacobian program keeps parameters as inputs, so its
+/// power must make the folding compiler's choice at run time (x^2 = x * x, x^3 = powi, else
+/// powf). Values equal the folded derivative program bit for bit, and the derivative of
+/// x^p at negative x (integer p) and at x = 0 (p = 2) is finite and right.
+#[test]
+fn exact_jacobian_of_a_parameter_exponent() {
+    use robc::sim::core::Plant;
+    use robc::sim::eval::NonlinearPlant;
+    let m = model(&ModelSrc {
+        name: "pow",
+        consts: &[],
+        params: &[("p", "1", "4", "2")],
+        states: &[("x", "-"), ("y", "-")],
+        input: ("u", "-"),
+        disturbances: &[],
+        output: "x",
+        lets: &[],
+        ders: &["-x^p + u", "x^(p + 0.5) * y"],
+        linear: None,
+    });
+    for (p, xs) in [
+        (2.0, [-1.5, 0.0, 0.7]),
+        (3.0, [-1.5, -0.2, 0.7]),
+        (2.5, [0.3, 1.0, 2.0]),
+        (1.0, [-1.0, 0.0, 1.0]),
+    ] {
+        let mut plant = NonlinearPlant::new(&m, &[p]).unwrap();
+        for x in xs {
+            let st = [x, 0.4];
+            let (mut f, mut jx, mut ju) = ([0.0; 2], [0.0; 4], [0.0; 2]);
+            assert!(plant.jacobian(&st, 0.1, &[], &mut f, &mut jx, &mut ju));
+            let mut f_ref = [0.0; 2];
+            plant.derivatives(&st, 0.1, &[], &mut f_ref);
+            assert_eq!(f[0].to_bits(), f_ref[0].to_bits(), "p = {p}, x = {x}");
+            let want = -p * x.powf(p - 1.0);
+            assert!(
+                (jx[0] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                "p = {p}, x = {x}: d(-x^p)/dx = {} (want {want})",
+                jx[0]
+            );
+            assert_eq!(ju, [1.0, 0.0]);
+        }
+    }
+}
+
+/// Both Rosenbrock tableaus on a damped oscillator with a closed-form solution: accurate to
+/// their tolerance, with step counts that scale like their orders (tol^(-1/5) for Rodas5P,
+/// tol^(-1/4) for Rodas4), and Rodas5P needing fewer steps at tight tolerances.
+#[test]
+fn rosenbrock_methods_converge_with_their_order() {
+    use robc::sim::core::{Method, Rhs, Settings, Stepper};
+    struct Osc;
+    impl Rhs for Osc {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn set_interval(&mut self, _: f64, _: f64) {}
+        fn eval(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -y[0] - 0.1 * y[1];
+        }
+        fn autonomous(&self) -> bool {
+            true
+        }
+        fn project(&mut self, _: &mut [f64]) {}
+    }
+    let w = (1.0f64 - 0.0025).sqrt();
+    let exact = |t: f64| (-0.05 * t).exp() * ((w * t).cos() + 0.05 / w * (w * t).sin());
+    let solve = |method: Method, rtol: f64| {
+        let settings = Settings {
+            method,
+            rtol,
+            atol: rtol * 1e-3,
+            h_max: f64::INFINITY,
+            blow_up: 1e10,
+            max_steps: 1_000_000,
+            dense: false,
+        };
+        let mut st = Stepper::new(settings, 2);
+        let mut y = [1.0, 0.0];
+        st.advance(&mut Osc, 0.0, &mut y, 10.0).unwrap();
+        ((y[0] - exact(10.0)).abs(), st.stats.steps as f64)
+    };
+    for (method, order) in [(Method::Rodas4, 4.0), (Method::Rodas5P, 5.0)] {
+        let (e_loose, n_loose) = solve(method, 1e-6);
+        let (e_tight, n_tight) = solve(method, 1e-10);
+        assert!(
+            e_loose < 1e-5 && e_tight < 1e-9,
+            "{method:?}: {e_loose:e} {e_tight:e}"
+        );
+        // 1e4 in tolerance: 10^(4/order) in steps, within 30%.
+        let ratio = n_tight / n_loose;
+        let want = 10f64.powf(4.0 / order);
+        assert!(
+            (ratio / want - 1.0).abs() < 0.3,
+            "{method:?}: steps {n_loose} -> {n_tight}, ratio {ratio:.2}, expected {want:.2}"
+        );
+    }
+    assert!(solve(Method::Rodas5P, 1e-10).1 < solve(Method::Rodas4, 1e-10).1);
+}

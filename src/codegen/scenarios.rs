@@ -214,6 +214,7 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         );
         let method = match settings.method {
             Method::Rodas4 => "Rodas4",
+            Method::Rodas5P => "Rodas5P",
             Method::Rk4 => "Rk4",
             Method::DormandPrince => "DormandPrince",
         };
@@ -372,6 +373,41 @@ const PLANT_IMPL: &str = r#"    impl Plant for super::plant::Model {
             match (x.try_into(), w.try_into()) {
                 (Ok(x), Ok(w)) => super::plant::Model::output(self, x, w),
                 _ => f64::NAN,
+            }
+        }
+
+        fn jacobian(
+            &mut self,
+            x: &[f64],
+            u: f64,
+            w: &[f64],
+            dx: &mut [f64],
+            jx: &mut [f64],
+            ju: &mut [f64],
+        ) -> bool {
+            // A size mismatch falls back to the core's finite differences.
+            match (
+                x.try_into(),
+                w.try_into(),
+                dx.try_into(),
+                jx.try_into(),
+                ju.try_into(),
+            ) {
+                (Ok(x), Ok(w), Ok(dx), Ok(jx), Ok(ju)) => {
+                    super::plant::Model::jacobian(self, x, u, w, dx, jx, ju);
+                    true
+                }
+                _ => false,
+            }
+        }
+
+        fn output_gradient(&mut self, x: &[f64], w: &[f64], g: &mut [f64]) -> bool {
+            match (x.try_into(), w.try_into(), g.try_into()) {
+                (Ok(x), Ok(w), Ok(g)) => {
+                    super::plant::Model::output_gradient(self, x, w, g);
+                    true
+                }
+                _ => false,
             }
         }
     }

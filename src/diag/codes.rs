@@ -389,7 +389,7 @@ pub static REGISTRY: &[CodeInfo] = &[
                       and the limits, which the certificate does not cover), or an explicit \
                       integrator (`integrator rk4` or `dopri`) was used on a stiff loop: fast \
                       closed-loop poles such as the paper's -6019 rad/s make RK4 at a 1 ms \
-                      step unstable. The default integrator (Rodas4, L-stable) copes with \
+                      step unstable. The default integrator (Rodas5P, L-stable) copes with \
                       stiffness on its own.",
     },
     CodeInfo {

@@ -9,9 +9,9 @@
 //!
 //! Contents: signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
 //! SplitMix64 seed), references (step, ramp, polynomial), the closed loop in original
-//! coordinates (r integrators of e, efficiency faults, position and rate limits), three
-//! integrators (Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the run driver
-//! that integrates exactly to every breakpoint and every output sample.
+//! coordinates (r integrators of e, efficiency faults, position and rate limits), four
+//! integrators (Rodas5P, Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the
+//! run driver that integrates exactly to every breakpoint and samples every output time.
 
 // Index loops are the clearest form of the numerical kernels below.
 #![allow(clippy::needless_range_loop)]
@@ -672,6 +672,12 @@ pub enum Method {
     /// `atol + rtol max(|y|, |y_new|)`; steps with norm <= 1 are accepted and the next step
     /// is `h * clamp(0.9 err^(-1/4), 1/6, 5)` (no increase right after a rejection).
     Rodas4,
+    /// Rodas5P (Steinebach 2023): an 8-stage Rosenbrock method of order 5 with an
+    /// embedded order-4 solution, L-stable and stiffly accurate, with an order-4 continuous
+    /// extension; the default. Jacobian and dF/dt as for [`Method::Rodas4`]. Error control:
+    /// the last stage (the difference of the two solutions) in the weighted RMS norm;
+    /// next step `h * clamp(0.9 err^(-1/5), 1/6, 5)`.
+    Rodas5P,
     /// Classical fixed-step Runge-Kutta of order 4; no error control. Each interval between
     /// stops is split into equal steps no longer than the fixed step.
     Rk4,
@@ -679,6 +685,17 @@ pub enum Method {
     /// the order-4/5 difference in the same weighted RMS norm; next step
     /// `h * clamp(0.9 err^(-1/5), 0.2, 10)`.
     DormandPrince,
+}
+
+impl Method {
+    /// The tableau of a Rosenbrock method, `None` for the explicit ones.
+    fn rosenbrock(self) -> Option<&'static Rosenbrock> {
+        match self {
+            Method::Rodas4 => Some(&RODAS4),
+            Method::Rodas5P => Some(&RODAS5P),
+            Method::Rk4 | Method::DormandPrince => None,
+        }
+    }
 }
 
 /// Counters of the work done.
@@ -714,8 +731,8 @@ pub struct Settings {
     /// |state| above this counts as divergence.
     pub blow_up: f64,
     pub max_steps: u64,
-    /// Rodas4 only: step past output times and sample them with the method's continuous
-    /// extension (order 3, Hairer's RODAS dense output) instead of stopping at each.
+    /// Rosenbrock methods only: step past output times and sample them with the method's
+    /// continuous extension (order 3 for Rodas4, 4 for Rodas5P) instead of stopping at each.
     /// Breakpoints and the final time are still hit exactly. `false`: stop exactly at
     /// every output time.
     pub dense: bool,
@@ -794,6 +811,168 @@ const RO_H: [[f64; 5]; 2] = [
     ],
 ];
 
+// Rodas5P coefficients (Steinebach, "Construction of Rosenbrock-Wanner method Rodas5P and
+// numerical benchmarks within the Julia Differential Equations package", BIT 63, 2023), in
+// the same form as Rodas4 above: stages 2..6 from y + sum a_sj k_j, stages 7 and 8 continue
+// from the previous stage value plus the previous increment, all at c = 1.
+const R5_GAMMA: f64 = 0.211_937_563_194_290_14;
+const R5_CS: [f64; 8] = [
+    0.0,
+    0.635_812_689_582_870_4,
+    0.409_579_839_339_753_5,
+    0.976_930_672_506_071_6,
+    0.428_840_360_955_866_4,
+    1.0,
+    1.0,
+    1.0,
+];
+const R5_D: [f64; 5] = [
+    0.211_937_563_194_290_14,
+    -0.423_875_126_388_580_27,
+    -0.338_462_712_623_592_4,
+    1.804_645_287_288_273_4,
+    2.325_825_639_765_069,
+];
+const R5_A: [&[f64]; 5] = [
+    &[3.0],
+    &[2.849_394_379_747_939, 0.458_422_422_044_639_23],
+    &[
+        -6.954_028_509_809_101,
+        2.489_845_061_869_568,
+        -10.358_996_098_473_584,
+    ],
+    &[
+        2.802_998_627_562_896_4,
+        0.507_246_473_622_820_6,
+        -0.398_831_254_177_052_4,
+        -0.047_211_872_304_046_41,
+    ],
+    &[
+        -7.502_846_399_306_121,
+        2.561_846_144_803_919,
+        -11.627_539_656_261_098,
+        -0.182_687_676_599_422_56,
+        0.030_198_172_008_377_946,
+    ],
+];
+const R5_C: [&[f64]; 7] = [
+    &[-14.155_112_264_123_755],
+    &[-17.972_960_358_859_52, -2.859_693_295_451_294],
+    &[
+        147.121_502_757_117_16,
+        -1.412_214_027_182_13,
+        71.689_402_513_023_58,
+    ],
+    &[
+        165.435_170_248_716_76,
+        -0.459_282_345_649_112_6,
+        42.909_383_369_586_03,
+        -5.961_986_721_573_306,
+    ],
+    &[
+        24.854_864_614_690_072,
+        -3.000_922_700_283_218_6,
+        47.493_111_002_076_8,
+        5.581_419_782_155_812_5,
+        -0.661_069_182_524_947_1,
+    ],
+    &[
+        30.912_732_140_285_99,
+        -3.120_824_334_993_797_4,
+        77.799_546_460_708_92,
+        34.286_460_282_947_83,
+        -19.097_331_116_725_623,
+        -28.087_943_162_872_662,
+    ],
+    &[
+        37.802_771_233_905_63,
+        -3.257_196_902_907_227_6,
+        112.269_188_494_963_27,
+        66.934_723_124_404_7,
+        -40.066_189_370_910_02,
+        -54.667_802_628_779_68,
+        -9.488_616_523_096_27,
+    ],
+];
+// Rodas5P dense output (order 4): y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s (D2 + s D3))).
+const R5_H: [&[f64]; 3] = [
+    &[
+        25.948_786_856_663_858,
+        -2.557_972_484_584_623_5,
+        10.433_815_404_888_879,
+        -2.367_925_102_268_520_4,
+        0.524_948_541_321_073,
+        1.124_108_831_045_040_4,
+        0.427_287_619_443_187_4,
+        -0.172_022_210_701_554_93,
+    ],
+    &[
+        -9.915_688_506_951_71,
+        -0.968_994_459_411_515_4,
+        3.043_803_724_297_845_3,
+        -24.495_224_566_215_796,
+        20.176_138_334_709_044,
+        15.980_663_614_246_51,
+        -6.789_040_303_419_874,
+        -6.710_236_069_923_372,
+    ],
+    &[
+        11.419_903_575_922_262,
+        2.887_964_514_613_699_4,
+        72.921_379_959_960_29,
+        80.125_118_346_226_43,
+        -52.072_871_366_152_654,
+        -59.789_936_252_667_29,
+        -0.155_826_842_827_519_13,
+        4.883_087_185_713_722,
+    ],
+];
+
+/// A Rosenbrock method in Hairer's form: stage i solves
+/// (I / (h gamma) - J) k_i = F(t + c_i h, Y_i) + sum_(j<i) (C_ij / h) k_j + h d_i dF/dt,
+/// with Y_1 = y, Y_i = y + sum_(j<i) a_ij k_j for the stages with an `a` row and
+/// Y_i = Y_(i-1) + k_(i-1) for the rest; y_new = Y_s + k_s, and k_s is the error estimate
+/// (both methods are stiffly accurate). Dense output from the `h` rows (see R5_H).
+struct Rosenbrock {
+    gamma: f64,
+    /// c_i for every stage.
+    cs: &'static [f64],
+    /// Rows a_(i, 1..i-1) for stages 2..=a.len() + 1 (only the first i - 1 entries used).
+    a: &'static [&'static [f64]],
+    /// Rows C_(i, 1..i-1) for stages 2..=s.
+    c: &'static [&'static [f64]],
+    /// d_i for the first d.len() stages (zero after).
+    d: &'static [f64],
+    /// Dense-output rows D_m = sum_j h_mj k_j.
+    h: &'static [&'static [f64]],
+    /// 1 / (order of the error estimate + 1), the step-size exponent.
+    expo: f64,
+}
+
+const RODAS4: Rosenbrock = Rosenbrock {
+    gamma: RO_GAMMA,
+    cs: &[0.0, RO_C2, RO_C3, RO_C4, 1.0, 1.0],
+    a: &[&RO_A[0], &RO_A[1], &RO_A[2], &RO_A[3]],
+    c: &[&RO_C[0], &RO_C[1], &RO_C[2], &RO_C[3], &RO_C[4]],
+    d: &RO_D,
+    h: &[&RO_H[0], &RO_H[1]],
+    expo: 0.25,
+};
+
+const RODAS5P: Rosenbrock = Rosenbrock {
+    gamma: R5_GAMMA,
+    cs: &R5_CS,
+    a: &R5_A,
+    c: &R5_C,
+    d: &R5_D,
+    h: &R5_H,
+    expo: 0.2,
+};
+
+/// The most stages of any method here (Rodas5P), plus room for its three dense vectors.
+const MAX_STAGES: usize = 8;
+const DENSE_ROWS: usize = 3;
+
 // Dormand-Prince 5(4) coefficients.
 const DP_C: [f64; 6] = [0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 const DP_A: [[f64; 6]; 6] = [
@@ -864,7 +1043,7 @@ impl Stepper {
             stats: Stats::default(),
             n,
             h: 0.0,
-            k: vec![vec![0.0; n]; 7],
+            k: vec![vec![0.0; n]; MAX_STAGES + DENSE_ROWS],
             ytmp: vec![0.0; n],
             ynew: vec![0.0; n],
             f0: vec![0.0; n],
@@ -890,13 +1069,13 @@ impl Stepper {
         self.fsal_valid = false;
         match self.settings.method {
             Method::Rk4 => self.advance_rk4(sys, t0, y, t1),
-            Method::Rodas4 | Method::DormandPrince => {
+            Method::Rodas4 | Method::Rodas5P | Method::DormandPrince => {
                 self.advance_adaptive(sys, t0, y, t1, &[], &mut |_, _, _, _| {})
             }
         }
     }
 
-    /// Like [`Stepper::advance`] with Rodas4, but also samples the solution at every time
+    /// Like [`Stepper::advance`] with a Rosenbrock method, but also samples the solution at every time
     /// in `times` (sorted, inside (t0, t1)) from the continuous extension, calling
     /// `emit(sys, k, times[k], y(times[k]))`. Other methods stop at each time instead.
     pub fn advance_dense<R: Rhs>(
@@ -908,7 +1087,7 @@ impl Stepper {
         times: &[f64],
         emit: &mut DenseSink<'_, R>,
     ) -> Result<(), Failure> {
-        if self.settings.method != Method::Rodas4 {
+        if self.settings.method.rosenbrock().is_none() {
             let mut t = t0;
             for (k, &tk) in times.iter().enumerate() {
                 self.advance(sys, t, y, tk)?;
@@ -1018,25 +1197,32 @@ impl Stepper {
             if h <= 1e-14 * t.abs().max(1.0) {
                 return Err(Failure::StepTooSmall { t });
             }
-            let err = match self.settings.method {
-                Method::Rodas4 => self.rodas4_step(sys, t, y, h, new_point)?,
-                _ => self.dopri5_step(sys, t, y, h),
+            let rosenbrock = self.settings.method.rosenbrock();
+            let err = match rosenbrock {
+                Some(tab) => self.rosenbrock_step(tab, sys, t, y, h, new_point)?,
+                None => self.dopri5_step(sys, t, y, h),
             };
-            let (expo, fac_min, fac_max) = match self.settings.method {
-                Method::Rodas4 => (0.25, 1.0 / 6.0, 5.0),
-                _ => (0.2, 0.2, 10.0),
+            let (expo, fac_min, fac_max) = match rosenbrock {
+                Some(tab) => (tab.expo, 1.0 / 6.0, 5.0),
+                None => (0.2, 0.2, 10.0),
             };
             if err.is_finite() && err <= 1.0 {
                 let t_new = if last { t1 } else { t + h };
                 if pending < times.len() && times[pending] < t_new {
-                    self.rodas4_dense();
+                    // Only Rosenbrock methods are given output times (advance_dense).
+                    let rows = rosenbrock.map_or(0, |tab| self.rosenbrock_dense(tab));
+                    let dense = &self.k[MAX_STAGES..MAX_STAGES + rows];
                     while pending < times.len() && times[pending] < t_new {
                         let tk = times[pending];
                         let sk = (tk - t) / h;
                         for i in 0..self.n {
-                            let (d1, d2) = (self.k[6][i], self.ytmp[i]);
-                            self.ydense[i] = (1.0 - sk) * y[i]
-                                + sk * (self.ynew[i] + (1.0 - sk) * (d1 + sk * d2));
+                            // Horner in s: D1 + s (D2 + s (...)).
+                            let mut inner = dense.last().map_or(0.0, |d| d[i]);
+                            for dm in dense[..rows.saturating_sub(1)].iter().rev() {
+                                inner = dm[i] + sk * inner;
+                            }
+                            self.ydense[i] =
+                                (1.0 - sk) * y[i] + sk * (self.ynew[i] + (1.0 - sk) * inner);
                         }
                         sys.project(&mut self.ydense);
                         emit(sys, pending, tk, &self.ydense);
@@ -1081,10 +1267,12 @@ impl Stepper {
         }
     }
 
-    /// One Rodas4 step of size h from (t, y) into `ynew`; returns the error norm.
-    /// `new_point` says whether f, dF/dt and the Jacobian must be (re)computed at (t, y).
-    fn rodas4_step<R: Rhs>(
+    /// One step of the Rosenbrock method `tab` of size h from (t, y) into `ynew`; returns
+    /// the error norm. `new_point` says whether f, dF/dt and the Jacobian must be
+    /// (re)computed at (t, y).
+    fn rosenbrock_step<R: Rhs>(
         &mut self,
+        tab: &Rosenbrock,
         sys: &mut R,
         t: f64,
         y: &[f64],
@@ -1124,7 +1312,7 @@ impl Stepper {
             }
             self.stats.jacobians += 1;
         }
-        let fac = 1.0 / (h * RO_GAMMA);
+        let fac = 1.0 / (h * tab.gamma);
         for i in 0..n * n {
             self.lu[i] = -self.jac[i];
         }
@@ -1134,65 +1322,69 @@ impl Stepper {
         if !lu_factor(&mut self.lu, n, &mut self.piv) {
             return Err(Failure::Singular { t });
         }
-        let cs = [0.0, RO_C2, RO_C3, RO_C4, 1.0, 1.0];
+        let stages = tab.cs.len();
         let hinv = 1.0 / h;
-        // Stage 1..6: ytmp = y + sum a_sj k_j (stage 6 continues from y5 + k5);
+        // Stage s: ytmp = y + sum a_sj k_j (later stages continue from Y_(s-1) + k_(s-1));
         // rhs = F(t + c_s h, ytmp) + sum c_sj / h k_j + h d_s dF/dt.
-        for s in 0..6 {
+        for s in 0..stages {
             if s == 0 {
                 self.k[0].copy_from_slice(&self.f0);
             } else {
-                if s < 5 {
+                if let Some(row) = tab.a.get(s - 1) {
                     for i in 0..n {
                         let mut v = y[i];
                         for j in 0..s {
-                            v += RO_A[s - 1][j] * self.k[j][i];
+                            v += row[j] * self.k[j][i];
                         }
                         self.ytmp[i] = v;
                     }
                 } else {
                     for i in 0..n {
-                        self.ytmp[i] += self.k[4][i];
+                        self.ytmp[i] += self.k[s - 1][i];
                     }
                 }
                 let (before, after) = self.k.split_at_mut(s);
                 let ks = &mut after[0];
-                sys.eval(t + cs[s] * h, &self.ytmp, ks);
+                sys.eval(t + tab.cs[s] * h, &self.ytmp, ks);
                 self.stats.rhs_evals += 1;
+                let row = tab.c[s - 1];
                 for i in 0..n {
                     let mut v = ks[i];
                     for (j, kj) in before.iter().enumerate() {
-                        v += RO_C[s - 1][j] * hinv * kj[i];
+                        v += row[j] * hinv * kj[i];
                     }
                     ks[i] = v;
                 }
             }
-            if s < 4 {
-                let d = h * RO_D[s];
+            if let Some(&ds) = tab.d.get(s) {
+                let d = h * ds;
                 for i in 0..n {
                     self.k[s][i] += d * self.ft[i];
                 }
             }
             lu_solve(&self.lu, n, &self.piv, &mut self.k[s]);
         }
+        let last = &self.k[stages - 1];
         for i in 0..n {
-            self.ynew[i] = self.ytmp[i] + self.k[5][i];
+            self.ynew[i] = self.ytmp[i] + last[i];
         }
-        Ok(self.error_norm(&self.k[5], y, &self.ynew))
+        Ok(self.error_norm(last, y, &self.ynew))
     }
 
-    /// After an accepted Rodas4 step: the dense-output vectors D1 (into `k[6]`) and D2 (into
-    /// `ytmp`, free once the step is done).
-    fn rodas4_dense(&mut self) {
-        for i in 0..self.n {
-            let (mut d1, mut d2) = (0.0, 0.0);
-            for j in 0..5 {
-                d1 += RO_H[0][j] * self.k[j][i];
-                d2 += RO_H[1][j] * self.k[j][i];
+    /// After an accepted Rosenbrock step: the dense-output vectors D_m into
+    /// `k[MAX_STAGES + m]`; returns how many.
+    fn rosenbrock_dense(&mut self, tab: &Rosenbrock) -> usize {
+        let (stages, dense) = self.k.split_at_mut(MAX_STAGES);
+        for (row, dm) in tab.h.iter().zip(dense.iter_mut()) {
+            for i in 0..self.n {
+                let mut v = 0.0;
+                for (j, hj) in row.iter().enumerate() {
+                    v += hj * stages[j][i];
+                }
+                dm[i] = v;
             }
-            self.k[6][i] = d1;
-            self.ytmp[i] = d2;
         }
+        tab.h.len()
     }
 
     /// One Dormand-Prince step of size h from (t, y) into `ynew`; returns the error norm.
@@ -1368,7 +1560,7 @@ pub fn run<P: Plant>(
     let mut y = vec![0.0; dim];
     y[..n].copy_from_slice(&config.x0);
     let mut stepper = Stepper::new(settings, dim);
-    if settings.dense && settings.method == Method::Rodas4 {
+    if settings.dense && settings.method.rosenbrock().is_some() {
         run_dense(&mut sys, &mut stepper, &mut y, &stops, on_sample)?;
         return Ok(stepper.stats);
     }

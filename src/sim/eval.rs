@@ -10,14 +10,19 @@ use num_traits::ToPrimitive;
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
 use crate::sim::core::Plant;
 
-/// One instruction: destination register first.
+/// One instruction: destination register first. Code generation prints these one by one
+/// (`codegen::jacobian`), so the generated Jacobian computes the same bits.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Op {
+pub(crate) enum Op {
     Add(u32, u32, u32),
     Sub(u32, u32, u32),
     Mul(u32, u32, u32),
     Div(u32, u32, u32),
     Pow(u32, u32, u32),
+    /// a^b for an exponent that depends on the parameters only, with the choice the
+    /// folding compiler makes for a known exponent (1: a, 2: a * a, small integers:
+    /// `powi`, else `powf`), decided at run time.
+    Powv(u32, u32, u32),
     Powi(u32, u32, i32),
     Neg(u32, u32),
     Sin(u32, u32),
@@ -77,10 +82,16 @@ impl Val {
 }
 
 /// A compiled straight-line program. Registers `0..inputs` are the inputs (states, then
-/// the input u, then the disturbances); constants and temporaries follow.
+/// the input u, then the disturbances, then, for [`compile_with_gradient`], the uncertain
+/// parameters); constants and temporaries follow.
 #[derive(Clone, Debug)]
 pub struct Program {
     ops: Vec<Op>,
+    /// `ops[..prelude]` depend on the parameters and constants only: run once by
+    /// [`Program::set_params`], skipped by [`Program::run`].
+    prelude: usize,
+    /// Number of input registers (states, u, disturbances, parameters).
+    inputs: usize,
     /// Padded to a power of two, so that `index & mask` is always in bounds.
     regs: Vec<f64>,
     /// `regs.len() - 1`.
@@ -101,13 +112,29 @@ impl Program {
         // register count, so the mask never changes an index).
         let m = self.mask;
         let r = &mut self.regs[..=m];
-        for op in &self.ops {
+        Self::exec(&self.ops[self.prelude..], r, m);
+    }
+
+    /// Sets the parameter inputs (registers after the disturbances) of a program from
+    /// [`compile_with_gradient`] and runs its parameter-only prelude.
+    pub fn set_params(&mut self, params: &[f64]) {
+        let start = self.inputs - params.len();
+        self.regs[start..self.inputs].copy_from_slice(params);
+        let m = self.mask;
+        let r = &mut self.regs[..=m];
+        Self::exec(&self.ops[..self.prelude], r, m);
+    }
+
+    #[inline]
+    fn exec(ops: &[Op], r: &mut [f64], m: usize) {
+        for op in ops {
             match *op {
                 Op::Add(d, a, b) => r[d as usize & m] = r[a as usize & m] + r[b as usize & m],
                 Op::Sub(d, a, b) => r[d as usize & m] = r[a as usize & m] - r[b as usize & m],
                 Op::Mul(d, a, b) => r[d as usize & m] = r[a as usize & m] * r[b as usize & m],
                 Op::Div(d, a, b) => r[d as usize & m] = r[a as usize & m] / r[b as usize & m],
                 Op::Pow(d, a, b) => r[d as usize & m] = r[a as usize & m].powf(r[b as usize & m]),
+                Op::Powv(d, a, b) => r[d as usize & m] = powv(r[a as usize & m], r[b as usize & m]),
                 Op::Powi(d, a, k) => r[d as usize & m] = r[a as usize & m].powi(k),
                 Op::Neg(d, a) => r[d as usize & m] = -r[a as usize & m],
                 Op::Sin(d, a) => r[d as usize & m] = r[a as usize & m].sin(),
@@ -139,6 +166,23 @@ impl Program {
     #[inline]
     pub fn out(&self, k: usize) -> f64 {
         self.regs[self.outputs[k] as usize]
+    }
+    /// The instructions, in execution order (the prelude first).
+    pub(crate) fn ops(&self) -> &[Op] {
+        &self.ops
+    }
+    /// The registers holding the results.
+    pub(crate) fn outputs(&self) -> &[u32] {
+        &self.outputs
+    }
+    /// Number of input registers.
+    pub(crate) fn inputs(&self) -> usize {
+        self.inputs
+    }
+    /// The value a register holds before any run: the constant it stands for, if it is
+    /// neither an input nor written by an instruction.
+    pub(crate) fn initial(&self, r: u32) -> f64 {
+        self.regs.get(r as usize).copied().unwrap_or(f64::NAN)
     }
     /// Number of instructions (for tests and benchmarks).
     pub fn len(&self) -> usize {
@@ -178,6 +222,18 @@ pub(crate) fn binop(op: BinOp, a: f64, b: f64) -> f64 {
     }
 }
 
+/// [`Op::Powv`]: a^b exactly as the folding compiler computes it for a known exponent b.
+#[inline]
+fn powv(a: f64, b: f64) -> f64 {
+    if b == 1.0 {
+        a
+    } else if b == 2.0 {
+        a * a
+    } else {
+        pow_value(a, b)
+    }
+}
+
 /// a^b with integer exponents done exactly as the compiled program does them.
 fn pow_value(a: f64, b: f64) -> f64 {
     if b == b.trunc() && b.abs() <= 64.0 {
@@ -191,24 +247,40 @@ fn pow_value(a: f64, b: f64) -> f64 {
 struct Compiler<'m> {
     model: &'m Model,
     params: &'m [f64],
+    /// Parameters are input registers (after the disturbances), not folded constants.
+    generic: bool,
     regs: Vec<f64>,
     ops: Vec<Op>,
     consts: HashMap<u64, u32>,
     cse: HashMap<(u8, u32, Key, Key), u32>,
+    /// Per register: whether it depends on the states, u or the disturbances (and not only
+    /// on parameters and constants).
+    varies: Vec<bool>,
     lets: Vec<Option<Val>>,
     inputs: usize,
 }
 
 impl<'m> Compiler<'m> {
     fn new(model: &'m Model, params: &'m [f64]) -> Compiler<'m> {
-        let inputs = model.states.len() + 1 + model.disturbances.len();
+        Self::with_inputs(model, params, false)
+    }
+
+    fn with_inputs(model: &'m Model, params: &'m [f64], generic: bool) -> Compiler<'m> {
+        let mut inputs = model.states.len() + 1 + model.disturbances.len();
+        if generic {
+            inputs += model.params.len();
+        }
         Compiler {
             model,
             params,
+            generic,
             regs: vec![0.0; inputs],
             ops: Vec::new(),
             consts: HashMap::new(),
             cse: HashMap::new(),
+            varies: (0..inputs)
+                .map(|i| i < model.states.len() + 1 + model.disturbances.len())
+                .collect(),
             lets: vec![None; model.lets.len()],
             inputs,
         }
@@ -241,7 +313,14 @@ impl<'m> Compiler<'m> {
         self.regs.push(0.0);
         self.ops.push(make(d, ra, rb));
         self.cse.insert(key, d);
+        let v = self.varies_reg(ra) || self.varies_reg(rb);
+        self.varies.resize(d as usize, false);
+        self.varies.push(v);
         Val::Reg(d)
+    }
+
+    fn varies_reg(&self, r: u32) -> bool {
+        self.varies.get(r as usize).copied().unwrap_or(false)
     }
 
     fn compile(&mut self, e: &Expr) -> Val {
@@ -259,6 +338,9 @@ impl<'m> Compiler<'m> {
                     .and_then(|c| c.value.to_f64())
                     .unwrap_or(f64::NAN),
             ),
+            ExprKind::Param(i) if self.generic => {
+                Val::Reg((n + 1 + self.model.disturbances.len() + i) as u32)
+            }
             ExprKind::Param(i) => Val::Const(self.params.get(*i).copied().unwrap_or(f64::NAN)),
             ExprKind::State(i) => Val::Reg(*i as u32),
             ExprKind::Input => Val::Reg(n as u32),
@@ -320,6 +402,9 @@ impl<'m> Compiler<'m> {
             (BinOp::Pow, v, Val::Const(c)) if c == c.trunc() && c.abs() <= 64.0 => {
                 let k = c as i32;
                 self.emit(4, v, Val::Const(c), move |d, a, _| Op::Powi(d, a, k))
+            }
+            (BinOp::Pow, v, Val::Reg(w)) if !self.varies_reg(w) => {
+                self.emit(31, v, Val::Reg(w), Op::Powv)
             }
             (BinOp::Pow, v, w) => self.emit(5, v, w, Op::Pow),
             (BinOp::Add, x, y) => {
@@ -408,6 +493,21 @@ impl<'m> Compiler<'m> {
                 .collect();
         }
         let ops = self.ops.clone();
+        // A register no instruction writes (above the inputs) holds a folded constant: use
+        // it as one, so that derivative rules fold it (3 * 1 -> 3) instead of emitting code.
+        let mut written = vec![false; self.regs.len()];
+        written[..self.inputs].fill(true);
+        for op in &ops {
+            written[op.regs().0 as usize] = true;
+        }
+        let regs = self.regs.clone();
+        let rv = |r: u32| -> Val {
+            if written.get(r as usize).copied().unwrap_or(true) {
+                Val::Reg(r)
+            } else {
+                Val::Const(regs[r as usize])
+            }
+        };
         for op in ops {
             let (d, out): (u32, Vec<Val>) = match op {
                 Op::Add(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gadd(ga, gb))),
@@ -415,8 +515,8 @@ impl<'m> Compiler<'m> {
                 Op::Mul(d, a, b) => (
                     d,
                     self.map2(&grad, a, b, dirs, |c, ga, gb| {
-                        let x = c.gmul(Val::Reg(b), ga);
-                        let y = c.gmul(Val::Reg(a), gb);
+                        let x = c.gmul(rv(b), ga);
+                        let y = c.gmul(rv(a), gb);
                         c.gadd(x, y)
                     }),
                 ),
@@ -427,20 +527,20 @@ impl<'m> Compiler<'m> {
                         let y = c.gmul(Val::Reg(d), gb);
                         match c.gsub(ga, y) {
                             Val::Const(0.0) => zero,
-                            v => c.bin(BinOp::Div, v, Val::Reg(b)),
+                            v => c.bin(BinOp::Div, v, rv(b)),
                         }
                     }),
                 ),
                 Op::Pow(d, a, b) => {
                     // d (b ga / a + ln(a) gb)
-                    let ln_a = self.unary(Func::Log, Val::Reg(a));
+                    let ln_a = self.unary(Func::Log, rv(a));
                     (
                         d,
                         self.map2(&grad, a, b, dirs, |c, ga, gb| {
-                            let x = c.gmul(Val::Reg(b), ga);
+                            let x = c.gmul(rv(b), ga);
                             let x = match x {
                                 Val::Const(0.0) => zero,
-                                v => c.bin(BinOp::Div, v, Val::Reg(a)),
+                                v => c.bin(BinOp::Div, v, rv(a)),
                             };
                             let y = c.gmul(ln_a, gb);
                             let s = c.gadd(x, y);
@@ -448,12 +548,19 @@ impl<'m> Compiler<'m> {
                         }),
                     )
                 }
+                Op::Powv(d, a, b) => {
+                    // b a^(b-1) ga, the exponent being constant in every direction.
+                    let bm1 = self.bin(BinOp::Sub, rv(b), Val::Const(1.0));
+                    let base = self.bin(BinOp::Pow, rv(a), bm1);
+                    let coef = self.gmul(base, rv(b));
+                    (d, self.map1(&grad, a, dirs, |c, ga| c.gmul(coef, ga)))
+                }
                 Op::Powi(d, a, p) => {
                     // p a^(p-1) ga
                     let base = match p - 1 {
                         0 => Val::Const(1.0),
-                        1 => Val::Reg(a),
-                        q => self.emit(4, Val::Reg(a), Val::Const(f64::from(q)), move |d, a, _| {
+                        1 => rv(a),
+                        q => self.emit(4, rv(a), Val::Const(f64::from(q)), move |d, a, _| {
                             Op::Powi(d, a, q)
                         }),
                     };
@@ -473,7 +580,7 @@ impl<'m> Compiler<'m> {
                     if (0..dirs).all(|k| grad_of(&grad, a, k) == zero) {
                         (d, vec![zero; dirs])
                     } else {
-                        let (x, y) = (Val::Reg(a), Val::Reg(d));
+                        let (x, y) = (rv(a), Val::Reg(d));
                         let one = Val::Const(1.0);
                         // The derivative f'(a) as a value.
                         let fp = match op {
@@ -508,14 +615,14 @@ impl<'m> Compiler<'m> {
                 }
                 Op::Atan2(d, a, b) => {
                     // (b ga - a gb) / (a^2 + b^2)
-                    let a2 = self.bin(BinOp::Mul, Val::Reg(a), Val::Reg(a));
-                    let b2 = self.bin(BinOp::Mul, Val::Reg(b), Val::Reg(b));
+                    let a2 = self.bin(BinOp::Mul, rv(a), rv(a));
+                    let b2 = self.bin(BinOp::Mul, rv(b), rv(b));
                     let den = self.bin(BinOp::Add, a2, b2);
                     (
                         d,
                         self.map2(&grad, a, b, dirs, |c, ga, gb| {
-                            let x = c.gmul(Val::Reg(b), ga);
-                            let y = c.gmul(Val::Reg(a), gb);
+                            let x = c.gmul(rv(b), ga);
+                            let y = c.gmul(rv(a), gb);
                             match c.gsub(x, y) {
                                 Val::Const(0.0) => zero,
                                 v => c.bin(BinOp::Div, v, den),
@@ -547,6 +654,8 @@ impl<'m> Compiler<'m> {
         self.regs.resize(size, 0.0);
         Program {
             ops: self.ops,
+            prelude: 0,
+            inputs: self.inputs,
             mask: size - 1,
             regs: self.regs,
             outputs,
@@ -585,17 +694,75 @@ pub fn compile(model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
 /// inputs (states, then u): outputs `0..m` are the values, then `m + i * dirs + j` is
 /// d expr_i / d input_j (forward-mode differentiation of the straight-line program, so
 /// value and derivatives share every subexpression).
-pub fn compile_with_gradient(
-    model: &Model,
-    params: &[f64],
-    exprs: &[&Expr],
-    dirs: usize,
-) -> Program {
-    let mut c = Compiler::new(model, params);
+///
+/// Unlike [`compile`], the uncertain parameters stay inputs (registers after the
+/// disturbances; set them with [`Program::set_params`]), so that one program serves every
+/// run and code generation can print it: generated simulators then evaluate the same
+/// Jacobian, bit for bit. Instructions that depend on the parameters only are moved to the
+/// front (the prelude), run once per parameter set.
+pub fn compile_with_gradient(model: &Model, exprs: &[&Expr], dirs: usize) -> Program {
+    let mut c = Compiler::with_inputs(model, &[], true);
     let mut outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
     let grads = c.gradient(&outs, dirs);
     outs.extend(grads.into_iter().flatten());
-    c.finish(outs)
+    let first_param = model.states.len() + 1 + model.disturbances.len();
+    let mut p = c.finish(outs);
+    p.hoist_parameter_prelude(first_param);
+    p
+}
+
+impl Op {
+    /// (destination, operands).
+    pub(crate) fn regs(&self) -> (u32, [Option<u32>; 2]) {
+        match *self {
+            Op::Add(d, a, b)
+            | Op::Sub(d, a, b)
+            | Op::Mul(d, a, b)
+            | Op::Div(d, a, b)
+            | Op::Pow(d, a, b)
+            | Op::Powv(d, a, b)
+            | Op::Atan2(d, a, b) => (d, [Some(a), Some(b)]),
+            Op::Powi(d, a, _)
+            | Op::Neg(d, a)
+            | Op::Sin(d, a)
+            | Op::Cos(d, a)
+            | Op::Tan(d, a)
+            | Op::Exp(d, a)
+            | Op::Log(d, a)
+            | Op::Sqrt(d, a)
+            | Op::Abs(d, a)
+            | Op::Atan(d, a)
+            | Op::Tanh(d, a)
+            | Op::Sign(d, a) => (d, [Some(a), None]),
+        }
+    }
+}
+
+impl Program {
+    /// Moves the instructions that read no register below `first_param` except through
+    /// other such instructions (parameters and constants only) to the front, keeping the
+    /// order within both parts; valid because every instruction writes a fresh register
+    /// and reads only registers written before it.
+    fn hoist_parameter_prelude(&mut self, first_param: usize) {
+        let mut varies = vec![false; self.regs.len()];
+        varies[..first_param].fill(true);
+        let mut prelude = Vec::new();
+        let mut rest = Vec::new();
+        for op in &self.ops {
+            let (d, args) = op.regs();
+            let v = args
+                .iter()
+                .flatten()
+                .any(|a| varies.get(*a as usize).copied().unwrap_or(false));
+            if let Some(slot) = varies.get_mut(d as usize) {
+                *slot = v;
+            }
+            if v { rest.push(*op) } else { prelude.push(*op) }
+        }
+        self.prelude = prelude.len();
+        prelude.extend(rest);
+        self.ops = prelude;
+    }
 }
 
 /// Evaluates a constant expression (operating point entries) for fixed parameters.
@@ -606,6 +773,11 @@ pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
     let w = vec![0.0; model.disturbances.len()];
     p.run(&x, 0.0, &w);
     p.out(0)
+}
+
+fn with_params(mut p: Program, params: &[f64]) -> Program {
+    p.set_params(params);
+    p
 }
 
 /// The nonlinear model `der x = f(x, u, w, q)` with y = h(x, w, q), compiled.
@@ -634,10 +806,14 @@ impl NonlinearPlant {
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(NonlinearPlant {
             der: compile(model, params, &ders),
-            der_jac: compile_with_gradient(model, params, &ders, n + 1),
+            der_jac: with_params(compile_with_gradient(model, &ders, n + 1), params),
             output: (!output_is_state).then(|| compile(model, params, &[&model.output.expr])),
-            output_grad: (!output_is_state)
-                .then(|| compile_with_gradient(model, params, &[&model.output.expr], n)),
+            output_grad: (!output_is_state).then(|| {
+                with_params(
+                    compile_with_gradient(model, &[&model.output.expr], n),
+                    params,
+                )
+            }),
             output_state: match model.output.expr.kind {
                 ExprKind::State(i) => i,
                 _ => 0,

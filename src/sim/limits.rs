@@ -175,7 +175,8 @@ pub const SEARCH_MARGIN: f64 = 0.98;
 pub const SEARCH_RTOL: f64 = 1e-5;
 
 /// The feasibility test the pipeline hands to synthesis (method.md section 8): every run of
-/// every limited scenario, simulated cheaply (Rodas4 with dense output at [`SEARCH_RTOL`]),
+/// every limited scenario, simulated cheaply (the stiff default, Rodas5P, with dense output at
+/// [`SEARCH_RTOL`]),
 /// keeps each limited state and its rate below [`SEARCH_MARGIN`] times the bound. A run
 /// that diverges or cannot be simulated is infeasible.
 pub fn feasible(spec: &Spec, gains: &[f64]) -> bool {

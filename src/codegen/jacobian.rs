@@ -1,0 +1,269 @@
+//! The plant's exact Jacobian as generated Rust: consumes the model, compiles its
+//! derivatives with forward-mode differentiation (`sim::eval::compile_with_gradient`, the
+//! program robc's in-process simulator runs for its stiff integrator) and prints that
+//! program instruction by instruction, so that generated simulators compute the same bits.
+
+use super::rust::f64_lit;
+use crate::ir::{ExprKind, Model};
+use crate::sim::eval::{Op, Program, compile_with_gradient};
+use std::fmt::Write;
+
+/// Lints that straight-line generated arithmetic can trip without being wrong: a folded
+/// literal equal to a `consts` value, `r * -1.0` from a power rule, `a - a` from a model.
+const ALLOW: &str = "#[allow(clippy::approx_constant, clippy::eq_op, clippy::neg_multiply)]";
+
+/// Which helper functions the printed code calls.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Helpers {
+    pub sign: bool,
+    pub powv: bool,
+}
+
+/// The generated `jacobian` and `output_gradient` methods of the nonlinear plant's `Model`
+/// (indented for the `impl` block), and the helpers they use.
+pub fn nonlinear(model: &Model) -> (String, Helpers) {
+    let Some(nl) = model.nonlinear.as_ref() else {
+        return (String::new(), Helpers::default());
+    };
+    let n = model.states.len();
+    let md = model.disturbances.len();
+    let ders: Vec<_> = nl.der.iter().collect();
+    let der = compile_with_gradient(model, &ders, n + 1);
+    let mut targets = Vec::new();
+    for i in 0..n {
+        targets.push(format!("dx[{i}]"));
+    }
+    let mut grad = vec![String::new(); n * (n + 1)];
+    for i in 0..n {
+        let base = n * i;
+        for j in 0..n {
+            grad[i * (n + 1) + j] = format!("jx[{}]", base + j);
+        }
+        grad[i * (n + 1) + n] = format!("ju[{i}]");
+    }
+    targets.extend(grad);
+    let mut helpers = Helpers::default();
+    let body = straight_line(&der, model, &targets, &mut helpers);
+    let mut out = String::new();
+    out.push_str(
+        "        /// Writes f(x, u, w) into `dx`, df/dx (row-major) into `jx` and df/du into `ju`:\n        /// forward-mode derivatives of the model, printed from the program robc's simulator\n        /// runs for its stiff integrator, so both compute the same bits.\n",
+    );
+    let _ = writeln!(out, "        {ALLOW}");
+    let sig = format!(
+        "        pub fn jacobian(&self, {}: &[f64; {n}], {}: f64, {}: &[f64; {md}], dx: &mut [f64; {n}], jx: &mut [f64; {}], ju: &mut [f64; {n}]) {{",
+        used(&body, "x"),
+        used(&body, "u"),
+        used(&body, "w"),
+        n * n
+    );
+    out.push_str(&super::fn_signature(&sig, 8));
+    out.push_str(&body);
+    out.push_str("        }\n\n");
+
+    out.push_str("        /// Writes the gradient dh/dx of the tracked output into `g`.\n");
+    let body = if matches!(model.output.expr.kind, ExprKind::State(_)) {
+        let k = match model.output.expr.kind {
+            ExprKind::State(k) => k,
+            _ => 0,
+        };
+        format!("            *g = [0.0; {n}];\n            g[{k}] = 1.0;\n")
+    } else {
+        let p = compile_with_gradient(model, &[&model.output.expr], n);
+        let mut targets = vec![String::new()];
+        targets.extend((0..n).map(|j| format!("g[{j}]")));
+        let body = straight_line(&p, model, &targets, &mut helpers);
+        let _ = writeln!(out, "        {ALLOW}");
+        body
+    };
+    let sig = format!(
+        "        pub fn output_gradient(&self, {}: &[f64; {n}], {}: &[f64; {md}], g: &mut [f64; {n}]) {{",
+        used(&body, "x"),
+        used(&body, "w"),
+    );
+    out.push_str(&super::fn_signature(&sig, 8));
+    out.push_str(&body);
+    out.push_str("        }\n");
+    (out, helpers)
+}
+
+/// The same two methods for the linear form x' = A x + b u, y = c x (as the in-process
+/// `LinearPlant` computes them).
+pub fn linear(model: &Model) -> String {
+    let n = model.states.len();
+    let md = model.disturbances.len();
+    format!(
+        "        /// Writes f(x, u, w) into `dx`, df/dx = A (row-major) into `jx` and df/du = b into `ju`.
+{sig}            self.derivatives(x, u, w, dx);
+            for (chunk, row) in jx.chunks_exact_mut({n}).zip(&self.a) {{
+                chunk.copy_from_slice(row);
+            }}
+            ju.copy_from_slice(&self.b);
+        }}
+
+        /// Writes the gradient dh/dx = c of the tracked output into `g`.
+{sig2}            g.copy_from_slice(&self.c);
+        }}
+",
+        sig = super::fn_signature(
+            &format!(
+                "        pub fn jacobian(&self, x: &[f64; {n}], u: f64, w: &[f64; {md}], dx: &mut [f64; {n}], jx: &mut [f64; {}], ju: &mut [f64; {n}]) {{",
+                n * n
+            ),
+            8
+        ),
+        sig2 = super::fn_signature(
+            &format!(
+                "        pub fn output_gradient(&self, _x: &[f64; {n}], _w: &[f64; {md}], g: &mut [f64; {n}]) {{"
+            ),
+            8
+        ),
+    )
+}
+
+/// The two methods for a model without dynamics (which has nothing to simulate).
+pub fn none(model: &Model) -> String {
+    let n = model.states.len();
+    let md = model.disturbances.len();
+    let sig = super::fn_signature(
+        &format!(
+            "        pub fn jacobian(&self, _x: &[f64; {n}], _u: f64, _w: &[f64; {md}], _dx: &mut [f64; {n}], _jx: &mut [f64; {}], _ju: &mut [f64; {n}]) {{}}",
+            n * n
+        ),
+        8,
+    );
+    let sig2 = super::fn_signature(
+        &format!(
+            "        pub fn output_gradient(&self, _x: &[f64; {n}], _w: &[f64; {md}], _g: &mut [f64; {n}]) {{}}"
+        ),
+        8,
+    );
+    format!(
+        "        /// No dynamics: nothing to write.\n{sig}\n        /// No output gradient.\n{sig2}"
+    )
+}
+
+/// `v`, or `_v` when the body does not use it.
+fn used(body: &str, v: &str) -> String {
+    if super::has_token(body, v) {
+        v.to_string()
+    } else {
+        format!("_{v}")
+    }
+}
+
+/// The program as `let` statements (only the instructions some result needs) followed by
+/// `target = register;` for every non-empty target, noting the helpers it calls.
+fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut Helpers) -> String {
+    let ops = p.ops();
+    let outputs = p.outputs();
+    // Which registers are written by an instruction, and which of them are needed.
+    let mut writer = std::collections::HashMap::new();
+    for (k, op) in ops.iter().enumerate() {
+        writer.insert(op.regs().0, k);
+    }
+    let mut live = vec![false; ops.len()];
+    let mut stack: Vec<u32> = outputs
+        .iter()
+        .zip(targets)
+        .filter(|(_, t)| !t.is_empty())
+        .map(|(r, _)| *r)
+        .collect();
+    while let Some(r) = stack.pop() {
+        if let Some(&k) = writer.get(&r)
+            && !live[k]
+        {
+            live[k] = true;
+            stack.extend(ops[k].regs().1.iter().flatten());
+        }
+    }
+    let n = model.states.len();
+    let md = model.disturbances.len();
+    let operand = |r: u32| -> String {
+        let i = r as usize;
+        if writer.contains_key(&r) {
+            format!("r{r}")
+        } else if i < n {
+            format!("x[{i}]")
+        } else if i == n {
+            "u".to_string()
+        } else if i < n + 1 + md {
+            format!("w[{}]", i - n - 1)
+        } else if i < p.inputs() {
+            format!("self.params[{}]", i - n - 1 - md)
+        } else {
+            literal(p.initial(r))
+        }
+    };
+    let mut body = String::new();
+    for (k, op) in ops.iter().enumerate() {
+        if !live[k] {
+            continue;
+        }
+        let o = |r: u32| operand(r);
+        let (d, rhs) = match *op {
+            Op::Add(d, a, b) => (d, format!("{} + {}", o(a), o(b))),
+            Op::Sub(d, a, b) => (d, format!("{} - {}", o(a), o(b))),
+            Op::Mul(d, a, b) => (d, format!("{} * {}", o(a), o(b))),
+            Op::Div(d, a, b) => (d, format!("{} / {}", o(a), o(b))),
+            Op::Pow(d, a, b) => (d, format!("f64::powf({}, {})", o(a), o(b))),
+            Op::Powv(d, a, b) => {
+                helpers.powv = true;
+                (d, format!("powv({}, {})", o(a), o(b)))
+            }
+            Op::Powi(d, a, e) => (d, format!("f64::powi({}, {e})", o(a))),
+            Op::Neg(d, a) => (d, format!("-{}", o(a))),
+            Op::Sin(d, a) => (d, format!("f64::sin({})", o(a))),
+            Op::Cos(d, a) => (d, format!("f64::cos({})", o(a))),
+            Op::Tan(d, a) => (d, format!("f64::tan({})", o(a))),
+            Op::Exp(d, a) => (d, format!("f64::exp({})", o(a))),
+            Op::Log(d, a) => (d, format!("f64::ln({})", o(a))),
+            Op::Sqrt(d, a) => (d, format!("f64::sqrt({})", o(a))),
+            Op::Abs(d, a) => (d, format!("f64::abs({})", o(a))),
+            Op::Atan(d, a) => (d, format!("f64::atan({})", o(a))),
+            Op::Tanh(d, a) => (d, format!("f64::tanh({})", o(a))),
+            Op::Atan2(d, a, b) => (d, format!("f64::atan2({}, {})", o(a), o(b))),
+            Op::Sign(d, a) => {
+                helpers.sign = true;
+                (d, format!("sign({})", o(a)))
+            }
+        };
+        let _ = writeln!(body, "            let r{d} = {rhs};");
+    }
+    for (r, t) in outputs.iter().zip(targets) {
+        if !t.is_empty() {
+            let v = operand(*r);
+            // A bare negative literal needs no parentheses on the right of `=`.
+            let v = match v.strip_prefix("(-") {
+                Some(rest) => format!("-{}", rest.trim_end_matches(')')),
+                None => v,
+            };
+            let _ = writeln!(body, "            {t} = {v};");
+        }
+    }
+    body
+}
+
+/// A literal for a folded constant; negative ones in parentheses so that they can follow
+/// any operator.
+fn literal(v: f64) -> String {
+    let s = f64_lit(v);
+    if s.starts_with('-') {
+        format!("({s})")
+    } else {
+        s
+    }
+}
+
+/// The simulator's `Op::Sign`: the derivative of `abs`, with sign(0) = 0.
+pub const SIGN: &str = r#"
+    /// The derivative of `abs` as robc's simulator computes it: -1, 0 or 1 (and NaN stays NaN).
+    fn sign(v: f64) -> f64 {
+        if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            v
+        }
+    }
+"#;
