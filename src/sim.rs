@@ -488,6 +488,28 @@ pub fn simulate_run(
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
+    run_with(
+        spec,
+        gains,
+        scenario,
+        (label, params),
+        None,
+        options,
+        progress,
+    )
+}
+
+/// [`simulate_run`] with the model's Jacobian programs compiled beforehand (they do not
+/// depend on the parameters, so [`simulate`] compiles them once for all runs).
+fn run_with(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    (label, params): (&str, &[f64]),
+    jacobians: Option<&eval::Jacobians>,
+    options: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunTrace, Diagnostic> {
     let model = &spec.model;
     validate(spec, scenario)?;
     let config = loop_config(spec, gains, scenario, params)?;
@@ -499,15 +521,18 @@ pub fn simulate_run(
         label: label.to_string(),
         params: params.to_vec(),
         t: Vec::with_capacity(count),
-        states: vec![Vec::with_capacity(count); n],
+        // (`vec![v; n]` would clone the capacity away.)
+        states: (0..n).map(|_| Vec::with_capacity(count)).collect(),
         input: Vec::with_capacity(count),
         reference: Vec::with_capacity(count),
         error: Vec::with_capacity(count),
-        disturbances: vec![Vec::with_capacity(count); m],
+        disturbances: (0..m).map(|_| Vec::with_capacity(count)).collect(),
         efficiency: Vec::with_capacity(count),
         stats: Stats::default(),
     };
     let every = (count / 100).max(1);
+    // Samples arrive in order: report progress every `every` of them without a division.
+    let mut countdown = 0;
     let mut record = |s: &core::Sample<'_>| {
         tr.t.push(s.t);
         for (i, xi) in s.x.iter().enumerate() {
@@ -520,13 +545,19 @@ pub fn simulate_run(
             tr.disturbances[j].push(*wj);
         }
         tr.efficiency.push(config.efficiency(s.t));
-        if s.index.is_multiple_of(every) {
+        if countdown == 0 {
             progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
+            countdown = every;
         }
+        countdown -= 1;
     };
     let exact = options.exact_jacobian;
     let (duration, step) = (scenario.duration, scenario.step);
-    let result = if let Some(plant) = eval::NonlinearPlant::new(model, params) {
+    let compiled = match jacobians {
+        Some(j) => eval::NonlinearPlant::with_jacobians(model, params, j),
+        None => eval::NonlinearPlant::new(model, params),
+    };
+    let result = if let Some(plant) = compiled {
         let mut plant = WithJacobian { plant, exact };
         core::run(&mut plant, &config, settings, duration, step, &mut record)
     } else if let Some(plant) = eval::LinearPlant::new(model, params) {
@@ -597,9 +628,19 @@ pub fn simulate(
     let total = points.len() as f64;
     let mut runs = Vec::with_capacity(points.len());
     let mut errors = Vec::new();
+    let jacobians = eval::Jacobians::new(model);
     for (i, (label, params)) in points.iter().enumerate() {
         let mut p = |f: f64| progress((i as f64 + f) / total);
-        match simulate_run(spec, gains, scenario, label, params, options, &mut p) {
+        let run = (label.as_str(), params.as_slice());
+        match run_with(
+            spec,
+            gains,
+            scenario,
+            run,
+            jacobians.as_ref(),
+            options,
+            &mut p,
+        ) {
             Ok(tr) => runs.push(tr),
             Err(d) => {
                 let stop = d.code == "E0503" || d.code == "E0505";

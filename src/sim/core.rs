@@ -635,8 +635,31 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     true
 }
 
-/// Solves A x = b in place with the factors from [`lu_factor`].
+/// Solves A x = b in place with the factors from [`lu_factor`]. Small systems (the usual
+/// closed loops) go through a copy of the loop with the size known at compile time, which
+/// the optimiser unrolls without bounds checks; the arithmetic is the same, in the same
+/// order, for every size.
 pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+    match n {
+        1 => lu_solve_sized::<1>(a, piv, b),
+        2 => lu_solve_sized::<2>(a, piv, b),
+        3 => lu_solve_sized::<3>(a, piv, b),
+        4 => lu_solve_sized::<4>(a, piv, b),
+        5 => lu_solve_sized::<5>(a, piv, b),
+        6 => lu_solve_sized::<6>(a, piv, b),
+        7 => lu_solve_sized::<7>(a, piv, b),
+        8 => lu_solve_sized::<8>(a, piv, b),
+        _ => lu_solve_n(a, n, piv, b),
+    }
+}
+
+#[inline(always)]
+fn lu_solve_sized<const N: usize>(a: &[f64], piv: &[usize], b: &mut [f64]) {
+    lu_solve_n(&a[..N * N], N, &piv[..N], &mut b[..N]);
+}
+
+#[inline(always)]
+fn lu_solve_n(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     for k in 0..n {
         b.swap(k, piv[k]);
     }
@@ -969,8 +992,9 @@ const RODAS5P: Rosenbrock = Rosenbrock {
     expo: 0.2,
 };
 
-/// The most stages of any method here (Rodas5P), plus room for its three dense vectors.
+/// The most stages of any method here (Rodas5P).
 const MAX_STAGES: usize = 8;
+/// The most dense-output rows (Rodas5P); methods with fewer leave the rest zero.
 const DENSE_ROWS: usize = 3;
 
 // Dormand-Prince 5(4) coefficients.
@@ -1034,6 +1058,8 @@ pub struct Stepper {
     piv: Vec<usize>,
     fsal_valid: bool,
     ydense: Vec<f64>,
+    /// Dense-output vectors D_1..D_3 of the last accepted step, one after the other.
+    dense: Vec<f64>,
 }
 
 impl Stepper {
@@ -1043,7 +1069,7 @@ impl Stepper {
             stats: Stats::default(),
             n,
             h: 0.0,
-            k: vec![vec![0.0; n]; MAX_STAGES + DENSE_ROWS],
+            k: vec![vec![0.0; n]; MAX_STAGES],
             ytmp: vec![0.0; n],
             ynew: vec![0.0; n],
             f0: vec![0.0; n],
@@ -1053,6 +1079,7 @@ impl Stepper {
             piv: vec![0; n],
             fsal_valid: false,
             ydense: vec![0.0; n],
+            dense: vec![0.0; DENSE_ROWS * n],
         }
     }
 
@@ -1210,19 +1237,20 @@ impl Stepper {
                 let t_new = if last { t1 } else { t + h };
                 if pending < times.len() && times[pending] < t_new {
                     // Only Rosenbrock methods are given output times (advance_dense).
-                    let rows = rosenbrock.map_or(0, |tab| self.rosenbrock_dense(tab));
-                    let dense = &self.k[MAX_STAGES..MAX_STAGES + rows];
+                    if let Some(tab) = rosenbrock {
+                        self.rosenbrock_dense(tab);
+                    }
+                    let n = self.n;
+                    let (d1, rest) = self.dense.split_at(n);
+                    let (d2, d3) = rest.split_at(n);
                     while pending < times.len() && times[pending] < t_new {
                         let tk = times[pending];
                         let sk = (tk - t) / h;
-                        for i in 0..self.n {
-                            // Horner in s: D1 + s (D2 + s (...)).
-                            let mut inner = dense.last().map_or(0.0, |d| d[i]);
-                            for dm in dense[..rows.saturating_sub(1)].iter().rev() {
-                                inner = dm[i] + sk * inner;
-                            }
-                            self.ydense[i] =
-                                (1.0 - sk) * y[i] + sk * (self.ynew[i] + (1.0 - sk) * inner);
+                        let s1 = 1.0 - sk;
+                        // y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s (D2 + s D3))).
+                        let out = self.ydense.iter_mut().zip(y.iter().zip(&self.ynew));
+                        for (k, (yd, (y0, y1))) in out.enumerate() {
+                            *yd = s1 * y0 + sk * (y1 + s1 * (d1[k] + sk * (d2[k] + sk * d3[k])));
                         }
                         sys.project(&mut self.ydense);
                         emit(sys, pending, tk, &self.ydense);
@@ -1326,40 +1354,39 @@ impl Stepper {
         let hinv = 1.0 / h;
         // Stage s: ytmp = y + sum a_sj k_j (later stages continue from Y_(s-1) + k_(s-1));
         // rhs = F(t + c_s h, ytmp) + sum c_sj / h k_j + h d_s dF/dt.
+        // The sums run term by term over whole vectors (same order per component as a
+        // per-component loop, so the same bits), which the optimiser vectorises.
         for s in 0..stages {
             if s == 0 {
                 self.k[0].copy_from_slice(&self.f0);
             } else {
                 if let Some(row) = tab.a.get(s - 1) {
-                    for i in 0..n {
-                        let mut v = y[i];
-                        for j in 0..s {
-                            v += row[j] * self.k[j][i];
+                    self.ytmp.copy_from_slice(y);
+                    for (a, kj) in row.iter().zip(&self.k[..s]) {
+                        for (v, kji) in self.ytmp.iter_mut().zip(kj) {
+                            *v += a * kji;
                         }
-                        self.ytmp[i] = v;
                     }
                 } else {
-                    for i in 0..n {
-                        self.ytmp[i] += self.k[s - 1][i];
+                    for (v, kji) in self.ytmp.iter_mut().zip(&self.k[s - 1]) {
+                        *v += kji;
                     }
                 }
                 let (before, after) = self.k.split_at_mut(s);
                 let ks = &mut after[0];
                 sys.eval(t + tab.cs[s] * h, &self.ytmp, ks);
                 self.stats.rhs_evals += 1;
-                let row = tab.c[s - 1];
-                for i in 0..n {
-                    let mut v = ks[i];
-                    for (j, kj) in before.iter().enumerate() {
-                        v += row[j] * hinv * kj[i];
+                for (c, kj) in tab.c[s - 1].iter().zip(before.iter()) {
+                    let coef = c * hinv;
+                    for (v, kji) in ks.iter_mut().zip(kj) {
+                        *v += coef * kji;
                     }
-                    ks[i] = v;
                 }
             }
             if let Some(&ds) = tab.d.get(s) {
                 let d = h * ds;
-                for i in 0..n {
-                    self.k[s][i] += d * self.ft[i];
+                for (v, fti) in self.k[s].iter_mut().zip(&self.ft) {
+                    *v += d * fti;
                 }
             }
             lu_solve(&self.lu, n, &self.piv, &mut self.k[s]);
@@ -1371,20 +1398,18 @@ impl Stepper {
         Ok(self.error_norm(last, y, &self.ynew))
     }
 
-    /// After an accepted Rosenbrock step: the dense-output vectors D_m into
-    /// `k[MAX_STAGES + m]`; returns how many.
-    fn rosenbrock_dense(&mut self, tab: &Rosenbrock) -> usize {
-        let (stages, dense) = self.k.split_at_mut(MAX_STAGES);
-        for (row, dm) in tab.h.iter().zip(dense.iter_mut()) {
-            for i in 0..self.n {
+    /// After an accepted Rosenbrock step: the dense-output vectors D_m into `dense` (rows
+    /// the method does not have stay zero).
+    fn rosenbrock_dense(&mut self, tab: &Rosenbrock) {
+        for (row, dm) in tab.h.iter().zip(self.dense.chunks_exact_mut(self.n)) {
+            for (i, d) in dm.iter_mut().enumerate() {
                 let mut v = 0.0;
                 for (j, hj) in row.iter().enumerate() {
-                    v += hj * stages[j][i];
+                    v += hj * self.k[j][i];
                 }
-                dm[i] = v;
+                *d = v;
             }
         }
-        tab.h.len()
     }
 
     /// One Dormand-Prince step of size h from (t, y) into `ynew`; returns the error norm.

@@ -4,6 +4,7 @@
 //! Produces [`Program`] and the plants [`NonlinearPlant`] and [`LinearPlant`].
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use num_traits::ToPrimitive;
 
@@ -243,6 +244,47 @@ fn pow_value(a: f64, b: f64) -> f64 {
     }
 }
 
+/// A small multiplicative hasher (the rustc "Fx" scheme) for the compiler's tables, whose
+/// keys are a few integers: SipHash's flood resistance buys nothing here and costs a
+/// sizeable share of a short simulation's time, which compiles its programs once per run.
+#[derive(Clone, Copy, Default)]
+struct FxHasher(u64);
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.add(u64::from(*b));
+        }
+    }
+    fn write_u8(&mut self, v: u8) {
+        self.add(u64::from(v));
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.add(u64::from(v));
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.add(v);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.add(v as u64);
+    }
+    fn write_isize(&mut self, v: isize) {
+        self.add(v as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
 /// Compiles expressions of one model with fixed parameter values.
 struct Compiler<'m> {
     model: &'m Model,
@@ -251,8 +293,8 @@ struct Compiler<'m> {
     generic: bool,
     regs: Vec<f64>,
     ops: Vec<Op>,
-    consts: HashMap<u64, u32>,
-    cse: HashMap<(u8, u32, Key, Key), u32>,
+    consts: FxMap<u64, u32>,
+    cse: FxMap<(u8, u32, Key, Key), u32>,
     /// Per register: whether it depends on the states, u or the disturbances (and not only
     /// on parameters and constants).
     varies: Vec<bool>,
@@ -276,8 +318,8 @@ impl<'m> Compiler<'m> {
             generic,
             regs: vec![0.0; inputs],
             ops: Vec::new(),
-            consts: HashMap::new(),
-            cse: HashMap::new(),
+            consts: FxMap::default(),
+            cse: FxMap::default(),
             varies: (0..inputs)
                 .map(|i| i < model.states.len() + 1 + model.disturbances.len())
                 .collect(),
@@ -780,6 +822,30 @@ fn with_params(mut p: Program, params: &[f64]) -> Program {
     p
 }
 
+/// The parameter-independent part of a compiled nonlinear plant: the programs of its exact
+/// Jacobian and output gradient ([`compile_with_gradient`]), compiled once per model and
+/// shared by every run.
+#[derive(Clone, Debug)]
+pub struct Jacobians {
+    der_jac: Program,
+    output_grad: Option<Program>,
+}
+
+impl Jacobians {
+    /// `None` if the model has no nonlinear form.
+    pub fn new(model: &Model) -> Option<Jacobians> {
+        let nl = model.nonlinear.as_ref()?;
+        let ders: Vec<&Expr> = nl.der.iter().collect();
+        let n = model.states.len();
+        let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
+        Some(Jacobians {
+            der_jac: compile_with_gradient(model, &ders, n + 1),
+            output_grad: (!output_is_state)
+                .then(|| compile_with_gradient(model, &[&model.output.expr], n)),
+        })
+    }
+}
+
 /// The nonlinear model `der x = f(x, u, w, q)` with y = h(x, w, q), compiled.
 #[derive(Clone, Debug)]
 pub struct NonlinearPlant {
@@ -800,20 +866,26 @@ impl NonlinearPlant {
     /// Compiles the model's nonlinear form for parameter values `params`; `None` if the
     /// model has no nonlinear form.
     pub fn new(model: &Model, params: &[f64]) -> Option<NonlinearPlant> {
+        Self::with_jacobians(model, params, &Jacobians::new(model)?)
+    }
+
+    /// Like [`NonlinearPlant::new`], with the Jacobian programs compiled beforehand.
+    pub fn with_jacobians(
+        model: &Model,
+        params: &[f64],
+        jacobians: &Jacobians,
+    ) -> Option<NonlinearPlant> {
         let nl = model.nonlinear.as_ref()?;
         let ders: Vec<&Expr> = nl.der.iter().collect();
-        let n = model.states.len();
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(NonlinearPlant {
             der: compile(model, params, &ders),
-            der_jac: with_params(compile_with_gradient(model, &ders, n + 1), params),
+            der_jac: with_params(jacobians.der_jac.clone(), params),
             output: (!output_is_state).then(|| compile(model, params, &[&model.output.expr])),
-            output_grad: (!output_is_state).then(|| {
-                with_params(
-                    compile_with_gradient(model, &[&model.output.expr], n),
-                    params,
-                )
-            }),
+            output_grad: jacobians
+                .output_grad
+                .clone()
+                .map(|p| with_params(p, params)),
             output_state: match model.output.expr.kind {
                 ExprKind::State(i) => i,
                 _ => 0,

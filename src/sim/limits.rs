@@ -54,13 +54,16 @@ pub fn check(
         .filter(|l| l.state < n)
         .collect();
     let mut out = Vec::new();
+    let jacobians = eval::Jacobians::new(model);
     for (label, params) in run_points(model, scenario) {
         let config = loop_config(spec, gains, &free, &params).map_err(|d| vec![d])?;
         let set = settings(&free, options);
         let exact = options.exact_jacobian;
         let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
         let result = match (
-            eval::NonlinearPlant::new(model, &params),
+            jacobians
+                .as_ref()
+                .and_then(|j| eval::NonlinearPlant::with_jacobians(model, &params, j)),
             eval::LinearPlant::new(model, &params),
         ) {
             (Some(plant), _) => {
