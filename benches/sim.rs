@@ -7,8 +7,11 @@
 //!
 //! Run: `cargo bench --bench sim`. Results: docs/performance.md.
 
+#[path = "../tests/support/cpu.rs"]
+mod cpu;
 #[path = "../tests/support/mini.rs"]
 mod mini;
+use cpu::cpu_seconds;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use robc::ir::Integrator;
@@ -30,18 +33,18 @@ fn paper(c: &mut Criterion) {
         dense_output: false,
         ..SimOptions::default()
     };
-    // The loosest decade of rtol that still meets 1e-8 on alpha(10 s) (about 1.3e-9;
-    // rtol 1e-6 gives 1.5e-8).
+    // The loosest decade of rtol that still meets 1e-8 on alpha(10 s) (about 5e-9 with
+    // Rodas5P; rtol 1e-5 gives 1.2e-7): the accuracy target.
     let loose = SimOptions {
-        rtol: 1e-7,
-        atol: 1e-10,
+        rtol: 1e-6,
+        atol: 1e-9,
         ..SimOptions::default()
     };
     let reference = sim::simulate(&spec, &mini::F16_GAINS, &sc, &tight, &mut |_| {}).unwrap();
     for (name, opts) in [
         ("default (dense output)", &default),
         ("exact stops", &exact),
-        ("dense, rtol 1e-7", &loose),
+        ("dense, rtol 1e-6", &loose),
     ] {
         let fast = sim::simulate(&spec, &mini::F16_GAINS, &sc, opts, &mut |_| {}).unwrap();
         for (a, b) in fast.runs.iter().zip(&reference.runs) {
@@ -58,7 +61,7 @@ fn paper(c: &mut Criterion) {
     for (name, opts) in [
         ("sim/f16_paper_3_runs", &default),
         ("sim/f16_paper_3_runs_exact_stops", &exact),
-        ("sim/f16_paper_3_runs_rtol_1e-7", &loose),
+        ("sim/f16_paper_3_runs_rtol_1e-6", &loose),
     ] {
         if let Some(cpu) = cpu_seconds() {
             let reps = 30;
@@ -75,17 +78,6 @@ fn paper(c: &mut Criterion) {
             b.iter(|| sim::simulate(&spec, black_box(&mini::F16_GAINS), &sc, opts, &mut |_| {}))
         });
     }
-}
-
-/// User + system CPU time of this process (Linux /proc, 10 ms ticks), for figures on a
-/// loaded machine where wall time overstates the cost.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = stat.rsplit(')').next()?;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
 }
 
 criterion_group! {

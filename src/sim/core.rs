@@ -692,14 +692,16 @@ pub enum Method {
     /// [`Plant::jacobian`] and [`Plant::output_gradient`], else forward differences; dF/dt
     /// is a forward difference (skipped where the loop is autonomous). Error control: the
     /// difference of the two solutions (the last stage), in the RMS norm weighted by
-    /// `atol + rtol max(|y|, |y_new|)`; steps with norm <= 1 are accepted and the next step
-    /// is `h * clamp(0.9 err^(-1/4), 1/6, 5)` (no increase right after a rejection).
+    /// `atol + rtol max(|y|, |y_new|)`; steps with norm <= 1 are accepted. Next step:
+    /// `h * min(clamp(0.9 err^(-1/4), 1/6, 5), clamp(0.9 (h / h_prev) (err_prev / err^2)^(1/4),
+    /// 1/6, 5))` (Gustafsson's predictive controller, as in Hairer's RODAS; the second term
+    /// only once a step of the current interval was accepted), no increase right after a
+    /// rejection.
     Rodas4,
     /// Rodas5P (Steinebach 2023): an 8-stage Rosenbrock method of order 5 with an
     /// embedded order-4 solution, L-stable and stiffly accurate, with an order-4 continuous
-    /// extension; the default. Jacobian and dF/dt as for [`Method::Rodas4`]. Error control:
-    /// the last stage (the difference of the two solutions) in the weighted RMS norm;
-    /// next step `h * clamp(0.9 err^(-1/5), 1/6, 5)`.
+    /// extension; the default. Jacobian, dF/dt and error control as for
+    /// [`Method::Rodas4`], with the exponent 1/5 in place of 1/4.
     Rodas5P,
     /// Classical fixed-step Runge-Kutta of order 4; no error control. Each interval between
     /// stops is split into equal steps no longer than the fixed step.
@@ -1205,6 +1207,8 @@ impl Stepper {
     ) -> Result<(), Failure> {
         let mut t = t0;
         let mut pending = 0;
+        // The last accepted step and its error, for the predictive controller.
+        let mut previous: Option<(f64, f64)> = None;
         if self.h <= 0.0 {
             self.h = (1e-4 * (t1 - t0).max(1e-3)).min(self.settings.h_max);
         }
@@ -1265,6 +1269,17 @@ impl Stepper {
                     return Err(Failure::TooManySteps { t: t_new });
                 }
                 let mut fac = (0.9 * err.max(1e-10).powf(-expo)).clamp(fac_min, fac_max);
+                if rosenbrock.is_some() {
+                    // Gustafsson's predictive controller (Hairer & Wanner II, IV.8, as in
+                    // RODAS): also extrapolate the error's trend from the previous step and
+                    // take the smaller proposal, which avoids the accept/reject cycles of
+                    // the plain controller on smooth solutions.
+                    if let Some((h_prev, err_prev)) = previous {
+                        let gus = 0.9 * (h / h_prev) * (err_prev / (err * err)).powf(expo);
+                        fac = fac.min(gus.clamp(fac_min, fac_max));
+                    }
+                    previous = Some((h, err.max(1e-2)));
+                }
                 if reject {
                     fac = fac.min(1.0);
                 }
