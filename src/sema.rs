@@ -628,56 +628,43 @@ impl Checker {
         let ir_states: Vec<ir::Signal> = states.iter().map(|s| signal(s)).collect();
         let ir_dists: Vec<ir::Signal> = disturbances.iter().map(|s| signal(s)).collect();
         if ir_states.is_empty() {
-            self.error(
-                Diagnostic::error(
-                    "E0110",
-                    format!("model `{}` declares no state", m.name.name),
-                )
-                .with_primary(m.name.span, "no `state` in this model")
-                .with_help("declare the states in order: `state x1  state x2`"),
-            );
+            self.error(missing_declaration(
+                m,
+                "state",
+                "declare the states in order: `state x1  state x2`",
+            ));
         }
         for extra in inputs.iter().skip(1) {
-            self.error(
-                Diagnostic::error("E0111", "a model has exactly one input")
-                    .with_primary(item_name_span(extra), "second input")
-                    .with_secondary(item_name_span(inputs[0]), "first input")
-                    .with_help(
-                        "robc designs single-input controllers; model other inputs as disturbances",
-                    ),
-            );
+            self.error(declared_twice(
+                "input",
+                inputs[0],
+                extra,
+                "robc designs single-input controllers; model other inputs as disturbances",
+            ));
         }
         let ir_input = inputs.first().map(|s| signal(s));
         if ir_input.is_none() {
-            self.error(
-                Diagnostic::error(
-                    "E0110",
-                    format!("model `{}` declares no input", m.name.name),
-                )
-                .with_primary(m.name.span, "no `input` in this model")
-                .with_help("declare the control input: `input u`"),
-            );
+            self.error(missing_declaration(
+                m,
+                "input",
+                "declare the control input: `input u`",
+            ));
         }
         for extra in outputs.iter().skip(1) {
-            self.error(
-                Diagnostic::error("E0111", "a model has exactly one output")
-                    .with_primary(item_name_span(extra), "second output")
-                    .with_secondary(item_name_span(outputs[0]), "first output")
-                    .with_help("robc tracks one output"),
-            );
+            self.error(declared_twice(
+                "output",
+                outputs[0],
+                extra,
+                "robc tracks one output",
+            ));
         }
         let ir_output = match outputs.first() {
             None => {
-                self.error(
-                    Diagnostic::error(
-                        "E0110",
-                        format!("model `{}` declares no output", m.name.name),
-                    )
-                    .with_primary(m.name.span, "no `output` in this model")
-                    .with_help(
-                        "name the tracked output: `output x1` (a state) or `output y = expr`",
-                    ),
-                );
+                self.error(missing_declaration(
+                    m,
+                    "output",
+                    "name the tracked output: `output x1` (a state) or `output y = expr`",
+                ));
                 None
             }
             Some(ModelItem::Output {
@@ -1564,6 +1551,24 @@ fn item_ident(item: &ModelItem) -> Option<&ast::Ident> {
 
 fn item_name(item: &ModelItem) -> &str {
     item_ident(item).map_or("", |i| i.name.as_str())
+}
+
+/// E0110: the model declares no `kind` (state, input or output).
+fn missing_declaration(m: &ast::Model, kind: &str, help: &str) -> Diagnostic {
+    Diagnostic::error(
+        "E0110",
+        format!("model `{}` declares no {kind}", m.name.name),
+    )
+    .with_primary(m.name.span, format!("no `{kind}` in this model"))
+    .with_help(help)
+}
+
+/// E0111: a second `kind` (input or output) where a model has exactly one.
+fn declared_twice(kind: &str, first: &ModelItem, extra: &ModelItem, help: &str) -> Diagnostic {
+    Diagnostic::error("E0111", format!("a model has exactly one {kind}"))
+        .with_primary(item_name_span(extra), format!("second {kind}"))
+        .with_secondary(item_name_span(first), format!("first {kind}"))
+        .with_help(help)
 }
 
 fn item_name_span(item: &ModelItem) -> Span {

@@ -133,20 +133,35 @@ pub fn file(pair: Pair<Rule>) -> Res<File> {
     Ok(File { items })
 }
 
-fn model(pair: Pair<Rule>) -> Res<Model> {
+/// The shape `model` and `scenario` blocks share: a name, an optional title, then items.
+struct NamedBlock<T> {
+    name: Ident,
+    title: Option<Str>,
+    items: Vec<T>,
+    span: Span,
+}
+
+fn named_block<T>(pair: Pair<Rule>, item: fn(Pair<Rule>) -> Res<T>) -> Res<NamedBlock<T>> {
     let span = span_of(&pair);
     let mut k = Kids::of(pair);
     let name = ident(k.next());
     let title = k.next_if(Rule::string).map(text);
-    let mut items = Vec::new();
-    for p in k.rest() {
-        items.push(model_item(p)?);
-    }
-    Ok(Model {
+    let items = k.rest().into_iter().map(item).collect::<Res<Vec<T>>>()?;
+    Ok(NamedBlock {
         name,
         title,
         items,
         span,
+    })
+}
+
+fn model(pair: Pair<Rule>) -> Res<Model> {
+    let b = named_block(pair, model_item)?;
+    Ok(Model {
+        name: b.name,
+        title: b.title,
+        items: b.items,
+        span: b.span,
     })
 }
 
@@ -317,19 +332,12 @@ fn design(pair: Pair<Rule>) -> Res<Design> {
 }
 
 fn scenario(pair: Pair<Rule>) -> Res<Scenario> {
-    let span = span_of(&pair);
-    let mut k = Kids::of(pair);
-    let name = ident(k.next());
-    let title = k.next_if(Rule::string).map(text);
-    let mut items = Vec::new();
-    for p in k.rest() {
-        items.push(scenario_item(p)?);
-    }
+    let b = named_block(pair, scenario_item)?;
     Ok(Scenario {
-        name,
-        title,
-        items,
-        span,
+        name: b.name,
+        title: b.title,
+        items: b.items,
+        span: b.span,
     })
 }
 
