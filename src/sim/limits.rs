@@ -42,6 +42,18 @@ pub fn check(
     scenario: &Scenario,
     options: &SimOptions,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
+    check_until(spec, gains, scenario, options, &mut |_| true)
+}
+
+/// [`check`], calling `go_on` with each run's checks as soon as the run is done and
+/// stopping (with the checks so far) when it returns false.
+fn check_until(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    options: &SimOptions,
+    go_on: &mut dyn FnMut(&[LimitCheck]) -> bool,
+) -> Result<Vec<LimitCheck>, Diagnostics> {
     validate(spec, scenario).map_err(|d| vec![d])?;
     let model = &spec.model;
     let n = model.states.len();
@@ -67,18 +79,42 @@ pub fn check(
             eval::LinearPlant::new(model, &params),
         ) {
             (Some(plant), _) => {
+                // The rates of the limited states only: a program with just their
+                // derivatives (an actuator's is usually a few instructions), evaluated at
+                // every sample. Same operations as in the full program, so the same values.
+                let ders: Vec<&crate::ir::Expr> = model
+                    .nonlinear
+                    .iter()
+                    .flat_map(|nl| limited.iter().filter_map(|l| nl.der.get(l.state)))
+                    .collect();
+                let mut prog = eval::compile(model, &params, &ders);
+                let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
+                    prog.run(x, u, w);
+                    for (k, o) in out.iter_mut().enumerate() {
+                        *o = prog.out(k);
+                    }
+                };
                 let plant = WithJacobian { plant, exact };
-                run_peaks(plant, &config, set, &free, &limited, &mut peaks)
+                run_peaks(plant, &config, set, &free, &limited, &mut rates, &mut peaks)
             }
             (None, Some(plant)) => {
+                let mut rate_plant = plant.clone();
+                let mut dx = vec![0.0; n];
+                let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
+                    rate_plant.derivatives(x, u, w, &mut dx);
+                    for (o, l) in out.iter_mut().zip(&limited) {
+                        *o = dx[l.state];
+                    }
+                };
                 let plant = WithJacobian { plant, exact };
-                run_peaks(plant, &config, set, &free, &limited, &mut peaks)
+                run_peaks(plant, &config, set, &free, &limited, &mut rates, &mut peaks)
             }
             (None, None) => Ok(core::Stats::default()),
         };
         if let Err(f) = result {
             return Err(vec![super::failure_diagnostic(f, &free, &label, set)]);
         }
+        let first = out.len();
         for (l, (lo, hi, rate)) in limited.iter().zip(peaks) {
             let (peak, bound) = if -lo > hi {
                 (-lo, l.min.map(f64::abs).unwrap_or(f64::INFINITY))
@@ -94,24 +130,31 @@ pub fn check(
                 rate_bound: l.rate.map(f64::abs).unwrap_or(f64::INFINITY),
             });
         }
+        if !go_on(&out[first..]) {
+            break;
+        }
     }
     Ok(out)
 }
 
 /// Runs one configuration, tracking the peaks of the limited states and their rates.
-fn run_peaks<P: Plant + Clone>(
+/// `rates(x, u, w, out)` writes the derivative of each limited state (in `limited`'s
+/// order) into `out`.
+type Rates<'a> = dyn FnMut(&[f64], f64, &[f64], &mut [f64]) + 'a;
+
+fn run_peaks<P: Plant>(
     mut plant: P,
     config: &core::LoopConfig,
     set: core::Settings,
     scenario: &Scenario,
     limited: &[&crate::ir::Limit],
+    rates: &mut Rates<'_>,
     peaks: &mut [(f64, f64, f64)],
 ) -> Result<core::Stats, core::Failure> {
-    let mut rate_plant = plant.clone();
-    let mut dx = vec![0.0; plant.n_states()];
+    let mut dx = vec![0.0; limited.len()];
     let mut on = |s: &core::Sample<'_>| {
         let ua = s.u * config.efficiency(s.t);
-        rate_plant.derivatives(s.x, ua, s.w, &mut dx);
+        rates(s.x, ua, s.w, &mut dx);
         record(peaks, limited, s.x, &dx);
     };
     core::run(
@@ -124,12 +167,13 @@ fn run_peaks<P: Plant + Clone>(
     )
 }
 
-/// Tracks (lowest x, highest x, peak |dx|) per limited state.
+/// Tracks (lowest x, highest x, peak |dx|) per limited state; `dx` holds the limited
+/// states' rates in `limited`'s order.
 fn record(peaks: &mut [(f64, f64, f64)], limited: &[&crate::ir::Limit], x: &[f64], dx: &[f64]) {
-    for (p, l) in peaks.iter_mut().zip(limited) {
+    for ((p, l), d) in peaks.iter_mut().zip(limited).zip(dx) {
         p.0 = p.0.min(x[l.state]);
         p.1 = p.1.max(x[l.state]);
-        p.2 = p.2.max(dx[l.state].abs());
+        p.2 = p.2.max(d.abs());
     }
 }
 
@@ -190,14 +234,20 @@ pub fn feasible(spec: &Spec, gains: &[f64]) -> bool {
         dense_output: true,
         ..SimOptions::default()
     };
+    let inside = |c: &LimitCheck| {
+        c.peak < SEARCH_MARGIN * c.bound && c.peak_rate < SEARCH_MARGIN * c.rate_bound
+    };
+    // Most candidates of a search fail: stop at the first run that leaves the limits.
+    let mut ok = true;
     spec.scenarios
         .iter()
         .filter(|s| !s.limits.entries.is_empty())
-        .all(|scenario| match check(spec, gains, scenario, &options) {
-            Ok(checks) => checks.iter().all(|c| {
-                c.peak < SEARCH_MARGIN * c.bound && c.peak_rate < SEARCH_MARGIN * c.rate_bound
-            }),
-            Err(_) => false,
+        .all(|scenario| {
+            let mut go_on = |run: &[LimitCheck]| {
+                ok = run.iter().all(inside);
+                ok
+            };
+            check_until(spec, gains, scenario, &options, &mut go_on).is_ok() && ok
         })
 }
 
