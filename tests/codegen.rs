@@ -10,14 +10,20 @@ use robc::ir::Spec;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The example specs, then the specs kept for code generation tests only.
 fn examples() -> Vec<PathBuf> {
-    let mut paths: Vec<PathBuf> = std::fs::read_dir("examples")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rt"))
-        .collect();
-    paths.sort();
+    let specs = |dir: &str| {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "rt"))
+            .collect();
+        paths.sort();
+        paths
+    };
+    let mut paths = specs("examples");
     assert!(paths.len() >= 2, "examples missing");
+    paths.extend(specs("tests/codegen_specs"));
     paths
 }
 

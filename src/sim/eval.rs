@@ -440,7 +440,8 @@ impl<'m> Compiler<'m> {
             (BinOp::Mul, v, Val::Const(c)) | (BinOp::Mul, Val::Const(c), v) if c == 1.0 => v,
             (BinOp::Div, v, Val::Const(1.0)) => v,
             (BinOp::Pow, v, Val::Const(1.0)) => v,
-            (BinOp::Pow, v, Val::Const(2.0)) => self.emit(3, v, v, |d, a, _| Op::Mul(d, a, a)),
+            // x^2 is x * x, shared with every other x * x.
+            (BinOp::Pow, v, Val::Const(2.0)) => self.bin(BinOp::Mul, v, v),
             (BinOp::Pow, v, Val::Const(c)) if c == c.trunc() && c.abs() <= 64.0 => {
                 let k = c as i32;
                 self.emit(4, v, Val::Const(c), move |d, a, _| Op::Powi(d, a, k))
@@ -488,6 +489,8 @@ impl<'m> Compiler<'m> {
     fn gmul(&mut self, a: Val, b: Val) -> Val {
         match (a, b) {
             (Val::Const(0.0), _) | (_, Val::Const(0.0)) => Val::Const(0.0),
+            // x * -1 is -x exactly.
+            (Val::Const(-1.0), v) | (v, Val::Const(-1.0)) => self.gneg(v),
             _ => self.bin(BinOp::Mul, a, b),
         }
     }
