@@ -13,6 +13,7 @@
 pub mod compiled;
 pub mod context;
 pub mod from_ir;
+pub(crate) mod gcd;
 pub mod interval;
 pub mod matrix;
 pub mod poly;
@@ -21,6 +22,6 @@ pub mod rational;
 pub use compiled::{Compiled, UnboundSymbol};
 pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
-pub use matrix::{Matrix, Ring, charpoly, charpoly_and_adj_b, det};
+pub use matrix::{Matrix, Ring, adj_b_with_charpoly, charpoly, charpoly_and_adj_b, det};
 pub use poly::{Mono, Poly, Var};
 pub use rational::Rational;

@@ -10,7 +10,7 @@
 use crate::cas::from_ir::{ConstMode, IrEnv};
 use crate::cas::{
     CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly, Rational,
-    Style, Var, charpoly_and_adj_b,
+    Style, Var, adj_b_with_charpoly, charpoly,
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
@@ -644,8 +644,12 @@ pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> For
     for (i, bi) in b.iter().enumerate() {
         bt[r + i] = bi.clone();
     }
-    let (open_loop, _) = charpoly_and_adj_b(&a, &b);
-    let (det_tilde, adj_b_tilde) = charpoly_and_adj_b(&at, &bt);
+    // A~ = [[N, C], [0, A]] with N the nilpotent r x r shift, so det(sI - A~) =
+    // s^r det(sI - A): one Berkowitz on A serves both, and A~ needs only the Krylov part.
+    let open_loop = charpoly(&a);
+    let mut det_tilde = open_loop.clone();
+    det_tilde.resize(nn + 1, Poly::zero());
+    let adj_b_tilde = adj_b_with_charpoly(&at, &bt, &det_tilde);
     let mut ass = Matrix::zeros(nn + 1, nn + 1);
     for (i, d) in det_tilde.iter().enumerate() {
         ass.set(i, 0, d.clone());

@@ -2,10 +2,10 @@
 //! and vectors, produces the characteristic polynomial (Berkowitz, division free), the
 //! determinant and adj(sI - M) b in Krylov form (method.md section 3).
 
+use super::gcd::lcm_big;
 use super::poly::Poly;
 use super::rational::Rational;
 use num_bigint::BigInt;
-use num_integer::Integer;
 use num_traits::One;
 
 /// The ring operations the division-free algorithms need.
@@ -25,10 +25,16 @@ pub trait Ring: Clone {
         }
         acc
     }
-    /// [`charpoly_and_adj_b`] in this ring; rings with a cheaper route than the generic
-    /// one ([`charpoly_and_adj_b_generic`]) override it.
-    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
-        charpoly_and_adj_b_generic(m, b)
+    /// [`charpoly_and_adj_b`] in this ring, with two shortcuts: a known characteristic
+    /// polynomial `cp` skips Berkowitz, and an empty `b` skips adj(sI - M) b (the second
+    /// result is then empty). Rings with a cheaper route than the generic one
+    /// ([`charpoly_and_adj_b_generic`]) override it.
+    fn charpoly_and_adj_b_in(
+        m: &Matrix<Self>,
+        b: &[Self],
+        cp: Option<&[Self]>,
+    ) -> (Vec<Self>, Vec<Vec<Self>>) {
+        charpoly_and_adj_b_generic(m, b, cp)
     }
 }
 
@@ -60,15 +66,20 @@ impl Ring for Poly {
     /// With rational coefficients, clears denominators first: for integers d, e with dM
     /// and eb integral, c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k)
     /// (induction on the Krylov recurrence), so the O(n^4) products run on integers with
-    /// no gcd and only the results are divided, once per term.
-    fn charpoly_and_adj_b_in(m: &Matrix<Self>, b: &[Self]) -> (Vec<Self>, Vec<Vec<Self>>) {
+    /// no gcd and only the results are divided, once per term. A known `cp` enters the
+    /// integer recurrence as c_k(dM) = d^k c_k(M).
+    fn charpoly_and_adj_b_in(
+        m: &Matrix<Self>,
+        b: &[Self],
+        cp: Option<&[Self]>,
+    ) -> (Vec<Self>, Vec<Vec<Self>>) {
         let lcm_of = |ps: &[Poly]| {
             ps.iter()
-                .fold(BigInt::one(), |l, p| l.lcm(&p.denominator_lcm()))
+                .fold(BigInt::one(), |l, p| lcm_big(&l, &p.denominator_lcm()))
         };
         let (d, e) = (lcm_of(&m.data), lcm_of(b));
         if d.is_one() && e.is_one() {
-            return charpoly_and_adj_b_generic(m, b);
+            return charpoly_and_adj_b_generic(m, b, cp);
         }
         // d and e are common multiples of the denominators, so the scaling is exact.
         let scaled = |p: &Poly, l: &BigInt| {
@@ -77,67 +88,69 @@ impl Ring for Poly {
         };
         let m_int = m.map(|p| scaled(p, &d));
         let b_int: Vec<Poly> = b.iter().map(|p| scaled(p, &e)).collect();
-        let (mut cp, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int);
-        let one = BigInt::one();
-        for (k, ck) in cp.iter_mut().enumerate().skip(1) {
-            *ck = ck.div_by_power(&d, k as u32, &one);
+        // c_k(M) d^k is c_k(dM), an integer polynomial, and d^k is a common multiple of
+        // the denominators of c_k(M) (so `scaled` divides exactly).
+        let cp_int: Option<Vec<Poly>> = cp.map(|cp| {
+            let mut dk = BigInt::one();
+            cp.iter()
+                .map(|c| {
+                    let s = scaled(c, &dk);
+                    dk *= &d;
+                    s
+                })
+                .collect()
+        });
+        let (mut cp_out, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int, cp_int.as_deref());
+        match cp {
+            Some(cp) => cp_out = cp.to_vec(),
+            None => {
+                let one = BigInt::one();
+                for (k, ck) in cp_out.iter_mut().enumerate().skip(1) {
+                    *ck = ck.div_by_power(&d, k as u32, &one);
+                }
+            }
         }
         for entry in adj.iter_mut() {
             for (k, v) in entry.iter_mut().enumerate() {
                 *v = v.div_by_power(&d, k as u32, &e);
             }
         }
-        (cp, adj)
+        (cp_out, adj)
     }
 }
 
-impl Ring for Rational {
-    fn zero() -> Self {
-        Rational::ZERO
-    }
-    fn one() -> Self {
-        Rational::ONE
-    }
-    fn add(&self, o: &Self) -> Self {
-        self + o
-    }
-    fn sub(&self, o: &Self) -> Self {
-        self - o
-    }
-    fn mul(&self, o: &Self) -> Self {
-        self * o
-    }
-    fn neg(&self) -> Self {
-        -self
-    }
-    fn is_zero(&self) -> bool {
-        Rational::is_zero(self)
-    }
+/// `Ring` for a type with the arithmetic operators on references (`Rational`, `f64`):
+/// every method is the operator, so one body serves both.
+macro_rules! ring_by_operators {
+    ($t:ty, $zero:expr, $one:expr) => {
+        impl Ring for $t {
+            fn zero() -> Self {
+                $zero
+            }
+            fn one() -> Self {
+                $one
+            }
+            fn add(&self, o: &Self) -> Self {
+                self + o
+            }
+            fn sub(&self, o: &Self) -> Self {
+                self - o
+            }
+            fn mul(&self, o: &Self) -> Self {
+                self * o
+            }
+            fn neg(&self) -> Self {
+                -self
+            }
+            fn is_zero(&self) -> bool {
+                *self == $zero
+            }
+        }
+    };
 }
 
-impl Ring for f64 {
-    fn zero() -> Self {
-        0.0
-    }
-    fn one() -> Self {
-        1.0
-    }
-    fn add(&self, o: &Self) -> Self {
-        self + o
-    }
-    fn sub(&self, o: &Self) -> Self {
-        self - o
-    }
-    fn mul(&self, o: &Self) -> Self {
-        self * o
-    }
-    fn neg(&self) -> Self {
-        -self
-    }
-    fn is_zero(&self) -> bool {
-        *self == 0.0
-    }
-}
+ring_by_operators!(Rational, Rational::ZERO, Rational::ONE);
+ring_by_operators!(f64, 0.0, 1.0);
 
 /// A dense row-major matrix.
 #[derive(Clone, Debug, PartialEq)]
@@ -204,8 +217,15 @@ fn dot<R: Ring>(a: &[R], b: &[R]) -> R {
 }
 
 /// Coefficients `[1, c_1, ..., c_n]` of det(sI - M) = s^n + c_1 s^(n-1) + ... + c_n, by
-/// Berkowitz's algorithm: no division, O(n^4) ring operations. `m` must be square.
+/// Berkowitz's algorithm (no division, O(n^4) ring operations) in the ring's best route
+/// (for rational polynomials: on integers after clearing denominators). `m` must be
+/// square.
 pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
+    R::charpoly_and_adj_b_in(m, &[], None).0
+}
+
+/// Berkowitz's algorithm directly in `R`.
+fn berkowitz<R: Ring>(m: &Matrix<R>) -> Vec<R> {
     let n = m.rows;
     if n == 0 {
         return vec![R::one()];
@@ -282,12 +302,26 @@ pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>
 /// `[1, c_1..c_n]` and, for every entry `i` of adj(sI - M) b, its `n` coefficients,
 /// s^(n-1) first (method.md section 3).
 pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
-    R::charpoly_and_adj_b_in(m, b)
+    R::charpoly_and_adj_b_in(m, b, None)
 }
 
-/// [`charpoly_and_adj_b`] by Berkowitz and the Krylov recurrence directly in `R`.
-pub fn charpoly_and_adj_b_generic<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
-    let cp = charpoly(m);
+/// adj(sI - M) b as in [`charpoly_and_adj_b`] when the characteristic polynomial `cp` of
+/// `M` is already known (e.g. from a block structure): only the Krylov recurrence runs.
+pub fn adj_b_with_charpoly<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>> {
+    R::charpoly_and_adj_b_in(m, b, Some(cp)).1
+}
+
+/// [`Ring::charpoly_and_adj_b_in`] by Berkowitz (unless `cp` is given) and the Krylov
+/// recurrence (unless `b` is empty) directly in `R`.
+pub fn charpoly_and_adj_b_generic<R: Ring>(
+    m: &Matrix<R>,
+    b: &[R],
+    cp: Option<&[R]>,
+) -> (Vec<R>, Vec<Vec<R>>) {
+    let cp = cp.map_or_else(|| berkowitz(m), <[R]>::to_vec);
+    if b.is_empty() {
+        return (cp, Vec::new());
+    }
     let vs = adj_times_krylov(m, b, &cp);
     let n = m.rows;
     let entries = (0..n)

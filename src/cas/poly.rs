@@ -8,6 +8,7 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
+use super::gcd::{gcd_big, gcd_with_power, lcm_big};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
@@ -188,7 +189,7 @@ impl Poly {
                 let d = c.denom();
                 // Usually d already divides l (shared constants): one division, no gcd.
                 if !(&l % &d).is_zero() {
-                    l = l.lcm(&d);
+                    l = lcm_big(&l, &d);
                 }
             }
         }
@@ -212,22 +213,31 @@ impl Poly {
     }
 
     /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
-    /// [`Poly::scale_to_integers`] after k products. A coefficient coprime to d and e is
-    /// coprime to e d^k, which a gcd with the small d and e (after one remainder) decides;
-    /// only the others need the gcd with e d^k.
+    /// [`Poly::scale_to_integers`] after k products. The reduction needs gcd(c, e d^k)
+    /// per coefficient c, which is gcd(c, e) times gcd(c / gcd(c, e), d^k), and the latter
+    /// is a few gcds with the small d ([`gcd_with_power`]); no gcd with e d^k itself.
     pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
         let big_d = e * num_traits::pow(d.clone(), k as usize);
-        let inv = Rational::from_coprime(BigInt::one(), big_d.clone());
-        let coprime = |c: &BigInt, m: &BigInt| m.is_one() || (c % m).gcd(m).is_one();
         let terms = self
             .terms
             .iter()
             .map(|(m, c)| {
                 let q = match c.to_integer() {
-                    Some(ci) if (k == 0 || coprime(&ci, d)) && coprime(&ci, e) => {
-                        Rational::from_coprime(ci, big_d.clone())
+                    Some(ci) => {
+                        let ge = gcd_big(&ci, e);
+                        let rest = if ge.is_one() { ci } else { ci / &ge };
+                        let gd = gcd_with_power(&rest, d, k);
+                        let g = ge * &gd;
+                        if g.is_one() {
+                            Rational::from_coprime(rest, big_d.clone())
+                        } else {
+                            // g divides both exactly, and what remains is coprime.
+                            Rational::from_coprime(rest / gd, &big_d / g)
+                        }
                     }
-                    _ => c * &inv,
+                    // Not an integer: plain rational division (not reached from the
+                    // cleared-denominator route, which only produces integers).
+                    None => c * &Rational::from_coprime(BigInt::one(), big_d.clone()),
                 };
                 (m.clone(), q)
             })

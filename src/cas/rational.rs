@@ -7,8 +7,8 @@
 //! and hashing are value equality. Arithmetic on two small values uses overflow-checked
 //! i128 operations and falls back to `BigRational` only on overflow.
 
+use super::gcd::{gcd_big, gcd_u128};
 use num_bigint::BigInt;
-use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::cmp::Ordering;
@@ -22,17 +22,12 @@ pub enum Rational {
     Big(Box<BigRational>),
 }
 
-/// gcd(|a|, |b|), or `None` in the one case it does not fit in i128 (both i128::MIN or 0).
+/// gcd(|a|, |b|) (0 only for gcd(0, 0)).
 fn gcd_u(a: i128, b: i128) -> u128 {
-    let (mut a, mut b) = (a.unsigned_abs(), b.unsigned_abs());
-    while b != 0 {
-        let t = a % b;
-        a = b;
-        b = t;
-    }
-    a
+    gcd_u128(a.unsigned_abs(), b.unsigned_abs())
 }
 
+/// gcd(|a|, |b|) as an i128, or 1 in the one case it does not fit (both i128::MIN or 0).
 fn gcd_i128(a: i128, b: i128) -> i128 {
     i128::try_from(gcd_u(a, b)).unwrap_or(1)
 }
@@ -72,10 +67,16 @@ impl Rational {
 
     /// From a `BigRational` (any form; it is reduced).
     pub fn from_big(r: BigRational) -> Rational {
-        let r = if r.denom().is_negative() || !r.numer().gcd(r.denom()).is_one() {
-            BigRational::new(r.numer().clone(), r.denom().clone())
+        let (n, d) = r.into_raw();
+        if d.is_zero() {
+            return Rational::ZERO;
+        }
+        let g = gcd_big(&n, &d);
+        let (n, d) = if g.is_one() { (n, d) } else { (n / &g, d / &g) };
+        let r = if d.is_negative() {
+            BigRational::new_raw(-n, -d)
         } else {
-            r
+            BigRational::new_raw(n, d)
         };
         match (r.numer().to_i128(), r.denom().to_i128()) {
             (Some(n), Some(d)) => Rational::Small(n, d),
@@ -356,7 +357,24 @@ impl Add for &Rational {
             // a shift per bit; integers need none.
             return Rational::from_integer(self.numer() + o.numer());
         }
-        Rational::from_reduced_big(self.to_big() + o.to_big())
+        // a/b + c/d with g = gcd(b, d): t = a (d/g) + c (b/g) over (b/g) d, and only
+        // gcd(t, g) can still divide (Henrici), so the gcds are with the small g.
+        let (a, b, c, d) = (self.numer(), self.denom(), o.numer(), o.denom());
+        let g = gcd_big(&b, &d);
+        if g.is_one() {
+            let n = a * &d + c * &b;
+            return Rational::from_coprime(n, b * d);
+        }
+        let (bg, dg) = (&b / &g, &d / &g);
+        let t = a * &dg + c * &bg;
+        if t.is_zero() {
+            return Rational::ZERO;
+        }
+        let h = gcd_big(&t, &g);
+        if h.is_one() {
+            return Rational::from_coprime(t, bg * d);
+        }
+        Rational::from_coprime(t / &h, bg * (d / h))
     }
 }
 
@@ -389,8 +407,16 @@ impl Mul for &Rational {
         // Cross-reduction as num-rational does, but skipping the gcds with a denominator
         // 1 (a binary gcd with 1 costs a shift per bit of the other operand).
         let (a, b, c, d) = (self.numer(), self.denom(), o.numer(), o.denom());
-        let g1 = if d.is_one() { BigInt::one() } else { a.gcd(&d) };
-        let g2 = if b.is_one() { BigInt::one() } else { c.gcd(&b) };
+        let g1 = if d.is_one() {
+            BigInt::one()
+        } else {
+            gcd_big(&a, &d)
+        };
+        let g2 = if b.is_one() {
+            BigInt::one()
+        } else {
+            gcd_big(&c, &b)
+        };
         let (n, m) = if g1.is_one() && g2.is_one() {
             (a * c, b * d)
         } else {

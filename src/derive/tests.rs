@@ -348,6 +348,13 @@ fn closed_loop_coefficients_match_numeric_charpoly_for_any_r() {
         let d = derive_src(&src).unwrap();
         let nn = 2 + r as usize;
         assert_eq!(d.big_n(), nn);
+        // det(sI - A~) taken as s^r det(sI - A) and adj b~ from it equal the direct
+        // Berkowitz and Krylov on A~, exactly, in both forms.
+        for forms in [&d.numeric, &d.symbolic] {
+            let (cp, adj) = crate::cas::charpoly_and_adj_b(&forms.a_tilde, &forms.b_tilde);
+            assert_eq!(forms.det_tilde, cp, "r={r} det(sI - A~)");
+            assert_eq!(forms.adj_b_tilde, adj, "r={r} adj(sI - A~) b~");
+        }
         // Structural facts of method.md section 3.
         for k in 0..r as usize {
             assert!(

@@ -126,8 +126,10 @@ proptest! {
         ))
     ) {
         let m = Matrix { rows: n, cols: n, data };
-        prop_assert_eq!(charpoly_and_adj_b(&m, &b), charpoly_and_adj_b_generic(&m, &b));
-        let (cp, _) = charpoly_and_adj_b(&m, &b);
-        prop_assert_eq!(cp, charpoly(&m));
+        let direct = charpoly_and_adj_b_generic(&m, &b, None);
+        prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &direct);
+        prop_assert_eq!(&charpoly(&m), &direct.0);
+        // A known characteristic polynomial enters the integer recurrence scaled by d^k.
+        prop_assert_eq!(&adj_b_with_charpoly(&m, &b, &direct.0), &direct.1);
     }
 }

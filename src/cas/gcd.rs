@@ -1,0 +1,205 @@
+//! Integer gcds for the exact arithmetic: consumes `u128`s and `BigInt`s, produces their
+//! greatest common divisors (and gcd(c, d^k) without forming d^k).
+//!
+//! num-bigint's gcd is a binary (Stein) gcd that shifts the whole number once per bit, so
+//! a gcd of two 300-bit numbers costs hundreds of multi-limb shifts and subtractions. Here
+//! a multi-limb pair is first reduced by Lehmer steps (a 2 x 2 cofactor matrix computed on
+//! the leading 63 bits replaces dozens of single quotient steps), and as soon as the
+//! smaller operand fits in a `u128`, one remainder brings the other down and the rest is a
+//! binary gcd on machine words.
+
+use num_bigint::{BigInt, BigUint, Sign};
+use num_integer::Integer;
+use num_traits::{One, ToPrimitive, Zero};
+
+/// gcd(a, b) on machine words (binary gcd); gcd(0, 0) = 0.
+pub fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
+/// gcd(|a|, |b|) (non-negative; gcd(0, 0) = 0).
+pub fn gcd_big(a: &BigInt, b: &BigInt) -> BigInt {
+    BigInt::from(gcd_biguint(a.magnitude(), b.magnitude()))
+}
+
+/// lcm(|a|, |b|) (0 if either is 0).
+pub fn lcm_big(a: &BigInt, b: &BigInt) -> BigInt {
+    if a.is_zero() || b.is_zero() {
+        return BigInt::zero();
+    }
+    let g = gcd_big(a, b);
+    let l = if g.is_one() { a * b } else { a / g * b };
+    BigInt::from(l.into_parts().1)
+}
+
+/// gcd(a, b) for unsigned big integers.
+pub fn gcd_biguint(a: &BigUint, b: &BigUint) -> BigUint {
+    let (a, b) = if a >= b { (a, b) } else { (b, a) };
+    if b.is_zero() {
+        return a.clone();
+    }
+    if let Some(bs) = b.to_u128() {
+        return BigUint::from(gcd_u128_big(a, bs));
+    }
+    lehmer(a.clone(), b.clone())
+}
+
+/// gcd(a, b) for a big `a` and a word-sized `b > 0`: one remainder, then words.
+fn gcd_u128_big(a: &BigUint, b: u128) -> u128 {
+    let r = match a.to_u128() {
+        Some(x) => x % b,
+        // The remainder is below b, so it fits.
+        None => (a % b).to_u128().unwrap_or(0),
+    };
+    gcd_u128(b, r)
+}
+
+/// Lehmer's gcd (Knuth, TAOCP 4.5.2, Algorithm L) for `a >= b > 0`, finishing in words.
+fn lehmer(mut a: BigUint, mut b: BigUint) -> BigUint {
+    loop {
+        if b.is_zero() {
+            return a;
+        }
+        if let Some(bs) = b.to_u128() {
+            return BigUint::from(gcd_u128_big(&a, bs));
+        }
+        let bits = a.bits();
+        // A quotient of more than a word: one plain division step.
+        if bits - b.bits() >= 62 {
+            let r = &a % &b;
+            a = std::mem::replace(&mut b, r);
+            continue;
+        }
+        // The leading 63 bits of both (same shift), so x >= y >= 0 and x < 2^63.
+        let shift = bits - 63;
+        let mut x = i128::from((&a >> shift).to_u64().unwrap_or(0));
+        let mut y = i128::from((&b >> shift).to_u64().unwrap_or(0));
+        let (mut ca, mut cb, mut cc, mut cd) = (1i128, 0i128, 0i128, 1i128);
+        // Quotient steps are taken while the quotients of the two extreme cases agree,
+        // so (ca, cb; cc, cd) are exactly the cofactors the full Euclid would produce.
+        // Every cofactor and x + c stays within [-2^63, 2^63] (Knuth's bounds), so the
+        // i128 arithmetic cannot overflow and the final cofactors fit in i64.
+        loop {
+            let (ya, yd) = (y + cc, y + cd);
+            if ya == 0 || yd == 0 {
+                break;
+            }
+            let q = (x + ca) / ya;
+            if q != (x + cb) / yd {
+                break;
+            }
+            (ca, cc) = (cc, ca - q * cc);
+            (cb, cd) = (cd, cb - q * cd);
+            (x, y) = (y, x - q * y);
+        }
+        if cb == 0 {
+            let r = &a % &b;
+            a = std::mem::replace(&mut b, r);
+        } else {
+            let (ai, bi) = (
+                BigInt::from_biguint(Sign::Plus, a),
+                BigInt::from_biguint(Sign::Plus, b),
+            );
+            let na = &ai * ca + &bi * cb;
+            let nb = &ai * cc + &bi * cd;
+            // The cofactors are those of exact Euclid steps, so both results are the
+            // remainders of the sequence: non-negative.
+            a = na.into_parts().1;
+            b = nb.into_parts().1;
+        }
+    }
+}
+
+/// gcd(|c|, d^k) for `d >= 1` without forming d^k: the k gcds with d of what remains of c
+/// (a prime p with p^a || d and p^b || c loses min(a, what is left) per step, so after k
+/// steps min(b, k a) in all), stopping at the first 1. Each gcd is with the small d.
+pub fn gcd_with_power(c: &BigInt, d: &BigInt, k: u32) -> BigInt {
+    let mut total = BigInt::one();
+    if d.is_one() || k == 0 {
+        return total;
+    }
+    let mut rest = c.clone();
+    for _ in 0..k {
+        let g = gcd_big(&rest, d);
+        if g.is_one() {
+            break;
+        }
+        rest = rest.div_floor(&g);
+        total *= &g;
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A big integer from limbs (0 to 6 of them, so below, at and above the u128 size).
+    fn big_strategy() -> impl Strategy<Value = BigInt> {
+        (
+            proptest::collection::vec(any::<u32>(), 0..12),
+            any::<bool>(),
+        )
+            .prop_map(|(ds, neg)| {
+                let m = BigUint::new(ds);
+                BigInt::from_biguint(if neg { Sign::Minus } else { Sign::Plus }, m)
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        #[test]
+        fn big_gcd_matches_num_bigint(a in big_strategy(), b in big_strategy(), f in big_strategy()) {
+            prop_assert_eq!(gcd_big(&a, &b), a.gcd(&b));
+            prop_assert_eq!(lcm_big(&a, &b), a.lcm(&b));
+            // With a large common factor, so the Lehmer steps run to a non-trivial gcd.
+            let (x, y) = (&a * &f, &b * &f);
+            prop_assert_eq!(gcd_big(&x, &y), x.gcd(&y));
+        }
+
+        #[test]
+        fn word_gcd_matches_num_bigint(a: u128, b: u128) {
+            prop_assert_eq!(BigUint::from(gcd_u128(a, b)), BigUint::from(a).gcd(&BigUint::from(b)));
+        }
+
+        #[test]
+        fn gcd_with_power_matches_direct(c in big_strategy(), d in 1u64..=1_000_000, k in 0u32..6, e in 0u32..8) {
+            let d = BigInt::from(d);
+            // c times some power of d, so the gcd is often large.
+            let c = &c * num_traits::pow(d.clone(), e as usize);
+            let want = c.gcd(&num_traits::pow(d.clone(), k as usize));
+            prop_assert_eq!(gcd_with_power(&c, &d, k), want);
+        }
+    }
+
+    #[test]
+    fn consecutive_fibonacci_numbers_are_coprime() {
+        // The worst case of Euclid: every quotient is 1.
+        let (mut a, mut b) = (BigUint::one(), BigUint::one());
+        for _ in 0..400 {
+            let t = &a + &b;
+            a = std::mem::replace(&mut b, t);
+        }
+        assert!(gcd_biguint(&a, &b).is_one());
+        let f = BigUint::from(3u32).pow(100);
+        assert_eq!(gcd_biguint(&(&a * &f), &(&b * &f)), f);
+    }
+}
