@@ -45,7 +45,11 @@ pub fn lcm_big(a: &BigInt, b: &BigInt) -> BigInt {
         return BigInt::zero();
     }
     let g = gcd_big(a, b);
-    let l = if g.is_one() { a * b } else { a / g * b };
+    let l = if g.is_one() {
+        a * b
+    } else {
+        div_big(a, &g) * b
+    };
     BigInt::from(l.into_parts().1)
 }
 
@@ -65,10 +69,125 @@ pub fn gcd_biguint(a: &BigUint, b: &BigUint) -> BigUint {
 fn gcd_u128_big(a: &BigUint, b: u128) -> u128 {
     let r = match a.to_u128() {
         Some(x) => x % b,
-        // The remainder is below b, so it fits.
-        None => (a % b).to_u128().unwrap_or(0),
+        None => div_rem_u128(a, b, false).1,
     };
     gcd_u128(b, r)
+}
+
+/// `(a / b, a % b)` truncated toward zero as num-bigint's (`b != 0`), with the
+/// allocation-free [`div_rem_u128`] whenever `b` fits in two words.
+pub fn div_rem_big(a: &BigInt, b: &BigInt) -> (BigInt, BigInt) {
+    match b.magnitude().to_u128() {
+        Some(m) if m != 0 => {
+            let (q, r) = div_rem_u128(a.magnitude(), m, true);
+            let qs = if a.sign() == b.sign() {
+                Sign::Plus
+            } else {
+                Sign::Minus
+            };
+            (
+                BigInt::from_biguint(qs, q),
+                BigInt::from_biguint(a.sign(), BigUint::from(r)),
+            )
+        }
+        _ => a.div_rem(b),
+    }
+}
+
+/// `a / b` truncated toward zero (`b != 0`); see [`div_rem_big`].
+pub fn div_big(a: &BigInt, b: &BigInt) -> BigInt {
+    div_rem_big(a, b).0
+}
+
+/// `(a / m, a % m)` for `m >= 1` that fits in two words, by schoolbook division over the
+/// 64-bit limbs with no allocation but the quotient's (none when `want_quotient` is
+/// false; the quotient is then 0). num-bigint's general division normalises both
+/// operands into fresh vectors first, which costs several times more for such divisors.
+pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128) {
+    if m == 0 {
+        // Not reached (callers divide by non-zero values); no panic on any input.
+        return (BigUint::zero(), 0);
+    }
+    let mut q: Vec<u32> = if want_quotient {
+        vec![0; 2 * a.iter_u64_digits().len()]
+    } else {
+        Vec::new()
+    };
+    let mut set_q = |i: usize, d: u64| {
+        if want_quotient {
+            q[2 * i] = d as u32;
+            q[2 * i + 1] = (d >> 32) as u32;
+        }
+    };
+    let r = if let Ok(m64) = u64::try_from(m) {
+        // Two-by-one word steps: r < m < 2^64, so (r:x) / m fits in a word.
+        let mut r: u64 = 0;
+        for (i, x) in a.iter_u64_digits().enumerate().rev() {
+            let n = (u128::from(r) << 64) | u128::from(x);
+            set_q(i, (n / u128::from(m64)) as u64);
+            r = (n % u128::from(m64)) as u64;
+        }
+        u128::from(r)
+    } else {
+        // Three-by-two steps on the normalised divisor (top bit set): the estimate from
+        // the leading words is at most 2 too large (Knuth, TAOCP 4.3.1, Theorem B).
+        let s = m.leading_zeros();
+        let mn = m << s;
+        let m1 = (mn >> 64) as u64;
+        // The shifted dividend's limbs, most significant first, with the bits shifted
+        // out of the top limb as an extra leading limb.
+        let limbs: Vec<u64> = a.iter_u64_digits().collect();
+        let shifted = |i: usize| -> u64 {
+            // limb i of (a << s), for i in 0..=len.
+            let lo = if i == 0 || s == 0 {
+                0
+            } else {
+                limbs[i - 1] >> (64 - s)
+            };
+            let hi = if i < limbs.len() { limbs[i] << s } else { 0 };
+            hi | lo
+        };
+        let mut r: u128 = 0; // < mn
+        for i in (0..=limbs.len()).rev() {
+            let x = shifted(i);
+            // N = r * 2^64 + x < mn * 2^64; estimate q = floor(N / mn) from r / m1.
+            let rh = (r >> 64) as u64;
+            let mut qh: u64 = if rh >= m1 {
+                u64::MAX
+            } else {
+                (r / u128::from(m1)) as u64
+            };
+            // N - qh * mn as a signed 192-bit value: (top word, low 128 bits).
+            let prod_lo = u128::from(qh) * (mn & u128::from(u64::MAX));
+            let prod_hi = u128::from(qh) * u128::from(m1);
+            // qh * mn = prod_hi * 2^64 + prod_lo.
+            let (p_low128, c1) = (prod_hi << 64).overflowing_add(prod_lo);
+            let p_top = (prod_hi >> 64) as u64 + u64::from(c1);
+            let n_low128 = (r << 64) | u128::from(x);
+            let n_top = (r >> 64) as u64;
+            let (mut rem_lo, b1) = n_low128.overflowing_sub(p_low128);
+            let mut rem_top = (n_top as i128) - (p_top as i128) - i128::from(b1);
+            while rem_top < 0 {
+                qh -= 1;
+                let (v, c) = rem_lo.overflowing_add(mn);
+                rem_lo = v;
+                rem_top += i128::from(c);
+            }
+            r = rem_lo;
+            // Quotient word i of (a << s) / mn is word i of a / m for i < len; the extra
+            // top word is always 0 since a < 2^(64 len).
+            if i < limbs.len() {
+                set_q(i, qh);
+            }
+        }
+        r >> s
+    };
+    let q = if want_quotient {
+        BigUint::new(q)
+    } else {
+        BigUint::zero()
+    };
+    (q, r)
 }
 
 /// Lehmer's gcd (Knuth, TAOCP 4.5.2, Algorithm L) for `a >= b > 0`, finishing in words.
@@ -141,7 +260,7 @@ pub fn gcd_with_power(c: &BigInt, d: &BigInt, k: u32) -> BigInt {
         if g.is_one() {
             break;
         }
-        rest = rest.div_floor(&g);
+        rest = div_big(&rest, &g);
         total *= &g;
     }
     total
@@ -187,6 +306,34 @@ mod tests {
             let c = &c * num_traits::pow(d.clone(), e as usize);
             let want = c.gcd(&num_traits::pow(d.clone(), k as usize));
             prop_assert_eq!(gcd_with_power(&c, &d, k), want);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1024))]
+        #[test]
+        fn word_division_matches_num_bigint(a in big_strategy(), lo: u64, hi: u64, small: bool) {
+            let a = a.magnitude().clone();
+            let m = if small { u128::from(lo) } else { (u128::from(hi) << 64) | u128::from(lo) };
+            prop_assume!(m != 0);
+            let (q, r) = div_rem_u128(&a, m, true);
+            let mb = BigUint::from(m);
+            prop_assert_eq!(&q, &(&a / &mb));
+            prop_assert_eq!(BigUint::from(r), &a % &mb);
+            prop_assert_eq!(div_rem_u128(&a, m, false).1, r);
+            for sa in [Sign::Plus, Sign::Minus] {
+                for sb in [Sign::Plus, Sign::Minus] {
+                    let (x, y) = (BigInt::from_biguint(sa, a.clone()), BigInt::from_biguint(sb, mb.clone()));
+                    prop_assert_eq!(div_rem_big(&x, &y), x.div_rem(&y));
+                }
+            }
+            // Exact multiples and their neighbours (remainders 0 and m - 1).
+            let x = &a * &mb;
+            prop_assert_eq!(div_rem_u128(&x, m, true), (a.clone(), 0));
+            if !x.is_zero() {
+                let y = &x - 1u32;
+                prop_assert_eq!(BigUint::from(div_rem_u128(&y, m, true).1), &y % &mb);
+            }
         }
     }
 

@@ -8,12 +8,11 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
-use super::gcd::{gcd_big, gcd_with_power, lcm_big};
+use super::gcd::{div_big, div_rem_big, gcd_big, gcd_with_power, lcm_big};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
-use num_integer::Integer;
-use num_traits::{One, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 use smallvec::SmallVec;
 use std::cmp::Ordering;
 
@@ -44,7 +43,9 @@ pub fn mono_mul(a: &Mono, b: &Mono) -> Mono {
     if b.is_empty() {
         return a.clone();
     }
-    let mut out = Mono::with_capacity(a.len() + b.len());
+    // Not `with_capacity(a.len() + b.len())`: asking for more than the inline capacity
+    // allocates even when the product (common variables merge) fits inline.
+    let mut out = Mono::new();
     let (mut i, mut j) = (0, 0);
     while i < a.len() && j < b.len() {
         match a[i].0.cmp(&b[j].0) {
@@ -200,11 +201,24 @@ impl Poly {
     /// [`Poly::denominator_lcm`]): integer coefficients by exact division, no gcd. `None`
     /// if `l` is not such a multiple.
     pub fn scale_to_integers(&self, l: &BigInt) -> Option<Poly> {
+        let l_small = l.to_i128();
         let terms = self
             .terms
             .iter()
             .map(|(m, c)| {
-                let (q, r) = l.div_rem(&c.denom());
+                // Word-sized fast path: l / den and the product fit in i128.
+                if let (Rational::Small(n, den), Some(li)) = (c, l_small) {
+                    return (li % den == 0)
+                        .then(|| (li / den).checked_mul(*n))
+                        .map(|p| match p {
+                            Some(p) => (m.clone(), Rational::Small(p, 1)),
+                            None => (
+                                m.clone(),
+                                Rational::from_integer(BigInt::from(*n) * (li / den)),
+                            ),
+                        });
+                }
+                let (q, r) = div_rem_big(l, &c.denom());
                 r.is_zero()
                     .then(|| (m.clone(), Rational::from_integer(c.numer() * q)))
             })
@@ -218,26 +232,31 @@ impl Poly {
     /// is a few gcds with the small d ([`gcd_with_power`]); no gcd with e d^k itself.
     pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
         let big_d = e * num_traits::pow(d.clone(), k as usize);
+        let small_d = big_d.to_i128();
         let terms = self
             .terms
             .iter()
             .map(|(m, c)| {
-                let q = match c.to_integer() {
-                    Some(ci) => {
-                        let ge = gcd_big(&ci, e);
-                        let rest = if ge.is_one() { ci } else { ci / &ge };
-                        let gd = gcd_with_power(&rest, d, k);
-                        let g = ge * &gd;
-                        if g.is_one() {
-                            Rational::from_coprime(rest, big_d.clone())
-                        } else {
-                            // g divides both exactly, and what remains is coprime.
-                            Rational::from_coprime(rest / gd, &big_d / g)
+                let q = match (c, small_d) {
+                    // Word-sized: one i128 gcd.
+                    (Rational::Small(n, 1), Some(sd)) => Rational::from_i128(*n, sd),
+                    _ => match c.to_integer() {
+                        Some(ci) => {
+                            let ge = gcd_big(&ci, e);
+                            let rest = if ge.is_one() { ci } else { div_big(&ci, &ge) };
+                            let gd = gcd_with_power(&rest, d, k);
+                            let g = ge * &gd;
+                            if g.is_one() {
+                                Rational::from_coprime(rest, big_d.clone())
+                            } else {
+                                // g divides both exactly, and what remains is coprime.
+                                Rational::from_coprime(div_big(&rest, &gd), div_big(&big_d, &g))
+                            }
                         }
-                    }
-                    // Not an integer: plain rational division (not reached from the
-                    // cleared-denominator route, which only produces integers).
-                    None => c * &Rational::from_coprime(BigInt::one(), big_d.clone()),
+                        // Not an integer: plain rational division (not reached from the
+                        // cleared-denominator route, which only produces integers).
+                        None => c * &Rational::from_coprime(BigInt::one(), big_d.clone()),
+                    },
                 };
                 (m.clone(), q)
             })

@@ -7,10 +7,11 @@
 //! and hashing are value equality. Arithmetic on two small values uses overflow-checked
 //! i128 operations and falls back to `BigRational` only on overflow.
 
-use super::gcd::{gcd_big, gcd_u128};
+use super::gcd::{div_big, gcd_big, gcd_u128};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
+use std::borrow::Cow;
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, Mul, Neg, Sub};
@@ -46,7 +47,7 @@ impl Rational {
         Rational::from_i128(n as i128, d as i128)
     }
 
-    fn from_i128(n: i128, d: i128) -> Rational {
+    pub(crate) fn from_i128(n: i128, d: i128) -> Rational {
         if d == 0 {
             return Rational::ZERO;
         }
@@ -130,6 +131,15 @@ impl Rational {
         match self {
             Rational::Small(n, 1) => Some(BigInt::from(*n)),
             Rational::Big(b) if b.is_integer() => Some(b.numer().clone()),
+            _ => None,
+        }
+    }
+
+    /// The integer value without copying a big one (`None` if not an integer).
+    fn integer_ref(&self) -> Option<Cow<'_, BigInt>> {
+        match self {
+            Rational::Small(n, 1) => Some(Cow::Owned(BigInt::from(*n))),
+            Rational::Big(b) if b.is_integer() => Some(Cow::Borrowed(b.numer())),
             _ => None,
         }
     }
@@ -352,10 +362,10 @@ impl Add for &Rational {
                 return Rational::from_i128(n, bd);
             }
         }
-        if self.is_integer() && o.is_integer() {
+        if let (Some(x), Some(y)) = (self.integer_ref(), o.integer_ref()) {
             // num-rational reduces even integer sums by a binary gcd with 1, which costs
             // a shift per bit; integers need none.
-            return Rational::from_integer(self.numer() + o.numer());
+            return Rational::from_integer(&*x + &*y);
         }
         // a/b + c/d with g = gcd(b, d): t = a (d/g) + c (b/g) over (b/g) d, and only
         // gcd(t, g) can still divide (Henrici), so the gcds are with the small g.
@@ -365,7 +375,7 @@ impl Add for &Rational {
             let n = a * &d + c * &b;
             return Rational::from_coprime(n, b * d);
         }
-        let (bg, dg) = (&b / &g, &d / &g);
+        let (bg, dg) = (div_big(&b, &g), div_big(&d, &g));
         let t = a * &dg + c * &bg;
         if t.is_zero() {
             return Rational::ZERO;
@@ -374,7 +384,7 @@ impl Add for &Rational {
         if h.is_one() {
             return Rational::from_coprime(t, bg * d);
         }
-        Rational::from_coprime(t / &h, bg * (d / h))
+        Rational::from_coprime(div_big(&t, &h), bg * div_big(&d, &h))
     }
 }
 
@@ -403,6 +413,9 @@ impl Mul for &Rational {
                     return Rational::Small(n, m);
                 }
             }
+        }
+        if let (Some(x), Some(y)) = (self.integer_ref(), o.integer_ref()) {
+            return Rational::from_integer(&*x * &*y);
         }
         // Cross-reduction as num-rational does, but skipping the gcds with a denominator
         // 1 (a binary gcd with 1 costs a shift per bit of the other operand).
