@@ -44,6 +44,10 @@ pub fn lcm_big(a: &BigInt, b: &BigInt) -> BigInt {
     if a.is_zero() || b.is_zero() {
         return BigInt::zero();
     }
+    // Usually b already divides a (shared denominators): one remainder, no gcd.
+    if divides(b, a) {
+        return BigInt::from(a.magnitude().clone());
+    }
     let g = gcd_big(a, b);
     let l = if g.is_one() {
         a * b
@@ -91,6 +95,17 @@ pub fn div_rem_big(a: &BigInt, b: &BigInt) -> (BigInt, BigInt) {
             )
         }
         _ => a.div_rem(b),
+    }
+}
+
+/// Whether `b` (non-zero) divides `a`, with no quotient computed.
+pub fn divides(b: &BigInt, a: &BigInt) -> bool {
+    match b.magnitude().to_u128() {
+        Some(m) if m != 0 => match a.magnitude().to_u128() {
+            Some(x) => x % m == 0,
+            None => div_rem_u128(a.magnitude(), m, false).1 == 0,
+        },
+        _ => (a % b).is_zero(),
     }
 }
 
@@ -246,24 +261,84 @@ fn lehmer(mut a: BigUint, mut b: BigUint) -> BigUint {
     }
 }
 
-/// gcd(|c|, d^k) for `d >= 1` without forming d^k: the k gcds with d of what remains of c
-/// (a prime p with p^a || d and p^b || c loses min(a, what is left) per step, so after k
-/// steps min(b, k a) in all), stopping at the first 1. Each gcd is with the small d.
-pub fn gcd_with_power(c: &BigInt, d: &BigInt, k: u32) -> BigInt {
-    let mut total = BigInt::one();
-    if d.is_one() || k == 0 {
-        return total;
+/// `(c / g, d^k / g)` for g = gcd(c, d^k) and `d >= 1`, without forming g or dividing by
+/// anything larger than d. `d_pows[j]` must be d^j for j = 0..=k. A prime p with p^a || d
+/// and p^b || c loses min(a, what is left) per round of g_i = gcd(rest, d), so k rounds
+/// (stopping at the first g_i = 1) remove min(b, k a) in all, and
+/// d^k / g = (d / g_1) ... (d / g_r) d^(k - r): every division is by a g_i <= d.
+pub fn cancel_power(c: &BigInt, d: &BigInt, k: u32, d_pows: &[BigInt]) -> (BigInt, BigInt) {
+    if let Some(dw) = d.to_u128().filter(|&w| w > 1) {
+        return cancel_power_word(c, dw, k, d_pows);
     }
     let mut rest = c.clone();
-    for _ in 0..k {
-        let g = gcd_big(&rest, d);
-        if g.is_one() {
-            break;
+    let mut den = BigInt::one();
+    let mut rounds = 0;
+    if !d.is_one() {
+        while rounds < k {
+            let g = gcd_big(&rest, d);
+            if g.is_one() {
+                break;
+            }
+            rest = div_big(&rest, &g);
+            if g != *d {
+                den *= div_big(d, &g);
+            }
+            rounds += 1;
         }
-        rest = div_big(&rest, &g);
-        total *= &g;
     }
-    total
+    (rest, den * power(d, k - rounds, d_pows))
+}
+
+/// d^j, from the table `d_pows` (d^0, d^1, ..) when it is long enough.
+pub fn power(d: &BigInt, j: u32, d_pows: &[BigInt]) -> BigInt {
+    d_pows
+        .get(j as usize)
+        .cloned()
+        .unwrap_or_else(|| num_traits::pow(d.clone(), j as usize))
+}
+
+/// [`cancel_power`] for a word-sized `d = dw > 1`. g_(i+1) divides g_i (its valuations
+/// are capped by what is left of c), so gcd(rest, d) = gcd(rest, g_i): each round is one
+/// division of the big rest by the word g_i, and a word gcd with the remainder only when
+/// g_i does not divide it.
+fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt, BigInt) {
+    let mut rest = c.magnitude().clone();
+    let mut cap = dw;
+    // (d / g_1) ... (d / g_r), in a word while it fits.
+    let mut den_w: u128 = 1;
+    let mut den_big = BigInt::one();
+    let mut rounds = 0;
+    while rounds < k {
+        let (q, r) = div_rem_u128(&rest, cap, true);
+        if r == 0 {
+            rest = q;
+        } else {
+            cap = gcd_u128(cap, r);
+            if cap == 1 {
+                break;
+            }
+            rest = div_rem_u128(&rest, cap, true).0;
+        }
+        // cap = g_i divides d.
+        let f = dw / cap;
+        match den_w.checked_mul(f) {
+            Some(p) => den_w = p,
+            None => {
+                den_big *= den_w;
+                den_w = f;
+            }
+        }
+        rounds += 1;
+    }
+    let d = BigInt::from(dw);
+    let mut den = power(&d, k - rounds, d_pows);
+    if den_w != 1 {
+        den *= den_w;
+    }
+    if !den_big.is_one() {
+        den *= den_big;
+    }
+    (BigInt::from_biguint(c.sign(), rest), den)
 }
 
 #[cfg(test)]
@@ -300,12 +375,17 @@ mod tests {
         }
 
         #[test]
-        fn gcd_with_power_matches_direct(c in big_strategy(), d in 1u64..=1_000_000, k in 0u32..6, e in 0u32..8) {
-            let d = BigInt::from(d);
+        fn cancel_power_matches_direct(c in big_strategy(), d in 1u64..=1_000_000, k in 0u32..6, e in 0u32..8, wide: bool) {
+            // d beyond a word too (the rounds then use the Lehmer gcd).
+            let d = if wide { BigInt::from(d).pow(7) } else { BigInt::from(d) };
             // c times some power of d, so the gcd is often large.
             let c = &c * num_traits::pow(d.clone(), e as usize);
-            let want = c.gcd(&num_traits::pow(d.clone(), k as usize));
-            prop_assert_eq!(gcd_with_power(&c, &d, k), want);
+            let dk = num_traits::pow(d.clone(), k as usize);
+            let g = c.gcd(&dk);
+            let pows: Vec<BigInt> = (0..=k).map(|j| num_traits::pow(d.clone(), j as usize)).collect();
+            let want = if g.is_zero() { (c.clone(), dk.clone()) } else { (&c / &g, &dk / &g) };
+            prop_assert_eq!(cancel_power(&c, &d, k, &pows), want.clone());
+            prop_assert_eq!(cancel_power(&c, &d, k, &[]), want);
         }
     }
 

@@ -101,18 +101,22 @@ impl Ring for Poly {
                 .collect()
         });
         let (mut cp_out, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int, cp_int.as_deref());
+        // d^0 .. d^n, shared by every division below.
+        let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
+            .take(m.rows + 1)
+            .collect();
         match cp {
             Some(cp) => cp_out = cp.to_vec(),
             None => {
                 let one = BigInt::one();
                 for (k, ck) in cp_out.iter_mut().enumerate().skip(1) {
-                    *ck = ck.div_by_power(&d, k as u32, &one);
+                    *ck = ck.div_by_power(&d_pows, k as u32, &one);
                 }
             }
         }
         for entry in adj.iter_mut() {
             for (k, v) in entry.iter_mut().enumerate() {
-                *v = v.div_by_power(&d, k as u32, &e);
+                *v = v.div_by_power(&d_pows, k as u32, &e);
             }
         }
         (cp_out, adj)

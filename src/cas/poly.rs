@@ -8,7 +8,7 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
-use super::gcd::{div_big, div_rem_big, gcd_big, gcd_with_power, lcm_big};
+use super::gcd::{cancel_power, div_big, div_rem_big, gcd_big, lcm_big, power};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
@@ -188,10 +188,8 @@ impl Poly {
         for (_, c) in &self.terms {
             if !c.is_integer() {
                 let d = c.denom();
-                // Usually d already divides l (shared constants): one division, no gcd.
-                if !(&l % &d).is_zero() {
-                    l = lcm_big(&l, &d);
-                }
+                // (Usually d already divides l: lcm_big then needs one remainder, no gcd.)
+                l = lcm_big(&l, &d);
             }
         }
         l
@@ -229,9 +227,12 @@ impl Poly {
     /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
     /// [`Poly::scale_to_integers`] after k products. The reduction needs gcd(c, e d^k)
     /// per coefficient c, which is gcd(c, e) times gcd(c / gcd(c, e), d^k), and the latter
-    /// is a few gcds with the small d ([`gcd_with_power`]); no gcd with e d^k itself.
-    pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
-        let big_d = e * num_traits::pow(d.clone(), k as usize);
+    /// is a few gcds with the small d ([`cancel_power`]); no gcd with e d^k itself.
+    /// `d_pows[j]` must be d^j for j = 0..=k (shared by the calls for one d).
+    pub fn div_by_power(&self, d_pows: &[BigInt], k: u32, e: &BigInt) -> Poly {
+        let one = BigInt::one();
+        let d = d_pows.get(1).unwrap_or(&one);
+        let big_d = e * power(d, k, d_pows);
         let small_d = big_d.to_i128();
         let terms = self
             .terms
@@ -243,15 +244,16 @@ impl Poly {
                     _ => match c.to_integer() {
                         Some(ci) => {
                             let ge = gcd_big(&ci, e);
-                            let rest = if ge.is_one() { ci } else { div_big(&ci, &ge) };
-                            let gd = gcd_with_power(&rest, d, k);
-                            let g = ge * &gd;
-                            if g.is_one() {
-                                Rational::from_coprime(rest, big_d.clone())
+                            let (rest, e_left) = if ge.is_one() {
+                                (ci, e.clone())
                             } else {
-                                // g divides both exactly, and what remains is coprime.
-                                Rational::from_coprime(div_big(&rest, &gd), div_big(&big_d, &g))
-                            }
+                                (div_big(&ci, &ge), div_big(e, &ge))
+                            };
+                            let (num, den) = cancel_power(&rest, d, k, d_pows);
+                            // Every common factor with e d^k is gone, so num / den is
+                            // reduced.
+                            let den = if e_left.is_one() { den } else { e_left * den };
+                            Rational::from_coprime(num, den)
                         }
                         // Not an integer: plain rational division (not reached from the
                         // cleared-denominator route, which only produces integers).
