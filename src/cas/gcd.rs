@@ -11,6 +11,7 @@
 use num_bigint::{BigInt, BigUint, Sign};
 use num_integer::Integer;
 use num_traits::{One, ToPrimitive, Zero};
+use smallvec::SmallVec;
 
 /// gcd(a, b) on machine words (binary gcd); gcd(0, 0) = 0.
 pub fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
@@ -123,10 +124,10 @@ pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128
         // Not reached (callers divide by non-zero values); no panic on any input.
         return (BigUint::zero(), 0);
     }
-    let mut q: Vec<u32> = if want_quotient {
-        vec![0; 2 * a.iter_u64_digits().len()]
+    let mut q: SmallVec<[u32; 32]> = if want_quotient {
+        smallvec::smallvec![0; 2 * a.iter_u64_digits().len()]
     } else {
-        Vec::new()
+        SmallVec::new()
     };
     let mut set_q = |i: usize, d: u64| {
         if want_quotient {
@@ -151,7 +152,7 @@ pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128
         let m1 = (mn >> 64) as u64;
         // The shifted dividend's limbs, most significant first, with the bits shifted
         // out of the top limb as an extra leading limb.
-        let limbs: Vec<u64> = a.iter_u64_digits().collect();
+        let limbs: SmallVec<[u64; 16]> = a.iter_u64_digits().collect();
         let shifted = |i: usize| -> u64 {
             // limb i of (a << s), for i in 0..=len.
             let lo = if i == 0 || s == 0 {
@@ -198,7 +199,7 @@ pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128
         r >> s
     };
     let q = if want_quotient {
-        BigUint::new(q)
+        BigUint::from_slice(&q)
     } else {
         BigUint::zero()
     };

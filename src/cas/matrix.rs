@@ -2,8 +2,7 @@
 //! and vectors, produces the characteristic polynomial (Berkowitz, division free), the
 //! determinant and adj(sI - M) b in Krylov form (method.md section 3).
 
-use super::gcd::lcm_big;
-use super::poly::Poly;
+use super::poly::{Poly, denominator_lcm_of};
 use super::rational::Rational;
 use num_bigint::BigInt;
 use num_traits::One;
@@ -73,11 +72,7 @@ impl Ring for Poly {
         b: &[Self],
         cp: Option<&[Self]>,
     ) -> (Vec<Self>, Vec<Vec<Self>>) {
-        let lcm_of = |ps: &[Poly]| {
-            ps.iter()
-                .fold(BigInt::one(), |l, p| lcm_big(&l, &p.denominator_lcm()))
-        };
-        let (d, e) = (lcm_of(&m.data), lcm_of(b));
+        let (d, e) = (denominator_lcm_of(&m.data), denominator_lcm_of(b));
         if d.is_one() && e.is_one() {
             return charpoly_and_adj_b_generic(m, b, cp);
         }

@@ -8,7 +8,7 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
-use super::gcd::{cancel_power, div_big, div_rem_big, gcd_big, lcm_big, power};
+use super::gcd::{cancel_power, div_big, div_rem_big, gcd_big, gcd_u128, lcm_big, power};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
@@ -184,15 +184,7 @@ impl Poly {
     /// The least common multiple of the coefficients' denominators (1 when every
     /// coefficient is an integer).
     pub fn denominator_lcm(&self) -> BigInt {
-        let mut l = BigInt::one();
-        for (_, c) in &self.terms {
-            if !c.is_integer() {
-                let d = c.denom();
-                // (Usually d already divides l: lcm_big then needs one remainder, no gcd.)
-                l = lcm_big(&l, &d);
-            }
-        }
-        l
+        denominator_lcm_of(std::slice::from_ref(self))
     }
 
     /// `l * self` for a common multiple `l` of the coefficients' denominators (see
@@ -498,6 +490,35 @@ impl Poly {
     }
 }
 
+/// The least common multiple of the coefficients' denominators over several polynomials
+/// (1 when all are integers), in a machine word while it fits.
+pub fn denominator_lcm_of(ps: &[Poly]) -> BigInt {
+    let mut word: u128 = 1;
+    let mut big: Option<BigInt> = None;
+    for (_, c) in ps.iter().flat_map(|p| p.terms.iter()) {
+        match (c, &mut big) {
+            (Rational::Small(_, 1), _) => {}
+            (Rational::Small(_, den), None) => {
+                // den > 0 (canonical form), so it converts.
+                let den = den.unsigned_abs();
+                if !word.is_multiple_of(den) {
+                    let l = (word / gcd_u128(word, den)).checked_mul(den);
+                    match l {
+                        Some(l) => word = l,
+                        None => big = Some(lcm_big(&BigInt::from(word), &BigInt::from(den))),
+                    }
+                }
+            }
+            _ if c.is_integer() => {}
+            (_, slot) => {
+                let l = slot.take().unwrap_or_else(|| BigInt::from(word));
+                *slot = Some(lcm_big(&l, &c.denom()));
+            }
+        }
+    }
+    big.unwrap_or_else(|| BigInt::from(word))
+}
+
 /// Both factors of one product as (dense index, coefficient) lists.
 type IndexedPair<'a> = (Vec<(usize, &'a Rational)>, Vec<(usize, &'a Rational)>);
 
@@ -656,6 +677,7 @@ pub fn exponent_of(m: &Mono, v: Var) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_integer::Integer;
 
     fn x() -> Poly {
         Poly::var(Var(0))
@@ -719,6 +741,31 @@ mod tests {
                 Poly::sum_of_products(&[(&a, &b), (&b, &a)]),
                 a.mul(&b).scale(&Rational::int(2))
             );
+        }
+    }
+
+    proptest::proptest! {
+        /// The word-then-big lcm of the denominators equals num-integer's lcm fold, also
+        /// when it outgrows a word (many coprime denominators near 2^40, big ones too).
+        #[test]
+        fn denominator_lcm_matches_definition(
+            cs in proptest::collection::vec((-50i64..=50, 1i64..=(1 << 40), 1u32..=3), 0..12),
+        ) {
+            let polys: Vec<Poly> = cs
+                .iter()
+                .enumerate()
+                .map(|(i, &(n, d, p))| {
+                    let c = Rational::new(n, d).pow(p as i32).unwrap_or(Rational::ZERO);
+                    Poly::var_pow(Var(i as u32 % 3), 1).scale(&c)
+                })
+                .collect();
+            let want = polys
+                .iter()
+                .flat_map(|p| p.terms().iter().map(|t| t.1.denom()))
+                .fold(BigInt::one(), |l, d| l.lcm(&d));
+            proptest::prop_assert_eq!(denominator_lcm_of(&polys), want.clone());
+            let one: Poly = polys.iter().fold(Poly::zero(), |a, p| a.add(p));
+            proptest::prop_assert_eq!(one.denominator_lcm(), one.terms().iter().fold(BigInt::one(), |l, t| l.lcm(&t.1.denom())));
         }
     }
 
