@@ -604,8 +604,13 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
             }
             acc
         });
+    // Visit the box in monomial order, so the terms come out sorted (no sort).
+    let mut order = Vec::with_capacity(size);
+    push_mono_order(0, 0, &radix, &stride, true, &mut order);
+    let mut coeffs = coeffs;
     let mut terms: Vec<(Mono, Rational)> = Vec::new();
-    for (idx, c) in coeffs.into_iter().enumerate() {
+    for idx in order {
+        let c = std::mem::take(&mut coeffs[idx]);
         if c.is_zero() {
             continue;
         }
@@ -620,8 +625,32 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
         }
         terms.push((m, c));
     }
-    terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
     Some(Poly { terms })
+}
+
+/// Appends the dense indices `base + sum_(j >= vi) e_j stride_j` (0 <= e_j < radix_j) in
+/// the order of their sparse monomials (the `Mono` order: lexicographic on sorted
+/// `(var, exp)` pairs). For the variables from `vi` on, that order is: all exponents 0
+/// (if `with_empty`), then for e_vi = 1, 2, ..: e_vi followed by the order of the rest,
+/// then e_vi = 0 with a non-empty rest, because `(v, e) < (w, f)` for v < w.
+fn push_mono_order(
+    vi: usize,
+    base: usize,
+    radix: &[usize],
+    stride: &[usize],
+    with_empty: bool,
+    out: &mut Vec<usize>,
+) {
+    if with_empty {
+        out.push(base);
+    }
+    if vi == radix.len() {
+        return;
+    }
+    for e in 1..radix[vi] {
+        push_mono_order(vi + 1, base + e * stride[vi], radix, stride, true, out);
+    }
+    push_mono_order(vi + 1, base, radix, stride, false, out);
 }
 
 /// The integer fast path of the dense accumulation: `None` if a coefficient is not an
@@ -766,6 +795,37 @@ mod tests {
             proptest::prop_assert_eq!(denominator_lcm_of(&polys), want.clone());
             let one: Poly = polys.iter().fold(Poly::zero(), |a, p| a.add(p));
             proptest::prop_assert_eq!(one.denominator_lcm(), one.terms().iter().fold(BigInt::one(), |l, t| l.lcm(&t.1.denom())));
+        }
+    }
+
+    proptest::proptest! {
+        /// The dense path (three variables, enough work) emits its terms in canonical
+        /// order and equals the sorted term-by-term definition.
+        #[test]
+        fn dense_products_are_canonical(
+            ts in proptest::collection::vec(
+                proptest::collection::vec((-4i64..=4, 0i32..=3, 0i32..=2, 0i32..=3), 4..9),
+                2..6,
+            ),
+        ) {
+            let build = |ts: &[(i64, i32, i32, i32)]| {
+                ts.iter().fold(Poly::zero(), |p, &(n, e0, e1, e2)| {
+                    p.add(&Poly::var_pow(Var(0), e0).mul(&Poly::var_pow(Var(2), e1)).mul(&Poly::var_pow(Var(5), e2)).scale(&Rational::int(n)))
+                })
+            };
+            let polys: Vec<Poly> = ts.iter().map(|t| build(t)).collect();
+            let pairs: Vec<(&Poly, &Poly)> = polys.iter().zip(polys.iter().rev()).collect();
+            let mut terms = Vec::new();
+            for (a, b) in &pairs {
+                for (ma, ca) in a.terms() {
+                    for (mb, cb) in b.terms() {
+                        terms.push((mono_mul(ma, mb), ca * cb));
+                    }
+                }
+            }
+            let got = Poly::sum_of_products(&pairs);
+            proptest::prop_assert!(got.terms().windows(2).all(|w| w[0].0 < w[1].0));
+            proptest::prop_assert_eq!(got, Poly::from_terms(terms));
         }
     }
 
