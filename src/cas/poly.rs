@@ -608,7 +608,7 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let mut order = Vec::with_capacity(size);
     push_mono_order(0, 0, &radix, &stride, true, &mut order);
     let mut coeffs = coeffs;
-    let mut terms: Vec<(Mono, Rational)> = Vec::new();
+    let mut terms: Vec<(Mono, Rational)> = Vec::with_capacity(size.min(work));
     for idx in order {
         let c = std::mem::take(&mut coeffs[idx]);
         if c.is_zero() {
@@ -654,24 +654,51 @@ fn push_mono_order(
 }
 
 /// The integer fast path of the dense accumulation: `None` if a coefficient is not an
-/// integer or an i128 operation would overflow.
+/// integer below 2^62 in magnitude or an i128 sum would overflow. Coefficients are kept in
+/// i64 (one 64 x 64 -> 128 multiplication per product); when the bound
+/// sum over pairs of (sum |a_i|)(sum |b_j|), which no partial sum of any slot can exceed,
+/// fits in i128, the additions need no overflow check.
 fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i128>> {
-    let int = |c: &Rational| match c {
-        Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => Some(*n),
-        _ => None,
-    };
-    let mut acc = vec![0i128; size];
-    for (ta, tb) in indexed {
-        let tb: Vec<(usize, i128)> = tb
+    let small = |t: &[(usize, &Rational)]| -> Option<(Vec<(usize, i64)>, u128)> {
+        let mut abs_sum: u128 = 0;
+        let v = t
             .iter()
-            .map(|(k, c)| Some((*k, int(c)?)))
-            .collect::<Option<_>>()?;
-        for (ka, ca) in ta {
-            let ca = int(ca)?;
-            for (kb, cb) in &tb {
-                // |ca|, |cb| < 2^62, so the product fits; the sum is checked.
-                let slot = &mut acc[ka + kb];
-                *slot = slot.checked_add(ca * cb)?;
+            .map(|(k, c)| match c {
+                Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => {
+                    abs_sum += n.unsigned_abs();
+                    // |n| < 2^62, so it fits in i64.
+                    Some((*k, *n as i64))
+                }
+                _ => None,
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some((v, abs_sum))
+    };
+    let mut converted = Vec::with_capacity(indexed.len());
+    let mut bound: Option<u128> = Some(0);
+    for (ta, tb) in indexed {
+        let (a, sa) = small(ta)?;
+        let (b, sb) = small(tb)?;
+        bound = bound.and_then(|x| x.checked_add(sa.checked_mul(sb)?));
+        converted.push((a, b));
+    }
+    let mut acc = vec![0i128; size];
+    if bound.is_some_and(|x| x < (1u128 << 127)) {
+        for (ta, tb) in &converted {
+            for &(ka, ca) in ta {
+                for &(kb, cb) in tb {
+                    // |partial sums| <= bound < 2^127: no overflow.
+                    acc[ka + kb] += i128::from(ca) * i128::from(cb);
+                }
+            }
+        }
+    } else {
+        for (ta, tb) in &converted {
+            for &(ka, ca) in ta {
+                for &(kb, cb) in tb {
+                    let slot = &mut acc[ka + kb];
+                    *slot = slot.checked_add(i128::from(ca) * i128::from(cb))?;
+                }
             }
         }
     }
