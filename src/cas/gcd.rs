@@ -32,6 +32,32 @@ pub fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
         if b == 0 {
             return a << shift;
         }
+        // Once both fit in one word, finish with word operations (half the cost).
+        if (a | b) >> 64 == 0 {
+            return u128::from(gcd_u64(a as u64, b as u64)) << shift;
+        }
+    }
+}
+
+/// gcd(a, b) on one word (binary gcd); gcd(0, 0) = 0.
+fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
     }
 }
 
@@ -371,8 +397,11 @@ mod tests {
         }
 
         #[test]
-        fn word_gcd_matches_num_bigint(a: u128, b: u128) {
+        fn word_gcd_matches_num_bigint(a: u128, b: u128, s in 0u32..100) {
             prop_assert_eq!(BigUint::from(gcd_u128(a, b)), BigUint::from(a).gcd(&BigUint::from(b)));
+            // Operands that reach the one-word finish at different stages.
+            let (x, y) = (a >> s, b >> (s / 2));
+            prop_assert_eq!(BigUint::from(gcd_u128(x, y)), BigUint::from(x).gcd(&BigUint::from(y)));
         }
 
         #[test]

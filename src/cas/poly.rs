@@ -360,6 +360,9 @@ impl Poly {
         {
             return p;
         }
+        if let Some(p) = big_integer_sparse_sum(pairs) {
+            return p;
+        }
         let mut terms = Vec::new();
         for (a, b) in pairs {
             for (ma, ca) in &a.terms {
@@ -517,6 +520,55 @@ pub fn denominator_lcm_of(ps: &[Poly]) -> BigInt {
         }
     }
     big.unwrap_or_else(|| BigInt::from(word))
+}
+
+/// The sparse [`Poly::sum_of_products`] for integer coefficients of which some exceed
+/// i128 (the cleared-denominator route): products and sums in `BigInt`, wrapped as
+/// `Rational`s only once per output term. `None` if a coefficient is not an integer or
+/// all are small (the `Rational` path is allocation-free for those).
+fn big_integer_sparse_sum(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
+    let any_big = pairs.iter().any(|(a, b)| {
+        a.terms
+            .iter()
+            .chain(&b.terms)
+            .any(|(_, c)| matches!(c, Rational::Big(_)))
+    });
+    if !any_big {
+        return None;
+    }
+    let mut terms: Vec<(Mono, BigInt)> = Vec::new();
+    for (a, b) in pairs {
+        let bs = b
+            .terms
+            .iter()
+            .map(|(m, c)| Some((m, c.integer_ref()?)))
+            .collect::<Option<Vec<_>>>()?;
+        for (ma, ca) in &a.terms {
+            let ca = ca.integer_ref()?;
+            for (mb, cb) in &bs {
+                terms.push((mono_mul(ma, mb), &*ca * &**cb));
+            }
+        }
+    }
+    terms.sort_unstable_by(|x, y| x.0.cmp(&y.0));
+    let mut out: Vec<(Mono, Rational)> = Vec::with_capacity(terms.len());
+    let mut it = terms.into_iter();
+    if let Some((mut m, mut c)) = it.next() {
+        for (m2, c2) in it {
+            if m2 == m {
+                c += c2;
+            } else {
+                if !c.is_zero() {
+                    out.push((m, Rational::from_integer(c)));
+                }
+                (m, c) = (m2, c2);
+            }
+        }
+        if !c.is_zero() {
+            out.push((m, Rational::from_integer(c)));
+        }
+    }
+    Some(Poly { terms: out })
 }
 
 /// Both factors of one product as (dense index, coefficient) lists.
@@ -853,6 +905,36 @@ mod tests {
             let got = Poly::sum_of_products(&pairs);
             proptest::prop_assert!(got.terms().windows(2).all(|w| w[0].0 < w[1].0));
             proptest::prop_assert_eq!(got, Poly::from_terms(terms));
+        }
+    }
+
+    proptest::proptest! {
+        /// Sparse sums of products with integer coefficients beyond i128 (cubes of i64
+        /// values, mixed with small ones) equal the sorted term-by-term definition.
+        #[test]
+        fn big_integer_products_match_definition(
+            ts in proptest::collection::vec(
+                proptest::collection::vec((proptest::prelude::any::<i64>(), proptest::prelude::any::<bool>(), 0i32..=2, 0i32..=2), 1..4),
+                2..5,
+            ),
+        ) {
+            let build = |ts: &[(i64, bool, i32, i32)]| {
+                ts.iter().fold(Poly::zero(), |p, &(n, cube, e0, e1)| {
+                    let c = if cube { Rational::int(n).pow(3).unwrap_or(Rational::ZERO) } else { Rational::int(n % 7) };
+                    p.add(&Poly::var_pow(Var(0), e0).mul(&Poly::var_pow(Var(1), e1)).scale(&c))
+                })
+            };
+            let polys: Vec<Poly> = ts.iter().map(|t| build(t)).collect();
+            let pairs: Vec<(&Poly, &Poly)> = polys.iter().zip(polys.iter().skip(1)).collect();
+            let mut terms = Vec::new();
+            for (a, b) in &pairs {
+                for (ma, ca) in a.terms() {
+                    for (mb, cb) in b.terms() {
+                        terms.push((mono_mul(ma, mb), ca * cb));
+                    }
+                }
+            }
+            proptest::prop_assert_eq!(Poly::sum_of_products(&pairs), Poly::from_terms(terms));
         }
     }
 

@@ -136,7 +136,7 @@ impl Rational {
     }
 
     /// The integer value without copying a big one (`None` if not an integer).
-    fn integer_ref(&self) -> Option<Cow<'_, BigInt>> {
+    pub(crate) fn integer_ref(&self) -> Option<Cow<'_, BigInt>> {
         match self {
             Rational::Small(n, 1) => Some(Cow::Owned(BigInt::from(*n))),
             Rational::Big(b) if b.is_integer() => Some(Cow::Borrowed(b.numer())),
