@@ -13,53 +13,52 @@ use num_integer::Integer;
 use num_traits::{One, ToPrimitive, Zero};
 use smallvec::SmallVec;
 
-/// gcd(a, b) on machine words (binary gcd); gcd(0, 0) = 0.
-pub fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
-    if a == 0 {
-        return b;
-    }
-    if b == 0 {
-        return a;
-    }
-    let shift = (a | b).trailing_zeros();
-    a >>= a.trailing_zeros();
-    loop {
-        b >>= b.trailing_zeros();
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
+/// A binary gcd on one unsigned word type; `$finish(a, b)` may end the loop early with
+/// gcd(a, b) for the odd `a` and the current `b` (the common power of two is restored).
+macro_rules! binary_gcd {
+    ($(#[$doc:meta])* $name:ident, $t:ty, $finish:expr) => {
+        $(#[$doc])*
+        pub fn $name(mut a: $t, mut b: $t) -> $t {
+            if a == 0 {
+                return b;
+            }
+            if b == 0 {
+                return a;
+            }
+            let shift = (a | b).trailing_zeros();
+            a >>= a.trailing_zeros();
+            let finish: fn($t, $t) -> Option<$t> = $finish;
+            loop {
+                b >>= b.trailing_zeros();
+                if a > b {
+                    std::mem::swap(&mut a, &mut b);
+                }
+                b -= a;
+                if b == 0 {
+                    return a << shift;
+                }
+                if let Some(g) = finish(a, b) {
+                    return g << shift;
+                }
+            }
         }
-        b -= a;
-        if b == 0 {
-            return a << shift;
-        }
-        // Once both fit in one word, finish with word operations (half the cost).
-        if (a | b) >> 64 == 0 {
-            return u128::from(gcd_u64(a as u64, b as u64)) << shift;
-        }
-    }
+    };
 }
 
-/// gcd(a, b) on one word (binary gcd); gcd(0, 0) = 0.
-fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
-    if a == 0 {
-        return b;
-    }
-    if b == 0 {
-        return a;
-    }
-    let shift = (a | b).trailing_zeros();
-    a >>= a.trailing_zeros();
-    loop {
-        b >>= b.trailing_zeros();
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        b -= a;
-        if b == 0 {
-            return a << shift;
-        }
-    }
-}
+binary_gcd!(
+    /// gcd(a, b) on machine words (binary gcd); gcd(0, 0) = 0. Once both fit in one
+    /// word, it finishes with word operations (half the cost).
+    gcd_u128,
+    u128,
+    |a, b| ((a | b) >> 64 == 0).then(|| u128::from(gcd_u64(a as u64, b as u64)))
+);
+
+binary_gcd!(
+    /// gcd(a, b) on one word (binary gcd); gcd(0, 0) = 0.
+    gcd_u64,
+    u64,
+    |_, _| None
+);
 
 /// gcd(|a|, |b|) (non-negative; gcd(0, 0) = 0).
 pub fn gcd_big(a: &BigInt, b: &BigInt) -> BigInt {
