@@ -8,11 +8,11 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
+use super::gcd::{cancel_power, div_big, div_rem_big, gcd_big, gcd_u128, lcm_big, power};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
-use num_integer::Integer;
-use num_traits::{One, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 use smallvec::SmallVec;
 use std::cmp::Ordering;
 
@@ -43,7 +43,9 @@ pub fn mono_mul(a: &Mono, b: &Mono) -> Mono {
     if b.is_empty() {
         return a.clone();
     }
-    let mut out = Mono::with_capacity(a.len() + b.len());
+    // Not `with_capacity(a.len() + b.len())`: asking for more than the inline capacity
+    // allocates even when the product (common variables merge) fits inline.
+    let mut out = Mono::new();
     let (mut i, mut j) = (0, 0);
     while i < a.len() && j < b.len() {
         match a[i].0.cmp(&b[j].0) {
@@ -182,28 +184,31 @@ impl Poly {
     /// The least common multiple of the coefficients' denominators (1 when every
     /// coefficient is an integer).
     pub fn denominator_lcm(&self) -> BigInt {
-        let mut l = BigInt::one();
-        for (_, c) in &self.terms {
-            if !c.is_integer() {
-                let d = c.denom();
-                // Usually d already divides l (shared constants): one division, no gcd.
-                if !(&l % &d).is_zero() {
-                    l = l.lcm(&d);
-                }
-            }
-        }
-        l
+        denominator_lcm_of(std::slice::from_ref(self))
     }
 
     /// `l * self` for a common multiple `l` of the coefficients' denominators (see
     /// [`Poly::denominator_lcm`]): integer coefficients by exact division, no gcd. `None`
     /// if `l` is not such a multiple.
     pub fn scale_to_integers(&self, l: &BigInt) -> Option<Poly> {
+        let l_small = l.to_i128();
         let terms = self
             .terms
             .iter()
             .map(|(m, c)| {
-                let (q, r) = l.div_rem(&c.denom());
+                // Word-sized fast path: l / den and the product fit in i128.
+                if let (Rational::Small(n, den), Some(li)) = (c, l_small) {
+                    return (li % den == 0)
+                        .then(|| (li / den).checked_mul(*n))
+                        .map(|p| match p {
+                            Some(p) => (m.clone(), Rational::Small(p, 1)),
+                            None => (
+                                m.clone(),
+                                Rational::from_integer(BigInt::from(*n) * (li / den)),
+                            ),
+                        });
+                }
+                let (q, r) = div_rem_big(l, &c.denom());
                 r.is_zero()
                     .then(|| (m.clone(), Rational::from_integer(c.numer() * q)))
             })
@@ -212,22 +217,40 @@ impl Poly {
     }
 
     /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
-    /// [`Poly::scale_to_integers`] after k products. A coefficient coprime to d and e is
-    /// coprime to e d^k, which a gcd with the small d and e (after one remainder) decides;
-    /// only the others need the gcd with e d^k.
-    pub fn div_by_power(&self, d: &BigInt, k: u32, e: &BigInt) -> Poly {
-        let big_d = e * num_traits::pow(d.clone(), k as usize);
-        let inv = Rational::from_coprime(BigInt::one(), big_d.clone());
-        let coprime = |c: &BigInt, m: &BigInt| m.is_one() || (c % m).gcd(m).is_one();
+    /// [`Poly::scale_to_integers`] after k products. The reduction needs gcd(c, e d^k)
+    /// per coefficient c, which is gcd(c, e) times gcd(c / gcd(c, e), d^k), and the latter
+    /// is a few gcds with the small d ([`cancel_power`]); no gcd with e d^k itself.
+    /// `d_pows[j]` must be d^j for j = 0..=k (shared by the calls for one d).
+    pub fn div_by_power(&self, d_pows: &[BigInt], k: u32, e: &BigInt) -> Poly {
+        let one = BigInt::one();
+        let d = d_pows.get(1).unwrap_or(&one);
+        let big_d = e * power(d, k, d_pows);
+        let small_d = big_d.to_i128();
         let terms = self
             .terms
             .iter()
             .map(|(m, c)| {
-                let q = match c.to_integer() {
-                    Some(ci) if (k == 0 || coprime(&ci, d)) && coprime(&ci, e) => {
-                        Rational::from_coprime(ci, big_d.clone())
-                    }
-                    _ => c * &inv,
+                let q = match (c, small_d) {
+                    // Word-sized: one i128 gcd.
+                    (Rational::Small(n, 1), Some(sd)) => Rational::from_i128(*n, sd),
+                    _ => match c.to_integer() {
+                        Some(ci) => {
+                            let ge = gcd_big(&ci, e);
+                            let (rest, e_left) = if ge.is_one() {
+                                (ci, e.clone())
+                            } else {
+                                (div_big(&ci, &ge), div_big(e, &ge))
+                            };
+                            let (num, den) = cancel_power(&rest, d, k, d_pows);
+                            // Every common factor with e d^k is gone, so num / den is
+                            // reduced.
+                            let den = if e_left.is_one() { den } else { e_left * den };
+                            Rational::from_coprime(num, den)
+                        }
+                        // Not an integer: plain rational division (not reached from the
+                        // cleared-denominator route, which only produces integers).
+                        None => c * &Rational::from_coprime(BigInt::one(), big_d.clone()),
+                    },
                 };
                 (m.clone(), q)
             })
@@ -335,6 +358,9 @@ impl Poly {
         if work >= DENSE_MIN_WORK
             && let Some(p) = packed_sum_of_products(pairs)
         {
+            return p;
+        }
+        if let Some(p) = big_integer_sparse_sum(pairs) {
             return p;
         }
         let mut terms = Vec::new();
@@ -467,6 +493,84 @@ impl Poly {
     }
 }
 
+/// The least common multiple of the coefficients' denominators over several polynomials
+/// (1 when all are integers), in a machine word while it fits.
+pub fn denominator_lcm_of(ps: &[Poly]) -> BigInt {
+    let mut word: u128 = 1;
+    let mut big: Option<BigInt> = None;
+    for (_, c) in ps.iter().flat_map(|p| p.terms.iter()) {
+        match (c, &mut big) {
+            (Rational::Small(_, 1), _) => {}
+            (Rational::Small(_, den), None) => {
+                // den > 0 (canonical form), so it converts.
+                let den = den.unsigned_abs();
+                if !word.is_multiple_of(den) {
+                    let l = (word / gcd_u128(word, den)).checked_mul(den);
+                    match l {
+                        Some(l) => word = l,
+                        None => big = Some(lcm_big(&BigInt::from(word), &BigInt::from(den))),
+                    }
+                }
+            }
+            _ if c.is_integer() => {}
+            (_, slot) => {
+                let l = slot.take().unwrap_or_else(|| BigInt::from(word));
+                *slot = Some(lcm_big(&l, &c.denom()));
+            }
+        }
+    }
+    big.unwrap_or_else(|| BigInt::from(word))
+}
+
+/// The sparse [`Poly::sum_of_products`] for integer coefficients of which some exceed
+/// i128 (the cleared-denominator route): products and sums in `BigInt`, wrapped as
+/// `Rational`s only once per output term. `None` if a coefficient is not an integer or
+/// all are small (the `Rational` path is allocation-free for those).
+fn big_integer_sparse_sum(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
+    let any_big = pairs.iter().any(|(a, b)| {
+        a.terms
+            .iter()
+            .chain(&b.terms)
+            .any(|(_, c)| matches!(c, Rational::Big(_)))
+    });
+    if !any_big {
+        return None;
+    }
+    let mut terms: Vec<(Mono, BigInt)> = Vec::new();
+    for (a, b) in pairs {
+        let bs = b
+            .terms
+            .iter()
+            .map(|(m, c)| Some((m, c.integer_ref()?)))
+            .collect::<Option<Vec<_>>>()?;
+        for (ma, ca) in &a.terms {
+            let ca = ca.integer_ref()?;
+            for (mb, cb) in &bs {
+                terms.push((mono_mul(ma, mb), &*ca * &**cb));
+            }
+        }
+    }
+    terms.sort_unstable_by(|x, y| x.0.cmp(&y.0));
+    let mut out: Vec<(Mono, Rational)> = Vec::with_capacity(terms.len());
+    let mut it = terms.into_iter();
+    if let Some((mut m, mut c)) = it.next() {
+        for (m2, c2) in it {
+            if m2 == m {
+                c += c2;
+            } else {
+                if !c.is_zero() {
+                    out.push((m, Rational::from_integer(c)));
+                }
+                (m, c) = (m2, c2);
+            }
+        }
+        if !c.is_zero() {
+            out.push((m, Rational::from_integer(c)));
+        }
+    }
+    Some(Poly { terms: out })
+}
+
 /// Both factors of one product as (dense index, coefficient) lists.
 type IndexedPair<'a> = (Vec<(usize, &'a Rational)>, Vec<(usize, &'a Rational)>);
 
@@ -552,8 +656,13 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
             }
             acc
         });
-    let mut terms: Vec<(Mono, Rational)> = Vec::new();
-    for (idx, c) in coeffs.into_iter().enumerate() {
+    // Visit the box in monomial order, so the terms come out sorted (no sort).
+    let mut order = Vec::with_capacity(size);
+    push_mono_order(0, 0, &radix, &stride, true, &mut order);
+    let mut coeffs = coeffs;
+    let mut terms: Vec<(Mono, Rational)> = Vec::with_capacity(size.min(work));
+    for idx in order {
+        let c = std::mem::take(&mut coeffs[idx]);
         if c.is_zero() {
             continue;
         }
@@ -568,29 +677,80 @@ fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
         }
         terms.push((m, c));
     }
-    terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
     Some(Poly { terms })
 }
 
+/// Appends the dense indices `base + sum_(j >= vi) e_j stride_j` (0 <= e_j < radix_j) in
+/// the order of their sparse monomials (the `Mono` order: lexicographic on sorted
+/// `(var, exp)` pairs). For the variables from `vi` on, that order is: all exponents 0
+/// (if `with_empty`), then for e_vi = 1, 2, ..: e_vi followed by the order of the rest,
+/// then e_vi = 0 with a non-empty rest, because `(v, e) < (w, f)` for v < w.
+fn push_mono_order(
+    vi: usize,
+    base: usize,
+    radix: &[usize],
+    stride: &[usize],
+    with_empty: bool,
+    out: &mut Vec<usize>,
+) {
+    if with_empty {
+        out.push(base);
+    }
+    if vi == radix.len() {
+        return;
+    }
+    for e in 1..radix[vi] {
+        push_mono_order(vi + 1, base + e * stride[vi], radix, stride, true, out);
+    }
+    push_mono_order(vi + 1, base, radix, stride, false, out);
+}
+
 /// The integer fast path of the dense accumulation: `None` if a coefficient is not an
-/// integer or an i128 operation would overflow.
+/// integer below 2^62 in magnitude or an i128 sum would overflow. Coefficients are kept in
+/// i64 (one 64 x 64 -> 128 multiplication per product); when the bound
+/// sum over pairs of (sum |a_i|)(sum |b_j|), which no partial sum of any slot can exceed,
+/// fits in i128, the additions need no overflow check.
 fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i128>> {
-    let int = |c: &Rational| match c {
-        Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => Some(*n),
-        _ => None,
-    };
-    let mut acc = vec![0i128; size];
-    for (ta, tb) in indexed {
-        let tb: Vec<(usize, i128)> = tb
+    let small = |t: &[(usize, &Rational)]| -> Option<(Vec<(usize, i64)>, u128)> {
+        let mut abs_sum: u128 = 0;
+        let v = t
             .iter()
-            .map(|(k, c)| Some((*k, int(c)?)))
-            .collect::<Option<_>>()?;
-        for (ka, ca) in ta {
-            let ca = int(ca)?;
-            for (kb, cb) in &tb {
-                // |ca|, |cb| < 2^62, so the product fits; the sum is checked.
-                let slot = &mut acc[ka + kb];
-                *slot = slot.checked_add(ca * cb)?;
+            .map(|(k, c)| match c {
+                Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => {
+                    abs_sum += n.unsigned_abs();
+                    // |n| < 2^62, so it fits in i64.
+                    Some((*k, *n as i64))
+                }
+                _ => None,
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some((v, abs_sum))
+    };
+    let mut converted = Vec::with_capacity(indexed.len());
+    let mut bound: Option<u128> = Some(0);
+    for (ta, tb) in indexed {
+        let (a, sa) = small(ta)?;
+        let (b, sb) = small(tb)?;
+        bound = bound.and_then(|x| x.checked_add(sa.checked_mul(sb)?));
+        converted.push((a, b));
+    }
+    let mut acc = vec![0i128; size];
+    if bound.is_some_and(|x| x < (1u128 << 127)) {
+        for (ta, tb) in &converted {
+            for &(ka, ca) in ta {
+                for &(kb, cb) in tb {
+                    // |partial sums| <= bound < 2^127: no overflow.
+                    acc[ka + kb] += i128::from(ca) * i128::from(cb);
+                }
+            }
+        }
+    } else {
+        for (ta, tb) in &converted {
+            for &(ka, ca) in ta {
+                for &(kb, cb) in tb {
+                    let slot = &mut acc[ka + kb];
+                    *slot = slot.checked_add(i128::from(ca) * i128::from(cb))?;
+                }
             }
         }
     }
@@ -625,6 +785,7 @@ pub fn exponent_of(m: &Mono, v: Var) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_integer::Integer;
 
     fn x() -> Poly {
         Poly::var(Var(0))
@@ -688,6 +849,92 @@ mod tests {
                 Poly::sum_of_products(&[(&a, &b), (&b, &a)]),
                 a.mul(&b).scale(&Rational::int(2))
             );
+        }
+    }
+
+    proptest::proptest! {
+        /// The word-then-big lcm of the denominators equals num-integer's lcm fold, also
+        /// when it outgrows a word (many coprime denominators near 2^40, big ones too).
+        #[test]
+        fn denominator_lcm_matches_definition(
+            cs in proptest::collection::vec((-50i64..=50, 1i64..=(1 << 40), 1u32..=3), 0..12),
+        ) {
+            let polys: Vec<Poly> = cs
+                .iter()
+                .enumerate()
+                .map(|(i, &(n, d, p))| {
+                    let c = Rational::new(n, d).pow(p as i32).unwrap_or(Rational::ZERO);
+                    Poly::var_pow(Var(i as u32 % 3), 1).scale(&c)
+                })
+                .collect();
+            let want = polys
+                .iter()
+                .flat_map(|p| p.terms().iter().map(|t| t.1.denom()))
+                .fold(BigInt::one(), |l, d| l.lcm(&d));
+            proptest::prop_assert_eq!(denominator_lcm_of(&polys), want.clone());
+            let one: Poly = polys.iter().fold(Poly::zero(), |a, p| a.add(p));
+            proptest::prop_assert_eq!(one.denominator_lcm(), one.terms().iter().fold(BigInt::one(), |l, t| l.lcm(&t.1.denom())));
+        }
+    }
+
+    proptest::proptest! {
+        /// The dense path (three variables, enough work) emits its terms in canonical
+        /// order and equals the sorted term-by-term definition.
+        #[test]
+        fn dense_products_are_canonical(
+            ts in proptest::collection::vec(
+                proptest::collection::vec((-4i64..=4, 0i32..=3, 0i32..=2, 0i32..=3), 4..9),
+                2..6,
+            ),
+        ) {
+            let build = |ts: &[(i64, i32, i32, i32)]| {
+                ts.iter().fold(Poly::zero(), |p, &(n, e0, e1, e2)| {
+                    p.add(&Poly::var_pow(Var(0), e0).mul(&Poly::var_pow(Var(2), e1)).mul(&Poly::var_pow(Var(5), e2)).scale(&Rational::int(n)))
+                })
+            };
+            let polys: Vec<Poly> = ts.iter().map(|t| build(t)).collect();
+            let pairs: Vec<(&Poly, &Poly)> = polys.iter().zip(polys.iter().rev()).collect();
+            let mut terms = Vec::new();
+            for (a, b) in &pairs {
+                for (ma, ca) in a.terms() {
+                    for (mb, cb) in b.terms() {
+                        terms.push((mono_mul(ma, mb), ca * cb));
+                    }
+                }
+            }
+            let got = Poly::sum_of_products(&pairs);
+            proptest::prop_assert!(got.terms().windows(2).all(|w| w[0].0 < w[1].0));
+            proptest::prop_assert_eq!(got, Poly::from_terms(terms));
+        }
+    }
+
+    proptest::proptest! {
+        /// Sparse sums of products with integer coefficients beyond i128 (cubes of i64
+        /// values, mixed with small ones) equal the sorted term-by-term definition.
+        #[test]
+        fn big_integer_products_match_definition(
+            ts in proptest::collection::vec(
+                proptest::collection::vec((proptest::prelude::any::<i64>(), proptest::prelude::any::<bool>(), 0i32..=2, 0i32..=2), 1..4),
+                2..5,
+            ),
+        ) {
+            let build = |ts: &[(i64, bool, i32, i32)]| {
+                ts.iter().fold(Poly::zero(), |p, &(n, cube, e0, e1)| {
+                    let c = if cube { Rational::int(n).pow(3).unwrap_or(Rational::ZERO) } else { Rational::int(n % 7) };
+                    p.add(&Poly::var_pow(Var(0), e0).mul(&Poly::var_pow(Var(1), e1)).scale(&c))
+                })
+            };
+            let polys: Vec<Poly> = ts.iter().map(|t| build(t)).collect();
+            let pairs: Vec<(&Poly, &Poly)> = polys.iter().zip(polys.iter().skip(1)).collect();
+            let mut terms = Vec::new();
+            for (a, b) in &pairs {
+                for (ma, ca) in a.terms() {
+                    for (mb, cb) in b.terms() {
+                        terms.push((mono_mul(ma, mb), ca * cb));
+                    }
+                }
+            }
+            proptest::prop_assert_eq!(Poly::sum_of_products(&pairs), Poly::from_terms(terms));
         }
     }
 
