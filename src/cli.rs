@@ -277,6 +277,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         ..robc::sim::SimOptions::default()
     };
     let mut bar = robc::sim::progress::ProgressBar::new();
+    out.status(&robc::sim::describe_integration(scenario, &options));
     let result = robc::sim::simulate(spec, &gains, scenario, &options, &mut |f| bar.update(f));
     bar.finish();
     let trace = match result {

@@ -242,6 +242,35 @@ fn integrator_name(m: Method) -> &'static str {
     }
 }
 
+/// One line saying how a scenario is integrated, for `robc simulate`: the method, its
+/// tolerances or step, the Jacobian and the sampling.
+pub fn describe_integration(scenario: &Scenario, options: &SimOptions) -> String {
+    let s = settings(scenario, options);
+    let name = integrator_name(s.method);
+    match s.method {
+        Method::Rk4 => format!("integrator: {name}, step {} s", s.h_max),
+        Method::DormandPrince => format!(
+            "integrator: {name}, rtol {:e}, atol {:e}, stopping at every output step",
+            s.rtol, s.atol
+        ),
+        Method::Rodas4 | Method::Rodas5P => format!(
+            "integrator: {name}, rtol {:e}, atol {:e}, {} Jacobian, {}",
+            s.rtol,
+            s.atol,
+            if options.exact_jacobian {
+                "exact"
+            } else {
+                "finite-difference"
+            },
+            if s.dense {
+                "outputs from the continuous extension"
+            } else {
+                "stopping at every output step"
+            }
+        ),
+    }
+}
+
 /// The scenario's disturbances as core signals, one per model disturbance.
 fn signals(model: &Model, scenario: &Scenario) -> Vec<Signal> {
     let mut out = vec![Signal::Zero; model.disturbances.len()];

@@ -130,6 +130,15 @@ fn simulate_without_gains_uses_the_designed_controller() {
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert!(text(&out.stderr).contains("designed gains f = ["));
+    // It says how it integrates (issue 5: the integrator says what it used).
+    assert!(
+        text(&out.stderr).contains(
+            "integrator: Rodas5P (stiff, L-stable Rosenbrock of order 5), rtol 1e-8, atol 1e-11, \
+             exact Jacobian, outputs from the continuous extension"
+        ),
+        "{}",
+        text(&out.stderr)
+    );
     // The same as simulating the pipeline's gains in the library.
     let src = std::fs::read_to_string("examples/f16_linear.rt").unwrap();
     let c = robc::compile("examples/f16_linear.rt", &src).unwrap();
