@@ -128,6 +128,11 @@ impl Program {
 
     #[inline]
     fn exec(ops: &[Op], r: &mut [f64], m: usize) {
+        // Re-slice here, where the indexing happens: with the length known to be m + 1,
+        // `index & m` is provably in bounds and the optimiser drops every check.
+        let Some(r) = r.get_mut(..=m) else {
+            return;
+        };
         for op in ops {
             match *op {
                 Op::Add(d, a, b) => r[d as usize & m] = r[a as usize & m] + r[b as usize & m],
