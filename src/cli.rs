@@ -463,6 +463,15 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         say_err(&format!("error: cannot create `{}`: {e}\n", dir.display()));
         return EXIT_USAGE;
     }
+    if robc::sim::limits::has_limits(spec)
+        && matches!(spec.design.epsilon, robc::ir::EpsChoice::Optimise)
+    {
+        // The limit-aware eps search simulates candidate designs: say why this takes a while.
+        out.status(
+            "designing within the scenarios' actuator limits (simulates candidate designs; \
+             this can take a few seconds)",
+        );
+    }
     let compilation = match robc::compile_spec(spec.clone()) {
         Ok(c) => c,
         Err(diags) => {

@@ -221,6 +221,12 @@ fn compile_warns_when_the_design_exceeds_a_limit() {
     std::fs::write(&spec, src).unwrap();
     let out = robc(&["compile", spec.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    // The limit-aware search takes a while, and says so first.
+    assert!(
+        text(&out.stderr).contains("designing within the scenarios' actuator limits"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(
         text(&out.stderr).contains("warning: scenario `paper`: the designed controller exceeds"),
         "{}",
