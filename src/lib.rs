@@ -105,13 +105,10 @@ pub fn design(
     spec: &ir::Spec,
     derivation: &derive::Derivation,
 ) -> Result<synth::Design, diag::Diagnostics> {
-    let feasible = |gains: &[f64]| sim::limits::feasible(spec, gains);
-    let limited = sim::limits::has_limits(spec);
-    synth::design_with(
-        spec,
-        derivation,
-        if limited { Some(&feasible) } else { None },
-    )
+    // Built only for specs with limits (it compiles the model's Jacobian programs).
+    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
+    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
+    synth::design_with(spec, derivation, feasible)
 }
 
 /// The whole chain on source text: [`check`], then [`compile_spec`].

@@ -517,19 +517,22 @@ pub fn simulate_run(
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
+    let jacobians = eval::Jacobians::new(&spec.model);
+    let run = (label, params);
     run_with(
         spec,
         gains,
         scenario,
-        (label, params),
-        None,
+        run,
+        jacobians.as_ref(),
         options,
         progress,
     )
 }
 
 /// [`simulate_run`] with the model's Jacobian programs compiled beforehand (they do not
-/// depend on the parameters, so [`simulate`] compiles them once for all runs).
+/// depend on the parameters, so [`simulate`] compiles them once for all runs; `None` for a
+/// model without a nonlinear form).
 fn run_with(
     spec: &Spec,
     gains: &[f64],
@@ -582,10 +585,7 @@ fn run_with(
     };
     let exact = options.exact_jacobian;
     let (duration, step) = (scenario.duration, scenario.step);
-    let compiled = match jacobians {
-        Some(j) => eval::NonlinearPlant::with_jacobians(model, params, j),
-        None => eval::NonlinearPlant::new(model, params),
-    };
+    let compiled = jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j));
     let result = if let Some(plant) = compiled {
         let mut plant = WithJacobian { plant, exact };
         core::run(&mut plant, &config, settings, duration, step, &mut record)

@@ -29,19 +29,13 @@ pub fn nonlinear(model: &Model) -> (String, Helpers) {
     let md = model.disturbances.len();
     let ders: Vec<_> = nl.der.iter().collect();
     let der = compile_with_gradient(model, &ders, n + 1);
-    let mut targets = Vec::new();
+    // The program's outputs: the n values, then per derivative i its n + 1 directions
+    // (the states, then u).
+    let mut targets: Vec<String> = (0..n).map(|i| format!("dx[{i}]")).collect();
     for i in 0..n {
-        targets.push(format!("dx[{i}]"));
+        targets.extend((0..n).map(|j| format!("jx[{}]", i * n + j)));
+        targets.push(format!("ju[{i}]"));
     }
-    let mut grad = vec![String::new(); n * (n + 1)];
-    for i in 0..n {
-        let base = n * i;
-        for j in 0..n {
-            grad[i * (n + 1) + j] = format!("jx[{}]", base + j);
-        }
-        grad[i * (n + 1) + n] = format!("ju[{i}]");
-    }
-    targets.extend(grad);
     let mut helpers = Helpers::default();
     let body = straight_line(&der, model, &targets, &mut helpers);
     let mut out = String::new();
@@ -61,11 +55,7 @@ pub fn nonlinear(model: &Model) -> (String, Helpers) {
     out.push_str("        }\n\n");
 
     out.push_str("        /// Writes the gradient dh/dx of the tracked output into `g`.\n");
-    let body = if matches!(model.output.expr.kind, ExprKind::State(_)) {
-        let k = match model.output.expr.kind {
-            ExprKind::State(k) => k,
-            _ => 0,
-        };
+    let body = if let ExprKind::State(k) = model.output.expr.kind {
         format!("            *g = [0.0; {n}];\n            g[{k}] = 1.0;\n")
     } else {
         let p = compile_with_gradient(model, &[&model.output.expr], n);

@@ -1104,9 +1104,10 @@ impl Stepper {
         }
     }
 
-    /// Like [`Stepper::advance`] with a Rosenbrock method, but also samples the solution at every time
-    /// in `times` (sorted, inside (t0, t1)) from the continuous extension, calling
-    /// `emit(sys, k, times[k], y(times[k]))`. Other methods stop at each time instead.
+    /// Like [`Stepper::advance`] with a Rosenbrock method, but also samples the solution at
+    /// every time in `times` (sorted, inside (t0, t1)) from the continuous extension,
+    /// calling `emit(sys, k, times[k], y(times[k]))`. Other methods stop at each time
+    /// instead.
     pub fn advance_dense<R: Rhs>(
         &mut self,
         sys: &mut R,
@@ -1209,6 +1210,7 @@ impl Stepper {
         let mut pending = 0;
         // The last accepted step and its error, for the predictive controller.
         let mut previous: Option<(f64, f64)> = None;
+        let rosenbrock = self.settings.method.rosenbrock();
         if self.h <= 0.0 {
             self.h = (1e-4 * (t1 - t0).max(1e-3)).min(self.settings.h_max);
         }
@@ -1228,7 +1230,6 @@ impl Stepper {
             if h <= 1e-14 * t.abs().max(1.0) {
                 return Err(Failure::StepTooSmall { t });
             }
-            let rosenbrock = self.settings.method.rosenbrock();
             let err = match rosenbrock {
                 Some(tab) => self.rosenbrock_step(tab, sys, t, y, h, new_point)?,
                 None => self.dopri5_step(sys, t, y, h),

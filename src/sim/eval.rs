@@ -700,11 +700,26 @@ impl<'m> Compiler<'m> {
     fn finish(mut self, outputs: Vec<Val>) -> Program {
         let outputs = outputs.into_iter().map(|v| self.reg_of(v)).collect();
         debug_assert!(self.regs.len() >= self.inputs);
+        // With the parameters as inputs, move the instructions that depend on parameters and
+        // constants only to the front (the prelude, run once per parameter set), keeping the
+        // order within both parts: valid because every instruction writes a fresh register
+        // and reads only registers written before it. (With folded parameters every
+        // instruction depends on a state, u or a disturbance, so there is no prelude.)
+        let mut prelude = 0;
+        if self.generic {
+            let (fixed, rest): (Vec<Op>, Vec<Op>) = self
+                .ops
+                .iter()
+                .copied()
+                .partition(|op| !self.varies_reg(op.regs().0));
+            prelude = fixed.len();
+            self.ops = fixed.into_iter().chain(rest).collect();
+        }
         let size = self.regs.len().next_power_of_two();
         self.regs.resize(size, 0.0);
         Program {
             ops: self.ops,
-            prelude: 0,
+            prelude,
             inputs: self.inputs,
             mask: size - 1,
             regs: self.regs,
@@ -755,10 +770,7 @@ pub fn compile_with_gradient(model: &Model, exprs: &[&Expr], dirs: usize) -> Pro
     let mut outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
     let grads = c.gradient(&outs, dirs);
     outs.extend(grads.into_iter().flatten());
-    let first_param = model.states.len() + 1 + model.disturbances.len();
-    let mut p = c.finish(outs);
-    p.hoist_parameter_prelude(first_param);
-    p
+    c.finish(outs)
 }
 
 impl Op {
@@ -785,33 +797,6 @@ impl Op {
             | Op::Tanh(d, a)
             | Op::Sign(d, a) => (d, [Some(a), None]),
         }
-    }
-}
-
-impl Program {
-    /// Moves the instructions that read no register below `first_param` except through
-    /// other such instructions (parameters and constants only) to the front, keeping the
-    /// order within both parts; valid because every instruction writes a fresh register
-    /// and reads only registers written before it.
-    fn hoist_parameter_prelude(&mut self, first_param: usize) {
-        let mut varies = vec![false; self.regs.len()];
-        varies[..first_param].fill(true);
-        let mut prelude = Vec::new();
-        let mut rest = Vec::new();
-        for op in &self.ops {
-            let (d, args) = op.regs();
-            let v = args
-                .iter()
-                .flatten()
-                .any(|a| varies.get(*a as usize).copied().unwrap_or(false));
-            if let Some(slot) = varies.get_mut(d as usize) {
-                *slot = v;
-            }
-            if v { rest.push(*op) } else { prelude.push(*op) }
-        }
-        self.prelude = prelude.len();
-        prelude.extend(rest);
-        self.ops = prelude;
     }
 }
 

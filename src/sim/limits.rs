@@ -42,16 +42,26 @@ pub fn check(
     scenario: &Scenario,
     options: &SimOptions,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
-    check_until(spec, gains, scenario, options, &mut |_| true)
+    let jacobians = eval::Jacobians::new(&spec.model);
+    check_until(
+        spec,
+        gains,
+        scenario,
+        options,
+        jacobians.as_ref(),
+        &mut |_| true,
+    )
 }
 
-/// [`check`], calling `go_on` with each run's checks as soon as the run is done and
-/// stopping (with the checks so far) when it returns false.
+/// [`check`] with the model's Jacobian programs compiled beforehand (`None` for a model
+/// without a nonlinear form), calling `go_on` with each run's checks as soon as the run is
+/// done and stopping (with the checks so far) when it returns false.
 fn check_until(
     spec: &Spec,
     gains: &[f64],
     scenario: &Scenario,
     options: &SimOptions,
+    jacobians: Option<&eval::Jacobians>,
     go_on: &mut dyn FnMut(&[LimitCheck]) -> bool,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
     validate(spec, scenario).map_err(|d| vec![d])?;
@@ -66,16 +76,13 @@ fn check_until(
         .filter(|l| l.state < n)
         .collect();
     let mut out = Vec::new();
-    let jacobians = eval::Jacobians::new(model);
     for (label, params) in run_points(model, scenario) {
         let config = loop_config(spec, gains, &free, &params).map_err(|d| vec![d])?;
         let set = settings(&free, options);
         let exact = options.exact_jacobian;
         let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
         let result = match (
-            jacobians
-                .as_ref()
-                .and_then(|j| eval::NonlinearPlant::with_jacobians(model, &params, j)),
+            jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, &params, j)),
             eval::LinearPlant::new(model, &params),
         ) {
             (Some(plant), _) => {
@@ -221,12 +228,13 @@ pub const SEARCH_MARGIN: f64 = 0.98;
 /// The relative tolerance of the simulations inside the eps search.
 pub const SEARCH_RTOL: f64 = 1e-5;
 
-/// The feasibility test the pipeline hands to synthesis (method.md section 8): every run of
-/// every limited scenario, simulated cheaply (the stiff default, Rodas5P, with dense output at
-/// [`SEARCH_RTOL`]),
-/// keeps each limited state and its rate below [`SEARCH_MARGIN`] times the bound. A run
-/// that diverges or cannot be simulated is infeasible.
-pub fn feasible(spec: &Spec, gains: &[f64]) -> bool {
+/// The feasibility test the pipeline hands to synthesis (method.md section 8): for given
+/// gains, every run of every limited scenario, simulated cheaply (the stiff default,
+/// Rodas5P, with dense output at [`SEARCH_RTOL`]), keeps each limited state and its rate
+/// below [`SEARCH_MARGIN`] times the bound. A run that diverges or cannot be simulated is
+/// infeasible. The model's Jacobian programs are compiled once, here, for every candidate
+/// the search tests.
+pub fn feasibility(spec: &Spec) -> impl Fn(&[f64]) -> bool + '_ {
     let options = SimOptions {
         integrator: Some(crate::ir::Integrator::Stiff),
         rtol: SEARCH_RTOL,
@@ -234,21 +242,33 @@ pub fn feasible(spec: &Spec, gains: &[f64]) -> bool {
         dense_output: true,
         ..SimOptions::default()
     };
+    let jacobians = eval::Jacobians::new(&spec.model);
     let inside = |c: &LimitCheck| {
         c.peak < SEARCH_MARGIN * c.bound && c.peak_rate < SEARCH_MARGIN * c.rate_bound
     };
-    // Most candidates of a search fail: stop at the first run that leaves the limits.
-    let mut ok = true;
-    spec.scenarios
-        .iter()
-        .filter(|s| !s.limits.entries.is_empty())
-        .all(|scenario| {
-            let mut go_on = |run: &[LimitCheck]| {
-                ok = run.iter().all(inside);
-                ok
-            };
-            check_until(spec, gains, scenario, &options, &mut go_on).is_ok() && ok
-        })
+    move |gains: &[f64]| {
+        // One run outside the limits decides: the remaining runs are not simulated.
+        let mut ok = true;
+        spec.scenarios
+            .iter()
+            .filter(|s| !s.limits.entries.is_empty())
+            .all(|scenario| {
+                let mut go_on = |run: &[LimitCheck]| {
+                    ok = run.iter().all(inside);
+                    ok
+                };
+                check_until(
+                    spec,
+                    gains,
+                    scenario,
+                    &options,
+                    jacobians.as_ref(),
+                    &mut go_on,
+                )
+                .is_ok()
+                    && ok
+            })
+    }
 }
 
 /// A value in the state's unit, with degrees added for radians.
