@@ -563,25 +563,26 @@ fn run_with(
         stats: Stats::default(),
     };
     let every = (count / 100).max(1);
-    // Samples arrive in order: report progress every `every` of them without a division.
-    let mut countdown = 0;
-    let mut record = |s: &core::Sample<'_>| {
-        tr.t.push(s.t);
-        for (i, xi) in s.x.iter().enumerate() {
-            tr.states[i].push(*xi);
+    // Samples arrive in order: report progress whenever another `every` of them are in.
+    let mut next_report = 0;
+    let mut record = |b: &core::Samples<'_>| {
+        tr.t.extend_from_slice(b.t);
+        for (i, column) in tr.states.iter_mut().enumerate() {
+            column.extend(b.state(i));
         }
-        tr.input.push(s.u);
-        tr.reference.push(s.reference);
-        tr.error.push(s.error);
-        for (j, wj) in s.w.iter().enumerate() {
-            tr.disturbances[j].push(*wj);
+        tr.input.extend_from_slice(b.u);
+        tr.reference.extend_from_slice(b.reference);
+        tr.error.extend_from_slice(b.error);
+        for (j, column) in tr.disturbances.iter_mut().enumerate() {
+            column.extend(b.disturbance(j));
         }
-        tr.efficiency.push(config.efficiency(s.t));
-        if countdown == 0 {
-            progress(s.t / scenario.duration.max(f64::MIN_POSITIVE));
-            countdown = every;
+        tr.efficiency.extend_from_slice(b.efficiency);
+        if b.first + b.len() > next_report {
+            if let Some(&t) = b.t.last() {
+                progress(t / scenario.duration.max(f64::MIN_POSITIVE));
+            }
+            next_report = b.first + b.len() + every - 1;
         }
-        countdown -= 1;
     };
     let exact = options.exact_jacobian;
     let (duration, step) = (scenario.duration, scenario.step);

@@ -460,7 +460,11 @@ const SIM_API: &str = r#"
             config.x0 = run_def.x0.to_vec();
             config.u0 = run_def.u0;
             let mut plant = super::plant::Model::new(run_def.params);
-            let mut record = |s: &Sample<'_>| on_sample(run_def, s);
+            let mut record = |b: &Samples<'_>| {
+                for k in 0..b.len() {
+                    on_sample(run_def, &b.get(k));
+                }
+            };
             let result = run(
                 &mut plant,
                 &config,

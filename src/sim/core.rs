@@ -147,28 +147,14 @@ impl Signal {
                 amplitude,
                 start,
                 length,
-            } => {
-                if side >= *start && side < start + length {
-                    0.5 * amplitude
-                        * (1.0 - (2.0 * core::f64::consts::PI * (t - start) / length).cos())
-                } else {
-                    0.0
-                }
-            }
+            } => one_minus_cosine(*amplitude, *start, *length, t, side),
             Signal::Sine {
                 amplitude,
                 frequency,
                 phase,
                 start,
                 stop,
-            } => {
-                if side >= *start && side < *stop {
-                    amplitude
-                        * (2.0 * core::f64::consts::PI * frequency * (t - start) + phase).sin()
-                } else {
-                    0.0
-                }
-            }
+            } => sine(*amplitude, *frequency, *phase, (*start, *stop), t, side),
             Signal::Table(points) => table_value(points, t, side),
             Signal::Sampled { t0, dt, values } => {
                 let last = values.len().saturating_sub(1);
@@ -186,6 +172,32 @@ impl Signal {
                 let s = (t - (t0 + k as f64 * dt)) / dt;
                 values[k] + s * (values[k + 1] - values[k])
             }
+        }
+    }
+
+    /// `out[k * stride] = self.value(t[k], t[k])` for every k: the right-continuous value
+    /// at each sample time, with the variant matched once for the whole block.
+    pub fn fill(&self, t: &[f64], out: &mut [f64], stride: usize) {
+        let out = out.iter_mut().step_by(stride.max(1)).zip(t);
+        match *self {
+            Signal::Zero => out.for_each(|(o, _)| *o = 0.0),
+            Signal::Step { amplitude, start } => {
+                out.for_each(|(o, &tk)| *o = if tk >= start { amplitude } else { 0.0 })
+            }
+            Signal::OneMinusCosine {
+                amplitude,
+                start,
+                length,
+            } => out.for_each(|(o, &tk)| *o = one_minus_cosine(amplitude, start, length, tk, tk)),
+            Signal::Sine {
+                amplitude,
+                frequency,
+                phase,
+                start,
+                stop,
+            } => out
+                .for_each(|(o, &tk)| *o = sine(amplitude, frequency, phase, (start, stop), tk, tk)),
+            _ => out.for_each(|(o, &tk)| *o = self.value(tk, tk)),
         }
     }
 
@@ -230,6 +242,26 @@ impl Signal {
                 out.extend((0..values.len()).map(|k| t0 + k as f64 * dt));
             }
         }
+    }
+}
+
+/// The 1 - cosine gust on the piece containing `side`, evaluated at `t`.
+#[inline]
+fn one_minus_cosine(amplitude: f64, start: f64, length: f64, t: f64, side: f64) -> f64 {
+    if side >= start && side < start + length {
+        0.5 * amplitude * (1.0 - (2.0 * core::f64::consts::PI * (t - start) / length).cos())
+    } else {
+        0.0
+    }
+}
+
+/// The sine on [start, stop) on the piece containing `side`, evaluated at `t`.
+#[inline]
+fn sine(amplitude: f64, frequency: f64, phase: f64, on: (f64, f64), t: f64, side: f64) -> f64 {
+    if side >= on.0 && side < on.1 {
+        amplitude * (2.0 * core::f64::consts::PI * frequency * (t - on.0) + phase).sin()
+    } else {
+        0.0
     }
 }
 
@@ -289,6 +321,16 @@ impl Reference {
                 }
             }
             Reference::Poly(c) => c.iter().rev().fold(0.0, |acc, ci| acc * t + ci),
+        }
+    }
+    /// `out[k] = self.value(t[k], t[k])` for every k, the variant matched once.
+    pub fn fill(&self, t: &[f64], out: &mut [f64]) {
+        let out = out.iter_mut().zip(t);
+        match self {
+            Reference::Step { amplitude, start } => {
+                out.for_each(|(o, &tk)| *o = if tk >= *start { *amplitude } else { 0.0 })
+            }
+            _ => out.for_each(|(o, &tk)| *o = self.value(tk, tk)),
         }
     }
     /// Whether the reference is constant on the smooth piece that contains `side`.
@@ -397,11 +439,14 @@ impl LoopConfig {
         let r = self.order;
         let n = self.x0.len();
         let mut u = self.u0;
-        for i in 0..r {
-            u += self.gains[i] * y[n + (r - 1 - i)];
+        // (Iterators rather than indices: the same sums in the same order, without bounds
+        // checks; this runs at every evaluation and every sample.)
+        let (g_z, g_x) = self.gains.split_at(r.min(self.gains.len()));
+        for (g, z) in g_z.iter().zip(y[n..n + r].iter().rev()) {
+            u += g * z;
         }
-        for j in 0..n {
-            u += self.gains[r + j] * (y[j] - self.x0[j]);
+        for ((g, yj), x0j) in g_x.iter().zip(&y[..n]).zip(&self.x0) {
+            u += g * (yj - x0j);
         }
         u
     }
@@ -459,6 +504,19 @@ pub struct ClosedLoop<'a, P: Plant> {
     jx: Vec<f64>,
     ju: Vec<f64>,
     gh: Vec<f64>,
+    /// The columns of the last block of samples (see [`Samples`]).
+    block: SampleColumns,
+}
+
+/// Work arrays for [`Samples`]: per sample u, y_r, e and the efficiency, and the
+/// disturbances row by row.
+#[derive(Default)]
+struct SampleColumns {
+    u: Vec<f64>,
+    reference: Vec<f64>,
+    error: Vec<f64>,
+    efficiency: Vec<f64>,
+    w: Vec<f64>,
 }
 
 impl<'a, P: Plant> ClosedLoop<'a, P> {
@@ -473,6 +531,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             jx: vec![0.0; n * n],
             ju: vec![0.0; n],
             gh: vec![0.0; n],
+            block: SampleColumns::default(),
         }
     }
 
@@ -485,15 +544,68 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         }
     }
 
-    /// The recorded quantities at time t (right-continuous: discontinuities at t are
-    /// taken as already happened): (u, y_r, e), with the disturbances left in `w()`.
-    pub fn sample(&mut self, t: f64, y: &[f64]) -> (f64, f64, f64) {
-        let n = self.config.x0.len();
-        self.load_disturbances(t, t);
-        let u = self.config.command(y);
-        let yr = self.config.reference.value(t, t);
-        let out = self.plant.output(&y[..n], &self.w);
-        (u, yr, out - yr)
+    /// The recorded quantities at the times `t` of closed-loop states `rows` (one row of
+    /// n + r per time), right-continuous (discontinuities at t are taken as already
+    /// happened), handed to `on_samples`. Each quantity is computed for the whole block in
+    /// one loop, which is what makes 1 ms output cheap. If u or e is not finite, the
+    /// samples before it are handed on and the divergence is returned.
+    pub fn sample_block(
+        &mut self,
+        first: usize,
+        t: &[f64],
+        rows: &[f64],
+        on_samples: &mut dyn FnMut(&Samples<'_>),
+    ) -> Result<(), Failure> {
+        let cfg = self.config;
+        let n = cfg.x0.len();
+        let stride = n + cfg.order;
+        let m = self.w.len();
+        let c = t.len();
+        let b = &mut self.block;
+        for col in [&mut b.u, &mut b.reference, &mut b.error, &mut b.efficiency] {
+            col.resize(c, 0.0);
+        }
+        b.w.resize(c * m, 0.0);
+        for (j, signal) in cfg.disturbances.iter().enumerate().take(m) {
+            signal.fill(t, &mut b.w[j..], m);
+        }
+        if cfg.disturbances.len() < m {
+            for row in b.w.chunks_exact_mut(m) {
+                row[cfg.disturbances.len()..].fill(0.0);
+            }
+        }
+        cfg.reference.fill(t, &mut b.reference);
+        for (k, row) in rows.chunks_exact(stride).take(c).enumerate() {
+            b.u[k] = cfg.command(row);
+            let w = &b.w[k * m..(k + 1) * m];
+            b.error[k] = self.plant.output(&row[..n], w) - b.reference[k];
+        }
+        for (e, &tk) in b.efficiency.iter_mut().zip(t) {
+            *e = cfg.efficiency(tk);
+        }
+        let (u, error) = (&b.u, &b.error);
+        let finite = (0..c)
+            .position(|k| !(u[k].is_finite() && error[k].is_finite()))
+            .unwrap_or(c);
+        if finite > 0 {
+            on_samples(&Samples {
+                first,
+                t: &t[..finite],
+                rows: &rows[..finite * stride],
+                stride,
+                n,
+                u: &b.u[..finite],
+                reference: &b.reference[..finite],
+                error: &b.error[..finite],
+                efficiency: &b.efficiency[..finite],
+                w: &b.w[..finite * m],
+                m,
+            });
+        }
+        match t.get(finite) {
+            Some(&t) => Err(Failure::Diverged { t }),
+            None => Ok(()),
+        }
     }
 
     /// The disturbance values loaded by the last evaluation or sample.
@@ -1040,8 +1152,10 @@ const DP_E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
-/// Receives dense-output samples: `(system, index into the times, t, y(t))`.
-pub type DenseSink<'a, R> = dyn FnMut(&mut R, usize, f64, &[f64]) + 'a;
+/// Receives dense-output samples block by block: `(system, index into the times of the
+/// first, their times, y at each of them, one row of `dim` after the other)`; an error
+/// stops the integration.
+pub type DenseSink<'a, R> = dyn FnMut(&mut R, usize, &[f64], &[f64]) -> Result<(), Failure> + 'a;
 
 /// An integrator with its work arrays and its step-size proposal, which it carries from one
 /// interval to the next.
@@ -1059,7 +1173,8 @@ pub struct Stepper {
     lu: Vec<f64>,
     piv: Vec<usize>,
     fsal_valid: bool,
-    ydense: Vec<f64>,
+    /// The dense-output states of the samples inside the last accepted step, row by row.
+    yblock: Vec<f64>,
     /// Dense-output vectors D_1..D_3 of the last accepted step, one after the other.
     dense: Vec<f64>,
 }
@@ -1080,7 +1195,7 @@ impl Stepper {
             lu: vec![0.0; n * n],
             piv: vec![0; n],
             fsal_valid: false,
-            ydense: vec![0.0; n],
+            yblock: Vec::new(),
             dense: vec![0.0; DENSE_ROWS * n],
         }
     }
@@ -1099,15 +1214,15 @@ impl Stepper {
         match self.settings.method {
             Method::Rk4 => self.advance_rk4(sys, t0, y, t1),
             Method::Rodas4 | Method::Rodas5P | Method::DormandPrince => {
-                self.advance_adaptive(sys, t0, y, t1, &[], &mut |_, _, _, _| {})
+                self.advance_adaptive(sys, t0, y, t1, &[], &mut |_, _, _, _| Ok(()))
             }
         }
     }
 
     /// Like [`Stepper::advance`] with a Rosenbrock method, but also samples the solution at
     /// every time in `times` (sorted, inside (t0, t1)) from the continuous extension,
-    /// calling `emit(sys, k, times[k], y(times[k]))`. Other methods stop at each time
-    /// instead.
+    /// handing the samples inside each accepted step to `emit` as one block. Other methods
+    /// stop at each time instead (blocks of one).
     pub fn advance_dense<R: Rhs>(
         &mut self,
         sys: &mut R,
@@ -1121,7 +1236,7 @@ impl Stepper {
             let mut t = t0;
             for (k, &tk) in times.iter().enumerate() {
                 self.advance(sys, t, y, tk)?;
-                emit(sys, k, tk, y);
+                emit(sys, k, &times[k..=k], y)?;
                 t = tk;
             }
             return self.advance(sys, t, y, t1);
@@ -1248,19 +1363,21 @@ impl Stepper {
                     let n = self.n;
                     let (d1, rest) = self.dense.split_at(n);
                     let (d2, d3) = rest.split_at(n);
-                    while pending < times.len() && times[pending] < t_new {
-                        let tk = times[pending];
+                    let count = times[pending..].partition_point(|&tk| tk < t_new);
+                    let block = &times[pending..pending + count];
+                    self.yblock.resize(count * n, 0.0);
+                    for (&tk, row) in block.iter().zip(self.yblock.chunks_exact_mut(n)) {
                         let sk = (tk - t) / h;
                         let s1 = 1.0 - sk;
                         // y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s (D2 + s D3))).
-                        let out = self.ydense.iter_mut().zip(y.iter().zip(&self.ynew));
+                        let out = row.iter_mut().zip(y.iter().zip(&self.ynew));
                         for (k, (yd, (y0, y1))) in out.enumerate() {
                             *yd = s1 * y0 + sk * (y1 + s1 * (d1[k] + sk * (d2[k] + sk * d3[k])));
                         }
-                        sys.project(&mut self.ydense);
-                        emit(sys, pending, tk, &self.ydense);
-                        pending += 1;
+                        sys.project(row);
                     }
+                    emit(sys, pending, block, &self.yblock)?;
+                    pending += count;
                 }
                 y.copy_from_slice(&self.ynew);
                 sys.project(y);
@@ -1472,6 +1589,58 @@ impl Stepper {
 // The run driver
 // ---------------------------------------------------------------------------------------
 
+/// The output samples of one stretch of a run (those inside one accepted step, or one
+/// exact stop): sample k of the block is sample `first + k` of the run.
+pub struct Samples<'a> {
+    pub first: usize,
+    pub t: &'a [f64],
+    /// Closed-loop states (the plant's n, then the r integrators), `stride` per sample.
+    rows: &'a [f64],
+    stride: usize,
+    n: usize,
+    /// The controller's command (before any efficiency fault).
+    pub u: &'a [f64],
+    pub reference: &'a [f64],
+    /// e = y - y_r.
+    pub error: &'a [f64],
+    /// The actuator efficiency (product of the active faults').
+    pub efficiency: &'a [f64],
+    /// Disturbances, `m` per sample.
+    w: &'a [f64],
+    m: usize,
+}
+
+impl<'a> Samples<'a> {
+    /// Number of samples in the block.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// Plant state i at each sample.
+    pub fn state(&self, i: usize) -> impl Iterator<Item = f64> + 'a {
+        self.rows.chunks_exact(self.stride).map(move |row| row[i])
+    }
+    /// Disturbance j at each sample.
+    pub fn disturbance(&self, j: usize) -> impl Iterator<Item = f64> + 'a {
+        self.w.chunks_exact(self.m.max(1)).map(move |row| row[j])
+    }
+    /// Sample k of the block.
+    pub fn get(&self, k: usize) -> Sample<'a> {
+        let row = &self.rows[k * self.stride..];
+        Sample {
+            index: self.first + k,
+            t: self.t[k],
+            x: &row[..self.n],
+            u: self.u[k],
+            reference: self.reference[k],
+            error: self.error[k],
+            w: &self.w[k * self.m..(k + 1) * self.m],
+        }
+    }
+}
+
 /// One recorded output sample.
 pub struct Sample<'a> {
     /// Index of the sample (t = index * step, the last one clipped to the duration).
@@ -1497,122 +1666,96 @@ pub fn sample_times(duration: f64, step: f64) -> Vec<f64> {
     times
 }
 
-/// The record of one sample at (t, y).
-fn emit_sample<P: Plant>(
-    sys: &mut ClosedLoop<'_, P>,
-    index: usize,
-    t: f64,
-    y: &[f64],
-    on_sample: &mut dyn FnMut(&Sample<'_>),
-) -> Result<(), Failure> {
-    let n = sys.config.x0.len();
-    let (u, reference, error) = sys.sample(t, y);
-    if !(u.is_finite() && error.is_finite()) {
-        return Err(Failure::Diverged { t });
-    }
-    on_sample(&Sample {
-        index,
-        t,
-        x: &y[..n],
-        u,
-        reference,
-        error,
-        w: sys.w(),
-    });
-    Ok(())
+/// A stretch of a run between breakpoints of the loop's inputs: it ends at `end`, where
+/// sample `at_end` is taken if there is one, and the samples `inner` lie strictly inside.
+pub(crate) struct Segment {
+    pub(crate) end: f64,
+    pub(crate) at_end: Option<usize>,
+    pub(crate) inner: core::ops::Range<usize>,
 }
 
-/// Dense-output driver: integrates from breakpoint to breakpoint and samples the output
-/// times in between from the continuous extension.
-fn run_dense<P: Plant>(
-    sys: &mut ClosedLoop<'_, P>,
-    stepper: &mut Stepper,
-    y: &mut [f64],
-    stops: &[(f64, Option<usize>, bool)],
-    on_sample: &mut dyn FnMut(&Sample<'_>),
-) -> Result<(), Failure> {
-    let mut t = 0.0;
-    let mut inner: Vec<(f64, usize)> = Vec::new();
-    let mut failure = None;
-    for (k, &(t_stop, index, breaks)) in stops.iter().enumerate() {
-        // A segment ends at a breakpoint or at the last stop.
-        let segment_end = breaks || k + 1 == stops.len();
-        if !segment_end {
-            if t_stop > t {
-                inner.push((t_stop, index.unwrap_or(0)));
-            } else if let Some(i) = index {
-                emit_sample(sys, i, t, y, on_sample)?;
-            }
-            continue;
+/// Cuts [0, duration] at the breakpoints into segments; a breakpoint closer than 1e-9 step
+/// to an output time is merged into it. Sample 0 (at t = 0) is in no segment.
+pub(crate) fn segments(times: &[f64], breaks: &[f64], step: f64) -> Vec<Segment> {
+    let mut out = Vec::with_capacity(breaks.len() + 1);
+    let mut b = 0;
+    while b < breaks.len() && breaks[b] <= 1e-9 * step {
+        b += 1;
+    }
+    let mut start = 1;
+    for (k, &t) in times.iter().enumerate().skip(1) {
+        while b < breaks.len() && breaks[b] < t - 1e-9 * step {
+            out.push(Segment {
+                end: breaks[b],
+                at_end: None,
+                inner: start..k,
+            });
+            start = k;
+            b += 1;
         }
-        if t_stop > t {
-            let times: Vec<f64> = inner.iter().map(|p| p.0).collect();
-            let indices: Vec<usize> = inner.iter().map(|p| p.1).collect();
-            let mut emit = |s: &mut ClosedLoop<'_, P>, j: usize, tj: f64, yj: &[f64]| {
-                if failure.is_none() {
-                    failure = emit_sample(s, indices[j], tj, yj, on_sample).err();
-                }
-            };
-            stepper.advance_dense(sys, t, y, t_stop, &times, &mut emit)?;
-            if let Some(f) = failure {
-                return Err(f);
-            }
-            t = t_stop;
+        let mut merged = k + 1 == times.len();
+        while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
+            merged = true;
+            b += 1;
         }
-        inner.clear();
-        if let Some(i) = index {
-            emit_sample(sys, i, t, y, on_sample)?;
+        if merged {
+            out.push(Segment {
+                end: t,
+                at_end: Some(k),
+                inner: start..k,
+            });
+            start = k + 1;
         }
     }
-    Ok(())
+    out
 }
 
-/// Simulates one closed-loop run from t = 0 to `duration`, calling `on_sample` at every
-/// output time. The integrator stops exactly at every output time and at every breakpoint of
-/// the loop's inputs; a breakpoint closer than 1e-9 step to an output time is merged into it.
+/// Simulates one closed-loop run from t = 0 to `duration`, handing the output samples to
+/// `on_samples` in order, block by block (see [`Samples`]). The integrator stops exactly at
+/// every breakpoint of the loop's inputs and, without dense output, at every output time.
 pub fn run<P: Plant>(
     plant: &mut P,
     config: &LoopConfig,
     settings: Settings,
     duration: f64,
     step: f64,
-    on_sample: &mut dyn FnMut(&Sample<'_>),
+    on_samples: &mut dyn FnMut(&Samples<'_>),
 ) -> Result<Stats, Failure> {
     let n = config.x0.len();
     let times = sample_times(duration, step);
     let breaks = config.breakpoints(duration);
-    // (time, sample index, whether an input breaks there)
-    let mut stops: Vec<(f64, Option<usize>, bool)> = Vec::with_capacity(times.len() + breaks.len());
-    let mut b = 0;
-    for (k, &t) in times.iter().enumerate() {
-        while b < breaks.len() && breaks[b] < t - 1e-9 * step {
-            stops.push((breaks[b], None, true));
-            b += 1;
-        }
-        let mut merged = false;
-        while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
-            merged = true;
-            b += 1;
-        }
-        stops.push((t, Some(k), merged));
-    }
     let mut sys = ClosedLoop::new(plant, config);
     let dim = sys.dim();
     let mut y = vec![0.0; dim];
     y[..n].copy_from_slice(&config.x0);
     let mut stepper = Stepper::new(settings, dim);
-    if settings.dense && settings.method.rosenbrock().is_some() {
-        run_dense(&mut sys, &mut stepper, &mut y, &stops, on_sample)?;
-        return Ok(stepper.stats);
-    }
+    sys.sample_block(0, &times[..1], &y, on_samples)?;
+    let dense = settings.dense && settings.method.rosenbrock().is_some();
     let mut t = 0.0;
-    for (t_stop, index, _) in stops {
-        if t_stop > t {
-            stepper.advance(&mut sys, t, &mut y, t_stop)?;
-            t = t_stop;
+    for seg in segments(&times, &breaks, step) {
+        if dense {
+            let inner = &times[seg.inner.clone()];
+            let mut emit = |s: &mut ClosedLoop<'_, P>, k: usize, tk: &[f64], rows: &[f64]| {
+                s.sample_block(seg.inner.start + k, tk, rows, on_samples)
+            };
+            if seg.end > t {
+                stepper.advance_dense(&mut sys, t, &mut y, seg.end, inner, &mut emit)?;
+            }
+        } else {
+            for k in seg.inner.clone() {
+                if times[k] > t {
+                    stepper.advance(&mut sys, t, &mut y, times[k])?;
+                    t = times[k];
+                }
+                sys.sample_block(k, &times[k..=k], &y, on_samples)?;
+            }
+            if seg.end > t {
+                stepper.advance(&mut sys, t, &mut y, seg.end)?;
+            }
         }
-        if let Some(index) = index {
-            emit_sample(&mut sys, index, t, &y, on_sample)?;
+        t = t.max(seg.end);
+        if let Some(k) = seg.at_end {
+            sys.sample_block(k, &times[k..=k], &y, on_samples)?;
         }
     }
     Ok(stepper.stats)

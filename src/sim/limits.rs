@@ -159,10 +159,12 @@ fn run_peaks<P: Plant>(
     peaks: &mut [(f64, f64, f64)],
 ) -> Result<core::Stats, core::Failure> {
     let mut dx = vec![0.0; limited.len()];
-    let mut on = |s: &core::Sample<'_>| {
-        let ua = s.u * config.efficiency(s.t);
-        rates(s.x, ua, s.w, &mut dx);
-        record(peaks, limited, s.x, &dx);
+    let mut on = |b: &core::Samples<'_>| {
+        for k in 0..b.len() {
+            let s = b.get(k);
+            rates(s.x, s.u * b.efficiency[k], s.w, &mut dx);
+            record(peaks, limited, s.x, &dx);
+        }
     };
     core::run(
         &mut plant,

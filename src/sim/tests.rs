@@ -132,3 +132,211 @@ fn core_is_self_contained_for_codegen() {
         }
     }
 }
+
+#[test]
+fn segments_cover_every_sample_once_and_end_at_every_breakpoint() {
+    let mut rng = SplitMix64::new(11);
+    for case in 0..200 {
+        let step = [1e-3, 0.25, 0.3][case % 3];
+        let duration = 0.5 + 3.0 * rng.next_open01();
+        let times = sample_times(duration, step);
+        // Breakpoints anywhere, some exactly on or within 1e-10 step of a sample time.
+        let mut breaks: Vec<f64> = (0..case % 7)
+            .map(|i| {
+                let t = duration * rng.next_open01();
+                match i % 3 {
+                    0 => t,
+                    1 => (t / step).round() * step,
+                    _ => (t / step).round() * step + 1e-10 * step,
+                }
+            })
+            .filter(|t| *t > 0.0 && *t < duration)
+            .collect();
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup();
+        let segs = segments(&times, &breaks, step);
+        let mut next = 1;
+        let mut t = 0.0;
+        for s in &segs {
+            assert!(s.end > t, "case {case}: segments must advance");
+            assert_eq!(s.inner.start, next, "case {case}");
+            for k in s.inner.clone() {
+                assert!(times[k] > t && times[k] < s.end, "case {case}: sample {k}");
+            }
+            next = s.inner.end;
+            if let Some(k) = s.at_end {
+                assert_eq!((k, s.end), (next, times[k]), "case {case}");
+                next += 1;
+            }
+            t = s.end;
+        }
+        assert_eq!(next, times.len(), "case {case}: every sample once");
+        assert_eq!(segs.last().map(|s| s.end), times.last().copied());
+        // A breakpoint within 1e-9 step of t = 0 merges into the initial sample.
+        for b in breaks.iter().filter(|b| **b > 1e-9 * step) {
+            let hit = segs
+                .iter()
+                .any(|s| s.end == *b || (s.at_end.is_some() && (s.end - b).abs() <= 1e-9 * step));
+            assert!(hit, "case {case}: breakpoint {b} is no segment end");
+        }
+    }
+}
+
+#[test]
+fn filled_signals_equal_their_values_bit_for_bit() {
+    let signals = [
+        Signal::Zero,
+        Signal::Step {
+            amplitude: 2.0,
+            start: 0.3,
+        },
+        Signal::OneMinusCosine {
+            amplitude: 10.0,
+            start: 0.2,
+            length: 0.5,
+        },
+        Signal::Sine {
+            amplitude: 0.02,
+            frequency: 3.0,
+            phase: 0.1,
+            start: 0.1,
+            stop: 0.8,
+        },
+        Signal::Table(vec![(0.0, 1.0), (0.4, -1.0), (0.9, 2.0)]),
+        Signal::dryden(1.0, 100.0, 200.0, 5, 0.01, 1.0),
+    ];
+    let t = sample_times(1.0, 0.01);
+    for s in &signals {
+        let mut out = vec![f64::NAN; 2 * t.len()];
+        s.fill(&t, &mut out[1..], 2);
+        for (k, tk) in t.iter().enumerate() {
+            assert_eq!(
+                out[1 + 2 * k].to_bits(),
+                s.value(*tk, *tk).to_bits(),
+                "{s:?} {tk}"
+            );
+            assert!(out[2 * k].is_nan(), "the other stride slots stay untouched");
+        }
+    }
+    for r in [
+        Reference::Step {
+            amplitude: 0.05,
+            start: 0.25,
+        },
+        Reference::Ramp {
+            slope: 2.0,
+            start: 0.5,
+        },
+        Reference::Poly(vec![1.0, -2.0, 0.5]),
+    ] {
+        let mut out = vec![0.0; t.len()];
+        r.fill(&t, &mut out);
+        for (o, tk) in out.iter().zip(&t) {
+            assert_eq!(o.to_bits(), r.value(*tk, *tk).to_bits(), "{r:?} {tk}");
+        }
+    }
+}
+
+/// x' = -x + u on one state, for the block-sampling tests.
+struct Decay;
+
+impl Plant for Decay {
+    fn n_states(&self) -> usize {
+        1
+    }
+    fn n_disturbances(&self) -> usize {
+        1
+    }
+    fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]) {
+        dx[0] = -x[0] + u + w[0];
+    }
+    fn output(&mut self, x: &[f64], _w: &[f64]) -> f64 {
+        x[0]
+    }
+}
+
+fn decay_loop() -> LoopConfig {
+    LoopConfig {
+        order: 1,
+        gains: vec![-2.0, -1.0],
+        x0: vec![0.0],
+        u0: 0.0,
+        reference: Reference::Step {
+            amplitude: 1.0,
+            start: 0.0,
+        },
+        disturbances: vec![Signal::Step {
+            amplitude: 0.5,
+            start: 0.55,
+        }],
+        faults: vec![Fault {
+            start: 0.3,
+            end: 0.6,
+            efficiency: 0.5,
+        }],
+        limits: vec![],
+    }
+}
+
+#[test]
+fn blocks_deliver_every_sample_in_order_with_consistent_columns() {
+    let config = decay_loop();
+    for dense in [true, false] {
+        let settings = Settings {
+            method: Method::Rodas5P,
+            rtol: 1e-8,
+            atol: 1e-11,
+            h_max: 1.0,
+            blow_up: 1e12,
+            max_steps: 100_000,
+            dense,
+        };
+        let mut next = 0;
+        let mut biggest = 0;
+        let mut check = |b: &Samples<'_>| {
+            assert_eq!(b.first, next, "dense {dense}");
+            next += b.len();
+            biggest = biggest.max(b.len());
+            let x: Vec<f64> = b.state(0).collect();
+            let w: Vec<f64> = b.disturbance(0).collect();
+            for k in 0..b.len() {
+                let s = b.get(k);
+                assert_eq!((s.index, s.t), (b.first + k, b.t[k]));
+                assert_eq!((s.x, s.w), (&x[k..=k], &w[k..=k]));
+                assert_eq!(s.error, x[k] - s.reference);
+                assert_eq!(s.reference, 1.0);
+                assert_eq!(w[k], if s.t >= 0.55 { 0.5 } else { 0.0 });
+                let eta = if (0.3..0.6).contains(&s.t) { 0.5 } else { 1.0 };
+                assert_eq!(b.efficiency[k], eta);
+            }
+        };
+        run(&mut Decay, &config, settings, 1.0, 0.01, &mut check).unwrap();
+        assert_eq!(next, 101, "dense {dense}: every sample once");
+        if dense {
+            assert!(
+                biggest > 1,
+                "dense output hands on several samples per step"
+            );
+        } else {
+            assert_eq!(biggest, 1, "exact stops hand on one sample at a time");
+        }
+    }
+}
+
+#[test]
+fn divergence_hands_on_the_samples_before_it() {
+    let config = decay_loop();
+    let mut plant = Decay;
+    let mut sys = ClosedLoop::new(&mut plant, &config);
+    let t = [0.1, 0.2, 0.3, 0.4];
+    // Rows of (x, z); x is not finite at the third sample.
+    let rows = [0.1, 0.0, 0.2, 0.0, f64::NAN, 0.0, 0.3, 0.0];
+    let mut seen = Vec::new();
+    let mut on = |b: &Samples<'_>| seen.extend_from_slice(b.t);
+    let err = sys.sample_block(7, &t, &rows, &mut on);
+    assert_eq!(err, Err(Failure::Diverged { t: 0.3 }));
+    assert_eq!(seen, [0.1, 0.2]);
+    let mut none = |_: &Samples<'_>| panic!("nothing finite to hand on");
+    let err = sys.sample_block(9, &t[2..], &rows[4..], &mut none);
+    assert_eq!(err, Err(Failure::Diverged { t: 0.3 }));
+}
