@@ -451,6 +451,39 @@ impl LoopConfig {
         u
     }
 
+    /// [`LoopConfig::command`] for each closed-loop state in `rows` (n + r per row) into
+    /// `u`, term by term over the whole block: the same sums in the same order.
+    pub fn command_block(&self, rows: &[f64], u: &mut [f64]) {
+        let r = self.order;
+        let n = self.x0.len();
+        let stride = n + r;
+        u.fill(self.u0);
+        let (g_z, g_x) = self.gains.split_at(r.min(self.gains.len()));
+        for (i, g) in g_z.iter().enumerate() {
+            let col = n + r - 1 - i;
+            for (uk, row) in u.iter_mut().zip(rows.chunks_exact(stride)) {
+                *uk += g * row[col];
+            }
+        }
+        for (j, (g, x0j)) in g_x.iter().zip(&self.x0).enumerate() {
+            for (uk, row) in u.iter_mut().zip(rows.chunks_exact(stride)) {
+                *uk += g * (row[j] - x0j);
+            }
+        }
+    }
+
+    /// [`LoopConfig::efficiency`] at each time of `t` into `out`, fault by fault.
+    pub fn efficiency_block(&self, t: &[f64], out: &mut [f64]) {
+        out.fill(1.0);
+        for f in &self.faults {
+            for (o, &tk) in out.iter_mut().zip(t) {
+                if tk >= f.start && tk < f.end {
+                    *o *= f.efficiency;
+                }
+            }
+        }
+    }
+
     /// Whether every input of the loop is constant on the smooth piece containing `side`,
     /// so that the closed loop does not depend on t explicitly there.
     pub fn autonomous(&self, side: f64) -> bool {
@@ -575,18 +608,29 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             }
         }
         cfg.reference.fill(t, &mut b.reference);
-        for (k, row) in rows.chunks_exact(stride).take(c).enumerate() {
-            b.u[k] = cfg.command(row);
-            let w = &b.w[k * m..(k + 1) * m];
-            b.error[k] = self.plant.output(&row[..n], w) - b.reference[k];
+        let rows = &rows[..c * stride];
+        cfg.command_block(rows, &mut b.u);
+        if m == 0 {
+            for ((e, row), yr) in b
+                .error
+                .iter_mut()
+                .zip(rows.chunks_exact(stride))
+                .zip(&b.reference)
+            {
+                *e = self.plant.output(&row[..n], &[]) - yr;
+            }
+        } else {
+            let outs = b.error.iter_mut().zip(rows.chunks_exact(stride));
+            for (((e, row), w), yr) in outs.zip(b.w.chunks_exact(m)).zip(&b.reference) {
+                *e = self.plant.output(&row[..n], w) - yr;
+            }
         }
-        for (e, &tk) in b.efficiency.iter_mut().zip(t) {
-            *e = cfg.efficiency(tk);
-        }
-        let (u, error) = (&b.u, &b.error);
-        let finite = (0..c)
-            .position(|k| !(u[k].is_finite() && error[k].is_finite()))
-            .unwrap_or(c);
+        cfg.efficiency_block(t, &mut b.efficiency);
+        let finite =
+            b.u.iter()
+                .zip(&b.error)
+                .position(|(u, e)| !(u.is_finite() && e.is_finite()))
+                .unwrap_or(c);
         if finite > 0 {
             on_samples(&Samples {
                 first,
