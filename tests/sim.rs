@@ -923,3 +923,89 @@ fn rosenbrock_methods_converge_with_their_order() {
     }
     assert!(solve(Method::Rodas5P, 1e-10).1 < solve(Method::Rodas4, 1e-10).1);
 }
+
+/// A random expression over a, b, d, u, w, p heavy in sums, differences and products (what
+/// `Program::fused` rewrites), with some functions and divisions between them.
+fn random_expression(rng: &mut robc::sim::core::SplitMix64, depth: u32) -> String {
+    let pick = |rng: &mut robc::sim::core::SplitMix64, k: usize| {
+        ((rng.next_open01() * k as f64) as usize).min(k - 1)
+    };
+    if depth == 0 || pick(rng, 5) == 0 {
+        let leaves = ["a", "b", "d", "u", "w", "p", "0.5", "3", "c"];
+        return leaves[pick(rng, leaves.len())].to_string();
+    }
+    let x = random_expression(rng, depth - 1);
+    let y = random_expression(rng, depth - 1);
+    match pick(rng, 8) {
+        0 | 1 => format!("({x} * {y})"),
+        2 => format!("({x} + {y})"),
+        3 => format!("({x} - {y})"),
+        4 => format!("({x} * {y} + {x})"),
+        5 => format!("sin({x}) * {y}"),
+        6 => format!("({x} / (2 + {y}^2))"),
+        _ => format!("(-{x} * {y})"),
+    }
+}
+
+/// Fusing products into their single reader (`Program::fused`) removes instructions and
+/// leaves every value bit for bit as it was, for random programs (with shared
+/// subexpressions, outputs read by other outputs) and for the derivative program of the
+/// every-function plant.
+#[test]
+fn fused_programs_compute_the_same_bits() {
+    use robc::sim::eval::compile;
+    let mut rng = robc::sim::core::SplitMix64::new(23);
+    let mut removed = 0;
+    for case in 0..60 {
+        let mut ders: Vec<String> = (0..3).map(|_| random_expression(&mut rng, 4)).collect();
+        ders[0] = format!("{} * s - s", ders[0]);
+        let let_s = random_expression(&mut rng, 2);
+        let der_refs: Vec<&str> = ders.iter().map(|s| s.as_str()).collect();
+        let m = model(&ModelSrc {
+            name: "fuse",
+            consts: &[("c", "0.7")],
+            params: &[("p", "1", "3", "2")],
+            states: &[("a", "-"), ("b", "-"), ("d", "-")],
+            input: ("u", "-"),
+            disturbances: &[("w", "-")],
+            output: "a",
+            lets: &[("s", &let_s)],
+            ders: &der_refs,
+            linear: None,
+        });
+        let nl = m.nonlinear.as_ref().unwrap();
+        let exprs: Vec<&robc::ir::Expr> = nl.der.iter().collect();
+        let plain = compile(&m, &[1.7], &exprs);
+        let mut fused = plain.clone().fused();
+        assert!(fused.len() <= plain.len());
+        removed += plain.len() - fused.len();
+        let mut plain = plain;
+        for _ in 0..20 {
+            let x: Vec<f64> = (0..3).map(|_| 4.0 * rng.next_open01() - 2.0).collect();
+            let (u, w) = (rng.next_open01() - 0.5, [rng.next_open01()]);
+            plain.run(&x, u, &w);
+            fused.run(&x, u, &w);
+            for (i, der) in ders.iter().enumerate() {
+                assert_eq!(
+                    plain.out(i).to_bits(),
+                    fused.out(i).to_bits(),
+                    "case {case}, der {i} = {der}"
+                );
+            }
+        }
+    }
+    assert!(
+        removed > 100,
+        "products were fused: {removed} instructions removed"
+    );
+    let m = every_function_plant();
+    let exprs: Vec<&robc::ir::Expr> = m.nonlinear.as_ref().unwrap().der.iter().collect();
+    let plain = compile(&m, &[2.5], &exprs);
+    let fused = plain.clone().fused();
+    assert!(
+        fused.len() < plain.len(),
+        "{} -> {}",
+        plain.len(),
+        fused.len()
+    );
+}

@@ -212,6 +212,10 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
             Op::Atan(d, a) => (d, format!("f64::atan({})", o(a))),
             Op::Tanh(d, a) => (d, format!("f64::tanh({})", o(a))),
             Op::Atan2(d, a, b) => (d, format!("f64::atan2({}, {})", o(a), o(b))),
+            Op::MulAdd(d, a, b, c) => (d, format!("{} * {} + {}", o(a), o(b), o(c))),
+            Op::MulSub(d, a, b, c) => (d, format!("{} * {} - {}", o(a), o(b), o(c))),
+            Op::SubMul(d, a, b, c) => (d, format!("{} - {} * {}", o(c), o(a), o(b))),
+            Op::MulMul(d, a, b, c) => (d, format!("{} * {} * {}", o(a), o(b), o(c))),
             Op::Sign(d, a) => {
                 helpers.sign = true;
                 (d, format!("sign({})", o(a)))

@@ -38,6 +38,13 @@ pub(crate) enum Op {
     Atan2(u32, u32, u32),
     /// signum with sign(0) = 0 (the derivative of abs).
     Sign(u32, u32),
+    /// Fused by [`Program::fused`] (never emitted by the compiler, so never printed by code
+    /// generation): `MulAdd(d, a, b, c)` is d = a * b + c, `MulSub` a * b - c, `SubMul`
+    /// c - a * b and `MulMul` (a * b) * c, each rounding twice like the pair it replaces.
+    MulAdd(u32, u32, u32, u32),
+    MulSub(u32, u32, u32, u32),
+    SubMul(u32, u32, u32, u32),
+    MulMul(u32, u32, u32, u32),
 }
 
 impl Op {
@@ -165,9 +172,88 @@ impl Program {
                         v
                     }
                 }
+                Op::MulAdd(d, a, b, c) => {
+                    r[d as usize & m] = r[a as usize & m] * r[b as usize & m] + r[c as usize & m]
+                }
+                Op::MulSub(d, a, b, c) => {
+                    r[d as usize & m] = r[a as usize & m] * r[b as usize & m] - r[c as usize & m]
+                }
+                Op::SubMul(d, a, b, c) => {
+                    r[d as usize & m] = r[c as usize & m] - r[a as usize & m] * r[b as usize & m]
+                }
+                Op::MulMul(d, a, b, c) => {
+                    r[d as usize & m] = r[a as usize & m] * r[b as usize & m] * r[c as usize & m]
+                }
             }
         }
     }
+    /// The same program with every product whose only reader is an addition, subtraction
+    /// or product fused into that reader (one dispatch instead of two). Same bits: Rust
+    /// never contracts `a * b + c` into a fused multiply-add, and + and * commute exactly.
+    /// Valid because every register is written once and read only after it is written, so
+    /// the product's operands still hold their values where the reader runs.
+    pub fn fused(mut self) -> Program {
+        let mut reads = vec![0u32; self.regs.len()];
+        for op in &self.ops {
+            for r in op.regs().1.into_iter().flatten() {
+                reads[r as usize] += 1;
+            }
+        }
+        for &r in &self.outputs {
+            reads[r as usize] += 1;
+        }
+        // The product writing each register that is read exactly once: (its index, a, b).
+        let mut product: Vec<Option<(usize, u32, u32)>> = vec![None; self.regs.len()];
+        let mut dead = vec![false; self.ops.len()];
+        for i in 0..self.ops.len() {
+            let part = i < self.prelude;
+            let mut take = |r: u32| -> Option<(u32, u32)> {
+                let (k, a, b) = product[r as usize]?;
+                // Fuse within the prelude or within the main part only.
+                if (k < self.prelude) != part {
+                    return None;
+                }
+                product[r as usize] = None;
+                dead[k] = true;
+                Some((a, b))
+            };
+            let fused = match self.ops[i] {
+                Op::Add(d, x, y) => match take(x) {
+                    Some((a, b)) => Some(Op::MulAdd(d, a, b, y)),
+                    None => take(y).map(|(a, b)| Op::MulAdd(d, a, b, x)),
+                },
+                Op::Sub(d, x, y) => match take(x) {
+                    Some((a, b)) => Some(Op::MulSub(d, a, b, y)),
+                    None => take(y).map(|(a, b)| Op::SubMul(d, a, b, x)),
+                },
+                Op::Mul(d, x, y) => match take(x) {
+                    Some((a, b)) => Some(Op::MulMul(d, a, b, y)),
+                    None => take(y).map(|(a, b)| Op::MulMul(d, a, b, x)),
+                },
+                _ => None,
+            };
+            if let Some(op) = fused {
+                self.ops[i] = op;
+            }
+            if let Op::Mul(d, a, b) = self.ops[i]
+                && reads[d as usize] == 1
+            {
+                product[d as usize] = Some((i, a, b));
+            }
+        }
+        let mut kept = Vec::with_capacity(self.ops.len());
+        let mut prelude = 0;
+        for (i, op) in self.ops.iter().enumerate() {
+            if !dead[i] {
+                kept.push(*op);
+                prelude += usize::from(i < self.prelude);
+            }
+        }
+        self.ops = kept;
+        self.prelude = prelude;
+        self
+    }
+
     /// The k-th result of the last run.
     #[inline]
     pub fn out(&self, k: usize) -> f64 {
@@ -560,6 +646,11 @@ impl<'m> Compiler<'m> {
         };
         for op in ops {
             let (d, out): (u32, Vec<Val>) = match op {
+                // Invariant: the compiler emits none of these; only `Program::fused` makes
+                // them, from a finished program, which never comes back here.
+                Op::MulAdd(..) | Op::MulSub(..) | Op::SubMul(..) | Op::MulMul(..) => {
+                    unreachable!("fused instructions are made after differentiation")
+                }
                 Op::Add(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gadd(ga, gb))),
                 Op::Sub(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gsub(ga, gb))),
                 Op::Mul(d, a, b) => (
@@ -775,15 +866,19 @@ pub fn compile_with_gradient(model: &Model, exprs: &[&Expr], dirs: usize) -> Pro
 
 impl Op {
     /// (destination, operands).
-    pub(crate) fn regs(&self) -> (u32, [Option<u32>; 2]) {
+    pub(crate) fn regs(&self) -> (u32, [Option<u32>; 3]) {
         match *self {
+            Op::MulAdd(d, a, b, c)
+            | Op::MulSub(d, a, b, c)
+            | Op::SubMul(d, a, b, c)
+            | Op::MulMul(d, a, b, c) => (d, [Some(a), Some(b), Some(c)]),
             Op::Add(d, a, b)
             | Op::Sub(d, a, b)
             | Op::Mul(d, a, b)
             | Op::Div(d, a, b)
             | Op::Pow(d, a, b)
             | Op::Powv(d, a, b)
-            | Op::Atan2(d, a, b) => (d, [Some(a), Some(b)]),
+            | Op::Atan2(d, a, b) => (d, [Some(a), Some(b), None]),
             Op::Powi(d, a, _)
             | Op::Neg(d, a)
             | Op::Sin(d, a)
@@ -795,7 +890,7 @@ impl Op {
             | Op::Abs(d, a)
             | Op::Atan(d, a)
             | Op::Tanh(d, a)
-            | Op::Sign(d, a) => (d, [Some(a), None]),
+            | Op::Sign(d, a) => (d, [Some(a), None, None]),
         }
     }
 }
@@ -832,9 +927,9 @@ impl Jacobians {
         let n = model.states.len();
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(Jacobians {
-            der_jac: compile_with_gradient(model, &ders, n + 1),
+            der_jac: compile_with_gradient(model, &ders, n + 1).fused(),
             output_grad: (!output_is_state)
-                .then(|| compile_with_gradient(model, &[&model.output.expr], n)),
+                .then(|| compile_with_gradient(model, &[&model.output.expr], n).fused()),
         })
     }
 }
@@ -872,9 +967,10 @@ impl NonlinearPlant {
         let ders: Vec<&Expr> = nl.der.iter().collect();
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(NonlinearPlant {
-            der: compile(model, params, &ders),
+            der: compile(model, params, &ders).fused(),
             der_jac: with_params(jacobians.der_jac.clone(), params),
-            output: (!output_is_state).then(|| compile(model, params, &[&model.output.expr])),
+            output: (!output_is_state)
+                .then(|| compile(model, params, &[&model.output.expr]).fused()),
             output_grad: jacobians
                 .output_grad
                 .clone()
