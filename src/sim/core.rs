@@ -758,6 +758,11 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
 /// Factors `a` in place (L unit lower, U upper, row swaps in `piv`). Returns false if a
 /// pivot is exactly zero or not finite.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
+    lu_factor_n(&mut a[..n * n], n, &mut piv[..n])
+}
+
+#[inline(always)]
+fn lu_factor_n(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     for k in 0..n {
         let mut p = k;
         let mut best = a[k * n + k].abs();
@@ -789,6 +794,51 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
         }
     }
     true
+}
+
+/// The continuous extension of a Rosenbrock step of size h from t, y0 -> y1 with dense
+/// vectors D1..D3 (one after the other in `dense`), at each time of `times`, one row of n
+/// per time in `out`: y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s (D2 + s D3))),
+/// s = (t_k - t) / h. Sized copies for small n, as in [`lu_solve`].
+fn interpolate(
+    n: usize,
+    step: (f64, f64),
+    times: &[f64],
+    ends: (&[f64], &[f64]),
+    dense: &[f64],
+    out: &mut [f64],
+) {
+    match n {
+        1 => interpolate_n(1, step, times, ends, dense, out),
+        2 => interpolate_n(2, step, times, ends, dense, out),
+        3 => interpolate_n(3, step, times, ends, dense, out),
+        4 => interpolate_n(4, step, times, ends, dense, out),
+        5 => interpolate_n(5, step, times, ends, dense, out),
+        6 => interpolate_n(6, step, times, ends, dense, out),
+        7 => interpolate_n(7, step, times, ends, dense, out),
+        8 => interpolate_n(8, step, times, ends, dense, out),
+        _ => interpolate_n(n, step, times, ends, dense, out),
+    }
+}
+
+#[inline(always)]
+fn interpolate_n(
+    n: usize,
+    (t, h): (f64, f64),
+    times: &[f64],
+    (y0, y1): (&[f64], &[f64]),
+    dense: &[f64],
+    out: &mut [f64],
+) {
+    let (y0, y1) = (&y0[..n], &y1[..n]);
+    let (d1, d2, d3) = (&dense[..n], &dense[n..2 * n], &dense[2 * n..3 * n]);
+    for (&tk, row) in times.iter().zip(out.chunks_exact_mut(n)) {
+        let sk = (tk - t) / h;
+        let s1 = 1.0 - sk;
+        for k in 0..n {
+            row[k] = s1 * y0[k] + sk * (y1[k] + s1 * (d1[k] + sk * (d2[k] + sk * d3[k])));
+        }
+    }
 }
 
 /// Solves A x = b in place with the factors from [`lu_factor`]. Small systems (the usual
@@ -1405,19 +1455,12 @@ impl Stepper {
                         self.rosenbrock_dense(tab);
                     }
                     let n = self.n;
-                    let (d1, rest) = self.dense.split_at(n);
-                    let (d2, d3) = rest.split_at(n);
                     let count = times[pending..].partition_point(|&tk| tk < t_new);
                     let block = &times[pending..pending + count];
                     self.yblock.resize(count * n, 0.0);
-                    for (&tk, row) in block.iter().zip(self.yblock.chunks_exact_mut(n)) {
-                        let sk = (tk - t) / h;
-                        let s1 = 1.0 - sk;
-                        // y(s) = (1 - s) y0 + s (y1 + (1 - s) (D1 + s (D2 + s D3))).
-                        let out = row.iter_mut().zip(y.iter().zip(&self.ynew));
-                        for (k, (yd, (y0, y1))) in out.enumerate() {
-                            *yd = s1 * y0 + sk * (y1 + s1 * (d1[k] + sk * (d2[k] + sk * d3[k])));
-                        }
+                    let ends = (y as &[f64], &self.ynew[..]);
+                    interpolate(n, (t, h), block, ends, &self.dense, &mut self.yblock);
+                    for row in self.yblock.chunks_exact_mut(n) {
                         sys.project(row);
                     }
                     emit(sys, pending, block, &self.yblock)?;
@@ -1484,7 +1527,35 @@ impl Stepper {
         h: f64,
         new_point: bool,
     ) -> Result<f64, Failure> {
-        let n = self.n;
+        // Small closed loops (the usual case) get a copy of the step with their dimension
+        // known at compile time, so that the vector loops unroll (as in `lu_solve`); the
+        // arithmetic is the same, in the same order, for every size.
+        match self.n {
+            1 => self.rosenbrock_step_sized::<1, R>(tab, sys, t, y, h, new_point),
+            2 => self.rosenbrock_step_sized::<2, R>(tab, sys, t, y, h, new_point),
+            3 => self.rosenbrock_step_sized::<3, R>(tab, sys, t, y, h, new_point),
+            4 => self.rosenbrock_step_sized::<4, R>(tab, sys, t, y, h, new_point),
+            5 => self.rosenbrock_step_sized::<5, R>(tab, sys, t, y, h, new_point),
+            6 => self.rosenbrock_step_sized::<6, R>(tab, sys, t, y, h, new_point),
+            7 => self.rosenbrock_step_sized::<7, R>(tab, sys, t, y, h, new_point),
+            8 => self.rosenbrock_step_sized::<8, R>(tab, sys, t, y, h, new_point),
+            _ => self.rosenbrock_step_sized::<0, R>(tab, sys, t, y, h, new_point),
+        }
+    }
+
+    /// [`Stepper::rosenbrock_step`] for dimension N (0: any, read from `self.n`).
+    #[inline(always)]
+    fn rosenbrock_step_sized<const N: usize, R: Rhs>(
+        &mut self,
+        tab: &Rosenbrock,
+        sys: &mut R,
+        t: f64,
+        y: &[f64],
+        h: f64,
+        new_point: bool,
+    ) -> Result<f64, Failure> {
+        let n = if N == 0 { self.n } else { N };
+        let y = &y[..n];
         if new_point {
             if sys.jacobian(t, y, &mut self.f0, &mut self.jac) {
                 // The exact Jacobian, with F evaluated alongside it.
@@ -1518,13 +1589,13 @@ impl Stepper {
             self.stats.jacobians += 1;
         }
         let fac = 1.0 / (h * tab.gamma);
-        for i in 0..n * n {
-            self.lu[i] = -self.jac[i];
+        for (l, j) in self.lu[..n * n].iter_mut().zip(&self.jac[..n * n]) {
+            *l = -j;
         }
         for i in 0..n {
             self.lu[i * n + i] += fac;
         }
-        if !lu_factor(&mut self.lu, n, &mut self.piv) {
+        if !lu_factor_n(&mut self.lu[..n * n], n, &mut self.piv[..n]) {
             return Err(Failure::Singular { t });
         }
         let stages = tab.cs.len();
@@ -1535,42 +1606,45 @@ impl Stepper {
         // per-component loop, so the same bits), which the optimiser vectorises.
         for s in 0..stages {
             if s == 0 {
-                self.k[0].copy_from_slice(&self.f0);
+                self.k[0][..n].copy_from_slice(&self.f0[..n]);
             } else {
                 if let Some(row) = tab.a.get(s - 1) {
-                    self.ytmp.copy_from_slice(y);
+                    let ytmp = &mut self.ytmp[..n];
+                    for (v, yi) in ytmp.iter_mut().zip(y) {
+                        *v = *yi;
+                    }
                     for (a, kj) in row.iter().zip(&self.k[..s]) {
-                        for (v, kji) in self.ytmp.iter_mut().zip(kj) {
+                        for (v, kji) in ytmp.iter_mut().zip(&kj[..n]) {
                             *v += a * kji;
                         }
                     }
                 } else {
-                    for (v, kji) in self.ytmp.iter_mut().zip(&self.k[s - 1]) {
+                    for (v, kji) in self.ytmp[..n].iter_mut().zip(&self.k[s - 1][..n]) {
                         *v += kji;
                     }
                 }
                 let (before, after) = self.k.split_at_mut(s);
-                let ks = &mut after[0];
-                sys.eval(t + tab.cs[s] * h, &self.ytmp, ks);
+                let ks = &mut after[0][..n];
+                sys.eval(t + tab.cs[s] * h, &self.ytmp[..n], ks);
                 self.stats.rhs_evals += 1;
                 for (c, kj) in tab.c[s - 1].iter().zip(before.iter()) {
                     let coef = c * hinv;
-                    for (v, kji) in ks.iter_mut().zip(kj) {
+                    for (v, kji) in ks.iter_mut().zip(&kj[..n]) {
                         *v += coef * kji;
                     }
                 }
             }
             if let Some(&ds) = tab.d.get(s) {
                 let d = h * ds;
-                for (v, fti) in self.k[s].iter_mut().zip(&self.ft) {
+                for (v, fti) in self.k[s][..n].iter_mut().zip(&self.ft[..n]) {
                     *v += d * fti;
                 }
             }
-            lu_solve(&self.lu, n, &self.piv, &mut self.k[s]);
+            lu_solve_n(&self.lu[..n * n], n, &self.piv[..n], &mut self.k[s][..n]);
         }
-        let last = &self.k[stages - 1];
-        for i in 0..n {
-            self.ynew[i] = self.ytmp[i] + last[i];
+        let last = &self.k[stages - 1][..n];
+        for ((v, yt), l) in self.ynew[..n].iter_mut().zip(&self.ytmp[..n]).zip(last) {
+            *v = yt + l;
         }
         Ok(self.error_norm(last, y, &self.ynew))
     }
@@ -1578,13 +1652,15 @@ impl Stepper {
     /// After an accepted Rosenbrock step: the dense-output vectors D_m into `dense` (rows
     /// the method does not have stay zero).
     fn rosenbrock_dense(&mut self, tab: &Rosenbrock) {
-        for (row, dm) in tab.h.iter().zip(self.dense.chunks_exact_mut(self.n)) {
-            for (i, d) in dm.iter_mut().enumerate() {
-                let mut v = 0.0;
-                for (j, hj) in row.iter().enumerate() {
-                    v += hj * self.k[j][i];
+        let n = self.n;
+        for (row, dm) in tab.h.iter().zip(self.dense.chunks_exact_mut(n)) {
+            // Term by term over whole vectors: per component the same sum in the same
+            // order as a per-component loop.
+            dm.fill(0.0);
+            for (hj, kj) in row.iter().zip(&self.k) {
+                for (d, kji) in dm.iter_mut().zip(&kj[..n]) {
+                    *d += hj * kji;
                 }
-                *d = v;
             }
         }
     }
