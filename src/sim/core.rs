@@ -532,6 +532,8 @@ pub struct ClosedLoop<'a, P: Plant> {
     pub plant: &'a mut P,
     pub config: &'a LoopConfig,
     side: f64,
+    /// The actuator efficiency on the current interval (faults change only at breakpoints).
+    eta: f64,
     w: Vec<f64>,
     /// Work arrays of [`Rhs::jacobian`]: df/dx, df/du, dh/dx.
     jx: Vec<f64>,
@@ -560,6 +562,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             plant,
             config,
             side: 0.0,
+            eta: config.efficiency(0.0),
             w,
             jx: vec![0.0; n * n],
             ju: vec![0.0; n],
@@ -664,6 +667,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
     }
     fn set_interval(&mut self, t0: f64, t1: f64) {
         self.side = 0.5 * (t0 + t1);
+        self.eta = self.config.efficiency(self.side);
     }
     fn autonomous(&self) -> bool {
         self.config.autonomous(self.side)
@@ -673,7 +677,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         let n = cfg.x0.len();
         let side = self.side;
         self.load_disturbances(t, side);
-        let u = cfg.command(y) * cfg.efficiency(side);
+        let u = cfg.command(y) * self.eta;
         let (x, z) = y.split_at(n);
         let (dx, dz) = dy.split_at_mut(n);
         self.plant.derivatives(x, u, &self.w, dx);
@@ -706,7 +710,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         let dim = n + r;
         let side = self.side;
         self.load_disturbances(t, side);
-        let eta = cfg.efficiency(side);
+        let eta = self.eta;
         let u = cfg.command(y) * eta;
         let (x, z) = y.split_at(n);
         if !self
@@ -1652,8 +1656,25 @@ impl Stepper {
     /// After an accepted Rosenbrock step: the dense-output vectors D_m into `dense` (rows
     /// the method does not have stay zero).
     fn rosenbrock_dense(&mut self, tab: &Rosenbrock) {
-        let n = self.n;
+        match self.n {
+            1 => self.rosenbrock_dense_sized::<1>(tab),
+            2 => self.rosenbrock_dense_sized::<2>(tab),
+            3 => self.rosenbrock_dense_sized::<3>(tab),
+            4 => self.rosenbrock_dense_sized::<4>(tab),
+            5 => self.rosenbrock_dense_sized::<5>(tab),
+            6 => self.rosenbrock_dense_sized::<6>(tab),
+            7 => self.rosenbrock_dense_sized::<7>(tab),
+            8 => self.rosenbrock_dense_sized::<8>(tab),
+            _ => self.rosenbrock_dense_sized::<0>(tab),
+        }
+    }
+
+    /// [`Stepper::rosenbrock_dense`] for dimension N (0: any).
+    #[inline(always)]
+    fn rosenbrock_dense_sized<const N: usize>(&mut self, tab: &Rosenbrock) {
+        let n = if N == 0 { self.n } else { N };
         for (row, dm) in tab.h.iter().zip(self.dense.chunks_exact_mut(n)) {
+            let dm = &mut dm[..n];
             // Term by term over whole vectors: per component the same sum in the same
             // order as a per-component loop.
             dm.fill(0.0);
@@ -1788,6 +1809,7 @@ pub fn sample_times(duration: f64, step: f64) -> Vec<f64> {
 
 /// A stretch of a run between breakpoints of the loop's inputs: it ends at `end`, where
 /// sample `at_end` is taken if there is one, and the samples `inner` lie strictly inside.
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Segment {
     pub(crate) end: f64,
     pub(crate) at_end: Option<usize>,
@@ -1798,34 +1820,51 @@ pub(crate) struct Segment {
 /// to an output time is merged into it. Sample 0 (at t = 0) is in no segment.
 pub(crate) fn segments(times: &[f64], breaks: &[f64], step: f64) -> Vec<Segment> {
     let mut out = Vec::with_capacity(breaks.len() + 1);
+    let last = times.len().saturating_sub(1);
+    // The first sample not yet in a segment.
+    let mut start = 1;
     let mut b = 0;
     while b < breaks.len() && breaks[b] <= 1e-9 * step {
         b += 1;
     }
-    let mut start = 1;
-    for (k, &t) in times.iter().enumerate().skip(1) {
-        while b < breaks.len() && breaks[b] < t - 1e-9 * step {
+    while b < breaks.len() {
+        let tb = breaks[b];
+        // The first sample k with tb <= t_k + 1e-9 step: the breakpoint merges into it
+        // unless tb < t_k - 1e-9 step, where the segment ends at the breakpoint itself.
+        let k = start + times[start..].partition_point(|&t| tb > t + 1e-9 * step);
+        if k > last {
+            break;
+        }
+        if tb >= times[k] - 1e-9 * step {
+            if k == last {
+                break;
+            }
             out.push(Segment {
-                end: breaks[b],
+                end: times[k],
+                at_end: Some(k),
+                inner: start..k,
+            });
+            start = k + 1;
+            // Every breakpoint merged into sample k.
+            while b < breaks.len() && breaks[b] <= times[k] + 1e-9 * step {
+                b += 1;
+            }
+        } else {
+            out.push(Segment {
+                end: tb,
                 at_end: None,
                 inner: start..k,
             });
             start = k;
             b += 1;
         }
-        let mut merged = k + 1 == times.len();
-        while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
-            merged = true;
-            b += 1;
-        }
-        if merged {
-            out.push(Segment {
-                end: t,
-                at_end: Some(k),
-                inner: start..k,
-            });
-            start = k + 1;
-        }
+    }
+    if last >= 1 {
+        out.push(Segment {
+            end: times[last],
+            at_end: Some(last),
+            inner: start..last,
+        });
     }
     out
 }

@@ -133,6 +133,38 @@ fn core_is_self_contained_for_codegen() {
     }
 }
 
+/// The segments found the slow way, walking every sample time (as the run driver once did).
+fn segments_sample_by_sample(times: &[f64], breaks: &[f64], step: f64) -> Vec<Segment> {
+    let mut out = Vec::new();
+    let mut b = 0;
+    let mut start = 1;
+    for (k, &t) in times.iter().enumerate() {
+        while b < breaks.len() && breaks[b] < t - 1e-9 * step {
+            out.push(Segment {
+                end: breaks[b],
+                at_end: None,
+                inner: start..k,
+            });
+            start = k;
+            b += 1;
+        }
+        let mut merged = k + 1 == times.len();
+        while b < breaks.len() && breaks[b] <= t + 1e-9 * step {
+            merged = true;
+            b += 1;
+        }
+        if merged && k > 0 {
+            out.push(Segment {
+                end: t,
+                at_end: Some(k),
+                inner: start..k,
+            });
+            start = k + 1;
+        }
+    }
+    out
+}
+
 #[test]
 fn segments_cover_every_sample_once_and_end_at_every_breakpoint() {
     let mut rng = SplitMix64::new(11);
@@ -155,6 +187,11 @@ fn segments_cover_every_sample_once_and_end_at_every_breakpoint() {
         breaks.sort_by(f64::total_cmp);
         breaks.dedup();
         let segs = segments(&times, &breaks, step);
+        assert_eq!(
+            segs,
+            segments_sample_by_sample(&times, &breaks, step),
+            "case {case}"
+        );
         let mut next = 1;
         let mut t = 0.0;
         for s in &segs {
