@@ -998,6 +998,34 @@ fn fused_programs_compute_the_same_bits() {
         removed > 100,
         "products were fused: {removed} instructions removed"
     );
+    // Each right-hand side below becomes one fused instruction.
+    let m = model(&ModelSrc {
+        name: "shapes",
+        consts: &[],
+        params: &[],
+        states: &[("a", "-"), ("b", "-"), ("d", "-"), ("e", "-")],
+        input: ("u", "-"),
+        disturbances: &[("w", "-")],
+        output: "a",
+        lets: &[],
+        ders: &["a * b + d * u", "a * d - b * u", "a - b * b", "u * e * w"],
+        linear: None,
+    });
+    let exprs: Vec<&robc::ir::Expr> = m.nonlinear.as_ref().unwrap().der.iter().collect();
+    let plain = compile(&m, &[], &exprs);
+    let mut fused = plain.clone().fused();
+    assert_eq!((plain.len(), fused.len()), (10, 4), "{fused:?}");
+    let (x, u, w) = ([0.3, -1.7, 2.9, 0.45], 1.1, [-0.6]);
+    fused.run(&x, u, &w);
+    let want = [
+        x[0] * x[1] + x[2] * u,
+        x[0] * x[2] - x[1] * u,
+        x[0] - x[1] * x[1],
+        u * x[3] * w[0],
+    ];
+    for (i, v) in want.iter().enumerate() {
+        assert_eq!(fused.out(i).to_bits(), v.to_bits(), "der {i}");
+    }
     let m = every_function_plant();
     let exprs: Vec<&robc::ir::Expr> = m.nonlinear.as_ref().unwrap().der.iter().collect();
     let plain = compile(&m, &[2.5], &exprs);

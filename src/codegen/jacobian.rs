@@ -216,6 +216,8 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
             Op::MulSub(d, a, b, c) => (d, format!("{} * {} - {}", o(a), o(b), o(c))),
             Op::SubMul(d, a, b, c) => (d, format!("{} - {} * {}", o(c), o(a), o(b))),
             Op::MulMul(d, a, b, c) => (d, format!("{} * {} * {}", o(a), o(b), o(c))),
+            Op::Dot(d, a, b, c, e) => (d, format!("{} * {} + {} * {}", o(a), o(b), o(c), o(e))),
+            Op::DotSub(d, a, b, c, e) => (d, format!("{} * {} - {} * {}", o(a), o(b), o(c), o(e))),
             Op::Sign(d, a) => {
                 helpers.sign = true;
                 (d, format!("sign({})", o(a)))

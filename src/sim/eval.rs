@@ -40,11 +40,14 @@ pub(crate) enum Op {
     Sign(u32, u32),
     /// Fused by [`Program::fused`] (never emitted by the compiler, so never printed by code
     /// generation): `MulAdd(d, a, b, c)` is d = a * b + c, `MulSub` a * b - c, `SubMul`
-    /// c - a * b and `MulMul` (a * b) * c, each rounding twice like the pair it replaces.
+    /// c - a * b and `MulMul` (a * b) * c, each rounding twice like the pair it replaces;
+    /// `Dot(d, a, b, c, e)` is a * b + c * e and `DotSub` a * b - c * e.
     MulAdd(u32, u32, u32, u32),
     MulSub(u32, u32, u32, u32),
     SubMul(u32, u32, u32, u32),
     MulMul(u32, u32, u32, u32),
+    Dot(u32, u32, u32, u32, u32),
+    DotSub(u32, u32, u32, u32, u32),
 }
 
 impl Op {
@@ -184,6 +187,14 @@ impl Program {
                 Op::MulMul(d, a, b, c) => {
                     r[d as usize & m] = r[a as usize & m] * r[b as usize & m] * r[c as usize & m]
                 }
+                Op::Dot(d, a, b, c, e) => {
+                    r[d as usize & m] = r[a as usize & m] * r[b as usize & m]
+                        + r[c as usize & m] * r[e as usize & m]
+                }
+                Op::DotSub(d, a, b, c, e) => {
+                    r[d as usize & m] = r[a as usize & m] * r[b as usize & m]
+                        - r[c as usize & m] * r[e as usize & m]
+                }
             }
         }
     }
@@ -218,13 +229,17 @@ impl Program {
                 Some((a, b))
             };
             let fused = match self.ops[i] {
-                Op::Add(d, x, y) => match take(x) {
-                    Some((a, b)) => Some(Op::MulAdd(d, a, b, y)),
-                    None => take(y).map(|(a, b)| Op::MulAdd(d, a, b, x)),
+                Op::Add(d, x, y) => match (take(x), take(y)) {
+                    (Some((a, b)), Some((c, e))) => Some(Op::Dot(d, a, b, c, e)),
+                    (Some((a, b)), None) => Some(Op::MulAdd(d, a, b, y)),
+                    (None, Some((a, b))) => Some(Op::MulAdd(d, a, b, x)),
+                    (None, None) => None,
                 },
-                Op::Sub(d, x, y) => match take(x) {
-                    Some((a, b)) => Some(Op::MulSub(d, a, b, y)),
-                    None => take(y).map(|(a, b)| Op::SubMul(d, a, b, x)),
+                Op::Sub(d, x, y) => match (take(x), take(y)) {
+                    (Some((a, b)), Some((c, e))) => Some(Op::DotSub(d, a, b, c, e)),
+                    (Some((a, b)), None) => Some(Op::MulSub(d, a, b, y)),
+                    (None, Some((a, b))) => Some(Op::SubMul(d, a, b, x)),
+                    (None, None) => None,
                 },
                 Op::Mul(d, x, y) => match take(x) {
                     Some((a, b)) => Some(Op::MulMul(d, a, b, y)),
@@ -648,7 +663,12 @@ impl<'m> Compiler<'m> {
             let (d, out): (u32, Vec<Val>) = match op {
                 // Invariant: the compiler emits none of these; only `Program::fused` makes
                 // them, from a finished program, which never comes back here.
-                Op::MulAdd(..) | Op::MulSub(..) | Op::SubMul(..) | Op::MulMul(..) => {
+                Op::MulAdd(..)
+                | Op::MulSub(..)
+                | Op::SubMul(..)
+                | Op::MulMul(..)
+                | Op::Dot(..)
+                | Op::DotSub(..) => {
                     unreachable!("fused instructions are made after differentiation")
                 }
                 Op::Add(d, a, b) => (d, self.map2(&grad, a, b, dirs, |c, ga, gb| c.gadd(ga, gb))),
@@ -866,19 +886,22 @@ pub fn compile_with_gradient(model: &Model, exprs: &[&Expr], dirs: usize) -> Pro
 
 impl Op {
     /// (destination, operands).
-    pub(crate) fn regs(&self) -> (u32, [Option<u32>; 3]) {
+    pub(crate) fn regs(&self) -> (u32, [Option<u32>; 4]) {
         match *self {
+            Op::Dot(d, a, b, c, e) | Op::DotSub(d, a, b, c, e) => {
+                (d, [Some(a), Some(b), Some(c), Some(e)])
+            }
             Op::MulAdd(d, a, b, c)
             | Op::MulSub(d, a, b, c)
             | Op::SubMul(d, a, b, c)
-            | Op::MulMul(d, a, b, c) => (d, [Some(a), Some(b), Some(c)]),
+            | Op::MulMul(d, a, b, c) => (d, [Some(a), Some(b), Some(c), None]),
             Op::Add(d, a, b)
             | Op::Sub(d, a, b)
             | Op::Mul(d, a, b)
             | Op::Div(d, a, b)
             | Op::Pow(d, a, b)
             | Op::Powv(d, a, b)
-            | Op::Atan2(d, a, b) => (d, [Some(a), Some(b), None]),
+            | Op::Atan2(d, a, b) => (d, [Some(a), Some(b), None, None]),
             Op::Powi(d, a, _)
             | Op::Neg(d, a)
             | Op::Sin(d, a)
@@ -890,7 +913,7 @@ impl Op {
             | Op::Abs(d, a)
             | Op::Atan(d, a)
             | Op::Tanh(d, a)
-            | Op::Sign(d, a) => (d, [Some(a), None, None]),
+            | Op::Sign(d, a) => (d, [Some(a), None, None, None]),
         }
     }
 }
