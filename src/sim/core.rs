@@ -534,6 +534,10 @@ pub struct ClosedLoop<'a, P: Plant> {
     side: f64,
     /// The actuator efficiency on the current interval (faults change only at breakpoints).
     eta: f64,
+    /// Whether the loop is autonomous on the current interval.
+    autonomous: bool,
+    /// Per disturbance, its value if it is constant on the current interval.
+    w_fixed: Vec<Option<f64>>,
     w: Vec<f64>,
     /// Work arrays of [`Rhs::jacobian`]: df/dx, df/du, dh/dx.
     jx: Vec<f64>,
@@ -563,6 +567,8 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             config,
             side: 0.0,
             eta: config.efficiency(0.0),
+            autonomous: false,
+            w_fixed: vec![None; w.len()],
             w,
             jx: vec![0.0; n * n],
             ju: vec![0.0; n],
@@ -571,11 +577,19 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         }
     }
 
-    fn load_disturbances(&mut self, t: f64, side: f64) {
-        for (k, wk) in self.w.iter_mut().enumerate() {
-            *wk = match self.config.disturbances.get(k) {
-                Some(s) => s.value(t, side),
-                None => 0.0,
+    /// The disturbances at t on the current interval: those constant there were computed
+    /// once by `set_interval`.
+    fn load_disturbances(&mut self, t: f64) {
+        let side = self.side;
+        for ((wk, s), fixed) in self
+            .w
+            .iter_mut()
+            .zip(&self.config.disturbances)
+            .zip(&self.w_fixed)
+        {
+            *wk = match fixed {
+                Some(v) => *v,
+                None => s.value(t, side),
             };
         }
     }
@@ -666,17 +680,22 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         self.config.x0.len() + self.config.order
     }
     fn set_interval(&mut self, t0: f64, t1: f64) {
-        self.side = 0.5 * (t0 + t1);
-        self.eta = self.config.efficiency(self.side);
+        let side = 0.5 * (t0 + t1);
+        self.side = side;
+        self.eta = self.config.efficiency(side);
+        self.autonomous = self.config.autonomous(side);
+        for (fixed, s) in self.w_fixed.iter_mut().zip(&self.config.disturbances) {
+            *fixed = s.is_constant(side).then(|| s.value(side, side));
+        }
     }
     fn autonomous(&self) -> bool {
-        self.config.autonomous(self.side)
+        self.autonomous
     }
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
         let cfg = self.config;
         let n = cfg.x0.len();
         let side = self.side;
-        self.load_disturbances(t, side);
+        self.load_disturbances(t);
         let u = cfg.command(y) * self.eta;
         let (x, z) = y.split_at(n);
         let (dx, dz) = dy.split_at_mut(n);
@@ -709,7 +728,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         let r = cfg.order;
         let dim = n + r;
         let side = self.side;
-        self.load_disturbances(t, side);
+        self.load_disturbances(t);
         let eta = self.eta;
         let u = cfg.command(y) * eta;
         let (x, z) = y.split_at(n);
