@@ -14,6 +14,7 @@ pub mod from_derive;
 pub mod hurwitz;
 pub mod linalg;
 pub mod positivity;
+pub mod stabilisable;
 pub mod staircase;
 
 use crate::diag::{Diagnostic, Span};
@@ -924,8 +925,99 @@ pub fn design_with(
         output: spec.model.output.name.clone(),
         span: spec.design.span,
     };
-    synthesise_with(&p, &spec.design, feasible)
-        .map_err(|e| vec![to_diagnostic(&e, &p, &spec.design)])
+    synthesise_with(&p, &spec.design, feasible).map_err(|e| {
+        let mut diag = to_diagnostic(&e, &p, &spec.design);
+        if matches!(
+            e,
+            SynthError::Staircase(
+                StaircaseError::NoColumn { .. } | StaircaseError::GivenNoColumn { .. }
+            ) | SynthError::EmptyRegion { .. }
+        ) {
+            // The structural reason first: it explains the notes of the search below it.
+            if let Some(note) = unstabilisable_note(d) {
+                diag.notes.insert(0, note);
+                diag.help = Some(
+                    "no T or eps can help while such a mode exists: change the model (its input \
+                     or its output) or narrow the interval of the uncertain parameters"
+                        .into(),
+                );
+            }
+        }
+        vec![diag]
+    })
+}
+
+/// A note for a failed design: the points of Q (the nominal point and the corners, at most
+/// 16) where (A~(q), b~(q)) has a mode that no gain can move and that is not stable, so
+/// that no fixed gain can stabilise the loop (see [`stabilisable`]).
+fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
+    let n = d.big_n();
+    let nominal = d.nominal();
+    let mut points = vec![nominal.clone()];
+    if d.uncertain.len() <= 4 {
+        for corner in 0..1usize << d.uncertain.len() {
+            points.push(
+                d.uncertain
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        if corner >> i & 1 == 0 {
+                            p.min.to_f64()
+                        } else {
+                            p.max.to_f64()
+                        }
+                    })
+                    .collect(),
+            );
+        }
+    }
+    let mut bad = Vec::new();
+    for q in &points {
+        let (a, b) = d.a_tilde_at(q);
+        let modes = stabilisable::unstabilisable_modes(&a, &b, n);
+        if !modes.is_empty() {
+            bad.push((q.clone(), modes));
+        }
+    }
+    let (q, modes) = bad.first()?;
+    let at: Vec<String> = d
+        .uncertain
+        .iter()
+        .zip(q)
+        .map(|(p, v)| format!("{} = {}", p.name, sig(*v, 6)))
+        .collect();
+    let modes: Vec<String> = modes
+        .iter()
+        .map(|s| stabilisable::describe_mode(*s))
+        .collect();
+    let mut note = format!(
+        "at {}, the input cannot move the mode{} {} of the plant with its {}: {} uncontrollable \
+         and not stable, so no fixed gain stabilises the loop there",
+        at.join(", "),
+        if modes.len() > 1 { "s" } else { "" },
+        modes.join(", "),
+        if d.r > 1 {
+            format!("{} integrators", d.r)
+        } else {
+            "integrator".to_string()
+        },
+        if modes.len() > 1 { "they are" } else { "it is" },
+    );
+    if bad.len() > 1 {
+        note.push_str(&format!(
+            " (the same at {} more of the {} points tested: the nominal point and the corners \
+             of Q)",
+            bad.len() - 1,
+            points.len()
+        ));
+    }
+    if modes.iter().any(|m| m == "s = 0") {
+        note.push_str(
+            "; an uncontrollable mode at s = 0 usually means a plant zero at s = 0, which \
+             cancels the integral action",
+        );
+    }
+    Some(note)
 }
 
 #[cfg(test)]

@@ -311,7 +311,11 @@ pub static REGISTRY: &[CodeInfo] = &[
                       column changes sign on Q, with the point where it fails, or positivity \
                       stayed undecided). Robust tracking by this method is then not established: \
                       the input gain may change sign on Q, the box may be too wide, or a higher \
-                      core degree (`core degree`) may be needed.",
+                      core degree (`core degree`) may be needed. When the plant with its \
+                      integrators has a mode the input cannot move and that is not stable (at \
+                      the nominal point or a corner of Q), the first note says so: no gain \
+                      stabilises such a loop, whatever T or eps; a plant zero at s = 0, which \
+                      cancels the integral action, is the common cause.",
     },
     CodeInfo {
         code: "E0402",

@@ -689,3 +689,98 @@ fn a_given_t_with_a_negative_staircase_entry_is_rejected_with_the_point() {
     );
     assert_eq!(d.primary_span(), Some(Span::new(10, 20)));
 }
+
+/// A random orthogonal n x n matrix (Gram-Schmidt of a random matrix), row-major.
+fn random_orthogonal(n: usize, rng: &mut crate::sim::core::SplitMix64) -> Vec<f64> {
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    while rows.len() < n {
+        let mut v: Vec<f64> = (0..n).map(|_| rng.next_open01() - 0.5).collect();
+        for r in &rows {
+            let d: f64 = r.iter().zip(&v).map(|(a, b)| a * b).sum();
+            v.iter_mut().zip(r).for_each(|(x, y)| *x -= d * y);
+        }
+        let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if len > 1e-3 {
+            rows.push(v.iter().map(|x| x / len).collect());
+        }
+    }
+    rows.concat()
+}
+
+fn mat_mul_f64(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
+    (0..n * n)
+        .map(|ij| (0..n).map(|k| a[ij / n * n + k] * b[k * n + ij % n]).sum())
+        .collect()
+}
+
+/// Pairs built block upper triangular, [[A11, A12], [0, A22]] with b = [b1; 0], then
+/// hidden by a random orthogonal change of basis: the uncontrollable modes found are the
+/// eigenvalues of A22 (chosen: real, complex, at 0, stable and not), and a pair with every
+/// block random is controllable.
+#[test]
+fn uncontrollable_modes_are_the_hidden_block_eigenvalues() {
+    use stabilisable::{describe_mode, uncontrollable_modes, unstabilisable_modes};
+    let mut rng = crate::sim::core::SplitMix64::new(5);
+    // (A22 row-major, its eigenvalues as (re, im) sorted by re descending, im descending)
+    let cases: [(Vec<f64>, Vec<(f64, f64)>); 4] = [
+        (vec![1.5], vec![(1.5, 0.0)]),
+        (vec![0.0], vec![(0.0, 0.0)]),
+        (vec![-0.5, 2.0, -2.0, -0.5], vec![(-0.5, 2.0), (-0.5, -2.0)]),
+        (vec![-3.0, 1.0, 0.0, 0.25], vec![(0.25, 0.0), (-3.0, 0.0)]),
+    ];
+    for (k, (a22, want)) in cases.iter().enumerate() {
+        let m = want.len();
+        for c in 1..4 {
+            let n = c + m;
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] = if i >= c && j >= c {
+                        a22[(i - c) * m + (j - c)]
+                    } else if i < c {
+                        4.0 * rng.next_open01() - 2.0
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            // b1 reaches every controllable direction: a companion-like chain.
+            for i in 1..c {
+                a[i * n + i - 1] = 1.0 + rng.next_open01();
+            }
+            let mut b = vec![0.0; n];
+            b[0] = 1.0 + rng.next_open01();
+            let q = random_orthogonal(n, &mut rng);
+            let qt: Vec<f64> = (0..n * n).map(|ij| q[ij % n * n + ij / n]).collect();
+            let a_hidden = mat_mul_f64(&mat_mul_f64(&q, &a, n), &qt, n);
+            let b_hidden: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| q[i * n + j] * b[j]).sum())
+                .collect();
+            let got = uncontrollable_modes(&a_hidden, &b_hidden, n);
+            assert_eq!(got.len(), m, "case {k}, c = {c}: {got:?}");
+            for (g, (re, im)) in got.iter().zip(want) {
+                assert!(
+                    (g.re - re).abs() < 1e-8 && (g.im - im).abs() < 1e-8,
+                    "case {k}, c = {c}: {got:?}"
+                );
+            }
+            let unstable = unstabilisable_modes(&a_hidden, &b_hidden, n);
+            let expect: Vec<_> = want.iter().filter(|w| w.0 >= 0.0).collect();
+            assert_eq!(unstable.len(), expect.len(), "case {k}, c = {c}");
+        }
+    }
+    for n in 1..7 {
+        let a: Vec<f64> = (0..n * n).map(|_| rng.next_open01() - 0.5).collect();
+        let b: Vec<f64> = (0..n).map(|_| rng.next_open01() - 0.5).collect();
+        assert!(uncontrollable_modes(&a, &b, n).is_empty(), "n = {n}");
+    }
+    assert_eq!(
+        uncontrollable_modes(&[2.0, 0.0, 0.0, -1.0], &[0.0, 0.0], 2).len(),
+        2
+    );
+    assert_eq!(describe_mode(nalgebra::Complex::new(1e-12, 0.0)), "s = 0");
+    assert_eq!(
+        describe_mode(nalgebra::Complex::new(-0.5, -2.0)),
+        "s = -0.5 ± 2i"
+    );
+}
