@@ -947,28 +947,33 @@ pub fn design_with(
     })
 }
 
-/// A note for a failed design: the points of Q (the nominal point and the corners, at most
-/// 16) where (A~(q), b~(q)) has a mode that no gain can move and that is not stable, so
-/// that no fixed gain can stabilise the loop (see [`stabilisable`]).
+/// A note for a failed design: the points of Q (the nominal point and a grid: 5 values
+/// per parameter up to three parameters, the corners up to six) where (A~(q), b~(q)) has a
+/// mode that no gain can move and that is not stable, so that no fixed gain can stabilise
+/// the loop (see [`stabilisable`]).
 fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     let n = d.big_n();
-    let nominal = d.nominal();
-    let mut points = vec![nominal.clone()];
-    if d.uncertain.len() <= 4 {
-        for corner in 0..1usize << d.uncertain.len() {
-            points.push(
-                d.uncertain
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| {
-                        if corner >> i & 1 == 0 {
-                            p.min.to_f64()
-                        } else {
-                            p.max.to_f64()
-                        }
-                    })
-                    .collect(),
-            );
+    let levels: usize = match d.uncertain.len() {
+        0..=3 => 5,
+        4..=6 => 2,
+        _ => 0,
+    };
+    let mut points = vec![d.nominal()];
+    if levels > 0 {
+        let count = levels.pow(d.uncertain.len() as u32);
+        for index in 0..count {
+            let mut rest = index;
+            let q: Vec<f64> = d
+                .uncertain
+                .iter()
+                .map(|p| {
+                    let (lo, hi) = (p.min.to_f64(), p.max.to_f64());
+                    let level = rest % levels;
+                    rest /= levels;
+                    lo + (hi - lo) * level as f64 / (levels - 1) as f64
+                })
+                .collect();
+            points.push(q);
         }
     }
     let mut bad = Vec::new();
@@ -976,10 +981,13 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         let (a, b) = d.a_tilde_at(q);
         let modes = stabilisable::unstabilisable_modes(&a, &b, n);
         if !modes.is_empty() {
-            bad.push((q.clone(), modes));
+            // Whether the input reaches nothing at all there (a vanishing input gain).
+            let scale = a.iter().map(|x| x.abs()).fold(1.0, f64::max);
+            let no_input = b.iter().all(|x| x.abs() <= 1e-12 * scale);
+            bad.push((q.clone(), modes, no_input));
         }
     }
-    let (q, modes) = bad.first()?;
+    let (q, modes, no_input) = bad.first()?;
     let at: Vec<String> = d
         .uncertain
         .iter()
@@ -1005,13 +1013,14 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     );
     if bad.len() > 1 {
         note.push_str(&format!(
-            " (the same at {} more of the {} points tested: the nominal point and the corners \
-             of Q)",
+            " (the same at {} more of the {} points tested: the nominal point and a grid of Q)",
             bad.len() - 1,
             points.len()
         ));
     }
-    if modes.iter().any(|m| m == "s = 0") {
+    if *no_input {
+        note.push_str("; the input has no effect there at all: its gain b(q) vanishes");
+    } else if modes.iter().any(|m| m == "s = 0") {
         note.push_str(
             "; an uncontrollable mode at s = 0 usually means a plant zero at s = 0, which \
              cancels the integral action",

@@ -313,7 +313,7 @@ pub static REGISTRY: &[CodeInfo] = &[
                       the input gain may change sign on Q, the box may be too wide, or a higher \
                       core degree (`core degree`) may be needed. When the plant with its \
                       integrators has a mode the input cannot move and that is not stable (at \
-                      the nominal point or a corner of Q), the first note says so: no gain \
+                      the nominal point or on a grid of Q), the first note says so: no gain \
                       stabilises such a loop, whatever T or eps; a plant zero at s = 0, which \
                       cancels the integral action, is the common cause.",
     },
