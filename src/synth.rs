@@ -987,29 +987,42 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
             bad.push((q.clone(), modes, no_input));
         }
     }
-    let (q, modes, no_input) = bad.first()?;
+    let (q, modes_at, no_input) = bad.first()?;
     let at: Vec<String> = d
         .uncertain
         .iter()
         .zip(q)
         .map(|(p, v)| format!("{} = {}", p.name, sig(*v, 6)))
         .collect();
+    let count = modes_at.len();
+    // Repeated modes once, with their multiplicity ("s = 0 (twice)").
+    let mut modes: Vec<(String, usize)> = Vec::new();
+    for m in modes_at.iter().map(|s| stabilisable::describe_mode(*s)) {
+        match modes.last_mut() {
+            Some((last, k)) if *last == m => *k += 1,
+            _ => modes.push((m, 1)),
+        }
+    }
     let modes: Vec<String> = modes
-        .iter()
-        .map(|s| stabilisable::describe_mode(*s))
+        .into_iter()
+        .map(|(m, k)| match k {
+            1 => m,
+            2 => format!("{m} (twice)"),
+            k => format!("{m} ({k} times)"),
+        })
         .collect();
     let mut note = format!(
         "at {}, the input cannot move the mode{} {} of the plant with its {}: {} uncontrollable \
          and not stable, so no fixed gain stabilises the loop there",
         at.join(", "),
-        if modes.len() > 1 { "s" } else { "" },
+        if count > 1 { "s" } else { "" },
         modes.join(", "),
         if d.r > 1 {
             format!("{} integrators", d.r)
         } else {
             "integrator".to_string()
         },
-        if modes.len() > 1 { "they are" } else { "it is" },
+        if count > 1 { "they are" } else { "it is" },
     );
     if bad.len() > 1 {
         note.push_str(&format!(
@@ -1020,7 +1033,10 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     }
     if *no_input {
         note.push_str("; the input has no effect there at all: its gain b(q) vanishes");
-    } else if modes.iter().any(|m| m == "s = 0") {
+    } else if modes
+        .iter()
+        .any(|m| m == "s = 0" || m.starts_with("s = 0 ("))
+    {
         note.push_str(
             "; an uncontrollable mode at s = 0 usually means a plant zero at s = 0, which \
              cancels the integral action",
