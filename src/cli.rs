@@ -232,7 +232,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             }
         },
         // No override: the designed gains of the whole pipeline.
-        None => match robc::compile_spec(spec.clone()) {
+        None => match with_ticker(|| robc::compile_spec(spec.clone())) {
             Ok(c) => {
                 out.status(&format!(
                     "designed gains f = [{}]",
@@ -374,6 +374,47 @@ impl Output {
     }
 }
 
+/// Runs the compile pipeline `work`; if it takes longer than half a second and stderr is a
+/// terminal, shows `  deriving, designing, certifying ... 2.5 s` there, redrawn every tenth
+/// of a second until the work returns, then erased, so a long search is never silent.
+fn with_ticker<T>(work: impl FnOnce() -> T) -> T {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::{Duration, Instant};
+    if !std::io::stderr().is_terminal() {
+        return work();
+    }
+    let done = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let ticker = scope.spawn(|| {
+            let start = Instant::now();
+            let mut drawn = String::new();
+            while !done.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(20));
+                let t = start.elapsed();
+                if t < Duration::from_millis(500) || done.load(Ordering::Relaxed) {
+                    continue;
+                }
+                let line = format!(
+                    "  deriving, designing, certifying ... {:.1} s",
+                    t.as_secs_f64()
+                );
+                if line != drawn {
+                    say_err(&format!("\r{line}"));
+                    drawn = line;
+                }
+            }
+            if !drawn.is_empty() {
+                say_err(&format!("\r{}\r", " ".repeat(drawn.len())));
+            }
+        });
+        let out = work();
+        done.store(true, Ordering::Relaxed);
+        // The ticker only writes to the terminal; if it panicked there is nothing to undo.
+        let _ = ticker.join();
+        out
+    })
+}
+
 // Writing to a closed pipe must not panic: errors are ignored.
 fn say_out(s: &str) {
     let _ = std::io::stdout().write_all(s.as_bytes());
@@ -472,7 +513,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
              this can take a few seconds)",
         );
     }
-    let compilation = match robc::compile_spec(spec.clone()) {
+    let compilation = match with_ticker(|| robc::compile_spec(spec.clone())) {
         Ok(c) => c,
         Err(diags) => {
             out.diagnostics(&loaded.name, &loaded.source, &diags);
