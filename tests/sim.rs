@@ -708,24 +708,34 @@ fn limit_check_reports_the_unlimited_peaks() {
     }
 }
 
-/// A plant using every function and operator the compiler knows, for the exact Jacobian.
-fn every_function_plant() -> robc::ir::Model {
+/// A plant with states a, b, d, input u, disturbance w, parameter p in [1, 3], constant
+/// c = 0.7 and one let `s`: the right-hand sides `ders`.
+fn abd_plant(name: &str, let_s: &str, ders: &[&str]) -> robc::ir::Model {
     model(&ModelSrc {
-        name: "funcs",
+        name,
         consts: &[("c", "0.7")],
         params: &[("p", "1", "3", "2")],
         states: &[("a", "-"), ("b", "-"), ("d", "-")],
         input: ("u", "-"),
         disturbances: &[("w", "-")],
         output: "a",
-        lets: &[("s", "sqrt(a^2 + 1 + w^2)")],
-        ders: &[
+        lets: &[("s", let_s)],
+        ders,
+        linear: None,
+    })
+}
+
+/// A plant using every function and operator the compiler knows, for the exact Jacobian.
+fn every_function_plant() -> robc::ir::Model {
+    abd_plant(
+        "funcs",
+        "sqrt(a^2 + 1 + w^2)",
+        &[
             "sin(a) * cos(b) + tan(d / 3) - exp(-a * b) + log(2 + b^2) / s + u * p",
             "abs(a - 0.3) * atan(b) + tanh(d) * u - atan2(a, 2 + b^2) + (1.5 + d^2)^c",
             "-a / (1 + d^2) + b^3 * u - 4 * d + w * a^(-2)",
         ],
-        linear: None,
-    })
+    )
 }
 
 #[test]
@@ -961,18 +971,7 @@ fn fused_programs_compute_the_same_bits() {
         ders[0] = format!("{} * s - s", ders[0]);
         let let_s = random_expression(&mut rng, 2);
         let der_refs: Vec<&str> = ders.iter().map(|s| s.as_str()).collect();
-        let m = model(&ModelSrc {
-            name: "fuse",
-            consts: &[("c", "0.7")],
-            params: &[("p", "1", "3", "2")],
-            states: &[("a", "-"), ("b", "-"), ("d", "-")],
-            input: ("u", "-"),
-            disturbances: &[("w", "-")],
-            output: "a",
-            lets: &[("s", &let_s)],
-            ders: &der_refs,
-            linear: None,
-        });
+        let m = abd_plant("fuse", &let_s, &der_refs);
         let nl = m.nonlinear.as_ref().unwrap();
         let exprs: Vec<&robc::ir::Expr> = nl.der.iter().collect();
         let plain = compile(&m, &[1.7], &exprs);
