@@ -223,6 +223,23 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         Ok(spec) => spec,
         Err(code) => return code,
     };
+    // The scenario first: a misspelt name should not wait for a whole design.
+    let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
+        let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
+        say_err(&match args.scenario {
+            Some(n) => format!(
+                "error: no scenario `{n}` in `{}` (it has: {})\n",
+                loaded.name,
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ),
+            None => format!("error: `{}` has no scenario to simulate\n", loaded.name),
+        });
+        return EXIT_USAGE;
+    };
     let gains = match args.gains {
         Some(list) => match robc::sim::parse_gains(list) {
             Ok(g) => g,
@@ -250,22 +267,6 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
                 return EXIT_SPEC_ERRORS;
             }
         },
-    };
-    let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
-        let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
-        say_err(&match args.scenario {
-            Some(n) => format!(
-                "error: no scenario `{n}` in `{}` (it has: {})\n",
-                loaded.name,
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
-            ),
-            None => format!("error: `{}` has no scenario to simulate\n", loaded.name),
-        });
-        return EXIT_USAGE;
     };
     let options = robc::sim::SimOptions {
         integrator: args.integrator.map(|i| match i {

@@ -113,6 +113,14 @@ fn simulate_reports_errors_with_codes() {
         "{}",
         text(&out.stderr)
     );
+    // Without --gains, a misspelt scenario is reported before any design work.
+    let out = robc(&["simulate", "examples/f16.rt", "--scenario", "x"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("no scenario `x`") && !err.contains("designed gains"),
+        "{err}"
+    );
     let out = robc(&["simulate", "examples/f16.rt", "--gains", "1,a"]);
     assert_eq!(out.status.code(), Some(2));
 }
