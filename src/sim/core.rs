@@ -323,14 +323,10 @@ impl Reference {
             Reference::Poly(c) => c.iter().rev().fold(0.0, |acc, ci| acc * t + ci),
         }
     }
-    /// `out[k] = self.value(t[k], t[k])` for every k, the variant matched once.
+    /// `out[k] = self.value(t[k], t[k])` for every k.
     pub fn fill(&self, t: &[f64], out: &mut [f64]) {
-        let out = out.iter_mut().zip(t);
-        match self {
-            Reference::Step { amplitude, start } => {
-                out.for_each(|(o, &tk)| *o = if tk >= *start { *amplitude } else { 0.0 })
-            }
-            _ => out.for_each(|(o, &tk)| *o = self.value(tk, tk)),
+        for (o, &tk) in out.iter_mut().zip(t) {
+            *o = self.value(tk, tk);
         }
     }
     /// Whether the reference is constant on the smooth piece that contains `side`.
@@ -427,20 +423,19 @@ pub struct LoopConfig {
 impl LoopConfig {
     /// The product of the efficiencies of the faults active at `side`.
     pub fn efficiency(&self, side: f64) -> f64 {
-        self.faults
-            .iter()
-            .filter(|f| side >= f.start && side < f.end)
-            .map(|f| f.efficiency)
-            .product()
+        let mut eta = [0.0];
+        self.efficiency_block(&[side], &mut eta);
+        eta[0]
     }
 
     /// The controller's command u for closed-loop state `y`.
+    /// The same sums in the same order as [`LoopConfig::command_block`] (a test holds them
+    /// to the same bits); a copy of its own because it runs at every evaluation, where
+    /// going through the block form costs 6% of a simulation.
     pub fn command(&self, y: &[f64]) -> f64 {
         let r = self.order;
         let n = self.x0.len();
         let mut u = self.u0;
-        // (Iterators rather than indices: the same sums in the same order, without bounds
-        // checks; this runs at every evaluation and every sample.)
         let (g_z, g_x) = self.gains.split_at(r.min(self.gains.len()));
         for (g, z) in g_z.iter().zip(y[n..n + r].iter().rev()) {
             u += g * z;
@@ -452,7 +447,8 @@ impl LoopConfig {
     }
 
     /// [`LoopConfig::command`] for each closed-loop state in `rows` (n + r per row) into
-    /// `u`, term by term over the whole block: the same sums in the same order.
+    /// `u`: u0 + sum f_i z_(r-i+1) + sum f_(r+j) (x_j - x0_j), term by term over the whole
+    /// block.
     pub fn command_block(&self, rows: &[f64], u: &mut [f64]) {
         let r = self.order;
         let n = self.x0.len();
@@ -615,29 +611,22 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         for col in [&mut b.u, &mut b.reference, &mut b.error, &mut b.efficiency] {
             col.resize(c, 0.0);
         }
+        // Zero first: a plant disturbance without a signal stays 0.
+        b.w.clear();
         b.w.resize(c * m, 0.0);
         for (j, signal) in cfg.disturbances.iter().enumerate().take(m) {
             signal.fill(t, &mut b.w[j..], m);
         }
-        if cfg.disturbances.len() < m {
-            for row in b.w.chunks_exact_mut(m) {
-                row[cfg.disturbances.len()..].fill(0.0);
-            }
-        }
         cfg.reference.fill(t, &mut b.reference);
         let rows = &rows[..c * stride];
         cfg.command_block(rows, &mut b.u);
+        let outs = b.error.iter_mut().zip(rows.chunks_exact(stride));
         if m == 0 {
-            for ((e, row), yr) in b
-                .error
-                .iter_mut()
-                .zip(rows.chunks_exact(stride))
-                .zip(&b.reference)
-            {
+            // (No chunks of 0: every sample gets the empty disturbance vector.)
+            for ((e, row), yr) in outs.zip(&b.reference) {
                 *e = self.plant.output(&row[..n], &[]) - yr;
             }
         } else {
-            let outs = b.error.iter_mut().zip(rows.chunks_exact(stride));
             for (((e, row), w), yr) in outs.zip(b.w.chunks_exact(m)).zip(&b.reference) {
                 *e = self.plant.output(&row[..n], w) - yr;
             }
@@ -667,11 +656,6 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             Some(&t) => Err(Failure::Diverged { t }),
             None => Ok(()),
         }
-    }
-
-    /// The disturbance values loaded by the last evaluation or sample.
-    pub fn w(&self) -> &[f64] {
-        &self.w
     }
 }
 
@@ -778,6 +762,53 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
 // Dense LU with partial pivoting (row-major n x n)
 // ---------------------------------------------------------------------------------------
 
+/// Evaluates `$body` with the constant `$N` equal to `$n` when that is at most 8, else 0:
+/// the copies of a vector routine for the small closed loops robc usually simulates, with
+/// the size known at compile time so that the loops unroll. Each routine reads
+/// `N == 0` as "any size" and then takes the size from its argument.
+macro_rules! by_size {
+    ($n:expr, $N:ident => $body:expr) => {
+        match $n {
+            1 => {
+                const $N: usize = 1;
+                $body
+            }
+            2 => {
+                const $N: usize = 2;
+                $body
+            }
+            3 => {
+                const $N: usize = 3;
+                $body
+            }
+            4 => {
+                const $N: usize = 4;
+                $body
+            }
+            5 => {
+                const $N: usize = 5;
+                $body
+            }
+            6 => {
+                const $N: usize = 6;
+                $body
+            }
+            7 => {
+                const $N: usize = 7;
+                $body
+            }
+            8 => {
+                const $N: usize = 8;
+                $body
+            }
+            _ => {
+                const $N: usize = 0;
+                $body
+            }
+        }
+    };
+}
+
 /// Factors `a` in place (L unit lower, U upper, row swaps in `piv`). Returns false if a
 /// pivot is exactly zero or not finite.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
@@ -831,17 +862,7 @@ fn interpolate(
     dense: &[f64],
     out: &mut [f64],
 ) {
-    match n {
-        1 => interpolate_n(1, step, times, ends, dense, out),
-        2 => interpolate_n(2, step, times, ends, dense, out),
-        3 => interpolate_n(3, step, times, ends, dense, out),
-        4 => interpolate_n(4, step, times, ends, dense, out),
-        5 => interpolate_n(5, step, times, ends, dense, out),
-        6 => interpolate_n(6, step, times, ends, dense, out),
-        7 => interpolate_n(7, step, times, ends, dense, out),
-        8 => interpolate_n(8, step, times, ends, dense, out),
-        _ => interpolate_n(n, step, times, ends, dense, out),
-    }
+    by_size!(n, N => interpolate_n(if N == 0 { n } else { N }, step, times, ends, dense, out))
 }
 
 #[inline(always)]
@@ -869,22 +890,10 @@ fn interpolate_n(
 /// the optimiser unrolls without bounds checks; the arithmetic is the same, in the same
 /// order, for every size.
 pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
-    match n {
-        1 => lu_solve_sized::<1>(a, piv, b),
-        2 => lu_solve_sized::<2>(a, piv, b),
-        3 => lu_solve_sized::<3>(a, piv, b),
-        4 => lu_solve_sized::<4>(a, piv, b),
-        5 => lu_solve_sized::<5>(a, piv, b),
-        6 => lu_solve_sized::<6>(a, piv, b),
-        7 => lu_solve_sized::<7>(a, piv, b),
-        8 => lu_solve_sized::<8>(a, piv, b),
-        _ => lu_solve_n(a, n, piv, b),
-    }
-}
-
-#[inline(always)]
-fn lu_solve_sized<const N: usize>(a: &[f64], piv: &[usize], b: &mut [f64]) {
-    lu_solve_n(&a[..N * N], N, &piv[..N], &mut b[..N]);
+    by_size!(n, N => {
+        let n = if N == 0 { n } else { N };
+        lu_solve_n(&a[..n * n], n, &piv[..n], &mut b[..n])
+    })
 }
 
 #[inline(always)]
@@ -1553,17 +1562,7 @@ impl Stepper {
         // Small closed loops (the usual case) get a copy of the step with their dimension
         // known at compile time, so that the vector loops unroll (as in `lu_solve`); the
         // arithmetic is the same, in the same order, for every size.
-        match self.n {
-            1 => self.rosenbrock_step_sized::<1, R>(tab, sys, t, y, h, new_point),
-            2 => self.rosenbrock_step_sized::<2, R>(tab, sys, t, y, h, new_point),
-            3 => self.rosenbrock_step_sized::<3, R>(tab, sys, t, y, h, new_point),
-            4 => self.rosenbrock_step_sized::<4, R>(tab, sys, t, y, h, new_point),
-            5 => self.rosenbrock_step_sized::<5, R>(tab, sys, t, y, h, new_point),
-            6 => self.rosenbrock_step_sized::<6, R>(tab, sys, t, y, h, new_point),
-            7 => self.rosenbrock_step_sized::<7, R>(tab, sys, t, y, h, new_point),
-            8 => self.rosenbrock_step_sized::<8, R>(tab, sys, t, y, h, new_point),
-            _ => self.rosenbrock_step_sized::<0, R>(tab, sys, t, y, h, new_point),
-        }
+        by_size!(self.n, N => self.rosenbrock_step_sized::<N, R>(tab, sys, t, y, h, new_point))
     }
 
     /// [`Stepper::rosenbrock_step`] for dimension N (0: any, read from `self.n`).
@@ -1633,9 +1632,7 @@ impl Stepper {
             } else {
                 if let Some(row) = tab.a.get(s - 1) {
                     let ytmp = &mut self.ytmp[..n];
-                    for (v, yi) in ytmp.iter_mut().zip(y) {
-                        *v = *yi;
-                    }
+                    ytmp.copy_from_slice(y);
                     for (a, kj) in row.iter().zip(&self.k[..s]) {
                         for (v, kji) in ytmp.iter_mut().zip(&kj[..n]) {
                             *v += a * kji;
@@ -1675,17 +1672,7 @@ impl Stepper {
     /// After an accepted Rosenbrock step: the dense-output vectors D_m into `dense` (rows
     /// the method does not have stay zero).
     fn rosenbrock_dense(&mut self, tab: &Rosenbrock) {
-        match self.n {
-            1 => self.rosenbrock_dense_sized::<1>(tab),
-            2 => self.rosenbrock_dense_sized::<2>(tab),
-            3 => self.rosenbrock_dense_sized::<3>(tab),
-            4 => self.rosenbrock_dense_sized::<4>(tab),
-            5 => self.rosenbrock_dense_sized::<5>(tab),
-            6 => self.rosenbrock_dense_sized::<6>(tab),
-            7 => self.rosenbrock_dense_sized::<7>(tab),
-            8 => self.rosenbrock_dense_sized::<8>(tab),
-            _ => self.rosenbrock_dense_sized::<0>(tab),
-        }
+        by_size!(self.n, N => self.rosenbrock_dense_sized::<N>(tab))
     }
 
     /// [`Stepper::rosenbrock_dense`] for dimension N (0: any).

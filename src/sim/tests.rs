@@ -377,3 +377,49 @@ fn divergence_hands_on_the_samples_before_it() {
     let err = sys.sample_block(9, &t[2..], &rows[4..], &mut none);
     assert_eq!(err, Err(Failure::Diverged { t: 0.3 }));
 }
+
+/// The control law one state at a time (`command`, every evaluation) and block by block
+/// (`command_block`, the samples) give the same bits; the efficiency is the product of the
+/// faults active at each time.
+#[test]
+fn command_agrees_with_its_block_form_and_active_faults_multiply() {
+    let mut rng = SplitMix64::new(29);
+    for case in 0..100 {
+        let (n, r) = (1 + case % 5, 1 + case % 3);
+        let mut draw =
+            |k: usize| -> Vec<f64> { (0..k).map(|_| 20.0 * rng.next_open01() - 10.0).collect() };
+        let config = LoopConfig {
+            gains: draw(n + r),
+            x0: draw(n),
+            u0: draw(1)[0],
+            faults: vec![
+                Fault {
+                    start: 0.2,
+                    end: 0.6,
+                    efficiency: 0.3,
+                },
+                Fault {
+                    start: 0.5,
+                    end: 0.9,
+                    efficiency: 0.7,
+                },
+            ],
+            order: r,
+            ..decay_loop()
+        };
+        let rows = draw(7 * (n + r));
+        let mut u = vec![f64::NAN; 7];
+        config.command_block(&rows, &mut u);
+        for (uk, row) in u.iter().zip(rows.chunks_exact(n + r)) {
+            assert_eq!(uk.to_bits(), config.command(row).to_bits(), "case {case}");
+        }
+        if case == 0 {
+            // Faults on [0.2, 0.6) and [0.5, 0.9): none, the first, both, the second, none.
+            let t = [0.1, 0.2, 0.5, 0.6, 0.9];
+            let mut eta = [f64::NAN; 5];
+            config.efficiency_block(&t, &mut eta);
+            assert_eq!(eta, [1.0, 0.3, 0.3 * 0.7, 0.7, 1.0]);
+            assert_eq!(config.efficiency(0.5), 0.3 * 0.7);
+        }
+    }
+}
