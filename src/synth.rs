@@ -981,10 +981,7 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         let (a, b) = d.a_tilde_at(q);
         let modes = stabilisable::unstabilisable_modes(&a, &b, n);
         if !modes.is_empty() {
-            // Whether the input reaches nothing at all there (a vanishing input gain).
-            let scale = a.iter().map(|x| x.abs()).fold(1.0, f64::max);
-            let no_input = b.iter().all(|x| x.abs() <= 1e-12 * scale);
-            bad.push((q.clone(), modes, no_input));
+            bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
         }
     }
     let (q, modes_at, no_input) = bad.first()?;
@@ -1033,10 +1030,7 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     }
     if *no_input {
         note.push_str("; the input has no effect there at all: its gain b(q) vanishes");
-    } else if modes
-        .iter()
-        .any(|m| m == "s = 0" || m.starts_with("s = 0 ("))
-    {
+    } else if modes_at.iter().any(|s| stabilisable::at_origin(*s)) {
         note.push_str(
             "; an uncontrollable mode at s = 0 usually means a plant zero at s = 0, which \
              cancels the integral action",

@@ -76,14 +76,31 @@ pub fn uncontrollable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>>
     modes
 }
 
+/// The largest |entry| of A~, at least 1: the scale of the thresholds below.
+fn entry_scale(a: &[f64]) -> f64 {
+    a.iter().map(|x| x.abs()).fold(1.0, f64::max)
+}
+
 /// The uncontrollable modes with real part >= -1e-9 (at the scale of A~) at `q`: the ones
 /// no gain can stabilise.
 pub fn unstabilisable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>> {
-    let scale = a.iter().map(|x| x.abs()).fold(1.0, f64::max);
+    let scale = entry_scale(a);
     uncontrollable_modes(a, b, n)
         .into_iter()
         .filter(|s| s.re >= -1e-9 * scale)
         .collect()
+}
+
+/// Whether the input reaches nothing at all: every entry of b~ below 1e-12 at the scale of
+/// A~ (a vanishing input gain).
+pub fn input_vanishes(a: &[f64], b: &[f64]) -> bool {
+    let scale = entry_scale(a);
+    b.iter().all(|x| x.abs() <= 1e-12 * scale)
+}
+
+/// Whether a mode is s = 0 as [`describe_mode`] prints it.
+pub fn at_origin(s: Complex<f64>) -> bool {
+    s.re.abs() < 1e-9 && s.im.abs() < 1e-9
 }
 
 /// `s = 1.5`, `s = 0`, `s = 0.3 ± 2i`.

@@ -719,7 +719,10 @@ fn mat_mul_f64(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
 /// block random is controllable.
 #[test]
 fn uncontrollable_modes_are_the_hidden_block_eigenvalues() {
-    use stabilisable::{describe_mode, uncontrollable_modes, unstabilisable_modes};
+    use nalgebra::Complex;
+    use stabilisable::{
+        at_origin, describe_mode, input_vanishes, uncontrollable_modes, unstabilisable_modes,
+    };
     let mut rng = crate::sim::core::SplitMix64::new(5);
     // (A22 row-major, its eigenvalues as (re, im) sorted by re descending, im descending)
     let cases: [(Vec<f64>, Vec<(f64, f64)>); 4] = [
@@ -778,9 +781,9 @@ fn uncontrollable_modes_are_the_hidden_block_eigenvalues() {
         uncontrollable_modes(&[2.0, 0.0, 0.0, -1.0], &[0.0, 0.0], 2).len(),
         2
     );
-    assert_eq!(describe_mode(nalgebra::Complex::new(1e-12, 0.0)), "s = 0");
-    assert_eq!(
-        describe_mode(nalgebra::Complex::new(-0.5, -2.0)),
-        "s = -0.5 ± 2i"
-    );
+    assert!(at_origin(Complex::new(1e-12, -1e-12)) && !at_origin(Complex::new(1e-6, 0.0)));
+    let a = [2.0, 0.0, 0.0, -1.0];
+    assert!(input_vanishes(&a, &[0.0, 1e-13]) && !input_vanishes(&a, &[0.0, 1e-3]));
+    assert_eq!(describe_mode(Complex::new(1e-12, 0.0)), "s = 0");
+    assert_eq!(describe_mode(Complex::new(-0.5, -2.0)), "s = -0.5 ± 2i");
 }
