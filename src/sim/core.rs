@@ -768,39 +768,14 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
 /// `N == 0` as "any size" and then takes the size from its argument.
 macro_rules! by_size {
     ($n:expr, $N:ident => $body:expr) => {
+        by_size!(@arms $n, $N, $body; 1 2 3 4 5 6 7 8)
+    };
+    (@arms $n:expr, $N:ident, $body:expr; $($k:literal)*) => {
         match $n {
-            1 => {
-                const $N: usize = 1;
+            $($k => {
+                const $N: usize = $k;
                 $body
-            }
-            2 => {
-                const $N: usize = 2;
-                $body
-            }
-            3 => {
-                const $N: usize = 3;
-                $body
-            }
-            4 => {
-                const $N: usize = 4;
-                $body
-            }
-            5 => {
-                const $N: usize = 5;
-                $body
-            }
-            6 => {
-                const $N: usize = 6;
-                $body
-            }
-            7 => {
-                const $N: usize = 7;
-                $body
-            }
-            8 => {
-                const $N: usize = 8;
-                $body
-            }
+            })*
             _ => {
                 const $N: usize = 0;
                 $body
