@@ -16,11 +16,12 @@
 use crate::codegen::{self, DesignSummary, Generated};
 use crate::diag::{self, Diagnostics};
 use crate::ir::Spec;
+use crate::pipeline::{Outcome, Stage};
 use std::io;
 use std::path::{Path, PathBuf};
 
-/// The design that code generation uses for `spec`: derivation, synthesis and the
-/// independent verification (method.md sections 3 to 6), summarised for the generated docs.
+/// The design that code generation uses for `spec`, summarised for the generated docs: the
+/// [`pipeline`](crate::pipeline) through the actuator-limit check.
 pub fn design_summary(spec: &Spec) -> Result<DesignSummary, Diagnostics> {
     let c = crate::compile_spec(spec.clone())?;
     Ok(DesignSummary::new(&c.design, &c.certificate))
@@ -33,14 +34,18 @@ pub fn generate(name: &str, source: &str) -> Result<Generated, Diagnostics> {
     generate_with(name, source, &codegen::Options::default())
 }
 
-/// [`generate`] with explicit options.
+/// [`generate`] with explicit options: the whole [`pipeline`](crate::pipeline), through
+/// code generation.
 pub fn generate_with(
     name: &str,
     source: &str,
     options: &codegen::Options,
 ) -> Result<Generated, Diagnostics> {
-    let spec = crate::check(name, source)?;
-    generate_spec(&spec, name, options)
+    generated(crate::pipeline::run(
+        name,
+        source,
+        &generate_options(name, options),
+    ))
 }
 
 /// Generation for an already checked spec.
@@ -49,8 +54,27 @@ pub fn generate_spec(
     name: &str,
     options: &codegen::Options,
 ) -> Result<Generated, Diagnostics> {
-    let design = design_summary(spec)?;
-    codegen::generate(spec, &design, options, name).map_err(|d| vec![d])
+    generated(crate::pipeline::run_spec(
+        spec.clone(),
+        &generate_options(name, options),
+    ))
+}
+
+/// Pipeline options that run every stage through code generation.
+fn generate_options<'a>(name: &str, options: &codegen::Options) -> crate::pipeline::Options<'a> {
+    crate::pipeline::Options {
+        codegen: options.clone(),
+        file_name: name.to_string(),
+        ..crate::pipeline::Options::until(Stage::Generate)
+    }
+}
+
+/// The generated files of a finished pipeline run, or its diagnostics.
+fn generated(outcome: Outcome) -> Result<Generated, Diagnostics> {
+    match outcome.generated {
+        Some(g) if outcome.diagnostics.iter().all(|d| !d.is_error()) => Ok(g),
+        _ => Err(outcome.diagnostics),
+    }
 }
 
 /// Writes `contents` to `path` unless the file already holds exactly these bytes (so that
@@ -161,9 +185,10 @@ impl Config {
             let name = path.display().to_string();
             let bytes = std::fs::read(path)
                 .map_err(|e| io::Error::new(e.kind(), format!("cannot read `{name}`: {e}")))?;
-            let (source, checked) = crate::check_bytes(&name, &bytes);
-            let result = checked.and_then(|spec| generate_spec(&spec, &name, &self.options));
-            match result {
+            let outcome =
+                crate::pipeline::run_bytes(&name, &bytes, &generate_options(&name, &self.options));
+            let source = outcome.source.clone();
+            match generated(outcome) {
                 Ok(generated) => {
                     write_generated(&dir, &generated)?;
                 }

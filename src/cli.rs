@@ -514,7 +514,21 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
              this can take a few seconds)",
         );
     }
-    let compilation = match with_ticker(|| robc::compile_spec(spec.clone())) {
+    // Code generation is the pipeline's last stage: run it only when Rust is asked for.
+    let wants_code = emit
+        .iter()
+        .any(|k| matches!(k, Emit::Rust | Emit::Simulator));
+    let options = robc::pipeline::Options {
+        file_name: loaded.name.clone(),
+        ..robc::pipeline::Options::until(if wants_code {
+            robc::pipeline::Stage::Generate
+        } else {
+            robc::pipeline::Stage::Limits
+        })
+    };
+    let mut outcome = with_ticker(|| robc::pipeline::run_spec(spec.clone(), &options));
+    let generated = outcome.generated.take();
+    let compilation = match outcome.compilation() {
         Ok(c) => c,
         Err(diags) => {
             out.diagnostics(&loaded.name, &loaded.source, &diags);
@@ -537,7 +551,14 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     }
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(kind, &compilation, &loaded, out_dir, out) {
+        match emit_one(
+            kind,
+            &compilation,
+            generated.as_ref(),
+            &loaded,
+            out_dir,
+            out,
+        ) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -568,6 +589,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 fn emit_one(
     kind: Emit,
     compilation: &robc::Compilation,
+    generated: Option<&robc::codegen::Generated>,
     loaded: &Loaded,
     out_dir: Option<&Path>,
     out: &Output,
@@ -586,26 +608,22 @@ fn emit_one(
         }
         // One module holds controller, plant and simulator: both kinds write the files
         // `robc::Config::new().compile(..)` writes.
-        Emit::Rust | Emit::Simulator => emit_rust(&compilation.spec, loaded, out_dir, out)?,
+        Emit::Rust | Emit::Simulator => emit_rust(generated, out_dir)?,
         Emit::Plots => plots(out, compilation, loaded, out_dir, &stem)?,
     })
 }
 
-/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults),
-/// written into the output directory, or printed to stdout without one.
+/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults,
+/// produced by the pipeline's last stage), written into the output directory, or printed to
+/// stdout without one.
 fn emit_rust(
-    spec: &robc::ir::Spec,
-    loaded: &Loaded,
+    generated: Option<&robc::codegen::Generated>,
     out_dir: Option<&Path>,
-    out: &Output,
 ) -> Result<Emitted, i32> {
-    let options = robc::codegen::Options::default();
-    let generated = match robc::build::generate_spec(spec, &loaded.name, &options) {
-        Ok(g) => g,
-        Err(diags) => {
-            out.diagnostics(&loaded.name, &loaded.source, &diags);
-            return Err(EXIT_SPEC_ERRORS);
-        }
+    let Some(generated) = generated else {
+        return Ok(Emitted::NotImplemented(
+            "the pipeline did not run code generation",
+        ));
     };
     let Some(dir) = out_dir else {
         return Ok(Emitted::Stdout(

@@ -22,6 +22,7 @@ pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod ir;
+pub mod pipeline;
 pub mod report;
 pub mod sema;
 pub mod sim;
@@ -79,39 +80,13 @@ pub struct Compilation {
     pub limits: Vec<sim::limits::ScenarioLimits>,
 }
 
-/// The whole chain on a checked spec: derive, design, verify. Stops at the first stage
-/// that reports errors.
+/// The whole chain on a checked spec through [`pipeline`]: derive, design, verify, limits.
+/// Stops at the first stage that reports errors.
 pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
-    let derivation = derive::derive(&spec)?;
-    let design = design(&spec, &derivation)?;
-    let certificate = verify::certify(&derivation, &design.gains);
-    if let Some(d) = verify::to_diagnostic(&certificate, spec.design.span) {
-        return Err(vec![d]);
-    }
-    let limits = sim::limits::check_all(&spec, &design.gains)?;
-    Ok(Compilation {
-        spec,
-        derivation,
-        design,
-        certificate,
-        limits,
-    })
+    pipeline::run_spec(spec, &pipeline::Options::default()).compilation()
 }
 
-/// The synthesis stage as the pipeline runs it: the optimised eps choice must keep every
-/// scenario run within its actuator limits (method.md section 8), so synthesis gets a
-/// feasibility test built here from the simulator.
-pub fn design(
-    spec: &ir::Spec,
-    derivation: &derive::Derivation,
-) -> Result<synth::Design, diag::Diagnostics> {
-    // Built only for specs with limits (it compiles the model's Jacobian programs).
-    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
-    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
-    synth::design_with(spec, derivation, feasible)
-}
-
-/// The whole chain on source text: [`check`], then [`compile_spec`].
+/// The whole chain on source text through [`pipeline`]: [`check`], then [`compile_spec`].
 pub fn compile(file_name: &str, source: &str) -> Result<Compilation, diag::Diagnostics> {
-    compile_spec(check(file_name, source)?)
+    pipeline::run(file_name, source, &pipeline::Options::default()).compilation()
 }

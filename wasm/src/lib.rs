@@ -14,6 +14,7 @@ pub mod traces;
 
 use robc::diag::{Diagnostic, Diagnostics, Severity};
 use robc::ir::{Scenario, Spec};
+use robc::pipeline::Stage;
 use robc::sim::SimOptions;
 use schema::{CompileResult, Diag, DiagLabel, SimRun, SimulateResult};
 use wasm_bindgen::prelude::*;
@@ -37,83 +38,50 @@ pub fn examples_list() -> &'static [(&'static str, &'static str, &'static str)] 
 /// [`compile_result`] and [`simulate_result`].
 pub const PENDING_STAGES: &[&str] = &[];
 
-/// Compiles one spec as far as the pipeline goes and collects everything the page shows.
+/// Compiles one spec as far as the pipeline goes (every stage, the actuator-limit checks of
+/// the design included, as `robc compile` runs them) and collects everything the page shows.
 pub fn compile_result(source: &str) -> CompileResult {
+    let options = robc::pipeline::Options {
+        file_name: FILE_NAME.to_string(),
+        ..robc::pipeline::Options::until(Stage::Generate)
+    };
+    let outcome = robc::pipeline::run(FILE_NAME, source, &options);
     let mut result = CompileResult {
         robc_version: VERSION,
         pending_stages: PENDING_STAGES.to_vec(),
+        stages: outcome.completed.iter().map(|s| s.name()).collect(),
         ..CompileResult::default()
     };
-    let diagnostics = match robc::check(FILE_NAME, source) {
-        Ok(spec) => {
-            result.stages.push("check");
-            result.model = Some(summary::model_summary(&spec));
-            match robc::derive::derive(&spec) {
-                Ok(derivation) => {
-                    result.stages.push("derive");
-                    let mut view = summary::derivation_view(&derivation);
-                    let diagnostics = design_and_verify(&spec, &derivation, &mut view, &mut result);
-                    result.derivation = Some(view);
-                    diagnostics
-                }
-                Err(errors) => errors,
-            }
+    if let Some(spec) = &outcome.spec {
+        result.model = Some(summary::model_summary(spec));
+    }
+    if let Some(derivation) = &outcome.derivation {
+        let mut view = summary::derivation_view(derivation);
+        if let Some(design) = &outcome.design {
+            summary::add_staircase(&mut view, design);
+            result.eps_regions = Some(summary::eps_regions(design));
+            result.gains = Some(summary::gains(design));
         }
-        Err(errors) => errors,
-    };
-    result.ok = !diagnostics.iter().any(Diagnostic::is_error);
-    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+        result.derivation = Some(view);
+    }
+    if let Some(certificate) = &outcome.certificate {
+        result.verification = Some(summary::verification(certificate));
+    }
+    result.ok = outcome.is_ok();
+    if let Some(generated) = outcome.generated {
+        result.generated = Some(
+            generated
+                .files
+                .into_iter()
+                .map(|f| schema::GeneratedFile {
+                    file_name: f.path,
+                    code: f.contents,
+                })
+                .collect(),
+        );
+    }
+    (result.diagnostics, result.rendered) = convert_diagnostics(source, &outcome.diagnostics);
     result
-}
-
-/// Synthesis (T, eps regions, gains) and its independent verification, into the slots of
-/// `result`; T joins the derivation view. Returns the diagnostics of both stages.
-fn design_and_verify(
-    spec: &Spec,
-    derivation: &robc::derive::Derivation,
-    view: &mut schema::Derivation,
-    result: &mut CompileResult,
-) -> Diagnostics {
-    // The playground compiles on every edit, so it designs without the actuator-limit
-    // simulations of `robc::design` (seconds for specs with limits); the CLI and the
-    // build API respect the limits.
-    let design = match robc::synth::design(spec, derivation) {
-        Ok(design) => design,
-        Err(errors) => return errors,
-    };
-    result.stages.push("synth");
-    summary::add_staircase(view, &design);
-    result.eps_regions = Some(summary::eps_regions(&design));
-    result.gains = Some(summary::gains(&design));
-    let certificate = robc::verify::certify(derivation, &design.gains);
-    result.stages.push("verify");
-    result.verification = Some(summary::verification(&certificate));
-    if let Some(d) = robc::verify::to_diagnostic(&certificate, spec.design.span) {
-        return vec![d];
-    }
-    let summary = robc::codegen::DesignSummary::new(&design, &certificate);
-    match robc::codegen::generate(
-        spec,
-        &summary,
-        &robc::codegen::Options::default(),
-        FILE_NAME,
-    ) {
-        Ok(generated) => {
-            result.stages.push("codegen");
-            result.generated = Some(
-                generated
-                    .files
-                    .into_iter()
-                    .map(|f| schema::GeneratedFile {
-                        file_name: f.path,
-                        code: f.contents,
-                    })
-                    .collect(),
-            );
-            Vec::new()
-        }
-        Err(d) => vec![d],
-    }
 }
 
 /// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
@@ -189,10 +157,12 @@ fn simulate_checked(
 }
 
 /// The gain vector f of the spec's design (method.md section 5): the gains that
-/// [`compile_result`] reports, or `None` when the spec has no design.
+/// [`compile_result`] reports (the pipeline through the design stage), or `None` when the
+/// spec has no design.
 fn design_gains(spec: &Spec) -> Option<Vec<f64>> {
-    let derivation = robc::derive::derive(spec).ok()?;
-    robc::synth::design(spec, &derivation).ok().map(|d| d.gains)
+    robc::pipeline::run_spec(spec.clone(), &robc::pipeline::Options::until(Stage::Design))
+        .design
+        .map(|d| d.gains)
 }
 
 /// Simulates every run of `scenario` with the gains `f` (integral gains first, then the

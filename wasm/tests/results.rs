@@ -269,7 +269,10 @@ fn f16_numeric_a_star_star_prints_the_figures_of_method_md() {
 fn f16_design_view_has_the_papers_gains_regions_and_a_certificate() {
     let r = compile_result(f16_source());
     assert!(r.ok, "{}", r.rendered);
-    assert_eq!(r.stages, ["check", "derive", "synth", "verify", "codegen"]);
+    assert_eq!(
+        r.stages,
+        ["check", "derive", "synth", "verify", "limits", "codegen"]
+    );
     let generated = r.generated.expect("generated code");
     assert!(generated.iter().any(|f| f.code.contains("pub const GAINS")));
     let g = r.gains.expect("gains");

@@ -1,0 +1,323 @@
+//! The one driver of robc's stages (architecture.md, "One-way pipeline"): consumes spec
+//! source text (or bytes, or an already checked [`ir::Spec`]) and [`Options`], runs the
+//! stages in their fixed order — check, derive, design, verify, limits, generate — and keeps
+//! every stage's result together with the diagnostics in an [`Outcome`]. It stops at the
+//! first stage that reports an error, after the stage named by [`Options::until`], or when
+//! the caller cancels.
+//!
+//! Every entry point runs the stages through here: `robc compile` and `robc simulate`, the
+//! build-script API ([`crate::build`]), the wasm playground and the tests, so that the same
+//! spec gives the same design everywhere (issue 12).
+
+use crate::codegen::{self, DesignSummary, Generated};
+use crate::diag::{self, Diagnostic, Diagnostics};
+use crate::{derive, ir, sim, synth, verify};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The stages, in the order the pipeline runs them.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Parse and check: source -> [`ir::Spec`] (`syntax`, `sema`).
+    Check,
+    /// The derivation of A~, b~ and A** (method.md sections 2-3).
+    Derive,
+    /// Synthesis: T, eps regions and gains (method.md sections 4, 5, 8), the default eps
+    /// choice kept within the scenarios' actuator limits.
+    Design,
+    /// The independent certificate of the gains over Q (method.md section 6).
+    Verify,
+    /// The designed gains against every scenario's actuator limits, by full-accuracy
+    /// simulation.
+    Limits,
+    /// Rust code generation ([`crate::codegen`]).
+    Generate,
+}
+
+impl Stage {
+    /// Every stage, in order.
+    pub const ALL: [Stage; 6] = [
+        Stage::Check,
+        Stage::Derive,
+        Stage::Design,
+        Stage::Verify,
+        Stage::Limits,
+        Stage::Generate,
+    ];
+
+    /// The stage's name as the playground and the progress line show it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Check => "check",
+            Stage::Derive => "derive",
+            Stage::Design => "synth",
+            Stage::Verify => "verify",
+            Stage::Limits => "limits",
+            Stage::Generate => "codegen",
+        }
+    }
+
+    /// What the stage does, as a progress line says it ("designing").
+    pub fn doing(self) -> &'static str {
+        match self {
+            Stage::Check => "checking",
+            Stage::Derive => "deriving",
+            Stage::Design => "designing",
+            Stage::Verify => "certifying",
+            Stage::Limits => "checking the actuator limits",
+            Stage::Generate => "generating code",
+        }
+    }
+}
+
+/// How far to run and what to produce.
+pub struct Options<'a> {
+    /// The last stage to run (inclusive). Default: [`Stage::Limits`], everything
+    /// `robc compile` reports.
+    pub until: Stage,
+    /// Options of the generated code, used when `until` is [`Stage::Generate`].
+    pub codegen: codegen::Options,
+    /// The name the generated files' header gives the spec (`@generated ... from NAME`).
+    pub file_name: String,
+    /// Checked before every stage: when it is set the pipeline stops and the outcome says
+    /// it was cancelled (the language server cancels a run whose document changed).
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called with each stage just before it runs (progress display).
+    pub on_stage: Option<&'a dyn Fn(Stage)>,
+}
+
+impl Default for Options<'_> {
+    fn default() -> Self {
+        Options {
+            until: Stage::Limits,
+            codegen: codegen::Options::default(),
+            file_name: String::new(),
+            cancel: None,
+            on_stage: None,
+        }
+    }
+}
+
+impl<'a> Options<'a> {
+    /// Runs every stage up to and including `until`.
+    pub fn until(until: Stage) -> Options<'a> {
+        Options {
+            until,
+            ..Options::default()
+        }
+    }
+}
+
+/// What the pipeline produced: the result of every stage that ran, and the diagnostics.
+#[derive(Clone, Debug, Default)]
+pub struct Outcome {
+    /// The source text diagnostics are rendered against (lossy when the bytes were not
+    /// UTF-8).
+    pub source: String,
+    pub spec: Option<ir::Spec>,
+    pub derivation: Option<derive::Derivation>,
+    pub design: Option<synth::Design>,
+    pub certificate: Option<verify::Certificate>,
+    pub limits: Option<Vec<sim::limits::ScenarioLimits>>,
+    pub generated: Option<Generated>,
+    /// Every diagnostic of the stages that ran (errors stop the pipeline).
+    pub diagnostics: Diagnostics,
+    /// The stages that completed, in order.
+    pub completed: Vec<Stage>,
+    /// True when [`Options::cancel`] stopped the run.
+    pub cancelled: bool,
+}
+
+impl Outcome {
+    /// Whether no stage reported an error (and the run was not cancelled).
+    pub fn is_ok(&self) -> bool {
+        !self.cancelled && !self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+
+    /// Whether `stage` completed.
+    pub fn reached(&self, stage: Stage) -> bool {
+        self.completed.contains(&stage)
+    }
+
+    /// The complete compilation (every stage through [`Stage::Limits`]), or the diagnostics
+    /// that stopped it.
+    pub fn compilation(self) -> Result<crate::Compilation, Diagnostics> {
+        match (
+            self.spec,
+            self.derivation,
+            self.design,
+            self.certificate,
+            self.limits,
+        ) {
+            (Some(spec), Some(derivation), Some(design), Some(certificate), Some(limits))
+                if !self.diagnostics.iter().any(Diagnostic::is_error) =>
+            {
+                Ok(crate::Compilation {
+                    spec,
+                    derivation,
+                    design,
+                    certificate,
+                    limits,
+                })
+            }
+            _ => Err(self.diagnostics),
+        }
+    }
+}
+
+/// Runs the pipeline on source text named `file_name` in diagnostics.
+pub fn run(file_name: &str, source: &str, options: &Options) -> Outcome {
+    let mut out = Outcome {
+        source: source.to_string(),
+        ..Outcome::default()
+    };
+    if stop_before(&mut out.cancelled, Stage::Check, options) {
+        return out;
+    }
+    match crate::check(file_name, source) {
+        Ok(spec) => {
+            out.completed.push(Stage::Check);
+            continue_with(out, spec, options)
+        }
+        Err(diags) => {
+            out.diagnostics = diags;
+            out
+        }
+    }
+}
+
+/// Runs the pipeline on raw file contents: decodes UTF-8 first (E0009 on invalid bytes).
+pub fn run_bytes(file_name: &str, bytes: &[u8], options: &Options) -> Outcome {
+    let mut out = Outcome::default();
+    if stop_before(&mut out.cancelled, Stage::Check, options) {
+        return out;
+    }
+    let (source, checked) = crate::check_bytes(file_name, bytes);
+    out.source = source;
+    match checked {
+        Ok(spec) => {
+            out.completed.push(Stage::Check);
+            continue_with(out, spec, options)
+        }
+        Err(diags) => {
+            out.diagnostics = diags;
+            out
+        }
+    }
+}
+
+/// Runs the stages after [`Stage::Check`] on an already checked spec.
+pub fn run_spec(spec: ir::Spec, options: &Options) -> Outcome {
+    let out = Outcome {
+        completed: vec![Stage::Check],
+        ..Outcome::default()
+    };
+    continue_with(out, spec, options)
+}
+
+/// Whether the run must stop instead of starting `stage` (past `until`, or cancelled, which
+/// sets `cancelled`); announces the stage otherwise.
+fn stop_before(cancelled: &mut bool, stage: Stage, options: &Options) -> bool {
+    if stage > options.until {
+        return true;
+    }
+    if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        *cancelled = true;
+        return true;
+    }
+    if let Some(f) = options.on_stage {
+        f(stage);
+    }
+    false
+}
+
+/// The stages from derive on; `out` holds the check.
+fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome {
+    let Outcome {
+        spec: spec_slot,
+        derivation: derivation_slot,
+        design: design_slot,
+        certificate: certificate_slot,
+        limits: limits_slot,
+        generated: generated_slot,
+        diagnostics,
+        completed,
+        cancelled,
+        ..
+    } = &mut out;
+    let spec = &*spec_slot.insert(spec);
+    let mut step = |stage: Stage| !stop_before(cancelled, stage, options);
+
+    if !step(Stage::Derive) {
+        return out;
+    }
+    let derivation = match derive::derive(spec) {
+        Ok(d) => &*derivation_slot.insert(d),
+        Err(diags) => {
+            diagnostics.extend(diags);
+            return out;
+        }
+    };
+    completed.push(Stage::Derive);
+
+    if !step(Stage::Design) {
+        return out;
+    }
+    let design = match design(spec, derivation) {
+        Ok(d) => &*design_slot.insert(d),
+        Err(diags) => {
+            diagnostics.extend(diags);
+            return out;
+        }
+    };
+    completed.push(Stage::Design);
+
+    if !step(Stage::Verify) {
+        return out;
+    }
+    let certificate = &*certificate_slot.insert(verify::certify(derivation, &design.gains));
+    if let Some(d) = verify::to_diagnostic(certificate, spec.design.span) {
+        diagnostics.push(d);
+        return out;
+    }
+    completed.push(Stage::Verify);
+
+    if !step(Stage::Limits) {
+        return out;
+    }
+    match sim::limits::check_all(spec, &design.gains) {
+        Ok(limits) => *limits_slot = Some(limits),
+        Err(diags) => {
+            diagnostics.extend(diags);
+            return out;
+        }
+    }
+    completed.push(Stage::Limits);
+
+    if !step(Stage::Generate) {
+        return out;
+    }
+    let summary = DesignSummary::new(design, certificate);
+    match codegen::generate(spec, &summary, &options.codegen, &options.file_name) {
+        Ok(g) => {
+            *generated_slot = Some(g);
+            completed.push(Stage::Generate);
+        }
+        Err(d) => diagnostics.push(d),
+    }
+    out
+}
+
+/// The design stage as the pipeline runs it: the optimised eps choice must keep every
+/// scenario run within its actuator limits (method.md section 8), so synthesis gets a
+/// feasibility test built here from the simulator.
+fn design(spec: &ir::Spec, derivation: &derive::Derivation) -> Result<synth::Design, Diagnostics> {
+    // Built only for specs with limits (it compiles the model's Jacobian programs).
+    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
+    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
+    synth::design_with(spec, derivation, feasible)
+}
+
+/// Renders the outcome's diagnostics for a terminal (the text `robc check` prints).
+pub fn render(file_name: &str, outcome: &Outcome, colour: bool) -> String {
+    diag::render::for_terminal(file_name, &outcome.source, &outcome.diagnostics, colour)
+}
