@@ -22,6 +22,7 @@ pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod ir;
+pub mod numeric;
 pub mod pipeline;
 pub mod report;
 pub mod sema;

@@ -2,7 +2,7 @@
 //! as interval enclosures), the box Q and a gain f, and produces a [`Certificate`]. It shares
 //! no code path with `synth`: it never looks at A**, T or the eps steps.
 //!
-//! - a dense grid sweep of the closed-loop eigenvalues of A~(q) + b~(q) f (nalgebra):
+//! - a dense grid sweep of the closed-loop eigenvalues of A~(q) + b~(q) f ([`crate::numeric`]):
 //!   worst spectral abscissa and minimum damping ratio, with the q of each (sampled);
 //! - an interval proof that det(sI - A~(q) - b~(q) f) is Hurwitz on all of Q: on each box
 //!   A~ and b~ are enclosed, the closed-loop characteristic coefficients are enclosed by
@@ -14,7 +14,6 @@ pub mod from_derive;
 pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
-use nalgebra::DMatrix;
 use num_rational::BigRational;
 use num_traits::{Signed, Zero};
 
@@ -102,19 +101,21 @@ fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn closed_loop(a: &[Vec<f64>], b: &[f64], f: &[f64]) -> DMatrix<f64> {
-    let n = a.len();
-    DMatrix::from_fn(n, n, |i, j| a[i][j] + b[i] * f[j])
+fn closed_loop(a: &[Vec<f64>], b: &[f64], f: &[f64]) -> Vec<Vec<f64>> {
+    a.iter()
+        .zip(b)
+        .map(|(row, bi)| row.iter().zip(f).map(|(aij, fj)| aij + bi * fj).collect())
+        .collect()
 }
 
-/// Eigenvalues (re, im) of A~(q) + b~(q) f.
+/// Eigenvalues (re, im) of A~(q) + b~(q) f; NaN when they cannot be computed (an entry is
+/// not finite), so that the sweep learns nothing from that point and the proof decides.
 pub fn eigenvalues(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Vec<(f64, f64)> {
     let (a, b) = plant.eval(q);
-    closed_loop(&a, &b, f)
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| (z.re, z.im))
-        .collect()
+    match crate::numeric::eigenvalues(&closed_loop(&a, &b, f)) {
+        Some(e) => e.to_vec(),
+        None => vec![(f64::NAN, f64::NAN); a.len()],
+    }
 }
 
 fn abscissa(eigs: &[(f64, f64)]) -> f64 {

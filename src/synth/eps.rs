@@ -82,16 +82,20 @@ fn polish(p: &[f64], x: f64) -> f64 {
 /// itself, and adjacent admissible pieces are merged when their common breakpoint is
 /// admissible too.
 pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
-    let mut breaks: Vec<f64> = hurwitz::conditions_in_eps(rest, lead)
-        .iter()
-        .flat_map(|p| {
-            hurwitz::positive_root_candidates(p)
+    let mut breaks: Vec<f64> = Vec::new();
+    for p in hurwitz::conditions_in_eps(rest, lead) {
+        // A condition whose roots cannot be computed (non-finite coefficients) admits
+        // nothing here: the point is left without admissible eps.
+        let Some(roots) = hurwitz::positive_root_candidates(&p) else {
+            return Vec::new();
+        };
+        breaks.extend(
+            roots
                 .into_iter()
-                .map(|r| polish(p, r))
-                .collect::<Vec<_>>()
-        })
-        .filter(|r| *r > 0.0)
-        .collect();
+                .map(|r| polish(&p, r))
+                .filter(|r| *r > 0.0),
+        );
+    }
     breaks.push(0.0);
     breaks.sort_by(f64::total_cmp);
     breaks.dedup();

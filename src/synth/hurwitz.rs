@@ -5,8 +5,6 @@
 //! Coefficient vectors are written highest power first: `[a_0, a_1, ..., a_d]` is
 //! a_0 s^d + a_1 s^(d-1) + ... + a_d. Polynomials in eps are written lowest power first.
 
-use nalgebra::DMatrix;
-
 /// Entry (i, j) (0-based) of the d x d Hurwitz matrix of `a`: a_(2j - i + 1), zero outside
 /// 0..=d.
 fn hurwitz_entry<T: Clone>(a: &[T], zero: &T, i: usize, j: usize) -> T {
@@ -152,63 +150,50 @@ pub fn eval_poly(p: &[f64], x: f64) -> f64 {
 
 /// Candidate sign-change points of `p` on (0, inf): the real parts of all its roots that are
 /// positive (complex roots are included so that a nearly double real root is never lost;
-/// extra points only split intervals that are tested anyway).
-pub fn positive_root_candidates(p: &[f64]) -> Vec<f64> {
+/// extra points only split intervals that are tested anyway). `None` when the roots cannot
+/// be computed (a coefficient is not finite).
+pub fn positive_root_candidates(p: &[f64]) -> Option<Vec<f64>> {
     let mut p: Vec<f64> = p.to_vec();
     let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    if !scale.is_finite() {
+        return None;
+    }
     if scale == 0.0 {
-        return Vec::new();
+        return Some(Vec::new());
     }
     while p.last().is_some_and(|c| c.abs() <= 1e-14 * scale) {
         p.pop();
     }
     let deg = p.len().saturating_sub(1);
     match deg {
-        0 => Vec::new(),
+        0 => Some(Vec::new()),
         1 => {
             let r = -p[0] / p[1];
-            if r > 0.0 { vec![r] } else { Vec::new() }
+            Some(if r > 0.0 { vec![r] } else { Vec::new() })
         }
         _ => {
-            let lead = p[deg];
-            let mut c = DMatrix::<f64>::zeros(deg, deg);
-            for i in 1..deg {
-                c[(i, i - 1)] = 1.0;
-            }
-            for i in 0..deg {
-                c[(i, deg - 1)] = -p[i] / lead;
-            }
-            c.complex_eigenvalues()
-                .iter()
-                .map(|z| z.re)
-                .filter(|&r| r > 0.0 && r.is_finite())
-                .collect()
+            // Highest power first for the root finder.
+            p.reverse();
+            let roots = crate::numeric::poly_roots(&p)?;
+            Some(
+                roots
+                    .iter()
+                    .map(|z| z.0)
+                    .filter(|&r| r > 0.0 && r.is_finite())
+                    .collect(),
+            )
         }
     }
 }
 
 /// The spectral abscissa (largest real part of a root) of a coefficient vector, highest power
-/// first, with a_0 != 0; +inf when the degree collapses.
+/// first, with a_0 != 0; +inf when the degree collapses or the roots cannot be computed (a
+/// coefficient is not finite), so that such a loop never counts as stable.
 pub fn spectral_abscissa(a: &[f64]) -> f64 {
-    let d = a.len().saturating_sub(1);
     if a.is_empty() || a[0] == 0.0 {
         return f64::INFINITY;
     }
-    if d == 0 {
-        return f64::NEG_INFINITY;
-    }
-    let mut c = DMatrix::<f64>::zeros(d, d);
-    for i in 1..d {
-        c[(i, i - 1)] = 1.0;
-    }
-    for i in 0..d {
-        // companion of the monic polynomial, lowest power in column d-1 row 0
-        c[(i, d - 1)] = -a[d - i] / a[0];
-    }
-    c.complex_eigenvalues()
-        .iter()
-        .map(|z| z.re)
-        .fold(f64::NEG_INFINITY, f64::max)
+    crate::numeric::poly_spectral_abscissa(a).unwrap_or(f64::INFINITY)
 }
 
 #[cfg(test)]
@@ -266,7 +251,7 @@ mod tests {
     #[test]
     fn root_candidates_find_positive_roots() {
         // (x - 0.5)(x - 2)(x + 1) = x^3 - 1.5x^2 - 1.5x + 1
-        let mut r = positive_root_candidates(&[1.0, -1.5, -1.5, 1.0]);
+        let mut r = positive_root_candidates(&[1.0, -1.5, -1.5, 1.0]).unwrap();
         r.sort_by(f64::total_cmp);
         assert_eq!(r.len(), 2);
         assert!((r[0] - 0.5).abs() < 1e-12 && (r[1] - 2.0).abs() < 1e-12);
