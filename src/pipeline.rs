@@ -312,9 +312,27 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
 /// feasibility test built here from the simulator.
 fn design(spec: &ir::Spec, derivation: &derive::Derivation) -> Result<synth::Design, Diagnostics> {
     // Built only for specs with limits (it compiles the model's Jacobian programs).
-    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
-    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
+    let limits = sim::limits::has_limits(spec).then(|| Limits(sim::limits::LimitSearch::new(spec)));
+    let feasible = limits.as_ref().map(|f| f as synth::Feasibility<'_>);
     synth::design_with(spec, derivation, feasible)
+}
+
+/// The simulator's actuator-limit search as the test synthesis calls.
+struct Limits<'a>(sim::limits::LimitSearch<'a>);
+
+impl synth::optimise::DesignTest for Limits<'_> {
+    fn screen(&self, gains: &[f64]) -> bool {
+        self.0.screen(gains)
+    }
+    fn confirm(&self, gains: &[f64]) -> bool {
+        self.0.confirm(gains)
+    }
+    fn account(&self) -> Option<String> {
+        Some(self.0.account())
+    }
+    fn measure(&self, gains: &[f64], all: bool) -> Option<f64> {
+        self.0.measure(gains, all)
+    }
 }
 
 /// Renders the outcome's diagnostics for a terminal (the text `robc check` prints).

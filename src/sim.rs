@@ -614,6 +614,7 @@ fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings)
         Failure::StepTooSmall { t } => ("E0502", "stalled: step size fell below round-off", t),
         Failure::Singular { t } => ("E0502", "stalled: singular iteration matrix", t),
         Failure::TooManySteps { t } => ("E0502", "stalled: too many steps", t),
+        Failure::Stopped { t } => ("E0502", "stopped", t),
     };
     let span: Span = scenario.span;
     let mut d = Diagnostic::error(

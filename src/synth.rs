@@ -13,6 +13,7 @@ pub mod eps;
 pub mod from_derive;
 pub mod hurwitz;
 pub mod linalg;
+pub mod optimise;
 pub mod positivity;
 pub mod stabilisable;
 pub mod staircase;
@@ -59,11 +60,11 @@ pub struct Problem<'a> {
     pub span: Span,
 }
 
-/// A test of a candidate gain vector (x~ coordinates, as [`Design::gains`]) against limits
+/// A test of candidate gain vectors (x~ coordinates, as [`Design::gains`]) against limits
 /// that synthesis cannot see, e.g. a scenario's actuator position and rate limits checked by
 /// simulation (method.md section 8). The pipeline builds it (from `sim`); synthesis only
-/// calls it. `true` means the gains respect every limit.
-pub type Feasibility<'a> = &'a dyn Fn(&[f64]) -> bool;
+/// calls it. Any `Fn(&[f64]) -> bool` is one (`true`: the gains respect every limit).
+pub type Feasibility<'a> = &'a dyn optimise::DesignTest;
 
 /// Which rule chose an eps (method.md section 8).
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +123,9 @@ pub struct Design {
     pub states: Vec<String>,
     pub output: String,
     pub param_names: Vec<String>,
+    /// What the limit-aware eps search did (the [`Feasibility`] test's account), when the
+    /// optimised rule ran under one.
+    pub limit_search: Option<String>,
 }
 
 impl Design {
@@ -282,229 +286,449 @@ fn by_fraction(
     Ok(steps)
 }
 
-/// The optimised default (method.md section 8): from the fraction rule (theta = 1/4),
-/// Nelder–Mead over log eps minimising the worst spectral abscissa over a grid of Q, with
-/// every intermediate step Hurwitz on the grid and every |gain| within `bound`. With a
-/// `feasible` test, a candidate that fails it is infeasible too; the test (a simulation) is
-/// only run for a candidate that would improve on the best feasible value found so far, so
-/// most iterations cost no simulation. Returns the steps and whether they respect the bound
-/// (and pass the test).
-fn optimised(
-    st: &Staircase,
-    p: &Problem,
-    start: Vec<Step>,
-    bound: f64,
-    feasible: Option<Feasibility<'_>>,
-) -> (Vec<Step>, bool) {
-    let rule = Rule::Optimised {
-        gain_bound: bound,
-        limits: feasible.is_some(),
-    };
-    let relabel = |steps: Vec<Step>| -> Vec<Step> {
-        steps
-            .into_iter()
-            .map(|s| Step {
-                rule: rule.clone(),
-                ..s
-            })
-            .collect()
-    };
-    let e0: Vec<f64> = start.iter().map(|s| s.eps).collect();
-    let passes = |g: &[f64]| feasible.is_none_or(|f| f(g));
-    let start_ok = max_abs(&gains(st, &e0)) <= bound * (1.0 + 1e-9) && passes(&gains(st, &e0));
-    if start.is_empty() {
-        return (start, start_ok);
-    }
-    // The best objective value of a candidate that passed `feasible`.
-    let best_feasible = std::cell::Cell::new(f64::INFINITY);
-    let grid = coarse_grid(p.params);
+/// The fraction-rule start of the optimiser (theta = 1/4) for one staircase, from regions
+/// intersected over a coarse grid of Q without refinement: the start only seeds the search,
+/// which keeps every step inside its region on its own grid, and the chosen design's regions
+/// are then computed in full.
+fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
+    let grid = p.params.grid(p.params.per_dim_for(27).min(5));
     let a_grid: Vec<eps::AStarAt> = grid
         .iter()
         .map(|q| eps::a_star_at(st, p.basis, q))
         .collect();
-    let k = st.columns.len();
-    let x0: Vec<f64> = e0.iter().map(|v| v.ln()).collect();
-    let objective = |x: &[f64]| -> f64 {
-        // Stay within EPS_DECADES decades of the start: far smaller epsilons make
-        // degenerate, numerically marginal designs that no proof can certify.
-        let far = x
-            .iter()
-            .zip(&x0)
-            .map(|(a, b)| ((a - b).abs() - EPS_DECADES * std::f64::consts::LN_10).max(0.0))
-            .sum::<f64>();
-        if far > 0.0 {
-            return 1e9 + far;
-        }
-        let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
-        if e.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return 1e12;
-        }
-        let g = max_abs(&gains(st, &e));
-        let over = (g / bound - 1.0).max(0.0);
-        let mut worst = f64::NEG_INFINITY;
-        let mut violations = 0usize;
+    let mut e: Vec<f64> = Vec::new();
+    for j in 1..st.columns.len() {
+        let mut acc: Vec<eps::Span> = vec![(0.0, f64::INFINITY)];
         for a in &a_grid {
-            for j in 1..k {
-                let (lead, rest) = eps::step_polynomial(a, j, &e[..j - 1]);
-                let c: Vec<f64> = lead
-                    .iter()
-                    .zip(&rest)
-                    .map(|(l, r)| e[j - 1] * l + r)
-                    .collect();
-                if !hurwitz::is_hurwitz(&c) {
-                    violations += 1;
-                }
+            let (lead, rest) = eps::step_polynomial(a, j, &e);
+            acc = eps::intersect(&acc, &eps::admissible_at(&lead, &rest));
+            if acc.is_empty() {
+                return None;
             }
-            let t = tau(&e);
-            let rows = a.cols[0].len();
-            let c: Vec<f64> = (0..rows)
-                .map(|r| a.cols.iter().zip(&t).map(|(col, w)| col[r] * w).sum())
-                .collect();
-            worst = worst.max(hurwitz::spectral_abscissa(&c));
         }
-        if violations > 0 || over > 0.0 {
-            return 1e6 + violations as f64 + 1e3 * over;
-        }
-        if let Some(f) = feasible
-            && worst < best_feasible.get()
-        {
-            if !f(&gains(st, &e)) {
-                // Infeasible, but ranked by its decay rate so the simplex still moves.
-                return 1e5 + worst;
-            }
-            best_feasible.set(worst);
-        }
-        worst
-    };
-    let f0 = objective(&x0);
-    let step = vec![0.7; x0.len()];
-    let best = eps::nelder_mead(&x0, &step, 300, &objective)
-        .filter(|(_, v)| *v < f0.min(1e6))
-        .map(|(x, _)| x.iter().map(|v| v.exp()).collect::<Vec<f64>>());
-    if let Some(e) = best {
-        // Recompute every region for the optimised sequence and keep it only if each eps
-        // lies inside its own region.
-        let mut steps = Vec::new();
-        for j in 1..k {
-            let region = eps::region(st, p.basis, p.params, j, &e[..j - 1]);
-            if !region.contains(e[j - 1]) {
-                break;
-            }
-            steps.push(Step {
-                region,
-                eps: e[j - 1],
-                rule: rule.clone(),
-            });
-        }
-        if steps.len() == k - 1 && passes(&gains(st, &e)) {
-            return (steps, true);
-        }
+        e.push(fraction_pick_spans(&acc, START_THETA)?);
     }
-    // The starting design is kept (its eps are inside their regions by construction).
-    (relabel(start), start_ok)
+    Some(e)
 }
 
-/// The optimised design of every candidate staircase (with the `feasible` test, if any), and
-/// the one with the smallest worst-case spectral abscissa on the coarse grid.
-fn best_optimised(
+/// The fraction rule on a union of open intervals (see [`fraction_pick`]).
+fn fraction_pick_spans(spans: &[eps::Span], theta: f64) -> Option<f64> {
+    if let Some(&(_, hi)) = spans.iter().find(|(lo, _)| *lo == 0.0) {
+        return Some(if hi.is_finite() { theta * hi } else { 1.0 });
+    }
+    let &(lo, hi) = spans.first()?;
+    Some(if hi.is_finite() {
+        lo + theta * (hi - lo)
+    } else {
+        lo * (1.0 + theta) + theta
+    })
+}
+
+/// One candidate of the optimised rule: a staircase, its start and the search over it.
+struct Candidate<'a> {
+    search: optimise::Search<'a>,
+    st: &'a Staircase,
+    /// The eps the unconstrained search found and their value over the grid.
+    free: (Vec<f64>, f64),
+}
+
+/// The steps of an eps vector with every region computed in full (method.md section 5), or
+/// None when some eps lies outside its region.
+fn steps_for(st: &Staircase, p: &Problem, e: &[f64], rule: &Rule) -> Option<Vec<Step>> {
+    let mut steps = Vec::new();
+    for j in 1..st.columns.len() {
+        let region = eps::region(st, p.basis, p.params, j, &e[..j - 1]);
+        if !region.contains(e[j - 1]) {
+            return None;
+        }
+        steps.push(Step {
+            region,
+            eps: e[j - 1],
+            rule: rule.clone(),
+        });
+    }
+    Some(steps)
+}
+
+/// The optimised default (method.md section 8) over candidate staircases: for each, from the
+/// fraction rule (theta = 1/4), the eps vector minimising the worst spectral abscissa over a
+/// grid of Q with every intermediate step Hurwitz on the grid and every |gain| within the
+/// bound ([`optimise::Search`]); the best candidate wins. With a `test` (the scenarios'
+/// actuator limits), the unconstrained winner is kept when it passes; otherwise the
+/// candidates are searched again, best first, with the test required of every candidate
+/// that would improve on the best passing design so far; a candidate whose unconstrained
+/// optimum cannot beat that design is not searched at all. When nothing passes, the
+/// unconstrained winner stays, labelled as not limited, so that the report shows the
+/// violation. Returns the staircase and the steps, or the gain-bound error.
+fn optimised_design(
     p: &Problem,
-    starts: &[(Staircase, Vec<Step>)],
-    bound: f64,
-    feasible: Option<Feasibility<'_>>,
-) -> Option<(f64, Staircase, Vec<Step>)> {
-    let mut best: Option<(f64, Staircase, Vec<Step>)> = None;
-    for (st, start) in starts {
-        let (steps, ok) = optimised(st, p, start.clone(), bound, feasible);
-        if !ok {
+    staircases: &[Staircase],
+    gain_bound: Option<f64>,
+    test: Option<Feasibility<'_>>,
+) -> Result<(Staircase, Vec<Step>), SynthError> {
+    let starts: Vec<(&Staircase, Vec<f64>)> = staircases
+        .iter()
+        .filter_map(|st| quick_start(st, p).map(|e| (st, e)))
+        .collect();
+    // Default bound: DEFAULT_BOUND_FACTOR times the smallest largest-|gain| among the
+    // fraction-rule designs of the candidate staircases.
+    let bound = gain_bound.unwrap_or_else(|| {
+        DEFAULT_BOUND_FACTOR
+            * starts
+                .iter()
+                .map(|(st, e)| max_abs(&gains(st, e)))
+                .fold(f64::INFINITY, f64::min)
+    });
+    let points = coarse_grid(p.params);
+    let unlimited = std::cell::Cell::new(f64::NEG_INFINITY);
+    let mut candidates: Vec<Candidate> = starts
+        .into_iter()
+        .map(|(st, start)| {
+            let grid = points
+                .iter()
+                .map(|q| eps::a_star_at(st, p.basis, q))
+                .collect();
+            let mut search = optimise::Search::new(st, grid, &points, p.params, &start, bound);
+            let at_start = search.value(&start);
+            // A start outside the regions or the gain bound (by the penalty) is not
+            // searched: the fraction rule is the search's only way in.
+            let free = if at_start >= 1e6 {
+                (start, at_start)
+            } else {
+                search.iterations = SCOUT_ITERATIONS;
+                search.rounds = SCOUT_ROUNDS;
+                search
+                    .minimise(None, &unlimited)
+                    .unwrap_or((start, at_start))
+            };
+            Candidate { search, st, free }
+        })
+        .collect();
+    // Best first; ties keep the search's order (sparsest staircases first).
+    candidates.sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
+    // The scouting ranked the candidates; the best few are searched to the end.
+    for c in candidates.iter_mut().take(FINALISTS) {
+        if c.free.1 >= 1e6 {
             continue;
         }
-        let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
-        let (m, _) = worst_abscissa(st, p.basis, &coarse_grid(p.params), &e);
-        if best.as_ref().is_none_or(|(bm, _, _)| m < *bm) {
-            best = Some((m, st.clone(), steps));
+        let x: Vec<f64> = c.free.0.iter().map(|v| v.ln()).collect();
+        if let Some((x, v)) = c.search.minimise_within(&x, 0.3, &|_| true)
+            && v < c.free.1
+        {
+            c.free = (x.iter().map(|v| v.exp()).collect(), v);
         }
     }
-    best
-}
-
-/// The optimised choice under a [`Feasibility`] test. The unconstrained optimum is kept
-/// (relabelled) when it already passes; otherwise the staircases are optimised again with
-/// the test inside the objective. When nothing passes, the unconstrained optimum stays,
-/// labelled as not limited, so the report shows the violation.
-fn limited_optimum(
-    p: &Problem,
-    starts: &[(Staircase, Vec<Step>)],
-    bound: f64,
-    feasible: Feasibility<'_>,
-    free: Option<(f64, Staircase, Vec<Step>)>,
-) -> Option<(f64, Staircase, Vec<Step>)> {
-    let label = |steps: Vec<Step>| -> Vec<Step> {
-        steps
+    candidates.sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
+    let rule = |limits: bool| Rule::Optimised {
+        gain_bound: bound,
+        limits,
+    };
+    // The winner among the candidates, in order, whose eps lie inside their full regions.
+    let settle = |list: Vec<(&Staircase, Vec<f64>)>, rule: &Rule| {
+        list.into_iter()
+            .find_map(|(st, e)| steps_for(st, p, &e, rule).map(|steps| (st.clone(), steps)))
+    };
+    let within = |st: &Staircase, e: &[f64]| max_abs(&gains(st, e)) <= bound * (1.0 + 1e-9);
+    if let Some(test) = test {
+        let best_feasible = std::cell::Cell::new(f64::INFINITY);
+        if let Some(c) = candidates.first()
+            && c.free.1 < 1e6
+            && within(c.st, &c.free.0)
+            && test.confirm(&gains(c.st, &c.free.0))
+        {
+            best_feasible.set(c.free.1);
+            if let Some(found) = settle(vec![(c.st, c.free.0.clone())], &rule(true)) {
+                return Ok(found);
+            }
+        }
+        let mut passing: Vec<(f64, &Staircase, Vec<f64>)> = Vec::new();
+        let mut measurable: Option<bool> = None;
+        let mut lines: Vec<Option<(usize, Passing)>> = Vec::new();
+        for (index, c) in candidates.iter_mut().enumerate() {
+            if c.free.1 >= best_feasible.get() || c.free.1 >= 1e6 {
+                // Its unconstrained optimum cannot beat the best design that passes.
+                continue;
+            }
+            if measurable
+                .get_or_insert_with(|| test.measure(&gains(c.st, &c.free.0), true).is_some())
+                == &true
+            {
+                // A measurable test: the model-based search ([`Passing`]); the
+                // line searches of the first MAX_LIMITED staircases, then the trust
+                // region from the best of them.
+                if lines.len() == MAX_LIMITED {
+                    break;
+                }
+                lines.push(limited_line(c, test).map(|l| (index, l)));
+                continue;
+            }
+            for _attempt in 0..LIMIT_ATTEMPTS {
+                let Some((e, v)) = c.search.minimise(Some(test), &best_feasible) else {
+                    break;
+                };
+                if v < 1e6 && within(c.st, &e) && test.confirm(&gains(c.st, &e)) {
+                    best_feasible.set(best_feasible.get().min(v));
+                    passing.push((v, c.st, e));
+                    break;
+                }
+                // The whole test failed where the screening passed: the test has learnt
+                // from it, so search this staircase once more.
+                best_feasible.set(passing.iter().map(|x| x.0).fold(f64::INFINITY, f64::min));
+            }
+        }
+        // The best line-search point goes on to the trust region.
+        let best_line = lines
             .into_iter()
-            .map(|s| Step {
-                rule: Rule::Optimised {
-                    gain_bound: bound,
-                    limits: true,
-                },
-                ..s
-            })
-            .collect()
-    };
-    if let Some((m, st, steps)) = &free {
-        let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
-        if feasible(&gains(st, &e)) {
-            return Some((*m, st.clone(), label(steps.clone())));
+            .flatten()
+            .min_by(|a, b| a.1.f.total_cmp(&b.1.f));
+        if let Some((i, from)) = best_line {
+            let c = &mut candidates[i];
+            let mut from = Some(from);
+            for _attempt in 0..2 {
+                let start = match from.take() {
+                    Some(p) => p,
+                    None => match limited_line(c, test) {
+                        Some(p) => p,
+                        None => break,
+                    },
+                };
+                let Some((e, v)) = limited_trust(c, test, start) else {
+                    break;
+                };
+                if within(c.st, &e) && test.confirm(&gains(c.st, &e)) {
+                    passing.push((v, c.st, e));
+                    break;
+                }
+                // Another run limits this design: the test has learnt it; once more.
+            }
+        }
+        passing.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some(found) = settle(
+            passing.into_iter().map(|(_, st, e)| (st, e)).collect(),
+            &rule(true),
+        ) {
+            return Ok(found);
         }
     }
-    // Each test is a simulation: remember the gains that passed (the optimiser re-checks
-    // its result) and stop testing after MAX_LIMIT_TESTS, counting as infeasible, so a
-    // spec whose limits no design meets costs a bounded time.
-    let passed = std::cell::RefCell::new(Vec::<Vec<f64>>::new());
-    let tests = std::cell::Cell::new(0usize);
-    let budgeted = |g: &[f64]| -> bool {
-        if passed.borrow().iter().any(|p| p.as_slice() == g) {
-            return true;
-        }
-        if tests.get() >= MAX_LIMIT_TESTS {
-            return false;
-        }
-        tests.set(tests.get() + 1);
-        let ok = feasible(g);
-        if ok {
-            passed.borrow_mut().push(g.to_vec());
-        }
-        ok
-    };
-    best_optimised(p, starts, bound, Some(&budgeted)).or(free)
+    let ranked: Vec<(&Staircase, Vec<f64>)> = candidates
+        .iter()
+        .filter(|c| c.free.1 < 1e6 && within(c.st, &c.free.0))
+        .map(|c| (c.st, c.free.0.clone()))
+        .collect();
+    if let Some(found) = settle(ranked, &rule(false)) {
+        return Ok(found);
+    }
+    // No optimised design settles: the fraction-rule start of the first staircase, with its
+    // regions computed in full.
+    let st = staircases
+        .first()
+        .ok_or(SynthError::EmptyRegion { step: 1 })?;
+    let steps = by_fraction(st, p, START_THETA, rule(false))?;
+    let needed = largest_gain(st, &steps);
+    if needed > bound * (1.0 + 1e-9) {
+        return Err(SynthError::GainBound { bound, needed });
+    }
+    Ok((st.clone(), steps))
 }
 
-/// The fraction-rule design that starts the optimiser (theta = 1/4).
-fn start_design(st: &Staircase, p: &Problem) -> Result<Vec<Step>, SynthError> {
-    by_fraction(st, p, 0.25, Rule::Fraction(0.25))
+/// The limit-aware search of a candidate under a measurable test (method.md section 8):
+/// h(x) = ln of the test's ratio at log eps x (at most 0 passes). From the fraction-rule
+/// start (which must pass) towards the unconstrained optimum, the furthest point that
+/// passes (safeguarded regula falsi on h along the segment, h being close to linear in log
+/// eps); from there, trust-region steps: h is modelled linearly around the best point
+/// (forward differences), the objective is minimised exactly (it is cheap) where the model
+/// passes within the trust region, and the step is kept when the measured h passes. Each
+/// measurement is a few simulations, so the whole search costs tens of them where a direct
+/// search would cost hundreds. The line search runs on a few candidates, the trust region
+/// on the best of them.
+///
+/// A point of that search: log eps, ln ratio (at most 0) and value.
+struct Passing {
+    x: Vec<f64>,
+    h: f64,
+    f: f64,
 }
+
+fn exp_all(x: &[f64]) -> Vec<f64> {
+    x.iter().map(|v| v.exp()).collect()
+}
+
+/// ln of the test's ratio at log eps `x` of staircase `st`.
+fn ln_ratio(st: &Staircase, test: &dyn optimise::DesignTest, x: &[f64]) -> Option<f64> {
+    let r = test.measure(&gains(st, &exp_all(x)), false)?;
+    // A run that cannot be simulated or diverges counts as far outside.
+    Some(if r.is_finite() {
+        r.max(1e-12).ln().min(LN_FAR)
+    } else {
+        LN_FAR
+    })
+}
+
+/// The first half of the limit-aware search ([`Passing`]): the furthest point towards the free optimum
+/// that passes.
+fn limited_line(c: &Candidate, test: &dyn optimise::DesignTest) -> Option<Passing> {
+    let st = c.st;
+    let exp = exp_all;
+    let h = |x: &[f64]| ln_ratio(st, test, x);
+    let xs: Vec<f64> = c.search.start().iter().map(|v| v.ln()).collect();
+    let xf: Vec<f64> = c.free.0.iter().map(|v| v.ln()).collect();
+    let along = |t: f64| -> Vec<f64> { xs.iter().zip(&xf).map(|(a, b)| a + t * (b - a)).collect() };
+    let hs = h(&xs)?;
+    if hs > 0.0 {
+        return None;
+    }
+    let (mut lo, mut h_lo, mut hi) = (0.0, hs, 1.0);
+    let mut h_hi = h(&xf)?;
+    if h_hi <= 0.0 {
+        lo = 1.0;
+    } else {
+        for _ in 0..LINE_STEPS {
+            // Aim a little inside (LN_AIM) so that the point found passes with room.
+            let guess = lo + (LN_AIM - h_lo) * (hi - lo) / (h_hi - h_lo);
+            let t = guess.clamp(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo));
+            let x = along(t);
+            let ht = if c.search.value(&exp(&x)) < 1e6 {
+                h(&x)?
+            } else {
+                LN_FAR
+            };
+            if ht <= 0.0 {
+                (lo, h_lo) = (t, ht);
+                if ht > 2.0 * LN_AIM {
+                    break;
+                }
+            } else {
+                (hi, h_hi) = (t, ht);
+            }
+        }
+    }
+    let x = along(lo);
+    let f = c.search.value(&exp(&x));
+    (f < 1e6).then_some(Passing { x, h: h_lo, f })
+}
+
+/// The second half of the limit-aware search ([`Passing`]): trust-region steps from a passing point.
+fn limited_trust(
+    c: &mut Candidate,
+    test: &dyn optimise::DesignTest,
+    from: Passing,
+) -> Option<(Vec<f64>, f64)> {
+    let st = c.st;
+    let exp = exp_all;
+    let h = |x: &[f64]| ln_ratio(st, test, x);
+    let Passing {
+        x: mut xb,
+        h: mut hb,
+        f: mut fb,
+    } = from;
+    let mut delta = TRUST_START;
+    let mut grad: Option<Vec<f64>> = None;
+    for _ in 0..TRUST_STEPS {
+        let g = match &grad {
+            Some(g) => g.clone(),
+            None => {
+                let mut g = Vec::with_capacity(xb.len());
+                for i in 0..xb.len() {
+                    let mut y = xb.clone();
+                    y[i] += DIFF_STEP;
+                    g.push((h(&y)? - hb) / DIFF_STEP);
+                }
+                grad = Some(g.clone());
+                g
+            }
+        };
+        let (x0, h0) = (xb.clone(), hb);
+        let inside = |x: &[f64]| {
+            let model: f64 = h0
+                + x.iter()
+                    .zip(&x0)
+                    .zip(&g)
+                    .map(|((a, b), d)| (a - b) * d)
+                    .sum::<f64>();
+            model <= LN_AIM && x.iter().zip(&x0).all(|(a, b)| (a - b).abs() <= delta)
+        };
+        let (xn, fnew) = c.search.minimise_within(&xb, delta / 2.0, &inside)?;
+        if fnew >= fb - 1e-9 * fb.abs().max(1e-9) {
+            // The model sees no progress within the region: a smaller one.
+            delta /= 4.0;
+        } else {
+            let hn = h(&xn)?;
+            if hn <= 0.0 {
+                (xb, hb, fb) = (xn, hn, fnew);
+                grad = None;
+                delta *= 1.5;
+                continue;
+            }
+            // The model was too hopeful: shrink to a part of the step just taken.
+            let taken = xn
+                .iter()
+                .zip(&xb)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            delta = 0.5 * taken;
+        }
+        if delta < TRUST_END {
+            break;
+        }
+    }
+    Some((exp(&xb), fb))
+}
+
+/// h at or above this (ln of the test's ratio) counts as far outside.
+const LN_FAR: f64 = 6.9;
+/// The ln ratio the model-based limit search aims at: 2 % inside.
+const LN_AIM: f64 = -0.02;
+/// Regula falsi steps along the segment from the start to the free optimum.
+const LINE_STEPS: usize = 6;
+/// Trust-region steps, the first region's half-width (in ln eps) and the smallest one.
+const TRUST_STEPS: usize = 6;
+const TRUST_START: f64 = 0.5;
+const TRUST_END: f64 = 0.02;
+/// The forward-difference step (in ln eps) of the model of h.
+const DIFF_STEP: f64 = 0.05;
+/// Nelder–Mead iterations per round when every candidate staircase is scouted, and how
+/// many of the best scouted candidates are then searched to the end.
+const SCOUT_ITERATIONS: usize = 40;
+const SCOUT_ROUNDS: usize = 2;
+const FINALISTS: usize = 3;
+/// How many staircases the model-based limit search tries.
+const MAX_LIMITED: usize = 3;
 
 fn largest_gain(st: &Staircase, steps: &[Step]) -> f64 {
     let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
     max_abs(&gains(st, &e))
 }
 
-/// How far (in decades) the optimiser may move each eps from the fraction-rule start.
-const EPS_DECADES: f64 = 3.0;
+/// The fraction rule's theta for the optimiser's start.
+const START_THETA: f64 = 0.25;
 
 /// The default gain bound is this many times the smallest largest-|gain| among the
 /// fraction-rule designs (method.md section 8: no gain larger than needed, one decade of
 /// headroom for the optimiser to trade gain for decay rate).
 const DEFAULT_BOUND_FACTOR: f64 = 10.0;
 
-/// How many limit tests (simulations) the optimised rule may run under a [`Feasibility`]
-/// test; the F-16 of examples/f16_auto.rt needs about 400.
-const MAX_LIMIT_TESTS: usize = 1500;
+/// How often one staircase is searched under a limit test whose whole test rejected the
+/// screened design.
+const LIMIT_ATTEMPTS: usize = 1;
 
 /// How many admissible staircases the optimised rule ranks.
 const MAX_RANKED: usize = 27;
 
 fn coarse_grid(params: &ParamBox) -> Vec<Vec<f64>> {
     params.grid(params.per_dim_for(64).min(17))
+}
+
+/// The staircase of a given T (checked), or the first one the search finds.
+fn single_staircase(
+    p: &Problem,
+    t: Option<&ir::Matrix>,
+    opts: &SearchOptions,
+) -> Result<Staircase, SynthError> {
+    match t {
+        Some(t) => staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, opts),
+        None => staircase::search(p.a_star_star, p.basis, p.params, opts),
+    }
+    .map_err(SynthError::Staircase)
 }
 
 /// Runs the synthesis: T (checked when given, else searched), eps regions and choice, gains.
@@ -525,50 +749,29 @@ pub fn synthesise_with(
         max_core_degree: options.core_degree.map(|d| d as usize),
         ..SearchOptions::default()
     };
-    let mut chosen_steps: Option<Vec<Step>> = None;
-    let st = match (&options.t, &options.epsilon) {
-        (Some(t), _) => staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, &opts)
-            .map_err(SynthError::Staircase)?,
-        (None, ir::EpsChoice::Optimise) => {
+    let (st, steps, exact) = match (&options.t, &options.epsilon) {
+        (t, ir::EpsChoice::Optimise) => {
             // Rank the admissible staircases by the closed loop they allow: T fixes the
             // family of gains (unused columns get zero gain), so the search keeps a few
             // columns per row and the optimiser picks the best family.
-            let all = staircase::search_all(p.a_star_star, p.basis, p.params, &opts, 3)
-                .map_err(SynthError::Staircase)?;
-            let starts: Vec<(Staircase, Vec<Step>)> = all
-                .into_iter()
-                .take(MAX_RANKED)
-                .filter_map(|st| start_design(&st, p).ok().map(|s| (st, s)))
-                .collect();
-            // Default bound: DEFAULT_BOUND_FACTOR times the smallest largest-|gain| among
-            // the fraction-rule designs of the candidate staircases.
-            let bound = options.gain_bound.unwrap_or_else(|| {
-                DEFAULT_BOUND_FACTOR
-                    * starts
-                        .iter()
-                        .map(|(st, s)| largest_gain(st, s))
-                        .fold(f64::INFINITY, f64::min)
-            });
-            let mut best = best_optimised(p, &starts, bound, None);
-            if let Some(f) = feasible {
-                best = limited_optimum(p, &starts, bound, f, best);
-            }
-            match best {
-                Some((_, st, steps)) => {
-                    chosen_steps = Some(steps);
-                    st
+            let candidates = match t {
+                Some(t) => vec![
+                    staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, &opts)
+                        .map_err(SynthError::Staircase)?,
+                ],
+                None => {
+                    let mut all = staircase::search_all(p.a_star_star, p.basis, p.params, &opts, 3)
+                        .map_err(SynthError::Staircase)?;
+                    all.truncate(MAX_RANKED);
+                    all
                 }
-                None => staircase::search(p.a_star_star, p.basis, p.params, &opts)
-                    .map_err(SynthError::Staircase)?,
-            }
+            };
+            let (st, steps) = optimised_design(p, &candidates, options.gain_bound, feasible)?;
+            (st, steps, None)
         }
-        (None, _) => staircase::search(p.a_star_star, p.basis, p.params, &opts)
-            .map_err(SynthError::Staircase)?,
-    };
-    let n_steps = st.columns.len() - 1;
-    let mut exact = None;
-    let steps = match &options.epsilon {
-        ir::EpsChoice::Explicit(values) => {
+        (t, ir::EpsChoice::Explicit(values)) => {
+            let st = single_staircase(p, t.as_ref(), &opts)?;
+            let n_steps = st.columns.len() - 1;
             if values.len() != n_steps {
                 return Err(SynthError::EpsCount {
                     expected: n_steps,
@@ -594,33 +797,14 @@ pub fn synthesise_with(
                 });
             }
             let ev: Vec<BigRational> = values.iter().map(|(v, _)| v.clone()).collect();
-            exact = gains_exact(&st, &ev);
-            steps
+            let exact = gains_exact(&st, &ev);
+            (st, steps, exact)
         }
-        ir::EpsChoice::Fraction(theta, _) => by_fraction(&st, p, *theta, Rule::Fraction(*theta))?,
-        ir::EpsChoice::Optimise => match chosen_steps {
-            Some(steps) => steps,
-            None => {
-                let start = start_design(&st, p)?;
-                let bound = options
-                    .gain_bound
-                    .unwrap_or_else(|| DEFAULT_BOUND_FACTOR * largest_gain(&st, &start));
-                let (mut steps, mut ok) = (Vec::new(), false);
-                if let Some(f) = feasible {
-                    (steps, ok) = optimised(&st, p, start.clone(), bound, Some(f));
-                }
-                if !ok {
-                    (steps, ok) = optimised(&st, p, start, bound, None);
-                }
-                if !ok {
-                    return Err(SynthError::GainBound {
-                        bound,
-                        needed: largest_gain(&st, &steps),
-                    });
-                }
-                steps
-            }
-        },
+        (t, ir::EpsChoice::Fraction(theta, _)) => {
+            let st = single_staircase(p, t.as_ref(), &opts)?;
+            let steps = by_fraction(&st, p, *theta, Rule::Fraction(*theta))?;
+            (st, steps, None)
+        }
     };
     let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
     let f = match &exact {
@@ -640,6 +824,11 @@ pub fn synthesise_with(
         states: p.states.clone(),
         output: p.output.clone(),
         param_names: p.params.names.clone(),
+        limit_search: if matches!(options.epsilon, ir::EpsChoice::Optimise) {
+            feasible.and_then(|t| t.account())
+        } else {
+            None
+        },
     })
 }
 
@@ -819,6 +1008,9 @@ pub fn report(d: &Design) -> String {
             s.rule.describe()
         ));
     }
+    if let Some(account) = &d.limit_search {
+        out.push_str(&format!("{account}\n"));
+    }
     let g: Vec<String> = d.gains.iter().map(|x| sig(*x, 6)).collect();
     out.push_str(&format!("gains f = [{}]\n", g.join(", ")));
     out.push_str(&format!("{}\n", control_law(d)));
@@ -878,7 +1070,7 @@ pub fn to_json(d: &Design) -> serde_json::Value {
             )
         })
         .collect();
-    json!({
+    let mut doc = json!({
         "t": t,
         "staircase_columns": d.staircase.staircase_columns(),
         "core_degree": d.staircase.core_degree,
@@ -889,7 +1081,12 @@ pub fn to_json(d: &Design) -> serde_json::Value {
         "control_law": control_law(d),
         "margin": {"worst_spectral_abscissa": num(d.margin),
                    "at": d.param_names.iter().zip(&d.margin_at).map(|(n, v)| (n.clone(), num(*v))).collect::<serde_json::Map<_, _>>()},
-    })
+    });
+    // Only designs of the limit-aware search say what it did.
+    if let (Some(account), Value::Object(fields)) = (&d.limit_search, &mut doc) {
+        fields.insert("limit_search".into(), Value::String(account.clone()));
+    }
+    doc
 }
 
 /// The synthesis stage of the pipeline: designs a gain for a checked spec from its

@@ -600,7 +600,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         first: usize,
         t: &[f64],
         rows: &[f64],
-        on_samples: &mut dyn FnMut(&Samples<'_>),
+        on_samples: &mut dyn FnMut(&Samples<'_>) -> bool,
     ) -> Result<(), Failure> {
         let cfg = self.config;
         let n = cfg.x0.len();
@@ -638,7 +638,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
                 .position(|(u, e)| !(u.is_finite() && e.is_finite()))
                 .unwrap_or(c);
         if finite > 0 {
-            on_samples(&Samples {
+            let go_on = on_samples(&Samples {
                 first,
                 t: &t[..finite],
                 rows: &rows[..finite * stride],
@@ -651,6 +651,9 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
                 w: &b.w[..finite * m],
                 m,
             });
+            if !go_on {
+                return Err(Failure::Stopped { t: t[finite - 1] });
+            }
         }
         match t.get(finite) {
             Some(&t) => Err(Failure::Diverged { t }),
@@ -956,6 +959,8 @@ pub enum Failure {
     Singular { t: f64 },
     /// More steps than the configured maximum.
     TooManySteps { t: f64 },
+    /// The sample callback of [`run_while`] asked to stop after the block ending at `t`.
+    Stopped { t: f64 },
 }
 
 /// Integrator settings.
@@ -1860,6 +1865,22 @@ pub fn run<P: Plant>(
     duration: f64,
     step: f64,
     on_samples: &mut dyn FnMut(&Samples<'_>),
+) -> Result<Stats, Failure> {
+    run_while(plant, config, settings, duration, step, &mut |s| {
+        on_samples(s);
+        true
+    })
+}
+
+/// [`run`] with a callback that can stop the run: when it returns false the run ends with
+/// [`Failure::Stopped`] (a search that has seen enough of a run need not finish it).
+pub fn run_while<P: Plant>(
+    plant: &mut P,
+    config: &LoopConfig,
+    settings: Settings,
+    duration: f64,
+    step: f64,
+    on_samples: &mut dyn FnMut(&Samples<'_>) -> bool,
 ) -> Result<Stats, Failure> {
     let n = config.x0.len();
     let times = sample_times(duration, step);

@@ -65,78 +65,14 @@ fn check_until(
     go_on: &mut dyn FnMut(&[LimitCheck]) -> bool,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
     validate(spec, scenario).map_err(|d| vec![d])?;
-    let model = &spec.model;
-    let n = model.states.len();
-    let mut free = scenario.clone();
-    free.limits = Limits::default();
-    let limited: Vec<_> = scenario
-        .limits
-        .entries
-        .iter()
-        .filter(|l| l.state < n)
-        .collect();
+    let free = unlimited(scenario);
     let mut out = Vec::new();
-    for (label, params) in run_points(model, scenario) {
-        let config = loop_config(spec, gains, &free, &params).map_err(|d| vec![d])?;
-        let set = settings(&free, options);
-        let exact = options.exact_jacobian;
-        let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
-        let result = match (
-            jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, &params, j)),
-            eval::LinearPlant::new(model, &params),
-        ) {
-            (Some(plant), _) => {
-                // The rates of the limited states only: a program with just their
-                // derivatives (an actuator's is usually a few instructions), evaluated at
-                // every sample. Same operations as in the full program, so the same values.
-                let ders: Vec<&crate::ir::Expr> = model
-                    .nonlinear
-                    .iter()
-                    .flat_map(|nl| limited.iter().filter_map(|l| nl.der.get(l.state)))
-                    .collect();
-                let mut prog = eval::compile(model, &params, &ders);
-                let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
-                    prog.run(x, u, w);
-                    for (k, o) in out.iter_mut().enumerate() {
-                        *o = prog.out(k);
-                    }
-                };
-                let plant = WithJacobian { plant, exact };
-                run_peaks(plant, &config, set, &free, &limited, &mut rates, &mut peaks)
-            }
-            (None, Some(plant)) => {
-                let mut rate_plant = plant.clone();
-                let mut dx = vec![0.0; n];
-                let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
-                    rate_plant.derivatives(x, u, w, &mut dx);
-                    for (o, l) in out.iter_mut().zip(&limited) {
-                        *o = dx[l.state];
-                    }
-                };
-                let plant = WithJacobian { plant, exact };
-                run_peaks(plant, &config, set, &free, &limited, &mut rates, &mut peaks)
-            }
-            (None, None) => Ok(core::Stats::default()),
-        };
-        if let Err(f) = result {
-            return Err(vec![super::failure_diagnostic(f, &free, &label, set)]);
-        }
+    for (label, params) in run_points(&spec.model, scenario) {
+        let run = run_peaks_of(
+            spec, gains, scenario, &free, &label, &params, options, jacobians, None,
+        )?;
         let first = out.len();
-        for (l, (lo, hi, rate)) in limited.iter().zip(peaks) {
-            let (peak, bound) = if -lo > hi {
-                (-lo, l.min.map(f64::abs).unwrap_or(f64::INFINITY))
-            } else {
-                (hi, l.max.map(f64::abs).unwrap_or(f64::INFINITY))
-            };
-            out.push(LimitCheck {
-                run: label.clone(),
-                state: l.state,
-                peak,
-                bound,
-                peak_rate: rate,
-                rate_bound: l.rate.map(f64::abs).unwrap_or(f64::INFINITY),
-            });
-        }
+        out.extend(run.checks);
         if !go_on(&out[first..]) {
             break;
         }
@@ -144,11 +80,149 @@ fn check_until(
     Ok(out)
 }
 
+/// The scenario without its limits (what the checks simulate).
+fn unlimited(scenario: &Scenario) -> Scenario {
+    let mut free = scenario.clone();
+    free.limits = Limits::default();
+    free
+}
+
+/// The peaks of one run.
+struct RunPeaks {
+    checks: Vec<LimitCheck>,
+    /// Whether the run was stopped at a violation of `stop_above` before its end.
+    stopped: bool,
+}
+
+/// Simulates one run (`label`, `params`) of `scenario` without its limits (`free`) and
+/// returns the peak of each limited state and of its rate. With `stop_above = Some(m)` the
+/// run stops as soon as a peak reaches m times its bound (the checks then hold the peaks so
+/// far, which already violate).
+#[allow(clippy::too_many_arguments)]
+fn run_peaks_of(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    free: &Scenario,
+    label: &str,
+    params: &[f64],
+    options: &SimOptions,
+    jacobians: Option<&eval::Jacobians>,
+    stop_above: Option<f64>,
+) -> Result<RunPeaks, Diagnostics> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let limited: Vec<_> = scenario
+        .limits
+        .entries
+        .iter()
+        .filter(|l| l.state < n)
+        .collect();
+    let config = loop_config(spec, gains, free, params).map_err(|d| vec![d])?;
+    let set = settings(free, options);
+    let exact = options.exact_jacobian;
+    let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
+    // The bounds a stopping run compares with: (low, high, rate), scaled.
+    let stop: Option<Vec<(f64, f64, f64)>> = stop_above.map(|m| {
+        limited
+            .iter()
+            .map(|l| {
+                let scaled = |b: Option<f64>| b.map_or(f64::INFINITY, |b| m * b.abs());
+                (scaled(l.min), scaled(l.max), scaled(l.rate))
+            })
+            .collect()
+    });
+    let result = match (
+        jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j)),
+        eval::LinearPlant::new(model, params),
+    ) {
+        (Some(plant), _) => {
+            // The rates of the limited states only: a program with just their
+            // derivatives (an actuator's is usually a few instructions), evaluated at
+            // every sample. Same operations as in the full program, so the same values.
+            let ders: Vec<&crate::ir::Expr> = model
+                .nonlinear
+                .iter()
+                .flat_map(|nl| limited.iter().filter_map(|l| nl.der.get(l.state)))
+                .collect();
+            let mut prog = eval::compile(model, params, &ders);
+            let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
+                prog.run(x, u, w);
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = prog.out(k);
+                }
+            };
+            let plant = WithJacobian { plant, exact };
+            run_peaks(
+                plant,
+                &config,
+                set,
+                free,
+                &limited,
+                &mut rates,
+                &mut peaks,
+                stop.as_deref(),
+            )
+        }
+        (None, Some(plant)) => {
+            let mut rate_plant = plant.clone();
+            let mut dx = vec![0.0; n];
+            let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
+                rate_plant.derivatives(x, u, w, &mut dx);
+                for (o, l) in out.iter_mut().zip(&limited) {
+                    *o = dx[l.state];
+                }
+            };
+            let plant = WithJacobian { plant, exact };
+            run_peaks(
+                plant,
+                &config,
+                set,
+                free,
+                &limited,
+                &mut rates,
+                &mut peaks,
+                stop.as_deref(),
+            )
+        }
+        (None, None) => Ok(core::Stats::default()),
+    };
+    let stopped = match result {
+        Ok(_) => false,
+        Err(core::Failure::Stopped { .. }) => true,
+        Err(f) => return Err(vec![super::failure_diagnostic(f, free, label, set)]),
+    };
+    let checks = limited
+        .iter()
+        .zip(peaks)
+        .map(|(l, (lo, hi, rate))| {
+            let (peak, bound) = if -lo > hi {
+                (-lo, l.min.map(f64::abs).unwrap_or(f64::INFINITY))
+            } else {
+                (hi, l.max.map(f64::abs).unwrap_or(f64::INFINITY))
+            };
+            LimitCheck {
+                run: label.to_string(),
+                state: l.state,
+                peak,
+                bound,
+                peak_rate: rate,
+                rate_bound: l.rate.map(f64::abs).unwrap_or(f64::INFINITY),
+            }
+        })
+        .collect();
+    Ok(RunPeaks { checks, stopped })
+}
+
 /// Runs one configuration, tracking the peaks of the limited states and their rates.
 /// `rates(x, u, w, out)` writes the derivative of each limited state (in `limited`'s
 /// order) into `out`.
 type Rates<'a> = dyn FnMut(&[f64], f64, &[f64], &mut [f64]) + 'a;
 
+/// With `stop` (per limited state: the low and high position bounds and the rate bound at
+/// which to stop), the run ends with [`core::Failure::Stopped`] at the first block that
+/// reaches one.
+#[allow(clippy::too_many_arguments)]
 fn run_peaks<P: Plant>(
     mut plant: P,
     config: &core::LoopConfig,
@@ -157,6 +231,7 @@ fn run_peaks<P: Plant>(
     limited: &[&crate::ir::Limit],
     rates: &mut Rates<'_>,
     peaks: &mut [(f64, f64, f64)],
+    stop: Option<&[(f64, f64, f64)]>,
 ) -> Result<core::Stats, core::Failure> {
     let mut dx = vec![0.0; limited.len()];
     let mut on = |b: &core::Samples<'_>| {
@@ -165,8 +240,14 @@ fn run_peaks<P: Plant>(
             rates(s.x, s.u * b.efficiency[k], s.w, &mut dx);
             record(peaks, limited, s.x, &dx);
         }
+        stop.is_none_or(|bounds| {
+            peaks
+                .iter()
+                .zip(bounds)
+                .all(|(p, b)| -p.0 < b.0 && p.1 < b.1 && p.2 < b.2)
+        })
     };
-    core::run(
+    core::run_while(
         &mut plant,
         config,
         set,
@@ -228,49 +309,289 @@ pub fn check_all(spec: &Spec, gains: &[f64]) -> Result<Vec<ScenarioLimits>, Diag
 /// full-accuracy check ([`check_all`]) confirms.
 pub const SEARCH_MARGIN: f64 = 0.98;
 /// The relative tolerance of the simulations inside the eps search.
-pub const SEARCH_RTOL: f64 = 1e-5;
+pub const SEARCH_RTOL: f64 = 1e-4;
+/// How many runs the search screens every candidate on at first (the runs at the extremes
+/// of the parameters); a run that rejects the chosen design joins them.
+pub const SCREEN_RUNS: usize = 4;
+/// The search's total budget of simulated runs, whatever the number of runs the scenarios
+/// declare: once spent, further candidates count as outside the limits.
+pub const SEARCH_BUDGET: usize = 400;
 
-/// The feasibility test the pipeline hands to synthesis (method.md section 8): for given
-/// gains, every run of every limited scenario, simulated cheaply (the stiff default,
-/// Rodas5P, with dense output at [`SEARCH_RTOL`]), keeps each limited state and its rate
-/// below [`SEARCH_MARGIN`] times the bound. A run that diverges or cannot be simulated is
-/// infeasible. The model's Jacobian programs are compiled once, here, for every candidate
-/// the search tests.
-pub fn feasibility(spec: &Spec) -> impl Fn(&[f64]) -> bool + '_ {
-    let options = SimOptions {
-        integrator: Some(crate::ir::Integrator::Stiff),
-        rtol: SEARCH_RTOL,
-        atol: SEARCH_RTOL * 1e-3,
-        dense_output: true,
-        ..SimOptions::default()
-    };
-    let jacobians = eval::Jacobians::new(&spec.model);
-    let inside = |c: &LimitCheck| {
-        c.peak < SEARCH_MARGIN * c.bound && c.peak_rate < SEARCH_MARGIN * c.rate_bound
-    };
-    move |gains: &[f64]| {
-        // One run outside the limits decides: the remaining runs are not simulated.
-        let mut ok = true;
-        spec.scenarios
-            .iter()
-            .filter(|s| !s.limits.entries.is_empty())
-            .all(|scenario| {
-                let mut go_on = |run: &[LimitCheck]| {
-                    ok = run.iter().all(inside);
-                    ok
-                };
-                check_until(
-                    spec,
-                    gains,
-                    scenario,
-                    &options,
-                    jacobians.as_ref(),
-                    &mut go_on,
-                )
-                .is_ok()
-                    && ok
-            })
+/// How many runs (the worst ones seen) a measurement of the search simulates.
+pub const MEASURE_RUNS: usize = 2;
+/// A measured run stops once a peak reaches this many times its bound: beyond, the ratio
+/// only says "far outside".
+const MEASURE_STOP: f64 = 4.0;
+
+/// One run of a limited scenario, as the search simulates it.
+struct SearchRun {
+    scenario: usize,
+    free: Scenario,
+    label: String,
+    params: Vec<f64>,
+}
+
+/// The actuator-limit test the pipeline hands to synthesis (method.md section 8): whether
+/// given gains keep every limited state and its rate below [`SEARCH_MARGIN`] times its
+/// bound in the scenario runs, simulated cheaply (Rodas5P with dense output at
+/// [`SEARCH_RTOL`], the model's Jacobian programs compiled once). Screening simulates a few
+/// runs ([`SCREEN_RUNS`], most recently failed first) and stops a run at its first
+/// violation; confirming simulates every run and teaches the screening the run that fails.
+/// A run that diverges or cannot be simulated counts as a violation. The total work is
+/// bounded by [`SEARCH_BUDGET`] simulated runs (issue 14 item 4).
+pub struct LimitSearch<'a> {
+    spec: &'a Spec,
+    options: SimOptions,
+    jacobians: Option<eval::Jacobians>,
+    runs: Vec<SearchRun>,
+    /// Indices into `runs` screened, most recently failed first.
+    screen: std::cell::RefCell<Vec<usize>>,
+    /// Gains that passed the whole test.
+    confirmed: std::cell::RefCell<Vec<Vec<f64>>>,
+    simulated: std::cell::Cell<usize>,
+    stopped_early: std::cell::Cell<usize>,
+    screened: std::cell::Cell<usize>,
+    confirms: std::cell::Cell<usize>,
+    measured: std::cell::Cell<usize>,
+    exhausted: std::cell::Cell<bool>,
+}
+
+impl<'a> LimitSearch<'a> {
+    /// The test for every limited scenario of `spec` that can be simulated.
+    pub fn new(spec: &'a Spec) -> LimitSearch<'a> {
+        let options = SimOptions {
+            integrator: Some(crate::ir::Integrator::Stiff),
+            rtol: SEARCH_RTOL,
+            atol: SEARCH_RTOL * 1e-3,
+            dense_output: true,
+            ..SimOptions::default()
+        };
+        let mut runs = Vec::new();
+        for (i, scenario) in spec.scenarios.iter().enumerate() {
+            if scenario.limits.entries.is_empty() || validate(spec, scenario).is_err() {
+                continue;
+            }
+            let free = unlimited(scenario);
+            for (label, params) in run_points(&spec.model, scenario) {
+                runs.push(SearchRun {
+                    scenario: i,
+                    free: free.clone(),
+                    label,
+                    params,
+                });
+            }
+        }
+        let screen = extreme_runs(&runs, SCREEN_RUNS);
+        LimitSearch {
+            spec,
+            options,
+            jacobians: eval::Jacobians::new(&spec.model),
+            runs,
+            screen: std::cell::RefCell::new(screen),
+            confirmed: std::cell::RefCell::new(Vec::new()),
+            simulated: std::cell::Cell::new(0),
+            stopped_early: std::cell::Cell::new(0),
+            screened: std::cell::Cell::new(0),
+            confirms: std::cell::Cell::new(0),
+            measured: std::cell::Cell::new(0),
+            exhausted: std::cell::Cell::new(false),
+        }
     }
+
+    /// Whether run `i` keeps every peak below the margin (simulated, stopped at the first
+    /// violation); false when the budget is spent.
+    fn passes(&self, gains: &[f64], i: usize) -> bool {
+        if self.simulated.get() >= SEARCH_BUDGET {
+            self.exhausted.set(true);
+            return false;
+        }
+        self.simulated.set(self.simulated.get() + 1);
+        let r = &self.runs[i];
+        let scenario = &self.spec.scenarios[r.scenario];
+        match run_peaks_of(
+            self.spec,
+            gains,
+            scenario,
+            &r.free,
+            &r.label,
+            &r.params,
+            &self.options,
+            self.jacobians.as_ref(),
+            Some(SEARCH_MARGIN),
+        ) {
+            Ok(run) => {
+                if run.stopped {
+                    self.stopped_early.set(self.stopped_early.get() + 1);
+                }
+                !run.stopped
+                    && run.checks.iter().all(|c| {
+                        c.peak < SEARCH_MARGIN * c.bound
+                            && c.peak_rate < SEARCH_MARGIN * c.rate_bound
+                    })
+            }
+            Err(_) => false,
+        }
+    }
+
+    /// The worst ratio of a peak (or a rate) to [`SEARCH_MARGIN`] times its bound in run
+    /// `i` (at most 1 passes); infinite when the run cannot be simulated, None when the
+    /// budget is spent.
+    fn ratio(&self, gains: &[f64], i: usize) -> Option<f64> {
+        if self.simulated.get() >= SEARCH_BUDGET {
+            self.exhausted.set(true);
+            return None;
+        }
+        self.simulated.set(self.simulated.get() + 1);
+        let r = &self.runs[i];
+        let scenario = &self.spec.scenarios[r.scenario];
+        let run = run_peaks_of(
+            self.spec,
+            gains,
+            scenario,
+            &r.free,
+            &r.label,
+            &r.params,
+            &self.options,
+            self.jacobians.as_ref(),
+            Some(MEASURE_STOP),
+        );
+        Some(match run {
+            Ok(run) => {
+                run.checks
+                    .iter()
+                    .flat_map(|c| [c.peak / c.bound, c.peak_rate / c.rate_bound])
+                    .filter(|v| !v.is_nan())
+                    .fold(0.0, f64::max)
+                    / SEARCH_MARGIN
+            }
+            Err(_) => f64::INFINITY,
+        })
+    }
+
+    /// The test as a number: the worst [`LimitSearch::ratio`] over the runs that were worst
+    /// so far ([`MEASURE_RUNS`] of them), or (`all`) over every run, which then orders the
+    /// screening list worst first. None when the budget is spent.
+    pub fn measure(&self, gains: &[f64], all: bool) -> Option<f64> {
+        self.measured.set(self.measured.get() + 1);
+        let order = self.screen.borrow().clone();
+        let list: Vec<usize> = if all {
+            let rest = (0..self.runs.len()).filter(|i| !order.contains(i));
+            order.iter().copied().chain(rest).collect()
+        } else {
+            order.iter().copied().take(MEASURE_RUNS).collect()
+        };
+        let mut ratios = Vec::with_capacity(list.len());
+        for i in list {
+            ratios.push((i, self.ratio(gains, i)?));
+        }
+        if all {
+            // Worst first; equal ratios keep the earlier order (stable sort).
+            ratios.sort_by(|a, b| b.1.total_cmp(&a.1));
+            // The screening keeps its length: its worst runs, worst first.
+            let keep = order.len();
+            *self.screen.borrow_mut() = ratios.iter().map(|r| r.0).take(keep).collect();
+        }
+        Some(ratios.iter().map(|r| r.1).fold(0.0, f64::max))
+    }
+
+    /// Moves run `i` to the front of the screening list.
+    fn learn(&self, i: usize) {
+        let mut screen = self.screen.borrow_mut();
+        screen.retain(|&k| k != i);
+        screen.insert(0, i);
+    }
+
+    /// The screening: the screened runs, most recently failed first.
+    pub fn screen(&self, gains: &[f64]) -> bool {
+        if self
+            .confirmed
+            .borrow()
+            .iter()
+            .any(|g| g.as_slice() == gains)
+        {
+            return true;
+        }
+        self.screened.set(self.screened.get() + 1);
+        let order = self.screen.borrow().clone();
+        for i in order {
+            if !self.passes(gains, i) {
+                self.learn(i);
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The whole test: every run (the screened ones first); a failing run joins the
+    /// screening.
+    pub fn confirm(&self, gains: &[f64]) -> bool {
+        if self
+            .confirmed
+            .borrow()
+            .iter()
+            .any(|g| g.as_slice() == gains)
+        {
+            return true;
+        }
+        self.confirms.set(self.confirms.get() + 1);
+        let screened = self.screen.borrow().clone();
+        let rest = (0..self.runs.len()).filter(|i| !screened.contains(i));
+        for i in screened.iter().copied().chain(rest) {
+            if !self.passes(gains, i) {
+                self.learn(i);
+                return false;
+            }
+        }
+        self.confirmed.borrow_mut().push(gains.to_vec());
+        true
+    }
+
+    /// What the search did, in one line for the report.
+    pub fn account(&self) -> String {
+        format!(
+            "limit-aware search: {} candidate designs measured, {} screened on {} of {} runs, \
+             {} confirmed on every run; {} runs simulated ({} stopped at their first \
+             violation){}",
+            self.measured.get(),
+            self.screened.get(),
+            self.screen.borrow().len().min(self.runs.len()),
+            self.runs.len(),
+            self.confirms.get(),
+            self.simulated.get(),
+            self.stopped_early.get(),
+            if self.exhausted.get() {
+                format!("; the budget of {SEARCH_BUDGET} simulated runs was spent")
+            } else {
+                String::new()
+            }
+        )
+    }
+}
+
+/// Up to `count` runs at the extremes of the parameters: for each parameter in turn the run
+/// with its smallest and then its largest value, without repeats.
+fn extreme_runs(runs: &[SearchRun], count: usize) -> Vec<usize> {
+    let dims = runs.first().map_or(0, |r| r.params.len());
+    let mut out: Vec<usize> = Vec::new();
+    let push = |i: usize, out: &mut Vec<usize>| {
+        if out.len() < count && !out.contains(&i) {
+            out.push(i);
+        }
+    };
+    for p in 0..dims {
+        let by = |a: &&SearchRun, b: &&SearchRun| a.params[p].total_cmp(&b.params[p]);
+        let indexed: Vec<(usize, &SearchRun)> = runs.iter().enumerate().collect();
+        if let Some((i, _)) = indexed.iter().min_by(|a, b| by(&a.1, &b.1)) {
+            push(*i, &mut out);
+        }
+        if let Some((i, _)) = indexed.iter().max_by(|a, b| by(&a.1, &b.1)) {
+            push(*i, &mut out);
+        }
+    }
+    for i in 0..runs.len() {
+        push(i, &mut out);
+    }
+    out
 }
 
 /// A value in the state's unit, with degrees added for radians.

@@ -369,11 +369,14 @@ fn divergence_hands_on_the_samples_before_it() {
     // Rows of (x, z); x is not finite at the third sample.
     let rows = [0.1, 0.0, 0.2, 0.0, f64::NAN, 0.0, 0.3, 0.0];
     let mut seen = Vec::new();
-    let mut on = |b: &Samples<'_>| seen.extend_from_slice(b.t);
+    let mut on = |b: &Samples<'_>| {
+        seen.extend_from_slice(b.t);
+        true
+    };
     let err = sys.sample_block(7, &t, &rows, &mut on);
     assert_eq!(err, Err(Failure::Diverged { t: 0.3 }));
     assert_eq!(seen, [0.1, 0.2]);
-    let mut none = |_: &Samples<'_>| panic!("nothing finite to hand on");
+    let mut none = |_: &Samples<'_>| -> bool { panic!("nothing finite to hand on") };
     let err = sys.sample_block(9, &t[2..], &rows[4..], &mut none);
     assert_eq!(err, Err(Failure::Diverged { t: 0.3 }));
 }

@@ -1,0 +1,343 @@
+//! The optimised eps choice (method.md section 8): consumes candidate staircases with their
+//! fraction-rule starts, the gain bound and optionally a [`DesignTest`] (the scenarios'
+//! actuator limits), produces for each staircase the eps vector that minimises the
+//! worst-case spectral abscissa of the closed loop over a grid of Q, with every
+//! intermediate step Hurwitz on the grid and every |gain| within the bound.
+//!
+//! The worst case over the grid is a maximum of many functions; most of them never matter.
+//! The search therefore works on an active set of grid points (the vertices of Q and the
+//! start's worst point), minimises over it by Nelder–Mead in log eps, and then checks the
+//! whole grid: a point that is worse than the active set joins it and the search resumes
+//! from where it stopped. The result is the minimiser over the whole grid, found with a
+//! fraction of the evaluations (a cutting-plane scheme for minimax problems).
+
+use super::eps::{self, AStarAt};
+use super::hurwitz;
+use super::staircase::Staircase;
+use super::{ParamBox, gains, max_abs, tau};
+
+/// How far (in decades) the optimiser may move each eps from the fraction-rule start.
+const EPS_DECADES: f64 = 3.0;
+
+/// Rounds of "minimise on the active set, check the whole grid".
+const MAX_ROUNDS: usize = 6;
+
+/// Nelder–Mead iterations per round.
+const NM_ITERATIONS: usize = 300;
+
+/// A test of candidate gains that synthesis cannot compute itself, such as a scenario's
+/// actuator limits checked by simulation (method.md section 8). The pipeline builds it;
+/// synthesis only calls it. Gains are in x~ coordinates, as [`super::Design::gains`].
+pub trait DesignTest {
+    /// A quick test, used on every promising candidate of the search.
+    fn screen(&self, gains: &[f64]) -> bool;
+    /// The whole test, used on the design the search settles on; when it fails, the test
+    /// should learn from it so that the next screening rejects such designs.
+    fn confirm(&self, gains: &[f64]) -> bool {
+        self.screen(gains)
+    }
+    /// What the test did so far, in one line for the report (None: nothing to say).
+    fn account(&self) -> Option<String> {
+        None
+    }
+    /// The test as a number, when it has one: the worst ratio of what is tested to what
+    /// is allowed (at most 1 passes), over the cases that matter most (`all`: over every
+    /// case, which also teaches the test which cases matter most). None when the test is
+    /// only pass or fail, or cannot say any more (a budget is spent); the search then
+    /// uses [`DesignTest::screen`].
+    fn measure(&self, _gains: &[f64], _all: bool) -> Option<f64> {
+        None
+    }
+}
+
+impl<F: Fn(&[f64]) -> bool> DesignTest for F {
+    fn screen(&self, gains: &[f64]) -> bool {
+        self(gains)
+    }
+}
+
+/// The closed loop of an eps vector at one point of Q: `None` when an intermediate step
+/// polynomial is not Hurwitz there (the eps sequence leaves a region), else the spectral
+/// abscissa of the full loop A*(q) tau (NaN when it cannot be computed).
+fn assess(a: &AStarAt, e: &[f64]) -> Option<f64> {
+    let k = a.cols.len();
+    for j in 1..k {
+        let (lead, rest) = eps::step_polynomial(a, j, &e[..j - 1]);
+        let c: Vec<f64> = lead
+            .iter()
+            .zip(&rest)
+            .map(|(l, r)| e[j - 1] * l + r)
+            .collect();
+        if !hurwitz::is_hurwitz(&c) {
+            return None;
+        }
+    }
+    Some(hurwitz::spectral_abscissa(&closed_loop(a, e)))
+}
+
+/// A*(q) tau for A* evaluated at one point (highest power first).
+pub fn closed_loop(a: &AStarAt, e: &[f64]) -> Vec<f64> {
+    let t = tau(e);
+    let rows = a.cols[0].len();
+    (0..rows)
+        .map(|r| a.cols.iter().zip(&t).map(|(col, w)| col[r] * w).sum())
+        .collect()
+}
+
+/// The penalised objective's pieces at one eps vector over a set of points.
+struct Assessed {
+    /// Points where an intermediate step is not Hurwitz (or the abscissa is not finite).
+    violations: usize,
+    /// The worst spectral abscissa over the other points, and the index (into the point
+    /// list given) where it is attained.
+    worst: f64,
+    worst_at: Option<usize>,
+}
+
+/// The search for one staircase.
+pub struct Search<'a> {
+    st: &'a Staircase,
+    /// A* at every point of the grid of Q.
+    grid: Vec<AStarAt>,
+    /// log of the fraction-rule start.
+    x0: Vec<f64>,
+    bound: f64,
+    /// Indices into `grid` that the objective uses.
+    active: Vec<usize>,
+    /// Nelder–Mead iterations per round of [`Search::minimise`], and its rounds.
+    pub iterations: usize,
+    pub rounds: usize,
+}
+
+impl<'a> Search<'a> {
+    /// A search for `st` from the start `start` (eps, step 1 first) over `grid` (points of
+    /// Q with A* evaluated there).
+    pub fn new(
+        st: &'a Staircase,
+        grid: Vec<AStarAt>,
+        points: &[Vec<f64>],
+        params: &ParamBox,
+        start: &[f64],
+        bound: f64,
+    ) -> Search<'a> {
+        // The vertices of Q (the grid's corner points) always take part: the worst case of
+        // a closed loop over a box is often at a corner.
+        let active = points
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| {
+                q.iter().enumerate().all(|(p, &v)| {
+                    params.lo[p] == params.hi[p] || v == params.lo[p] || v == params.hi[p]
+                })
+            })
+            .map(|(i, _)| i)
+            .collect();
+        let mut s = Search {
+            st,
+            grid,
+            x0: start.iter().map(|v| v.ln()).collect(),
+            bound,
+            active,
+            iterations: NM_ITERATIONS,
+            rounds: MAX_ROUNDS,
+        };
+        let all: Vec<usize> = (0..s.grid.len()).collect();
+        if let Some(i) = s.assess(start, &all).worst_at {
+            s.activate(i);
+        }
+        s
+    }
+
+    fn activate(&mut self, i: usize) {
+        if !self.active.contains(&i) {
+            self.active.push(i);
+        }
+    }
+
+    fn assess(&self, e: &[f64], on: &[usize]) -> Assessed {
+        let mut out = Assessed {
+            violations: 0,
+            worst: f64::NEG_INFINITY,
+            worst_at: None,
+        };
+        for &i in on {
+            match assess(&self.grid[i], e) {
+                Some(sa) if sa.is_finite() => {
+                    if sa > out.worst || out.worst_at.is_none() {
+                        out.worst = sa;
+                        out.worst_at = Some(i);
+                    }
+                }
+                _ => out.violations += 1,
+            }
+        }
+        out
+    }
+
+    /// The penalised objective of log eps `x` over the points `on`: the worst spectral
+    /// abscissa, or a penalty above 1e6 when a step leaves its region or a gain exceeds the
+    /// bound, above 1e9 when x leaves the EPS_DECADES window around the start.
+    fn objective(&self, x: &[f64], on: &[usize]) -> (f64, Vec<f64>) {
+        // Stay within EPS_DECADES decades of the start: far smaller epsilons make
+        // degenerate, numerically marginal designs that no proof can certify.
+        let far = x
+            .iter()
+            .zip(&self.x0)
+            .map(|(a, b)| ((a - b).abs() - EPS_DECADES * std::f64::consts::LN_10).max(0.0))
+            .sum::<f64>();
+        let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+        if far > 0.0 {
+            return (1e9 + far, e);
+        }
+        if e.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return (1e12, e);
+        }
+        let g = max_abs(&gains(self.st, &e));
+        let over = (g / self.bound - 1.0).max(0.0);
+        let a = self.assess(&e, on);
+        if a.violations > 0 || over > 0.0 || !over.is_finite() {
+            let over = if over.is_finite() { over } else { 1e3 };
+            return (1e6 + a.violations as f64 + 1e3 * over, e);
+        }
+        (a.worst, e)
+    }
+
+    /// The fraction-rule start (eps, step 1 first).
+    pub fn start(&self) -> Vec<f64> {
+        self.x0.iter().map(|v| v.exp()).collect()
+    }
+
+    /// The minimiser over the whole grid of the penalised objective among the log eps
+    /// where `inside` holds, from `x` (log eps, inside) with the initial simplex size
+    /// `step`. Returns the log eps and their value over the whole grid; the value is never
+    /// worse than that of `x`.
+    pub fn minimise_within(
+        &mut self,
+        x: &[f64],
+        step: f64,
+        inside: &dyn Fn(&[f64]) -> bool,
+    ) -> Option<(Vec<f64>, f64)> {
+        let all: Vec<usize> = (0..self.grid.len()).collect();
+        let mut x = x.to_vec();
+        let mut best = (x.clone(), self.objective(&x, &all).0);
+        let mut step = step;
+        for _round in 0..MAX_ROUNDS {
+            let on = self.active.clone();
+            let objective = |y: &[f64]| -> f64 {
+                let (v, _) = self.objective(y, &on);
+                if v < 1e5 && !inside(y) { 1e5 + v } else { v }
+            };
+            let (xn, _) = eps::nelder_mead(&x, &vec![step; x.len()], NM_ITERATIONS, &objective)?;
+            if !inside(&xn) {
+                break;
+            }
+            let full = self.objective(&xn, &all).0;
+            let on_active = self.objective(&xn, &on).0;
+            if full < best.1 {
+                best = (xn.clone(), full);
+            }
+            let e: Vec<f64> = xn.iter().map(|v| v.exp()).collect();
+            let mut added = false;
+            if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
+                for (i, a) in self.grid.iter().enumerate() {
+                    let bad = match assess(a, &e) {
+                        Some(sa) => !sa.is_finite() || sa > on_active,
+                        None => true,
+                    };
+                    if bad && !self.active.contains(&i) {
+                        self.active.push(i);
+                        added = true;
+                    }
+                }
+            }
+            if !added {
+                break;
+            }
+            x = xn;
+            step *= 0.5;
+        }
+        Some(best)
+    }
+
+    /// The objective over the whole grid.
+    pub fn value(&self, e: &[f64]) -> f64 {
+        let x: Vec<f64> = e.iter().map(|v| v.ln()).collect();
+        let all: Vec<usize> = (0..self.grid.len()).collect();
+        self.objective(&x, &all).0
+    }
+
+    /// The minimiser over the whole grid of the penalised objective, with `test` (if any)
+    /// required of every candidate that would improve on `best_feasible` (shared between
+    /// the staircases of one design, so that a staircase that cannot beat the best design
+    /// found so far costs no test). Returns the eps and their value over the whole grid, or
+    /// None when nothing better than the start was found.
+    pub fn minimise(
+        &mut self,
+        test: Option<&dyn DesignTest>,
+        best_feasible: &std::cell::Cell<f64>,
+    ) -> Option<(Vec<f64>, f64)> {
+        if self.x0.is_empty() {
+            return None;
+        }
+        let all: Vec<usize> = (0..self.grid.len()).collect();
+        let f0 = self.objective(&self.x0, &all).0;
+        let mut x = self.x0.clone();
+        let mut step = 0.7;
+        let mut result = None;
+        // Under a test, the best point that passed it (the simplex may end on points whose
+        // value did not call for a test).
+        let passed: std::cell::RefCell<Option<(Vec<f64>, f64)>> = std::cell::RefCell::new(None);
+        for _round in 0..self.rounds {
+            let on = self.active.clone();
+            let objective = |x: &[f64]| -> f64 {
+                let (v, e) = self.objective(x, &on);
+                if v >= 1e5 {
+                    return v;
+                }
+                match test {
+                    Some(t) if v < best_feasible.get() => {
+                        if t.screen(&gains(self.st, &e)) {
+                            best_feasible.set(v);
+                            *passed.borrow_mut() = Some((x.to_vec(), v));
+                            v
+                        } else {
+                            // Infeasible, but ranked by its decay rate so the simplex moves.
+                            1e5 + v
+                        }
+                    }
+                    _ => v,
+                }
+            };
+            let start = vec![step; x.len()];
+            let (xn, _) = eps::nelder_mead(&x, &start, self.iterations, &objective)?;
+            x = match (test, passed.borrow().as_ref()) {
+                (Some(_), Some((xp, _))) => xp.clone(),
+                (Some(_), None) => return None,
+                (None, _) => xn,
+            };
+            let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+            let (full, _) = self.objective(&x, &all);
+            let on_active = self.objective(&x, &on).0;
+            // Every grid point that is worse than the active set (or violates) joins it.
+            let mut added = false;
+            if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
+                for (i, a) in self.grid.iter().enumerate() {
+                    let bad = match assess(a, &e) {
+                        Some(sa) => !sa.is_finite() || sa > on_active,
+                        None => true,
+                    };
+                    if bad && !self.active.contains(&i) {
+                        self.active.push(i);
+                        added = true;
+                    }
+                }
+            }
+            result = Some((e, full));
+            if !added {
+                break;
+            }
+            step = 0.3;
+        }
+        result.filter(|(_, v)| *v < f0.min(1e6))
+    }
+}
