@@ -333,3 +333,22 @@ fn simulate_uses_the_design_s_gains() {
     assert!(r.ok, "{:?} {}", r.error, r.rendered);
     assert_eq!(r.runs.len(), 3, "run CLa at min, nominal, max");
 }
+
+/// Issue 12 item 1: the playground designs exactly what `robc compile` designs, actuator
+/// limits included (same pipeline, same options): the same bits for every example.
+#[test]
+fn every_example_gets_the_gains_robc_compile_gives() {
+    for (name, file, source) in examples_list() {
+        let r = compile_result(source);
+        let playground: Vec<u64> = r
+            .gains
+            .unwrap_or_else(|| panic!("{name}: no gains"))
+            .values
+            .iter()
+            .map(|g| g.to_bits())
+            .collect();
+        let cli = robc::compile(file, source).unwrap_or_else(|d| panic!("{name}: {d:?}"));
+        let cli: Vec<u64> = cli.design.gains.iter().map(|g| g.to_bits()).collect();
+        assert_eq!(playground, cli, "{name}");
+    }
+}

@@ -78,6 +78,9 @@ async function runCompile() {
   if (inFlight) { queued = true; return; }
   inFlight = true;
   const text = source();
+  // The worker may design for a while (the limit-aware search simulates): say so.
+  $('status').className = 'status busy';
+  $('status').textContent = 'designing…';
   const reply = await client.request('compile', { source: text });
   inFlight = false;
   if (reply.ok) {
