@@ -5,6 +5,7 @@
 pub mod ast;
 pub mod limits;
 mod lower;
+pub(crate) mod tokens;
 
 use crate::diag::{Diagnostic, Span};
 use pest::Parser;

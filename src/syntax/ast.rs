@@ -298,3 +298,166 @@ pub enum ArgValue {
     /// `(t, v)` in `table(...)`.
     Point(Qty, Qty, Span),
 }
+
+/// A read-only walk over the leaves of a file that the formatter and the editor analysis
+/// need: every expression node (outermost first), every quantity and every string or unit.
+/// The default methods do nothing, so a visitor implements only what it needs.
+pub trait Visit {
+    fn expr(&mut self, _e: &Expr) {}
+    fn qty(&mut self, _q: &Qty) {}
+    fn text(&mut self, _s: &Str) {}
+}
+
+impl File {
+    /// Visits every expression, quantity and string of the file in source order.
+    pub fn visit(&self, v: &mut impl Visit) {
+        for item in &self.items {
+            match item {
+                Item::Model(m) => {
+                    visit_opt_text(v, &m.title);
+                    for it in &m.items {
+                        visit_model_item(v, it);
+                    }
+                }
+                Item::Design(d) => {
+                    for it in &d.items {
+                        match it {
+                            DesignItem::Track { order, .. } => v.qty(order),
+                            DesignItem::Matrix(m) => visit_matrix(v, &m.value),
+                            DesignItem::Epsilon { choice, .. } => match choice {
+                                EpsAst::List(qs) => qs.iter().for_each(|q| v.qty(q)),
+                                EpsAst::Fraction(q) => v.qty(q),
+                                EpsAst::Optimise => {}
+                            },
+                            DesignItem::CoreDegree { value, .. }
+                            | DesignItem::GainBound { value, .. } => v.qty(value),
+                        }
+                    }
+                }
+                Item::Scenario(s) => {
+                    visit_opt_text(v, &s.title);
+                    for it in &s.items {
+                        visit_scenario_item(v, it);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn visit_opt_text(v: &mut impl Visit, s: &Option<Str>) {
+    if let Some(s) = s {
+        v.text(s);
+    }
+}
+
+fn visit_doc(v: &mut impl Visit, d: &Doc) {
+    visit_opt_text(v, &d.unit);
+    visit_opt_text(v, &d.description);
+}
+
+/// Visits an expression and its parts (outermost first, left to right).
+pub fn visit_expr(v: &mut impl Visit, e: &Expr) {
+    // An explicit stack: expressions nest at most 64 deep, but a visitor should not rely on it.
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        v.expr(e);
+        match &e.kind {
+            ExprKind::Num(_) | ExprKind::Name(_) => {}
+            ExprKind::Neg(a) | ExprKind::Deg(a) => stack.push(a),
+            ExprKind::Binary(_, a, b) => stack.extend([&**b, &**a]),
+            ExprKind::Call(_, args) => stack.extend(args.iter().rev()),
+        }
+    }
+}
+
+fn visit_matrix(v: &mut impl Visit, m: &MatrixLit) {
+    match m {
+        MatrixLit::Scalar(e) => visit_expr(v, e),
+        MatrixLit::List(elems, _) => elems.iter().for_each(|e| visit_matrix(v, e)),
+    }
+}
+
+fn visit_model_item(v: &mut impl Visit, it: &ModelItem) {
+    match it {
+        ModelItem::Const { expr, doc, .. } => {
+            visit_expr(v, expr);
+            visit_doc(v, doc);
+        }
+        ModelItem::Uncertain {
+            min,
+            max,
+            nominal,
+            doc,
+            ..
+        } => {
+            visit_expr(v, min);
+            visit_expr(v, max);
+            if let Some(n) = nominal {
+                visit_expr(v, n);
+            }
+            visit_doc(v, doc);
+        }
+        ModelItem::Signal { doc, .. } => visit_doc(v, doc),
+        ModelItem::Output { expr, doc, .. } => {
+            if let Some(e) = expr {
+                visit_expr(v, e);
+            }
+            visit_doc(v, doc);
+        }
+        ModelItem::Let { expr, .. } | ModelItem::Der { expr, .. } => visit_expr(v, expr),
+        ModelItem::OperatingPoint { bindings, .. } => {
+            bindings.iter().for_each(|b| visit_expr(v, &b.expr))
+        }
+        ModelItem::Matrix(m) => visit_matrix(v, &m.value),
+    }
+}
+
+fn visit_signal(v: &mut impl Visit, s: &SignalCall) {
+    for a in &s.args {
+        match &a.value {
+            ArgValue::Qty(q) => v.qty(q),
+            ArgValue::Point(t, y, _) => {
+                v.qty(t);
+                v.qty(y);
+            }
+        }
+    }
+}
+
+fn visit_scenario_item(v: &mut impl Visit, it: &ScenarioItem) {
+    match it {
+        ScenarioItem::Duration { value, .. } | ScenarioItem::Step { value, .. } => v.qty(value),
+        ScenarioItem::Reference { signal, .. } | ScenarioItem::Disturbance { signal, .. } => {
+            visit_signal(v, signal)
+        }
+        ScenarioItem::Fault {
+            efficiency,
+            start,
+            end,
+            ..
+        } => {
+            v.qty(efficiency);
+            v.qty(start);
+            v.qty(end);
+        }
+        ScenarioItem::Limit { range, rate, .. } => {
+            if let Some((lo, hi)) = range {
+                v.qty(lo);
+                v.qty(hi);
+            }
+            if let Some(r) = rate {
+                v.qty(r);
+            }
+        }
+        ScenarioItem::RunValues { values, .. } => {
+            for x in values {
+                if let RunValueAst::Qty(q) = x {
+                    v.qty(q);
+                }
+            }
+        }
+        ScenarioItem::RunGrid { count, .. } => v.qty(count),
+        ScenarioItem::Integrator { .. } => {}
+    }
+}
