@@ -11,6 +11,8 @@
 //! 6. `verify`: gains -> certificate, independent of the synthesis;
 //! 7. `sim`, `codegen`, `report`: simulation traces, Rust code, reports and plots.
 //!
+//! Beside the pipeline, for editors: `fmt`, the canonical layout of `.rt` files.
+//!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 //!
 //! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
@@ -21,6 +23,7 @@ pub mod cas;
 pub mod codegen;
 pub mod derive;
 pub mod diag;
+pub mod fmt;
 pub mod ir;
 pub mod report;
 pub mod sema;

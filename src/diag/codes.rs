@@ -440,6 +440,17 @@ pub static REGISTRY: &[CodeInfo] = &[
                       This points at a mismatch between the synthesis result and the \
                       checked model rather than at the spec itself.",
     },
+    CodeInfo {
+        code: "E0602",
+        title: "the formatter cannot lay out this file",
+        explanation: "`robc fmt` (and the language server's formatting) parses the file it \
+                      wrote again and compares the syntax tree with the original's, positions \
+                      aside, before writing anything. They differed, so the file was left as \
+                      it is: formatting never changes what a spec means. The spec itself is \
+                      fine if `robc check` accepts it; this points at a gap in the formatter \
+                      (or at a file so close to the 1 MiB limit that indentation pushes it \
+                      over). Please report the file.",
+    },
     // ---- W0xxx: warnings ------------------------------------------------------------------
 ];
 
