@@ -11,7 +11,8 @@
 //! 6. `verify`: gains -> certificate, independent of the synthesis;
 //! 7. `sim`, `codegen`, `report`: simulation traces, Rust code, reports and plots.
 //!
-//! Beside the pipeline, for editors: `fmt`, the canonical layout of `.rt` files.
+//! Beside the pipeline, for editors: `fmt` (the canonical layout of `.rt` files) and `ide`
+//! (the analysis behind `robc lsp`).
 //!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 //!
@@ -24,6 +25,7 @@ pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod fmt;
+pub mod ide;
 pub mod ir;
 pub mod report;
 pub mod sema;
