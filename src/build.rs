@@ -85,6 +85,7 @@ pub struct Config {
     out_dir: Option<PathBuf>,
     options: codegen::Options,
     no_rerun: bool,
+    design_snapshot: bool,
 }
 
 impl Config {
@@ -126,6 +127,14 @@ impl Config {
         self
     }
 
+    /// Whether to write `<model>.design.txt` next to each generated module (default off):
+    /// the design snapshot of [`crate::report::snapshot`] (docs/snapshot.md), for a
+    /// snapshot test in the crate so that a change of the design shows up in review.
+    pub fn design_snapshot(&mut self, on: bool) -> &mut Config {
+        self.design_snapshot = on;
+        self
+    }
+
     /// The generation options this configuration stands for.
     pub fn options(&self) -> &codegen::Options {
         &self.options
@@ -162,10 +171,14 @@ impl Config {
             let bytes = std::fs::read(path)
                 .map_err(|e| io::Error::new(e.kind(), format!("cannot read `{name}`: {e}")))?;
             let (source, checked) = crate::check_bytes(&name, &bytes);
-            let result = checked.and_then(|spec| generate_spec(&spec, &name, &self.options));
+            let result = checked
+                .and_then(|spec| generate_spec(&spec, &name, &self.options).map(|g| (spec, g)));
             match result {
-                Ok(generated) => {
+                Ok((spec, generated)) => {
                     write_generated(&dir, &generated)?;
+                    if self.design_snapshot {
+                        crate::report::snapshot::write(&dir, &spec)?;
+                    }
                 }
                 Err(diags) => {
                     eprint!(

@@ -2,6 +2,8 @@
 //! report`) and the machine JSON document (`--emit json`). Each stage provides its own
 //! section; this module only orders them.
 
+pub mod snapshot;
+
 use crate::Compilation;
 use serde_json::Value;
 
