@@ -395,7 +395,8 @@ impl<'a> Formatter<'a> {
             return Ok(lines);
         }
         if one_line && block.header_comment.is_none() {
-            let no_comments = (open..close).all(|i| !self.toks[i].is_comment());
+            // No comment in the braces nor in the header (which would end the line).
+            let no_comments = (r.start..close).all(|i| !self.toks[i].is_comment());
             if no_comments && block.entries.iter().all(|e| e.trailing.is_none()) {
                 let parts: Vec<String> = stmts
                     .iter()

@@ -168,6 +168,26 @@ design {
 }
 
 #[test]
+fn a_comment_before_a_short_operating_points_brace_keeps_its_line() {
+    // The bindings would fit on the header's line, but the header ends in a comment.
+    let src = "model m { state x input u output x der x = u\n operating point // here\n { x = 0, u = 0 } }\n";
+    let want = "model m {
+    state x
+    input u
+    output x
+    der x = u
+    operating point  // here
+    {
+        x = 0,
+        u = 0,
+    }
+}
+";
+    assert_eq!(fmt(src), want);
+    assert_eq!(fmt(want), want);
+}
+
+#[test]
 fn matrices_put_rows_on_lines_of_their_own() {
     let src = "model m { state x state y input u output x\n\
                A = [[1,0],[0,  -1]]  b=[0,1,]  c = [1, 0]\n\
@@ -246,6 +266,19 @@ fn syntax_errors_are_returned_not_formatted() {
     assert_eq!(d.code, "E0001");
     assert_eq!(format("").unwrap(), "");
     assert_eq!(format("// only a comment").unwrap(), "// only a comment\n");
+}
+
+#[test]
+fn a_layout_robc_could_not_read_back_is_refused() {
+    // Just under the 1 MiB limit, written densely: the canonical layout (indentation, a
+    // line per statement) would make it too large to parse, so its tree would change.
+    let stmt = "const k=1 ";
+    let n = (crate::syntax::limits::MAX_FILE_BYTES - 20) / stmt.len();
+    let src = format!("model m {{ {} }}", stmt.repeat(n));
+    assert!(syntax::parse(&src).is_ok());
+    let d = format(&src).unwrap_err();
+    assert_eq!(d.code, "E0602");
+    assert!(crate::diag::codes::lookup("E0602").is_some());
 }
 
 #[test]
