@@ -95,6 +95,25 @@ pub enum Command {
         /// The code, e.g. E0101.
         code: String,
     },
+    /// Lay out specs in the canonical layout (docs/language.md, "Layout"), in place.
+    Fmt {
+        /// Change nothing: print a diff for every file that is not laid out canonically and
+        /// exit with 1 if there is one.
+        #[arg(long)]
+        check: bool,
+        /// The .rt files; `-` reads stdin and writes stdout.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Run the language server on stdin and stdout, for editors (editors/README.md).
+    Lsp,
+    /// Print a shell completion script, e.g. `robc completions bash > ~/.local/share/bash-completion/completions/robc`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff) generated from these definitions, e.g. `robc man > robc.1`.
+    Man,
 }
 
 /// The integrators `robc simulate` offers.
@@ -182,7 +201,98 @@ pub fn run(cli: Cli) -> i32 {
             },
         ),
         Command::Explain { code } => run_explain(code),
+        Command::Fmt { check, files } => run_fmt(&out, files, *check),
+        Command::Lsp => crate::lsp::run(),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut std::io::stdout());
+            EXIT_OK
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            let mut page = Vec::new();
+            match clap_mangen::Man::new(Cli::command()).render(&mut page) {
+                Ok(()) => {
+                    let _ = std::io::stdout().write_all(&page);
+                    EXIT_OK
+                }
+                Err(e) => {
+                    say_err(&format!("error: cannot render the man page: {e}\n"));
+                    EXIT_USAGE
+                }
+            }
+        }
     }
+}
+
+/// `robc fmt [--check] FILES`: formats each file in place (`-`: stdin to stdout); with
+/// `--check`, prints a unified diff of each file that would change instead and exits 1.
+/// A file with a syntax error gets its diagnostic and exit code 1; unreadable files 2.
+fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
+    let mut code = EXIT_OK;
+    let mut unformatted = 0;
+    for file in files {
+        let stdin = file.as_os_str() == "-";
+        let name = if stdin {
+            "<stdin>".to_string()
+        } else {
+            file.display().to_string()
+        };
+        let mut bytes = Vec::new();
+        let read = if stdin {
+            std::io::stdin().read_to_end(&mut bytes)
+        } else {
+            std::fs::File::open(file).and_then(|mut f| f.read_to_end(&mut bytes))
+        };
+        if let Err(e) = read {
+            say_err(&format!("error: cannot read `{name}`: {e}\n"));
+            code = code.max(EXIT_USAGE);
+            continue;
+        }
+        let Ok(source) = std::str::from_utf8(&bytes) else {
+            // The checker's diagnostic for the bytes (E0009, or E0002 when too large).
+            let (text, result) = robc::check_bytes(&name, &bytes);
+            out.diagnostics(&name, &text, result.err().as_deref().unwrap_or_default());
+            code = code.max(EXIT_SPEC_ERRORS);
+            continue;
+        };
+        let formatted = match robc::fmt::format(source) {
+            Ok(f) => f,
+            Err(d) => {
+                out.diagnostics(&name, source, &[d]);
+                code = code.max(EXIT_SPEC_ERRORS);
+                continue;
+            }
+        };
+        if check {
+            if formatted != source {
+                let diff = similar::TextDiff::from_lines(source, &formatted);
+                say_out(&format!(
+                    "{}",
+                    diff.unified_diff()
+                        .header(&name, &format!("{name} (formatted)"))
+                ));
+                code = code.max(EXIT_SPEC_ERRORS);
+                unformatted += 1;
+            }
+        } else if stdin {
+            say_out(&formatted);
+        } else if formatted != source {
+            if let Err(c) = write_file(file, &formatted) {
+                code = code.max(c);
+                continue;
+            }
+            out.status(&format!("formatted {name}"));
+        }
+    }
+    if unformatted > 0 {
+        out.status(&format!(
+            "{unformatted} file{} not formatted: run `robc fmt` on {}",
+            if unformatted == 1 { " is" } else { "s are" },
+            if unformatted == 1 { "it" } else { "them" }
+        ));
+    }
+    code
 }
 
 /// The arguments of `robc simulate`.

@@ -1,10 +1,17 @@
-//! The `robc` command-line tool: argv -> exit code (see `cli.rs`).
+//! The `robc` command-line tool: argv -> exit code (see `cli.rs`; `robc lsp` is `lsp.rs`).
 
 mod cli;
+mod lsp;
 
 use clap::Parser;
 
 fn main() {
+    // `robc lsp --stage-worker`, the process the server runs its heavy stages in, is read
+    // before clap: it is internal, and clap_complete offers even hidden flags.
+    let args: Vec<_> = std::env::args_os().skip(1).collect();
+    if args == lsp::STAGE_WORKER_ARGS {
+        std::process::exit(lsp::stage_worker());
+    }
     let cli = cli::Cli::parse();
     std::process::exit(cli::run(cli));
 }
