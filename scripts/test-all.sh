@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Runs every check robc has: formatting, lints, the whole test suite, and the playground's
-# browser test (wasm/test.sh: builds the WebAssembly page and drives headless Chromium).
-# Installs the rustfmt and clippy components first if they are missing.
+# Runs every check robc has: formatting (Rust and the .rt examples), lints, the whole test
+# suite, the editor tests (editors/test.sh: the TextMate grammar in vscode-textmate, robc lsp
+# in headless Neovim) and the playground's browser test (wasm/test.sh: builds the
+# WebAssembly page and drives headless Chromium). Installs the rustfmt and clippy components
+# first if they are missing; the two scripts install their node packages, Neovim and
+# Chromium when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,6 +23,11 @@ echo "== cargo clippy --all-targets -- -D warnings" >&2
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test --workspace" >&2
 cargo test --workspace
+# cargo test built target/debug/robc (the integration tests run it).
+echo "== robc fmt --check examples/*.rt" >&2
+target/debug/robc fmt --check examples/*.rt
+echo "== bash editors/test.sh" >&2
+ROBC=target/debug/robc bash editors/test.sh
 echo "== bash wasm/test.sh" >&2
 ROBC_REQUIRE_FULL=1 bash wasm/test.sh
 echo "test-all: everything passed" >&2

@@ -1,46 +1,61 @@
-// Syntax highlighting for .rt specs: a CodeMirror stream tokenizer (the grammar is small and
-// line-oriented, so a stream language is exact enough and costs no parser build step).
+// Syntax highlighting for .rt specs with robc's TextMate grammar, the same file VS Code
+// uses (editors/vscode/syntaxes/robc.tmLanguage.json, generated from the parser's grammar
+// by tests/editor_grammar.rs), read by tmgrammar.mjs; this file only maps its scopes to
+// CodeMirror styles.
 import { StreamLanguage, HighlightStyle } from '@codemirror/language';
 import { tags as t } from '@lezer/highlight';
+import grammar from '../../editors/vscode/syntaxes/robc.tmLanguage.json';
+import { compile } from './tmgrammar.mjs';
 
-const KEYWORDS = new Set([
-  'model', 'const', 'uncertain', 'in', 'nominal', 'state', 'input', 'output', 'disturbance',
-  'let', 'der', 'operating', 'point', 'design', 'track', 'order', 'epsilon', 'fraction',
-  'optimise', 'optimize', 'core', 'degree', 'gain', 'bound', 'scenario', 'duration', 'step', 'reference',
-  'fault', 'efficiency', 'during', 'limit', 'rate', 'run', 'at', 'min', 'max', 'grid',
-  'integrator', 'A', 'b', 'c', 'T',
-]);
-// After these keywords the next name is being declared.
-const DECLARES = new Set(['model', 'const', 'uncertain', 'state', 'input', 'output', 'disturbance', 'let', 'der', 'scenario']);
-const FUNCTIONS = new Set([
-  'sin', 'cos', 'tan', 'exp', 'log', 'sqrt', 'abs', 'atan', 'atan2', 'tanh',
-  'ramp', 'poly', 'one_minus_cosine', 'sine', 'table', 'dryden',
-]);
-const UNITS = new Set(['deg', 's', 'ms', 'Hz', 'rad']);
+const tokenizeLine = compile(grammar);
+
+// The CodeMirror style of a token: by its innermost scope's leading words.
+const STYLES = [
+  ['comment', 'comment'],
+  ['string', 'string'],
+  ['constant.numeric', 'number'],
+  ['keyword.other.unit', 'atom'],
+  ['entity.name.type.unit', 'atom'],
+  ['constant.language', 'atom'],
+  ['entity.name', 'def'],
+  ['support.function', 'builtin'],
+  ['variable.other.matrix', 'keyword'],
+  ['keyword.operator', 'operator'],
+  ['keyword', 'keyword'],
+  ['punctuation.bracket', 'bracket'],
+  ['variable', 'variable'],
+];
+
+export function styleOf(scopes) {
+  const inner = scopes[scopes.length - 1];
+  if (!inner) return null;
+  const hit = STYLES.find(([prefix]) => inner === prefix || inner.startsWith(prefix + '.'));
+  return hit ? hit[1] : null;
+}
+
+// Lines are tokenised whole (the grammar is line-based) and the stream walks the tokens.
+let cachedLine = null;
+let cachedTokens = [];
 
 export const robcLanguage = StreamLanguage.define({
   name: 'robc',
-  startState: () => ({ declare: false }),
-  token(stream, state) {
-    if (stream.eatSpace()) return null;
-    if (stream.match('//')) { stream.skipToEnd(); return 'comment'; }
-    if (stream.match(/^"(?:[^"\\]|\\.)*"?/)) return 'string';
-    if (stream.match(/^(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?/)) return 'number';
-    if (stream.match(/^[A-Za-z_][A-Za-z0-9_]*/)) {
-      const word = stream.current();
-      if (state.declare) { state.declare = false; return 'def'; }
-      if (DECLARES.has(word)) { state.declare = true; return 'keyword'; }
-      if (word === 'step' && stream.peek() === '(') return 'builtin';
-      if (FUNCTIONS.has(word) && stream.peek() === '(') return 'builtin';
-      if (KEYWORDS.has(word)) return 'keyword';
-      if (UNITS.has(word)) return 'atom';
-      return 'variable';
+  startState: () => ({}),
+  token(stream) {
+    if (stream.string !== cachedLine) {
+      cachedLine = stream.string;
+      cachedTokens = tokenizeLine(cachedLine);
     }
-    state.declare = false;
-    if (stream.match(/^[+\-*/^=]/)) return 'operator';
-    if (stream.match(/^[[\](){}]/)) return 'bracket';
-    stream.next();
-    return null;
+    const tok = cachedTokens.find((k) => k.end > stream.pos);
+    if (!tok) {
+      stream.skipToEnd();
+      return null;
+    }
+    if (tok.start > stream.pos) {
+      stream.pos = tok.start;
+      return null;
+    }
+    stream.pos = tok.end;
+    return styleOf(tok.scopes);
   },
   languageData: { commentTokens: { line: '//' } },
 });
