@@ -51,7 +51,7 @@ fn names_resolve_to_their_declarations() {
             // not inside comments or strings
             let line_start = src[..*i].rfind('\n').map_or(0, |l| l + 1);
             let line = &src[line_start..*i];
-            !line.contains("//") && line.matches('"').count() % 2 == 0
+            !line.contains("//") && line.matches('"').count().is_multiple_of(2)
         })
         .count();
     assert_eq!(refs.len(), n);
