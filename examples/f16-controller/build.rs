@@ -1,6 +1,9 @@
 //! Compiles ../f16.rt with robc's build API into `$OUT_DIR/robc/f16.rs` (rewritten only when
-//! it changes; cargo reruns this script when the spec changes).
+//! it changes; cargo reruns this script when the spec changes), and writes the design
+//! snapshot `$OUT_DIR/robc/f16.design.txt` that tests/design.rs keeps under review.
 
 fn main() -> std::io::Result<()> {
-    robc::Config::new().compile(&["../f16.rt"])
+    robc::Config::new()
+        .design_snapshot(true)
+        .compile(&["../f16.rt"])
 }
