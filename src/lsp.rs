@@ -296,7 +296,7 @@ impl Server {
                     .map(|d| format!("{}: {}", d.code, d.message))
                     .collect::<Vec<_>>()
                     .join("; ");
-                if stage == "derivation" {
+                if stage == "derive" {
                     doc.stages.derived = Stage::Failed(summary.clone());
                 }
                 doc.stages.design = Stage::Failed(summary);
@@ -848,9 +848,12 @@ fn spawn(exe: &PathBuf, text: &str) -> Result<(Child, Receiver<String>), String>
 }
 
 /// `robc lsp --stage-worker`: reads a spec on stdin and prints, one JSON line each, the
-/// derived rows and then the design (or the first stage's errors). The pipeline of
-/// `robc::compile_spec`, stage by stage so that the derivation shows before the design.
+/// derived rows and then the design (or the first failing stage's errors). The stages run
+/// through `robc::pipeline`, as in `robc compile`, so the editor shows the same design: once
+/// through the derivation, whose rows are shown at once, and once through the actuator
+/// limits (the derivation again, milliseconds against the design's seconds).
 pub fn stage_worker() -> i32 {
+    use robc::pipeline::{self, Options, Stage};
     let mut text = String::new();
     if std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).is_err() {
         return 2;
@@ -861,41 +864,38 @@ pub fn stage_worker() -> i32 {
         let _ = writeln!(out, "{line}");
         let _ = out.flush();
     };
-    let fail = |stage: &str, diags: &[Diagnostic]| {
+    // The stage that stopped a run: the first one it did not complete.
+    let fail = |outcome: pipeline::Outcome| {
+        let stage = Stage::ALL
+            .into_iter()
+            .find(|s| !outcome.reached(*s))
+            .unwrap_or(Stage::Limits);
         say(&WireEvent::Failed {
-            stage: stage.into(),
-            diagnostics: diags.iter().map(Wire::from).collect(),
+            // check, derive, design, verify or limits.
+            stage: format!("{stage:?}").to_lowercase(),
+            diagnostics: outcome.diagnostics.iter().map(Wire::from).collect(),
         });
         0
     };
-    let spec = match robc::check("spec.rt", &text) {
-        Ok(s) => s,
-        Err(d) => return fail("check", &d),
+    let derived = pipeline::run("spec.rt", &text, &Options::until(Stage::Derive));
+    let (Some(spec), Some(derivation), true) =
+        (&derived.spec, &derived.derivation, derived.is_ok())
+    else {
+        return fail(derived);
     };
-    let derivation = match robc::derive::derive(&spec) {
-        Ok(d) => d,
-        Err(d) => return fail("derivation", &d),
-    };
-    say(&WireEvent::Derived(ide::derived_rows(&derivation, &spec)));
-    let design = match robc::design(&spec, &derivation) {
-        Ok(d) => d,
-        Err(d) => return fail("design", &d),
-    };
-    let certificate = robc::verify::certify(&derivation, &design.gains);
-    if let Some(d) = robc::verify::to_diagnostic(&certificate, spec.design.span) {
-        return fail("certificate", &[d]);
+    say(&WireEvent::Derived(ide::derived_rows(derivation, spec)));
+    let designed = pipeline::run_spec(spec.clone(), &Options::until(Stage::Limits));
+    if !designed.is_ok() {
+        return fail(designed);
     }
-    let limits = match robc::sim::limits::check_all(&spec, &design.gains) {
-        Ok(l) => l,
-        Err(d) => return fail("limit check", &d),
-    };
-    let c = robc::Compilation {
-        spec,
-        derivation,
-        design,
-        certificate,
-        limits,
-    };
-    say(&WireEvent::Designed(ide::design_text(&c)));
-    0
+    match designed.compilation() {
+        Ok(c) => {
+            say(&WireEvent::Designed(ide::design_text(&c)));
+            0
+        }
+        Err(d) => fail(pipeline::Outcome {
+            diagnostics: d,
+            ..Default::default()
+        }),
+    }
 }

@@ -10,7 +10,6 @@
 use crate::Compilation;
 use crate::cas::Style;
 use crate::derive::Derivation;
-use crate::ir::Spec;
 use crate::synth::{self, sig};
 use crate::verify::{self, Certificate};
 use std::fmt::Write;
@@ -21,22 +20,11 @@ pub const HEADER: &str = "robc design snapshot, format 1";
 /// Significant digits of every floating-point figure.
 const DIGITS: usize = 6;
 
-/// Compiles a checked spec and writes its snapshot to `DIR/<model>.design.txt` (only when
-/// it changed, like the generated code); returns the path. A spec whose design fails is an
-/// error (the build reports the design's diagnostics through the generated code's path).
-pub fn write(dir: &std::path::Path, spec: &Spec) -> std::io::Result<std::path::PathBuf> {
-    let c = crate::compile_spec(spec.clone()).map_err(|d| {
-        std::io::Error::other(format!(
-            "robc: no design snapshot for `{}`: {}",
-            spec.model.name,
-            d.iter()
-                .map(|d| d.message.as_str())
-                .collect::<Vec<_>>()
-                .join("; ")
-        ))
-    })?;
-    let path = dir.join(format!("{}.design.txt", spec.model.name));
-    crate::build::write_if_changed(&path, &text(&c))?;
+/// Writes the snapshot of a compilation to `DIR/<model>.design.txt` (only when it changed,
+/// like the generated code); returns the path.
+pub fn write(dir: &std::path::Path, c: &Compilation) -> std::io::Result<std::path::PathBuf> {
+    let path = dir.join(format!("{}.design.txt", c.spec.model.name));
+    crate::build::write_if_changed(&path, &text(c))?;
     Ok(path)
 }
 
