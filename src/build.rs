@@ -109,6 +109,7 @@ pub struct Config {
     out_dir: Option<PathBuf>,
     options: codegen::Options,
     no_rerun: bool,
+    design_snapshot: bool,
 }
 
 impl Config {
@@ -150,6 +151,14 @@ impl Config {
         self
     }
 
+    /// Whether to write `<model>.design.txt` next to each generated module (default off):
+    /// the design snapshot of [`crate::report::snapshot`] (docs/snapshot.md), for a
+    /// snapshot test in the crate so that a change of the design shows up in review.
+    pub fn design_snapshot(&mut self, on: bool) -> &mut Config {
+        self.design_snapshot = on;
+        self
+    }
+
     /// The generation options this configuration stands for.
     pub fn options(&self) -> &codegen::Options {
         &self.options
@@ -185,12 +194,20 @@ impl Config {
             let name = path.display().to_string();
             let bytes = std::fs::read(path)
                 .map_err(|e| io::Error::new(e.kind(), format!("cannot read `{name}`: {e}")))?;
-            let outcome =
+            let mut outcome =
                 crate::pipeline::run_bytes(&name, &bytes, &generate_options(&name, &self.options));
             let source = outcome.source.clone();
-            match generated(outcome) {
-                Ok(generated) => {
+            // The snapshot is written from this run's design: the spec is designed once.
+            let files = outcome.generated.take();
+            let result = outcome
+                .compilation()
+                .and_then(|c| files.map(|g| (c, g)).ok_or_else(Vec::new));
+            match result {
+                Ok((compilation, generated)) => {
                     write_generated(&dir, &generated)?;
+                    if self.design_snapshot {
+                        crate::report::snapshot::write(&dir, &compilation)?;
+                    }
                 }
                 Err(diags) => {
                     eprint!(
