@@ -226,7 +226,46 @@ pub struct Design {
     pub core_degree: Option<u32>,
     /// Bound on |gain| for the optimised eps choice.
     pub gain_bound: Option<f64>,
+    /// How the generated controller runs (`controller { rate 1 kHz ... }`, issue 13);
+    /// None: continuous time, the certificate covers no sampling.
+    pub controller: Option<Controller>,
     pub span: Span,
+}
+
+/// `controller { rate F | period H  delay D sample  limit INPUT in [lo, hi] rate R
+/// antiwindup MODE }`: the sample rate the generated controller runs at, its computation
+/// delay, and the actuator command's limits, which the controller enforces itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controller {
+    /// The sample period h, seconds (`rate F` gives 1 / F).
+    pub period: f64,
+    /// The computation delay in samples: 0 (the command computed from the samples at t_k
+    /// acts from t_k) or 1 (from t_(k+1)).
+    pub delay: u32,
+    /// The command's range and slew rate, when declared.
+    pub command: Option<CommandLimit>,
+    pub anti_windup: AntiWindup,
+    pub span: Span,
+}
+
+/// `limit INPUT in [lo, hi] rate R` inside `controller`: the range of the command u and the
+/// bound on |du/dt| (radians where `deg` was written); infinite where not given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandLimit {
+    pub min: f64,
+    pub max: f64,
+    pub rate: f64,
+    pub span: Span,
+}
+
+/// What the controller does with its integrators while the command saturates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AntiWindup {
+    /// The default (`antiwindup stop`, conditional integration): an integrator step that
+    /// would push a saturated command further into saturation is skipped.
+    Stop,
+    /// `antiwindup none`: the integrators always integrate (for comparison).
+    None,
 }
 
 /// An exact matrix literal with its span.

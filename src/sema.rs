@@ -4,6 +4,7 @@
 //! (language.md, "Errors the front end must report").
 
 mod exact;
+mod controller;
 mod names;
 mod scenario;
 
@@ -1272,6 +1273,7 @@ impl Checker {
         let mut epsilon = ir::EpsChoice::Optimise;
         let mut core_degree = None;
         let mut gain_bound = None;
+        let mut controller = None;
         let mut ok = true;
         for item in &d.items {
             let (key, span) = match item {
@@ -1280,6 +1282,7 @@ impl Checker {
                 DesignItem::Epsilon { span, .. } => ("`epsilon`", *span),
                 DesignItem::CoreDegree { span, .. } => ("`core degree`", *span),
                 DesignItem::GainBound { span, .. } => ("`gain bound`", *span),
+                DesignItem::Controller { span, .. } => ("`controller`", *span),
             };
             if let DesignItem::Matrix(m) = item
                 && m.name.name != "T"
@@ -1390,6 +1393,10 @@ impl Checker {
                         ok = false;
                     }
                 },
+                DesignItem::Controller { items, span } => {
+                    controller = controller::check(self, items, *span);
+                    ok &= controller.is_some();
+                }
                 DesignItem::GainBound { value, .. } => {
                     let v = exact::to_f64(&value.value);
                     if value.unit.is_some() || !(v > 0.0 && v.is_finite()) {
@@ -1457,6 +1464,7 @@ impl Checker {
             epsilon,
             core_degree,
             gain_bound,
+            controller,
             span: d.span,
         })
     }

@@ -11,6 +11,7 @@
 //!   polynomials; boxes that fail are bisected (proven, or a counterexample, or undecided).
 
 pub mod from_derive;
+pub mod sampled;
 pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
@@ -81,7 +82,7 @@ pub struct Certificate {
 }
 
 /// A tensor grid of the box with its vertices, about `budget` points, lexicographic.
-fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
+pub(crate) fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
     let d = q.dim();
     let per = ((budget as f64).powf(1.0 / d.max(1) as f64).floor() as usize).max(2);
     let total = per.pow(d as u32);

@@ -151,6 +151,31 @@ pub static REGISTRY: &[CodeInfo] = &[
         title: "reserved name",
         explanation: "The name is reserved by robc and cannot be declared: `pi` stands for the number pi (it is what `deg` multiplies by, kept exact as a symbol during the derivation). Choose another name.",
     },
+    CodeInfo {
+        code: "E0120",
+        title: "both a sample rate and a period",
+        explanation: "A `controller { ... }` block says how fast the generated controller runs \
+                      either as a rate (`rate 1 kHz`) or as a period (`period 1 ms`), not both: \
+                      the two could disagree. Keep one of them.",
+    },
+    CodeInfo {
+        code: "E0121",
+        title: "unknown anti-windup mode",
+        explanation: "`antiwindup MODE` in a `controller` block chooses what the generated \
+                      controller does with its integrators while the command saturates: \
+                      `stop` (the default, conditional integration: an integrator step that \
+                      would push a saturated command further into saturation is skipped) or \
+                      `none` (the integrators always integrate; for comparison).",
+    },
+    CodeInfo {
+        code: "E0122",
+        title: "a command limit that is not on the input",
+        explanation: "`limit NAME in [lo, hi] rate R` inside `controller { ... }` declares the \
+                      range and slew rate of the actuator command, which the generated \
+                      controller enforces on the command it computes. NAME must therefore be \
+                      the model's input. Limits on states (an actuator's position and rate as \
+                      the plant moves it) belong in a scenario (`limit STATE ...`).",
+    },
     // ---- E02xx: model and uncertainty -----------------------------------------------------
     CodeInfo {
         code: "E0201",
@@ -246,6 +271,34 @@ pub static REGISTRY: &[CodeInfo] = &[
         code: "E0219",
         title: "run value outside the parameter's interval",
         explanation: "`run P at v` must use values inside P's interval: the design is certified only for q in the box Q.",
+    },
+    CodeInfo {
+        code: "E0230",
+        title: "sample rate or period out of range",
+        explanation: "`rate F` (Hz or kHz, a plain number is Hz) or `period H` (s, ms or us, a \
+                      plain number is seconds) in a `controller` block must give a period from \
+                      1e-9 s to 3600 s: the sampled-data certificate discretises the plant over \
+                      one period, and periods outside this range are not a sampled controller \
+                      robc can reason about in double precision.",
+    },
+    CodeInfo {
+        code: "E0231",
+        title: "computation delay must be 0 or 1 sample",
+        explanation: "`delay D sample` in a `controller` block is the computation delay in whole \
+                      samples: `delay 0 sample` applies the command computed from the samples \
+                      at t_k at t_k itself (computation much faster than the period), \
+                      `delay 1 sample` applies it at t_(k+1) (the usual scheme: read, compute, \
+                      write at the next tick). Other values, times with a unit, or a number \
+                      without the word `sample` are refused.",
+    },
+    CodeInfo {
+        code: "E0232",
+        title: "controller block without a sample rate",
+        explanation: "A `controller { ... }` block must say how fast the controller runs, with \
+                      `rate F` or `period H`: the delay, the command limits and the anti-windup \
+                      are properties of the sampled controller, and the sampled-data \
+                      certificate is proven at that rate. Leave the block out for a design \
+                      certified in continuous time only.",
     },
     // ---- E03xx: algebra (derivation of A**) ------------------------------------------------
     CodeInfo {
@@ -381,6 +434,24 @@ pub static REGISTRY: &[CodeInfo] = &[
                       Q. Either a counterexample q was found (the closed loop is unstable \
                       there) or the interval proof stayed undecided within its subdivision \
                       limit; the message says which, and where.",
+    },
+    CodeInfo {
+        code: "E0420",
+        title: "design not certified at the controller's sample rate",
+        explanation: "The spec declares how the controller runs (`controller { rate ... delay \
+                      ... }`), and robc could not prove that the sampled-data loop is stable \
+                      for every q in Q at that rate: the continuous plant with a zero-order \
+                      hold on the command, the delay, and the discrete controller exactly as \
+                      the generated code implements it (its integrator update included). The \
+                      continuous-time certificate does not imply this: fast closed-loop poles \
+                      need fast sampling (the paper's F-16 gains diverge at 1 kHz). The \
+                      message gives the worst discrete spectral radius (above 1 means the \
+                      loop diverges there) and the largest period at which the design is \
+                      certified. With the default eps choice robc already keeps the sampled \
+                      loop stable at the declared rate when it can, and the error names the \
+                      largest certified period of the best design it found. Raise the rate \
+                      (shorten the period), leave the epsilons to robc, or choose smaller \
+                      gains (`gain bound`).",
     },
     // ---- E05xx: simulation ----------------------------------------------------------------
     CodeInfo {

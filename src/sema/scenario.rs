@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 
 /// What a quantity measures; decides which units it accepts.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Dim {
+pub(super) enum Dim {
     /// A plain number (no unit).
     Plain,
     Time,
@@ -21,6 +21,10 @@ enum Dim {
     Angle,
     /// A rate: plain, or deg/s, rad/s.
     Rate,
+    /// A controller's sample period: plain (s), or s, ms, us.
+    SamplePeriod,
+    /// A controller's sample rate: plain (Hz), or Hz, kHz.
+    SampleRate,
 }
 
 impl Dim {
@@ -31,12 +35,14 @@ impl Dim {
             Dim::Frequency => "Hz",
             Dim::Angle => "deg or rad",
             Dim::Rate => "deg/s or rad/s",
+            Dim::SamplePeriod => "s, ms or us",
+            Dim::SampleRate => "Hz or kHz",
         }
     }
 }
 
 /// The SI value of a quantity, or E0218 if its unit does not fit.
-fn si(cx: &mut Checker, q: &Qty, dim: Dim) -> Option<f64> {
+pub(super) fn si(cx: &mut Checker, q: &Qty, dim: Dim) -> Option<f64> {
     let v = super::exact::to_f64(&q.value);
     let Some((unit, uspan)) = q.unit else {
         return Some(v);
@@ -50,6 +56,11 @@ fn si(cx: &mut Checker, q: &Qty, dim: Dim) -> Option<f64> {
         (Dim::Angle, Unit::Radian) => Some(v),
         (Dim::Rate, Unit::DegreePerSecond) => Some(v * deg),
         (Dim::Rate, Unit::RadianPerSecond) => Some(v),
+        (Dim::SamplePeriod, Unit::Second) => Some(v),
+        (Dim::SamplePeriod, Unit::Millisecond) => Some(v / 1e3),
+        (Dim::SamplePeriod, Unit::Microsecond) => Some(v / 1e6),
+        (Dim::SampleRate, Unit::Hertz) => Some(v),
+        (Dim::SampleRate, Unit::Kilohertz) => Some(v * 1e3),
         _ => None,
     };
     if value.is_none() {
@@ -434,7 +445,13 @@ fn lookup(cx: &mut Checker, name: &ast::Ident, role: Role, what: &str) -> Option
     }
 }
 
-fn interval(cx: &mut Checker, lo: &Qty, hi: &Qty, dim: Dim, what: &str) -> Option<(f64, f64)> {
+pub(super) fn interval(
+    cx: &mut Checker,
+    lo: &Qty,
+    hi: &Qty,
+    dim: Dim,
+    what: &str,
+) -> Option<(f64, f64)> {
     let a = si(cx, lo, dim);
     let b = si(cx, hi, dim);
     let (a, b) = (a?, b?);
@@ -457,8 +474,49 @@ fn interval(cx: &mut Checker, lo: &Qty, hi: &Qty, dim: Dim, what: &str) -> Optio
     Some((a, b))
 }
 
+/// The position range and rate bound of `limit NAME in [lo, hi] rate R` (scenario state
+/// limits and the controller's command limit): angles for the range, a positive rate, and
+/// at least one of the two. None when something was reported.
+pub(super) fn limit_bounds(
+    cx: &mut Checker,
+    name: &str,
+    range: Option<&(Qty, Qty)>,
+    rate: Option<&Qty>,
+    span: Span,
+) -> Option<(Option<f64>, Option<f64>, Option<f64>)> {
+    let mut ok = true;
+    let (mut min, mut max, mut r) = (None, None, None);
+    if let Some((lo, hi)) = range {
+        match interval(cx, lo, hi, Dim::Angle, "the limit interval") {
+            Some((a, b)) => (min, max) = (Some(a), Some(b)),
+            None => ok = false,
+        }
+    }
+    if let Some(q) = rate {
+        match si(cx, q, Dim::Rate) {
+            Some(v) if v > 0.0 => r = Some(v),
+            Some(_) => {
+                cx.error(out_of_range(q.span, "the rate limit", "a positive rate"));
+                ok = false;
+            }
+            None => ok = false,
+        }
+    }
+    if range.is_none() && rate.is_none() {
+        cx.error(
+            Diagnostic::error("E0115", "a limit needs `in [lo, hi]`, `rate R` or both")
+                .with_primary(span, "nothing is limited")
+                .with_help(format!(
+                    "e.g. `limit {name} in [-25 deg, 25 deg] rate 60 deg/s`"
+                )),
+        );
+        ok = false;
+    }
+    ok.then_some((min, max, r))
+}
+
 /// Records a once-only item; reports E0111 if it was given before.
-fn once(
+pub(super) fn once(
     cx: &mut Checker,
     seen: &mut BTreeMap<String, Span>,
     key: String,
@@ -632,37 +690,9 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
                 span,
             } => {
                 let index = lookup(cx, state, Role::State, "`limit`");
-                let mut entry_ok = index.is_some();
-                let (mut min, mut max, mut r) = (None, None, None);
-                if let Some((lo, hi)) = range {
-                    match interval(cx, lo, hi, Dim::Angle, "the limit interval") {
-                        Some((a, b)) => (min, max) = (Some(a), Some(b)),
-                        None => entry_ok = false,
-                    }
-                }
-                if let Some(q) = rate {
-                    match si(cx, q, Dim::Rate) {
-                        Some(v) if v > 0.0 => r = Some(v),
-                        Some(_) => {
-                            cx.error(out_of_range(q.span, "the rate limit", "a positive rate"));
-                            entry_ok = false;
-                        }
-                        None => entry_ok = false,
-                    }
-                }
-                if range.is_none() && rate.is_none() {
-                    cx.error(
-                        Diagnostic::error("E0115", "a limit needs `in [lo, hi]`, `rate R` or both")
-                            .with_primary(*span, "nothing is limited")
-                            .with_help(format!(
-                                "e.g. `limit {} in [-25 deg, 25 deg] rate 60 deg/s`",
-                                state.name
-                            )),
-                    );
-                    entry_ok = false;
-                }
-                match (entry_ok, index) {
-                    (true, Some(i)) => {
+                let bounds = limit_bounds(cx, &state.name, range.as_ref(), rate.as_ref(), *span);
+                match (bounds, index) {
+                    (Some((min, max, r)), Some(i)) => {
                         if once(
                             cx,
                             &mut seen,

@@ -167,6 +167,35 @@ pub enum DesignItem {
     CoreDegree { value: Qty, span: Span },
     /// `gain bound G`
     GainBound { value: Qty, span: Span },
+    /// `controller { ... }`: how the generated controller runs (issue 13).
+    Controller {
+        items: Vec<ControllerItem>,
+        span: Span,
+    },
+}
+
+/// A statement of a `controller { ... }` block.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerItem {
+    /// `rate F` (Hz, kHz)
+    Rate { value: Qty, span: Span },
+    /// `period H` (s, ms, us)
+    Period { value: Qty, span: Span },
+    /// `delay D sample`; `sample` is whether the word was written.
+    Delay {
+        value: Qty,
+        sample: bool,
+        span: Span,
+    },
+    /// `limit INPUT [in [lo, hi]] [rate R]`: the command's range and slew rate.
+    Limit {
+        input: Ident,
+        range: Option<(Qty, Qty)>,
+        rate: Option<Qty>,
+        span: Span,
+    },
+    /// `antiwindup MODE`
+    AntiWindup { mode: Ident, span: Span },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -193,6 +222,8 @@ pub enum Unit {
     Radian,
     DegreePerSecond,
     RadianPerSecond,
+    Microsecond,
+    Kilohertz,
 }
 
 impl Unit {
@@ -205,6 +236,8 @@ impl Unit {
             Unit::Radian => "rad",
             Unit::DegreePerSecond => "deg/s",
             Unit::RadianPerSecond => "rad/s",
+            Unit::Microsecond => "us",
+            Unit::Kilohertz => "kHz",
         }
     }
 }

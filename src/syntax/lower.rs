@@ -54,7 +54,12 @@ fn is_keyword(rule: Rule) -> bool {
             | Rule::kw_at
             | Rule::kw_grid
             | Rule::kw_integrator
+            | Rule::kw_controller
+            | Rule::kw_period
+            | Rule::kw_delay
+            | Rule::kw_antiwindup
     )
+    // `kw_sample` stays: whether `delay D sample` wrote the word is checked by sema.
 }
 
 /// The children of a pair without keyword tokens.
@@ -325,10 +330,74 @@ fn design(pair: Pair<Rule>) -> Res<Design> {
                 value: qty(k.next())?,
                 span: ispan,
             },
+            Rule::controller => DesignItem::Controller {
+                items: k
+                    .rest()
+                    .into_iter()
+                    .map(controller_item)
+                    .collect::<Res<_>>()?,
+                span: ispan,
+            },
             _ => unreachable!("design_item alternatives are listed above: {rule:?}"),
         });
     }
     Ok(Design { items, span })
+}
+
+/// The `in [lo, hi]` and `rate R` parts of a `limit`. `in [lo, hi]` gives two quantities
+/// before the keyword `rate`; the keyword tokens are filtered, so count: 3 = range + rate,
+/// 2 = range, 1 = rate.
+fn limit_parts(rest: Vec<Pair<Rule>>) -> Res<(Option<(Qty, Qty)>, Option<Qty>)> {
+    let mut q = rest
+        .into_iter()
+        .map(qty)
+        .collect::<Res<Vec<_>>>()?
+        .into_iter();
+    let n = q.len();
+    let mut range = None;
+    if n >= 2 {
+        range = q.next().zip(q.next());
+    }
+    let rate = if n % 2 == 1 { q.next() } else { None };
+    Ok((range, rate))
+}
+
+fn controller_item(pair: Pair<Rule>) -> Res<ControllerItem> {
+    let span = span_of(&pair);
+    let rule = pair.as_rule();
+    let mut k = Kids::of(pair);
+    Ok(match rule {
+        Rule::ctl_rate => ControllerItem::Rate {
+            value: qty(k.next())?,
+            span,
+        },
+        Rule::ctl_period => ControllerItem::Period {
+            value: qty(k.next())?,
+            span,
+        },
+        Rule::ctl_delay => {
+            let value = qty(k.next())?;
+            ControllerItem::Delay {
+                value,
+                sample: !k.rest().is_empty(),
+                span,
+            }
+        }
+        Rule::ctl_limit => {
+            let input = ident(k.next());
+            let (range, rate) = limit_parts(k.rest())?;
+            ControllerItem::Limit {
+                input,
+                range,
+                rate,
+                span,
+            }
+        }
+        _ => ControllerItem::AntiWindup {
+            mode: ident(k.next()),
+            span,
+        },
+    })
 }
 
 fn scenario(pair: Pair<Rule>) -> Res<Scenario> {
@@ -372,23 +441,7 @@ fn scenario_item(pair: Pair<Rule>) -> Res<ScenarioItem> {
         },
         Rule::limit => {
             let state = ident(k.next());
-            let mut range = None;
-            let mut rate = None;
-            let rest = k.rest();
-            // `in [lo, hi]` gives two quantities before the keyword `rate`; the keyword
-            // tokens are filtered, so count: 3 = range + rate, 2 = range, 1 = rate.
-            let mut q = rest
-                .into_iter()
-                .map(qty)
-                .collect::<Res<Vec<_>>>()?
-                .into_iter();
-            let n = q.len();
-            if n >= 2 {
-                range = q.next().zip(q.next());
-            }
-            if n % 2 == 1 {
-                rate = q.next();
-            }
+            let (range, rate) = limit_parts(k.rest())?;
             ScenarioItem::Limit {
                 state,
                 range,
@@ -484,6 +537,8 @@ fn qty(pair: Pair<Rule>) -> Res<Qty> {
                     "deg" => Unit::Degree,
                     "rad" => Unit::Radian,
                     "deg/s" => Unit::DegreePerSecond,
+                    "us" => Unit::Microsecond,
+                    "kHz" => Unit::Kilohertz,
                     _ => Unit::RadianPerSecond,
                 };
                 unit = Some((u, span_of(&p)));

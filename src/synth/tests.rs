@@ -262,6 +262,7 @@ pub(crate) fn design_options(t: Option<Vec<Vec<Q>>>, epsilon: ir::EpsChoice) -> 
         epsilon,
         core_degree: None,
         gain_bound: None,
+        controller: None,
         span: Span::new(0, 100),
     }
 }

@@ -4,10 +4,10 @@
 use super::*;
 
 /// A~(q) = A0 + sum_p q_p A_p, b~ constant: uncertain parameters entering affinely.
-struct Affine {
-    a0: Vec<Vec<f64>>,
-    a1: Vec<Vec<Vec<f64>>>,
-    b: Vec<f64>,
+pub(super) struct Affine {
+    pub(super) a0: Vec<Vec<f64>>,
+    pub(super) a1: Vec<Vec<Vec<f64>>>,
+    pub(super) b: Vec<f64>,
 }
 
 impl ClosedLoopPlant for Affine {
@@ -52,7 +52,7 @@ impl ClosedLoopPlant for Affine {
 }
 
 /// The F-16 short period with r = 1: x~ = [e, alpha', q', de'] (method.md sections 2, 7).
-fn f16() -> Affine {
+pub(super) fn f16() -> Affine {
     let (rho, s, cbar, m, u, iyy) = (0.65381, 27.87899, 3.450336, 9530.302, 284.4, 73046.53);
     let (clq, clde, cma, cmq, cmde) = (3.162, 0.55, 0.1146, -2.382, -0.6933);
     let z = 0.0;
@@ -81,11 +81,11 @@ fn f16() -> Affine {
     }
 }
 
-fn f16_box() -> IntervalBox {
+pub(super) fn f16_box() -> IntervalBox {
     IntervalBox::new(vec![Interval::new(1.5, 6.0)])
 }
 
-fn names() -> Vec<String> {
+pub(super) fn names() -> Vec<String> {
     vec!["CLa".to_string()]
 }
 

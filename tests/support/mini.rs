@@ -331,6 +331,7 @@ pub fn spec(model: Model, order: u32, scenarios: Vec<Scenario>) -> Spec {
             epsilon: EpsChoice::Optimise,
             core_degree: None,
             gain_bound: None,
+            controller: None,
             span: Span::default(),
         },
         scenarios,

@@ -1,0 +1,252 @@
+//! The design block's `controller { ... }` for `sema` (issue 13): consumes the block's
+//! statements, produces [`ir::Controller`] with SI values (the sample period in seconds, the
+//! command's range in radians where `deg` was written). Implements the controller part of
+//! docs/language.md.
+
+use super::names::suggestion;
+use super::scenario::{Dim, limit_bounds, once, si};
+use super::{Checker, Role, show_qty};
+use crate::diag::{Diagnostic, Span};
+use crate::ir;
+use crate::syntax::ast::{ControllerItem, Qty};
+use std::collections::BTreeMap;
+
+/// The longest and shortest sample periods robc accepts, seconds. The shortest keeps the
+/// largest-period search and the discretisation meaningful in double precision.
+const MAX_PERIOD: f64 = 3600.0;
+const MIN_PERIOD: f64 = 1e-9;
+
+const ANTI_WINDUP: [&str; 2] = ["stop", "none"];
+
+/// Checks a `controller` block; None when it has errors (all reported).
+pub(super) fn check(cx: &mut Checker, items: &[ControllerItem], span: Span) -> Option<ir::Controller> {
+    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    let mut ok = true;
+    let mut period: Option<(f64, Span)> = None;
+    let mut timing_item: Option<(&str, Span)> = None;
+    let mut delay = 0;
+    let mut command = None;
+    let mut anti_windup = ir::AntiWindup::Stop;
+    for item in items {
+        match item {
+            ControllerItem::Rate { value, span } | ControllerItem::Period { value, span } => {
+                let is_rate = matches!(item, ControllerItem::Rate { .. });
+                let word = if is_rate { "rate" } else { "period" };
+                if !once(cx, &mut seen, word.into(), *span, &format!("`{word}`")) {
+                    ok = false;
+                    continue;
+                }
+                if let Some((other, first)) = timing_item {
+                    if other != word {
+                        cx.error(
+                            Diagnostic::error(
+                                "E0120",
+                                "the controller gives both a `rate` and a `period`",
+                            )
+                            .with_primary(*span, format!("`{word}` here"))
+                            .with_secondary(first, format!("`{other}` here"))
+                            .with_help("keep one of them: `rate 1 kHz` is `period 1 ms`"),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                }
+                timing_item = Some((word, *span));
+                match sample_period(cx, value, is_rate) {
+                    Some(h) => period = Some((h, value.span)),
+                    None => ok = false,
+                }
+            }
+            ControllerItem::Delay {
+                value,
+                sample,
+                span,
+            } => {
+                if !once(cx, &mut seen, "delay".into(), *span, "`delay`") {
+                    ok = false;
+                    continue;
+                }
+                let whole = value.value.is_integer().then(|| value.value.to_integer());
+                let d = match (value.unit, *sample, whole) {
+                    (None, true, Some(v)) if v == 0.into() => Some(0),
+                    (None, true, Some(v)) if v == 1.into() => Some(1),
+                    _ => None,
+                };
+                match d {
+                    Some(d) => delay = d,
+                    None => {
+                        cx.error(
+                            Diagnostic::error(
+                                "E0231",
+                                "the computation delay is 0 or 1 sample",
+                            )
+                            .with_primary(value.span, format!("found {}", describe_delay(value, *sample)))
+                            .with_note(
+                                "`delay 1 sample`: the command computed from the samples at t_k \
+                                 is applied at t_(k+1); `delay 0 sample`: at t_k",
+                            )
+                            .with_help("write `delay 0 sample` or `delay 1 sample`"),
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            ControllerItem::Limit {
+                input,
+                range,
+                rate,
+                span,
+            } => {
+                if !once(cx, &mut seen, "limit".into(), *span, "a command limit") {
+                    ok = false;
+                    continue;
+                }
+                let is_input = match cx.syms.get(&input.name) {
+                    Some(sym) => sym.role == Role::Input,
+                    None => false,
+                };
+                if !is_input {
+                    let the_input = cx
+                        .syms
+                        .iter()
+                        .find(|(_, s)| s.role == Role::Input)
+                        .map(|(n, _)| n.clone());
+                    let mut d = Diagnostic::error(
+                        "E0122",
+                        format!(
+                            "the controller limits `{}`, which is not the model's input",
+                            input.name
+                        ),
+                    )
+                    .with_primary(input.span, "not the input");
+                    d = match cx.syms.get(&input.name) {
+                        Some(sym) => d.with_note(format!(
+                            "`{}` is {}; the controller can only limit the command it \
+                             computes (limit states in a scenario)",
+                            input.name,
+                            sym.role.a_noun()
+                        )),
+                        None => d.with_note(format!("`{}` is not declared", input.name)),
+                    };
+                    d = match the_input {
+                        Some(u) => d.with_help(format!("write `limit {u} in [lo, hi] rate R`")),
+                        None => d,
+                    };
+                    cx.error(d);
+                    ok = false;
+                }
+                match limit_bounds(cx, &input.name, range.as_ref(), rate.as_ref(), *span) {
+                    Some((min, max, r)) => {
+                        command = Some(ir::CommandLimit {
+                            min: min.unwrap_or(f64::NEG_INFINITY),
+                            max: max.unwrap_or(f64::INFINITY),
+                            rate: r.unwrap_or(f64::INFINITY),
+                            span: *span,
+                        })
+                    }
+                    None => ok = false,
+                }
+            }
+            ControllerItem::AntiWindup { mode, span } => {
+                if !once(cx, &mut seen, "antiwindup".into(), *span, "`antiwindup`") {
+                    ok = false;
+                    continue;
+                }
+                anti_windup = match mode.name.as_str() {
+                    "stop" => ir::AntiWindup::Stop,
+                    "none" => ir::AntiWindup::None,
+                    other => {
+                        let help = suggestion(other, ANTI_WINDUP).unwrap_or_else(|| {
+                            "the modes are `stop` (the default) and `none`".into()
+                        });
+                        cx.error(
+                            Diagnostic::error(
+                                "E0121",
+                                format!("unknown anti-windup mode `{other}`"),
+                            )
+                            .with_primary(mode.span, "not an anti-windup mode")
+                            .with_help(help),
+                        );
+                        ok = false;
+                        ir::AntiWindup::Stop
+                    }
+                };
+            }
+        }
+    }
+    if timing_item.is_none() {
+        cx.error(
+            Diagnostic::error(
+                "E0232",
+                "the controller block does not say how fast the controller runs",
+            )
+            .with_primary(span, "no `rate` or `period` here")
+            .with_note(
+                "the delay, the command limits and the anti-windup act on the sampled \
+                 controller; without a rate the design is certified for continuous time only",
+            )
+            .with_help("add e.g. `rate 1 kHz` or `period 1 ms`"),
+        );
+        return None;
+    }
+    let (period, _) = period?;
+    ok.then_some(ir::Controller {
+        period,
+        delay,
+        command,
+        anti_windup,
+        span,
+    })
+}
+
+/// The period in seconds of `rate F` (`is_rate`) or `period H`, or None when reported.
+fn sample_period(cx: &mut Checker, value: &Qty, is_rate: bool) -> Option<f64> {
+    let dim = if is_rate {
+        Dim::SampleRate
+    } else {
+        Dim::SamplePeriod
+    };
+    let v = si(cx, value, dim)?;
+    let h = if is_rate { 1.0 / v } else { v };
+    if v > 0.0 && h.is_finite() && (MIN_PERIOD..=MAX_PERIOD).contains(&h) {
+        return Some(h);
+    }
+    let (what, expected) = if is_rate {
+        (
+            "the sample rate",
+            format!(
+                "a rate from {} Hz to {} GHz",
+                show_f64(1.0 / MAX_PERIOD),
+                show_f64(1e-9 / MIN_PERIOD)
+            ),
+        )
+    } else {
+        (
+            "the sample period",
+            format!("a time from {MIN_PERIOD} s to {MAX_PERIOD} s"),
+        )
+    };
+    cx.error(
+        Diagnostic::error("E0230", format!("{what} is out of range"))
+            .with_primary(value.span, format!("expected {expected}, found {}", show_qty(value)))
+            .with_help("e.g. `rate 1 kHz` or `period 1 ms`"),
+    );
+    None
+}
+
+fn describe_delay(value: &Qty, sample: bool) -> String {
+    let mut s = show_qty(value);
+    if sample {
+        s.push_str(" sample");
+    } else if value.unit.is_none() {
+        s.push_str(" (without `sample`)");
+    }
+    s
+}
+
+/// A short decimal for messages (`0.000277778`).
+fn show_f64(x: f64) -> String {
+    let s = format!("{x:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "0" { format!("{x:e}") } else { s.to_string() }
+}

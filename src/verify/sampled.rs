@@ -1,0 +1,1102 @@
+//! The sampled-data certificate (issue 13): consumes the augmented plant A~(q), b~(q) of
+//! method.md section 2 (through [`ClosedLoopPlant`]: the plant's A(q), b(q), c(q) are its
+//! bottom-right block, its bottom rows and its row r - 1), the gains f and how the controller
+//! runs ([`Timing`]: the sample period h and a computation delay of 0 or 1 sample), and
+//! produces a [`SampledCertificate`].
+//!
+//! The loop it certifies is the one that flies: the continuous plant with a zero-order hold on
+//! u, samples of x and y at t_k = k h, and the discrete controller exactly as the generated
+//! `Controller::update` implements it. Between samples
+//!
+//!     x_(k+1) = Phi x_k + Gamma v_k,   Phi = e^(A h),   Gamma = int_0^h e^(A s) ds b,
+//!
+//! and at t_k the controller advances its integrator chain by its exact solution with e held,
+//! z_k = E z_(k-1) + g e_k (E = e^(N h) of the chain z_1' = e, z_j' = z_(j-1),
+//! g = [h, h^2/2, ..., h^r/r!]), then returns u_k = F_z z_k + f_x x_k (F_z = [f_r, ..., f_1]).
+//! Without delay v_k = u_k; with a one-sample delay v_k = u_(k-1). In deviations from the
+//! operating point with the reference at zero this is xi_(k+1) = M(q) xi_k with
+//! xi = [x_k, z_(k-1)] (and v_k with the delay), and the loop is stable iff M(q) is Schur.
+//!
+//! The proof works on Delta = M - I, whose entries are O(h) and are formed without adding
+//! 1 to a small number: Phi - I and Gamma are the blocks of e^X - I for the augmented
+//! X = [[A, b], [0, 0]] h (Taylor series of X / 2^s without its constant term, a bounded
+//! remainder, and the doublings e^(2Y) - I = (e^Y - I)(e^Y + I)). M is Schur iff the
+//! eigenvalues mu of Delta lie in the disc |mu + 1| < 1, iff the polynomial whose roots are
+//! w = 2 mu / (mu + 2) is Hurwitz: its coefficients come from det(mu I - Delta) (Berkowitz,
+//! division-free) by a fixed linear map, and the Routh array's first column must be
+//! positive. For small h that polynomial is close to h^m times the continuous loop's
+//! characteristic polynomial, so the test keeps the precision of the continuous one. On a
+//! box B of Q each condition is bounded below by its natural interval extension (A~ and b~
+//! enclosed by the derivation's interval evaluator, everything after it in outward-rounded
+//! interval arithmetic) and by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p),
+//! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
+//! numbers) through the same computation. Boxes whose bounds are not all positive are
+//! bisected; a box centre with spectral radius at least 1 is a counterexample. (A single
+//! quadratic Lyapunov function per box, Stein's test, was tried first: it tolerates only
+//! perturbations of M as small as its stability margin, and the paper's lightly damped
+//! design needed thousands of boxes.)
+//!
+//! The worst spectral radius over Q is an estimate (a grid with the vertices, refined around
+//! its worst point); the largest certified period is found by bisection on a screening grid
+//! and then proven, so the reported value is always one the proof covered.
+
+use super::ClosedLoopPlant;
+use super::from_derive::DerivedPlant;
+use crate::cas::interval::{Interval, IntervalBox};
+use crate::cas::{Compiled, Poly};
+use crate::derive::Derivation;
+use nalgebra::DMatrix;
+use std::ops::{Add, Mul, Sub};
+
+/// How the controller runs: its sample period and its computation delay.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// The sample period h, seconds.
+    pub period: f64,
+    /// 0: the command computed from the samples at t_k acts from t_k on; 1: from t_(k+1) on.
+    pub delay: usize,
+}
+
+/// Limits of the sampled-data verification.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// About how many grid points the spectral-radius sweep uses (vertices always included).
+    pub grid_budget: usize,
+    /// About how many grid points screen a period in the search for the largest one.
+    pub screen_budget: usize,
+    /// Largest bisection depth of the proof.
+    pub max_depth: u32,
+    /// Largest number of boxes one proof examines.
+    pub max_boxes: usize,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            grid_budget: 65,
+            screen_budget: 33,
+            max_depth: 40,
+            max_boxes: 20_000,
+        }
+    }
+}
+
+/// The outcome of the interval proof at one period.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampledProof {
+    /// Every box of a subdivision of Q has a Stein certificate.
+    Proven { boxes: usize },
+    /// The discrete closed loop has an eigenvalue of modulus `radius` >= 1 at `q`.
+    Counterexample { q: Vec<f64>, radius: f64 },
+    /// Not decided within the limits near `q`.
+    Undecided { q: Vec<f64>, reason: String },
+}
+
+/// The largest period found by [`max_certified_period`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeriodSearch {
+    /// The largest period at which the proof succeeded (None: none was found).
+    pub certified: Option<f64>,
+    /// The smallest period at which the screening grid found the loop unstable, if any
+    /// below the search's ceiling.
+    pub unstable: Option<f64>,
+    /// The ceiling of the search: the loop screened stable up to it.
+    pub ceiling: f64,
+}
+
+/// The sampled-data result for one design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampledCertificate {
+    /// How the spec says the controller runs; None: the spec declares no rate (the design is
+    /// certified for continuous time only).
+    pub timing: Option<Timing>,
+    /// The delay the period search used (the declared one, else 0).
+    pub delay: usize,
+    /// The proof at the declared period (None without a declared rate).
+    pub proof: Option<SampledProof>,
+    /// True exactly when a rate is declared and the proof at it succeeded.
+    pub certified: bool,
+    /// The largest spectral radius of the discrete closed loop over Q at the declared
+    /// period (grid with vertices, refined; an estimate), and where.
+    pub worst_spectral_radius: Option<f64>,
+    pub worst_at: Vec<f64>,
+    pub grid_points: usize,
+    /// The largest period at which the loop is proven Schur stable, at `delay`.
+    pub search: PeriodSearch,
+    pub param_names: Vec<String>,
+}
+
+impl SampledCertificate {
+    /// The largest certified period in seconds, if one was found.
+    pub fn max_certified_period(&self) -> Option<f64> {
+        self.search.certified
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The arithmetic: f64 for screens, intervals for enclosures, interval dual numbers for the
+// mean-value form
+// ---------------------------------------------------------------------------------------
+
+/// What the discretisation, the closed loop and the Routh test need of their numbers. The
+/// same code runs in f64 (screens), in [`Interval`] (enclosures over a box) and in [`Dual`]
+/// (enclosures of a value and its derivative along one parameter over a box).
+trait Scalar: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+    /// An exact constant.
+    fn constant(x: f64) -> Self;
+    /// Division by a positive integer (exact in real arithmetic, enclosed in intervals).
+    fn div_int(self, k: u32) -> Self;
+    fn div(self, o: Self) -> Self;
+    /// Upper bounds of |value| and of |derivative| (0 without a derivative).
+    fn bounds(self) -> (f64, f64);
+    /// Adds the enclosure of a truncated series tail: [-value, value] to the value and
+    /// [-deriv, deriv] to the derivative (nothing in f64, which only screens).
+    fn with_tail(self, value: f64, deriv: f64) -> Self;
+    /// A lower bound of the value (the value itself in f64).
+    fn lower(self) -> f64;
+}
+
+impl Scalar for f64 {
+    fn constant(x: f64) -> f64 {
+        x
+    }
+    fn div_int(self, k: u32) -> f64 {
+        self / f64::from(k)
+    }
+    fn div(self, o: f64) -> f64 {
+        self / o
+    }
+    fn bounds(self) -> (f64, f64) {
+        (self.abs(), 0.0)
+    }
+    fn with_tail(self, _: f64, _: f64) -> f64 {
+        self
+    }
+    fn lower(self) -> f64 {
+        self
+    }
+}
+
+impl Scalar for Interval {
+    fn constant(x: f64) -> Interval {
+        Interval::point(x)
+    }
+    fn div_int(self, k: u32) -> Interval {
+        self / Interval::point(f64::from(k))
+    }
+    fn div(self, o: Interval) -> Interval {
+        self / o
+    }
+    fn bounds(self) -> (f64, f64) {
+        (self.mag(), 0.0)
+    }
+    fn with_tail(self, value: f64, _: f64) -> Interval {
+        self + Interval::new(-value, value)
+    }
+    fn lower(self) -> f64 {
+        if self.is_nan() { f64::NEG_INFINITY } else { self.lo }
+    }
+}
+
+/// A value and its derivative along one parameter, both enclosed (forward-mode
+/// differentiation in interval arithmetic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Dual {
+    v: Interval,
+    d: Interval,
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v + o.v,
+            d: self.d + o.d,
+        }
+    }
+}
+
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v - o.v,
+            d: self.d - o.d,
+        }
+    }
+}
+
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v * o.v,
+            d: self.d * o.v + self.v * o.d,
+        }
+    }
+}
+
+impl Scalar for Dual {
+    fn constant(x: f64) -> Dual {
+        Dual {
+            v: Interval::point(x),
+            d: Interval::ZERO,
+        }
+    }
+    fn div_int(self, k: u32) -> Dual {
+        Dual {
+            v: self.v.div_int(k),
+            d: self.d.div_int(k),
+        }
+    }
+    fn div(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v / o.v,
+            d: (self.d * o.v - self.v * o.d) / o.v.sqr(),
+        }
+    }
+    fn bounds(self) -> (f64, f64) {
+        (self.v.mag(), self.d.mag())
+    }
+    fn with_tail(self, value: f64, deriv: f64) -> Dual {
+        Dual {
+            v: self.v + Interval::new(-value, value),
+            d: self.d + Interval::new(-deriv, deriv),
+        }
+    }
+    fn lower(self) -> f64 {
+        self.v.lower()
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Small dense matrices, row-major
+// ---------------------------------------------------------------------------------------
+
+fn mat_mul<T: Scalar>(a: &[T], b: &[T], n: usize) -> Vec<T> {
+    let zero = T::constant(0.0);
+    let mut out = vec![zero; n * n];
+    for i in 0..n {
+        for k in 0..n {
+            let aik = a[i * n + k];
+            for j in 0..n {
+                out[i * n + j] = out[i * n + j] + aik * b[k * n + j];
+            }
+        }
+    }
+    out
+}
+
+/// Coefficients of det(x I - A), x^m first, by Berkowitz's division-free algorithm. It
+/// keeps the precision of the small coefficients of a matrix whose eigenvalues have very
+/// different sizes, which the trace formulas of Faddeev–LeVerrier lose (a one-sample
+/// delay puts an eigenvalue near -1 of M - I next to a cluster of size h).
+fn charpoly<T: Scalar>(a: &[T], m: usize) -> Vec<T> {
+    let zero = T::constant(0.0);
+    let one = T::constant(1.0);
+    let mut poly = vec![one, zero - a[0]];
+    for r in 1..m {
+        // A = [[A_r, C], [R, a]]: multiply the Toeplitz matrix of
+        // [1, -a, -R C, -R A_r C, ..., -R A_r^(r-1) C] by the charpoly of A_r.
+        let mut col = vec![one, zero - a[r * m + r]];
+        let mut v: Vec<T> = (0..r).map(|i| a[i * m + r]).collect();
+        for _ in 0..r {
+            let rc = (0..r).fold(zero, |acc, i| acc + a[r * m + i] * v[i]);
+            col.push(zero - rc);
+            v = (0..r)
+                .map(|i| (0..r).fold(zero, |acc, j| acc + a[i * m + j] * v[j]))
+                .collect();
+        }
+        poly = (0..r + 2)
+            .map(|i| {
+                (0..poly.len())
+                    .filter(|&j| j <= i && i - j < col.len())
+                    .fold(zero, |acc, j| acc + col[i - j] * poly[j])
+            })
+            .collect();
+    }
+    poly
+}
+
+// ---------------------------------------------------------------------------------------
+// The plant, the discretisation and the closed loop
+// ---------------------------------------------------------------------------------------
+
+/// A(q) (n x n, row-major), b(q) and c(q) from A~(q), b~(q) of order r (method.md section 2:
+/// A~ = [[N, C], [0, A]], C = [0; c] in row r - 1, b~ = [0; b]).
+fn split<T: Copy>(a_tilde: &[Vec<T>], b_tilde: &[T], r: usize) -> (Vec<T>, Vec<T>, Vec<T>) {
+    let n = b_tilde.len() - r;
+    let a = (0..n * n)
+        .map(|k| a_tilde[r + k / n][r + k % n])
+        .collect();
+    let b = b_tilde[r..].to_vec();
+    let c = a_tilde[r - 1][r..].to_vec();
+    (a, b, c)
+}
+
+/// The scaling 2^-s and Taylor degree k for e^X with ||X||_inf <= `norm`: X / 2^s has norm at
+/// most 1/2, and the series' tail after degree k ([`taylor_tail`]) is below 2^-64.
+fn expm_plan(norm: f64) -> (u32, u32) {
+    let mut s = 0u32;
+    let mut theta = norm;
+    while theta > 0.5 && s < 1000 {
+        theta *= 0.5;
+        s += 1;
+    }
+    let mut k = 1u32;
+    while k < 40 && taylor_tail(Interval::point(theta), k).hi > 5.4e-20 {
+        k += 1;
+    }
+    (s, k)
+}
+
+/// An upper bound of sum_(j > k) theta^j / j! for 0 <= theta < k + 2:
+/// theta^(k+1) / (k+1)! / (1 - theta / (k+2)), in outward-rounded arithmetic.
+fn taylor_tail(theta: Interval, k: u32) -> Interval {
+    let mut t = Interval::ONE;
+    for j in 1..=k + 1 {
+        t = t * theta.div_int(j);
+    }
+    t / (Interval::ONE - theta.div_int(k + 2))
+}
+
+/// e^X - I for the (n+1) x (n+1) matrix X = [[A h, b h], [0, 0]], computed without forming
+/// I + (small) so that the O(h) entries keep their precision: Horner's form of the Taylor
+/// polynomial of degree k of Y = X / 2^s without its constant term, the enclosure of the
+/// series' tail added to each entry of the first n rows (the last row of every power of X
+/// is zero: exact there), then s doublings e^(2Y) - I = (e^Y - I)(e^Y - I + 2I). In dual
+/// numbers the tail of the derivative is bounded too: d(Y^j) has norm at most
+/// j theta^(j-1) ||dY||, so the derivative's tail is at most ||dY|| times the tail of
+/// degree k - 1. None when a bound is not finite.
+fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
+    let row_sum = |i: usize, part: usize| {
+        x[i * dim..(i + 1) * dim]
+            .iter()
+            .fold(Interval::ZERO, |acc, v| {
+                let b = v.bounds();
+                acc + Interval::point(if part == 0 { b.0 } else { b.1 })
+            })
+            .hi
+    };
+    let norm = (0..dim).map(|i| row_sum(i, 0)).fold(0.0, f64::max);
+    let dnorm = (0..dim).map(|i| row_sum(i, 1)).fold(0.0, f64::max);
+    if !(norm.is_finite() && dnorm.is_finite()) {
+        return None;
+    }
+    let (s, k) = expm_plan(norm);
+    let scale = 0.5f64.powi(s as i32);
+    let theta = Interval::point(norm) * Interval::point(scale);
+    let dtheta = Interval::point(dnorm) * Interval::point(scale);
+    let tail = taylor_tail(theta, k).hi;
+    let dtail = (dtheta * taylor_tail(theta, k - 1)).hi;
+    let y: Vec<T> = x.iter().map(|&v| v * T::constant(scale)).collect();
+    let zero = T::constant(0.0);
+    let one = T::constant(1.0);
+    // H = I + Y/2 (I + Y/3 (... (I + Y/k))), e^Y - I = Y H.
+    let mut h: Vec<T> = (0..dim * dim)
+        .map(|i| if i % (dim + 1) == 0 { one } else { zero })
+        .collect();
+    for j in (2..=k).rev() {
+        let yh = mat_mul(&y, &h, dim);
+        h = yh
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let e = if i % (dim + 1) == 0 { one } else { zero };
+                e + v.div_int(j)
+            })
+            .collect();
+    }
+    let mut e1 = mat_mul(&y, &h, dim);
+    for v in &mut e1[..(dim - 1) * dim] {
+        *v = v.with_tail(tail, dtail);
+    }
+    let two = T::constant(2.0);
+    for _ in 0..s {
+        let mut plus = e1.clone();
+        for i in 0..dim {
+            plus[i * dim + i] = plus[i * dim + i] + two;
+        }
+        e1 = mat_mul(&e1, &plus, dim);
+    }
+    Some(e1)
+}
+
+/// The augmented X = [[A h, b h], [0, 0]].
+fn augmented<T: Scalar>(a: &[T], b: &[T], h: T, n: usize) -> Vec<T> {
+    let d = n + 1;
+    let mut x = vec![T::constant(0.0); d * d];
+    for i in 0..n {
+        for j in 0..n {
+            x[i * d + j] = a[i * n + j] * h;
+        }
+        x[i * d + n] = b[i] * h;
+    }
+    x
+}
+
+/// (Phi - I, Gamma) from e^X - I of the augmented X.
+fn blocks<T: Copy>(t: &[T], n: usize) -> (Vec<T>, Vec<T>) {
+    let d = n + 1;
+    let phi = (0..n * n).map(|k| t[(k / n) * d + k % n]).collect();
+    let gamma = (0..n).map(|i| t[i * d + n]).collect();
+    (phi, gamma)
+}
+
+/// (Phi, Gamma) = (e^(A h), int_0^h e^(A s) ds b) in f64 (A row-major).
+pub fn discretise(a: &[f64], b: &[f64], h: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = b.len();
+    let x = augmented(a, b, h, n);
+    let e1 = expm1_augmented(&x, n + 1).unwrap_or_else(|| vec![f64::NAN; (n + 1) * (n + 1)]);
+    let (mut phi, gamma) = blocks(&e1, n);
+    for i in 0..n {
+        phi[i * n + i] += 1.0;
+    }
+    (phi, gamma)
+}
+
+/// Encloses (Phi, Gamma) for every A in `a` and b in `b` (intervals, A row-major): the
+/// Taylor polynomial in interval arithmetic, the enclosure [-R, R] of its tail on every entry,
+/// then the doublings. None when an enclosure is not finite.
+pub fn discretise_interval(
+    a: &[Interval],
+    b: &[Interval],
+    h: f64,
+) -> Option<(Vec<Interval>, Vec<Interval>)> {
+    let n = b.len();
+    let x = augmented(a, b, Interval::point(h), n);
+    let e1 = expm1_augmented(&x, n + 1)?;
+    let (mut phi, gamma) = blocks(&e1, n);
+    for i in 0..n {
+        phi[i * n + i] = phi[i * n + i] + Interval::ONE;
+    }
+    Some((phi, gamma))
+}
+
+/// Delta = M - I for the sampled-data loop (module docs), from Phi - I, Gamma, c, the
+/// integrator step and the gains, for delay 0 or 1; n + r + delay rows. Every entry is
+/// formed without adding 1 to a small number, so that the char polynomial of Delta keeps
+/// the precision the Schur test needs.
+#[allow(clippy::too_many_arguments)]
+fn loop_minus_identity<T: Scalar>(
+    phi1: &[T],
+    gamma: &[T],
+    c: &[T],
+    h: T,
+    gains: &[f64],
+    n: usize,
+    r: usize,
+    delay: usize,
+) -> Vec<T> {
+    let zero = T::constant(0.0);
+    let m = n + r + delay;
+    // The generated controller's integrator step: z <- E z + g e with E = e^(N h) the exact
+    // chain, E[k][k-j] = h^j / j!, and g[k] = h^(k+1) / (k+1)! (0-based).
+    let mut e1 = vec![zero; r * r];
+    let mut g = vec![zero; r];
+    for k in 0..r {
+        let mut term = T::constant(1.0);
+        for j in 0..=k {
+            if j > 0 {
+                e1[k * r + (k - j)] = term;
+            }
+            term = (term * h).div_int(j as u32 + 1);
+        }
+        g[k] = term;
+    }
+    // F_z[j] multiplies z_j (0-based): the generated law sums GAINS[i] z[r-1-i].
+    let fz: Vec<T> = (0..r).map(|j| T::constant(gains[r - 1 - j])).collect();
+    // u_k = K_x x_k + K_z z_(k-1): K_x = F_z g c + f_x, K_z = F_z E = F_z + F_z (E - I).
+    let fzg = (0..r).fold(zero, |acc, k| acc + fz[k] * g[k]);
+    let kx: Vec<T> = (0..n)
+        .map(|j| fzg * c[j] + T::constant(gains[r + j]))
+        .collect();
+    let kz: Vec<T> = (0..r)
+        .map(|j| (0..r).fold(fz[j], |acc, k| acc + fz[k] * e1[k * r + j]))
+        .collect();
+    let mut out = vec![zero; m * m];
+    for i in 0..n {
+        for j in 0..n {
+            out[i * m + j] = if delay == 0 {
+                phi1[i * n + j] + gamma[i] * kx[j]
+            } else {
+                phi1[i * n + j]
+            };
+        }
+        if delay == 0 {
+            for j in 0..r {
+                out[i * m + n + j] = gamma[i] * kz[j];
+            }
+        } else {
+            out[i * m + n + r] = gamma[i];
+        }
+    }
+    for k in 0..r {
+        for j in 0..n {
+            out[(n + k) * m + j] = g[k] * c[j];
+        }
+        for j in 0..r {
+            out[(n + k) * m + n + j] = e1[k * r + j];
+        }
+    }
+    if delay == 1 {
+        let row = (n + r) * m;
+        out[row..row + n].copy_from_slice(&kx);
+        out[row + n..row + n + r].copy_from_slice(&kz);
+        out[row + n + r] = T::constant(-1.0);
+    }
+    out
+}
+
+/// Delta = M - I of the loop at A, b, c (from A~, b~) for the timing; None when the
+/// discretisation has no finite enclosure.
+fn delta<T: Scalar>(
+    a_tilde: &[Vec<T>],
+    b_tilde: &[T],
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+) -> Option<Vec<T>> {
+    let (a, b, c) = split(a_tilde, b_tilde, r);
+    let n = b.len();
+    let h = T::constant(timing.period);
+    let x = augmented(&a, &b, h, n);
+    let e1 = expm1_augmented(&x, n + 1)?;
+    let (phi1, gamma) = blocks(&e1, n);
+    Some(loop_minus_identity(
+        &phi1,
+        &gamma,
+        &c,
+        h,
+        gains,
+        n,
+        r,
+        timing.delay,
+    ))
+}
+
+/// The Schur test of M = I + Delta as m + 1 numbers that are all positive exactly when M is
+/// Schur: the first column of the Routh array of the polynomial whose roots are the images
+/// of the eigenvalues mu of Delta under w = 2 mu / (mu + 2) (the unit disc |mu + 1| < 1, that
+/// is |z| < 1 for z = 1 + mu, maps onto Re w < 0):
+/// q(w) = sum_k c_k w^(m-k) (1 - w/2)^k for det(mu I - Delta) = sum_k c_k mu^(m-k). Its
+/// leading coefficient is det(M + I) / 2^m. For small h, q is close to h^m times the
+/// continuous loop's characteristic polynomial, so this is the continuous Routh test seen
+/// through the sampling.
+fn schur_conditions<T: Scalar>(delta: &[T], m: usize) -> Vec<T> {
+    let zero = T::constant(0.0);
+    let c = charpoly(delta, m);
+    // (1 - w/2)^k: binomial(k, i) (-1/2)^i, exact in f64 for the sizes robc allows.
+    let mut q = vec![zero; m + 1];
+    let mut binom = vec![1.0f64];
+    for (k, ck) in c.iter().enumerate() {
+        if k > 0 {
+            let mut next = vec![1.0; k + 1];
+            for i in 1..k {
+                next[i] = binom[i - 1] + binom[i];
+            }
+            binom = next;
+        }
+        // c_k w^(m-k) (1 - w/2)^k: the w^(m-k+i) term has index k - i (highest power first).
+        for (i, bi) in binom.iter().enumerate() {
+            let coef = bi * (-0.5f64).powi(i as i32);
+            q[k - i] = q[k - i] + *ck * T::constant(coef);
+        }
+    }
+    routh_column(&q)
+}
+
+/// The first column of the Routh array of a polynomial (highest power first): all positive
+/// exactly when it has a positive leading coefficient and is Hurwitz.
+fn routh_column<T: Scalar>(q: &[T]) -> Vec<T> {
+    let zero = T::constant(0.0);
+    let mut r0: Vec<T> = q.iter().step_by(2).copied().collect();
+    let mut r1: Vec<T> = q.iter().skip(1).step_by(2).copied().collect();
+    let mut col = vec![q[0]];
+    while let Some(&lead) = r1.first() {
+        col.push(lead);
+        let next: Vec<T> = (0..r0.len() - 1)
+            .map(|i| {
+                let a = r0.get(i + 1).copied().unwrap_or(zero);
+                let b = r1.get(i + 1).copied().unwrap_or(zero);
+                (lead * a - r0[0] * b).div(lead)
+            })
+            .collect();
+        r0 = r1;
+        r1 = next;
+    }
+    col
+}
+
+/// The closed-loop matrix M(q) at a point, in f64 (m x m, m = n + r + delay, row-major).
+pub fn closed_loop_at(
+    plant: &dyn ClosedLoopPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    q: &[f64],
+) -> Vec<f64> {
+    let (at, bt) = plant.eval(q);
+    let m = at.len() + timing.delay;
+    let mut out = delta(&at, &bt, r, gains, timing).unwrap_or_else(|| vec![f64::NAN; m * m]);
+    for i in 0..m {
+        out[i * m + i] += 1.0;
+    }
+    out
+}
+
+/// Whether the loop is stable at the point q (the Routh screen in f64; not a proof).
+pub fn stable_at(
+    plant: &dyn ClosedLoopPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    q: &[f64],
+) -> bool {
+    let (at, bt) = plant.eval(q);
+    let m = at.len() + timing.delay;
+    delta(&at, &bt, r, gains, timing)
+        .is_some_and(|d| schur_conditions(&d, m).iter().all(|&v| v > 0.0))
+}
+
+/// The spectral radius of a square row-major matrix (infinite when an entry is not finite).
+pub fn spectral_radius(m: &[f64]) -> f64 {
+    let n = (m.len() as f64).sqrt().round() as usize;
+    if m.iter().any(|v| !v.is_finite()) {
+        return f64::INFINITY;
+    }
+    DMatrix::from_row_slice(n, n, m)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+// ---------------------------------------------------------------------------------------
+// The proof
+// ---------------------------------------------------------------------------------------
+
+/// The plant as the sampled-data proof sees it: [`ClosedLoopPlant`] plus enclosures of the
+/// derivatives of A~ and b~ along each uncertain parameter, for the mean-value form.
+pub trait SampledPlant: ClosedLoopPlant {
+    /// (d A~ / d q_p, d b~ / d q_p) enclosed over the box; None when unavailable (the proof
+    /// then uses the natural enclosures alone).
+    fn enclose_derivative(
+        &self,
+        q: &IntervalBox,
+        p: usize,
+    ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)>;
+}
+
+/// Lower bounds of the Schur conditions on the box: the natural interval extension,
+/// intersected (when it does not already prove them) with the mean-value form
+/// g(q0) + sum_p dg/dq_p(B) (B_p - q0_p), the derivatives enclosed in dual numbers.
+fn lower_bounds(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    b: &IntervalBox,
+) -> Option<Vec<f64>> {
+    let m = plant.dim() + timing.delay;
+    let (at, bt) = plant.enclose(b)?;
+    let natural = schur_conditions(&delta(&at, &bt, r, gains, timing)?, m);
+    let mut lower: Vec<f64> = natural.iter().map(|v| v.lower()).collect();
+    if lower.iter().all(|&v| v > 0.0) {
+        return Some(lower);
+    }
+    let centre = IntervalBox::new(b.midpoint().into_iter().map(Interval::point).collect());
+    let (ac, bc) = plant.enclose(&centre)?;
+    let at_centre = schur_conditions(&delta(&ac, &bc, r, gains, timing)?, m);
+    let mut mv: Vec<Interval> = at_centre;
+    for (p, side) in b.0.iter().enumerate() {
+        let Some((da, db)) = plant.enclose_derivative(b, p) else {
+            return Some(lower);
+        };
+        let dual_a: Vec<Vec<Dual>> = at
+            .iter()
+            .zip(&da)
+            .map(|(row, drow)| {
+                row.iter()
+                    .zip(drow)
+                    .map(|(&v, &d)| Dual { v, d })
+                    .collect()
+            })
+            .collect();
+        let dual_b: Vec<Dual> = bt.iter().zip(&db).map(|(&v, &d)| Dual { v, d }).collect();
+        let Some(dd) = delta(&dual_a, &dual_b, r, gains, timing) else {
+            return Some(lower);
+        };
+        let offset = *side - Interval::point(side.midpoint());
+        for (acc, g) in mv.iter_mut().zip(schur_conditions(&dd, m)) {
+            *acc = *acc + g.d * offset;
+        }
+    }
+    for (l, v) in lower.iter_mut().zip(&mv) {
+        *l = l.max(v.lower());
+    }
+    Some(lower)
+}
+
+/// Proves M(q) Schur on the box `q` (module docs): every Schur condition bounded below by
+/// a positive number on every box of a subdivision of Q.
+pub fn prove(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    q: &IntervalBox,
+    opts: &Options,
+) -> SampledProof {
+    let mut stack = vec![(q.clone(), 0u32)];
+    let mut boxes = 0usize;
+    while let Some((b, depth)) = stack.pop() {
+        boxes += 1;
+        if lower_bounds(plant, r, gains, timing, &b).is_some_and(|l| l.iter().all(|&v| v > 0.0))
+        {
+            continue;
+        }
+        let centre = b.midpoint();
+        let radius = spectral_radius(&closed_loop_at(plant, r, gains, timing, &centre));
+        if radius >= 1.0 {
+            return SampledProof::Counterexample { q: centre, radius };
+        }
+        if depth >= opts.max_depth || boxes >= opts.max_boxes || b.max_width() == 0.0 {
+            return SampledProof::Undecided {
+                q: centre,
+                reason: format!(
+                    "a Schur condition stayed unproven after {depth} bisections ({boxes} \
+                     boxes); spectral radius there {radius:.9}"
+                ),
+            };
+        }
+        let (lo, hi) = b.bisect_widest();
+        stack.push((hi, depth + 1));
+        stack.push((lo, depth + 1));
+    }
+    SampledProof::Proven { boxes }
+}
+
+// ---------------------------------------------------------------------------------------
+// Sweep, period search and the stage entry point
+// ---------------------------------------------------------------------------------------
+
+/// The largest spectral radius on a grid of `q` with its vertices, refined around the worst
+/// grid point by golden-section searches along each parameter within the neighbouring grid
+/// cells. Returns (radius, where, grid points).
+pub fn worst_radius(
+    plant: &dyn ClosedLoopPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    q: &IntervalBox,
+    budget: usize,
+) -> (f64, Vec<f64>, usize) {
+    let radius = |p: &[f64]| spectral_radius(&closed_loop_at(plant, r, gains, timing, p));
+    let pts = super::grid(q, budget);
+    let mut worst = (f64::NEG_INFINITY, q.midpoint());
+    for p in &pts {
+        let v = radius(p);
+        if v > worst.0 || !v.is_finite() {
+            worst = (v, p.clone());
+            if !v.is_finite() {
+                return (v, p.clone(), pts.len());
+            }
+        }
+    }
+    let per = ((budget as f64).powf(1.0 / q.dim().max(1) as f64).floor() as usize).max(2);
+    let (mut best, mut at) = worst;
+    for (i, side) in q.0.iter().enumerate() {
+        let cell = (side.hi - side.lo) / (per - 1) as f64;
+        let (mut lo, mut hi) = ((at[i] - cell).max(side.lo), (at[i] + cell).min(side.hi));
+        let phi = 0.5 * (5f64.sqrt() - 1.0);
+        let mut probe = at.clone();
+        let eval = |x: f64, probe: &mut Vec<f64>| {
+            probe[i] = x;
+            radius(probe)
+        };
+        let (mut x1, mut x2) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
+        let (mut f1, mut f2) = (eval(x1, &mut probe), eval(x2, &mut probe));
+        for _ in 0..30 {
+            if f1 > f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - phi * (hi - lo);
+                f1 = eval(x1, &mut probe);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + phi * (hi - lo);
+                f2 = eval(x2, &mut probe);
+            }
+        }
+        let (x, f) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
+        // Only a clear improvement moves the point (rounding noise near a maximum at a
+        // vertex must not move it inside).
+        if f > best + 1e-12 * best.abs() {
+            best = f;
+            at[i] = x;
+        }
+    }
+    (best, at, pts.len())
+}
+
+/// The largest period at which the sampled loop is proven Schur stable on Q, for a delay of
+/// `delay` samples, searched from `start` (a period to begin the bracket with; the declared
+/// one when there is one). The screen (spectral radius below 1 on a grid of Q) brackets the
+/// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
+/// stable end, backing off until it succeeds. A point of the grid found unstable joins the
+/// small set that screens first, so most screens stop after one point.
+pub fn max_certified_period(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    delay: usize,
+    q: &IntervalBox,
+    start: Option<f64>,
+    opts: &Options,
+) -> PeriodSearch {
+    let grid = super::grid(q, opts.screen_budget);
+    let mut first: Vec<Vec<f64>> = q.vertices();
+    first.push(q.midpoint());
+    // The continuous loop's fastest mode sets the scale of the periods that matter.
+    let fastest = first
+        .iter()
+        .flat_map(|p| super::eigenvalues(plant as &dyn ClosedLoopPlant, gains, p))
+        .map(|(re, im)| re.hypot(im))
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let ceiling = 100.0 / fastest;
+    let floor = 1e-6 / fastest;
+    let timing = |h: f64| Timing { period: h, delay };
+    let stable = |h: f64, p: &[f64]| stable_at(plant, r, gains, timing(h), p);
+    // The screen: the small set first, then the grid; an unstable grid point joins the set.
+    let screen = |h: f64, first: &mut Vec<Vec<f64>>| -> bool {
+        if let Some(k) = first.iter().position(|p| !stable(h, p)) {
+            // Most recently unstable first.
+            let p = first.remove(k);
+            first.insert(0, p);
+            return false;
+        }
+        match grid.iter().find(|p| !stable(h, p)) {
+            Some(p) => {
+                first.insert(0, p.clone());
+                false
+            }
+            None => true,
+        }
+    };
+    let mut h = start.unwrap_or(0.5 / fastest).clamp(floor, ceiling);
+    let (mut lo, mut hi);
+    if screen(h, &mut first) {
+        lo = h;
+        loop {
+            h = (2.0 * h).min(ceiling);
+            if !screen(h, &mut first) {
+                hi = Some(h);
+                break;
+            }
+            lo = h;
+            if h >= ceiling {
+                hi = None;
+                break;
+            }
+        }
+    } else {
+        hi = Some(h);
+        loop {
+            h *= 0.5;
+            if h < floor {
+                return PeriodSearch {
+                    certified: None,
+                    unstable: Some(2.0 * h),
+                    ceiling,
+                };
+            }
+            if screen(h, &mut first) {
+                lo = h;
+                break;
+            }
+            hi = Some(h);
+        }
+    }
+    if let Some(mut top) = hi {
+        while top - lo > 1e-4 * lo {
+            let mid = 0.5 * (lo + top);
+            if screen(mid, &mut first) {
+                lo = mid;
+            } else {
+                top = mid;
+            }
+        }
+        hi = Some(top);
+    }
+    let proof_opts = Options {
+        max_boxes: opts.max_boxes.min(4000),
+        ..*opts
+    };
+    // Below the screened end: a small step back gives the proof a margin to work with.
+    let first_try = if hi.is_some() { 0.99 } else { 1.0 };
+    for factor in [first_try, 0.97, 0.95, 0.9, 0.8, 0.6, 0.4, 0.2, 0.1] {
+        let h = lo * factor;
+        if matches!(
+            prove(plant, r, gains, timing(h), q, &proof_opts),
+            SampledProof::Proven { .. }
+        ) {
+            return PeriodSearch {
+                certified: Some(h),
+                unstable: hi,
+                ceiling,
+            };
+        }
+    }
+    PeriodSearch {
+        certified: None,
+        unstable: hi,
+        ceiling,
+    }
+}
+
+/// Verifies gains f for sampled operation (module docs): at the declared timing, if any, the
+/// sweep and the proof; always the largest certified period (at the declared delay, else 0).
+pub fn verify(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Option<Timing>,
+    q: &IntervalBox,
+    param_names: &[String],
+    opts: &Options,
+) -> SampledCertificate {
+    let delay = timing.map_or(0, |t| t.delay);
+    let (mut proof, mut worst, mut worst_at, mut grid_points) = (None, None, Vec::new(), 0);
+    if let Some(t) = timing {
+        let (rho, at, pts) = worst_radius(plant, r, gains, t, q, opts.grid_budget);
+        proof = Some(if rho >= 1.0 {
+            SampledProof::Counterexample {
+                q: at.clone(),
+                radius: rho,
+            }
+        } else {
+            prove(plant, r, gains, t, q, opts)
+        });
+        (worst, worst_at, grid_points) = (Some(rho), at, pts);
+    }
+    let certified = matches!(proof, Some(SampledProof::Proven { .. }));
+    let mut search = max_certified_period(
+        plant,
+        r,
+        gains,
+        delay,
+        q,
+        timing.map(|t| t.period),
+        opts,
+    );
+    // The declared period is proven: the largest certified period is at least that.
+    if let Some(t) = timing.filter(|_| certified)
+        && search.certified.is_none_or(|h| h < t.period)
+    {
+        search.certified = Some(t.period);
+    }
+    SampledCertificate {
+        timing,
+        delay,
+        proof,
+        certified,
+        worst_spectral_radius: worst,
+        worst_at,
+        grid_points,
+        search,
+        param_names: param_names.to_vec(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The pipeline's stage
+// ---------------------------------------------------------------------------------------
+
+/// A derivation's A~(q), b~(q) with their derivatives along each uncertain parameter
+/// (differentiated symbolically and compiled once, here), for the proof's mean-value form.
+pub struct DerivedSampledPlant<'a> {
+    plant: DerivedPlant<'a>,
+    /// Per parameter p: d A~ / d q_p (row-major, N^2 outputs) then d b~ / d q_p (N), one
+    /// after the other.
+    derivatives: Option<Compiled>,
+}
+
+impl<'a> DerivedSampledPlant<'a> {
+    pub fn new(d: &'a Derivation) -> DerivedSampledPlant<'a> {
+        let mut ctx = d.ctx.clone();
+        let entries: Vec<&Poly> = d
+            .numeric
+            .a_tilde
+            .data
+            .iter()
+            .chain(&d.numeric.b_tilde)
+            .collect();
+        let polys: Vec<Poly> = d
+            .params
+            .iter()
+            .flat_map(|&v| entries.iter().map(|e| ctx.diff(e, v)).collect::<Vec<_>>())
+            .collect();
+        DerivedSampledPlant {
+            plant: DerivedPlant { derivation: d },
+            derivatives: Compiled::new(&ctx, &polys, &d.params).ok(),
+        }
+    }
+}
+
+impl ClosedLoopPlant for DerivedSampledPlant<'_> {
+    fn dim(&self) -> usize {
+        self.plant.dim()
+    }
+    fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        self.plant.eval(q)
+    }
+    fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        self.plant.enclose(q)
+    }
+}
+
+impl SampledPlant for DerivedSampledPlant<'_> {
+    fn enclose_derivative(
+        &self,
+        q: &IntervalBox,
+        p: usize,
+    ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        let n = self.dim();
+        let all = self.derivatives.as_ref()?.eval_interval(&q.0).ok()?;
+        let mut part = all.get(p * (n * n + n)..(p + 1) * (n * n + n))?.to_vec();
+        let b = part.split_off(n * n);
+        Some((part.chunks(n).map(<[Interval]>::to_vec).collect(), b))
+    }
+}
+
+/// The sampled-data stage of the pipeline: certifies gains f of a derivation for the
+/// timing the spec declares (if any) and finds the largest certified period, with the
+/// default limits.
+pub fn certify(d: &Derivation, gains: &[f64], timing: Option<Timing>) -> SampledCertificate {
+    let plant = DerivedSampledPlant::new(d);
+    let names: Vec<String> = d.uncertain.iter().map(|p| p.name.clone()).collect();
+    verify(
+        &plant,
+        d.r,
+        gains,
+        timing,
+        &d.q_box(),
+        &names,
+        &Options::default(),
+    )
+}
+
+/// A cheap screen for synthesis (issue 13 item 3): whether the loop with gains f is stable
+/// at `timing` on every point of `grid` (the f64 Routh test of the Schur conditions, no
+/// proof).
+pub fn screen(d: &Derivation, gains: &[f64], timing: Timing, grid: &[Vec<f64>]) -> bool {
+    let plant = DerivedPlant { derivation: d };
+    grid.iter()
+        .all(|q| stable_at(&plant, d.r, gains, timing, q))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,332 @@
+//! Sampled-data certificate tests against independent computations (issue 13 item 6): the
+//! discretisation against nalgebra's Pade matrix exponential, the spectral radius against a
+//! closed loop built step by step from the controller's update (not from the block formula),
+//! and the largest certified period against a bisection on a dense grid of that closed loop.
+//! The plant is the F-16 of method.md section 7 written out in f64 (verify's test fixture).
+
+use super::*;
+use crate::verify::tests::{Affine, f16, f16_box, names};
+use nalgebra::DMatrix;
+
+/// The test plant's A~ is affine in q: its derivative along q_p is the constant A_p.
+impl SampledPlant for Affine {
+    fn enclose_derivative(
+        &self,
+        _q: &IntervalBox,
+        p: usize,
+    ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        let a = self.a1[p]
+            .iter()
+            .map(|row| row.iter().map(|&x| Interval::around(x)).collect())
+            .collect();
+        Some((a, vec![Interval::ZERO; self.b.len()]))
+    }
+}
+
+/// The paper's gains (method.md section 7) and examples/f16_auto.rt's design.
+const PAPER: [f64; 4] = [4450.0, 2250.0, 0.0, -300.0];
+const AUTO: [f64; 4] = [6.11565, 4.66021, 2.13677, -2.13677];
+
+/// A, b, c of the F-16 at C_La (r = 1: A~ = [[0, c], [0, A]], b~ = [0; b]), read off A~
+/// directly.
+fn abc(cla: f64) -> (DMatrix<f64>, Vec<f64>, Vec<f64>) {
+    let (at, bt) = f16().eval(&[cla]);
+    let a = DMatrix::from_fn(3, 3, |i, j| at[1 + i][1 + j]);
+    (a, bt[1..].to_vec(), at[0][1..].to_vec())
+}
+
+/// (Phi, Gamma) by nalgebra's Pade exponential of [[A, b], [0, 0]] h.
+fn pade(a: &DMatrix<f64>, b: &[f64], h: f64) -> (DMatrix<f64>, Vec<f64>) {
+    let n = b.len();
+    let x = DMatrix::from_fn(n + 1, n + 1, |i, j| {
+        if i == n {
+            0.0
+        } else if j == n {
+            b[i] * h
+        } else {
+            a[(i, j)] * h
+        }
+    });
+    let e = x.exp();
+    (
+        DMatrix::from_fn(n, n, |i, j| e[(i, j)]),
+        (0..n).map(|i| e[(i, n)]).collect(),
+    )
+}
+
+/// The discrete closed loop, column by column: one sample period of the loop as it runs
+/// (measure, integrate e with the exact chain of the generated controller, command, hold)
+/// applied to each unit vector of the state [x, z_prev, v_prev]. r = 1 here.
+fn independent_loop(gains: &[f64], cla: f64, h: f64, delay: usize) -> DMatrix<f64> {
+    let (a, b, c) = abc(cla);
+    let (phi, gamma) = pade(&a, &b, h);
+    let dim = 4 + delay;
+    let step = |s: &[f64]| -> Vec<f64> {
+        let x = &s[..3];
+        let y: f64 = c.iter().zip(x).map(|(ci, xi)| ci * xi).sum();
+        let z = s[3] + h * y;
+        let u = gains[0] * z + gains[1] * x[0] + gains[2] * x[1] + gains[3] * x[2];
+        let applied = if delay == 0 { u } else { s[4] };
+        let mut next: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|j| phi[(i, j)] * x[j]).sum::<f64>() + gamma[i] * applied)
+            .collect();
+        next.push(z);
+        if delay == 1 {
+            next.push(u);
+        }
+        next
+    };
+    let mut m = DMatrix::zeros(dim, dim);
+    for j in 0..dim {
+        let mut e = vec![0.0; dim];
+        e[j] = 1.0;
+        for (i, v) in step(&e).into_iter().enumerate() {
+            m[(i, j)] = v;
+        }
+    }
+    m
+}
+
+fn independent_radius(gains: &[f64], cla: f64, h: f64, delay: usize) -> f64 {
+    independent_loop(gains, cla, h, delay)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+fn dense_grid() -> Vec<f64> {
+    (0..=450).map(|k| 1.5 + 4.5 * k as f64 / 450.0).collect()
+}
+
+/// The first period at which the independent loop is unstable somewhere on the dense grid
+/// (bisection to 1e-6 relative inside a bracket found by doubling).
+fn dense_critical_period(gains: &[f64], delay: usize) -> f64 {
+    let grid = dense_grid();
+    let stable = |h: f64| grid.iter().all(|&q| independent_radius(gains, q, h, delay) < 1.0);
+    let mut lo = 1e-6;
+    assert!(stable(lo));
+    let mut hi = 2.0 * lo;
+    while stable(hi) {
+        lo = hi;
+        hi *= 2.0;
+    }
+    while hi - lo > 1e-6 * lo {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+fn timing(h: f64, delay: usize) -> Timing {
+    Timing { period: h, delay }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn discretisation_matches_nalgebras_pade_exponential(cla in 1.5f64..6.0, lh in -5.0f64..-0.5) {
+        let h = 10f64.powf(lh);
+        let (a, b, _) = abc(cla);
+        let (phi, gamma) = pade(&a, &b, h);
+        let flat: Vec<f64> = (0..9).map(|k| a[(k / 3, k % 3)]).collect();
+        let (p2, g2) = discretise(&flat, &b, h);
+        for k in 0..9 {
+            let want = phi[(k / 3, k % 3)];
+            proptest::prop_assert!((p2[k] - want).abs() <= 1e-12 * want.abs().max(1e-3), "Phi[{}]: {} vs {}", k, p2[k], want);
+        }
+        for i in 0..3 {
+            proptest::prop_assert!((g2[i] - gamma[i]).abs() <= 1e-12 * gamma[i].abs().max(1e-6 * h), "Gamma[{}]: {} vs {}", i, g2[i], gamma[i]);
+        }
+    }
+
+    #[test]
+    fn interval_discretisation_encloses_every_point_of_its_box(
+        lo in 1.5f64..5.9, w in 1e-6f64..0.1, t in 0.0f64..1.0, lh in -5.0f64..-1.0
+    ) {
+        let h = 10f64.powf(lh);
+        let hi = (lo + w).min(6.0);
+        let q = IntervalBox::new(vec![Interval::new(lo, hi)]);
+        let (at, bt) = f16().enclose(&q).unwrap();
+        let (a, b, _) = split(&at, &bt, 1);
+        let (phi, gamma) = discretise_interval(&a, &b, h).unwrap();
+        let point = lo + t * (hi - lo);
+        let (am, bm, _) = abc(point);
+        let (pp, gp) = pade(&am, &bm, h);
+        // The enclosure is rigorous; the Pade value carries its own rounding (1e-14 relative).
+        let inside = |iv: Interval, v: f64| {
+            let slack = 1e-14 * v.abs() + 1e-300;
+            iv.lo - slack <= v && v <= iv.hi + slack
+        };
+        for k in 0..9 {
+            proptest::prop_assert!(inside(phi[k], pp[(k / 3, k % 3)]), "Phi[{}] = {} not in {}", k, pp[(k / 3, k % 3)], phi[k]);
+        }
+        for i in 0..3 {
+            proptest::prop_assert!(inside(gamma[i], gp[i]), "Gamma[{}] = {} not in {}", i, gp[i], gamma[i]);
+        }
+    }
+}
+
+#[test]
+fn point_enclosures_are_tight() {
+    let q = IntervalBox::new(vec![Interval::point(1.5)]);
+    let (at, bt) = f16().enclose(&q).unwrap();
+    let (a, b, _) = split(&at, &bt, 1);
+    let (phi, gamma) = discretise_interval(&a, &b, 1e-3).unwrap();
+    for v in phi.iter().chain(&gamma) {
+        assert!(v.width() <= 1e-14 * v.mag().max(1e-3), "{v}");
+    }
+}
+
+#[test]
+fn the_papers_gains_diverge_at_1_khz() {
+    // Issue 13: a worst discrete spectral radius near 5 over C_La in [1.5, 6].
+    let q = f16_box();
+    let (rho, at, _) = worst_radius(&f16(), 1, &PAPER, timing(1e-3, 0), &q, 65);
+    assert!((rho - 4.962458).abs() < 1e-5, "{rho}");
+    assert_eq!(at, vec![1.5]);
+    assert!((rho - independent_radius(&PAPER, 1.5, 1e-3, 0)).abs() < 1e-9);
+    let c = verify(
+        &f16(),
+        1,
+        &PAPER,
+        Some(timing(1e-3, 1)),
+        &q,
+        &names(),
+        &Options::default(),
+    );
+    assert!(!c.certified);
+    match &c.proof {
+        Some(SampledProof::Counterexample { radius, .. }) => assert!(*radius > 2.4, "{radius}"),
+        other => panic!("expected a counterexample, got {other:?}"),
+    }
+}
+
+#[test]
+fn spectral_radius_agrees_with_the_independent_loop_on_a_dense_grid() {
+    let q = f16_box();
+    for (gains, h) in [(&PAPER, 3e-4), (&PAPER, 1e-4), (&AUTO, 1e-3), (&AUTO, 0.04)] {
+        for delay in [0, 1] {
+            let t = timing(h, delay);
+            let mut dense_max = 0.0f64;
+            for cla in dense_grid() {
+                let mine = spectral_radius(&closed_loop_at(&f16(), 1, gains, t, &[cla]));
+                let theirs = independent_radius(gains, cla, h, delay);
+                assert!(
+                    (mine - theirs).abs() <= 1e-9 * theirs.max(1.0),
+                    "{gains:?} h {h} delay {delay} C_La {cla}: {mine} vs {theirs}"
+                );
+                dense_max = dense_max.max(theirs);
+            }
+            let (worst, _, _) = worst_radius(&f16(), 1, gains, t, &q, 65);
+            assert!(
+                worst >= dense_max - 1e-9 && worst <= dense_max + 1e-6,
+                "{gains:?} h {h} delay {delay}: worst {worst}, dense grid {dense_max}"
+            );
+        }
+    }
+}
+
+#[test]
+fn largest_certified_period_is_just_below_a_dense_grid_bisection() {
+    // Issue 13's independent figures: the paper's gains need a period below about 0.33 ms
+    // (delay 0) and 0.17 ms (delay 1); f16_auto's stay stable to tens of milliseconds.
+    let q = f16_box();
+    let cases = [
+        (&PAPER, 0, 3.333e-4),
+        (&PAPER, 1, 1.669e-4),
+        (&AUTO, 0, 4.643e-2),
+        (&AUTO, 1, 2.185e-2),
+    ];
+    for (gains, delay, expected) in cases {
+        let search = max_certified_period(&f16(), 1, gains, delay, &q, None, &Options::default());
+        let proven = search.certified.expect("a certified period");
+        let dense = dense_critical_period(gains, delay);
+        assert!((dense / expected - 1.0).abs() < 1e-3, "dense {dense} vs {expected}");
+        assert!(
+            proven <= dense && proven >= 0.95 * dense,
+            "{gains:?} delay {delay}: proven {proven}, dense-grid bisection {dense}"
+        );
+        let unstable = search.unstable.expect("an unstable period");
+        assert!(unstable >= dense * (1.0 - 1e-3), "{unstable} vs {dense}");
+        // Proven at the reported value, and the independent loop agrees it is stable there.
+        assert!(matches!(
+            prove(&f16(), 1, gains, timing(proven, delay), &q, &Options::default()),
+            SampledProof::Proven { .. }
+        ));
+    }
+}
+
+#[test]
+fn f16_autos_gains_are_certified_at_1_khz_with_and_without_delay() {
+    for delay in [0, 1] {
+        let c = verify(
+            &f16(),
+            1,
+            &AUTO,
+            Some(timing(1e-3, delay)),
+            &f16_box(),
+            &names(),
+            &Options::default(),
+        );
+        assert!(c.certified, "{c:?}");
+        let rho = c.worst_spectral_radius.unwrap();
+        // exp(-1.198 h) at the continuous worst case, to first order.
+        assert!(rho < 1.0 && rho > 0.998, "{rho}");
+        assert!(c.max_certified_period().unwrap() > 0.02);
+    }
+}
+
+#[test]
+fn charpoly_and_routh_agree_with_eigenvalues() {
+    // [[1, 2], [3, 4]]: x^2 - 5 x - 2.
+    let c = charpoly(&[1.0, 2.0, 3.0, 4.0], 2);
+    assert_eq!(c, vec![1.0, -5.0, -2.0]);
+    // A 3 x 3 against nalgebra's eigenvalues: the coefficients are the elementary symmetric
+    // functions of the eigenvalues (up to sign).
+    let a = [0.5, -1.0, 2.0, 0.25, -3.0, 1.0, 4.0, 0.0, -1.5];
+    let c = charpoly(&a, 3);
+    let eig = DMatrix::from_row_slice(3, 3, &a).complex_eigenvalues();
+    let sum: f64 = eig.iter().map(|z| z.re).sum();
+    let prod = eig.iter().fold(nalgebra::Complex::new(1.0, 0.0), |acc, z| acc * z);
+    assert!((c[1] + sum).abs() < 1e-12 && (c[3] + prod.re).abs() < 1e-12, "{c:?}");
+    // Routh: (s + 1)(s + 2)(s + 3) is Hurwitz, s^3 + s^2 + s + 2 is not.
+    assert!(routh_column(&[1.0, 6.0, 11.0, 6.0]).iter().all(|&v| v > 0.0));
+    assert!(!routh_column(&[1.0, 1.0, 1.0, 2.0]).iter().all(|&v| v > 0.0));
+}
+
+#[test]
+fn schur_conditions_agree_with_the_spectral_radius() {
+    // Delta = M - I for M a rotation by 0.1 rad scaled by 0.99 (Schur) and 1.01 (not), and a
+    // real M with an eigenvalue just beyond -1.
+    let rot = |s: f64| {
+        let (c, sn) = (0.1f64.cos() * s, 0.1f64.sin() * s);
+        vec![c - 1.0, -sn, sn, c - 1.0]
+    };
+    assert!(schur_conditions(&rot(0.99), 2).iter().all(|&v| v > 0.0));
+    assert!(!schur_conditions(&rot(1.01), 2).iter().all(|&v| v > 0.0));
+    let flip = [-2.01, 0.0, 0.0, -0.5];
+    assert!(!schur_conditions(&flip, 2).iter().all(|&v| v > 0.0));
+    let inside = [-1.99, 0.3, 0.0, -0.5];
+    assert!(schur_conditions(&inside, 2).iter().all(|&v| v > 0.0));
+}
+
+#[test]
+fn zz_debug() {
+    let q = f16_box();
+    for (gains, delay, h) in [(&PAPER, 0, 3.3e-4), (&PAPER, 1, 1.65e-4), (&PAPER, 0, 1e-4), (&AUTO, 0, 1e-3), (&AUTO, 1, 2e-2)] {
+        let t0 = std::time::Instant::now();
+        let p = prove(&f16(), 1, gains, timing(h, delay), &q, &Options::default());
+        eprintln!("{gains:?} {delay} {h}: {p:?} in {:?}", t0.elapsed());
+    }
+    for d in [0, 1] {
+    let t0 = std::time::Instant::now();
+    let s = max_certified_period(&f16(), 1, &PAPER, d, &q, None, &Options::default());
+    eprintln!("{s:?} {:?}", t0.elapsed());
+    }
+}
