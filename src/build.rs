@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 /// [`pipeline`](crate::pipeline) through the actuator-limit check.
 pub fn design_summary(spec: &Spec) -> Result<DesignSummary, Diagnostics> {
     let c = crate::compile_spec(spec.clone())?;
-    Ok(DesignSummary::new(&c.design, &c.certificate))
+    Ok(DesignSummary::new(&c.design, &c.certificate).with_sampled(&c.sampled))
 }
 
 /// Checks `source` (named `name` in diagnostics and in the generated header), designs the

@@ -49,6 +49,9 @@ pub struct DesignSummary {
     pub certificate: String,
     /// Worst closed-loop spectral abscissa over the verification grid, if computed.
     pub worst_spectral_abscissa: Option<f64>,
+    /// The sampled-data certificate in words (issue 13), one line per statement; empty when
+    /// not computed.
+    pub sampled: String,
 }
 
 /// One eps step (method.md section 5): its admissible region over Q as open intervals
@@ -128,6 +131,19 @@ impl DesignSummary {
             certified: cert.certified,
             certificate: crate::verify::report(cert).trim_end().replace('\n', "; "),
             worst_spectral_abscissa: Some(cert.worst_spectral_abscissa),
+            sampled: String::new(),
+        }
+    }
+
+    /// The summary with the sampled-data certificate's words (issue 13).
+    pub fn with_sampled(self, c: &crate::verify::sampled::SampledCertificate) -> DesignSummary {
+        DesignSummary {
+            sampled: crate::verify::sampled::report(c)
+                .lines()
+                .map(str::trim)
+                .collect::<Vec<_>>()
+                .join(" "),
+            ..self
         }
     }
 }
@@ -363,6 +379,9 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
             doc_num(a)
         );
     }
+    if !design.sampled.is_empty() {
+        let _ = write!(doc, "\n\nSampled operation (issue 13): {}", design.sampled);
+    }
     array_const(out, 0, &doc, "GAINS", "f64", &lits(&design.gains));
     out.push('\n');
 
@@ -397,7 +416,82 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
         &f64_lit(u_op),
     );
     out.push('\n');
+    sampling(out, spec);
     out.push_str(CONTROLLER);
+}
+
+/// How the controller runs (the spec's `controller { ... }`, issue 13): the sample period and
+/// delay the sampled-data certificate covers, the command's limits and the anti-windup
+/// choice that [`Controller::step`] applies.
+fn sampling(out: &mut String, spec: &Spec) {
+    let c = spec.design.controller.as_ref();
+    let (period, delay) = match c {
+        Some(c) => (f64_lit(c.period), c.delay.to_string()),
+        None => ("f64::NAN".to_string(), "0".to_string()),
+    };
+    constant(
+        out,
+        0,
+        "The sample period h in seconds the sampled-data certificate covers (the spec's \
+         `controller { rate ... }`): call [`Controller::step`] every h seconds with dt = h. \
+         NaN when the spec declares no rate (the certificate is then for continuous time \
+         only; the design's docs give the largest certified period).",
+        "SAMPLE_PERIOD",
+        "f64",
+        &period,
+    );
+    constant(
+        out,
+        0,
+        "The computation delay in samples the certificate covers: 0, the command computed \
+         from the samples at t_k is applied at t_k; 1, it is applied at t_(k+1) (the caller \
+         writes it at the next tick; the controller itself does not delay).",
+        "DELAY_SAMPLES",
+        "usize",
+        &delay,
+    );
+    let limit = c.and_then(|c| c.command.as_ref());
+    let (lo, hi, rate) = limit.map_or((f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY), |l| {
+        (l.min, l.max, l.rate)
+    });
+    constant(
+        out,
+        0,
+        "The smallest command [`Controller::step`] returns (`limit` in the spec's controller \
+         block; infinite when not declared).",
+        "COMMAND_MIN",
+        "f64",
+        &f64_lit(lo),
+    );
+    constant(
+        out,
+        0,
+        "The largest command [`Controller::step`] returns.",
+        "COMMAND_MAX",
+        "f64",
+        &f64_lit(hi),
+    );
+    constant(
+        out,
+        0,
+        "The largest |du/dt| of the command, per second: one step of dt seconds moves the \
+         command by at most COMMAND_RATE dt.",
+        "COMMAND_RATE",
+        "f64",
+        &f64_lit(rate),
+    );
+    let stop = c.is_none_or(|c| c.anti_windup == crate::ir::AntiWindup::Stop);
+    constant(
+        out,
+        0,
+        "Anti-windup by conditional integration (`antiwindup stop`, the default): while the \
+         command is limited, an integrator step that would push the law further past the limit \
+         is not taken. False for `antiwindup none`.",
+        "ANTI_WINDUP",
+        "bool",
+        &stop.to_string(),
+    );
+    out.push('\n');
 }
 
 /// The controller: fixed text over the constants above (rustfmt-formatted by hand; a test
@@ -406,17 +500,36 @@ const CONTROLLER: &str = r#"/// The robust tracking controller in original coord
 /// `u = u_op + sum_i GAINS[i] z_(r-i) + sum_j GAINS[r+j] (x_j - x_op,j)` with `z_k = I^k[e]`
 /// the k-fold integral of e = y - y_ref (`z` below holds z_1..z_r, all zero at start).
 ///
-/// Discretisation: [`Controller::update`] holds e at its newest sample over the elapsed
+/// Discretisation: [`Controller::step`] holds e at its newest sample over the elapsed
 /// interval dt and advances the integrator chain by its exact solution,
 /// `z_k <- sum_(j<k) z_(k-j) dt^j / j! + e dt^k / k!` (for r = 1 the backward-rectangle rule
 /// `z_1 <- z_1 + e dt`), then returns the law at the new integrator states and the measured
-/// x. As dt -> 0 this is the continuous-time law the certificate covers; the certificate
-/// says nothing about sampling. Uses `core` only (`no_std`).
+/// x. As dt -> 0 this is the continuous-time law the continuous certificate covers; run at
+/// dt = [`SAMPLE_PERIOD`] with [`DELAY_SAMPLES`] it is the discrete controller of the
+/// sampled-data certificate (see [`GAINS`]), as long as the command is not limited.
+///
+/// Limits: the command is kept in [[`COMMAND_MIN`], [`COMMAND_MAX`]] and moves by at most
+/// [`COMMAND_RATE`] dt per step; while it is limited the integrators are held if
+/// [`ANTI_WINDUP`] (conditional integration). A measurement, reference or dt that is not
+/// finite (or a law that overflows) holds the last command, leaves the integrators alone and
+/// is reported in [`Command::fault`]. Uses `core` only (`no_std`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Controller {
     z: [f64; ORDER],
     x_op: [f64; N_STATES],
     u_op: f64,
+    last: f64,
+}
+
+/// One step of the controller: the command and what happened to it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// The command u to apply, within the limits.
+    pub u: f64,
+    /// The law asked for more than the limits allow (u is the limited value).
+    pub saturated: bool,
+    /// The inputs were not finite, or the law overflowed: u is the previous command.
+    pub fault: bool,
 }
 
 impl Controller {
@@ -432,12 +545,14 @@ impl Controller {
             z: [0.0; ORDER],
             x_op,
             u_op,
+            last: u_op,
         }
     }
 
-    /// Sets the integrators back to zero.
+    /// Sets the integrators back to zero (and the last command to the operating input).
     pub fn reset(&mut self) {
         self.z = [0.0; ORDER];
+        self.last = self.u_op;
     }
 
     /// The integrator states z_1..z_r (z_k = I^k[e]).
@@ -446,9 +561,24 @@ impl Controller {
     }
 
     /// Advances the integrators by `dt` seconds with the new measurements (the reference
-    /// y_ref, the output y and the state x) and returns the command u.
+    /// y_ref, the output y and the state x) and returns the command u ([`Controller::step`]
+    /// without its flags).
     pub fn update(&mut self, reference: f64, y: f64, x: &[f64; N_STATES], dt: f64) -> f64 {
+        self.step(reference, y, x, dt).u
+    }
+
+    /// One controller step: advances the integrators by `dt` seconds with the new
+    /// measurements, then limits the command (see [`Controller`]).
+    pub fn step(&mut self, reference: f64, y: f64, x: &[f64; N_STATES], dt: f64) -> Command {
         let e = y - reference;
+        let held = Command {
+            u: self.last,
+            saturated: false,
+            fault: true,
+        };
+        if !(e.is_finite() && dt.is_finite() && dt >= 0.0 && x.iter().all(|v| v.is_finite())) {
+            return held;
+        }
         let old = self.z;
         for (k, zk) in self.z.iter_mut().enumerate() {
             // term = dt^j / j! while summing z_(k+1-j), then dt^(k+1) / (k+1)!.
@@ -460,20 +590,55 @@ impl Controller {
             }
             *zk = acc + e * term;
         }
-        self.command(x)
+        let law = self.command(x);
+        if !law.is_finite() || self.z.iter().any(|z| !z.is_finite()) {
+            self.z = old;
+            return held;
+        }
+        let (mut lo, mut hi) = (COMMAND_MIN, COMMAND_MAX);
+        if COMMAND_RATE.is_finite() {
+            lo = lo.max(self.last - COMMAND_RATE * dt);
+            hi = hi.min(self.last + COMMAND_RATE * dt);
+        }
+        let u = if law < lo {
+            lo
+        } else if law > hi {
+            hi
+        } else {
+            law
+        };
+        let saturated = u != law;
+        if saturated && ANTI_WINDUP {
+            // Keep the step only if it moves the law back towards the limit.
+            let before = law_at(&old, x, &self.x_op, self.u_op);
+            if (law - before) * (law - u) > 0.0 {
+                self.z = old;
+            }
+        }
+        self.last = u;
+        Command {
+            u,
+            saturated,
+            fault: false,
+        }
     }
 
-    /// The command for the current integrator states and the state x (no time step).
+    /// The law for the current integrator states and the state x (no time step, no limits).
     pub fn command(&self, x: &[f64; N_STATES]) -> f64 {
-        let mut u = self.u_op;
-        for (i, g) in GAINS[..ORDER].iter().enumerate() {
-            u += g * self.z[ORDER - 1 - i];
-        }
-        for ((g, xj), x_op) in GAINS[ORDER..].iter().zip(x).zip(&self.x_op) {
-            u += g * (xj - x_op);
-        }
-        u
+        law_at(&self.z, x, &self.x_op, self.u_op)
     }
+}
+
+/// The law at integrator states z and state x around (x_op, u_op), without limits.
+fn law_at(z: &[f64; ORDER], x: &[f64; N_STATES], x_op: &[f64; N_STATES], u_op: f64) -> f64 {
+    let mut u = u_op;
+    for (i, g) in GAINS[..ORDER].iter().enumerate() {
+        u += g * z[ORDER - 1 - i];
+    }
+    for ((g, xj), x_op) in GAINS[ORDER..].iter().zip(x).zip(x_op) {
+        u += g * (xj - x_op);
+    }
+    u
 }
 
 impl Default for Controller {

@@ -75,6 +75,10 @@ pub struct Compilation {
     /// The independent check of the gains over Q (method.md section 6); `certified` is
     /// always true in a returned `Compilation`: an uncertified design is an error (E0408).
     pub certificate: verify::Certificate,
+    /// The sampled-data certificate (issue 13): at the controller's declared rate, when the
+    /// spec declares one (then `certified` is always true in a returned `Compilation`: an
+    /// uncertified rate is E0420), and the largest certified period.
+    pub sampled: verify::sampled::SampledCertificate,
     /// The designed gains against every scenario's actuator limits (issue 5 item 3): one
     /// entry per scenario with limits, checked by a full-accuracy simulation.
     pub limits: Vec<sim::limits::ScenarioLimits>,

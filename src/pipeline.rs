@@ -1,6 +1,7 @@
 //! The one driver of robc's stages (architecture.md, "One-way pipeline"): consumes spec
 //! source text (or bytes, or an already checked [`ir::Spec`]) and [`Options`], runs the
-//! stages in their fixed order — check, derive, design, verify, limits, generate — and keeps
+//! stages in their fixed order — check, derive, design, verify, sampled, limits, generate —
+//! and keeps
 //! every stage's result together with the diagnostics in an [`Outcome`]. It stops at the
 //! first stage that reports an error, after the stage named by [`Options::until`], or when
 //! the caller cancels.
@@ -26,6 +27,9 @@ pub enum Stage {
     Design,
     /// The independent certificate of the gains over Q (method.md section 6).
     Verify,
+    /// The sampled-data certificate at the controller's declared rate, and the largest
+    /// certified period (issue 13, [`verify::sampled`]).
+    Sampled,
     /// The designed gains against every scenario's actuator limits, by full-accuracy
     /// simulation.
     Limits,
@@ -35,11 +39,12 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Check,
         Stage::Derive,
         Stage::Design,
         Stage::Verify,
+        Stage::Sampled,
         Stage::Limits,
         Stage::Generate,
     ];
@@ -51,6 +56,7 @@ impl Stage {
             Stage::Derive => "derive",
             Stage::Design => "synth",
             Stage::Verify => "verify",
+            Stage::Sampled => "sampled",
             Stage::Limits => "limits",
             Stage::Generate => "codegen",
         }
@@ -63,6 +69,7 @@ impl Stage {
             Stage::Derive => "deriving",
             Stage::Design => "designing",
             Stage::Verify => "certifying",
+            Stage::Sampled => "certifying the sampled loop",
             Stage::Limits => "checking the actuator limits",
             Stage::Generate => "generating code",
         }
@@ -117,6 +124,7 @@ pub struct Outcome {
     pub derivation: Option<derive::Derivation>,
     pub design: Option<synth::Design>,
     pub certificate: Option<verify::Certificate>,
+    pub sampled: Option<verify::sampled::SampledCertificate>,
     pub limits: Option<Vec<sim::limits::ScenarioLimits>>,
     pub generated: Option<Generated>,
     /// Every diagnostic of the stages that ran (errors stop the pipeline).
@@ -146,19 +154,24 @@ impl Outcome {
             self.derivation,
             self.design,
             self.certificate,
+            self.sampled,
             self.limits,
         ) {
-            (Some(spec), Some(derivation), Some(design), Some(certificate), Some(limits))
-                if !self.diagnostics.iter().any(Diagnostic::is_error) =>
-            {
-                Ok(crate::Compilation {
-                    spec,
-                    derivation,
-                    design,
-                    certificate,
-                    limits,
-                })
-            }
+            (
+                Some(spec),
+                Some(derivation),
+                Some(design),
+                Some(certificate),
+                Some(sampled),
+                Some(limits),
+            ) if !self.diagnostics.iter().any(Diagnostic::is_error) => Ok(crate::Compilation {
+                spec,
+                derivation,
+                design,
+                certificate,
+                sampled,
+                limits,
+            }),
             _ => Err(self.diagnostics),
         }
     }
@@ -237,6 +250,7 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         derivation: derivation_slot,
         design: design_slot,
         certificate: certificate_slot,
+        sampled: sampled_slot,
         limits: limits_slot,
         generated: generated_slot,
         diagnostics,
@@ -281,6 +295,21 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
     }
     completed.push(Stage::Verify);
 
+    if !step(Stage::Sampled) {
+        return out;
+    }
+    let sampled = &*sampled_slot.insert(verify::sampled::certify(
+        derivation,
+        &design.gains,
+        timing(spec),
+    ));
+    let optimised = matches!(spec.design.epsilon, ir::EpsChoice::Optimise);
+    if let Some(d) = verify::sampled::to_diagnostic(sampled, spec.design.span, optimised) {
+        diagnostics.push(d);
+        return out;
+    }
+    completed.push(Stage::Sampled);
+
     if !step(Stage::Limits) {
         return out;
     }
@@ -296,7 +325,7 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
     if !step(Stage::Generate) {
         return out;
     }
-    let summary = DesignSummary::new(design, certificate);
+    let summary = DesignSummary::new(design, certificate).with_sampled(sampled);
     match codegen::generate(spec, &summary, &options.codegen, &options.file_name) {
         Ok(g) => {
             *generated_slot = Some(g);
@@ -307,14 +336,52 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
     out
 }
 
+/// How the spec says the controller runs (`controller { rate ... }`), if it says.
+pub fn timing(spec: &ir::Spec) -> Option<verify::sampled::Timing> {
+    spec.design
+        .controller
+        .as_ref()
+        .map(|c| verify::sampled::Timing {
+            period: c.period,
+            delay: c.delay as usize,
+        })
+}
+
 /// The design stage as the pipeline runs it: the optimised eps choice must keep every
-/// scenario run within its actuator limits (method.md section 8), so synthesis gets a
-/// feasibility test built here from the simulator.
+/// scenario run within its actuator limits (method.md section 8) and, when the spec declares
+/// a rate, the sampled loop stable at it (issue 13 item 3), so synthesis gets a feasibility
+/// test built here from the simulator and the sampled-data screen.
 fn design(spec: &ir::Spec, derivation: &derive::Derivation) -> Result<synth::Design, Diagnostics> {
     // Built only for specs with limits (it compiles the model's Jacobian programs).
-    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
-    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
-    synth::design_with(spec, derivation, feasible)
+    let limits = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
+    let sampled = timing(spec).map(|t| verify::sampled::feasibility(derivation, t));
+    let both =
+        |g: &[f64]| sampled.as_ref().is_none_or(|f| f(g)) && limits.as_ref().is_none_or(|f| f(g));
+    let feasible =
+        (limits.is_some() || sampled.is_some()).then_some(&both as synth::Feasibility<'_>);
+    let mut design = synth::design_with(spec, derivation, feasible)?;
+    if sampled.is_some() {
+        // Synthesis labels a design that passed the test as within the actuator limits; say
+        // what the test was.
+        let constraint = if limits.is_some() {
+            "within the scenarios' actuator limits, stable at the controller's sample rate"
+        } else {
+            "stable at the controller's sample rate"
+        };
+        for step in &mut design.steps {
+            if let synth::Rule::Optimised {
+                gain_bound,
+                limits: true,
+            } = step.rule
+            {
+                step.rule = synth::Rule::Constrained {
+                    gain_bound,
+                    constraint: constraint.into(),
+                };
+            }
+        }
+    }
+    Ok(design)
 }
 
 /// Renders the outcome's diagnostics for a terminal (the text `robc check` prints).

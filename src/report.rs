@@ -8,7 +8,8 @@ use serde_json::Value;
 /// The JSON document of `robc compile --emit json`: one object whose fields are those of
 /// every stage (derivation: "model", "n", "r", "states", "uncertain", "open_loop",
 /// "a_star_star", ...; synthesis: "t", "staircase_columns", "eps_regions", "eps", "gains",
-/// ...; "verification"; "limits": per limited scenario and run, the peak |value| and
+/// ...; "verification"; "sampled": the sampled-data certificate, see
+/// [`crate::verify::sampled::to_json`]; "limits": per limited scenario and run, the peak |value| and
 /// |rate| against each bound, see [`crate::sim::limits::to_json`]), plus "robc" (the version).
 pub fn json(c: &Compilation) -> Value {
     let mut doc = serde_json::Map::new();
@@ -18,6 +19,10 @@ pub fn json(c: &Compilation) -> Value {
     doc.insert(
         "verification".into(),
         crate::verify::to_json(&c.certificate),
+    );
+    doc.insert(
+        "sampled".into(),
+        crate::verify::sampled::to_json(&c.sampled),
     );
     doc.insert(
         "limits".into(),
@@ -43,6 +48,7 @@ pub fn text(c: &Compilation) -> String {
     s.push_str(&crate::synth::report(&c.design));
     s.push('\n');
     s.push_str(&crate::verify::report(&c.certificate));
+    s.push_str(&crate::verify::sampled::report(&c.sampled));
     if !s.ends_with('\n') {
         s.push('\n');
     }

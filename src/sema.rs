@@ -3,8 +3,8 @@
 //! order, design options and scenarios, and collects every error it finds in one run
 //! (language.md, "Errors the front end must report").
 
-mod exact;
 mod controller;
+mod exact;
 mod names;
 mod scenario;
 

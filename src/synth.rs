@@ -76,6 +76,10 @@ pub enum Rule {
     /// every |gain| <= `gain_bound`; `limits` when the design was also required to pass a
     /// [`Feasibility`] test (the scenarios' actuator limits).
     Optimised { gain_bound: f64, limits: bool },
+    /// [`Rule::Optimised`] under a [`Feasibility`] test the caller names: `constraint` says
+    /// what the test required (the pipeline relabels the steps when its test is more than
+    /// the scenarios' actuator limits, e.g. the sampled loop stable at the controller's rate).
+    Constrained { gain_bound: f64, constraint: String },
 }
 
 impl Rule {
@@ -91,6 +95,13 @@ impl Rule {
                 } else {
                     ""
                 }
+            ),
+            Rule::Constrained {
+                gain_bound,
+                constraint,
+            } => format!(
+                "optimised: max worst-case decay rate, |gain| <= {}, {constraint}",
+                sig(*gain_bound, 6)
             ),
         }
     }

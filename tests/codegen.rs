@@ -179,25 +179,60 @@ pub fn check_controller_{m}() -> Result<(), String> {
     }
     // e = 1 held for 100 steps of 0.01 s: z_k(1 s) = 1 / k!.
     let mut u = 0.0;
+    let mut limited = false;
     for _ in 0..100 {
-        u = c.update(0.0, 1.0, &x, 0.01);
+        let s = c.step(0.0, 1.0, &x, 0.01);
+        (u, limited) = (s.u, limited || s.saturated);
     }
     let mut fact = 1.0;
     for (k, z) in c.integrators().iter().enumerate() {
         fact *= (k + 1) as f64;
-        if (z - 1.0 / fact).abs() > 1e-12 {
+        if !limited && (z - 1.0 / fact).abs() > 1e-12 {
             return Err(format!("z_{} = {z}, want {}", k + 1, 1.0 / fact));
         }
     }
     let mut y = x.to_vec();
     y.extend_from_slice(c.integrators());
     let want = config.command(&y);
-    if (u - want).abs() > 1e-12 * want.abs().max(1.0) {
+    if !limited && (u - want).abs() > 1e-12 * want.abs().max(1.0) {
         return Err(format!("u = {u}, the core's law gives {want}"));
+    }
+    // A measurement that is not finite holds the last command and leaves the integrators.
+    let z = *c.integrators();
+    let held = c.step(0.0, f64::NAN, &x, 0.01);
+    if !held.fault || held.u.to_bits() != u.to_bits() || *c.integrators() != z {
+        return Err(format!("a NaN measurement gave {held:?}, want u = {u} held"));
+    }
+    let mut bad = x;
+    bad[0] = f64::INFINITY;
+    if !c.step(0.0, 1.0, &bad, 0.01).fault {
+        return Err("an infinite state was not reported".into());
     }
     c.reset();
     if c.integrators().iter().any(|z| *z != 0.0) {
         return Err("reset left the integrators non-zero".into());
+    }
+    // A huge tracking error: the command stays within its range and slew rate, says it
+    // saturated, and with anti-windup the integrators stop while the law pushes outwards.
+    if g::COMMAND_MIN.is_finite() || g::COMMAND_MAX.is_finite() {
+        let mut c = g::Controller::with_operating_point(run.x0, run.u0);
+        let mut last = run.u0;
+        for k in 0..50 {
+            let s = c.step(0.0, 1e6, &run.x0, 0.01);
+            if !(g::COMMAND_MIN..=g::COMMAND_MAX).contains(&s.u)
+                || (s.u - last).abs() > g::COMMAND_RATE * 0.01 * (1.0 + 1e-12)
+                || !s.saturated
+                || s.fault
+            {
+                return Err(format!("step {k} of a huge error: {s:?} after {last}"));
+            }
+            last = s.u;
+        }
+        let z = *c.integrators();
+        c.step(0.0, 1e6, &run.x0, 0.01);
+        if g::ANTI_WINDUP && *c.integrators() != z {
+            return Err(format!("the integrators wound up: {z:?} -> {:?}", c.integrators()));
+        }
     }
     Ok(())
 }
@@ -358,8 +393,9 @@ fn a_spec_with_errors_gives_diagnostics_not_code() {
 }
 
 /// The example crate `examples/f16-controller` (issue 6, item 3): its real build.rs compiles
-/// ../f16.rt with `robc::Config`, and its binary prints the CSV of the in-process simulator
-/// for the paper scenario (what `robc simulate examples/f16.rt --scenario paper` prints):
+/// its f16.rt with `robc::Config`, and its binary prints the CSV of the in-process simulator
+/// for the paper scenario (what `robc simulate examples/f16-controller/f16.rt --scenario
+/// paper` prints):
 /// same header, same rows, numbers equal to 1e-9 relative. Built in release mode in this
 /// test's target directory (the first run compiles robc as a build dependency, a few
 /// minutes; later runs are incremental).
@@ -376,7 +412,7 @@ fn example_crate_prints_the_in_process_csv() {
         .join("release")
         .join(format!("f16-controller{}", std::env::consts::EXE_SUFFIX));
     let got = run(&mut Command::new(&bin));
-    let ex = load(Path::new("examples/f16.rt"));
+    let ex = load(Path::new("examples/f16-controller/f16.rt"));
     let design = robc::build::design_summary(&ex.spec).unwrap();
     let sc = ex
         .spec

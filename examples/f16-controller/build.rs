@@ -1,6 +1,7 @@
-//! Compiles ../f16.rt with robc's build API into `$OUT_DIR/robc/f16.rs` (rewritten only when
+//! Compiles f16.rt (the F-16 of ../f16.rt with a design certified at the 50 Hz rate the
+//! controller runs at) with robc's build API into `$OUT_DIR/robc/f16.rs` (rewritten only when
 //! it changes; cargo reruns this script when the spec changes).
 
 fn main() -> std::io::Result<()> {
-    robc::Config::new().compile(&["../f16.rt"])
+    robc::Config::new().compile(&["f16.rt"])
 }

@@ -19,7 +19,11 @@ const MIN_PERIOD: f64 = 1e-9;
 const ANTI_WINDUP: [&str; 2] = ["stop", "none"];
 
 /// Checks a `controller` block; None when it has errors (all reported).
-pub(super) fn check(cx: &mut Checker, items: &[ControllerItem], span: Span) -> Option<ir::Controller> {
+pub(super) fn check(
+    cx: &mut Checker,
+    items: &[ControllerItem],
+    span: Span,
+) -> Option<ir::Controller> {
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     let mut ok = true;
     let mut period: Option<(f64, Span)> = None;
@@ -36,20 +40,20 @@ pub(super) fn check(cx: &mut Checker, items: &[ControllerItem], span: Span) -> O
                     ok = false;
                     continue;
                 }
-                if let Some((other, first)) = timing_item {
-                    if other != word {
-                        cx.error(
-                            Diagnostic::error(
-                                "E0120",
-                                "the controller gives both a `rate` and a `period`",
-                            )
-                            .with_primary(*span, format!("`{word}` here"))
-                            .with_secondary(first, format!("`{other}` here"))
-                            .with_help("keep one of them: `rate 1 kHz` is `period 1 ms`"),
-                        );
-                        ok = false;
-                        continue;
-                    }
+                if let Some((other, first)) = timing_item
+                    && other != word
+                {
+                    cx.error(
+                        Diagnostic::error(
+                            "E0120",
+                            "the controller gives both a `rate` and a `period`",
+                        )
+                        .with_primary(*span, format!("`{word}` here"))
+                        .with_secondary(first, format!("`{other}` here"))
+                        .with_help("keep one of them: `rate 1 kHz` is `period 1 ms`"),
+                    );
+                    ok = false;
+                    continue;
                 }
                 timing_item = Some((word, *span));
                 match sample_period(cx, value, is_rate) {
@@ -228,7 +232,10 @@ fn sample_period(cx: &mut Checker, value: &Qty, is_rate: bool) -> Option<f64> {
     };
     cx.error(
         Diagnostic::error("E0230", format!("{what} is out of range"))
-            .with_primary(value.span, format!("expected {expected}, found {}", show_qty(value)))
+            .with_primary(
+                value.span,
+                format!("expected {expected}, found {}", show_qty(value)),
+            )
             .with_help("e.g. `rate 1 kHz` or `period 1 ms`"),
     );
     None
@@ -248,5 +255,9 @@ fn describe_delay(value: &Qty, sample: bool) -> String {
 fn show_f64(x: f64) -> String {
     let s = format!("{x:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "0" { format!("{x:e}") } else { s.to_string() }
+    if s == "0" {
+        format!("{x:e}")
+    } else {
+        s.to_string()
+    }
 }

@@ -174,8 +174,10 @@ pub enum DesignItem {
     },
 }
 
-/// A statement of a `controller { ... }` block.
+/// A statement of a `controller { ... }` block. (A block holds a handful of them, so the
+/// size of the `limit` variant costs nothing worth a box.)
 #[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum ControllerItem {
     /// `rate F` (Hz, kHz)
     Rate { value: Qty, span: Span },

@@ -344,10 +344,13 @@ fn design(pair: Pair<Rule>) -> Res<Design> {
     Ok(Design { items, span })
 }
 
+/// A limit's range and rate, when written.
+type LimitParts = (Option<(Qty, Qty)>, Option<Qty>);
+
 /// The `in [lo, hi]` and `rate R` parts of a `limit`. `in [lo, hi]` gives two quantities
 /// before the keyword `rate`; the keyword tokens are filtered, so count: 3 = range + rate,
 /// 2 = range, 1 = rate.
-fn limit_parts(rest: Vec<Pair<Rule>>) -> Res<(Option<(Qty, Qty)>, Option<Qty>)> {
+fn limit_parts(rest: Vec<Pair<Rule>>) -> Res<LimitParts> {
     let mut q = rest
         .into_iter()
         .map(qty)

@@ -194,7 +194,11 @@ impl Scalar for Interval {
         self + Interval::new(-value, value)
     }
     fn lower(self) -> f64 {
-        if self.is_nan() { f64::NEG_INFINITY } else { self.lo }
+        if self.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            self.lo
+        }
     }
 }
 
@@ -326,9 +330,7 @@ fn charpoly<T: Scalar>(a: &[T], m: usize) -> Vec<T> {
 /// A~ = [[N, C], [0, A]], C = [0; c] in row r - 1, b~ = [0; b]).
 fn split<T: Copy>(a_tilde: &[Vec<T>], b_tilde: &[T], r: usize) -> (Vec<T>, Vec<T>, Vec<T>) {
     let n = b_tilde.len() - r;
-    let a = (0..n * n)
-        .map(|k| a_tilde[r + k / n][r + k % n])
-        .collect();
+    let a = (0..n * n).map(|k| a_tilde[r + k / n][r + k % n]).collect();
     let b = b_tilde[r..].to_vec();
     let c = a_tilde[r - 1][r..].to_vec();
     (a, b, c)
@@ -716,12 +718,7 @@ fn lower_bounds(
         let dual_a: Vec<Vec<Dual>> = at
             .iter()
             .zip(&da)
-            .map(|(row, drow)| {
-                row.iter()
-                    .zip(drow)
-                    .map(|(&v, &d)| Dual { v, d })
-                    .collect()
-            })
+            .map(|(row, drow)| row.iter().zip(drow).map(|(&v, &d)| Dual { v, d }).collect())
             .collect();
         let dual_b: Vec<Dual> = bt.iter().zip(&db).map(|(&v, &d)| Dual { v, d }).collect();
         let Some(dd) = delta(&dual_a, &dual_b, r, gains, timing) else {
@@ -752,8 +749,7 @@ pub fn prove(
     let mut boxes = 0usize;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        if lower_bounds(plant, r, gains, timing, &b).is_some_and(|l| l.iter().all(|&v| v > 0.0))
-        {
+        if lower_bounds(plant, r, gains, timing, &b).is_some_and(|l| l.iter().all(|&v| v > 0.0)) {
             continue;
         }
         let centre = b.midpoint();
@@ -983,15 +979,8 @@ pub fn verify(
         (worst, worst_at, grid_points) = (Some(rho), at, pts);
     }
     let certified = matches!(proof, Some(SampledProof::Proven { .. }));
-    let mut search = max_certified_period(
-        plant,
-        r,
-        gains,
-        delay,
-        q,
-        timing.map(|t| t.period),
-        opts,
-    );
+    let mut search =
+        max_certified_period(plant, r, gains, delay, q, timing.map(|t| t.period), opts);
     // The declared period is proven: the largest certified period is at least that.
     if let Some(t) = timing.filter(|_| certified)
         && search.certified.is_none_or(|h| h < t.period)
@@ -1096,6 +1085,227 @@ pub fn screen(d: &Derivation, gains: &[f64], timing: Timing, grid: &[Vec<f64>]) 
     let plant = DerivedPlant { derivation: d };
     grid.iter()
         .all(|q| stable_at(&plant, d.r, gains, timing, q))
+}
+
+/// How much longer than the declared period a design must screen stable at for synthesis:
+/// a design at the very edge of stability at its rate has no margin left for the proof.
+pub const PERIOD_HEADROOM: f64 = 1.25;
+
+/// The synthesis constraint of issue 13 item 3, for the optimised eps choice
+/// ([`crate::synth::Feasibility`]): the sampled loop screens stable on a grid of Q at the
+/// declared timing and at [`PERIOD_HEADROOM`] times its period. The proof runs after
+/// synthesis, on the design chosen.
+pub fn feasibility(d: &Derivation, timing: Timing) -> impl Fn(&[f64]) -> bool + '_ {
+    let grid = super::grid(&d.q_box(), Options::default().screen_budget);
+    let wider = Timing {
+        period: timing.period * PERIOD_HEADROOM,
+        ..timing
+    };
+    move |g: &[f64]| screen(d, g, timing, &grid) && screen(d, g, wider, &grid)
+}
+
+// ---------------------------------------------------------------------------------------
+// Report, JSON, diagnostic
+// ---------------------------------------------------------------------------------------
+
+/// A period for people: milliseconds (microseconds below 0.1 ms) to 6 significant digits,
+/// with the rate.
+pub fn period_text(h: f64) -> String {
+    let (v, unit) = if h < 1e-4 {
+        (h * 1e6, "us")
+    } else {
+        (h * 1e3, "ms")
+    };
+    let rate = 1.0 / h;
+    let (r, runit) = if rate >= 1e3 {
+        (rate * 1e-3, "kHz")
+    } else {
+        (rate, "Hz")
+    };
+    format!("{} {unit} ({} {runit})", super::sig(v), super::sig(r))
+}
+
+/// A spectral radius for people: 6 significant digits, and the distance to 1 when those
+/// would round to 1 (a radius of 0.9999981 is stable and must not print as 1).
+pub fn radius_text(rho: f64) -> String {
+    let shown = super::sig(rho);
+    if shown.parse::<f64>().is_ok_and(|v| v == 1.0) && rho != 1.0 {
+        let sign = if rho < 1.0 { '-' } else { '+' };
+        format!("1 {sign} {}", super::sig((rho - 1.0).abs()))
+    } else {
+        shown
+    }
+}
+
+fn delay_text(d: usize) -> &'static str {
+    if d == 1 {
+        "a one-sample delay"
+    } else {
+        "no delay"
+    }
+}
+
+/// The largest certified period in words, with the period where the screen found the loop
+/// unstable.
+fn search_text(c: &SampledCertificate) -> String {
+    let s = &c.search;
+    let unstable = match s.unstable {
+        Some(u) => format!("; the grid finds the loop unstable at {}", period_text(u)),
+        None => format!(
+            "; the grid found it stable up to {} (the search stops there)",
+            period_text(s.ceiling)
+        ),
+    };
+    match s.certified {
+        Some(h) => format!(
+            "largest certified period with {}: {} (proven){unstable}",
+            delay_text(c.delay),
+            period_text(h)
+        ),
+        None => format!(
+            "no period is certified with {}{unstable}",
+            delay_text(c.delay)
+        ),
+    }
+}
+
+/// The human report section of the sampled-data certificate.
+pub fn report(c: &SampledCertificate) -> String {
+    let mut out = String::new();
+    match (&c.timing, &c.proof) {
+        (Some(t), Some(proof)) => {
+            out.push_str(&format!(
+                "sampled at {}, {}:\n",
+                period_text(t.period),
+                delay_text(t.delay)
+            ));
+            out.push_str(&match proof {
+                SampledProof::Proven { boxes } => format!(
+                    "  certified: the sampled-data loop (zero-order hold, {}, the generated \
+                     controller's integrator update) is Schur stable for every q in Q \
+                     (interval proof on {boxes} boxes)\n",
+                    delay_text(t.delay)
+                ),
+                SampledProof::Counterexample { q, radius } => format!(
+                    "  NOT certified: the sampled-data loop diverges at {} (discrete spectral \
+                     radius {})\n",
+                    super::at(&c.param_names, q),
+                    radius_text(*radius)
+                ),
+                SampledProof::Undecided { q, reason } => format!(
+                    "  NOT certified: the interval proof is undecided near {}: {reason}\n",
+                    super::at(&c.param_names, q)
+                ),
+            });
+            if let Some(rho) = c.worst_spectral_radius {
+                out.push_str(&format!(
+                    "  worst discrete spectral radius {} at {} ({} grid points, refined)\n",
+                    radius_text(rho),
+                    super::at(&c.param_names, &c.worst_at),
+                    c.grid_points
+                ));
+            }
+        }
+        _ => out.push_str(
+            "sampled operation: the certificate above is for continuous time only (the spec \
+             declares no controller rate; add `controller { rate ... }` to the design block)\n",
+        ),
+    }
+    out.push_str(&format!("  {}\n", search_text(c)));
+    out
+}
+
+/// The "sampled" object of `--emit json` (issue 13 item 1): `period`, `delay`, `certified`,
+/// `worst_spectral_radius`, `worst_at`, `max_certified_period` (seconds; null where the spec
+/// declares no rate or nothing was found), plus `unstable_period` and `proof`.
+pub fn to_json(c: &SampledCertificate) -> serde_json::Value {
+    use serde_json::{Value, json};
+    let declared = c.timing.is_some();
+    let proof = match &c.proof {
+        None => Value::Null,
+        Some(SampledProof::Proven { boxes }) => json!({"result": "proven", "boxes": boxes}),
+        Some(SampledProof::Counterexample { q, radius }) => json!({
+            "result": "counterexample",
+            "at": super::point_json(&c.param_names, q),
+            "radius": super::num(*radius)
+        }),
+        Some(SampledProof::Undecided { q, reason }) => json!({
+            "result": "undecided",
+            "at": super::point_json(&c.param_names, q),
+            "reason": reason
+        }),
+    };
+    let opt = |x: Option<f64>| x.map_or(Value::Null, super::num);
+    json!({
+        "period": opt(c.timing.map(|t| t.period)),
+        "delay": c.delay,
+        "certified": if declared { Value::Bool(c.certified) } else { Value::Null },
+        "worst_spectral_radius": opt(c.worst_spectral_radius),
+        "worst_at": if declared { super::point_json(&c.param_names, &c.worst_at) } else { Value::Null },
+        "max_certified_period": opt(c.search.certified),
+        "unstable_period": opt(c.search.unstable),
+        "proof": proof,
+    })
+}
+
+/// E0420 for a declared rate the design is not certified at, or None. `optimised`: the eps
+/// were robc's default choice (then the message says no design found meets the rate).
+pub fn to_diagnostic(
+    c: &SampledCertificate,
+    span: crate::diag::Span,
+    optimised: bool,
+) -> Option<crate::diag::Diagnostic> {
+    let t = c.timing?;
+    if c.certified {
+        return None;
+    }
+    let what = if optimised {
+        "no design robc found is certified"
+    } else {
+        "the design is not certified"
+    };
+    let mut d = crate::diag::Diagnostic::error(
+        "E0420",
+        format!(
+            "{what} at the controller's sample rate: {}",
+            period_text(t.period)
+        ),
+    )
+    .with_primary(span, "this design");
+    for line in report(c).lines().skip(1) {
+        d = d.with_note(line.trim().to_string());
+    }
+    let help = match c.search.certified {
+        Some(h) => format!(
+            "run the controller with a period of at most {} (e.g. `rate {}`), or choose \
+             smaller gains",
+            period_text(h),
+            rate_suggestion(h)
+        ),
+        None => "choose smaller gains, or let robc choose the epsilons".into(),
+    };
+    Some(d.with_help(help))
+}
+
+/// A round sample rate at or above 1 / h: 1, 2 or 5 times a power of ten (Hz or kHz).
+fn rate_suggestion(h: f64) -> String {
+    let need = 1.0 / h;
+    let mut base = 10f64.powf(need.log10().floor());
+    let rate = loop {
+        if let Some(r) = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * base)
+            .find(|r| *r >= need)
+        {
+            break r;
+        }
+        base *= 10.0;
+    };
+    if rate >= 1e3 {
+        format!("{} kHz", super::sig(rate / 1e3))
+    } else {
+        format!("{} Hz", super::sig(rate))
+    }
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 //! Runs the paper scenario (method.md section 9) with the generated code and prints the CSV
-//! that `robc simulate examples/f16.rt --scenario paper` prints.
+//! that `robc simulate examples/f16-controller/f16.rt --scenario paper` prints.
 
 use std::io::Write;
 use std::process::ExitCode;

@@ -103,7 +103,10 @@ fn dense_grid() -> Vec<f64> {
 /// (bisection to 1e-6 relative inside a bracket found by doubling).
 fn dense_critical_period(gains: &[f64], delay: usize) -> f64 {
     let grid = dense_grid();
-    let stable = |h: f64| grid.iter().all(|&q| independent_radius(gains, q, h, delay) < 1.0);
+    let stable = |h: f64| {
+        grid.iter()
+            .all(|&q| independent_radius(gains, q, h, delay) < 1.0)
+    };
     let mut lo = 1e-6;
     assert!(stable(lo));
     let mut hi = 2.0 * lo;
@@ -247,7 +250,10 @@ fn largest_certified_period_is_just_below_a_dense_grid_bisection() {
         let search = max_certified_period(&f16(), 1, gains, delay, &q, None, &Options::default());
         let proven = search.certified.expect("a certified period");
         let dense = dense_critical_period(gains, delay);
-        assert!((dense / expected - 1.0).abs() < 1e-3, "dense {dense} vs {expected}");
+        assert!(
+            (dense / expected - 1.0).abs() < 1e-3,
+            "dense {dense} vs {expected}"
+        );
         assert!(
             proven <= dense && proven >= 0.95 * dense,
             "{gains:?} delay {delay}: proven {proven}, dense-grid bisection {dense}"
@@ -256,7 +262,14 @@ fn largest_certified_period_is_just_below_a_dense_grid_bisection() {
         assert!(unstable >= dense * (1.0 - 1e-3), "{unstable} vs {dense}");
         // Proven at the reported value, and the independent loop agrees it is stable there.
         assert!(matches!(
-            prove(&f16(), 1, gains, timing(proven, delay), &q, &Options::default()),
+            prove(
+                &f16(),
+                1,
+                gains,
+                timing(proven, delay),
+                &q,
+                &Options::default()
+            ),
             SampledProof::Proven { .. }
         ));
     }
@@ -293,10 +306,19 @@ fn charpoly_and_routh_agree_with_eigenvalues() {
     let c = charpoly(&a, 3);
     let eig = DMatrix::from_row_slice(3, 3, &a).complex_eigenvalues();
     let sum: f64 = eig.iter().map(|z| z.re).sum();
-    let prod = eig.iter().fold(nalgebra::Complex::new(1.0, 0.0), |acc, z| acc * z);
-    assert!((c[1] + sum).abs() < 1e-12 && (c[3] + prod.re).abs() < 1e-12, "{c:?}");
+    let prod = eig
+        .iter()
+        .fold(nalgebra::Complex::new(1.0, 0.0), |acc, z| acc * z);
+    assert!(
+        (c[1] + sum).abs() < 1e-12 && (c[3] + prod.re).abs() < 1e-12,
+        "{c:?}"
+    );
     // Routh: (s + 1)(s + 2)(s + 3) is Hurwitz, s^3 + s^2 + s + 2 is not.
-    assert!(routh_column(&[1.0, 6.0, 11.0, 6.0]).iter().all(|&v| v > 0.0));
+    assert!(
+        routh_column(&[1.0, 6.0, 11.0, 6.0])
+            .iter()
+            .all(|&v| v > 0.0)
+    );
     assert!(!routh_column(&[1.0, 1.0, 1.0, 2.0]).iter().all(|&v| v > 0.0));
 }
 
@@ -317,16 +339,10 @@ fn schur_conditions_agree_with_the_spectral_radius() {
 }
 
 #[test]
-fn zz_debug() {
-    let q = f16_box();
-    for (gains, delay, h) in [(&PAPER, 0, 3.3e-4), (&PAPER, 1, 1.65e-4), (&PAPER, 0, 1e-4), (&AUTO, 0, 1e-3), (&AUTO, 1, 2e-2)] {
-        let t0 = std::time::Instant::now();
-        let p = prove(&f16(), 1, gains, timing(h, delay), &q, &Options::default());
-        eprintln!("{gains:?} {delay} {h}: {p:?} in {:?}", t0.elapsed());
-    }
-    for d in [0, 1] {
-    let t0 = std::time::Instant::now();
-    let s = max_certified_period(&f16(), 1, &PAPER, d, &q, None, &Options::default());
-    eprintln!("{s:?} {:?}", t0.elapsed());
-    }
+fn radius_text_never_rounds_a_stable_radius_to_one() {
+    assert_eq!(radius_text(0.9999981), "0.999998");
+    assert_eq!(radius_text(0.9999995), "1 - 5.000e-7");
+    assert_eq!(radius_text(1.0000042), "1 + 4.200e-6");
+    assert_eq!(radius_text(4.962458), "4.96246");
+    assert_eq!(radius_text(1.0), "1");
 }

@@ -1,0 +1,139 @@
+//! The sampled-data certificate through the pipeline (issue 13 items 1-3): the report and the
+//! JSON `sampled` object with and without a declared rate, E0420 for the paper's design at
+//! 1 kHz, and a design chosen for the rate when the eps are left to robc.
+
+fn source(path: &str) -> String {
+    std::fs::read_to_string(path).unwrap()
+}
+
+/// examples/f16.rt with `line` added after its epsilons.
+fn f16_with(line: &str) -> String {
+    let src = source("examples/f16.rt");
+    let anchor = "    epsilon = [0.9, 0.12, 0.0004]\n";
+    assert!(src.contains(anchor));
+    src.replace(anchor, &format!("{anchor}    {line}\n"))
+}
+
+#[test]
+fn without_a_rate_the_report_says_continuous_time_and_gives_the_largest_period() {
+    let c = robc::compile("examples/f16.rt", &source("examples/f16.rt")).unwrap();
+    let text = robc::report::text(&c);
+    assert!(
+        text.contains("certificate above is for continuous time only"),
+        "{text}"
+    );
+    assert!(
+        text.contains("largest certified period with no delay: 0.3"),
+        "{text}"
+    );
+    let j = robc::report::json(&c)["sampled"].clone();
+    assert_eq!(j["period"], serde_json::Value::Null);
+    assert_eq!(j["certified"], serde_json::Value::Null);
+    assert_eq!(j["delay"], 0);
+    // The independent dense-grid bisection gives 0.33334 ms (method.md section 6a).
+    let h = j["max_certified_period"].as_f64().unwrap();
+    assert!(h < 3.3334e-4 && h > 0.95 * 3.3334e-4, "{h}");
+}
+
+#[test]
+fn the_papers_design_at_1_khz_is_e0420_with_the_period_it_needs() {
+    let src = f16_with("controller { rate 1 kHz  delay 1 sample }");
+    let diags = robc::compile("f16_1khz.rt", &src).unwrap_err();
+    let e = diags.iter().find(|d| d.code == "E0420").expect("E0420");
+    let text = robc::diag::render::plain("f16_1khz.rt", &src, &diags);
+    assert!(
+        text.contains("the design is not certified at the controller's sample rate"),
+        "{text}"
+    );
+    assert!(
+        text.contains("NOT certified: the sampled-data loop diverges"),
+        "{text}"
+    );
+    assert!(
+        text.contains("largest certified period with a one-sample delay: 0.165"),
+        "{text}"
+    );
+    assert!(
+        e.help
+            .as_deref()
+            .is_some_and(|h| h.contains("`rate 10 kHz`")),
+        "{text}"
+    );
+}
+
+#[test]
+fn the_papers_design_at_10_khz_is_certified_and_reported() {
+    let src = f16_with("controller { period 0.1 ms  delay 1 sample }");
+    let c = robc::compile("f16_10khz.rt", &src).unwrap();
+    assert!(c.sampled.certified);
+    let text = robc::report::text(&c);
+    assert!(
+        text.contains("sampled at 0.1 ms (10 kHz), a one-sample delay:"),
+        "{text}"
+    );
+    assert!(text.contains("certified: the sampled-data loop"), "{text}");
+    let j = robc::report::json(&c)["sampled"].clone();
+    assert_eq!(j["period"].as_f64(), Some(1e-4));
+    assert_eq!(j["delay"], 1);
+    assert_eq!(j["certified"], true);
+    let rho = j["worst_spectral_radius"].as_f64().unwrap();
+    assert!(rho < 1.0 && rho > 0.999, "{rho}");
+    assert!(j["worst_at"]["CLa"].is_number(), "{j}");
+    let h = j["max_certified_period"].as_f64().unwrap();
+    assert!(h < 1.6693e-4 && h > 0.95 * 1.6693e-4, "{h}");
+    // The generated code carries the timing and the sampled certificate's words.
+    let g = robc::generate("f16_10khz.rt", &src).unwrap();
+    let module = &g.files[0].contents;
+    assert!(
+        module.contains("pub const SAMPLE_PERIOD: f64 = 0.0001;"),
+        "{module}"
+    );
+    assert!(module.contains("pub const DELAY_SAMPLES: usize = 1;"));
+    assert!(module.contains("Sampled operation (issue 13): sampled at 0.1 ms"));
+}
+
+#[test]
+fn the_default_eps_choice_keeps_the_loop_certified_at_the_declared_rate() {
+    // tests/codegen_specs/limited_command.rt at 5 Hz with a one-sample delay: the design robc
+    // picks without a rate is certified only up to about 176 ms, so the rate must change it.
+    let path = "tests/codegen_specs/limited_command.rt";
+    let src = source(path);
+    let at_100_hz = "rate 100 Hz";
+    assert!(src.contains(at_100_hz));
+    let free = src.replace(
+        src.get(src.find("    controller {").unwrap()..src.find("scenario").unwrap())
+            .unwrap(),
+        "}
+",
+    );
+    assert!(!free.contains("controller {"), "{free}");
+    let unconstrained = robc::compile("free.rt", &free).unwrap();
+    // Without a rate the search is for no delay; at 5 Hz with the delay those gains fail.
+    let at_5_hz = robc::verify::sampled::Timing {
+        period: 0.2,
+        delay: 1,
+    };
+    let free_at_5_hz = robc::verify::sampled::certify(
+        &unconstrained.derivation,
+        &unconstrained.design.gains,
+        Some(at_5_hz),
+    );
+    assert!(!free_at_5_hz.certified, "{free_at_5_hz:?}");
+    assert!(free_at_5_hz.max_certified_period().unwrap() < 0.2);
+    let slow = src.replace(at_100_hz, "rate 5 Hz");
+    let c = robc::compile("slow.rt", &slow).unwrap();
+    assert!(
+        c.sampled.certified,
+        "{}",
+        robc::verify::sampled::report(&c.sampled)
+    );
+    assert!(c.sampled.max_certified_period().unwrap() >= 0.2);
+    assert_ne!(c.design.gains, unconstrained.design.gains);
+    // The continuous certificate still holds for the constrained design.
+    assert!(c.certificate.certified);
+    let text = robc::synth::report(&c.design);
+    assert!(
+        text.contains("stable at the controller's sample rate"),
+        "{text}"
+    );
+}
