@@ -137,14 +137,16 @@ impl DesignSummary {
 
     /// The summary with the sampled-data certificate's words (issue 13).
     pub fn with_sampled(self, c: &crate::verify::sampled::SampledCertificate) -> DesignSummary {
-        DesignSummary {
-            sampled: crate::verify::sampled::report(c)
-                .lines()
-                .map(str::trim)
-                .collect::<Vec<_>>()
-                .join(" "),
-            ..self
+        // The report's lines as one sentence: a heading ending in ':' runs on, the
+        // statements are separated by "; ".
+        let mut sampled = String::new();
+        for line in crate::verify::sampled::report(c).lines().map(str::trim) {
+            if !sampled.is_empty() {
+                sampled.push_str(if sampled.ends_with(':') { " " } else { "; " });
+            }
+            sampled.push_str(line);
         }
+        DesignSummary { sampled, ..self }
     }
 }
 
@@ -380,7 +382,7 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
         );
     }
     if !design.sampled.is_empty() {
-        let _ = write!(doc, "\n\nSampled operation (issue 13): {}", design.sampled);
+        let _ = write!(doc, "\n\nSampled operation: {}.", design.sampled);
     }
     array_const(out, 0, &doc, "GAINS", "f64", &lits(&design.gains));
     out.push('\n');

@@ -89,7 +89,7 @@ fn the_papers_design_at_10_khz_is_certified_and_reported() {
         "{module}"
     );
     assert!(module.contains("pub const DELAY_SAMPLES: usize = 1;"));
-    assert!(module.contains("Sampled operation (issue 13): sampled at 0.1 ms"));
+    assert!(module.contains("Sampled operation: sampled at 0.1 ms"));
 }
 
 #[test]

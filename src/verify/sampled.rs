@@ -1207,8 +1207,8 @@ pub fn report(c: &SampledCertificate) -> String {
             }
         }
         _ => out.push_str(
-            "sampled operation: the certificate above is for continuous time only (the spec \
-             declares no controller rate; add `controller { rate ... }` to the design block)\n",
+            "no controller rate declared: the certificate above is for continuous time only \
+             (add `controller { rate ... }` to the design block to certify the sampled loop)\n",
         ),
     }
     out.push_str(&format!("  {}\n", search_text(c)));
