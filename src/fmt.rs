@@ -77,6 +77,7 @@ enum Stmt<'a> {
     Model(&'a ast::ModelItem),
     Design(&'a ast::DesignItem),
     Scenario(&'a ast::ScenarioItem),
+    Controller(&'a ast::ControllerItem),
     Binding(&'a ast::Binding),
 }
 
@@ -101,7 +102,15 @@ impl Stmt<'_> {
                 D::Track { span, .. }
                 | D::Epsilon { span, .. }
                 | D::CoreDegree { span, .. }
-                | D::GainBound { span, .. },
+                | D::GainBound { span, .. }
+                | D::Controller { span, .. },
+            ) => *span,
+            Stmt::Controller(
+                ast::ControllerItem::Rate { span, .. }
+                | ast::ControllerItem::Period { span, .. }
+                | ast::ControllerItem::Delay { span, .. }
+                | ast::ControllerItem::Limit { span, .. }
+                | ast::ControllerItem::AntiWindup { span, .. },
             ) => *span,
             Stmt::Scenario(
                 S::Duration { span, .. }
@@ -437,6 +446,11 @@ impl<'a> Formatter<'a> {
             }
             Stmt::Top(ast::Item::Scenario(sc)) => {
                 let stmts: Vec<Stmt> = sc.items.iter().map(Stmt::Scenario).collect();
+                self.braced(span, &stmts, indent, "", false)?
+            }
+            Stmt::Design(ast::DesignItem::Controller { items, .. }) => {
+                // One statement per line: the block's statements are not comma-separated.
+                let stmts: Vec<Stmt> = items.iter().map(Stmt::Controller).collect();
                 self.braced(span, &stmts, indent, "", false)?
             }
             Stmt::Model(ast::ModelItem::OperatingPoint { bindings, .. }) => {

@@ -167,6 +167,37 @@ pub enum DesignItem {
     CoreDegree { value: Qty, span: Span },
     /// `gain bound G`
     GainBound { value: Qty, span: Span },
+    /// `controller { ... }`: how the generated controller runs (issue 13).
+    Controller {
+        items: Vec<ControllerItem>,
+        span: Span,
+    },
+}
+
+/// A statement of a `controller { ... }` block. (A block holds a handful of them, so the
+/// size of the `limit` variant costs nothing worth a box.)
+#[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+pub enum ControllerItem {
+    /// `rate F` (Hz, kHz)
+    Rate { value: Qty, span: Span },
+    /// `period H` (s, ms, us)
+    Period { value: Qty, span: Span },
+    /// `delay D sample`; `sample` is whether the word was written.
+    Delay {
+        value: Qty,
+        sample: bool,
+        span: Span,
+    },
+    /// `limit INPUT [in [lo, hi]] [rate R]`: the command's range and slew rate.
+    Limit {
+        input: Ident,
+        range: Option<(Qty, Qty)>,
+        rate: Option<Qty>,
+        span: Span,
+    },
+    /// `antiwindup MODE`
+    AntiWindup { mode: Ident, span: Span },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -193,6 +224,8 @@ pub enum Unit {
     Radian,
     DegreePerSecond,
     RadianPerSecond,
+    Microsecond,
+    Kilohertz,
 }
 
 impl Unit {
@@ -205,6 +238,8 @@ impl Unit {
             Unit::Radian => "rad",
             Unit::DegreePerSecond => "deg/s",
             Unit::RadianPerSecond => "rad/s",
+            Unit::Microsecond => "us",
+            Unit::Kilohertz => "kHz",
         }
     }
 }
@@ -331,6 +366,25 @@ impl File {
                             },
                             DesignItem::CoreDegree { value, .. }
                             | DesignItem::GainBound { value, .. } => v.qty(value),
+                            DesignItem::Controller { items, .. } => {
+                                for c in items {
+                                    match c {
+                                        ControllerItem::Rate { value, .. }
+                                        | ControllerItem::Period { value, .. }
+                                        | ControllerItem::Delay { value, .. } => v.qty(value),
+                                        ControllerItem::Limit { range, rate, .. } => {
+                                            if let Some((lo, hi)) = range {
+                                                v.qty(lo);
+                                                v.qty(hi);
+                                            }
+                                            if let Some(r) = rate {
+                                                v.qty(r);
+                                            }
+                                        }
+                                        ControllerItem::AntiWindup { .. } => {}
+                                    }
+                                }
+                            }
                         }
                     }
                 }
