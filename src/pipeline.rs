@@ -357,7 +357,7 @@ fn design(spec: &ir::Spec, derivation: &derive::Derivation) -> Result<synth::Des
     let sampled = timing(spec).map(|t| verify::sampled::feasibility(derivation, t));
     let tests = DesignTests {
         limits: limits.as_ref(),
-        sampled: sampled.as_ref().map(|f| f as &dyn Fn(&[f64]) -> bool),
+        sampled: sampled.as_ref().map(|f| f as &GainTest<'_>),
     };
     let feasible =
         (limits.is_some() || sampled.is_some()).then_some(&tests as synth::Feasibility<'_>);
@@ -393,8 +393,11 @@ struct Limits<'a>(sim::limits::LimitSearch<'a>);
 /// screen, checked first) and the actuator limits.
 struct DesignTests<'a, 'b> {
     limits: Option<&'b Limits<'a>>,
-    sampled: Option<&'b dyn Fn(&[f64]) -> bool>,
+    sampled: Option<&'b GainTest<'a>>,
 }
+
+/// A yes-or-no test of gains.
+type GainTest<'a> = dyn Fn(&[f64]) -> bool + 'a;
 
 impl synth::optimise::DesignTest for DesignTests<'_, '_> {
     fn screen(&self, gains: &[f64]) -> bool {
