@@ -257,6 +257,12 @@ pub static KEYWORDS: &[KeywordDoc] = &[
         "`gain bound G`: the bound on the gains for the optimised choice",
     ),
     kw(
+        "controller",
+        Block::Design,
+        "`controller { rate F  delay D sample }`: how the controller runs (sample rate or \
+         period, computation delay, command limits, anti-windup); robc certifies the sampled loop",
+    ),
+    kw(
         "duration",
         Block::Scenario,
         "`duration T`: the simulated time (required)",
@@ -328,7 +334,24 @@ pub static OTHER_KEYWORDS: &[(&str, &str)] = &[
         "`efficiency E`: the fraction of the input that acts, 0 <= E <= 1",
     ),
     ("during", "`during [t0, t1]`: the fault's time window"),
-    ("rate", "`rate R`: a bound on the state's rate of change"),
+    (
+        "rate",
+        "`rate R`: a bound on the state's rate of change, or the controller's sample rate",
+    ),
+    (
+        "period",
+        "`period H`: the controller's sample period (instead of `rate`)",
+    ),
+    (
+        "delay",
+        "`delay D sample`: the computation delay in samples, 0 or 1 (default 0)",
+    ),
+    ("sample", "`delay D sample`: the delay's unit, samples"),
+    ("samples", "`delay D samples`: the delay's unit, samples"),
+    (
+        "antiwindup",
+        "`antiwindup stop | none`: whether the integrators stop while the command saturates",
+    ),
     ("at", "`at v, ...`: the parameter values of the runs"),
     ("grid", "`grid N`: N evenly spaced values per parameter"),
     ("deg", "`x deg`: degrees, x pi / 180"),
