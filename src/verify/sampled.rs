@@ -8,7 +8,9 @@
 //! u, samples of x and y at t_k = k h, and the discrete controller exactly as the generated
 //! `Controller::update` implements it. Between samples
 //!
-//!     x_(k+1) = Phi x_k + Gamma v_k,   Phi = e^(A h),   Gamma = int_0^h e^(A s) ds b,
+//! ```text
+//! x_(k+1) = Phi x_k + Gamma v_k,   Phi = e^(A h),   Gamma = int_0^h e^(A s) ds b,
+//! ```
 //!
 //! and at t_k the controller advances its integrator chain by its exact solution with e held,
 //! z_k = E z_(k-1) + g e_k (E = e^(N h) of the chain z_1' = e, z_j' = z_(j-1),
