@@ -271,7 +271,9 @@ fn f16_design_view_has_the_papers_gains_regions_and_a_certificate() {
     assert!(r.ok, "{}", r.rendered);
     assert_eq!(
         r.stages,
-        ["check", "derive", "synth", "verify", "limits", "codegen"]
+        [
+            "check", "derive", "synth", "verify", "sampled", "limits", "codegen"
+        ]
     );
     let generated = r.generated.expect("generated code");
     assert!(generated.iter().any(|f| f.code.contains("pub const GAINS")));
