@@ -172,20 +172,14 @@ pub enum SynthError {
     },
 }
 
+/// The fraction rule on a region ([`fraction_pick_spans`]).
 fn fraction_pick(region: &Region, theta: f64) -> Option<f64> {
-    if let Some((_, hi)) = region.from_zero() {
-        return Some(if hi.value.is_finite() {
-            theta * hi.value
-        } else {
-            1.0
-        });
-    }
-    let (lo, hi) = region.intervals.first()?;
-    Some(if hi.value.is_finite() {
-        lo.value + theta * (hi.value - lo.value)
-    } else {
-        lo.value * (1.0 + theta) + theta
-    })
+    let spans: Vec<eps::Span> = region
+        .intervals
+        .iter()
+        .map(|(lo, hi)| (lo.value, hi.value))
+        .collect();
+    fraction_pick_spans(&spans, theta)
 }
 
 /// tau over the columns of A* (staircase order): column k carries eps_(K-1-k), the core 1.
@@ -322,7 +316,9 @@ fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
     Some(e)
 }
 
-/// The fraction rule on a union of open intervals (see [`fraction_pick`]).
+/// The fraction rule (method.md section 8) on a union of open intervals: theta times the
+/// upper end of the interval that starts at 0 (1 when it is unbounded), else theta of the way
+/// into the first interval (past its lower end when it is unbounded).
 fn fraction_pick_spans(spans: &[eps::Span], theta: f64) -> Option<f64> {
     if let Some(&(_, hi)) = spans.iter().find(|(lo, _)| *lo == 0.0) {
         return Some(if hi.is_finite() { theta * hi } else { 1.0 });

@@ -398,28 +398,38 @@ impl<'a> LimitSearch<'a> {
         }
     }
 
-    /// Whether run `i` keeps every peak below the margin (simulated, stopped at the first
-    /// violation); false when the budget is spent.
-    fn passes(&self, gains: &[f64], i: usize) -> bool {
+    /// Simulates run `i` with the given gains, stopped once a peak reaches `stop` times its
+    /// bound; None when the budget is spent.
+    fn simulate(
+        &self,
+        gains: &[f64],
+        i: usize,
+        stop: f64,
+    ) -> Option<Result<RunPeaks, Diagnostics>> {
         if self.simulated.get() >= SEARCH_BUDGET {
             self.exhausted.set(true);
-            return false;
+            return None;
         }
         self.simulated.set(self.simulated.get() + 1);
         let r = &self.runs[i];
-        let scenario = &self.spec.scenarios[r.scenario];
-        match run_peaks_of(
+        Some(run_peaks_of(
             self.spec,
             gains,
-            scenario,
+            &self.spec.scenarios[r.scenario],
             &r.free,
             &r.label,
             &r.params,
             &self.options,
             self.jacobians.as_ref(),
-            Some(SEARCH_MARGIN),
-        ) {
-            Ok(run) => {
+            Some(stop),
+        ))
+    }
+
+    /// Whether run `i` keeps every peak below the margin (simulated, stopped at the first
+    /// violation); false when the budget is spent.
+    fn passes(&self, gains: &[f64], i: usize) -> bool {
+        match self.simulate(gains, i, SEARCH_MARGIN) {
+            Some(Ok(run)) => {
                 if run.stopped {
                     self.stopped_early.set(self.stopped_early.get() + 1);
                 }
@@ -429,7 +439,7 @@ impl<'a> LimitSearch<'a> {
                             && c.peak_rate < SEARCH_MARGIN * c.rate_bound
                     })
             }
-            Err(_) => false,
+            _ => false,
         }
     }
 
@@ -437,25 +447,7 @@ impl<'a> LimitSearch<'a> {
     /// `i` (at most 1 passes); infinite when the run cannot be simulated, None when the
     /// budget is spent.
     fn ratio(&self, gains: &[f64], i: usize) -> Option<f64> {
-        if self.simulated.get() >= SEARCH_BUDGET {
-            self.exhausted.set(true);
-            return None;
-        }
-        self.simulated.set(self.simulated.get() + 1);
-        let r = &self.runs[i];
-        let scenario = &self.spec.scenarios[r.scenario];
-        let run = run_peaks_of(
-            self.spec,
-            gains,
-            scenario,
-            &r.free,
-            &r.label,
-            &r.params,
-            &self.options,
-            self.jacobians.as_ref(),
-            Some(MEASURE_STOP),
-        );
-        Some(match run {
+        Some(match self.simulate(gains, i, MEASURE_STOP)? {
             Ok(run) => {
                 run.checks
                     .iter()
@@ -468,6 +460,34 @@ impl<'a> LimitSearch<'a> {
         })
     }
 
+    /// Every run, the screened ones first (in the screening's order).
+    fn screened_first(&self) -> Vec<usize> {
+        let order = self.screen.borrow().clone();
+        let rest: Vec<usize> = (0..self.runs.len())
+            .filter(|i| !order.contains(i))
+            .collect();
+        order.into_iter().chain(rest).collect()
+    }
+
+    /// Whether every run of `order` passes; the first that fails moves to the front of the
+    /// screening.
+    fn all_pass(&self, gains: &[f64], order: Vec<usize>) -> bool {
+        for i in order {
+            if !self.passes(gains, i) {
+                self.learn(i);
+                return false;
+            }
+        }
+        true
+    }
+
+    fn was_confirmed(&self, gains: &[f64]) -> bool {
+        self.confirmed
+            .borrow()
+            .iter()
+            .any(|g| g.as_slice() == gains)
+    }
+
     /// The test as a number: the worst [`LimitSearch::ratio`] over the runs that were worst
     /// so far ([`MEASURE_RUNS`] of them), or (`all`) over every run, which then orders the
     /// screening list worst first. None when the budget is spent.
@@ -475,8 +495,7 @@ impl<'a> LimitSearch<'a> {
         self.measured.set(self.measured.get() + 1);
         let order = self.screen.borrow().clone();
         let list: Vec<usize> = if all {
-            let rest = (0..self.runs.len()).filter(|i| !order.contains(i));
-            order.iter().copied().chain(rest).collect()
+            self.screened_first()
         } else {
             order.iter().copied().take(MEASURE_RUNS).collect()
         };
@@ -503,44 +522,23 @@ impl<'a> LimitSearch<'a> {
 
     /// The screening: the screened runs, most recently failed first.
     pub fn screen(&self, gains: &[f64]) -> bool {
-        if self
-            .confirmed
-            .borrow()
-            .iter()
-            .any(|g| g.as_slice() == gains)
-        {
+        if self.was_confirmed(gains) {
             return true;
         }
         self.screened.set(self.screened.get() + 1);
         let order = self.screen.borrow().clone();
-        for i in order {
-            if !self.passes(gains, i) {
-                self.learn(i);
-                return false;
-            }
-        }
-        true
+        self.all_pass(gains, order)
     }
 
     /// The whole test: every run (the screened ones first); a failing run joins the
     /// screening.
     pub fn confirm(&self, gains: &[f64]) -> bool {
-        if self
-            .confirmed
-            .borrow()
-            .iter()
-            .any(|g| g.as_slice() == gains)
-        {
+        if self.was_confirmed(gains) {
             return true;
         }
         self.confirms.set(self.confirms.get() + 1);
-        let screened = self.screen.borrow().clone();
-        let rest = (0..self.runs.len()).filter(|i| !screened.contains(i));
-        for i in screened.iter().copied().chain(rest) {
-            if !self.passes(gains, i) {
-                self.learn(i);
-                return false;
-            }
+        if !self.all_pass(gains, self.screened_first()) {
+            return false;
         }
         self.confirmed.borrow_mut().push(gains.to_vec());
         true

@@ -202,6 +202,26 @@ impl<'a> Search<'a> {
         (a.worst, e)
     }
 
+    /// After a round at eps `e` (value `full` over the whole grid, `on_active` over the
+    /// active set): every grid point that is worse than the active set (or violates) joins
+    /// it. Returns whether one did.
+    fn join_worse(&mut self, e: &[f64], full: f64, on_active: f64) -> bool {
+        let mut added = false;
+        if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
+            for (i, a) in self.grid.iter().enumerate() {
+                let bad = match assess(a, e) {
+                    Some(sa) => !sa.is_finite() || sa > on_active,
+                    None => true,
+                };
+                if bad && !self.active.contains(&i) {
+                    self.active.push(i);
+                    added = true;
+                }
+            }
+        }
+        added
+    }
+
     /// The fraction-rule start (eps, step 1 first).
     pub fn start(&self) -> Vec<f64> {
         self.x0.iter().map(|v| v.exp()).collect()
@@ -237,20 +257,7 @@ impl<'a> Search<'a> {
                 best = (xn.clone(), full);
             }
             let e: Vec<f64> = xn.iter().map(|v| v.exp()).collect();
-            let mut added = false;
-            if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
-                for (i, a) in self.grid.iter().enumerate() {
-                    let bad = match assess(a, &e) {
-                        Some(sa) => !sa.is_finite() || sa > on_active,
-                        None => true,
-                    };
-                    if bad && !self.active.contains(&i) {
-                        self.active.push(i);
-                        added = true;
-                    }
-                }
-            }
-            if !added {
+            if !self.join_worse(&e, full, on_active) {
                 break;
             }
             x = xn;
@@ -318,20 +325,7 @@ impl<'a> Search<'a> {
             let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
             let (full, _) = self.objective(&x, &all);
             let on_active = self.objective(&x, &on).0;
-            // Every grid point that is worse than the active set (or violates) joins it.
-            let mut added = false;
-            if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
-                for (i, a) in self.grid.iter().enumerate() {
-                    let bad = match assess(a, &e) {
-                        Some(sa) => !sa.is_finite() || sa > on_active,
-                        None => true,
-                    };
-                    if bad && !self.active.contains(&i) {
-                        self.active.push(i);
-                        added = true;
-                    }
-                }
-            }
+            let added = self.join_worse(&e, full, on_active);
             result = Some((e, full));
             if !added {
                 break;
