@@ -633,6 +633,32 @@ impl IntervalBox {
         (a, b)
     }
 
+    /// Splits at its midpoint the side that is widest relative to the same side of `scale`
+    /// (the box a branch and bound started from), so that parameters of very different sizes
+    /// are refined alike; sides of zero width in `scale` are never split. Falls back to
+    /// [`IntervalBox::bisect_widest`] when no side qualifies.
+    pub fn bisect_relative(&self, scale: &IntervalBox) -> (IntervalBox, IntervalBox) {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, (iv, s)) in self.0.iter().zip(&scale.0).enumerate() {
+            // Plain differences: `width` rounds up, which makes a point look 5e-324 wide.
+            let range = s.hi - s.lo;
+            if range > 0.0 && range.is_finite() {
+                let w = (iv.hi - iv.lo) / range;
+                if w > 0.0 && best.is_none_or(|(_, bw)| w > bw) {
+                    best = Some((i, w));
+                }
+            }
+        }
+        let Some((i, _)) = best else {
+            return self.bisect_widest();
+        };
+        let (l, r) = self.0[i].bisect();
+        let (mut a, mut b) = (self.clone(), self.clone());
+        a.0[i] = l;
+        b.0[i] = r;
+        (a, b)
+    }
+
     /// The centre point.
     pub fn midpoint(&self) -> Vec<f64> {
         self.0.iter().map(|i| i.midpoint()).collect()

@@ -747,6 +747,18 @@ pub fn prove(
     q: &IntervalBox,
     opts: &Options,
 ) -> SampledProof {
+    prove_counted(plant, r, gains, timing, q, opts).0
+}
+
+/// [`prove`], with the number of boxes it examined.
+fn prove_counted(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    q: &IntervalBox,
+    opts: &Options,
+) -> (SampledProof, usize) {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
     while let Some((b, depth)) = stack.pop() {
@@ -757,22 +769,23 @@ pub fn prove(
         let centre = b.midpoint();
         let radius = spectral_radius(&closed_loop_at(plant, r, gains, timing, &centre));
         if radius >= 1.0 {
-            return SampledProof::Counterexample { q: centre, radius };
+            return (SampledProof::Counterexample { q: centre, radius }, boxes);
         }
         if depth >= opts.max_depth || boxes >= opts.max_boxes || b.max_width() == 0.0 {
-            return SampledProof::Undecided {
+            let undecided = SampledProof::Undecided {
                 q: centre,
                 reason: format!(
                     "a Schur condition stayed unproven after {depth} bisections ({boxes} \
                      boxes); spectral radius there {radius:.9}"
                 ),
             };
+            return (undecided, boxes);
         }
-        let (lo, hi) = b.bisect_widest();
+        let (lo, hi) = b.bisect_relative(q);
         stack.push((hi, depth + 1));
         stack.push((lo, depth + 1));
     }
-    SampledProof::Proven { boxes }
+    (SampledProof::Proven { boxes }, boxes)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -839,11 +852,15 @@ pub fn worst_radius(
     (best, at, pts.len())
 }
 
+/// The boxes all the proofs of one [`max_certified_period`] search may examine together.
+pub const PERIOD_PROOF_BOXES: usize = 2500;
+
 /// The largest period at which the sampled loop is proven Schur stable on Q, for a delay of
 /// `delay` samples, searched from `start` (a period to begin the bracket with; the declared
 /// one when there is one). The screen (spectral radius below 1 on a grid of Q) brackets the
 /// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
-/// stable end, backing off until it succeeds. A point of the grid found unstable joins the
+/// stable end, backing off until it succeeds or the proofs have examined [`PERIOD_PROOF_BOXES`]
+/// boxes together. A point of the grid found unstable joins the
 /// small set that screens first, so most screens stop after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
@@ -929,18 +946,23 @@ pub fn max_certified_period(
         }
         hi = Some(top);
     }
-    let proof_opts = Options {
-        max_boxes: opts.max_boxes.min(4000),
-        ..*opts
-    };
+    // One budget of boxes for all the attempts together, so that a loop the proof cannot
+    // settle costs a bounded time whatever the number of attempts.
+    let mut budget = opts.max_boxes.min(PERIOD_PROOF_BOXES);
     // Below the screened end: a small step back gives the proof a margin to work with.
     let first_try = if hi.is_some() { 0.99 } else { 1.0 };
     for factor in [first_try, 0.97, 0.95, 0.9, 0.8, 0.6, 0.4, 0.2, 0.1] {
+        if budget == 0 {
+            break;
+        }
         let h = lo * factor;
-        if matches!(
-            prove(plant, r, gains, timing(h), q, &proof_opts),
-            SampledProof::Proven { .. }
-        ) {
+        let proof_opts = Options {
+            max_boxes: budget,
+            ..*opts
+        };
+        let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts);
+        budget = budget.saturating_sub(boxes);
+        if matches!(proof, SampledProof::Proven { .. }) {
             return PeriodSearch {
                 certified: Some(h),
                 unstable: hi,

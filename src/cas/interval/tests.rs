@@ -163,3 +163,24 @@ fn zero_and_infinite_bounds() {
     assert_eq!(r.lo, 0.0);
     assert_eq!(r.hi, f64::INFINITY);
 }
+
+#[test]
+fn relative_bisection_refines_parameters_of_different_sizes_alike() {
+    // A mass of 0.05..0.15 kg next to a resistance of 8..14 ohm: the widest side is always
+    // the resistance, the relatively widest one alternates.
+    let q = IntervalBox::new(vec![Interval::new(0.05, 0.15), Interval::new(8.0, 14.0)]);
+    let (a, b) = q.bisect_relative(&q);
+    assert_eq!(a.0[0], Interval::new(0.05, 0.1));
+    assert_eq!(b.0[0], Interval::new(0.1, 0.15));
+    assert_eq!(a.0[1], q.0[1]);
+    let (c, _) = a.bisect_relative(&q);
+    assert_eq!(c.0[0], a.0[0]);
+    assert_eq!(c.0[1], Interval::new(8.0, 11.0));
+    // A side of zero width in the scale is never split; with none left, the widest is.
+    let flat = IntervalBox::new(vec![Interval::point(1.0), Interval::new(0.0, 2.0)]);
+    let (d, _) = flat.bisect_relative(&flat);
+    assert_eq!(d.0, vec![Interval::point(1.0), Interval::new(0.0, 1.0)]);
+    let (e, f) = flat.bisect_relative(&IntervalBox::new(vec![Interval::point(1.0); 2]));
+    assert_eq!(e.0[1], Interval::new(0.0, 1.0));
+    assert_eq!(f.0[1], Interval::new(1.0, 2.0));
+}
