@@ -237,7 +237,7 @@ try {
   check('a panic comes back as a message', !reply.ok && reply.fatal && String(reply.panic).includes('debug_panic'), JSON.stringify(reply));
   check('the page reports the panic', await page.isVisible('#banner'));
   const again = await page.evaluate(() => window.robcPlayground.client.request('compile', { source: window.robcPlayground.source() }));
-  check('a fresh compiler instance answers after the panic', again.ok && again.result.robc_version.length > 0);
+  check('a fresh compiler instance answers after the panic', again.ok && again.result.robc_version.length > 0, JSON.stringify(again).slice(0, 400));
 
   check('no errors in the page console', pageErrors.length === 0, pageErrors.join(' | '));
 } catch (error) {
