@@ -8,7 +8,10 @@
 //! rounded by IEEE 754, so one ulp is enough; the transcendental functions (`exp`, `log`,
 //! `sin`, `cos`, `tan`, `atan`, `tanh`, `atan2`) come from the platform's libm, which is not
 //! correctly rounded but is accurate to about one ulp for moderate arguments, so they are
-//! widened by [`LIBM_ULPS`] ulps.
+//! widened by [`LIBM_ULPS`] ulps. `sin`, `cos` and `tan` call libm only on arguments in
+//! [0, pi/2]: every finite argument is first reduced exactly by multiples of pi/2
+//! (`reduce`), so the critical points and poles inside an interval are found for huge
+//! arguments too (issue 18 item 1).
 //!
 //! Partial functions never return a silently wrong enclosure:
 //! - `a / b` (the `Div` operator) returns [`Interval::ENTIRE`] when `b` contains 0 — an
@@ -16,6 +19,8 @@
 //!   [`DomainError::DivisionByZero`] instead; the derivation uses it to prove continuity.
 //! - `sqrt`, `log`, `tan`, `atan2` and `powi` with a negative exponent return a
 //!   [`DomainError`] when the input meets a point outside the function's domain (or a pole).
+
+mod reduce;
 
 use std::fmt;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -367,64 +372,90 @@ impl Interval {
     }
 
     pub fn sin(self) -> Interval {
-        // sin has maxima at pi/2 + 2k pi and minima at -pi/2 + 2k pi.
-        self.periodic(f64::sin, std::f64::consts::FRAC_PI_2)
+        self.periodic(Trig::Sin)
     }
 
     pub fn cos(self) -> Interval {
-        // cos has maxima at 2k pi and minima at pi + 2k pi.
-        self.periodic(f64::cos, 0.0)
+        self.periodic(Trig::Cos)
     }
 
-    /// Shared by sin and cos: `f` has its maxima at `offset + 2k pi` and its minima at
-    /// `offset + (2k+1) pi`. Extrema that are too close to an end to decide are included
-    /// (that only widens the result).
-    fn periodic(self, f: fn(f64) -> f64, offset: f64) -> Interval {
-        use std::f64::consts::PI;
+    /// Shared by sin and cos. Both ends are reduced exactly ([`reduce`]): x = k pi/2 + r
+    /// with k an exact integer, so the critical points j pi/2 inside the interval are the
+    /// j with k_lo < j <= k_hi, decided for every finite argument (sin has its maxima at
+    /// j = 1 mod 4 and its minima at j = 3 mod 4, cos at j = 0 and j = 2 mod 4). The values
+    /// at the ends come from the reduced r in [0, pi/2], where libm is accurate. An
+    /// unreducible end (non-finite) gives the whole range [-1, 1].
+    fn periodic(self, f: Trig) -> Interval {
         let full = Interval::new(-1.0, 1.0);
-        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= 2.0 * PI {
+        // A computed width of 6.3 or more is a true width above 2 pi.
+        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= 6.3 {
             return full;
         }
-        let a = f(self.lo);
-        let b = f(self.hi);
-        let mut lo = a.min(b);
-        let mut hi = a.max(b);
-        // Indices k of the critical points offset + k pi in [lo, hi], conservatively.
-        let slack = 1e-9;
-        let k_lo = ((self.lo - offset) / PI - slack).ceil();
-        let k_hi = ((self.hi - offset) / PI + slack).floor();
-        let mut k = k_lo;
-        while k <= k_hi {
-            if (k as i64).rem_euclid(2) == 0 {
-                hi = 1.0;
-            } else {
-                lo = -1.0;
+        let (Some(a), Some(b)) = (reduce::reduce(self.lo), reduce::reduce(self.hi)) else {
+            return full;
+        };
+        let steps = match a.steps_to(&b) {
+            Some(s @ 0..4) => s,
+            _ => return full,
+        };
+        let at_a = f.at(a.quadrant, a.r);
+        let at_b = f.at(b.quadrant, b.r);
+        let mut lo = at_a.lo.min(at_b.lo);
+        let mut hi = at_a.hi.max(at_b.hi);
+        for j in 1..=steps {
+            match (a.quadrant as i64 + j).rem_euclid(4) as u8 {
+                q if q == f.max_quadrant() => hi = 1.0,
+                q if q == (f.max_quadrant() + 2) % 4 => lo = -1.0,
+                _ => {}
             }
-            k += 1.0;
         }
-        let r = Self::libm(lo, hi);
         Interval {
-            lo: r.lo.max(-1.0),
-            hi: r.hi.min(1.0),
+            lo: lo.max(-1.0),
+            hi: hi.min(1.0),
         }
     }
 
-    /// `tan`, or an error when the interval may contain a pole pi/2 + k pi.
+    /// `tan`, or an error when the interval may contain a pole pi/2 + k pi. The ends are
+    /// reduced exactly as for sin: a pole j pi/2 (j odd) lies inside exactly when some odd
+    /// j has k_lo < j <= k_hi; an end within rounding of a pole counts as one.
     pub fn tan(self) -> Result<Interval, DomainError> {
-        use std::f64::consts::{FRAC_PI_2, PI};
         if self.is_nan() {
             return Err(DomainError::NotANumber);
         }
-        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= PI {
+        if !(self.lo.is_finite() && self.hi.is_finite()) || self.hi - self.lo >= 3.2 {
             return Err(DomainError::TanPole);
         }
-        let slack = 1e-9;
-        let k_lo = ((self.lo - FRAC_PI_2) / PI - slack).ceil();
-        let k_hi = ((self.hi - FRAC_PI_2) / PI + slack).floor();
-        if k_lo <= k_hi {
+        let (Some(a), Some(b)) = (reduce::reduce(self.lo), reduce::reduce(self.hi)) else {
+            return Err(DomainError::TanPole);
+        };
+        let steps = a.steps_to(&b).ok_or(DomainError::TanPole)?;
+        let odd = |r: &reduce::Reduced| r.quadrant % 2 == 1;
+        // k_hi = k_lo + steps; an odd j in (k_lo, k_hi] exists unless steps == 0, or
+        // steps == 1 with k_hi even.
+        if steps >= 2 || steps == 1 && odd(&b) {
             return Err(DomainError::TanPole);
         }
-        Ok(Self::libm(self.lo.tan(), self.hi.tan()))
+        let lo = Self::tan_reduced(&a)?.lo;
+        let hi = Self::tan_reduced(&b)?.hi;
+        Ok(Interval { lo, hi })
+    }
+
+    /// An enclosure of tan(k pi/2 + r): tan(r) for even k, -cos(r)/sin(r) for odd k; an
+    /// enclosure of r that reaches the pole next to it is a pole.
+    fn tan_reduced(x: &reduce::Reduced) -> Result<Interval, DomainError> {
+        let (half_pi_lo, _) = reduce::half_pi();
+        let (r_lo, r_hi) = x.r;
+        if x.quadrant % 2 == 0 {
+            if r_hi >= half_pi_lo {
+                return Err(DomainError::TanPole);
+            }
+            Ok(Self::libm(r_lo.tan(), r_hi.tan()))
+        } else {
+            let cos_r = Trig::Cos.at(0, x.r);
+            let sin_r = Trig::Sin.at(0, x.r);
+            let cot = cos_r.checked_div(sin_r).map_err(|_| DomainError::TanPole)?;
+            Ok(-cot)
+        }
     }
 
     pub fn atan(self) -> Interval {
@@ -493,6 +524,47 @@ fn pow_round(a: f64, n: u32, upward: bool) -> f64 {
         }
     }
     result
+}
+
+/// sin or cos, as [`Interval::periodic`] evaluates them on reduced arguments.
+#[derive(Clone, Copy)]
+enum Trig {
+    Sin,
+    Cos,
+}
+
+impl Trig {
+    /// The residue of j mod 4 at whose points j pi/2 the function has its maxima (its
+    /// minima are two quadrants on).
+    fn max_quadrant(self) -> u8 {
+        match self {
+            Trig::Sin => 1,
+            Trig::Cos => 0,
+        }
+    }
+
+    /// An enclosure of the function at k pi/2 + r, r enclosed in [0, pi/2] (up to
+    /// rounding): sin there is one of sin r, cos r, -sin r, -cos r by quadrant.
+    fn at(self, quadrant: u8, (r_lo, r_hi): (f64, f64)) -> Interval {
+        let shift = match self {
+            Trig::Sin => 0,
+            Trig::Cos => 1,
+        };
+        let (half_pi_lo, _) = reduce::half_pi();
+        // sin increases on [-pi/2, pi/2]; cos decreases on [0, pi]. An r enclosure that
+        // reaches past pi/2 (or below 0) may contain the maximum 1 itself.
+        let sin_r = Interval::libm(
+            r_lo.sin(),
+            if r_hi >= half_pi_lo { 1.0 } else { r_hi.sin() },
+        );
+        let cos_r = Interval::libm(r_hi.cos(), if r_lo <= 0.0 { 1.0 } else { r_lo.cos() });
+        match (quadrant + shift) % 4 {
+            0 => sin_r,
+            1 => cos_r,
+            2 => -sin_r,
+            _ => -cos_r,
+        }
+    }
 }
 
 fn min4(c: [f64; 4]) -> f64 {

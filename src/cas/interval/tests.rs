@@ -163,3 +163,300 @@ fn zero_and_infinite_bounds() {
     assert_eq!(r.lo, 0.0);
     assert_eq!(r.hi, f64::INFINITY);
 }
+
+/// A high-precision reference for sin, cos and tan, independent of `reduce`: pi from
+/// Gauss's formula 48 atan(1/18) + 32 atan(1/57) - 20 atan(1/239) (the implementation uses
+/// Machin's), the argument reduced exactly modulo 2 pi in fixed point, then Taylor series.
+mod reference {
+    use num_bigint::{BigInt, Sign};
+    use num_integer::Integer;
+    use num_rational::BigRational;
+    use num_traits::{One, Signed, Zero};
+    use std::sync::OnceLock;
+
+    /// Fixed-point fraction bits of the reference (values are BigInt / 2^BITS).
+    pub const BITS: u32 = 1300;
+    /// Bits kept after reduction (the Taylor series runs at this precision).
+    const TAYLOR_BITS: u32 = 240;
+
+    fn atan_inv(n: u32, bits: u32) -> BigInt {
+        let one = BigInt::one() << bits;
+        let n2 = BigInt::from(n * n);
+        let mut power = one / BigInt::from(n);
+        let mut sum = BigInt::zero();
+        let mut k = 0u32;
+        while !power.is_zero() {
+            let term = &power / BigInt::from(2 * k + 1);
+            if k % 2 == 0 {
+                sum += term;
+            } else {
+                sum -= term;
+            }
+            power /= &n2;
+            k += 1;
+        }
+        sum
+    }
+
+    /// pi 2^BITS (error a few hundred units at most).
+    pub fn pi() -> &'static BigInt {
+        static PI: OnceLock<BigInt> = OnceLock::new();
+        PI.get_or_init(|| {
+            let w = BITS + 32;
+            let p = atan_inv(18, w) * 48 + atan_inv(57, w) * 32 - atan_inv(239, w) * 20;
+            p >> 32u32
+        })
+    }
+
+    /// x 2^BITS exactly.
+    pub fn fixed(x: f64) -> BigInt {
+        let r = BigRational::from_float(x).unwrap();
+        (r.numer() << BITS) / r.denom()
+    }
+
+    /// The nearest double to v / 2^BITS (|v| < 2^(1000 + BITS)).
+    pub fn to_f64(v: &BigInt) -> f64 {
+        let r = BigRational::new(v.clone(), BigInt::one() << BITS);
+        num_traits::ToPrimitive::to_f64(&r).unwrap()
+    }
+
+    /// sin and cos of x, as fixed-point values with TAYLOR_BITS fraction bits, accurate to
+    /// a few units of 2^-TAYLOR_BITS.
+    pub fn sin_cos(x: f64) -> (BigRational, BigRational) {
+        let two_pi: BigInt = pi() * 2;
+        let (_, mut y) = fixed(x).div_mod_floor(&two_pi);
+        if y > *pi() {
+            y -= &two_pi;
+        }
+        let y = y >> (BITS - TAYLOR_BITS);
+        let one = BigInt::one() << TAYLOR_BITS;
+        let (mut s, mut c) = (BigInt::zero(), BigInt::zero());
+        // term_k = y^k / k!, in fixed point.
+        let mut term = one.clone();
+        let mut k = 0u32;
+        while !term.is_zero() {
+            match k % 4 {
+                0 => c += &term,
+                1 => s += &term,
+                2 => c -= &term,
+                _ => s -= &term,
+            }
+            k += 1;
+            term = (term * &y >> TAYLOR_BITS) / BigInt::from(k);
+        }
+        let den = BigInt::one() << TAYLOR_BITS;
+        (BigRational::new(s, den.clone()), BigRational::new(c, den))
+    }
+
+    /// The reference's error bound on sin_cos (generous).
+    pub fn error() -> BigRational {
+        BigRational::new(BigInt::one(), BigInt::one() << (TAYLOR_BITS - 32))
+    }
+
+    /// The integers j with j pi/2 in [lo, hi] (as j mod 4, at most 5 of them), or None
+    /// when there are more than 4.
+    pub fn multiples_of_half_pi(lo: f64, hi: f64) -> Option<Vec<u8>> {
+        let half: BigInt = pi() / 2;
+        // j pi/2 >= lo  <=>  j >= ceil(lo / (pi/2)); j pi/2 <= hi <=> j <= floor(hi/(pi/2)).
+        let (a, ra) = fixed(lo).div_mod_floor(&half);
+        let a = if ra.is_zero() { a } else { a + 1 };
+        let b = fixed(hi).div_floor(&half);
+        if b < a {
+            return Some(Vec::new());
+        }
+        if &b - &a > BigInt::from(4) {
+            return None;
+        }
+        let mut out = Vec::new();
+        let mut j = a;
+        while j <= b {
+            let m = j.mod_floor(&BigInt::from(4));
+            out.push(match m.sign() {
+                Sign::NoSign => 0,
+                _ => m.to_u32_digits().1[0] as u8,
+            });
+            j += 1;
+        }
+        Some(out)
+    }
+
+    /// The double nearest to j pi/2.
+    pub fn near_multiple(j: &BigInt) -> f64 {
+        let v: BigInt = j * pi() / 2;
+        to_f64(&v)
+    }
+
+    pub fn abs(x: &BigRational) -> BigRational {
+        x.abs()
+    }
+}
+
+/// The reference value v (within `reference::error()`) is consistent with `iv`.
+fn consistent(iv: Interval, v: &BigRational) -> bool {
+    let e = reference::error();
+    (iv.lo == f64::NEG_INFINITY || exact(iv.lo) <= v + &e)
+        && (iv.hi == f64::INFINITY || v - &e <= exact(iv.hi))
+}
+
+/// Checks sin, cos and tan on [lo, hi] against the reference: every enclosure holds the
+/// reference values at both ends and at `inner`, reaches +-1 exactly when the reference
+/// finds an extremum inside, fails for tan exactly when a pole is inside (or within an ulp),
+/// and is tight when no critical point is inside.
+fn check_trig(lo: f64, hi: f64, inner: f64) -> Result<(), String> {
+    let iv = Interval::new(lo, hi);
+    let (s, c) = (iv.sin(), iv.cos());
+    for x in [lo, hi, inner] {
+        let (rs, rc) = reference::sin_cos(x);
+        if !consistent(s, &rs) {
+            return Err(format!("sin {iv} misses sin({x:e}) = {rs}"));
+        }
+        if !consistent(c, &rc) {
+            return Err(format!("cos {iv} misses cos({x:e}) = {rc}"));
+        }
+    }
+    let Some(crit) = reference::multiples_of_half_pi(lo, hi) else {
+        // More than a full period: both ranges are [-1, 1].
+        if s != Interval::new(-1.0, 1.0) || c != Interval::new(-1.0, 1.0) {
+            return Err(format!("{iv} spans a period: {s} {c}"));
+        }
+        return match iv.tan() {
+            Err(DomainError::TanPole) => Ok(()),
+            other => Err(format!("tan {iv} spans poles: {other:?}")),
+        };
+    };
+    let must = |cond: bool, what: &str| {
+        if cond {
+            Ok(())
+        } else {
+            Err(format!(
+                "{iv}: {what} (critical residues {crit:?}; sin {s}, cos {c})"
+            ))
+        }
+    };
+    must(!crit.contains(&1) || s.hi == 1.0, "sin reaches 1")?;
+    must(!crit.contains(&3) || s.lo == -1.0, "sin reaches -1")?;
+    must(!crit.contains(&0) || c.hi == 1.0, "cos reaches 1")?;
+    must(!crit.contains(&2) || c.lo == -1.0, "cos reaches -1")?;
+    let pole = crit.iter().any(|j| j % 2 == 1);
+    match iv.tan() {
+        Ok(t) => {
+            must(!pole, "tan has a pole inside")?;
+            for x in [lo, hi, inner] {
+                let (rs, rc) = reference::sin_cos(x);
+                let rt = &rs / &rc;
+                if !consistent(t, &rt) {
+                    return Err(format!("tan {iv} = {t} misses tan({x:e})"));
+                }
+            }
+        }
+        Err(e) => {
+            must(e == DomainError::TanPole, "tan fails only at poles")?;
+            // A refusal without a pole inside is allowed only within an ulp of one.
+            if !pole {
+                let near = reference::multiples_of_half_pi(lo.next_down(), hi.next_up())
+                    .is_none_or(|v| v.iter().any(|j| j % 2 == 1));
+                must(near, "tan refused away from every pole")?;
+            }
+        }
+    }
+    // Without a critical point inside, the enclosures are tight (monotone pieces).
+    if crit.is_empty() {
+        let (sa, ca) = reference::sin_cos(lo);
+        let (sb, cb) = reference::sin_cos(hi);
+        let slack = exact(1e-13);
+        let width = |i: Interval| exact(i.hi) - exact(i.lo);
+        must(
+            width(s) <= reference::abs(&(&sb - &sa)) + &slack,
+            "sin is tight",
+        )?;
+        must(
+            width(c) <= reference::abs(&(&cb - &ca)) + &slack,
+            "cos is tight",
+        )?;
+    }
+    Ok(())
+}
+
+/// A double with a random mantissa and a binary exponent in `exp`, random sign.
+fn any_magnitude(exp: std::ops::Range<i32>) -> impl Strategy<Value = f64> {
+    (exp, 0u64..(1u64 << 52), any::<bool>()).prop_map(|(e, m, neg)| {
+        let x = (1.0 + m as f64 / (1u64 << 52) as f64) * 2f64.powi(e);
+        if neg { -x } else { x }
+    })
+}
+
+fn ulps(x: f64, n: i64) -> f64 {
+    let mut y = x;
+    for _ in 0..n.unsigned_abs() {
+        y = if n > 0 { y.next_up() } else { y.next_down() };
+    }
+    y
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn trig_matches_the_reference_on_random_boxes(
+        x in any_magnitude(-40..1023),
+        width_ulps in 0i64..2000,
+        rel in prop_oneof![Just(0.0), 1e-12..1e-3, 0.1..3.0],
+        t in 0.0..=1.0f64,
+    ) {
+        let lo = x;
+        let hi = if rel == 0.0 { ulps(x, width_ulps) } else { x + x.abs() * rel };
+        prop_assume!(hi.is_finite());
+        let inner = (lo + t * (hi - lo)).clamp(lo, hi);
+        prop_assert!(check_trig(lo, hi, inner).is_ok(), "{}", check_trig(lo, hi, inner).unwrap_err());
+    }
+
+    #[test]
+    fn trig_matches_the_reference_next_to_multiples_of_half_pi(
+        mantissa in 1u64..(1u64 << 53),
+        shift in 0u32..1000,
+        below in 0i64..4,
+        above in 0i64..4,
+        neg in any::<bool>(),
+    ) {
+        // j pi/2 for j up to about 2^1024 / (pi/2), odd and even alike.
+        let j = num_bigint::BigInt::from(mantissa) << shift;
+        let j = if neg { -j } else { j };
+        let x = reference::near_multiple(&j);
+        prop_assume!(x.is_finite());
+        let (lo, hi) = (ulps(x, -below), ulps(x, above));
+        prop_assert!(check_trig(lo, hi, x).is_ok(), "{}", check_trig(lo, hi, x).unwrap_err());
+    }
+}
+
+#[test]
+fn trig_is_rigorous_for_huge_arguments() {
+    // Issue 18 item 1: the maximum of sin inside a box above 1e8 was missed, and the period
+    // loop never ended above 2^53.
+    // sin = 1 at j pi/2 for j = 1 mod 4; here j pi/2 is about 2.5e8.
+    let j = num_bigint::BigInt::from(4 * 40_000_000 + 1);
+    let x = reference::near_multiple(&j);
+    check_trig(x - 1e-7, x + 1e-7, x).unwrap();
+    assert_eq!(Interval::new(x - 1e-7, x + 1e-7).sin().hi, 1.0);
+    // A pole of tan near 5.03e10 inside a narrow box.
+    let k = num_bigint::BigInt::from(2 * 16_011_000_000i64 + 1);
+    let pole = reference::near_multiple(&k);
+    assert!((pole - 5.03e10).abs() < 1e8, "{pole}");
+    assert_eq!(
+        Interval::new(pole - 1e-5, pole + 1e-5).tan(),
+        Err(DomainError::TanPole)
+    );
+    check_trig(pole - 1e-5, pole + 1e-5, pole).unwrap();
+    // The whole range for boxes longer than a period, at once (no loop over periods).
+    assert_eq!(Interval::new(1.0, 1e17).sin(), Interval::new(-1.0, 1.0));
+    assert_eq!(Interval::new(1.0, 1e300).cos(), Interval::new(-1.0, 1.0));
+    assert_eq!(Interval::new(1.0, 1e17).tan(), Err(DomainError::TanPole));
+    // The double closest to a multiple of pi/2 (Kahan and McDonald: 6381956970095103 2^797).
+    let hard = 6381956970095103.0 * 2f64.powi(797);
+    check_trig(hard, hard, hard).unwrap();
+    check_trig(hard.next_down(), hard.next_up(), hard).unwrap();
+    // Subnormal and extreme arguments.
+    check_trig(5e-324, 1e-300, 1e-310).unwrap();
+    check_trig(-f64::MAX, -f64::MAX, -f64::MAX).unwrap();
+    check_trig(f64::MAX.next_down(), f64::MAX, f64::MAX).unwrap();
+    check_trig(-1e-300, 1e-300, 0.0).unwrap();
+}
