@@ -11,6 +11,7 @@
 //!   polynomials; boxes that fail are bisected (proven, or a counterexample, or undecided).
 
 pub mod from_derive;
+pub mod pointwise;
 pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
@@ -27,6 +28,14 @@ pub trait ClosedLoopPlant {
     /// Enclosures of A~ and b~ over a box; None when an entry cannot be enclosed (a domain
     /// error on the box).
     fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)>;
+    /// A~(q) and b~(q) exactly, when they are rational at the (exact, dyadic) point q.
+    fn exact(
+        &self,
+        q: &[f64],
+    ) -> Option<(Vec<Vec<crate::cas::Rational>>, Vec<crate::cas::Rational>)> {
+        let _ = q;
+        None
+    }
 }
 
 /// Limits of the verification.
@@ -55,8 +64,14 @@ impl Default for Options {
 pub enum Proof {
     /// Every box of a subdivision of Q has a Hurwitz coefficient enclosure.
     Proven { boxes: usize },
-    /// The closed loop has an eigenvalue with positive real part `abscissa` at `q`.
-    Counterexample { q: Vec<f64>, abscissa: f64 },
+    /// The closed loop is not Hurwitz at `q`, proven by a Routh test on its exact (or
+    /// interval-enclosed, `exact == false`) characteristic polynomial there; `abscissa` is
+    /// its spectral abscissa (>= 0; proven to about 1e-7 relative when it could be).
+    Counterexample {
+        q: Vec<f64>,
+        abscissa: f64,
+        exact: bool,
+    },
     /// Not decided within the limits near `q`.
     Undecided { q: Vec<f64>, reason: String },
 }
@@ -69,9 +84,19 @@ pub struct Certificate {
     /// How the proof was (or was last) attempted.
     pub method: Method,
     pub proof: Proof,
-    /// Largest real part of a closed-loop eigenvalue over the grid, and where.
+    /// Largest real part of a closed-loop eigenvalue over the grid, and where. The grid is
+    /// swept with f64 eigenvalues; the worst point's value is then checked by Routh tests
+    /// on shifted exact (or enclosed) polynomials, and replaced when the f64 value is wrong.
     pub worst_spectral_abscissa: f64,
     pub worst_at: Vec<f64>,
+    /// Whether `worst_spectral_abscissa` was proven (to about 1e-7 relative) at `worst_at`;
+    /// false leaves it an f64 estimate.
+    pub worst_checked: bool,
+    /// How many grid points the check found with a wrong f64 abscissa (of `checked`
+    /// points checked). When some were wrong, the worst value reported is the worst
+    /// proven one and the damping ratio is only an f64 estimate.
+    pub sweep_misses: usize,
+    pub sweep_checked: usize,
     /// Smallest damping ratio -Re(l)/|l| over the grid, and where.
     pub min_damping_ratio: f64,
     pub damping_at: Vec<f64>,
@@ -107,11 +132,60 @@ fn closed_loop(a: &[Vec<f64>], b: &[f64], f: &[f64]) -> DMatrix<f64> {
     DMatrix::from_fn(n, n, |i, j| a[i][j] + b[i] * f[j])
 }
 
-/// Eigenvalues (re, im) of A~(q) + b~(q) f.
+/// Balances `m` in place by a diagonal similarity with powers of two (exact, so the
+/// eigenvalues are unchanged), making row and column norms comparable: Parlett and
+/// Reinsch's algorithm as in LAPACK's dgebal, without permutations. The eigenvalues of a
+/// matrix with entries of very different sizes (q^64 next to 1) are computed far more
+/// accurately after it; the number of sweeps is capped.
+fn balance(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    for _ in 0..64 {
+        let mut converged = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / 2.0;
+            while c < g && f < 1e150 {
+                f *= 2.0;
+                c *= 4.0;
+            }
+            g = r * 2.0;
+            while c >= g && f > 1e-150 {
+                f /= 2.0;
+                c /= 4.0;
+            }
+            if (c + r) / f < 0.95 * s {
+                converged = false;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+}
+
+/// Eigenvalues (re, im) of A~(q) + b~(q) f (of its balanced form; f64, an estimate: every
+/// claim about a point is checked by [`pointwise`]).
 pub fn eigenvalues(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Vec<(f64, f64)> {
     let (a, b) = plant.eval(q);
-    closed_loop(&a, &b, f)
-        .complex_eigenvalues()
+    let mut m = closed_loop(&a, &b, f);
+    balance(&mut m);
+    m.complex_eigenvalues()
         .iter()
         .map(|z| (z.re, z.im))
         .collect()
@@ -305,18 +379,19 @@ pub(crate) fn subdivide(
         }
         let mid = b.midpoint();
         let sa = abscissa(&eigenvalues(plant, f, &mid));
-        if sa > 0.0 {
-            return Proof::Counterexample {
-                q: mid,
-                abscissa: sa,
-            };
+        // The f64 eigenvalues only say where to look: a counterexample is claimed once a
+        // Routh test on the closed-loop polynomial at that point confirms it.
+        if sa >= 0.0
+            && let Some(cx) = confirmed_counterexample(plant, f, &mid, sa)
+        {
+            return cx;
         }
         if depth >= opts.max_depth || boxes >= opts.max_boxes || b.max_width() == 0.0 {
             return Proof::Undecided {
                 q: mid,
                 reason: format!(
-                    "{failure} after {depth} bisections ({boxes} boxes); worst eigenvalue \
-                     real part there {sa:.3e}"
+                    "{failure} after {depth} bisections ({boxes} boxes); f64 estimate of the \
+                     spectral abscissa there {sa:.3e}"
                 ),
             };
         }
@@ -325,6 +400,22 @@ pub(crate) fn subdivide(
         stack.push((l, depth + 1));
     }
     Proof::Proven { boxes }
+}
+
+/// `Proof::Counterexample` at `q` when a Routh test proves the closed loop not Hurwitz
+/// there (the f64 `estimate` of its abscissa only seeds the bisection).
+fn confirmed_counterexample(
+    plant: &dyn ClosedLoopPlant,
+    f: &[f64],
+    q: &[f64],
+    estimate: f64,
+) -> Option<Proof> {
+    let check = pointwise::check_point(plant, f, q, estimate);
+    (check.verdict == pointwise::Verdict::NotHurwitz).then(|| Proof::Counterexample {
+        q: q.to_vec(),
+        abscissa: check.abscissa.map_or(estimate, |a| a.value).max(0.0),
+        exact: check.exact,
+    })
 }
 
 /// Verifies the gain f on Q: the eigenvalue sweep and the interval proof (Kharitonov).
@@ -343,8 +434,9 @@ pub fn verify(
     cert
 }
 
-/// The eigenvalue sweep alone; the proof field is a counterexample when the sweep found
-/// one, else `Undecided` (not yet proven).
+/// The eigenvalue sweep alone, with its worst point checked ([`check_worst`]); the proof
+/// field is a counterexample when a Routh test confirmed one, else `Undecided` (not yet
+/// proven).
 fn sweep(
     plant: &dyn ClosedLoopPlant,
     f: &[f64],
@@ -353,42 +445,166 @@ fn sweep(
     opts: &Options,
 ) -> Certificate {
     let pts = grid(q, opts.grid_budget);
-    let mut worst = (f64::NEG_INFINITY, Vec::new());
     let mut least = (f64::INFINITY, Vec::new());
+    let mut estimates = Vec::with_capacity(pts.len());
     for p in &pts {
         let e = eigenvalues(plant, f, p);
-        let sa = abscissa(&e);
-        if sa > worst.0 || worst.1.is_empty() {
-            worst = (sa, p.clone());
-        }
+        estimates.push(abscissa(&e));
         let z = damping(&e);
         if z < least.0 || least.1.is_empty() {
             least = (z, p.clone());
         }
     }
-    let proof = if worst.0 >= 0.0 {
-        Proof::Counterexample {
-            q: worst.1.clone(),
-            abscissa: worst.0,
-        }
-    } else {
-        Proof::Undecided {
-            q: worst.1.clone(),
+    let worst = check_worst(plant, f, &pts, &estimates);
+    let proof = match worst.counterexample {
+        Some(cx) => cx,
+        None => Proof::Undecided {
+            q: pts.get(worst.index).cloned().unwrap_or_default(),
             reason: "no proof attempted".into(),
-        }
+        },
     };
     Certificate {
         certified: false,
         method: Method::Kharitonov,
         proof,
-        worst_spectral_abscissa: worst.0,
-        worst_at: worst.1,
+        worst_spectral_abscissa: worst.value,
+        worst_at: pts.get(worst.index).cloned().unwrap_or_default(),
+        worst_checked: worst.checked,
+        sweep_misses: worst.misses,
+        sweep_checked: worst.checks,
         min_damping_ratio: least.0,
         damping_at: least.1,
         grid_points: pts.len(),
         param_names: param_names.to_vec(),
         gains: f.to_vec(),
     }
+}
+
+/// How many grid points [`check_worst`] checks at most while the f64 ranking holds, and
+/// how many spread-out points it checks once an f64 estimate proved wrong.
+const WORST_CHECKS: usize = 16;
+const SPREAD_CHECKS: usize = 32;
+
+/// The worst grid point after checking.
+struct Worst {
+    index: usize,
+    value: f64,
+    checked: bool,
+    counterexample: Option<Proof>,
+    /// Points checked, and how many of them had a wrong f64 estimate.
+    checks: usize,
+    misses: usize,
+}
+
+/// Checks the f64 estimates from the top: the point with the largest estimate gets its
+/// abscissa proven (an estimate that is right is kept bit for bit); this repeats until the
+/// largest value is a proven one, an unprovable point is met, or [`WORST_CHECKS`] points
+/// were checked. Once an estimate proved wrong, the f64 ranking is not trusted: the
+/// corners of the grid and points spread evenly over it are checked too
+/// ([`SPREAD_CHECKS`]) and the worst point is the worst proven one. A point proven not
+/// Hurwitz is a counterexample.
+fn check_worst(
+    plant: &dyn ClosedLoopPlant,
+    f: &[f64],
+    pts: &[Vec<f64>],
+    estimates: &[f64],
+) -> Worst {
+    // (value, checked) per point; NaN estimates sort first (they must be looked at).
+    let mut values: Vec<(f64, bool)> = estimates.iter().map(|&e| (e, false)).collect();
+    let key = |v: f64| if v.is_nan() { f64::INFINITY } else { v };
+    let top = |values: &[(f64, bool)]| {
+        (0..values.len()).fold(None, |best: Option<usize>, i| match best {
+            Some(b) if key(values[b].0) >= key(values[i].0) => Some(b),
+            _ => Some(i),
+        })
+    };
+    let mut counterexample: Option<(f64, Proof)> = None;
+    let (mut checks, mut misses) = (0, 0);
+    let mut check = |i: usize, values: &mut [(f64, bool)]| -> bool {
+        let c = pointwise::check_point(plant, f, &pts[i], values[i].0);
+        let Some(a) = c.abscissa else {
+            return false;
+        };
+        checks += 1;
+        misses += usize::from(a.value.to_bits() != values[i].0.to_bits());
+        values[i] = (a.value, true);
+        if c.verdict == pointwise::Verdict::NotHurwitz
+            && counterexample.as_ref().is_none_or(|(v, _)| a.value > *v)
+        {
+            counterexample = Some((
+                a.value,
+                Proof::Counterexample {
+                    q: pts[i].clone(),
+                    abscissa: a.value.max(0.0),
+                    exact: c.exact,
+                },
+            ));
+        }
+        true
+    };
+    for _ in 0..WORST_CHECKS {
+        let Some(i) = top(&values) else { break };
+        if values[i].1 || !check(i, &mut values) {
+            break;
+        }
+    }
+    let any_miss = values
+        .iter()
+        .zip(estimates)
+        .any(|(v, e)| v.1 && v.0.to_bits() != e.to_bits());
+    if any_miss {
+        for i in spread(pts, SPREAD_CHECKS) {
+            if !values[i].1 {
+                check(i, &mut values);
+            }
+        }
+        for v in values.iter_mut().filter(|v| !v.1) {
+            v.0 = f64::NEG_INFINITY;
+        }
+    }
+    let index = top(&values).unwrap_or(0);
+    let (value, checked) = values.get(index).copied().unwrap_or((f64::NAN, false));
+    Worst {
+        index,
+        value,
+        checked,
+        counterexample: counterexample.map(|c| c.1),
+        checks,
+        misses,
+    }
+}
+
+/// Up to `budget` grid indices spread over the grid: its corners (every coordinate at an
+/// end of its side) first, then evenly strided points.
+fn spread(pts: &[Vec<f64>], budget: usize) -> Vec<usize> {
+    let Some(first) = pts.first() else {
+        return Vec::new();
+    };
+    let d = first.len();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (0..d)
+        .map(|k| {
+            pts.iter()
+                .map(|p| p[k])
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(x), b.max(x))
+                })
+        })
+        .unzip();
+    let mut out: Vec<usize> = (0..pts.len())
+        .filter(|&i| (0..d).all(|k| pts[i][k] == lo[k] || pts[i][k] == hi[k]))
+        .take(budget)
+        .collect();
+    let rest = budget.saturating_sub(out.len()).max(1);
+    let stride = (pts.len() / rest).max(1);
+    for i in (0..pts.len()).step_by(stride) {
+        if out.len() >= budget {
+            break;
+        }
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
 }
 
 fn sig(x: f64) -> String {
@@ -428,19 +644,42 @@ pub fn report(c: &Certificate) -> String {
                 Method::Kharitonov => "Kharitonov",
             }
         ),
-        Proof::Counterexample { q, abscissa } => format!(
-            "NOT certified: counterexample at {} (closed-loop eigenvalue with real part {})\n",
+        Proof::Counterexample { q, abscissa, exact } => format!(
+            "NOT certified: counterexample at {}: the closed loop is not Hurwitz there \
+             ({} Routh test; closed-loop eigenvalue with real part {})\n",
             at(&c.param_names, q),
+            if *exact { "exact" } else { "interval" },
             sig(*abscissa)
         ),
         Proof::Undecided { q, reason } => format!(
-            "NOT certified: the interval proof is undecided near {}: {reason}\n",
+            "NOT certified: undecided within the proof's budget near {}: {reason}\n",
             at(&c.param_names, q)
         ),
     });
+    let (points, worst, damping) = if c.sweep_misses > 0 {
+        (
+            format!(
+                "{} points; its f64 eigenvalues were wrong at {} of the {} points checked",
+                c.grid_points, c.sweep_misses, c.sweep_checked
+            ),
+            "worst proven spectral abscissa",
+            " (f64 estimate)",
+        )
+    } else if c.worst_checked {
+        (
+            format!("{} points", c.grid_points),
+            "worst spectral abscissa",
+            "",
+        )
+    } else {
+        (
+            format!("{} points", c.grid_points),
+            "worst spectral abscissa (f64 estimate, unconfirmed)",
+            "",
+        )
+    };
     out.push_str(&format!(
-        "eigenvalue sweep ({} points): worst spectral abscissa {} at {}; min damping ratio {} at {}\n",
-        c.grid_points,
+        "eigenvalue sweep ({points}): {worst} {} at {}; min damping ratio{damping} {} at {}\n",
         sig(c.worst_spectral_abscissa),
         at(&c.param_names, &c.worst_at),
         sig(c.min_damping_ratio),
@@ -474,8 +713,9 @@ pub fn to_json(c: &Certificate) -> serde_json::Value {
             },
             "boxes": boxes
         }),
-        Proof::Counterexample { q, abscissa } => serde_json::json!({
-            "result": "counterexample", "at": point_json(&c.param_names, q), "abscissa": num(*abscissa)
+        Proof::Counterexample { q, abscissa, exact } => serde_json::json!({
+            "result": "counterexample", "at": point_json(&c.param_names, q), "abscissa": num(*abscissa),
+            "confirmed_by": if *exact { "exact Routh test" } else { "interval Routh test" }
         }),
         Proof::Undecided { q, reason } => serde_json::json!({
             "result": "undecided", "at": point_json(&c.param_names, q), "reason": reason

@@ -598,6 +598,49 @@ impl Context {
         }
     }
 
+    /// The exact value of `p` when every symbol has an exact value and every atom is
+    /// rational there (quotients, and roots that happen to be exact); `None` otherwise (a
+    /// transcendental function, an irrational root, a division by zero).
+    pub fn eval_exact(
+        &self,
+        p: &Poly,
+        symbol: &dyn Fn(Var) -> Option<Rational>,
+    ) -> Option<Rational> {
+        let mut memo: Vec<Option<Option<Rational>>> = vec![None; self.vars.len()];
+        self.eval_exact_memo(p, symbol, &mut memo)
+    }
+
+    fn eval_exact_memo(
+        &self,
+        p: &Poly,
+        symbol: &dyn Fn(Var) -> Option<Rational>,
+        memo: &mut Vec<Option<Option<Rational>>>,
+    ) -> Option<Rational> {
+        let mut sum = Rational::ZERO;
+        for (m, c) in p.terms() {
+            let mut t = c.clone();
+            for &(w, e) in m.iter() {
+                let x = match &memo[w.index()] {
+                    Some(x) => x.clone(),
+                    None => {
+                        let x = match &self.vars[w.index()].kind {
+                            VarKind::Symbol(_) => symbol(w),
+                            VarKind::Atom(Atom::Root(p, k)) => self
+                                .eval_exact_memo(p, symbol, memo)
+                                .and_then(|x| x.root(*k)),
+                            VarKind::Atom(Atom::Func(..)) => None,
+                        };
+                        memo[w.index()] = Some(x.clone());
+                        x
+                    }
+                };
+                t = &t * &x?.pow(e)?;
+            }
+            sum = &sum + &t;
+        }
+        Some(sum)
+    }
+
     /// An enclosure of `p` over the given symbol intervals, or the first atom (by id) whose
     /// argument leaves the function's domain, with the reason.
     pub fn eval_interval(

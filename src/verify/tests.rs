@@ -122,7 +122,7 @@ fn a_gain_that_destabilises_part_of_q_gets_a_counterexample() {
     let c = verify(&f16(), &f, &f16_box(), &names(), &Options::default());
     assert!(!c.certified);
     match &c.proof {
-        Proof::Counterexample { q, abscissa } => {
+        Proof::Counterexample { q, abscissa, .. } => {
             assert!(*abscissa > 0.0);
             let e = eigenvalues(&f16(), &f, q);
             assert!(e.iter().any(|x| x.0 > 0.0));
@@ -244,4 +244,93 @@ fn a_two_parameter_design_from_synth_is_certified_on_the_whole_box() {
     // A gain scaled to positive feedback is caught.
     let bad: Vec<f64> = d.gains.iter().map(|g| -g).collect();
     assert!(!verify(&plant, &bad, &q, &names, &Options::default()).certified);
+}
+
+/// A plant whose f64 evaluation lies (as a badly conditioned eigenvalue solver would):
+/// `eval` returns an unstable matrix, `exact` and `enclose` the true, stable one.
+struct Lying {
+    truth: Affine,
+}
+
+impl ClosedLoopPlant for Lying {
+    fn dim(&self) -> usize {
+        self.truth.dim()
+    }
+    fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let (mut a, b) = self.truth.eval(q);
+        // A wrong sign on the diagonal: an eigenvalue near +10 in f64.
+        a[0][0] = 10.0;
+        (a, b)
+    }
+    fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        self.truth.enclose(q)
+    }
+    fn exact(
+        &self,
+        q: &[f64],
+    ) -> Option<(Vec<Vec<crate::cas::Rational>>, Vec<crate::cas::Rational>)> {
+        let (a, b) = self.truth.eval(q);
+        let r = |x: f64| pointwise::exact_f64(x);
+        Some((
+            a.iter()
+                .map(|row| row.iter().map(|&x| r(x)).collect::<Option<_>>())
+                .collect::<Option<_>>()?,
+            b.iter().map(|&x| r(x)).collect::<Option<_>>()?,
+        ))
+    }
+}
+
+#[test]
+fn a_counterexample_is_claimed_only_when_a_routh_test_confirms_it() {
+    // Issue 18 item 2: the f64 sweep saw an unstable loop; the loop is stable on Q.
+    let plant = Lying { truth: f16() };
+    let f = [4450.0, 2250.0, 0.0, -300.0];
+    let c = verify(&plant, &f, &f16_box(), &names(), &Options::default());
+    assert!(c.certified, "{}", report(&c));
+    // The wrong f64 figure was replaced by the proven one (method.md section 7: -0.0019).
+    assert!(c.worst_checked && c.sweep_misses > 0, "{}", report(&c));
+    assert!(
+        (c.worst_spectral_abscissa + 0.0019).abs() < 1e-4,
+        "{}",
+        report(&c)
+    );
+    assert!(report(&c).contains("were wrong at"), "{}", report(&c));
+    // A truly unstable gain is still disproved, by an exact Routh test at the point.
+    let bad = [3500.0, 2250.0, 0.0, -1250.0];
+    let c = verify(&plant, &bad, &f16_box(), &names(), &Options::default());
+    match &c.proof {
+        Proof::Counterexample { q, abscissa, exact } => {
+            assert!(*exact && *abscissa > 0.0);
+            let p = pointwise::closed_loop_at(&plant, &bad, q).unwrap();
+            assert_eq!(p.verdict(), pointwise::Verdict::NotHurwitz);
+        }
+        other => panic!("expected a counterexample, got {other:?}"),
+    }
+}
+
+#[test]
+fn entries_of_very_different_sizes_get_a_true_verdict() {
+    // The closed loop s^3 + 2 s^2 + (q^64 + 1) s + 1 of issue 18 item 2 on q in [1, 2]:
+    // Hurwitz for every q (2 (q^64 + 1) > 1); its rightmost root is real, near -1/q^64.
+    let spec = robc_spec(
+        "model m \"q64\" {\n uncertain q in [1, 2]\n state x1\n state x2\n input u\n output x1\n\
+         A = [[0, 1], [-q^64 - 2, -3]]\n b = [0, 1]\n}\ndesign { track x1 order 1 epsilon = [1, 1] }\n",
+    );
+    let d = crate::derive::derive(&spec).unwrap();
+    // f = [-1, -1, -1] closes the loop to s^3 + 4 s^2 + (q^64 + 3) s + 1.
+    let c = certify(&d, &[-1.0, -1.0, -1.0]);
+    assert!(c.certified, "{}", report(&c));
+    assert!(c.worst_checked, "{}", report(&c));
+    assert_eq!(c.worst_at, vec![2.0]);
+    let k = 2f64.powi(64) + 3.0;
+    assert!(
+        (c.worst_spectral_abscissa * k + 1.0).abs() < 1e-3,
+        "{}",
+        report(&c)
+    );
+}
+
+fn robc_spec(src: &str) -> crate::ir::Spec {
+    crate::check("t.rt", src)
+        .unwrap_or_else(|d| panic!("{}", crate::diag::render::plain("t.rt", src, &d)))
 }
