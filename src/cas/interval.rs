@@ -445,7 +445,7 @@ impl Interval {
     fn tan_reduced(x: &reduce::Reduced) -> Result<Interval, DomainError> {
         let (half_pi_lo, _) = reduce::half_pi();
         let (r_lo, r_hi) = x.r;
-        if x.quadrant % 2 == 0 {
+        if x.quadrant.is_multiple_of(2) {
             if r_hi >= half_pi_lo {
                 return Err(DomainError::TanPole);
             }

@@ -42,7 +42,7 @@ fn atan_inv(n: u32, bits: u64) -> (BigUint, u64) {
     let mut k: u64 = 0;
     while !power.is_zero() {
         let term = &power / BigUint::from(2 * k + 1);
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             sum_pos += term;
         } else {
             sum_neg += term;
@@ -67,7 +67,7 @@ fn constants() -> &'static Constants {
         // 2/pi = 2^(W + MASTER_BITS + 1) / (pi 2^W) / 2^MASTER_BITS.
         let num = BigUint::one() << (w + MASTER_BITS + 1);
         let lo = &num / &pi_hi;
-        let hi = (&num).div_ceil(&pi_lo);
+        let hi = num.div_ceil(&pi_lo);
         let half_pi = (
             to_f64_directed(&pi_lo, w + 1, false),
             to_f64_directed(&pi_hi, w + 1, true),

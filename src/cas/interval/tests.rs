@@ -187,7 +187,7 @@ mod reference {
         let mut k = 0u32;
         while !power.is_zero() {
             let term = &power / BigInt::from(2 * k + 1);
-            if k % 2 == 0 {
+            if k.is_multiple_of(2) {
                 sum += term;
             } else {
                 sum -= term;
@@ -242,7 +242,7 @@ mod reference {
                 _ => s -= &term,
             }
             k += 1;
-            term = (term * &y >> TAYLOR_BITS) / BigInt::from(k);
+            term = ((term * &y) >> TAYLOR_BITS) / BigInt::from(k);
         }
         let den = BigInt::one() << TAYLOR_BITS;
         (BigRational::new(s, den.clone()), BigRational::new(c, den))
