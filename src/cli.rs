@@ -154,7 +154,7 @@ pub enum Emitted {
 /// Runs the CLI; returns the process exit code. Never panics on user input.
 pub fn run(cli: Cli) -> i32 {
     let out = Output::new(cli.color, cli.message_format);
-    match &cli.command {
+    let code = match &cli.command {
         Command::Check { file } => run_check(&out, file),
         Command::Compile {
             file,
@@ -182,7 +182,8 @@ pub fn run(cli: Cli) -> i32 {
             },
         ),
         Command::Explain { code } => run_explain(code),
-    }
+    };
+    finish_stdout(code)
 }
 
 /// The arguments of `robc simulate`.
@@ -242,6 +243,20 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let gains = match args.gains {
         Some(list) => match robc::sim::parse_gains(list) {
+            // A wrong count is as much a usage error as a malformed number.
+            Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
+                let (n, r) = (spec.model.states.len(), spec.design.order as usize);
+                say_err(&format!(
+                    "error: --gains: {} gains given, but model `{}` needs n + r = {} \
+                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)\n",
+                    g.len(),
+                    spec.model.name,
+                    n + r,
+                    r + 1,
+                    n + r
+                ));
+                return EXIT_USAGE;
+            }
             Ok(g) => g,
             Err(e) => {
                 say_err(&format!("error: --gains: {e}\n"));
@@ -416,10 +431,39 @@ fn with_ticker<T>(work: impl FnOnce() -> T) -> T {
     })
 }
 
-// Writing to a closed pipe must not panic: errors are ignored.
+/// The first failed write to stdout, if any: [`run`] turns it into an I/O error (exit 2).
+static STDOUT_ERROR: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
+
+/// Writes to stdout. A failure (a full disk, a closed pipe) must not panic: it is kept and
+/// reported once by [`finish_stdout`], and later writes are skipped.
 fn say_out(s: &str) {
-    let _ = std::io::stdout().write_all(s.as_bytes());
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().write_all(s.as_bytes())
+    {
+        *failed = Some(e);
+    }
 }
+
+/// Flushes stdout and gives the exit code: `code`, or [`EXIT_USAGE`] after a message on
+/// stderr when any write to stdout failed (`robc compile --emit json > /dev/full`).
+fn finish_stdout(code: i32) -> i32 {
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().flush()
+    {
+        *failed = Some(e);
+    }
+    match failed.take() {
+        None => code,
+        Some(e) => {
+            say_err(&format!("error: cannot write to stdout: {e}\n"));
+            EXIT_USAGE
+        }
+    }
+}
+
+// Stderr is where failures are reported; a failure to write there has nowhere to go.
 fn say_err(s: &str) {
     let _ = std::io::stderr().write_all(s.as_bytes());
 }
@@ -487,6 +531,14 @@ fn summary(name: &str, spec: &robc::ir::Spec) -> String {
 }
 
 fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit]) -> i32 {
+    if out_dir.is_none() && emit.contains(&Emit::Plots) {
+        // Plots are files: robc writes them only where it is told to.
+        say_err(
+            "error: --emit plots writes files (CSV and SVG per scenario): give an output \
+             directory with -o DIR\n",
+        );
+        return EXIT_USAGE;
+    }
     let loaded = match load(file) {
         Ok(l) => l,
         Err(code) => return code,
@@ -648,7 +700,7 @@ fn emit_rust(
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
 /// (`STEM-SCENARIO.csv`, `STEM-SCENARIO.svg`, `STEM-SCENARIO-inputs.svg`) written to the
-/// output directory, or to the current directory when none was given.
+/// output directory ([`run_compile`] refuses `--emit plots` without one).
 fn plots(
     out: &Output,
     compilation: &robc::Compilation,
@@ -664,7 +716,9 @@ fn plots(
         ));
         return Err(EXIT_USAGE);
     }
-    let dir = out_dir.unwrap_or(Path::new("."));
+    let Some(dir) = out_dir else {
+        return Err(EXIT_USAGE);
+    };
     let mut files = Vec::new();
     for scenario in &spec.scenarios {
         let trace = robc::sim::simulate(

@@ -37,11 +37,22 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The front end: parses and checks one `.rt` source into the checked model
 /// ([`ir::Spec`]). Stops after parsing at the first syntax error; otherwise returns every
-/// error `sema` finds.
+/// error `sema` finds, then every scenario the simulator would refuse (E0505: too many runs
+/// or samples), so that no design work is spent on a spec whose scenarios cannot run.
 pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostics> {
     let _ = file_name; // diagnostics carry spans; the renderer attaches the file name
     let file = syntax::parse(source).map_err(|d| vec![d])?;
-    sema::check(&file)
+    let spec = sema::check(&file)?;
+    let refused: diag::Diagnostics = spec
+        .scenarios
+        .iter()
+        .filter_map(|s| sim::validate(&spec, s).err())
+        .collect();
+    if refused.is_empty() {
+        Ok(spec)
+    } else {
+        Err(refused)
+    }
 }
 
 /// Like [`check`] for raw file contents: decodes UTF-8 first (E0009 on invalid bytes) and

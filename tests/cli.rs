@@ -145,3 +145,39 @@ fn compile_emit_rust_writes_the_files_of_the_build_api() {
     let bad = robc(&["compile", BAD, "-o", d, "--emit", "rust"]);
     assert_eq!(bad.status.code(), Some(1));
 }
+
+/// Issue 18 item 9: a failed write on stdout is an I/O error (exit 2), whatever was written.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_failed_write_on_stdout_exits_2() {
+    let run = |args: &[&str]| {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full");
+        Command::new(env!("CARGO_BIN_EXE_robc"))
+            .args(args)
+            .stdout(full)
+            .output()
+            .expect("run robc")
+    };
+    for args in [
+        &["compile", "examples/f16.rt", "--emit", "json"][..],
+        &["explain", "E0203"],
+        &["--message-format", "json", "check", "examples/f16.rt"],
+        &["--message-format", "json", "check", BAD],
+    ] {
+        let out = run(args);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("error: cannot write to stdout"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -96,9 +96,14 @@ fn simulate_writes_csv_and_both_plots() {
 
 #[test]
 fn simulate_reports_errors_with_codes() {
+    // A wrong number of gains is a usage error like a malformed one (issue 18 item 11).
     let out = robc(&["simulate", "examples/f16.rt", "--gains", "1,2"]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("E0503"), "{}", text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("2 gains given, but model `f16` needs n + r = 4"),
+        "{err}"
+    );
     let out = robc(&[
         "simulate",
         "examples/f16.rt",
@@ -242,4 +247,59 @@ fn compile_warns_when_the_design_exceeds_a_limit() {
     );
     assert!(text(&out.stdout).contains("scenario paper: LIMITS VIOLATED"));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Issue 18 item 11: a scenario with more runs than the simulator accepts is refused by the
+/// check (E0505), before any design work, by every command.
+#[test]
+fn too_many_runs_are_refused_before_the_design() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-many-runs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("m.rt");
+    std::fs::write(
+        &spec,
+        "model m {\n  uncertain a in [1, 2]\n  uncertain b in [1, 2]\n  uncertain c in [1, 2]\n  \
+         state x\n  input u\n  output x\n  der x = a * b * c * x + u\n  \
+         operating point { x = 0, u = 0 }\n}\ndesign { track x order 1 }\n\
+         scenario s {\n  duration 1 s  step 1 ms\n  reference x = step(1)\n  run grid 50\n}\n",
+    )
+    .unwrap();
+    let path = spec.to_str().unwrap();
+    for args in [
+        &["check", path][..],
+        &["compile", path],
+        &["simulate", path],
+    ] {
+        let start = std::time::Instant::now();
+        let out = robc(args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("error[E0505]") && err.contains("1.250e5 runs"),
+            "{err}"
+        );
+        assert!(!err.contains("designed gains"), "{err}");
+        assert!(start.elapsed().as_secs() < 10, "{args:?}");
+    }
+}
+
+/// Issue 18 item 11: `--emit plots` writes files only into a directory it is given.
+#[test]
+fn compile_emit_plots_needs_an_output_directory() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-plots-no-dir");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = std::fs::canonicalize("examples/f16.rt").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_robc"))
+        .args(["compile", spec.to_str().unwrap(), "--emit", "plots"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("give an output directory with -o"));
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing written"
+    );
 }
