@@ -67,7 +67,7 @@ impl Diagnostic {
         Diagnostic {
             severity: Severity::Error,
             code,
-            message: message.into(),
+            message: escape(&message.into()),
             labels: Vec::new(),
             notes: Vec::new(),
             help: None,
@@ -83,7 +83,7 @@ impl Diagnostic {
     pub fn with_primary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
         self.labels.push(Label {
             span,
-            message: message.into(),
+            message: escape(&message.into()),
             primary: true,
         });
         self
@@ -92,17 +92,17 @@ impl Diagnostic {
     pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
         self.labels.push(Label {
             span,
-            message: message.into(),
+            message: escape(&message.into()),
             primary: false,
         });
         self
     }
     pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
-        self.notes.push(note.into());
+        self.notes.push(escape(&note.into()));
         self
     }
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
-        self.help = Some(help.into());
+        self.help = Some(escape(&help.into()));
         self
     }
     pub fn is_error(&self) -> bool {
@@ -112,6 +112,36 @@ impl Diagnostic {
     pub fn primary_span(&self) -> Option<Span> {
         self.labels.iter().find(|l| l.primary).map(|l| l.span)
     }
+}
+
+/// Is `c` a character a terminal shows as nothing (or that reorders the text around it): the
+/// zero-width and bidirectional formatting characters and the byte-order mark?
+pub fn is_invisible(c: char) -> bool {
+    matches!(c,
+        '\u{ad}' | '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2064}'
+        | '\u{2066}'..='\u{206f}' | '\u{feff}' | '\u{fff9}'..='\u{fffb}')
+}
+
+/// `text` with control and invisible characters written as escapes (`\0`, `\u{1b}`,
+/// `\u{202e}`), so a message quoting the source never hides or garbles what it quotes
+/// (issue 18 item 10). Line breaks are kept.
+pub fn escape(text: &str) -> String {
+    if !text.chars().any(needs_escape) {
+        return text.to_string();
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if needs_escape(c) {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn needs_escape(c: char) -> bool {
+    (c.is_control() && c != '\n') || is_invisible(c)
 }
 
 /// What every stage returns on failure: all the diagnostics it could collect.

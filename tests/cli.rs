@@ -181,3 +181,28 @@ fn a_failed_write_on_stdout_exits_2() {
         );
     }
 }
+
+/// Issue 18 item 10: a spec saved with a UTF-8 byte-order mark checks like the same spec
+/// without one, and its diagnostics point at the same lines and columns.
+#[test]
+fn a_byte_order_mark_is_accepted() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-bom");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, source) in [("ok.rt", "examples/f16.rt"), ("bad.rt", BAD)] {
+        let path = dir.join(name);
+        let text = std::fs::read_to_string(source).unwrap();
+        std::fs::write(&path, format!("\u{feff}{text}")).unwrap();
+        let with = robc(&["--message-format", "json", "check", path.to_str().unwrap()]);
+        let without = robc(&["--message-format", "json", "check", source]);
+        assert_eq!(with.status.code(), without.status.code(), "{name}");
+        let (a, b): (serde_json::Value, serde_json::Value) = (
+            serde_json::from_slice(&with.stdout).unwrap(),
+            serde_json::from_slice(&without.stdout).unwrap(),
+        );
+        for (da, db) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+            assert_eq!(da["message"], db["message"]);
+            assert_eq!(da["labels"][0]["start_pos"], db["labels"][0]["start_pos"]);
+        }
+        assert_eq!(a.as_array().unwrap().len(), b.as_array().unwrap().len());
+    }
+}
