@@ -390,9 +390,126 @@ fn linearise(
     Ok((a, b, c))
 }
 
-/// Checks that the linearised nonlinear model equals the given linear form: exactly when
-/// the difference simplifies to zero, otherwise numerically at the vertices and the nominal
-/// point of Q (relative tolerance 1e-9).
+/// How many interior points of Q the agreement check tries for a witness.
+const AGREEMENT_POINTS: usize = 32;
+/// Boxes of the interval bound on a difference with atoms.
+const AGREEMENT_BOXES: usize = 4096;
+/// Relative size below which an enclosed difference counts as rounding.
+const AGREEMENT_TOLERANCE: f64 = 1e-9;
+const PRIMES: [i64; 10] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29];
+
+/// The radical inverse of `j` in `base` (a Halton coordinate in (0, 1)), exactly.
+fn halton(mut j: i64, base: i64) -> Rational {
+    let (mut num, mut den) = (0i64, 1i64);
+    while j > 0 && den < i64::MAX / base / base {
+        num = num * base + j % base;
+        den *= base;
+        j /= base;
+    }
+    Rational::new(num, den)
+}
+
+/// What is known about a difference of the two forms on Q.
+enum Agreement {
+    /// Zero on Q (to within rounding, proved by interval bounds, where atoms are involved).
+    Equal,
+    /// Non-zero at this point: exactly, or by an enclosure that excludes 0.
+    DiffersAt(Vec<Rational>),
+    /// Neither: the largest bound found, and where.
+    Undecided(Vec<Rational>, f64),
+}
+
+/// Decides whether `diff` (the linearised entry `x` minus the given one, both after the
+/// constants) vanishes on Q (issue 18 item 3). A difference without atoms is a non-zero
+/// polynomial, so it differs somewhere: at one of `points`, found by exact evaluation. With
+/// atoms (sin, sqrt, ...) a point whose exact value or interval enclosure is non-zero is a
+/// witness; otherwise interval bounds over a subdivision of Q decide whether the
+/// difference is within rounding of zero everywhere.
+fn compare(
+    ctx: &mut Context,
+    diff: &Poly,
+    x: &Poly,
+    params: &[Var],
+    points: &[Vec<Rational>],
+    q_box: &[Interval],
+) -> Agreement {
+    let atom_free = diff.vars().iter().all(|&v| ctx.atom(v).is_none());
+    // The difference, the entry, and the gradient of the difference (for the mean-value
+    // form, which is exact where the derivative cancels: d/dq (sin^2 + cos^2 - 1) = 0).
+    let mut outputs = vec![diff.clone(), x.clone()];
+    outputs.extend(params.iter().map(|&v| ctx.diff(diff, v)));
+    let Ok(comp) = Compiled::new(ctx, &outputs, params) else {
+        return Agreement::DiffersAt(points[0].clone());
+    };
+    for pt in points {
+        let exact = ctx.eval_exact(diff, &|v: Var| {
+            params.iter().position(|&w| w == v).map(|k| pt[k].clone())
+        });
+        match exact {
+            Some(d) if !d.is_zero() => return Agreement::DiffersAt(pt.clone()),
+            Some(_) => continue,
+            None => {}
+        }
+        let at: Vec<Interval> = pt.iter().map(Rational::to_interval).collect();
+        if let Ok(v) = comp.eval_interval(&at)
+            && !v[0].contains(0.0)
+        {
+            return Agreement::DiffersAt(pt.clone());
+        }
+    }
+    if atom_free {
+        // A non-zero polynomial vanishing at every point tried: Q is degenerate in the
+        // variables it has (a fixed parameter), so it is zero on Q.
+        return Agreement::Equal;
+    }
+    // Interval bounds of |diff| against |x| over a subdivision of Q.
+    let mut stack = vec![IntervalBox::new(q_box.to_vec())];
+    let mut boxes = 0usize;
+    let mut worst = (0.0f64, points[0].clone());
+    while let Some(bx) = stack.pop() {
+        boxes += 1;
+        let mid = bx.midpoint();
+        let at_mid: Vec<Interval> = mid.iter().map(|&m| Interval::point(m)).collect();
+        let within = match (comp.eval_interval(&bx.0), comp.eval_interval(&at_mid)) {
+            (Ok(v), Ok(vm)) => {
+                // diff(X) lies in diff(m) + sum_k d diff / d q_k (X) (X_k - m_k).
+                let mut mv = vm[0];
+                for (k, &m) in mid.iter().enumerate() {
+                    mv = mv + v[2 + k] * (bx.0[k] - Interval::point(m));
+                }
+                let (d, scale) = (v[0].mag().min(mv.mag()), v[1].mag().max(1e-12));
+                if d > worst.0 {
+                    worst = (
+                        d,
+                        mid.iter()
+                            .map(|&m| {
+                                num_rational::BigRational::from_float(m)
+                                    .map_or(Rational::ZERO, |r| Rational::from(&r))
+                            })
+                            .collect(),
+                    );
+                }
+                d <= AGREEMENT_TOLERANCE * scale
+            }
+            _ => false,
+        };
+        if within {
+            continue;
+        }
+        if boxes + stack.len() >= AGREEMENT_BOXES || bx.dim() == 0 {
+            return Agreement::Undecided(worst.1, worst.0);
+        }
+        let (l, r) = bx.bisect_widest();
+        stack.push(r);
+        stack.push(l);
+    }
+    Agreement::Equal
+}
+
+/// Checks that the linearised nonlinear model equals the given linear form on all of Q
+/// (issue 18 item 3): exactly when the difference simplifies to zero; a difference that does
+/// not is rejected with a point where it is non-zero, unless it has atoms and interval
+/// bounds show it is rounding everywhere on Q. See [`compare`].
 fn check_agreement(
     ctx: &mut Context,
     model: &ir::Model,
@@ -430,26 +547,55 @@ fn check_agreement(
             lin.c[i].span,
         ));
     }
-    let mut points: Vec<Vec<f64>> = IntervalBox::new(
-        model
-            .params
-            .iter()
-            .map(|p| {
-                Interval::new(
-                    Rational::from(&p.min).to_f64(),
-                    Rational::from(&p.max).to_f64(),
-                )
-            })
-            .collect(),
-    )
-    .vertices();
-    points.push(
-        model
-            .params
-            .iter()
-            .map(|p| Rational::from(&p.nominal).to_f64())
-            .collect(),
-    );
+    // Exact candidate points: the vertices, the nominal point, then a Halton sequence
+    // inside Q. A non-zero polynomial difference is non-zero at almost every point, so one
+    // of them is a witness; where atoms make exact evaluation impossible, a point
+    // interval enclosure that excludes 0 is one.
+    let lo: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.min))
+        .collect();
+    let hi: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.max))
+        .collect();
+    let nominal: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.nominal))
+        .collect();
+    let mut points: Vec<Vec<Rational>> = Vec::new();
+    for corner in 0..1usize << lo.len().min(10) {
+        points.push(
+            (0..lo.len())
+                .map(|k| {
+                    if corner >> k & 1 == 1 {
+                        hi[k].clone()
+                    } else {
+                        lo[k].clone()
+                    }
+                })
+                .collect(),
+        );
+    }
+    points.push(nominal);
+    for j in 1..=AGREEMENT_POINTS as i64 {
+        points.push(
+            (0..lo.len())
+                .map(|k| {
+                    let t = halton(j, PRIMES[k % PRIMES.len()]);
+                    &lo[k] + &(&(&hi[k] - &lo[k]) * &t)
+                })
+                .collect(),
+        );
+    }
+    let q_box: Vec<Interval> = lo
+        .iter()
+        .zip(&hi)
+        .map(|(a, b)| a.to_interval().hull(b.to_interval()))
+        .collect();
     let mut errors = Vec::new();
     for (name, x, y, span) in entries {
         let diff = x.sub(y);
@@ -460,37 +606,60 @@ fn check_agreement(
             continue;
         }
         let xv = ctx.subs(x, const_map).unwrap_or_else(|_| x.clone());
-        let mut worst: Option<(Vec<f64>, f64, f64)> = None;
-        for pt in &points {
-            let val =
-                |p: &Poly| ctx.eval_f64(p, &|v| params.iter().position(|&w| w == v).map(|k| pt[k]));
-            let (d, s) = (val(&diff), val(&xv));
-            // NaN counts as a disagreement.
-            let agrees = d.abs() <= 1e-9 * s.abs().max(1e-12);
-            if !agrees {
-                worst = Some((pt.clone(), s, s - d));
-                break;
+        let verdict = compare(ctx, &diff, &xv, params, &points, &q_box);
+        let (pt, how) = match verdict {
+            Agreement::Equal => continue,
+            Agreement::DiffersAt(pt) => (pt, None),
+            Agreement::Undecided(pt, bound) => (pt, Some(bound)),
+        };
+        let at_f64: Vec<f64> = pt.iter().map(Rational::to_f64).collect();
+        let val = |p: &Poly| {
+            ctx.eval_f64(p, &|v| {
+                params.iter().position(|&w| w == v).map(|k| at_f64[k])
+            })
+        };
+        let (lin_val, d) = (val(&xv), val(&diff));
+        let given_val = lin_val - d;
+        let at: Vec<String> = model
+            .params
+            .iter()
+            .zip(&pt)
+            .map(|(p, v)| format!("{} = {}", p.name, v.to_f64()))
+            .collect();
+        let at_s = if at.is_empty() {
+            String::new()
+        } else {
+            format!(" at {}", at.join(", "))
+        };
+        let title = match how {
+            None => {
+                format!("the linear form disagrees with the linearised nonlinear model in {name}")
             }
+            Some(_) => format!(
+                "robc cannot show that the linear form equals the linearised nonlinear model in {name}"
+            ),
+        };
+        let mut diag = Diagnostic::error("E0303", title)
+            .with_primary(span, format!("this entry is {given_val:.6e}{at_s}"))
+            .with_note(format!(
+                "the Jacobian of the nonlinear model at the operating point gives {lin_val:.6e}{at_s}"
+            ))
+            .with_note(format!("linearised: {}", ctx.print(&xv, Style::Plain)))
+            .with_note(format!(
+                "difference (linearised - given): {}",
+                ctx.print(&diff, Style::Plain)
+            ));
+        if let Some(bound) = how {
+            diag = diag.with_note(format!(
+                "the difference is not identically zero as an expression, and interval \
+                 arithmetic bounds it only by {bound:.3e} on Q, more than rounding explains"
+            ));
         }
-        if let Some((pt, lin_val, given_val)) = worst {
-            let at: Vec<String> = model
-                .params
-                .iter()
-                .zip(&pt)
-                .map(|(p, v)| format!("{} = {v}", p.name))
-                .collect();
-            errors.push(
-                Diagnostic::error("E0303", format!("the linear form disagrees with the linearised nonlinear model in {name}"))
-                    .with_primary(span, format!("this entry is {given_val:.6e}"))
-                    .with_note(format!(
-                        "the Jacobian of the nonlinear model at the operating point gives {lin_val:.6e}{}{}",
-                        if at.is_empty() { "" } else { " at " },
-                        at.join(", ")
-                    ))
-                    .with_note(format!("linearised: {}", ctx.print(&xv, Style::Plain)))
-                    .with_help("fix the entry or the nonlinear model, or give only one of the two forms"),
-            );
-        }
+        errors.push(
+            diag.with_help(
+                "fix the entry or the nonlinear model, or give only one of the two forms",
+            ),
+        );
     }
     if errors.is_empty() {
         Ok(())

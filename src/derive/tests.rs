@@ -469,6 +469,45 @@ fn linear_and_nonlinear_forms_are_checked_for_agreement() {
     assert_eq!(&wrong[e[0].primary_span().unwrap().range()], "-21");
 }
 
+/// A model with both forms: `der x1 = {f1}`, `der x2 = -x2 + u` and `A = {a}`.
+fn both_forms(f1: &str, a: &str) -> String {
+    format!(
+        "model t {{\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+         output x1\n  der x1 = {f1}\n  der x2 = -x2 + u\n  \
+         operating point {{ x1 = 0, x2 = 0, u = 0 }}\n  A = {a}\n  b = [0, 1]\n  c = [1, 0]\n}}\n\
+         design {{\n  track x1 order 1\n}}\n"
+    )
+}
+
+/// Issue 18 item 3: forms that agree at the corners and the nominal point of Q but differ
+/// inside are rejected, with the difference and a point where it is non-zero; forms equal
+/// as functions but not as expressions are accepted.
+#[test]
+fn forms_that_differ_inside_q_are_rejected() {
+    let src = both_forms("q * x1 + x2", "[[q + 40*(q - 1)*(q - 2), 1], [0, -1]]");
+    let e = derive_src(&src).unwrap_err();
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert_eq!(e[0].code, "E0303");
+    assert!(e[0].message.contains("disagrees") && e[0].message.contains("A[1, 1]"));
+    let notes = e[0].notes.join("\n");
+    assert!(notes.contains("difference (linearised - given)"), "{notes}");
+    // The point named is strictly inside Q, where 40 (q - 1)(q - 2) is not zero.
+    let label = &e[0].labels[0].message;
+    let q: f64 = label.rsplit("q = ").next().unwrap().parse().unwrap();
+    assert!(q > 1.0 && q < 2.0, "{label}");
+    // The same with a transcendental difference: non-zero at an interior point.
+    let src = both_forms(
+        "sin(q)^2 * x1 + x2",
+        "[[1 - cos(q)^2 + sin(q - 1) * sin(q - 2) / 1000, 1], [0, -1]]",
+    );
+    let e = derive_src(&src).unwrap_err();
+    assert!(e[0].message.contains("disagrees"), "{e:?}");
+    // sin^2 + cos^2 = 1 is not an identity of the algebra, but interval bounds show the
+    // difference is rounding on all of Q.
+    let src = both_forms("sin(q)^2 * x1 + x2", "[[1 - cos(q)^2, 1], [0, -1]]");
+    assert!(derive_src(&src).is_ok(), "{:?}", derive_src(&src).err());
+}
+
 #[test]
 fn derivation_snapshots_of_every_example() {
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));
