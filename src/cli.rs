@@ -587,6 +587,13 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             return EXIT_SPEC_ERRORS;
         }
     };
+    if out.format == MessageFormat::Human && !compilation.derivation.warnings.is_empty() {
+        out.diagnostics(
+            &loaded.name,
+            &loaded.source,
+            &compilation.derivation.warnings,
+        );
+    }
     for sl in compilation.limits.iter().filter(|sl| !sl.within()) {
         out.status(&format!(
             "warning: scenario `{}`: the designed controller exceeds an actuator limit in \

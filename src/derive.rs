@@ -85,6 +85,8 @@ pub struct Derivation {
     pub a_tilde_eval: Compiled,
     /// Numeric open-loop coefficients (n + 1 outputs, s^n first), inputs `params`.
     pub open_loop_eval: Compiled,
+    /// Warnings found on the way (W0001: the operating point is not an equilibrium).
+    pub warnings: Diagnostics,
 }
 
 impl Derivation {
@@ -184,6 +186,14 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
     let lin_nl = match &model.nonlinear {
         Some(nl) => Some(linearise(&mut ctx, &env, model, nl, &mut spans)?),
         None => None,
+    };
+    let (lin_nl, residuals) = match lin_nl {
+        Some((plant, residuals)) => (Some(plant), residuals),
+        None => (None, Vec::new()),
+    };
+    let warnings = match &model.nonlinear {
+        Some(nl) => equilibrium_warnings(&mut ctx, model, nl, &residuals, &const_map, &env.params),
+        None => Vec::new(),
     };
     let lin_given = match &model.linear {
         Some(l) => {
@@ -306,6 +316,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         a_star_star_eval,
         a_tilde_eval,
         open_loop_eval,
+        warnings,
     })
 }
 
@@ -326,7 +337,7 @@ fn linearise(
     model: &ir::Model,
     nl: &ir::Nonlinear,
     spans: &mut EntrySpans,
-) -> Result<Plant, Diagnostics> {
+) -> Result<(Plant, Vec<Poly>), Diagnostics> {
     let n = model.states.len();
     let conv = |ctx: &mut Context, e: &ir::Expr| {
         env.convert(ctx, e)
@@ -387,7 +398,76 @@ fn linearise(
         .map(|i| nl.der_spans.get(i).copied().unwrap_or(model.span))
         .collect();
     spans.c = vec![model.output.span; n];
-    Ok((a, b, c))
+    // f at the operating point: zero when it is an equilibrium (checked by the caller).
+    let mut residuals = Vec::with_capacity(n);
+    for (i, fi) in f.iter().enumerate() {
+        let span = nl.der_spans.get(i).copied().unwrap_or(model.span);
+        residuals.push(at_point(ctx, fi, span)?);
+    }
+    Ok(((a, b, c), residuals))
+}
+
+/// W0001 for every `der` equation that is provably not zero at the operating point for
+/// some q in Q (issue 18 item 11): the design linearises there, so a point that is not an
+/// equilibrium makes the linear model describe deviations the plant does not hold.
+fn equilibrium_warnings(
+    ctx: &mut Context,
+    model: &ir::Model,
+    nl: &ir::Nonlinear,
+    residuals: &[Poly],
+    const_map: &BTreeMap<Var, Poly>,
+    params: &[Var],
+) -> Diagnostics {
+    let (points, q_box) = witness_points(model);
+    let mut out = Vec::new();
+    for (i, r) in residuals.iter().enumerate() {
+        let Ok(r) = ctx.subs(r, const_map) else {
+            continue;
+        };
+        if r.is_zero() {
+            continue;
+        }
+        // Only a proved non-zero value is reported: a residual of rounding size is not.
+        let Agreement::DiffersAt(pt) = compare(ctx, &r, &Poly::one(), params, &points, &q_box)
+        else {
+            continue;
+        };
+        let at_f64: Vec<f64> = pt.iter().map(Rational::to_f64).collect();
+        let value = ctx.eval_f64(&r, &|v| {
+            params.iter().position(|&w| w == v).map(|k| at_f64[k])
+        });
+        let at: Vec<String> = model
+            .params
+            .iter()
+            .zip(&at_f64)
+            .map(|(p, v)| format!("{} = {v}", p.name))
+            .collect();
+        let state = &model.states[i].name;
+        out.push(
+            Diagnostic::warning(
+                "W0001",
+                format!("the operating point is not an equilibrium: der {state} is not zero there"),
+            )
+            .with_primary(
+                nl.der_spans.get(i).copied().unwrap_or(model.span),
+                format!(
+                    "this is {value:.6e} at the operating point{}{}",
+                    if at.is_empty() { "" } else { ", " },
+                    at.join(", ")
+                ),
+            )
+            .with_secondary(nl.operating_point.span, "the operating point")
+            .with_note(format!(
+                "der {state} there: {}",
+                ctx.print(&r, Style::Plain)
+            ))
+            .with_help(
+                "choose states, input and disturbances at which every `der` is zero; robc \
+                 linearises at this point",
+            ),
+        );
+    }
+    out
 }
 
 /// How many interior points of Q the agreement check tries for a witness.
@@ -506,47 +586,8 @@ fn compare(
     Agreement::Equal
 }
 
-/// Checks that the linearised nonlinear model equals the given linear form on all of Q
-/// (issue 18 item 3): exactly when the difference simplifies to zero; a difference that does
-/// not is rejected with a point where it is non-zero, unless it has atoms and interval
-/// bounds show it is rounding everywhere on Q. See [`compare`].
-fn check_agreement(
-    ctx: &mut Context,
-    model: &ir::Model,
-    nl: &Plant,
-    given: &Plant,
-    const_map: &BTreeMap<Var, Poly>,
-    params: &[Var],
-) -> Result<(), Diagnostics> {
-    let Some(lin) = &model.linear else {
-        return Ok(());
-    };
-    let n = model.states.len();
-    let mut entries: Vec<(String, &Poly, &Poly, Span)> = Vec::new();
-    for i in 0..n {
-        for j in 0..n {
-            entries.push((
-                format!("A[{}, {}]", i + 1, j + 1),
-                nl.0.get(i, j),
-                given.0.get(i, j),
-                lin.a[i][j].span,
-            ));
-        }
-    }
-    for i in 0..n {
-        entries.push((
-            format!("b[{}]", i + 1),
-            &nl.1[i],
-            &given.1[i],
-            lin.b[i].span,
-        ));
-        entries.push((
-            format!("c[{}]", i + 1),
-            &nl.2[i],
-            &given.2[i],
-            lin.c[i].span,
-        ));
-    }
+/// The candidate witness points of Q and Q as a box (see [`compare`]).
+fn witness_points(model: &ir::Model) -> (Vec<Vec<Rational>>, Vec<Interval>) {
     // Exact candidate points: the vertices, the nominal point, then a Halton sequence
     // inside Q. A non-zero polynomial difference is non-zero at almost every point, so one
     // of them is a witness; where atoms make exact evaluation impossible, a point
@@ -591,11 +632,56 @@ fn check_agreement(
                 .collect(),
         );
     }
-    let q_box: Vec<Interval> = lo
+    let q_box = lo
         .iter()
         .zip(&hi)
         .map(|(a, b)| a.to_interval().hull(b.to_interval()))
         .collect();
+    (points, q_box)
+}
+
+/// Checks that the linearised nonlinear model equals the given linear form on all of Q
+/// (issue 18 item 3): exactly when the difference simplifies to zero; a difference that does
+/// not is rejected with a point where it is non-zero, unless it has atoms and interval
+/// bounds show it is rounding everywhere on Q. See [`compare`].
+fn check_agreement(
+    ctx: &mut Context,
+    model: &ir::Model,
+    nl: &Plant,
+    given: &Plant,
+    const_map: &BTreeMap<Var, Poly>,
+    params: &[Var],
+) -> Result<(), Diagnostics> {
+    let Some(lin) = &model.linear else {
+        return Ok(());
+    };
+    let n = model.states.len();
+    let mut entries: Vec<(String, &Poly, &Poly, Span)> = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            entries.push((
+                format!("A[{}, {}]", i + 1, j + 1),
+                nl.0.get(i, j),
+                given.0.get(i, j),
+                lin.a[i][j].span,
+            ));
+        }
+    }
+    for i in 0..n {
+        entries.push((
+            format!("b[{}]", i + 1),
+            &nl.1[i],
+            &given.1[i],
+            lin.b[i].span,
+        ));
+        entries.push((
+            format!("c[{}]", i + 1),
+            &nl.2[i],
+            &given.2[i],
+            lin.c[i].span,
+        ));
+    }
+    let (points, q_box) = witness_points(model);
     let mut errors = Vec::new();
     for (name, x, y, span) in entries {
         let diff = x.sub(y);

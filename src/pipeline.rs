@@ -251,7 +251,10 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         return out;
     }
     let derivation = match derive::derive(spec) {
-        Ok(d) => &*derivation_slot.insert(d),
+        Ok(d) => {
+            diagnostics.extend(d.warnings.iter().cloned());
+            &*derivation_slot.insert(d)
+        }
         Err(diags) => {
             diagnostics.extend(diags);
             return out;

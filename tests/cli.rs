@@ -206,3 +206,27 @@ fn a_byte_order_mark_is_accepted() {
         assert_eq!(a.as_array().unwrap().len(), b.as_array().unwrap().len());
     }
 }
+
+/// Issue 18 item 11: compile warns (W0001) about an operating point that is not an
+/// equilibrium, and still succeeds.
+#[test]
+fn compile_warns_about_an_operating_point_off_equilibrium() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-off-equilibrium");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.rt");
+    std::fs::write(
+        &path,
+        "model t {\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+         output x1\n  der x1 = q * x1 + x2 + 0.5\n  der x2 = -x2 + u\n  \
+         operating point { x1 = 0, x2 = 0, u = 0 }\n}\ndesign {\n  track x1 order 1\n}\n",
+    )
+    .unwrap();
+    let out = robc(&["compile", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("warning[W0001]"), "{err}");
+    assert!(
+        err.contains("this is 5.000000e-1 at the operating point"),
+        "{err}"
+    );
+}

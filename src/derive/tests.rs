@@ -508,6 +508,41 @@ fn forms_that_differ_inside_q_are_rejected() {
     assert!(derive_src(&src).is_ok(), "{:?}", derive_src(&src).err());
 }
 
+/// Issue 18 item 11: an operating point that is not an equilibrium is derived, with W0001
+/// naming the `der` equation and its value there; equilibria give no warning.
+#[test]
+fn an_operating_point_off_equilibrium_is_warned_about() {
+    let spec = |f1: &str| {
+        format!(
+            "model t {{\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+             output x1\n  der x1 = {f1}\n  der x2 = -x2 + u\n  \
+             operating point {{ x1 = 1, x2 = 0, u = 0 }}\n}}\ndesign {{\n  track x1 order 1\n}}\n"
+        )
+    };
+    let d = derive_src(&spec("q * x1 - q + x2 + (q - 1) * (q - 2)")).unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    let w = &d.warnings[0];
+    assert_eq!(w.code, "W0001");
+    assert!(!w.is_error());
+    assert!(w.message.contains("der x1"), "{}", w.message);
+    // Zero at both ends of Q: the point named is inside.
+    assert!(!w.labels[0].message.contains("q = 1,") && !w.labels[0].message.ends_with("q = 2"));
+    for f1 in [
+        "q * x1 - q + x2",
+        "sin(x1 - 1) * q + x2",
+        "(sin(q)^2 + cos(q)^2 - 1) + x2",
+    ] {
+        let d = derive_src(&spec(f1)).unwrap();
+        assert!(d.warnings.is_empty(), "{f1}: {:?}", d.warnings);
+    }
+    assert!(
+        derive_src(&read("examples/f16.rt"))
+            .unwrap()
+            .warnings
+            .is_empty()
+    );
+}
+
 #[test]
 fn derivation_snapshots_of_every_example() {
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));

@@ -427,8 +427,8 @@ pub static REGISTRY: &[CodeInfo] = &[
                       step that is not a positive time, more than 1e8 output samples per run \
                       or more than 100000 runs, a model whose `der` equations or linear \
                       matrices do not match its states, or Dryden turbulence with a \
-                      non-positive length scale or airspeed. The front end rejects most of \
-                      these; this code guards specs built through the library API.",
+                      non-positive length scale or airspeed. The check (`robc check`, and \
+                      every command before any design work) refuses these.",
     },
     // ---- E06xx: code generation and I/O ---------------------------------------------------
     CodeInfo {
@@ -441,6 +441,17 @@ pub static REGISTRY: &[CodeInfo] = &[
                       checked model rather than at the spec itself.",
     },
     // ---- W0xxx: warnings ------------------------------------------------------------------
+    CodeInfo {
+        code: "W0001",
+        title: "operating point is not an equilibrium",
+        explanation: "A `der` equation is not zero at the operating point for some value of \
+                      the uncertain parameters (robc names one). robc linearises the \
+                      nonlinear model at the operating point, so the design is for \
+                      deviations from a point the plant does not stay at: the closed loop \
+                      is driven away from it by the non-zero derivative. Choose states, \
+                      input and disturbances at which every `der` is zero, for every value \
+                      of the uncertain parameters.",
+    },
 ];
 
 #[cfg(test)]
