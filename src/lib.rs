@@ -11,6 +11,9 @@
 //! 6. `verify`: gains -> certificate, independent of the synthesis;
 //! 7. `sim`, `codegen`, `report`: simulation traces, Rust code, reports and plots.
 //!
+//! Beside the pipeline, for editors: `fmt` (the canonical layout of `.rt` files) and `ide`
+//! (the analysis behind `robc lsp`).
+//!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 //!
 //! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
@@ -21,7 +24,10 @@ pub mod cas;
 pub mod codegen;
 pub mod derive;
 pub mod diag;
+pub mod fmt;
+pub mod ide;
 pub mod ir;
+pub mod numeric;
 pub mod pipeline;
 pub mod report;
 pub mod sema;
@@ -86,6 +92,10 @@ pub struct Compilation {
     /// The independent check of the gains over Q (method.md section 6); `certified` is
     /// always true in a returned `Compilation`: an uncertified design is an error (E0408).
     pub certificate: verify::Certificate,
+    /// The sampled-data certificate (issue 13): at the controller's declared rate, when the
+    /// spec declares one (then `certified` is always true in a returned `Compilation`: an
+    /// uncertified rate is E0420), and the largest certified period.
+    pub sampled: verify::sampled::SampledCertificate,
     /// The designed gains against every scenario's actuator limits (issue 5 item 3): one
     /// entry per scenario with limits, checked by a full-accuracy simulation.
     pub limits: Vec<sim::limits::ScenarioLimits>,

@@ -2,7 +2,7 @@
 //! as interval enclosures), the box Q and a gain f, and produces a [`Certificate`]. It shares
 //! no code path with `synth`: it never looks at A**, T or the eps steps.
 //!
-//! - a dense grid sweep of the closed-loop eigenvalues of A~(q) + b~(q) f (nalgebra):
+//! - a dense grid sweep of the closed-loop eigenvalues of A~(q) + b~(q) f ([`crate::numeric`]):
 //!   worst spectral abscissa and minimum damping ratio, with the q of each (sampled);
 //! - an interval proof that det(sI - A~(q) - b~(q) f) is Hurwitz on all of Q: on each box
 //!   A~ and b~ are enclosed, the closed-loop characteristic coefficients are enclosed by
@@ -12,10 +12,10 @@
 
 pub mod from_derive;
 pub mod pointwise;
+pub mod sampled;
 pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
-use nalgebra::DMatrix;
 use num_rational::BigRational;
 use num_traits::{Signed, Zero};
 
@@ -106,7 +106,7 @@ pub struct Certificate {
 }
 
 /// A tensor grid of the box with its vertices, about `budget` points, lexicographic.
-fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
+pub(crate) fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
     let d = q.dim();
     let per = ((budget as f64).powf(1.0 / d.max(1) as f64).floor() as usize).max(2);
     let total = per.pow(d as u32);
@@ -127,68 +127,22 @@ fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn closed_loop(a: &[Vec<f64>], b: &[f64], f: &[f64]) -> DMatrix<f64> {
-    let n = a.len();
-    DMatrix::from_fn(n, n, |i, j| a[i][j] + b[i] * f[j])
+fn closed_loop(a: &[Vec<f64>], b: &[f64], f: &[f64]) -> Vec<Vec<f64>> {
+    a.iter()
+        .zip(b)
+        .map(|(row, bi)| row.iter().zip(f).map(|(aij, fj)| aij + bi * fj).collect())
+        .collect()
 }
 
-/// Balances `m` in place by a diagonal similarity with powers of two (exact, so the
-/// eigenvalues are unchanged), making row and column norms comparable: Parlett and
-/// Reinsch's algorithm as in LAPACK's dgebal, without permutations. The eigenvalues of a
-/// matrix with entries of very different sizes (q^64 next to 1) are computed far more
-/// accurately after it; the number of sweeps is capped.
-fn balance(m: &mut DMatrix<f64>) {
-    let n = m.nrows();
-    for _ in 0..64 {
-        let mut converged = true;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += m[(j, i)].abs();
-                    r += m[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            let mut g = r / 2.0;
-            while c < g && f < 1e150 {
-                f *= 2.0;
-                c *= 4.0;
-            }
-            g = r * 2.0;
-            while c >= g && f > 1e-150 {
-                f /= 2.0;
-                c /= 4.0;
-            }
-            if (c + r) / f < 0.95 * s {
-                converged = false;
-                for j in 0..n {
-                    m[(i, j)] /= f;
-                    m[(j, i)] *= f;
-                }
-            }
-        }
-        if converged {
-            break;
-        }
-    }
-}
-
-/// Eigenvalues (re, im) of A~(q) + b~(q) f (of its balanced form; f64, an estimate: every
-/// claim about a point is checked by [`pointwise`]).
+/// Eigenvalues (re, im) of A~(q) + b~(q) f; NaN when they cannot be computed (an entry is
+/// not finite), so that the sweep learns nothing from that point and the proof decides.
+/// An estimate: every claim about a point is checked by [`pointwise`].
 pub fn eigenvalues(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Vec<(f64, f64)> {
     let (a, b) = plant.eval(q);
-    let mut m = closed_loop(&a, &b, f);
-    balance(&mut m);
-    m.complex_eigenvalues()
-        .iter()
-        .map(|z| (z.re, z.im))
-        .collect()
+    match crate::numeric::eigenvalues(&closed_loop(&a, &b, f)) {
+        Some(e) => e.to_vec(),
+        None => vec![(f64::NAN, f64::NAN); a.len()],
+    }
 }
 
 fn abscissa(eigs: &[(f64, f64)]) -> f64 {
