@@ -9,8 +9,8 @@
 
 use crate::cas::from_ir::{ConstMode, IrEnv};
 use crate::cas::{
-    CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly, Rational,
-    Style, Var, adj_b_with_charpoly, charpoly,
+    Atom, CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly,
+    Rational, Style, Var, adj_b_with_charpoly, charpoly,
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
@@ -798,7 +798,8 @@ fn check_continuity(
             // Unbound symbols are reported when A** is compiled.
             continue;
         };
-        if let Some((slot, d, at)) = find_discontinuity(&comp, &q) {
+        if let Some((slot, d, bx)) = find_discontinuity(&comp, &q) {
+            let (found, at) = classify(ctx, &comp, params, &bx);
             let var = comp.slot_var(slot);
             let origins = env.origins.borrow();
             let origin = ctx
@@ -809,27 +810,57 @@ fn check_continuity(
                 Some(_) => ctx.print_var(var, Style::Plain, &|s| s.to_string()),
                 None => ctx.symbol_name(var).unwrap_or("?").to_string(),
             };
-            let code = if d == DomainError::DivisionByZero {
-                "E0301"
-            } else {
-                "E0302"
-            };
-            let title = if d == DomainError::DivisionByZero {
-                format!("{name} is not continuous on Q: a denominator can vanish")
-            } else {
-                format!("{name} is not continuous on Q: a function leaves its domain")
-            };
             let at_s: Vec<String> = uncertain
                 .iter()
                 .zip(&at)
                 .map(|(p, v)| format!("{} = {v}", p.name))
                 .collect();
+            let near = if at_s.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", at_s.join(", "))
+            };
+            let division = d == DomainError::DivisionByZero;
+            // What is known, said as such (issue 18 item 8): a proved failure at a point, a
+            // value f64 cannot hold there, or only that interval bounds did not decide.
+            let (code, title, label) = match found {
+                Found::Proved => (
+                    if division { "E0301" } else { "E0302" },
+                    format!(
+                        "{name} is not continuous on Q: {} at{near}",
+                        if division {
+                            "a denominator vanishes"
+                        } else {
+                            "a function leaves its domain"
+                        }
+                    ),
+                    format!("{d} ({what})"),
+                ),
+                Found::OutOfRange => (
+                    "E0306",
+                    format!("{name} leaves the range of floating-point numbers on Q"),
+                    format!("{what} overflows, or underflows to 0, near{near}"),
+                ),
+                Found::Undecided => (
+                    if division { "E0301" } else { "E0302" },
+                    format!(
+                        "robc cannot show that {name} is continuous on Q: interval bounds do \
+                         not exclude {}",
+                        if division {
+                            "a zero denominator"
+                        } else {
+                            "a value outside a function's domain"
+                        }
+                    ),
+                    format!(
+                        "not decided near{near} within {CONTINUITY_DEPTH} bisections and \
+                         {CONTINUITY_BOXES} boxes ({what})"
+                    ),
+                ),
+            };
             let mut diag = Diagnostic::error(code, title)
-                .with_primary(origin.unwrap_or(span), format!("{d} ({what})"))
-                .with_note(format!(
-                    "condition (i) of Theorem 1 needs every entry of A** continuous on Q; {}",
-                    if at_s.is_empty() { "this holds for no value".to_string() } else { format!("near {}", at_s.join(", ")) }
-                ))
+                .with_primary(origin.unwrap_or(span), label)
+                .with_note("condition (i) of Theorem 1 needs every entry of A** continuous on Q")
                 .with_help("narrow the interval of the uncertain parameter, or rewrite the model so the expression stays defined");
             if origin.is_some() && origin != Some(span) {
                 diag = diag.with_secondary(span, format!("{name} comes from here"));
@@ -855,9 +886,86 @@ fn check_continuity(
     }
 }
 
+/// What a failed continuity search knows at the point it stopped.
+enum Found {
+    /// The failing atom's argument is exactly zero there (a denominator) or exactly
+    /// outside the domain (an even root of a negative number).
+    Proved,
+    /// The evaluation at the point itself meets a value f64 cannot represent.
+    OutOfRange,
+    /// Neither: interval bounds could not decide.
+    Undecided,
+}
+
+/// Classifies a discontinuity found on the box `bx` (the last one the search looked at) by
+/// evaluating at its vertices and midpoint exactly (where the failing atom's argument is
+/// rational) and as point enclosures. Returns what is known and the point it concerns.
+fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) -> (Found, Vec<f64>) {
+    let mut candidates = if bx.dim() <= 10 {
+        bx.vertices()
+    } else {
+        Vec::new()
+    };
+    candidates.push(bx.midpoint());
+    let mut out_of_range = None;
+    for at in &candidates {
+        match at_point(ctx, comp, params, at) {
+            Found::Proved => return (Found::Proved, at.clone()),
+            Found::OutOfRange => {
+                out_of_range.get_or_insert_with(|| at.clone());
+            }
+            Found::Undecided => {}
+        }
+    }
+    match out_of_range {
+        Some(at) => (Found::OutOfRange, at),
+        None => (Found::Undecided, bx.midpoint()),
+    }
+}
+
+/// What evaluation at the single point `at` shows (see [`classify`]).
+fn at_point(ctx: &Context, comp: &Compiled, params: &[Var], at: &[f64]) -> Found {
+    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
+    let mut scratch = Vec::new();
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let Err((slot, _)) = comp.eval_interval_into(&point, &mut scratch, &mut out) else {
+        return Found::Undecided;
+    };
+    let exact: Vec<Option<Rational>> = at
+        .iter()
+        .map(|&m| num_rational::BigRational::from_float(m).map(|r| Rational::from(&r)))
+        .collect();
+    let value = |p: &Poly| {
+        ctx.eval_exact(p, &|v: Var| {
+            params
+                .iter()
+                .position(|&w| w == v)
+                .and_then(|k| exact[k].clone())
+        })
+    };
+    let proved = match ctx.atom(comp.slot_var(slot)) {
+        Some(Atom::Root(p, 1)) => value(p).is_some_and(|v| v.is_zero()),
+        Some(Atom::Root(p, k)) if k % 2 == 0 => value(p).is_some_and(|v| v.is_negative()),
+        _ => false,
+    };
+    let out_of_range = scratch.iter().any(|v| {
+        !v.lo.is_finite() || !v.hi.is_finite() || (v.mag() > 0.0 && v.mag() < f64::MIN_POSITIVE)
+    });
+    if proved {
+        Found::Proved
+    } else if out_of_range {
+        Found::OutOfRange
+    } else {
+        Found::Undecided
+    }
+}
+
 /// Branch and bound over `q`: `None` when every piece has an enclosure; otherwise the failing
 /// slot, the reason and a point of the smallest failing box.
-fn find_discontinuity(comp: &Compiled, q: &IntervalBox) -> Option<(usize, DomainError, Vec<f64>)> {
+fn find_discontinuity(
+    comp: &Compiled,
+    q: &IntervalBox,
+) -> Option<(usize, DomainError, IntervalBox)> {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
     let mut scratch = Vec::new();
@@ -868,7 +976,7 @@ fn find_discontinuity(comp: &Compiled, q: &IntervalBox) -> Option<(usize, Domain
             Ok(()) => continue,
             Err((slot, d)) => {
                 if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
-                    return Some((slot, d, bx.midpoint()));
+                    return Some((slot, d, bx));
                 }
                 let (l, r) = bx.bisect_widest();
                 stack.push((r, depth + 1));

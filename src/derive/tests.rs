@@ -469,6 +469,34 @@ fn linear_and_nonlinear_forms_are_checked_for_agreement() {
     assert_eq!(&wrong[e[0].primary_span().unwrap().range()], "-21");
 }
 
+/// Issue 18 item 8: a continuity failure says what is known: a denominator proved zero at a
+/// point, a value outside f64 (exp(q) down to q = -800), or only that interval bounds did
+/// not decide ((q - 1)^2 + 1e-12, which never vanishes).
+#[test]
+fn continuity_diagnoses_say_what_is_known() {
+    let one = |a: &str, q: &str| {
+        let src = linear_spec(q, &format!("[[{a}, 1], [0, -1]]"), "[0, 1]", "[1, 0]", 1);
+        derive_src(&src).unwrap_err().remove(0)
+    };
+    let e = one("1 / (p - 1)", "p in [0, 2]");
+    assert_eq!(e.code, "E0301");
+    assert!(
+        e.message.contains("a denominator vanishes at p = 1"),
+        "{}",
+        e.message
+    );
+    let e = one("1 / ((p - 1)^2 + 1e-12)", "p in [0, 2]");
+    assert_eq!(e.code, "E0301");
+    assert!(e.message.starts_with("robc cannot show"), "{}", e.message);
+    assert!(!e.message.contains("can vanish") && !e.message.contains("vanishes"));
+    let e = one("1 / exp(p)", "p in [-800, 800]");
+    assert_eq!(e.code, "E0306", "{e:?}");
+    assert!(
+        e.labels[0].message.contains("overflows, or underflows"),
+        "{e:?}"
+    );
+}
+
 /// A model with both forms: `der x1 = {f1}`, `der x2 = -x2 + u` and `A = {a}`.
 fn both_forms(f1: &str, a: &str) -> String {
     format!(

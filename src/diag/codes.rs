@@ -351,6 +351,15 @@ pub static REGISTRY: &[CodeInfo] = &[
                       an integer exponent above 64, or a derived model that still depends on a \
                       state or input after the operating point is substituted.",
     },
+    CodeInfo {
+        code: "E0306",
+        title: "a value outside the range of floating-point numbers",
+        explanation: "An entry of A, b or c overflows (exceeds about 1.8e308) or underflows to \
+                      0 (below about 2.2e-308) somewhere in Q, for example exp(q) as a \
+                      denominator with q down to -800. The design, the certificate and the \
+                      generated code compute in f64, so robc cannot use such an entry. \
+                      Rescale the model (other units) or narrow the parameter's interval.",
+    },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {
         code: "E0401",
