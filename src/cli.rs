@@ -173,7 +173,7 @@ pub enum Emitted {
 /// Runs the CLI; returns the process exit code. Never panics on user input.
 pub fn run(cli: Cli) -> i32 {
     let out = Output::new(cli.color, cli.message_format);
-    match &cli.command {
+    let code = match &cli.command {
         Command::Check { file } => run_check(&out, file),
         Command::Compile {
             file,
@@ -205,7 +205,9 @@ pub fn run(cli: Cli) -> i32 {
         Command::Lsp => crate::lsp::run(),
         Command::Completions { shell } => {
             use clap::CommandFactory;
-            clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut std::io::stdout());
+            let mut script = Vec::new();
+            clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut script);
+            say_out(&String::from_utf8_lossy(&script));
             EXIT_OK
         }
         Command::Man => {
@@ -213,7 +215,7 @@ pub fn run(cli: Cli) -> i32 {
             let mut page = Vec::new();
             match clap_mangen::Man::new(Cli::command()).render(&mut page) {
                 Ok(()) => {
-                    let _ = std::io::stdout().write_all(&page);
+                    say_out(&String::from_utf8_lossy(&page));
                     EXIT_OK
                 }
                 Err(e) => {
@@ -222,7 +224,8 @@ pub fn run(cli: Cli) -> i32 {
                 }
             }
         }
-    }
+    };
+    finish_stdout(code)
 }
 
 /// `robc fmt [--check] FILES`: formats each file in place (`-`: stdin to stdout); with
@@ -352,6 +355,20 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let gains = match args.gains {
         Some(list) => match robc::sim::parse_gains(list) {
+            // A wrong count is as much a usage error as a malformed number.
+            Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
+                let (n, r) = (spec.model.states.len(), spec.design.order as usize);
+                say_err(&format!(
+                    "error: --gains: {} gains given, but model `{}` needs n + r = {} \
+                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)\n",
+                    g.len(),
+                    spec.model.name,
+                    n + r,
+                    r + 1,
+                    n + r
+                ));
+                return EXIT_USAGE;
+            }
             Ok(g) => g,
             Err(e) => {
                 say_err(&format!("error: --gains: {e}\n"));
@@ -526,10 +543,39 @@ fn with_ticker<T>(work: impl FnOnce() -> T) -> T {
     })
 }
 
-// Writing to a closed pipe must not panic: errors are ignored.
+/// The first failed write to stdout, if any: [`run`] turns it into an I/O error (exit 2).
+static STDOUT_ERROR: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
+
+/// Writes to stdout. A failure (a full disk, a closed pipe) must not panic: it is kept and
+/// reported once by [`finish_stdout`], and later writes are skipped.
 fn say_out(s: &str) {
-    let _ = std::io::stdout().write_all(s.as_bytes());
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().write_all(s.as_bytes())
+    {
+        *failed = Some(e);
+    }
 }
+
+/// Flushes stdout and gives the exit code: `code`, or [`EXIT_USAGE`] after a message on
+/// stderr when any write to stdout failed (`robc compile --emit json > /dev/full`).
+fn finish_stdout(code: i32) -> i32 {
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().flush()
+    {
+        *failed = Some(e);
+    }
+    match failed.take() {
+        None => code,
+        Some(e) => {
+            say_err(&format!("error: cannot write to stdout: {e}\n"));
+            EXIT_USAGE
+        }
+    }
+}
+
+// Stderr is where failures are reported; a failure to write there has nowhere to go.
 fn say_err(s: &str) {
     let _ = std::io::stderr().write_all(s.as_bytes());
 }
@@ -597,6 +643,14 @@ fn summary(name: &str, spec: &robc::ir::Spec) -> String {
 }
 
 fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit]) -> i32 {
+    if out_dir.is_none() && emit.contains(&Emit::Plots) {
+        // Plots are files: robc writes them only where it is told to.
+        say_err(
+            "error: --emit plots writes files (CSV and SVG per scenario): give an output \
+             directory with -o DIR\n",
+        );
+        return EXIT_USAGE;
+    }
     let loaded = match load(file) {
         Ok(l) => l,
         Err(code) => return code,
@@ -645,6 +699,13 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             return EXIT_SPEC_ERRORS;
         }
     };
+    if out.format == MessageFormat::Human && !compilation.derivation.warnings.is_empty() {
+        out.diagnostics(
+            &loaded.name,
+            &loaded.source,
+            &compilation.derivation.warnings,
+        );
+    }
     for sl in compilation.limits.iter().filter(|sl| !sl.within()) {
         out.status(&format!(
             "warning: scenario `{}`: the designed controller exceeds an actuator limit in \
@@ -758,7 +819,7 @@ fn emit_rust(
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
 /// (`STEM-SCENARIO.csv`, `STEM-SCENARIO.svg`, `STEM-SCENARIO-inputs.svg`) written to the
-/// output directory, or to the current directory when none was given.
+/// output directory ([`run_compile`] refuses `--emit plots` without one).
 fn plots(
     out: &Output,
     compilation: &robc::Compilation,
@@ -774,7 +835,9 @@ fn plots(
         ));
         return Err(EXIT_USAGE);
     }
-    let dir = out_dir.unwrap_or(Path::new("."));
+    let Some(dir) = out_dir else {
+        return Err(EXIT_USAGE);
+    };
     let mut files = Vec::new();
     for scenario in &spec.scenarios {
         let trace = robc::sim::simulate(

@@ -9,8 +9,8 @@
 
 use crate::cas::from_ir::{ConstMode, IrEnv};
 use crate::cas::{
-    CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly, Rational,
-    Style, Var, adj_b_with_charpoly, charpoly,
+    Atom, CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly,
+    Rational, Style, Var, adj_b_with_charpoly, charpoly,
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
@@ -85,6 +85,8 @@ pub struct Derivation {
     pub a_tilde_eval: Compiled,
     /// Numeric open-loop coefficients (n + 1 outputs, s^n first), inputs `params`.
     pub open_loop_eval: Compiled,
+    /// Warnings found on the way (W0001: the operating point is not an equilibrium).
+    pub warnings: Diagnostics,
 }
 
 impl Derivation {
@@ -184,6 +186,14 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
     let lin_nl = match &model.nonlinear {
         Some(nl) => Some(linearise(&mut ctx, &env, model, nl, &mut spans)?),
         None => None,
+    };
+    let (lin_nl, residuals) = match lin_nl {
+        Some((plant, residuals)) => (Some(plant), residuals),
+        None => (None, Vec::new()),
+    };
+    let warnings = match &model.nonlinear {
+        Some(nl) => equilibrium_warnings(&mut ctx, model, nl, &residuals, &const_map, &env.params),
+        None => Vec::new(),
     };
     let lin_given = match &model.linear {
         Some(l) => {
@@ -306,6 +316,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         a_star_star_eval,
         a_tilde_eval,
         open_loop_eval,
+        warnings,
     })
 }
 
@@ -326,7 +337,7 @@ fn linearise(
     model: &ir::Model,
     nl: &ir::Nonlinear,
     spans: &mut EntrySpans,
-) -> Result<Plant, Diagnostics> {
+) -> Result<(Plant, Vec<Poly>), Diagnostics> {
     let n = model.states.len();
     let conv = |ctx: &mut Context, e: &ir::Expr| {
         env.convert(ctx, e)
@@ -387,12 +398,252 @@ fn linearise(
         .map(|i| nl.der_spans.get(i).copied().unwrap_or(model.span))
         .collect();
     spans.c = vec![model.output.span; n];
-    Ok((a, b, c))
+    // f at the operating point: zero when it is an equilibrium (checked by the caller).
+    let mut residuals = Vec::with_capacity(n);
+    for (i, fi) in f.iter().enumerate() {
+        let span = nl.der_spans.get(i).copied().unwrap_or(model.span);
+        residuals.push(at_point(ctx, fi, span)?);
+    }
+    Ok(((a, b, c), residuals))
 }
 
-/// Checks that the linearised nonlinear model equals the given linear form: exactly when
-/// the difference simplifies to zero, otherwise numerically at the vertices and the nominal
-/// point of Q (relative tolerance 1e-9).
+/// W0001 for every `der` equation that is provably not zero at the operating point for
+/// some q in Q (issue 18 item 11): the design linearises there, so a point that is not an
+/// equilibrium makes the linear model describe deviations the plant does not hold.
+fn equilibrium_warnings(
+    ctx: &mut Context,
+    model: &ir::Model,
+    nl: &ir::Nonlinear,
+    residuals: &[Poly],
+    const_map: &BTreeMap<Var, Poly>,
+    params: &[Var],
+) -> Diagnostics {
+    let (points, q_box) = witness_points(model);
+    let mut out = Vec::new();
+    for (i, r) in residuals.iter().enumerate() {
+        let Ok(r) = ctx.subs(r, const_map) else {
+            continue;
+        };
+        if r.is_zero() {
+            continue;
+        }
+        // Only a proved non-zero value is reported: a residual of rounding size is not.
+        let Agreement::DiffersAt(pt) = compare(ctx, &r, &Poly::one(), params, &points, &q_box)
+        else {
+            continue;
+        };
+        let at_f64: Vec<f64> = pt.iter().map(Rational::to_f64).collect();
+        let value = ctx.eval_f64(&r, &|v| {
+            params.iter().position(|&w| w == v).map(|k| at_f64[k])
+        });
+        let at: Vec<String> = model
+            .params
+            .iter()
+            .zip(&at_f64)
+            .map(|(p, v)| format!("{} = {v}", p.name))
+            .collect();
+        let state = &model.states[i].name;
+        out.push(
+            Diagnostic::warning(
+                "W0001",
+                format!("the operating point is not an equilibrium: der {state} is not zero there"),
+            )
+            .with_primary(
+                nl.der_spans.get(i).copied().unwrap_or(model.span),
+                format!(
+                    "this is {value:.6e} at the operating point{}{}",
+                    if at.is_empty() { "" } else { ", " },
+                    at.join(", ")
+                ),
+            )
+            .with_secondary(nl.operating_point.span, "the operating point")
+            .with_note(format!(
+                "der {state} there: {}",
+                ctx.print(&r, Style::Plain)
+            ))
+            .with_help(
+                "choose states, input and disturbances at which every `der` is zero; robc \
+                 linearises at this point",
+            ),
+        );
+    }
+    out
+}
+
+/// How many interior points of Q the agreement check tries for a witness.
+const AGREEMENT_POINTS: usize = 32;
+/// Boxes of the interval bound on a difference with atoms.
+const AGREEMENT_BOXES: usize = 4096;
+/// Relative size below which an enclosed difference counts as rounding.
+const AGREEMENT_TOLERANCE: f64 = 1e-9;
+const PRIMES: [i64; 10] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29];
+
+/// The radical inverse of `j` in `base` (a Halton coordinate in (0, 1)), exactly.
+fn halton(mut j: i64, base: i64) -> Rational {
+    let (mut num, mut den) = (0i64, 1i64);
+    while j > 0 && den < i64::MAX / base / base {
+        num = num * base + j % base;
+        den *= base;
+        j /= base;
+    }
+    Rational::new(num, den)
+}
+
+/// What is known about a difference of the two forms on Q.
+enum Agreement {
+    /// Zero on Q (to within rounding, proved by interval bounds, where atoms are involved).
+    Equal,
+    /// Non-zero at this point: exactly, or by an enclosure that excludes 0.
+    DiffersAt(Vec<Rational>),
+    /// Neither: the largest bound found, and where.
+    Undecided(Vec<Rational>, f64),
+}
+
+/// Decides whether `diff` (the linearised entry `x` minus the given one, both after the
+/// constants) vanishes on Q (issue 18 item 3). A difference without atoms is a non-zero
+/// polynomial, so it differs somewhere: at one of `points`, found by exact evaluation. With
+/// atoms (sin, sqrt, ...) a point whose exact value or interval enclosure is non-zero is a
+/// witness; otherwise interval bounds over a subdivision of Q decide whether the
+/// difference is within rounding of zero everywhere.
+fn compare(
+    ctx: &mut Context,
+    diff: &Poly,
+    x: &Poly,
+    params: &[Var],
+    points: &[Vec<Rational>],
+    q_box: &[Interval],
+) -> Agreement {
+    let atom_free = diff.vars().iter().all(|&v| ctx.atom(v).is_none());
+    // The difference, the entry, and the gradient of the difference (for the mean-value
+    // form, which is exact where the derivative cancels: d/dq (sin^2 + cos^2 - 1) = 0).
+    let mut outputs = vec![diff.clone(), x.clone()];
+    outputs.extend(params.iter().map(|&v| ctx.diff(diff, v)));
+    let Ok(comp) = Compiled::new(ctx, &outputs, params) else {
+        return Agreement::DiffersAt(points[0].clone());
+    };
+    for pt in points {
+        let exact = ctx.eval_exact(diff, &|v: Var| {
+            params.iter().position(|&w| w == v).map(|k| pt[k].clone())
+        });
+        match exact {
+            Some(d) if !d.is_zero() => return Agreement::DiffersAt(pt.clone()),
+            Some(_) => continue,
+            None => {}
+        }
+        let at: Vec<Interval> = pt.iter().map(Rational::to_interval).collect();
+        if let Ok(v) = comp.eval_interval(&at)
+            && !v[0].contains(0.0)
+        {
+            return Agreement::DiffersAt(pt.clone());
+        }
+    }
+    if atom_free {
+        // A non-zero polynomial vanishing at every point tried: Q is degenerate in the
+        // variables it has (a fixed parameter), so it is zero on Q.
+        return Agreement::Equal;
+    }
+    // Interval bounds of |diff| against |x| over a subdivision of Q.
+    let mut stack = vec![IntervalBox::new(q_box.to_vec())];
+    let mut boxes = 0usize;
+    let mut worst = (0.0f64, points[0].clone());
+    while let Some(bx) = stack.pop() {
+        boxes += 1;
+        let mid = bx.midpoint();
+        let at_mid: Vec<Interval> = mid.iter().map(|&m| Interval::point(m)).collect();
+        let within = match (comp.eval_interval(&bx.0), comp.eval_interval(&at_mid)) {
+            (Ok(v), Ok(vm)) => {
+                // diff(X) lies in diff(m) + sum_k d diff / d q_k (X) (X_k - m_k).
+                let mut mv = vm[0];
+                for (k, &m) in mid.iter().enumerate() {
+                    mv = mv + v[2 + k] * (bx.0[k] - Interval::point(m));
+                }
+                let (d, scale) = (v[0].mag().min(mv.mag()), v[1].mag().max(1e-12));
+                if d > worst.0 {
+                    worst = (
+                        d,
+                        mid.iter()
+                            .map(|&m| {
+                                num_rational::BigRational::from_float(m)
+                                    .map_or(Rational::ZERO, |r| Rational::from(&r))
+                            })
+                            .collect(),
+                    );
+                }
+                d <= AGREEMENT_TOLERANCE * scale
+            }
+            _ => false,
+        };
+        if within {
+            continue;
+        }
+        if boxes + stack.len() >= AGREEMENT_BOXES || bx.dim() == 0 {
+            return Agreement::Undecided(worst.1, worst.0);
+        }
+        let (l, r) = bx.bisect_widest();
+        stack.push(r);
+        stack.push(l);
+    }
+    Agreement::Equal
+}
+
+/// The candidate witness points of Q and Q as a box (see [`compare`]).
+fn witness_points(model: &ir::Model) -> (Vec<Vec<Rational>>, Vec<Interval>) {
+    // Exact candidate points: the vertices, the nominal point, then a Halton sequence
+    // inside Q. A non-zero polynomial difference is non-zero at almost every point, so one
+    // of them is a witness; where atoms make exact evaluation impossible, a point
+    // interval enclosure that excludes 0 is one.
+    let lo: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.min))
+        .collect();
+    let hi: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.max))
+        .collect();
+    let nominal: Vec<Rational> = model
+        .params
+        .iter()
+        .map(|p| Rational::from(&p.nominal))
+        .collect();
+    let mut points: Vec<Vec<Rational>> = Vec::new();
+    for corner in 0..1usize << lo.len().min(10) {
+        points.push(
+            (0..lo.len())
+                .map(|k| {
+                    if corner >> k & 1 == 1 {
+                        hi[k].clone()
+                    } else {
+                        lo[k].clone()
+                    }
+                })
+                .collect(),
+        );
+    }
+    points.push(nominal);
+    for j in 1..=AGREEMENT_POINTS as i64 {
+        points.push(
+            (0..lo.len())
+                .map(|k| {
+                    let t = halton(j, PRIMES[k % PRIMES.len()]);
+                    &lo[k] + &(&(&hi[k] - &lo[k]) * &t)
+                })
+                .collect(),
+        );
+    }
+    let q_box = lo
+        .iter()
+        .zip(&hi)
+        .map(|(a, b)| a.to_interval().hull(b.to_interval()))
+        .collect();
+    (points, q_box)
+}
+
+/// Checks that the linearised nonlinear model equals the given linear form on all of Q
+/// (issue 18 item 3): exactly when the difference simplifies to zero; a difference that does
+/// not is rejected with a point where it is non-zero, unless it has atoms and interval
+/// bounds show it is rounding everywhere on Q. See [`compare`].
 fn check_agreement(
     ctx: &mut Context,
     model: &ir::Model,
@@ -430,26 +681,7 @@ fn check_agreement(
             lin.c[i].span,
         ));
     }
-    let mut points: Vec<Vec<f64>> = IntervalBox::new(
-        model
-            .params
-            .iter()
-            .map(|p| {
-                Interval::new(
-                    Rational::from(&p.min).to_f64(),
-                    Rational::from(&p.max).to_f64(),
-                )
-            })
-            .collect(),
-    )
-    .vertices();
-    points.push(
-        model
-            .params
-            .iter()
-            .map(|p| Rational::from(&p.nominal).to_f64())
-            .collect(),
-    );
+    let (points, q_box) = witness_points(model);
     let mut errors = Vec::new();
     for (name, x, y, span) in entries {
         let diff = x.sub(y);
@@ -460,37 +692,60 @@ fn check_agreement(
             continue;
         }
         let xv = ctx.subs(x, const_map).unwrap_or_else(|_| x.clone());
-        let mut worst: Option<(Vec<f64>, f64, f64)> = None;
-        for pt in &points {
-            let val =
-                |p: &Poly| ctx.eval_f64(p, &|v| params.iter().position(|&w| w == v).map(|k| pt[k]));
-            let (d, s) = (val(&diff), val(&xv));
-            // NaN counts as a disagreement.
-            let agrees = d.abs() <= 1e-9 * s.abs().max(1e-12);
-            if !agrees {
-                worst = Some((pt.clone(), s, s - d));
-                break;
+        let verdict = compare(ctx, &diff, &xv, params, &points, &q_box);
+        let (pt, how) = match verdict {
+            Agreement::Equal => continue,
+            Agreement::DiffersAt(pt) => (pt, None),
+            Agreement::Undecided(pt, bound) => (pt, Some(bound)),
+        };
+        let at_f64: Vec<f64> = pt.iter().map(Rational::to_f64).collect();
+        let val = |p: &Poly| {
+            ctx.eval_f64(p, &|v| {
+                params.iter().position(|&w| w == v).map(|k| at_f64[k])
+            })
+        };
+        let (lin_val, d) = (val(&xv), val(&diff));
+        let given_val = lin_val - d;
+        let at: Vec<String> = model
+            .params
+            .iter()
+            .zip(&pt)
+            .map(|(p, v)| format!("{} = {}", p.name, v.to_f64()))
+            .collect();
+        let at_s = if at.is_empty() {
+            String::new()
+        } else {
+            format!(" at {}", at.join(", "))
+        };
+        let title = match how {
+            None => {
+                format!("the linear form disagrees with the linearised nonlinear model in {name}")
             }
+            Some(_) => format!(
+                "robc cannot show that the linear form equals the linearised nonlinear model in {name}"
+            ),
+        };
+        let mut diag = Diagnostic::error("E0303", title)
+            .with_primary(span, format!("this entry is {given_val:.6e}{at_s}"))
+            .with_note(format!(
+                "the Jacobian of the nonlinear model at the operating point gives {lin_val:.6e}{at_s}"
+            ))
+            .with_note(format!("linearised: {}", ctx.print(&xv, Style::Plain)))
+            .with_note(format!(
+                "difference (linearised - given): {}",
+                ctx.print(&diff, Style::Plain)
+            ));
+        if let Some(bound) = how {
+            diag = diag.with_note(format!(
+                "the difference is not identically zero as an expression, and interval \
+                 arithmetic bounds it only by {bound:.3e} on Q, more than rounding explains"
+            ));
         }
-        if let Some((pt, lin_val, given_val)) = worst {
-            let at: Vec<String> = model
-                .params
-                .iter()
-                .zip(&pt)
-                .map(|(p, v)| format!("{} = {v}", p.name))
-                .collect();
-            errors.push(
-                Diagnostic::error("E0303", format!("the linear form disagrees with the linearised nonlinear model in {name}"))
-                    .with_primary(span, format!("this entry is {given_val:.6e}"))
-                    .with_note(format!(
-                        "the Jacobian of the nonlinear model at the operating point gives {lin_val:.6e}{}{}",
-                        if at.is_empty() { "" } else { " at " },
-                        at.join(", ")
-                    ))
-                    .with_note(format!("linearised: {}", ctx.print(&xv, Style::Plain)))
-                    .with_help("fix the entry or the nonlinear model, or give only one of the two forms"),
-            );
-        }
+        errors.push(
+            diag.with_help(
+                "fix the entry or the nonlinear model, or give only one of the two forms",
+            ),
+        );
     }
     if errors.is_empty() {
         Ok(())
@@ -543,7 +798,8 @@ fn check_continuity(
             // Unbound symbols are reported when A** is compiled.
             continue;
         };
-        if let Some((slot, d, at)) = find_discontinuity(&comp, &q) {
+        if let Some((slot, d, bx)) = find_discontinuity(&comp, &q) {
+            let (found, at) = classify(ctx, &comp, params, &bx);
             let var = comp.slot_var(slot);
             let origins = env.origins.borrow();
             let origin = ctx
@@ -554,27 +810,57 @@ fn check_continuity(
                 Some(_) => ctx.print_var(var, Style::Plain, &|s| s.to_string()),
                 None => ctx.symbol_name(var).unwrap_or("?").to_string(),
             };
-            let code = if d == DomainError::DivisionByZero {
-                "E0301"
-            } else {
-                "E0302"
-            };
-            let title = if d == DomainError::DivisionByZero {
-                format!("{name} is not continuous on Q: a denominator can vanish")
-            } else {
-                format!("{name} is not continuous on Q: a function leaves its domain")
-            };
             let at_s: Vec<String> = uncertain
                 .iter()
                 .zip(&at)
                 .map(|(p, v)| format!("{} = {v}", p.name))
                 .collect();
+            let near = if at_s.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", at_s.join(", "))
+            };
+            let division = d == DomainError::DivisionByZero;
+            // What is known, said as such (issue 18 item 8): a proved failure at a point, a
+            // value f64 cannot hold there, or only that interval bounds did not decide.
+            let (code, title, label) = match found {
+                Found::Proved => (
+                    if division { "E0301" } else { "E0302" },
+                    format!(
+                        "{name} is not continuous on Q: {} at{near}",
+                        if division {
+                            "a denominator vanishes"
+                        } else {
+                            "a function leaves its domain"
+                        }
+                    ),
+                    format!("{d} ({what})"),
+                ),
+                Found::OutOfRange => (
+                    "E0306",
+                    format!("{name} leaves the range of floating-point numbers on Q"),
+                    format!("{what} overflows, or underflows to 0, near{near}"),
+                ),
+                Found::Undecided => (
+                    if division { "E0301" } else { "E0302" },
+                    format!(
+                        "robc cannot show that {name} is continuous on Q: interval bounds do \
+                         not exclude {}",
+                        if division {
+                            "a zero denominator"
+                        } else {
+                            "a value outside a function's domain"
+                        }
+                    ),
+                    format!(
+                        "not decided near{near} within {CONTINUITY_DEPTH} bisections and \
+                         {CONTINUITY_BOXES} boxes ({what})"
+                    ),
+                ),
+            };
             let mut diag = Diagnostic::error(code, title)
-                .with_primary(origin.unwrap_or(span), format!("{d} ({what})"))
-                .with_note(format!(
-                    "condition (i) of Theorem 1 needs every entry of A** continuous on Q; {}",
-                    if at_s.is_empty() { "this holds for no value".to_string() } else { format!("near {}", at_s.join(", ")) }
-                ))
+                .with_primary(origin.unwrap_or(span), label)
+                .with_note("condition (i) of Theorem 1 needs every entry of A** continuous on Q")
                 .with_help("narrow the interval of the uncertain parameter, or rewrite the model so the expression stays defined");
             if origin.is_some() && origin != Some(span) {
                 diag = diag.with_secondary(span, format!("{name} comes from here"));
@@ -600,9 +886,86 @@ fn check_continuity(
     }
 }
 
+/// What a failed continuity search knows at the point it stopped.
+enum Found {
+    /// The failing atom's argument is exactly zero there (a denominator) or exactly
+    /// outside the domain (an even root of a negative number).
+    Proved,
+    /// The evaluation at the point itself meets a value f64 cannot represent.
+    OutOfRange,
+    /// Neither: interval bounds could not decide.
+    Undecided,
+}
+
+/// Classifies a discontinuity found on the box `bx` (the last one the search looked at) by
+/// evaluating at its vertices and midpoint exactly (where the failing atom's argument is
+/// rational) and as point enclosures. Returns what is known and the point it concerns.
+fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) -> (Found, Vec<f64>) {
+    let mut candidates = if bx.dim() <= 10 {
+        bx.vertices()
+    } else {
+        Vec::new()
+    };
+    candidates.push(bx.midpoint());
+    let mut out_of_range = None;
+    for at in &candidates {
+        match at_point(ctx, comp, params, at) {
+            Found::Proved => return (Found::Proved, at.clone()),
+            Found::OutOfRange => {
+                out_of_range.get_or_insert_with(|| at.clone());
+            }
+            Found::Undecided => {}
+        }
+    }
+    match out_of_range {
+        Some(at) => (Found::OutOfRange, at),
+        None => (Found::Undecided, bx.midpoint()),
+    }
+}
+
+/// What evaluation at the single point `at` shows (see [`classify`]).
+fn at_point(ctx: &Context, comp: &Compiled, params: &[Var], at: &[f64]) -> Found {
+    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
+    let mut scratch = Vec::new();
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let Err((slot, _)) = comp.eval_interval_into(&point, &mut scratch, &mut out) else {
+        return Found::Undecided;
+    };
+    let exact: Vec<Option<Rational>> = at
+        .iter()
+        .map(|&m| num_rational::BigRational::from_float(m).map(|r| Rational::from(&r)))
+        .collect();
+    let value = |p: &Poly| {
+        ctx.eval_exact(p, &|v: Var| {
+            params
+                .iter()
+                .position(|&w| w == v)
+                .and_then(|k| exact[k].clone())
+        })
+    };
+    let proved = match ctx.atom(comp.slot_var(slot)) {
+        Some(Atom::Root(p, 1)) => value(p).is_some_and(|v| v.is_zero()),
+        Some(Atom::Root(p, k)) if k % 2 == 0 => value(p).is_some_and(|v| v.is_negative()),
+        _ => false,
+    };
+    let out_of_range = scratch.iter().any(|v| {
+        !v.lo.is_finite() || !v.hi.is_finite() || (v.mag() > 0.0 && v.mag() < f64::MIN_POSITIVE)
+    });
+    if proved {
+        Found::Proved
+    } else if out_of_range {
+        Found::OutOfRange
+    } else {
+        Found::Undecided
+    }
+}
+
 /// Branch and bound over `q`: `None` when every piece has an enclosure; otherwise the failing
 /// slot, the reason and a point of the smallest failing box.
-fn find_discontinuity(comp: &Compiled, q: &IntervalBox) -> Option<(usize, DomainError, Vec<f64>)> {
+fn find_discontinuity(
+    comp: &Compiled,
+    q: &IntervalBox,
+) -> Option<(usize, DomainError, IntervalBox)> {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
     let mut scratch = Vec::new();
@@ -613,7 +976,7 @@ fn find_discontinuity(comp: &Compiled, q: &IntervalBox) -> Option<(usize, Domain
             Ok(()) => continue,
             Err((slot, d)) => {
                 if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
-                    return Some((slot, d, bx.midpoint()));
+                    return Some((slot, d, bx));
                 }
                 let (l, r) = bx.bisect_widest();
                 stack.push((r, depth + 1));

@@ -469,6 +469,108 @@ fn linear_and_nonlinear_forms_are_checked_for_agreement() {
     assert_eq!(&wrong[e[0].primary_span().unwrap().range()], "-21");
 }
 
+/// Issue 18 item 8: a continuity failure says what is known: a denominator proved zero at a
+/// point, a value outside f64 (exp(q) down to q = -800), or only that interval bounds did
+/// not decide ((q - 1)^2 + 1e-12, which never vanishes).
+#[test]
+fn continuity_diagnoses_say_what_is_known() {
+    let one = |a: &str, q: &str| {
+        let src = linear_spec(q, &format!("[[{a}, 1], [0, -1]]"), "[0, 1]", "[1, 0]", 1);
+        derive_src(&src).unwrap_err().remove(0)
+    };
+    let e = one("1 / (p - 1)", "p in [0, 2]");
+    assert_eq!(e.code, "E0301");
+    assert!(
+        e.message.contains("a denominator vanishes at p = 1"),
+        "{}",
+        e.message
+    );
+    let e = one("1 / ((p - 1)^2 + 1e-12)", "p in [0, 2]");
+    assert_eq!(e.code, "E0301");
+    assert!(e.message.starts_with("robc cannot show"), "{}", e.message);
+    assert!(!e.message.contains("can vanish") && !e.message.contains("vanishes"));
+    let e = one("1 / exp(p)", "p in [-800, 800]");
+    assert_eq!(e.code, "E0306", "{e:?}");
+    assert!(
+        e.labels[0].message.contains("overflows, or underflows"),
+        "{e:?}"
+    );
+}
+
+/// A model with both forms: `der x1 = {f1}`, `der x2 = -x2 + u` and `A = {a}`.
+fn both_forms(f1: &str, a: &str) -> String {
+    format!(
+        "model t {{\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+         output x1\n  der x1 = {f1}\n  der x2 = -x2 + u\n  \
+         operating point {{ x1 = 0, x2 = 0, u = 0 }}\n  A = {a}\n  b = [0, 1]\n  c = [1, 0]\n}}\n\
+         design {{\n  track x1 order 1\n}}\n"
+    )
+}
+
+/// Issue 18 item 3: forms that agree at the corners and the nominal point of Q but differ
+/// inside are rejected, with the difference and a point where it is non-zero; forms equal
+/// as functions but not as expressions are accepted.
+#[test]
+fn forms_that_differ_inside_q_are_rejected() {
+    let src = both_forms("q * x1 + x2", "[[q + 40*(q - 1)*(q - 2), 1], [0, -1]]");
+    let e = derive_src(&src).unwrap_err();
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert_eq!(e[0].code, "E0303");
+    assert!(e[0].message.contains("disagrees") && e[0].message.contains("A[1, 1]"));
+    let notes = e[0].notes.join("\n");
+    assert!(notes.contains("difference (linearised - given)"), "{notes}");
+    // The point named is strictly inside Q, where 40 (q - 1)(q - 2) is not zero.
+    let label = &e[0].labels[0].message;
+    let q: f64 = label.rsplit("q = ").next().unwrap().parse().unwrap();
+    assert!(q > 1.0 && q < 2.0, "{label}");
+    // The same with a transcendental difference: non-zero at an interior point.
+    let src = both_forms(
+        "sin(q)^2 * x1 + x2",
+        "[[1 - cos(q)^2 + sin(q - 1) * sin(q - 2) / 1000, 1], [0, -1]]",
+    );
+    let e = derive_src(&src).unwrap_err();
+    assert!(e[0].message.contains("disagrees"), "{e:?}");
+    // sin^2 + cos^2 = 1 is not an identity of the algebra, but interval bounds show the
+    // difference is rounding on all of Q.
+    let src = both_forms("sin(q)^2 * x1 + x2", "[[1 - cos(q)^2, 1], [0, -1]]");
+    assert!(derive_src(&src).is_ok(), "{:?}", derive_src(&src).err());
+}
+
+/// Issue 18 item 11: an operating point that is not an equilibrium is derived, with W0001
+/// naming the `der` equation and its value there; equilibria give no warning.
+#[test]
+fn an_operating_point_off_equilibrium_is_warned_about() {
+    let spec = |f1: &str| {
+        format!(
+            "model t {{\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+             output x1\n  der x1 = {f1}\n  der x2 = -x2 + u\n  \
+             operating point {{ x1 = 1, x2 = 0, u = 0 }}\n}}\ndesign {{\n  track x1 order 1\n}}\n"
+        )
+    };
+    let d = derive_src(&spec("q * x1 - q + x2 + (q - 1) * (q - 2)")).unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    let w = &d.warnings[0];
+    assert_eq!(w.code, "W0001");
+    assert!(!w.is_error());
+    assert!(w.message.contains("der x1"), "{}", w.message);
+    // Zero at both ends of Q: the point named is inside.
+    assert!(!w.labels[0].message.contains("q = 1,") && !w.labels[0].message.ends_with("q = 2"));
+    for f1 in [
+        "q * x1 - q + x2",
+        "sin(x1 - 1) * q + x2",
+        "(sin(q)^2 + cos(q)^2 - 1) + x2",
+    ] {
+        let d = derive_src(&spec(f1)).unwrap();
+        assert!(d.warnings.is_empty(), "{f1}: {:?}", d.warnings);
+    }
+    assert!(
+        derive_src(&read("examples/f16.rt"))
+            .unwrap()
+            .warnings
+            .is_empty()
+    );
+}
+
 #[test]
 fn derivation_snapshots_of_every_example() {
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));

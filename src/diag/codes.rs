@@ -351,6 +351,15 @@ pub static REGISTRY: &[CodeInfo] = &[
                       an integer exponent above 64, or a derived model that still depends on a \
                       state or input after the operating point is substituted.",
     },
+    CodeInfo {
+        code: "E0306",
+        title: "a value outside the range of floating-point numbers",
+        explanation: "An entry of A, b or c overflows (exceeds about 1.8e308) or underflows to \
+                      0 (below about 2.2e-308) somewhere in Q, for example exp(q) as a \
+                      denominator with q down to -800. The design, the certificate and the \
+                      generated code compute in f64, so robc cannot use such an entry. \
+                      Rescale the model (other units) or narrow the parameter's interval.",
+    },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {
         code: "E0401",
@@ -498,8 +507,8 @@ pub static REGISTRY: &[CodeInfo] = &[
                       step that is not a positive time, more than 1e8 output samples per run \
                       or more than 100000 runs, a model whose `der` equations or linear \
                       matrices do not match its states, or Dryden turbulence with a \
-                      non-positive length scale or airspeed. The front end rejects most of \
-                      these; this code guards specs built through the library API.",
+                      non-positive length scale or airspeed. The check (`robc check`, and \
+                      every command before any design work) refuses these.",
     },
     // ---- E06xx: code generation and I/O ---------------------------------------------------
     CodeInfo {
@@ -523,6 +532,17 @@ pub static REGISTRY: &[CodeInfo] = &[
                       over). Please report the file.",
     },
     // ---- W0xxx: warnings ------------------------------------------------------------------
+    CodeInfo {
+        code: "W0001",
+        title: "operating point is not an equilibrium",
+        explanation: "A `der` equation is not zero at the operating point for some value of \
+                      the uncertain parameters (robc names one). robc linearises the \
+                      nonlinear model at the operating point, so the design is for \
+                      deviations from a point the plant does not stay at: the closed loop \
+                      is driven away from it by the non-zero derivative. Choose states, \
+                      input and disturbances at which every `der` is zero, for every value \
+                      of the uncertain parameters.",
+    },
 ];
 
 #[cfg(test)]

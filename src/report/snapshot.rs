@@ -218,10 +218,11 @@ pub fn certificate_section(c: &Certificate) -> String {
                 },
                 if *boxes == 1 { "" } else { "es" }
             ),
-            verify::Proof::Counterexample { q, abscissa } => format!(
-                "NOT certified: counterexample at {} (eigenvalue real part {})",
+            verify::Proof::Counterexample { q, abscissa, exact } => format!(
+                "NOT certified: counterexample at {} (eigenvalue real part {}; {} Routh test)",
                 at(q),
-                sig(*abscissa, DIGITS)
+                sig(*abscissa, DIGITS),
+                if *exact { "exact" } else { "interval" }
             ),
             verify::Proof::Undecided { q, reason } =>
                 format!("NOT certified: undecided near {}: {reason}", at(q)),
