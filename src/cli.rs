@@ -155,19 +155,75 @@ impl Emit {
     }
 }
 
-/// What one emit function did. (`Stdout` and `Files` are produced once later stages fill in
-/// [`emit_one`].)
-#[allow(
-    dead_code,
-    reason = "variants are produced by the stages still being built"
-)]
+/// What one emit function produced. Files are written only after every kind has been
+/// computed and every path checked (see [`write_planned`]).
 pub enum Emitted {
     /// Text for stdout (when no output directory was given).
     Stdout(String),
-    /// Files written.
-    Files(Vec<PathBuf>),
+    /// Files to write.
+    Files(Vec<Planned>),
     /// The stage that produces it is not built yet: the reason, said plainly.
     NotImplemented(&'static str),
+}
+
+/// One output file, not written yet.
+pub struct Planned {
+    path: PathBuf,
+    contents: String,
+    /// Leave the file alone when it already holds `contents` (generated Rust: cargo and
+    /// editors then see no change).
+    if_changed: bool,
+}
+
+impl Planned {
+    fn new(path: PathBuf, contents: String) -> Planned {
+        Planned {
+            path,
+            contents,
+            if_changed: false,
+        }
+    }
+}
+
+/// Refuses (E0603) when one of `paths` is an input or comes twice.
+fn check_outputs<'a>(
+    out: &Output,
+    inputs: &[&Path],
+    paths: impl IntoIterator<Item = &'a Path>,
+) -> Result<(), i32> {
+    let mut outputs = robc::output::Outputs::new();
+    for input in inputs {
+        outputs.input(input);
+    }
+    for path in paths {
+        if let Err(d) = outputs.plan(path) {
+            out.coded_error(&d);
+            return Err(EXIT_USAGE);
+        }
+    }
+    Ok(())
+}
+
+/// Checks every planned file against the inputs and against each other (E0603: robc never
+/// writes over a file it read, nor two outputs to one path), then writes them all. Checking
+/// first means a refused run writes nothing. Returns the paths written.
+fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Vec<PathBuf>, i32> {
+    check_outputs(out, inputs, files.iter().map(|f| f.path.as_path()))?;
+    for f in files {
+        let written = if f.if_changed {
+            robc::build::write_if_changed(&f.path, &f.contents).map(|_| ())
+        } else {
+            std::fs::write(&f.path, &f.contents)
+        };
+        if let Err(e) = written {
+            say_err(&format!(
+                "error: cannot write `{}`: {e}\n",
+                f.path.display()
+            ));
+            return Err(EXIT_USAGE);
+        }
+    }
+    Ok(files.iter().map(|f| f.path.clone()).collect())
 }
 
 /// Runs the CLI; returns the process exit code. Never panics on user input.
@@ -278,8 +334,10 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
         } else if stdin {
             say_out(&formatted);
         } else if formatted != source {
-            if let Err(c) = write_file(file, &formatted) {
-                code = code.max(c);
+            // Formatting rewrites its input on purpose.
+            if let Err(e) = std::fs::write(file, &formatted) {
+                say_err(&format!("error: cannot write `{name}`: {e}\n"));
+                code = code.max(EXIT_USAGE);
                 continue;
             }
             out.status(&format!("formatted {name}"));
@@ -295,6 +353,11 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
     code
 }
 
+/// Where `robc simulate --plot NAME.svg` puts its second plot: `NAME-inputs.svg`.
+fn inputs_plot_path(plot: &Path) -> PathBuf {
+    PathBuf::from(format!("{}-inputs.svg", plot.with_extension("").display()))
+}
+
 /// The arguments of `robc simulate`.
 struct SimulateArgs<'a> {
     file: &'a Path,
@@ -304,13 +367,6 @@ struct SimulateArgs<'a> {
     gains: Option<&'a str>,
     integrator: Option<IntegratorChoice>,
     dense: bool,
-}
-
-fn write_file(path: &Path, text: &str) -> Result<(), i32> {
-    std::fs::write(path, text).map_err(|e| {
-        say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-        EXIT_USAGE
-    })
 }
 
 /// The checked spec of a loaded file, or its diagnostics printed and the exit code.
@@ -333,6 +389,16 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         Ok(spec) => spec,
         Err(code) => return code,
     };
+    // The output paths are known now: refuse a collision before a design and a simulation.
+    let inputs_plot = args.plot.map(inputs_plot_path);
+    let paths = args
+        .csv
+        .into_iter()
+        .chain(args.plot)
+        .chain(inputs_plot.as_deref());
+    if let Err(code) = check_outputs(out, &[args.file], paths) {
+        return code;
+    }
     // The scenario first: a misspelt name should not wait for a whole design.
     let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
         let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
@@ -415,30 +481,25 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             return EXIT_SPEC_ERRORS;
         }
     };
-    match args.csv {
-        Some(path) => {
-            if let Err(code) = write_file(path, &rendered.csv) {
-                return code;
-            }
-            out.status(&format!("wrote {}", path.display()));
-        }
-        None if args.plot.is_none() => say_out(&rendered.csv),
-        None => {}
+    let mut files = Vec::new();
+    if let Some(path) = args.csv {
+        files.push(Planned::new(path.to_path_buf(), rendered.csv));
+    } else if args.plot.is_none() {
+        say_out(&rendered.csv);
     }
-    if let Some(path) = args.plot {
-        let stem = path.with_extension("");
-        let inputs = PathBuf::from(format!("{}-inputs.svg", stem.display()));
-        for (p, text) in [
-            (path, &rendered.response_svg),
-            (&inputs, &rendered.inputs_svg),
-        ] {
-            if let Err(code) = write_file(p, text) {
-                return code;
-            }
-            out.status(&format!("wrote {}", p.display()));
-        }
+    if let (Some(path), Some(inputs)) = (args.plot, &inputs_plot) {
+        files.push(Planned::new(path.to_path_buf(), rendered.response_svg));
+        files.push(Planned::new(inputs.clone(), rendered.inputs_svg));
     }
-    EXIT_OK
+    match write_planned(out, &[args.file], &files) {
+        Ok(written) => {
+            for p in written {
+                out.status(&format!("wrote {}", p.display()));
+            }
+            EXIT_OK
+        }
+        Err(code) => code,
+    }
 }
 
 /// Where and how diagnostics and messages go.
@@ -474,6 +535,22 @@ impl Output {
                     self.colour,
                 ));
             }
+        }
+    }
+
+    /// A coded error that is not about a place in the spec (E0603): no source excerpt and
+    /// no "the spec has errors" summary.
+    fn coded_error(&self, d: &Diagnostic) {
+        match self.format {
+            MessageFormat::Json => say_out(&format!(
+                "{}\n",
+                diag::render::json("", "", std::slice::from_ref(d))
+            )),
+            MessageFormat::Human => say_err(&if self.colour {
+                diag::render::colored("", "", std::slice::from_ref(d))
+            } else {
+                diag::render::plain("", "", std::slice::from_ref(d))
+            }),
         }
     }
 
@@ -660,6 +737,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         kinds.retain(|k| *k != Emit::Simulator);
     }
     let mut missing = Vec::new();
+    let mut stdout = Vec::new();
+    let mut files = Vec::new();
     for kind in kinds {
         match emit_one(
             kind,
@@ -669,12 +748,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             out_dir,
             out,
         ) {
-            Ok(Emitted::Stdout(text)) => say_out(&text),
-            Ok(Emitted::Files(files)) => {
-                for f in files {
-                    out.status(&format!("wrote {}", f.display()));
-                }
-            }
+            Ok(Emitted::Stdout(text)) => stdout.push(text),
+            Ok(Emitted::Files(planned)) => files.extend(planned),
             Ok(Emitted::NotImplemented(why)) => {
                 out.status(&format!(
                     "not implemented yet: --emit {} ({why})",
@@ -684,6 +759,17 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             }
             Err(code) => return code,
         }
+    }
+    match write_planned(out, &[file], &files) {
+        Ok(written) => {
+            for f in written {
+                out.status(&format!("wrote {}", f.display()));
+            }
+        }
+        Err(code) => return code,
+    }
+    for text in stdout {
+        say_out(&text);
     }
     if !missing.is_empty() {
         out.status(&format!(
@@ -744,16 +830,17 @@ fn emit_rust(
                 .collect(),
         ));
     };
-    let mut files = Vec::new();
-    for f in &generated.files {
-        let path = dir.join(&f.path);
-        if let Err(e) = robc::build::write_if_changed(&path, &f.contents) {
-            say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-            return Err(EXIT_USAGE);
-        }
-        files.push(path);
-    }
-    Ok(Emitted::Files(files))
+    Ok(Emitted::Files(
+        generated
+            .files
+            .iter()
+            .map(|f| Planned {
+                path: dir.join(&f.path),
+                contents: f.contents.clone(),
+                if_changed: true,
+            })
+            .collect(),
+    ))
 }
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
@@ -794,13 +881,11 @@ fn plots(
         };
         let base = format!("{stem}-{}", scenario.name);
         for (name, text) in [
-            (format!("{base}.csv"), &rendered.csv),
-            (format!("{base}.svg"), &rendered.response_svg),
-            (format!("{base}-inputs.svg"), &rendered.inputs_svg),
+            (format!("{base}.csv"), rendered.csv),
+            (format!("{base}.svg"), rendered.response_svg),
+            (format!("{base}-inputs.svg"), rendered.inputs_svg),
         ] {
-            let path = dir.join(name);
-            write_file(&path, text)?;
-            files.push(path);
+            files.push(Planned::new(dir.join(name), text));
         }
     }
     Ok(Emitted::Files(files))
@@ -815,14 +900,10 @@ fn text_output(
 ) -> Result<Emitted, i32> {
     match out_dir {
         None => Ok(Emitted::Stdout(text)),
-        Some(dir) => {
-            let path = dir.join(format!("{stem}.{ext}"));
-            std::fs::write(&path, text).map_err(|e| {
-                say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-                EXIT_USAGE
-            })?;
-            Ok(Emitted::Files(vec![path]))
-        }
+        Some(dir) => Ok(Emitted::Files(vec![Planned::new(
+            dir.join(format!("{stem}.{ext}")),
+            text,
+        )])),
     }
 }
 

@@ -28,6 +28,7 @@ pub mod fmt;
 pub mod ide;
 pub mod ir;
 pub mod numeric;
+pub mod output;
 pub mod pipeline;
 pub mod report;
 pub mod sema;

@@ -145,3 +145,72 @@ fn compile_emit_rust_writes_the_files_of_the_build_api() {
     let bad = robc(&["compile", BAD, "-o", d, "--emit", "rust"]);
     assert_eq!(bad.status.code(), Some(1));
 }
+
+/// A fresh directory under the target's temporary directory.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Issue 14 item 5: robc never writes over a file it read, nor two outputs to one path; a
+/// refused run writes nothing at all.
+#[test]
+fn outputs_never_replace_an_input_or_each_other() {
+    let spec = std::fs::read_to_string("examples/f16.rt").unwrap();
+    for name in ["x.txt", "x.json"] {
+        let dir = fresh_dir(&format!("cli-collide-{name}"));
+        let input = dir.join(name);
+        std::fs::write(&input, &spec).unwrap();
+        // `DIR/./` is another spelling of DIR: the comparison is of resolved paths.
+        let out_dir = dir.join(".");
+        let out = robc(&[
+            "compile",
+            input.to_str().unwrap(),
+            "-o",
+            out_dir.to_str().unwrap(),
+            "--emit",
+            "report,json",
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("error[E0603]"),
+            "{}",
+            text(&out.stderr)
+        );
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), spec, "{name}");
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(left.len(), 1, "{name}: the refused run wrote nothing");
+    }
+
+    let dir = fresh_dir("cli-collide-simulate");
+    let input = dir.join("f16.rt");
+    std::fs::write(&input, &spec).unwrap();
+    let gains = "4450,2250,0,-300";
+    let sim = |csv: &std::path::Path, plot: &std::path::Path| {
+        robc(&[
+            "simulate",
+            input.to_str().unwrap(),
+            "--gains",
+            gains,
+            "--csv",
+            csv.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ])
+    };
+    // The CSV over the spec; the CSV over the second plot (`NAME-inputs.svg`).
+    for (csv, plot) in [
+        (input.clone(), dir.join("a.svg")),
+        (dir.join("a-inputs.svg"), dir.join("a.svg")),
+    ] {
+        let out = sim(&csv, &plot);
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(text(&out.stderr).contains("error[E0603]"));
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), spec);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    }
+    let explain = robc(&["explain", "E0603"]);
+    assert_eq!(explain.status.code(), Some(0));
+}

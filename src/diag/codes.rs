@@ -522,6 +522,18 @@ pub static REGISTRY: &[CodeInfo] = &[
                       (or at a file so close to the 1 MiB limit that indentation pushes it \
                       over). Please report the file.",
     },
+    CodeInfo {
+        code: "E0603",
+        title: "output would replace an input or another output",
+        explanation: "robc never writes over a file it read, and never writes two outputs of \
+                      one run to the same path: `robc compile x.json -o .` would replace the \
+                      spec `x.json` with its own JSON report, and `robc simulate --csv a.svg \
+                      --plot a.svg` would lose the trace. Paths are compared after resolving \
+                      `.`, `..` and symbolic links (and hard links, where the system tells), \
+                      and every output is checked before the first one is written, so a \
+                      refused run writes nothing. Choose another output directory or file \
+                      name. (`robc fmt` rewrites its files in place on purpose.)",
+    },
     // ---- W0xxx: warnings ------------------------------------------------------------------
 ];
 
