@@ -78,7 +78,8 @@ fn generated(outcome: Outcome) -> Result<Generated, Diagnostics> {
 }
 
 /// Writes `contents` to `path` unless the file already holds exactly these bytes (so that
-/// cargo and editors see no change). Returns whether it wrote.
+/// cargo and editors see no change). Returns whether it wrote. The write is atomic
+/// ([`crate::output::write_atomic`]): an interrupted build never leaves a truncated module.
 pub fn write_if_changed(path: &Path, contents: &str) -> io::Result<bool> {
     if std::fs::read(path).is_ok_and(|old| old == contents.as_bytes()) {
         return Ok(false);
@@ -86,7 +87,7 @@ pub fn write_if_changed(path: &Path, contents: &str) -> io::Result<bool> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    std::fs::write(path, contents)?;
+    crate::output::write_atomic(path, contents.as_bytes())?;
     Ok(true)
 }
 

@@ -213,7 +213,7 @@ fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Ve
         let written = if f.if_changed {
             robc::build::write_if_changed(&f.path, &f.contents).map(|_| ())
         } else {
-            std::fs::write(&f.path, &f.contents)
+            robc::output::write_atomic(&f.path, f.contents.as_bytes())
         };
         if let Err(e) = written {
             say_err(&format!(
@@ -335,7 +335,7 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
             say_out(&formatted);
         } else if formatted != source {
             // Formatting rewrites its input on purpose.
-            if let Err(e) = std::fs::write(file, &formatted) {
+            if let Err(e) = robc::output::write_atomic(file, formatted.as_bytes()) {
                 say_err(&format!("error: cannot write `{name}`: {e}\n"));
                 code = code.max(EXIT_USAGE);
                 continue;

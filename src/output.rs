@@ -1,8 +1,66 @@
-//! Writing output files safely: the command line checks its planned outputs with
-//! [`Outputs`] before writing any of them (issue 14, item 5).
+//! Writing output files safely: every file robc writes (reports, JSON, CSV, SVG, generated
+//! Rust, design snapshots, formatted specs) goes through [`write_atomic`], and the command
+//! line checks its planned outputs with [`Outputs`] before writing any of them (issue 14,
+//! items 5 and 6).
 
 use crate::diag::Diagnostic;
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `contents` to `path` so that `path` holds either its old contents or all of the
+/// new ones, never a truncated file: the bytes go to a uniquely named temporary file in the
+/// same directory (so the rename stays on one file system), which is then renamed over
+/// `path`. An interrupt or a full disk leaves at worst a stray `.NAME.robc-*.tmp` file.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    // A symlinked output is written through, as a plain write would: the rename replaces
+    // the link's target, not the link.
+    let target = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)?,
+        _ => path.to_path_buf(),
+    };
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = target
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a file path"))?;
+    let (tmp, mut file) = create_temp(&dir, &name.to_string_lossy())?;
+    let written = (|| {
+        file.write_all(contents)?;
+        // Keep the permissions of the file being replaced (a rename would drop them).
+        if let Ok(old) = std::fs::metadata(&target) {
+            file.set_permissions(old.permissions())?;
+        }
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&tmp, &target)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
+/// A new, uniquely named file `DIR/.NAME.robc-PID-N.tmp`; `create_new` never opens a file
+/// someone else made, whatever its name.
+fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, std::fs::File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    loop {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.robc-{}-{n}.tmp", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+}
 
 /// The code of an output that would replace an input or another output of the same run.
 pub const COLLISION: &str = "E0603";
@@ -128,6 +186,42 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         d
+    }
+
+    #[test]
+    fn atomic_write_replaces_the_whole_file_and_leaves_no_temporary() {
+        let d = dir("atomic");
+        let p = d.join("a.txt");
+        write_atomic(&p, b"first, longer contents").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        let names: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // The replaced file's permissions survive, and a symlink is written through.
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+            let link = d.join("link.txt");
+            std::os::unix::fs::symlink(&p, &link).unwrap();
+            write_atomic(&link, b"third").unwrap();
+            assert!(
+                std::fs::symlink_metadata(&link)
+                    .unwrap()
+                    .file_type()
+                    .is_symlink()
+            );
+            assert_eq!(std::fs::read(&p).unwrap(), b"third");
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o600);
+            std::fs::remove_file(&link).unwrap();
+        }
+        // A directory that does not exist is an error, not a panic.
+        assert!(write_atomic(&d.join("no/such/b.txt"), b"x").is_err());
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

@@ -214,3 +214,42 @@ fn outputs_never_replace_an_input_or_each_other() {
     let explain = robc(&["explain", "E0603"]);
     assert_eq!(explain.status.code(), Some(0));
 }
+
+/// Issue 14 item 6: outputs are written to a temporary file and renamed into place, so an
+/// interrupted run leaves the old file or the new one, never a truncated one. Visible from
+/// outside as a new inode for a rewritten report, and no temporary file left behind.
+#[cfg(unix)]
+#[test]
+fn outputs_are_replaced_atomically() {
+    use std::os::unix::fs::MetadataExt;
+    let dir = fresh_dir("cli-atomic");
+    let d = dir.to_str().unwrap();
+    let report = dir.join("f16.txt");
+    std::fs::write(&report, "an old, stale report").unwrap();
+    let before = std::fs::metadata(&report).unwrap().ino();
+    let out = robc(&[
+        "compile",
+        "examples/f16.rt",
+        "-o",
+        d,
+        "--emit",
+        "report,json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_ne!(
+        std::fs::metadata(&report).unwrap().ino(),
+        before,
+        "renamed, not rewritten"
+    );
+    assert!(
+        std::fs::read_to_string(&report)
+            .unwrap()
+            .contains("A** (rows")
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["f16.json", "f16.txt"]);
+}
