@@ -158,12 +158,18 @@ impl Emit {
 /// What one emit function produced. Files are written only after every kind has been
 /// computed and every path checked (see [`write_planned`]).
 pub enum Emitted {
-    /// Text for stdout (when no output directory was given).
-    Stdout(String),
+    /// Output for stdout (when no output directory was given).
+    Stdout(Stdout),
     /// Files to write.
     Files(Vec<Planned>),
     /// The stage that produces it is not built yet: the reason, said plainly.
     NotImplemented(&'static str),
+}
+
+/// Output for stdout: text, or the JSON report (a value inside the JSON-mode document).
+pub enum Stdout {
+    Text(String),
+    Json(serde_json::Value),
 }
 
 /// One output file, not written yet.
@@ -216,10 +222,7 @@ fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Ve
             robc::output::write_atomic(&f.path, f.contents.as_bytes())
         };
         if let Err(e) = written {
-            say_err(&format!(
-                "error: cannot write `{}`: {e}\n",
-                f.path.display()
-            ));
+            out.error(&format!("cannot write `{}`: {e}", f.path.display()));
             return Err(EXIT_USAGE);
         }
     }
@@ -229,7 +232,7 @@ fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Ve
 /// Runs the CLI; returns the process exit code. Never panics on user input.
 pub fn run(cli: Cli) -> i32 {
     let out = Output::new(cli.color, cli.message_format);
-    match &cli.command {
+    let code = match &cli.command {
         Command::Check { file } => run_check(&out, file),
         Command::Compile {
             file,
@@ -256,18 +259,19 @@ pub fn run(cli: Cli) -> i32 {
                 dense: !*no_dense,
             },
         ),
-        Command::Explain { code } => run_explain(code),
+        Command::Explain { code } => run_explain(&out, code),
         Command::Fmt { check, files } => run_fmt(&out, files, *check),
-        Command::Lsp => crate::lsp::run(),
+        // The language server, completions and the man page own stdout: no JSON document.
+        Command::Lsp => return crate::lsp::run(),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut std::io::stdout());
-            EXIT_OK
+            return EXIT_OK;
         }
         Command::Man => {
             use clap::CommandFactory;
             let mut page = Vec::new();
-            match clap_mangen::Man::new(Cli::command()).render(&mut page) {
+            return match clap_mangen::Man::new(Cli::command()).render(&mut page) {
                 Ok(()) => {
                     let _ = std::io::stdout().write_all(&page);
                     EXIT_OK
@@ -276,9 +280,10 @@ pub fn run(cli: Cli) -> i32 {
                     say_err(&format!("error: cannot render the man page: {e}\n"));
                     EXIT_USAGE
                 }
-            }
+            };
         }
-    }
+    };
+    out.finish(code)
 }
 
 /// `robc fmt [--check] FILES`: formats each file in place (`-`: stdin to stdout); with
@@ -301,7 +306,7 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
             std::fs::File::open(file).and_then(|mut f| f.read_to_end(&mut bytes))
         };
         if let Err(e) = read {
-            say_err(&format!("error: cannot read `{name}`: {e}\n"));
+            out.error(&format!("cannot read `{name}`: {e}"));
             code = code.max(EXIT_USAGE);
             continue;
         }
@@ -323,24 +328,29 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
         if check {
             if formatted != source {
                 let diff = similar::TextDiff::from_lines(source, &formatted);
-                say_out(&format!(
-                    "{}",
-                    diff.unified_diff()
+                out.text(
+                    "diff",
+                    &diff
+                        .unified_diff()
                         .header(&name, &format!("{name} (formatted)"))
-                ));
+                        .to_string(),
+                );
                 code = code.max(EXIT_SPEC_ERRORS);
                 unformatted += 1;
             }
         } else if stdin {
-            say_out(&formatted);
+            out.text("formatted", &formatted);
         } else if formatted != source {
             // Formatting rewrites its input on purpose.
             if let Err(e) = robc::output::write_atomic(file, formatted.as_bytes()) {
-                say_err(&format!("error: cannot write `{name}`: {e}\n"));
+                out.error(&format!("cannot write `{name}`: {e}"));
                 code = code.max(EXIT_USAGE);
                 continue;
             }
             out.status(&format!("formatted {name}"));
+            if out.json() {
+                out.doc.borrow_mut().files.push(name);
+            }
         }
     }
     if unformatted > 0 {
@@ -381,7 +391,7 @@ fn checked<'a>(out: &Output, loaded: &'a Loaded) -> Result<&'a robc::ir::Spec, i
 }
 
 fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
-    let loaded = match load(args.file) {
+    let loaded = match load(out, args.file) {
         Ok(l) => l,
         Err(code) => return code,
     };
@@ -402,9 +412,9 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     // The scenario first: a misspelt name should not wait for a whole design.
     let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
         let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
-        say_err(&match args.scenario {
+        out.error(&match args.scenario {
             Some(n) => format!(
-                "error: no scenario `{n}` in `{}` (it has: {})\n",
+                "no scenario `{n}` in `{}` (it has: {})",
                 loaded.name,
                 if names.is_empty() {
                     "none".to_string()
@@ -412,7 +422,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
                     names.join(", ")
                 }
             ),
-            None => format!("error: `{}` has no scenario to simulate\n", loaded.name),
+            None => format!("`{}` has no scenario to simulate", loaded.name),
         });
         return EXIT_USAGE;
     };
@@ -420,7 +430,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         Some(list) => match robc::sim::parse_gains(list) {
             Ok(g) => g,
             Err(e) => {
-                say_err(&format!("error: --gains: {e}\n"));
+                out.error(&format!("--gains: {e}"));
                 return EXIT_USAGE;
             }
         },
@@ -485,7 +495,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     if let Some(path) = args.csv {
         files.push(Planned::new(path.to_path_buf(), rendered.csv));
     } else if args.plot.is_none() {
-        say_out(&rendered.csv);
+        out.text("csv", &rendered.csv);
     }
     if let (Some(path), Some(inputs)) = (args.plot, &inputs_plot) {
         files.push(Planned::new(path.to_path_buf(), rendered.response_svg));
@@ -494,7 +504,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     match write_planned(out, &[args.file], &files) {
         Ok(written) => {
             for p in written {
-                out.status(&format!("wrote {}", p.display()));
+                out.wrote(&p);
             }
             EXIT_OK
         }
@@ -502,10 +512,22 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     }
 }
 
-/// Where and how diagnostics and messages go.
+/// Where and how diagnostics and messages go. With `--message-format json`, nothing is
+/// printed on stdout until [`Output::finish`] prints the one JSON document of the run
+/// (README.md, "Machine-readable output"), whichever stage stopped it.
 struct Output {
     colour: bool,
     format: MessageFormat,
+    doc: std::cell::RefCell<JsonDoc>,
+}
+
+/// What a JSON-mode run collects for its one document.
+#[derive(Default)]
+struct JsonDoc {
+    diagnostics: Vec<serde_json::Value>,
+    errors: Vec<String>,
+    files: Vec<String>,
+    outputs: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Output {
@@ -517,41 +539,116 @@ impl Output {
                 std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
             }
         };
-        Output { colour, format }
+        Output {
+            colour,
+            format,
+            doc: Default::default(),
+        }
     }
 
-    /// Prints diagnostics (human: stderr; JSON: stdout).
+    fn json(&self) -> bool {
+        self.format == MessageFormat::Json
+    }
+
+    /// Reports diagnostics (human: stderr; JSON: the document's `diagnostics`).
     fn diagnostics(&self, name: &str, source: &str, diags: &[Diagnostic]) {
-        match self.format {
-            MessageFormat::Json => {
-                say_out(&format!("{}\n", diag::render::json(name, source, diags)))
+        if self.json() {
+            if let serde_json::Value::Array(items) = diag::render::json_value(name, source, diags) {
+                self.doc.borrow_mut().diagnostics.extend(items);
             }
-            MessageFormat::Human => {
-                // The same text a build script prints through robc::Config.
-                say_err(&diag::render::for_terminal(
-                    name,
-                    source,
-                    diags,
-                    self.colour,
-                ));
-            }
+        } else {
+            // The same text a build script prints through robc::Config.
+            say_err(&diag::render::for_terminal(
+                name,
+                source,
+                diags,
+                self.colour,
+            ));
         }
     }
 
     /// A coded error that is not about a place in the spec (E0603): no source excerpt and
     /// no "the spec has errors" summary.
     fn coded_error(&self, d: &Diagnostic) {
-        match self.format {
-            MessageFormat::Json => say_out(&format!(
-                "{}\n",
-                diag::render::json("", "", std::slice::from_ref(d))
-            )),
-            MessageFormat::Human => say_err(&if self.colour {
-                diag::render::colored("", "", std::slice::from_ref(d))
-            } else {
-                diag::render::plain("", "", std::slice::from_ref(d))
-            }),
+        let one = std::slice::from_ref(d);
+        if self.json() {
+            self.diagnostics("", "", one);
+        } else if self.colour {
+            say_err(&diag::render::colored("", "", one));
+        } else {
+            say_err(&diag::render::plain("", "", one));
         }
+    }
+
+    /// A problem without a code (I/O, usage): always on stderr; in JSON mode also in the
+    /// document's `errors`.
+    fn error(&self, message: &str) {
+        say_err(&format!("error: {message}\n"));
+        if self.json() {
+            self.doc.borrow_mut().errors.push(message.to_string());
+        }
+    }
+
+    /// Text a command produces (a report, a CSV, ...): stdout, or in JSON mode the
+    /// document's `outputs.KIND` (appended to when a command produces several).
+    fn text(&self, kind: &str, text: &str) {
+        if !self.json() {
+            say_out(text);
+            return;
+        }
+        let mut doc = self.doc.borrow_mut();
+        match doc.outputs.get_mut(kind) {
+            Some(serde_json::Value::String(s)) => s.push_str(text),
+            _ => {
+                doc.outputs.insert(
+                    kind.to_string(),
+                    serde_json::Value::String(text.to_string()),
+                );
+            }
+        }
+    }
+
+    /// A JSON value a command produces (the JSON report): pretty-printed on stdout, or in
+    /// JSON mode the document's `outputs.KIND` as a value, not as a string.
+    fn value(&self, kind: &str, value: serde_json::Value) {
+        if self.json() {
+            self.doc
+                .borrow_mut()
+                .outputs
+                .insert(kind.to_string(), value);
+        } else {
+            let mut text = serde_json::to_string_pretty(&value)
+                .expect("a serde_json::Value always serialises");
+            text.push('\n');
+            say_out(&text);
+        }
+    }
+
+    /// A file written: a status line, and in JSON mode the document's `files`.
+    fn wrote(&self, path: &Path) {
+        self.status(&format!("wrote {}", path.display()));
+        if self.json() {
+            self.doc.borrow_mut().files.push(path.display().to_string());
+        }
+    }
+
+    /// Ends the run with exit code `code`; in JSON mode prints its one document.
+    fn finish(&self, code: i32) -> i32 {
+        if self.json() {
+            let doc = std::mem::take(&mut *self.doc.borrow_mut());
+            let value = serde_json::json!({
+                "exit_code": code,
+                "diagnostics": doc.diagnostics,
+                "errors": doc.errors,
+                "files": doc.files,
+                "outputs": doc.outputs,
+            });
+            let mut text = serde_json::to_string_pretty(&value)
+                .expect("a serde_json::Value always serialises");
+            text.push('\n');
+            say_out(&text);
+        }
+        code
     }
 
     /// A progress or status line (human mode only; JSON mode keeps stdout machine-readable).
@@ -619,7 +716,7 @@ struct Loaded {
 }
 
 /// Reads and checks a file. I/O problems are reported here and give `Err(EXIT_USAGE)`.
-fn load(file: &Path) -> Result<Loaded, i32> {
+fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
     let name = file.display().to_string();
     let mut bytes = Vec::new();
     let read = std::fs::File::open(file).and_then(|f| {
@@ -629,7 +726,7 @@ fn load(file: &Path) -> Result<Loaded, i32> {
             .read_to_end(&mut bytes)
     });
     if let Err(e) = read {
-        say_err(&format!("error: cannot read `{name}`: {e}\n"));
+        out.error(&format!("cannot read `{name}`: {e}"));
         return Err(EXIT_USAGE);
     }
     let (source, result) = robc::check_bytes(&name, &bytes);
@@ -641,15 +738,12 @@ fn load(file: &Path) -> Result<Loaded, i32> {
 }
 
 fn run_check(out: &Output, file: &Path) -> i32 {
-    let loaded = match load(file) {
+    let loaded = match load(out, file) {
         Ok(l) => l,
         Err(code) => return code,
     };
     match &loaded.result {
         Ok(spec) => {
-            if out.format == MessageFormat::Json {
-                say_out("[]\n");
-            }
             out.status(&format!("ok: {}", summary(&loaded.name, spec)));
             EXIT_OK
         }
@@ -674,7 +768,7 @@ fn summary(name: &str, spec: &robc::ir::Spec) -> String {
 }
 
 fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit]) -> i32 {
-    let loaded = match load(file) {
+    let loaded = match load(out, file) {
         Ok(l) => l,
         Err(code) => return code,
     };
@@ -682,14 +776,11 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         Ok(spec) => spec,
         Err(code) => return code,
     };
-    if out.format == MessageFormat::Json {
-        say_out("[]\n");
-    }
     out.status(&format!("checked {}", summary(&loaded.name, spec)));
     if let Some(dir) = out_dir
         && let Err(e) = std::fs::create_dir_all(dir)
     {
-        say_err(&format!("error: cannot create `{}`: {e}\n", dir.display()));
+        out.error(&format!("cannot create `{}`: {e}", dir.display()));
         return EXIT_USAGE;
     }
     if robc::sim::limits::has_limits(spec)
@@ -748,7 +839,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             out_dir,
             out,
         ) {
-            Ok(Emitted::Stdout(text)) => stdout.push(text),
+            Ok(Emitted::Stdout(text)) => stdout.push((kind, text)),
             Ok(Emitted::Files(planned)) => files.extend(planned),
             Ok(Emitted::NotImplemented(why)) => {
                 out.status(&format!(
@@ -763,13 +854,16 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     match write_planned(out, &[file], &files) {
         Ok(written) => {
             for f in written {
-                out.status(&format!("wrote {}", f.display()));
+                out.wrote(&f);
             }
         }
         Err(code) => return code,
     }
-    for text in stdout {
-        say_out(&text);
+    for (kind, text) in stdout {
+        match text {
+            Stdout::Text(t) => out.text(kind.name(), &t),
+            Stdout::Json(v) => out.value(kind.name(), v),
+        }
     }
     if !missing.is_empty() {
         out.status(&format!(
@@ -797,10 +891,16 @@ fn emit_one(
     Ok(match kind {
         Emit::Report => text_output(robc::report::text(compilation), out_dir, &stem, "txt")?,
         Emit::Json => {
-            let mut text = serde_json::to_string_pretty(&robc::report::json(compilation))
-                .expect("a serde_json::Value always serialises");
-            text.push('\n');
-            text_output(text, out_dir, &stem, "json")?
+            let value = robc::report::json(compilation);
+            match out_dir {
+                None => Emitted::Stdout(Stdout::Json(value)),
+                Some(_) => {
+                    let mut text = serde_json::to_string_pretty(&value)
+                        .expect("a serde_json::Value always serialises");
+                    text.push('\n');
+                    text_output(text, out_dir, &stem, "json")?
+                }
+            }
         }
         // One module holds controller, plant and simulator: both kinds write the files
         // `robc::Config::new().compile(..)` writes.
@@ -822,13 +922,13 @@ fn emit_rust(
         ));
     };
     let Some(dir) = out_dir else {
-        return Ok(Emitted::Stdout(
+        return Ok(Emitted::Stdout(Stdout::Text(
             generated
                 .files
                 .iter()
                 .map(|f| f.contents.as_str())
                 .collect(),
-        ));
+        )));
     };
     Ok(Emitted::Files(
         generated
@@ -855,8 +955,8 @@ fn plots(
 ) -> Result<Emitted, i32> {
     let spec = &compilation.spec;
     if spec.scenarios.is_empty() {
-        say_err(&format!(
-            "error: --emit plots: `{}` has no scenario to simulate\n",
+        out.error(&format!(
+            "--emit plots: `{}` has no scenario to simulate",
             loaded.name
         ));
         return Err(EXIT_USAGE);
@@ -899,7 +999,7 @@ fn text_output(
     ext: &str,
 ) -> Result<Emitted, i32> {
     match out_dir {
-        None => Ok(Emitted::Stdout(text)),
+        None => Ok(Emitted::Stdout(Stdout::Text(text))),
         Some(dir) => Ok(Emitted::Files(vec![Planned::new(
             dir.join(format!("{stem}.{ext}")),
             text,
@@ -907,24 +1007,25 @@ fn text_output(
     }
 }
 
-fn run_explain(code: &str) -> i32 {
+fn run_explain(out: &Output, code: &str) -> i32 {
     match codes::lookup(code) {
         Some(info) => {
-            say_out(&format!(
-                "{}: {}\n\n{}\n",
-                info.code,
-                info.title,
-                wrap(info.explanation, 80)
-            ));
+            out.text(
+                "explanation",
+                &format!(
+                    "{}: {}\n\n{}\n",
+                    info.code,
+                    info.title,
+                    wrap(info.explanation, 80)
+                ),
+            );
             EXIT_OK
         }
         None => {
             let suggestion = robc::sema::did_you_mean(code, codes::REGISTRY.iter().map(|c| c.code))
                 .map(|c| format!(" (did you mean {c}?)"))
                 .unwrap_or_default();
-            say_err(&format!(
-                "error: unknown diagnostic code `{code}`{suggestion}\n"
-            ));
+            out.error(&format!("unknown diagnostic code `{code}`{suggestion}"));
             EXIT_USAGE
         }
     }

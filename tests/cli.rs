@@ -53,13 +53,79 @@ fn json_messages() {
     let out = robc(&["--message-format", "json", "check", BAD]);
     assert_eq!(out.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
-    assert_eq!(v[0]["code"], "E0101");
-    assert_eq!(v[0]["labels"][0]["start_pos"]["line"], 9);
+    let d = &v["diagnostics"];
+    assert_eq!(d[0]["code"], "E0101");
+    assert_eq!(d[0]["labels"][0]["start_pos"]["line"], 9);
+    assert_eq!(v["exit_code"], 1);
     let ok = robc(&["check", "--message-format", "json", "examples/f16.rt"]);
     assert_eq!(ok.status.code(), Some(0));
     assert_eq!(
         serde_json::from_slice::<serde_json::Value>(&ok.stdout).unwrap(),
-        serde_json::json!([])
+        serde_json::json!({
+            "exit_code": 0, "diagnostics": [], "errors": [], "files": [], "outputs": {}
+        })
+    );
+}
+
+/// The JSON values on stdout, however many there are.
+fn json_values(stdout: &[u8]) -> Vec<serde_json::Value> {
+    serde_json::Deserializer::from_slice(stdout)
+        .into_iter::<serde_json::Value>()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", text(stdout)))
+}
+
+/// Issue 14 item 7: `--message-format json` prints exactly one JSON document on stdout,
+/// whichever stage stops the run (README.md, "Machine-readable output").
+#[test]
+fn json_mode_prints_exactly_one_document() {
+    let run = |file: &str, emit: &str| {
+        let out = robc(&["--message-format", "json", "compile", file, "--emit", emit]);
+        let mut docs = json_values(&out.stdout);
+        assert_eq!(docs.len(), 1, "{file}: {}", text(&out.stdout));
+        let doc = docs.remove(0);
+        assert_eq!(doc["exit_code"], out.status.code().unwrap(), "{file}");
+        doc
+    };
+    // Fails at check.
+    let check = run(BAD, "json");
+    assert_eq!(check["exit_code"], 1);
+    assert_eq!(check["diagnostics"][0]["code"], "E0101");
+    assert_eq!(check["outputs"], serde_json::json!({}));
+    // Checks, fails at design.
+    let design = run(
+        "tests/synth_cases/f16_gain_bound_too_small.rt",
+        "json,report",
+    );
+    assert_eq!(design["exit_code"], 1);
+    assert!(
+        design["diagnostics"][0]["code"]
+            .as_str()
+            .unwrap()
+            .starts_with("E04")
+    );
+    assert_eq!(design["outputs"], serde_json::json!({}));
+    // Succeeds: the report as text and the JSON report as a value, in one document.
+    let ok = run("examples/f16.rt", "json,report");
+    assert_eq!(ok["exit_code"], 0);
+    assert_eq!(ok["diagnostics"], serde_json::json!([]));
+    assert_eq!(ok["outputs"]["json"]["n"], 3);
+    assert!(
+        ok["outputs"]["report"]
+            .as_str()
+            .unwrap()
+            .contains("A** (rows")
+    );
+    // An I/O error is in the document too.
+    let missing = robc(&["--message-format", "json", "compile", "no/such.rt"]);
+    let docs = json_values(&missing.stdout);
+    assert_eq!(docs.len(), 1);
+    assert_eq!(docs[0]["exit_code"], 2);
+    assert!(
+        docs[0]["errors"][0]
+            .as_str()
+            .unwrap()
+            .contains("no/such.rt")
     );
 }
 

@@ -140,7 +140,24 @@ struct JsonDiagnostic<'a> {
 /// JSON for `--message-format json` and the playground: an array of diagnostics, each with
 /// code, message, labels (byte spans plus 1-based line/column ranges), notes and help.
 pub fn json(file_name: &str, source: &str, diags: &[Diagnostic]) -> String {
-    let items: Vec<JsonDiagnostic> = diags
+    // Serialising plain structs of strings and numbers cannot fail.
+    serde_json::to_string_pretty(&json_items(file_name, source, diags))
+        .unwrap_or_else(|_| "[]".into())
+}
+
+/// The diagnostics of [`json`] as a value, for embedding them in a larger document (the
+/// `diagnostics` field of `robc --message-format json`).
+pub fn json_value(file_name: &str, source: &str, diags: &[Diagnostic]) -> serde_json::Value {
+    serde_json::to_value(json_items(file_name, source, diags))
+        .unwrap_or_else(|_| serde_json::Value::Array(Vec::new()))
+}
+
+fn json_items<'a>(
+    file_name: &'a str,
+    source: &str,
+    diags: &'a [Diagnostic],
+) -> Vec<JsonDiagnostic<'a>> {
+    diags
         .iter()
         .map(|d| JsonDiagnostic {
             file: file_name,
@@ -163,9 +180,7 @@ pub fn json(file_name: &str, source: &str, diags: &[Diagnostic]) -> String {
             notes: &d.notes,
             help: d.help.as_deref(),
         })
-        .collect();
-    // Serialising plain structs of strings and numbers cannot fail.
-    serde_json::to_string_pretty(&items).unwrap_or_else(|_| "[]".into())
+        .collect()
 }
 
 #[cfg(test)]
