@@ -103,6 +103,19 @@ impl Derivation {
         )
     }
 
+    /// Moves a point of [`Self::q_box`] into Q as reported: each coordinate clamped to the
+    /// nearest floats of the exact bounds. The outward-rounded box reaches one rounding step
+    /// past a bound that is not a float (0.012000000000000002 for 0.012), and a reported
+    /// worst point or counterexample must lie in Q as the spec states it.
+    pub fn clamp_into_q(&self, q: &mut [f64]) {
+        for (x, p) in q.iter_mut().zip(&self.uncertain) {
+            let (lo, hi) = (p.min.to_f64(), p.max.to_f64());
+            if lo <= hi && !x.is_nan() {
+                *x = x.clamp(lo, hi);
+            }
+        }
+    }
+
     /// The nominal point of Q (f64).
     pub fn nominal(&self) -> Vec<f64> {
         self.uncertain.iter().map(|p| p.nominal.to_f64()).collect()

@@ -1089,6 +1089,9 @@ pub fn to_json(d: &Design) -> serde_json::Value {
         "eps": d.steps.iter().map(|s| num(s.eps)).collect::<Vec<_>>(),
         "eps_rules": d.steps.iter().map(|s| s.rule.describe()).collect::<Vec<_>>(),
         "gains": d.gains.iter().map(|g| num(*g)).collect::<Vec<_>>(),
+        // The exact rationals when the design knows them (null otherwise): the floats in
+        // "gains" are their nearest f64s.
+        "gains_exact": d.gains_exact.as_ref().map(|g| g.iter().map(|x| x.to_string()).collect::<Vec<_>>()),
         "control_law": control_law(d),
         "margin": {"worst_spectral_abscissa": num(d.margin),
                    "at": d.param_names.iter().zip(&d.margin_at).map(|(n, v)| (n.clone(), num(*v))).collect::<serde_json::Map<_, _>>()},
@@ -1133,26 +1136,32 @@ pub fn design_with(
         output: spec.model.output.name.clone(),
         span: spec.design.span,
     };
-    synthesise_with(&p, &spec.design, feasible).map_err(|e| {
-        let mut diag = to_diagnostic(&e, &p, &spec.design);
-        if matches!(
-            e,
-            SynthError::Staircase(
-                StaircaseError::NoColumn { .. } | StaircaseError::GivenNoColumn { .. }
-            ) | SynthError::EmptyRegion { .. }
-        ) {
-            // The structural reason first: it explains the notes of the search below it.
-            if let Some(note) = unstabilisable_note(d) {
-                diag.notes.insert(0, note);
-                diag.help = Some(
+    synthesise_with(&p, &spec.design, feasible)
+        .map(|mut design| {
+            // The margin's worst point lies in Q as the spec states it.
+            d.clamp_into_q(&mut design.margin_at);
+            design
+        })
+        .map_err(|e| {
+            let mut diag = to_diagnostic(&e, &p, &spec.design);
+            if matches!(
+                e,
+                SynthError::Staircase(
+                    StaircaseError::NoColumn { .. } | StaircaseError::GivenNoColumn { .. }
+                ) | SynthError::EmptyRegion { .. }
+            ) {
+                // The structural reason first: it explains the notes of the search below it.
+                if let Some(note) = unstabilisable_note(d) {
+                    diag.notes.insert(0, note);
+                    diag.help = Some(
                     "no T or eps can help while such a mode exists: change the model (its input \
                      or its output) or narrow the interval of the uncertain parameters"
                         .into(),
                 );
+                }
             }
-        }
-        vec![diag]
-    })
+            vec![diag]
+        })
 }
 
 /// A note for a failed design: the points of Q (the nominal point and a grid: 5 values

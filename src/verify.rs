@@ -528,6 +528,7 @@ pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
     let q = d.q_box();
     let mut cert = sweep(&plant, gains, &q, &names, &opts);
     if matches!(cert.proof, Proof::Counterexample { .. }) {
+        clamp_points(d, &mut cert);
         return cert;
     }
     let mut proof = symbolic::prove(d, gains, &q, &opts);
@@ -541,7 +542,18 @@ pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
     }
     cert.certified = matches!(proof, Proof::Proven { .. });
     cert.proof = proof;
+    clamp_points(d, &mut cert);
     cert
+}
+
+/// Every point a certificate reports, clamped into Q ([`crate::derive::Derivation::clamp_into_q`]).
+fn clamp_points(d: &crate::derive::Derivation, c: &mut Certificate) {
+    d.clamp_into_q(&mut c.worst_at);
+    d.clamp_into_q(&mut c.damping_at);
+    match &mut c.proof {
+        Proof::Counterexample { q, .. } | Proof::Undecided { q, .. } => d.clamp_into_q(q),
+        Proof::Proven { .. } => {}
+    }
 }
 
 #[cfg(test)]

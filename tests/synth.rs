@@ -134,3 +134,38 @@ fn synthesis_error_cases() {
         insta::assert_snapshot!(robc::diag::render::plain(&name, &src, &diags));
     });
 }
+
+/// Issue 14 item 12: the box the verifier works on is rounded outward, one rounding step
+/// past a bound that is not a float (6.1 here); every reported point is clamped back into
+/// Q as the spec states it, and the certificate of the F-16 design reports its points there.
+#[test]
+fn reported_points_lie_in_q_as_stated() {
+    let src = std::fs::read_to_string("examples/f16.rt")
+        .unwrap()
+        .replace("CLa in [1.5, 6.0]", "CLa in [1.5, 6.1]");
+    let spec = robc::check("f16b.rt", &src).unwrap();
+    let d = robc::derive::derive(&spec).unwrap();
+    let hi = d.q_box().0[0].hi;
+    assert!(hi > 6.1, "the enclosure reaches past 6.1: {hi}");
+    let mut p = vec![hi];
+    d.clamp_into_q(&mut p);
+    assert_eq!(p, vec![6.1]);
+    let c = robc::verify::certify(&d, &[4450.0, 2250.0, 0.0, -300.0]);
+    for q in [&c.worst_at, &c.damping_at] {
+        assert!((1.5..=6.1).contains(&q[0]), "{q:?}");
+    }
+    // The exact gains are in the JSON next to the floats.
+    let f16 = robc::compile(
+        "examples/f16.rt",
+        &std::fs::read_to_string("examples/f16.rt").unwrap(),
+    )
+    .unwrap();
+    let doc = robc::report::json(&f16);
+    let exact = doc["gains_exact"].as_array().expect("gains_exact");
+    assert_eq!(exact.len(), doc["gains"].as_array().unwrap().len());
+    for (e, g) in exact.iter().zip(doc["gains"].as_array().unwrap()) {
+        let r: num_rational::BigRational = e.as_str().unwrap().parse().unwrap();
+        let f = num_traits::ToPrimitive::to_f64(&r).unwrap();
+        assert_eq!(f, g.as_f64().unwrap(), "{e} is the exact value of {g}");
+    }
+}

@@ -1069,7 +1069,7 @@ impl SampledPlant for DerivedSampledPlant<'_> {
 pub fn certify(d: &Derivation, gains: &[f64], timing: Option<Timing>) -> SampledCertificate {
     let plant = DerivedSampledPlant::new(d);
     let names: Vec<String> = d.uncertain.iter().map(|p| p.name.clone()).collect();
-    verify(
+    let mut c = verify(
         &plant,
         d.r,
         gains,
@@ -1077,7 +1077,15 @@ pub fn certify(d: &Derivation, gains: &[f64], timing: Option<Timing>) -> Sampled
         &d.q_box(),
         &names,
         &Options::default(),
-    )
+    );
+    // Reported points lie in Q as the spec states it (Derivation::clamp_into_q).
+    d.clamp_into_q(&mut c.worst_at);
+    if let Some(SampledProof::Counterexample { q, .. } | SampledProof::Undecided { q, .. }) =
+        &mut c.proof
+    {
+        d.clamp_into_q(q);
+    }
+    c
 }
 
 /// A cheap screen for synthesis (issue 13 item 3): whether the loop with gains f is stable
