@@ -53,13 +53,79 @@ fn json_messages() {
     let out = robc(&["--message-format", "json", "check", BAD]);
     assert_eq!(out.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
-    assert_eq!(v[0]["code"], "E0101");
-    assert_eq!(v[0]["labels"][0]["start_pos"]["line"], 9);
+    let d = &v["diagnostics"];
+    assert_eq!(d[0]["code"], "E0101");
+    assert_eq!(d[0]["labels"][0]["start_pos"]["line"], 9);
+    assert_eq!(v["exit_code"], 1);
     let ok = robc(&["check", "--message-format", "json", "examples/f16.rt"]);
     assert_eq!(ok.status.code(), Some(0));
     assert_eq!(
         serde_json::from_slice::<serde_json::Value>(&ok.stdout).unwrap(),
-        serde_json::json!([])
+        serde_json::json!({
+            "exit_code": 0, "diagnostics": [], "errors": [], "files": [], "outputs": {}
+        })
+    );
+}
+
+/// The JSON values on stdout, however many there are.
+fn json_values(stdout: &[u8]) -> Vec<serde_json::Value> {
+    serde_json::Deserializer::from_slice(stdout)
+        .into_iter::<serde_json::Value>()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", text(stdout)))
+}
+
+/// Issue 14 item 7: `--message-format json` prints exactly one JSON document on stdout,
+/// whichever stage stops the run (README.md, "Machine-readable output").
+#[test]
+fn json_mode_prints_exactly_one_document() {
+    let run = |file: &str, emit: &str| {
+        let out = robc(&["--message-format", "json", "compile", file, "--emit", emit]);
+        let mut docs = json_values(&out.stdout);
+        assert_eq!(docs.len(), 1, "{file}: {}", text(&out.stdout));
+        let doc = docs.remove(0);
+        assert_eq!(doc["exit_code"], out.status.code().unwrap(), "{file}");
+        doc
+    };
+    // Fails at check.
+    let check = run(BAD, "json");
+    assert_eq!(check["exit_code"], 1);
+    assert_eq!(check["diagnostics"][0]["code"], "E0101");
+    assert_eq!(check["outputs"], serde_json::json!({}));
+    // Checks, fails at design.
+    let design = run(
+        "tests/synth_cases/f16_gain_bound_too_small.rt",
+        "json,report",
+    );
+    assert_eq!(design["exit_code"], 1);
+    assert!(
+        design["diagnostics"][0]["code"]
+            .as_str()
+            .unwrap()
+            .starts_with("E04")
+    );
+    assert_eq!(design["outputs"], serde_json::json!({}));
+    // Succeeds: the report as text and the JSON report as a value, in one document.
+    let ok = run("examples/f16.rt", "json,report");
+    assert_eq!(ok["exit_code"], 0);
+    assert_eq!(ok["diagnostics"], serde_json::json!([]));
+    assert_eq!(ok["outputs"]["json"]["n"], 3);
+    assert!(
+        ok["outputs"]["report"]
+            .as_str()
+            .unwrap()
+            .contains("A** (rows")
+    );
+    // An I/O error is in the document too.
+    let missing = robc(&["--message-format", "json", "compile", "no/such.rt"]);
+    let docs = json_values(&missing.stdout);
+    assert_eq!(docs.len(), 1);
+    assert_eq!(docs[0]["exit_code"], 2);
+    assert!(
+        docs[0]["errors"][0]
+            .as_str()
+            .unwrap()
+            .contains("no/such.rt")
     );
 }
 
@@ -199,11 +265,15 @@ fn a_byte_order_mark_is_accepted() {
             serde_json::from_slice(&with.stdout).unwrap(),
             serde_json::from_slice(&without.stdout).unwrap(),
         );
-        for (da, db) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+        let (a, b) = (
+            a["diagnostics"].as_array().unwrap(),
+            b["diagnostics"].as_array().unwrap(),
+        );
+        for (da, db) in a.iter().zip(b) {
             assert_eq!(da["message"], db["message"]);
             assert_eq!(da["labels"][0]["start_pos"], db["labels"][0]["start_pos"]);
         }
-        assert_eq!(a.as_array().unwrap().len(), b.as_array().unwrap().len());
+        assert_eq!(a.len(), b.len());
     }
 }
 
@@ -229,4 +299,112 @@ fn compile_warns_about_an_operating_point_off_equilibrium() {
         err.contains("this is 5.000000e-1 at the operating point"),
         "{err}"
     );
+}
+
+/// A fresh directory under the target's temporary directory.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Issue 14 item 5: robc never writes over a file it read, nor two outputs to one path; a
+/// refused run writes nothing at all.
+#[test]
+fn outputs_never_replace_an_input_or_each_other() {
+    let spec = std::fs::read_to_string("examples/f16.rt").unwrap();
+    for name in ["x.txt", "x.json"] {
+        let dir = fresh_dir(&format!("cli-collide-{name}"));
+        let input = dir.join(name);
+        std::fs::write(&input, &spec).unwrap();
+        // `DIR/./` is another spelling of DIR: the comparison is of resolved paths.
+        let out_dir = dir.join(".");
+        let out = robc(&[
+            "compile",
+            input.to_str().unwrap(),
+            "-o",
+            out_dir.to_str().unwrap(),
+            "--emit",
+            "report,json",
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("error[E0603]"),
+            "{}",
+            text(&out.stderr)
+        );
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), spec, "{name}");
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(left.len(), 1, "{name}: the refused run wrote nothing");
+    }
+
+    let dir = fresh_dir("cli-collide-simulate");
+    let input = dir.join("f16.rt");
+    std::fs::write(&input, &spec).unwrap();
+    let gains = "4450,2250,0,-300";
+    let sim = |csv: &std::path::Path, plot: &std::path::Path| {
+        robc(&[
+            "simulate",
+            input.to_str().unwrap(),
+            "--gains",
+            gains,
+            "--csv",
+            csv.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ])
+    };
+    // The CSV over the spec; the CSV over the second plot (`NAME-inputs.svg`).
+    for (csv, plot) in [
+        (input.clone(), dir.join("a.svg")),
+        (dir.join("a-inputs.svg"), dir.join("a.svg")),
+    ] {
+        let out = sim(&csv, &plot);
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(text(&out.stderr).contains("error[E0603]"));
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), spec);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    }
+    let explain = robc(&["explain", "E0603"]);
+    assert_eq!(explain.status.code(), Some(0));
+}
+
+/// Issue 14 item 6: outputs are written to a temporary file and renamed into place, so an
+/// interrupted run leaves the old file or the new one, never a truncated one. Visible from
+/// outside as a new inode for a rewritten report, and no temporary file left behind.
+#[cfg(unix)]
+#[test]
+fn outputs_are_replaced_atomically() {
+    use std::os::unix::fs::MetadataExt;
+    let dir = fresh_dir("cli-atomic");
+    let d = dir.to_str().unwrap();
+    let report = dir.join("f16.txt");
+    std::fs::write(&report, "an old, stale report").unwrap();
+    let before = std::fs::metadata(&report).unwrap().ino();
+    let out = robc(&[
+        "compile",
+        "examples/f16.rt",
+        "-o",
+        d,
+        "--emit",
+        "report,json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_ne!(
+        std::fs::metadata(&report).unwrap().ino(),
+        before,
+        "renamed, not rewritten"
+    );
+    assert!(
+        std::fs::read_to_string(&report)
+            .unwrap()
+            .contains("A** (rows")
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["f16.json", "f16.txt"]);
 }
