@@ -1278,6 +1278,7 @@ impl Checker {
         for item in &d.items {
             let (key, span) = match item {
                 DesignItem::Track { span, .. } => ("`track`", *span),
+                DesignItem::Matrix(m) if m.name.name == "epsilon" => ("`epsilon`", m.span),
                 DesignItem::Matrix(m) => ("`T`", m.span),
                 DesignItem::Epsilon { span, .. } => ("`epsilon`", *span),
                 DesignItem::CoreDegree { span, .. } => ("`core degree`", *span),
@@ -1286,6 +1287,7 @@ impl Checker {
             };
             if let DesignItem::Matrix(m) = item
                 && m.name.name != "T"
+                && m.name.name != "epsilon"
             {
                 self.error(
                     Diagnostic::error("E0112", format!("unknown design matrix `{}`", m.name.name))
@@ -1339,6 +1341,12 @@ impl Checker {
                     }
                     let _ = span;
                 }
+                // `epsilon = [...]` with expressions in it (`k/2` with a constant k): the
+                // same exact values as T's entries, and the same reasons when refused.
+                DesignItem::Matrix(m) if m.name.name == "epsilon" => match self.epsilon_exprs(m) {
+                    Some(vals) => epsilon = ir::EpsChoice::Explicit(vals),
+                    None => ok = false,
+                },
                 DesignItem::Matrix(m) => t_ast = Some(m),
                 DesignItem::Epsilon { choice, .. } => match choice {
                     ast::EpsAst::Optimise => epsilon = ir::EpsChoice::Optimise,
@@ -1467,6 +1475,58 @@ impl Checker {
             controller,
             span: d.span,
         })
+    }
+
+    /// The values of `epsilon = [e1, e2, ...]` whose entries are constant expressions
+    /// rather than plain numbers: each must be an exact positive rational (E0204, E0205,
+    /// E0215 otherwise).
+    fn epsilon_exprs(&mut self, m: &ast::MatrixAssign) -> Option<Vec<(BigRational, Span)>> {
+        let MatrixLit::List(es, span) = &m.value else {
+            return None;
+        };
+        if es.is_empty() {
+            self.error(
+                Diagnostic::error("E0215", "the epsilon list is empty")
+                    .with_primary(*span, "no values")
+                    .with_help("give one value per staircase step, or `epsilon = optimise`"),
+            );
+            return None;
+        }
+        let mut vals = Vec::new();
+        let mut ok = true;
+        for e in es {
+            let MatrixLit::Scalar(e) = e else {
+                self.error(
+                    Diagnostic::error("E0215", "every epsilon must be a positive number")
+                        .with_primary(e.span(), "a list, not a number")
+                        .with_help(
+                            "epsilon is a flat list `[e1, e2, ...]`, one value per staircase step",
+                        ),
+                );
+                ok = false;
+                continue;
+            };
+            let Some(ir_expr) = self.expr(e, Ctx::Exact("an epsilon")) else {
+                ok = false;
+                continue;
+            };
+            match exact::eval(&ir_expr, &self.const_values) {
+                Ok(v) if v.is_positive() => vals.push((v, e.span)),
+                Ok(v) => {
+                    self.error(
+                        Diagnostic::error("E0215", "every epsilon must be a positive number")
+                            .with_primary(e.span, format!("its value is {v}"))
+                            .with_help("the epsilons scale the staircase steps and must be > 0 (method.md section 5)"),
+                    );
+                    ok = false;
+                }
+                Err(x) => {
+                    self.error(x.diagnostic("an epsilon"));
+                    ok = false;
+                }
+            }
+        }
+        ok.then_some(vals)
     }
 
     /// `track NAME` / `reference NAME`: NAME must be the model's output.

@@ -286,4 +286,32 @@ mod tests {
         assert!(d.message.contains("a name"), "{}", d.message);
         assert_eq!(d.primary_span(), Some(Span::new(16, 17)));
     }
+
+    /// Issue 14 item 11: every number that is not an expression (eps, durations, limits,
+    /// ...) may be an exact fraction, so `epsilon = [1, 93/1000]` means 93/1000 exactly.
+    #[test]
+    fn quantities_accept_exact_fractions() {
+        use super::ast::{DesignItem, EpsAst};
+        let file = parse("design { epsilon = [1, 93/1000, -2 / 3, 1.5/2e1] }").unwrap();
+        let Item::Design(d) = &file.items[0] else {
+            panic!("{:?}", file.items[0])
+        };
+        let DesignItem::Epsilon {
+            choice: EpsAst::List(qs),
+            ..
+        } = &d.items[0]
+        else {
+            panic!("{:?}", d.items[0])
+        };
+        let values: Vec<String> = qs.iter().map(|q| q.value.to_string()).collect();
+        assert_eq!(values, ["1", "93/1000", "-2/3", "3/40"]);
+        // The span covers the whole fraction, for diagnostics that point at it.
+        assert_eq!(qs[1].span, Span::new(23, 30));
+        let d = parse("design { epsilon = [1, 3/0] }").unwrap_err();
+        assert_eq!(d.code, "E0205");
+        assert_eq!(d.primary_span(), Some(Span::new(23, 26)));
+        // A unit after a fraction, and `deg/s` still a unit rather than a division.
+        let file = parse("scenario s { duration 1/2 s limit u in [-1/3, 1/3] rate 60 deg/s }");
+        assert!(file.is_ok(), "{file:?}");
+    }
 }

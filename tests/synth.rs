@@ -169,3 +169,31 @@ fn reported_points_lie_in_q_as_stated() {
         assert_eq!(f, g.as_f64().unwrap(), "{e} is the exact value of {g}");
     }
 }
+
+/// Issue 14 item 11: an epsilon written as a decimal, as an exact fraction or as a constant
+/// expression is the same exact number, so the three specs design the same exact gains.
+#[test]
+fn epsilon_as_decimal_fraction_or_expression_designs_the_same_gains() {
+    let spec = |eps: &str| {
+        format!(
+            "model m {{\n  const k = 2\n  uncertain p in [1, 2] nominal 3/2\n  state x\n  \
+             state v\n  input u\n  output x\n  A = [[0, 1], [-k, -p]]\n  b = [0, 1]\n}}\n\
+             design {{\n  track x order 1\n  epsilon = {eps}\n}}\n"
+        )
+    };
+    let gains = |eps: &str| {
+        let src = spec(eps);
+        let c = robc::compile("eps.rt", &src).unwrap_or_else(|d| {
+            panic!("{eps}:\n{}", robc::diag::render::plain("eps.rt", &src, &d))
+        });
+        (
+            c.design.gains,
+            c.design.gains_exact.expect("exact eps gives exact gains"),
+        )
+    };
+    let decimal = gains("[0.5, 0.093]");
+    assert_eq!(gains("[1/2, 93/1000]"), decimal);
+    assert_eq!(gains("[1/k, 93/(500*k)]"), decimal);
+    // A different eps gives different gains: the values are really read.
+    assert_ne!(gains("[1/3, 93/1000]").1, decimal.1);
+}

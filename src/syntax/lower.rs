@@ -527,10 +527,23 @@ fn qty(pair: Pair<Rule>) -> Res<Qty> {
         .unwrap_or_else(|| span_of(&pair));
     let mut negative = false;
     let mut value = BigRational::zero();
+    let mut over = None;
     let mut unit = None;
     for p in pair.into_inner() {
         match p.as_rule() {
             Rule::minus => negative = true,
+            Rule::qty_over => over = Some(span_of(&p)),
+            Rule::number if over.is_some() => {
+                let denominator = number(&p)?;
+                if denominator.is_zero() {
+                    return Err(Diagnostic::error("E0205", "this number divides by zero")
+                        .with_primary(span, "a fraction with denominator 0")
+                        .with_help(
+                            "write the value as a fraction `p/q` with q not 0, or as a decimal",
+                        ));
+                }
+                value /= denominator;
+            }
             Rule::number => value = number(&p)?,
             _ => {
                 let u = match p.as_str() {
