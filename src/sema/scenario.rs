@@ -532,6 +532,23 @@ pub(super) fn once(
     }
 }
 
+/// A round step (1, 2 or 5 times a power of ten, in s or ms) that keeps a run of `duration`
+/// seconds within the sample limit, for the help of E0006.
+fn suggested_step(duration: f64) -> String {
+    for e in -3i32..=30 {
+        for m in [1u64, 2, 5] {
+            let v = m as f64 * 10f64.powi(e);
+            if duration / v <= MAX_SAMPLES {
+                return match e {
+                    ..0 => format!("{} ms", m * 10u64.pow((e + 3) as u32)),
+                    _ => format!("{} s", m as f64 * 10f64.powi(e)),
+                };
+            }
+        }
+    }
+    "1e30 s".into()
+}
+
 /// Checks one scenario against the checked model and design.
 pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario> {
     let output = cx.output.as_ref().map(|(n, _)| n.clone());
@@ -539,13 +556,17 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     // Duration first: other items (sine `stop`) default to it.
     let mut duration = None;
+    let mut duration_span = None;
     let mut step = None;
     for item in &s.items {
         match item {
             ScenarioItem::Duration { value, span } => {
                 if once(cx, &mut seen, "duration".into(), *span, "`duration`") {
                     match si(cx, value, Dim::Time) {
-                        Some(v) if v > 0.0 && v.is_finite() => duration = Some(v),
+                        Some(v) if v > 0.0 && v.is_finite() => {
+                            duration = Some(v);
+                            duration_span = Some(value.span);
+                        }
                         Some(_) => {
                             cx.error(out_of_range(value.span, "the duration", "a positive time"));
                             ok = false;
@@ -604,7 +625,31 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
             }
             v
         }
-        None => (dur / 1000.0).min(0.001),
+        None => {
+            let v = (dur / 1000.0).min(0.001);
+            // The limit holds for the default step too (issue 14 item 2): a long duration
+            // with the default 1 ms step would otherwise pass here and exhaust memory later.
+            if let Some(span) = duration_span
+                && dur / v > MAX_SAMPLES
+            {
+                cx.error(
+                    Diagnostic::error("E0006", "too many output samples")
+                        .with_primary(
+                            span,
+                            format!(
+                                "with the default step of 1 ms this is {:.3e} samples, more than {MAX_SAMPLES:e}",
+                                dur / v
+                            ),
+                        )
+                        .with_help(format!(
+                            "give a larger output sample interval, e.g. `step {}`, or a shorter duration",
+                            suggested_step(dur)
+                        )),
+                );
+                ok = false;
+            }
+            v
+        }
     };
 
     let mut reference_value = None;
@@ -850,4 +895,41 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
         runs,
         integrator,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The step E0006 suggests keeps the run within the limit, and is the smallest round
+    /// one that does.
+    #[test]
+    fn the_suggested_step_keeps_the_run_within_the_sample_limit() {
+        for (duration, want) in [
+            (1e5, "10 ms"),
+            (1.5e4, "2 ms"),
+            (3e7, "5 s"),
+            (1e9, "100 s"),
+        ] {
+            assert_eq!(suggested_step(duration), want, "{duration}");
+        }
+        for k in 0..200 {
+            let duration = 1e4 * 1.1f64.powi(k);
+            let text = suggested_step(duration);
+            let (v, unit) = text.split_once(' ').unwrap();
+            let v: f64 = v.parse().unwrap();
+            let step = if unit == "ms" { v / 1000.0 } else { v };
+            assert!(duration / step <= MAX_SAMPLES, "{duration}: {text}");
+            // The round value below 1, 2 or 5 (times a power of ten) is 0.5, 1 or 2.
+            let below = if text.starts_with('5') {
+                step * 0.4
+            } else {
+                step * 0.5
+            };
+            assert!(
+                duration / below > MAX_SAMPLES,
+                "{duration}: {text} is not the smallest"
+            );
+        }
+    }
 }
