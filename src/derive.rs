@@ -307,6 +307,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
     };
     let a_star_star_eval =
         Compiled::new(&ctx, &numeric.a_star_star.data, &params).map_err(internal)?;
+    a_star_star_in_range(&a_star_star_eval, &uncertain, n + r + 1, model.span)?;
     let mut tilde = numeric.a_tilde.data.clone();
     tilde.extend(numeric.b_tilde.iter().cloned());
     let a_tilde_eval = Compiled::new(&ctx, &tilde, &params).map_err(internal)?;
@@ -890,6 +891,49 @@ fn check_continuity(
                 );
             }
             errors.push(diag);
+        } else if let Some((at, proved)) = find_overflow(&comp, &q) {
+            // Defined everywhere but not representable: an entry that overflows f64
+            // somewhere in Q (issue 14 item 1) would turn every later numeric kernel's
+            // input infinite; it is refused here with the entry and the point.
+            let near: Vec<String> = uncertain
+                .iter()
+                .zip(&at)
+                .map(|(p, v)| format!("{} = {v}", p.name))
+                .collect();
+            let near = near.join(", ");
+            let (title, label) = if proved {
+                (
+                    format!("{name} leaves the range of floating-point numbers on Q"),
+                    format!("this value is not finite in f64 at {near}"),
+                )
+            } else {
+                (
+                    format!(
+                        "robc cannot show that {name} stays within the range of floating-point \
+                         numbers on Q"
+                    ),
+                    format!(
+                        "no finite bound near {near} within {CONTINUITY_DEPTH} bisections and \
+                         {CONTINUITY_BOXES} boxes"
+                    ),
+                )
+            };
+            let mut diag = Diagnostic::error("E0306", title)
+                .with_primary(span, label)
+                .with_note("the design, the certificate and the generated code compute in f64")
+                .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay below about 1e308");
+            for p in uncertain {
+                diag = diag.with_secondary(
+                    p.span,
+                    format!(
+                        "{} ranges over [{}, {}]",
+                        p.name,
+                        p.min.to_f64(),
+                        p.max.to_f64()
+                    ),
+                );
+            }
+            errors.push(diag);
         }
     }
     if errors.is_empty() {
@@ -897,6 +941,118 @@ fn check_continuity(
     } else {
         Err(errors)
     }
+}
+
+/// E0306 for A** itself: its entries are products of entries of A, b and c that are each
+/// finite on Q, and may still overflow f64 (issue 14 item 1). Names the first entry that is
+/// not finite at the point found.
+fn a_star_star_in_range(
+    comp: &Compiled,
+    uncertain: &[ParamInfo],
+    size: usize,
+    model_span: Span,
+) -> Result<(), Diagnostics> {
+    let q = IntervalBox::new(
+        uncertain
+            .iter()
+            .map(|p| p.min.to_interval().hull(p.max.to_interval()))
+            .collect(),
+    );
+    let Some((at, proved)) = find_overflow(comp, &q) else {
+        return Ok(());
+    };
+    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let entry = comp
+        .eval_interval_into(&point, &mut Vec::new(), &mut out)
+        .ok()
+        .and_then(|()| {
+            out.iter()
+                .position(|v| !(v.lo.is_finite() && v.hi.is_finite()))
+        })
+        .map(|k| format!("A**[{}, {}]", k / size + 1, k % size + 1));
+    let near: Vec<String> = uncertain
+        .iter()
+        .zip(&at)
+        .map(|(p, v)| format!("{} = {v}", p.name))
+        .collect();
+    let near = near.join(", ");
+    let what = entry.unwrap_or_else(|| "an entry of A**".into());
+    let title = if proved {
+        format!("{what} leaves the range of floating-point numbers on Q")
+    } else {
+        format!(
+            "robc cannot show that {what} stays within the range of floating-point numbers on Q"
+        )
+    };
+    let mut diag = Diagnostic::error("E0306", title)
+        .with_primary(
+            model_span,
+            if proved {
+                format!("A** of this model is not finite in f64 at {near}")
+            } else {
+                format!("no finite bound on A** near {near}")
+            },
+        )
+        .with_note("A** (method.md section 3) multiplies entries of A, b and c; each is finite on Q, their products are not")
+        .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay smaller");
+    for p in uncertain {
+        diag = diag.with_secondary(
+            p.span,
+            format!(
+                "{} ranges over [{}, {}]",
+                p.name,
+                p.min.to_f64(),
+                p.max.to_f64()
+            ),
+        );
+    }
+    Err(vec![diag])
+}
+
+/// Branch and bound over `q` for an entry that is defined on all of Q: `None` when every
+/// piece has a finite enclosure; otherwise a point where the entry is not finite in f64
+/// (`true`: evaluated there as a point), or the midpoint of the last piece the search could
+/// not bound (`false`).
+fn find_overflow(comp: &Compiled, q: &IntervalBox) -> Option<(Vec<f64>, bool)> {
+    let mut stack = vec![(q.clone(), 0u32)];
+    let mut boxes = 0usize;
+    let mut scratch = Vec::new();
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let finite = |out: &[Interval]| out.iter().all(|v| v.lo.is_finite() && v.hi.is_finite());
+    while let Some((bx, depth)) = stack.pop() {
+        boxes += 1;
+        let bounded = comp
+            .eval_interval_into(&bx.0, &mut scratch, &mut out)
+            .is_ok()
+            && finite(&out);
+        if bounded {
+            continue;
+        }
+        let mut points = if bx.dim() <= 10 {
+            bx.vertices()
+        } else {
+            Vec::new()
+        };
+        points.push(bx.midpoint());
+        for at in points {
+            let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
+            if comp
+                .eval_interval_into(&point, &mut scratch, &mut out)
+                .is_ok()
+                && !finite(&out)
+            {
+                return Some((at, true));
+            }
+        }
+        if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
+            return Some((bx.midpoint(), false));
+        }
+        let (l, r) = bx.bisect_widest();
+        stack.push((r, depth + 1));
+        stack.push((l, depth + 1));
+    }
+    None
 }
 
 /// What a failed continuity search knows at the point it stopped.

@@ -1,6 +1,7 @@
 //! The front end never panics and every rejection carries a registered code: random bytes
 //! and random mutations of the examples and cases (deleted, duplicated and swapped lines and
-//! tokens, truncations), more than 100,000 inputs from a fixed seed.
+//! tokens, truncations), more than 100,000 inputs from a fixed seed; and the compiler, under
+//! a watchdog, on generated specs with overflowing entries and over-long durations.
 
 use std::path::Path;
 
@@ -195,4 +196,107 @@ fn no_panic_and_coded_rejections_on_100k_inputs() {
         rejected > total / 2 && rejected < total,
         "rejected {rejected} of {total}"
     );
+}
+
+/// Runs `work` on its own thread and fails the test if it does not finish within `secs`
+/// seconds: a hang becomes a failure naming the input instead of a stuck CI job.
+fn within<T: Send + 'static>(
+    secs: u64,
+    what: &str,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
+        Ok(Ok(v)) => v,
+        Ok(Err(_)) => panic!("panicked on:\n{what}"),
+        Err(_) => panic!("no answer within {secs} s on:\n{what}"),
+    }
+}
+
+/// Issue 14 item 1 and 2, as generators: specs that `check` accepts but whose entries
+/// overflow f64 somewhere in Q (powers, exponentials, products of large entries, in A, in b,
+/// or only in A**), and scenarios whose duration needs more samples than the limit with the
+/// default step. Every one finishes under a watchdog, and every rejection carries a
+/// registered code: E0306 for a plant entry that is not finite at a point of Q, E0006 for
+/// the samples.
+#[test]
+fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
+    let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+    let overflowing = [
+        ("-q^{k} * x1", "[1, 1e{e}]"),
+        ("-exp({k} * q) * x1", "[1, {e}0]"),
+        ("-q^{k} * exp(q) * x1", "[1, {e}00]"),
+        ("-(q^{k} + 1) * x1 + q^{k} * x2", "[1, 1e{e}]"),
+    ];
+    for i in 0..24 {
+        let (entry, interval) = overflowing[i % overflowing.len()];
+        let k = 30 + rng.below(35);
+        let e = 5 + rng.below(5);
+        let entry = entry.replace("{k}", &k.to_string());
+        let interval = interval.replace("{e}", &e.to_string());
+        // The overflowing expression in the first state's equation, or in the input gain.
+        let (d1, d2) = if rng.below(3) == 0 {
+            (
+                "x2".to_string(),
+                format!("-x2 + ({}) * u", entry.replace("x1", "1")),
+            )
+        } else {
+            (format!("{entry} + x2"), "-x2 + u".to_string())
+        };
+        let src = format!(
+            "model m {{\n  uncertain q in {interval} nominal 2\n  state x1\n  state x2\n  \
+             input u\n  output x1\n  der x1 = {d1}\n  der x2 = {d2}\n  \
+             operating point {{ x1 = 0, x2 = 0, u = 0 }}\n}}\ndesign {{ track x1 order 1 }}\n"
+        );
+        let s = src.clone();
+        let result = within(120, &src, move || {
+            robc::compile("overflow.rt", &s).map(|_| ())
+        });
+        let diags = match result {
+            Ok(()) => continue, // no overflow at these values: a design is fine too
+            Err(d) => d,
+        };
+        for d in &diags {
+            assert!(
+                robc::diag::codes::lookup(d.code).is_some(),
+                "{}: {src}",
+                d.code
+            );
+        }
+        let huge = (k as f64)
+            * (if interval.contains("1e") {
+                e as f64
+            } else {
+                0.0
+            })
+            > 308.0;
+        if huge {
+            assert!(
+                diags.iter().any(|d| d.code == "E0306"),
+                "{src}\n{:?}",
+                diags.iter().map(|d| d.code).collect::<Vec<_>>()
+            );
+        }
+    }
+    for _ in 0..40 {
+        let secs = 10f64.powf(2.0 + 6.0 * (rng.below(1000) as f64 / 1000.0));
+        let src = format!(
+            "model m {{\n  uncertain q in [1, 2]\n  state x\n  state v\n  input u\n  output x\n  \
+             A = [[0, 1], [-q, -1]]\n  b = [0, 1]\n}}\ndesign {{ track x order 1 }}\n\
+             scenario s {{ duration {secs:.3} s  reference x = step(1) }}\n"
+        );
+        let s = src.clone();
+        let result = within(60, &src, move || robc::check("long.rt", &s).map(|_| ()));
+        let samples = secs / 1e-3;
+        match result {
+            Ok(()) => assert!(samples <= 1e7 * (1.0 + 1e-9), "{src}"),
+            Err(d) => {
+                assert!(samples > 1e7, "{src}: {d:?}");
+                assert_eq!(d[0].code, "E0006", "{src}");
+            }
+        }
+    }
 }

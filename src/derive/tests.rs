@@ -497,6 +497,41 @@ fn continuity_diagnoses_say_what_is_known() {
     );
 }
 
+/// Issue 14 item 1: an entry that is defined on Q but overflows f64 somewhere in it (-p^64
+/// up to p = 1e5, -exp(p) up to p = 800) is E0306 naming the entry and a point, before any
+/// numeric kernel meets an infinite value; so is an A** entry that overflows although every
+/// entry of A, b, c is finite (products of p^40 up to p = 1e5). Entries that stay finite,
+/// however large, pass.
+#[test]
+fn entries_that_overflow_on_q_are_refused_with_the_entry_and_a_point() {
+    let one = |a: &str, q: &str| {
+        let src = linear_spec(q, &format!("[[-1, 1], [{a}, -1]]"), "[0, 1]", "[1, 0]", 1);
+        derive_src(&src).map(|_| ()).map_err(|mut e| e.remove(0))
+    };
+    for (a, q, at) in [
+        ("-p^64", "p in [1, 1e5]", "p = 100000"),
+        ("-exp(p)", "p in [700, 800]", "p = 800"),
+        ("p^3 * exp(p)", "p in [-1, 800]", "p = 800"),
+    ] {
+        let e = one(a, q).unwrap_err();
+        assert_eq!(e.code, "E0306", "{a}: {e:?}");
+        assert!(e.message.contains("A[2, 1]"), "{a}: {}", e.message);
+        assert!(e.labels[0].message.contains(at), "{a}: {e:?}");
+    }
+    assert!(one("-exp(p)", "p in [700, 709]").is_ok());
+    assert!(one("-p^61", "p in [1, 1e5]").is_ok());
+    let src = linear_spec(
+        "p in [1, 1e5]",
+        "[[-p^40, p^40], [0, -p^40]]",
+        "[0, 1]",
+        "[1, 0]",
+        1,
+    );
+    let e = derive_src(&src).map(|_| ()).unwrap_err().remove(0);
+    assert_eq!(e.code, "E0306", "{e:?}");
+    assert!(e.message.starts_with("A**["), "{}", e.message);
+}
+
 /// A model with both forms: `der x1 = {f1}`, `der x2 = -x2 + u` and `A = {a}`.
 fn both_forms(f1: &str, a: &str) -> String {
     format!(

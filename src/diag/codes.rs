@@ -356,9 +356,13 @@ pub static REGISTRY: &[CodeInfo] = &[
         title: "a value outside the range of floating-point numbers",
         explanation: "An entry of A, b or c overflows (exceeds about 1.8e308) or underflows to \
                       0 (below about 2.2e-308) somewhere in Q, for example exp(q) as a \
-                      denominator with q down to -800. The design, the certificate and the \
-                      generated code compute in f64, so robc cannot use such an entry. \
-                      Rescale the model (other units) or narrow the parameter's interval.",
+                      denominator with q down to -800, or -q^64 with q up to 1e5; or an entry \
+                      of A** does, although every entry of A, b and c is finite (A** multiplies \
+                      them). robc finds such a point by interval arithmetic over Q, bisecting \
+                      where the bounds are too coarse, and names the entry and the point. The \
+                      design, the certificate and the generated code compute in f64, so robc \
+                      cannot use such an entry. Rescale the model (other units) or narrow the \
+                      parameter's interval.",
     },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {

@@ -9,7 +9,7 @@
 //! the controllable subspace; in a basis that completes it, A~ is block upper triangular and
 //! the uncontrollable modes are the eigenvalues of its lower right block.
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::Complex;
 
 /// The modes of the single-input pair (a, b) (a row-major n x n) that b cannot move, by the
 /// controllability staircase; empty when the pair is controllable. A Krylov direction counts
@@ -65,13 +65,24 @@ pub fn uncontrollable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>>
         }
     }
     let m = complement.len();
-    let block = DMatrix::from_fn(m, m, |r, c| {
-        let (qr, qc) = (&basis[complement[r]], &basis[complement[c]]);
-        (0..n)
-            .map(|i| qr[i] * (0..n).map(|j| a[i * n + j] * qc[j]).sum::<f64>())
-            .sum()
-    });
-    let mut modes: Vec<Complex<f64>> = block.complex_eigenvalues().iter().copied().collect();
+    let block: Vec<Vec<f64>> = (0..m)
+        .map(|r| {
+            (0..m)
+                .map(|c| {
+                    let (qr, qc) = (&basis[complement[r]], &basis[complement[c]]);
+                    (0..n)
+                        .map(|i| qr[i] * (0..n).map(|j| a[i * n + j] * qc[j]).sum::<f64>())
+                        .sum()
+                })
+                .collect()
+        })
+        .collect();
+    // The bounded kernel: a non-finite block (an entry of A~ that overflows) gives no
+    // modes rather than an endless QR iteration (issue 14 item 1).
+    let Some(eigs) = crate::numeric::eigenvalues(&block) else {
+        return Vec::new();
+    };
+    let mut modes: Vec<Complex<f64>> = eigs.iter().map(|&(re, im)| Complex::new(re, im)).collect();
     modes.sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
     modes
 }

@@ -47,7 +47,6 @@ use super::from_derive::DerivedPlant;
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::cas::{Compiled, Poly};
 use crate::derive::Derivation;
-use nalgebra::DMatrix;
 use std::ops::{Add, Mul, Sub};
 
 /// How the controller runs: its sample period and its computation delay.
@@ -663,17 +662,18 @@ pub fn stable_at(
         .is_some_and(|d| schur_conditions(&d, m).iter().all(|&v| v > 0.0))
 }
 
-/// The spectral radius of a square row-major matrix (infinite when an entry is not finite).
+/// The spectral radius of a square row-major matrix (infinite when an entry is not finite
+/// or the bounded eigenvalue iteration fails, so that nothing is certified from it).
 pub fn spectral_radius(m: &[f64]) -> f64 {
     let n = (m.len() as f64).sqrt().round() as usize;
-    if m.iter().any(|v| !v.is_finite()) {
-        return f64::INFINITY;
+    let rows: Vec<Vec<f64>> = m.chunks(n.max(1)).map(<[f64]>::to_vec).collect();
+    match crate::numeric::eigenvalues(&rows) {
+        Some(eigs) => eigs
+            .iter()
+            .map(|&(re, im)| re.hypot(im))
+            .fold(0.0, f64::max),
+        None => f64::INFINITY,
     }
-    DMatrix::from_row_slice(n, n, m)
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
 }
 
 // ---------------------------------------------------------------------------------------
