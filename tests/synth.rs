@@ -197,3 +197,29 @@ fn epsilon_as_decimal_fraction_or_expression_designs_the_same_gains() {
     // A different eps gives different gains: the values are really read.
     assert_ne!(gains("[1/3, 93/1000]").1, decimal.1);
 }
+
+/// Issue 14 item 9: a row that cannot be an up-augmentation row no longer ends the search;
+/// the core that starts at it is tried. This plant (found by a random search over small
+/// plants) is blocked at row 2 with a core of degree 1 and designs, certified, with the
+/// core of degree 3 that starts at row 1 (before, E0401 with the advice to allow a higher
+/// core degree, which was the default already).
+#[test]
+fn a_row_that_blocks_the_staircase_moves_the_search_to_the_core_that_starts_there() {
+    let src = "model m {\n  uncertain q in [1, 2] nominal 3/2\n  state x0\n  state x1\n  input u\n  \
+               output x0\n  A = [[2, 2], [2, -1]]\n  b = [1, q]\n  c = [1, -1]\n}\n\
+               design { track x0 order 2 }\n";
+    let c = robc::compile("jump.rt", src)
+        .unwrap_or_else(|d| panic!("{}", robc::diag::render::plain("jump.rt", src, &d)));
+    assert_eq!(c.design.staircase.core_degree, 3);
+    assert!(c.certificate.certified);
+    assert!(
+        c.certificate.worst_spectral_abscissa < -0.5,
+        "{}",
+        c.certificate.worst_spectral_abscissa
+    );
+    // Asked to keep the core at degree 1, the same plant has no staircase.
+    let one = src.replace("order 2 }", "order 2  core degree 1 }");
+    let e = robc::compile("jump.rt", &one).map(|_| ()).unwrap_err();
+    assert_eq!(e[0].code, "E0401");
+    assert!(e[0].message.contains("row 2"), "{}", e[0].message);
+}

@@ -371,8 +371,11 @@ pub static REGISTRY: &[CodeInfo] = &[
         explanation: "robc searched for an invertible T such that A** T contains a positive \
                       antisymmetric staircase (method.md section 4): column k of A** T must \
                       vanish identically above row k and be positive on all of Q at row k, and \
-                      the last column must be a robustly Hurwitz core. The message names the \
-                      first row for which no column could be found; the notes say why (the \
+                      the last column must be a robustly Hurwitz core. Every core degree allowed \
+                      is tried (a row that cannot be an up-augmentation row moves the search to \
+                      the core that starts at it); the message names the row where the attempt \
+                      that got deepest was blocked, a note says where each other degree was \
+                      blocked, and the other notes say why (the \
                       nullspace of the rows above forces the row to vanish, or every candidate \
                       column changes sign on Q, with the point where it fails, or positivity \
                       stayed undecided). Robust tracking by this method is then not established: \

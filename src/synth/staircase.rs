@@ -491,16 +491,29 @@ pub fn search_all(
         .max_core_degree
         .unwrap_or(n_big - 1)
         .clamp(1, n_big - 1);
-    let mut last_failure = None;
-    for d in 1..=max_d {
+    // One failure per core degree tried: (degree, blocked row, reasons).
+    let mut failures: Vec<(usize, usize, Vec<String>)> = Vec::new();
+    let mut d = 1;
+    while d <= max_d {
         let core_row = n_big - d;
         // Rows 1..core_row-1 (reused across degrees: they do not depend on d).
+        let mut blocked = None;
         while options.len() < core_row {
             let k = options.len();
             match search_column(a, basis, params, k, false, opts, per_row) {
                 Ok(c) => options.push(c),
-                Err(reasons) => return Err(StaircaseError::NoColumn { row: k, reasons }),
+                Err(reasons) => {
+                    blocked = Some((k, reasons));
+                    break;
+                }
             }
+        }
+        if let Some((k, reasons)) = blocked {
+            failures.push((d, k, reasons));
+            // Row k cannot be an up-augmentation row, so every degree whose core starts
+            // below it fails the same way; the core of degree N - k starts at row k.
+            d = (n_big - k).max(d + 1);
+            continue;
         }
         options.truncate(core_row);
         match search_column(a, basis, params, core_row, true, opts, per_row) {
@@ -511,17 +524,50 @@ pub fn search_all(
             }
             Err(mut reasons) => {
                 reasons.insert(0, format!("no robustly Hurwitz core of degree {d}"));
-                last_failure = Some(StaircaseError::NoColumn {
-                    row: core_row,
-                    reasons,
-                });
+                failures.push((d, core_row, reasons));
             }
         }
+        d += 1;
     }
-    Err(last_failure.unwrap_or(StaircaseError::NoColumn {
-        row: n_big - 1,
-        reasons: vec!["no core degree allowed".into()],
-    }))
+    let (row, reasons) = deepest_failure(failures, n_big);
+    Err(StaircaseError::NoColumn { row, reasons })
+}
+
+/// The failure that blocks the deepest row of the staircase, with its reasons, and one note
+/// for each other core degree tried saying where that degree was blocked (E0401, E0404).
+fn deepest_failure(
+    failures: Vec<(usize, usize, Vec<String>)>,
+    n_big: usize,
+) -> (usize, Vec<String>) {
+    // The last of the deepest: a higher degree that reaches the same row got further.
+    let Some(best) = failures
+        .iter()
+        .enumerate()
+        .max_by_key(|(i, (_, row, _))| (*row, *i))
+        .map(|(i, _)| i)
+    else {
+        return (n_big - 1, vec!["no core degree allowed".into()]);
+    };
+    let (degree, row, mut reasons) = failures[best].clone();
+    if !reasons
+        .first()
+        .is_some_and(|r| r.starts_with("no robustly Hurwitz core"))
+    {
+        reasons.insert(
+            0,
+            format!(
+                "with a core of degree {degree}, row {row} must be an up-augmentation row, and no column makes it one"
+            ),
+        );
+    }
+    for (i, (d, k, _)) in failures.iter().enumerate() {
+        if i != best {
+            reasons.push(format!(
+                "with a core of degree {d} the staircase is blocked at row {k}"
+            ));
+        }
+    }
+    (row, reasons)
 }
 
 /// Every combination of one admissible column per row (first choices first), completed.
@@ -604,9 +650,15 @@ pub fn check_given(
         .max_core_degree
         .unwrap_or(n_big - 1)
         .clamp(1, n_big - 1);
-    let mut failure = None;
+    let mut failures: Vec<(usize, usize, Vec<String>)> = Vec::new();
+    // The lowest row found not to be an up-augmentation row: degrees whose core starts
+    // below it cannot succeed.
+    let mut blocked: Option<usize> = None;
     'degree: for d in 1..=max_d {
         let core_row = n_big - d;
+        if blocked.is_some_and(|k| core_row > k) {
+            continue;
+        }
         let mut picked = Vec::new();
         for k in 0..=core_row {
             let core = k == core_row;
@@ -641,12 +693,11 @@ pub fn check_given(
                     if core {
                         reasons.insert(0, format!("no robustly Hurwitz core of degree {d}"));
                     }
-                    let err = StaircaseError::GivenNoColumn { row: k, reasons };
-                    if core {
-                        failure = Some(err);
-                        continue 'degree;
+                    if !core {
+                        blocked = Some(k);
                     }
-                    return Err(err);
+                    failures.push((d, k, reasons));
+                    continue 'degree;
                 }
             }
         }
@@ -657,10 +708,8 @@ pub fn check_given(
             core_degree: d,
         });
     }
-    Err(failure.unwrap_or(StaircaseError::GivenNoColumn {
-        row: n_big - 1,
-        reasons: vec!["no core degree allowed".into()],
-    }))
+    let (row, reasons) = deepest_failure(failures, n_big);
+    Err(StaircaseError::GivenNoColumn { row, reasons })
 }
 
 #[cfg(test)]
