@@ -852,10 +852,19 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::Design) -> Dia
             for r in reasons {
                 d = d.with_note(r.clone());
             }
-            d.with_help(
-                "check the interval of each uncertain parameter, allow a higher `core degree`, \
-                 or give a T in the design block",
-            )
+            // Suggest only what the search has not tried (issue 14 item 10): every core
+            // degree up to N - 1 is tried unless `core degree` keeps it lower.
+            let highest = p.a_star_star.size.saturating_sub(2) as u32;
+            d.with_help(match options.core_degree {
+                Some(k) if k < highest => format!(
+                    "check the interval of each uncertain parameter, allow a higher `core degree` \
+                     (this spec keeps it at most {k}; up to {highest} is possible), or give a T \
+                     in the design block"
+                ),
+                _ => "check the interval of each uncertain parameter, or give a T in the design \
+                      block (the search tried every core degree, with columns of small integers)"
+                    .to_string(),
+            })
         }
         SynthError::Staircase(StaircaseError::GivenShape {
             expected,

@@ -222,4 +222,10 @@ fn a_row_that_blocks_the_staircase_moves_the_search_to_the_core_that_starts_ther
     let e = robc::compile("jump.rt", &one).map(|_| ()).unwrap_err();
     assert_eq!(e[0].code, "E0401");
     assert!(e[0].message.contains("row 2"), "{}", e[0].message);
+    // The spec kept the degree low, so a higher one is worth suggesting.
+    let help = e[0].help.as_deref().unwrap_or_default();
+    assert!(
+        help.contains("allow a higher `core degree` (this spec keeps it at most 1; up to 3"),
+        "{help}"
+    );
 }

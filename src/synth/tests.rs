@@ -472,6 +472,10 @@ fn an_input_gain_of_unknown_sign_has_no_staircase() {
     let diag = to_diagnostic(&err, &p, &opts);
     assert_eq!(diag.code, "E0401");
     assert!(diag.message.contains("row 1"), "{}", diag.message);
+    // The search tried every core degree: the help does not suggest a higher one.
+    let help = diag.help.as_deref().unwrap_or_default();
+    assert!(!help.contains("core degree`"), "{help}");
+    assert!(help.contains("tried every core degree"), "{help}");
     assert!(
         diag.notes.iter().any(|n| n.contains("not positive on Q")),
         "{:?}",
