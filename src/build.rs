@@ -187,6 +187,10 @@ impl Config {
             },
         };
         let mut failed = Vec::new();
+        // Which spec wrote each generated file: two models of one name would otherwise
+        // write one path, the second silently replacing the first (issue 14 item 8). The
+        // simulator core is the same file for every spec.
+        let mut written: std::collections::BTreeMap<String, String> = Default::default();
         for spec in specs {
             let path = spec.as_ref();
             if !self.no_rerun {
@@ -203,8 +207,30 @@ impl Config {
             let result = outcome
                 .compilation()
                 .and_then(|c| files.map(|g| (c, g)).ok_or_else(Vec::new));
+            let clash = result.as_ref().ok().and_then(|(_, generated)| {
+                generated
+                    .files
+                    .iter()
+                    .filter(|f| f.path != crate::codegen::scenarios::CORE_FILE)
+                    .find_map(|f| {
+                        written
+                            .get(&f.path)
+                            .map(|first| (f.path.clone(), first.clone()))
+                    })
+            });
+            if let Some((file, first)) = clash {
+                eprintln!(
+                    "error[E0603]: `{name}` and `{first}` both generate `{file}` (their models have one \
+                     name); rename one of the models"
+                );
+                failed.push(name);
+                continue;
+            }
             match result {
                 Ok((compilation, generated)) => {
+                    for f in &generated.files {
+                        written.insert(f.path.clone(), name.clone());
+                    }
                     write_generated(&dir, &generated)?;
                     if self.design_snapshot {
                         crate::report::snapshot::write(&dir, &compilation)?;
@@ -262,6 +288,44 @@ mod tests {
         let bad = dir.join("bad.rt");
         std::fs::write(&bad, "model m {").unwrap();
         assert!(config.compile(&[&bad]).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Issue 14 item 8: two specs whose models share a name are refused rather than one
+    /// module silently replacing the other, and a model named like the simulator core's
+    /// file gets a module file of its own.
+    #[test]
+    fn two_specs_never_write_one_file() {
+        let dir = std::env::temp_dir().join(format!("robc-clash-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let spec = |model: &str, k: u32| {
+            format!(
+                "model {model} {{\n  uncertain q in [1, 2]\n  state x\n  state v\n  input u\n  \
+                 output x\n  A = [[0, 1], [-{k}, -q]]\n  b = [0, 1]\n}}\ndesign {{ track x order 1 }}\n"
+            )
+        };
+        let (a, b) = (dir.join("a.rt"), dir.join("b.rt"));
+        std::fs::write(&a, spec("m", 1)).unwrap();
+        std::fs::write(&b, spec("m", 2)).unwrap();
+        let out = dir.join("out");
+        let mut config = Config::new();
+        config.out_dir(&out).emit_rerun_directives(false);
+        let e = config.compile(&[&a, &b]).unwrap_err();
+        assert!(e.to_string().contains("b.rt"), "{e}");
+        // The first spec's module stands.
+        let first = generate(&a.display().to_string(), &spec("m", 1)).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(out.join("m.rs")).unwrap(),
+            first.files[0].contents
+        );
+        let core = dir.join("core.rt");
+        std::fs::write(&core, spec("robc_sim_core", 1)).unwrap();
+        config.compile(&[&core]).unwrap();
+        let module = std::fs::read_to_string(out.join("robc_sim_core_model.rs")).unwrap();
+        assert!(module.contains("include!(\"robc_sim_core.rs\")"));
+        assert!(module.contains("/robc/robc_sim_core_model.rs"));
+        let core_file = std::fs::read_to_string(out.join("robc_sim_core.rs")).unwrap();
+        assert_eq!(core_file, crate::codegen::scenarios::core_file());
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

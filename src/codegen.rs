@@ -181,8 +181,9 @@ pub fn generate(
     if options.simulator {
         simulator(&mut out, spec, design)?;
     }
+    let stem = rust::module_file_stem(&model.name, &[scenarios::CORE_FILE]);
     let mut files = vec![GeneratedFile {
-        path: format!("{}.rs", model.name),
+        path: format!("{stem}.rs"),
         contents: out,
     }];
     if options.simulator {
@@ -217,7 +218,7 @@ fn header(out: &mut String, spec: &Spec, file_name: &str) {
         &format!(
             "Do not edit: robc rewrites this file from the spec. Include it with \
              `include!(concat!(env!(\"OUT_DIR\"), \"/robc/{}.rs\"))`.",
-            m.name
+            rust::module_file_stem(&m.name, &[scenarios::CORE_FILE])
         ),
         0,
     ));
@@ -650,6 +651,20 @@ impl Default for Controller {
 }
 "#;
 
+/// The items robc itself defines in the `plant` module, which the spec's constants must not
+/// take: the constants below, and the helper functions the dynamics may call.
+const PLANT_ITEMS: [&str; 9] = [
+    "N_PARAMS",
+    "N_DISTURBANCES",
+    "PARAM_NAMES",
+    "PARAM_MIN",
+    "PARAM_NOMINAL",
+    "PARAM_MAX",
+    "DISTURBANCE_NAMES",
+    "POWV",
+    "SIGN",
+];
+
 fn plant(out: &mut String, model: &Model) {
     let n = model.states.len();
     let md = model.disturbances.len();
@@ -663,7 +678,8 @@ fn plant(out: &mut String, model: &Model) {
         0,
     ));
     out.push_str("pub mod plant {\n");
-    let mut consts = Scope::default();
+    // The spec's constants share the module with robc's own items (issue 14 item 8).
+    let mut consts = Scope::new(&PLANT_ITEMS);
     let const_names: Vec<String> = model
         .consts
         .iter()
@@ -760,8 +776,10 @@ fn plant(out: &mut String, model: &Model) {
         input: input.then(|| "u".to_string()),
         disturbances: states.then(|| (0..md).map(|j| format!("w[{j}]")).collect()),
     };
+    // The functions' parameters and the helpers the bodies call (`powv`, `sign`): a local
+    // named like a helper would shadow it.
     let reserved = [
-        "x", "u", "w", "dx", "self", "params", "a", "b", "c", "y", "s",
+        "x", "u", "w", "dx", "self", "params", "a", "b", "c", "y", "s", "powv", "sign",
     ];
     let mut uses_powv = false;
 

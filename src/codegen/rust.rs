@@ -41,7 +41,8 @@ pub fn str_lit(s: &str) -> String {
 }
 
 /// Keeps ASCII letters, digits and `_`; anything else becomes `_`; a leading digit gets a
-/// `_` in front.
+/// `_` in front; a name of underscores only (`_` is not an identifier Rust can read from)
+/// gets a `v` after them.
 fn sanitize(name: &str) -> String {
     let mut out: String = name
         .chars()
@@ -50,7 +51,28 @@ fn sanitize(name: &str) -> String {
     if out.is_empty() || out.starts_with(|c: char| c.is_ascii_digit()) {
         out.insert(0, '_');
     }
-    out
+    if out.chars().all(|c| c == '_') {
+        out.push('v');
+    }
+    // Runs of `_` after the first letter become one: `a__b` is not snake case to rustc.
+    let lead = out.len() - out.trim_start_matches('_').len();
+    let mut body = String::new();
+    for c in out[lead..].chars() {
+        if !(c == '_' && body.ends_with('_')) {
+            body.push(c);
+        }
+    }
+    format!("{}{body}", &out[..lead])
+}
+
+/// The stem of the file generated for a model (`<stem>.rs`): the model's name, unless it is
+/// the simulator core's own file, which every simulator module includes.
+pub fn module_file_stem(model: &str, reserved_files: &[&str]) -> String {
+    let mut stem = model.to_string();
+    while reserved_files.contains(&format!("{stem}.rs").as_str()) {
+        stem.push_str("_model");
+    }
+    stem
 }
 
 /// Hands out identifiers that are unique within one scope, are not keywords and are not in
@@ -75,8 +97,13 @@ impl Scope {
         };
         let mut name = base.clone();
         let mut k = 2;
+        // `self_` and 2 give `self_2`, not `self__2` (not snake case).
+        let stem = match base.trim_end_matches('_') {
+            "" => base.as_str(),
+            s => s,
+        };
         while self.taken.contains(&name) {
-            name = format!("{base}_{k}");
+            name = format!("{stem}_{k}");
             k += 1;
         }
         self.taken.insert(name.clone());
@@ -198,5 +225,14 @@ mod tests {
         let mut c = Scope::default();
         assert_eq!(c.constant("m"), "M");
         assert_eq!(c.constant("M"), "M_2");
+        // Issue 14 item 8: `_` is not an identifier, `self`/`Self` are keywords that clash
+        // once lower-cased, double underscores are not snake case.
+        assert_eq!(s.local("_"), "_v");
+        assert_eq!(s.local("__"), "__v");
+        assert_eq!(s.local("self"), "self_");
+        assert_eq!(s.local("Self"), "self_2");
+        assert_eq!(s.local("a__b"), "a_b");
+        assert_eq!(s.local("a_b"), "a_b_2");
+        assert_eq!(s.local("__c__"), "__c_");
     }
 }
