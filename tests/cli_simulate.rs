@@ -274,8 +274,10 @@ fn too_many_runs_are_refused_before_the_design() {
         let out = robc(args);
         assert_eq!(out.status.code(), Some(1), "{args:?}");
         let err = text(&out.stderr);
+        // 125,000 runs: more runs than the simulator takes (E0505) and, at 1001 samples
+        // each, more samples in all runs than the limit (E0006); check says the latter.
         assert!(
-            err.contains("error[E0505]") && err.contains("1.250e5 runs"),
+            err.contains("error[E0006]") && err.contains("125000 runs of 1001 samples"),
             "{err}"
         );
         assert!(!err.contains("designed gains"), "{err}");

@@ -216,10 +216,10 @@ fn within<T: Send + 'static>(
     }
 }
 
-/// Issue 14 item 1 and 2, as generators: specs that `check` accepts but whose entries
+/// Issue 14 items 1, 2 and 3, as generators: specs that `check` accepts but whose entries
 /// overflow f64 somewhere in Q (powers, exponentials, products of large entries, in A, in b,
-/// or only in A**), and scenarios whose duration needs more samples than the limit with the
-/// default step. Every one finishes under a watchdog, and every rejection carries a
+/// or only in A**), scenarios whose duration needs more samples than the limit with the
+/// default step, and grids whose runs together do. Every one finishes under a watchdog, and every rejection carries a
 /// registered code: E0306 for a plant entry that is not finite at a point of Q, E0006 for
 /// the samples.
 #[test]
@@ -279,6 +279,31 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
                 "{src}\n{:?}",
                 diags.iter().map(|d| d.code).collect::<Vec<_>>()
             );
+        }
+    }
+    // Big grids: the runs of a scenario together are within the sample limit.
+    for _ in 0..40 {
+        let grid = 1 + rng.below(50);
+        let params = 1 + rng.below(3);
+        let secs = 1 + rng.below(200);
+        let decls: String = (0..params)
+            .map(|k| format!("  uncertain q{k} in [1, 2]\n"))
+            .collect();
+        let src = format!(
+            "model m {{\n{decls}  state x\n  state v\n  input u\n  output x\n  \
+             A = [[0, 1], [-q0, -1]]\n  b = [0, 1]\n}}\ndesign {{ track x order 1 }}\n\
+             scenario s {{ duration {secs} s  reference x = step(1)  run grid {grid} }}\n"
+        );
+        let s = src.clone();
+        let result = within(60, &src, move || robc::check("grid.rt", &s).map(|_| ()));
+        let runs = (grid as f64).powi(params as i32);
+        let total = runs * (secs as f64 / 1e-3 + 1.0);
+        match result {
+            Ok(()) => assert!(runs == 1.0 || total <= 1e7, "{src}"),
+            Err(d) => {
+                assert!(total > 1e7, "{src}: {d:?}");
+                assert_eq!(d[0].code, "E0006", "{src}");
+            }
         }
     }
     for _ in 0..40 {

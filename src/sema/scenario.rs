@@ -865,6 +865,43 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
     if runs.len() > MAX_DECLS {
         ok = false;
     }
+    // The total work of the scenario (issue 14 item 3): every run's samples are kept for
+    // the CSV and the plots, so runs x samples is bounded, not only the samples of one run.
+    let n_params = cx.param_ranges.len() as i32;
+    let run_count: f64 = runs
+        .iter()
+        .map(|r| match r {
+            ir::Run::Values { values, .. } => values.len() as f64,
+            ir::Run::Grid(k) => f64::from(*k).powi(n_params),
+        })
+        .sum::<f64>()
+        .max(1.0);
+    let samples = (dur / step_value).floor() + 1.0;
+    if ok && run_count > 1.0 && run_count * samples > MAX_SAMPLES {
+        let span = s
+            .items
+            .iter()
+            .find_map(|i| match i {
+                ScenarioItem::RunGrid { span, .. } | ScenarioItem::RunValues { span, .. } => {
+                    Some(*span)
+                }
+                _ => None,
+            })
+            .unwrap_or(s.name.span);
+        cx.error(
+            Diagnostic::error("E0006", "too many output samples in all runs together")
+                .with_primary(
+                    span,
+                    format!(
+                        "{run_count} runs of {samples} samples each are {:.3e} samples, more than {MAX_SAMPLES:e}",
+                        run_count * samples
+                    ),
+                )
+                .with_note("every run's samples are kept for the CSV and the plots, so the limit is on the total")
+                .with_help("use fewer runs (a smaller `run grid`), a larger `step` or a shorter duration"),
+        );
+        ok = false;
+    }
     if reference_value.is_none() && !seen.contains_key("reference") {
         cx.error(
             Diagnostic::error(
