@@ -1170,9 +1170,10 @@ pub fn design_with(
 }
 
 /// A note for a failed design: the points of Q (the nominal point and a grid: 5 values
-/// per parameter up to three parameters, the corners up to six) where (A~(q), b~(q)) has a
-/// mode that no gain can move and that is not stable, so that no fixed gain can stabilise
-/// the loop (see [`stabilisable`]).
+/// per parameter up to three parameters, the corners up to six; when none of them shows
+/// one, the points between them where the pair loses controllability, see
+/// [`stabilisable::controllability_losses`]) where (A~(q), b~(q)) has a mode that no gain
+/// can move and that is not stable, so that no fixed gain can stabilise the loop.
 fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     let n = d.big_n();
     let levels: usize = match d.uncertain.len() {
@@ -1198,13 +1199,36 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
             points.push(q);
         }
     }
-    let mut bad = Vec::new();
-    for q in &points {
-        let (a, b) = d.a_tilde_at(q);
-        let modes = stabilisable::unstabilisable_modes(&a, &b, n);
-        if !modes.is_empty() {
-            bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
+    let test = |points: &[Vec<f64>]| {
+        let mut bad = Vec::new();
+        for q in points {
+            let (a, b) = d.a_tilde_at(q);
+            let modes = stabilisable::unstabilisable_modes(&a, &b, n);
+            if !modes.is_empty() {
+                bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
+            }
         }
+        bad
+    };
+    let mut bad = test(&points);
+    let between = bad.is_empty();
+    if between {
+        // Where the pair loses controllability between the grid's points (issue 14 item
+        // 10): along the axis lines through the nominal point (and, up to two parameters,
+        // through every grid point).
+        let (lo, hi): (Vec<f64>, Vec<f64>) = d
+            .uncertain
+            .iter()
+            .map(|p| (p.min.to_f64(), p.max.to_f64()))
+            .unzip();
+        let bases: Vec<Vec<f64>> = if d.uncertain.len() <= 2 {
+            points.clone()
+        } else {
+            points[..1].to_vec()
+        };
+        let pair_at = |q: &[f64]| d.a_tilde_at(q);
+        let losses = stabilisable::controllability_losses(&pair_at, n, &lo, &hi, &bases);
+        bad = test(&losses);
     }
     let (q, modes_at, no_input) = bad.first()?;
     let at: Vec<String> = d
@@ -1243,7 +1267,16 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         },
         if count > 1 { "they are" } else { "it is" },
     );
-    if bad.len() > 1 {
+    if between {
+        note.push_str(
+            " (found between the points of the sample grid, where the controllability \
+             determinant of (A~, b~) vanishes",
+        );
+        if bad.len() > 1 {
+            note.push_str(&format!("; and at {} more such points", bad.len() - 1));
+        }
+        note.push(')');
+    } else if bad.len() > 1 {
         note.push_str(&format!(
             " (the same at {} more of the {} points tested: the nominal point and a grid of Q)",
             bad.len() - 1,

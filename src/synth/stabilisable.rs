@@ -125,3 +125,151 @@ pub fn describe_mode(s: Complex<f64>) -> String {
         format!("s = {re} ± {}i", super::sig(im.abs(), 6))
     }
 }
+
+/// Samples per line of [`controllability_losses`].
+const LINE_SAMPLES: usize = 257;
+/// Most points [`controllability_losses`] returns (a pair that is uncontrollable on a whole
+/// line would otherwise give every sample).
+const MAX_LOSSES: usize = 64;
+
+/// The sign of det[b, A b, ..., A^(n-1) b] with every column scaled to unit length (so the
+/// value lies in [-1, 1] whatever the scale of b), 0 when a column vanishes: zero exactly
+/// where the pair (a, b) is not controllable.
+fn controllability_measure(a: &[f64], b: &[f64], n: usize) -> f64 {
+    let mut cols: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut v = b.to_vec();
+    for _ in 0..n {
+        let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(len > 0.0 && len.is_finite()) {
+            return 0.0;
+        }
+        let unit: Vec<f64> = v.iter().map(|x| x / len).collect();
+        v = (0..n)
+            .map(|i| (0..n).map(|j| a[i * n + j] * unit[j]).sum())
+            .collect();
+        cols.push(unit);
+    }
+    // Gaussian elimination with partial pivoting on the columns (det of the transpose).
+    let mut det = 1.0;
+    for k in 0..n {
+        let Some(p) = (k..n).max_by(|&i, &j| cols[i][k].abs().total_cmp(&cols[j][k].abs())) else {
+            return 0.0;
+        };
+        if cols[p][k] == 0.0 {
+            return 0.0;
+        }
+        if p != k {
+            cols.swap(p, k);
+            det = -det;
+        }
+        det *= cols[k][k];
+        let (top, rest) = cols.split_at_mut(k + 1);
+        let pivot = &top[k];
+        for row in rest.iter_mut() {
+            let f = row[k] / pivot[k];
+            for (x, p) in row[k..].iter_mut().zip(&pivot[k..]) {
+                *x -= f * p;
+            }
+        }
+    }
+    det
+}
+
+/// A function giving the pair (A~, b~) (row-major A~) at a point of Q.
+pub type PairAt<'a> = dyn Fn(&[f64]) -> (Vec<f64>, Vec<f64>) + 'a;
+
+/// Points of the box [lo, hi] where the pair returned by `pair_at` loses controllability or
+/// its input vector vanishes, which a grid of sample points misses when they lie between
+/// its points (issue 14 item 10). Searched along the lines parallel to each axis through
+/// each of `bases`: a sign change of the controllability determinant between two samples
+/// is refined by bisection, a local minimum of its magnitude or of |b| by golden section.
+/// Each point is a candidate for [`unstabilisable_modes`], which decides.
+pub fn controllability_losses(
+    pair_at: &PairAt<'_>,
+    n: usize,
+    lo: &[f64],
+    hi: &[f64],
+    bases: &[Vec<f64>],
+) -> Vec<Vec<f64>> {
+    let mut found: Vec<Vec<f64>> = Vec::new();
+    let width: Vec<f64> = lo.iter().zip(hi).map(|(l, h)| h - l).collect();
+    let mut keep = |q: Vec<f64>| {
+        if found.len() >= MAX_LOSSES {
+            return;
+        }
+        let near = |p: &Vec<f64>| {
+            p.iter()
+                .zip(&q)
+                .zip(&width)
+                .all(|((a, b), w)| (a - b).abs() <= 1e-9 * w.max(1e-300))
+        };
+        if !found.iter().any(near) {
+            found.push(q);
+        }
+    };
+    for base in bases {
+        for axis in 0..lo.len() {
+            if width[axis].is_nan() || width[axis] <= 0.0 {
+                continue;
+            }
+            let at = |t: f64| {
+                let mut q = base.clone();
+                q[axis] = lo[axis] + t * width[axis];
+                q
+            };
+            let measures = |t: f64| {
+                let (a, b) = pair_at(&at(t));
+                let scale = a.iter().chain(&b).map(|x| x.abs()).fold(1.0, f64::max);
+                let b_size = b.iter().map(|x| x.abs()).fold(0.0, f64::max) / scale;
+                (controllability_measure(&a, &b, n), b_size)
+            };
+            let ts: Vec<f64> = (0..LINE_SAMPLES)
+                .map(|i| i as f64 / (LINE_SAMPLES - 1) as f64)
+                .collect();
+            let values: Vec<(f64, f64)> = ts.iter().map(|&t| measures(t)).collect();
+            for i in 0..LINE_SAMPLES {
+                let (g, bs) = values[i];
+                if g == 0.0 || bs == 0.0 {
+                    keep(at(ts[i]));
+                    continue;
+                }
+                if i + 1 < LINE_SAMPLES && g * values[i + 1].0 < 0.0 {
+                    let (mut a, mut b) = (ts[i], ts[i + 1]);
+                    for _ in 0..60 {
+                        let m = 0.5 * (a + b);
+                        if measures(m).0 * g > 0.0 {
+                            a = m;
+                        } else {
+                            b = m;
+                        }
+                    }
+                    keep(at(0.5 * (a + b)));
+                }
+                if i == 0 || i + 1 == LINE_SAMPLES {
+                    continue;
+                }
+                // Local minima of |g| and of |b| (roots of even multiplicity, b -> 0).
+                for which in [0, 1] {
+                    let pick = |v: (f64, f64)| if which == 0 { v.0.abs() } else { v.1 };
+                    let (l, c, r) = (pick(values[i - 1]), pick(values[i]), pick(values[i + 1]));
+                    if !(c < l && c <= r && c < 1e-2) {
+                        continue;
+                    }
+                    let f = |t: f64| pick(measures(t));
+                    let (mut a, mut b) = (ts[i - 1], ts[i + 1]);
+                    let phi = 0.5 * (5f64.sqrt() - 1.0);
+                    for _ in 0..80 {
+                        let (x1, x2) = (b - phi * (b - a), a + phi * (b - a));
+                        if f(x1) <= f(x2) {
+                            b = x2;
+                        } else {
+                            a = x1;
+                        }
+                    }
+                    keep(at(0.5 * (a + b)));
+                }
+            }
+        }
+    }
+    found
+}
