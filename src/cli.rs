@@ -732,6 +732,44 @@ fn say_out(s: &str) {
     }
 }
 
+/// An argument error found by the argument parser. With `--message-format json` among the
+/// arguments stdout still gets its one document (exit code 2, the message in `errors`) and
+/// stderr clap's message; otherwise clap prints and exits as usual. `--help` and
+/// `--version` print their text either way.
+pub fn argument_error(e: clap::Error, args: &[std::ffi::OsString]) -> i32 {
+    use clap::error::ErrorKind;
+    let json = args
+        .windows(2)
+        .any(|w| w[0] == "--message-format" && w[1] == "json")
+        || args.iter().any(|a| a == "--message-format=json");
+    let display = matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    );
+    if !json || display {
+        e.exit();
+    }
+    let _ = e.print();
+    let out = Output::new(ColorChoice::Never, MessageFormat::Json);
+    // clap's message up to its usage lines, on one line, without the `error: ` prefix.
+    let rendered = e.render().to_string();
+    let message: Vec<&str> = rendered
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let message = message.join(" ");
+    out.doc.borrow_mut().errors.push(
+        message
+            .strip_prefix("error: ")
+            .unwrap_or(&message)
+            .to_string(),
+    );
+    finish_stdout(out.finish(EXIT_USAGE))
+}
+
 /// Flushes stdout and gives the exit code: `code`, or [`EXIT_USAGE`] after a message on
 /// stderr when any write to stdout failed (`robc compile --emit json > /dev/full`).
 fn finish_stdout(code: i32) -> i32 {

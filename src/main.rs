@@ -12,6 +12,9 @@ fn main() {
     if args == lsp::STAGE_WORKER_ARGS {
         std::process::exit(lsp::stage_worker());
     }
-    let cli = cli::Cli::parse();
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => std::process::exit(cli::argument_error(e, &args)),
+    };
     std::process::exit(cli::run(cli));
 }

@@ -127,6 +127,29 @@ fn json_mode_prints_exactly_one_document() {
             .unwrap()
             .contains("no/such.rt")
     );
+    // So are the argument parser's errors, whichever way the flag is written.
+    for args in [
+        &["--message-format", "json", "frobnicate"][..],
+        &["compile", "--message-format=json"],
+        &[
+            "--message-format",
+            "json",
+            "compile",
+            "examples/f16.rt",
+            "--emit",
+            "pdf",
+        ],
+    ] {
+        let out = robc(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let docs = json_values(&out.stdout);
+        assert_eq!(docs.len(), 1, "{args:?}: {}", text(&out.stdout));
+        assert_eq!(docs[0]["exit_code"], 2);
+        assert!(!docs[0]["errors"][0].as_str().unwrap().is_empty());
+        assert!(text(&out.stderr).contains("error:"), "{args:?}");
+    }
+    let usage = robc(&["compile"]);
+    assert!(usage.stdout.is_empty(), "no document without json mode");
 }
 
 #[test]
