@@ -87,6 +87,10 @@ pub struct Derivation {
     pub open_loop_eval: Compiled,
     /// Warnings found on the way (W0001: the operating point is not an equilibrium).
     pub warnings: Diagnostics,
+    /// Whether each uncertain parameter enters A** (and so the closed loop) at all. The
+    /// grids and boxes of the later stages hold an unused one at its nominal value, so that
+    /// their cost grows with the parameters that matter (issue 18 item 7).
+    pub used: Vec<bool>,
 }
 
 impl Derivation {
@@ -96,11 +100,20 @@ impl Derivation {
     }
 
     /// The box Q with outward-rounded ends.
+    /// The box Q as intervals (outward-rounded), with a parameter that does not enter A**
+    /// held at its nominal value (see [`Derivation::used`]).
     pub fn q_box(&self) -> IntervalBox {
         IntervalBox::new(
             self.uncertain
                 .iter()
-                .map(|p| p.min.to_interval().hull(p.max.to_interval()))
+                .zip(&self.used)
+                .map(|(p, &used)| {
+                    if used {
+                        p.min.to_interval().hull(p.max.to_interval())
+                    } else {
+                        p.nominal.to_interval()
+                    }
+                })
                 .collect(),
         )
     }
@@ -313,6 +326,16 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
     let a_tilde_eval = Compiled::new(&ctx, &tilde, &params).map_err(internal)?;
     let open_loop_eval = Compiled::new(&ctx, &numeric.open_loop, &params).map_err(internal)?;
     let (basis, a_star_star_basis) = basis_expansion(&ctx, &numeric.a_star_star);
+    let used = params
+        .iter()
+        .map(|&v| {
+            numeric
+                .a_star_star
+                .data
+                .iter()
+                .any(|p| ctx.poly_depends_on(p, v))
+        })
+        .collect();
 
     Ok(Derivation {
         model: model.name.clone(),
@@ -331,6 +354,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         a_tilde_eval,
         open_loop_eval,
         warnings,
+        used,
     })
 }
 

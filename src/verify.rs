@@ -106,17 +106,25 @@ pub struct Certificate {
 }
 
 /// A tensor grid of the box with its vertices, about `budget` points, lexicographic.
+/// A side that is one point (a parameter held at its nominal value) has one level.
 pub(crate) fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
-    let d = q.dim();
-    let per = ((budget as f64).powf(1.0 / d.max(1) as f64).floor() as usize).max(2);
-    let total = per.pow(d as u32);
+    let active = q.0.iter().filter(|s| s.lo != s.hi).count();
+    let per = ((budget as f64).powf(1.0 / active.max(1) as f64).floor() as usize).max(2);
+    let levels: Vec<usize> =
+        q.0.iter()
+            .map(|s| if s.lo == s.hi { 1 } else { per })
+            .collect();
+    let total: usize = levels.iter().product();
     (0..total)
         .map(|mut idx| {
             q.0.iter()
-                .map(|side| {
+                .zip(&levels)
+                .map(|(side, &per)| {
                     let i = idx % per;
                     idx /= per;
-                    if i == per - 1 {
+                    if per == 1 {
+                        side.lo
+                    } else if i == per - 1 {
                         side.hi
                     } else {
                         side.lo + (side.hi - side.lo) * (i as f64 / (per - 1) as f64)
@@ -372,6 +380,15 @@ fn confirmed_counterexample(
     })
 }
 
+/// `1 point`, `2 points`.
+fn plural(count: usize, noun: &str) -> String {
+    if count == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{count} {noun}s")
+    }
+}
+
 /// Verifies the gain f on Q: the eigenvalue sweep and the interval proof (Kharitonov).
 pub fn verify(
     plant: &dyn ClosedLoopPlant,
@@ -621,13 +638,13 @@ pub fn report(c: &Certificate) -> String {
         )
     } else if c.worst_checked {
         (
-            format!("{} points", c.grid_points),
+            plural(c.grid_points, "point"),
             "worst spectral abscissa",
             "",
         )
     } else {
         (
-            format!("{} points", c.grid_points),
+            plural(c.grid_points, "point"),
             "worst spectral abscissa (f64 estimate, unconfirmed)",
             "",
         )

@@ -229,3 +229,38 @@ fn a_row_that_blocks_the_staircase_moves_the_search_to_the_core_that_starts_ther
         "{help}"
     );
 }
+
+/// Issue 18 item 7: parameters that do not enter A** do not enter the search. The same
+/// plant with seven unused parameters declared designs the same gains, bit for bit, and its
+/// certificate's sweep has as many points as without them.
+#[test]
+fn unused_parameters_do_not_enter_the_search() {
+    let used = "  uncertain a in [1, 2]\n  uncertain b in [1, 2]\n  uncertain c in [1, 2]\n";
+    let unused: String = (1..=7)
+        .map(|k| format!("  uncertain d{k} in [1, 2]\n"))
+        .collect();
+    let spec = |params: &str| {
+        format!(
+            "model m {{\n{params}  state x1\n  state x2\n  state x3\n  input u\n  output x1\n  \
+             A = [[0, 1, 0], [0, 0, 1], [-a, -b, -c]]\n  b = [0, 0, 1]\n}}\n\
+             design {{ track x1 order 1 }}\n"
+        )
+    };
+    let compile = |src: String| {
+        robc::compile("m.rt", &src)
+            .unwrap_or_else(|d| panic!("{}", robc::diag::render::plain("m.rt", &src, &d)))
+    };
+    let three = compile(spec(used));
+    let ten = compile(spec(&format!("{used}{unused}")));
+    assert_eq!(
+        ten.derivation.used,
+        [vec![true; 3], vec![false; 7]].concat()
+    );
+    assert_eq!(bits(&ten.design.gains), bits(&three.design.gains));
+    assert_eq!(ten.certificate.grid_points, three.certificate.grid_points);
+    assert!(ten.certificate.certified);
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}

@@ -64,14 +64,19 @@ pub fn report(d: &Derivation) -> String {
         d.model, d.n, d.r, nn
     );
     let _ = writeln!(s, "  states: {}", d.states.join(", "));
-    for p in &d.uncertain {
+    for (p, used) in d.uncertain.iter().zip(&d.used) {
         let _ = writeln!(
             s,
-            "  uncertain {} in [{}, {}], nominal {}",
+            "  uncertain {} in [{}, {}], nominal {}{}",
             p.name,
             p.min.to_f64(),
             p.max.to_f64(),
-            p.nominal.to_f64()
+            p.nominal.to_f64(),
+            if *used {
+                ""
+            } else {
+                " (does not enter A**: the search, sweep and proofs hold it at its nominal value)"
+            }
         );
     }
     let _ = writeln!(

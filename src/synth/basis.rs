@@ -54,26 +54,38 @@ impl ParamBox {
     }
     /// A tensor grid with `per_dim` points per parameter (vertices included, `per_dim >= 2`),
     /// in lexicographic order.
+    /// A parameter whose interval is one point (held at its nominal value) has one level.
     pub fn grid(&self, per_dim: usize) -> Vec<Vec<f64>> {
         let per_dim = per_dim.max(2);
         let d = self.dim();
-        let total = per_dim.pow(d as u32);
+        let levels: Vec<usize> = (0..d)
+            .map(|p| if self.lo[p] == self.hi[p] { 1 } else { per_dim })
+            .collect();
+        let total: usize = levels.iter().product();
         (0..total)
             .map(|mut idx| {
                 (0..d)
                     .map(|p| {
-                        let i = idx % per_dim;
-                        idx /= per_dim;
-                        let t = i as f64 / (per_dim - 1) as f64;
+                        let k = levels[p];
+                        let i = idx % k;
+                        idx /= k;
+                        if k == 1 {
+                            return self.lo[p];
+                        }
+                        let t = i as f64 / (k - 1) as f64;
                         self.lo[p] + t * (self.hi[p] - self.lo[p])
                     })
                     .collect()
             })
             .collect()
     }
-    /// Points per dimension so that a grid has at most about `budget` points.
+    /// Points per dimension so that a grid has at most about `budget` points (counting only
+    /// the parameters whose interval is not one point).
     pub fn per_dim_for(&self, budget: usize) -> usize {
-        let d = self.dim().max(1) as f64;
+        let d = (0..self.dim())
+            .filter(|&p| self.lo[p] != self.hi[p])
+            .count()
+            .max(1) as f64;
         ((budget as f64).powf(1.0 / d).floor() as usize).max(2)
     }
     /// Clamps a point into Q.
