@@ -172,6 +172,9 @@ pub fn generate(
         )
         .with_primary(model.span, "this model"));
     }
+    if let Some(c) = model.constant_outside_f64() {
+        return Err(sim::constant_outside_f64(c, "generated as code"));
+    }
     let mut out = String::new();
     header(&mut out, spec, file_name);
     controller(&mut out, spec, design);

@@ -42,6 +42,18 @@ pub struct Model {
     pub linear: Option<Linear>,
 }
 
+impl Model {
+    /// The first constant whose exact value has no finite f64 (beyond about 1.8e308): the
+    /// exact stages use it as it is, but the simulator and the generated code compute in
+    /// f64, so they refuse it (issue 18 item 4) rather than compute with an infinity.
+    pub fn constant_outside_f64(&self) -> Option<&Const> {
+        use num_traits::ToPrimitive;
+        self.consts
+            .iter()
+            .find(|c| !c.value.to_f64().is_some_and(f64::is_finite))
+    }
+}
+
 /// `const NAME = expr [unit] ["description"]`. The expression uses only numbers and
 /// earlier constants; `value` is its exact value.
 #[derive(Clone, Debug)]

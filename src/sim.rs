@@ -440,6 +440,23 @@ pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
 pub const MAX_SAMPLES_PER_RUN: f64 = 1e8;
 pub const MAX_RUNS: usize = 100_000;
 
+/// E0306 for a constant that f64 cannot hold, for the numeric stages that need it (`what`:
+/// "simulated", "generated as code").
+pub fn constant_outside_f64(c: &crate::ir::Const, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        "E0306",
+        format!(
+            "constant `{}` is outside the range of floating-point numbers",
+            c.name
+        ),
+    )
+    .with_primary(c.span, "its exact value exceeds about 1.8e308")
+    .with_note(format!(
+        "the design uses the exact value, but the model cannot be {what} with it in f64"
+    ))
+    .with_help("rescale the model (other units) so the constant stays below about 1e308")
+}
+
 /// Checks what the simulator relies on and a hand-built `Spec` might violate (the front end
 /// already guarantees most of it): timing, sizes, shapes and signal parameters.
 pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
@@ -452,6 +469,9 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
         )
         .with_primary(scenario.span, "this scenario"))
     };
+    if let Some(c) = model.constant_outside_f64() {
+        return Err(constant_outside_f64(c, "simulated"));
+    }
     let (d, h) = (scenario.duration, scenario.step);
     if !(d.is_finite() && d > 0.0 && h.is_finite() && h > 0.0) {
         return bad(format!("duration {d} s and step {h} s must be positive"));

@@ -305,3 +305,42 @@ fn compile_emit_plots_needs_an_output_directory() {
         "nothing written"
     );
 }
+
+/// Issue 18 item 4: a constant whose exact value f64 cannot hold (1e300 * 1e300) designs
+/// exactly, but the simulator and the generated code refuse it with E0306 naming it, and
+/// nothing is written (it was emitted as `f64::INFINITY` before).
+#[test]
+fn a_constant_outside_f64_is_refused_before_anything_is_written() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-big-constant");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("m.rt");
+    std::fs::write(
+        &spec,
+        "model m {\n  const big = 1e300 * 1e300\n  uncertain q in [1, 2]\n  state x\n  state v\n  \
+         input u\n  output x\n  der x = v\n  der v = -q * x - v + u + 0 * big * x\n  \
+         operating point { x = 0, v = 0, u = 0 }\n}\ndesign { track x order 1 }\n\
+         scenario s { duration 1 s  reference x = step(1) }\n",
+    )
+    .unwrap();
+    let path = spec.to_str().unwrap();
+    let out_dir = dir.join("out");
+    let csv = dir.join("m.csv");
+    for args in [
+        &[
+            "compile",
+            path,
+            "--emit",
+            "rust",
+            "-o",
+            out_dir.to_str().unwrap(),
+        ][..],
+        &["simulate", path, "--csv", csv.to_str().unwrap()],
+    ] {
+        let out = robc(args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = text(&out.stderr);
+        assert!(err.contains("error[E0306]: constant `big`"), "{err}");
+    }
+    assert!(!out_dir.exists() && !csv.exists());
+}
