@@ -903,18 +903,7 @@ fn check_continuity(
             if origin.is_some() && origin != Some(span) {
                 diag = diag.with_secondary(span, format!("{name} comes from here"));
             }
-            for p in uncertain {
-                diag = diag.with_secondary(
-                    p.span,
-                    format!(
-                        "{} ranges over [{}, {}]",
-                        p.name,
-                        p.min.to_f64(),
-                        p.max.to_f64()
-                    ),
-                );
-            }
-            errors.push(diag);
+            errors.push(with_ranges(diag, uncertain));
         } else if let Some((at, proved)) = find_overflow(&comp, &q) {
             // Defined everywhere but not representable: an entry that overflows f64
             // somewhere in Q (issue 14 item 1) would turn every later numeric kernel's
@@ -942,22 +931,11 @@ fn check_continuity(
                     ),
                 )
             };
-            let mut diag = Diagnostic::error("E0306", title)
+            let diag = Diagnostic::error("E0306", title)
                 .with_primary(span, label)
                 .with_note("the design, the certificate and the generated code compute in f64")
                 .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay below about 1e308");
-            for p in uncertain {
-                diag = diag.with_secondary(
-                    p.span,
-                    format!(
-                        "{} ranges over [{}, {}]",
-                        p.name,
-                        p.min.to_f64(),
-                        p.max.to_f64()
-                    ),
-                );
-            }
-            errors.push(diag);
+            errors.push(with_ranges(diag, uncertain));
         }
     }
     if errors.is_empty() {
@@ -1009,7 +987,7 @@ fn a_star_star_in_range(
             "robc cannot show that {what} stays within the range of floating-point numbers on Q"
         )
     };
-    let mut diag = Diagnostic::error("E0306", title)
+    let diag = Diagnostic::error("E0306", title)
         .with_primary(
             model_span,
             if proved {
@@ -1020,6 +998,11 @@ fn a_star_star_in_range(
         )
         .with_note("A** (method.md section 3) multiplies entries of A, b and c; each is finite on Q, their products are not")
         .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay smaller");
+    Err(vec![with_ranges(diag, uncertain)])
+}
+
+/// A secondary label on each uncertain parameter's declaration giving its interval.
+fn with_ranges(mut diag: Diagnostic, uncertain: &[ParamInfo]) -> Diagnostic {
     for p in uncertain {
         diag = diag.with_secondary(
             p.span,
@@ -1031,7 +1014,7 @@ fn a_star_star_in_range(
             ),
         );
     }
-    Err(vec![diag])
+    diag
 }
 
 /// Branch and bound over `q` for an entry that is defined on all of Q: `None` when every

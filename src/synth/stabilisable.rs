@@ -149,30 +149,8 @@ fn controllability_measure(a: &[f64], b: &[f64], n: usize) -> f64 {
             .collect();
         cols.push(unit);
     }
-    // Gaussian elimination with partial pivoting on the columns (det of the transpose).
-    let mut det = 1.0;
-    for k in 0..n {
-        let Some(p) = (k..n).max_by(|&i, &j| cols[i][k].abs().total_cmp(&cols[j][k].abs())) else {
-            return 0.0;
-        };
-        if cols[p][k] == 0.0 {
-            return 0.0;
-        }
-        if p != k {
-            cols.swap(p, k);
-            det = -det;
-        }
-        det *= cols[k][k];
-        let (top, rest) = cols.split_at_mut(k + 1);
-        let pivot = &top[k];
-        for row in rest.iter_mut() {
-            let f = row[k] / pivot[k];
-            for (x, p) in row[k..].iter_mut().zip(&pivot[k..]) {
-                *x -= f * p;
-            }
-        }
-    }
-    det
+    // The determinant of the transpose (the columns as rows): the same value.
+    super::hurwitz::det(cols)
 }
 
 /// A function giving the pair (A~, b~) (row-major A~) at a point of Q.
