@@ -908,12 +908,7 @@ fn check_continuity(
             // Defined everywhere but not representable: an entry that overflows f64
             // somewhere in Q (issue 14 item 1) would turn every later numeric kernel's
             // input infinite; it is refused here with the entry and the point.
-            let near: Vec<String> = uncertain
-                .iter()
-                .zip(&at)
-                .map(|(p, v)| format!("{} = {v}", p.name))
-                .collect();
-            let near = near.join(", ");
+            let near = point_text(uncertain, &at);
             let (title, label) = if proved {
                 (
                     format!("{name} leaves the range of floating-point numbers on Q"),
@@ -973,12 +968,7 @@ fn a_star_star_in_range(
                 .position(|v| !(v.lo.is_finite() && v.hi.is_finite()))
         })
         .map(|k| format!("A**[{}, {}]", k / size + 1, k % size + 1));
-    let near: Vec<String> = uncertain
-        .iter()
-        .zip(&at)
-        .map(|(p, v)| format!("{} = {v}", p.name))
-        .collect();
-    let near = near.join(", ");
+    let near = point_text(uncertain, &at);
     let what = entry.unwrap_or_else(|| "an entry of A**".into());
     let title = if proved {
         format!("{what} leaves the range of floating-point numbers on Q")
@@ -999,6 +989,16 @@ fn a_star_star_in_range(
         .with_note("A** (method.md section 3) multiplies entries of A, b and c; each is finite on Q, their products are not")
         .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay smaller");
     Err(vec![with_ranges(diag, uncertain)])
+}
+
+/// `q1 = 1.5, q2 = 3`: a point of Q in the parameters' names.
+fn point_text(uncertain: &[ParamInfo], at: &[f64]) -> String {
+    let parts: Vec<String> = uncertain
+        .iter()
+        .zip(at)
+        .map(|(p, v)| format!("{} = {v}", p.name))
+        .collect();
+    parts.join(", ")
 }
 
 /// A secondary label on each uncertain parameter's declaration giving its interval.
