@@ -263,13 +263,21 @@ impl<'a> Formatter<'a> {
             let t = self.toks[i];
             let newlines = self.newlines_before(i, prev);
             if t.is_comment() {
-                if newlines == 0 && prev.is_some() {
+                let trailing_slot = newlines == 0
+                    && prev.is_some()
+                    && match block.entries.last() {
+                        Some(e) => e.trailing.is_none(),
+                        None => block.header_comment.is_none(),
+                    };
+                if trailing_slot {
                     match block.entries.last_mut() {
-                        Some(e) if e.trailing.is_none() => e.trailing = Some(i),
-                        None if block.header_comment.is_none() => block.header_comment = Some(i),
-                        _ => return Err(Unplaced),
+                        Some(e) => e.trailing = Some(i),
+                        None => block.header_comment = Some(i),
                     }
                 } else {
+                    // A comment on a line whose trailing slot is taken (after the comma
+                    // that follows a binding with its own comment: `x = 0 // a` then
+                    // `, // b`) goes on its own line.
                     block.entries.push(Entry {
                         what: EntryKind::Comment(i),
                         blank_before: newlines >= 2,

@@ -56,6 +56,22 @@ fn cases() -> Vec<(String, String)> {
     out
 }
 
+/// Found by `comments_anywhere_are_kept` in CI: a comment after the comma that follows a
+/// binding with its own trailing comment was E0602; it now goes on its own line.
+#[test]
+fn a_comment_after_a_commented_binding_goes_on_its_own_line() {
+    let src =
+        "model m {\n  state x\n  input u\n  operating point { x = 0 // a\n, // b\n u = 0 }\n}\n";
+    let once = fmt(src);
+    assert_eq!(
+        once,
+        "model m {\n    state x\n    input u\n    operating point {\n        x = 0,  // a\n        \
+         // b\n        u = 0,\n    }\n}\n"
+    );
+    assert_eq!(fmt(&once), once);
+    assert_eq!(checked_shape(src), checked_shape(&once));
+}
+
 #[test]
 fn every_example_is_formatted() {
     // CI's check: the examples are in the canonical layout.
