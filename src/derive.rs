@@ -587,7 +587,7 @@ fn compare(
     while let Some(bx) = stack.pop() {
         boxes += 1;
         let mid = bx.midpoint();
-        let at_mid: Vec<Interval> = mid.iter().map(|&m| Interval::point(m)).collect();
+        let at_mid = point_box(&mid);
         let within = match (comp.eval_interval(&bx.0), comp.eval_interval(&at_mid)) {
             (Ok(v), Ok(vm)) => {
                 // diff(X) lies in diff(m) + sum_k d diff / d q_k (X) (X_k - m_k).
@@ -958,10 +958,9 @@ fn a_star_star_in_range(
     let Some((at, proved)) = find_overflow(comp, &q) else {
         return Ok(());
     };
-    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
     let entry = comp
-        .eval_interval_into(&point, &mut Vec::new(), &mut out)
+        .eval_interval_into(&point_box(&at), &mut Vec::new(), &mut out)
         .ok()
         .and_then(|()| {
             out.iter()
@@ -1022,44 +1021,85 @@ fn with_ranges(mut diag: Diagnostic, uncertain: &[ParamInfo]) -> Diagnostic {
 /// (`true`: evaluated there as a point), or the midpoint of the last piece the search could
 /// not bound (`false`).
 fn find_overflow(comp: &Compiled, q: &IntervalBox) -> Option<(Vec<f64>, bool)> {
-    let mut stack = vec![(q.clone(), 0u32)];
-    let mut boxes = 0usize;
     let mut scratch = Vec::new();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
     let finite = |out: &[Interval]| out.iter().all(|v| v.lo.is_finite() && v.hi.is_finite());
-    while let Some((bx, depth)) = stack.pop() {
-        boxes += 1;
-        let bounded = comp
+    bisect_until(q, |bx, last| {
+        if comp
             .eval_interval_into(&bx.0, &mut scratch, &mut out)
             .is_ok()
-            && finite(&out);
-        if bounded {
-            continue;
+            && finite(&out)
+        {
+            return Piece::Holds;
         }
-        let mut points = if bx.dim() <= 10 {
-            bx.vertices()
-        } else {
-            Vec::new()
-        };
-        points.push(bx.midpoint());
-        for at in points {
-            let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
+        for at in probe_points(bx) {
             if comp
-                .eval_interval_into(&point, &mut scratch, &mut out)
+                .eval_interval_into(&point_box(&at), &mut scratch, &mut out)
                 .is_ok()
                 && !finite(&out)
             {
-                return Some((at, true));
+                return Piece::Fails((at, true));
             }
         }
-        if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
-            return Some((bx.midpoint(), false));
+        if last {
+            Piece::Fails((bx.midpoint(), false))
+        } else {
+            Piece::Split
         }
-        let (l, r) = bx.bisect_widest();
-        stack.push((r, depth + 1));
-        stack.push((l, depth + 1));
+    })
+}
+
+/// What [`bisect_until`] learns from one piece of Q.
+enum Piece<T> {
+    /// The property holds on the whole piece.
+    Holds,
+    /// It fails, with what the caller reports.
+    Fails(T),
+    /// Undecided: bisect the piece.
+    Split,
+}
+
+/// Depth-first bisection of `q` (widest side first) for the continuity and range checks:
+/// `test(piece, last)` decides each piece; `last` is true when the piece may not be split
+/// again ([`CONTINUITY_DEPTH`] bisections, [`CONTINUITY_BOXES`] boxes, or a point), and
+/// then `test` must not answer `Split`. The first failure ends the search.
+fn bisect_until<T>(
+    q: &IntervalBox,
+    mut test: impl FnMut(&IntervalBox, bool) -> Piece<T>,
+) -> Option<T> {
+    let mut stack = vec![(q.clone(), 0u32)];
+    let mut boxes = 0usize;
+    while let Some((bx, depth)) = stack.pop() {
+        boxes += 1;
+        let last = depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0;
+        match test(&bx, last) {
+            Piece::Holds => {}
+            Piece::Fails(found) => return Some(found),
+            Piece::Split => {
+                let (l, r) = bx.bisect_widest();
+                stack.push((r, depth + 1));
+                stack.push((l, depth + 1));
+            }
+        }
     }
     None
+}
+
+/// The points of a box the diagnoses evaluate at: its vertices (up to ten sides) and its
+/// midpoint.
+fn probe_points(bx: &IntervalBox) -> Vec<Vec<f64>> {
+    let mut points = if bx.dim() <= 10 {
+        bx.vertices()
+    } else {
+        Vec::new()
+    };
+    points.push(bx.midpoint());
+    points
+}
+
+/// A point as a box of point intervals.
+fn point_box(at: &[f64]) -> Vec<Interval> {
+    at.iter().map(|&m| Interval::point(m)).collect()
 }
 
 /// What a failed continuity search knows at the point it stopped.
@@ -1077,12 +1117,7 @@ enum Found {
 /// evaluating at its vertices and midpoint exactly (where the failing atom's argument is
 /// rational) and as point enclosures. Returns what is known and the point it concerns.
 fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) -> (Found, Vec<f64>) {
-    let mut candidates = if bx.dim() <= 10 {
-        bx.vertices()
-    } else {
-        Vec::new()
-    };
-    candidates.push(bx.midpoint());
+    let candidates = probe_points(bx);
     let mut out_of_range = None;
     for at in &candidates {
         match at_point(ctx, comp, params, at) {
@@ -1101,10 +1136,9 @@ fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) ->
 
 /// What evaluation at the single point `at` shows (see [`classify`]).
 fn at_point(ctx: &Context, comp: &Compiled, params: &[Var], at: &[f64]) -> Found {
-    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
     let mut scratch = Vec::new();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
-    let Err((slot, _)) = comp.eval_interval_into(&point, &mut scratch, &mut out) else {
+    let Err((slot, _)) = comp.eval_interval_into(&point_box(at), &mut scratch, &mut out) else {
         return Found::Undecided;
     };
     let exact: Vec<Option<Rational>> = at
@@ -1142,25 +1176,15 @@ fn find_discontinuity(
     comp: &Compiled,
     q: &IntervalBox,
 ) -> Option<(usize, DomainError, IntervalBox)> {
-    let mut stack = vec![(q.clone(), 0u32)];
-    let mut boxes = 0usize;
     let mut scratch = Vec::new();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
-    while let Some((bx, depth)) = stack.pop() {
-        boxes += 1;
+    bisect_until(q, |bx, last| {
         match comp.eval_interval_into(&bx.0, &mut scratch, &mut out) {
-            Ok(()) => continue,
-            Err((slot, d)) => {
-                if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
-                    return Some((slot, d, bx));
-                }
-                let (l, r) = bx.bisect_widest();
-                stack.push((r, depth + 1));
-                stack.push((l, depth + 1));
-            }
+            Ok(()) => Piece::Holds,
+            Err((slot, d)) if last => Piece::Fails((slot, d, bx.clone())),
+            Err(_) => Piece::Split,
         }
-    }
-    None
+    })
 }
 
 /// A~, b~, the determinants, adj(sI - A~) b~ and A** from A, b, c (method.md sections 2-3).

@@ -1367,22 +1367,17 @@ impl Checker {
                         let mut vals = Vec::new();
                         for q in qs {
                             if q.unit.is_some() || !q.value.is_positive() {
-                                self.error(
-                                    Diagnostic::error("E0215", "every epsilon must be a positive number")
-                                        .with_primary(q.span, format!("found {}", show_qty(q)))
-                                        .with_help("the epsilons scale the staircase steps and must be > 0 (method.md section 5)"),
-                                );
+                                self.error(epsilon_not_positive(
+                                    q.span,
+                                    format!("found {}", show_qty(q)),
+                                ));
                                 ok = false;
                             } else {
                                 vals.push((q.value.clone(), q.span));
                             }
                         }
                         if qs.is_empty() {
-                            self.error(
-                                Diagnostic::error("E0215", "the epsilon list is empty")
-                                    .with_primary(span, "no values")
-                                    .with_help("give one value per staircase step, or `epsilon = optimise`"),
-                            );
+                            self.error(epsilon_list_empty(span));
                             ok = false;
                         }
                         epsilon = ir::EpsChoice::Explicit(vals);
@@ -1485,11 +1480,7 @@ impl Checker {
             return None;
         };
         if es.is_empty() {
-            self.error(
-                Diagnostic::error("E0215", "the epsilon list is empty")
-                    .with_primary(*span, "no values")
-                    .with_help("give one value per staircase step, or `epsilon = optimise`"),
-            );
+            self.error(epsilon_list_empty(*span));
             return None;
         }
         let mut vals = Vec::new();
@@ -1513,11 +1504,7 @@ impl Checker {
             match exact::eval(&ir_expr, &self.const_values) {
                 Ok(v) if v.is_positive() => vals.push((v, e.span)),
                 Ok(v) => {
-                    self.error(
-                        Diagnostic::error("E0215", "every epsilon must be a positive number")
-                            .with_primary(e.span, format!("its value is {v}"))
-                            .with_help("the epsilons scale the staircase steps and must be > 0 (method.md section 5)"),
-                    );
+                    self.error(epsilon_not_positive(e.span, format!("its value is {v}")));
                     ok = false;
                 }
                 Err(x) => {
@@ -1553,6 +1540,20 @@ impl Checker {
         self.error(d.with_help(format!("write `{keyword} {output}`")));
         false
     }
+}
+
+/// E0215 for an epsilon that is not a positive number (`label`: what it is).
+fn epsilon_not_positive(span: Span, label: String) -> Diagnostic {
+    Diagnostic::error("E0215", "every epsilon must be a positive number")
+        .with_primary(span, label)
+        .with_help("the epsilons scale the staircase steps and must be > 0 (method.md section 5)")
+}
+
+/// E0215 for `epsilon = []`.
+fn epsilon_list_empty(span: Span) -> Diagnostic {
+    Diagnostic::error("E0215", "the epsilon list is empty")
+        .with_primary(span, "no values")
+        .with_help("give one value per staircase step, or `epsilon = optimise`")
 }
 
 fn positive_integer(q: &ast::Qty) -> Option<u64> {

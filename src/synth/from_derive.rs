@@ -84,28 +84,18 @@ pub fn coefficient_matrix(d: &Derivation) -> CoefficientMatrix {
 pub fn param_box(d: &Derivation) -> ParamBox {
     // A parameter that does not enter A** is held at its nominal value: it changes nothing,
     // and a grid over it would multiply the work (issue 18 item 7).
-    let end = |p: &crate::derive::ParamInfo, used: bool, hi: bool| {
-        if !used {
-            p.nominal.to_f64()
-        } else if hi {
-            p.max.to_f64()
-        } else {
-            p.min.to_f64()
-        }
-    };
+    let (lo, hi) = d
+        .uncertain
+        .iter()
+        .zip(&d.used)
+        .map(|(p, &used)| match used {
+            true => (p.min.to_f64(), p.max.to_f64()),
+            false => (p.nominal.to_f64(), p.nominal.to_f64()),
+        })
+        .unzip();
     ParamBox {
         names: d.uncertain.iter().map(|p| p.name.clone()).collect(),
-        lo: d
-            .uncertain
-            .iter()
-            .zip(&d.used)
-            .map(|(p, &u)| end(p, u, false))
-            .collect(),
-        hi: d
-            .uncertain
-            .iter()
-            .zip(&d.used)
-            .map(|(p, &u)| end(p, u, true))
-            .collect(),
+        lo,
+        hi,
     }
 }

@@ -234,17 +234,8 @@ pub fn controllability_losses(
                         continue;
                     }
                     let f = |t: f64| pick(measures(t));
-                    let (mut a, mut b) = (ts[i - 1], ts[i + 1]);
-                    let phi = 0.5 * (5f64.sqrt() - 1.0);
-                    for _ in 0..80 {
-                        let (x1, x2) = (b - phi * (b - a), a + phi * (b - a));
-                        if f(x1) <= f(x2) {
-                            b = x2;
-                        } else {
-                            a = x1;
-                        }
-                    }
-                    keep(at(0.5 * (a + b)));
+                    let (t, _) = super::eps::golden_section(ts[i - 1], ts[i + 1], &f);
+                    keep(at(t));
                 }
             }
         }
