@@ -175,17 +175,33 @@ pub enum Stdout {
 /// One output file, not written yet.
 pub struct Planned {
     path: PathBuf,
-    contents: String,
+    contents: Contents,
     /// Leave the file alone when it already holds `contents` (generated Rust: cargo and
     /// editors then see no change).
     if_changed: bool,
+}
+
+/// What a planned file will hold.
+enum Contents {
+    Text(String),
+    /// Already written to its temporary (a CSV streamed while simulating); only the
+    /// rename is left.
+    Staged(robc::output::AtomicFile),
 }
 
 impl Planned {
     fn new(path: PathBuf, contents: String) -> Planned {
         Planned {
             path,
-            contents,
+            contents: Contents::Text(contents),
+            if_changed: false,
+        }
+    }
+
+    fn staged(path: PathBuf, file: robc::output::AtomicFile) -> Planned {
+        Planned {
+            path,
+            contents: Contents::Staged(file),
             if_changed: false,
         }
     }
@@ -213,20 +229,84 @@ fn check_outputs<'a>(
 /// Checks every planned file against the inputs and against each other (E0603: robc never
 /// writes over a file it read, nor two outputs to one path), then writes them all. Checking
 /// first means a refused run writes nothing. Returns the paths written.
-fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Vec<PathBuf>, i32> {
+fn write_planned(out: &Output, inputs: &[&Path], files: Vec<Planned>) -> Result<Vec<PathBuf>, i32> {
     check_outputs(out, inputs, files.iter().map(|f| f.path.as_path()))?;
+    let mut written = Vec::with_capacity(files.len());
     for f in files {
-        let written = if f.if_changed {
-            robc::build::write_if_changed(&f.path, &f.contents).map(|_| ())
-        } else {
-            robc::output::write_atomic(&f.path, f.contents.as_bytes())
+        let result = match f.contents {
+            Contents::Text(text) if f.if_changed => {
+                robc::build::write_if_changed(&f.path, &text).map(|_| ())
+            }
+            Contents::Text(text) => robc::output::write_atomic(&f.path, text.as_bytes()),
+            Contents::Staged(file) => file.commit(),
         };
-        if let Err(e) = written {
+        if let Err(e) = result {
             out.error(&format!("cannot write `{}`: {e}", f.path.display()));
             return Err(EXIT_USAGE);
         }
+        written.push(f.path);
     }
-    Ok(files.iter().map(|f| f.path.clone()).collect())
+    Ok(written)
+}
+
+/// Simulates `scenario` and streams its CSV into `csv` row by row as the runs are computed
+/// (buffered), keeping for the plots only what they draw when `plots` is set: the memory
+/// bound of docs/language.md, "Limits". Returns the plots' keeper and the runs' summaries;
+/// `csv` has been flushed.
+fn stream_simulation(
+    spec: &robc::ir::Spec,
+    gains: &[f64],
+    scenario: &robc::ir::Scenario,
+    options: &robc::sim::SimOptions,
+    csv: Option<&mut dyn Write>,
+    plots: bool,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Option<robc::sim::plot::Keeper>, Vec<robc::sim::RunSummary>), robc::sim::SimError> {
+    use robc::sim::SimError;
+    let outline = robc::sim::outline(spec, scenario, options);
+    let mut writer = match csv {
+        Some(w) => Some(
+            robc::sim::csv::Writer::new(std::io::BufWriter::with_capacity(1 << 16, w), &outline)
+                .map_err(SimError::Io)?,
+        ),
+        None => None,
+    };
+    let mut keeper = plots.then(|| robc::sim::plot::Keeper::new(&outline));
+    let sink = &mut robc::sim::Tee(&mut writer, &mut keeper);
+    let summaries = robc::sim::simulate_into(spec, gains, scenario, options, progress, sink)?;
+    if let Some(w) = writer {
+        // `into_inner` flushes the buffer and reports what a drop would swallow.
+        let inner = w
+            .into_inner()
+            .into_inner()
+            .map_err(|e| SimError::Io(e.into_error()))?;
+        inner.flush().map_err(SimError::Io)?;
+    }
+    Ok((keeper, summaries))
+}
+
+/// Stdout for a streamed CSV: the first failed write is kept for [`finish_stdout`] (exit 2)
+/// like [`say_out`]'s, and stops the simulation instead of computing rows nobody reads.
+struct StdoutWriter;
+
+impl Write for StdoutWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+        if failed.is_some() {
+            return Err(std::io::Error::other("stdout failed before"));
+        }
+        match std::io::stdout().write_all(buf) {
+            Ok(()) => Ok(buf.len()),
+            Err(e) => {
+                let again = std::io::Error::new(e.kind(), e.to_string());
+                *failed = Some(e);
+                Err(again)
+            }
+        }
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        std::io::stdout().flush()
+    }
 }
 
 /// Runs the CLI; returns the process exit code. Never panics on user input.
@@ -481,45 +561,82 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         dense_output: args.dense,
         ..robc::sim::SimOptions::default()
     };
+    // The CSV streams into its destination as the runs are computed: a temporary that is
+    // renamed over --csv only when everything succeeded, stdout row by row, or (JSON mode)
+    // memory for the document's `outputs.csv`.
+    let mut staged = match args.csv {
+        Some(path) => match robc::output::AtomicFile::create(path) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                out.error(&format!("cannot write `{}`: {e}", path.display()));
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
+    let to_stdout = args.csv.is_none() && args.plot.is_none();
+    let mut json_csv = Vec::new();
+    let mut stdout = StdoutWriter;
+    let csv: Option<&mut dyn Write> = match &mut staged {
+        Some(f) => Some(f),
+        None if to_stdout && out.json() => Some(&mut json_csv),
+        None if to_stdout => Some(&mut stdout),
+        None => None,
+    };
     let mut bar = robc::sim::progress::ProgressBar::new();
     out.status(&robc::sim::describe_integration(scenario, &options));
-    let result = robc::sim::simulate(spec, &gains, scenario, &options, &mut |f| bar.update(f));
+    let result = stream_simulation(
+        spec,
+        &gains,
+        scenario,
+        &options,
+        csv,
+        args.plot.is_some(),
+        &mut |f| bar.update(f),
+    );
     bar.finish();
-    let trace = match result {
-        Ok(t) => t,
-        Err(diags) => {
+    let (keeper, summaries) = match result {
+        Ok(r) => r,
+        Err(robc::sim::SimError::Diagnostics(diags)) => {
             out.diagnostics(&loaded.name, &loaded.source, &diags);
             return EXIT_SPEC_ERRORS;
         }
-    };
-    for run in &trace.runs {
-        let last = run.t.len().saturating_sub(1);
-        out.status(&format!(
-            "run {}: e({} s) = {:.6e}, {} steps",
-            run.label,
-            run.t.get(last).copied().unwrap_or(0.0),
-            run.error.get(last).copied().unwrap_or(0.0),
-            run.stats.steps
-        ));
-    }
-    let rendered = match robc::sim::render(&trace) {
-        Ok(r) => r,
-        Err(d) => {
-            out.diagnostics(&loaded.name, &loaded.source, &[d]);
-            return EXIT_SPEC_ERRORS;
+        Err(robc::sim::SimError::Io(e)) => {
+            // A failed stdout is reported once, by `finish_stdout`.
+            if let Some(path) = args.csv {
+                out.error(&format!("cannot write `{}`: {e}", path.display()));
+            }
+            return EXIT_USAGE;
         }
     };
+    for run in &summaries {
+        out.status(&format!(
+            "run {}: e({} s) = {:.6e}, {} steps",
+            run.label, run.t_end, run.error_end, run.stats.steps
+        ));
+    }
+    if to_stdout && out.json() {
+        out.text("csv", &String::from_utf8_lossy(&json_csv));
+    }
     let mut files = Vec::new();
-    if let Some(path) = args.csv {
-        files.push(Planned::new(path.to_path_buf(), rendered.csv));
-    } else if args.plot.is_none() {
-        out.text("csv", &rendered.csv);
+    if let (Some(path), Some(file)) = (args.csv, staged) {
+        files.push(Planned::staged(path.to_path_buf(), file));
     }
-    if let (Some(path), Some(inputs)) = (args.plot, &inputs_plot) {
-        files.push(Planned::new(path.to_path_buf(), rendered.response_svg));
-        files.push(Planned::new(inputs.clone(), rendered.inputs_svg));
+    if let (Some(path), Some(inputs), Some(keeper)) = (args.plot, &inputs_plot, &keeper) {
+        let svgs = keeper
+            .response_svg()
+            .and_then(|r| Ok((r, keeper.inputs_svg()?)));
+        let (response, inputs_svg) = match svgs {
+            Ok(s) => s,
+            Err(d) => {
+                out.diagnostics(&loaded.name, &loaded.source, &[d]);
+                return EXIT_SPEC_ERRORS;
+            }
+        };
+        files.push(Planned::new(path.to_path_buf(), response));
+        files.push(Planned::new(inputs.clone(), inputs_svg));
     }
-    match write_planned(out, &[args.file], &files) {
+    match write_planned(out, &[args.file], files) {
         Ok(written) => {
             for p in written {
                 out.wrote(&p);
@@ -951,7 +1068,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             Err(code) => return code,
         }
     }
-    match write_planned(out, &[file], &files) {
+    match write_planned(out, &[file], files) {
         Ok(written) => {
             for f in written {
                 out.wrote(&f);
@@ -1036,7 +1153,7 @@ fn emit_rust(
             .iter()
             .map(|f| Planned {
                 path: dir.join(&f.path),
-                contents: f.contents.clone(),
+                contents: Contents::Text(f.contents.clone()),
                 if_changed: true,
             })
             .collect(),
@@ -1066,29 +1183,52 @@ fn plots(
     };
     let mut files = Vec::new();
     for scenario in &spec.scenarios {
-        let trace = robc::sim::simulate(
+        let base = format!("{stem}-{}", scenario.name);
+        let csv_path = dir.join(format!("{base}.csv"));
+        // Streamed into its temporary while simulating; renamed with the other outputs.
+        let mut staged = match robc::output::AtomicFile::create(&csv_path) {
+            Ok(f) => f,
+            Err(e) => {
+                out.error(&format!("cannot write `{}`: {e}", csv_path.display()));
+                return Err(EXIT_USAGE);
+            }
+        };
+        let streamed = stream_simulation(
             spec,
             &compilation.design.gains,
             scenario,
             &robc::sim::SimOptions::default(),
+            Some(&mut staged),
+            true,
             &mut |_| {},
-        )
-        .and_then(|t| robc::sim::render(&t).map_err(|d| vec![d]));
-        let rendered = match trace {
+        );
+        let rendered = match streamed {
+            Ok((Some(keeper), _)) => keeper
+                .response_svg()
+                .and_then(|r| Ok((r, keeper.inputs_svg()?)))
+                .map_err(|d| vec![d]),
+            Ok((None, _)) => Ok((String::new(), String::new())),
+            Err(robc::sim::SimError::Diagnostics(diags)) => Err(diags),
+            Err(robc::sim::SimError::Io(e)) => {
+                out.error(&format!("cannot write `{}`: {e}", csv_path.display()));
+                return Err(EXIT_USAGE);
+            }
+        };
+        let (response, inputs) = match rendered {
             Ok(r) => r,
             Err(diags) => {
                 out.diagnostics(&loaded.name, &loaded.source, &diags);
                 return Err(EXIT_SPEC_ERRORS);
             }
         };
-        let base = format!("{stem}-{}", scenario.name);
-        for (name, text) in [
-            (format!("{base}.csv"), rendered.csv),
-            (format!("{base}.svg"), rendered.response_svg),
-            (format!("{base}-inputs.svg"), rendered.inputs_svg),
-        ] {
-            files.push(Planned::new(dir.join(name), text));
+        // Closed now, renamed later: a spec with many scenarios holds no descriptor each.
+        if let Err(e) = staged.close() {
+            out.error(&format!("cannot write `{}`: {e}", csv_path.display()));
+            return Err(EXIT_USAGE);
         }
+        files.push(Planned::staged(csv_path, staged));
+        files.push(Planned::new(dir.join(format!("{base}.svg")), response));
+        files.push(Planned::new(dir.join(format!("{base}-inputs.svg")), inputs));
     }
     Ok(Emitted::Files(files))
 }

@@ -13,34 +13,105 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// same directory (so the rename stays on one file system), which is then renamed over
 /// `path`. An interrupt or a full disk leaves at worst a stray `.NAME.robc-*.tmp` file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
-    // A symlinked output is written through, as a plain write would: the rename replaces
-    // the link's target, not the link.
-    let target = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)?,
-        _ => path.to_path_buf(),
-    };
-    let dir = match target.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = target
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a file path"))?;
-    let (tmp, mut file) = create_temp(&dir, &name.to_string_lossy())?;
-    let written = (|| {
-        file.write_all(contents)?;
-        // Keep the permissions of the file being replaced (a rename would drop them).
-        if let Ok(old) = std::fs::metadata(&target) {
-            file.set_permissions(old.permissions())?;
-        }
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&tmp, &target)
-    })();
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(contents)?;
+    file.commit()
+}
+
+/// A file being written in place of `path` ([`write_atomic`] for contents that are produced
+/// piece by piece, such as a CSV streamed row by row): writes go to the temporary file, and
+/// only [`AtomicFile::commit`] renames it over `path`. Dropped without a commit (an error,
+/// a panic, an early return), it removes the temporary and `path` keeps its old contents.
+#[derive(Debug)]
+pub struct AtomicFile {
+    /// The file a commit replaces (a symlink's target: see [`AtomicFile::create`]).
+    target: PathBuf,
+    tmp: PathBuf,
+    /// The open temporary; `None` after [`AtomicFile::close`].
+    file: Option<std::fs::File>,
+    /// Renamed into place: nothing left to clean up.
+    committed: bool,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file next to `path`; nothing at `path` changes yet.
+    pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        // A symlinked output is written through, as a plain write would: the rename replaces
+        // the link's target, not the link.
+        let target = match std::fs::symlink_metadata(path) {
+            Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)?,
+            _ => path.to_path_buf(),
+        };
+        let dir = match target.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let name = target
+            .file_name()
+            .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a file path"))?;
+        let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+        Ok(AtomicFile {
+            target,
+            tmp,
+            file: Some(file),
+            committed: false,
+        })
     }
-    written
+
+    /// The path a commit replaces.
+    pub fn path(&self) -> &Path {
+        &self.target
+    }
+
+    /// Ends the writing: syncs and closes the temporary, which stays pending until
+    /// [`AtomicFile::commit`] (so that many files can wait for their commit without holding
+    /// a descriptor each). Writing after it is an error.
+    pub fn close(&mut self) -> io::Result<()> {
+        if let Some(file) = self.file.take() {
+            file.sync_all()?;
+        }
+        Ok(())
+    }
+
+    /// Renames the temporary over the target (closing it first): from now on the target
+    /// holds everything written. On an error the temporary is removed.
+    pub fn commit(mut self) -> io::Result<()> {
+        let done = (|| {
+            self.close()?;
+            // Keep the permissions of the file being replaced (a rename would drop them).
+            if let Ok(old) = std::fs::metadata(&self.target) {
+                std::fs::set_permissions(&self.tmp, old.permissions())?;
+            }
+            std::fs::rename(&self.tmp, &self.target)
+        })();
+        // On success there is no temporary left; on an error `drop` removes it.
+        self.committed = done.is_ok();
+        done
+    }
+
+    fn file(&mut self) -> io::Result<&mut std::fs::File> {
+        self.file
+            .as_mut()
+            .ok_or_else(|| io::Error::other("the file was already closed"))
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.file()?.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.file()?.flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            self.file = None;
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// A new, uniquely named file `DIR/.NAME.robc-PID-N.tmp`; `create_new` never opens a file
@@ -219,6 +290,17 @@ mod tests {
             assert_eq!(mode & 0o777, 0o600);
             std::fs::remove_file(&link).unwrap();
         }
+        // A file dropped before its commit leaves the old contents and no temporary.
+        let before = std::fs::read(&p).unwrap();
+        let mut abandoned = AtomicFile::create(&p).unwrap();
+        abandoned.write_all(b"half a fi").unwrap();
+        drop(abandoned);
+        assert_eq!(std::fs::read(&p).unwrap(), before);
+        let names: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
         // A directory that does not exist is an error, not a panic.
         assert!(write_atomic(&d.join("no/such/b.txt"), b"x").is_err());
         let _ = std::fs::remove_dir_all(&d);

@@ -14,6 +14,12 @@
 //! four methods and their error control). It stops exactly
 //! at every breakpoint (fault edges, signal starts and stops) and samples the output times
 //! in between from its continuous extension ([`SimOptions::dense_output`]).
+//!
+//! Output is streamed: [`simulate_into`] hands every sample to a [`Sink`] as the integrator
+//! produces it, run by run, so `robc simulate` writes the CSV row by row ([`csv::Writer`])
+//! and keeps only the decimated lines its plots draw ([`plot::Keeper`]); memory does not
+//! grow with the number of samples (docs/language.md, "Limits"). [`simulate`] is the same
+//! path with a sink that keeps everything, for callers that want the whole [`Trace`].
 
 pub mod core;
 pub mod csv;
@@ -27,6 +33,7 @@ pub mod progress;
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
 use num_traits::ToPrimitive;
+use std::io;
 
 use self::core::{Failure, LoopConfig, Method, Plant, Settings, Signal, StateLimit, Stats};
 
@@ -159,6 +166,217 @@ pub struct Trace {
     pub rate_limited: Vec<usize>,
     pub method: Method,
     pub runs: Vec<RunTrace>,
+}
+
+/// A run about to start, as a [`Sink`] is told of it.
+#[derive(Clone, Copy, Debug)]
+pub struct RunStart<'a> {
+    /// The run's place among the scenario's runs (0 first) and how many there are.
+    pub index: usize,
+    pub runs: usize,
+    pub label: &'a str,
+    pub params: &'a [f64],
+    /// How many rows the run has when it succeeds (a failed run stops early).
+    pub samples: usize,
+}
+
+/// One output sample of a run: the columns of a CSV row.
+#[derive(Clone, Copy, Debug)]
+pub struct Row<'a> {
+    pub t: f64,
+    /// The plant states.
+    pub x: &'a [f64],
+    /// The controller's command (before efficiency faults).
+    pub u: f64,
+    pub reference: f64,
+    /// e = y - y_r.
+    pub error: f64,
+    /// The product of the active faults' efficiencies.
+    pub efficiency: f64,
+    /// The disturbances.
+    pub w: &'a [f64],
+}
+
+/// Where a simulation's samples go, as they are computed: one `begin_run`, its rows in
+/// time order, then `end_run` if the run succeeded. After a run fails the remaining runs
+/// are still simulated (to report every failure) but their rows go nowhere, since the
+/// output is not used. An error stops the simulation ([`SimError::Io`]).
+pub trait Sink {
+    fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()>;
+    fn row(&mut self, row: &Row<'_>) -> io::Result<()>;
+    fn end_run(&mut self, _stats: &Stats) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Both sinks get every call, `.0` first (the CSV writer and the plot keeper of
+/// `robc simulate`).
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Sink, B: Sink> Sink for Tee<A, B> {
+    fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()> {
+        self.0.begin_run(run)?;
+        self.1.begin_run(run)
+    }
+    fn row(&mut self, row: &Row<'_>) -> io::Result<()> {
+        self.0.row(row)?;
+        self.1.row(row)
+    }
+    fn end_run(&mut self, stats: &Stats) -> io::Result<()> {
+        self.0.end_run(stats)?;
+        self.1.end_run(stats)
+    }
+}
+
+impl<S: Sink + ?Sized> Sink for &mut S {
+    fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()> {
+        (**self).begin_run(run)
+    }
+    fn row(&mut self, row: &Row<'_>) -> io::Result<()> {
+        (**self).row(row)
+    }
+    fn end_run(&mut self, stats: &Stats) -> io::Result<()> {
+        (**self).end_run(stats)
+    }
+}
+
+/// A sink that is not there (`robc simulate` without `--plot`) takes everything and keeps
+/// nothing.
+impl<S: Sink> Sink for Option<S> {
+    fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |s| s.begin_run(run))
+    }
+    fn row(&mut self, row: &Row<'_>) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |s| s.row(row))
+    }
+    fn end_run(&mut self, stats: &Stats) -> io::Result<()> {
+        self.as_mut().map_or(Ok(()), |s| s.end_run(stats))
+    }
+}
+
+/// Drops everything (the runs after a failed one).
+struct Discard;
+
+impl Sink for Discard {
+    fn begin_run(&mut self, _run: &RunStart<'_>) -> io::Result<()> {
+        Ok(())
+    }
+    fn row(&mut self, _row: &Row<'_>) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Keeps every sample: the in-memory [`RunTrace`]s of [`simulate`] and [`simulate_run`].
+#[derive(Default)]
+struct Collect {
+    runs: Vec<RunTrace>,
+}
+
+impl Sink for Collect {
+    fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()> {
+        let count = run.samples;
+        let column = || Vec::with_capacity(count);
+        self.runs.push(RunTrace {
+            label: run.label.to_string(),
+            params: run.params.to_vec(),
+            t: column(),
+            states: Vec::new(),
+            input: column(),
+            reference: column(),
+            error: column(),
+            disturbances: Vec::new(),
+            efficiency: column(),
+            stats: Stats::default(),
+        });
+        Ok(())
+    }
+    fn row(&mut self, row: &Row<'_>) -> io::Result<()> {
+        let Some(tr) = self.runs.last_mut() else {
+            return Ok(());
+        };
+        if tr.t.is_empty() {
+            // The widths are known with the first row. (`vec![v; n]` would clone the
+            // capacity away.)
+            let count = tr.input.capacity();
+            tr.states = (0..row.x.len())
+                .map(|_| Vec::with_capacity(count))
+                .collect();
+            tr.disturbances = (0..row.w.len())
+                .map(|_| Vec::with_capacity(count))
+                .collect();
+        }
+        tr.t.push(row.t);
+        for (column, &v) in tr.states.iter_mut().zip(row.x) {
+            column.push(v);
+        }
+        tr.input.push(row.u);
+        tr.reference.push(row.reference);
+        tr.error.push(row.error);
+        for (column, &v) in tr.disturbances.iter_mut().zip(row.w) {
+            column.push(v);
+        }
+        tr.efficiency.push(row.efficiency);
+        Ok(())
+    }
+    fn end_run(&mut self, stats: &Stats) -> io::Result<()> {
+        if let Some(tr) = self.runs.last_mut() {
+            tr.stats = *stats;
+        }
+        Ok(())
+    }
+}
+
+/// Feeds a trace that is already in memory to a sink, as [`simulate_into`] would have: the
+/// CSV and the plots of a [`Trace`] are the streamed ones, by the same code.
+pub fn replay(trace: &Trace, sink: &mut dyn Sink) -> io::Result<()> {
+    let mut x = Vec::new();
+    let mut w = Vec::new();
+    for (index, run) in trace.runs.iter().enumerate() {
+        sink.begin_run(&RunStart {
+            index,
+            runs: trace.runs.len(),
+            label: &run.label,
+            params: &run.params,
+            samples: run.t.len(),
+        })?;
+        // A hand-built trace may have short columns: a missing value is NaN, not a panic.
+        let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        for (k, &t) in run.t.iter().enumerate() {
+            x.clear();
+            x.extend(run.states.iter().map(|s| at(s, k)));
+            w.clear();
+            w.extend(run.disturbances.iter().map(|d| at(d, k)));
+            sink.row(&Row {
+                t,
+                x: &x,
+                u: at(&run.input, k),
+                reference: at(&run.reference, k),
+                error: at(&run.error, k),
+                efficiency: at(&run.efficiency, k),
+                w: &w,
+            })?;
+        }
+        sink.end_run(&run.stats)?;
+    }
+    Ok(())
+}
+
+/// Why a streamed simulation stopped: the spec's runs failed (coded diagnostics), or the
+/// sink could not take the output (writing the CSV failed).
+#[derive(Debug)]
+pub enum SimError {
+    Diagnostics(Diagnostics),
+    Io(io::Error),
+}
+
+/// What `robc simulate` says about a finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    pub label: String,
+    /// The last sample's time and tracking error.
+    pub t_end: f64,
+    pub error_end: f64,
+    pub stats: Stats,
 }
 
 /// The uncertain-parameter values of every run of `scenario`, with their labels, in the
@@ -538,8 +756,15 @@ pub fn simulate_run(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
     let jacobians = eval::Jacobians::new(&spec.model);
-    let run = (label, params);
-    run_with(
+    let mut collect = Collect::default();
+    let run = RunStart {
+        index: 0,
+        runs: 1,
+        label,
+        params,
+        samples: 0,
+    };
+    match run_with(
         spec,
         gains,
         scenario,
@@ -547,84 +772,123 @@ pub fn simulate_run(
         jacobians.as_ref(),
         options,
         progress,
-    )
+        &mut collect,
+    ) {
+        Ok(_) => collect.runs.pop().ok_or_else(|| {
+            Diagnostic::error("E0505", "the run produced no trace")
+                .with_primary(scenario.span, "this scenario")
+        }),
+        Err(RunError::Diagnostic(d)) => Err(d),
+        // Collecting into memory does not fail.
+        Err(RunError::Io(e)) => Err(Diagnostic::error(
+            "E0505",
+            format!("the run could not be recorded: {e}"),
+        )
+        .with_primary(scenario.span, "this scenario")),
+    }
+}
+
+/// Why one run stopped.
+enum RunError {
+    Diagnostic(Diagnostic),
+    Io(io::Error),
+}
+
+impl From<Diagnostic> for RunError {
+    fn from(d: Diagnostic) -> RunError {
+        RunError::Diagnostic(d)
+    }
 }
 
 /// [`simulate_run`] with the model's Jacobian programs compiled beforehand (they do not
-/// depend on the parameters, so [`simulate`] compiles them once for all runs; `None` for a
-/// model without a nonlinear form).
+/// depend on the parameters, so [`simulate_into`] compiles them once for all runs; `None`
+/// for a model without a nonlinear form), streaming the samples into `sink` as the core
+/// produces them (`run.samples` is filled in here). Returns the run's last sample and its
+/// counters.
+#[allow(clippy::too_many_arguments)]
 fn run_with(
     spec: &Spec,
     gains: &[f64],
     scenario: &Scenario,
-    (label, params): (&str, &[f64]),
+    run: RunStart<'_>,
     jacobians: Option<&eval::Jacobians>,
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
-) -> Result<RunTrace, Diagnostic> {
+    sink: &mut dyn Sink,
+) -> Result<RunSummary, RunError> {
     let model = &spec.model;
     validate(spec, scenario)?;
+    let (label, params) = (run.label, run.params);
     let config = loop_config(spec, gains, scenario, params)?;
     let settings = settings(scenario, options);
-    let n = model.states.len();
-    let m = model.disturbances.len();
     let count = core::sample_times(scenario.duration, scenario.step).len();
-    let mut tr = RunTrace {
-        label: label.to_string(),
-        params: params.to_vec(),
-        t: Vec::with_capacity(count),
-        // (`vec![v; n]` would clone the capacity away.)
-        states: (0..n).map(|_| Vec::with_capacity(count)).collect(),
-        input: Vec::with_capacity(count),
-        reference: Vec::with_capacity(count),
-        error: Vec::with_capacity(count),
-        disturbances: (0..m).map(|_| Vec::with_capacity(count)).collect(),
-        efficiency: Vec::with_capacity(count),
-        stats: Stats::default(),
-    };
+    sink.begin_run(&RunStart {
+        samples: count,
+        ..run
+    })
+    .map_err(RunError::Io)?;
     let every = (count / 100).max(1);
     // Samples arrive in order: report progress whenever another `every` of them are in.
     let mut next_report = 0;
+    let mut last = (0.0, 0.0);
+    // The sink's first error; the run is stopped there.
+    let mut failed: Option<io::Error> = None;
     let mut record = |b: &core::Samples<'_>| {
-        tr.t.extend_from_slice(b.t);
-        for (i, column) in tr.states.iter_mut().enumerate() {
-            column.extend(b.state(i));
+        for k in 0..b.len() {
+            let s = b.get(k);
+            let row = Row {
+                t: s.t,
+                x: s.x,
+                u: s.u,
+                reference: s.reference,
+                error: s.error,
+                efficiency: b.efficiency.get(k).copied().unwrap_or(1.0),
+                w: s.w,
+            };
+            if let Err(e) = sink.row(&row) {
+                failed = Some(e);
+                return false;
+            }
+            last = (s.t, s.error);
         }
-        tr.input.extend_from_slice(b.u);
-        tr.reference.extend_from_slice(b.reference);
-        tr.error.extend_from_slice(b.error);
-        for (j, column) in tr.disturbances.iter_mut().enumerate() {
-            column.extend(b.disturbance(j));
-        }
-        tr.efficiency.extend_from_slice(b.efficiency);
         if b.first + b.len() > next_report {
             if let Some(&t) = b.t.last() {
                 progress(t / scenario.duration.max(f64::MIN_POSITIVE));
             }
             next_report = b.first + b.len() + every - 1;
         }
+        true
     };
     let exact = options.exact_jacobian;
     let (duration, step) = (scenario.duration, scenario.step);
     let compiled = jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j));
     let result = if let Some(plant) = compiled {
         let mut plant = WithJacobian { plant, exact };
-        core::run(&mut plant, &config, settings, duration, step, &mut record)
+        core::run_while(&mut plant, &config, settings, duration, step, &mut record)
     } else if let Some(plant) = eval::LinearPlant::new(model, params) {
         let mut plant = WithJacobian { plant, exact };
-        core::run(&mut plant, &config, settings, duration, step, &mut record)
+        core::run_while(&mut plant, &config, settings, duration, step, &mut record)
     } else {
         return Err(
             Diagnostic::error("E0503", "the model has no plant to simulate")
-                .with_primary(model.span, "neither a nonlinear nor a linear form"),
+                .with_primary(model.span, "neither a nonlinear nor a linear form")
+                .into(),
         );
     };
+    if let Some(e) = failed {
+        return Err(RunError::Io(e));
+    }
     match result {
         Ok(stats) => {
-            tr.stats = stats;
-            Ok(tr)
+            sink.end_run(&stats).map_err(RunError::Io)?;
+            Ok(RunSummary {
+                label: label.to_string(),
+                t_end: last.0,
+                error_end: last.1,
+                stats,
+            })
         }
-        Err(f) => Err(failure_diagnostic(f, scenario, label, settings)),
+        Err(f) => Err(failure_diagnostic(f, scenario, label, settings).into()),
     }
 }
 
@@ -664,48 +928,10 @@ fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings)
     d
 }
 
-/// Simulates every run of `scenario`. `progress(fraction)` is called now and then with the
-/// fraction of the work done, for a progress bar.
-pub fn simulate(
-    spec: &Spec,
-    gains: &[f64],
-    scenario: &Scenario,
-    options: &SimOptions,
-    progress: &mut dyn FnMut(f64),
-) -> Result<Trace, Diagnostics> {
+/// The trace of `scenario` before any run: its channels, no runs yet. A [`Sink`] that
+/// writes or draws needs it first ([`csv::Writer::new`], [`plot::Keeper::new`]).
+pub fn outline(spec: &Spec, scenario: &Scenario, options: &SimOptions) -> Trace {
     let model = &spec.model;
-    validate(spec, scenario).map_err(|d| vec![d])?;
-    let points = run_points(model, scenario);
-    let total = points.len() as f64;
-    let mut runs = Vec::with_capacity(points.len());
-    let mut errors = Vec::new();
-    let jacobians = eval::Jacobians::new(model);
-    for (i, (label, params)) in points.iter().enumerate() {
-        let mut p = |f: f64| progress((i as f64 + f) / total);
-        let run = (label.as_str(), params.as_slice());
-        match run_with(
-            spec,
-            gains,
-            scenario,
-            run,
-            jacobians.as_ref(),
-            options,
-            &mut p,
-        ) {
-            Ok(tr) => runs.push(tr),
-            Err(d) => {
-                let stop = d.code == "E0503" || d.code == "E0505";
-                errors.push(d);
-                if stop {
-                    break;
-                }
-            }
-        }
-    }
-    progress(1.0);
-    if !errors.is_empty() {
-        return Err(errors);
-    }
     let channel = |s: &ir::Signal| Channel {
         name: s.name.clone(),
         unit: s.unit.clone(),
@@ -714,7 +940,7 @@ pub fn simulate(
         ir::ExprKind::State(i) => Some(i),
         _ => None,
     };
-    Ok(Trace {
+    Trace {
         model: model.name.clone(),
         scenario: scenario.name.clone(),
         title: scenario.title.clone(),
@@ -722,7 +948,7 @@ pub fn simulate(
         input: channel(&model.input),
         output: Channel {
             name: model.output.name.clone(),
-            unit: output_state.and_then(|i| model.states[i].unit.clone()),
+            unit: output_state.and_then(|i| model.states.get(i).and_then(|s| s.unit.clone())),
         },
         output_state,
         disturbances: model.disturbances.iter().map(channel).collect(),
@@ -739,8 +965,97 @@ pub fn simulate(
             v
         },
         method: method_of(scenario, options),
-        runs,
-    })
+        runs: Vec::new(),
+    }
+}
+
+/// Simulates every run of `scenario` and streams the samples into `sink` as they are
+/// computed, run after run: nothing of a run is kept here once the sink has it.
+/// `progress(fraction)` is called now and then with the fraction of the work done, for a
+/// progress bar. Every run is simulated even after one fails, so that all failures are
+/// reported; from the first failure on the sink gets no more rows.
+pub fn simulate_into(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    options: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+    sink: &mut dyn Sink,
+) -> Result<Vec<RunSummary>, SimError> {
+    let model = &spec.model;
+    validate(spec, scenario).map_err(|d| SimError::Diagnostics(vec![d]))?;
+    let points = run_points(model, scenario);
+    let total = points.len() as f64;
+    let mut summaries = Vec::with_capacity(points.len());
+    let mut errors = Vec::new();
+    let jacobians = eval::Jacobians::new(model);
+    let mut discard = Discard;
+    for (i, (label, params)) in points.iter().enumerate() {
+        let mut p = |f: f64| progress((i as f64 + f) / total);
+        let run = RunStart {
+            index: i,
+            runs: points.len(),
+            label,
+            params,
+            samples: 0,
+        };
+        let target: &mut dyn Sink = if errors.is_empty() {
+            &mut *sink
+        } else {
+            &mut discard
+        };
+        let result = run_with(
+            spec,
+            gains,
+            scenario,
+            run,
+            jacobians.as_ref(),
+            options,
+            &mut p,
+            target,
+        );
+        match result {
+            Ok(summary) => summaries.push(summary),
+            Err(RunError::Io(e)) => return Err(SimError::Io(e)),
+            Err(RunError::Diagnostic(d)) => {
+                let stop = d.code == "E0503" || d.code == "E0505";
+                errors.push(d);
+                if stop {
+                    break;
+                }
+            }
+        }
+    }
+    progress(1.0);
+    if !errors.is_empty() {
+        return Err(SimError::Diagnostics(errors));
+    }
+    Ok(summaries)
+}
+
+/// Simulates every run of `scenario` and keeps every sample: the whole [`Trace`] in
+/// memory, for callers that need it (tests, the playground, the generated simulators'
+/// comparisons). [`simulate_into`] with a sink that collects.
+pub fn simulate(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    options: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Trace, Diagnostics> {
+    let mut collect = Collect::default();
+    match simulate_into(spec, gains, scenario, options, progress, &mut collect) {
+        Ok(_) => Ok(Trace {
+            runs: collect.runs,
+            ..outline(spec, scenario, options)
+        }),
+        Err(SimError::Diagnostics(d)) => Err(d),
+        // Collecting into memory does not fail.
+        Err(SimError::Io(e)) => Err(vec![
+            Diagnostic::error("E0505", format!("the runs could not be recorded: {e}"))
+                .with_primary(scenario.span, "this scenario"),
+        ]),
+    }
 }
 
 /// The text outputs of `robc simulate`: the CSV, the Fig. 4 style response plot and the

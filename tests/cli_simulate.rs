@@ -344,3 +344,52 @@ fn a_constant_outside_f64_is_refused_before_anything_is_written() {
     }
     assert!(!out_dir.exists() && !csv.exists());
 }
+
+/// The CSV streams into a temporary next to `--csv` while the runs are computed (issue 14
+/// item 3): when a run fails, the old file stays as it was and no temporary is left; on
+/// stdout the rows of the runs before the failure have already gone out.
+#[test]
+fn a_failed_run_leaves_the_previous_csv_and_no_temporary() {
+    let dir = std::env::temp_dir().join(format!("robc-sim-stream-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("unstable.rt");
+    // k = 3 makes the loop with these gains unstable: the second run diverges (E0501).
+    std::fs::write(
+        &spec,
+        "model unstable {\n  uncertain k in [1, 3]\n  state x\n  input u\n  output x\n  \
+         A = [[k]]\n  b = [1]\n}\ndesign { track x order 1 }\n\
+         scenario s { duration 10 s  step 1 ms  reference x = step(1)  run k at min, max }\n",
+    )
+    .unwrap();
+    let csv = dir.join("out.csv");
+    std::fs::write(&csv, "the previous, good file\n").unwrap();
+    let spec_arg = spec.to_str().unwrap();
+    let out = robc(&[
+        "simulate",
+        spec_arg,
+        "--gains=1,1",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        dir.join("out.svg").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("E0501"), "{}", text(&out.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        "the previous, good file\n"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["out.csv", "unstable.rt"]);
+    // On stdout: the header and the first run's 10,001 rows, then part of the second's.
+    let out = robc(&["simulate", spec_arg, "--gains=1,1"]);
+    assert_eq!(out.status.code(), Some(1));
+    let rows = text(&out.stdout).lines().count();
+    assert!(rows > 1 + 10_001 && rows < 1 + 2 * 10_001, "{rows}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1036,3 +1036,129 @@ fn fused_programs_compute_the_same_bits() {
         fused.len()
     );
 }
+
+/// Counts the rows a simulation hands on, without keeping them.
+struct Count<'a>(&'a std::cell::Cell<usize>);
+
+impl sim::Sink for Count<'_> {
+    fn begin_run(&mut self, _run: &sim::RunStart<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn row(&mut self, _row: &sim::Row<'_>) -> std::io::Result<()> {
+        self.0.set(self.0.get() + 1);
+        Ok(())
+    }
+}
+
+/// An `io::Write` that counts bytes and keeps none.
+#[derive(Default)]
+struct Bytes(usize);
+
+impl std::io::Write for Bytes {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0 += buf.len();
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Issue 14 item 3: `robc simulate`'s memory does not grow with the samples. The rows reach
+/// the sink while a run is still being integrated (not after it), the CSV writer keeps
+/// nothing, and what the plots keep per line is bounded whatever the duration; streamed
+/// and in-memory outputs are the same bytes.
+#[test]
+fn simulation_streams_its_rows_and_keeps_a_bounded_plot_trace() {
+    let spec = spec(integrator_plant(), 1, vec![]);
+    let opts = SimOptions::default();
+    let mut kept = Vec::new();
+    for duration in [10.0, 100.0] {
+        let mut sc = step_scenario("s", duration, 1e-3, 1.0);
+        sc.runs = vec![Run::Values {
+            param: 0,
+            values: vec![RunValue::Min, RunValue::Max],
+        }];
+        let samples = robc::sim::core::sample_times(duration, 1e-3).len();
+        let outline = sim::outline(&spec, &sc, &opts);
+        let rows = std::cell::Cell::new(0);
+        let mut keeper = sim::plot::Keeper::new(&outline);
+        let mut csv = sim::csv::Writer::new(Bytes::default(), &outline).unwrap();
+        // (fraction, rows received) at every progress report.
+        let mut reports = Vec::new();
+        let summaries = {
+            // (The sink borrows the keeper and the writer until the simulation is over.)
+            let mut sink = sim::Tee(Count(&rows), sim::Tee(&mut keeper, &mut csv));
+            sim::simulate_into(
+                &spec,
+                &[-2.0, -3.0],
+                &sc,
+                &opts,
+                &mut |f| reports.push((f, rows.get())),
+                &mut sink,
+            )
+            .unwrap()
+        };
+        assert_eq!(summaries.len(), 2);
+        assert_eq!(rows.get(), 2 * samples);
+        // Halfway through the first run, part of it (not none, not all) is already out.
+        assert!(
+            reports
+                .iter()
+                .any(|&(f, r)| f > 0.1 && f < 0.4 && r > 0 && r < samples),
+            "{reports:?}"
+        );
+        // Every line the plots keep is decimated to at most MAX_POINTS + 1 points (the first,
+        // lowest and highest point of each of 1000 buckets, and the end).
+        let most = keeper.max_line_points();
+        assert!(most <= sim::plot::MAX_POINTS + 1, "{most}");
+        kept.push(most);
+        if duration == 10.0 {
+            // The in-memory path gives the same bytes as the streamed one.
+            let trace = run(&spec, &[-2.0, -3.0], &sc, &opts);
+            let text = sim::csv::to_csv(&trace);
+            assert_eq!(csv.into_inner().0, text.len());
+            assert_eq!(
+                keeper.response_svg().unwrap(),
+                sim::plot::response_svg(&trace).unwrap()
+            );
+            assert_eq!(
+                keeper.inputs_svg().unwrap(),
+                sim::plot::inputs_svg(&trace).unwrap()
+            );
+        }
+    }
+    // Ten times the samples (100,001 per run), still at most MAX_POINTS + 1 per line.
+    assert!(kept.iter().all(|&k| k > 1000), "{kept:?}");
+}
+
+/// A sink that fails stops the simulation with its error, at the first failing row.
+#[test]
+fn a_failing_sink_stops_the_simulation() {
+    struct Full(usize);
+    impl sim::Sink for Full {
+        fn begin_run(&mut self, _run: &sim::RunStart<'_>) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn row(&mut self, _row: &sim::Row<'_>) -> std::io::Result<()> {
+            self.0 += 1;
+            if self.0 > 100 {
+                return Err(std::io::Error::other("disk full"));
+            }
+            Ok(())
+        }
+    }
+    let spec = spec(integrator_plant(), 1, vec![]);
+    let sc = step_scenario("s", 10.0, 1e-3, 1.0);
+    let mut full = Full(0);
+    let result = sim::simulate_into(
+        &spec,
+        &[-2.0, -3.0],
+        &sc,
+        &SimOptions::default(),
+        &mut |_| {},
+        &mut full,
+    );
+    assert!(matches!(result, Err(sim::SimError::Io(e)) if e.to_string() == "disk full"));
+    assert_eq!(full.0, 101);
+}
