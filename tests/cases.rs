@@ -1,9 +1,189 @@
 //! Error cases: every `tests/cases/**.rt` states its expected outcome in its first line
-//! (`// expect: ok` or `// expect: error E0103 [E0201 ...]`); the rendered diagnostics are
-//! insta snapshots. Also checks that every front-end code (E00xx-E02xx) has a case.
+//! (`// expect: ok` or `// expect: error E0103 [E0201 ...]`) and may name the command it
+//! runs in its second (`// run: check`, the default; `// run: compile`, every stage through
+//! code generation; `// run: simulate`, the designed gains on the first scenario, streamed);
+//! the rendered diagnostics (or what an `ok` run produced) are insta snapshots. Every case
+//! runs in-process under a watchdog, so a case that would hang fails instead (issue 14:
+//! "a test that would hang runs under a watchdog"). Also checks that every front-end code
+//! (E00xx-E02xx) has a case.
 
+use robc::diag::Diagnostics;
 use std::collections::BTreeSet;
 use std::path::Path;
+
+/// How long one case may take. Generous for a debug build on a loaded machine: every case
+/// finishes in a few seconds; a regression that hangs (issue 14 items 1 and 4) fails here.
+const WATCHDOG_SECS: u64 = 120;
+
+/// The command a case runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Command {
+    Check,
+    Compile,
+    Simulate,
+}
+
+/// The command of a case, from its optional second line `// run: COMMAND`.
+fn command(source: &[u8], path: &Path) -> Command {
+    let second = source.split(|&b| b == b'\n').nth(1).unwrap_or_default();
+    let second = String::from_utf8_lossy(second);
+    let Some(rest) = second.strip_prefix("// run:") else {
+        return Command::Check;
+    };
+    match rest.trim() {
+        "check" => Command::Check,
+        "compile" => Command::Compile,
+        "simulate" => Command::Simulate,
+        other => panic!(
+            "{}: `// run: {other}`: expected check, compile or simulate",
+            path.display()
+        ),
+    }
+}
+
+/// Runs `work` on its own thread; fails the test if it panics or does not finish within
+/// `secs` seconds (the stuck thread is left behind and dies with the test process).
+fn within<T: Send + 'static>(
+    name: &str,
+    secs: u64,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
+        Ok(Ok(v)) => v,
+        Ok(Err(_)) => panic!("{name}: robc panicked"),
+        Err(_) => panic!("{name}: no answer within {secs} s"),
+    }
+}
+
+/// The watchdog turns a hang into a failure rather than waiting for it.
+#[test]
+#[should_panic(expected = "no answer within 1 s")]
+fn the_watchdog_fails_a_case_that_hangs() {
+    within("hang.rt", 1, || {
+        std::thread::sleep(std::time::Duration::from_secs(30))
+    });
+}
+
+/// What a case produced: the source its diagnostics are rendered against, and the text of
+/// an `ok` run or the diagnostics.
+type Ran = (String, Result<String, Diagnostics>);
+
+/// `robc check`: the front end only.
+fn run_check(name: &str, bytes: &[u8]) -> Ran {
+    let (source, result) = robc::check_bytes(name, bytes);
+    (source, result.map(|_| "ok\n".to_string()))
+}
+
+/// The designed, certified spec through every stage up to `until`, or its diagnostics.
+fn pipeline(name: &str, bytes: &[u8], until: robc::pipeline::Stage) -> robc::pipeline::Outcome {
+    robc::pipeline::run_bytes(name, bytes, &robc::pipeline::Options::until(until))
+}
+
+/// `robc compile --emit rust`: every stage through code generation. An `ok` run shows what
+/// the reported points and outputs are: the worst-case point of the certificate (which must
+/// lie in Q as the spec states it, issue 14 item 12), each limited scenario's verdict and
+/// the generated files (whose paths must differ, item 8).
+fn run_compile(name: &str, bytes: &[u8]) -> Ran {
+    use std::fmt::Write;
+    let outcome = pipeline(name, bytes, robc::pipeline::Stage::Generate);
+    let source = outcome.source.clone();
+    if !outcome.is_ok() || !outcome.diagnostics.is_empty() {
+        return (source, Err(outcome.diagnostics));
+    }
+    let mut text = "ok\n".to_string();
+    if let (Some(spec), Some(c)) = (&outcome.spec, &outcome.certificate) {
+        for (p, q) in spec.model.params.iter().zip(&c.worst_at) {
+            let f = |v: &num_rational::BigRational| num_traits::ToPrimitive::to_f64(v).unwrap();
+            let (lo, hi) = (f(&p.min), f(&p.max));
+            assert!(
+                (lo..=hi).contains(q),
+                "{name}: worst_at {q} outside [{lo}, {hi}]"
+            );
+        }
+        let _ = writeln!(text, "worst case at {:?}", c.worst_at);
+    }
+    for sl in outcome.limits.iter().flatten() {
+        let verdict = if sl.within() { "within" } else { "violated" };
+        let _ = writeln!(
+            text,
+            "scenario {}: {} runs against its limits, {verdict}",
+            sl.scenario,
+            sl.checks.len()
+        );
+    }
+    if let Some(g) = &outcome.generated {
+        let paths: Vec<&str> = g.files.iter().map(|f| f.path.as_str()).collect();
+        let distinct: BTreeSet<&str> = paths.iter().copied().collect();
+        assert_eq!(
+            distinct.len(),
+            paths.len(),
+            "{name}: one path twice: {paths:?}"
+        );
+        let _ = writeln!(text, "generated: {}", paths.join(", "));
+    }
+    (source, Ok(text))
+}
+
+/// Counts the rows streamed and keeps none.
+struct Count(usize);
+
+impl robc::sim::Sink for Count {
+    fn begin_run(&mut self, _run: &robc::sim::RunStart<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn row(&mut self, _row: &robc::sim::Row<'_>) -> std::io::Result<()> {
+        self.0 += 1;
+        Ok(())
+    }
+}
+
+/// `robc simulate`: the designed gains on the first scenario, streamed into a row counter
+/// and the plots' keeper as `robc simulate --plot` does; an `ok` run shows the rows and the
+/// most points the plots kept for one line (bounded whatever the duration, issue 14 item 3).
+fn run_simulate(name: &str, bytes: &[u8]) -> Ran {
+    let outcome = pipeline(name, bytes, robc::pipeline::Stage::Limits);
+    let source = outcome.source.clone();
+    if !outcome.diagnostics.is_empty() {
+        return (source, Err(outcome.diagnostics));
+    }
+    let c = match outcome.compilation() {
+        Ok(c) => c,
+        Err(d) => return (source, Err(d)),
+    };
+    let Some(scenario) = c.spec.scenarios.first() else {
+        panic!("{name}: `// run: simulate` needs a scenario");
+    };
+    let options = robc::sim::SimOptions::default();
+    let mut keeper = robc::sim::plot::Keeper::new(&robc::sim::outline(&c.spec, scenario, &options));
+    let mut count = Count(0);
+    let result = robc::sim::simulate_into(
+        &c.spec,
+        &c.design.gains,
+        scenario,
+        &options,
+        &mut |_| {},
+        &mut robc::sim::Tee(&mut count, &mut keeper),
+    );
+    match result {
+        Ok(runs) => {
+            let most = keeper.max_line_points();
+            assert!(most <= robc::sim::plot::MAX_POINTS + 1, "{name}: {most}");
+            let text = format!(
+                "ok\nscenario {}: {} runs, {} rows streamed, at most {most} points kept per plotted line\n",
+                scenario.name,
+                runs.len(),
+                count.0
+            );
+            (source, Ok(text))
+        }
+        Err(robc::sim::SimError::Diagnostics(d)) => (source, Err(d)),
+        Err(robc::sim::SimError::Io(e)) => panic!("{name}: counting cannot fail: {e}"),
+    }
+}
 
 /// The expected codes of a case (empty for `ok`), from its header line.
 fn expectation(source: &[u8], path: &Path) -> Vec<String> {
@@ -44,14 +224,22 @@ fn cases() {
         let bytes = std::fs::read(path).unwrap();
         let expected = expectation(&bytes, path);
         let name = case_name(path);
-        let (source, result) = robc::check_bytes(&name, &bytes);
+        let run = command(&bytes, path);
+        let (source, result) = within(&name, WATCHDOG_SECS, {
+            let name = name.clone();
+            move || match run {
+                Command::Check => run_check(&name, &bytes),
+                Command::Compile => run_compile(&name, &bytes),
+                Command::Simulate => run_simulate(&name, &bytes),
+            }
+        });
         let rendered = match &result {
-            Ok(_) => {
+            Ok(text) => {
                 assert!(
                     expected.is_empty(),
-                    "{name}: expected {expected:?}, but it checks"
+                    "{name}: expected {expected:?}, but it passes"
                 );
-                "ok\n".to_string()
+                text.clone()
             }
             Err(diags) => {
                 let text = robc::diag::render::plain(&name, &source, diags);
