@@ -483,6 +483,9 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let mut bar = robc::sim::progress::ProgressBar::new();
     out.status(&robc::sim::describe_integration(scenario, &options));
+    if let Some(line) = robc::sim::describe_loop(spec) {
+        out.status(&line);
+    }
     let result = robc::sim::simulate(spec, &gains, scenario, &options, &mut |f| bar.update(f));
     bar.finish();
     let trace = match result {

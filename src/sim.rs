@@ -416,7 +416,45 @@ pub fn loop_config(
                 rate: l.rate.map(f64::abs).unwrap_or(f64::INFINITY),
             })
             .collect(),
+        sampling: sampling(spec),
     })
+}
+
+/// The sampled-data loop of the design's `controller` block (issue 13 item 5): the
+/// scenarios run the controller that flies when a rate is declared.
+pub fn sampling(spec: &Spec) -> Option<core::Sampling> {
+    let c = spec.design.controller.as_ref()?;
+    let (command_min, command_max, command_rate) = c
+        .command
+        .as_ref()
+        .map_or((f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY), |l| {
+            (l.min, l.max, l.rate)
+        });
+    Some(core::Sampling {
+        period: c.period,
+        delay: c.delay as usize,
+        command_min,
+        command_max,
+        command_rate,
+        anti_windup: c.anti_windup == ir::AntiWindup::Stop,
+    })
+}
+
+/// One line saying how the controller runs in the simulation, for `robc simulate`, when
+/// the design declares a rate (the sampled-data loop); None for the continuous-time law,
+/// whose output is unchanged from before the sampled loop existed.
+pub fn describe_loop(spec: &Spec) -> Option<String> {
+    let s = sampling(spec)?;
+    Some(format!(
+        "loop: the sampled controller every {} s, its command held between samples{}; the \
+         plant integrated continuously, stopping at every sample instant",
+        s.period,
+        if s.delay == 1 {
+            " and applied one sample late"
+        } else {
+            ""
+        }
+    ))
 }
 
 /// The integrator settings for a scenario.
@@ -439,6 +477,9 @@ pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
 /// Most output samples per run, and most runs per scenario, the simulator accepts.
 pub const MAX_SAMPLES_PER_RUN: f64 = 1e8;
 pub const MAX_RUNS: usize = 100_000;
+/// Most sample instants of the sampled controller per run: each one stops and restarts the
+/// integrator, so a period far below the output step costs at least a step per instant.
+pub const MAX_CONTROLLER_SAMPLES: f64 = 1e7;
 
 /// E0306 for a constant that f64 cannot hold, for the numeric stages that need it (`what`:
 /// "simulated", "generated as code").
@@ -478,6 +519,23 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
     }
     if d / h > MAX_SAMPLES_PER_RUN {
         return bad(format!("{:.3e} output samples per run", d / h));
+    }
+    if let Some(s) = sampling(spec) {
+        let p = s.period;
+        if !(p.is_finite() && p > 0.0 && s.delay <= 1) {
+            return bad(format!(
+                "the controller's period {p} s and delay {} must be positive and 0 or 1",
+                s.delay
+            ));
+        }
+        // Every sample instant restarts the integrator: bound them like output samples.
+        if d / p > MAX_CONTROLLER_SAMPLES {
+            return bad(format!(
+                "{:.3e} controller samples per run (at most {MAX_CONTROLLER_SAMPLES:e}: a \
+                 period of {p} s over {d} s)",
+                d / p
+            ));
+        }
     }
     let runs: f64 = scenario
         .runs

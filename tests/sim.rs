@@ -803,6 +803,7 @@ fn exact_jacobian_matches_central_differences() {
             max: 10.0,
             rate: 1e-3,
         }],
+        sampling: None,
     };
     let mut sys = ClosedLoop::new(&mut plant, &config);
     sys.set_interval(0.0, 1.0);

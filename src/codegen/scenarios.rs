@@ -205,9 +205,17 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
             let head = format!("{pad}    {name}: vec!");
             format!("{head}{}", array(items, head.len(), 12, ","))
         };
+        // The sampled controller from the constants the generated `Controller::step` uses,
+        // so that the simulator runs that very controller (issue 13 item 5).
+        let sampling = match &config.sampling {
+            None => "None".to_string(),
+            Some(_) => format!(
+                "Some(Sampling {{\n{pad}        period: super::SAMPLE_PERIOD,\n{pad}        delay: super::DELAY_SAMPLES,\n{pad}        command_min: super::COMMAND_MIN,\n{pad}        command_max: super::COMMAND_MAX,\n{pad}        command_rate: super::COMMAND_RATE,\n{pad}        anti_windup: super::ANTI_WINDUP,\n{pad}    }})"
+            ),
+        };
         let _ = writeln!(
             out,
-            "{pad}let config = LoopConfig {{\n{pad}    order: super::ORDER,\n{pad}    gains: super::GAINS.to_vec(),\n{pad}    x0: Vec::new(),\n{pad}    u0: 0.0,\n{pad}    reference,\n{}\n{}\n{}\n{pad}}};",
+            "{pad}let config = LoopConfig {{\n{pad}    order: super::ORDER,\n{pad}    gains: super::GAINS.to_vec(),\n{pad}    x0: Vec::new(),\n{pad}    u0: 0.0,\n{pad}    reference,\n{}\n{}\n{}\n{pad}    sampling: {sampling},\n{pad}}};",
             vec_field("disturbances", &ws),
             vec_field("faults", &faults),
             vec_field("limits", &limits),

@@ -418,6 +418,90 @@ pub struct LoopConfig {
     pub disturbances: Vec<Signal>,
     pub faults: Vec<Fault>,
     pub limits: Vec<StateLimit>,
+    /// How the controller runs when the design declares a rate: then the run is the
+    /// sampled-data loop ([`Sampling`]); None simulates the continuous-time law above.
+    pub sampling: Option<Sampling>,
+}
+
+/// The discrete controller of the design's `controller { rate ... }` block: the generated
+/// `Controller::step` (the robc crate's `codegen::CONTROLLER`) called every `period` seconds
+/// with dt = `period`, its command held between calls (zero-order hold) and, with
+/// `delay = 1`, applied one period late. The closed loop then keeps z_1..z_r in its state
+/// vector only as the controller's memory: they change at the sample instants, not in
+/// between, and the plant sees the held command.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sampling {
+    /// The sample period h, seconds.
+    pub period: f64,
+    /// 0: the command computed from the samples at t_k acts from t_k; 1: from t_(k+1).
+    pub delay: usize,
+    /// The command's range and slew rate (infinite when not declared).
+    pub command_min: f64,
+    pub command_max: f64,
+    pub command_rate: f64,
+    /// Conditional integration while the command is limited (`antiwindup stop`).
+    pub anti_windup: bool,
+}
+
+impl Sampling {
+    /// One step of the discrete controller: advances the integrators `z` (z_1..z_r) by one
+    /// period with the error `e` held, limits the command and returns it; `last` is the
+    /// previous command (the slew limit's reference), updated. These are the operations of
+    /// the generated `Controller::step` in the same order, so that the simulation runs the
+    /// controller that flies bit for bit (the generated-code test compares the two);
+    /// `x` is the plant state and `config` gives the gains and the operating point.
+    /// Inputs that are not finite hold the last command and leave `z` alone, as there.
+    pub fn step(
+        &self,
+        config: &LoopConfig,
+        z: &mut [f64],
+        last: &mut f64,
+        e: f64,
+        x: &[f64],
+    ) -> f64 {
+        let dt = self.period;
+        if !(e.is_finite() && dt.is_finite() && dt >= 0.0 && x.iter().all(|v| v.is_finite())) {
+            return *last;
+        }
+        let r = z.len();
+        let old = z.to_vec();
+        for k in 0..r {
+            // term = dt^j / j! while summing z_(k+1-j), then dt^(k+1) / (k+1)!.
+            let mut term = 1.0;
+            let mut acc = 0.0;
+            for j in 0..=k {
+                acc += old[k - j] * term;
+                term *= dt / (j + 1) as f64;
+            }
+            z[k] = acc + e * term;
+        }
+        let law = config.law(z, x);
+        if !law.is_finite() || z.iter().any(|v| !v.is_finite()) {
+            z.copy_from_slice(&old);
+            return *last;
+        }
+        let (mut lo, mut hi) = (self.command_min, self.command_max);
+        if self.command_rate.is_finite() {
+            lo = lo.max(*last - self.command_rate * dt);
+            hi = hi.min(*last + self.command_rate * dt);
+        }
+        let u = if law < lo {
+            lo
+        } else if law > hi {
+            hi
+        } else {
+            law
+        };
+        if u != law && self.anti_windup {
+            // Keep the step only if it moves the law back towards the limit.
+            let before = config.law(&old, x);
+            if (law - before) * (law - u) > 0.0 {
+                z.copy_from_slice(&old);
+            }
+        }
+        *last = u;
+        u
+    }
 }
 
 impl LoopConfig {
@@ -442,6 +526,21 @@ impl LoopConfig {
         }
         for ((g, yj), x0j) in g_x.iter().zip(&y[..n]).zip(&self.x0) {
             u += g * (yj - x0j);
+        }
+        u
+    }
+
+    /// The law for integrator states `z` (z_1..z_r) and plant state `x`: the sums of
+    /// [`LoopConfig::command`] in the same order, for the discrete controller.
+    pub fn law(&self, z: &[f64], x: &[f64]) -> f64 {
+        let r = self.order;
+        let mut u = self.u0;
+        let (g_z, g_x) = self.gains.split_at(r.min(self.gains.len()));
+        for (g, zk) in g_z.iter().zip(z.iter().rev()) {
+            u += g * zk;
+        }
+        for ((g, xj), x0j) in g_x.iter().zip(x).zip(&self.x0) {
+            u += g * (xj - x0j);
         }
         u
     }
@@ -541,6 +640,9 @@ pub struct ClosedLoop<'a, P: Plant> {
     gh: Vec<f64>,
     /// The columns of the last block of samples (see [`Samples`]).
     block: SampleColumns,
+    /// With a sampled controller ([`LoopConfig::sampling`]): the command the plant sees
+    /// until the next sample instant (before faults). None: the continuous-time law.
+    held: Option<f64>,
 }
 
 /// Work arrays for [`Samples`]: per sample u, y_r, e and the efficiency, and the
@@ -570,6 +672,34 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
             ju: vec![0.0; n],
             gh: vec![0.0; n],
             block: SampleColumns::default(),
+            held: None,
+        }
+    }
+
+    /// Holds the command `u` (before faults) from now until the next call: the zero-order
+    /// hold of the sampled loop. The integrators in the state vector are then constant.
+    pub fn hold(&mut self, u: f64) {
+        self.held = Some(u);
+    }
+
+    /// The tracking error e = y - y_r measured at time `t` from the plant state `x`, the
+    /// inputs right-continuous there (as the output samples see them).
+    fn error_at(&mut self, t: f64, x: &[f64]) -> f64 {
+        let side = [t];
+        self.w.fill(0.0);
+        for (j, signal) in self.config.disturbances.iter().enumerate() {
+            if let Some(w) = self.w.get_mut(j..) {
+                signal.fill(&side, w, 1);
+            }
+        }
+        self.plant.output(x, &self.w) - self.config.reference.value(t, t)
+    }
+
+    /// The command at closed-loop state `y`: the held one, or the continuous law.
+    fn command_at(&self, y: &[f64]) -> f64 {
+        match self.held {
+            Some(u) => u,
+            None => self.config.command(y),
         }
     }
 
@@ -619,7 +749,11 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         }
         cfg.reference.fill(t, &mut b.reference);
         let rows = &rows[..c * stride];
-        cfg.command_block(rows, &mut b.u);
+        match self.held {
+            // A block of samples lies between two sample instants: one held command.
+            Some(u) => b.u.fill(u),
+            None => cfg.command_block(rows, &mut b.u),
+        }
         let outs = b.error.iter_mut().zip(rows.chunks_exact(stride));
         if m == 0 {
             // (No chunks of 0: every sample gets the empty disturbance vector.)
@@ -683,7 +817,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         let n = cfg.x0.len();
         let side = self.side;
         self.load_disturbances(t);
-        let u = cfg.command(y) * self.eta;
+        let u = self.command_at(y) * self.eta;
         let (x, z) = y.split_at(n);
         let (dx, dz) = dy.split_at_mut(n);
         self.plant.derivatives(x, u, &self.w, dx);
@@ -694,6 +828,11 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
                 d = 0.0;
             }
             dx[lim.state] = d;
+        }
+        if self.held.is_some() {
+            // The discrete controller's integrators move only at the sample instants.
+            dz.fill(0.0);
+            return;
         }
         let e = self.plant.output(x, &self.w) - cfg.reference.value(t, side);
         dz[0] = e;
@@ -717,7 +856,9 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         let side = self.side;
         self.load_disturbances(t);
         let eta = self.eta;
-        let u = cfg.command(y) * eta;
+        let u = self.command_at(y) * eta;
+        // A held command does not depend on the state: no feedback terms in the Jacobian.
+        let sampled = self.held.is_some();
         let (x, z) = y.split_at(n);
         if !self
             .plant
@@ -728,7 +869,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         }
         jac[..dim * dim].fill(0.0);
         for i in 0..n {
-            let fu = self.ju[i] * eta;
+            let fu = if sampled { 0.0 } else { self.ju[i] * eta };
             let row = &mut jac[i * dim..(i + 1) * dim];
             for j in 0..n {
                 row[j] = self.jx[i * n + j] + fu * cfg.gains[r + j];
@@ -750,6 +891,11 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
             if clamped || stopped {
                 jac[s * dim..(s + 1) * dim].fill(0.0);
             }
+        }
+        if sampled {
+            // Constant integrators: zero rows, as in `eval`.
+            f[n..dim].fill(0.0);
+            return true;
         }
         f[n] = self.plant.output(x, &self.w) - cfg.reference.value(t, side);
         jac[n * dim..n * dim + n].copy_from_slice(&self.gh);
@@ -1874,6 +2020,13 @@ pub fn run<P: Plant>(
 
 /// [`run`] with a callback that can stop the run: when it returns false the run ends with
 /// [`Failure::Stopped`] (a search that has seen enough of a run need not finish it).
+///
+/// With [`LoopConfig::sampling`] the run is the sampled-data loop: the controller steps at
+/// every sample instant t_j = j h in [0, duration] (from the state there, right-continuous
+/// inputs), and the plant is integrated with the held command in between. The integrator
+/// stops exactly at every sample instant, as at a breakpoint (the command jumps there); an
+/// instant within 1e-9 of the smaller of h and the output step from an output time or a
+/// breakpoint is merged into it, as breakpoints are merged into output times.
 pub fn run_while<P: Plant>(
     plant: &mut P,
     config: &LoopConfig,
@@ -1890,34 +2043,174 @@ pub fn run_while<P: Plant>(
     let mut y = vec![0.0; dim];
     y[..n].copy_from_slice(&config.x0);
     let mut stepper = Stepper::new(settings, dim);
-    sys.sample_block(0, &times[..1], &y, on_samples)?;
     let dense = settings.dense && settings.method.rosenbrock().is_some();
+    let mut clock = config
+        .sampling
+        .as_ref()
+        .map(|s| Clock::new(s, config, step, duration));
+    if let Some(c) = &mut clock {
+        // The first sample instant is t = 0, before the first output sample.
+        c.tick(&mut sys, 0.0, &mut y);
+    }
+    sys.sample_block(0, &times[..1], &y, on_samples)?;
     let mut t = 0.0;
     for seg in segments(&times, &breaks, step) {
-        if dense {
-            let inner = &times[seg.inner.clone()];
-            let mut emit = |s: &mut ClosedLoop<'_, P>, k: usize, tk: &[f64], rows: &[f64]| {
-                s.sample_block(seg.inner.start + k, tk, rows, on_samples)
-            };
-            if seg.end > t {
-                stepper.advance_dense(&mut sys, t, &mut y, seg.end, inner, &mut emit)?;
-            }
-        } else {
-            for k in seg.inner.clone() {
-                if times[k] > t {
-                    stepper.advance(&mut sys, t, &mut y, times[k])?;
-                    t = times[k];
+        let mut start = seg.inner.start;
+        if let Some(c) = &mut clock {
+            // Cut the segment at the sample instants strictly inside it.
+            while let Some(tj) = c.next_before(seg.end) {
+                let k = start + times[start..seg.inner.end].partition_point(|&s| s < tj - c.tol);
+                let (end, at_end) = match times.get(k) {
+                    Some(&tk) if k < seg.inner.end && tk <= tj + c.tol => (tk, Some(k)),
+                    _ => (tj, None),
+                };
+                piece(
+                    &mut stepper,
+                    &mut sys,
+                    &times,
+                    (&mut t, &mut y),
+                    end,
+                    start..k,
+                    dense,
+                    on_samples,
+                )?;
+                c.tick(&mut sys, end, &mut y);
+                if let Some(k) = at_end {
+                    sys.sample_block(k, &times[k..=k], &y, on_samples)?;
+                    start = k + 1;
+                } else {
+                    start = k;
                 }
-                sys.sample_block(k, &times[k..=k], &y, on_samples)?;
-            }
-            if seg.end > t {
-                stepper.advance(&mut sys, t, &mut y, seg.end)?;
             }
         }
-        t = t.max(seg.end);
+        piece(
+            &mut stepper,
+            &mut sys,
+            &times,
+            (&mut t, &mut y),
+            seg.end,
+            start..seg.inner.end,
+            dense,
+            on_samples,
+        )?;
+        if let Some(c) = &mut clock
+            && c.due(seg.end)
+        {
+            c.tick(&mut sys, seg.end, &mut y);
+        }
         if let Some(k) = seg.at_end {
             sys.sample_block(k, &times[k..=k], &y, on_samples)?;
         }
     }
     Ok(stepper.stats)
+}
+
+/// Integrates from `*t` to `end` (and sets `*t` to it), handing the output samples `inner`
+/// (all inside (t, end)) on: from the continuous extension with dense output, else by
+/// stopping at each.
+#[allow(clippy::too_many_arguments)]
+fn piece<P: Plant>(
+    stepper: &mut Stepper,
+    sys: &mut ClosedLoop<'_, P>,
+    times: &[f64],
+    (t, y): (&mut f64, &mut [f64]),
+    end: f64,
+    inner: core::ops::Range<usize>,
+    dense: bool,
+    on_samples: &mut dyn FnMut(&Samples<'_>) -> bool,
+) -> Result<(), Failure> {
+    if dense {
+        let first = inner.start;
+        let mut emit = |s: &mut ClosedLoop<'_, P>, k: usize, tk: &[f64], rows: &[f64]| {
+            s.sample_block(first + k, tk, rows, on_samples)
+        };
+        if end > *t {
+            stepper.advance_dense(sys, *t, y, end, &times[inner], &mut emit)?;
+        }
+    } else {
+        for k in inner {
+            if times[k] > *t {
+                stepper.advance(sys, *t, y, times[k])?;
+                *t = times[k];
+            }
+            sys.sample_block(k, &times[k..=k], y, on_samples)?;
+        }
+        if end > *t {
+            stepper.advance(sys, *t, y, end)?;
+        }
+    }
+    *t = t.max(end);
+    Ok(())
+}
+
+/// The sample clock of the sampled-data loop: the next instant j h, the discrete
+/// controller's memory (its last command and, with a delay, the command not yet applied).
+struct Clock<'a> {
+    sampling: &'a Sampling,
+    config: &'a LoopConfig,
+    /// The index j of the next sample instant j h.
+    next: u64,
+    /// The last instant's index: j h <= duration.
+    last_index: u64,
+    /// Instants this close to an output time or a breakpoint are merged into it.
+    tol: f64,
+    /// The controller's last command (the slew limit's reference).
+    last: f64,
+    /// With a one-sample delay, the command computed at the last instant.
+    pending: f64,
+    z: Vec<f64>,
+}
+
+impl<'a> Clock<'a> {
+    fn new(sampling: &'a Sampling, config: &'a LoopConfig, step: f64, duration: f64) -> Clock<'a> {
+        let h = sampling.period;
+        let tol = 1e-9 * h.min(step);
+        // (Validated by the caller: a positive period and a bounded number of instants.)
+        let last_index = ((duration + tol) / h).floor().max(0.0) as u64;
+        Clock {
+            sampling,
+            config,
+            next: 0,
+            last_index,
+            tol,
+            // The controller starts at rest at the operating input, as the generated one.
+            last: config.u0,
+            pending: config.u0,
+            z: vec![0.0; config.order],
+        }
+    }
+
+    fn time(&self, j: u64) -> f64 {
+        j as f64 * self.sampling.period
+    }
+
+    /// The next sample instant if it lies before `end` by more than the tolerance.
+    fn next_before(&self, end: f64) -> Option<f64> {
+        let tj = self.time(self.next);
+        (self.next <= self.last_index && tj < end - self.tol).then_some(tj)
+    }
+
+    /// Whether the next sample instant is at `t` (within the tolerance) or before it.
+    fn due(&self, t: f64) -> bool {
+        self.next <= self.last_index && self.time(self.next) <= t + self.tol
+    }
+
+    /// The controller's step at time `t` with the closed-loop state `y` (its integrators
+    /// in `y[n..]`): measures, steps, and holds the command the plant sees from `t` on.
+    fn tick<P: Plant>(&mut self, sys: &mut ClosedLoop<'_, P>, t: f64, y: &mut [f64]) {
+        let cfg = self.config;
+        let n = cfg.x0.len();
+        let e = sys.error_at(t, &y[..n]);
+        let u = self
+            .sampling
+            .step(cfg, &mut self.z, &mut self.last, e, &y[..n]);
+        y[n..].copy_from_slice(&self.z);
+        let applied = if self.sampling.delay == 0 {
+            u
+        } else {
+            core::mem::replace(&mut self.pending, u)
+        };
+        sys.hold(applied);
+        self.next += 1;
+    }
 }

@@ -118,7 +118,11 @@ fn run_peaks_of(
         .iter()
         .filter(|l| l.state < n)
         .collect();
-    let config = loop_config(spec, gains, free, params).map_err(|d| vec![d])?;
+    let mut config = loop_config(spec, gains, free, params).map_err(|d| vec![d])?;
+    // The design's limit test keeps the continuous-time law it was tuned with (the sampled
+    // loop is certified separately, method.md section 6a); `robc simulate` and the
+    // generated simulators run the sampled loop.
+    config.sampling = None;
     let set = settings(free, options);
     let exact = options.exact_jacobian;
     let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];

@@ -312,6 +312,7 @@ fn decay_loop() -> LoopConfig {
             efficiency: 0.5,
         }],
         limits: vec![],
+        sampling: None,
     }
 }
 
