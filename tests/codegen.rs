@@ -235,6 +235,30 @@ pub fn check_controller_{m}() -> Result<(), String> {
             return Err(format!("the integrators wound up: {z:?} -> {:?}", c.integrators()));
         }
     }
+    // The sampled loop of the simulator steps the controller that flies: the core's
+    // `Sampling::step` and the generated `Controller::step` agree bit for bit, through
+    // saturation, the slew limit and back.
+    if let Some(sampling) = &config.sampling {
+        let dt = g::SAMPLE_PERIOD;
+        let mut c = g::Controller::with_operating_point(run.x0, run.u0);
+        let (mut z, mut last) = (vec![0.0; g::ORDER], run.u0);
+        for k in 0..400 {
+            let phase = k as f64 * 0.05;
+            let e = 3.0 * phase.sin() + if k % 97 < 40 { 50.0 } else { -0.5 };
+            let mut xk = run.x0;
+            for (i, xi) in xk.iter_mut().enumerate() {
+                *xi += 0.1 * (phase * (i as f64 + 1.0)).cos();
+            }
+            let want = c.step(0.0, e, &xk, dt).u;
+            let got = sampling.step(&config, &mut z, &mut last, e, &xk);
+            if got.to_bits() != want.to_bits() || z.as_slice() != c.integrators().as_slice() {
+                return Err(format!(
+                    "step {k}: core {got} {z:?}, controller {want} {:?}",
+                    c.integrators()
+                ));
+            }
+        }
+    }
     Ok(())
 }
 "#;
@@ -490,6 +514,10 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
                 "{} / {}: {same} of {total} numbers bit-identical",
                 ex.spec.model.name, sc.name
             );
+            // The sampled-data loop (issue 13 item 5): bit for bit with `robc simulate`.
+            if ex.spec.design.controller.is_some() {
+                assert_eq!(got, want, "{} / {}", ex.spec.model.name, sc.name);
+            }
         }
     }
 }
