@@ -14,6 +14,11 @@
 //! four methods and their error control). It stops exactly
 //! at every breakpoint (fault edges, signal starts and stops) and samples the output times
 //! in between from its continuous extension ([`SimOptions::dense_output`]).
+//!
+//! With a `controller { rate ... }` in the design ([`sampling`]) the loop is the one that
+//! flies: the discrete controller of the generated `Controller::step` at every sample
+//! instant, its command held (and with a delay applied one sample late) in between, the
+//! plant integrated continuously ([`core::run_while`]).
 
 pub mod core;
 pub mod csv;
