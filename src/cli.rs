@@ -585,6 +585,9 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let mut bar = robc::sim::progress::ProgressBar::new();
     out.status(&robc::sim::describe_integration(scenario, &options));
+    if let Some(line) = robc::sim::describe_loop(spec) {
+        out.status(&line);
+    }
     let result = stream_simulation(
         spec,
         &gains,
