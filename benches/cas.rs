@@ -1,5 +1,6 @@
 //! CAS benchmarks (docs/performance.md): the F-16 derivation of A** and the characteristic
-//! polynomial + adj(sI - A) b of the shared benchmark matrices (n = 4..12).
+//! polynomial + adj(sI - A) b of the shared benchmark matrices (n = 4..12), and of larger
+//! ones from the same generator (n = 14, 16; three parameters).
 
 mod matrices;
 
@@ -61,5 +62,21 @@ fn charpoly_adj(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, f16_derivation, charpoly_adj);
+/// Growth beyond the shared matrices: n = 14, 16 in two parameters, and n = 4..16 in
+/// three (the same generator, `benches/matrices.rs`).
+fn charpoly_adj_scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("charpoly+adj_b scaling");
+    g.sample_size(10);
+    for (params, sizes) in [(2usize, &[14usize, 16][..]), (3, &[4, 8, 12, 14, 16][..])] {
+        for &n in sizes {
+            let (a, b) = matrices::bench_matrix_params(n, params);
+            g.bench_with_input(BenchmarkId::new(format!("{params} params"), n), &n, |bench, _| {
+                bench.iter(|| charpoly_and_adj_b(black_box(&a), black_box(&b)))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, f16_derivation, charpoly_adj, charpoly_adj_scaling);
 criterion_main!(benches);

@@ -16,6 +16,7 @@ pub mod from_ir;
 pub(crate) mod gcd;
 pub mod interval;
 pub mod matrix;
+pub(crate) mod packed;
 pub mod poly;
 pub mod rational;
 

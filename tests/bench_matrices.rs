@@ -101,3 +101,40 @@ fn rebuilt_matrices_and_check_values() {
         }
     }
 }
+
+/// The scaling inputs (`bench_matrix_params`: n = 14 in two parameters, three
+/// parameters): the characteristic polynomial and adj(sI - A) b at integer points equal
+/// those of the matrix evaluated first (Berkowitz and Krylov over exact rationals), so
+/// the growth bench measures correct results.
+#[test]
+fn scaling_inputs_commute_with_evaluation() {
+    use robc::cas::Matrix;
+    for (n, params) in [(14, 2), (5, 3), (9, 3)] {
+        let (a, b) = matrices::bench_matrix_params(n, params);
+        let (cp, adj) = charpoly_and_adj_b(&a, &b);
+        for q in [[1i64, -2, 3], [-1, 2, 1]] {
+            let val = |p: &Poly| {
+                let mut sum = Rational::ZERO;
+                for (m, c) in p.terms() {
+                    let mut t = c.clone();
+                    for &(v, e) in m.iter() {
+                        t = &t * &Rational::int(q[v.index()]).pow(e).unwrap();
+                    }
+                    sum = &sum + &t;
+                }
+                sum
+            };
+            let aq = Matrix {
+                rows: n,
+                cols: n,
+                data: a.data.iter().map(val).collect(),
+            };
+            let bq: Vec<Rational> = b.iter().map(val).collect();
+            let (cpq, adjq) = charpoly_and_adj_b(&aq, &bq);
+            assert_eq!(cp.iter().map(val).collect::<Vec<_>>(), cpq, "n={n} charpoly");
+            for (e, eq) in adj.iter().zip(&adjq) {
+                assert_eq!(&e.iter().map(val).collect::<Vec<_>>(), eq, "n={n} adj b");
+            }
+        }
+    }
+}

@@ -2,7 +2,8 @@
 //! and vectors, produces the characteristic polynomial (Berkowitz, division free), the
 //! determinant and adj(sI - M) b in Krylov form (method.md section 3).
 
-use super::poly::{Poly, denominator_lcm_of};
+use super::packed::{Engine, Int, Layout, PackedPoly, exponent_range, scale_to_int, vars_of};
+use super::poly::{Poly, PowerDivisor, denominator_lcm_of};
 use super::rational::Rational;
 use num_bigint::BigInt;
 use num_traits::One;
@@ -62,59 +63,192 @@ impl Ring for Poly {
     fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
         Poly::sum_of_products(pairs)
     }
-    /// With rational coefficients, clears denominators first: for integers d, e with dM
-    /// and eb integral, c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k)
-    /// (induction on the Krylov recurrence), so the O(n^4) products run on integers with
-    /// no gcd and only the results are divided, once per term. A known `cp` enters the
-    /// integer recurrence as c_k(dM) = d^k c_k(M).
+    /// On packed integer polynomials over one layout set up for the whole computation
+    /// ([`charpoly_and_adj_b_packed`]); the generic route only if the exponents cannot be
+    /// packed at all.
     fn charpoly_and_adj_b_in(
         m: &Matrix<Self>,
         b: &[Self],
         cp: Option<&[Self]>,
     ) -> (Vec<Self>, Vec<Vec<Self>>) {
-        let (d, e) = (denominator_lcm_of(&m.data), denominator_lcm_of(b));
-        if d.is_one() && e.is_one() {
-            return charpoly_and_adj_b_generic(m, b, cp);
+        charpoly_and_adj_b_packed(m, b, cp).unwrap_or_else(|| charpoly_and_adj_b_generic(m, b, cp))
+    }
+}
+
+/// [`Ring::charpoly_and_adj_b_in`] for polynomials, on packed integer polynomials.
+///
+/// Denominators are cleared first: for integers d, e with dM and eb integral,
+/// c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k) (c_k and v_k are
+/// homogeneous of degree k in M and v_k is linear in b: induction on the Krylov
+/// recurrence), so the O(n^4) products run on integers with no gcd and only the results
+/// are divided, once per term. Negative exponents are cleared the same way by monomials:
+/// with x^lo the lowest power of each variable in M (lo <= 0) and x^lb in b,
+/// M' = x^(-lo) M and b' = x^(-lb) b are polynomials and c_k(M) = x^(k lo) c_k(M'),
+/// v_k = x^(k lo + lb) v_k(M', b'). A known `cp` enters as c_k(M') = d^k x^(-k lo) c_k(M).
+///
+/// Every exponent of the computation is then bounded in advance: with D_M and D_b the
+/// degrees of M' and b' in a variable and D_c that of the known c_k(M'), every
+/// intermediate of Berkowitz has degree <= n D_M and v_k has degree <= k D_M + D_b + D_c
+/// (D_c = 0 when Berkowitz computes the c_k, of degree <= k D_M), so one layout with radix
+/// n D_M + D_b + D_c + 1 per variable serves every product. `None` if the exponents
+/// cannot be packed or `cp` is not a charpoly of `m` (an exponent out of range).
+fn charpoly_and_adj_b_packed(
+    m: &Matrix<Poly>,
+    b: &[Poly],
+    cp: Option<&[Poly]>,
+) -> Option<(Vec<Poly>, Vec<Vec<Poly>>)> {
+    let n = m.rows;
+    let vars = vars_of(m.data.iter().chain(b).chain(cp.into_iter().flatten()));
+    let nv = vars.len();
+    let range_of = |ps: &[Poly]| {
+        let (mut lo, mut hi) = (vec![0i64; nv], vec![0i64; nv]);
+        let (mut l, mut h) = (vec![0i64; nv], vec![0i64; nv]);
+        for p in ps {
+            exponent_range(p, &vars, &mut l, &mut h);
+            for i in 0..nv {
+                lo[i] = lo[i].min(l[i]);
+                hi[i] = hi[i].max(h[i]);
+            }
         }
-        // d and e are common multiples of the denominators, so the scaling is exact.
-        let scaled = |p: &Poly, l: &BigInt| {
-            p.scale_to_integers(l)
-                .unwrap_or_else(|| p.scale(&Rational::from_integer(l.clone())))
-        };
-        let m_int = m.map(|p| scaled(p, &d));
-        let b_int: Vec<Poly> = b.iter().map(|p| scaled(p, &e)).collect();
-        // c_k(M) d^k is c_k(dM), an integer polynomial, and d^k is a common multiple of
-        // the denominators of c_k(M) (so `scaled` divides exactly).
-        let cp_int: Option<Vec<Poly>> = cp.map(|cp| {
+        (lo, hi)
+    };
+    let (lo_m, hi_m) = range_of(&m.data);
+    let (lo_b, hi_b) = range_of(b);
+    let n64 = n as i64;
+    // Degrees of the known c_k(M') = x^(-k lo) c_k(M).
+    let mut deg_c = vec![0i64; nv];
+    if let Some(cp) = cp {
+        let (mut l, mut h) = (vec![0i64; nv], vec![0i64; nv]);
+        for (k, c) in cp.iter().enumerate() {
+            exponent_range(c, &vars, &mut l, &mut h);
+            for i in 0..nv {
+                deg_c[i] = deg_c[i].max(h[i] - k as i64 * lo_m[i]);
+            }
+        }
+    }
+    let max: Vec<u64> = (0..nv)
+        .map(|i| {
+            let bound = n64
+                .checked_mul(hi_m[i] - lo_m[i])?
+                .checked_add(hi_b[i] - lo_b[i])?
+                .checked_add(deg_c[i])?;
+            u64::try_from(bound).ok()
+        })
+        .collect::<Option<_>>()?;
+    let layout = Layout::new(vars, &max)?;
+    let words = layout.words();
+    let (d, e) = (denominator_lcm_of(&m.data), denominator_lcm_of(b));
+    let (d_int, e_int) = (Int::of_big(d.clone()), Int::of_big(e.clone()));
+    let pack = |p: &Poly, origin: &[i64], s: &Int| {
+        PackedPoly::pack(p, &layout, origin, |c| Some(scale_to_int(c, s)))
+    };
+    let m_packed: Vec<PackedPoly> = m
+        .data
+        .iter()
+        .map(|p| pack(p, &lo_m, &d_int))
+        .collect::<Option<_>>()?;
+    let b_packed: Vec<PackedPoly> = b.iter().map(|p| pack(p, &lo_b, &e_int)).collect::<Option<_>>()?;
+    let origin_k = |k: usize| -> Vec<i64> { lo_m.iter().map(|&l| k as i64 * l).collect() };
+    let mut ops = PackedOps {
+        engine: Engine::new(&layout),
+        words,
+    };
+    let cp_packed: Vec<PackedPoly> = match cp {
+        Some(cp) => {
             let mut dk = BigInt::one();
-            cp.iter()
-                .map(|c| {
-                    let s = scaled(c, &dk);
-                    dk *= &d;
-                    s
+            let mut out = Vec::with_capacity(cp.len());
+            for (k, c) in cp.iter().enumerate() {
+                out.push(pack(c, &origin_k(k), &Int::of_big(dk.clone()))?);
+                dk *= &d;
+            }
+            out
+        }
+        None => berkowitz_with(&mut ops, n, &m_packed),
+    };
+    let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
+        .take(n + 1)
+        .collect();
+    let cp_out: Vec<Poly> = match cp {
+        Some(cp) => cp.to_vec(),
+        None => {
+            let one = BigInt::one();
+            cp_packed
+                .iter()
+                .enumerate()
+                .map(|(k, c)| {
+                    let div = PowerDivisor::new(&d_pows, k as u32, &one);
+                    c.unpack(&layout, &origin_k(k), |x| div.divide(x))
                 })
                 .collect()
-        });
-        let (mut cp_out, mut adj) = charpoly_and_adj_b_generic(&m_int, &b_int, cp_int.as_deref());
-        // d^0 .. d^n, shared by every division below.
-        let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
-            .take(m.rows + 1)
-            .collect();
-        match cp {
-            Some(cp) => cp_out = cp.to_vec(),
-            None => {
-                let one = BigInt::one();
-                for (k, ck) in cp_out.iter_mut().enumerate().skip(1) {
-                    *ck = ck.div_by_power(&d_pows, k as u32, &one);
-                }
-            }
         }
-        for entry in adj.iter_mut() {
-            for (k, v) in entry.iter_mut().enumerate() {
-                *v = v.div_by_power(&d_pows, k as u32, &e);
-            }
-        }
-        (cp_out, adj)
+    };
+    if b.is_empty() {
+        return Some((cp_out, Vec::new()));
+    }
+    let vs = krylov_with(&mut ops, n, &m_packed, &b_packed, &cp_packed);
+    let shifts: Vec<Vec<i64>> = (0..n)
+        .map(|k| origin_k(k).iter().zip(&lo_b).map(|(a, c)| a + c).collect())
+        .collect();
+    let divisors: Vec<PowerDivisor<'_>> = (0..n).map(|k| PowerDivisor::new(&d_pows, k as u32, &e)).collect();
+    let entries = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|k| vs[k][i].unpack(&layout, &shifts[k], |x| divisors[k].divide(x)))
+                .collect()
+        })
+        .collect();
+    Some((cp_out, entries))
+}
+
+/// The ring operations of Berkowitz's algorithm and the Krylov recurrence, with the state
+/// they share (the packed engine's layout and reusable buffers).
+trait RingOps {
+    type E: Clone;
+    fn one(&self) -> Self::E;
+    fn neg(&mut self, x: &Self::E) -> Self::E;
+    fn is_zero(x: &Self::E) -> bool;
+    /// `sum x_i * y_i` over pairs of non-zero factors.
+    fn dot(&mut self, pairs: &[(&Self::E, &Self::E)]) -> Self::E;
+}
+
+/// A [`Ring`]'s own operations.
+struct Plain<R>(std::marker::PhantomData<R>);
+
+impl<R: Ring> RingOps for Plain<R> {
+    type E = R;
+    fn one(&self) -> R {
+        R::one()
+    }
+    fn neg(&mut self, x: &R) -> R {
+        x.neg()
+    }
+    fn is_zero(x: &R) -> bool {
+        x.is_zero()
+    }
+    fn dot(&mut self, pairs: &[(&R, &R)]) -> R {
+        R::dot_pairs(pairs)
+    }
+}
+
+/// Packed integer polynomials over one layout.
+struct PackedOps {
+    engine: Engine,
+    words: usize,
+}
+
+impl RingOps for PackedOps {
+    type E = PackedPoly;
+    fn one(&self) -> PackedPoly {
+        PackedPoly::one(self.words)
+    }
+    fn neg(&mut self, x: &PackedPoly) -> PackedPoly {
+        x.neg()
+    }
+    fn is_zero(x: &PackedPoly) -> bool {
+        x.is_zero()
+    }
+    fn dot(&mut self, pairs: &[(&PackedPoly, &PackedPoly)]) -> PackedPoly {
+        self.engine.sum_of_products(pairs)
     }
 }
 
@@ -223,47 +357,84 @@ pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
     R::charpoly_and_adj_b_in(m, &[], None).0
 }
 
-/// Berkowitz's algorithm directly in `R`.
-fn berkowitz<R: Ring>(m: &Matrix<R>) -> Vec<R> {
-    let n = m.rows;
+/// Sum of products over the pairs of non-zero factors.
+fn dot_with<O: RingOps>(ops: &mut O, a: &[O::E], b: &[O::E]) -> O::E {
+    let pairs: Vec<(&O::E, &O::E)> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
+        .collect();
+    ops.dot(&pairs)
+}
+
+/// Berkowitz's algorithm on the n x n row-major matrix `m`.
+fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
     if n == 0 {
-        return vec![R::one()];
+        return vec![ops.one()];
     }
     // Leading 1x1 block: s - m00.
-    let mut poly = vec![R::one(), m.get(0, 0).neg()];
+    let mut poly = vec![ops.one(), ops.neg(&m[0])];
     for k in 1..n {
         // Leading (k+1)x(k+1) block [[A_k, C], [R, a]] with A_k the leading k x k block.
-        let c: Vec<R> = (0..k).map(|i| m.get(i, k).clone()).collect();
-        let r: Vec<R> = (0..k).map(|j| m.get(k, j).neg()).collect();
-        let a = m.get(k, k).neg();
+        let c: Vec<O::E> = (0..k).map(|i| m[i * n + k].clone()).collect();
+        let r: Vec<O::E> = (0..k).map(|j| ops.neg(&m[k * n + j])).collect();
+        let a = ops.neg(&m[k * n + k]);
         // items = [1, a, R C, R A C, ..., R A^(k-1) C]  (k + 2 entries).
         let mut items = Vec::with_capacity(k + 2);
-        items.push(R::one());
+        items.push(ops.one());
         items.push(a);
         let mut v = c;
         for i in 0..k {
-            items.push(dot(&r, &v));
+            items.push(dot_with(ops, &r, &v));
             if i + 1 < k {
                 v = (0..k)
-                    .map(|row| dot(&m.data[row * m.cols..row * m.cols + k], &v))
+                    .map(|row| dot_with(ops, &m[row * n..row * n + k], &v))
                     .collect();
             }
         }
         // Toeplitz product: new[i] = sum_j items[i - j] * poly[j].
         let mut next = Vec::with_capacity(k + 2);
         for i in 0..k + 2 {
-            let pairs: Vec<(&R, &R)> = poly
+            let pairs: Vec<(&O::E, &O::E)> = poly
                 .iter()
                 .enumerate()
                 .take(i + 1)
                 .map(|(j, pj)| (&items[i - j], pj))
-                .filter(|(x, y)| !x.is_zero() && !y.is_zero())
+                .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
                 .collect();
-            next.push(R::dot_pairs(&pairs));
+            next.push(ops.dot(&pairs));
         }
         poly = next;
     }
     poly
+}
+
+/// The Krylov vectors v_0 = b, v_k = M v_(k-1) + c_k b (k < n) for the n x n row-major
+/// `m`; each entry is one fused sum of products.
+fn krylov_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E], b: &[O::E], cp: &[O::E]) -> Vec<Vec<O::E>> {
+    let mut vs: Vec<Vec<O::E>> = Vec::with_capacity(n);
+    if n == 0 {
+        return vs;
+    }
+    vs.push(b.to_vec());
+    for k in 1..n {
+        let prev = &vs[k - 1];
+        let v: Vec<O::E> = (0..n)
+            .map(|i| {
+                let mut pairs: Vec<(&O::E, &O::E)> = m[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(prev)
+                    .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
+                    .collect();
+                if !O::is_zero(&cp[k]) && !O::is_zero(&b[i]) {
+                    pairs.push((&cp[k], &b[i]));
+                }
+                ops.dot(&pairs)
+            })
+            .collect();
+        vs.push(v);
+    }
+    vs
 }
 
 /// det(M), from the characteristic polynomial: det M = (-1)^n c_n.
@@ -277,24 +448,7 @@ pub fn det<R: Ring>(m: &Matrix<R>) -> R {
 /// v_0 = b, v_k = M v_(k-1) + c_k b, so adj(sI - M) b = sum_k s^(n-1-k) v_k. Entry `i` of
 /// the result vector has coefficients `[v_0[i], ..., v_(n-1)[i]]`, s^(n-1) first.
 pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>> {
-    let n = m.rows;
-    let mut vs: Vec<Vec<R>> = Vec::with_capacity(n);
-    if n == 0 {
-        return vs;
-    }
-    vs.push(b.to_vec());
-    for k in 1..n {
-        let mut v = m.mul_vec(&vs[k - 1]);
-        if !cp[k].is_zero() {
-            for (vi, bi) in v.iter_mut().zip(b) {
-                if !bi.is_zero() {
-                    *vi = vi.add(&cp[k].mul(bi));
-                }
-            }
-        }
-        vs.push(v);
-    }
-    vs
+    krylov_with(&mut Plain(std::marker::PhantomData), m.rows, &m.data, b, cp)
 }
 
 /// `(det(sI - M) coefficients, adj(sI - M) b)`: the characteristic polynomial
@@ -317,7 +471,10 @@ pub fn charpoly_and_adj_b_generic<R: Ring>(
     b: &[R],
     cp: Option<&[R]>,
 ) -> (Vec<R>, Vec<Vec<R>>) {
-    let cp = cp.map_or_else(|| berkowitz(m), <[R]>::to_vec);
+    let cp = cp.map_or_else(
+        || berkowitz_with(&mut Plain(std::marker::PhantomData), m.rows, &m.data),
+        <[R]>::to_vec,
+    );
     if b.is_empty() {
         return (cp, Vec::new());
     }

@@ -8,11 +8,12 @@
 //! The arithmetic here needs no context; atoms (sin(q), sqrt(..)) are just variables whose
 //! meaning the context knows.
 
-use super::gcd::{cancel_power, div_big, div_rem_big, gcd_big, gcd_u128, lcm_big, power};
+use super::gcd::{cancel_power, div_big, gcd_big, gcd_u128, lcm_big, power};
+use super::packed::{self, Int};
 use super::interval::{DomainError, Interval};
 use super::rational::Rational;
 use num_bigint::BigInt;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, ToPrimitive};
 use smallvec::SmallVec;
 use std::cmp::Ordering;
 
@@ -144,6 +145,13 @@ impl Poly {
         Poly { terms: out }
     }
 
+    /// From terms already in canonical order with non-zero coefficients (not checked).
+    pub(crate) fn from_sorted_terms(terms: Vec<(Mono, Rational)>) -> Poly {
+        debug_assert!(terms.windows(2).all(|w| w[0].0 < w[1].0));
+        debug_assert!(terms.iter().all(|t| !t.1.is_zero()));
+        Poly { terms }
+    }
+
     pub fn terms(&self) -> &[(Mono, Rational)] {
         &self.terms
     }
@@ -185,77 +193,6 @@ impl Poly {
     /// coefficient is an integer).
     pub fn denominator_lcm(&self) -> BigInt {
         denominator_lcm_of(std::slice::from_ref(self))
-    }
-
-    /// `l * self` for a common multiple `l` of the coefficients' denominators (see
-    /// [`Poly::denominator_lcm`]): integer coefficients by exact division, no gcd. `None`
-    /// if `l` is not such a multiple.
-    pub fn scale_to_integers(&self, l: &BigInt) -> Option<Poly> {
-        let l_small = l.to_i128();
-        let terms = self
-            .terms
-            .iter()
-            .map(|(m, c)| {
-                // Word-sized fast path: l / den and the product fit in i128.
-                if let (Rational::Small(n, den), Some(li)) = (c, l_small) {
-                    return (li % den == 0)
-                        .then(|| (li / den).checked_mul(*n))
-                        .map(|p| match p {
-                            Some(p) => (m.clone(), Rational::Small(p, 1)),
-                            None => (
-                                m.clone(),
-                                Rational::from_integer(BigInt::from(*n) * (li / den)),
-                            ),
-                        });
-                }
-                let (q, r) = div_rem_big(l, &c.denom());
-                r.is_zero()
-                    .then(|| (m.clone(), Rational::from_integer(c.numer() * q)))
-            })
-            .collect::<Option<_>>()?;
-        Some(Poly { terms })
-    }
-
-    /// `self / (e * d^k)` for integer coefficients and `d, e >= 1`, the inverse of
-    /// [`Poly::scale_to_integers`] after k products. The reduction needs gcd(c, e d^k)
-    /// per coefficient c, which is gcd(c, e) times gcd(c / gcd(c, e), d^k), and the latter
-    /// is a few gcds with the small d ([`cancel_power`]); no gcd with e d^k itself.
-    /// `d_pows[j]` must be d^j for j = 0..=k (shared by the calls for one d).
-    pub fn div_by_power(&self, d_pows: &[BigInt], k: u32, e: &BigInt) -> Poly {
-        let one = BigInt::one();
-        let d = d_pows.get(1).unwrap_or(&one);
-        let big_d = e * power(d, k, d_pows);
-        let small_d = big_d.to_i128();
-        let terms = self
-            .terms
-            .iter()
-            .map(|(m, c)| {
-                let q = match (c, small_d) {
-                    // Word-sized: one i128 gcd.
-                    (Rational::Small(n, 1), Some(sd)) => Rational::from_i128(*n, sd),
-                    _ => match c.to_integer() {
-                        Some(ci) => {
-                            let ge = gcd_big(&ci, e);
-                            let (rest, e_left) = if ge.is_one() {
-                                (ci, e.clone())
-                            } else {
-                                (div_big(&ci, &ge), div_big(e, &ge))
-                            };
-                            let (num, den) = cancel_power(&rest, d, k, d_pows);
-                            // Every common factor with e d^k is gone, so num / den is
-                            // reduced.
-                            let den = if e_left.is_one() { den } else { e_left * den };
-                            Rational::from_coprime(num, den)
-                        }
-                        // Not an integer: plain rational division (not reached from the
-                        // cleared-denominator route, which only produces integers).
-                        None => c * &Rational::from_coprime(BigInt::one(), big_d.clone()),
-                    },
-                };
-                (m.clone(), q)
-            })
-            .collect();
-        Poly { terms }
     }
 
     /// `c * self`.
@@ -346,32 +283,22 @@ impl Poly {
         Poly::sum_of_products(&[(self, o)])
     }
 
-    /// `sum_k a_k * b_k`, accumulated in one pass. When every exponent is non-negative and
-    /// the box of product exponents is small compared with the work, terms are accumulated
-    /// densely (a monomial product is one index addition, integer coefficients in i128);
-    /// otherwise the sparse exponent vectors are merged and sorted.
+    /// `sum_k a_k * b_k`, accumulated in one pass by the packed engine
+    /// ([`super::packed`]: packed monomials, flat integer coefficients, a dense accumulator
+    /// when the exponent box is small, sorting otherwise). The term-by-term merge below is
+    /// only for exponents too large to pack (bounds beyond 2^62).
     pub fn sum_of_products(pairs: &[(&Poly, &Poly)]) -> Poly {
-        // Below this many monomial products the set-up of the dense path costs more than
-        // it saves.
-        const DENSE_MIN_WORK: usize = 48;
-        let work: usize = pairs.iter().map(|(a, b)| a.len() * b.len()).sum();
-        if work >= DENSE_MIN_WORK
-            && let Some(p) = packed_sum_of_products(pairs)
-        {
-            return p;
-        }
-        if let Some(p) = big_integer_sparse_sum(pairs) {
-            return p;
-        }
-        let mut terms = Vec::new();
-        for (a, b) in pairs {
-            for (ma, ca) in &a.terms {
-                for (mb, cb) in &b.terms {
-                    terms.push((mono_mul(ma, mb), ca * cb));
+        packed::poly_sum_of_products(pairs).unwrap_or_else(|| {
+            let mut terms = Vec::new();
+            for (a, b) in pairs {
+                for (ma, ca) in &a.terms {
+                    for (mb, cb) in &b.terms {
+                        terms.push((mono_mul(ma, mb), ca * cb));
+                    }
                 }
             }
-        }
-        Poly::from_terms(terms)
+            Poly::from_terms(terms)
+        })
     }
 
     /// `self^e` for `e >= 0`.
@@ -522,259 +449,60 @@ pub fn denominator_lcm_of(ps: &[Poly]) -> BigInt {
     big.unwrap_or_else(|| BigInt::from(word))
 }
 
-/// The sparse [`Poly::sum_of_products`] for integer coefficients of which some exceed
-/// i128 (the cleared-denominator route): products and sums in `BigInt`, wrapped as
-/// `Rational`s only once per output term. `None` if a coefficient is not an integer or
-/// all are small (the `Rational` path is allocation-free for those).
-fn big_integer_sparse_sum(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
-    let any_big = pairs.iter().any(|(a, b)| {
-        a.terms
-            .iter()
-            .chain(&b.terms)
-            .any(|(_, c)| matches!(c, Rational::Big(_)))
-    });
-    if !any_big {
-        return None;
-    }
-    let mut terms: Vec<(Mono, BigInt)> = Vec::new();
-    for (a, b) in pairs {
-        let bs = b
-            .terms
-            .iter()
-            .map(|(m, c)| Some((m, c.integer_ref()?)))
-            .collect::<Option<Vec<_>>>()?;
-        for (ma, ca) in &a.terms {
-            let ca = ca.integer_ref()?;
-            for (mb, cb) in &bs {
-                terms.push((mono_mul(ma, mb), &*ca * &**cb));
-            }
-        }
-    }
-    terms.sort_unstable_by(|x, y| x.0.cmp(&y.0));
-    let mut out: Vec<(Mono, Rational)> = Vec::with_capacity(terms.len());
-    let mut it = terms.into_iter();
-    if let Some((mut m, mut c)) = it.next() {
-        for (m2, c2) in it {
-            if m2 == m {
-                c += c2;
-            } else {
-                if !c.is_zero() {
-                    out.push((m, Rational::from_integer(c)));
-                }
-                (m, c) = (m2, c2);
-            }
-        }
-        if !c.is_zero() {
-            out.push((m, Rational::from_integer(c)));
-        }
-    }
-    Some(Poly { terms: out })
+/// Division of integer coefficients by e d^k with the result reduced, for the
+/// cleared-denominator route (see `matrix::charpoly_and_adj_b_packed`): the reduction
+/// needs gcd(c, e d^k) per coefficient c, which is gcd(c, e) times
+/// gcd(c / gcd(c, e), d^k), and the latter is a few gcds with the small d
+/// ([`cancel_power`]); no gcd with e d^k itself. `d_pows[j]` must be d^j for j = 0..=k
+/// (shared by the divisors for one d).
+pub(crate) struct PowerDivisor<'a> {
+    d_pows: &'a [BigInt],
+    k: u32,
+    e: &'a BigInt,
+    /// e d^k, and the same in a word when it fits.
+    big_d: BigInt,
+    small_d: Option<i128>,
 }
 
-/// Both factors of one product as (dense index, coefficient) lists.
-type IndexedPair<'a> = (Vec<(usize, &'a Rational)>, Vec<(usize, &'a Rational)>);
+impl<'a> PowerDivisor<'a> {
+    pub(crate) fn new(d_pows: &'a [BigInt], k: u32, e: &'a BigInt) -> PowerDivisor<'a> {
+        let one = BigInt::one();
+        let d = d_pows.get(1).unwrap_or(&one);
+        let big_d = e * power(d, k, d_pows);
+        let small_d = big_d.to_i128();
+        PowerDivisor {
+            d_pows,
+            k,
+            e,
+            big_d,
+            small_d,
+        }
+    }
 
-/// The dense fast path of [`Poly::sum_of_products`]; `None` when it does not apply.
-fn packed_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
-    let mut vars: Vec<Var> = Vec::new();
-    for (a, b) in pairs {
-        for p in [a, b] {
-            for (m, _) in &p.terms {
-                for &(v, e) in m.iter() {
-                    if e < 0 {
-                        return None;
-                    }
-                    if !vars.contains(&v) {
-                        vars.push(v);
-                    }
-                }
+    /// `c / (e d^k)`, reduced.
+    pub(crate) fn divide(&self, c: Int) -> Rational {
+        match (c, self.small_d) {
+            (Int::Small(n), Some(1)) => Rational::Small(n, 1),
+            // Word-sized: one i128 gcd.
+            (Int::Small(n), Some(sd)) => Rational::from_i128(n, sd),
+            (c, _) if self.big_d.is_one() => Rational::from_integer(c.to_big()),
+            (c, _) => {
+                let ci = c.to_big();
+                let one = BigInt::one();
+                let d = self.d_pows.get(1).unwrap_or(&one);
+                let ge = gcd_big(&ci, self.e);
+                let (rest, e_left) = if ge.is_one() {
+                    (ci, self.e.clone())
+                } else {
+                    (div_big(&ci, &ge), div_big(self.e, &ge))
+                };
+                let (num, den) = cancel_power(&rest, d, self.k, self.d_pows);
+                // Every common factor with e d^k is gone, so num / den is reduced.
+                let den = if e_left.is_one() { den } else { e_left * den };
+                Rational::from_coprime(num, den)
             }
         }
     }
-    if vars.len() > 8 {
-        return None;
-    }
-    vars.sort_unstable();
-    let max_deg = |p: &Poly, vi: usize| -> u64 {
-        p.terms
-            .iter()
-            .map(|(m, _)| exponent_of(m, vars[vi]) as u64)
-            .max()
-            .unwrap_or(0)
-    };
-    // Dense accumulation when the exponent box is small compared with the work: index
-    // = mixed-radix exponent vector, so a monomial product is one integer addition.
-    let mut radix = vec![1usize; vars.len()];
-    for (a, b) in pairs {
-        for (vi, r) in radix.iter_mut().enumerate() {
-            *r = (*r).max((max_deg(a, vi) + max_deg(b, vi) + 1) as usize);
-        }
-    }
-    let mut stride = vec![1usize; vars.len()];
-    let mut size = 1usize;
-    for (vi, r) in radix.iter().enumerate() {
-        stride[vi] = size;
-        size = size.checked_mul(*r)?;
-    }
-    let work: usize = pairs.iter().map(|(a, b)| a.len() * b.len()).sum();
-    if size > (1 << 20) || size > 16 * work + 64 {
-        return None;
-    }
-    let index = |m: &Mono| -> usize {
-        m.iter().fold(0usize, |acc, &(v, e)| {
-            // v is in `vars` (collected above).
-            let vi = vars.binary_search(&v).unwrap_or(0);
-            acc + e as usize * stride[vi]
-        })
-    };
-    let live: Vec<(&Poly, &Poly)> = pairs
-        .iter()
-        .filter(|(a, b)| !a.is_zero() && !b.is_zero())
-        .copied()
-        .collect();
-    let indexed: Vec<IndexedPair<'_>> = live
-        .iter()
-        .map(|(a, b)| {
-            (
-                a.terms.iter().map(|(m, c)| (index(m), c)).collect(),
-                b.terms.iter().map(|(m, c)| (index(m), c)).collect(),
-            )
-        })
-        .collect();
-    let coeffs: Vec<Rational> = integer_accumulate(&indexed, size)
-        .map(|v| v.into_iter().map(|x| Rational::Small(x, 1)).collect())
-        .or_else(|| bigint_accumulate(&indexed, size))
-        .unwrap_or_else(|| {
-            let mut acc = vec![Rational::ZERO; size];
-            for (ta, tb) in &indexed {
-                for (ka, ca) in ta {
-                    for (kb, cb) in tb {
-                        let slot = &mut acc[ka + kb];
-                        *slot = &*slot + &(*ca * *cb);
-                    }
-                }
-            }
-            acc
-        });
-    // Visit the box in monomial order, so the terms come out sorted (no sort).
-    let mut order = Vec::with_capacity(size);
-    push_mono_order(0, 0, &radix, &stride, true, &mut order);
-    let mut coeffs = coeffs;
-    let mut terms: Vec<(Mono, Rational)> = Vec::with_capacity(size.min(work));
-    for idx in order {
-        let c = std::mem::take(&mut coeffs[idx]);
-        if c.is_zero() {
-            continue;
-        }
-        let mut m = Mono::new();
-        let mut rest = idx;
-        for (vi, &v) in vars.iter().enumerate() {
-            let e = rest % radix[vi];
-            rest /= radix[vi];
-            if e != 0 {
-                m.push((v, e as i32));
-            }
-        }
-        terms.push((m, c));
-    }
-    Some(Poly { terms })
-}
-
-/// Appends the dense indices `base + sum_(j >= vi) e_j stride_j` (0 <= e_j < radix_j) in
-/// the order of their sparse monomials (the `Mono` order: lexicographic on sorted
-/// `(var, exp)` pairs). For the variables from `vi` on, that order is: all exponents 0
-/// (if `with_empty`), then for e_vi = 1, 2, ..: e_vi followed by the order of the rest,
-/// then e_vi = 0 with a non-empty rest, because `(v, e) < (w, f)` for v < w.
-fn push_mono_order(
-    vi: usize,
-    base: usize,
-    radix: &[usize],
-    stride: &[usize],
-    with_empty: bool,
-    out: &mut Vec<usize>,
-) {
-    if with_empty {
-        out.push(base);
-    }
-    if vi == radix.len() {
-        return;
-    }
-    for e in 1..radix[vi] {
-        push_mono_order(vi + 1, base + e * stride[vi], radix, stride, true, out);
-    }
-    push_mono_order(vi + 1, base, radix, stride, false, out);
-}
-
-/// The integer fast path of the dense accumulation: `None` if a coefficient is not an
-/// integer below 2^62 in magnitude or an i128 sum would overflow. Coefficients are kept in
-/// i64 (one 64 x 64 -> 128 multiplication per product); when the bound
-/// sum over pairs of (sum |a_i|)(sum |b_j|), which no partial sum of any slot can exceed,
-/// fits in i128, the additions need no overflow check.
-fn integer_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<i128>> {
-    let small = |t: &[(usize, &Rational)]| -> Option<(Vec<(usize, i64)>, u128)> {
-        let mut abs_sum: u128 = 0;
-        let v = t
-            .iter()
-            .map(|(k, c)| match c {
-                Rational::Small(n, 1) if n.unsigned_abs() < (1u128 << 62) => {
-                    abs_sum += n.unsigned_abs();
-                    // |n| < 2^62, so it fits in i64.
-                    Some((*k, *n as i64))
-                }
-                _ => None,
-            })
-            .collect::<Option<Vec<_>>>()?;
-        Some((v, abs_sum))
-    };
-    let mut converted = Vec::with_capacity(indexed.len());
-    let mut bound: Option<u128> = Some(0);
-    for (ta, tb) in indexed {
-        let (a, sa) = small(ta)?;
-        let (b, sb) = small(tb)?;
-        bound = bound.and_then(|x| x.checked_add(sa.checked_mul(sb)?));
-        converted.push((a, b));
-    }
-    let mut acc = vec![0i128; size];
-    if bound.is_some_and(|x| x < (1u128 << 127)) {
-        for (ta, tb) in &converted {
-            for &(ka, ca) in ta {
-                for &(kb, cb) in tb {
-                    // |partial sums| <= bound < 2^127: no overflow.
-                    acc[ka + kb] += i128::from(ca) * i128::from(cb);
-                }
-            }
-        }
-    } else {
-        for (ta, tb) in &converted {
-            for &(ka, ca) in ta {
-                for &(kb, cb) in tb {
-                    let slot = &mut acc[ka + kb];
-                    *slot = slot.checked_add(i128::from(ca) * i128::from(cb))?;
-                }
-            }
-        }
-    }
-    Some(acc)
-}
-
-/// The big-integer path of the dense accumulation (integer coefficients too large for
-/// i128, e.g. after clearing denominators): no gcd anywhere. `None` if a coefficient is
-/// not an integer.
-fn bigint_accumulate(indexed: &[IndexedPair<'_>], size: usize) -> Option<Vec<Rational>> {
-    let mut acc = vec![BigInt::zero(); size];
-    for (ta, tb) in indexed {
-        let tb: Vec<(usize, BigInt)> = tb
-            .iter()
-            .map(|(k, c)| Some((*k, c.to_integer()?)))
-            .collect::<Option<_>>()?;
-        for (ka, ca) in ta {
-            let ca = ca.to_integer()?;
-            for (kb, cb) in &tb {
-                acc[ka + kb] += &ca * cb;
-            }
-        }
-    }
-    Some(acc.into_iter().map(Rational::from_integer).collect())
 }
 
 /// The exponent of `v` in `m` (0 if absent).

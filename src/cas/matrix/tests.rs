@@ -133,3 +133,77 @@ proptest! {
         prop_assert_eq!(&adj_b_with_charpoly(&m, &b, &direct.0), &direct.1);
     }
 }
+
+/// Polynomials whose products are the term-by-term definition (`mono_mul`, `Rational`
+/// products, sort and combine): a reference for the packed engine that shares none of it.
+#[derive(Clone, Debug, PartialEq)]
+struct Naive(Poly);
+
+impl Ring for Naive {
+    fn zero() -> Self {
+        Naive(Poly::zero())
+    }
+    fn one() -> Self {
+        Naive(Poly::one())
+    }
+    fn add(&self, o: &Self) -> Self {
+        Naive(self.0.add(&o.0))
+    }
+    fn sub(&self, o: &Self) -> Self {
+        Naive(self.0.sub(&o.0))
+    }
+    fn mul(&self, o: &Self) -> Self {
+        let mut terms = Vec::new();
+        for (ma, ca) in self.0.terms() {
+            for (mb, cb) in o.0.terms() {
+                terms.push((crate::cas::poly::mono_mul(ma, mb), ca * cb));
+            }
+        }
+        Naive(Poly::from_terms(terms))
+    }
+    fn neg(&self) -> Self {
+        Naive(self.0.neg())
+    }
+    fn is_zero(&self) -> bool {
+        self.0.is_zero()
+    }
+}
+
+/// A random Laurent polynomial in 3 symbols with rational coefficients, some of them
+/// beyond a word (so every coefficient width and the monomial clearing are exercised).
+fn laurent_poly_strategy() -> impl Strategy<Value = Poly> {
+    proptest::collection::vec(
+        (-30i64..=30, 1i64..=5, 0u32..=2, -1i32..=2, 0i32..=2, -1i32..=1),
+        0..=3,
+    )
+    .prop_map(|ts| {
+        poly_from(ts.into_iter().map(|(c, d, p, e0, e1, e2)| {
+            let c = Rational::new(c, d).pow(1 + 20 * p as i32).unwrap_or(Rational::ZERO);
+            (c, [e0, e1, e2])
+        }))
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// The packed route (cleared denominators and negative exponents, one layout for the
+    /// whole computation, multi-limb coefficients) equals Berkowitz and Krylov computed
+    /// term by term over the rationals.
+    #[test]
+    fn packed_route_matches_term_by_term(
+        (n, data, b) in (1usize..=5).prop_flat_map(|n| (
+            Just(n),
+            proptest::collection::vec(laurent_poly_strategy(), n * n),
+            proptest::collection::vec(laurent_poly_strategy(), n),
+        ))
+    ) {
+        let m = Matrix { rows: n, cols: n, data };
+        let naive_m = m.map(|p| Naive(p.clone()));
+        let naive_b: Vec<Naive> = b.iter().map(|p| Naive(p.clone())).collect();
+        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, None);
+        let cp: Vec<Poly> = cp.into_iter().map(|p| p.0).collect();
+        let adj: Vec<Vec<Poly>> = adj.into_iter().map(|e| e.into_iter().map(|p| p.0).collect()).collect();
+        prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &(cp.clone(), adj.clone()));
+        prop_assert_eq!(&adj_b_with_charpoly(&m, &b, &cp), &adj);
+    }
+}
