@@ -357,9 +357,12 @@ pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
     R::charpoly_and_adj_b_in(m, &[], None).0
 }
 
+/// The factor pairs of one sum of products (on the stack for the usual sizes).
+type Pairs<'a, E> = smallvec::SmallVec<[(&'a E, &'a E); 16]>;
+
 /// Sum of products over the pairs of non-zero factors.
 fn dot_with<O: RingOps>(ops: &mut O, a: &[O::E], b: &[O::E]) -> O::E {
-    let pairs: Vec<(&O::E, &O::E)> = a
+    let pairs: Pairs<'_, O::E> = a
         .iter()
         .zip(b)
         .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
@@ -395,7 +398,7 @@ fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
         // Toeplitz product: new[i] = sum_j items[i - j] * poly[j].
         let mut next = Vec::with_capacity(k + 2);
         for i in 0..k + 2 {
-            let pairs: Vec<(&O::E, &O::E)> = poly
+            let pairs: Pairs<'_, O::E> = poly
                 .iter()
                 .enumerate()
                 .take(i + 1)
@@ -421,7 +424,7 @@ fn krylov_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E], b: &[O::E], cp: &[
         let prev = &vs[k - 1];
         let v: Vec<O::E> = (0..n)
             .map(|i| {
-                let mut pairs: Vec<(&O::E, &O::E)> = m[i * n..(i + 1) * n]
+                let mut pairs: Pairs<'_, O::E> = m[i * n..(i + 1) * n]
                     .iter()
                     .zip(prev)
                     .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))

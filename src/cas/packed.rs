@@ -31,6 +31,8 @@ pub(crate) struct Layout {
     word: Vec<usize>,
     stride: Vec<u64>,
     radix: Vec<u64>,
+    /// floor((2^64 - 1) / radix): decoding divides by multiplication.
+    recip: Vec<u64>,
     words: usize,
 }
 
@@ -59,11 +61,13 @@ impl Layout {
             word.push(w);
             radix.push(r);
         }
+        let recip = radix.iter().map(|&r| u64::MAX / r).collect();
         Some(Layout {
             vars,
             word,
             stride,
             radix,
+            recip,
             // At least one word, so a constant has a key (0) too.
             words: w + 1,
         })
@@ -93,19 +97,62 @@ impl Layout {
         (next == m.len()).then_some(())
     }
 
-    /// The monomial of `key` with `shift[i]` added to the exponent of `vars[i]`.
-    fn unpack_mono(&self, key: &[u64], shift: &[i64]) -> Mono {
-        let mut m = Mono::new();
-        for (i, &s) in shift.iter().enumerate() {
-            let d = (key[self.word[i]] / self.stride[i]) % self.radix[i];
-            // |exponent| is below 2^31 for every input (i32 exponents, bounded products).
-            let e = (d as i64 + s) as i32;
-            if e != 0 {
-                m.push((self.vars[i], e));
+    /// The exponents of `key` with `shift[i]` added to that of `vars[i]`, into `out`. The
+    /// digits of a word are its remainders by the radices in turn (strides grow in
+    /// variable order within a word).
+    fn decode(&self, key: &[u64], shift: &[i64], out: &mut [i64]) {
+        let mut word = usize::MAX;
+        let mut rest = 0u64;
+        for (i, o) in out.iter_mut().enumerate() {
+            if self.word[i] != word {
+                word = self.word[i];
+                rest = key[word];
             }
+            let r = self.radix[i];
+            // q is floor(rest / r) or one less (recip = floor((2^64 - 1) / r)).
+            let mut q = ((u128::from(rest) * u128::from(self.recip[i])) >> 64) as u64;
+            let mut d = rest - q * r;
+            if d >= r {
+                q += 1;
+                d -= r;
+            }
+            rest = q;
+            *o = d as i64 + shift[i];
         }
-        m
     }
+}
+
+/// Keys that sort monomials (given as dense exponent rows over the sorted variables) in
+/// the canonical `Mono` order, `None` if they do not fit a word. `Mono` compares the
+/// sparse `(var, exp)` lists lexicographically, so at the first variable where two rows
+/// differ, a present exponent compares by value, an absent one (0) is below every present
+/// one when nothing follows it and above every one otherwise (the other list's next
+/// variable is a later one). Digit i is 0 for "absent, nothing after", e - lo + 1 for a
+/// present e in [lo, hi], and hi - lo + 2 for "absent, something after"; the first
+/// variable is the most significant digit.
+fn mono_order_keys(exps: &[i64], nv: usize, lo: &[i64], hi: &[i64]) -> Option<Vec<u64>> {
+    let radix: Vec<u64> = (0..nv).map(|i| (hi[i] - lo[i] + 3) as u64).collect();
+    radix.iter().try_fold(1u64, |acc, &r| acc.checked_mul(r))?;
+    Some(
+        exps.chunks(nv.max(1))
+            .map(|e| {
+                let (mut key, mut mult, mut tail) = (0u64, 1u64, false);
+                for i in (0..nv).rev() {
+                    let digit = if e[i] != 0 {
+                        (e[i] - lo[i] + 1) as u64
+                    } else if tail {
+                        radix[i] - 1
+                    } else {
+                        0
+                    };
+                    key += digit * mult;
+                    mult *= radix[i];
+                    tail |= e[i] != 0;
+                }
+                key
+            })
+            .collect(),
+    )
 }
 
 /// A polynomial over a [`Layout`]: `len` terms with `words` key words and `limbs`
@@ -421,16 +468,41 @@ impl PackedPoly {
         shift: &[i64],
         mut coef: impl FnMut(Int) -> Rational,
     ) -> Poly {
-        let w = layout.words;
-        let mut terms: Vec<(Mono, Rational)> = (0..self.len)
-            .map(|i| {
-                (
-                    layout.unpack_mono(self.key(i, w), shift),
-                    coef(Int::read(self.coef(i))),
-                )
-            })
-            .collect();
-        terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        let (w, nv) = (layout.words, layout.vars.len());
+        let mut exps = vec![0i64; self.len * nv];
+        let (mut lo, mut hi) = (vec![0i64; nv], vec![0i64; nv]);
+        for (t, e) in exps.chunks_mut(nv.max(1)).enumerate().take(self.len) {
+            layout.decode(self.key(t, w), shift, e);
+            for i in 0..nv {
+                lo[i] = lo[i].min(e[i]);
+                hi[i] = hi[i].max(e[i]);
+            }
+        }
+        let mono = |t: usize| -> Mono {
+            let e = &exps[t * nv..(t + 1) * nv];
+            // |exponent| < 2^31 for every input (i32 exponents, bounded products).
+            (0..nv)
+                .filter(|&i| e[i] != 0)
+                .map(|i| (layout.vars[i], e[i] as i32))
+                .collect()
+        };
+        let terms = match mono_order_keys(&exps, nv, &lo, &hi) {
+            Some(keys) => {
+                let mut order: Vec<(u64, usize)> = keys.into_iter().zip(0..self.len).collect();
+                order.sort_unstable();
+                order
+                    .into_iter()
+                    .map(|(_, t)| (mono(t), coef(Int::read(self.coef(t)))))
+                    .collect()
+            }
+            None => {
+                let mut terms: Vec<(Mono, Rational)> = (0..self.len)
+                    .map(|t| (mono(t), coef(Int::read(self.coef(t)))))
+                    .collect();
+                terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+                terms
+            }
+        };
         Poly::from_sorted_terms(terms)
     }
 }
@@ -526,17 +598,7 @@ impl Engine {
                 }
             }
         }
-        let mut keys = Vec::new();
-        let mut coefs = Vec::new();
-        let mut wide = false;
-        for (i, &c) in acc.iter().enumerate() {
-            if c != 0 {
-                keys.push(lo + i as u64);
-                wide |= i64::try_from(c).is_err();
-                coefs.push(c);
-            }
-        }
-        small_result(keys, coefs, wide)
+        small_result(acc.iter().enumerate().filter(|t| *t.1 != 0).map(|(i, &c)| (lo + i as u64, c)))
     }
 
     fn sparse_small(&mut self, pairs: &[(&PackedPoly, &PackedPoly)], work: usize) -> PackedPoly {
@@ -552,30 +614,19 @@ impl Engine {
             }
         }
         prods.sort_unstable_by_key(|t| t.0);
-        let mut keys = Vec::new();
-        let mut coefs = Vec::new();
-        let mut wide = false;
-        let mut it = prods.iter().copied();
-        if let Some((mut k, mut c)) = it.next() {
-            let mut flush = |k: u64, c: i128| {
-                if c != 0 {
-                    keys.push(k);
-                    wide |= i64::try_from(c).is_err();
-                    coefs.push(c);
-                }
-            };
-            for (k2, c2) in it {
-                if k2 == k {
-                    // Bounded like every partial sum (see `sum_of_products`).
-                    c += c2;
-                } else {
-                    flush(k, c);
-                    (k, c) = (k2, c2);
-                }
+        // Combine equal keys in place; sums are bounded like every partial sum (see
+        // `sum_of_products`).
+        let mut out = 0;
+        for i in 0..prods.len() {
+            if out > 0 && prods[out - 1].0 == prods[i].0 {
+                prods[out - 1].1 += prods[i].1;
+            } else {
+                prods[out] = prods[i];
+                out += 1;
             }
-            flush(k, c);
         }
-        small_result(keys, coefs, wide)
+        prods.truncate(out);
+        small_result(prods.iter().copied().filter(|t| t.1 != 0))
     }
 
     fn dense_wide(
@@ -697,25 +748,26 @@ impl Engine {
     }
 }
 
-/// A result of the `i128` paths: one limb per coefficient unless one needs two.
-fn small_result(keys: Vec<u64>, vals: Vec<i128>, wide: bool) -> PackedPoly {
-    let bits = vals
-        .iter()
-        .map(|c| 128 - c.unsigned_abs().leading_zeros())
-        .max()
-        .unwrap_or(0);
-    let (limbs, coefs) = if wide {
-        (
-            2,
-            vals.iter()
-                .flat_map(|&c| [c as u64, (c >> 64) as u64])
-                .collect(),
-        )
-    } else {
-        (1, vals.iter().map(|&c| c as u64).collect())
-    };
+/// A result of the `i128` paths from its non-zero terms in key order: one limb per
+/// coefficient unless one needs two. Two passes, so both vectors are allocated once.
+fn small_result<I: Iterator<Item = (u64, i128)> + Clone>(terms: I) -> PackedPoly {
+    let (mut len, mut bits) = (0usize, 0u32);
+    for (_, c) in terms.clone() {
+        len += 1;
+        bits = bits.max(128 - c.unsigned_abs().leading_zeros());
+    }
+    let limbs = limbs_for(bits);
+    let mut keys = Vec::with_capacity(len);
+    let mut coefs = Vec::with_capacity(len * limbs);
+    for (k, c) in terms {
+        keys.push(k);
+        coefs.push(c as u64);
+        if limbs == 2 {
+            coefs.push((c >> 64) as u64);
+        }
+    }
     PackedPoly {
-        len: vals.len(),
+        len,
         keys,
         coefs,
         limbs,
