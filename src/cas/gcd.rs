@@ -149,86 +149,82 @@ pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128
         // Not reached (callers divide by non-zero values); no panic on any input.
         return (BigUint::zero(), 0);
     }
-    let mut q: SmallVec<[u32; 32]> = if want_quotient {
-        smallvec::smallvec![0; 2 * a.iter_u64_digits().len()]
-    } else {
-        SmallVec::new()
-    };
-    let mut set_q = |i: usize, d: u64| {
-        if want_quotient {
-            q[2 * i] = d as u32;
-            q[2 * i + 1] = (d >> 32) as u32;
-        }
-    };
-    let r = if let Ok(m64) = u64::try_from(m) {
-        // Two-by-one word steps: r < m < 2^64, so (r:x) / m fits in a word.
-        let mut r: u64 = 0;
-        for (i, x) in a.iter_u64_digits().enumerate().rev() {
-            let n = (u128::from(r) << 64) | u128::from(x);
-            set_q(i, (n / u128::from(m64)) as u64);
-            r = (n % u128::from(m64)) as u64;
-        }
-        u128::from(r)
-    } else {
-        // Three-by-two steps on the normalised divisor (top bit set): the estimate from
-        // the leading words is at most 2 too large (Knuth, TAOCP 4.3.1, Theorem B).
-        let s = m.leading_zeros();
-        let mn = m << s;
-        let m1 = (mn >> 64) as u64;
-        // The shifted dividend's limbs, most significant first, with the bits shifted
-        // out of the top limb as an extra leading limb.
-        let limbs: SmallVec<[u64; 16]> = a.iter_u64_digits().collect();
-        let shifted = |i: usize| -> u64 {
-            // limb i of (a << s), for i in 0..=len.
-            let lo = if i == 0 || s == 0 {
-                0
-            } else {
-                limbs[i - 1] >> (64 - s)
-            };
-            let hi = if i < limbs.len() { limbs[i] << s } else { 0 };
-            hi | lo
-        };
-        let mut r: u128 = 0; // < mn
-        for i in (0..=limbs.len()).rev() {
-            let x = shifted(i);
-            // N = r * 2^64 + x < mn * 2^64; estimate q = floor(N / mn) from r / m1.
-            let rh = (r >> 64) as u64;
-            let mut qh: u64 = if rh >= m1 {
-                u64::MAX
-            } else {
-                (r / u128::from(m1)) as u64
-            };
-            // N - qh * mn as a signed 192-bit value: (top word, low 128 bits).
-            let prod_lo = u128::from(qh) * (mn & u128::from(u64::MAX));
-            let prod_hi = u128::from(qh) * u128::from(m1);
-            // qh * mn = prod_hi * 2^64 + prod_lo.
-            let (p_low128, c1) = (prod_hi << 64).overflowing_add(prod_lo);
-            let p_top = (prod_hi >> 64) as u64 + u64::from(c1);
-            let n_low128 = (r << 64) | u128::from(x);
-            let n_top = (r >> 64) as u64;
-            let (mut rem_lo, b1) = n_low128.overflowing_sub(p_low128);
-            let mut rem_top = (n_top as i128) - (p_top as i128) - i128::from(b1);
-            while rem_top < 0 {
-                qh -= 1;
-                let (v, c) = rem_lo.overflowing_add(mn);
-                rem_lo = v;
-                rem_top += i128::from(c);
-            }
-            r = rem_lo;
-            // Quotient word i of (a << s) / mn is word i of a / m for i < len; the extra
-            // top word is always 0 since a < 2^(64 len).
-            if i < limbs.len() {
-                set_q(i, qh);
-            }
-        }
-        r >> s
-    };
+    let mut limbs: SmallVec<[u64; 16]> = a.iter_u64_digits().collect();
+    let r = div_rem_limbs(&mut limbs, m);
     let q = if want_quotient {
-        BigUint::from_slice(&q)
+        biguint_from_limbs(&limbs)
     } else {
         BigUint::zero()
     };
     (q, r)
+}
+
+/// The unsigned integer of little-endian 64-bit limbs.
+pub fn biguint_from_limbs(x: &[u64]) -> BigUint {
+    let digits: SmallVec<[u32; 32]> = x.iter().flat_map(|&l| [l as u32, (l >> 32) as u32]).collect();
+    BigUint::from_slice(&digits)
+}
+
+/// `x / m` in place over little-endian 64-bit limbs, returning `x % m`, for `m >= 1`
+/// that fits in two words (`m == 0` leaves `x` and returns 0).
+pub fn div_rem_limbs(x: &mut [u64], m: u128) -> u128 {
+    if m == 0 {
+        return 0;
+    }
+    if let Ok(m64) = u64::try_from(m) {
+        // Two-by-one word steps: r < m < 2^64, so (r:x) / m fits in a word.
+        let mut r: u64 = 0;
+        for l in x.iter_mut().rev() {
+            let n = (u128::from(r) << 64) | u128::from(*l);
+            *l = (n / u128::from(m64)) as u64;
+            r = (n % u128::from(m64)) as u64;
+        }
+        return u128::from(r);
+    }
+    // Three-by-two steps on the normalised divisor (top bit set): the estimate from the
+    // leading words is at most 2 too large (Knuth, TAOCP 4.3.1, Theorem B).
+    let s = m.leading_zeros();
+    let mn = m << s;
+    let m1 = (mn >> 64) as u64;
+    let len = x.len();
+    let mut r: u128 = 0; // < mn
+    for i in (0..=len).rev() {
+        // Limb i of (x << s), for i in 0..=len. Step i reads limbs i and i - 1 and
+        // writes the quotient into limb i only, which no later (lower) step reads.
+        let lo = if i == 0 || s == 0 { 0 } else { x[i - 1] >> (64 - s) };
+        let hi = if i < len { x[i] << s } else { 0 };
+        let xi = hi | lo;
+        // N = r * 2^64 + xi < mn * 2^64; estimate q = floor(N / mn) from r / m1.
+        let rh = (r >> 64) as u64;
+        let mut qh: u64 = if rh >= m1 {
+            u64::MAX
+        } else {
+            (r / u128::from(m1)) as u64
+        };
+        // N - qh * mn as a signed 192-bit value: (top word, low 128 bits).
+        let prod_lo = u128::from(qh) * (mn & u128::from(u64::MAX));
+        let prod_hi = u128::from(qh) * u128::from(m1);
+        // qh * mn = prod_hi * 2^64 + prod_lo.
+        let (p_low128, c1) = (prod_hi << 64).overflowing_add(prod_lo);
+        let p_top = (prod_hi >> 64) as u64 + u64::from(c1);
+        let n_low128 = (r << 64) | u128::from(xi);
+        let n_top = (r >> 64) as u64;
+        let (mut rem_lo, b1) = n_low128.overflowing_sub(p_low128);
+        let mut rem_top = (n_top as i128) - (p_top as i128) - i128::from(b1);
+        while rem_top < 0 {
+            qh -= 1;
+            let (v, c) = rem_lo.overflowing_add(mn);
+            rem_lo = v;
+            rem_top += i128::from(c);
+        }
+        r = rem_lo;
+        // Quotient word i of (x << s) / mn is word i of x / m for i < len; the extra top
+        // word is always 0 since x < 2^(64 len).
+        if i < len {
+            x[i] = qh;
+        }
+    }
+    r >> s
 }
 
 /// Lehmer's gcd (Knuth, TAOCP 4.5.2, Algorithm L) for `a >= b > 0`, finishing in words.
@@ -328,22 +324,26 @@ pub fn power(d: &BigInt, j: u32, d_pows: &[BigInt]) -> BigInt {
 /// division of the big rest by the word g_i, and a word gcd with the remainder only when
 /// g_i does not divide it.
 fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt, BigInt) {
-    let mut rest = c.magnitude().clone();
+    // The rest of c as limbs, divided in place: no allocation per round.
+    let mut rest: SmallVec<[u64; 16]> = c.magnitude().iter_u64_digits().collect();
+    let mut trial: SmallVec<[u64; 16]> = SmallVec::new();
     let mut cap = dw;
     // (d / g_1) ... (d / g_r), in a word while it fits.
     let mut den_w: u128 = 1;
     let mut den_big = BigInt::one();
     let mut rounds = 0;
     while rounds < k {
-        let (q, r) = div_rem_u128(&rest, cap, true);
+        trial.clear();
+        trial.extend_from_slice(&rest);
+        let r = div_rem_limbs(&mut trial, cap);
         if r == 0 {
-            rest = q;
+            std::mem::swap(&mut rest, &mut trial);
         } else {
             cap = gcd_u128(cap, r);
             if cap == 1 {
                 break;
             }
-            rest = div_rem_u128(&rest, cap, true).0;
+            div_rem_limbs(&mut rest, cap);
         }
         // cap = g_i divides d.
         let f = dw / cap;
@@ -364,7 +364,7 @@ fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt
     if !den_big.is_one() {
         den *= den_big;
     }
-    (BigInt::from_biguint(c.sign(), rest), den)
+    (BigInt::from_biguint(c.sign(), biguint_from_limbs(&rest)), den)
 }
 
 #[cfg(test)]

@@ -2,7 +2,9 @@
 //! and vectors, produces the characteristic polynomial (Berkowitz, division free), the
 //! determinant and adj(sI - M) b in Krylov form (method.md section 3).
 
-use super::packed::{Engine, Int, Layout, PackedPoly, exponent_range, scale_to_int, vars_of};
+use super::packed::{
+    Engine, Int, Layout, PackedPoly, Unpacker, exponent_range, scale_to_int, vars_of,
+};
 use super::poly::{Poly, PowerDivisor, denominator_lcm_of};
 use super::rational::Rational;
 use num_bigint::BigInt;
@@ -168,6 +170,7 @@ fn charpoly_and_adj_b_packed(
     let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
         .take(n + 1)
         .collect();
+    let mut buf = Unpacker::default();
     let cp_out: Vec<Poly> = match cp {
         Some(cp) => cp.to_vec(),
         None => {
@@ -177,7 +180,7 @@ fn charpoly_and_adj_b_packed(
                 .enumerate()
                 .map(|(k, c)| {
                     let div = PowerDivisor::new(&d_pows, k as u32, &one);
-                    c.unpack(&layout, &origin_k(k), |x| div.divide(x))
+                    c.unpack(&layout, &origin_k(k), &mut buf, |x| div.divide(x))
                 })
                 .collect()
         }
@@ -193,7 +196,7 @@ fn charpoly_and_adj_b_packed(
     let entries = (0..n)
         .map(|i| {
             (0..n)
-                .map(|k| vs[k][i].unpack(&layout, &shifts[k], |x| divisors[k].divide(x)))
+                .map(|k| vs[k][i].unpack(&layout, &shifts[k], &mut buf, |x| divisors[k].divide(x)))
                 .collect()
         })
         .collect();

@@ -100,6 +100,7 @@ impl Layout {
     /// The exponents of `key` with `shift[i]` added to that of `vars[i]`, into `out`. The
     /// digits of a word are its remainders by the radices in turn (strides grow in
     /// variable order within a word).
+    #[inline]
     fn decode(&self, key: &[u64], shift: &[i64], out: &mut [i64]) {
         let mut word = usize::MAX;
         let mut rest = 0u64;
@@ -122,37 +123,59 @@ impl Layout {
     }
 }
 
-/// Keys that sort monomials (given as dense exponent rows over the sorted variables) in
-/// the canonical `Mono` order, `None` if they do not fit a word. `Mono` compares the
-/// sparse `(var, exp)` lists lexicographically, so at the first variable where two rows
-/// differ, a present exponent compares by value, an absent one (0) is below every present
-/// one when nothing follows it and above every one otherwise (the other list's next
-/// variable is a later one). Digit i is 0 for "absent, nothing after", e - lo + 1 for a
-/// present e in [lo, hi], and hi - lo + 2 for "absent, something after"; the first
-/// variable is the most significant digit.
-fn mono_order_keys(exps: &[i64], nv: usize, lo: &[i64], hi: &[i64]) -> Option<Vec<u64>> {
-    let radix: Vec<u64> = (0..nv).map(|i| (hi[i] - lo[i] + 3) as u64).collect();
-    radix.iter().try_fold(1u64, |acc, &r| acc.checked_mul(r))?;
-    Some(
-        exps.chunks(nv.max(1))
-            .map(|e| {
-                let (mut key, mut mult, mut tail) = (0u64, 1u64, false);
-                for i in (0..nv).rev() {
-                    let digit = if e[i] != 0 {
-                        (e[i] - lo[i] + 1) as u64
-                    } else if tail {
-                        radix[i] - 1
-                    } else {
-                        0
-                    };
-                    key += digit * mult;
-                    mult *= radix[i];
-                    tail |= e[i] != 0;
-                }
-                key
-            })
-            .collect(),
-    )
+/// Reusable buffers for [`PackedPoly::unpack`].
+#[derive(Default)]
+pub(crate) struct Unpacker {
+    exps: Vec<i64>,
+    lo: Vec<i64>,
+    hi: Vec<i64>,
+    radix: Vec<u64>,
+    order: Vec<(u64, usize)>,
+}
+
+impl Unpacker {
+    /// Sort keys for the exponent rows in `exps` (over the sorted variables) that put
+    /// them in the canonical `Mono` order, into `order` as (key, row); false if they do
+    /// not fit a word. `Mono` compares the sparse `(var, exp)` lists lexicographically,
+    /// so at the first variable where two rows differ, a present exponent compares by
+    /// value, and an absent one (0) is below every present one when nothing follows it
+    /// and above every one otherwise (the other list's next variable is a later one).
+    /// Digit i is 0 for "absent, nothing after", e - lo + 1 for a present e in [lo, hi],
+    /// and hi - lo + 2 for "absent, something after"; the first variable is the most
+    /// significant digit.
+    fn mono_order(&mut self, nv: usize, len: usize) -> bool {
+        self.radix.clear();
+        self.radix
+            .extend((0..nv).map(|i| (self.hi[i] - self.lo[i] + 3) as u64));
+        if self
+            .radix
+            .iter()
+            .try_fold(1u64, |acc, &r| acc.checked_mul(r))
+            .is_none()
+        {
+            return false;
+        }
+        self.order.clear();
+        for t in 0..len {
+            let e = &self.exps[t * nv..(t + 1) * nv];
+            let (mut key, mut mult, mut tail) = (0u64, 1u64, false);
+            for i in (0..nv).rev() {
+                let digit = if e[i] != 0 {
+                    (e[i] - self.lo[i] + 1) as u64
+                } else if tail {
+                    self.radix[i] - 1
+                } else {
+                    0
+                };
+                key += digit * mult;
+                mult *= self.radix[i];
+                tail |= e[i] != 0;
+            }
+            self.order.push((key, t));
+        }
+        self.order.sort_unstable();
+        true
+    }
 }
 
 /// A polynomial over a [`Layout`]: `len` terms with `words` key words and `limbs`
@@ -466,43 +489,41 @@ impl PackedPoly {
         &self,
         layout: &Layout,
         shift: &[i64],
+        buf: &mut Unpacker,
         mut coef: impl FnMut(Int) -> Rational,
     ) -> Poly {
         let (w, nv) = (layout.words, layout.vars.len());
-        let mut exps = vec![0i64; self.len * nv];
-        let (mut lo, mut hi) = (vec![0i64; nv], vec![0i64; nv]);
-        for (t, e) in exps.chunks_mut(nv.max(1)).enumerate().take(self.len) {
+        buf.exps.clear();
+        buf.exps.resize(self.len * nv, 0);
+        buf.lo.clear();
+        buf.lo.resize(nv, 0);
+        buf.hi.clear();
+        buf.hi.resize(nv, 0);
+        for t in 0..self.len {
+            let e = &mut buf.exps[t * nv..(t + 1) * nv];
             layout.decode(self.key(t, w), shift, e);
             for i in 0..nv {
-                lo[i] = lo[i].min(e[i]);
-                hi[i] = hi[i].max(e[i]);
+                buf.lo[i] = buf.lo[i].min(e[i]);
+                buf.hi[i] = buf.hi[i].max(e[i]);
             }
         }
-        let mono = |t: usize| -> Mono {
-            let e = &exps[t * nv..(t + 1) * nv];
-            // |exponent| < 2^31 for every input (i32 exponents, bounded products).
-            (0..nv)
-                .filter(|&i| e[i] != 0)
-                .map(|i| (layout.vars[i], e[i] as i32))
-                .collect()
-        };
-        let terms = match mono_order_keys(&exps, nv, &lo, &hi) {
-            Some(keys) => {
-                let mut order: Vec<(u64, usize)> = keys.into_iter().zip(0..self.len).collect();
-                order.sort_unstable();
-                order
-                    .into_iter()
-                    .map(|(_, t)| (mono(t), coef(Int::read(self.coef(t)))))
-                    .collect()
+        let sorted = buf.mono_order(nv, self.len);
+        let mut terms: Vec<(Mono, Rational)> = Vec::with_capacity(self.len);
+        for r in 0..self.len {
+            let t = if sorted { buf.order[r].1 } else { r };
+            let e = &buf.exps[t * nv..(t + 1) * nv];
+            let mut m = Mono::new();
+            for (i, &x) in e.iter().enumerate() {
+                if x != 0 {
+                    // |exponent| < 2^31 for every input (i32 exponents, bounded products).
+                    m.push((layout.vars[i], x as i32));
+                }
             }
-            None => {
-                let mut terms: Vec<(Mono, Rational)> = (0..self.len)
-                    .map(|t| (mono(t), coef(Int::read(self.coef(t)))))
-                    .collect();
-                terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
-                terms
-            }
-        };
+            terms.push((m, coef(Int::read(self.coef(t)))));
+        }
+        if !sorted {
+            terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        }
         Poly::from_sorted_terms(terms)
     }
 }
@@ -864,7 +885,7 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let refs: Vec<(&PackedPoly, &PackedPoly)> = packed.iter().map(|(a, b)| (a, b)).collect();
     let mut engine = Engine::new(&layout);
     let sum = engine.sum_of_products(&refs);
-    Some(sum.unpack(&layout, &origin, |c| match (&c, &l) {
+    Some(sum.unpack(&layout, &origin, &mut Unpacker::default(), |c| match (&c, &l) {
         (Int::Small(n), Int::Small(1)) => Rational::Small(*n, 1),
         (Int::Small(n), Int::Small(d)) => Rational::from_i128(*n, *d),
         _ if matches!(l, Int::Small(1)) => Rational::from_integer(c.to_big()),

@@ -490,7 +490,11 @@ impl<'a> PowerDivisor<'a> {
                 let ci = c.to_big();
                 let one = BigInt::one();
                 let d = self.d_pows.get(1).unwrap_or(&one);
-                let ge = gcd_big(&ci, self.e);
+                let ge = if self.e.is_one() {
+                    BigInt::one()
+                } else {
+                    gcd_big(&ci, self.e)
+                };
                 let (rest, e_left) = if ge.is_one() {
                     (ci, self.e.clone())
                 } else {
