@@ -95,6 +95,25 @@ pub enum Command {
         /// The code, e.g. E0101.
         code: String,
     },
+    /// Lay out specs in the canonical layout (docs/language.md, "Layout"), in place.
+    Fmt {
+        /// Change nothing: print a diff for every file that is not laid out canonically and
+        /// exit with 1 if there is one.
+        #[arg(long)]
+        check: bool,
+        /// The .rt files; `-` reads stdin and writes stdout.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Run the language server on stdin and stdout, for editors (editors/README.md).
+    Lsp,
+    /// Print a shell completion script, e.g. `robc completions bash > ~/.local/share/bash-completion/completions/robc`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff) generated from these definitions, e.g. `robc man > robc.1`.
+    Man,
 }
 
 /// The integrators `robc simulate` offers.
@@ -154,7 +173,7 @@ pub enum Emitted {
 /// Runs the CLI; returns the process exit code. Never panics on user input.
 pub fn run(cli: Cli) -> i32 {
     let out = Output::new(cli.color, cli.message_format);
-    match &cli.command {
+    let code = match &cli.command {
         Command::Check { file } => run_check(&out, file),
         Command::Compile {
             file,
@@ -182,7 +201,101 @@ pub fn run(cli: Cli) -> i32 {
             },
         ),
         Command::Explain { code } => run_explain(code),
+        Command::Fmt { check, files } => run_fmt(&out, files, *check),
+        Command::Lsp => crate::lsp::run(),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            let mut script = Vec::new();
+            clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut script);
+            say_out(&String::from_utf8_lossy(&script));
+            EXIT_OK
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            let mut page = Vec::new();
+            match clap_mangen::Man::new(Cli::command()).render(&mut page) {
+                Ok(()) => {
+                    say_out(&String::from_utf8_lossy(&page));
+                    EXIT_OK
+                }
+                Err(e) => {
+                    say_err(&format!("error: cannot render the man page: {e}\n"));
+                    EXIT_USAGE
+                }
+            }
+        }
+    };
+    finish_stdout(code)
+}
+
+/// `robc fmt [--check] FILES`: formats each file in place (`-`: stdin to stdout); with
+/// `--check`, prints a unified diff of each file that would change instead and exits 1.
+/// A file with a syntax error gets its diagnostic and exit code 1; unreadable files 2.
+fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
+    let mut code = EXIT_OK;
+    let mut unformatted = 0;
+    for file in files {
+        let stdin = file.as_os_str() == "-";
+        let name = if stdin {
+            "<stdin>".to_string()
+        } else {
+            file.display().to_string()
+        };
+        let mut bytes = Vec::new();
+        let read = if stdin {
+            std::io::stdin().read_to_end(&mut bytes)
+        } else {
+            std::fs::File::open(file).and_then(|mut f| f.read_to_end(&mut bytes))
+        };
+        if let Err(e) = read {
+            say_err(&format!("error: cannot read `{name}`: {e}\n"));
+            code = code.max(EXIT_USAGE);
+            continue;
+        }
+        let Ok(source) = std::str::from_utf8(&bytes) else {
+            // The checker's diagnostic for the bytes (E0009, or E0002 when too large).
+            let (text, result) = robc::check_bytes(&name, &bytes);
+            out.diagnostics(&name, &text, result.err().as_deref().unwrap_or_default());
+            code = code.max(EXIT_SPEC_ERRORS);
+            continue;
+        };
+        let formatted = match robc::fmt::format(source) {
+            Ok(f) => f,
+            Err(d) => {
+                out.diagnostics(&name, source, &[d]);
+                code = code.max(EXIT_SPEC_ERRORS);
+                continue;
+            }
+        };
+        if check {
+            if formatted != source {
+                let diff = similar::TextDiff::from_lines(source, &formatted);
+                say_out(&format!(
+                    "{}",
+                    diff.unified_diff()
+                        .header(&name, &format!("{name} (formatted)"))
+                ));
+                code = code.max(EXIT_SPEC_ERRORS);
+                unformatted += 1;
+            }
+        } else if stdin {
+            say_out(&formatted);
+        } else if formatted != source {
+            if let Err(c) = write_file(file, &formatted) {
+                code = code.max(c);
+                continue;
+            }
+            out.status(&format!("formatted {name}"));
+        }
     }
+    if unformatted > 0 {
+        out.status(&format!(
+            "{unformatted} file{} not formatted: run `robc fmt` on {}",
+            if unformatted == 1 { " is" } else { "s are" },
+            if unformatted == 1 { "it" } else { "them" }
+        ));
+    }
+    code
 }
 
 /// The arguments of `robc simulate`.
@@ -242,6 +355,20 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let gains = match args.gains {
         Some(list) => match robc::sim::parse_gains(list) {
+            // A wrong count is as much a usage error as a malformed number.
+            Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
+                let (n, r) = (spec.model.states.len(), spec.design.order as usize);
+                say_err(&format!(
+                    "error: --gains: {} gains given, but model `{}` needs n + r = {} \
+                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)\n",
+                    g.len(),
+                    spec.model.name,
+                    n + r,
+                    r + 1,
+                    n + r
+                ));
+                return EXIT_USAGE;
+            }
             Ok(g) => g,
             Err(e) => {
                 say_err(&format!("error: --gains: {e}\n"));
@@ -416,10 +543,39 @@ fn with_ticker<T>(work: impl FnOnce() -> T) -> T {
     })
 }
 
-// Writing to a closed pipe must not panic: errors are ignored.
+/// The first failed write to stdout, if any: [`run`] turns it into an I/O error (exit 2).
+static STDOUT_ERROR: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
+
+/// Writes to stdout. A failure (a full disk, a closed pipe) must not panic: it is kept and
+/// reported once by [`finish_stdout`], and later writes are skipped.
 fn say_out(s: &str) {
-    let _ = std::io::stdout().write_all(s.as_bytes());
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().write_all(s.as_bytes())
+    {
+        *failed = Some(e);
+    }
 }
+
+/// Flushes stdout and gives the exit code: `code`, or [`EXIT_USAGE`] after a message on
+/// stderr when any write to stdout failed (`robc compile --emit json > /dev/full`).
+fn finish_stdout(code: i32) -> i32 {
+    let mut failed = STDOUT_ERROR.lock().unwrap_or_else(|p| p.into_inner());
+    if failed.is_none()
+        && let Err(e) = std::io::stdout().flush()
+    {
+        *failed = Some(e);
+    }
+    match failed.take() {
+        None => code,
+        Some(e) => {
+            say_err(&format!("error: cannot write to stdout: {e}\n"));
+            EXIT_USAGE
+        }
+    }
+}
+
+// Stderr is where failures are reported; a failure to write there has nowhere to go.
 fn say_err(s: &str) {
     let _ = std::io::stderr().write_all(s.as_bytes());
 }
@@ -487,6 +643,14 @@ fn summary(name: &str, spec: &robc::ir::Spec) -> String {
 }
 
 fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit]) -> i32 {
+    if out_dir.is_none() && emit.contains(&Emit::Plots) {
+        // Plots are files: robc writes them only where it is told to.
+        say_err(
+            "error: --emit plots writes files (CSV and SVG per scenario): give an output \
+             directory with -o DIR\n",
+        );
+        return EXIT_USAGE;
+    }
     let loaded = match load(file) {
         Ok(l) => l,
         Err(code) => return code,
@@ -514,13 +678,34 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
              this can take a few seconds)",
         );
     }
-    let compilation = match with_ticker(|| robc::compile_spec(spec.clone())) {
+    // Code generation is the pipeline's last stage: run it only when Rust is asked for.
+    let wants_code = emit
+        .iter()
+        .any(|k| matches!(k, Emit::Rust | Emit::Simulator));
+    let options = robc::pipeline::Options {
+        file_name: loaded.name.clone(),
+        ..robc::pipeline::Options::until(if wants_code {
+            robc::pipeline::Stage::Generate
+        } else {
+            robc::pipeline::Stage::Limits
+        })
+    };
+    let mut outcome = with_ticker(|| robc::pipeline::run_spec(spec.clone(), &options));
+    let generated = outcome.generated.take();
+    let compilation = match outcome.compilation() {
         Ok(c) => c,
         Err(diags) => {
             out.diagnostics(&loaded.name, &loaded.source, &diags);
             return EXIT_SPEC_ERRORS;
         }
     };
+    if out.format == MessageFormat::Human && !compilation.derivation.warnings.is_empty() {
+        out.diagnostics(
+            &loaded.name,
+            &loaded.source,
+            &compilation.derivation.warnings,
+        );
+    }
     for sl in compilation.limits.iter().filter(|sl| !sl.within()) {
         out.status(&format!(
             "warning: scenario `{}`: the designed controller exceeds an actuator limit in \
@@ -537,7 +722,14 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     }
     let mut missing = Vec::new();
     for kind in kinds {
-        match emit_one(kind, &compilation, &loaded, out_dir, out) {
+        match emit_one(
+            kind,
+            &compilation,
+            generated.as_ref(),
+            &loaded,
+            out_dir,
+            out,
+        ) {
             Ok(Emitted::Stdout(text)) => say_out(&text),
             Ok(Emitted::Files(files)) => {
                 for f in files {
@@ -568,6 +760,7 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 fn emit_one(
     kind: Emit,
     compilation: &robc::Compilation,
+    generated: Option<&robc::codegen::Generated>,
     loaded: &Loaded,
     out_dir: Option<&Path>,
     out: &Output,
@@ -586,26 +779,22 @@ fn emit_one(
         }
         // One module holds controller, plant and simulator: both kinds write the files
         // `robc::Config::new().compile(..)` writes.
-        Emit::Rust | Emit::Simulator => emit_rust(&compilation.spec, loaded, out_dir, out)?,
+        Emit::Rust | Emit::Simulator => emit_rust(generated, out_dir)?,
         Emit::Plots => plots(out, compilation, loaded, out_dir, &stem)?,
     })
 }
 
-/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults),
-/// written into the output directory, or printed to stdout without one.
+/// `--emit rust`: the generated module (the same files as `robc::Config` with its defaults,
+/// produced by the pipeline's last stage), written into the output directory, or printed to
+/// stdout without one.
 fn emit_rust(
-    spec: &robc::ir::Spec,
-    loaded: &Loaded,
+    generated: Option<&robc::codegen::Generated>,
     out_dir: Option<&Path>,
-    out: &Output,
 ) -> Result<Emitted, i32> {
-    let options = robc::codegen::Options::default();
-    let generated = match robc::build::generate_spec(spec, &loaded.name, &options) {
-        Ok(g) => g,
-        Err(diags) => {
-            out.diagnostics(&loaded.name, &loaded.source, &diags);
-            return Err(EXIT_SPEC_ERRORS);
-        }
+    let Some(generated) = generated else {
+        return Ok(Emitted::NotImplemented(
+            "the pipeline did not run code generation",
+        ));
     };
     let Some(dir) = out_dir else {
         return Ok(Emitted::Stdout(
@@ -630,7 +819,7 @@ fn emit_rust(
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
 /// (`STEM-SCENARIO.csv`, `STEM-SCENARIO.svg`, `STEM-SCENARIO-inputs.svg`) written to the
-/// output directory, or to the current directory when none was given.
+/// output directory ([`run_compile`] refuses `--emit plots` without one).
 fn plots(
     out: &Output,
     compilation: &robc::Compilation,
@@ -646,7 +835,9 @@ fn plots(
         ));
         return Err(EXIT_USAGE);
     }
-    let dir = out_dir.unwrap_or(Path::new("."));
+    let Some(dir) = out_dir else {
+        return Err(EXIT_USAGE);
+    };
     let mut files = Vec::new();
     for scenario in &spec.scenarios {
         let trace = robc::sim::simulate(

@@ -11,6 +11,9 @@
 //! 6. `verify`: gains -> certificate, independent of the synthesis;
 //! 7. `sim`, `codegen`, `report`: simulation traces, Rust code, reports and plots.
 //!
+//! Beside the pipeline, for editors: `fmt` (the canonical layout of `.rt` files) and `ide`
+//! (the analysis behind `robc lsp`).
+//!
 //! Errors at every stage are [`diag::Diagnostic`] values.
 //!
 //! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
@@ -21,7 +24,11 @@ pub mod cas;
 pub mod codegen;
 pub mod derive;
 pub mod diag;
+pub mod fmt;
+pub mod ide;
 pub mod ir;
+pub mod numeric;
+pub mod pipeline;
 pub mod report;
 pub mod sema;
 pub mod sim;
@@ -36,11 +43,22 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The front end: parses and checks one `.rt` source into the checked model
 /// ([`ir::Spec`]). Stops after parsing at the first syntax error; otherwise returns every
-/// error `sema` finds.
+/// error `sema` finds, then every scenario the simulator would refuse (E0505: too many runs
+/// or samples), so that no design work is spent on a spec whose scenarios cannot run.
 pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostics> {
     let _ = file_name; // diagnostics carry spans; the renderer attaches the file name
     let file = syntax::parse(source).map_err(|d| vec![d])?;
-    sema::check(&file)
+    let spec = sema::check(&file)?;
+    let refused: diag::Diagnostics = spec
+        .scenarios
+        .iter()
+        .filter_map(|s| sim::validate(&spec, s).err())
+        .collect();
+    if refused.is_empty() {
+        Ok(spec)
+    } else {
+        Err(refused)
+    }
 }
 
 /// Like [`check`] for raw file contents: decodes UTF-8 first (E0009 on invalid bytes) and
@@ -74,44 +92,22 @@ pub struct Compilation {
     /// The independent check of the gains over Q (method.md section 6); `certified` is
     /// always true in a returned `Compilation`: an uncertified design is an error (E0408).
     pub certificate: verify::Certificate,
+    /// The sampled-data certificate (issue 13): at the controller's declared rate, when the
+    /// spec declares one (then `certified` is always true in a returned `Compilation`: an
+    /// uncertified rate is E0420), and the largest certified period.
+    pub sampled: verify::sampled::SampledCertificate,
     /// The designed gains against every scenario's actuator limits (issue 5 item 3): one
     /// entry per scenario with limits, checked by a full-accuracy simulation.
     pub limits: Vec<sim::limits::ScenarioLimits>,
 }
 
-/// The whole chain on a checked spec: derive, design, verify. Stops at the first stage
-/// that reports errors.
+/// The whole chain on a checked spec through [`pipeline`]: derive, design, verify, limits.
+/// Stops at the first stage that reports errors.
 pub fn compile_spec(spec: ir::Spec) -> Result<Compilation, diag::Diagnostics> {
-    let derivation = derive::derive(&spec)?;
-    let design = design(&spec, &derivation)?;
-    let certificate = verify::certify(&derivation, &design.gains);
-    if let Some(d) = verify::to_diagnostic(&certificate, spec.design.span) {
-        return Err(vec![d]);
-    }
-    let limits = sim::limits::check_all(&spec, &design.gains)?;
-    Ok(Compilation {
-        spec,
-        derivation,
-        design,
-        certificate,
-        limits,
-    })
+    pipeline::run_spec(spec, &pipeline::Options::default()).compilation()
 }
 
-/// The synthesis stage as the pipeline runs it: the optimised eps choice must keep every
-/// scenario run within its actuator limits (method.md section 8), so synthesis gets a
-/// feasibility test built here from the simulator.
-pub fn design(
-    spec: &ir::Spec,
-    derivation: &derive::Derivation,
-) -> Result<synth::Design, diag::Diagnostics> {
-    // Built only for specs with limits (it compiles the model's Jacobian programs).
-    let feasible = sim::limits::has_limits(spec).then(|| sim::limits::feasibility(spec));
-    let feasible = feasible.as_ref().map(|f| f as synth::Feasibility<'_>);
-    synth::design_with(spec, derivation, feasible)
-}
-
-/// The whole chain on source text: [`check`], then [`compile_spec`].
+/// The whole chain on source text through [`pipeline`]: [`check`], then [`compile_spec`].
 pub fn compile(file_name: &str, source: &str) -> Result<Compilation, diag::Diagnostics> {
-    compile_spec(check(file_name, source)?)
+    pipeline::run(file_name, source, &pipeline::Options::default()).compilation()
 }

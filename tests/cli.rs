@@ -145,3 +145,88 @@ fn compile_emit_rust_writes_the_files_of_the_build_api() {
     let bad = robc(&["compile", BAD, "-o", d, "--emit", "rust"]);
     assert_eq!(bad.status.code(), Some(1));
 }
+
+/// Issue 18 item 9: a failed write on stdout is an I/O error (exit 2), whatever was written.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_failed_write_on_stdout_exits_2() {
+    let run = |args: &[&str]| {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full");
+        Command::new(env!("CARGO_BIN_EXE_robc"))
+            .args(args)
+            .stdout(full)
+            .output()
+            .expect("run robc")
+    };
+    for args in [
+        &["compile", "examples/f16.rt", "--emit", "json"][..],
+        &["explain", "E0203"],
+        &["--message-format", "json", "check", "examples/f16.rt"],
+        &["--message-format", "json", "check", BAD],
+    ] {
+        let out = run(args);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("error: cannot write to stdout"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// Issue 18 item 10: a spec saved with a UTF-8 byte-order mark checks like the same spec
+/// without one, and its diagnostics point at the same lines and columns.
+#[test]
+fn a_byte_order_mark_is_accepted() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-bom");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, source) in [("ok.rt", "examples/f16.rt"), ("bad.rt", BAD)] {
+        let path = dir.join(name);
+        let text = std::fs::read_to_string(source).unwrap();
+        std::fs::write(&path, format!("\u{feff}{text}")).unwrap();
+        let with = robc(&["--message-format", "json", "check", path.to_str().unwrap()]);
+        let without = robc(&["--message-format", "json", "check", source]);
+        assert_eq!(with.status.code(), without.status.code(), "{name}");
+        let (a, b): (serde_json::Value, serde_json::Value) = (
+            serde_json::from_slice(&with.stdout).unwrap(),
+            serde_json::from_slice(&without.stdout).unwrap(),
+        );
+        for (da, db) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+            assert_eq!(da["message"], db["message"]);
+            assert_eq!(da["labels"][0]["start_pos"], db["labels"][0]["start_pos"]);
+        }
+        assert_eq!(a.as_array().unwrap().len(), b.as_array().unwrap().len());
+    }
+}
+
+/// Issue 18 item 11: compile warns (W0001) about an operating point that is not an
+/// equilibrium, and still succeeds.
+#[test]
+fn compile_warns_about_an_operating_point_off_equilibrium() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-off-equilibrium");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.rt");
+    std::fs::write(
+        &path,
+        "model t {\n  uncertain q in [1, 2] nominal 1\n  state x1  state x2\n  input u\n  \
+         output x1\n  der x1 = q * x1 + x2 + 0.5\n  der x2 = -x2 + u\n  \
+         operating point { x1 = 0, x2 = 0, u = 0 }\n}\ndesign {\n  track x1 order 1\n}\n",
+    )
+    .unwrap();
+    let out = robc(&["compile", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("warning[W0001]"), "{err}");
+    assert!(
+        err.contains("this is 5.000000e-1 at the operating point"),
+        "{err}"
+    );
+}

@@ -269,7 +269,12 @@ fn f16_numeric_a_star_star_prints_the_figures_of_method_md() {
 fn f16_design_view_has_the_papers_gains_regions_and_a_certificate() {
     let r = compile_result(f16_source());
     assert!(r.ok, "{}", r.rendered);
-    assert_eq!(r.stages, ["check", "derive", "synth", "verify", "codegen"]);
+    assert_eq!(
+        r.stages,
+        [
+            "check", "derive", "synth", "verify", "sampled", "limits", "codegen"
+        ]
+    );
     let generated = r.generated.expect("generated code");
     assert!(generated.iter().any(|f| f.code.contains("pub const GAINS")));
     let g = r.gains.expect("gains");
@@ -329,4 +334,23 @@ fn simulate_uses_the_design_s_gains() {
     let r = simulate_result(f16_source(), "");
     assert!(r.ok, "{:?} {}", r.error, r.rendered);
     assert_eq!(r.runs.len(), 3, "run CLa at min, nominal, max");
+}
+
+/// Issue 12 item 1: the playground designs exactly what `robc compile` designs, actuator
+/// limits included (same pipeline, same options): the same bits for every example.
+#[test]
+fn every_example_gets_the_gains_robc_compile_gives() {
+    for (name, file, source) in examples_list() {
+        let r = compile_result(source);
+        let playground: Vec<u64> = r
+            .gains
+            .unwrap_or_else(|| panic!("{name}: no gains"))
+            .values
+            .iter()
+            .map(|g| g.to_bits())
+            .collect();
+        let cli = robc::compile(file, source).unwrap_or_else(|d| panic!("{name}: {d:?}"));
+        let cli: Vec<u64> = cli.design.gains.iter().map(|g| g.to_bits()).collect();
+        assert_eq!(playground, cli, "{name}");
+    }
 }
