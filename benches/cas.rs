@@ -70,9 +70,11 @@ fn charpoly_adj_scaling(c: &mut Criterion) {
     for (params, sizes) in [(2usize, &[14usize, 16][..]), (3, &[4, 8, 12, 14, 16][..])] {
         for &n in sizes {
             let (a, b) = matrices::bench_matrix_params(n, params);
-            g.bench_with_input(BenchmarkId::new(format!("{params} params"), n), &n, |bench, _| {
-                bench.iter(|| charpoly_and_adj_b(black_box(&a), black_box(&b)))
-            });
+            g.bench_with_input(
+                BenchmarkId::new(format!("{params} params"), n),
+                &n,
+                |bench, _| bench.iter(|| charpoly_and_adj_b(black_box(&a), black_box(&b))),
+            );
         }
     }
     g.finish();

@@ -54,7 +54,9 @@ fn poly(rng: &mut SplitMix64, maxterms: u64, monos: &[[i32; 3]]) -> Poly {
         let e = monos[(rng.next_u64() % monos.len() as u64) as usize];
         let c = COEFS[(rng.next_u64() % 6) as usize];
         let t = (0..3)
-            .fold(Poly::one(), |t, v| t.mul(&Poly::var_pow(Var(v), e[v as usize])))
+            .fold(Poly::one(), |t, v| {
+                t.mul(&Poly::var_pow(Var(v), e[v as usize]))
+            })
             .scale(&Rational::int(c));
         p = p.add(&t);
     }

@@ -131,7 +131,11 @@ fn scaling_inputs_commute_with_evaluation() {
             };
             let bq: Vec<Rational> = b.iter().map(val).collect();
             let (cpq, adjq) = charpoly_and_adj_b(&aq, &bq);
-            assert_eq!(cp.iter().map(val).collect::<Vec<_>>(), cpq, "n={n} charpoly");
+            assert_eq!(
+                cp.iter().map(val).collect::<Vec<_>>(),
+                cpq,
+                "n={n} charpoly"
+            );
             for (e, eq) in adj.iter().zip(&adjq) {
                 assert_eq!(&e.iter().map(val).collect::<Vec<_>>(), eq, "n={n} adj b");
             }

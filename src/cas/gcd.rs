@@ -161,7 +161,10 @@ pub fn div_rem_u128(a: &BigUint, m: u128, want_quotient: bool) -> (BigUint, u128
 
 /// The unsigned integer of little-endian 64-bit limbs.
 pub fn biguint_from_limbs(x: &[u64]) -> BigUint {
-    let digits: SmallVec<[u32; 32]> = x.iter().flat_map(|&l| [l as u32, (l >> 32) as u32]).collect();
+    let digits: SmallVec<[u32; 32]> = x
+        .iter()
+        .flat_map(|&l| [l as u32, (l >> 32) as u32])
+        .collect();
     BigUint::from_slice(&digits)
 }
 
@@ -191,7 +194,11 @@ pub fn div_rem_limbs(x: &mut [u64], m: u128) -> u128 {
     for i in (0..=len).rev() {
         // Limb i of (x << s), for i in 0..=len. Step i reads limbs i and i - 1 and
         // writes the quotient into limb i only, which no later (lower) step reads.
-        let lo = if i == 0 || s == 0 { 0 } else { x[i - 1] >> (64 - s) };
+        let lo = if i == 0 || s == 0 {
+            0
+        } else {
+            x[i - 1] >> (64 - s)
+        };
         let hi = if i < len { x[i] << s } else { 0 };
         let xi = hi | lo;
         // N = r * 2^64 + xi < mn * 2^64; estimate q = floor(N / mn) from r / m1.
@@ -364,7 +371,10 @@ fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt
     if !den_big.is_one() {
         den *= den_big;
     }
-    (BigInt::from_biguint(c.sign(), biguint_from_limbs(&rest)), den)
+    (
+        BigInt::from_biguint(c.sign(), biguint_from_limbs(&rest)),
+        den,
+    )
 }
 
 #[cfg(test)]

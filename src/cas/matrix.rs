@@ -149,7 +149,10 @@ fn charpoly_and_adj_b_packed(
         .iter()
         .map(|p| pack(p, &lo_m, &d_int))
         .collect::<Option<_>>()?;
-    let b_packed: Vec<PackedPoly> = b.iter().map(|p| pack(p, &lo_b, &e_int)).collect::<Option<_>>()?;
+    let b_packed: Vec<PackedPoly> = b
+        .iter()
+        .map(|p| pack(p, &lo_b, &e_int))
+        .collect::<Option<_>>()?;
     let origin_k = |k: usize| -> Vec<i64> { lo_m.iter().map(|&l| k as i64 * l).collect() };
     let mut ops = PackedOps {
         engine: Engine::new(&layout),
@@ -192,7 +195,9 @@ fn charpoly_and_adj_b_packed(
     let shifts: Vec<Vec<i64>> = (0..n)
         .map(|k| origin_k(k).iter().zip(&lo_b).map(|(a, c)| a + c).collect())
         .collect();
-    let divisors: Vec<PowerDivisor<'_>> = (0..n).map(|k| PowerDivisor::new(&d_pows, k as u32, &e)).collect();
+    let divisors: Vec<PowerDivisor<'_>> = (0..n)
+        .map(|k| PowerDivisor::new(&d_pows, k as u32, &e))
+        .collect();
     let entries = (0..n)
         .map(|i| {
             (0..n)
@@ -417,7 +422,13 @@ fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
 
 /// The Krylov vectors v_0 = b, v_k = M v_(k-1) + c_k b (k < n) for the n x n row-major
 /// `m`; each entry is one fused sum of products.
-fn krylov_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E], b: &[O::E], cp: &[O::E]) -> Vec<Vec<O::E>> {
+fn krylov_with<O: RingOps>(
+    ops: &mut O,
+    n: usize,
+    m: &[O::E],
+    b: &[O::E],
+    cp: &[O::E],
+) -> Vec<Vec<O::E>> {
     let mut vs: Vec<Vec<O::E>> = Vec::with_capacity(n);
     if n == 0 {
         return vs;

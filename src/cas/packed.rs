@@ -590,7 +590,8 @@ impl Engine {
         let small = small && bits < 127;
         if w == 1 {
             let range = (hi - lo) as usize + 1;
-            if range <= DENSE_MAX_SLOTS && range <= DENSE_SLOTS_PER_PRODUCT * work + DENSE_SLOTS_EXTRA
+            if range <= DENSE_MAX_SLOTS
+                && range <= DENSE_SLOTS_PER_PRODUCT * work + DENSE_SLOTS_EXTRA
             {
                 return if small {
                     self.dense_small(pairs, lo, range)
@@ -605,7 +606,12 @@ impl Engine {
         self.sparse_wide(pairs, work, acc_limbs)
     }
 
-    fn dense_small(&mut self, pairs: &[(&PackedPoly, &PackedPoly)], lo: u64, range: usize) -> PackedPoly {
+    fn dense_small(
+        &mut self,
+        pairs: &[(&PackedPoly, &PackedPoly)],
+        lo: u64,
+        range: usize,
+    ) -> PackedPoly {
         let acc = &mut self.acc_small;
         acc.clear();
         acc.resize(range, 0);
@@ -619,7 +625,12 @@ impl Engine {
                 }
             }
         }
-        small_result(acc.iter().enumerate().filter(|t| *t.1 != 0).map(|(i, &c)| (lo + i as u64, c)))
+        small_result(
+            acc.iter()
+                .enumerate()
+                .filter(|t| *t.1 != 0)
+                .map(|(i, &c)| (lo + i as u64, c)),
+        )
     }
 
     fn sparse_small(&mut self, pairs: &[(&PackedPoly, &PackedPoly)], work: usize) -> PackedPoly {
@@ -757,7 +768,9 @@ impl Engine {
             vals
         } else {
             // Two's complement truncation keeps the value when it fits the narrow width.
-            vals.chunks(limbs).flat_map(|c| c[..narrow].iter().copied()).collect()
+            vals.chunks(limbs)
+                .flat_map(|c| c[..narrow].iter().copied())
+                .collect()
         };
         PackedPoly {
             len,
@@ -853,10 +866,7 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let max: Vec<u64> = (0..nv).map(|i| (top[i] - origin[i]) as u64).collect();
     let layout = Layout::new(vars, &max)?;
     // Denominators: every pair over the common l.
-    let dens: Vec<(Int, Int)> = live
-        .iter()
-        .map(|(a, b)| (den_int(a), den_int(b)))
-        .collect();
+    let dens: Vec<(Int, Int)> = live.iter().map(|(a, b)| (den_int(a), den_int(b))).collect();
     let integral = dens
         .iter()
         .all(|(x, y)| matches!((x, y), (Int::Small(1), Int::Small(1))));
@@ -864,7 +874,9 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let mut scales = Vec::with_capacity(live.len());
     if !integral {
         let prods: Vec<BigInt> = dens.iter().map(|(x, y)| x.to_big() * y.to_big()).collect();
-        let lb = prods.iter().fold(BigInt::from(1), |acc, d| super::gcd::lcm_big(&acc, d));
+        let lb = prods
+            .iter()
+            .fold(BigInt::from(1), |acc, d| super::gcd::lcm_big(&acc, d));
         for d in &prods {
             scales.push(Int::of_big(super::gcd::div_big(&lb, d)));
         }
@@ -885,14 +897,15 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let refs: Vec<(&PackedPoly, &PackedPoly)> = packed.iter().map(|(a, b)| (a, b)).collect();
     let mut engine = Engine::new(&layout);
     let sum = engine.sum_of_products(&refs);
-    Some(sum.unpack(&layout, &origin, &mut Unpacker::default(), |c| match (&c, &l) {
-        (Int::Small(n), Int::Small(1)) => Rational::Small(*n, 1),
-        (Int::Small(n), Int::Small(d)) => Rational::from_i128(*n, *d),
-        _ if matches!(l, Int::Small(1)) => Rational::from_integer(c.to_big()),
-        _ => Rational::from_big(num_rational::BigRational::new(c.to_big(), l.to_big())),
+    Some(sum.unpack(&layout, &origin, &mut Unpacker::default(), |c| {
+        match (&c, &l) {
+            (Int::Small(n), Int::Small(1)) => Rational::Small(*n, 1),
+            (Int::Small(n), Int::Small(d)) => Rational::from_i128(*n, *d),
+            _ if matches!(l, Int::Small(1)) => Rational::from_integer(c.to_big()),
+            _ => Rational::from_big(num_rational::BigRational::new(c.to_big(), l.to_big())),
+        }
     }))
 }
-
 
 /// The lcm of the coefficients' denominators of `p`.
 fn den_int(p: &Poly) -> Int {

@@ -9,8 +9,8 @@
 //! meaning the context knows.
 
 use super::gcd::{cancel_power, div_big, gcd_big, gcd_u128, lcm_big, power};
-use super::packed::{self, Int};
 use super::interval::{DomainError, Interval};
+use super::packed::{self, Int};
 use super::rational::Rational;
 use num_bigint::BigInt;
 use num_traits::{One, ToPrimitive};

@@ -173,12 +173,21 @@ impl Ring for Naive {
 /// beyond a word (so every coefficient width and the monomial clearing are exercised).
 fn laurent_poly_strategy() -> impl Strategy<Value = Poly> {
     proptest::collection::vec(
-        (-30i64..=30, 1i64..=5, 0u32..=2, -1i32..=2, 0i32..=2, -1i32..=1),
+        (
+            -30i64..=30,
+            1i64..=5,
+            0u32..=2,
+            -1i32..=2,
+            0i32..=2,
+            -1i32..=1,
+        ),
         0..=3,
     )
     .prop_map(|ts| {
         poly_from(ts.into_iter().map(|(c, d, p, e0, e1, e2)| {
-            let c = Rational::new(c, d).pow(1 + 20 * p as i32).unwrap_or(Rational::ZERO);
+            let c = Rational::new(c, d)
+                .pow(1 + 20 * p as i32)
+                .unwrap_or(Rational::ZERO);
             (c, [e0, e1, e2])
         }))
     })

@@ -21,9 +21,9 @@ fn definition(pairs: &[(&Poly, &Poly)]) -> Poly {
 /// `sum c_t prod_i x_(v_i)^(e_i)` over terms `(c, [(v, e)])`.
 fn build(terms: &[(Rational, Vec<(u32, i32)>)]) -> Poly {
     terms.iter().fold(Poly::zero(), |p, (c, m)| {
-        let t = m
-            .iter()
-            .fold(Poly::constant(c.clone()), |t, &(v, e)| t.mul(&Poly::var_pow(Var(v), e)));
+        let t = m.iter().fold(Poly::constant(c.clone()), |t, &(v, e)| {
+            t.mul(&Poly::var_pow(Var(v), e))
+        });
         p.add(&t)
     })
 }
