@@ -502,9 +502,9 @@ impl PackedPoly {
         for t in 0..self.len {
             let e = &mut buf.exps[t * nv..(t + 1) * nv];
             layout.decode(self.key(t, w), shift, e);
-            for i in 0..nv {
-                buf.lo[i] = buf.lo[i].min(e[i]);
-                buf.hi[i] = buf.hi[i].max(e[i]);
+            for ((lo, hi), &x) in buf.lo.iter_mut().zip(buf.hi.iter_mut()).zip(e.iter()) {
+                *lo = (*lo).min(x);
+                *hi = (*hi).max(x);
             }
         }
         let sorted = buf.mono_order(nv, self.len);
