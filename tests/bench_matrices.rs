@@ -7,13 +7,33 @@ mod matrices;
 use robc::cas::{Poly, Rational, Var, charpoly_and_adj_b};
 use serde_json::Value;
 
-fn json() -> Option<Value> {
+/// The vendored copy (`tests/data/bench_matrices.json`), so the check runs on a fresh
+/// clone without `../shared`; `vendored_copy_is_current` keeps it equal to the shared file
+/// wherever that exists.
+const VENDORED: &str = include_str!("data/bench_matrices.json");
+
+fn json() -> Value {
+    serde_json::from_str(VENDORED).expect("tests/data/bench_matrices.json parses")
+}
+
+/// The shared file next to the repository, when this machine has it.
+fn shared() -> Option<String> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/bench/matrices.json");
-    let alt = "/work/shared/bench/matrices.json";
-    let text = std::fs::read_to_string(path)
-        .or_else(|_| std::fs::read_to_string(alt))
-        .ok()?;
-    serde_json::from_str(&text).ok()
+    std::fs::read_to_string(path).ok()
+}
+
+#[test]
+fn vendored_copy_is_current() {
+    match shared() {
+        Some(text) => assert_eq!(
+            serde_json::from_str::<Value>(&text).expect("shared matrices.json parses"),
+            json(),
+            "tests/data/bench_matrices.json differs from ../shared/bench/matrices.json: copy it again"
+        ),
+        None => {
+            eprintln!("../shared/bench/matrices.json absent: only the vendored copy is checked")
+        }
+    }
 }
 
 fn terms_poly(v: &Value) -> Poly {
@@ -50,9 +70,7 @@ fn at(p: &Poly, q1: i64, q2: i64) -> Rational {
 
 #[test]
 fn rebuilt_matrices_and_check_values() {
-    let Some(data) = json() else {
-        panic!("shared/bench/matrices.json not found next to the repository");
-    };
+    let data = json();
     for m in data["matrices"].as_array().unwrap() {
         let n = m["n"].as_u64().unwrap() as usize;
         let (a, b) = matrices::bench_matrix(n);
