@@ -155,19 +155,78 @@ impl Emit {
     }
 }
 
-/// What one emit function did. (`Stdout` and `Files` are produced once later stages fill in
-/// [`emit_one`].)
-#[allow(
-    dead_code,
-    reason = "variants are produced by the stages still being built"
-)]
+/// What one emit function produced. Files are written only after every kind has been
+/// computed and every path checked (see [`write_planned`]).
 pub enum Emitted {
-    /// Text for stdout (when no output directory was given).
-    Stdout(String),
-    /// Files written.
-    Files(Vec<PathBuf>),
+    /// Output for stdout (when no output directory was given).
+    Stdout(Stdout),
+    /// Files to write.
+    Files(Vec<Planned>),
     /// The stage that produces it is not built yet: the reason, said plainly.
     NotImplemented(&'static str),
+}
+
+/// Output for stdout: text, or the JSON report (a value inside the JSON-mode document).
+pub enum Stdout {
+    Text(String),
+    Json(serde_json::Value),
+}
+
+/// One output file, not written yet.
+pub struct Planned {
+    path: PathBuf,
+    contents: String,
+    /// Leave the file alone when it already holds `contents` (generated Rust: cargo and
+    /// editors then see no change).
+    if_changed: bool,
+}
+
+impl Planned {
+    fn new(path: PathBuf, contents: String) -> Planned {
+        Planned {
+            path,
+            contents,
+            if_changed: false,
+        }
+    }
+}
+
+/// Refuses (E0603) when one of `paths` is an input or comes twice.
+fn check_outputs<'a>(
+    out: &Output,
+    inputs: &[&Path],
+    paths: impl IntoIterator<Item = &'a Path>,
+) -> Result<(), i32> {
+    let mut outputs = robc::output::Outputs::new();
+    for input in inputs {
+        outputs.input(input);
+    }
+    for path in paths {
+        if let Err(d) = outputs.plan(path) {
+            out.coded_error(&d);
+            return Err(EXIT_USAGE);
+        }
+    }
+    Ok(())
+}
+
+/// Checks every planned file against the inputs and against each other (E0603: robc never
+/// writes over a file it read, nor two outputs to one path), then writes them all. Checking
+/// first means a refused run writes nothing. Returns the paths written.
+fn write_planned(out: &Output, inputs: &[&Path], files: &[Planned]) -> Result<Vec<PathBuf>, i32> {
+    check_outputs(out, inputs, files.iter().map(|f| f.path.as_path()))?;
+    for f in files {
+        let written = if f.if_changed {
+            robc::build::write_if_changed(&f.path, &f.contents).map(|_| ())
+        } else {
+            robc::output::write_atomic(&f.path, f.contents.as_bytes())
+        };
+        if let Err(e) = written {
+            out.error(&format!("cannot write `{}`: {e}", f.path.display()));
+            return Err(EXIT_USAGE);
+        }
+    }
+    Ok(files.iter().map(|f| f.path.clone()).collect())
 }
 
 /// Runs the CLI; returns the process exit code. Never panics on user input.
@@ -200,32 +259,35 @@ pub fn run(cli: Cli) -> i32 {
                 dense: !*no_dense,
             },
         ),
-        Command::Explain { code } => run_explain(code),
+        Command::Explain { code } => run_explain(&out, code),
         Command::Fmt { check, files } => run_fmt(&out, files, *check),
-        Command::Lsp => crate::lsp::run(),
+        // The language server, completions and the man page own stdout: no JSON document.
+        Command::Lsp => return crate::lsp::run(),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             let mut script = Vec::new();
             clap_complete::generate(*shell, &mut Cli::command(), "robc", &mut script);
             say_out(&String::from_utf8_lossy(&script));
-            EXIT_OK
+            return finish_stdout(EXIT_OK);
         }
         Command::Man => {
             use clap::CommandFactory;
             let mut page = Vec::new();
-            match clap_mangen::Man::new(Cli::command()).render(&mut page) {
-                Ok(()) => {
-                    say_out(&String::from_utf8_lossy(&page));
-                    EXIT_OK
-                }
-                Err(e) => {
-                    say_err(&format!("error: cannot render the man page: {e}\n"));
-                    EXIT_USAGE
-                }
-            }
+            return finish_stdout(
+                match clap_mangen::Man::new(Cli::command()).render(&mut page) {
+                    Ok(()) => {
+                        say_out(&String::from_utf8_lossy(&page));
+                        EXIT_OK
+                    }
+                    Err(e) => {
+                        say_err(&format!("error: cannot render the man page: {e}\n"));
+                        EXIT_USAGE
+                    }
+                },
+            );
         }
     };
-    finish_stdout(code)
+    finish_stdout(out.finish(code))
 }
 
 /// `robc fmt [--check] FILES`: formats each file in place (`-`: stdin to stdout); with
@@ -248,7 +310,7 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
             std::fs::File::open(file).and_then(|mut f| f.read_to_end(&mut bytes))
         };
         if let Err(e) = read {
-            say_err(&format!("error: cannot read `{name}`: {e}\n"));
+            out.error(&format!("cannot read `{name}`: {e}"));
             code = code.max(EXIT_USAGE);
             continue;
         }
@@ -270,22 +332,29 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
         if check {
             if formatted != source {
                 let diff = similar::TextDiff::from_lines(source, &formatted);
-                say_out(&format!(
-                    "{}",
-                    diff.unified_diff()
+                out.text(
+                    "diff",
+                    &diff
+                        .unified_diff()
                         .header(&name, &format!("{name} (formatted)"))
-                ));
+                        .to_string(),
+                );
                 code = code.max(EXIT_SPEC_ERRORS);
                 unformatted += 1;
             }
         } else if stdin {
-            say_out(&formatted);
+            out.text("formatted", &formatted);
         } else if formatted != source {
-            if let Err(c) = write_file(file, &formatted) {
-                code = code.max(c);
+            // Formatting rewrites its input on purpose.
+            if let Err(e) = robc::output::write_atomic(file, formatted.as_bytes()) {
+                out.error(&format!("cannot write `{name}`: {e}"));
+                code = code.max(EXIT_USAGE);
                 continue;
             }
             out.status(&format!("formatted {name}"));
+            if out.json() {
+                out.doc.borrow_mut().files.push(name);
+            }
         }
     }
     if unformatted > 0 {
@@ -298,6 +367,11 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
     code
 }
 
+/// Where `robc simulate --plot NAME.svg` puts its second plot: `NAME-inputs.svg`.
+fn inputs_plot_path(plot: &Path) -> PathBuf {
+    PathBuf::from(format!("{}-inputs.svg", plot.with_extension("").display()))
+}
+
 /// The arguments of `robc simulate`.
 struct SimulateArgs<'a> {
     file: &'a Path,
@@ -307,13 +381,6 @@ struct SimulateArgs<'a> {
     gains: Option<&'a str>,
     integrator: Option<IntegratorChoice>,
     dense: bool,
-}
-
-fn write_file(path: &Path, text: &str) -> Result<(), i32> {
-    std::fs::write(path, text).map_err(|e| {
-        say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-        EXIT_USAGE
-    })
 }
 
 /// The checked spec of a loaded file, or its diagnostics printed and the exit code.
@@ -328,7 +395,7 @@ fn checked<'a>(out: &Output, loaded: &'a Loaded) -> Result<&'a robc::ir::Spec, i
 }
 
 fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
-    let loaded = match load(args.file) {
+    let loaded = match load(out, args.file) {
         Ok(l) => l,
         Err(code) => return code,
     };
@@ -336,12 +403,22 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         Ok(spec) => spec,
         Err(code) => return code,
     };
+    // The output paths are known now: refuse a collision before a design and a simulation.
+    let inputs_plot = args.plot.map(inputs_plot_path);
+    let paths = args
+        .csv
+        .into_iter()
+        .chain(args.plot)
+        .chain(inputs_plot.as_deref());
+    if let Err(code) = check_outputs(out, &[args.file], paths) {
+        return code;
+    }
     // The scenario first: a misspelt name should not wait for a whole design.
     let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
         let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
-        say_err(&match args.scenario {
+        out.error(&match args.scenario {
             Some(n) => format!(
-                "error: no scenario `{n}` in `{}` (it has: {})\n",
+                "no scenario `{n}` in `{}` (it has: {})",
                 loaded.name,
                 if names.is_empty() {
                     "none".to_string()
@@ -349,7 +426,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
                     names.join(", ")
                 }
             ),
-            None => format!("error: `{}` has no scenario to simulate\n", loaded.name),
+            None => format!("`{}` has no scenario to simulate", loaded.name),
         });
         return EXIT_USAGE;
     };
@@ -358,9 +435,9 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             // A wrong count is as much a usage error as a malformed number.
             Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
                 let (n, r) = (spec.model.states.len(), spec.design.order as usize);
-                say_err(&format!(
-                    "error: --gains: {} gains given, but model `{}` needs n + r = {} \
-                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)\n",
+                out.error(&format!(
+                    "--gains: {} gains given, but model `{}` needs n + r = {} \
+                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)",
                     g.len(),
                     spec.model.name,
                     n + r,
@@ -371,7 +448,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             }
             Ok(g) => g,
             Err(e) => {
-                say_err(&format!("error: --gains: {e}\n"));
+                out.error(&format!("--gains: {e}"));
                 return EXIT_USAGE;
             }
         },
@@ -432,36 +509,43 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             return EXIT_SPEC_ERRORS;
         }
     };
-    match args.csv {
-        Some(path) => {
-            if let Err(code) = write_file(path, &rendered.csv) {
-                return code;
-            }
-            out.status(&format!("wrote {}", path.display()));
-        }
-        None if args.plot.is_none() => say_out(&rendered.csv),
-        None => {}
+    let mut files = Vec::new();
+    if let Some(path) = args.csv {
+        files.push(Planned::new(path.to_path_buf(), rendered.csv));
+    } else if args.plot.is_none() {
+        out.text("csv", &rendered.csv);
     }
-    if let Some(path) = args.plot {
-        let stem = path.with_extension("");
-        let inputs = PathBuf::from(format!("{}-inputs.svg", stem.display()));
-        for (p, text) in [
-            (path, &rendered.response_svg),
-            (&inputs, &rendered.inputs_svg),
-        ] {
-            if let Err(code) = write_file(p, text) {
-                return code;
-            }
-            out.status(&format!("wrote {}", p.display()));
-        }
+    if let (Some(path), Some(inputs)) = (args.plot, &inputs_plot) {
+        files.push(Planned::new(path.to_path_buf(), rendered.response_svg));
+        files.push(Planned::new(inputs.clone(), rendered.inputs_svg));
     }
-    EXIT_OK
+    match write_planned(out, &[args.file], &files) {
+        Ok(written) => {
+            for p in written {
+                out.wrote(&p);
+            }
+            EXIT_OK
+        }
+        Err(code) => code,
+    }
 }
 
-/// Where and how diagnostics and messages go.
+/// Where and how diagnostics and messages go. With `--message-format json`, nothing is
+/// printed on stdout until [`Output::finish`] prints the one JSON document of the run
+/// (README.md, "Machine-readable output"), whichever stage stopped it.
 struct Output {
     colour: bool,
     format: MessageFormat,
+    doc: std::cell::RefCell<JsonDoc>,
+}
+
+/// What a JSON-mode run collects for its one document.
+#[derive(Default)]
+struct JsonDoc {
+    diagnostics: Vec<serde_json::Value>,
+    errors: Vec<String>,
+    files: Vec<String>,
+    outputs: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Output {
@@ -473,25 +557,116 @@ impl Output {
                 std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
             }
         };
-        Output { colour, format }
+        Output {
+            colour,
+            format,
+            doc: Default::default(),
+        }
     }
 
-    /// Prints diagnostics (human: stderr; JSON: stdout).
+    fn json(&self) -> bool {
+        self.format == MessageFormat::Json
+    }
+
+    /// Reports diagnostics (human: stderr; JSON: the document's `diagnostics`).
     fn diagnostics(&self, name: &str, source: &str, diags: &[Diagnostic]) {
-        match self.format {
-            MessageFormat::Json => {
-                say_out(&format!("{}\n", diag::render::json(name, source, diags)))
+        if self.json() {
+            if let serde_json::Value::Array(items) = diag::render::json_value(name, source, diags) {
+                self.doc.borrow_mut().diagnostics.extend(items);
             }
-            MessageFormat::Human => {
-                // The same text a build script prints through robc::Config.
-                say_err(&diag::render::for_terminal(
-                    name,
-                    source,
-                    diags,
-                    self.colour,
-                ));
+        } else {
+            // The same text a build script prints through robc::Config.
+            say_err(&diag::render::for_terminal(
+                name,
+                source,
+                diags,
+                self.colour,
+            ));
+        }
+    }
+
+    /// A coded error that is not about a place in the spec (E0603): no source excerpt and
+    /// no "the spec has errors" summary.
+    fn coded_error(&self, d: &Diagnostic) {
+        let one = std::slice::from_ref(d);
+        if self.json() {
+            self.diagnostics("", "", one);
+        } else if self.colour {
+            say_err(&diag::render::colored("", "", one));
+        } else {
+            say_err(&diag::render::plain("", "", one));
+        }
+    }
+
+    /// A problem without a code (I/O, usage): always on stderr; in JSON mode also in the
+    /// document's `errors`.
+    fn error(&self, message: &str) {
+        say_err(&format!("error: {message}\n"));
+        if self.json() {
+            self.doc.borrow_mut().errors.push(message.to_string());
+        }
+    }
+
+    /// Text a command produces (a report, a CSV, ...): stdout, or in JSON mode the
+    /// document's `outputs.KIND` (appended to when a command produces several).
+    fn text(&self, kind: &str, text: &str) {
+        if !self.json() {
+            say_out(text);
+            return;
+        }
+        let mut doc = self.doc.borrow_mut();
+        match doc.outputs.get_mut(kind) {
+            Some(serde_json::Value::String(s)) => s.push_str(text),
+            _ => {
+                doc.outputs.insert(
+                    kind.to_string(),
+                    serde_json::Value::String(text.to_string()),
+                );
             }
         }
+    }
+
+    /// A JSON value a command produces (the JSON report): pretty-printed on stdout, or in
+    /// JSON mode the document's `outputs.KIND` as a value, not as a string.
+    fn value(&self, kind: &str, value: serde_json::Value) {
+        if self.json() {
+            self.doc
+                .borrow_mut()
+                .outputs
+                .insert(kind.to_string(), value);
+        } else {
+            let mut text = serde_json::to_string_pretty(&value)
+                .expect("a serde_json::Value always serialises");
+            text.push('\n');
+            say_out(&text);
+        }
+    }
+
+    /// A file written: a status line, and in JSON mode the document's `files`.
+    fn wrote(&self, path: &Path) {
+        self.status(&format!("wrote {}", path.display()));
+        if self.json() {
+            self.doc.borrow_mut().files.push(path.display().to_string());
+        }
+    }
+
+    /// Ends the run with exit code `code`; in JSON mode prints its one document.
+    fn finish(&self, code: i32) -> i32 {
+        if self.json() {
+            let doc = std::mem::take(&mut *self.doc.borrow_mut());
+            let value = serde_json::json!({
+                "exit_code": code,
+                "diagnostics": doc.diagnostics,
+                "errors": doc.errors,
+                "files": doc.files,
+                "outputs": doc.outputs,
+            });
+            let mut text = serde_json::to_string_pretty(&value)
+                .expect("a serde_json::Value always serialises");
+            text.push('\n');
+            say_out(&text);
+        }
+        code
     }
 
     /// A progress or status line (human mode only; JSON mode keeps stdout machine-readable).
@@ -557,6 +732,44 @@ fn say_out(s: &str) {
     }
 }
 
+/// An argument error found by the argument parser. With `--message-format json` among the
+/// arguments stdout still gets its one document (exit code 2, the message in `errors`) and
+/// stderr clap's message; otherwise clap prints and exits as usual. `--help` and
+/// `--version` print their text either way.
+pub fn argument_error(e: clap::Error, args: &[std::ffi::OsString]) -> i32 {
+    use clap::error::ErrorKind;
+    let json = args
+        .windows(2)
+        .any(|w| w[0] == "--message-format" && w[1] == "json")
+        || args.iter().any(|a| a == "--message-format=json");
+    let display = matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    );
+    if !json || display {
+        e.exit();
+    }
+    let _ = e.print();
+    let out = Output::new(ColorChoice::Never, MessageFormat::Json);
+    // clap's message up to its usage lines, on one line, without the `error: ` prefix.
+    let rendered = e.render().to_string();
+    let message: Vec<&str> = rendered
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let message = message.join(" ");
+    out.doc.borrow_mut().errors.push(
+        message
+            .strip_prefix("error: ")
+            .unwrap_or(&message)
+            .to_string(),
+    );
+    finish_stdout(out.finish(EXIT_USAGE))
+}
+
 /// Flushes stdout and gives the exit code: `code`, or [`EXIT_USAGE`] after a message on
 /// stderr when any write to stdout failed (`robc compile --emit json > /dev/full`).
 fn finish_stdout(code: i32) -> i32 {
@@ -588,7 +801,7 @@ struct Loaded {
 }
 
 /// Reads and checks a file. I/O problems are reported here and give `Err(EXIT_USAGE)`.
-fn load(file: &Path) -> Result<Loaded, i32> {
+fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
     let name = file.display().to_string();
     let mut bytes = Vec::new();
     let read = std::fs::File::open(file).and_then(|f| {
@@ -598,7 +811,7 @@ fn load(file: &Path) -> Result<Loaded, i32> {
             .read_to_end(&mut bytes)
     });
     if let Err(e) = read {
-        say_err(&format!("error: cannot read `{name}`: {e}\n"));
+        out.error(&format!("cannot read `{name}`: {e}"));
         return Err(EXIT_USAGE);
     }
     let (source, result) = robc::check_bytes(&name, &bytes);
@@ -610,15 +823,12 @@ fn load(file: &Path) -> Result<Loaded, i32> {
 }
 
 fn run_check(out: &Output, file: &Path) -> i32 {
-    let loaded = match load(file) {
+    let loaded = match load(out, file) {
         Ok(l) => l,
         Err(code) => return code,
     };
     match &loaded.result {
         Ok(spec) => {
-            if out.format == MessageFormat::Json {
-                say_out("[]\n");
-            }
             out.status(&format!("ok: {}", summary(&loaded.name, spec)));
             EXIT_OK
         }
@@ -645,13 +855,13 @@ fn summary(name: &str, spec: &robc::ir::Spec) -> String {
 fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit]) -> i32 {
     if out_dir.is_none() && emit.contains(&Emit::Plots) {
         // Plots are files: robc writes them only where it is told to.
-        say_err(
-            "error: --emit plots writes files (CSV and SVG per scenario): give an output \
-             directory with -o DIR\n",
+        out.error(
+            "--emit plots writes files (CSV and SVG per scenario): give an output directory \
+             with -o DIR",
         );
         return EXIT_USAGE;
     }
-    let loaded = match load(file) {
+    let loaded = match load(out, file) {
         Ok(l) => l,
         Err(code) => return code,
     };
@@ -659,14 +869,11 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         Ok(spec) => spec,
         Err(code) => return code,
     };
-    if out.format == MessageFormat::Json {
-        say_out("[]\n");
-    }
     out.status(&format!("checked {}", summary(&loaded.name, spec)));
     if let Some(dir) = out_dir
         && let Err(e) = std::fs::create_dir_all(dir)
     {
-        say_err(&format!("error: cannot create `{}`: {e}\n", dir.display()));
+        out.error(&format!("cannot create `{}`: {e}", dir.display()));
         return EXIT_USAGE;
     }
     if robc::sim::limits::has_limits(spec)
@@ -721,6 +928,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         kinds.retain(|k| *k != Emit::Simulator);
     }
     let mut missing = Vec::new();
+    let mut stdout = Vec::new();
+    let mut files = Vec::new();
     for kind in kinds {
         match emit_one(
             kind,
@@ -730,12 +939,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             out_dir,
             out,
         ) {
-            Ok(Emitted::Stdout(text)) => say_out(&text),
-            Ok(Emitted::Files(files)) => {
-                for f in files {
-                    out.status(&format!("wrote {}", f.display()));
-                }
-            }
+            Ok(Emitted::Stdout(text)) => stdout.push((kind, text)),
+            Ok(Emitted::Files(planned)) => files.extend(planned),
             Ok(Emitted::NotImplemented(why)) => {
                 out.status(&format!(
                     "not implemented yet: --emit {} ({why})",
@@ -744,6 +949,20 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
                 missing.push(kind.name());
             }
             Err(code) => return code,
+        }
+    }
+    match write_planned(out, &[file], &files) {
+        Ok(written) => {
+            for f in written {
+                out.wrote(&f);
+            }
+        }
+        Err(code) => return code,
+    }
+    for (kind, text) in stdout {
+        match text {
+            Stdout::Text(t) => out.text(kind.name(), &t),
+            Stdout::Json(v) => out.value(kind.name(), v),
         }
     }
     if !missing.is_empty() {
@@ -772,10 +991,16 @@ fn emit_one(
     Ok(match kind {
         Emit::Report => text_output(robc::report::text(compilation), out_dir, &stem, "txt")?,
         Emit::Json => {
-            let mut text = serde_json::to_string_pretty(&robc::report::json(compilation))
-                .expect("a serde_json::Value always serialises");
-            text.push('\n');
-            text_output(text, out_dir, &stem, "json")?
+            let value = robc::report::json(compilation);
+            match out_dir {
+                None => Emitted::Stdout(Stdout::Json(value)),
+                Some(_) => {
+                    let mut text = serde_json::to_string_pretty(&value)
+                        .expect("a serde_json::Value always serialises");
+                    text.push('\n');
+                    text_output(text, out_dir, &stem, "json")?
+                }
+            }
         }
         // One module holds controller, plant and simulator: both kinds write the files
         // `robc::Config::new().compile(..)` writes.
@@ -797,24 +1022,25 @@ fn emit_rust(
         ));
     };
     let Some(dir) = out_dir else {
-        return Ok(Emitted::Stdout(
+        return Ok(Emitted::Stdout(Stdout::Text(
             generated
                 .files
                 .iter()
                 .map(|f| f.contents.as_str())
                 .collect(),
-        ));
+        )));
     };
-    let mut files = Vec::new();
-    for f in &generated.files {
-        let path = dir.join(&f.path);
-        if let Err(e) = robc::build::write_if_changed(&path, &f.contents) {
-            say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-            return Err(EXIT_USAGE);
-        }
-        files.push(path);
-    }
-    Ok(Emitted::Files(files))
+    Ok(Emitted::Files(
+        generated
+            .files
+            .iter()
+            .map(|f| Planned {
+                path: dir.join(&f.path),
+                contents: f.contents.clone(),
+                if_changed: true,
+            })
+            .collect(),
+    ))
 }
 
 /// `--emit plots`: every scenario simulated with the designed gains; its CSV and both SVGs
@@ -829,8 +1055,8 @@ fn plots(
 ) -> Result<Emitted, i32> {
     let spec = &compilation.spec;
     if spec.scenarios.is_empty() {
-        say_err(&format!(
-            "error: --emit plots: `{}` has no scenario to simulate\n",
+        out.error(&format!(
+            "--emit plots: `{}` has no scenario to simulate",
             loaded.name
         ));
         return Err(EXIT_USAGE);
@@ -857,13 +1083,11 @@ fn plots(
         };
         let base = format!("{stem}-{}", scenario.name);
         for (name, text) in [
-            (format!("{base}.csv"), &rendered.csv),
-            (format!("{base}.svg"), &rendered.response_svg),
-            (format!("{base}-inputs.svg"), &rendered.inputs_svg),
+            (format!("{base}.csv"), rendered.csv),
+            (format!("{base}.svg"), rendered.response_svg),
+            (format!("{base}-inputs.svg"), rendered.inputs_svg),
         ] {
-            let path = dir.join(name);
-            write_file(&path, text)?;
-            files.push(path);
+            files.push(Planned::new(dir.join(name), text));
         }
     }
     Ok(Emitted::Files(files))
@@ -877,36 +1101,33 @@ fn text_output(
     ext: &str,
 ) -> Result<Emitted, i32> {
     match out_dir {
-        None => Ok(Emitted::Stdout(text)),
-        Some(dir) => {
-            let path = dir.join(format!("{stem}.{ext}"));
-            std::fs::write(&path, text).map_err(|e| {
-                say_err(&format!("error: cannot write `{}`: {e}\n", path.display()));
-                EXIT_USAGE
-            })?;
-            Ok(Emitted::Files(vec![path]))
-        }
+        None => Ok(Emitted::Stdout(Stdout::Text(text))),
+        Some(dir) => Ok(Emitted::Files(vec![Planned::new(
+            dir.join(format!("{stem}.{ext}")),
+            text,
+        )])),
     }
 }
 
-fn run_explain(code: &str) -> i32 {
+fn run_explain(out: &Output, code: &str) -> i32 {
     match codes::lookup(code) {
         Some(info) => {
-            say_out(&format!(
-                "{}: {}\n\n{}\n",
-                info.code,
-                info.title,
-                wrap(info.explanation, 80)
-            ));
+            out.text(
+                "explanation",
+                &format!(
+                    "{}: {}\n\n{}\n",
+                    info.code,
+                    info.title,
+                    wrap(info.explanation, 80)
+                ),
+            );
             EXIT_OK
         }
         None => {
             let suggestion = robc::sema::did_you_mean(code, codes::REGISTRY.iter().map(|c| c.code))
                 .map(|c| format!(" (did you mean {c}?)"))
                 .unwrap_or_default();
-            say_err(&format!(
-                "error: unknown diagnostic code `{code}`{suggestion}\n"
-            ));
+            out.error(&format!("unknown diagnostic code `{code}`{suggestion}"));
             EXIT_USAGE
         }
     }

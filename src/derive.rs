@@ -87,6 +87,10 @@ pub struct Derivation {
     pub open_loop_eval: Compiled,
     /// Warnings found on the way (W0001: the operating point is not an equilibrium).
     pub warnings: Diagnostics,
+    /// Whether each uncertain parameter enters A** (and so the closed loop) at all. The
+    /// grids and boxes of the later stages hold an unused one at its nominal value, so that
+    /// their cost grows with the parameters that matter (issue 18 item 7).
+    pub used: Vec<bool>,
 }
 
 impl Derivation {
@@ -96,13 +100,35 @@ impl Derivation {
     }
 
     /// The box Q with outward-rounded ends.
+    /// The box Q as intervals (outward-rounded), with a parameter that does not enter A**
+    /// held at its nominal value (see [`Derivation::used`]).
     pub fn q_box(&self) -> IntervalBox {
         IntervalBox::new(
             self.uncertain
                 .iter()
-                .map(|p| p.min.to_interval().hull(p.max.to_interval()))
+                .zip(&self.used)
+                .map(|(p, &used)| {
+                    if used {
+                        p.min.to_interval().hull(p.max.to_interval())
+                    } else {
+                        p.nominal.to_interval()
+                    }
+                })
                 .collect(),
         )
+    }
+
+    /// Moves a point of [`Self::q_box`] into Q as reported: each coordinate clamped to the
+    /// nearest floats of the exact bounds. The outward-rounded box reaches one rounding step
+    /// past a bound that is not a float (0.012000000000000002 for 0.012), and a reported
+    /// worst point or counterexample must lie in Q as the spec states it.
+    pub fn clamp_into_q(&self, q: &mut [f64]) {
+        for (x, p) in q.iter_mut().zip(&self.uncertain) {
+            let (lo, hi) = (p.min.to_f64(), p.max.to_f64());
+            if lo <= hi && !x.is_nan() {
+                *x = x.clamp(lo, hi);
+            }
+        }
     }
 
     /// The nominal point of Q (f64).
@@ -294,11 +320,22 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
     };
     let a_star_star_eval =
         Compiled::new(&ctx, &numeric.a_star_star.data, &params).map_err(internal)?;
+    a_star_star_in_range(&a_star_star_eval, &uncertain, n + r + 1, model.span)?;
     let mut tilde = numeric.a_tilde.data.clone();
     tilde.extend(numeric.b_tilde.iter().cloned());
     let a_tilde_eval = Compiled::new(&ctx, &tilde, &params).map_err(internal)?;
     let open_loop_eval = Compiled::new(&ctx, &numeric.open_loop, &params).map_err(internal)?;
     let (basis, a_star_star_basis) = basis_expansion(&ctx, &numeric.a_star_star);
+    let used = params
+        .iter()
+        .map(|&v| {
+            numeric
+                .a_star_star
+                .data
+                .iter()
+                .any(|p| ctx.poly_depends_on(p, v))
+        })
+        .collect();
 
     Ok(Derivation {
         model: model.name.clone(),
@@ -317,6 +354,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         a_tilde_eval,
         open_loop_eval,
         warnings,
+        used,
     })
 }
 
@@ -549,7 +587,7 @@ fn compare(
     while let Some(bx) = stack.pop() {
         boxes += 1;
         let mid = bx.midpoint();
-        let at_mid: Vec<Interval> = mid.iter().map(|&m| Interval::point(m)).collect();
+        let at_mid = point_box(&mid);
         let within = match (comp.eval_interval(&bx.0), comp.eval_interval(&at_mid)) {
             (Ok(v), Ok(vm)) => {
                 // diff(X) lies in diff(m) + sum_k d diff / d q_k (X) (X_k - m_k).
@@ -865,18 +903,34 @@ fn check_continuity(
             if origin.is_some() && origin != Some(span) {
                 diag = diag.with_secondary(span, format!("{name} comes from here"));
             }
-            for p in uncertain {
-                diag = diag.with_secondary(
-                    p.span,
+            errors.push(with_ranges(diag, uncertain));
+        } else if let Some((at, proved)) = find_overflow(&comp, &q) {
+            // Defined everywhere but not representable: an entry that overflows f64
+            // somewhere in Q (issue 14 item 1) would turn every later numeric kernel's
+            // input infinite; it is refused here with the entry and the point.
+            let near = point_text(uncertain, &at);
+            let (title, label) = if proved {
+                (
+                    format!("{name} leaves the range of floating-point numbers on Q"),
+                    format!("this value is not finite in f64 at {near}"),
+                )
+            } else {
+                (
                     format!(
-                        "{} ranges over [{}, {}]",
-                        p.name,
-                        p.min.to_f64(),
-                        p.max.to_f64()
+                        "robc cannot show that {name} stays within the range of floating-point \
+                         numbers on Q"
                     ),
-                );
-            }
-            errors.push(diag);
+                    format!(
+                        "no finite bound near {near} within {CONTINUITY_DEPTH} bisections and \
+                         {CONTINUITY_BOXES} boxes"
+                    ),
+                )
+            };
+            let diag = Diagnostic::error("E0306", title)
+                .with_primary(span, label)
+                .with_note("the design, the certificate and the generated code compute in f64")
+                .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay below about 1e308");
+            errors.push(with_ranges(diag, uncertain));
         }
     }
     if errors.is_empty() {
@@ -884,6 +938,168 @@ fn check_continuity(
     } else {
         Err(errors)
     }
+}
+
+/// E0306 for A** itself: its entries are products of entries of A, b and c that are each
+/// finite on Q, and may still overflow f64 (issue 14 item 1). Names the first entry that is
+/// not finite at the point found.
+fn a_star_star_in_range(
+    comp: &Compiled,
+    uncertain: &[ParamInfo],
+    size: usize,
+    model_span: Span,
+) -> Result<(), Diagnostics> {
+    let q = IntervalBox::new(
+        uncertain
+            .iter()
+            .map(|p| p.min.to_interval().hull(p.max.to_interval()))
+            .collect(),
+    );
+    let Some((at, proved)) = find_overflow(comp, &q) else {
+        return Ok(());
+    };
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let entry = comp
+        .eval_interval_into(&point_box(&at), &mut Vec::new(), &mut out)
+        .ok()
+        .and_then(|()| {
+            out.iter()
+                .position(|v| !(v.lo.is_finite() && v.hi.is_finite()))
+        })
+        .map(|k| format!("A**[{}, {}]", k / size + 1, k % size + 1));
+    let near = point_text(uncertain, &at);
+    let what = entry.unwrap_or_else(|| "an entry of A**".into());
+    let title = if proved {
+        format!("{what} leaves the range of floating-point numbers on Q")
+    } else {
+        format!(
+            "robc cannot show that {what} stays within the range of floating-point numbers on Q"
+        )
+    };
+    let diag = Diagnostic::error("E0306", title)
+        .with_primary(
+            model_span,
+            if proved {
+                format!("A** of this model is not finite in f64 at {near}")
+            } else {
+                format!("no finite bound on A** near {near}")
+            },
+        )
+        .with_note("A** (method.md section 3) multiplies entries of A, b and c; each is finite on Q, their products are not")
+        .with_help("narrow the interval of the uncertain parameter, or rescale the model (other units) so its entries stay smaller");
+    Err(vec![with_ranges(diag, uncertain)])
+}
+
+/// `q1 = 1.5, q2 = 3`: a point of Q in the parameters' names.
+fn point_text(uncertain: &[ParamInfo], at: &[f64]) -> String {
+    let parts: Vec<String> = uncertain
+        .iter()
+        .zip(at)
+        .map(|(p, v)| format!("{} = {v}", p.name))
+        .collect();
+    parts.join(", ")
+}
+
+/// A secondary label on each uncertain parameter's declaration giving its interval.
+fn with_ranges(mut diag: Diagnostic, uncertain: &[ParamInfo]) -> Diagnostic {
+    for p in uncertain {
+        diag = diag.with_secondary(
+            p.span,
+            format!(
+                "{} ranges over [{}, {}]",
+                p.name,
+                p.min.to_f64(),
+                p.max.to_f64()
+            ),
+        );
+    }
+    diag
+}
+
+/// Branch and bound over `q` for an entry that is defined on all of Q: `None` when every
+/// piece has a finite enclosure; otherwise a point where the entry is not finite in f64
+/// (`true`: evaluated there as a point), or the midpoint of the last piece the search could
+/// not bound (`false`).
+fn find_overflow(comp: &Compiled, q: &IntervalBox) -> Option<(Vec<f64>, bool)> {
+    let mut scratch = Vec::new();
+    let mut out = vec![Interval::ZERO; comp.n_outputs()];
+    let finite = |out: &[Interval]| out.iter().all(|v| v.lo.is_finite() && v.hi.is_finite());
+    bisect_until(q, |bx, last| {
+        if comp
+            .eval_interval_into(&bx.0, &mut scratch, &mut out)
+            .is_ok()
+            && finite(&out)
+        {
+            return Piece::Holds;
+        }
+        for at in probe_points(bx) {
+            if comp
+                .eval_interval_into(&point_box(&at), &mut scratch, &mut out)
+                .is_ok()
+                && !finite(&out)
+            {
+                return Piece::Fails((at, true));
+            }
+        }
+        if last {
+            Piece::Fails((bx.midpoint(), false))
+        } else {
+            Piece::Split
+        }
+    })
+}
+
+/// What [`bisect_until`] learns from one piece of Q.
+enum Piece<T> {
+    /// The property holds on the whole piece.
+    Holds,
+    /// It fails, with what the caller reports.
+    Fails(T),
+    /// Undecided: bisect the piece.
+    Split,
+}
+
+/// Depth-first bisection of `q` (widest side first) for the continuity and range checks:
+/// `test(piece, last)` decides each piece; `last` is true when the piece may not be split
+/// again ([`CONTINUITY_DEPTH`] bisections, [`CONTINUITY_BOXES`] boxes, or a point), and
+/// then `test` must not answer `Split`. The first failure ends the search.
+fn bisect_until<T>(
+    q: &IntervalBox,
+    mut test: impl FnMut(&IntervalBox, bool) -> Piece<T>,
+) -> Option<T> {
+    let mut stack = vec![(q.clone(), 0u32)];
+    let mut boxes = 0usize;
+    while let Some((bx, depth)) = stack.pop() {
+        boxes += 1;
+        let last = depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0;
+        match test(&bx, last) {
+            Piece::Holds => {}
+            Piece::Fails(found) => return Some(found),
+            Piece::Split => {
+                let (l, r) = bx.bisect_widest();
+                stack.push((r, depth + 1));
+                stack.push((l, depth + 1));
+            }
+        }
+    }
+    None
+}
+
+/// The points of a box the diagnoses evaluate at: its vertices (up to ten sides) and its
+/// midpoint.
+fn probe_points(bx: &IntervalBox) -> Vec<Vec<f64>> {
+    let mut points = if bx.dim() <= 10 {
+        bx.vertices()
+    } else {
+        Vec::new()
+    };
+    points.push(bx.midpoint());
+    points
+}
+
+/// A point as a box of point intervals.
+fn point_box(at: &[f64]) -> Vec<Interval> {
+    at.iter().map(|&m| Interval::point(m)).collect()
 }
 
 /// What a failed continuity search knows at the point it stopped.
@@ -901,12 +1117,7 @@ enum Found {
 /// evaluating at its vertices and midpoint exactly (where the failing atom's argument is
 /// rational) and as point enclosures. Returns what is known and the point it concerns.
 fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) -> (Found, Vec<f64>) {
-    let mut candidates = if bx.dim() <= 10 {
-        bx.vertices()
-    } else {
-        Vec::new()
-    };
-    candidates.push(bx.midpoint());
+    let candidates = probe_points(bx);
     let mut out_of_range = None;
     for at in &candidates {
         match at_point(ctx, comp, params, at) {
@@ -925,10 +1136,9 @@ fn classify(ctx: &Context, comp: &Compiled, params: &[Var], bx: &IntervalBox) ->
 
 /// What evaluation at the single point `at` shows (see [`classify`]).
 fn at_point(ctx: &Context, comp: &Compiled, params: &[Var], at: &[f64]) -> Found {
-    let point: Vec<Interval> = at.iter().map(|&m| Interval::point(m)).collect();
     let mut scratch = Vec::new();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
-    let Err((slot, _)) = comp.eval_interval_into(&point, &mut scratch, &mut out) else {
+    let Err((slot, _)) = comp.eval_interval_into(&point_box(at), &mut scratch, &mut out) else {
         return Found::Undecided;
     };
     let exact: Vec<Option<Rational>> = at
@@ -966,25 +1176,15 @@ fn find_discontinuity(
     comp: &Compiled,
     q: &IntervalBox,
 ) -> Option<(usize, DomainError, IntervalBox)> {
-    let mut stack = vec![(q.clone(), 0u32)];
-    let mut boxes = 0usize;
     let mut scratch = Vec::new();
     let mut out = vec![Interval::ZERO; comp.n_outputs()];
-    while let Some((bx, depth)) = stack.pop() {
-        boxes += 1;
+    bisect_until(q, |bx, last| {
         match comp.eval_interval_into(&bx.0, &mut scratch, &mut out) {
-            Ok(()) => continue,
-            Err((slot, d)) => {
-                if depth >= CONTINUITY_DEPTH || boxes >= CONTINUITY_BOXES || bx.dim() == 0 {
-                    return Some((slot, d, bx));
-                }
-                let (l, r) = bx.bisect_widest();
-                stack.push((r, depth + 1));
-                stack.push((l, depth + 1));
-            }
+            Ok(()) => Piece::Holds,
+            Err((slot, d)) if last => Piece::Fails((slot, d, bx.clone())),
+            Err(_) => Piece::Split,
         }
-    }
-    None
+    })
 }
 
 /// A~, b~, the determinants, adj(sI - A~) b~ and A** from A, b, c (method.md sections 2-3).

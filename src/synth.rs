@@ -852,10 +852,19 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::Design) -> Dia
             for r in reasons {
                 d = d.with_note(r.clone());
             }
-            d.with_help(
-                "check the interval of each uncertain parameter, allow a higher `core degree`, \
-                 or give a T in the design block",
-            )
+            // Suggest only what the search has not tried (issue 14 item 10): every core
+            // degree up to N - 1 is tried unless `core degree` keeps it lower.
+            let highest = p.a_star_star.size.saturating_sub(2) as u32;
+            d.with_help(match options.core_degree {
+                Some(k) if k < highest => format!(
+                    "check the interval of each uncertain parameter, allow a higher `core degree` \
+                     (this spec keeps it at most {k}; up to {highest} is possible), or give a T \
+                     in the design block"
+                ),
+                _ => "check the interval of each uncertain parameter, or give a T in the design \
+                      block (the search tried every core degree, with columns of small integers)"
+                    .to_string(),
+            })
         }
         SynthError::Staircase(StaircaseError::GivenShape {
             expected,
@@ -1085,6 +1094,9 @@ pub fn to_json(d: &Design) -> serde_json::Value {
         "eps": d.steps.iter().map(|s| num(s.eps)).collect::<Vec<_>>(),
         "eps_rules": d.steps.iter().map(|s| s.rule.describe()).collect::<Vec<_>>(),
         "gains": d.gains.iter().map(|g| num(*g)).collect::<Vec<_>>(),
+        // The exact rationals when the design knows them (null otherwise): the floats in
+        // "gains" are their nearest f64s.
+        "gains_exact": d.gains_exact.as_ref().map(|g| g.iter().map(|x| x.to_string()).collect::<Vec<_>>()),
         "control_law": control_law(d),
         "margin": {"worst_spectral_abscissa": num(d.margin),
                    "at": d.param_names.iter().zip(&d.margin_at).map(|(n, v)| (n.clone(), num(*v))).collect::<serde_json::Map<_, _>>()},
@@ -1129,32 +1141,39 @@ pub fn design_with(
         output: spec.model.output.name.clone(),
         span: spec.design.span,
     };
-    synthesise_with(&p, &spec.design, feasible).map_err(|e| {
-        let mut diag = to_diagnostic(&e, &p, &spec.design);
-        if matches!(
-            e,
-            SynthError::Staircase(
-                StaircaseError::NoColumn { .. } | StaircaseError::GivenNoColumn { .. }
-            ) | SynthError::EmptyRegion { .. }
-        ) {
-            // The structural reason first: it explains the notes of the search below it.
-            if let Some(note) = unstabilisable_note(d) {
-                diag.notes.insert(0, note);
-                diag.help = Some(
+    synthesise_with(&p, &spec.design, feasible)
+        .map(|mut design| {
+            // The margin's worst point lies in Q as the spec states it.
+            d.clamp_into_q(&mut design.margin_at);
+            design
+        })
+        .map_err(|e| {
+            let mut diag = to_diagnostic(&e, &p, &spec.design);
+            if matches!(
+                e,
+                SynthError::Staircase(
+                    StaircaseError::NoColumn { .. } | StaircaseError::GivenNoColumn { .. }
+                ) | SynthError::EmptyRegion { .. }
+            ) {
+                // The structural reason first: it explains the notes of the search below it.
+                if let Some(note) = unstabilisable_note(d) {
+                    diag.notes.insert(0, note);
+                    diag.help = Some(
                     "no T or eps can help while such a mode exists: change the model (its input \
                      or its output) or narrow the interval of the uncertain parameters"
                         .into(),
                 );
+                }
             }
-        }
-        vec![diag]
-    })
+            vec![diag]
+        })
 }
 
 /// A note for a failed design: the points of Q (the nominal point and a grid: 5 values
-/// per parameter up to three parameters, the corners up to six) where (A~(q), b~(q)) has a
-/// mode that no gain can move and that is not stable, so that no fixed gain can stabilise
-/// the loop (see [`stabilisable`]).
+/// per parameter up to three parameters, the corners up to six; when none of them shows
+/// one, the points between them where the pair loses controllability, see
+/// [`stabilisable::controllability_losses`]) where (A~(q), b~(q)) has a mode that no gain
+/// can move and that is not stable, so that no fixed gain can stabilise the loop.
 fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     let n = d.big_n();
     let levels: usize = match d.uncertain.len() {
@@ -1180,13 +1199,36 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
             points.push(q);
         }
     }
-    let mut bad = Vec::new();
-    for q in &points {
-        let (a, b) = d.a_tilde_at(q);
-        let modes = stabilisable::unstabilisable_modes(&a, &b, n);
-        if !modes.is_empty() {
-            bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
+    let test = |points: &[Vec<f64>]| {
+        let mut bad = Vec::new();
+        for q in points {
+            let (a, b) = d.a_tilde_at(q);
+            let modes = stabilisable::unstabilisable_modes(&a, &b, n);
+            if !modes.is_empty() {
+                bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
+            }
         }
+        bad
+    };
+    let mut bad = test(&points);
+    let between = bad.is_empty();
+    if between {
+        // Where the pair loses controllability between the grid's points (issue 14 item
+        // 10): along the axis lines through the nominal point (and, up to two parameters,
+        // through every grid point).
+        let (lo, hi): (Vec<f64>, Vec<f64>) = d
+            .uncertain
+            .iter()
+            .map(|p| (p.min.to_f64(), p.max.to_f64()))
+            .unzip();
+        let bases: Vec<Vec<f64>> = if d.uncertain.len() <= 2 {
+            points.clone()
+        } else {
+            points[..1].to_vec()
+        };
+        let pair_at = |q: &[f64]| d.a_tilde_at(q);
+        let losses = stabilisable::controllability_losses(&pair_at, n, &lo, &hi, &bases);
+        bad = test(&losses);
     }
     let (q, modes_at, no_input) = bad.first()?;
     let at: Vec<String> = d
@@ -1225,7 +1267,16 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         },
         if count > 1 { "they are" } else { "it is" },
     );
-    if bad.len() > 1 {
+    if between {
+        note.push_str(
+            " (found between the points of the sample grid, where the controllability \
+             determinant of (A~, b~) vanishes",
+        );
+        if bad.len() > 1 {
+            note.push_str(&format!("; and at {} more such points", bad.len() - 1));
+        }
+        note.push(')');
+    } else if bad.len() > 1 {
         note.push_str(&format!(
             " (the same at {} more of the {} points tested: the nominal point and a grid of Q)",
             bad.len() - 1,

@@ -134,3 +134,133 @@ fn synthesis_error_cases() {
         insta::assert_snapshot!(robc::diag::render::plain(&name, &src, &diags));
     });
 }
+
+/// Issue 14 item 12: the box the verifier works on is rounded outward, one rounding step
+/// past a bound that is not a float (6.1 here); every reported point is clamped back into
+/// Q as the spec states it, and the certificate of the F-16 design reports its points there.
+#[test]
+fn reported_points_lie_in_q_as_stated() {
+    let src = std::fs::read_to_string("examples/f16.rt")
+        .unwrap()
+        .replace("CLa in [1.5, 6.0]", "CLa in [1.5, 6.1]");
+    let spec = robc::check("f16b.rt", &src).unwrap();
+    let d = robc::derive::derive(&spec).unwrap();
+    let hi = d.q_box().0[0].hi;
+    assert!(hi > 6.1, "the enclosure reaches past 6.1: {hi}");
+    let mut p = vec![hi];
+    d.clamp_into_q(&mut p);
+    assert_eq!(p, vec![6.1]);
+    let c = robc::verify::certify(&d, &[4450.0, 2250.0, 0.0, -300.0]);
+    for q in [&c.worst_at, &c.damping_at] {
+        assert!((1.5..=6.1).contains(&q[0]), "{q:?}");
+    }
+    // The exact gains are in the JSON next to the floats.
+    let f16 = robc::compile(
+        "examples/f16.rt",
+        &std::fs::read_to_string("examples/f16.rt").unwrap(),
+    )
+    .unwrap();
+    let doc = robc::report::json(&f16);
+    let exact = doc["gains_exact"].as_array().expect("gains_exact");
+    assert_eq!(exact.len(), doc["gains"].as_array().unwrap().len());
+    for (e, g) in exact.iter().zip(doc["gains"].as_array().unwrap()) {
+        let r: num_rational::BigRational = e.as_str().unwrap().parse().unwrap();
+        let f = num_traits::ToPrimitive::to_f64(&r).unwrap();
+        assert_eq!(f, g.as_f64().unwrap(), "{e} is the exact value of {g}");
+    }
+}
+
+/// Issue 14 item 11: an epsilon written as a decimal, as an exact fraction or as a constant
+/// expression is the same exact number, so the three specs design the same exact gains.
+#[test]
+fn epsilon_as_decimal_fraction_or_expression_designs_the_same_gains() {
+    let spec = |eps: &str| {
+        format!(
+            "model m {{\n  const k = 2\n  uncertain p in [1, 2] nominal 3/2\n  state x\n  \
+             state v\n  input u\n  output x\n  A = [[0, 1], [-k, -p]]\n  b = [0, 1]\n}}\n\
+             design {{\n  track x order 1\n  epsilon = {eps}\n}}\n"
+        )
+    };
+    let gains = |eps: &str| {
+        let src = spec(eps);
+        let c = robc::compile("eps.rt", &src).unwrap_or_else(|d| {
+            panic!("{eps}:\n{}", robc::diag::render::plain("eps.rt", &src, &d))
+        });
+        (
+            c.design.gains,
+            c.design.gains_exact.expect("exact eps gives exact gains"),
+        )
+    };
+    let decimal = gains("[0.5, 0.093]");
+    assert_eq!(gains("[1/2, 93/1000]"), decimal);
+    assert_eq!(gains("[1/k, 93/(500*k)]"), decimal);
+    // A different eps gives different gains: the values are really read.
+    assert_ne!(gains("[1/3, 93/1000]").1, decimal.1);
+}
+
+/// Issue 14 item 9: a row that cannot be an up-augmentation row no longer ends the search;
+/// the core that starts at it is tried. This plant (found by a random search over small
+/// plants) is blocked at row 2 with a core of degree 1 and designs, certified, with the
+/// core of degree 3 that starts at row 1 (before, E0401 with the advice to allow a higher
+/// core degree, which was the default already).
+#[test]
+fn a_row_that_blocks_the_staircase_moves_the_search_to_the_core_that_starts_there() {
+    let src = "model m {\n  uncertain q in [1, 2] nominal 3/2\n  state x0\n  state x1\n  input u\n  \
+               output x0\n  A = [[2, 2], [2, -1]]\n  b = [1, q]\n  c = [1, -1]\n}\n\
+               design { track x0 order 2 }\n";
+    let c = robc::compile("jump.rt", src)
+        .unwrap_or_else(|d| panic!("{}", robc::diag::render::plain("jump.rt", src, &d)));
+    assert_eq!(c.design.staircase.core_degree, 3);
+    assert!(c.certificate.certified);
+    assert!(
+        c.certificate.worst_spectral_abscissa < -0.5,
+        "{}",
+        c.certificate.worst_spectral_abscissa
+    );
+    // Asked to keep the core at degree 1, the same plant has no staircase.
+    let one = src.replace("order 2 }", "order 2  core degree 1 }");
+    let e = robc::compile("jump.rt", &one).map(|_| ()).unwrap_err();
+    assert_eq!(e[0].code, "E0401");
+    assert!(e[0].message.contains("row 2"), "{}", e[0].message);
+    // The spec kept the degree low, so a higher one is worth suggesting.
+    let help = e[0].help.as_deref().unwrap_or_default();
+    assert!(
+        help.contains("allow a higher `core degree` (this spec keeps it at most 1; up to 3"),
+        "{help}"
+    );
+}
+
+/// Issue 18 item 7: parameters that do not enter A** do not enter the search. The same
+/// plant with seven unused parameters declared designs the same gains, bit for bit, and its
+/// certificate's sweep has as many points as without them.
+#[test]
+fn unused_parameters_do_not_enter_the_search() {
+    let used = "  uncertain a in [1, 2]\n  uncertain b in [1, 2]\n  uncertain c in [1, 2]\n";
+    let unused: String = (1..=7)
+        .map(|k| format!("  uncertain d{k} in [1, 2]\n"))
+        .collect();
+    let spec = |params: &str| {
+        format!(
+            "model m {{\n{params}  state x1\n  state x2\n  state x3\n  input u\n  output x1\n  \
+             A = [[0, 1, 0], [0, 0, 1], [-a, -b, -c]]\n  b = [0, 0, 1]\n}}\n\
+             design {{ track x1 order 1 }}\n"
+        )
+    };
+    let compile = |src: String| {
+        robc::compile("m.rt", &src)
+            .unwrap_or_else(|d| panic!("{}", robc::diag::render::plain("m.rt", &src, &d)))
+    };
+    let three = compile(spec(used));
+    let ten = compile(spec(&format!("{used}{unused}")));
+    assert_eq!(
+        ten.derivation.used,
+        [vec![true; 3], vec![false; 7]].concat()
+    );
+    assert_eq!(bits(&ten.design.gains), bits(&three.design.gains));
+    assert_eq!(ten.certificate.grid_points, three.certificate.grid_points);
+    assert!(ten.certificate.certified);
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}

@@ -356,9 +356,13 @@ pub static REGISTRY: &[CodeInfo] = &[
         title: "a value outside the range of floating-point numbers",
         explanation: "An entry of A, b or c overflows (exceeds about 1.8e308) or underflows to \
                       0 (below about 2.2e-308) somewhere in Q, for example exp(q) as a \
-                      denominator with q down to -800. The design, the certificate and the \
-                      generated code compute in f64, so robc cannot use such an entry. \
-                      Rescale the model (other units) or narrow the parameter's interval.",
+                      denominator with q down to -800, or -q^64 with q up to 1e5; or an entry \
+                      of A** does, although every entry of A, b and c is finite (A** multiplies \
+                      them). robc finds such a point by interval arithmetic over Q, bisecting \
+                      where the bounds are too coarse, and names the entry and the point. The \
+                      design, the certificate and the generated code compute in f64, so robc \
+                      cannot use such an entry. Rescale the model (other units) or narrow the \
+                      parameter's interval.",
     },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {
@@ -367,8 +371,11 @@ pub static REGISTRY: &[CodeInfo] = &[
         explanation: "robc searched for an invertible T such that A** T contains a positive \
                       antisymmetric staircase (method.md section 4): column k of A** T must \
                       vanish identically above row k and be positive on all of Q at row k, and \
-                      the last column must be a robustly Hurwitz core. The message names the \
-                      first row for which no column could be found; the notes say why (the \
+                      the last column must be a robustly Hurwitz core. Every core degree allowed \
+                      is tried (a row that cannot be an up-augmentation row moves the search to \
+                      the core that starts at it); the message names the row where the attempt \
+                      that got deepest was blocked, a note says where each other degree was \
+                      blocked, and the other notes say why (the \
                       nullspace of the rows above forces the row to vanish, or every candidate \
                       column changes sign on Q, with the point where it fails, or positivity \
                       stayed undecided). Robust tracking by this method is then not established: \
@@ -530,6 +537,18 @@ pub static REGISTRY: &[CodeInfo] = &[
                       fine if `robc check` accepts it; this points at a gap in the formatter \
                       (or at a file so close to the 1 MiB limit that indentation pushes it \
                       over). Please report the file.",
+    },
+    CodeInfo {
+        code: "E0603",
+        title: "output would replace an input or another output",
+        explanation: "robc never writes over a file it read, and never writes two outputs of \
+                      one run to the same path: `robc compile x.json -o .` would replace the \
+                      spec `x.json` with its own JSON report, and `robc simulate --csv a.svg \
+                      --plot a.svg` would lose the trace. Paths are compared after resolving \
+                      `.`, `..` and symbolic links (and hard links, where the system tells), \
+                      and every output is checked before the first one is written, so a \
+                      refused run writes nothing. Choose another output directory or file \
+                      name. (`robc fmt` rewrites its files in place on purpose.)",
     },
     // ---- W0xxx: warnings ------------------------------------------------------------------
     CodeInfo {

@@ -82,9 +82,20 @@ pub fn coefficient_matrix(d: &Derivation) -> CoefficientMatrix {
 
 /// The box Q of a derivation.
 pub fn param_box(d: &Derivation) -> ParamBox {
+    // A parameter that does not enter A** is held at its nominal value: it changes nothing,
+    // and a grid over it would multiply the work (issue 18 item 7).
+    let (lo, hi) = d
+        .uncertain
+        .iter()
+        .zip(&d.used)
+        .map(|(p, &used)| match used {
+            true => (p.min.to_f64(), p.max.to_f64()),
+            false => (p.nominal.to_f64(), p.nominal.to_f64()),
+        })
+        .unzip();
     ParamBox {
         names: d.uncertain.iter().map(|p| p.name.clone()).collect(),
-        lo: d.uncertain.iter().map(|p| p.min.to_f64()).collect(),
-        hi: d.uncertain.iter().map(|p| p.max.to_f64()).collect(),
+        lo,
+        hi,
     }
 }

@@ -1,0 +1,244 @@
+//! Writing output files safely: every file robc writes (reports, JSON, CSV, SVG, generated
+//! Rust, design snapshots, formatted specs) goes through [`write_atomic`], and the command
+//! line checks its planned outputs with [`Outputs`] before writing any of them (issue 14,
+//! items 5 and 6).
+
+use crate::diag::Diagnostic;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `contents` to `path` so that `path` holds either its old contents or all of the
+/// new ones, never a truncated file: the bytes go to a uniquely named temporary file in the
+/// same directory (so the rename stays on one file system), which is then renamed over
+/// `path`. An interrupt or a full disk leaves at worst a stray `.NAME.robc-*.tmp` file.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    // A symlinked output is written through, as a plain write would: the rename replaces
+    // the link's target, not the link.
+    let target = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)?,
+        _ => path.to_path_buf(),
+    };
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = target
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a file path"))?;
+    let (tmp, mut file) = create_temp(&dir, &name.to_string_lossy())?;
+    let written = (|| {
+        file.write_all(contents)?;
+        // Keep the permissions of the file being replaced (a rename would drop them).
+        if let Ok(old) = std::fs::metadata(&target) {
+            file.set_permissions(old.permissions())?;
+        }
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&tmp, &target)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
+/// A new, uniquely named file `DIR/.NAME.robc-PID-N.tmp`; `create_new` never opens a file
+/// someone else made, whatever its name.
+fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, std::fs::File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    loop {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.robc-{}-{n}.tmp", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// The code of an output that would replace an input or another output of the same run.
+pub const COLLISION: &str = "E0603";
+
+/// The files one run reads and the files it is about to write. An output may replace
+/// neither an input (`robc compile x.json -o .` would replace the spec with its own report)
+/// nor an output planned earlier in the run (one of them would be lost).
+#[derive(Debug, Default)]
+pub struct Outputs {
+    inputs: Vec<(PathBuf, Key)>,
+    planned: Vec<(PathBuf, Key)>,
+}
+
+/// What identifies a file: its resolved absolute path and, for a file that exists, its
+/// device and inode (so that a hard link to an input is seen too).
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Key {
+    path: PathBuf,
+    id: Option<(u64, u64)>,
+}
+
+impl Key {
+    fn of(path: &Path) -> Key {
+        Key {
+            path: resolve(path),
+            id: file_id(path),
+        }
+    }
+    fn same(&self, other: &Key) -> bool {
+        self.path == other.path || (self.id.is_some() && self.id == other.id)
+    }
+}
+
+#[cfg(unix)]
+fn file_id(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
+#[cfg(not(unix))]
+fn file_id(_path: &Path) -> Option<(u64, u64)> {
+    None
+}
+
+/// The absolute path with symlinks resolved as far as the file system allows: a path that
+/// does not exist (yet) is its nearest existing ancestor, canonicalised, joined with the
+/// rest. Never fails: at worst the path joined to the current directory.
+fn resolve(path: &Path) -> PathBuf {
+    use std::path::Component;
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return p;
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match path.components().next_back() {
+        Some(Component::Normal(name)) => resolve(parent).join(name),
+        // `..` of a directory that does not exist: lexically its parent (no link to follow).
+        Some(Component::ParentDir) => {
+            let mut p = resolve(parent);
+            p.pop();
+            p
+        }
+        // The root, or a current directory that cannot be canonicalised.
+        _ => std::env::current_dir()
+            .map(|d| d.join(path))
+            .unwrap_or_else(|_| path.to_path_buf()),
+    }
+}
+
+impl Outputs {
+    pub fn new() -> Outputs {
+        Outputs::default()
+    }
+
+    /// Records a file the run reads.
+    pub fn input(&mut self, path: &Path) {
+        self.inputs.push((path.to_path_buf(), Key::of(path)));
+    }
+
+    /// Records a file the run is about to write; refuses (E0603) when it is an input or was
+    /// already planned.
+    pub fn plan(&mut self, path: &Path) -> Result<(), Box<Diagnostic>> {
+        let key = Key::of(path);
+        if let Some((input, _)) = self.inputs.iter().find(|(_, k)| k.same(&key)) {
+            return Err(Box::new(
+                Diagnostic::error(
+                    COLLISION,
+                    format!(
+                        "refusing to write `{}`: it is the input `{}`",
+                        path.display(),
+                        input.display()
+                    ),
+                )
+                .with_help("choose another output directory or file name"),
+            ));
+        }
+        if let Some((first, _)) = self.planned.iter().find(|(_, k)| k.same(&key)) {
+            return Err(Box::new(
+                Diagnostic::error(
+                    COLLISION,
+                    format!(
+                        "refusing to write `{}`: this run also writes `{}` there",
+                        path.display(),
+                        first.display()
+                    ),
+                )
+                .with_help("give the outputs different names"),
+            ));
+        }
+        self.planned.push((path.to_path_buf(), key));
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("robc-output-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn atomic_write_replaces_the_whole_file_and_leaves_no_temporary() {
+        let d = dir("atomic");
+        let p = d.join("a.txt");
+        write_atomic(&p, b"first, longer contents").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        let names: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // The replaced file's permissions survive, and a symlink is written through.
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+            let link = d.join("link.txt");
+            std::os::unix::fs::symlink(&p, &link).unwrap();
+            write_atomic(&link, b"third").unwrap();
+            assert!(
+                std::fs::symlink_metadata(&link)
+                    .unwrap()
+                    .file_type()
+                    .is_symlink()
+            );
+            assert_eq!(std::fs::read(&p).unwrap(), b"third");
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o600);
+            std::fs::remove_file(&link).unwrap();
+        }
+        // A directory that does not exist is an error, not a panic.
+        assert!(write_atomic(&d.join("no/such/b.txt"), b"x").is_err());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_output_may_be_neither_an_input_nor_planned_twice() {
+        let d = dir("plan");
+        let spec = d.join("x.txt");
+        std::fs::write(&spec, "spec").unwrap();
+        let mut o = Outputs::new();
+        o.input(&spec);
+        // The same file through another spelling of its path.
+        let other = d.join(".").join("x.txt");
+        assert_eq!(o.plan(&other).unwrap_err().code, COLLISION);
+        o.plan(&d.join("x.json")).unwrap();
+        assert_eq!(o.plan(&d.join("x.json")).unwrap_err().code, COLLISION);
+        // Paths that do not exist, below a directory that does not exist, resolve too.
+        o.plan(&d.join("new/y.svg")).unwrap();
+        assert!(o.plan(&d.join("new/../new/y.svg")).is_err());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
