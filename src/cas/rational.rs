@@ -15,12 +15,15 @@ use std::borrow::Cow;
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, Mul, Neg, Sub};
+use std::sync::Arc;
 
 /// An exact rational number in canonical form (see the module docs).
 #[derive(Clone, PartialEq, Eq, Hash)]
 pub enum Rational {
     Small(i128, i128),
-    Big(Box<BigRational>),
+    /// Shared: a value is immutable, so a clone is a reference count, not three
+    /// allocations (the box and the two limb vectors).
+    Big(Arc<BigRational>),
 }
 
 /// gcd(|a|, |b|) (0 only for gcd(0, 0)).
@@ -81,7 +84,7 @@ impl Rational {
         };
         match (r.numer().to_i128(), r.denom().to_i128()) {
             (Some(n), Some(d)) => Rational::Small(n, d),
-            _ => Rational::Big(Box::new(r)),
+            _ => Rational::Big(Arc::new(r)),
         }
     }
 
@@ -89,7 +92,7 @@ impl Rational {
     pub fn from_integer(n: BigInt) -> Rational {
         match n.to_i128() {
             Some(k) => Rational::Small(k, 1),
-            None => Rational::Big(Box::new(BigRational::from_integer(n))),
+            None => Rational::Big(Arc::new(BigRational::from_integer(n))),
         }
     }
 
@@ -98,7 +101,7 @@ impl Rational {
     fn from_reduced_big(r: BigRational) -> Rational {
         match (r.numer().to_i128(), r.denom().to_i128()) {
             (Some(n), Some(d)) => Rational::Small(n, d),
-            _ => Rational::Big(Box::new(r)),
+            _ => Rational::Big(Arc::new(r)),
         }
     }
 
