@@ -7,13 +7,33 @@ mod matrices;
 use robc::cas::{Poly, Rational, Var, charpoly_and_adj_b};
 use serde_json::Value;
 
-fn json() -> Option<Value> {
+/// The vendored copy (`tests/data/bench_matrices.json`), so the check runs on a fresh
+/// clone without `../shared`; `vendored_copy_is_current` keeps it equal to the shared file
+/// wherever that exists.
+const VENDORED: &str = include_str!("data/bench_matrices.json");
+
+fn json() -> Value {
+    serde_json::from_str(VENDORED).expect("tests/data/bench_matrices.json parses")
+}
+
+/// The shared file next to the repository, when this machine has it.
+fn shared() -> Option<String> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/bench/matrices.json");
-    let alt = "/work/shared/bench/matrices.json";
-    let text = std::fs::read_to_string(path)
-        .or_else(|_| std::fs::read_to_string(alt))
-        .ok()?;
-    serde_json::from_str(&text).ok()
+    std::fs::read_to_string(path).ok()
+}
+
+#[test]
+fn vendored_copy_is_current() {
+    match shared() {
+        Some(text) => assert_eq!(
+            serde_json::from_str::<Value>(&text).expect("shared matrices.json parses"),
+            json(),
+            "tests/data/bench_matrices.json differs from ../shared/bench/matrices.json: copy it again"
+        ),
+        None => {
+            eprintln!("../shared/bench/matrices.json absent: only the vendored copy is checked")
+        }
+    }
 }
 
 fn terms_poly(v: &Value) -> Poly {
@@ -50,9 +70,7 @@ fn at(p: &Poly, q1: i64, q2: i64) -> Rational {
 
 #[test]
 fn rebuilt_matrices_and_check_values() {
-    let Some(data) = json() else {
-        panic!("shared/bench/matrices.json not found next to the repository");
-    };
+    let data = json();
     for m in data["matrices"].as_array().unwrap() {
         let n = m["n"].as_u64().unwrap() as usize;
         let (a, b) = matrices::bench_matrix(n);
@@ -97,6 +115,47 @@ fn rebuilt_matrices_and_check_values() {
                     .iter()
                     .fold(Rational::ZERO, |acc, p| &(&acc * &s) + &at(p, q1, q2));
                 assert_eq!(v, Rational::int(want[i]), "n={n} adj b entry {i}");
+            }
+        }
+    }
+}
+
+/// The scaling inputs (`bench_matrix_params`: n = 14 in two parameters, three
+/// parameters): the characteristic polynomial and adj(sI - A) b at integer points equal
+/// those of the matrix evaluated first (Berkowitz and Krylov over exact rationals), so
+/// the growth bench measures correct results.
+#[test]
+fn scaling_inputs_commute_with_evaluation() {
+    use robc::cas::Matrix;
+    for (n, params) in [(14, 2), (5, 3), (9, 3)] {
+        let (a, b) = matrices::bench_matrix_params(n, params);
+        let (cp, adj) = charpoly_and_adj_b(&a, &b);
+        for q in [[1i64, -2, 3], [-1, 2, 1]] {
+            let val = |p: &Poly| {
+                let mut sum = Rational::ZERO;
+                for (m, c) in p.terms() {
+                    let mut t = c.clone();
+                    for &(v, e) in m.iter() {
+                        t = &t * &Rational::int(q[v.index()]).pow(e).unwrap();
+                    }
+                    sum = &sum + &t;
+                }
+                sum
+            };
+            let aq = Matrix {
+                rows: n,
+                cols: n,
+                data: a.data.iter().map(val).collect(),
+            };
+            let bq: Vec<Rational> = b.iter().map(val).collect();
+            let (cpq, adjq) = charpoly_and_adj_b(&aq, &bq);
+            assert_eq!(
+                cp.iter().map(val).collect::<Vec<_>>(),
+                cpq,
+                "n={n} charpoly"
+            );
+            for (e, eq) in adj.iter().zip(&adjq) {
+                assert_eq!(&e.iter().map(val).collect::<Vec<_>>(), eq, "n={n} adj b");
             }
         }
     }
