@@ -2,6 +2,8 @@
 //! JSON `sampled` object with and without a declared rate, E0420 for the paper's design at
 //! 1 kHz, and a design chosen for the rate when the eps are left to robc.
 
+use robc::verify::sampled::{DerivedSampledPlant, Timing, closed_loop_at, spectral_radius};
+
 fn source(path: &str) -> String {
     std::fs::read_to_string(path).unwrap()
 }
@@ -136,4 +138,48 @@ fn the_default_eps_choice_keeps_the_loop_certified_at_the_declared_rate() {
         text.contains("stable at the controller's sample rate"),
         "{text}"
     );
+}
+
+/// When the proof just below the screened edge fails (the enclosures of e^(A h) widen with
+/// h), the search still reports the longest shorter period it proves, and that period is
+/// one where the discrete loop is stable on an independent dense grid of Q. Two-parameter
+/// plants, whose proofs near the edge stayed undecided, each with its own scales.
+#[test]
+fn a_failed_proof_at_the_edge_still_reports_a_shorter_proven_period() {
+    for path in ["examples/motor_two_params.rt", "examples/maglev.rt"] {
+        let c = robc::compile(path, &source(path)).unwrap();
+        let search = &c.sampled.search;
+        let h = search.certified.expect("a proven period");
+        let edge = search
+            .unstable
+            .expect("the screen finds an unstable period");
+        assert!(h < 0.99 * edge, "{path}: {h} against {edge}");
+        let plant = DerivedSampledPlant::new(&c.derivation);
+        let q = c.derivation.q_box();
+        assert_eq!(q.0.len(), 2, "{path}: two uncertain parameters");
+        let timing = Timing {
+            period: h,
+            delay: 0,
+        };
+        let steps = 24;
+        let mut worst: f64 = 0.0;
+        for i in 0..=steps {
+            for j in 0..=steps {
+                let at: Vec<f64> =
+                    q.0.iter()
+                        .zip([i, j])
+                        .map(|(side, k)| side.lo + (side.hi - side.lo) * k as f64 / steps as f64)
+                        .collect();
+                let m = closed_loop_at(&plant, c.derivation.r, &c.design.gains, timing, &at);
+                worst = worst.max(spectral_radius(&m));
+            }
+        }
+        assert!(worst < 1.0, "{path}: radius {worst} at the proven {h} s");
+        // And the report says it is proven rather than "no period is certified".
+        let text = robc::report::text(&c);
+        assert!(
+            text.contains("largest certified period with no delay"),
+            "{text}"
+        );
+    }
 }

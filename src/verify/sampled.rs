@@ -855,12 +855,17 @@ pub fn worst_radius(
 /// The boxes all the proofs of one [`max_certified_period`] search may examine together.
 pub const PERIOD_PROOF_BOXES: usize = 2500;
 
+/// The boxes the proofs at shorter periods may examine together when the one just below
+/// the screened end fails ([`max_certified_period`]).
+pub const PERIOD_FALLBACK_BOXES: usize = 500;
+
 /// The largest period at which the sampled loop is proven Schur stable on Q, for a delay of
 /// `delay` samples, searched from `start` (a period to begin the bracket with; the declared
 /// one when there is one). The screen (spectral radius below 1 on a grid of Q) brackets the
 /// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
-/// stable end, backing off until it succeeds or the proofs have examined [`PERIOD_PROOF_BOXES`]
-/// boxes together. A point of the grid found unstable joins the
+/// stable end; if that fails, upwards from a hundredth of it until a proof fails, reporting the
+/// last proven period ([`PERIOD_PROOF_BOXES`] boxes for the first proof,
+/// [`PERIOD_FALLBACK_BOXES`] for the others together). A point of the grid found unstable joins the
 /// small set that screens first, so most screens stop after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
@@ -946,32 +951,46 @@ pub fn max_certified_period(
         }
         hi = Some(top);
     }
-    // One budget of boxes for all the attempts together, so that a loop the proof cannot
-    // settle costs a bounded time whatever the number of attempts.
+    // Bounded budgets of boxes, so that a loop the proof cannot settle costs a bounded time
+    // whatever the number of attempts.
     let mut budget = opts.max_boxes.min(PERIOD_PROOF_BOXES);
-    // Below the screened end: a small step back gives the proof a margin to work with.
-    let first_try = if hi.is_some() { 0.99 } else { 1.0 };
-    for factor in [first_try, 0.97, 0.95, 0.9, 0.8, 0.6, 0.4, 0.2, 0.1] {
-        if budget == 0 {
-            break;
-        }
+    let attempt = |factor: f64, cap: usize, budget: &mut usize| -> Option<f64> {
         let h = lo * factor;
         let proof_opts = Options {
-            max_boxes: budget,
+            max_boxes: cap.min(*budget).max(1),
             ..*opts
         };
         let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts);
-        budget = budget.saturating_sub(boxes);
-        if matches!(proof, SampledProof::Proven { .. }) {
-            return PeriodSearch {
-                certified: Some(h),
-                unstable: hi,
-                ceiling,
-            };
+        *budget = budget.saturating_sub(boxes);
+        matches!(proof, SampledProof::Proven { .. }).then_some(h)
+    };
+    // First just below the screened end, where the proof usually holds when the loop keeps
+    // some margin there: a small step back gives it room to work with.
+    let first_try = if hi.is_some() { 0.99 } else { 1.0 };
+    if let Some(h) = attempt(first_try, budget, &mut budget) {
+        return PeriodSearch {
+            certified: Some(h),
+            unstable: hi,
+            ceiling,
+        };
+    }
+    // Otherwise upwards from a hundredth of it: the interval enclosures widen with h, so the
+    // short periods are the cheap ones, and the last proven one is reported. Each attempt
+    // may use half of what is left, so a failure near the edge cannot starve the report of
+    // a shorter period already proven. This phase has its own, smaller budget.
+    let mut budget = opts.max_boxes.min(PERIOD_FALLBACK_BOXES);
+    let mut certified = None;
+    for factor in [0.01, 0.03, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 0.97] {
+        if budget == 0 {
+            break;
+        }
+        match attempt(factor, budget.div_ceil(2), &mut budget) {
+            Some(h) => certified = Some(h),
+            None => break,
         }
     }
     PeriodSearch {
-        certified: None,
+        certified,
         unstable: hi,
         ceiling,
     }
