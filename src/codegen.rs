@@ -175,6 +175,10 @@ pub fn generate(
     if let Some(c) = model.constant_outside_f64() {
         return Err(sim::constant_outside_f64(c, "generated as code"));
     }
+    // The generated plant evaluates the model as written, like the simulator.
+    if let Some(d) = sim::overflow_as_written(spec, &sim::nominal_and_corners(model)) {
+        return Err(d);
+    }
     let mut out = String::new();
     header(&mut out, spec, file_name);
     controller(&mut out, spec, design);

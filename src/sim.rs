@@ -805,7 +805,142 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
             );
         }
     }
-    Ok(())
+    let points: Vec<Vec<f64>> = run_points(model, scenario)
+        .into_iter()
+        .map(|(_, q)| q)
+        .collect();
+    match overflow_as_written(spec, &points) {
+        Some(d) => Err(d),
+        None => Ok(()),
+    }
+}
+
+/// The nominal parameter vector and the corners of Q (for more than nine parameters, each
+/// parameter at its bounds with the others nominal): where [`overflow_as_written`] looks
+/// when no scenario says which runs will be made (code generation).
+pub fn nominal_and_corners(model: &Model) -> Vec<Vec<f64>> {
+    let nominal: Vec<f64> = model.params.iter().map(|p| to_f64(&p.nominal)).collect();
+    let bounds: Vec<(f64, f64)> = model
+        .params
+        .iter()
+        .map(|p| (to_f64(&p.min), to_f64(&p.max)))
+        .collect();
+    let mut out = vec![nominal.clone()];
+    if bounds.len() <= 9 {
+        for k in 0..1usize << bounds.len() {
+            out.push(
+                bounds
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &(lo, hi))| if k >> j & 1 == 1 { hi } else { lo })
+                    .collect(),
+            );
+        }
+    } else {
+        for (j, &(lo, hi)) in bounds.iter().enumerate() {
+            for v in [lo, hi] {
+                let mut q = nominal.clone();
+                q[j] = v;
+                out.push(q);
+            }
+        }
+    }
+    out
+}
+
+/// Most parameter points [`overflow_as_written`] evaluates (an even subset of more,
+/// the first and the last included).
+const MAX_FINITE_CHECK_POINTS: usize = 512;
+
+/// E0306 when the model, evaluated in f64 exactly as the simulator and the generated plant
+/// evaluate it (as written: no reassociation, no cancellation), is not finite at the
+/// operating point for one of the parameter vectors `points` (issue 18 item 4): the value
+/// of a `der` equation, its derivative with respect to a state or the input, or the output.
+/// Such a spec can be exact to the derivation, which simplifies `1e200 * q * 1e200 / 1e200`
+/// to `1e200 * q`, and still overflow in floating point; without this the simulator would
+/// fail later with a misleading message, and the generated plant would compute inf or NaN.
+pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnostic> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let step = points.len().div_ceil(MAX_FINITE_CHECK_POINTS).max(1);
+    let picked = points.iter().step_by(step).chain(
+        points
+            .last()
+            .filter(|_| !(points.len() - 1).is_multiple_of(step)),
+    );
+    let jacobians = eval::Jacobians::new(model);
+    for params in picked {
+        let (x0, u0, w0) = match &model.nonlinear {
+            Some(nl) => (
+                nl.operating_point
+                    .states
+                    .iter()
+                    .map(|e| eval::eval_const(model, params, e))
+                    .collect::<Vec<_>>(),
+                eval::eval_const(model, params, &nl.operating_point.input),
+                nl.operating_point
+                    .disturbances
+                    .iter()
+                    .map(|e| eval::eval_const(model, params, e))
+                    .collect::<Vec<_>>(),
+            ),
+            None => (vec![0.0; n], 0.0, vec![0.0; model.disturbances.len()]),
+        };
+        let mut plant: Box<dyn Plant> = match (&model.nonlinear, &jacobians) {
+            (Some(_), Some(j)) => Box::new(eval::NonlinearPlant::with_jacobians(model, params, j)?),
+            _ => Box::new(eval::LinearPlant::new(model, params)?),
+        };
+        let (mut dx, mut jx, mut ju) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
+        plant.derivatives(&x0, u0, &w0, &mut dx);
+        let exact_jacobian = plant.jacobian(&x0, u0, &w0, &mut vec![0.0; n], &mut jx, &mut ju);
+        let bad_row = (0..n).find(|&i| {
+            !dx[i].is_finite()
+                || (exact_jacobian
+                    && (!ju[i].is_finite()
+                        || jx[i * n..(i + 1) * n].iter().any(|v| !v.is_finite())))
+        });
+        let output = plant.output(&x0, &w0);
+        let point = model
+            .params
+            .iter()
+            .zip(params)
+            .map(|(p, v)| format!("{} = {v}", p.name))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let at = if point.is_empty() {
+            "at the operating point".to_string()
+        } else {
+            format!("at the operating point with {point}")
+        };
+        let (what, span) = match (bad_row, &model.nonlinear) {
+            (Some(i), Some(nl)) => (
+                format!("`der {}`", model.states[i].name),
+                nl.der_spans.get(i).copied().unwrap_or(model.span),
+            ),
+            (Some(i), None) => (format!("row {} of the linear form", i + 1), model.span),
+            (None, _) if !output.is_finite() => ("the output".to_string(), model.output.span),
+            (None, _) => continue,
+        };
+        return Some(
+            Diagnostic::error(
+                "E0306",
+                format!("{what} is not a finite number in floating point {at}"),
+            )
+            .with_primary(
+                span,
+                "evaluated as written, an intermediate value overflows",
+            )
+            .with_note(
+                "robc's derivation computes exactly and may simplify the expression, but the \
+                 simulator and the generated plant evaluate it in f64 as written",
+            )
+            .with_help(
+                "combine or reorder the constants so that no intermediate value exceeds about \
+                 1e308 (or rescale the model)",
+            ),
+        );
+    }
+    None
 }
 
 /// Simulates one run (parameter values `params`) of `scenario`.

@@ -362,7 +362,12 @@ pub static REGISTRY: &[CodeInfo] = &[
                       where the bounds are too coarse, and names the entry and the point. The \
                       design, the certificate and the generated code compute in f64, so robc \
                       cannot use such an entry. Rescale the model (other units) or narrow the \
-                      parameter's interval.",
+                      parameter's interval. The same code names a `der` equation, a linear \
+                      entry or the output that is not finite at the operating point when \
+                      evaluated in f64 as written (the simulator and the generated plant do \
+                      not simplify: `1e200 * q * 1e200 / 1e200` overflows although its exact \
+                      value does not); `robc check` finds it for every scenario's runs, code \
+                      generation at the nominal point and the corners of Q.",
     },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {
