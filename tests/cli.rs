@@ -94,7 +94,7 @@ fn json_mode_prints_exactly_one_document() {
     assert_eq!(check["outputs"], serde_json::json!({}));
     // Checks, fails at design.
     let design = run(
-        "tests/synth_cases/f16_gain_bound_too_small.rt",
+        "tests/cases/synthesis/f16_gain_bound_too_small.rt",
         "json,report",
     );
     assert_eq!(design["exit_code"], 1);

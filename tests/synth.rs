@@ -1,7 +1,7 @@
 //! Synthesis and verification on the shipped examples (issue 4): every example gets a
 //! certified design (its report snapshot-tested); the F-16 reproduces method.md section 7;
-//! examples/f16_auto.rt, designed by robc alone, beats the paper; the error cases in
-//! tests/synth_cases/ fail with the codes stated in their first line.
+//! examples/f16_auto.rt, designed by robc alone, beats the paper. The synthesis error
+//! cases are in tests/cases/synthesis/, run by tests/cases.rs.
 
 use robc::{derive, ir, synth, verify};
 use std::path::{Path, PathBuf};
@@ -100,39 +100,6 @@ fn f16_auto_finds_t_and_beats_the_paper() {
     assert!(c.certified, "{}", verify::report(&c));
     assert!(c.worst_spectral_abscissa <= -1.0, "{}", verify::report(&c));
     assert!(d.gains.iter().all(|g| g.abs() <= 4450.0), "{:?}", d.gains);
-}
-
-/// The expected codes of a case, from its first line `// expect: error E0401 [...]`.
-fn expectation(src: &str, path: &Path) -> Vec<String> {
-    let first = src.lines().next().unwrap_or_default();
-    let rest = first.strip_prefix("// expect: error").unwrap_or_else(|| {
-        panic!(
-            "{}: first line must be `// expect: error CODE`",
-            path.display()
-        )
-    });
-    rest.split_whitespace().map(str::to_string).collect()
-}
-
-#[test]
-fn synthesis_error_cases() {
-    insta::glob!("synth_cases/*.rt", |path| {
-        let (src, r) = pipeline(path);
-        let expected = expectation(&src, path);
-        let (spec, d) =
-            r.unwrap_or_else(|e| panic!("{}: front end or derive failed:\n{e}", path.display()));
-        let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let diags = match synth::design(&spec, &d) {
-            Ok(design) => panic!(
-                "{name}: expected {expected:?}, got a design:\n{}",
-                synth::report(&design)
-            ),
-            Err(diags) => diags,
-        };
-        let codes: Vec<String> = diags.iter().map(|d| d.code.to_string()).collect();
-        assert_eq!(codes, expected, "{name}");
-        insta::assert_snapshot!(robc::diag::render::plain(&name, &src, &diags));
-    });
 }
 
 /// Issue 14 item 12: the box the verifier works on is rounded outward, one rounding step
