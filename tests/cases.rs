@@ -4,8 +4,8 @@
 //! code generation; `// run: simulate`, the designed gains on the first scenario, streamed);
 //! the rendered diagnostics (or what an `ok` run produced) are insta snapshots. Every case
 //! runs in-process under a watchdog, so a case that would hang fails instead (issue 14:
-//! "a test that would hang runs under a watchdog"). Also checks that every front-end code
-//! (E00xx-E02xx) has a case.
+//! "a test that would hang runs under a watchdog"). Also checks that every code from E0001
+//! to E0599 has a case, or an exemption that says why none can trigger it.
 
 use robc::diag::Diagnostics;
 use std::collections::BTreeSet;
@@ -274,15 +274,62 @@ fn cases() {
     });
 }
 
-/// Codes covered elsewhere rather than by a case file, with the test that covers them.
-const COVERED_ELSEWHERE: &[(&str, &str)] = &[("E0002", "tests/limits.rs: file_too_large")];
+/// Codes from E0001 to E0599 that no case can trigger, each with why and the test elsewhere
+/// that covers it (or "no test" where none does). Every other registered code in that range
+/// must appear in some case's `// expect:` line.
+const EXEMPT: &[(&str, &str, &str)] = &[
+    (
+        "E0002",
+        "a file over the size limit: a case that large is not kept in the repository",
+        "tests/limits.rs: file_too_large",
+    ),
+    (
+        "E0304",
+        "the front end refuses an input (or a let binding) in the output map first (E0103), \
+         so derivation never sees an output that depends on the input",
+        "no test; the front end's refusal: tests/cases/names/output_not_state.rt",
+    ),
+    (
+        "E0402",
+        "the front end checks the shape of a T given in the spec first (E0214); E0402 guards \
+         synthesis called on a hand-built spec",
+        "no test; the front end's refusal: tests/cases/model/t_shape.rt",
+    ),
+    (
+        "E0407",
+        "an empty eps region needs an earlier eps at the very edge of its region, closer than \
+         the decimal eps a spec can state resolves (the F-16's eps_2 at 0.124639780005 still \
+         leaves eps_3 the region (0, 1.3e-10), an E0406)",
+        "no test",
+    ),
+    (
+        "E0408",
+        "synthesis only returns designs it has certified itself, so an uncertified design needs \
+         gains that synthesis did not choose",
+        "src/verify/tests.rs: a_gain_that_destabilises_part_of_q_gets_a_counterexample",
+    ),
+    (
+        "E0503",
+        "the gains come from `robc simulate --gains`, not from a spec; a case simulates the \
+         designed gains, which always fit",
+        "tests/sim.rs: wrong_gain_count_is_an_error",
+    ),
+    (
+        "E0504",
+        "a failure of the SVG plot backend (an I/O error or a backend bug), not of a spec",
+        "no test",
+    ),
+    (
+        "E0505",
+        "the front end refuses every scenario the simulator cannot run first (E0006, E0217, ...); \
+         E0505 guards the simulator called on a hand-built spec",
+        "tests/sim.rs: impossible_scenarios_are_errors_not_panics",
+    ),
+];
 
-#[test]
-fn every_front_end_code_has_a_case() {
-    let mut covered: BTreeSet<String> = COVERED_ELSEWHERE
-        .iter()
-        .map(|(c, _)| c.to_string())
-        .collect();
+/// The codes named in the `// expect:` lines of every case.
+fn codes_with_a_case() -> BTreeSet<String> {
+    let mut covered = BTreeSet::new();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
     let mut stack = vec![dir];
     while let Some(d) = stack.pop() {
@@ -295,11 +342,43 @@ fn every_front_end_code_has_a_case() {
             }
         }
     }
-    let missing: Vec<&str> = robc::diag::codes::REGISTRY
+    covered
+}
+
+/// Issue 15 item 6: every code from E0001 to E0599 (front end, derivation, synthesis,
+/// verification, simulation) has a case, or is exempt with its reason; an exempt code
+/// must be registered and must not have a case (then the exemption is stale).
+#[test]
+fn every_code_from_e00xx_to_e05xx_has_a_case() {
+    let in_range = |c: &str| c.starts_with("E0") && c[2..3] <= *"5";
+    let covered = codes_with_a_case();
+    let registered: BTreeSet<&str> = robc::diag::codes::REGISTRY
         .iter()
         .map(|c| c.code)
-        .filter(|c| c.starts_with("E00") || c.starts_with("E01") || c.starts_with("E02"))
-        .filter(|c| !covered.contains(*c))
+        .filter(|c| in_range(c))
+        .collect();
+    assert!(registered.contains("E0001") && registered.contains("E0501"));
+    for (code, why, covered_by) in EXEMPT {
+        assert!(
+            registered.contains(code),
+            "{code} is exempt but not registered"
+        );
+        assert!(!why.is_empty() && !covered_by.is_empty(), "{code}");
+        assert!(
+            !covered.contains(*code),
+            "{code} is exempt but has a case: remove it from EXEMPT"
+        );
+    }
+    for code in &covered {
+        assert!(
+            robc::diag::codes::lookup(code).is_some(),
+            "a case expects {code}, which is not registered"
+        );
+    }
+    let missing: Vec<&str> = registered
+        .iter()
+        .copied()
+        .filter(|c| !covered.contains(*c) && !EXEMPT.iter().any(|(e, _, _)| e == c))
         .collect();
     assert!(missing.is_empty(), "codes without a case: {missing:?}");
 }
