@@ -1,224 +1,15 @@
-//! Test support: builds `ir::Spec` values by hand (the front end is another stage), with a
-//! tiny expression parser so that models read like the paper. Shared by tests/sim.rs and
+//! Test support: models written as `.rt` text, read by the front end, and scenarios built
+//! by hand so that tests can vary them field by field. Shared by tests/sim.rs and
 //! benches/sim.rs.
 #![allow(dead_code)]
 
-use num_bigint::BigInt;
-use num_rational::BigRational;
 use robc::diag::Span;
 use robc::ir::*;
-
-/// An exact decimal: "0.65381" -> 65381/100000, "-2.5e-3" -> -1/400.
-pub fn rat(s: &str) -> BigRational {
-    let (mant, exp) = match s.find(['e', 'E']) {
-        Some(i) => (&s[..i], s[i + 1..].parse::<i32>().unwrap()),
-        None => (s, 0),
-    };
-    let (neg, mant) = match mant.strip_prefix('-') {
-        Some(m) => (true, m),
-        None => (false, mant),
-    };
-    let (int, frac) = match mant.find('.') {
-        Some(i) => (&mant[..i], &mant[i + 1..]),
-        None => (mant, ""),
-    };
-    let digits: BigInt = format!("{int}{frac}").parse().unwrap();
-    let scale = exp - frac.len() as i32;
-    let ten = BigRational::from_integer(BigInt::from(10));
-    let mut q = BigRational::from_integer(digits);
-    if scale >= 0 {
-        for _ in 0..scale {
-            q *= ten.clone();
-        }
-    } else {
-        for _ in 0..-scale {
-            q /= ten.clone();
-        }
-    }
-    if neg { -q } else { q }
-}
-
-fn ex(kind: ExprKind) -> Expr {
-    Expr {
-        kind,
-        span: Span::default(),
-    }
-}
-
-/// Names visible in model expressions.
-pub struct Names {
-    pub consts: Vec<String>,
-    pub params: Vec<String>,
-    pub states: Vec<String>,
-    pub input: String,
-    pub disturbances: Vec<String>,
-    pub lets: Vec<String>,
-}
-
-struct P<'a> {
-    toks: Vec<String>,
-    pos: usize,
-    names: &'a Names,
-}
-
-fn tokenize(s: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let cs: Vec<char> = s.chars().collect();
-    let mut i = 0;
-    while i < cs.len() {
-        let c = cs[i];
-        if c.is_whitespace() {
-            i += 1;
-        } else if c.is_ascii_digit() || c == '.' {
-            let st = i;
-            while i < cs.len() && (cs[i].is_ascii_digit() || cs[i] == '.') {
-                i += 1;
-            }
-            if i < cs.len() && (cs[i] == 'e' || cs[i] == 'E') {
-                i += 1;
-                if cs[i] == '-' || cs[i] == '+' {
-                    i += 1;
-                }
-                while i < cs.len() && cs[i].is_ascii_digit() {
-                    i += 1;
-                }
-            }
-            out.push(cs[st..i].iter().collect());
-        } else if c.is_alphabetic() || c == '_' {
-            let st = i;
-            while i < cs.len() && (cs[i].is_alphanumeric() || cs[i] == '_') {
-                i += 1;
-            }
-            out.push(cs[st..i].iter().collect());
-        } else {
-            out.push(c.to_string());
-            i += 1;
-        }
-    }
-    out
-}
-
-impl P<'_> {
-    fn peek(&self) -> Option<&str> {
-        self.toks.get(self.pos).map(|s| s.as_str())
-    }
-    fn next(&mut self) -> String {
-        self.pos += 1;
-        self.toks[self.pos - 1].clone()
-    }
-    fn expr(&mut self) -> Expr {
-        let mut l = self.term();
-        while let Some(op) = self.peek() {
-            let op = match op {
-                "+" => BinOp::Add,
-                "-" => BinOp::Sub,
-                _ => break,
-            };
-            self.pos += 1;
-            let r = self.term();
-            l = ex(ExprKind::Binary(op, Box::new(l), Box::new(r)));
-        }
-        l
-    }
-    fn term(&mut self) -> Expr {
-        let mut l = self.unary();
-        while let Some(op) = self.peek() {
-            let op = match op {
-                "*" => BinOp::Mul,
-                "/" => BinOp::Div,
-                _ => break,
-            };
-            self.pos += 1;
-            let r = self.unary();
-            l = ex(ExprKind::Binary(op, Box::new(l), Box::new(r)));
-        }
-        l
-    }
-    fn unary(&mut self) -> Expr {
-        if self.peek() == Some("-") {
-            self.pos += 1;
-            let e = self.unary();
-            return ex(ExprKind::Neg(Box::new(e)));
-        }
-        let base = self.atom();
-        if self.peek() == Some("^") {
-            self.pos += 1;
-            let e = self.unary();
-            return ex(ExprKind::Binary(BinOp::Pow, Box::new(base), Box::new(e)));
-        }
-        base
-    }
-    fn atom(&mut self) -> Expr {
-        let t = self.next();
-        if t == "(" {
-            let e = self.expr();
-            assert_eq!(self.next(), ")");
-            return e;
-        }
-        if t.chars().next().unwrap().is_ascii_digit() || t.starts_with('.') {
-            let n = ex(ExprKind::Num(rat(&t)));
-            if self.peek() == Some("deg") {
-                self.pos += 1;
-                return ex(ExprKind::Deg(Box::new(n)));
-            }
-            return n;
-        }
-        if self.peek() == Some("(") {
-            self.pos += 1;
-            let f = *Func::ALL.iter().find(|f| f.name() == t).unwrap();
-            let mut args = vec![self.expr()];
-            while self.peek() == Some(",") {
-                self.pos += 1;
-                args.push(self.expr());
-            }
-            assert_eq!(self.next(), ")");
-            return ex(ExprKind::Call(f, args));
-        }
-        let n = self.names;
-        let find = |v: &[String]| v.iter().position(|x| *x == t);
-        if let Some(i) = find(&n.lets) {
-            ex(ExprKind::Let(i))
-        } else if let Some(i) = find(&n.states) {
-            ex(ExprKind::State(i))
-        } else if let Some(i) = find(&n.params) {
-            ex(ExprKind::Param(i))
-        } else if let Some(i) = find(&n.consts) {
-            ex(ExprKind::Const(i))
-        } else if let Some(i) = find(&n.disturbances) {
-            ex(ExprKind::Disturbance(i))
-        } else if t == n.input {
-            ex(ExprKind::Input)
-        } else {
-            panic!("unknown name {t}")
-        }
-    }
-}
-
-/// Parses one expression against `names`.
-pub fn expr(src: &str, names: &Names) -> Expr {
-    let mut p = P {
-        toks: tokenize(src),
-        pos: 0,
-        names,
-    };
-    let e = p.expr();
-    assert_eq!(p.pos, p.toks.len(), "trailing tokens in {src}");
-    e
-}
-
-fn signal(name: &str, unit: Option<&str>) -> Signal {
-    Signal {
-        name: name.into(),
-        unit: unit.map(Into::into),
-        description: None,
-        span: Span::default(),
-    }
-}
 
 /// A linear form in strings: (A rows, b, c).
 pub type LinearSrc<'a> = (&'a [&'a [&'a str]], &'a [&'a str], &'a [&'a str]);
 
-/// A model description in strings.
+/// A model description in strings, written out as `.rt` text by [`model_text`].
 pub struct ModelSrc<'a> {
     pub name: &'a str,
     pub consts: &'a [(&'a str, &'a str)],
@@ -236,89 +27,69 @@ pub struct ModelSrc<'a> {
     pub linear: Option<LinearSrc<'a>>,
 }
 
-pub fn model(src: &ModelSrc<'_>) -> Model {
-    let names = Names {
-        consts: src.consts.iter().map(|c| c.0.to_string()).collect(),
-        params: src.params.iter().map(|c| c.0.to_string()).collect(),
-        states: src.states.iter().map(|c| c.0.to_string()).collect(),
-        input: src.input.0.to_string(),
-        disturbances: src.disturbances.iter().map(|c| c.0.to_string()).collect(),
-        lets: src.lets.iter().map(|c| c.0.to_string()).collect(),
-    };
-    let consts = src
-        .consts
-        .iter()
-        .map(|(n, v)| Const {
-            name: n.to_string(),
-            value: rat(v),
-            expr: ex(ExprKind::Num(rat(v))),
-            unit: None,
-            description: None,
-            span: Span::default(),
-        })
-        .collect();
-    let params = src
-        .params
-        .iter()
-        .map(|(n, lo, hi, nom)| Param {
-            name: n.to_string(),
-            min: rat(lo),
-            max: rat(hi),
-            nominal: rat(nom),
-            unit: None,
-            description: None,
-            span: Span::default(),
-        })
-        .collect();
-    let zero = || ex(ExprKind::Num(rat("0")));
-    let nonlinear = (!src.ders.is_empty()).then(|| Nonlinear {
-        der: src.ders.iter().map(|d| expr(d, &names)).collect(),
-        der_spans: src.ders.iter().map(|_| Span::default()).collect(),
-        operating_point: OperatingPoint {
-            states: src.states.iter().map(|_| zero()).collect(),
-            input: zero(),
-            disturbances: src.disturbances.iter().map(|_| zero()).collect(),
-            span: Span::default(),
-        },
-    });
-    let linear = src.linear.map(|(a, b, c)| Linear {
-        a: a.iter()
-            .map(|row| row.iter().map(|e| expr(e, &names)).collect())
-            .collect(),
-        b: b.iter().map(|e| expr(e, &names)).collect(),
-        c: c.iter().map(|e| expr(e, &names)).collect(),
-        span: Span::default(),
-    });
-    Model {
-        name: src.name.into(),
-        title: None,
-        span: Span::default(),
-        consts,
-        params,
-        states: src.states.iter().map(|(n, u)| signal(n, Some(u))).collect(),
-        input: signal(src.input.0, Some(src.input.1)),
-        disturbances: src
-            .disturbances
-            .iter()
-            .map(|(n, u)| signal(n, Some(u)))
-            .collect(),
-        output: Output {
-            name: src.output.into(),
-            expr: expr(src.output, &names),
-            span: Span::default(),
-        },
-        lets: src
-            .lets
-            .iter()
-            .map(|(n, e)| Let {
-                name: n.to_string(),
-                expr: expr(e, &names),
-                span: Span::default(),
-            })
-            .collect(),
-        nonlinear,
-        linear,
+/// The `.rt` text of a model description, with a design block tracking its output.
+pub fn model_text(src: &ModelSrc<'_>) -> String {
+    use std::fmt::Write;
+    let mut t = format!("model {} {{\n", src.name);
+    for (n, v) in src.consts {
+        let _ = writeln!(t, "    const {n} = {v}");
     }
+    for (n, lo, hi, nom) in src.params {
+        let _ = writeln!(t, "    uncertain {n} in [{lo}, {hi}] nominal {nom}");
+    }
+    for (n, _) in src.states {
+        let _ = writeln!(t, "    state {n}");
+    }
+    let _ = writeln!(t, "    input {}", src.input.0);
+    for (n, _) in src.disturbances {
+        let _ = writeln!(t, "    disturbance {n}");
+    }
+    let _ = writeln!(t, "    output {}", src.output);
+    for (n, e) in src.lets {
+        let _ = writeln!(t, "    let {n} = {e}");
+    }
+    if !src.ders.is_empty() {
+        for ((n, _), d) in src.states.iter().zip(src.ders) {
+            let _ = writeln!(t, "    der {n} = {d}");
+        }
+        let zeros: Vec<String> = src
+            .states
+            .iter()
+            .map(|s| s.0)
+            .chain([src.input.0])
+            .chain(src.disturbances.iter().map(|d| d.0))
+            .map(|n| format!("{n} = 0"))
+            .collect();
+        let _ = writeln!(t, "    operating point {{ {} }}", zeros.join(", "));
+    }
+    if let Some((a, b, c)) = src.linear {
+        let rows: Vec<String> = a.iter().map(|r| format!("[{}]", r.join(", "))).collect();
+        let _ = writeln!(t, "    A = [{}]", rows.join(", "));
+        let _ = writeln!(t, "    b = [{}]", b.join(", "));
+        let _ = writeln!(t, "    c = [{}]", c.join(", "));
+    }
+    let _ = writeln!(t, "}}\ndesign {{ track {} order 1 }}", src.output);
+    t
+}
+
+/// The model of a description, read from its `.rt` text by the front end (the units, which
+/// the text leaves out so that the unit check does not ask for the constants' units, are
+/// set on the signals afterwards: the simulator only prints them).
+pub fn model(src: &ModelSrc<'_>) -> Model {
+    let text = model_text(src);
+    let name = format!("{}.rt", src.name);
+    let spec = robc::check(&name, &text)
+        .unwrap_or_else(|d| panic!("{text}\n{}", robc::diag::render::plain(&name, &text, &d)));
+    let mut m = spec.model;
+    let unit = |u: &str| Some(u.to_string());
+    for (s, (_, u)) in m.states.iter_mut().zip(src.states) {
+        s.unit = unit(u);
+    }
+    m.input.unit = unit(src.input.1);
+    for (s, (_, u)) in m.disturbances.iter_mut().zip(src.disturbances) {
+        s.unit = unit(u);
+    }
+    m
 }
 
 pub fn spec(model: Model, order: u32, scenarios: Vec<Scenario>) -> Spec {
