@@ -7,6 +7,10 @@
 //! "a test that would hang runs under a watchdog"). Also checks that every code from E0001
 //! to E0599 has a case, or an exemption that says why none can trigger it.
 
+#[path = "support/watchdog.rs"]
+mod watchdog;
+use watchdog::within;
+
 use robc::diag::Diagnostics;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -38,24 +42,6 @@ fn command(source: &[u8], path: &Path) -> Command {
             "{}: `// run: {other}`: expected check, compile or simulate",
             path.display()
         ),
-    }
-}
-
-/// Runs `work` on its own thread; fails the test if it panics or does not finish within
-/// `secs` seconds (the stuck thread is left behind and dies with the test process).
-fn within<T: Send + 'static>(
-    name: &str,
-    secs: u64,
-    work: impl FnOnce() -> T + Send + 'static,
-) -> T {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
-    });
-    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
-        Ok(Ok(v)) => v,
-        Ok(Err(_)) => panic!("{name}: robc panicked"),
-        Err(_) => panic!("{name}: no answer within {secs} s"),
     }
 }
 

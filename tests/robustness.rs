@@ -3,6 +3,10 @@
 //! tokens, truncations), more than 100,000 inputs from a fixed seed; and the compiler, under
 //! a watchdog, on generated specs with overflowing entries and over-long durations.
 
+#[path = "support/watchdog.rs"]
+mod watchdog;
+use watchdog::within;
+
 use std::path::Path;
 
 /// xorshift64*: small, seeded, deterministic.
@@ -198,24 +202,6 @@ fn no_panic_and_coded_rejections_on_100k_inputs() {
     );
 }
 
-/// Runs `work` on its own thread and fails the test if it does not finish within `secs`
-/// seconds: a hang becomes a failure naming the input instead of a stuck CI job.
-fn within<T: Send + 'static>(
-    secs: u64,
-    what: &str,
-    work: impl FnOnce() -> T + Send + 'static,
-) -> T {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
-    });
-    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
-        Ok(Ok(v)) => v,
-        Ok(Err(_)) => panic!("panicked on:\n{what}"),
-        Err(_) => panic!("no answer within {secs} s on:\n{what}"),
-    }
-}
-
 /// Issue 14 items 1, 2 and 3, as generators: specs that `check` accepts but whose entries
 /// overflow f64 somewhere in Q (powers, exponentials, products of large entries, in A, in b,
 /// or only in A**), scenarios whose duration needs more samples than the limit with the
@@ -252,7 +238,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
              operating point {{ x1 = 0, x2 = 0, u = 0 }}\n}}\ndesign {{ track x1 order 1 }}\n"
         );
         let s = src.clone();
-        let result = within(120, &src, move || {
+        let result = within(&src, 120, move || {
             robc::compile("overflow.rt", &s).map(|_| ())
         });
         let diags = match result {
@@ -295,7 +281,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
              scenario s {{ duration {secs} s  reference x = step(1)  run grid {grid} }}\n"
         );
         let s = src.clone();
-        let result = within(60, &src, move || robc::check("grid.rt", &s).map(|_| ()));
+        let result = within(&src, 60, move || robc::check("grid.rt", &s).map(|_| ()));
         let runs = (grid as f64).powi(params as i32);
         let total = runs * (secs as f64 / 1e-3 + 1.0);
         match result {
@@ -314,7 +300,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
              scenario s {{ duration {secs:.3} s  reference x = step(1) }}\n"
         );
         let s = src.clone();
-        let result = within(60, &src, move || robc::check("long.rt", &s).map(|_| ()));
+        let result = within(&src, 60, move || robc::check("long.rt", &s).map(|_| ()));
         let samples = secs / 1e-3;
         match result {
             Ok(()) => assert!(samples <= 1e7 * (1.0 + 1e-9), "{src}"),
