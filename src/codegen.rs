@@ -397,17 +397,7 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
 
     // The operating point at the nominal parameters.
     let q = nominal(m);
-    let (x_op, u_op) = match &m.nonlinear {
-        Some(nl) => (
-            nl.operating_point
-                .states
-                .iter()
-                .map(|e| sim::eval::eval_const(m, &q, e))
-                .collect(),
-            sim::eval::eval_const(m, &q, &nl.operating_point.input),
-        ),
-        None => (vec![0.0; n], 0.0),
-    };
+    let (x_op, u_op) = sim::operating_point(m, &q);
     array_const(
         out,
         0,

@@ -589,17 +589,7 @@ pub fn loop_config(
                 .with_primary(model.span, "gains for this model"),
         );
     }
-    let (x0, u0) = match &model.nonlinear {
-        Some(nl) => (
-            nl.operating_point
-                .states
-                .iter()
-                .map(|e| eval::eval_const(model, params, e))
-                .collect(),
-            eval::eval_const(model, params, &nl.operating_point.input),
-        ),
-        None => (vec![0.0; n], 0.0),
-    };
+    let (x0, u0) = operating_point(model, params);
     let reference = match &scenario.reference {
         ir::Reference::Step { amplitude, start } => core::Reference::Step {
             amplitude: *amplitude,
@@ -815,6 +805,23 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
     }
 }
 
+/// The states and the input at the model's operating point for parameter values `params`
+/// (the origin for a linear model): where the simulator's deviations start, and where
+/// [`overflow_as_written`] and the generated code evaluate the model.
+pub fn operating_point(model: &Model, params: &[f64]) -> (Vec<f64>, f64) {
+    match &model.nonlinear {
+        Some(nl) => (
+            nl.operating_point
+                .states
+                .iter()
+                .map(|e| eval::eval_const(model, params, e))
+                .collect(),
+            eval::eval_const(model, params, &nl.operating_point.input),
+        ),
+        None => (vec![0.0; model.states.len()], 0.0),
+    }
+}
+
 /// The nominal parameter vector and the corners of Q (for more than nine parameters, each
 /// parameter at its bounds with the others nominal): where [`overflow_as_written`] looks
 /// when no scenario says which runs will be made (code generation).
@@ -870,21 +877,15 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
     );
     let jacobians = eval::Jacobians::new(model);
     for params in picked {
-        let (x0, u0, w0) = match &model.nonlinear {
-            Some(nl) => (
-                nl.operating_point
-                    .states
-                    .iter()
-                    .map(|e| eval::eval_const(model, params, e))
-                    .collect::<Vec<_>>(),
-                eval::eval_const(model, params, &nl.operating_point.input),
-                nl.operating_point
-                    .disturbances
-                    .iter()
-                    .map(|e| eval::eval_const(model, params, e))
-                    .collect::<Vec<_>>(),
-            ),
-            None => (vec![0.0; n], 0.0, vec![0.0; model.disturbances.len()]),
+        let (x0, u0) = operating_point(model, params);
+        let w0: Vec<f64> = match &model.nonlinear {
+            Some(nl) => nl
+                .operating_point
+                .disturbances
+                .iter()
+                .map(|e| eval::eval_const(model, params, e))
+                .collect(),
+            None => vec![0.0; model.disturbances.len()],
         };
         let mut plant: Box<dyn Plant> = match (&model.nonlinear, &jacobians) {
             (Some(_), Some(j)) => Box::new(eval::NonlinearPlant::with_jacobians(model, params, j)?),
@@ -900,6 +901,15 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
                         || jx[i * n..(i + 1) * n].iter().any(|v| !v.is_finite())))
         });
         let output = plant.output(&x0, &w0);
+        let (what, span) = match (bad_row, &model.nonlinear) {
+            (Some(i), Some(nl)) => (
+                format!("`der {}`", model.states[i].name),
+                nl.der_spans.get(i).copied().unwrap_or(model.span),
+            ),
+            (Some(i), None) => (format!("row {} of the linear form", i + 1), model.span),
+            (None, _) if !output.is_finite() => ("the output".to_string(), model.output.span),
+            (None, _) => continue,
+        };
         let point = model
             .params
             .iter()
@@ -911,15 +921,6 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
             "at the operating point".to_string()
         } else {
             format!("at the operating point with {point}")
-        };
-        let (what, span) = match (bad_row, &model.nonlinear) {
-            (Some(i), Some(nl)) => (
-                format!("`der {}`", model.states[i].name),
-                nl.der_spans.get(i).copied().unwrap_or(model.span),
-            ),
-            (Some(i), None) => (format!("row {} of the linear form", i + 1), model.span),
-            (None, _) if !output.is_finite() => ("the output".to_string(), model.output.span),
-            (None, _) => continue,
         };
         return Some(
             Diagnostic::error(

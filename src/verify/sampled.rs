@@ -863,10 +863,10 @@ pub const PERIOD_FALLBACK_BOXES: usize = 500;
 /// `delay` samples, searched from `start` (a period to begin the bracket with; the declared
 /// one when there is one). The screen (spectral radius below 1 on a grid of Q) brackets the
 /// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
-/// stable end; if that fails, upwards from a hundredth of it until a proof fails, reporting the
-/// last proven period ([`PERIOD_PROOF_BOXES`] boxes for the first proof,
-/// [`PERIOD_FALLBACK_BOXES`] for the others together). A point of the grid found unstable joins the
-/// small set that screens first, so most screens stop after one point.
+/// stable end; if that fails, upwards from a hundredth of it until a proof fails, reporting
+/// the last proven period ([`PERIOD_PROOF_BOXES`] boxes for the first proof,
+/// [`PERIOD_FALLBACK_BOXES`] for the others together). A point of the grid found unstable
+/// joins the small set that screens first, so most screens stop after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
     r: usize,
@@ -952,22 +952,24 @@ pub fn max_certified_period(
         hi = Some(top);
     }
     // Bounded budgets of boxes, so that a loop the proof cannot settle costs a bounded time
-    // whatever the number of attempts.
-    let mut budget = opts.max_boxes.min(PERIOD_PROOF_BOXES);
-    let attempt = |factor: f64, cap: usize, budget: &mut usize| -> Option<f64> {
+    // whatever the number of attempts. A proof at `factor` times the stable end with at most
+    // `max_boxes` boxes: the period if proven, and the boxes it examined.
+    let attempt = |factor: f64, max_boxes: usize| -> (Option<f64>, usize) {
         let h = lo * factor;
         let proof_opts = Options {
-            max_boxes: cap.min(*budget).max(1),
+            max_boxes: max_boxes.max(1),
             ..*opts
         };
         let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts);
-        *budget = budget.saturating_sub(boxes);
-        matches!(proof, SampledProof::Proven { .. }).then_some(h)
+        (
+            matches!(proof, SampledProof::Proven { .. }).then_some(h),
+            boxes,
+        )
     };
     // First just below the screened end, where the proof usually holds when the loop keeps
     // some margin there: a small step back gives it room to work with.
     let first_try = if hi.is_some() { 0.99 } else { 1.0 };
-    if let Some(h) = attempt(first_try, budget, &mut budget) {
+    if let (Some(h), _) = attempt(first_try, opts.max_boxes.min(PERIOD_PROOF_BOXES)) {
         return PeriodSearch {
             certified: Some(h),
             unstable: hi,
@@ -984,7 +986,9 @@ pub fn max_certified_period(
         if budget == 0 {
             break;
         }
-        match attempt(factor, budget.div_ceil(2), &mut budget) {
+        let (proven, boxes) = attempt(factor, budget.div_ceil(2));
+        budget = budget.saturating_sub(boxes);
+        match proven {
             Some(h) => certified = Some(h),
             None => break,
         }
