@@ -15,7 +15,8 @@
 //! A bench binary rather than criterion: one cell takes up to seconds, and what matters is
 //! the shape of the table. Run with `cargo bench --bench scaling` (optionally `-- N P` for
 //! one cell); it prints the markdown rows of docs/performance.md, the median of three
-//! runs per cell.
+//! runs per cell. Given `.rt` files instead (`cargo bench --bench scaling --
+//! examples/*.rt`), it prints the same per-stage split for each of them.
 
 use robc::pipeline::{self, Options, Stage};
 use std::cell::RefCell;
@@ -59,9 +60,12 @@ fn spec(n: usize, p: usize) -> String {
     s
 }
 
+/// One compile's total seconds, seconds per stage and whether it was certified.
+type Run = (f64, Vec<(Stage, f64)>, bool);
+
 /// One compile: total seconds, seconds per stage (in pipeline order), and whether it ended
 /// with a certificate.
-fn compile_once(src: &str) -> (f64, Vec<(Stage, f64)>, bool) {
+fn compile_once(src: &str) -> Run {
     let marks: RefCell<Vec<(Stage, Instant)>> = RefCell::new(Vec::new());
     let on_stage = |s: Stage| marks.borrow_mut().push((s, Instant::now()));
     let start = Instant::now();
@@ -100,7 +104,53 @@ fn ms(s: f64) -> String {
     format!("{:.1}", s * 1e3)
 }
 
+/// The per-stage split of each named `.rt` file, the median of three compiles.
+fn files(paths: &[String]) {
+    println!(
+        "| spec | total (ms) | {} |",
+        Stage::ALL.map(Stage::name).join(" | ")
+    );
+    println!("|---|---|{}", "---|".repeat(Stage::ALL.len()));
+    for path in paths {
+        let src = match std::fs::read_to_string(path) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("{path}: {e}");
+                std::process::exit(2);
+            }
+        };
+        let runs: Vec<_> = (0..3).map(|_| compile_once(&src)).collect();
+        let total = median(runs.iter().map(|r| r.0).collect());
+        let stages: Vec<String> = Stage::ALL
+            .iter()
+            .map(|&want| ms(stage_median(&runs, want)))
+            .collect();
+        println!("| {path} | {} | {} |", ms(total), stages.join(" | "));
+    }
+}
+
+/// The median time of one stage over `runs` (0 where it did not run).
+fn stage_median(runs: &[Run], want: Stage) -> f64 {
+    median(
+        runs.iter()
+            .map(|r| {
+                r.1.iter()
+                    .filter(|(s, _)| *s == want)
+                    .fold(0.0, |sum, (_, t)| sum + t)
+            })
+            .collect(),
+    )
+}
+
 fn main() {
+    let paths: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a.ends_with(".rt"))
+        .collect();
+    if !paths.is_empty() {
+        files(&paths);
+        return;
+    }
     let args: Vec<usize> = std::env::args()
         .skip(1)
         .filter_map(|a| a.parse().ok())
@@ -115,13 +165,7 @@ fn main() {
         let src = spec(n, p);
         let runs: Vec<_> = (0..3).map(|_| compile_once(&src)).collect();
         let total = median(runs.iter().map(|r| r.0).collect());
-        let stage = |want: Stage| {
-            median(
-                runs.iter()
-                    .map(|r| r.1.iter().filter(|(s, _)| *s == want).map(|(_, t)| t).sum())
-                    .collect(),
-            )
-        };
+        let stage = |want: Stage| stage_median(&runs, want);
         println!(
             "| {n} | {p} | {} | {} | {} | {} | {} | {} |",
             ms(total),
