@@ -23,6 +23,9 @@ pub mod rational;
 pub use compiled::{Compiled, UnboundSymbol};
 pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
-pub use matrix::{Matrix, Ring, adj_b_with_charpoly, charpoly, charpoly_and_adj_b, det};
+pub use matrix::{
+    Budget, Matrix, Measure, Ring, TooLarge, adj_b_with_charpoly, adj_b_with_charpoly_within,
+    charpoly, charpoly_and_adj_b, charpoly_within, det,
+};
 pub use poly::{Mono, Poly, Var};
 pub use rational::Rational;

@@ -9,8 +9,8 @@
 
 use crate::cas::from_ir::{ConstMode, IrEnv};
 use crate::cas::{
-    Atom, CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Mono, Poly,
-    Rational, Style, Var, adj_b_with_charpoly, charpoly,
+    Atom, Budget, CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Measure,
+    Mono, Poly, Rational, Style, TooLarge, Var, adj_b_with_charpoly_within, charpoly_within,
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
@@ -308,8 +308,12 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         &ctx, &env, &a_num, &b_num, &c_num, &params, &uncertain, &spans,
     )?;
 
-    let symbolic = build_forms(a_sym, b_sym, c_sym, r);
-    let numeric = build_forms(a_num, b_num, c_num, r);
+    // Both forms share one budget (issue 18 item 6): A** of a model with many distinct
+    // nonlinear entries has up to (n + r)! terms.
+    let mut budget = Budget::new(DERIVATION_WORK, DERIVATION_WORDS);
+    let too_large = |e: TooLarge| vec![derivation_too_large(e, model.span)];
+    let symbolic = build_forms_within(a_sym, b_sym, c_sym, r, &mut budget).map_err(too_large)?;
+    let numeric = build_forms_within(a_num, b_num, c_num, r, &mut budget).map_err(too_large)?;
 
     let internal = |e: crate::cas::UnboundSymbol| {
         vec![
@@ -1187,8 +1191,59 @@ fn find_discontinuity(
     })
 }
 
+/// The derivation's budget in term products ([`Budget`]): a dense 24 x 24 matrix in two
+/// parameters (beyond the 20-state limit) takes 4.4e7 in about half a second.
+pub const DERIVATION_WORK: u64 = 400_000_000;
+
+/// The derivation's budget in words of results, 128 MiB: a dense 24 x 24 matrix in two
+/// parameters takes 3.2e6.
+pub const DERIVATION_WORDS: u64 = 16 << 20;
+
+/// E0307 for a derivation stopped by its budget.
+fn derivation_too_large(e: TooLarge, span: Span) -> Diagnostic {
+    let (what, reached, limit) = match e.measure {
+        Measure::Work => (
+            "products of terms",
+            e.reached.to_string(),
+            e.limit.to_string(),
+        ),
+        Measure::Size => (
+            "MiB of terms",
+            format!("{:.0}", e.reached as f64 * 8.0 / (1u64 << 20) as f64),
+            format!("{}", e.limit.saturating_mul(8) >> 20),
+        ),
+    };
+    Diagnostic::error(
+        "E0307",
+        "the derivation of A** grows too large for this model",
+    )
+    .with_primary(span, "in this model")
+    .with_note(format!(
+        "the characteristic polynomial and adj(sI - A~) b~ needed {reached} {what} when robc stopped; the limit is {limit} {what}"
+    ))
+    .with_help(
+        "every distinct nonlinear entry (sin(q1 + q2), sqrt(q3), ...) is a separate symbol to the exact algebra, and det(sI - A) of n states in many symbols has up to n! terms: use fewer distinct functions of the parameters (a parameter that enters through one function can be declared as that function's value), or fewer states",
+    )
+}
+
 /// A~, b~, the determinants, adj(sI - A~) b~ and A** from A, b, c (method.md sections 2-3).
 pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> Forms {
+    match build_forms_within(a, b, c, r, &mut Budget::unlimited()) {
+        Ok(forms) => forms,
+        // No total passes an unlimited budget (see `Budget`).
+        Err(e) => unreachable!("an unlimited budget was exceeded: {e:?}"),
+    }
+}
+
+/// [`build_forms`] within `budget` (term products of the characteristic polynomial and
+/// the Krylov recurrence, [`Budget`]).
+pub fn build_forms_within(
+    a: Matrix<Poly>,
+    b: Vec<Poly>,
+    c: Vec<Poly>,
+    r: usize,
+    budget: &mut Budget,
+) -> Result<Forms, TooLarge> {
     let n = b.len();
     let nn = n + r;
     let mut at = Matrix::zeros(nn, nn);
@@ -1209,10 +1264,10 @@ pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> For
     }
     // A~ = [[N, C], [0, A]] with N the nilpotent r x r shift, so det(sI - A~) =
     // s^r det(sI - A): one Berkowitz on A serves both, and A~ needs only the Krylov part.
-    let open_loop = charpoly(&a);
+    let open_loop = charpoly_within(&a, budget)?;
     let mut det_tilde = open_loop.clone();
     det_tilde.resize(nn + 1, Poly::zero());
-    let adj_b_tilde = adj_b_with_charpoly(&at, &bt, &det_tilde);
+    let adj_b_tilde = adj_b_with_charpoly_within(&at, &bt, &det_tilde, budget)?;
     let mut ass = Matrix::zeros(nn + 1, nn + 1);
     for (i, d) in det_tilde.iter().enumerate() {
         ass.set(i, 0, d.clone());
@@ -1222,7 +1277,7 @@ pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> For
             ass.set(k + 1, j + 1, coef.neg());
         }
     }
-    Forms {
+    Ok(Forms {
         a,
         b,
         c,
@@ -1232,7 +1287,7 @@ pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> For
         det_tilde,
         adj_b_tilde,
         a_star_star: ass,
-    }
+    })
 }
 
 /// The distinct monomials of `m`'s entries in a stable order (degree, then printed form)

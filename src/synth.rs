@@ -767,10 +767,8 @@ pub fn synthesise_with(
                         .map_err(SynthError::Staircase)?,
                 ],
                 None => {
-                    let mut all = staircase::search_all(p.a_star_star, p.basis, p.params, &opts, 3)
-                        .map_err(SynthError::Staircase)?;
-                    all.truncate(MAX_RANKED);
-                    all
+                    staircase::search_all(p.a_star_star, p.basis, p.params, &opts, 3, MAX_RANKED)
+                        .map_err(SynthError::Staircase)?
                 }
             };
             let (st, steps) = optimised_design(p, &candidates, options.gain_bound, feasible)?;

@@ -10,6 +10,89 @@ use super::rational::Rational;
 use num_bigint::BigInt;
 use num_traits::One;
 
+/// `(det(sI - M) coefficients, adj(sI - M) b)` as [`charpoly_and_adj_b`] returns them.
+pub type CharpolyAdj<R> = (Vec<R>, Vec<Vec<R>>);
+
+/// A budget for the division-free algorithms (issue 18 item 6: a 10 x 10 matrix of
+/// distinct symbols has a characteristic polynomial of 10! terms), in two measures:
+/// - work, in term products: a sum of products `sum x_i y_i` costs
+///   `sum terms(x_i) terms(y_i)` (one monomial product each), charged before it is
+///   computed, so no single step runs far past the limit;
+/// - size, in 64-bit words of the results formed (monomials and coefficients), charged
+///   as each is formed: a result is at most its work in terms, but a term of a
+///   polynomial in many symbols with big coefficients is many words.
+#[derive(Clone, Debug)]
+pub struct Budget {
+    work: u64,
+    words: u64,
+    max_work: u64,
+    max_words: u64,
+}
+
+/// What a [`Budget`] measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Measure {
+    /// Term products.
+    Work,
+    /// 64-bit words of results.
+    Size,
+}
+
+/// A computation stopped because it would exceed its [`Budget`]: the measure, the total
+/// it would have reached and the limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TooLarge {
+    pub measure: Measure,
+    pub reached: u64,
+    pub limit: u64,
+}
+
+impl Budget {
+    /// At most `max_work` term products and `max_words` words of results.
+    pub fn new(max_work: u64, max_words: u64) -> Budget {
+        Budget {
+            work: 0,
+            words: 0,
+            max_work,
+            max_words,
+        }
+    }
+
+    /// No limit.
+    pub fn unlimited() -> Budget {
+        Budget::new(u64::MAX, u64::MAX)
+    }
+
+    /// The work charged so far, in term products.
+    pub fn work(&self) -> u64 {
+        self.work
+    }
+
+    /// The size charged so far, in words.
+    pub fn words(&self) -> u64 {
+        self.words
+    }
+
+    /// Charges `amount` of `measure`, or refuses it (charging nothing) if the total would
+    /// pass the limit.
+    fn charge(&mut self, measure: Measure, amount: u64) -> Result<(), TooLarge> {
+        let (used, limit) = match measure {
+            Measure::Work => (&mut self.work, self.max_work),
+            Measure::Size => (&mut self.words, self.max_words),
+        };
+        let reached = used.saturating_add(amount);
+        if reached > limit {
+            return Err(TooLarge {
+                measure,
+                reached,
+                limit,
+            });
+        }
+        *used = reached;
+        Ok(())
+    }
+}
+
 /// The ring operations the division-free algorithms need.
 pub trait Ring: Clone {
     fn zero() -> Self;
@@ -19,6 +102,14 @@ pub trait Ring: Clone {
     fn mul(&self, o: &Self) -> Self;
     fn neg(&self) -> Self;
     fn is_zero(&self) -> bool;
+    /// The number of terms, the unit of a [`Budget`]'s work (1 for a number).
+    fn terms(&self) -> u64 {
+        1
+    }
+    /// The size in 64-bit words, the unit of a [`Budget`]'s size (1 for a number).
+    fn words(&self) -> u64 {
+        1
+    }
     /// `sum x_i * y_i` over the pairs (rings with a faster fused form override it).
     fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
         let mut acc = Self::zero();
@@ -30,13 +121,15 @@ pub trait Ring: Clone {
     /// [`charpoly_and_adj_b`] in this ring, with two shortcuts: a known characteristic
     /// polynomial `cp` skips Berkowitz, and an empty `b` skips adj(sI - M) b (the second
     /// result is then empty). Rings with a cheaper route than the generic one
-    /// ([`charpoly_and_adj_b_generic`]) override it.
+    /// ([`charpoly_and_adj_b_generic`]) override it. Stops with [`TooLarge`] when the
+    /// work would exceed `budget`.
     fn charpoly_and_adj_b_in(
         m: &Matrix<Self>,
         b: &[Self],
         cp: Option<&[Self]>,
-    ) -> (Vec<Self>, Vec<Vec<Self>>) {
-        charpoly_and_adj_b_generic(m, b, cp)
+        budget: &mut Budget,
+    ) -> Result<CharpolyAdj<Self>, TooLarge> {
+        charpoly_and_adj_b_generic(m, b, cp, budget)
     }
 }
 
@@ -62,6 +155,12 @@ impl Ring for Poly {
     fn is_zero(&self) -> bool {
         Poly::is_zero(self)
     }
+    fn terms(&self) -> u64 {
+        self.len() as u64
+    }
+    fn words(&self) -> u64 {
+        self.size_in_words()
+    }
     fn dot_pairs(pairs: &[(&Self, &Self)]) -> Self {
         Poly::sum_of_products(pairs)
     }
@@ -72,8 +171,12 @@ impl Ring for Poly {
         m: &Matrix<Self>,
         b: &[Self],
         cp: Option<&[Self]>,
-    ) -> (Vec<Self>, Vec<Vec<Self>>) {
-        charpoly_and_adj_b_packed(m, b, cp).unwrap_or_else(|| charpoly_and_adj_b_generic(m, b, cp))
+        budget: &mut Budget,
+    ) -> Result<CharpolyAdj<Self>, TooLarge> {
+        match charpoly_and_adj_b_packed(m, b, cp, budget)? {
+            Some(done) => Ok(done),
+            None => charpoly_and_adj_b_generic(m, b, cp, budget),
+        }
     }
 }
 
@@ -93,12 +196,29 @@ impl Ring for Poly {
 /// intermediate of Berkowitz has degree <= n D_M and v_k has degree <= k D_M + D_b + D_c
 /// (D_c = 0 when Berkowitz computes the c_k, of degree <= k D_M), so one layout with radix
 /// n D_M + D_b + D_c + 1 per variable serves every product. `None` if the exponents
-/// cannot be packed or `cp` is not a charpoly of `m` (an exponent out of range).
+/// cannot be packed or `cp` is not a charpoly of `m` (an exponent out of range); the
+/// generic route then starts with `budget` as it was.
 fn charpoly_and_adj_b_packed(
     m: &Matrix<Poly>,
     b: &[Poly],
     cp: Option<&[Poly]>,
-) -> Option<(Vec<Poly>, Vec<Vec<Poly>>)> {
+    budget: &mut Budget,
+) -> Result<Option<CharpolyAdj<Poly>>, TooLarge> {
+    let before = budget.clone();
+    let done = charpoly_and_adj_b_packed_within(m, b, cp, budget)?;
+    if done.is_none() {
+        *budget = before;
+    }
+    Ok(done)
+}
+
+/// [`charpoly_and_adj_b_packed`]'s work: `Ok(None)` if the exponents cannot be packed.
+fn charpoly_and_adj_b_packed_within(
+    m: &Matrix<Poly>,
+    b: &[Poly],
+    cp: Option<&[Poly]>,
+    budget: &mut Budget,
+) -> Result<Option<CharpolyAdj<Poly>>, TooLarge> {
     let n = m.rows;
     let vars = vars_of(m.data.iter().chain(b).chain(cp.into_iter().flatten()));
     let nv = vars.len();
@@ -128,7 +248,7 @@ fn charpoly_and_adj_b_packed(
             }
         }
     }
-    let max: Vec<u64> = (0..nv)
+    let max: Option<Vec<u64>> = (0..nv)
         .map(|i| {
             let bound = n64
                 .checked_mul(hi_m[i] - lo_m[i])?
@@ -136,23 +256,21 @@ fn charpoly_and_adj_b_packed(
                 .checked_add(deg_c[i])?;
             u64::try_from(bound).ok()
         })
-        .collect::<Option<_>>()?;
-    let layout = Layout::new(vars, &max)?;
+        .collect();
+    let Some(layout) = max.and_then(|max| Layout::new(vars, &max)) else {
+        return Ok(None);
+    };
     let words = layout.words();
     let (d, e) = (denominator_lcm_of(&m.data), denominator_lcm_of(b));
     let (d_int, e_int) = (Int::of_big(d.clone()), Int::of_big(e.clone()));
     let pack = |p: &Poly, origin: &[i64], s: &Int| {
         PackedPoly::pack(p, &layout, origin, |c| Some(scale_to_int(c, s)))
     };
-    let m_packed: Vec<PackedPoly> = m
-        .data
-        .iter()
-        .map(|p| pack(p, &lo_m, &d_int))
-        .collect::<Option<_>>()?;
-    let b_packed: Vec<PackedPoly> = b
-        .iter()
-        .map(|p| pack(p, &lo_b, &e_int))
-        .collect::<Option<_>>()?;
+    let m_packed: Option<Vec<PackedPoly>> = m.data.iter().map(|p| pack(p, &lo_m, &d_int)).collect();
+    let b_packed: Option<Vec<PackedPoly>> = b.iter().map(|p| pack(p, &lo_b, &e_int)).collect();
+    let (Some(m_packed), Some(b_packed)) = (m_packed, b_packed) else {
+        return Ok(None);
+    };
     let origin_k = |k: usize| -> Vec<i64> { lo_m.iter().map(|&l| k as i64 * l).collect() };
     let mut ops = PackedOps {
         engine: Engine::new(&layout),
@@ -163,12 +281,15 @@ fn charpoly_and_adj_b_packed(
             let mut dk = BigInt::one();
             let mut out = Vec::with_capacity(cp.len());
             for (k, c) in cp.iter().enumerate() {
-                out.push(pack(c, &origin_k(k), &Int::of_big(dk.clone()))?);
+                let Some(c) = pack(c, &origin_k(k), &Int::of_big(dk.clone())) else {
+                    return Ok(None);
+                };
+                out.push(c);
                 dk *= &d;
             }
             out
         }
-        None => berkowitz_with(&mut ops, n, &m_packed),
+        None => berkowitz_with(&mut ops, n, &m_packed, budget)?,
     };
     let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
         .take(n + 1)
@@ -189,9 +310,9 @@ fn charpoly_and_adj_b_packed(
         }
     };
     if b.is_empty() {
-        return Some((cp_out, Vec::new()));
+        return Ok(Some((cp_out, Vec::new())));
     }
-    let vs = krylov_with(&mut ops, n, &m_packed, &b_packed, &cp_packed);
+    let vs = krylov_with(&mut ops, n, &m_packed, &b_packed, &cp_packed, budget)?;
     let shifts: Vec<Vec<i64>> = (0..n)
         .map(|k| origin_k(k).iter().zip(&lo_b).map(|(a, c)| a + c).collect())
         .collect();
@@ -205,7 +326,7 @@ fn charpoly_and_adj_b_packed(
                 .collect()
         })
         .collect();
-    Some((cp_out, entries))
+    Ok(Some((cp_out, entries)))
 }
 
 /// The ring operations of Berkowitz's algorithm and the Krylov recurrence, with the state
@@ -215,8 +336,27 @@ trait RingOps {
     fn one(&self) -> Self::E;
     fn neg(&mut self, x: &Self::E) -> Self::E;
     fn is_zero(x: &Self::E) -> bool;
+    /// The number of terms ([`Ring::terms`]).
+    fn terms(x: &Self::E) -> u64;
+    /// The size in words ([`Ring::words`]).
+    fn words(x: &Self::E) -> u64;
     /// `sum x_i * y_i` over pairs of non-zero factors.
     fn dot(&mut self, pairs: &[(&Self::E, &Self::E)]) -> Self::E;
+
+    /// [`RingOps::dot`] after charging its work to `budget`.
+    fn dot_within(
+        &mut self,
+        pairs: &[(&Self::E, &Self::E)],
+        budget: &mut Budget,
+    ) -> Result<Self::E, TooLarge> {
+        let work = pairs.iter().fold(0u64, |w, (x, y)| {
+            w.saturating_add(Self::terms(x).saturating_mul(Self::terms(y)))
+        });
+        budget.charge(Measure::Work, work)?;
+        let out = self.dot(pairs);
+        budget.charge(Measure::Size, Self::words(&out))?;
+        Ok(out)
+    }
 }
 
 /// A [`Ring`]'s own operations.
@@ -232,6 +372,12 @@ impl<R: Ring> RingOps for Plain<R> {
     }
     fn is_zero(x: &R) -> bool {
         x.is_zero()
+    }
+    fn terms(x: &R) -> u64 {
+        x.terms()
+    }
+    fn words(x: &R) -> u64 {
+        x.words()
     }
     fn dot(&mut self, pairs: &[(&R, &R)]) -> R {
         R::dot_pairs(pairs)
@@ -254,6 +400,12 @@ impl RingOps for PackedOps {
     }
     fn is_zero(x: &PackedPoly) -> bool {
         x.is_zero()
+    }
+    fn terms(x: &PackedPoly) -> u64 {
+        x.len() as u64
+    }
+    fn words(x: &PackedPoly) -> u64 {
+        x.size_in_words()
     }
     fn dot(&mut self, pairs: &[(&PackedPoly, &PackedPoly)]) -> PackedPoly {
         self.engine.sum_of_products(pairs)
@@ -362,26 +514,51 @@ fn dot<R: Ring>(a: &[R], b: &[R]) -> R {
 /// (for rational polynomials: on integers after clearing denominators). `m` must be
 /// square.
 pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
-    R::charpoly_and_adj_b_in(m, &[], None).0
+    unlimited(charpoly_within(m, &mut Budget::unlimited()))
+}
+
+/// [`charpoly`] within `budget`.
+pub fn charpoly_within<R: Ring>(m: &Matrix<R>, budget: &mut Budget) -> Result<Vec<R>, TooLarge> {
+    Ok(R::charpoly_and_adj_b_in(m, &[], None, budget)?.0)
+}
+
+/// The result of a computation run with [`Budget::unlimited`].
+fn unlimited<T>(r: Result<T, TooLarge>) -> T {
+    match r {
+        Ok(v) => v,
+        // A charge fails only if the saturating total passes the limit, and no total passes
+        // u64::MAX.
+        Err(e) => unreachable!("an unlimited budget was exceeded: {e:?}"),
+    }
 }
 
 /// The factor pairs of one sum of products (on the stack for the usual sizes).
 type Pairs<'a, E> = smallvec::SmallVec<[(&'a E, &'a E); 16]>;
 
 /// Sum of products over the pairs of non-zero factors.
-fn dot_with<O: RingOps>(ops: &mut O, a: &[O::E], b: &[O::E]) -> O::E {
+fn dot_with<O: RingOps>(
+    ops: &mut O,
+    a: &[O::E],
+    b: &[O::E],
+    budget: &mut Budget,
+) -> Result<O::E, TooLarge> {
     let pairs: Pairs<'_, O::E> = a
         .iter()
         .zip(b)
         .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
         .collect();
-    ops.dot(&pairs)
+    ops.dot_within(&pairs, budget)
 }
 
 /// Berkowitz's algorithm on the n x n row-major matrix `m`.
-fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
+fn berkowitz_with<O: RingOps>(
+    ops: &mut O,
+    n: usize,
+    m: &[O::E],
+    budget: &mut Budget,
+) -> Result<Vec<O::E>, TooLarge> {
     if n == 0 {
-        return vec![ops.one()];
+        return Ok(vec![ops.one()]);
     }
     // Leading 1x1 block: s - m00.
     let mut poly = vec![ops.one(), ops.neg(&m[0])];
@@ -396,11 +573,11 @@ fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
         items.push(a);
         let mut v = c;
         for i in 0..k {
-            items.push(dot_with(ops, &r, &v));
+            items.push(dot_with(ops, &r, &v, budget)?);
             if i + 1 < k {
                 v = (0..k)
-                    .map(|row| dot_with(ops, &m[row * n..row * n + k], &v))
-                    .collect();
+                    .map(|row| dot_with(ops, &m[row * n..row * n + k], &v, budget))
+                    .collect::<Result<_, _>>()?;
             }
         }
         // Toeplitz product: new[i] = sum_j items[i - j] * poly[j].
@@ -413,11 +590,11 @@ fn berkowitz_with<O: RingOps>(ops: &mut O, n: usize, m: &[O::E]) -> Vec<O::E> {
                 .map(|(j, pj)| (&items[i - j], pj))
                 .filter(|(x, y)| !O::is_zero(x) && !O::is_zero(y))
                 .collect();
-            next.push(ops.dot(&pairs));
+            next.push(ops.dot_within(&pairs, budget)?);
         }
         poly = next;
     }
-    poly
+    Ok(poly)
 }
 
 /// The Krylov vectors v_0 = b, v_k = M v_(k-1) + c_k b (k < n) for the n x n row-major
@@ -428,10 +605,11 @@ fn krylov_with<O: RingOps>(
     m: &[O::E],
     b: &[O::E],
     cp: &[O::E],
-) -> Vec<Vec<O::E>> {
+    budget: &mut Budget,
+) -> Result<Vec<Vec<O::E>>, TooLarge> {
     let mut vs: Vec<Vec<O::E>> = Vec::with_capacity(n);
     if n == 0 {
-        return vs;
+        return Ok(vs);
     }
     vs.push(b.to_vec());
     for k in 1..n {
@@ -446,12 +624,12 @@ fn krylov_with<O: RingOps>(
                 if !O::is_zero(&cp[k]) && !O::is_zero(&b[i]) {
                     pairs.push((&cp[k], &b[i]));
                 }
-                ops.dot(&pairs)
+                ops.dot_within(&pairs, budget)
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
         vs.push(v);
     }
-    vs
+    Ok(vs)
 }
 
 /// det(M), from the characteristic polynomial: det M = (-1)^n c_n.
@@ -465,20 +643,57 @@ pub fn det<R: Ring>(m: &Matrix<R>) -> R {
 /// v_0 = b, v_k = M v_(k-1) + c_k b, so adj(sI - M) b = sum_k s^(n-1-k) v_k. Entry `i` of
 /// the result vector has coefficients `[v_0[i], ..., v_(n-1)[i]]`, s^(n-1) first.
 pub fn adj_times_krylov<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>> {
-    krylov_with(&mut Plain(std::marker::PhantomData), m.rows, &m.data, b, cp)
+    unlimited(adj_times_krylov_within(m, b, cp, &mut Budget::unlimited()))
+}
+
+/// [`adj_times_krylov`] within `budget`.
+fn adj_times_krylov_within<R: Ring>(
+    m: &Matrix<R>,
+    b: &[R],
+    cp: &[R],
+    budget: &mut Budget,
+) -> Result<Vec<Vec<R>>, TooLarge> {
+    krylov_with(
+        &mut Plain(std::marker::PhantomData),
+        m.rows,
+        &m.data,
+        b,
+        cp,
+        budget,
+    )
 }
 
 /// `(det(sI - M) coefficients, adj(sI - M) b)`: the characteristic polynomial
 /// `[1, c_1..c_n]` and, for every entry `i` of adj(sI - M) b, its `n` coefficients,
 /// s^(n-1) first (method.md section 3).
-pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> (Vec<R>, Vec<Vec<R>>) {
-    R::charpoly_and_adj_b_in(m, b, None)
+pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> CharpolyAdj<R> {
+    unlimited(R::charpoly_and_adj_b_in(
+        m,
+        b,
+        None,
+        &mut Budget::unlimited(),
+    ))
 }
 
 /// adj(sI - M) b as in [`charpoly_and_adj_b`] when the characteristic polynomial `cp` of
 /// `M` is already known (e.g. from a block structure): only the Krylov recurrence runs.
 pub fn adj_b_with_charpoly<R: Ring>(m: &Matrix<R>, b: &[R], cp: &[R]) -> Vec<Vec<R>> {
-    R::charpoly_and_adj_b_in(m, b, Some(cp)).1
+    unlimited(adj_b_with_charpoly_within(
+        m,
+        b,
+        cp,
+        &mut Budget::unlimited(),
+    ))
+}
+
+/// [`adj_b_with_charpoly`] within `budget`.
+pub fn adj_b_with_charpoly_within<R: Ring>(
+    m: &Matrix<R>,
+    b: &[R],
+    cp: &[R],
+    budget: &mut Budget,
+) -> Result<Vec<Vec<R>>, TooLarge> {
+    Ok(R::charpoly_and_adj_b_in(m, b, Some(cp), budget)?.1)
 }
 
 /// [`Ring::charpoly_and_adj_b_in`] by Berkowitz (unless `cp` is given) and the Krylov
@@ -487,20 +702,26 @@ pub fn charpoly_and_adj_b_generic<R: Ring>(
     m: &Matrix<R>,
     b: &[R],
     cp: Option<&[R]>,
-) -> (Vec<R>, Vec<Vec<R>>) {
-    let cp = cp.map_or_else(
-        || berkowitz_with(&mut Plain(std::marker::PhantomData), m.rows, &m.data),
-        <[R]>::to_vec,
-    );
+    budget: &mut Budget,
+) -> Result<CharpolyAdj<R>, TooLarge> {
+    let cp = match cp {
+        Some(cp) => cp.to_vec(),
+        None => berkowitz_with(
+            &mut Plain(std::marker::PhantomData),
+            m.rows,
+            &m.data,
+            budget,
+        )?,
+    };
     if b.is_empty() {
-        return (cp, Vec::new());
+        return Ok((cp, Vec::new()));
     }
-    let vs = adj_times_krylov(m, b, &cp);
+    let vs = adj_times_krylov_within(m, b, &cp, budget)?;
     let n = m.rows;
     let entries = (0..n)
         .map(|i| vs.iter().map(|v| v[i].clone()).collect())
         .collect();
-    (cp, entries)
+    Ok((cp, entries))
 }
 
 #[cfg(test)]

@@ -417,6 +417,16 @@ impl PackedPoly {
         self.len == 0
     }
 
+    /// The number of terms.
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// The words its keys and coefficients take.
+    pub(crate) fn size_in_words(&self) -> u64 {
+        (self.keys.len() + self.coefs.len()) as u64
+    }
+
     fn key(&self, i: usize, words: usize) -> &[u64] {
         &self.keys[i * words..(i + 1) * words]
     }

@@ -164,6 +164,12 @@ impl Poly {
         self.terms.len()
     }
 
+    /// About the 64-bit words the terms take (each monomial's factors and vector header,
+    /// each coefficient inline), for budgets ([`crate::cas::Budget`]).
+    pub fn size_in_words(&self) -> u64 {
+        self.terms.iter().map(|(m, _)| 7 + m.len() as u64).sum()
+    }
+
     pub fn is_empty(&self) -> bool {
         self.terms.is_empty()
     }

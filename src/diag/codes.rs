@@ -369,6 +369,21 @@ pub static REGISTRY: &[CodeInfo] = &[
                       value does not); `robc check` finds it for every scenario's runs, code \
                       generation at the nominal point and the corners of Q.",
     },
+    CodeInfo {
+        code: "E0307",
+        title: "the derivation of A** grows too large",
+        explanation: "robc derives det(sI - A(q)) and adj(sI - A~(q)) b~(q) exactly, as \
+                      polynomials in the uncertain parameters and in every distinct nonlinear \
+                      function of them (each of sin(q1 + q2), sqrt(q3), 1/(1 + q1) is one symbol \
+                      to the algebra). With many distinct symbols these have up to n! terms: a \
+                      10-state A whose 100 entries are all different functions of the \
+                      parameters has millions. The derivation has a budget, 4e8 products of \
+                      terms and 128 MiB of terms, and stops with this error when it would pass \
+                      either, instead of running out of memory; the note says how far it got. \
+                      Use fewer distinct functions of the parameters (an entry that is one \
+                      function of the parameters can often be a parameter of its own, with \
+                      the function's range as its interval), or fewer states.",
+    },
     // ---- E04xx: synthesis and verification -------------------------------------------------
     CodeInfo {
         code: "E0401",

@@ -452,18 +452,20 @@ pub fn search(
     params: &ParamBox,
     opts: &SearchOptions,
 ) -> Result<Staircase, StaircaseError> {
-    search_all(a, basis, params, opts, 1).map(|mut v| v.remove(0))
+    search_all(a, basis, params, opts, 1, 1).map(|mut v| v.remove(0))
 }
 
 /// Like [`search`], but keeps up to `per_row` admissible columns for every staircase row
-/// and returns the staircases they combine into (at most `per_row`^(K-1), sparsest first),
-/// so that a caller can rank them by closed-loop performance. Never empty on success.
+/// and returns the first `max` staircases they combine into (of at most `per_row`^(K-1),
+/// first choices first), so that a caller can rank them by closed-loop performance. Never
+/// empty on success (`max` is at least 1).
 pub fn search_all(
     a: &CoefficientMatrix,
     basis: &dyn FunctionBasis,
     params: &ParamBox,
     opts: &SearchOptions,
     per_row: usize,
+    max: usize,
 ) -> Result<Vec<Staircase>, StaircaseError> {
     let size = a.size;
     let n_big = size - 1;
@@ -520,7 +522,7 @@ pub fn search_all(
             Ok(cores) => {
                 let mut all_rows = options.clone();
                 all_rows.push(cores);
-                return Ok(combine(&all_rows, d));
+                return Ok(combine(&all_rows, d, max.max(1)));
             }
             Err(mut reasons) => {
                 reasons.insert(0, format!("no robustly Hurwitz core of degree {d}"));
@@ -570,23 +572,11 @@ fn deepest_failure(
     (row, reasons)
 }
 
-/// Every combination of one admissible column per row (first choices first), completed.
-fn combine(rows: &[Vec<(Vec<BigRational>, Column)>], d: usize) -> Vec<Staircase> {
-    let mut picks: Vec<Vec<usize>> = vec![Vec::new()];
-    for r in rows {
-        picks = picks
-            .into_iter()
-            .flat_map(|p| {
-                (0..r.len()).map(move |i| {
-                    let mut q = p.clone();
-                    q.push(i);
-                    q
-                })
-            })
-            .collect();
-    }
-    picks.sort_by_key(|p| (p.iter().sum::<usize>(), p.clone()));
-    picks
+/// The first `max` combinations of one admissible column per row, completed: first
+/// choices first ([`first_picks`]).
+fn combine(rows: &[Vec<(Vec<BigRational>, Column)>], d: usize, max: usize) -> Vec<Staircase> {
+    let lens: Vec<usize> = rows.iter().map(Vec::len).collect();
+    first_picks(&lens, max)
         .into_iter()
         .map(|p| {
             let cols: Vec<&(Vec<BigRational>, Column)> =
@@ -611,6 +601,59 @@ fn combine(rows: &[Vec<(Vec<BigRational>, Column)>], d: usize) -> Vec<Staircase>
             }
         })
         .collect()
+}
+
+/// The first `max` picks of one index per row (row i has `lens[i]` choices) in the order
+/// of their index sum, then lexicographically, generated in that order: the number of all
+/// picks grows exponentially with the rows (3^11 for N = 12 and three choices per row,
+/// issue 18 item 6), the caller ranks only a few.
+fn first_picks(lens: &[usize], max: usize) -> Vec<Vec<usize>> {
+    /// Appends, in lexicographic order, the picks of `lens` with index sum `sum` that
+    /// extend `prefix`, until `out` holds `max`.
+    fn extend(
+        lens: &[usize],
+        sum: usize,
+        prefix: &mut Vec<usize>,
+        out: &mut Vec<Vec<usize>>,
+        max: usize,
+    ) {
+        let Some((&len, rest)) = lens.split_first() else {
+            if sum == 0 {
+                out.push(prefix.clone());
+            }
+            return;
+        };
+        let rest_max: usize = rest.iter().map(|l| l.saturating_sub(1)).sum();
+        for i in 0..len.min(sum + 1) {
+            if out.len() >= max {
+                return;
+            }
+            if sum - i > rest_max {
+                continue;
+            }
+            prefix.push(i);
+            extend(rest, sum - i, prefix, out, max);
+            prefix.pop();
+        }
+    }
+    let mut out = Vec::new();
+    if lens.contains(&0) {
+        return out;
+    }
+    let top: usize = lens.iter().map(|l| l - 1).sum();
+    for sum in 0..=top {
+        if out.len() >= max {
+            break;
+        }
+        extend(
+            lens,
+            sum,
+            &mut Vec::with_capacity(lens.len()),
+            &mut out,
+            max,
+        );
+    }
+    out
 }
 
 /// Checks a T given in the spec (rows as printed): shape, invertibility, and a staircase
@@ -766,6 +809,45 @@ mod tests {
             Limits::default(),
         );
         assert!(all_proven(&c), "{c:?}");
+    }
+
+    #[test]
+    fn first_picks_are_the_sorted_head_of_all_picks() {
+        // Against the definition: every pick, sorted by (index sum, lexicographic).
+        for lens in [
+            vec![1],
+            vec![3],
+            vec![2, 3],
+            vec![3, 1, 3],
+            vec![1, 1, 1],
+            vec![3, 3, 3, 2],
+            vec![2, 2, 2, 2, 2],
+        ] {
+            let mut all: Vec<Vec<usize>> = vec![Vec::new()];
+            for &l in &lens {
+                all = all
+                    .into_iter()
+                    .flat_map(|p| {
+                        (0..l).map(move |i| {
+                            let mut q = p.clone();
+                            q.push(i);
+                            q
+                        })
+                    })
+                    .collect();
+            }
+            all.sort_by_key(|p| (p.iter().sum::<usize>(), p.clone()));
+            for max in [1, 2, 5, 27, 1000] {
+                let want: Vec<_> = all.iter().take(max).cloned().collect();
+                assert_eq!(super::first_picks(&lens, max), want, "{lens:?}, {max}");
+            }
+        }
+        assert!(super::first_picks(&[2, 0, 3], 5).is_empty());
+        // Eleven rows of three choices: 3^11 picks in all, only the first few are formed.
+        let head = super::first_picks(&[3; 11], 4);
+        assert_eq!(head.len(), 4);
+        assert_eq!(head[0], vec![0; 11]);
+        assert_eq!(head[1], [vec![0; 10], vec![1]].concat());
     }
 
     #[test]

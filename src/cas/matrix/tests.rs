@@ -126,7 +126,7 @@ proptest! {
         ))
     ) {
         let m = Matrix { rows: n, cols: n, data };
-        let direct = charpoly_and_adj_b_generic(&m, &b, None);
+        let direct = charpoly_and_adj_b_generic(&m, &b, None, &mut Budget::unlimited()).unwrap();
         prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &direct);
         prop_assert_eq!(&charpoly(&m), &direct.0);
         // A known characteristic polynomial enters the integer recurrence scaled by d^k.
@@ -209,10 +209,59 @@ proptest! {
         let m = Matrix { rows: n, cols: n, data };
         let naive_m = m.map(|p| Naive(p.clone()));
         let naive_b: Vec<Naive> = b.iter().map(|p| Naive(p.clone())).collect();
-        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, None);
+        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, None, &mut Budget::unlimited()).unwrap();
         let cp: Vec<Poly> = cp.into_iter().map(|p| p.0).collect();
         let adj: Vec<Vec<Poly>> = adj.into_iter().map(|e| e.into_iter().map(|p| p.0).collect()).collect();
         prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &(cp.clone(), adj.clone()));
         prop_assert_eq!(&adj_b_with_charpoly(&m, &b, &cp), &adj);
     }
+}
+
+/// A budget stops Berkowitz and the Krylov recurrence before the work or the size passes
+/// it, and a computation within it is the unlimited one.
+#[test]
+fn budgets_stop_before_the_limit_and_do_not_change_results() {
+    // A 6 x 6 matrix of distinct symbols: det(sI - M) has 6! terms in its last coefficient.
+    let n = 6;
+    let mut m = Matrix::zeros(n, n);
+    for i in 0..n {
+        for j in 0..n {
+            m.set(i, j, Poly::var(Var((i * n + j) as u32)));
+        }
+    }
+    let b: Vec<Poly> = (0..n).map(|i| Poly::var(Var(100 + i as u32))).collect();
+    let (cp, adj) = charpoly_and_adj_b(&m, &b);
+    assert_eq!(cp[n].len(), 720);
+    let mut full = Budget::unlimited();
+    let cp_full = charpoly_within(&m, &mut full).unwrap();
+    let adj_full = adj_b_with_charpoly_within(&m, &b, &cp_full, &mut full).unwrap();
+    assert_eq!((&cp_full, &adj_full), (&cp, &adj));
+    let (work, words) = (full.work(), full.words());
+    assert!(work > 720 && words > 720, "{work} {words}");
+    // Exactly enough is enough.
+    let mut exact = Budget::new(work, words);
+    let cp_exact = charpoly_within(&m, &mut exact).unwrap();
+    assert_eq!(
+        adj_b_with_charpoly_within(&m, &b, &cp_exact, &mut exact).unwrap(),
+        adj
+    );
+    // One less of either measure stops it, at a total past the limit, having charged
+    // no more than the limit.
+    for (max_work, max_words, measure) in [
+        (work - 1, words, Measure::Work),
+        (work, words - 1, Measure::Size),
+    ] {
+        let mut short = Budget::new(max_work, max_words);
+        let err = charpoly_within(&m, &mut short)
+            .and_then(|cp| adj_b_with_charpoly_within(&m, &b, &cp, &mut short))
+            .unwrap_err();
+        assert_eq!(err.measure, measure);
+        assert!(err.reached > err.limit);
+        assert!(short.work() <= max_work && short.words() <= max_words);
+    }
+    // A small budget stops early: the work charged stays below it.
+    let mut tiny = Budget::new(50, u64::MAX);
+    let err = charpoly_within(&m, &mut tiny).unwrap_err();
+    assert_eq!((err.measure, err.limit), (Measure::Work, 50));
+    assert!(tiny.work() <= 50);
 }
