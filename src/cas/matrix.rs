@@ -445,6 +445,32 @@ macro_rules! ring_by_operators {
 ring_by_operators!(Rational, Rational::ZERO, Rational::ONE);
 ring_by_operators!(f64, 0.0, 1.0);
 
+/// Intervals: every operation is an outward-rounded enclosure, so a division-free algorithm
+/// run on enclosures of the entries encloses its exact result.
+impl Ring for super::Interval {
+    fn zero() -> Self {
+        super::Interval::ZERO
+    }
+    fn one() -> Self {
+        super::Interval::ONE
+    }
+    fn add(&self, o: &Self) -> Self {
+        *self + *o
+    }
+    fn sub(&self, o: &Self) -> Self {
+        *self - *o
+    }
+    fn mul(&self, o: &Self) -> Self {
+        *self * *o
+    }
+    fn neg(&self) -> Self {
+        -*self
+    }
+    fn is_zero(&self) -> bool {
+        *self == super::Interval::ZERO
+    }
+}
+
 /// A dense row-major matrix.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Matrix<R> {

@@ -150,9 +150,19 @@ fn prove_combination(
     prove_positive(q, limits, &|b| g.enclose(basis, b))
 }
 
-/// Interval determinant by Laplace expansion over column subsets (small k only).
+/// The largest interval matrix whose determinant is expanded by Laplace (2^k stored
+/// minors: 16 MiB at 20); a core of degree up to N - 1 = 29 would need 8 GiB (issue 18
+/// item 6).
+const LAPLACE_MAX: usize = 20;
+
+/// Interval determinant: Laplace expansion over column subsets up to [`LAPLACE_MAX`],
+/// Berkowitz above (O(k^4)). Both are division-free, so every operation is an enclosure;
+/// Berkowitz's are wider (it cancels more), which can only make a proof fail.
 fn interval_det(m: &[Vec<Interval>]) -> Interval {
     let k = m.len();
+    if k > LAPLACE_MAX {
+        return crate::cas::det(&crate::cas::Matrix::from_rows(m.to_vec()));
+    }
     let mut minors = vec![Interval::ZERO; 1 << k];
     minors[0] = Interval::ONE;
     for mask in 1usize..(1 << k) {
@@ -809,6 +819,51 @@ mod tests {
             Limits::default(),
         );
         assert!(all_proven(&c), "{c:?}");
+    }
+
+    #[test]
+    fn interval_determinants_enclose_past_the_laplace_limit() {
+        // A 22 x 22 Hurwitz band matrix of intervals of width 2e-12: the Berkowitz
+        // enclosure contains Gaussian elimination's value of the midpoints.
+        let k = LAPLACE_MAX + 2;
+        let a: Vec<f64> = (0..=k).map(|i| 1.0 + 0.01 * i as f64).collect();
+        let mid: Vec<Vec<f64>> = (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| {
+                        let idx = 2 * j + 1;
+                        if idx < i || idx - i > k {
+                            0.0
+                        } else {
+                            a[idx - i]
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let m: Vec<Vec<Interval>> = mid
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|&x| {
+                        if x == 0.0 {
+                            Interval::ZERO
+                        } else {
+                            Interval::new(x - 1e-12, x + 1e-12)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let want = super::super::hurwitz::det(mid);
+        let got = interval_det(&m);
+        assert!(got.lo.is_finite() && got.hi.is_finite(), "{got:?}");
+        // Gaussian elimination's value is itself rounded: allow its own error.
+        let tol = 1e-9 * want.abs();
+        assert!(
+            got.lo <= want + tol && want - tol <= got.hi,
+            "{want} not in {got:?}"
+        );
     }
 
     #[test]
