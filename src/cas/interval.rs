@@ -636,6 +636,49 @@ impl Mul for Interval {
         if o == Interval::ONE {
             return self;
         }
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        // Ordered bounds (not NaN), none of them 0: the corner with the least and the one
+        // with the greatest product follow from the signs. Rounding is monotone, so their
+        // outward-rounded products are the least and greatest of the four rounded corners:
+        // the same bits as the general case below, from two products (four when both
+        // intervals contain 0 inside). A 0 bound takes the general case, whose exact-zero
+        // convention is not monotone in this sense.
+        if a <= b && c <= d && a != 0.0 && b != 0.0 && c != 0.0 && d != 0.0 {
+            let (lo, hi) = if a > 0.0 {
+                if c > 0.0 {
+                    (a * c, b * d)
+                } else if d < 0.0 {
+                    (b * c, a * d)
+                } else {
+                    (b * c, b * d)
+                }
+            } else if b < 0.0 {
+                if c > 0.0 {
+                    (a * d, b * c)
+                } else if d < 0.0 {
+                    (b * d, a * c)
+                } else {
+                    (a * d, a * c)
+                }
+            } else if c > 0.0 {
+                (a * d, b * d)
+            } else if d < 0.0 {
+                (b * c, a * c)
+            } else {
+                ((a * d).min(b * c), (a * c).max(b * d))
+            };
+            return Interval {
+                lo: down(lo),
+                hi: up(hi),
+            };
+        }
+        self.mul_corners(o)
+    }
+}
+
+impl Interval {
+    /// The product from all four corners (the general case of `Mul`).
+    fn mul_corners(self, o: Interval) -> Interval {
         // Round each corner product outward, except products with an exact 0 factor
         // (exactly 0; a non-zero product that underflows to 0 is still widened).
         let mut lo = f64::INFINITY;

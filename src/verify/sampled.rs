@@ -148,13 +148,25 @@ trait Scalar: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self
     /// Division by a positive integer (exact in real arithmetic, enclosed in intervals).
     fn div_int(self, k: u32) -> Self;
     fn div(self, o: Self) -> Self;
-    /// Upper bounds of |value| and of |derivative| (0 without a derivative).
-    fn bounds(self) -> (f64, f64);
+    /// How many derivatives the number carries (0 in f64 and intervals).
+    const DERIVS: usize = 0;
+    /// An upper bound of |value|.
+    fn mag(self) -> f64;
+    /// An upper bound of |derivative p| (p < DERIVS).
+    fn deriv_mag(self, _p: usize) -> f64 {
+        0.0
+    }
     /// Adds the enclosure of a truncated series tail: [-value, value] to the value and
-    /// [-deriv, deriv] to the derivative (nothing in f64, which only screens).
-    fn with_tail(self, value: f64, deriv: f64) -> Self;
+    /// [-deriv[p], deriv[p]] to derivative p (nothing in f64, which only screens).
+    fn with_tail(self, value: f64, deriv: &[f64]) -> Self;
     /// A lower bound of the value (the value itself in f64).
     fn lower(self) -> f64;
+    /// Whether the number is an exact 0 whose products and sums are exact (x * 0 = 0 and
+    /// x + 0 = x bit for bit), so that a matrix product may skip it. Never in f64, where
+    /// 0 * inf is NaN and -0 + 0 is +0.
+    fn is_exact_zero(self) -> bool {
+        false
+    }
 }
 
 impl Scalar for f64 {
@@ -167,10 +179,10 @@ impl Scalar for f64 {
     fn div(self, o: f64) -> f64 {
         self / o
     }
-    fn bounds(self) -> (f64, f64) {
-        (self.abs(), 0.0)
+    fn mag(self) -> f64 {
+        self.abs()
     }
-    fn with_tail(self, _: f64, _: f64) -> f64 {
+    fn with_tail(self, _: f64, _: &[f64]) -> f64 {
         self
     }
     fn lower(self) -> f64 {
@@ -183,15 +195,26 @@ impl Scalar for Interval {
         Interval::point(x)
     }
     fn div_int(self, k: u32) -> Interval {
-        self / Interval::point(f64::from(k))
+        // Division by k > 0 is monotone: the same bits as the general quotient
+        // self / [k, k], from two divisions instead of four.
+        let (lo, hi) = (self.lo, self.hi);
+        if k > 0 && lo <= hi && self != Interval::ZERO {
+            let k = f64::from(k);
+            Interval {
+                lo: (lo / k).next_down(),
+                hi: (hi / k).next_up(),
+            }
+        } else {
+            self / Interval::point(f64::from(k))
+        }
     }
     fn div(self, o: Interval) -> Interval {
         self / o
     }
-    fn bounds(self) -> (f64, f64) {
-        (self.mag(), 0.0)
+    fn mag(self) -> f64 {
+        Interval::mag(self)
     }
-    fn with_tail(self, value: f64, _: f64) -> Interval {
+    fn with_tail(self, value: f64, _: &[f64]) -> Interval {
         self + Interval::new(-value, value)
     }
     fn lower(self) -> f64 {
@@ -201,76 +224,96 @@ impl Scalar for Interval {
             self.lo
         }
     }
+    fn is_exact_zero(self) -> bool {
+        // Interval's Mul returns ZERO for a ZERO factor and its Add returns the other
+        // operand for a ZERO term.
+        self == Interval::ZERO
+    }
 }
 
-/// A value and its derivative along one parameter, both enclosed (forward-mode
-/// differentiation in interval arithmetic).
+/// A value and its derivatives along P parameters, all enclosed (forward-mode
+/// differentiation in interval arithmetic). The value is computed once for all P: its
+/// operations are those of the plain interval computation, and each derivative's are those
+/// of a single-parameter dual number, so P = 1 and any P give the same bits per parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Dual {
+struct Dual<const P: usize = 1> {
     v: Interval,
-    d: Interval,
+    d: [Interval; P],
 }
 
-impl Add for Dual {
-    type Output = Dual;
-    fn add(self, o: Dual) -> Dual {
+impl<const P: usize> Add for Dual<P> {
+    type Output = Dual<P>;
+    fn add(self, o: Dual<P>) -> Dual<P> {
         Dual {
             v: self.v + o.v,
-            d: self.d + o.d,
+            d: std::array::from_fn(|p| self.d[p] + o.d[p]),
         }
     }
 }
 
-impl Sub for Dual {
-    type Output = Dual;
-    fn sub(self, o: Dual) -> Dual {
+impl<const P: usize> Sub for Dual<P> {
+    type Output = Dual<P>;
+    fn sub(self, o: Dual<P>) -> Dual<P> {
         Dual {
             v: self.v - o.v,
-            d: self.d - o.d,
+            d: std::array::from_fn(|p| self.d[p] - o.d[p]),
         }
     }
 }
 
-impl Mul for Dual {
-    type Output = Dual;
-    fn mul(self, o: Dual) -> Dual {
+impl<const P: usize> Mul for Dual<P> {
+    type Output = Dual<P>;
+    // The product rule: d(u v) = du v + u dv.
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Dual<P>) -> Dual<P> {
         Dual {
             v: self.v * o.v,
-            d: self.d * o.v + self.v * o.d,
+            d: std::array::from_fn(|p| self.d[p] * o.v + self.v * o.d[p]),
         }
     }
 }
 
-impl Scalar for Dual {
-    fn constant(x: f64) -> Dual {
+impl<const P: usize> Scalar for Dual<P> {
+    const DERIVS: usize = P;
+    fn constant(x: f64) -> Dual<P> {
         Dual {
             v: Interval::point(x),
-            d: Interval::ZERO,
+            d: [Interval::ZERO; P],
         }
     }
-    fn div_int(self, k: u32) -> Dual {
+    fn div_int(self, k: u32) -> Dual<P> {
         Dual {
             v: self.v.div_int(k),
-            d: self.d.div_int(k),
+            d: self.d.map(|d| d.div_int(k)),
         }
     }
-    fn div(self, o: Dual) -> Dual {
+    fn div(self, o: Dual<P>) -> Dual<P> {
+        let square = o.v.sqr();
         Dual {
             v: self.v / o.v,
-            d: (self.d * o.v - self.v * o.d) / o.v.sqr(),
+            d: std::array::from_fn(|p| (self.d[p] * o.v - self.v * o.d[p]) / square),
         }
     }
-    fn bounds(self) -> (f64, f64) {
-        (self.v.mag(), self.d.mag())
+    fn mag(self) -> f64 {
+        self.v.mag()
     }
-    fn with_tail(self, value: f64, deriv: f64) -> Dual {
+    fn deriv_mag(self, p: usize) -> f64 {
+        self.d.get(p).map_or(0.0, |d| d.mag())
+    }
+    fn with_tail(self, value: f64, deriv: &[f64]) -> Dual<P> {
         Dual {
             v: self.v + Interval::new(-value, value),
-            d: self.d + Interval::new(-deriv, deriv),
+            d: std::array::from_fn(|p| {
+                let t = deriv.get(p).copied().unwrap_or(f64::INFINITY);
+                self.d[p] + Interval::new(-t, t)
+            }),
         }
     }
     fn lower(self) -> f64 {
         self.v.lower()
+    }
+    fn is_exact_zero(self) -> bool {
+        self.v.is_exact_zero() && self.d.iter().all(|d| d.is_exact_zero())
     }
 }
 
@@ -278,18 +321,24 @@ impl Scalar for Dual {
 // Small dense matrices, row-major
 // ---------------------------------------------------------------------------------------
 
-fn mat_mul<T: Scalar>(a: &[T], b: &[T], n: usize) -> Vec<T> {
-    let zero = T::constant(0.0);
-    let mut out = vec![zero; n * n];
+/// out = a b for n x n matrices. Exact zeros ([`Scalar::is_exact_zero`]) of a are skipped
+/// (a row at a time) and so are those of b: the result is the same bits as the full sum.
+fn mat_mul_into<T: Scalar>(a: &[T], b: &[T], n: usize, out: &mut [T]) {
+    out.fill(T::constant(0.0));
     for i in 0..n {
+        let row = &mut out[i * n..(i + 1) * n];
         for k in 0..n {
             let aik = a[i * n + k];
-            for j in 0..n {
-                out[i * n + j] = out[i * n + j] + aik * b[k * n + j];
+            if aik.is_exact_zero() {
+                continue;
+            }
+            for (o, &bkj) in row.iter_mut().zip(&b[k * n..(k + 1) * n]) {
+                if !bkj.is_exact_zero() {
+                    *o = *o + aik * bkj;
+                }
             }
         }
     }
-    out
 }
 
 /// Coefficients of det(x I - A), x^m first, by Berkowitz's division-free algorithm. It
@@ -346,9 +395,14 @@ fn expm_plan(norm: f64) -> (u32, u32) {
         theta *= 0.5;
         s += 1;
     }
+    // taylor_tail(theta, k) for k = 1, 2, ...: the product theta^(k+1) / (k+1)! grows by
+    // one factor per step (the same products, in the same order, as taylor_tail's).
+    let theta = Interval::point(theta);
+    let mut power = theta.div_int(1) * theta.div_int(2);
     let mut k = 1u32;
-    while k < 40 && taylor_tail(Interval::point(theta), k).hi > 5.4e-20 {
+    while k < 40 && (power / (Interval::ONE - theta.div_int(k + 2))).hi > 5.4e-20 {
         k += 1;
+        power = power * theta.div_int(k + 1);
     }
     (s, k)
 }
@@ -372,26 +426,30 @@ fn taylor_tail(theta: Interval, k: u32) -> Interval {
 /// j theta^(j-1) ||dY||, so the derivative's tail is at most ||dY|| times the tail of
 /// degree k - 1. None when a bound is not finite.
 fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
-    let row_sum = |i: usize, part: usize| {
+    // part None: the value's row sums; Some(p): those of derivative p.
+    let row_sum = |i: usize, part: Option<usize>| {
         x[i * dim..(i + 1) * dim]
             .iter()
             .fold(Interval::ZERO, |acc, v| {
-                let b = v.bounds();
-                acc + Interval::point(if part == 0 { b.0 } else { b.1 })
+                acc + Interval::point(part.map_or_else(|| v.mag(), |p| v.deriv_mag(p)))
             })
             .hi
     };
-    let norm = (0..dim).map(|i| row_sum(i, 0)).fold(0.0, f64::max);
-    let dnorm = (0..dim).map(|i| row_sum(i, 1)).fold(0.0, f64::max);
-    if !(norm.is_finite() && dnorm.is_finite()) {
+    let inf_norm = |part: Option<usize>| (0..dim).map(|i| row_sum(i, part)).fold(0.0, f64::max);
+    let norm = inf_norm(None);
+    let dnorms: Vec<f64> = (0..T::DERIVS).map(|p| inf_norm(Some(p))).collect();
+    if !(norm.is_finite() && dnorms.iter().all(|d| d.is_finite())) {
         return None;
     }
     let (s, k) = expm_plan(norm);
     let scale = 0.5f64.powi(s as i32);
     let theta = Interval::point(norm) * Interval::point(scale);
-    let dtheta = Interval::point(dnorm) * Interval::point(scale);
     let tail = taylor_tail(theta, k).hi;
-    let dtail = (dtheta * taylor_tail(theta, k - 1)).hi;
+    let below = taylor_tail(theta, k - 1);
+    let dtails: Vec<f64> = dnorms
+        .iter()
+        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(scale) * below).hi)
+        .collect();
     let y: Vec<T> = x.iter().map(|&v| v * T::constant(scale)).collect();
     let zero = T::constant(0.0);
     let one = T::constant(1.0);
@@ -399,28 +457,29 @@ fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
     let mut h: Vec<T> = (0..dim * dim)
         .map(|i| if i % (dim + 1) == 0 { one } else { zero })
         .collect();
+    let mut tmp = vec![zero; dim * dim];
     for j in (2..=k).rev() {
-        let yh = mat_mul(&y, &h, dim);
-        h = yh
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                let e = if i % (dim + 1) == 0 { one } else { zero };
-                e + v.div_int(j)
-            })
-            .collect();
+        mat_mul_into(&y, &h, dim, &mut tmp);
+        for (i, (hv, &v)) in h.iter_mut().zip(&tmp).enumerate() {
+            let e = if i % (dim + 1) == 0 { one } else { zero };
+            *hv = e + v.div_int(j);
+        }
     }
-    let mut e1 = mat_mul(&y, &h, dim);
+    let mut e1 = vec![zero; dim * dim];
+    mat_mul_into(&y, &h, dim, &mut e1);
     for v in &mut e1[..(dim - 1) * dim] {
-        *v = v.with_tail(tail, dtail);
+        *v = v.with_tail(tail, &dtails);
     }
     let two = T::constant(2.0);
+    // h is free now: it holds e^Y - I + 2I.
+    let mut plus = h;
     for _ in 0..s {
-        let mut plus = e1.clone();
+        plus.copy_from_slice(&e1);
         for i in 0..dim {
             plus[i * dim + i] = plus[i * dim + i] + two;
         }
-        e1 = mat_mul(&e1, &plus, dim);
+        mat_mul_into(&e1, &plus, dim, &mut tmp);
+        std::mem::swap(&mut e1, &mut tmp);
     }
     Some(e1)
 }
@@ -713,28 +772,91 @@ fn lower_bounds(
     let (ac, bc) = plant.enclose(&centre)?;
     let at_centre = schur_conditions(&delta(&ac, &bc, r, gains, timing)?, m);
     let mut mv: Vec<Interval> = at_centre;
-    for (p, side) in b.0.iter().enumerate() {
-        let Some((da, db)) = plant.enclose_derivative(b, p) else {
+    let Some(derivs) = (0..b.dim())
+        .map(|p| plant.enclose_derivative(b, p))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return Some(lower);
+    };
+    // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
+    for (chunk, first) in derivs.chunks(4).zip((0..).step_by(4)) {
+        let slopes = match chunk.len() {
+            1 => slopes::<1>(&at, &bt, chunk, r, gains, timing, m),
+            2 => slopes::<2>(&at, &bt, chunk, r, gains, timing, m),
+            3 => slopes::<3>(&at, &bt, chunk, r, gains, timing, m),
+            _ => slopes::<4>(&at, &bt, chunk, r, gains, timing, m),
+        };
+        let Some(slopes) = slopes else {
             return Some(lower);
         };
-        let dual_a: Vec<Vec<Dual>> = at
-            .iter()
-            .zip(&da)
-            .map(|(row, drow)| row.iter().zip(drow).map(|(&v, &d)| Dual { v, d }).collect())
-            .collect();
-        let dual_b: Vec<Dual> = bt.iter().zip(&db).map(|(&v, &d)| Dual { v, d }).collect();
-        let Some(dd) = delta(&dual_a, &dual_b, r, gains, timing) else {
-            return Some(lower);
-        };
-        let offset = *side - Interval::point(side.midpoint());
-        for (acc, g) in mv.iter_mut().zip(schur_conditions(&dd, m)) {
-            *acc = *acc + g.d * offset;
+        for (acc, g) in mv.iter_mut().zip(&slopes) {
+            for (k, d) in g.iter().enumerate() {
+                let side = b.0[first + k];
+                let offset = side - Interval::point(side.midpoint());
+                *acc = *acc + *d * offset;
+            }
         }
     }
     for (l, v) in lower.iter_mut().zip(&mv) {
         *l = l.max(v.lower());
     }
     Some(lower)
+}
+
+/// A derivative of A~ and one of b~ along one parameter, over a box.
+type Derivative = (Vec<Vec<Interval>>, Vec<Interval>);
+
+/// Enclosures over the box of the derivatives of the Schur conditions along the P
+/// parameters whose derivatives of A~ and b~ are `derivs`, by one computation in dual
+/// numbers; per condition, one enclosure per parameter. None when the discretisation has
+/// no finite enclosure or a derivative's shape is not A~'s and b~'s.
+#[allow(clippy::too_many_arguments)]
+fn slopes<const P: usize>(
+    at: &[Vec<Interval>],
+    bt: &[Interval],
+    derivs: &[Derivative],
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    m: usize,
+) -> Option<Vec<Vec<Interval>>> {
+    let shaped = derivs.len() == P
+        && derivs.iter().all(|(da, db)| {
+            da.len() == at.len()
+                && db.len() == bt.len()
+                && da.iter().zip(at).all(|(d, a)| d.len() == a.len())
+        });
+    if !shaped {
+        return None;
+    }
+    let dual_a: Vec<Vec<Dual<P>>> = at
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(j, &v)| Dual {
+                    v,
+                    d: std::array::from_fn(|p| derivs[p].0[i][j]),
+                })
+                .collect()
+        })
+        .collect();
+    let dual_b: Vec<Dual<P>> = bt
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| Dual {
+            v,
+            d: std::array::from_fn(|p| derivs[p].1[i]),
+        })
+        .collect();
+    let dd = delta(&dual_a, &dual_b, r, gains, timing)?;
+    Some(
+        schur_conditions(&dd, m)
+            .into_iter()
+            .map(|g| g.d.to_vec())
+            .collect(),
+    )
 }
 
 /// Proves M(q) Schur on the box `q` (module docs): every Schur condition bounded below by

@@ -481,3 +481,129 @@ fn trig_is_rigorous_for_huge_arguments() {
     check_trig(f64::MAX.next_down(), f64::MAX, f64::MAX).unwrap();
     check_trig(-1e-300, 1e-300, 0.0).unwrap();
 }
+
+/// `Mul` as it was before its sign cases (every corner rounded outward, exact zeros kept):
+/// the reference the fast path must match bit for bit.
+fn mul_reference(a: Interval, o: Interval) -> Interval {
+    if a == Interval::ZERO || o == Interval::ZERO {
+        return Interval::ZERO;
+    }
+    if a == Interval::ONE {
+        return o;
+    }
+    if o == Interval::ONE {
+        return a;
+    }
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for (x, y) in [(a.lo, o.lo), (a.lo, o.hi), (a.hi, o.lo), (a.hi, o.hi)] {
+        let p = if x == 0.0 || y == 0.0 { 0.0 } else { x * y };
+        if x == 0.0 || y == 0.0 {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        } else {
+            lo = lo.min(p.next_down());
+            hi = hi.max(p.next_up());
+        }
+    }
+    Interval { lo, hi }
+}
+
+/// Bounds that stress the sign cases: zeros of both signs, subnormals, the extremes,
+/// infinities, and doubles of any magnitude (products overflow and underflow).
+fn adversarial_bound() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        3 => any_magnitude(-1074..1024),
+        2 => any_magnitude(-30..30),
+        1 => prop::sample::select(vec![
+            0.0,
+            -0.0,
+            5e-324,
+            -5e-324,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            1.0,
+            -1.0,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ]),
+    ]
+}
+
+fn adversarial_interval() -> impl Strategy<Value = Interval> {
+    prop_oneof![
+        3 => (adversarial_bound(), adversarial_bound()).prop_map(|(a, b)| Interval::new(a, b)),
+        1 => adversarial_bound().prop_map(Interval::point),
+    ]
+}
+
+fn same_bits(a: Interval, b: Interval) -> bool {
+    a.lo.to_bits() == b.lo.to_bits() && a.hi.to_bits() == b.hi.to_bits()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(4000))]
+
+    #[test]
+    fn mul_matches_the_four_corner_product_bit_for_bit(
+        a in adversarial_interval(),
+        b in adversarial_interval(),
+    ) {
+        let (got, want) = (a * b, mul_reference(a, b));
+        prop_assert!(same_bits(got, want), "{} * {}: {} vs {}", a, b, got, want);
+    }
+
+    #[test]
+    fn mul_encloses_the_exact_product_of_finite_points(
+        a in adversarial_interval(),
+        b in adversarial_interval(),
+        s in 0.0..=1.0f64,
+        t in 0.0..=1.0f64,
+    ) {
+        let pick = |iv: Interval, t: f64| {
+            // A finite point of the interval (its bounds when the interpolation overflows).
+            let x = iv.lo + t * (iv.hi - iv.lo);
+            if x.is_finite() { x.clamp(iv.lo, iv.hi) } else if iv.lo.is_finite() { iv.lo } else { iv.hi }
+        };
+        let (x, y) = (pick(a, s), pick(b, t));
+        prop_assume!(x.is_finite() && y.is_finite());
+        prop_assert!(encloses_exact(a * b, &(exact(x) * exact(y))), "{} * {} misses {} * {}", a, b, x, y);
+    }
+}
+
+#[test]
+fn mul_sign_cases_keep_the_exact_zero_conventions() {
+    let iv = Interval::new;
+    // A 0 bound: the general case, products with an exact 0 factor stay exactly 0.
+    assert_eq!(
+        iv(0.0, 2.0) * iv(3.0, 4.0),
+        Interval {
+            lo: 0.0,
+            hi: 8.0f64.next_up()
+        }
+    );
+    assert_eq!(
+        iv(-1.0, 0.0) * iv(f64::INFINITY, f64::INFINITY),
+        iv(f64::NEG_INFINITY, 0.0)
+    );
+    // An underflowing product of non-zero bounds is still widened past 0.
+    let tiny = iv(1e-200, 1e-200) * iv(1e-200, 1e-200);
+    assert!(tiny.lo < 0.0 && tiny.hi > 0.0);
+    // Each sign case.
+    let (p, n, z) = (iv(2.0, 3.0), iv(-3.0, -2.0), iv(-1.0, 5.0));
+    let w = |lo: f64, hi: f64| Interval {
+        lo: lo.next_down(),
+        hi: hi.next_up(),
+    };
+    assert_eq!(p * p, w(4.0, 9.0));
+    assert_eq!(p * n, w(-9.0, -4.0));
+    assert_eq!(p * z, w(-3.0, 15.0));
+    assert_eq!(n * p, w(-9.0, -4.0));
+    assert_eq!(n * n, w(4.0, 9.0));
+    assert_eq!(n * z, w(-15.0, 3.0));
+    assert_eq!(z * p, w(-3.0, 15.0));
+    assert_eq!(z * n, w(-15.0, 3.0));
+    assert_eq!(z * z, w(-5.0, 25.0));
+}

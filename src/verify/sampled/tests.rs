@@ -175,6 +175,94 @@ proptest::proptest! {
     }
 }
 
+/// Bounds of any sign and magnitude, with zeros, subnormals and infinities.
+fn any_bound() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        3 => (-1074i32..1024, 0u64..(1u64 << 52), any::<bool>()).prop_map(|(e, m, neg)| {
+            let x = (1.0 + m as f64 / (1u64 << 52) as f64) * 2f64.powi(e);
+            if neg { -x } else { x }
+        }),
+        1 => proptest::sample::select(vec![0.0, -0.0, 5e-324, -5e-324, 1.0, f64::MAX, f64::INFINITY, f64::NEG_INFINITY]),
+    ]
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn interval_div_int_is_the_general_quotient_bit_for_bit(a in any_bound(), b in any_bound(), k in 1u32..50) {
+        let x = Interval::new(a, b);
+        let (got, want) = (x.div_int(k), x / Interval::point(f64::from(k)));
+        proptest::prop_assert!(
+            got.lo.to_bits() == want.lo.to_bits() && got.hi.to_bits() == want.hi.to_bits(),
+            "{} / {}: {} vs {}", x, k, got, want
+        );
+    }
+
+    #[test]
+    fn expm_plan_chooses_the_degree_of_the_tail_bound(lnorm in -12.0f64..8.0) {
+        let norm = 10f64.powf(lnorm);
+        // The plan as it was: taylor_tail recomputed from scratch for every degree.
+        let mut s = 0u32;
+        let mut theta = norm;
+        while theta > 0.5 && s < 1000 {
+            theta *= 0.5;
+            s += 1;
+        }
+        let mut k = 1u32;
+        while k < 40 && taylor_tail(Interval::point(theta), k).hi > 5.4e-20 {
+            k += 1;
+        }
+        proptest::prop_assert_eq!(expm_plan(norm), (s, k));
+    }
+}
+
+/// Products that skip exact zeros give the same bits as the full sums, in intervals and
+/// in dual numbers (the augmented matrices have a zero last row and zero derivatives).
+#[test]
+fn matrix_products_skip_exact_zeros_without_changing_a_bit() {
+    let n = 4;
+    let iv = |k: usize| {
+        if k.is_multiple_of(3) {
+            Interval::ZERO
+        } else {
+            Interval::new(0.1 * k as f64 - 0.7, 0.13 * k as f64 - 0.5)
+        }
+    };
+    let a: Vec<Interval> = (0..n * n).map(iv).collect();
+    let b: Vec<Interval> = (0..n * n).map(|k| iv(k + 1)).collect();
+    let mut out = vec![Interval::ZERO; n * n];
+    mat_mul_into(&a, &b, n, &mut out);
+    for i in 0..n {
+        for j in 0..n {
+            let full = (0..n).fold(Interval::ZERO, |acc, k| acc + a[i * n + k] * b[k * n + j]);
+            assert_eq!(out[i * n + j], full, "({i}, {j})");
+        }
+    }
+    // Some with both parts 0, some with one.
+    let dual = |k: usize| Dual {
+        v: iv(k),
+        d: [if k.is_multiple_of(2) {
+            iv(k)
+        } else {
+            iv(k + 2)
+        }],
+    };
+    let da: Vec<Dual> = (0..n * n).map(dual).collect();
+    let db: Vec<Dual> = (0..n * n).map(|k| dual(k + 1)).collect();
+    let mut dout = vec![Dual::constant(0.0); n * n];
+    mat_mul_into(&da, &db, n, &mut dout);
+    for i in 0..n {
+        for j in 0..n {
+            let full = (0..n).fold(Dual::constant(0.0), |acc, k| {
+                acc + da[i * n + k] * db[k * n + j]
+            });
+            assert_eq!(dout[i * n + j], full, "({i}, {j})");
+        }
+    }
+}
+
 #[test]
 fn point_enclosures_are_tight() {
     let q = IntervalBox::new(vec![Interval::point(1.5)]);
