@@ -195,20 +195,27 @@ fn tau(eps: &[f64]) -> Vec<f64> {
 
 /// [1, f] = T f~ / (T f~)_0 (method.md section 5) in f64.
 pub fn gains(st: &Staircase, eps: &[f64]) -> Vec<f64> {
+    gains_with(st, &t_f64(st), eps)
+}
+
+/// T of `st` in f64 (NaN where an entry does not convert), for [`gains_with`].
+fn t_f64(st: &Staircase) -> Vec<Vec<f64>> {
+    st.t.iter()
+        .map(|row| row.iter().map(|a| a.to_f64().unwrap_or(f64::NAN)).collect())
+        .collect()
+}
+
+/// [`gains`] with T in f64 given (`t_f64(st)`), for loops over many eps.
+fn gains_with(st: &Staircase, t: &[Vec<f64>], eps: &[f64]) -> Vec<f64> {
     let size = st.size();
     let mut f_tilde = vec![0.0; size];
     for (c, t) in st.columns.iter().zip(tau(eps)) {
         f_tilde[c.t_column] = t;
     }
-    let v: Vec<f64> =
-        st.t.iter()
-            .map(|row| {
-                row.iter()
-                    .zip(&f_tilde)
-                    .map(|(a, b)| a.to_f64().unwrap_or(f64::NAN) * b)
-                    .sum()
-            })
-            .collect();
+    let v: Vec<f64> = t
+        .iter()
+        .map(|row| row.iter().zip(&f_tilde).map(|(a, b)| a * b).sum())
+        .collect();
     v[1..].iter().map(|x| x / v[0]).collect()
 }
 
@@ -256,14 +263,33 @@ fn worst_abscissa(
     grid: &[Vec<f64>],
     eps: &[f64],
 ) -> (f64, Vec<f64>) {
-    let mut worst = (f64::NEG_INFINITY, Vec::new());
-    for q in grid {
-        let sa = hurwitz::spectral_abscissa(&closed_loop_at(st, basis, q, eps));
-        if sa > worst.0 || worst.1.is_empty() {
-            worst = (sa, q.clone());
+    // The first grid point attaining the largest abscissa. A sparse first pass finds a high
+    // one; then a point whose loop has its roots clearly left of the worst so far
+    // (hurwitz::clearly_left_of) cannot attain it, and its roots are not computed.
+    let loops: Vec<Vec<f64>> = grid
+        .iter()
+        .map(|q| closed_loop_at(st, basis, q, eps))
+        .collect();
+    let mut worst: Option<(f64, usize)> = None;
+    let consider = |i: usize, worst: &mut Option<(f64, usize)>| {
+        let sa = hurwitz::spectral_abscissa(&loops[i]);
+        if worst.is_none_or(|(w, at)| sa > w || (sa == w && i < at)) {
+            *worst = Some((sa, i));
         }
+    };
+    let stride = (loops.len() / 64).max(1);
+    for i in (0..loops.len()).step_by(stride) {
+        consider(i, &mut worst);
     }
-    worst
+    for i in 0..loops.len() {
+        if i % stride == 0 || worst.is_some_and(|(w, _)| hurwitz::clearly_left_of(&loops[i], w)) {
+            continue;
+        }
+        consider(i, &mut worst);
+    }
+    worst.map_or((f64::NEG_INFINITY, Vec::new()), |(w, i)| {
+        (w, grid[i].clone())
+    })
 }
 
 fn max_abs(v: &[f64]) -> f64 {

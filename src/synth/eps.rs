@@ -26,14 +26,18 @@ pub fn a_star_at(st: &Staircase, basis: &dyn FunctionBasis, q: &[f64]) -> AStarA
     }
 }
 
+/// A coefficient vector, on the stack for the degrees robc meets (the optimiser builds
+/// several per point of Q and objective evaluation).
+pub type Coeffs = smallvec::SmallVec<[f64; 16]>;
+
 /// The step-j polynomial p(eps) = eps * a + b (coefficients highest power first, rows
 /// K-1-j..N) for the earlier epsilons `earlier` = [eps_1, ..., eps_(j-1)].
-pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Vec<f64>, Vec<f64>) {
+pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Coeffs, Coeffs) {
     let k_cols = a.cols.len();
     let s = k_cols - 1 - j;
     let rows = a.cols[0].len();
-    let lead: Vec<f64> = a.cols[s][s..rows].to_vec();
-    let mut rest = vec![0.0; rows - s];
+    let lead: Coeffs = a.cols[s][s..rows].iter().copied().collect();
+    let mut rest: Coeffs = smallvec::smallvec![0.0; rows - s];
     for c in s + 1..k_cols {
         // column c carries eps_(K-1-c); eps_0 = 1 (the core).
         let idx = k_cols - 1 - c;
@@ -45,7 +49,7 @@ pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Vec<f64>, Vec
     (lead, rest)
 }
 
-fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Vec<f64> {
+pub fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Coeffs {
     lead.iter().zip(rest).map(|(a, b)| eps * a + b).collect()
 }
 

@@ -15,25 +15,37 @@ fn hurwitz_entry<T: Clone>(a: &[T], zero: &T, i: usize, j: usize) -> T {
     a.get(k - i).cloned().unwrap_or_else(|| zero.clone())
 }
 
+/// Matrices up to this size are worked on the stack: the Hurwitz tests run in the
+/// optimiser's innermost loop, where a heap allocation per test would dominate.
+const SMALL: usize = 16;
+
 /// Determinant of a small dense f64 matrix by Gaussian elimination with partial pivoting.
-pub fn det(mut m: Vec<Vec<f64>>) -> f64 {
+pub fn det(m: Vec<Vec<f64>>) -> f64 {
     let n = m.len();
+    let mut flat: Vec<f64> = m.into_iter().flatten().collect();
+    det_flat(&mut flat, n)
+}
+
+/// [`det`] of the n x n matrix stored row by row in `m` (overwritten).
+fn det_flat(m: &mut [f64], n: usize) -> f64 {
     let mut d = 1.0;
     for c in 0..n {
         let p = (c..n)
-            .max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))
+            .max_by(|&x, &y| m[x * n + c].abs().total_cmp(&m[y * n + c].abs()))
             .unwrap_or(c);
-        if m[p][c] == 0.0 {
+        if m[p * n + c] == 0.0 {
             return 0.0;
         }
         if p != c {
-            m.swap(p, c);
+            for j in 0..n {
+                m.swap(p * n + j, c * n + j);
+            }
             d = -d;
         }
-        d *= m[c][c];
-        let (top, below) = m.split_at_mut(c + 1);
-        let pivot = &top[c];
-        for row in below.iter_mut() {
+        d *= m[c * n + c];
+        let (top, below) = m[..n * n].split_at_mut((c + 1) * n);
+        let pivot = &top[c * n..];
+        for row in below.chunks_exact_mut(n) {
             let f = row[c] / pivot[c];
             for (x, v) in row[c..].iter_mut().zip(&pivot[c..]) {
                 *x -= f * v;
@@ -45,10 +57,20 @@ pub fn det(mut m: Vec<Vec<f64>>) -> f64 {
 
 /// The leading principal minor Delta_k (k = 1..=d) of the Hurwitz matrix of `a`.
 pub fn hurwitz_minor(a: &[f64], k: usize) -> f64 {
-    let m = (0..k)
-        .map(|i| (0..k).map(|j| hurwitz_entry(a, &0.0, i, j)).collect())
-        .collect();
-    det(m)
+    let mut stack = [0.0f64; SMALL * SMALL];
+    let mut heap;
+    let m: &mut [f64] = if k <= SMALL {
+        &mut stack[..k * k]
+    } else {
+        heap = vec![0.0; k * k];
+        &mut heap
+    };
+    for i in 0..k {
+        for j in 0..k {
+            m[i * k + j] = hurwitz_entry(a, &0.0, i, j);
+        }
+    }
+    det_flat(m, k)
 }
 
 /// Lienard–Chipart: `a` (with a_0 > 0) is Hurwitz iff every a_i > 0 and
@@ -72,72 +94,70 @@ pub fn is_hurwitz(a: &[f64]) -> bool {
 /// A polynomial in eps with f64 coefficients, lowest power first.
 pub type EpsPoly = Vec<f64>;
 
-fn poly_mul(a: &[f64], b: &[f64]) -> EpsPoly {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![0.0; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += x * y;
-        }
-    }
-    out
-}
-
-fn poly_add_scaled(acc: &mut EpsPoly, p: &[f64], s: f64) {
-    if acc.len() < p.len() {
-        acc.resize(p.len(), 0.0);
-    }
-    for (a, x) in acc.iter_mut().zip(p) {
-        *a += s * x;
-    }
-}
-
-/// Determinant of a matrix of polynomials in eps by Laplace expansion with memoisation over
-/// column subsets (exact in the ring, O(2^k k) polynomial products; k is at most N).
-fn poly_det(m: &[Vec<EpsPoly>]) -> EpsPoly {
-    let k = m.len();
-    // minors[mask] = determinant of rows (k - popcount(mask))..k and columns in mask.
-    let mut minors: Vec<Option<EpsPoly>> = vec![None; 1 << k];
-    minors[0] = Some(vec![1.0]);
+/// Determinant of the k x k matrix of polynomials in eps `entry(i, j)` (each of length 1
+/// or 2, lowest power first) by Laplace expansion with memoisation over column subsets
+/// (exact in the ring, O(2^k k) polynomial products; k is at most N). The memo is one flat
+/// buffer: a minor over r rows has at most r + 1 coefficients.
+fn poly_det(k: usize, entry: &dyn Fn(usize, usize) -> ([f64; 2], usize)) -> EpsPoly {
+    let stride = k + 1;
+    // minor(mask) = determinant of rows (k - popcount(mask))..k and columns in mask.
+    let mut store = vec![0.0; (1usize << k) * stride];
+    let mut len = vec![0usize; 1 << k];
+    store[0] = 1.0;
+    len[0] = 1;
+    let mut prod = vec![0.0; stride];
     for mask in 1usize..(1 << k) {
         let row = k - mask.count_ones() as usize;
-        let mut acc = Vec::new();
+        let (done, acc) = store.split_at_mut(mask * stride);
+        let acc = &mut acc[..stride];
+        let mut acc_len = 0;
         let mut sign = 1.0;
-        #[allow(clippy::needless_range_loop)]
         for c in 0..k {
             if mask & (1 << c) == 0 {
                 continue;
             }
             let rest = mask & !(1 << c);
-            if let Some(sub) = &minors[rest] {
-                poly_add_scaled(&mut acc, &poly_mul(&m[row][c], sub), sign);
+            let sub = &done[rest * stride..rest * stride + len[rest]];
+            let (e, e_len) = entry(row, c);
+            let e = &e[..e_len];
+            if !sub.is_empty() {
+                // acc += sign * (e * sub), the product formed first.
+                let p_len = e.len() + sub.len() - 1;
+                prod[..p_len].fill(0.0);
+                for (i, x) in e.iter().enumerate() {
+                    for (j, y) in sub.iter().enumerate() {
+                        prod[i + j] += x * y;
+                    }
+                }
+                acc_len = acc_len.max(p_len);
+                for (a, x) in acc.iter_mut().zip(&prod[..p_len]) {
+                    *a += sign * x;
+                }
             }
             sign = -sign;
         }
-        minors[mask] = Some(acc);
+        len[mask] = acc_len;
     }
-    minors[(1 << k) - 1].take().unwrap_or_default()
+    let full = (1usize << k) - 1;
+    store[full * stride..full * stride + len[full]].to_vec()
 }
 
 /// The Lienard–Chipart conditions of the coefficient vector `a + eps * b` as polynomials in
 /// eps: every coefficient, then Delta_(d-1), Delta_(d-3), ... (method.md section 5).
 pub fn conditions_in_eps(a: &[f64], b: &[f64]) -> Vec<EpsPoly> {
-    let coeffs: Vec<EpsPoly> = a.iter().zip(b).map(|(&x, &y)| vec![x, y]).collect();
+    let coeffs: Vec<[f64; 2]> = a.iter().zip(b).map(|(&x, &y)| [x, y]).collect();
     let d = coeffs.len().saturating_sub(1);
-    let mut out = coeffs.clone();
+    let mut out: Vec<EpsPoly> = coeffs.iter().map(|c| c.to_vec()).collect();
+    // Entry (i, j) of the Hurwitz matrix of the coefficients, zero outside 0..=d.
+    let entry = |i: usize, j: usize| -> ([f64; 2], usize) {
+        match (2 * j + 1).checked_sub(i).and_then(|t| coeffs.get(t)) {
+            Some(c) => (*c, 2),
+            None => ([0.0, 0.0], 1),
+        }
+    };
     let mut k = d.saturating_sub(1);
-    let zero: EpsPoly = vec![0.0];
     while k >= 2 {
-        let m: Vec<Vec<EpsPoly>> = (0..k)
-            .map(|i| {
-                (0..k)
-                    .map(|j| hurwitz_entry(&coeffs, &zero, i, j))
-                    .collect()
-            })
-            .collect();
-        out.push(poly_det(&m));
+        out.push(poly_det(k, &entry));
         k = k.saturating_sub(2);
     }
     out
@@ -186,6 +206,33 @@ pub fn positive_root_candidates(p: &[f64]) -> Option<Vec<f64>> {
     }
 }
 
+/// How far below a bound [`clearly_left_of`] asks the roots to be, relative to the bound:
+/// far more than the rounding of the roots computed by [`spectral_abscissa`] (or of the
+/// shifted test), so that a polynomial it dismisses never has a computed abscissa at or
+/// above the bound.
+const CLEARANCE: f64 = 1e-3;
+
+/// Whether every root of `a` (highest power first) has real part below `c` with room to
+/// spare (below c - CLEARANCE |c|), decided without computing the roots: a(s + c') is
+/// Hurwitz for that c' (a Taylor shift, then Lienard–Chipart). False when it cannot say,
+/// so that a caller only ever skips work on a true answer. This is how the optimiser
+/// compares a closed loop with the worst one so far: the comparison is all it needs, and
+/// it costs a fraction of the eigenvalues of the companion matrix.
+pub fn clearly_left_of(a: &[f64], c: f64) -> bool {
+    if !c.is_finite() || c == 0.0 || a.is_empty() {
+        return false;
+    }
+    let shift = c - CLEARANCE * c.abs();
+    let mut b: smallvec::SmallVec<[f64; 16]> = a.iter().copied().collect();
+    let d = b.len() - 1;
+    for i in 0..d {
+        for j in 1..=d - i {
+            b[j] += shift * b[j - 1];
+        }
+    }
+    is_hurwitz(&b)
+}
+
 /// The spectral abscissa (largest real part of a root) of a coefficient vector, highest power
 /// first, with a_0 != 0; +inf when the degree collapses or the roots cannot be computed (a
 /// coefficient is not finite), so that such a loop never counts as stable.
@@ -223,6 +270,30 @@ mod tests {
         assert!(is_hurwitz(&[1.0, 2.0, 1.0, 1.0]));
         let a = from_roots(&[-0.5, -1.5, -2.5]);
         assert!((spectral_abscissa(&a) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clearly_left_of_agrees_with_the_roots() {
+        let a = from_roots(&[-0.5, -1.5, -2.5]);
+        assert!(clearly_left_of(&a, -0.49));
+        assert!(clearly_left_of(&a, 0.1));
+        assert!(!clearly_left_of(&a, -0.5));
+        assert!(!clearly_left_of(&a, -0.5003));
+        assert!(!clearly_left_of(&a, -0.6));
+        // A lightly damped pair beside a fast pole (the F-16's spread).
+        let mut p = from_roots(&[-6019.0]);
+        let pair = [1.0, 2.0 * 0.0019363, 0.0019363f64.powi(2) + 13.3f64.powi(2)];
+        let mut q = vec![0.0; p.len() + 2];
+        for (i, x) in p.iter().enumerate() {
+            for (j, y) in pair.iter().enumerate() {
+                q[i + j] += x * y;
+            }
+        }
+        p = q;
+        assert!(clearly_left_of(&p, -0.0019));
+        assert!(!clearly_left_of(&p, -0.00194));
+        assert!(!clearly_left_of(&[1.0, 1.0], f64::INFINITY));
+        assert!(!clearly_left_of(&[1.0, 1.0], 0.0));
     }
 
     #[test]

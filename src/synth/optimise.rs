@@ -14,7 +14,7 @@
 use super::eps::{self, AStarAt};
 use super::hurwitz;
 use super::staircase::Staircase;
-use super::{ParamBox, gains, max_abs, tau};
+use super::{ParamBox, gains_with, max_abs, t_f64};
 
 /// How far (in decades) the optimiser may move each eps from the fraction-rule start.
 const EPS_DECADES: f64 = 3.0;
@@ -56,31 +56,34 @@ impl<F: Fn(&[f64]) -> bool> DesignTest for F {
     }
 }
 
-/// The closed loop of an eps vector at one point of Q: `None` when an intermediate step
-/// polynomial is not Hurwitz there (the eps sequence leaves a region), else the spectral
-/// abscissa of the full loop A*(q) tau (NaN when it cannot be computed).
-fn assess(a: &AStarAt, e: &[f64]) -> Option<f64> {
+/// The closed loop A*(q) tau of an eps vector at one point of Q, or `None` when an
+/// intermediate step polynomial is not Hurwitz there.
+fn stable_steps(a: &AStarAt, e: &[f64]) -> Option<eps::Coeffs> {
     let k = a.cols.len();
     for j in 1..k {
         let (lead, rest) = eps::step_polynomial(a, j, &e[..j - 1]);
-        let c: Vec<f64> = lead
-            .iter()
-            .zip(&rest)
-            .map(|(l, r)| e[j - 1] * l + r)
-            .collect();
-        if !hurwitz::is_hurwitz(&c) {
+        if !hurwitz::is_hurwitz(&eps::combine(&lead, &rest, e[j - 1])) {
             return None;
         }
     }
-    Some(hurwitz::spectral_abscissa(&closed_loop(a, e)))
+    Some(closed_loop(a, e))
 }
 
 /// A*(q) tau for A* evaluated at one point (highest power first).
-pub fn closed_loop(a: &AStarAt, e: &[f64]) -> Vec<f64> {
-    let t = tau(e);
+pub fn closed_loop(a: &AStarAt, e: &[f64]) -> eps::Coeffs {
+    let k = e.len() + 1;
+    // tau without allocating it: column c carries eps_(K-1-c), the core 1.
+    let w = |c: usize| if c + 1 == k { 1.0 } else { e[k - 2 - c] };
     let rows = a.cols[0].len();
     (0..rows)
-        .map(|r| a.cols.iter().zip(&t).map(|(col, w)| col[r] * w).sum())
+        .map(|r| {
+            a.cols
+                .iter()
+                .take(k)
+                .enumerate()
+                .map(|(c, col)| col[r] * w(c))
+                .sum()
+        })
         .collect()
 }
 
@@ -102,8 +105,12 @@ pub struct Search<'a> {
     /// log of the fraction-rule start.
     x0: Vec<f64>,
     bound: f64,
+    /// T in f64, for the gains of every evaluation.
+    t: Vec<Vec<f64>>,
     /// Indices into `grid` that the objective uses.
     active: Vec<usize>,
+    /// The grid point that was worst in the last assessment (it is assessed first).
+    hint: std::cell::Cell<usize>,
     /// Nelder–Mead iterations per round of [`Search::minimise`], and its rounds.
     pub iterations: usize,
     pub rounds: usize,
@@ -137,7 +144,9 @@ impl<'a> Search<'a> {
             grid,
             x0: start.iter().map(|v| v.ln()).collect(),
             bound,
+            t: t_f64(st),
             active,
+            hint: std::cell::Cell::new(0),
             iterations: NM_ITERATIONS,
             rounds: MAX_ROUNDS,
         };
@@ -154,22 +163,42 @@ impl<'a> Search<'a> {
         }
     }
 
+    /// The worst abscissa over `on` (the first of `on` attaining it) and the violations.
+    /// The point that was worst last time goes first; every other point whose closed loop
+    /// has its roots clearly left of the worst so far ([`hurwitz::clearly_left_of`]) can
+    /// neither be worse nor violate, so its roots are not computed. The result is that of
+    /// computing every abscissa.
     fn assess(&self, e: &[f64], on: &[usize]) -> Assessed {
         let mut out = Assessed {
             violations: 0,
             worst: f64::NEG_INFINITY,
             worst_at: None,
         };
-        for &i in on {
-            match assess(&self.grid[i], e) {
-                Some(sa) if sa.is_finite() => {
-                    if sa > out.worst || out.worst_at.is_none() {
-                        out.worst = sa;
-                        out.worst_at = Some(i);
-                    }
-                }
-                _ => out.violations += 1,
+        let mut worst_pos = usize::MAX;
+        let first = on.iter().position(|&i| i == self.hint.get());
+        let rest = (0..on.len()).filter(|&p| Some(p) != first);
+        for pos in first.into_iter().chain(rest) {
+            let Some(c) = stable_steps(&self.grid[on[pos]], e) else {
+                out.violations += 1;
+                continue;
+            };
+            if out.worst_at.is_some() && hurwitz::clearly_left_of(&c, out.worst) {
+                continue;
             }
+            let sa = hurwitz::spectral_abscissa(&c);
+            if !sa.is_finite() {
+                out.violations += 1;
+            } else if out.worst_at.is_none()
+                || sa > out.worst
+                || (sa == out.worst && pos < worst_pos)
+            {
+                out.worst = sa;
+                out.worst_at = Some(on[pos]);
+                worst_pos = pos;
+            }
+        }
+        if let Some(i) = out.worst_at {
+            self.hint.set(i);
         }
         out
     }
@@ -192,7 +221,7 @@ impl<'a> Search<'a> {
         if e.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return (1e12, e);
         }
-        let g = max_abs(&gains(self.st, &e));
+        let g = max_abs(&gains_with(self.st, &self.t, &e));
         let over = (g / self.bound - 1.0).max(0.0);
         let a = self.assess(&e, on);
         if a.violations > 0 || over > 0.0 || !over.is_finite() {
@@ -209,11 +238,18 @@ impl<'a> Search<'a> {
         let mut added = false;
         if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
             for (i, a) in self.grid.iter().enumerate() {
-                let bad = match assess(a, e) {
-                    Some(sa) => !sa.is_finite() || sa > on_active,
+                if self.active.contains(&i) {
+                    continue;
+                }
+                let bad = match stable_steps(a, e) {
+                    Some(c) if on_active < 1e5 && hurwitz::clearly_left_of(&c, on_active) => false,
+                    Some(c) => {
+                        let sa = hurwitz::spectral_abscissa(&c);
+                        !sa.is_finite() || sa > on_active
+                    }
                     None => true,
                 };
-                if bad && !self.active.contains(&i) {
+                if bad {
                     self.active.push(i);
                     added = true;
                 }
@@ -303,7 +339,7 @@ impl<'a> Search<'a> {
                 }
                 match test {
                     Some(t) if v < best_feasible.get() => {
-                        if t.screen(&gains(self.st, &e)) {
+                        if t.screen(&gains_with(self.st, &self.t, &e)) {
                             best_feasible.set(v);
                             *passed.borrow_mut() = Some((x.to_vec(), v));
                             v
