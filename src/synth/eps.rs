@@ -36,7 +36,7 @@ pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Coeffs, Coeff
     let k_cols = a.cols.len();
     let s = k_cols - 1 - j;
     let rows = a.cols[0].len();
-    let lead: Coeffs = a.cols[s][s..rows].iter().copied().collect();
+    let lead = Coeffs::from_slice(&a.cols[s][s..rows]);
     let mut rest: Coeffs = smallvec::smallvec![0.0; rows - s];
     for c in s + 1..k_cols {
         // column c carries eps_(K-1-c); eps_0 = 1 (the core).
@@ -49,6 +49,28 @@ pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Coeffs, Coeff
     (lead, rest)
 }
 
+/// The step-j polynomial at eps = `e[j - 1]` with the earlier epsilons `e[..j - 1]`:
+/// `combine(lead, rest, e[j - 1])` of [`step_polynomial`], computed in place (the same
+/// operations; the optimiser builds one per step, point and evaluation).
+pub fn step_at(a: &AStarAt, j: usize, e: &[f64]) -> Coeffs {
+    let k_cols = a.cols.len();
+    let s = k_cols - 1 - j;
+    let rows = a.cols[0].len();
+    let mut out: Coeffs = smallvec::smallvec![0.0; rows - s];
+    for c in s + 1..k_cols {
+        let idx = k_cols - 1 - c;
+        let tau = if idx == 0 { 1.0 } else { e[idx - 1] };
+        for (r, v) in out.iter_mut().enumerate() {
+            *v += tau * a.cols[c][s + r];
+        }
+    }
+    let eps = e[j - 1];
+    for (v, l) in out.iter_mut().zip(&a.cols[s][s..rows]) {
+        *v += eps * l;
+    }
+    out
+}
+
 pub fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Coeffs {
     lead.iter().zip(rest).map(|(a, b)| eps * a + b).collect()
 }
@@ -59,7 +81,7 @@ pub type Span = (f64, f64);
 /// Polishes a root of `p` (lowest power first) near `x` by a few Newton steps, keeping the
 /// start when Newton wanders off.
 fn polish(p: &[f64], x: f64) -> f64 {
-    let d: Vec<f64> = p
+    let d: Coeffs = p
         .iter()
         .enumerate()
         .skip(1)
@@ -86,7 +108,7 @@ fn polish(p: &[f64], x: f64) -> f64 {
 /// itself, and adjacent admissible pieces are merged when their common breakpoint is
 /// admissible too.
 pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
-    let mut breaks: Vec<f64> = Vec::new();
+    let mut breaks: Coeffs = Coeffs::new();
     for p in hurwitz::conditions_in_eps(rest, lead) {
         // A condition whose roots cannot be computed (non-finite coefficients) admits
         // nothing here: the point is left without admissible eps.

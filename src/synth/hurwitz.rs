@@ -5,6 +5,8 @@
 //! Coefficient vectors are written highest power first: `[a_0, a_1, ..., a_d]` is
 //! a_0 s^d + a_1 s^(d-1) + ... + a_d. Polynomials in eps are written lowest power first.
 
+use smallvec::{SmallVec, smallvec};
+
 /// Entry (i, j) (0-based) of the d x d Hurwitz matrix of `a`: a_(2j - i + 1), zero outside
 /// 0..=d.
 fn hurwitz_entry<T: Clone>(a: &[T], zero: &T, i: usize, j: usize) -> T {
@@ -57,9 +59,14 @@ fn det_flat(m: &mut [f64], n: usize) -> f64 {
 
 /// The leading principal minor Delta_k (k = 1..=d) of the Hurwitz matrix of `a`.
 pub fn hurwitz_minor(a: &[f64], k: usize) -> f64 {
-    let mut stack = [0.0f64; SMALL * SMALL];
+    // Sized to the usual case: zeroing the whole buffer would cost as much as the test.
+    let mut small = [0.0f64; SMALL * SMALL / 4];
+    let mut stack;
     let mut heap;
-    let m: &mut [f64] = if k <= SMALL {
+    let m: &mut [f64] = if k <= SMALL / 2 {
+        &mut small[..k * k]
+    } else if k <= SMALL {
+        stack = [0.0f64; SMALL * SMALL];
         &mut stack[..k * k]
     } else {
         heap = vec![0.0; k * k];
@@ -92,7 +99,7 @@ pub fn is_hurwitz(a: &[f64]) -> bool {
 }
 
 /// A polynomial in eps with f64 coefficients, lowest power first.
-pub type EpsPoly = Vec<f64>;
+pub type EpsPoly = SmallVec<[f64; 8]>;
 
 /// Determinant of the k x k matrix of polynomials in eps `entry(i, j)` (each of length 1
 /// or 2, lowest power first) by Laplace expansion with memoisation over column subsets
@@ -101,11 +108,11 @@ pub type EpsPoly = Vec<f64>;
 fn poly_det(k: usize, entry: &dyn Fn(usize, usize) -> ([f64; 2], usize)) -> EpsPoly {
     let stride = k + 1;
     // minor(mask) = determinant of rows (k - popcount(mask))..k and columns in mask.
-    let mut store = vec![0.0; (1usize << k) * stride];
-    let mut len = vec![0usize; 1 << k];
+    let mut store: SmallVec<[f64; 256]> = smallvec![0.0; (1usize << k) * stride];
+    let mut len: SmallVec<[usize; 64]> = smallvec![0; 1 << k];
     store[0] = 1.0;
     len[0] = 1;
-    let mut prod = vec![0.0; stride];
+    let mut prod: EpsPoly = smallvec![0.0; stride];
     for mask in 1usize..(1 << k) {
         let row = k - mask.count_ones() as usize;
         let (done, acc) = store.split_at_mut(mask * stride);
@@ -139,15 +146,16 @@ fn poly_det(k: usize, entry: &dyn Fn(usize, usize) -> ([f64; 2], usize)) -> EpsP
         len[mask] = acc_len;
     }
     let full = (1usize << k) - 1;
-    store[full * stride..full * stride + len[full]].to_vec()
+    EpsPoly::from_slice(&store[full * stride..full * stride + len[full]])
 }
 
 /// The Lienard–Chipart conditions of the coefficient vector `a + eps * b` as polynomials in
 /// eps: every coefficient, then Delta_(d-1), Delta_(d-3), ... (method.md section 5).
 pub fn conditions_in_eps(a: &[f64], b: &[f64]) -> Vec<EpsPoly> {
-    let coeffs: Vec<[f64; 2]> = a.iter().zip(b).map(|(&x, &y)| [x, y]).collect();
+    let coeffs: SmallVec<[[f64; 2]; 16]> = a.iter().zip(b).map(|(&x, &y)| [x, y]).collect();
     let d = coeffs.len().saturating_sub(1);
-    let mut out: Vec<EpsPoly> = coeffs.iter().map(|c| c.to_vec()).collect();
+    let mut out: Vec<EpsPoly> = Vec::with_capacity(coeffs.len() + d / 2);
+    out.extend(coeffs.iter().map(|c| EpsPoly::from_slice(c)));
     // Entry (i, j) of the Hurwitz matrix of the coefficients, zero outside 0..=d.
     let entry = |i: usize, j: usize| -> ([f64; 2], usize) {
         match (2 * j + 1).checked_sub(i).and_then(|t| coeffs.get(t)) {
@@ -172,24 +180,28 @@ pub fn eval_poly(p: &[f64], x: f64) -> f64 {
 /// positive (complex roots are included so that a nearly double real root is never lost;
 /// extra points only split intervals that are tested anyway). `None` when the roots cannot
 /// be computed (a coefficient is not finite).
-pub fn positive_root_candidates(p: &[f64]) -> Option<Vec<f64>> {
-    let mut p: Vec<f64> = p.to_vec();
+pub fn positive_root_candidates(p: &[f64]) -> Option<SmallVec<[f64; 16]>> {
+    let mut p: SmallVec<[f64; 16]> = SmallVec::from_slice(p);
     let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     if !scale.is_finite() {
         return None;
     }
     if scale == 0.0 {
-        return Some(Vec::new());
+        return Some(SmallVec::new());
     }
     while p.last().is_some_and(|c| c.abs() <= 1e-14 * scale) {
         p.pop();
     }
     let deg = p.len().saturating_sub(1);
     match deg {
-        0 => Some(Vec::new()),
+        0 => Some(SmallVec::new()),
         1 => {
             let r = -p[0] / p[1];
-            Some(if r > 0.0 { vec![r] } else { Vec::new() })
+            Some(if r > 0.0 {
+                smallvec![r]
+            } else {
+                SmallVec::new()
+            })
         }
         _ => {
             // Highest power first for the root finder.
@@ -223,7 +235,7 @@ pub fn clearly_left_of(a: &[f64], c: f64) -> bool {
         return false;
     }
     let shift = c - CLEARANCE * c.abs();
-    let mut b: smallvec::SmallVec<[f64; 16]> = a.iter().copied().collect();
+    let mut b: SmallVec<[f64; 16]> = SmallVec::from_slice(a);
     let d = b.len() - 1;
     for i in 0..d {
         for j in 1..=d - i {

@@ -61,8 +61,7 @@ impl<F: Fn(&[f64]) -> bool> DesignTest for F {
 fn stable_steps(a: &AStarAt, e: &[f64]) -> Option<eps::Coeffs> {
     let k = a.cols.len();
     for j in 1..k {
-        let (lead, rest) = eps::step_polynomial(a, j, &e[..j - 1]);
-        if !hurwitz::is_hurwitz(&eps::combine(&lead, &rest, e[j - 1])) {
+        if !hurwitz::is_hurwitz(&eps::step_at(a, j, e)) {
             return None;
         }
     }
