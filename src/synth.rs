@@ -281,8 +281,8 @@ fn worst_abscissa(
     for i in (0..loops.len()).step_by(stride) {
         consider(i, &mut worst);
     }
-    for i in 0..loops.len() {
-        if i % stride == 0 || worst.is_some_and(|(w, _)| hurwitz::clearly_left_of(&loops[i], w)) {
+    for (i, l) in loops.iter().enumerate() {
+        if i % stride == 0 || worst.is_some_and(|(w, _)| hurwitz::clearly_left_of(l, w)) {
             continue;
         }
         consider(i, &mut worst);
