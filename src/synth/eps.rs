@@ -26,14 +26,18 @@ pub fn a_star_at(st: &Staircase, basis: &dyn FunctionBasis, q: &[f64]) -> AStarA
     }
 }
 
+/// A coefficient vector, on the stack for the degrees robc meets (the optimiser builds
+/// several per point of Q and objective evaluation).
+pub type Coeffs = smallvec::SmallVec<[f64; 16]>;
+
 /// The step-j polynomial p(eps) = eps * a + b (coefficients highest power first, rows
 /// K-1-j..N) for the earlier epsilons `earlier` = [eps_1, ..., eps_(j-1)].
-pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Vec<f64>, Vec<f64>) {
+pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Coeffs, Coeffs) {
     let k_cols = a.cols.len();
     let s = k_cols - 1 - j;
     let rows = a.cols[0].len();
-    let lead: Vec<f64> = a.cols[s][s..rows].to_vec();
-    let mut rest = vec![0.0; rows - s];
+    let lead = Coeffs::from_slice(&a.cols[s][s..rows]);
+    let mut rest: Coeffs = smallvec::smallvec![0.0; rows - s];
     for c in s + 1..k_cols {
         // column c carries eps_(K-1-c); eps_0 = 1 (the core).
         let idx = k_cols - 1 - c;
@@ -45,7 +49,29 @@ pub fn step_polynomial(a: &AStarAt, j: usize, earlier: &[f64]) -> (Vec<f64>, Vec
     (lead, rest)
 }
 
-fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Vec<f64> {
+/// The step-j polynomial at eps = `e[j - 1]` with the earlier epsilons `e[..j - 1]`:
+/// `combine(lead, rest, e[j - 1])` of [`step_polynomial`], computed in place (the same
+/// operations; the optimiser builds one per step, point and evaluation).
+pub fn step_at(a: &AStarAt, j: usize, e: &[f64]) -> Coeffs {
+    let k_cols = a.cols.len();
+    let s = k_cols - 1 - j;
+    let rows = a.cols[0].len();
+    let mut out: Coeffs = smallvec::smallvec![0.0; rows - s];
+    for c in s + 1..k_cols {
+        let idx = k_cols - 1 - c;
+        let tau = if idx == 0 { 1.0 } else { e[idx - 1] };
+        for (r, v) in out.iter_mut().enumerate() {
+            *v += tau * a.cols[c][s + r];
+        }
+    }
+    let eps = e[j - 1];
+    for (v, l) in out.iter_mut().zip(&a.cols[s][s..rows]) {
+        *v += eps * l;
+    }
+    out
+}
+
+pub fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Coeffs {
     lead.iter().zip(rest).map(|(a, b)| eps * a + b).collect()
 }
 
@@ -55,7 +81,7 @@ pub type Span = (f64, f64);
 /// Polishes a root of `p` (lowest power first) near `x` by a few Newton steps, keeping the
 /// start when Newton wanders off.
 fn polish(p: &[f64], x: f64) -> f64 {
-    let d: Vec<f64> = p
+    let d: Coeffs = p
         .iter()
         .enumerate()
         .skip(1)
@@ -82,7 +108,7 @@ fn polish(p: &[f64], x: f64) -> f64 {
 /// itself, and adjacent admissible pieces are merged when their common breakpoint is
 /// admissible too.
 pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
-    let mut breaks: Vec<f64> = Vec::new();
+    let mut breaks: Coeffs = Coeffs::new();
     for p in hurwitz::conditions_in_eps(rest, lead) {
         // A condition whose roots cannot be computed (non-finite coefficients) admits
         // nothing here: the point is left without admissible eps.
