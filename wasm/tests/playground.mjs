@@ -2,10 +2,12 @@
 // driven by playwright-core; no browser is downloaded). Run by wasm/test.sh after a build.
 //
 // Checks: the page loads, F-16 is preloaded and compiles without errors, every example
-// compiles, an introduced error is reported at the right line (problems list and inline in
-// the editor), the URL reproduces the source, a panic is survived. Once the later stages are
-// wired in, also: the F-16 gains 4450, 2250, 0, -300, the eps regions, the verification, the
-// derivation, the simulation plot and the generated code. Those checks run when the compile
+// compiles, and to the gains of `robc compile --emit json` bit for bit (the f64 values of the
+// worker's compile result, not the rounded text on the page; the robc binary is $ROBC,
+// default target/debug/robc), an introduced error is reported at the right line (problems
+// list and inline in the editor), the URL reproduces the source, a panic is survived. Once
+// the later stages are wired in, also: the F-16 gains 4450, 2250, 0, -300, the eps regions,
+// the verification, the derivation, the simulation plot and the generated code. Those checks run when the compile
 // result has the slot; ROBC_REQUIRE_FULL=1 makes them unconditional (the lead sets it in
 // scripts/test-all.sh once everything is wired).
 //
@@ -13,6 +15,7 @@
 // f16; prints them, writes wasm/dist/performance.json, and with ROBC_UPDATE_PERF=1 rewrites
 // the playground section of docs/performance.md.
 import { chromium } from 'playwright-core';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -24,6 +27,11 @@ const ROOT = path.resolve(HERE, '..', '..');
 const SHOTS = path.resolve(HERE, '..', 'screenshots');
 const REQUIRE_FULL = process.env.ROBC_REQUIRE_FULL === '1';
 const CHROMIUM = process.env.ROBC_CHROMIUM || '/usr/bin/chromium';
+const ROBC = process.env.ROBC || path.join(ROOT, 'target', 'debug', 'robc');
+// The playground compiles an example with the full default design in the worker (seconds in
+// wasm, more on a loaded machine): generous, but bounded. The page's own limit per request
+// (RobcClient, 30 s) still applies; a restart of the worker ends the wait early.
+const EXAMPLE_TIMEOUT_MS = 120000;
 fs.mkdirSync(SHOTS, { recursive: true });
 
 let passed = 0, failed = 0, skipped = 0;
@@ -36,11 +44,34 @@ function skip(name, why) {
   skipped++; console.log(`  skip  ${name} (${why})`);
   return false;
 }
+/** The bits of each f64 as 16 hex digits (a non-number, e.g. a non-finite gain serialised as
+ *  null, as its String): equal strings are equal bits, -0 and 0 differ. Also run in the page. */
+function f64Bits(values) {
+  const f = new Float64Array(1);
+  const u = new BigUint64Array(f.buffer);
+  return values.map((v) => { if (typeof v !== 'number') return String(v); f[0] = v; return u[0].toString(16).padStart(16, '0'); });
+}
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.floor((s.length - 1) / 2)] : NaN; };
 
 const wasmFile = path.join(DIST, 'pkg', 'robc_wasm_bg.wasm');
 const raw = fs.statSync(wasmFile).size;
 const gz = zlib.gzipSync(fs.readFileSync(wasmFile), { level: 9 }).length;
+
+// The CLI's gains for every examples/*.rt, computed before the browser starts so that the
+// native runs do not share the cores with the page's timings. JSON.parse reads the shortest
+// round-trip decimals robc prints back to the same f64 bits.
+const exampleFiles = fs.readdirSync(path.join(ROOT, 'examples')).filter((f) => f.endsWith('.rt')).sort();
+const cliGains = new Map();
+for (const file of exampleFiles) {
+  try {
+    const out = execFileSync(ROBC, ['compile', '--emit', 'json', path.join('examples', file)],
+      { cwd: ROOT, encoding: 'utf8', maxBuffer: 256 << 20, timeout: 300000, stdio: ['ignore', 'pipe', 'pipe'] });
+    const json = JSON.parse(out);
+    cliGains.set(file, Array.isArray(json.gains) ? { values: json.gains } : { error: 'no gains array in the JSON' });
+  } catch (error) {
+    cliGains.set(file, { error: `${ROBC} compile --emit json examples/${file} failed: ${String(error && (error.stderr || error.message) || error).slice(0, 400)}` });
+  }
+}
 
 const { server, url } = await serve(DIST, 0);
 const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'robc-chromium-'));
@@ -225,11 +256,49 @@ try {
   check('opening the link reproduces the source exactly', (await page2.evaluate(() => window.robcPlayground.source())) === mine);
   await page2.close();
 
-  // ---- every example compiles in the browser ---------------------------------------------
-  for (const ex of examples) {
-    const res = await setSourceAndWait(page, ex.source);
+  // ---- every example compiles in the browser, to the CLI's gains bit for bit -------------
+  // Issue 12 item 4: the same spec gives the same gains from `robc compile --emit json` and
+  // from the playground. The page's numbers are the worker's compile result (JSON.parse of
+  // the wasm's shortest round-trip output, structured-cloned to the page), read as bits in
+  // the page itself; one check per examples/*.rt.
+  for (const file of [...new Set([...exampleFiles, ...examples.map((e) => e.file)])].sort()) {
+    const ex = examples.find((e) => e.file === file);
+    const same = `example ${file}: the playground's gains are those of robc compile --emit json, bit for bit`;
+    if (!ex) {
+      check(`example ${file} compiles without errors`, false, 'examples/ has it but the playground does not embed it (rebuild wasm/)');
+      check(same, false, 'not in the playground');
+      continue;
+    }
+    let res;
+    try {
+      const restarts = await page.evaluate(() => window.robcPlayground.client.restarts);
+      await page.evaluate((t) => window.robcPlayground.setSource(t), ex.source);
+      await page.waitForFunction(([t, n]) => {
+        const { state, client } = window.robcPlayground;
+        return (state.compiledSource === t && state.editAt === null) || client.restarts > n;
+      }, [ex.source, restarts], { timeout: EXAMPLE_TIMEOUT_MS });
+      const s = await page.evaluate(() => window.robcPlayground.state.compiledSource);
+      if (s === ex.source) res = await compileResult(page);
+      else throw new Error('the compiler worker was restarted (timed out or trapped) while compiling it');
+    } catch (error) {
+      check(`example ${file} compiles without errors`, false, String(error && error.message || error).split('\n')[0]);
+      check(same, false, 'no compile result');
+      continue;
+    }
     const errors = res.diagnostics.filter((d) => d.severity === 'error');
-    check(`example ${ex.file} compiles without errors`, errors.length === 0, res.rendered);
+    check(`example ${file} compiles without errors`, errors.length === 0, res.rendered);
+    const cli = cliGains.get(file);
+    const onDisk = exampleFiles.includes(file) ? fs.readFileSync(path.join(ROOT, 'examples', file), 'utf8') : null;
+    if (!cli) check(same, false, `examples/${file} is not on disk (the playground embeds a stale copy: rebuild wasm/)`);
+    else if (cli.error) check(same, false, cli.error);
+    else if (onDisk !== ex.source) check(same, false, `the playground embeds a different examples/${file} than the one on disk (rebuild wasm/)`);
+    else if (!res.gains && !REQUIRE_FULL) skip(same, 'the compile result has no gains slot');
+    else {
+      const mine = res.gains ? await page.evaluate(`(${f64Bits})(window.robcPlayground.state.compile.gains.values)`) : null;
+      const want = f64Bits(cli.values);
+      check(same, !!mine && mine.length === want.length && mine.every((b, i) => b === want[i]),
+        `playground ${res.gains ? JSON.stringify(res.gains.values) : 'no gains'} [${mine ? mine.join(' ') : ''}], CLI ${JSON.stringify(cli.values)} [${want.join(' ')}]`);
+    }
   }
 
   // ---- a panic is survived ---------------------------------------------------------------
