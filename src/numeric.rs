@@ -11,6 +11,8 @@
 //! double-shift QR with exceptional shifts. Roots of a polynomial are the eigenvalues of
 //! its companion matrix (what `numpy.roots` and MATLAB's `roots` compute).
 
+pub mod math;
+
 /// The largest dimension handled on the stack; larger problems use a heap buffer.
 pub const MAX_DIM: usize = 16;
 
