@@ -397,7 +397,7 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
 
     // The operating point at the nominal parameters.
     let q = nominal(m);
-    let (x_op, u_op) = sim::operating_point(m, &q);
+    let (x_op, u_op) = sim::operating_point(&sim::core::Math::STD, m, &q);
     array_const(
         out,
         0,

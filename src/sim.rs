@@ -40,7 +40,8 @@ use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, S
 use num_traits::ToPrimitive;
 use std::io;
 
-use self::core::{Failure, LoopConfig, Method, Plant, Settings, Signal, StateLimit, Stats};
+use self::core::{Failure, LoopConfig, Math, Method, Plant, Settings, Signal, StateLimit, Stats};
+use crate::numeric::math;
 
 /// Default relative tolerance of the adaptive methods. With dense output it keeps the
 /// paper scenario's alpha within about 1e-10 of a tight reference at every sample and
@@ -51,6 +52,45 @@ pub const DEFAULT_RTOL: f64 = 1e-8;
 pub const DEFAULT_ATOL: f64 = 1e-11;
 /// |state| above this is reported as divergence.
 pub const BLOW_UP: f64 = 1e10;
+
+/// [`core::Math`] with robc's portable functions ([`crate::numeric::math`]): the same bits
+/// on every platform, natively and in WebAssembly.
+pub const PORTABLE: Math = Math {
+    exp: math::exp,
+    ln: math::ln,
+    sin: math::sin,
+    cos: math::cos,
+    tan: math::tan,
+    atan: math::atan,
+    tanh: math::tanh,
+    atan2: math::atan2,
+    powf: math::powf,
+    powi: math::powi,
+};
+
+/// Which transcendental functions a simulation calls ([`SimOptions::math`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MathLib {
+    /// The standard library's ([`Math::STD`]): what the generated plants and simulators
+    /// call, so `robc simulate` reproduces them bit for bit, and what a user's program
+    /// computes on its platform.
+    #[default]
+    Std,
+    /// robc's portable functions ([`PORTABLE`]): the simulations that decide a design or a
+    /// verdict (the actuator-limit search and check), so that the CLI, a build script and the
+    /// playground find the same gains bit for bit.
+    Portable,
+}
+
+impl MathLib {
+    /// The table of functions.
+    pub fn table(self) -> &'static Math {
+        match self {
+            MathLib::Std => &Math::STD,
+            MathLib::Portable => &PORTABLE,
+        }
+    }
+}
 
 /// Options that are not part of the scenario.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,6 +112,8 @@ pub struct SimOptions {
     /// `robc simulate` and generated code agree bit for bit. Off, each step needs n + r + 1
     /// more evaluations of the model.
     pub exact_jacobian: bool,
+    /// The transcendental functions: the standard library's by default (see [`MathLib`]).
+    pub math: MathLib,
 }
 
 impl Default for SimOptions {
@@ -84,6 +126,7 @@ impl Default for SimOptions {
             max_steps: 50_000_000,
             dense_output: true,
             exact_jacobian: true,
+            math: MathLib::Std,
         }
     }
 }
@@ -122,6 +165,9 @@ impl<P: Plant> Plant for WithJacobian<P> {
     }
     fn output_gradient(&mut self, x: &[f64], w: &[f64], g: &mut [f64]) -> bool {
         self.exact && self.plant.output_gradient(x, w, g)
+    }
+    fn math(&self) -> Math {
+        self.plant.math()
     }
 }
 
@@ -494,8 +540,9 @@ pub fn describe_integration(scenario: &Scenario, options: &SimOptions) -> String
     }
 }
 
-/// The scenario's disturbances as core signals, one per model disturbance.
-fn signals(model: &Model, scenario: &Scenario) -> Vec<Signal> {
+/// The scenario's disturbances as core signals, one per model disturbance (Dryden
+/// turbulence pre-sampled with `math`).
+fn signals(math: &Math, model: &Model, scenario: &Scenario) -> Vec<Signal> {
     let mut out = vec![Signal::Zero; model.disturbances.len()];
     for (j, shape) in &scenario.disturbances {
         let Some(slot) = out.get_mut(*j) else {
@@ -543,7 +590,8 @@ fn signals(model: &Model, scenario: &Scenario) -> Vec<Signal> {
                 // points (the signal's breakpoints) coincide with output times.
                 let tau = length_scale / airspeed;
                 let k = (tau / (8.0 * scenario.step)).floor().max(1.0);
-                Signal::dryden(
+                Signal::dryden_with(
+                    math,
                     *sigma,
                     *length_scale,
                     *airspeed,
@@ -558,8 +606,10 @@ fn signals(model: &Model, scenario: &Scenario) -> Vec<Signal> {
 }
 
 /// Translates the scenario and one run's parameter values into the core's loop
-/// configuration. Errors if the gains do not match the model.
+/// configuration, its operating point and pre-sampled signals computed with `math`. Errors
+/// if the gains do not match the model.
 pub fn loop_config(
+    math: &'static Math,
     spec: &Spec,
     gains: &[f64],
     scenario: &Scenario,
@@ -589,7 +639,7 @@ pub fn loop_config(
                 .with_primary(model.span, "gains for this model"),
         );
     }
-    let (x0, u0) = operating_point(model, params);
+    let (x0, u0) = operating_point(math, model, params);
     let reference = match &scenario.reference {
         ir::Reference::Step { amplitude, start } => core::Reference::Step {
             amplitude: *amplitude,
@@ -607,7 +657,7 @@ pub fn loop_config(
         x0,
         u0,
         reference,
-        disturbances: signals(model, scenario),
+        disturbances: signals(math, model, scenario),
         faults: scenario
             .faults
             .iter()
@@ -755,7 +805,7 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
         .iter()
         .map(|r| match r {
             Run::Values { values, .. } => values.len() as f64,
-            Run::Grid(k) => f64::from(*k).powi(model.params.len() as i32),
+            Run::Grid(k) => math::powi(f64::from(*k), model.params.len() as i32),
         })
         .sum();
     if runs > MAX_RUNS as f64 {
@@ -807,16 +857,16 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
 
 /// The states and the input at the model's operating point for parameter values `params`
 /// (the origin for a linear model): where the simulator's deviations start, and where
-/// [`overflow_as_written`] and the generated code evaluate the model.
-pub fn operating_point(model: &Model, params: &[f64]) -> (Vec<f64>, f64) {
+/// [`overflow_as_written`] and the generated code evaluate the model; evaluated with `math`.
+pub fn operating_point(math: &'static Math, model: &Model, params: &[f64]) -> (Vec<f64>, f64) {
     match &model.nonlinear {
         Some(nl) => (
             nl.operating_point
                 .states
                 .iter()
-                .map(|e| eval::eval_const(model, params, e))
+                .map(|e| eval::eval_const(math, model, params, e))
                 .collect(),
-            eval::eval_const(model, params, &nl.operating_point.input),
+            eval::eval_const(math, model, params, &nl.operating_point.input),
         ),
         None => (vec![0.0; model.states.len()], 0.0),
     }
@@ -866,7 +916,10 @@ const MAX_FINITE_CHECK_POINTS: usize = 512;
 /// Such a spec can be exact to the derivation, which simplifies `1e200 * q * 1e200 / 1e200`
 /// to `1e200 * q`, and still overflow in floating point; without this the simulator would
 /// fail later with a misleading message, and the generated plant would compute inf or NaN.
+/// Evaluated with the standard library's functions ([`Math::STD`]), as `robc simulate` and
+/// the generated plant are.
 pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnostic> {
+    let math = &Math::STD;
     let model = &spec.model;
     let n = model.states.len();
     let step = points.len().div_ceil(MAX_FINITE_CHECK_POINTS).max(1);
@@ -875,21 +928,21 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
             .last()
             .filter(|_| !(points.len() - 1).is_multiple_of(step)),
     );
-    let jacobians = eval::Jacobians::new(model);
+    let jacobians = eval::Jacobians::new(math, model);
     for params in picked {
-        let (x0, u0) = operating_point(model, params);
+        let (x0, u0) = operating_point(math, model, params);
         let w0: Vec<f64> = match &model.nonlinear {
             Some(nl) => nl
                 .operating_point
                 .disturbances
                 .iter()
-                .map(|e| eval::eval_const(model, params, e))
+                .map(|e| eval::eval_const(math, model, params, e))
                 .collect(),
             None => vec![0.0; model.disturbances.len()],
         };
         let mut plant: Box<dyn Plant> = match (&model.nonlinear, &jacobians) {
             (Some(_), Some(j)) => Box::new(eval::NonlinearPlant::with_jacobians(model, params, j)?),
-            _ => Box::new(eval::LinearPlant::new(model, params)?),
+            _ => Box::new(eval::LinearPlant::new(math, model, params)?),
         };
         let (mut dx, mut jx, mut ju) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
         plant.derivatives(&x0, u0, &w0, &mut dx);
@@ -954,7 +1007,7 @@ pub fn simulate_run(
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
-    let jacobians = eval::Jacobians::new(&spec.model);
+    let jacobians = eval::Jacobians::new(options.math.table(), &spec.model);
     let mut collect = Collect::default();
     let run = RunStart {
         index: 0,
@@ -1018,7 +1071,8 @@ fn run_with(
     let model = &spec.model;
     validate(spec, scenario)?;
     let (label, params) = (run.label, run.params);
-    let config = loop_config(spec, gains, scenario, params)?;
+    let math = options.math.table();
+    let config = loop_config(math, spec, gains, scenario, params)?;
     let settings = settings(scenario, options);
     let count = core::sample_times(scenario.duration, scenario.step).len();
     sink.begin_run(&RunStart {
@@ -1064,7 +1118,7 @@ fn run_with(
     let result = if let Some(plant) = compiled {
         let mut plant = WithJacobian { plant, exact };
         core::run_while(&mut plant, &config, settings, duration, step, &mut record)
-    } else if let Some(plant) = eval::LinearPlant::new(model, params) {
+    } else if let Some(plant) = eval::LinearPlant::new(math, model, params) {
         let mut plant = WithJacobian { plant, exact };
         core::run_while(&mut plant, &config, settings, duration, step, &mut record)
     } else {
@@ -1187,7 +1241,7 @@ pub fn simulate_into(
     let total = points.len() as f64;
     let mut summaries = Vec::with_capacity(points.len());
     let mut errors = Vec::new();
-    let jacobians = eval::Jacobians::new(model);
+    let jacobians = eval::Jacobians::new(options.math.table(), model);
     let mut discard = Discard;
     for (i, (label, params)) in points.iter().enumerate() {
         let mut p = |f: f64| progress((i as f64 + f) / total);

@@ -2,12 +2,17 @@
 //! figures of method.md section 9, tracking against an independent linear solution, CSV
 //! and SVG output.
 
+// `robc simulate` calls std's maths functions (as generated code does), and so do the
+// closed-form solutions it is compared with here.
+#![allow(clippy::disallowed_methods)]
+
 #[path = "support/mini.rs"]
 mod mini;
 
 use mini::*;
 use nalgebra::{DMatrix, DVector};
 use robc::ir::{Integrator, Run, RunValue, Scenario, Spec};
+use robc::sim::core::Math;
 use robc::sim::{self, SimOptions, Trace};
 
 /// x' = u, y = x (linear form): with u = f1 int(e) + f2 x and a unit step reference the
@@ -743,7 +748,7 @@ fn exact_jacobian_matches_central_differences() {
     use robc::sim::core::{ClosedLoop, LoopConfig, Plant, Reference, Rhs, StateLimit};
     use robc::sim::eval::NonlinearPlant;
     let m = every_function_plant();
-    let mut plant = NonlinearPlant::new(&m, &[2.5]).unwrap();
+    let mut plant = NonlinearPlant::new(&Math::STD, &m, &[2.5]).unwrap();
     let mut rng = robc::sim::core::SplitMix64::new(7);
     let n = 3;
     for _ in 0..50 {
@@ -860,7 +865,7 @@ fn exact_jacobian_of_a_parameter_exponent() {
         (2.5, [0.3, 1.0, 2.0]),
         (1.0, [-1.0, 0.0, 1.0]),
     ] {
-        let mut plant = NonlinearPlant::new(&m, &[p]).unwrap();
+        let mut plant = NonlinearPlant::new(&Math::STD, &m, &[p]).unwrap();
         for x in xs {
             let st = [x, 0.4];
             let (mut f, mut jx, mut ju) = ([0.0; 2], [0.0; 4], [0.0; 2]);
@@ -975,7 +980,7 @@ fn fused_programs_compute_the_same_bits() {
         let m = abd_plant("fuse", &let_s, &der_refs);
         let nl = m.nonlinear.as_ref().unwrap();
         let exprs: Vec<&robc::ir::Expr> = nl.der.iter().collect();
-        let plain = compile(&m, &[1.7], &exprs);
+        let plain = compile(&Math::STD, &m, &[1.7], &exprs);
         let mut fused = plain.clone().fused();
         assert!(fused.len() <= plain.len());
         removed += plain.len() - fused.len();
@@ -1012,7 +1017,7 @@ fn fused_programs_compute_the_same_bits() {
         linear: None,
     });
     let exprs: Vec<&robc::ir::Expr> = m.nonlinear.as_ref().unwrap().der.iter().collect();
-    let plain = compile(&m, &[], &exprs);
+    let plain = compile(&Math::STD, &m, &[], &exprs);
     let mut fused = plain.clone().fused();
     assert_eq!((plain.len(), fused.len()), (10, 4), "{fused:?}");
     let (x, u, w) = ([0.3, -1.7, 2.9, 0.45], 1.1, [-0.6]);
@@ -1028,7 +1033,7 @@ fn fused_programs_compute_the_same_bits() {
     }
     let m = every_function_plant();
     let exprs: Vec<&robc::ir::Expr> = m.nonlinear.as_ref().unwrap().der.iter().collect();
-    let plain = compile(&m, &[2.5], &exprs);
+    let plain = compile(&Math::STD, &m, &[2.5], &exprs);
     let fused = plain.clone().fused();
     assert!(
         fused.len() < plain.len(),

@@ -13,6 +13,7 @@
 
 use super::rust::{self, Scope, f64_lit};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
+use crate::sim::core::Math;
 use crate::sim::eval::{binop, call1};
 use num_traits::ToPrimitive;
 
@@ -264,8 +265,8 @@ impl<'m> Lowering<'m> {
         if let Some(v) = known {
             // Folded when robc runs, as the simulator folds it.
             let value = match (f, v.as_slice()) {
-                (Func::Atan2, [a, b]) => a.atan2(*b),
-                (_, [a]) => call1(f, *a),
+                (Func::Atan2, [a, b]) => (Math::STD.atan2)(*a, *b),
+                (_, [a]) => call1(&Math::STD, f, *a),
                 _ => f64::NAN,
             };
             return (P::Lit(value), Kind::Known(value));
@@ -283,7 +284,7 @@ impl<'m> Lowering<'m> {
 
     fn binary(&mut self, op: BinOp, (a, ka): (P, Kind), (b, kb): (P, Kind)) -> (P, Kind) {
         if let (Kind::Known(x), Kind::Known(y)) = (ka, kb) {
-            let v = binop(op, x, y);
+            let v = binop(&Math::STD, op, x, y);
             return match op {
                 BinOp::Pow => (P::Lit(v), Kind::Known(v)),
                 _ => (bin(op_char(op), a, b), Kind::Known(v)),

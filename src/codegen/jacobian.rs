@@ -5,6 +5,7 @@
 
 use super::rust::f64_lit;
 use crate::ir::{ExprKind, Model};
+use crate::sim::core::Math;
 use crate::sim::eval::{Op, Program, compile_with_gradient};
 use std::fmt::Write;
 
@@ -28,7 +29,7 @@ pub fn nonlinear(model: &Model) -> (String, Helpers) {
     let n = model.states.len();
     let md = model.disturbances.len();
     let ders: Vec<_> = nl.der.iter().collect();
-    let der = compile_with_gradient(model, &ders, n + 1);
+    let der = compile_with_gradient(&Math::STD, model, &ders, n + 1);
     // The program's outputs: the n values, then per derivative i its n + 1 directions
     // (the states, then u).
     let mut targets: Vec<String> = (0..n).map(|i| format!("dx[{i}]")).collect();
@@ -58,7 +59,7 @@ pub fn nonlinear(model: &Model) -> (String, Helpers) {
     let body = if let ExprKind::State(k) = model.output.expr.kind {
         format!("            *g = [0.0; {n}];\n            g[{k}] = 1.0;\n")
     } else {
-        let p = compile_with_gradient(model, &[&model.output.expr], n);
+        let p = compile_with_gradient(&Math::STD, model, &[&model.output.expr], n);
         let mut targets = vec![String::new()];
         targets.extend((0..n).map(|j| format!("g[{j}]")));
         let body = straight_line(&p, model, &targets, &mut helpers);

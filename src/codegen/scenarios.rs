@@ -7,7 +7,10 @@ use super::rust::{array, comment, f64_lit, str_lit};
 use super::{DesignSummary, SIM_CORE};
 use crate::diag::Diagnostic;
 use crate::ir::{SignalShape, Spec};
-use crate::sim::{self, core::Method};
+use crate::sim::{
+    self,
+    core::{Math, Method},
+};
 use std::fmt::Write;
 
 /// Appends `pub mod sim { ... }` for every scenario of `spec`.
@@ -71,7 +74,7 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         let Some((_, first)) = points.first() else {
             continue;
         };
-        let config = sim::loop_config(spec, &design.gains, sc, first)?;
+        let config = sim::loop_config(&Math::STD, spec, &design.gains, sc, first)?;
         let settings = sim::settings(sc, &sim::SimOptions::default());
         out.push('\n');
         let title = sc
@@ -238,7 +241,7 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         );
         let mut runs = Vec::new();
         for (i, (label, params)) in points.iter().enumerate() {
-            let c = sim::loop_config(spec, &design.gains, sc, params)?;
+            let c = sim::loop_config(&Math::STD, spec, &design.gains, sc, params)?;
             let field = |name: &str, items: Vec<String>| {
                 let head = format!("{pad}    {name}: ");
                 format!("{head}{}", array(&items, head.len(), 12, ","))

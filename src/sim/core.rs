@@ -7,7 +7,7 @@
 //! that they reproduce the in-process results bit for bit. Keep it that way: no `use`, no
 //! `crate::`, no `super::`.
 //!
-//! Contents: signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
+//! Contents: the maths functions ([`Math`]), signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
 //! SplitMix64 seed), references (step, ramp, polynomial), the closed loop in original
 //! coordinates (r integrators of e, efficiency faults, position and rate limits), four
 //! integrators (Rodas5P, Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the
@@ -15,6 +15,56 @@
 
 // Index loops are the clearest form of the numerical kernels below.
 #![allow(clippy::needless_range_loop)]
+
+// ---------------------------------------------------------------------------------------
+// Maths
+// ---------------------------------------------------------------------------------------
+
+/// The transcendental functions a simulation calls: in the plant (the compiled plant's
+/// instructions), in the signals and the Dryden filter, and in the step-size control. The
+/// plant says which ([`Plant::math`]) and the loop around it follows. [`Math::STD`], the
+/// standard library's, is what the generated plants and this core use in generated code,
+/// so that `robc simulate` reproduces generated code bit for bit. The standard library calls
+/// the platform's C maths library, whose last bits differ between platforms; robc's own
+/// simulations that decide a design or a verdict pass a table of functions that give the
+/// same bits everywhere (robc's `sim::PORTABLE`).
+#[derive(Clone, Copy)]
+pub struct Math {
+    pub exp: fn(f64) -> f64,
+    pub ln: fn(f64) -> f64,
+    pub sin: fn(f64) -> f64,
+    pub cos: fn(f64) -> f64,
+    pub tan: fn(f64) -> f64,
+    pub atan: fn(f64) -> f64,
+    pub tanh: fn(f64) -> f64,
+    /// `atan2(y, x)`.
+    pub atan2: fn(f64, f64) -> f64,
+    pub powf: fn(f64, f64) -> f64,
+    pub powi: fn(f64, i32) -> f64,
+}
+
+impl Math {
+    /// The standard library's functions (`f64::exp`, ...).
+    #[allow(clippy::disallowed_methods)]
+    pub const STD: Math = Math {
+        exp: f64::exp,
+        ln: f64::ln,
+        sin: f64::sin,
+        cos: f64::cos,
+        tan: f64::tan,
+        atan: f64::atan,
+        tanh: f64::tanh,
+        atan2: f64::atan2,
+        powf: f64::powf,
+        powi: f64::powi,
+    };
+}
+
+impl core::fmt::Debug for Math {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("Math")
+    }
+}
 
 // ---------------------------------------------------------------------------------------
 // Random numbers and signals
@@ -44,10 +94,10 @@ impl SplitMix64 {
     }
     /// A standard normal sample (Box-Muller, cosine branch only: one normal per two uniforms,
     /// which keeps the sequence simple to reproduce).
-    pub fn next_gaussian(&mut self) -> f64 {
+    pub fn next_gaussian(&mut self, math: &Math) -> f64 {
         let u1 = self.next_open01();
         let u2 = self.next_open01();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos()
+        (-2.0 * (math.ln)(u1)).sqrt() * (math.cos)(2.0 * core::f64::consts::PI * u2)
     }
 }
 
@@ -99,7 +149,7 @@ impl Signal {
     /// and `b = a / (1 + tau s)`, each advanced by its exact zero-order-hold recurrence
     /// `a <- phi a + (1 - phi) n`, phi = exp(-dt / tau), with n a SplitMix64 Gaussian scaled by
     /// 1 / sqrt(dt). The filter first runs for 10 tau (at least 64 samples) so the signal is
-    /// stationary from t = 0.
+    /// stationary from t = 0. With the standard library's functions ([`Math::STD`]).
     pub fn dryden(
         sigma: f64,
         length_scale: f64,
@@ -108,8 +158,29 @@ impl Signal {
         dt: f64,
         duration: f64,
     ) -> Signal {
+        Signal::dryden_with(
+            &Math::STD,
+            sigma,
+            length_scale,
+            airspeed,
+            seed,
+            dt,
+            duration,
+        )
+    }
+
+    /// [`Signal::dryden`] with the functions of `math`.
+    pub fn dryden_with(
+        math: &Math,
+        sigma: f64,
+        length_scale: f64,
+        airspeed: f64,
+        seed: u64,
+        dt: f64,
+        duration: f64,
+    ) -> Signal {
         let tau = length_scale / airspeed;
-        let phi = (-dt / tau).exp();
+        let phi = (math.exp)(-dt / tau);
         let gain = sigma * tau.sqrt();
         let noise_scale = 1.0 / dt.sqrt();
         let mut rng = SplitMix64::new(seed);
@@ -121,7 +192,7 @@ impl Signal {
             if k >= warmup {
                 values.push(gain * (3.0f64.sqrt() * a + (1.0 - 3.0f64.sqrt()) * b));
             }
-            let n = rng.next_gaussian() * noise_scale;
+            let n = rng.next_gaussian(math) * noise_scale;
             b = phi * b + (1.0 - phi) * a;
             a = phi * a + (1.0 - phi) * n;
         }
@@ -132,8 +203,8 @@ impl Signal {
         }
     }
 
-    /// w(t) on the smooth piece that contains `side`.
-    pub fn value(&self, t: f64, side: f64) -> f64 {
+    /// w(t) on the smooth piece that contains `side`, with the functions of `math`.
+    pub fn value(&self, math: &Math, t: f64, side: f64) -> f64 {
         match self {
             Signal::Zero => 0.0,
             Signal::Step { amplitude, start } => {
@@ -147,14 +218,22 @@ impl Signal {
                 amplitude,
                 start,
                 length,
-            } => one_minus_cosine(*amplitude, *start, *length, t, side),
+            } => one_minus_cosine(math, *amplitude, *start, *length, t, side),
             Signal::Sine {
                 amplitude,
                 frequency,
                 phase,
                 start,
                 stop,
-            } => sine(*amplitude, *frequency, *phase, (*start, *stop), t, side),
+            } => sine(
+                math,
+                *amplitude,
+                *frequency,
+                *phase,
+                (*start, *stop),
+                t,
+                side,
+            ),
             Signal::Table(points) => table_value(points, t, side),
             Signal::Sampled { t0, dt, values } => {
                 let last = values.len().saturating_sub(1);
@@ -175,9 +254,9 @@ impl Signal {
         }
     }
 
-    /// `out[k * stride] = self.value(t[k], t[k])` for every k: the right-continuous value
-    /// at each sample time, with the variant matched once for the whole block.
-    pub fn fill(&self, t: &[f64], out: &mut [f64], stride: usize) {
+    /// `out[k * stride] = self.value(math, t[k], t[k])` for every k: the right-continuous
+    /// value at each sample time, with the variant matched once for the whole block.
+    pub fn fill(&self, math: &Math, t: &[f64], out: &mut [f64], stride: usize) {
         let out = out.iter_mut().step_by(stride.max(1)).zip(t);
         match *self {
             Signal::Zero => out.for_each(|(o, _)| *o = 0.0),
@@ -188,16 +267,18 @@ impl Signal {
                 amplitude,
                 start,
                 length,
-            } => out.for_each(|(o, &tk)| *o = one_minus_cosine(amplitude, start, length, tk, tk)),
+            } => out
+                .for_each(|(o, &tk)| *o = one_minus_cosine(math, amplitude, start, length, tk, tk)),
             Signal::Sine {
                 amplitude,
                 frequency,
                 phase,
                 start,
                 stop,
-            } => out
-                .for_each(|(o, &tk)| *o = sine(amplitude, frequency, phase, (start, stop), tk, tk)),
-            _ => out.for_each(|(o, &tk)| *o = self.value(tk, tk)),
+            } => out.for_each(|(o, &tk)| {
+                *o = sine(math, amplitude, frequency, phase, (start, stop), tk, tk)
+            }),
+            _ => out.for_each(|(o, &tk)| *o = self.value(math, tk, tk)),
         }
     }
 
@@ -247,9 +328,16 @@ impl Signal {
 
 /// The 1 - cosine gust on the piece containing `side`, evaluated at `t`.
 #[inline]
-fn one_minus_cosine(amplitude: f64, start: f64, length: f64, t: f64, side: f64) -> f64 {
+fn one_minus_cosine(
+    math: &Math,
+    amplitude: f64,
+    start: f64,
+    length: f64,
+    t: f64,
+    side: f64,
+) -> f64 {
     if side >= start && side < start + length {
-        0.5 * amplitude * (1.0 - (2.0 * core::f64::consts::PI * (t - start) / length).cos())
+        0.5 * amplitude * (1.0 - (math.cos)(2.0 * core::f64::consts::PI * (t - start) / length))
     } else {
         0.0
     }
@@ -257,9 +345,17 @@ fn one_minus_cosine(amplitude: f64, start: f64, length: f64, t: f64, side: f64) 
 
 /// The sine on [start, stop) on the piece containing `side`, evaluated at `t`.
 #[inline]
-fn sine(amplitude: f64, frequency: f64, phase: f64, on: (f64, f64), t: f64, side: f64) -> f64 {
+fn sine(
+    math: &Math,
+    amplitude: f64,
+    frequency: f64,
+    phase: f64,
+    on: (f64, f64),
+    t: f64,
+    side: f64,
+) -> f64 {
     if side >= on.0 && side < on.1 {
-        amplitude * (2.0 * core::f64::consts::PI * frequency * (t - on.0) + phase).sin()
+        amplitude * (math.sin)(2.0 * core::f64::consts::PI * frequency * (t - on.0) + phase)
     } else {
         0.0
     }
@@ -376,6 +472,11 @@ pub trait Plant {
     /// default returns false (forward differences are used).
     fn output_gradient(&mut self, _x: &[f64], _w: &[f64], _g: &mut [f64]) -> bool {
         false
+    }
+    /// The functions the plant is evaluated with, which the closed loop around it uses too
+    /// (signals, step-size control); the default is [`Math::STD`].
+    fn math(&self) -> Math {
+        Math::STD
     }
 }
 
@@ -620,12 +721,18 @@ pub trait Rhs {
     fn jacobian(&mut self, _t: f64, _y: &[f64], _f: &mut [f64], _jac: &mut [f64]) -> bool {
         false
     }
+    /// The functions the integrator's step-size control calls; the default is [`Math::STD`].
+    fn math(&self) -> Math {
+        Math::STD
+    }
 }
 
 /// The plant in closed loop with the controller: an [`Rhs`] of dimension n + r.
 pub struct ClosedLoop<'a, P: Plant> {
     pub plant: &'a mut P,
     pub config: &'a LoopConfig,
+    /// The plant's functions ([`Plant::math`]).
+    math: Math,
     side: f64,
     /// The actuator efficiency on the current interval (faults change only at breakpoints).
     eta: f64,
@@ -660,9 +767,11 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
     pub fn new(plant: &'a mut P, config: &'a LoopConfig) -> ClosedLoop<'a, P> {
         let w = vec![0.0; plant.n_disturbances()];
         let n = config.x0.len();
+        let math = plant.math();
         ClosedLoop {
             plant,
             config,
+            math,
             side: 0.0,
             eta: config.efficiency(0.0),
             autonomous: false,
@@ -689,7 +798,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         self.w.fill(0.0);
         for (j, signal) in self.config.disturbances.iter().enumerate() {
             if let Some(w) = self.w.get_mut(j..) {
-                signal.fill(&side, w, 1);
+                signal.fill(&self.math, &side, w, 1);
             }
         }
         self.plant.output(x, &self.w) - self.config.reference.value(t, t)
@@ -715,7 +824,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         {
             *wk = match fixed {
                 Some(v) => *v,
-                None => s.value(t, side),
+                None => s.value(&self.math, t, side),
             };
         }
     }
@@ -745,7 +854,7 @@ impl<'a, P: Plant> ClosedLoop<'a, P> {
         b.w.clear();
         b.w.resize(c * m, 0.0);
         for (j, signal) in cfg.disturbances.iter().enumerate().take(m) {
-            signal.fill(t, &mut b.w[j..], m);
+            signal.fill(&self.math, t, &mut b.w[j..], m);
         }
         cfg.reference.fill(t, &mut b.reference);
         let rows = &rows[..c * stride];
@@ -806,11 +915,14 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
         self.eta = self.config.efficiency(side);
         self.autonomous = self.config.autonomous(side);
         for (fixed, s) in self.w_fixed.iter_mut().zip(&self.config.disturbances) {
-            *fixed = s.is_constant(side).then(|| s.value(side, side));
+            *fixed = s.is_constant(side).then(|| s.value(&self.math, side, side));
         }
     }
     fn autonomous(&self) -> bool {
         self.autonomous
+    }
+    fn math(&self) -> Math {
+        self.math
     }
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
         let cfg = self.config;
@@ -1578,6 +1690,7 @@ impl Stepper {
         // The last accepted step and its error, for the predictive controller.
         let mut previous: Option<(f64, f64)> = None;
         let rosenbrock = self.settings.method.rosenbrock();
+        let powf = sys.math().powf;
         if self.h <= 0.0 {
             self.h = (1e-4 * (t1 - t0).max(1e-3)).min(self.settings.h_max);
         }
@@ -1631,14 +1744,14 @@ impl Stepper {
                 if self.stats.steps > self.settings.max_steps {
                     return Err(Failure::TooManySteps { t: t_new });
                 }
-                let mut fac = (0.9 * err.max(1e-10).powf(-expo)).clamp(fac_min, fac_max);
+                let mut fac = (0.9 * powf(err.max(1e-10), -expo)).clamp(fac_min, fac_max);
                 if rosenbrock.is_some() {
                     // Gustafsson's predictive controller (Hairer & Wanner II, IV.8, as in
                     // RODAS): also extrapolate the error's trend from the previous step and
                     // take the smaller proposal, which avoids the accept/reject cycles of
                     // the plain controller on smooth solutions.
                     if let Some((h_prev, err_prev)) = previous {
-                        let gus = 0.9 * (h / h_prev) * (err_prev / (err * err)).powf(expo);
+                        let gus = 0.9 * (h / h_prev) * powf(err_prev / (err * err), expo);
                         fac = fac.min(gus.clamp(fac_min, fac_max));
                     }
                     previous = Some((h, err.max(1e-2)));
@@ -1661,7 +1774,7 @@ impl Stepper {
             } else {
                 self.stats.rejected += 1;
                 let fac = if err.is_finite() {
-                    (0.9 * err.powf(-expo)).clamp(fac_min, 1.0)
+                    (0.9 * powf(err, -expo)).clamp(fac_min, 1.0)
                 } else {
                     0.1
                 };

@@ -2,6 +2,11 @@
 //! program for fast f64 evaluation, once per run: constants and uncertain parameters are
 //! folded, common subexpressions are shared, integer powers become multiplications.
 //! Produces [`Program`] and the plants [`NonlinearPlant`] and [`LinearPlant`].
+//!
+//! Every function here takes the maths table ([`Math`]) that folding and evaluation call:
+//! [`Math::STD`] for `robc simulate` and code generation (generated code calls the standard
+//! library, and both must agree bit for bit), `sim::PORTABLE` for the simulations that decide
+//! a design or a verdict (the same bits on every platform).
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -9,7 +14,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 use num_traits::ToPrimitive;
 
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
-use crate::sim::core::Plant;
+use crate::sim::core::{Math, Plant};
 
 /// One instruction: destination register first. Code generation prints these one by one
 /// (`codegen::jacobian`), so the generated Jacobian computes the same bits.
@@ -108,6 +113,8 @@ pub struct Program {
     /// `regs.len() - 1`.
     mask: usize,
     outputs: Vec<u32>,
+    /// The functions the transcendental instructions call.
+    math: &'static Math,
 }
 
 impl Program {
@@ -123,7 +130,7 @@ impl Program {
         // register count, so the mask never changes an index).
         let m = self.mask;
         let r = &mut self.regs[..=m];
-        Self::exec(&self.ops[self.prelude..], r, m);
+        Self::exec(self.math, &self.ops[self.prelude..], r, m);
     }
 
     /// Sets the parameter inputs (registers after the disturbances) of a program from
@@ -133,11 +140,11 @@ impl Program {
         self.regs[start..self.inputs].copy_from_slice(params);
         let m = self.mask;
         let r = &mut self.regs[..=m];
-        Self::exec(&self.ops[..self.prelude], r, m);
+        Self::exec(self.math, &self.ops[..self.prelude], r, m);
     }
 
     #[inline]
-    fn exec(ops: &[Op], r: &mut [f64], m: usize) {
+    fn exec(math: &Math, ops: &[Op], r: &mut [f64], m: usize) {
         // Re-slice here, where the indexing happens: with the length known to be m + 1,
         // `index & m` is provably in bounds and the optimiser drops every check.
         let Some(r) = r.get_mut(..=m) else {
@@ -149,21 +156,25 @@ impl Program {
                 Op::Sub(d, a, b) => r[d as usize & m] = r[a as usize & m] - r[b as usize & m],
                 Op::Mul(d, a, b) => r[d as usize & m] = r[a as usize & m] * r[b as usize & m],
                 Op::Div(d, a, b) => r[d as usize & m] = r[a as usize & m] / r[b as usize & m],
-                Op::Pow(d, a, b) => r[d as usize & m] = r[a as usize & m].powf(r[b as usize & m]),
-                Op::Powv(d, a, b) => r[d as usize & m] = powv(r[a as usize & m], r[b as usize & m]),
-                Op::Powi(d, a, k) => r[d as usize & m] = r[a as usize & m].powi(k),
+                Op::Pow(d, a, b) => {
+                    r[d as usize & m] = (math.powf)(r[a as usize & m], r[b as usize & m])
+                }
+                Op::Powv(d, a, b) => {
+                    r[d as usize & m] = powv(math, r[a as usize & m], r[b as usize & m])
+                }
+                Op::Powi(d, a, k) => r[d as usize & m] = (math.powi)(r[a as usize & m], k),
                 Op::Neg(d, a) => r[d as usize & m] = -r[a as usize & m],
-                Op::Sin(d, a) => r[d as usize & m] = r[a as usize & m].sin(),
-                Op::Cos(d, a) => r[d as usize & m] = r[a as usize & m].cos(),
-                Op::Tan(d, a) => r[d as usize & m] = r[a as usize & m].tan(),
-                Op::Exp(d, a) => r[d as usize & m] = r[a as usize & m].exp(),
-                Op::Log(d, a) => r[d as usize & m] = r[a as usize & m].ln(),
+                Op::Sin(d, a) => r[d as usize & m] = (math.sin)(r[a as usize & m]),
+                Op::Cos(d, a) => r[d as usize & m] = (math.cos)(r[a as usize & m]),
+                Op::Tan(d, a) => r[d as usize & m] = (math.tan)(r[a as usize & m]),
+                Op::Exp(d, a) => r[d as usize & m] = (math.exp)(r[a as usize & m]),
+                Op::Log(d, a) => r[d as usize & m] = (math.ln)(r[a as usize & m]),
                 Op::Sqrt(d, a) => r[d as usize & m] = r[a as usize & m].sqrt(),
                 Op::Abs(d, a) => r[d as usize & m] = r[a as usize & m].abs(),
-                Op::Atan(d, a) => r[d as usize & m] = r[a as usize & m].atan(),
-                Op::Tanh(d, a) => r[d as usize & m] = r[a as usize & m].tanh(),
+                Op::Atan(d, a) => r[d as usize & m] = (math.atan)(r[a as usize & m]),
+                Op::Tanh(d, a) => r[d as usize & m] = (math.tanh)(r[a as usize & m]),
                 Op::Atan2(d, a, b) => {
-                    r[d as usize & m] = r[a as usize & m].atan2(r[b as usize & m])
+                    r[d as usize & m] = (math.atan2)(r[a as usize & m], r[b as usize & m])
                 }
                 Op::Sign(d, a) => {
                     let v = r[a as usize & m];
@@ -300,53 +311,54 @@ impl Program {
     }
 }
 
-/// A unary function as the simulator evaluates (and folds) it; code generation folds with
-/// the same function so that generated plants compute the same bits.
-pub(crate) fn call1(f: Func, a: f64) -> f64 {
+/// A unary function as the simulator evaluates (and folds) it with `math`; code generation
+/// folds with the same function ([`Math::STD`]) so that generated plants compute the same
+/// bits.
+pub(crate) fn call1(math: &Math, f: Func, a: f64) -> f64 {
     match f {
-        Func::Sin => a.sin(),
-        Func::Cos => a.cos(),
-        Func::Tan => a.tan(),
-        Func::Exp => a.exp(),
-        Func::Log => a.ln(),
+        Func::Sin => (math.sin)(a),
+        Func::Cos => (math.cos)(a),
+        Func::Tan => (math.tan)(a),
+        Func::Exp => (math.exp)(a),
+        Func::Log => (math.ln)(a),
         Func::Sqrt => a.sqrt(),
         Func::Abs => a.abs(),
-        Func::Atan => a.atan(),
-        Func::Tanh => a.tanh(),
+        Func::Atan => (math.atan)(a),
+        Func::Tanh => (math.tanh)(a),
         // Atan2 is binary and compiled to Op::Atan2; never reaches here.
         Func::Atan2 => f64::NAN,
     }
 }
 
-/// A binary operation as the simulator folds it (shared with code generation).
-pub(crate) fn binop(op: BinOp, a: f64, b: f64) -> f64 {
+/// A binary operation as the simulator folds it with `math` (shared with code generation).
+pub(crate) fn binop(math: &Math, op: BinOp, a: f64, b: f64) -> f64 {
     match op {
         BinOp::Add => a + b,
         BinOp::Sub => a - b,
         BinOp::Mul => a * b,
         BinOp::Div => a / b,
-        BinOp::Pow => pow_value(a, b),
+        BinOp::Pow => pow_value(math, a, b),
     }
 }
 
 /// [`Op::Powv`]: a^b exactly as the folding compiler computes it for a known exponent b.
 #[inline]
-fn powv(a: f64, b: f64) -> f64 {
+fn powv(math: &Math, a: f64, b: f64) -> f64 {
     if b == 1.0 {
         a
     } else if b == 2.0 {
         a * a
     } else {
-        pow_value(a, b)
+        pow_value(math, a, b)
     }
 }
 
 /// a^b with integer exponents done exactly as the compiled program does them.
-fn pow_value(a: f64, b: f64) -> f64 {
+fn pow_value(math: &Math, a: f64, b: f64) -> f64 {
     if b == b.trunc() && b.abs() <= 64.0 {
-        a.powi(b as i32)
+        (math.powi)(a, b as i32)
     } else {
-        a.powf(b)
+        (math.powf)(a, b)
     }
 }
 
@@ -394,6 +406,8 @@ type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 /// Compiles expressions of one model with fixed parameter values.
 struct Compiler<'m> {
     model: &'m Model,
+    /// The functions constants are folded with (and the program will call).
+    math: &'static Math,
     params: &'m [f64],
     /// Parameters are input registers (after the disturbances), not folded constants.
     generic: bool,
@@ -409,17 +423,23 @@ struct Compiler<'m> {
 }
 
 impl<'m> Compiler<'m> {
-    fn new(model: &'m Model, params: &'m [f64]) -> Compiler<'m> {
-        Self::with_inputs(model, params, false)
+    fn new(math: &'static Math, model: &'m Model, params: &'m [f64]) -> Compiler<'m> {
+        Self::with_inputs(math, model, params, false)
     }
 
-    fn with_inputs(model: &'m Model, params: &'m [f64], generic: bool) -> Compiler<'m> {
+    fn with_inputs(
+        math: &'static Math,
+        model: &'m Model,
+        params: &'m [f64],
+        generic: bool,
+    ) -> Compiler<'m> {
         let mut inputs = model.states.len() + 1 + model.disturbances.len();
         if generic {
             inputs += model.params.len();
         }
         Compiler {
             model,
+            math,
             params,
             generic,
             regs: vec![0.0; inputs],
@@ -519,9 +539,11 @@ impl<'m> Compiler<'m> {
             ExprKind::Call(f, args) => {
                 let vals: Vec<Val> = args.iter().map(|a| self.compile(a)).collect();
                 match (f, vals.as_slice()) {
-                    (Func::Atan2, [Val::Const(a), Val::Const(b)]) => Val::Const(a.atan2(*b)),
+                    (Func::Atan2, [Val::Const(a), Val::Const(b)]) => {
+                        Val::Const((self.math.atan2)(*a, *b))
+                    }
                     (Func::Atan2, [a, b]) => self.emit(2, *a, *b, Op::Atan2),
-                    (_, [Val::Const(a)]) => Val::Const(call1(*f, *a)),
+                    (_, [Val::Const(a)]) => Val::Const(call1(self.math, *f, *a)),
                     (_, [a]) => {
                         let func = *f;
                         self.emit(10 + func as u8, *a, *a, move |d, a, _| {
@@ -538,7 +560,7 @@ impl<'m> Compiler<'m> {
 
     fn bin(&mut self, op: BinOp, a: Val, b: Val) -> Val {
         if let (Val::Const(x), Val::Const(y)) = (a, b) {
-            return Val::Const(binop(op, x, y));
+            return Val::Const(binop(self.math, op, x, y));
         }
         match (op, a, b) {
             (BinOp::Add, v, Val::Const(c)) | (BinOp::Add, Val::Const(c), v) if c == 0.0 => v,
@@ -572,7 +594,7 @@ impl<'m> Compiler<'m> {
 
     fn unary(&mut self, f: Func, a: Val) -> Val {
         match a {
-            Val::Const(c) => Val::Const(call1(f, c)),
+            Val::Const(c) => Val::Const(call1(self.math, f, c)),
             v => self.emit(10 + f as u8, v, v, move |d, a, _| Op::unary(f, d, a)),
         }
     }
@@ -835,6 +857,7 @@ impl<'m> Compiler<'m> {
             mask: size - 1,
             regs: self.regs,
             outputs,
+            math: self.math,
         }
     }
 }
@@ -859,9 +882,10 @@ fn ordered(x: Val, y: Val) -> (Val, Val) {
     if kx <= ky { (x, y) } else { (y, x) }
 }
 
-/// Compiles `exprs` of `model` (with its lets) for fixed parameter values `params`.
-pub fn compile(model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
-    let mut c = Compiler::new(model, params);
+/// Compiles `exprs` of `model` (with its lets) for fixed parameter values `params`, to be
+/// folded and run with `math`.
+pub fn compile(math: &'static Math, model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
+    let mut c = Compiler::new(math, model, params);
     let outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
     c.finish(outs)
 }
@@ -876,8 +900,13 @@ pub fn compile(model: &Model, params: &[f64], exprs: &[&Expr]) -> Program {
 /// run and code generation can print it: generated simulators then evaluate the same
 /// Jacobian, bit for bit. Instructions that depend on the parameters only are moved to the
 /// front (the prelude), run once per parameter set.
-pub fn compile_with_gradient(model: &Model, exprs: &[&Expr], dirs: usize) -> Program {
-    let mut c = Compiler::with_inputs(model, &[], true);
+pub fn compile_with_gradient(
+    math: &'static Math,
+    model: &Model,
+    exprs: &[&Expr],
+    dirs: usize,
+) -> Program {
+    let mut c = Compiler::with_inputs(math, model, &[], true);
     let mut outs: Vec<Val> = exprs.iter().map(|e| c.compile(e)).collect();
     let grads = c.gradient(&outs, dirs);
     outs.extend(grads.into_iter().flatten());
@@ -919,8 +948,8 @@ impl Op {
 }
 
 /// Evaluates a constant expression (operating point entries) for fixed parameters.
-pub fn eval_const(model: &Model, params: &[f64], e: &Expr) -> f64 {
-    let mut p = compile(model, params, &[e]);
+pub fn eval_const(math: &'static Math, model: &Model, params: &[f64], e: &Expr) -> f64 {
+    let mut p = compile(math, model, params, &[e]);
     let n = model.states.len();
     let x = vec![0.0; n];
     let w = vec![0.0; model.disturbances.len()];
@@ -940,19 +969,22 @@ fn with_params(mut p: Program, params: &[f64]) -> Program {
 pub struct Jacobians {
     der_jac: Program,
     output_grad: Option<Program>,
+    math: &'static Math,
 }
 
 impl Jacobians {
-    /// `None` if the model has no nonlinear form.
-    pub fn new(model: &Model) -> Option<Jacobians> {
+    /// `None` if the model has no nonlinear form. Plants made from these
+    /// ([`NonlinearPlant::with_jacobians`]) run with `math`.
+    pub fn new(math: &'static Math, model: &Model) -> Option<Jacobians> {
         let nl = model.nonlinear.as_ref()?;
         let ders: Vec<&Expr> = nl.der.iter().collect();
         let n = model.states.len();
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
         Some(Jacobians {
-            der_jac: compile_with_gradient(model, &ders, n + 1).fused(),
+            der_jac: compile_with_gradient(math, model, &ders, n + 1).fused(),
             output_grad: (!output_is_state)
-                .then(|| compile_with_gradient(model, &[&model.output.expr], n).fused()),
+                .then(|| compile_with_gradient(math, model, &[&model.output.expr], n).fused()),
+            math,
         })
     }
 }
@@ -971,16 +1003,18 @@ pub struct NonlinearPlant {
     output_state: usize,
     n: usize,
     m: usize,
+    math: &'static Math,
 }
 
 impl NonlinearPlant {
-    /// Compiles the model's nonlinear form for parameter values `params`; `None` if the
-    /// model has no nonlinear form.
-    pub fn new(model: &Model, params: &[f64]) -> Option<NonlinearPlant> {
-        Self::with_jacobians(model, params, &Jacobians::new(model)?)
+    /// Compiles the model's nonlinear form for parameter values `params`, to run with
+    /// `math`; `None` if the model has no nonlinear form.
+    pub fn new(math: &'static Math, model: &Model, params: &[f64]) -> Option<NonlinearPlant> {
+        Self::with_jacobians(model, params, &Jacobians::new(math, model)?)
     }
 
-    /// Like [`NonlinearPlant::new`], with the Jacobian programs compiled beforehand.
+    /// Like [`NonlinearPlant::new`], with the Jacobian programs compiled beforehand (whose
+    /// maths the plant uses).
     pub fn with_jacobians(
         model: &Model,
         params: &[f64],
@@ -989,11 +1023,12 @@ impl NonlinearPlant {
         let nl = model.nonlinear.as_ref()?;
         let ders: Vec<&Expr> = nl.der.iter().collect();
         let output_is_state = matches!(model.output.expr.kind, ExprKind::State(_));
+        let math = jacobians.math;
         Some(NonlinearPlant {
-            der: compile(model, params, &ders).fused(),
+            der: compile(math, model, params, &ders).fused(),
             der_jac: with_params(jacobians.der_jac.clone(), params),
             output: (!output_is_state)
-                .then(|| compile(model, params, &[&model.output.expr]).fused()),
+                .then(|| compile(math, model, params, &[&model.output.expr]).fused()),
             output_grad: jacobians
                 .output_grad
                 .clone()
@@ -1004,6 +1039,7 @@ impl NonlinearPlant {
             },
             n: model.states.len(),
             m: model.disturbances.len(),
+            math,
         })
     }
     /// Instructions in the derivative program.
@@ -1013,6 +1049,9 @@ impl NonlinearPlant {
 }
 
 impl Plant for NonlinearPlant {
+    fn math(&self) -> Math {
+        *self.math
+    }
     fn n_states(&self) -> usize {
         self.n
     }
@@ -1082,12 +1121,16 @@ pub struct LinearPlant {
     pub b: Vec<f64>,
     pub c: Vec<f64>,
     m: usize,
+    /// The functions the matrices are evaluated with and the loop around the plant uses.
+    math: &'static Math,
 }
 
 impl LinearPlant {
-    pub fn new(model: &Model, params: &[f64]) -> Option<LinearPlant> {
+    /// The model's linear form for parameter values `params`, evaluated with `math`; `None`
+    /// if the model has no linear form.
+    pub fn new(math: &'static Math, model: &Model, params: &[f64]) -> Option<LinearPlant> {
         let lin = model.linear.as_ref()?;
-        let ev = |e: &Expr| eval_const(model, params, e);
+        let ev = |e: &Expr| eval_const(math, model, params, e);
         Some(LinearPlant {
             a: lin
                 .a
@@ -1097,11 +1140,15 @@ impl LinearPlant {
             b: lin.b.iter().map(ev).collect(),
             c: lin.c.iter().map(ev).collect(),
             m: model.disturbances.len(),
+            math,
         })
     }
 }
 
 impl Plant for LinearPlant {
+    fn math(&self) -> Math {
+        *self.math
+    }
     fn n_states(&self) -> usize {
         self.b.len()
     }

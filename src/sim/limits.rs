@@ -8,7 +8,9 @@
 use crate::diag::Diagnostics;
 use crate::ir::{Limits, Scenario, Spec};
 use crate::sim::core::{self, Plant};
-use crate::sim::{SimOptions, WithJacobian, eval, loop_config, run_points, settings, validate};
+use crate::sim::{
+    MathLib, SimOptions, WithJacobian, eval, loop_config, run_points, settings, validate,
+};
 
 /// One limited state in one run.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,7 +44,7 @@ pub fn check(
     scenario: &Scenario,
     options: &SimOptions,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
-    let jacobians = eval::Jacobians::new(&spec.model);
+    let jacobians = eval::Jacobians::new(options.math.table(), &spec.model);
     check_until(
         spec,
         gains,
@@ -118,7 +120,8 @@ fn run_peaks_of(
         .iter()
         .filter(|l| l.state < n)
         .collect();
-    let mut config = loop_config(spec, gains, free, params).map_err(|d| vec![d])?;
+    let math = options.math.table();
+    let mut config = loop_config(math, spec, gains, free, params).map_err(|d| vec![d])?;
     // The design's limit test keeps the continuous-time law it was tuned with (the sampled
     // loop is certified separately, method.md section 6a); `robc simulate` and the
     // generated simulators run the sampled loop.
@@ -138,7 +141,7 @@ fn run_peaks_of(
     });
     let result = match (
         jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j)),
-        eval::LinearPlant::new(model, params),
+        eval::LinearPlant::new(math, model, params),
     ) {
         (Some(plant), _) => {
             // The rates of the limited states only: a program with just their
@@ -149,7 +152,7 @@ fn run_peaks_of(
                 .iter()
                 .flat_map(|nl| limited.iter().filter_map(|l| nl.der.get(l.state)))
                 .collect();
-            let mut prog = eval::compile(model, params, &ders);
+            let mut prog = eval::compile(math, model, params, &ders);
             let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
                 prog.run(x, u, w);
                 for (k, o) in out.iter_mut().enumerate() {
@@ -291,9 +294,13 @@ pub fn has_limits(spec: &Spec) -> bool {
 }
 
 /// The full-accuracy check of `gains` against every scenario that has limits (default
-/// [`SimOptions`]: the scenario's integrator at its default tolerances).
+/// [`SimOptions`]: the scenario's integrator at its default tolerances), a verdict of the
+/// compile: with the portable functions ([`MathLib::Portable`]), the same on every platform.
 pub fn check_all(spec: &Spec, gains: &[f64]) -> Result<Vec<ScenarioLimits>, Diagnostics> {
-    let options = SimOptions::default();
+    let options = SimOptions {
+        math: MathLib::Portable,
+        ..SimOptions::default()
+    };
     let mut out = Vec::new();
     for scenario in spec
         .scenarios
@@ -368,6 +375,7 @@ impl<'a> LimitSearch<'a> {
             rtol: SEARCH_RTOL,
             atol: SEARCH_RTOL * 1e-3,
             dense_output: true,
+            math: MathLib::Portable,
             ..SimOptions::default()
         };
         let mut runs = Vec::new();
@@ -389,7 +397,7 @@ impl<'a> LimitSearch<'a> {
         LimitSearch {
             spec,
             options,
-            jacobians: eval::Jacobians::new(&spec.model),
+            jacobians: eval::Jacobians::new(options.math.table(), &spec.model),
             runs,
             screen: std::cell::RefCell::new(screen),
             confirmed: std::cell::RefCell::new(Vec::new()),

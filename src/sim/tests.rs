@@ -2,6 +2,8 @@
 
 use super::core::*;
 
+const STD: &Math = &Math::STD;
+
 #[test]
 fn lu_solves_random_systems() {
     let mut rng = SplitMix64::new(7);
@@ -36,7 +38,7 @@ fn splitmix_matches_reference_sequence() {
 fn gaussian_moments() {
     let mut r = SplitMix64::new(42);
     let n = 200_000;
-    let v: Vec<f64> = (0..n).map(|_| r.next_gaussian()).collect();
+    let v: Vec<f64> = (0..n).map(|_| r.next_gaussian(STD)).collect();
     let mean = v.iter().sum::<f64>() / n as f64;
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
     assert!(mean.abs() < 0.01, "{mean}");
@@ -59,7 +61,7 @@ fn dryden_is_deterministic_and_has_its_variance() {
     // sigma^2 = 2.25; tau = 2 s, 2000 correlation times: a 10% band is generous.
     assert!((var / 2.25 - 1.0).abs() < 0.1, "{var}");
     // The piecewise-linear interpolation passes through the samples.
-    assert_eq!(a.value(0.05 * 7.0, 0.05 * 7.0 + 0.01), values[7]);
+    assert_eq!(a.value(STD, 0.05 * 7.0, 0.05 * 7.0 + 0.01), values[7]);
 }
 
 #[test]
@@ -68,15 +70,15 @@ fn signals_take_their_branch_from_the_side() {
         amplitude: 2.0,
         start: 1.0,
     };
-    assert_eq!(s.value(1.0, 0.99), 0.0);
-    assert_eq!(s.value(1.0, 1.01), 2.0);
+    assert_eq!(s.value(STD, 1.0, 0.99), 0.0);
+    assert_eq!(s.value(STD, 1.0, 1.01), 2.0);
     let g = Signal::OneMinusCosine {
         amplitude: 10.0,
         start: 4.0,
         length: 2.0,
     };
-    assert!((g.value(5.0, 5.0) - 10.0).abs() < 1e-12);
-    assert_eq!(g.value(6.5, 6.5), 0.0);
+    assert!((g.value(STD, 5.0, 5.0) - 10.0).abs() < 1e-12);
+    assert_eq!(g.value(STD, 6.5, 6.5), 0.0);
     let sine = Signal::Sine {
         amplitude: 0.02,
         frequency: 0.5,
@@ -84,14 +86,14 @@ fn signals_take_their_branch_from_the_side() {
         start: 6.0,
         stop: 9.0,
     };
-    assert!((sine.value(6.5, 6.5) - 0.02 * (0.5 * std::f64::consts::PI).sin()).abs() < 1e-15);
-    assert_eq!(sine.value(9.0, 9.0), 0.0);
+    assert!((sine.value(STD, 6.5, 6.5) - 0.02 * (0.5 * std::f64::consts::PI).sin()).abs() < 1e-15);
+    assert_eq!(sine.value(STD, 9.0, 9.0), 0.0);
     let t = Signal::Table(vec![(0.0, 0.0), (1.0, 2.0), (3.0, -2.0)]);
-    assert_eq!(t.value(0.5, 0.5), 1.0);
-    assert_eq!(t.value(2.0, 2.0), 0.0);
-    assert_eq!(t.value(5.0, 5.0), -2.0);
+    assert_eq!(t.value(STD, 0.5, 0.5), 1.0);
+    assert_eq!(t.value(STD, 2.0, 2.0), 0.0);
+    assert_eq!(t.value(STD, 5.0, 5.0), -2.0);
     // On the piece chosen by the side, the table extends linearly (smooth in a segment).
-    assert_eq!(t.value(1.0, 0.5), 2.0);
+    assert_eq!(t.value(STD, 1.0, 0.5), 2.0);
     let mut bp = Vec::new();
     t.breakpoints(&mut bp);
     assert_eq!(bp, vec![0.0, 1.0, 3.0]);
@@ -245,11 +247,11 @@ fn filled_signals_equal_their_values_bit_for_bit() {
     let t = sample_times(1.0, 0.01);
     for s in &signals {
         let mut out = vec![f64::NAN; 2 * t.len()];
-        s.fill(&t, &mut out[1..], 2);
+        s.fill(STD, &t, &mut out[1..], 2);
         for (k, tk) in t.iter().enumerate() {
             assert_eq!(
                 out[1 + 2 * k].to_bits(),
-                s.value(*tk, *tk).to_bits(),
+                s.value(STD, *tk, *tk).to_bits(),
                 "{s:?} {tk}"
             );
             assert!(out[2 * k].is_nan(), "the other stride slots stay untouched");
