@@ -19,6 +19,10 @@
 //! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
 //! [`generate`] returns the same files as text ([`build`], [`codegen`]).
 
+// Unit tests may compare with std's maths functions; the library itself is linted without
+// this (clippy.toml: robc computes with `numeric::math`, the same bits on every platform).
+#![cfg_attr(test, allow(clippy::disallowed_methods))]
+
 pub mod build;
 pub mod cas;
 pub mod codegen;

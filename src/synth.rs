@@ -20,6 +20,7 @@ pub mod staircase;
 
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
+use crate::numeric::math;
 use basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use eps::Region;
 use num_rational::BigRational;
@@ -31,7 +32,7 @@ pub fn sig(x: f64, digits: usize) -> String {
     if x == 0.0 || !x.is_finite() {
         return if x == 0.0 { "0".into() } else { format!("{x}") };
     }
-    let mag = x.abs().log10().floor() as i32;
+    let mag = math::log10(x.abs()).floor() as i32;
     let decimals = (digits as i32 - 1 - mag).max(0) as usize;
     if !(-5..=15).contains(&mag) {
         return format!("{:.*e}", digits.saturating_sub(1), x);
@@ -418,11 +419,11 @@ fn optimised_design(
         if c.free.1 >= 1e6 {
             continue;
         }
-        let x: Vec<f64> = c.free.0.iter().map(|v| v.ln()).collect();
+        let x: Vec<f64> = c.free.0.iter().map(|&v| math::ln(v)).collect();
         if let Some((x, v)) = c.search.minimise_within(&x, 0.3, &|_| true)
             && v < c.free.1
         {
-            c.free = (x.iter().map(|v| v.exp()).collect(), v);
+            c.free = (x.iter().map(|&v| math::exp(v)).collect(), v);
         }
     }
     candidates.sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
@@ -557,7 +558,7 @@ struct Passing {
 }
 
 fn exp_all(x: &[f64]) -> Vec<f64> {
-    x.iter().map(|v| v.exp()).collect()
+    x.iter().map(|&v| math::exp(v)).collect()
 }
 
 /// ln of the test's ratio at log eps `x` of staircase `st`.
@@ -565,7 +566,7 @@ fn ln_ratio(st: &Staircase, test: &dyn optimise::DesignTest, x: &[f64]) -> Optio
     let r = test.measure(&gains(st, &exp_all(x)), false)?;
     // A run that cannot be simulated or diverges counts as far outside.
     Some(if r.is_finite() {
-        r.max(1e-12).ln().min(LN_FAR)
+        math::ln(r.max(1e-12)).min(LN_FAR)
     } else {
         LN_FAR
     })
@@ -577,8 +578,8 @@ fn limited_line(c: &Candidate, test: &dyn optimise::DesignTest) -> Option<Passin
     let st = c.st;
     let exp = exp_all;
     let h = |x: &[f64]| ln_ratio(st, test, x);
-    let xs: Vec<f64> = c.search.start().iter().map(|v| v.ln()).collect();
-    let xf: Vec<f64> = c.free.0.iter().map(|v| v.ln()).collect();
+    let xs: Vec<f64> = c.search.start().iter().map(|&v| math::ln(v)).collect();
+    let xf: Vec<f64> = c.free.0.iter().map(|&v| math::ln(v)).collect();
     let along = |t: f64| -> Vec<f64> { xs.iter().zip(&xf).map(|(a, b)| a + t * (b - a)).collect() };
     let hs = h(&xs)?;
     if hs > 0.0 {

@@ -16,6 +16,7 @@ pub mod sampled;
 pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
+use crate::numeric::math;
 use num_rational::BigRational;
 use num_traits::{Signed, Zero};
 
@@ -109,7 +110,7 @@ pub struct Certificate {
 /// A side that is one point (a parameter held at its nominal value) has one level.
 pub(crate) fn grid(q: &IntervalBox, budget: usize) -> Vec<Vec<f64>> {
     let active = q.0.iter().filter(|s| s.lo != s.hi).count();
-    let per = ((budget as f64).powf(1.0 / active.max(1) as f64).floor() as usize).max(2);
+    let per = (math::powf(budget as f64, 1.0 / active.max(1) as f64).floor() as usize).max(2);
     let levels: Vec<usize> =
         q.0.iter()
             .map(|s| if s.lo == s.hi { 1 } else { per })
@@ -160,7 +161,7 @@ fn abscissa(eigs: &[(f64, f64)]) -> f64 {
 fn damping(eigs: &[(f64, f64)]) -> f64 {
     eigs.iter()
         .map(|&(re, im)| {
-            let m = re.hypot(im);
+            let m = math::hypot(re, im);
             if m == 0.0 { 0.0 } else { -re / m }
         })
         .fold(f64::INFINITY, f64::min)
@@ -582,7 +583,7 @@ fn sig(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
-    let mag = x.abs().log10().floor() as i32;
+    let mag = math::log10(x.abs()).floor() as i32;
     if !(-4..=6).contains(&mag) {
         return format!("{x:.3e}");
     }

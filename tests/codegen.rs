@@ -470,6 +470,9 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
             "[package]\nname = \"gen-nostd\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n"
                 .to_string(),
         ),
+        // Generated code calls std's maths functions by design: this crate is not linted
+        // with robc's own clippy.toml (which forbids them in robc), found above it otherwise.
+        ("clippy.toml", "# Generated code: std's maths functions are meant.\n".to_string()),
         ("std/src/lib.rs", std_lib),
         ("std/src/main.rs", main),
         ("nostd/src/lib.rs", nostd_lib),

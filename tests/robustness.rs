@@ -282,7 +282,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
         );
         let s = src.clone();
         let result = within(&src, 60, move || robc::check("grid.rt", &s).map(|_| ()));
-        let runs = (grid as f64).powi(params as i32);
+        let runs = robc::numeric::math::powi(grid as f64, params as i32);
         let total = runs * (secs as f64 / 1e-3 + 1.0);
         match result {
             Ok(()) => assert!(runs == 1.0 || total <= 1e7, "{src}"),
@@ -293,7 +293,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
         }
     }
     for _ in 0..40 {
-        let secs = 10f64.powf(2.0 + 6.0 * (rng.below(1000) as f64 / 1000.0));
+        let secs = robc::numeric::math::powf(10.0, 2.0 + 6.0 * (rng.below(1000) as f64 / 1000.0));
         let src = format!(
             "model m {{\n  uncertain q in [1, 2]\n  state x\n  state v\n  input u\n  output x\n  \
              A = [[0, 1], [-q, -1]]\n  b = [0, 1]\n}}\ndesign {{ track x order 1 }}\n\

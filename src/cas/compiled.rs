@@ -8,6 +8,7 @@ use super::from_ir::PI;
 use super::interval::{DomainError, Interval};
 use super::poly::{Poly, Var};
 use crate::ir::Func;
+use crate::numeric::math;
 use std::collections::HashMap;
 
 /// How one slot (a variable's value) is computed.
@@ -148,7 +149,11 @@ impl Compiled {
         for t in &self.polys[i] {
             let mut x = t.coef;
             for &(s, e) in &t.factors {
-                x *= if e == 1 { slots[s] } else { slots[s].powi(e) };
+                x *= if e == 1 {
+                    slots[s]
+                } else {
+                    math::powi(slots[s], e)
+                };
             }
             sum += x;
         }
@@ -168,7 +173,7 @@ impl Compiled {
                     match k {
                         1 => x,
                         2 => x.sqrt(),
-                        _ => x.signum() * x.abs().powf(1.0 / *k as f64),
+                        _ => x.signum() * math::powf(x.abs(), 1.0 / *k as f64),
                     }
                 }
                 SlotOp::Func(f, args) => {

@@ -8,6 +8,7 @@ use super::interval::{DomainError, Interval};
 use super::poly::{Mono, Poly, Var};
 use super::rational::Rational;
 use crate::ir::Func;
+use crate::numeric::math;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 
@@ -564,7 +565,7 @@ impl Context {
                         x
                     }
                 };
-                t *= x.powi(e);
+                t *= math::powi(x, e);
             }
             sum += t;
         }
@@ -584,8 +585,8 @@ impl Context {
                 match k {
                     1 => x,
                     2 => x.sqrt(),
-                    3 => x.cbrt(),
-                    _ => x.powf(1.0 / *k as f64),
+                    3 => math::cbrt(x),
+                    _ => math::powf(x, 1.0 / *k as f64),
                 }
             }
             VarKind::Atom(Atom::Func(f, args)) => {
@@ -914,7 +915,7 @@ pub fn decimal(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
-    let mag = x.abs().log10().floor() as i32;
+    let mag = math::log10(x.abs()).floor() as i32;
     if (-4..9).contains(&mag) {
         let s = format!("{:.*}", (5 - mag).max(0) as usize, x);
         if s.contains('.') {
@@ -951,16 +952,16 @@ fn latex_name(s: &str) -> String {
 /// `f(args)` in f64.
 pub fn apply_f64(f: Func, a: &[f64]) -> f64 {
     match f {
-        Func::Sin => a[0].sin(),
-        Func::Cos => a[0].cos(),
-        Func::Tan => a[0].tan(),
-        Func::Exp => a[0].exp(),
-        Func::Log => a[0].ln(),
+        Func::Sin => math::sin(a[0]),
+        Func::Cos => math::cos(a[0]),
+        Func::Tan => math::tan(a[0]),
+        Func::Exp => math::exp(a[0]),
+        Func::Log => math::ln(a[0]),
         Func::Sqrt => a[0].sqrt(),
         Func::Abs => a[0].abs(),
-        Func::Atan => a[0].atan(),
-        Func::Atan2 => a[0].atan2(a[1]),
-        Func::Tanh => a[0].tanh(),
+        Func::Atan => math::atan(a[0]),
+        Func::Atan2 => math::atan2(a[0], a[1]),
+        Func::Tanh => math::tanh(a[0]),
     }
 }
 
@@ -990,7 +991,7 @@ pub fn root_interval(x: Interval, k: u32) -> Result<Interval, DomainError> {
                 return Err(DomainError::SqrtOfNegative);
             }
             // Monotone; powf is not correctly rounded, so widen generously.
-            let r = |v: f64| v.signum() * v.abs().powf(1.0 / k as f64);
+            let r = |v: f64| v.signum() * math::powf(v.abs(), 1.0 / k as f64);
             let (l, h) = (r(x.lo), r(x.hi));
             Ok(Interval::new(
                 l - l.abs() * 1e-15 - f64::MIN_POSITIVE,

@@ -6,8 +6,9 @@
 //! one unit in the last place (`f64::next_down` / `f64::next_up`), so the result contains the
 //! exact real result for every point of the inputs. Basic arithmetic and `sqrt` are correctly
 //! rounded by IEEE 754, so one ulp is enough; the transcendental functions (`exp`, `log`,
-//! `sin`, `cos`, `tan`, `atan`, `tanh`, `atan2`) come from the platform's libm, which is not
-//! correctly rounded but is accurate to about one ulp for moderate arguments, so they are
+//! `sin`, `cos`, `tan`, `atan`, `tanh`, `atan2`) come from [`crate::numeric::math`] (the
+//! `libm` crate, musl's algorithms, the same bits on every platform), which is not correctly
+//! rounded but accurate to within 1 ulp (`atan2` and `tanh` about 2 ulp), so they are
 //! widened by [`LIBM_ULPS`] ulps. `sin`, `cos` and `tan` call libm only on arguments in
 //! [0, pi/2]: every finite argument is first reduced exactly by multiples of pi/2
 //! (`reduce`), so the critical points and poles inside an interval are found for huge
@@ -22,10 +23,12 @@
 
 mod reduce;
 
+use crate::numeric::math;
 use std::fmt;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Extra ulps by which results of libm functions are widened (see the module docs).
+/// Extra ulps by which results of the transcendental functions ([`crate::numeric::math`])
+/// are widened: twice their worst error (see the module docs).
 pub const LIBM_ULPS: u32 = 4;
 
 /// A closed interval `[lo, hi]` of reals, `lo <= hi`; bounds may be infinite.
@@ -354,7 +357,7 @@ impl Interval {
     }
 
     pub fn exp(self) -> Interval {
-        let r = Self::libm(self.lo.exp(), self.hi.exp());
+        let r = Self::libm(math::exp(self.lo), math::exp(self.hi));
         Interval {
             lo: r.lo.max(0.0),
             hi: r.hi,
@@ -368,7 +371,7 @@ impl Interval {
         if self.lo <= 0.0 {
             return Err(DomainError::LogOfNonPositive);
         }
-        Ok(Self::libm(self.lo.ln(), self.hi.ln()))
+        Ok(Self::libm(math::ln(self.lo), math::ln(self.hi)))
     }
 
     pub fn sin(self) -> Interval {
@@ -449,7 +452,7 @@ impl Interval {
             if r_hi >= half_pi_lo {
                 return Err(DomainError::TanPole);
             }
-            Ok(Self::libm(r_lo.tan(), r_hi.tan()))
+            Ok(Self::libm(math::tan(r_lo), math::tan(r_hi)))
         } else {
             let cos_r = Trig::Cos.at(0, x.r);
             let sin_r = Trig::Sin.at(0, x.r);
@@ -460,7 +463,7 @@ impl Interval {
 
     pub fn atan(self) -> Interval {
         use std::f64::consts::FRAC_PI_2;
-        let r = Self::libm(self.lo.atan(), self.hi.atan());
+        let r = Self::libm(math::atan(self.lo), math::atan(self.hi));
         // atan's range is (-pi/2, pi/2); up(FRAC_PI_2) > pi/2 keeps the bound valid.
         Interval {
             lo: r.lo.max(down(-FRAC_PI_2)),
@@ -469,7 +472,7 @@ impl Interval {
     }
 
     pub fn tanh(self) -> Interval {
-        let r = Self::libm(self.lo.tanh(), self.hi.tanh());
+        let r = Self::libm(math::tanh(self.lo), math::tanh(self.hi));
         Interval {
             lo: r.lo.max(-1.0),
             hi: r.hi.min(1.0),
@@ -492,10 +495,10 @@ impl Interval {
             return Err(DomainError::Atan2Discontinuity);
         }
         let c = [
-            y.lo.atan2(x.lo),
-            y.lo.atan2(x.hi),
-            y.hi.atan2(x.lo),
-            y.hi.atan2(x.hi),
+            math::atan2(y.lo, x.lo),
+            math::atan2(y.lo, x.hi),
+            math::atan2(y.hi, x.lo),
+            math::atan2(y.hi, x.hi),
         ];
         if c.iter().any(|v| v.is_nan()) {
             return Err(DomainError::NotANumber);
@@ -554,10 +557,17 @@ impl Trig {
         // sin increases on [-pi/2, pi/2]; cos decreases on [0, pi]. An r enclosure that
         // reaches past pi/2 (or below 0) may contain the maximum 1 itself.
         let sin_r = Interval::libm(
-            r_lo.sin(),
-            if r_hi >= half_pi_lo { 1.0 } else { r_hi.sin() },
+            math::sin(r_lo),
+            if r_hi >= half_pi_lo {
+                1.0
+            } else {
+                math::sin(r_hi)
+            },
         );
-        let cos_r = Interval::libm(r_hi.cos(), if r_lo <= 0.0 { 1.0 } else { r_lo.cos() });
+        let cos_r = Interval::libm(
+            math::cos(r_hi),
+            if r_lo <= 0.0 { 1.0 } else { math::cos(r_lo) },
+        );
         match (quadrant + shift) % 4 {
             0 => sin_r,
             1 => cos_r,

@@ -12,6 +12,7 @@ use super::gcd::{cancel_power, div_big, gcd_big, gcd_u128, lcm_big, power};
 use super::interval::{DomainError, Interval};
 use super::packed::{self, Int};
 use super::rational::Rational;
+use crate::numeric::math;
 use num_bigint::BigInt;
 use num_traits::{One, ToPrimitive};
 use smallvec::SmallVec;
@@ -399,7 +400,7 @@ impl Poly {
         for (m, c) in &self.terms {
             let mut t = c.to_f64();
             for &(v, e) in m.iter() {
-                t *= vals[v.index()].powi(e);
+                t *= math::powi(vals[v.index()], e);
             }
             sum += t;
         }

@@ -6,6 +6,7 @@ use super::names::suggestion;
 use super::{Checker, Role, given_twice, out_of_range, show_qty};
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
+use crate::numeric::math;
 use crate::syntax::ast::{self, ArgValue, Qty, RunValueAst, ScenarioItem, SignalCall, Unit};
 use crate::syntax::limits::{MAX_DECLS, MAX_SAMPLES};
 use std::collections::BTreeMap;
@@ -537,11 +538,11 @@ pub(super) fn once(
 fn suggested_step(duration: f64) -> String {
     for e in -3i32..=30 {
         for m in [1u64, 2, 5] {
-            let v = m as f64 * 10f64.powi(e);
+            let v = m as f64 * math::powi(10f64, e);
             if duration / v <= MAX_SAMPLES {
                 return match e {
                     ..0 => format!("{} ms", m * 10u64.pow((e + 3) as u32)),
-                    _ => format!("{} s", m as f64 * 10f64.powi(e)),
+                    _ => format!("{} s", m as f64 * math::powi(10f64, e)),
                 };
             }
         }
@@ -872,7 +873,7 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
         .iter()
         .map(|r| match r {
             ir::Run::Values { values, .. } => values.len() as f64,
-            ir::Run::Grid(k) => f64::from(*k).powi(n_params),
+            ir::Run::Grid(k) => math::powi(f64::from(*k), n_params),
         })
         .sum::<f64>()
         .max(1.0);

@@ -4,6 +4,7 @@
 //! search proves positive on Q.
 
 use crate::cas::interval::{Interval, IntervalBox};
+use crate::numeric::math;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 
@@ -86,7 +87,7 @@ impl ParamBox {
             .filter(|&p| self.lo[p] != self.hi[p])
             .count()
             .max(1) as f64;
-        ((budget as f64).powf(1.0 / d).floor() as usize).max(2)
+        (math::powf(budget as f64, 1.0 / d).floor() as usize).max(2)
     }
     /// Clamps a point into Q.
     pub fn clamp(&self, q: &mut [f64]) {

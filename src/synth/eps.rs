@@ -7,6 +7,7 @@
 use super::basis::{FunctionBasis, ParamBox};
 use super::hurwitz;
 use super::staircase::Staircase;
+use crate::numeric::math;
 
 /// A* evaluated at one q: `cols[k][row]`.
 #[derive(Clone, Debug)]
@@ -206,7 +207,11 @@ fn nearest_end(spans: &[Span], kind: Kind, target: f64) -> Option<f64> {
         .iter()
         .map(|s| if kind == Kind::Lower { s.0 } else { s.1 })
         .filter(|v| v.is_finite() && *v > 0.0)
-        .min_by(|a, b| (a / target).ln().abs().total_cmp(&(b / target).ln().abs()))
+        .min_by(|a, b| {
+            math::ln(a / target)
+                .abs()
+                .total_cmp(&math::ln(b / target).abs())
+        })
 }
 
 /// Minimises `f` over the box by golden section (1 parameter) or Nelder–Mead with clamping
@@ -370,7 +375,7 @@ pub fn region(
         let mut best: Option<(usize, f64)> = None;
         for (i, s) in per_point.iter().enumerate() {
             if let Some(v) = nearest_end(s, kind, value) {
-                let d = (v / value).ln().abs();
+                let d = math::ln(v / value).abs();
                 if best.is_none_or(|(_, bd)| d < bd) {
                     best = Some((i, d));
                 }

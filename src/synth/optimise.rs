@@ -15,6 +15,7 @@ use super::eps::{self, AStarAt};
 use super::hurwitz;
 use super::staircase::Staircase;
 use super::{ParamBox, gains, max_abs, tau};
+use crate::numeric::math;
 
 /// How far (in decades) the optimiser may move each eps from the fraction-rule start.
 const EPS_DECADES: f64 = 3.0;
@@ -135,7 +136,7 @@ impl<'a> Search<'a> {
         let mut s = Search {
             st,
             grid,
-            x0: start.iter().map(|v| v.ln()).collect(),
+            x0: start.iter().map(|&v| math::ln(v)).collect(),
             bound,
             active,
             iterations: NM_ITERATIONS,
@@ -185,7 +186,7 @@ impl<'a> Search<'a> {
             .zip(&self.x0)
             .map(|(a, b)| ((a - b).abs() - EPS_DECADES * std::f64::consts::LN_10).max(0.0))
             .sum::<f64>();
-        let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+        let e: Vec<f64> = x.iter().map(|&v| math::exp(v)).collect();
         if far > 0.0 {
             return (1e9 + far, e);
         }
@@ -224,7 +225,7 @@ impl<'a> Search<'a> {
 
     /// The fraction-rule start (eps, step 1 first).
     pub fn start(&self) -> Vec<f64> {
-        self.x0.iter().map(|v| v.exp()).collect()
+        self.x0.iter().map(|&v| math::exp(v)).collect()
     }
 
     /// The minimiser over the whole grid of the penalised objective among the log eps
@@ -256,7 +257,7 @@ impl<'a> Search<'a> {
             if full < best.1 {
                 best = (xn.clone(), full);
             }
-            let e: Vec<f64> = xn.iter().map(|v| v.exp()).collect();
+            let e: Vec<f64> = xn.iter().map(|&v| math::exp(v)).collect();
             if !self.join_worse(&e, full, on_active) {
                 break;
             }
@@ -268,7 +269,7 @@ impl<'a> Search<'a> {
 
     /// The objective over the whole grid.
     pub fn value(&self, e: &[f64]) -> f64 {
-        let x: Vec<f64> = e.iter().map(|v| v.ln()).collect();
+        let x: Vec<f64> = e.iter().map(|&v| math::ln(v)).collect();
         let all: Vec<usize> = (0..self.grid.len()).collect();
         self.objective(&x, &all).0
     }
@@ -322,7 +323,7 @@ impl<'a> Search<'a> {
                 (Some(_), None) => return None,
                 (None, _) => xn,
             };
-            let e: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+            let e: Vec<f64> = x.iter().map(|&v| math::exp(v)).collect();
             let (full, _) = self.objective(&x, &all);
             let on_active = self.objective(&x, &on).0;
             let added = self.join_worse(&e, full, on_active);

@@ -9,6 +9,7 @@
 
 use super::{ClosedLoopPlant, closed_loop_charpoly_interval, kharitonov_hurwitz};
 use crate::cas::{Interval, IntervalBox, Matrix, Rational, charpoly};
+use crate::numeric::math;
 
 /// The closed-loop polynomial at one point, highest power first.
 #[derive(Clone, Debug)]
@@ -228,9 +229,9 @@ impl PointPoly {
             }
         };
         // |alpha| <= bound < 2^e_hi.
-        let mut e_hi = bound.log2().ceil() as i32 + 1;
+        let mut e_hi = math::log2(bound).ceil() as i32 + 1;
         let mut e_lo = -1074;
-        if below(2f64.powi(e_hi))? {
+        if below(math::powi(2f64, e_hi))? {
             return None;
         }
         if !below(f64::from_bits(1))? {
@@ -241,7 +242,7 @@ impl PointPoly {
             if e < -1022 {
                 f64::from_bits(1u64 << (e + 1074))
             } else {
-                2f64.powi(e)
+                math::powi(2f64, e)
             }
         };
         while e_hi - e_lo > 1 {

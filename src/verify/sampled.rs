@@ -47,6 +47,7 @@ use super::from_derive::DerivedPlant;
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::cas::{Compiled, Poly};
 use crate::derive::Derivation;
+use crate::numeric::math;
 use std::ops::{Add, Mul, Sub};
 
 /// How the controller runs: its sample period and its computation delay.
@@ -387,7 +388,7 @@ fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
         return None;
     }
     let (s, k) = expm_plan(norm);
-    let scale = 0.5f64.powi(s as i32);
+    let scale = math::powi(0.5f64, s as i32);
     let theta = Interval::point(norm) * Interval::point(scale);
     let dtheta = Interval::point(dnorm) * Interval::point(scale);
     let tail = taylor_tail(theta, k).hi;
@@ -602,7 +603,7 @@ fn schur_conditions<T: Scalar>(delta: &[T], m: usize) -> Vec<T> {
         }
         // c_k w^(m-k) (1 - w/2)^k: the w^(m-k+i) term has index k - i (highest power first).
         for (i, bi) in binom.iter().enumerate() {
-            let coef = bi * (-0.5f64).powi(i as i32);
+            let coef = bi * math::powi(-0.5f64, i as i32);
             q[k - i] = q[k - i] + *ck * T::constant(coef);
         }
     }
@@ -670,7 +671,7 @@ pub fn spectral_radius(m: &[f64]) -> f64 {
     match crate::numeric::eigenvalues(&rows) {
         Some(eigs) => eigs
             .iter()
-            .map(|&(re, im)| re.hypot(im))
+            .map(|&(re, im)| math::hypot(re, im))
             .fold(0.0, f64::max),
         None => f64::INFINITY,
     }
@@ -815,7 +816,7 @@ pub fn worst_radius(
             }
         }
     }
-    let per = ((budget as f64).powf(1.0 / q.dim().max(1) as f64).floor() as usize).max(2);
+    let per = (math::powf(budget as f64, 1.0 / q.dim().max(1) as f64).floor() as usize).max(2);
     let (mut best, mut at) = worst;
     for (i, side) in q.0.iter().enumerate() {
         let cell = (side.hi - side.lo) / (per - 1) as f64;
@@ -883,7 +884,7 @@ pub fn max_certified_period(
     let fastest = first
         .iter()
         .flat_map(|p| super::eigenvalues(plant as &dyn ClosedLoopPlant, gains, p))
-        .map(|(re, im)| re.hypot(im))
+        .map(|(re, im)| math::hypot(re, im))
         .fold(0.0, f64::max)
         .max(1e-9);
     let ceiling = 100.0 / fastest;
@@ -1345,7 +1346,7 @@ pub fn to_diagnostic(
 /// A round sample rate at or above 1 / h: 1, 2 or 5 times a power of ten (Hz or kHz).
 fn rate_suggestion(h: f64) -> String {
     let need = 1.0 / h;
-    let mut base = 10f64.powf(need.log10().floor());
+    let mut base = math::powf(10f64, math::log10(need).floor());
     let rate = loop {
         if let Some(r) = [1.0, 2.0, 5.0, 10.0]
             .iter()
