@@ -179,14 +179,19 @@ mod tests {
         }
     }
 
-    /// Exact cases (a sanity check of the wiring, not of the accuracy).
+    /// Known values to within an ulp (a check of the wiring, not of the accuracy).
     #[test]
     fn known_values() {
-        assert_eq!(exp(1.0), std::f64::consts::E);
-        assert_eq!(ln(std::f64::consts::E), 1.0);
+        use std::f64::consts::{E, FRAC_PI_4};
+        let close = |x: f64, y: f64| (x - y).abs() <= f64::EPSILON * y.abs();
+        assert!(close(exp(1.0), E));
+        assert!(close(ln(E), 1.0));
         assert_eq!(sin(0.0), 0.0);
         assert_eq!(cos(0.0), 1.0);
-        assert_eq!(atan2(1.0, 1.0), std::f64::consts::FRAC_PI_4);
+        assert!(close(atan2(1.0, 1.0), FRAC_PI_4));
+        assert!(close(atan(1.0), FRAC_PI_4));
+        assert!(close(tan(FRAC_PI_4), 1.0));
+        assert!(close(tanh(1.0), 0.761_594_155_955_764_9));
         assert_eq!(powf(2.0, 10.0), 1024.0);
         assert_eq!(hypot(3.0, 4.0), 5.0);
         assert_eq!(cbrt(27.0), 3.0);
