@@ -7,7 +7,7 @@
 //! that they reproduce the in-process results bit for bit. Keep it that way: no `use`, no
 //! `crate::`, no `super::`.
 //!
-//! Contents: the maths functions ([`Math`]), signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
+//! Contents: signal generators (step, 1-cosine, sine, table, Dryden turbulence from a
 //! SplitMix64 seed), references (step, ramp, polynomial), the closed loop in original
 //! coordinates (r integrators of e, efficiency faults, position and rate limits), four
 //! integrators (Rodas5P, Rodas4, RK4, Dormand-Prince 5(4)) with a small dense LU, and the
