@@ -1228,11 +1228,7 @@ fn derivation_too_large(e: TooLarge, span: Span) -> Diagnostic {
 
 /// A~, b~, the determinants, adj(sI - A~) b~ and A** from A, b, c (method.md sections 2-3).
 pub fn build_forms(a: Matrix<Poly>, b: Vec<Poly>, c: Vec<Poly>, r: usize) -> Forms {
-    match build_forms_within(a, b, c, r, &mut Budget::unlimited()) {
-        Ok(forms) => forms,
-        // No total passes an unlimited budget (see `Budget`).
-        Err(e) => unreachable!("an unlimited budget was exceeded: {e:?}"),
-    }
+    crate::cas::unlimited(build_forms_within(a, b, c, r, &mut Budget::unlimited()))
 }
 
 /// [`build_forms`] within `budget` (term products of the characteristic polynomial and

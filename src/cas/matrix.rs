@@ -549,7 +549,7 @@ pub fn charpoly_within<R: Ring>(m: &Matrix<R>, budget: &mut Budget) -> Result<Ve
 }
 
 /// The result of a computation run with [`Budget::unlimited`].
-fn unlimited<T>(r: Result<T, TooLarge>) -> T {
+pub fn unlimited<T>(r: Result<T, TooLarge>) -> T {
     match r {
         Ok(v) => v,
         // A charge fails only if the saturating total passes the limit, and no total passes
