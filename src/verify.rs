@@ -279,23 +279,28 @@ pub fn kharitonov_hurwitz(coeffs: &[Interval]) -> bool {
     if coeffs.is_empty() || coeffs[0].lo <= 0.0 || coeffs.iter().any(|c| c.is_nan()) {
         return false;
     }
-    let n = coeffs.len() - 1;
-    // Patterns over the power i of s (i = 0 the constant): lo/hi in cycles of 4.
+    kharitonov_polynomials(coeffs)
+        .iter()
+        .all(|p| routh_hurwitz_exact(p))
+}
+
+/// The four Kharitonov polynomials of interval coefficients (highest power first): per
+/// power i of s (0 the constant), the lower or upper ends in the patterns lo lo hi hi,
+/// hi hi lo lo, lo hi hi lo, hi lo lo hi, repeating with period 4.
+pub(crate) fn kharitonov_polynomials(coeffs: &[Interval]) -> [Vec<f64>; 4] {
     const PATTERNS: [[bool; 4]; 4] = [
         [false, false, true, true],
         [true, true, false, false],
         [false, true, true, false],
         [true, false, false, true],
     ];
-    PATTERNS.iter().all(|pat| {
-        let p: Vec<f64> = (0..=n)
-            .map(|k| {
-                let power = n - k;
-                let c = coeffs[k];
-                if pat[power % 4] { c.hi } else { c.lo }
-            })
-            .collect();
-        routh_hurwitz_exact(&p)
+    let n = coeffs.len().saturating_sub(1);
+    PATTERNS.map(|pat| {
+        coeffs
+            .iter()
+            .enumerate()
+            .map(|(k, c)| if pat[(n - k) % 4] { c.hi } else { c.lo })
+            .collect()
     })
 }
 
@@ -381,10 +386,12 @@ fn confirmed_counterexample(
     })
 }
 
-/// `1 point`, `2 points`.
-fn plural(count: usize, noun: &str) -> String {
+/// `1 point`, `2 points`; `1 box`, `2 boxes`.
+pub(crate) fn plural(count: usize, noun: &str) -> String {
     if count == 1 {
         format!("1 {noun}")
+    } else if noun.ends_with('x') || noun.ends_with('s') {
+        format!("{count} {noun}es")
     } else {
         format!("{count} {noun}s")
     }

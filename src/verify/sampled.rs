@@ -32,8 +32,11 @@
 //! enclosed by the derivation's interval evaluator, everything after it in outward-rounded
 //! interval arithmetic) and by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p),
 //! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
-//! numbers) through the same computation. Boxes whose bounds are not all positive are
-//! bisected; a box centre with spectral radius at least 1 is a counterexample. (A single
+//! numbers) through the same computation; failing that, the coefficients of q(w), enclosed
+//! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
+//! divisions widen interval conditions far more than they widen the coefficients). Boxes
+//! that none of these settles are bisected; a box centre with spectral radius at least 1 is
+//! a counterexample. (A single
 //! quadratic Lyapunov function per box, Stein's test, was tried first: it tolerates only
 //! perturbations of M as small as its stability margin, and the paper's lightly damped
 //! design needed thousands of boxes.)
@@ -647,6 +650,12 @@ fn delta<T: Scalar>(
 /// continuous loop's characteristic polynomial, so this is the continuous Routh test seen
 /// through the sampling.
 fn schur_conditions<T: Scalar>(delta: &[T], m: usize) -> Vec<T> {
+    routh_column(&w_polynomial(delta, m))
+}
+
+/// The polynomial q(w) of [`schur_conditions`] (highest power first): Hurwitz exactly when
+/// M = I + Delta is Schur.
+fn w_polynomial<T: Scalar>(delta: &[T], m: usize) -> Vec<T> {
     let zero = T::constant(0.0);
     let c = charpoly(delta, m);
     // (1 - w/2)^k: binomial(k, i) (-1/2)^i, exact in f64 for the sizes robc allows.
@@ -666,7 +675,7 @@ fn schur_conditions<T: Scalar>(delta: &[T], m: usize) -> Vec<T> {
             q[k - i] = q[k - i] + *ck * T::constant(coef);
         }
     }
-    routh_column(&q)
+    q
 }
 
 /// The first column of the Routh array of a polynomial (highest power first): all positive
@@ -752,32 +761,45 @@ pub trait SampledPlant: ClosedLoopPlant {
     ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)>;
 }
 
-/// Lower bounds of the Schur conditions on the box: the natural interval extension,
-/// intersected (when it does not already prove them) with the mean-value form
-/// g(q0) + sum_p dg/dq_p(B) (B_p - q0_p), the derivatives enclosed in dual numbers.
-fn lower_bounds(
+/// Whether the Schur conditions are proven positive on the box: by their natural interval
+/// extension; else by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of each
+/// condition, the derivatives enclosed in dual numbers; else by Kharitonov's theorem on the
+/// coefficients of q(w) enclosed the same two ways and intersected (the Routh array's
+/// divisions widen interval conditions far more than they widen the coefficients).
+fn box_proven(
     plant: &dyn SampledPlant,
     r: usize,
     gains: &[f64],
     timing: Timing,
     b: &IntervalBox,
-) -> Option<Vec<f64>> {
+) -> bool {
     let m = plant.dim() + timing.delay;
-    let (at, bt) = plant.enclose(b)?;
-    let natural = schur_conditions(&delta(&at, &bt, r, gains, timing)?, m);
+    let Some((at, bt)) = plant.enclose(b) else {
+        return false;
+    };
+    let Some(natural_delta) = delta(&at, &bt, r, gains, timing) else {
+        return false;
+    };
+    let natural_w = w_polynomial(&natural_delta, m);
+    let natural = routh_column(&natural_w);
     let mut lower: Vec<f64> = natural.iter().map(|v| v.lower()).collect();
     if lower.iter().all(|&v| v > 0.0) {
-        return Some(lower);
+        return true;
     }
     let centre = IntervalBox::new(b.midpoint().into_iter().map(Interval::point).collect());
-    let (ac, bc) = plant.enclose(&centre)?;
-    let at_centre = schur_conditions(&delta(&ac, &bc, r, gains, timing)?, m);
-    let mut mv: Vec<Interval> = at_centre;
+    let Some((ac, bc)) = plant.enclose(&centre) else {
+        return false;
+    };
+    let Some(centre_delta) = delta(&ac, &bc, r, gains, timing) else {
+        return false;
+    };
+    let mut coef_mv = w_polynomial(&centre_delta, m);
+    let mut mv: Vec<Interval> = routh_column(&coef_mv);
     let Some(derivs) = (0..b.dim())
         .map(|p| plant.enclose_derivative(b, p))
         .collect::<Option<Vec<_>>>()
     else {
-        return Some(lower);
+        return false;
     };
     // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
     for (chunk, first) in derivs.chunks(4).zip((0..).step_by(4)) {
@@ -787,29 +809,62 @@ fn lower_bounds(
             3 => slopes::<3>(&at, &bt, chunk, r, gains, timing, m),
             _ => slopes::<4>(&at, &bt, chunk, r, gains, timing, m),
         };
-        let Some(slopes) = slopes else {
-            return Some(lower);
+        let Some((routh_slopes, coef_slopes)) = slopes else {
+            return false;
         };
-        for (acc, g) in mv.iter_mut().zip(&slopes) {
-            for (k, d) in g.iter().enumerate() {
-                let side = b.0[first + k];
-                let offset = side - Interval::point(side.midpoint());
-                *acc = *acc + *d * offset;
+        for (k, side) in b.0[first..first + chunk.len()].iter().enumerate() {
+            let offset = *side - Interval::point(side.midpoint());
+            for (acc, g) in mv.iter_mut().zip(&routh_slopes) {
+                *acc = *acc + g[k] * offset;
+            }
+            for (acc, g) in coef_mv.iter_mut().zip(&coef_slopes) {
+                *acc = *acc + g[k] * offset;
             }
         }
     }
     for (l, v) in lower.iter_mut().zip(&mv) {
         *l = l.max(v.lower());
     }
-    Some(lower)
+    if lower.iter().all(|&v| v > 0.0) {
+        return true;
+    }
+    // Both coefficient enclosures hold every q(w) of the box: their intersection does too
+    // (an empty one means no enclosure is trustworthy here; nothing is claimed).
+    let Some(coefs) = coef_mv
+        .iter()
+        .zip(&natural_w)
+        .map(|(a, b)| a.intersect(*b))
+        .collect::<Option<Vec<Interval>>>()
+    else {
+        return false;
+    };
+    kharitonov(&coefs)
+}
+
+/// Kharitonov's theorem on interval coefficients (highest power first): every polynomial
+/// with coefficients in them is Hurwitz when the four Kharitonov polynomials are, each
+/// tested by the Routh array in outward-rounded interval arithmetic on its exact f64
+/// coefficients (tight, and far cheaper than the exact rational test).
+fn kharitonov(coefs: &[Interval]) -> bool {
+    if coefs.is_empty() || coefs[0].lower() <= 0.0 || coefs.iter().any(|c| c.is_nan()) {
+        return false;
+    }
+    super::kharitonov_polynomials(coefs).iter().all(|p| {
+        let p: Vec<Interval> = p.iter().map(|&c| Interval::point(c)).collect();
+        routh_column(&p).iter().all(|v| v.lower() > 0.0)
+    })
 }
 
 /// A derivative of A~ and one of b~ along one parameter, over a box.
 type Derivative = (Vec<Vec<Interval>>, Vec<Interval>);
 
-/// Enclosures over the box of the derivatives of the Schur conditions along the P
-/// parameters whose derivatives of A~ and b~ are `derivs`, by one computation in dual
-/// numbers; per condition, one enclosure per parameter. None when the discretisation has
+/// Per quantity (a Schur condition, or a coefficient of q(w)), one enclosure of its
+/// derivative per parameter.
+type Slopes = Vec<Vec<Interval>>;
+
+/// Enclosures over the box of the derivatives of the Schur conditions and of the
+/// coefficients of q(w) along the P parameters whose derivatives of A~ and b~ are `derivs`,
+/// by one computation in dual numbers. None when the discretisation has
 /// no finite enclosure or a derivative's shape is not A~'s and b~'s.
 #[allow(clippy::too_many_arguments)]
 fn slopes<const P: usize>(
@@ -820,7 +875,7 @@ fn slopes<const P: usize>(
     gains: &[f64],
     timing: Timing,
     m: usize,
-) -> Option<Vec<Vec<Interval>>> {
+) -> Option<(Slopes, Slopes)> {
     let shaped = derivs.len() == P
         && derivs.iter().all(|(da, db)| {
             da.len() == at.len()
@@ -852,12 +907,9 @@ fn slopes<const P: usize>(
         })
         .collect();
     let dd = delta(&dual_a, &dual_b, r, gains, timing)?;
-    Some(
-        schur_conditions(&dd, m)
-            .into_iter()
-            .map(|g| g.d.to_vec())
-            .collect(),
-    )
+    let w = w_polynomial(&dd, m);
+    let derivatives = |v: &[Dual<P>]| v.iter().map(|g| g.d.to_vec()).collect();
+    Some((derivatives(&routh_column(&w)), derivatives(&w)))
 }
 
 /// Proves M(q) Schur on the box `q` (module docs): every Schur condition bounded below by
@@ -870,10 +922,21 @@ pub fn prove(
     q: &IntervalBox,
     opts: &Options,
 ) -> SampledProof {
-    prove_counted(plant, r, gains, timing, q, opts).0
+    prove_counted(plant, r, gains, timing, q, opts, false).0
 }
 
-/// [`prove`], with the number of boxes it examined.
+/// How many boxes a paced proof (the period search's) examines before it judges its pace.
+pub const PACE_AFTER: usize = 200;
+
+/// A paced proof gives up once the share of Q proven so far, extrapolated, would need more
+/// than this many times its box budget.
+pub const PACE_MARGIN: f64 = 4.0;
+
+/// [`prove`], with the number of boxes it examined. With `paced`, the proof also gives up
+/// (undecided) when, after [`PACE_AFTER`] boxes, the share of Q it has proven is so small
+/// that at that pace it would need more than [`PACE_MARGIN`] times `opts.max_boxes`: the
+/// period search then moves on to cheaper periods instead of spending its whole budget on
+/// one it cannot settle.
 fn prove_counted(
     plant: &dyn SampledPlant,
     r: usize,
@@ -881,13 +944,33 @@ fn prove_counted(
     timing: Timing,
     q: &IntervalBox,
     opts: &Options,
+    paced: bool,
 ) -> (SampledProof, usize) {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
+    // The share of Q's volume proven: every bisection halves a box, so a box at depth d
+    // is 2^-d of Q.
+    let mut proven = 0.0f64;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        if lower_bounds(plant, r, gains, timing, &b).is_some_and(|l| l.iter().all(|&v| v > 0.0)) {
+        if box_proven(plant, r, gains, timing, &b) {
+            proven += math::powi(0.5, depth as i32);
             continue;
+        }
+        if paced
+            && boxes >= PACE_AFTER
+            && proven * PACE_MARGIN * (opts.max_boxes as f64) < boxes as f64
+        {
+            let undecided = SampledProof::Undecided {
+                q: b.midpoint(),
+                reason: format!(
+                    "after {boxes} boxes only {:.3} % of the box was proven; at that pace \
+                     the proof would need more than {PACE_MARGIN} times its {} boxes",
+                    100.0 * proven,
+                    opts.max_boxes
+                ),
+            };
+            return (undecided, boxes);
         }
         let centre = b.midpoint();
         let radius = spectral_radius(&closed_loop_at(plant, r, gains, timing, &centre));
@@ -988,8 +1071,9 @@ pub const PERIOD_FALLBACK_BOXES: usize = 500;
 /// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
 /// stable end; if that fails, upwards from a hundredth of it until a proof fails, reporting
 /// the last proven period ([`PERIOD_PROOF_BOXES`] boxes for the first proof,
-/// [`PERIOD_FALLBACK_BOXES`] for the others together). A point of the grid found unstable
-/// joins the small set that screens first, so most screens stop after one point.
+/// [`PERIOD_FALLBACK_BOXES`] for the others together; every proof paced: see
+/// [`PACE_AFTER`]). A point of the grid found unstable joins the small set that screens
+/// first, so most screens stop after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
     r: usize,
@@ -1083,7 +1167,7 @@ pub fn max_certified_period(
             max_boxes: max_boxes.max(1),
             ..*opts
         };
-        let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts);
+        let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts, true);
         (
             matches!(proof, SampledProof::Proven { .. }).then_some(h),
             boxes,
@@ -1361,8 +1445,9 @@ pub fn report(c: &SampledCertificate) -> String {
                 SampledProof::Proven { boxes } => format!(
                     "  certified: the sampled-data loop (zero-order hold, {}, the generated \
                      controller's integrator update) is Schur stable for every q in Q \
-                     (interval proof on {boxes} boxes)\n",
-                    delay_text(t.delay)
+                     (interval proof on {})\n",
+                    delay_text(t.delay),
+                    super::plural(*boxes, "box")
                 ),
                 SampledProof::Counterexample { q, radius } => format!(
                     "  NOT certified: the sampled-data loop diverges at {} (discrete spectral \

@@ -434,3 +434,204 @@ fn radius_text_never_rounds_a_stable_radius_to_one() {
     assert_eq!(radius_text(4.962458), "4.96246");
     assert_eq!(radius_text(1.0), "1");
 }
+
+/// Interval coefficients around a polynomial with random real and complex roots (highest
+/// power first), widened by a relative amount per coefficient.
+fn widened_polynomial(roots: &[(f64, f64)], widths: &[f64]) -> Vec<Interval> {
+    let mut p = vec![1.0f64];
+    let mut times = |factor: &[f64]| {
+        let mut next = vec![0.0; p.len() + factor.len() - 1];
+        for (i, a) in p.iter().enumerate() {
+            for (j, b) in factor.iter().enumerate() {
+                next[i + j] += a * b;
+            }
+        }
+        p = next;
+    };
+    for &(re, im) in roots {
+        if im == 0.0 {
+            times(&[1.0, -re]);
+        } else {
+            times(&[1.0, -2.0 * re, re * re + im * im]);
+        }
+    }
+    p.iter()
+        .zip(widths.iter().cycle())
+        .map(|(&c, &w)| Interval::new(c - w * c.abs(), c + w * c.abs()))
+        .collect()
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+
+    /// The interval Routh test of the four Kharitonov polynomials never claims more than the
+    /// exact rational one, and on coefficient boxes well inside the Hurwitz region (roots
+    /// left of -0.1 widened by at most 1e-6) it claims the same.
+    #[test]
+    fn interval_kharitonov_agrees_with_the_exact_test(
+        roots in proptest::collection::vec((-5.0f64..2.0, proptest::prop_oneof![proptest::strategy::Just(0.0), 0.1f64..4.0]), 1..4),
+        widths in proptest::collection::vec(0.0f64..0.3, 1..7),
+    ) {
+        let coefs = widened_polynomial(&roots, &widths);
+        let fast = kharitonov(&coefs);
+        let exact = crate::verify::kharitonov_hurwitz(&coefs);
+        proptest::prop_assert!(!fast || exact, "interval test claims {:?}", coefs);
+        if roots.iter().all(|r| r.0 < -0.1) {
+            let tight = widened_polynomial(&roots, &[1e-6]);
+            proptest::prop_assert!(kharitonov(&tight), "stable {:?} not proven", tight);
+        }
+    }
+}
+
+#[test]
+fn kharitonov_rejects_what_is_not_hurwitz_for_every_coefficient() {
+    // s^2 + [0.5, 1] s + 1 is Hurwitz for every coefficient; s^2 + [-0.1, 1] s + 1 is not.
+    let p = |lo: f64| {
+        vec![
+            Interval::point(1.0),
+            Interval::new(lo, 1.0),
+            Interval::point(1.0),
+        ]
+    };
+    assert!(kharitonov(&p(0.5)));
+    assert!(!kharitonov(&p(-0.1)));
+    // s^3 + s^2 + s + [0.5, 1.5]: the Routh condition a1 a2 > a3 fails at the top end.
+    let cubic = [1.0, 1.0, 1.0].map(Interval::point);
+    let mut c = cubic.to_vec();
+    c.push(Interval::new(0.5, 1.5));
+    assert!(!kharitonov(&c));
+    c[3] = Interval::new(0.5, 0.99);
+    assert!(kharitonov(&c));
+    // An enclosure that does not exclude a zero leading coefficient proves nothing.
+    assert!(!kharitonov(&[
+        Interval::new(-1e-9, 1.0),
+        Interval::point(1.0)
+    ]));
+}
+
+/// examples/motor_two_params.rt written out by hand: x~ = [e, omega, i], uncertain J and bf
+/// entering as bf / J and 1 / J (A~ = [[0, c], [0, A]], c = [1, 0]).
+struct Motor;
+
+const MOTOR_GAINS: [f64; 3] = [
+    -3.119060335851154,
+    -1.6673288474010948,
+    -0.10779867947551752,
+];
+
+impl Motor {
+    const K: f64 = 0.01;
+    const L: f64 = 0.5;
+    fn q_box() -> IntervalBox {
+        IntervalBox::new(vec![Interval::new(0.005, 0.02), Interval::new(0.05, 0.2)])
+    }
+}
+
+impl ClosedLoopPlant for Motor {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let (j, bf) = (q[0], q[1]);
+        let a = vec![
+            vec![0.0, 1.0, 0.0],
+            vec![0.0, -bf / j, Motor::K / j],
+            vec![0.0, -Motor::K / Motor::L, -1.0 / Motor::L],
+        ];
+        (a, vec![0.0, 0.0, 1.0 / Motor::L])
+    }
+    fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        let (j, bf) = (q.0[0], q.0[1]);
+        let p = Interval::point;
+        let a = vec![
+            vec![p(0.0), p(1.0), p(0.0)],
+            vec![p(0.0), -(bf / j), p(Motor::K) / j],
+            vec![p(0.0), p(-Motor::K / Motor::L), p(-1.0 / Motor::L)],
+        ];
+        Some((a, vec![p(0.0), p(0.0), p(1.0 / Motor::L)]))
+    }
+}
+
+impl SampledPlant for Motor {
+    fn enclose_derivative(&self, q: &IntervalBox, p: usize) -> Option<Derivative> {
+        let (j, bf) = (q.0[0], q.0[1]);
+        let z = Interval::ZERO;
+        let mut a = vec![vec![z; 3]; 3];
+        if p == 0 {
+            // d(-bf / J)/dJ = bf / J^2, d(K / J)/dJ = -K / J^2.
+            a[1][1] = bf / (j * j);
+            a[1][2] = -(Interval::point(Motor::K) / (j * j));
+        } else {
+            a[1][1] = -(Interval::point(1.0) / j);
+        }
+        Some((a, vec![z; 3]))
+    }
+}
+
+/// The Kharitonov test on the coefficients of q(w) settles boxes the Routh array's interval
+/// conditions could not: the motor's loop at a tenth of its stable edge is proven over Q in
+/// about 330 boxes, where the Routh conditions alone needed about 4,200.
+#[test]
+fn the_coefficient_test_proves_in_few_boxes() {
+    let q = Motor::q_box();
+    let search = max_certified_period(&Motor, 1, &MOTOR_GAINS, 0, &q, None, &Options::default());
+    let edge = search.unstable.expect("an unstable period");
+    let opts = Options {
+        max_boxes: 600,
+        ..Options::default()
+    };
+    let (proof, boxes) = prove_counted(
+        &Motor,
+        1,
+        &MOTOR_GAINS,
+        timing(0.1 * edge, 0),
+        &q,
+        &opts,
+        false,
+    );
+    assert!(
+        matches!(proof, SampledProof::Proven { .. }),
+        "{proof:?} after {boxes} boxes"
+    );
+}
+
+/// A paced proof that cannot settle a period gives up after [`PACE_AFTER`] boxes instead of
+/// spending its budget, and one that is on its way to a proof is not stopped. The motor's
+/// loop near its stable edge is the first kind (about 0.05 % of Q proven after 2,000 boxes);
+/// at a tenth of the edge it is the second (about 330 boxes).
+#[test]
+fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
+    let q = Motor::q_box();
+    let opts = Options {
+        max_boxes: 3000,
+        ..Options::default()
+    };
+    let search = max_certified_period(&Motor, 1, &MOTOR_GAINS, 0, &q, None, &Options::default());
+    let edge = search.unstable.expect("an unstable period");
+    let near_edge = timing(0.99 * edge, 0);
+    let (paced, paced_boxes) = prove_counted(&Motor, 1, &MOTOR_GAINS, near_edge, &q, &opts, true);
+    let (full, full_boxes) = prove_counted(&Motor, 1, &MOTOR_GAINS, near_edge, &q, &opts, false);
+    assert!(matches!(paced, SampledProof::Undecided { .. }), "{paced:?}");
+    assert!(matches!(full, SampledProof::Undecided { .. }), "{full:?}");
+    // It judges at the first unproven box from PACE_AFTER on.
+    assert!(
+        (PACE_AFTER..PACE_AFTER + 20).contains(&paced_boxes),
+        "{paced:?}"
+    );
+    assert!(full_boxes >= opts.max_boxes, "{full_boxes}");
+    let inside = timing(0.1 * edge, 0);
+    let unpaced = prove_counted(&Motor, 1, &MOTOR_GAINS, inside, &q, &opts, false);
+    assert!(
+        matches!(unpaced.0, SampledProof::Proven { .. }),
+        "{unpaced:?}"
+    );
+    assert!(unpaced.1 > PACE_AFTER, "{unpaced:?}");
+    assert_eq!(
+        prove_counted(&Motor, 1, &MOTOR_GAINS, inside, &q, &opts, true),
+        unpaced
+    );
+    // The search spent its first proof's budget on nothing, so it reports what it proved
+    // at shorter periods, all of them below the edge.
+    let certified = search.certified.expect("a certified period");
+    assert!(certified < 0.99 * edge, "{certified} vs {edge}");
+}
