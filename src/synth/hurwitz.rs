@@ -17,6 +17,13 @@ fn hurwitz_entry<T: Clone>(a: &[T], zero: &T, i: usize, j: usize) -> T {
     a.get(k - i).cloned().unwrap_or_else(|| zero.clone())
 }
 
+/// The leading k x k Hurwitz matrix of `a` (highest power first), row by row.
+pub(crate) fn hurwitz_matrix<T: Clone>(a: &[T], zero: &T, k: usize) -> Vec<Vec<T>> {
+    (0..k)
+        .map(|i| (0..k).map(|j| hurwitz_entry(a, zero, i, j)).collect())
+        .collect()
+}
+
 /// Matrices up to this size are worked on the stack: the Hurwitz tests run in the
 /// optimiser's innermost loop, where a heap allocation per test would dominate.
 const SMALL: usize = 16;

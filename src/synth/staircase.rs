@@ -5,6 +5,7 @@
 //! A T given in the spec goes through the same proofs (`check_given`).
 
 use super::basis::{CoefficientMatrix, Combination, FunctionBasis, ParamBox};
+use super::hurwitz::hurwitz_matrix;
 use super::linalg;
 use super::positivity::{Limits, Positivity, prove_positive};
 use crate::cas::interval::{Interval, IntervalBox};
@@ -208,21 +209,7 @@ fn prove_core(
     while k >= 2 {
         let delta = |b: &IntervalBox| {
             let a: Vec<Interval> = coeffs.iter().map(|c| c.enclose(basis, b)).collect();
-            let m: Vec<Vec<Interval>> = (0..k)
-                .map(|i| {
-                    (0..k)
-                        .map(|j| {
-                            let idx = 2 * j + 1;
-                            if idx < i || idx - i > d {
-                                Interval::ZERO
-                            } else {
-                                a[idx - i]
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
-            interval_det(&m)
+            interval_det(&hurwitz_matrix(&a, &Interval::ZERO, k))
         };
         let outcome = prove_positive(q, limits, &delta);
         let failed = !outcome.is_proven();
@@ -827,20 +814,7 @@ mod tests {
         // enclosure contains Gaussian elimination's value of the midpoints.
         let k = LAPLACE_MAX + 2;
         let a: Vec<f64> = (0..=k).map(|i| 1.0 + 0.01 * i as f64).collect();
-        let mid: Vec<Vec<f64>> = (0..k)
-            .map(|i| {
-                (0..k)
-                    .map(|j| {
-                        let idx = 2 * j + 1;
-                        if idx < i || idx - i > k {
-                            0.0
-                        } else {
-                            a[idx - i]
-                        }
-                    })
-                    .collect()
-            })
-            .collect();
+        let mid = hurwitz_matrix(&a, &0.0, k);
         let m: Vec<Vec<Interval>> = mid
             .iter()
             .map(|r| {
