@@ -735,6 +735,10 @@ pub enum Method {
     Kharitonov,
 }
 
+/// The boxes the Kharitonov proof may examine after an undecided symbolic one: each costs
+/// four exact rational Routh tests, so this bounds it to some seconds.
+pub const KHARITONOV_FALLBACK_BOXES: usize = 20_000;
+
 /// The verification stage of the pipeline: certifies gains f for a derivation's A~, b~ on
 /// its box Q (outward rounded), with the default limits. The symbolic proof runs first; the
 /// Kharitonov proof is tried when it is undecided.
@@ -751,7 +755,11 @@ pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
     let mut proof = symbolic::prove(d, gains, &q, &opts);
     cert.method = Method::Symbolic;
     if matches!(proof, Proof::Undecided { .. }) {
-        let k = prove_hurwitz(&plant, gains, &q, &opts);
+        let fallback = Options {
+            max_boxes: opts.max_boxes.min(KHARITONOV_FALLBACK_BOXES),
+            ..opts
+        };
+        let k = prove_hurwitz(&plant, gains, &q, &fallback);
         if !matches!(k, Proof::Undecided { .. }) {
             proof = k;
             cert.method = Method::Kharitonov;

@@ -363,7 +363,10 @@ impl Context {
     /// d p / d v, through atoms by the chain rule.
     pub fn diff(&mut self, p: &Poly, v: Var) -> Poly {
         let mut memo: HashMap<Var, Poly> = HashMap::new();
-        let mut acc = Poly::zero();
+        // Every chain-rule term is collected and the sum formed once: adding each term's
+        // polynomial to a running sum copies the sum every time, quadratic in its length
+        // (minutes for the Hurwitz determinants of a 7th-order loop in six parameters).
+        let mut acc: Vec<(Mono, Rational)> = Vec::new();
         for (m, c) in p.terms() {
             for (i, &(w, e)) in m.iter().enumerate() {
                 if !self.depends_on(w, v) {
@@ -394,10 +397,10 @@ impl Context {
                     }
                 }
                 let coef = c * &Rational::int(e as i64);
-                acc = acc.add(&dw.mul_term(&rest, &coef));
+                acc.extend(dw.mul_term(&rest, &coef).into_terms());
             }
         }
-        acc
+        Poly::from_terms(acc)
     }
 
     /// d w / d v for a single variable.

@@ -114,8 +114,25 @@ impl CompiledConditions<'_> {
     }
 }
 
+/// The term evaluations the symbolic proof may spend in all: a box costs about the
+/// conditions' terms times (2 + the parameters that vary), its natural extension, its
+/// midpoint and its gradient. Large loops in many parameters have conditions of tens of
+/// thousands of terms, where this bounds the proof to some seconds and leaves the rest to the
+/// Kharitonov proof ([`super::certify`]).
+pub const SYMBOLIC_WORK: u64 = 50_000_000;
+
+/// How many boxes the symbolic proof of conditions with `terms` terms in all may examine
+/// on `q` within [`SYMBOLIC_WORK`] (at least one, at most `max_boxes`).
+pub fn box_budget(terms: usize, q: &IntervalBox, max_boxes: usize) -> usize {
+    let varying = q.0.iter().filter(|s| s.lo != s.hi).count() as u64;
+    let per_box = (terms as u64).max(1).saturating_mul(2 + varying);
+    usize::try_from(SYMBOLIC_WORK / per_box)
+        .unwrap_or(usize::MAX)
+        .clamp(1, max_boxes.max(1))
+}
+
 /// Proves the closed loop Hurwitz on `q` by bounding every symbolic condition below on a
-/// subdivision of Q.
+/// subdivision of Q, within [`SYMBOLIC_WORK`].
 pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proof {
     let Some(conds) = conditions(d, f) else {
         return Proof::Undecided {
@@ -137,11 +154,16 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         n_params: d.params.len(),
     };
     let plant = DerivedPlant { derivation: d };
+    let terms = conds.iter().map(Poly::len).sum();
+    let opts = Options {
+        max_boxes: box_budget(terms, q, opts.max_boxes),
+        ..*opts
+    };
     subdivide(
         &plant,
         f,
         q,
-        opts,
+        &opts,
         "a Lienard-Chipart condition stayed unproven",
         &|b| {
             cc.lower_bounds(b)

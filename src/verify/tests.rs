@@ -334,3 +334,27 @@ fn robc_spec(src: &str) -> crate::ir::Spec {
     crate::check("t.rt", src)
         .unwrap_or_else(|d| panic!("{}", crate::diag::render::plain("t.rt", src, &d)))
 }
+
+#[test]
+fn the_symbolic_proofs_box_budget_scales_with_the_conditions_size() {
+    let q = |varying: usize, fixed: usize| {
+        IntervalBox::new(
+            (0..varying)
+                .map(|_| Interval::new(0.9, 1.1))
+                .chain((0..fixed).map(|_| Interval::point(1.0)))
+                .collect(),
+        )
+    };
+    // The examples' conditions (tens of terms) keep the whole box limit.
+    assert_eq!(symbolic::box_budget(20, &q(3, 0), 200_000), 200_000);
+    // 50,000 terms in six varying parameters: 50e6 / (50,000 x 8) boxes; the parameters
+    // held at a point cost nothing.
+    assert_eq!(symbolic::box_budget(50_000, &q(6, 4), 200_000), 125);
+    assert_eq!(
+        symbolic::box_budget(50_000, &q(6, 4), 200_000),
+        symbolic::box_budget(50_000, &q(6, 0), 200_000)
+    );
+    // Never below one box, never above the limit.
+    assert_eq!(symbolic::box_budget(usize::MAX, &q(10, 0), 200_000), 1);
+    assert_eq!(symbolic::box_budget(0, &q(1, 0), 7), 7);
+}

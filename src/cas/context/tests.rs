@@ -167,3 +167,31 @@ fn decimal_style_rounds_coefficients() {
     assert_eq!(decimal(479.27188910), "479.272");
     assert_eq!(decimal(-2.5e-7), "-2.50000e-7");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// The derivative of a sum of many terms (with atoms in them) is the sum of the terms'
+    /// derivatives: collecting every chain-rule term and combining them once gives exactly
+    /// what adding them one by one gives.
+    #[test]
+    fn derivative_of_a_sum_is_the_sum_of_derivatives(
+        terms in proptest::collection::vec((0u32..4, 0u32..4, 0u32..3, -20i64..20), 1..40)
+    ) {
+        let (mut ctx, x, y) = setup();
+        let xv = ctx.lookup("x").unwrap();
+        let s = ctx.func(Func::Sin, vec![x.mul(&y)]).unwrap();
+        let parts: Vec<Poly> = terms
+            .iter()
+            .map(|&(i, j, k, c)| x.pow(i).mul(&y.pow(j)).mul(&s.pow(k)).scale(&Rational::int(c)))
+            .collect();
+        let whole = parts.iter().fold(Poly::zero(), |acc, p| acc.add(p));
+        let by_parts = parts
+            .iter()
+            .map(|p| ctx.diff(p, xv))
+            .collect::<Vec<_>>()
+            .iter()
+            .fold(Poly::zero(), |acc, p| acc.add(p));
+        proptest::prop_assert_eq!(ctx.diff(&whole, xv), by_parts);
+    }
+}
