@@ -30,7 +30,12 @@ struct Term {
     coef_iv: Interval,
     /// (slot, exponent).
     factors: Vec<(usize, i32)>,
+    /// Per factor, its entry in [`Compiled::powers`] (`NO_POWER` for an exponent of 1).
+    powers: Vec<u32>,
 }
+
+/// [`Term::powers`] of a factor with exponent 1 (the slot's value itself).
+const NO_POWER: u32 = u32::MAX;
 
 /// Polynomials compiled to slots and term lists (see the module docs).
 #[derive(Clone, Debug)]
@@ -43,6 +48,9 @@ pub struct Compiled {
     n_outputs: usize,
     /// The context variable behind each slot.
     slot_vars: Vec<Var>,
+    /// Every distinct (slot, exponent != 1) of the terms: an interval evaluation computes
+    /// each power once per box instead of once per term that has it.
+    powers: Vec<(usize, i32)>,
 }
 
 /// A symbol that is neither an input nor a known constant.
@@ -58,7 +66,9 @@ impl Compiled {
             polys: Vec::new(),
             n_outputs: polys.len(),
             slot_vars: Vec::new(),
+            powers: Vec::new(),
         };
+        let mut power_of: HashMap<(usize, i32), u32> = HashMap::new();
         let mut slot_of: HashMap<Var, usize> = HashMap::new();
         for (i, &v) in inputs.iter().enumerate() {
             slot_of.insert(v, c.slots.len());
@@ -68,7 +78,7 @@ impl Compiled {
         // Reserve the output polys, then fill them (atom arguments are appended after).
         c.polys = vec![Vec::new(); polys.len()];
         for (i, p) in polys.iter().enumerate() {
-            let t = c.compile_poly(ctx, p, &mut slot_of)?;
+            let t = c.compile_poly(ctx, p, &mut slot_of, &mut power_of)?;
             c.polys[i] = t;
         }
         Ok(c)
@@ -79,17 +89,29 @@ impl Compiled {
         ctx: &Context,
         p: &Poly,
         slot_of: &mut HashMap<Var, usize>,
+        power_of: &mut HashMap<(usize, i32), u32>,
     ) -> Result<Vec<Term>, UnboundSymbol> {
         let mut terms = Vec::with_capacity(p.len());
         for (m, coef) in p.terms() {
             let mut factors = Vec::with_capacity(m.len());
+            let mut powers = Vec::with_capacity(m.len());
             for &(v, e) in m.iter() {
-                factors.push((self.slot(ctx, v, slot_of)?, e));
+                let slot = self.slot(ctx, v, slot_of, power_of)?;
+                factors.push((slot, e));
+                powers.push(if e == 1 {
+                    NO_POWER
+                } else {
+                    *power_of.entry((slot, e)).or_insert_with(|| {
+                        self.powers.push((slot, e));
+                        (self.powers.len() - 1) as u32
+                    })
+                });
             }
             terms.push(Term {
                 coef: coef.to_f64(),
                 coef_iv: coef.to_interval(),
                 factors,
+                powers,
             });
         }
         Ok(terms)
@@ -100,6 +122,7 @@ impl Compiled {
         ctx: &Context,
         v: Var,
         slot_of: &mut HashMap<Var, usize>,
+        power_of: &mut HashMap<(usize, i32), u32>,
     ) -> Result<usize, UnboundSymbol> {
         if let Some(&s) = slot_of.get(&v) {
             return Ok(s);
@@ -110,14 +133,14 @@ impl Compiled {
             }
             VarKind::Symbol(name) => return Err(UnboundSymbol(name.clone())),
             VarKind::Atom(Atom::Root(p, k)) => {
-                let t = self.compile_poly(ctx, p, slot_of)?;
+                let t = self.compile_poly(ctx, p, slot_of, power_of)?;
                 self.polys.push(t);
                 SlotOp::Root(self.polys.len() - 1, *k)
             }
             VarKind::Atom(Atom::Func(f, args)) => {
                 let mut idx = Vec::with_capacity(args.len());
                 for a in args {
-                    let t = self.compile_poly(ctx, a, slot_of)?;
+                    let t = self.compile_poly(ctx, a, slot_of, power_of)?;
                     self.polys.push(t);
                     idx.push(self.polys.len() - 1);
                 }
@@ -199,19 +222,29 @@ impl Compiled {
         out
     }
 
+    /// Encloses polynomial `i`; `scratch` holds the slots' values, then one entry per
+    /// [`Compiled::powers`] (NaN until computed; a NaN power is merely computed again).
     fn poly_interval(
         &self,
         i: usize,
-        slots: &[Interval],
+        scratch: &mut [Interval],
     ) -> Result<Interval, (usize, DomainError)> {
+        let n_slots = self.slots.len();
         let mut sum = Interval::ZERO;
         for t in &self.polys[i] {
             let mut x = t.coef_iv;
-            for &(s, e) in &t.factors {
-                x = x * if e == 1 {
-                    slots[s]
+            for (&(s, e), &k) in t.factors.iter().zip(&t.powers) {
+                x = x * if k == NO_POWER {
+                    scratch[s]
                 } else {
-                    slots[s].powi(e).map_err(|d| (s, d))?
+                    let cached = scratch[n_slots + k as usize];
+                    if cached.is_nan() {
+                        let v = scratch[s].powi(e).map_err(|d| (s, d))?;
+                        scratch[n_slots + k as usize] = v;
+                        v
+                    } else {
+                        cached
+                    }
                 };
             }
             sum = sum + x;
@@ -228,7 +261,12 @@ impl Compiled {
         scratch: &mut Vec<Interval>,
         out: &mut [Interval],
     ) -> Result<(), (usize, DomainError)> {
+        let unknown = Interval {
+            lo: f64::NAN,
+            hi: f64::NAN,
+        };
         scratch.clear();
+        scratch.resize(self.slots.len() + self.powers.len(), unknown);
         for (k, op) in self.slots.iter().enumerate() {
             let v = match op {
                 SlotOp::Input(i) => q[*i],
@@ -244,7 +282,7 @@ impl Compiled {
                     apply_interval(*f, &a[..args.len().min(2)]).map_err(|d| (k, d))?
                 }
             };
-            scratch.push(v);
+            scratch[k] = v;
         }
         for (i, o) in out.iter_mut().enumerate().take(self.n_outputs) {
             *o = self.poly_interval(i, scratch)?;
@@ -254,7 +292,7 @@ impl Compiled {
 
     /// Encloses every output over the box `q`.
     pub fn eval_interval(&self, q: &[Interval]) -> Result<Vec<Interval>, (usize, DomainError)> {
-        let mut scratch = Vec::with_capacity(self.slots.len());
+        let mut scratch = Vec::with_capacity(self.slots.len() + self.powers.len());
         let mut out = vec![Interval::ZERO; self.n_outputs];
         self.eval_interval_into(q, &mut scratch, &mut out)?;
         Ok(out)
