@@ -735,8 +735,18 @@ pub enum Method {
     Kharitonov,
 }
 
-/// The boxes the Kharitonov proof may examine after an undecided symbolic one: each costs
-/// four exact rational Routh tests, so this bounds it to some seconds.
+/// The boxes the Kharitonov proof may examine after an undecided symbolic one, for a
+/// closed loop of order N: each box costs four exact rational Routh tests, whose work grows
+/// about as N^3, so at most [`KHARITONOV_FALLBACK_BOXES`] and 2e6 / N^3 (5,830 at N = 7,
+/// 910 at N = 13): some seconds.
+pub fn kharitonov_fallback_boxes(big_n: usize) -> usize {
+    let cube = (big_n.max(1) as u64).saturating_pow(3);
+    usize::try_from(2_000_000 / cube)
+        .unwrap_or(usize::MAX)
+        .clamp(1, KHARITONOV_FALLBACK_BOXES)
+}
+
+/// The most boxes of the Kharitonov proof after an undecided symbolic one.
 pub const KHARITONOV_FALLBACK_BOXES: usize = 20_000;
 
 /// The verification stage of the pipeline: certifies gains f for a derivation's A~, b~ on
@@ -756,7 +766,7 @@ pub fn certify(d: &crate::derive::Derivation, gains: &[f64]) -> Certificate {
     cert.method = Method::Symbolic;
     if matches!(proof, Proof::Undecided { .. }) {
         let fallback = Options {
-            max_boxes: opts.max_boxes.min(KHARITONOV_FALLBACK_BOXES),
+            max_boxes: kharitonov_fallback_boxes(d.big_n()).min(opts.max_boxes),
             ..opts
         };
         let k = prove_hurwitz(&plant, gains, &q, &fallback);

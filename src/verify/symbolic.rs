@@ -117,9 +117,10 @@ impl CompiledConditions<'_> {
 /// The term evaluations the symbolic proof may spend in all: a box costs about the
 /// conditions' terms times (2 + the parameters that vary), its natural extension, its
 /// midpoint and its gradient. Large loops in many parameters have conditions of tens of
-/// thousands of terms, where this bounds the proof to some seconds and leaves the rest to the
-/// Kharitonov proof ([`super::certify`]).
-pub const SYMBOLIC_WORK: u64 = 50_000_000;
+/// thousands of terms, where this bounds the proof to some tens of seconds and leaves the
+/// rest to the Kharitonov proof ([`super::certify`]); a 13th-order loop in three parameters
+/// (6,501 terms) needs about 3,000 boxes, within it.
+pub const SYMBOLIC_WORK: u64 = 200_000_000;
 
 /// How many boxes the symbolic proof of conditions with `terms` terms in all may examine
 /// on `q` within [`SYMBOLIC_WORK`] (at least one, at most `max_boxes`).

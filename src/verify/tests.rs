@@ -347,9 +347,9 @@ fn the_symbolic_proofs_box_budget_scales_with_the_conditions_size() {
     };
     // The examples' conditions (tens of terms) keep the whole box limit.
     assert_eq!(symbolic::box_budget(20, &q(3, 0), 200_000), 200_000);
-    // 50,000 terms in six varying parameters: 50e6 / (50,000 x 8) boxes; the parameters
+    // 50,000 terms in six varying parameters: 2e8 / (50,000 x 8) boxes; the parameters
     // held at a point cost nothing.
-    assert_eq!(symbolic::box_budget(50_000, &q(6, 4), 200_000), 125);
+    assert_eq!(symbolic::box_budget(50_000, &q(6, 4), 200_000), 500);
     assert_eq!(
         symbolic::box_budget(50_000, &q(6, 4), 200_000),
         symbolic::box_budget(50_000, &q(6, 0), 200_000)
@@ -357,4 +357,13 @@ fn the_symbolic_proofs_box_budget_scales_with_the_conditions_size() {
     // Never below one box, never above the limit.
     assert_eq!(symbolic::box_budget(usize::MAX, &q(10, 0), 200_000), 1);
     assert_eq!(symbolic::box_budget(0, &q(1, 0), 7), 7);
+}
+
+#[test]
+fn the_kharitonov_fallback_budget_shrinks_with_the_order() {
+    assert_eq!(kharitonov_fallback_boxes(4), KHARITONOV_FALLBACK_BOXES);
+    assert_eq!(kharitonov_fallback_boxes(7), 5830);
+    assert_eq!(kharitonov_fallback_boxes(13), 910);
+    assert_eq!(kharitonov_fallback_boxes(200), 1);
+    assert_eq!(kharitonov_fallback_boxes(0), KHARITONOV_FALLBACK_BOXES);
 }
