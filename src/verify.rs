@@ -276,32 +276,31 @@ pub fn routh_hurwitz_exact(coeffs: &[f64]) -> bool {
 /// Kharitonov's theorem: every polynomial with coefficients in the boxes (highest power
 /// first, leading interval positive) is Hurwitz iff the four Kharitonov polynomials are.
 pub fn kharitonov_hurwitz(coeffs: &[Interval]) -> bool {
-    if coeffs.is_empty() || coeffs[0].lo <= 0.0 || coeffs.iter().any(|c| c.is_nan()) {
-        return false;
-    }
-    kharitonov_polynomials(coeffs)
-        .iter()
-        .all(|p| routh_hurwitz_exact(p))
+    kharitonov_polynomials(coeffs).is_some_and(|ps| ps.iter().all(|p| routh_hurwitz_exact(p)))
 }
 
 /// The four Kharitonov polynomials of interval coefficients (highest power first): per
 /// power i of s (0 the constant), the lower or upper ends in the patterns lo lo hi hi,
-/// hi hi lo lo, lo hi hi lo, hi lo lo hi, repeating with period 4.
-pub(crate) fn kharitonov_polynomials(coeffs: &[Interval]) -> [Vec<f64>; 4] {
+/// hi hi lo lo, lo hi hi lo, hi lo lo hi, repeating with period 4. None when the theorem
+/// does not apply: no coefficients, a leading interval not positive, or a NaN.
+pub(crate) fn kharitonov_polynomials(coeffs: &[Interval]) -> Option<[Vec<f64>; 4]> {
+    if coeffs.is_empty() || coeffs[0].lo <= 0.0 || coeffs.iter().any(|c| c.is_nan()) {
+        return None;
+    }
     const PATTERNS: [[bool; 4]; 4] = [
         [false, false, true, true],
         [true, true, false, false],
         [false, true, true, false],
         [true, false, false, true],
     ];
-    let n = coeffs.len().saturating_sub(1);
-    PATTERNS.map(|pat| {
+    let n = coeffs.len() - 1;
+    Some(PATTERNS.map(|pat| {
         coeffs
             .iter()
             .enumerate()
             .map(|(k, c)| if pat[(n - k) % 4] { c.hi } else { c.lo })
             .collect()
-    })
+    }))
 }
 
 /// Proves det(sI - A~(q) - b~(q) f) Hurwitz on the box `q` by subdivision, with

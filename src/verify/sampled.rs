@@ -36,10 +36,9 @@
 //! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
 //! divisions widen interval conditions far more than they widen the coefficients). Boxes
 //! that none of these settles are bisected; a box centre with spectral radius at least 1 is
-//! a counterexample. (A single
-//! quadratic Lyapunov function per box, Stein's test, was tried first: it tolerates only
-//! perturbations of M as small as its stability margin, and the paper's lightly damped
-//! design needed thousands of boxes.)
+//! a counterexample. (A single quadratic Lyapunov function per box, Stein's test, was tried
+//! first: it tolerates only perturbations of M as small as its stability margin, and the
+//! paper's lightly damped design needed thousands of boxes.)
 //!
 //! The worst spectral radius over Q is an estimate (a grid with the vertices, refined around
 //! its worst point); the largest certified period is found by bisection on a screening grid
@@ -846,12 +845,11 @@ fn box_proven(
 /// tested by the Routh array in outward-rounded interval arithmetic on its exact f64
 /// coefficients (tight, and far cheaper than the exact rational test).
 fn kharitonov(coefs: &[Interval]) -> bool {
-    if coefs.is_empty() || coefs[0].lower() <= 0.0 || coefs.iter().any(|c| c.is_nan()) {
-        return false;
-    }
-    super::kharitonov_polynomials(coefs).iter().all(|p| {
-        let p: Vec<Interval> = p.iter().map(|&c| Interval::point(c)).collect();
-        routh_column(&p).iter().all(|v| v.lower() > 0.0)
+    super::kharitonov_polynomials(coefs).is_some_and(|ps| {
+        ps.iter().all(|p| {
+            let p: Vec<Interval> = p.iter().map(|&c| Interval::point(c)).collect();
+            routh_column(&p).iter().all(|v| v.lower() > 0.0)
+        })
     })
 }
 
