@@ -6,14 +6,23 @@
 //! intersection of its natural interval extension and its mean-value form.
 
 use super::{Options, Proof, from_derive::DerivedPlant, subdivide};
-use crate::cas::{Compiled, Interval, IntervalBox, Matrix, Poly, Rational, charpoly, det};
+use crate::cas::{
+    Budget, Compiled, Interval, IntervalBox, Matrix, Measure, Poly, Rational, TooLarge,
+    charpoly_within,
+};
 use crate::derive::Derivation;
 use num_rational::BigRational;
 
 /// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
 /// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
-/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite.
-pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
+/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite; `TooLarge` when
+/// the expansion would pass `budget` (a closed loop of order N in many symbols has
+/// determinants of millions of terms).
+pub fn conditions(
+    d: &Derivation,
+    f: &[f64],
+    budget: &mut Budget,
+) -> Option<Result<Vec<Poly>, TooLarge>> {
     let n = d.big_n();
     let fr: Vec<Rational> = f
         .iter()
@@ -27,7 +36,10 @@ pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
             m.set(i, j, at.get(i, j).add(&bi.scale(fj)));
         }
     }
-    let cp = charpoly(&m);
+    let cp = match charpoly_within(&m, budget) {
+        Ok(cp) => cp,
+        Err(e) => return Some(Err(e)),
+    };
     let mut out: Vec<Poly> = cp[1..].to_vec();
     let entry = |i: usize, j: usize| -> Poly {
         // Hurwitz matrix entry (0-based): c_(2j - i + 1), zero outside 0..=N.
@@ -46,10 +58,26 @@ pub fn conditions(d: &Derivation, f: &[f64]) -> Option<Vec<Poly>> {
                 h.set(i, j, entry(i, j));
             }
         }
-        out.push(det(&h));
+        // det(H) = (-1)^k times the constant coefficient of det(sI - H).
+        let cp_h = match charpoly_within(&h, budget) {
+            Ok(c) => c,
+            Err(e) => return Some(Err(e)),
+        };
+        let c = cp_h[k].clone();
+        out.push(if k % 2 == 1 { c.neg() } else { c });
         k = k.saturating_sub(2);
     }
-    Some(out)
+    Some(Ok(out))
+}
+
+/// The budget of [`conditions`] in the symbolic proof: the derivation's
+/// ([`crate::derive::DERIVATION_WORK`] term products, [`crate::derive::DERIVATION_WORDS`]
+/// words), which the examples' closed loops use a small part of.
+fn conditions_budget() -> Budget {
+    Budget::new(
+        crate::derive::DERIVATION_WORK,
+        crate::derive::DERIVATION_WORDS,
+    )
 }
 
 struct CompiledConditions<'a> {
@@ -135,11 +163,29 @@ pub fn box_budget(terms: usize, q: &IntervalBox, max_boxes: usize) -> usize {
 /// Proves the closed loop Hurwitz on `q` by bounding every symbolic condition below on a
 /// subdivision of Q, within [`SYMBOLIC_WORK`].
 pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proof {
-    let Some(conds) = conditions(d, f) else {
-        return Proof::Undecided {
-            q: q.midpoint(),
-            reason: "a gain is not a finite number".into(),
-        };
+    let conds = match conditions(d, f, &mut conditions_budget()) {
+        None => {
+            return Proof::Undecided {
+                q: q.midpoint(),
+                reason: "a gain is not a finite number".into(),
+            };
+        }
+        Some(Err(e)) => {
+            let (what, reached, limit) = match e.measure {
+                Measure::Work => ("term products", e.reached, e.limit),
+                Measure::Size => ("words of terms", e.reached, e.limit),
+            };
+            return Proof::Undecided {
+                q: q.midpoint(),
+                reason: format!(
+                    "the closed loop's Lienard-Chipart conditions grow too large to expand \
+                     exactly (they would have reached {reached:.2e} {what}; the limit is {limit:.2e})",
+                    reached = reached as f64,
+                    limit = limit as f64
+                ),
+            };
+        }
+        Some(Ok(c)) => c,
     };
     let Ok(values) = d.compile(&conds) else {
         return Proof::Undecided {
