@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check robc has: formatting (Rust and the .rt examples), lints, the whole test
-# suite, the editor tests (editors/test.sh: the TextMate grammar in vscode-textmate, robc lsp
+# suite, the resource test (scripts/resource-test.sh: a spec at every documented limit,
+# release build, under a memory cap and a watchdog), the editor tests (editors/test.sh: the TextMate grammar in vscode-textmate, robc lsp
 # in headless Neovim) and the playground's browser test (wasm/test.sh: builds the
 # WebAssembly page and drives headless Chromium). Installs the rustfmt and clippy components
 # first if they are missing; the two scripts install their node packages, Neovim and
@@ -23,6 +24,8 @@ echo "== cargo clippy --all-targets -- -D warnings" >&2
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test --workspace" >&2
 cargo test --workspace
+echo "== bash scripts/resource-test.sh" >&2
+bash scripts/resource-test.sh
 # cargo test built target/debug/robc (the integration tests run it).
 echo "== robc fmt --check examples/*.rt" >&2
 target/debug/robc fmt --check examples/*.rt

@@ -17,6 +17,7 @@ pub mod optimise;
 pub mod positivity;
 pub mod stabilisable;
 pub mod staircase;
+pub mod work;
 
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
@@ -26,6 +27,7 @@ use eps::Region;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 use staircase::{SearchOptions, Staircase, StaircaseError};
+use work::Stage;
 
 /// Formats `x` with `digits` significant digits, without trailing zeros.
 pub fn sig(x: f64, digits: usize) -> String {
@@ -59,6 +61,8 @@ pub struct Problem<'a> {
     pub output: String,
     /// Where to point "no T found" errors (the design block or the model).
     pub span: Span,
+    /// The synthesis's work budget ([`work`]); `Work::default()` for the default one.
+    pub work: work::Work,
 }
 
 /// A test of candidate gain vectors (x~ coordinates, as [`Design::gains`]) against limits
@@ -171,6 +175,8 @@ pub enum SynthError {
         bound: f64,
         needed: f64,
     },
+    /// The synthesis's work budget ran out ([`work`]).
+    TooLarge(work::Exceeded),
 }
 
 /// The fraction rule on a region ([`fraction_pick_spans`]).
@@ -307,7 +313,7 @@ fn by_fraction(
     let mut steps: Vec<Step> = Vec::new();
     for j in 1..st.columns.len() {
         let earlier: Vec<f64> = steps.iter().map(|s| s.eps).collect();
-        let region = eps::region(st, p.basis, p.params, j, &earlier);
+        let region = eps::region(st, p.basis, p.params, j, &earlier, &p.work);
         let eps = fraction_pick(&region, theta).ok_or(SynthError::EmptyRegion { step: j })?;
         steps.push(Step {
             region,
@@ -324,6 +330,17 @@ fn by_fraction(
 /// are then computed in full.
 fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
     let grid = p.params.grid(p.params.per_dim_for(27).min(5));
+    let rows = st.columns.first().map_or(0, |c| c.rows.len());
+    let per_point = eps::a_star_cost(p.basis, rows)
+        + (1..st.columns.len())
+            .map(|j| hurwitz::admissible_cost(rows + 1 + j - st.columns.len()))
+            .sum::<u64>();
+    if !p.work.charge(
+        Stage::EpsChoice,
+        per_point.saturating_mul(grid.len() as u64),
+    ) {
+        return None;
+    }
     let a_grid: Vec<eps::AStarAt> = grid
         .iter()
         .map(|q| eps::a_star_at(st, p.basis, q))
@@ -371,7 +388,7 @@ struct Candidate<'a> {
 fn steps_for(st: &Staircase, p: &Problem, e: &[f64], rule: &Rule) -> Option<Vec<Step>> {
     let mut steps = Vec::new();
     for j in 1..st.columns.len() {
-        let region = eps::region(st, p.basis, p.params, j, &e[..j - 1]);
+        let region = eps::region(st, p.basis, p.params, j, &e[..j - 1], &p.work);
         if !region.contains(e[j - 1]) {
             return None;
         }
@@ -422,7 +439,8 @@ fn optimised_design(
                 .iter()
                 .map(|q| eps::a_star_at(st, p.basis, q))
                 .collect();
-            let mut search = optimise::Search::new(st, grid, &points, p.params, &start, bound);
+            let mut search =
+                optimise::Search::new(st, grid, &points, p.params, &start, bound, &p.work);
             let at_start = search.value(&start);
             // A start outside the regions or the gain bound (by the penalty) is not
             // searched: the fraction rule is the search's only way in.
@@ -759,8 +777,8 @@ fn single_staircase(
     opts: &SearchOptions,
 ) -> Result<Staircase, SynthError> {
     match t {
-        Some(t) => staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, opts),
-        None => staircase::search(p.a_star_star, p.basis, p.params, opts),
+        Some(t) => staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, opts, &p.work),
+        None => staircase::search(p.a_star_star, p.basis, p.params, opts, &p.work),
     }
     .map_err(SynthError::Staircase)
 }
@@ -774,7 +792,23 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
 /// section 8): the default rule then only accepts designs that pass it. When no candidate
 /// passes, the best design without the test is returned and labelled as not limited (the
 /// caller reports the violation). Explicit and fraction-rule eps are never altered.
+///
+/// Every stage charges [`Problem::work`]; when the budget runs out, the result is
+/// [`SynthError::TooLarge`] whatever the stages returned.
 pub fn synthesise_with(
+    p: &Problem,
+    options: &ir::Design,
+    feasible: Option<Feasibility<'_>>,
+) -> Result<Design, SynthError> {
+    let result = synthesise_within(p, options, feasible);
+    match p.work.exceeded() {
+        Some(e) => Err(SynthError::TooLarge(e)),
+        None => result,
+    }
+}
+
+/// [`synthesise_with`] before the budget's verdict.
+fn synthesise_within(
     p: &Problem,
     options: &ir::Design,
     feasible: Option<Feasibility<'_>>,
@@ -790,13 +824,26 @@ pub fn synthesise_with(
             // columns per row and the optimiser picks the best family.
             let candidates = match t {
                 Some(t) => vec![
-                    staircase::check_given(p.a_star_star, p.basis, p.params, &t.rows, &opts)
-                        .map_err(SynthError::Staircase)?,
+                    staircase::check_given(
+                        p.a_star_star,
+                        p.basis,
+                        p.params,
+                        &t.rows,
+                        &opts,
+                        &p.work,
+                    )
+                    .map_err(SynthError::Staircase)?,
                 ],
-                None => {
-                    staircase::search_all(p.a_star_star, p.basis, p.params, &opts, 3, MAX_RANKED)
-                        .map_err(SynthError::Staircase)?
-                }
+                None => staircase::search_all(
+                    p.a_star_star,
+                    p.basis,
+                    p.params,
+                    &opts,
+                    3,
+                    MAX_RANKED,
+                    &p.work,
+                )
+                .map_err(SynthError::Staircase)?,
             };
             let (st, steps) = optimised_design(p, &candidates, options.gain_bound, feasible)?;
             (st, steps, None)
@@ -813,7 +860,7 @@ pub fn synthesise_with(
             let mut steps: Vec<Step> = Vec::new();
             for (j, (v, _)) in values.iter().enumerate() {
                 let earlier: Vec<f64> = steps.iter().map(|s| s.eps).collect();
-                let region = eps::region(&st, p.basis, p.params, j + 1, &earlier);
+                let region = eps::region(&st, p.basis, p.params, j + 1, &earlier, &p.work);
                 let e = v.to_f64().unwrap_or(f64::NAN);
                 if !region.contains(e) {
                     return Err(SynthError::EpsOutside {
@@ -844,6 +891,15 @@ pub fn synthesise_with(
         None => gains(&st, &e),
     };
     let grid = p.params.grid(p.params.per_dim_for(4096).min(257));
+    let rows = st.size();
+    let per_point = eps::a_star_cost(p.basis, rows) + hurwitz::abscissa_cost(rows);
+    if !p.work.charge(
+        Stage::EpsChoice,
+        per_point.saturating_mul(grid.len() as u64),
+    ) {
+        // Replaced by the budget's error in `synthesise_with`.
+        return Err(SynthError::EmptyRegion { step: 1 });
+    }
     let (margin, margin_at) = worst_abscissa(&st, p.basis, &grid, &e);
     Ok(Design {
         staircase: st,
@@ -960,6 +1016,32 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::Design) -> Dia
             format!("eps step {step} has no admissible value on Q"),
         )
         .with_primary(options.span, "no eps found"),
+        SynthError::TooLarge(e) => {
+            let varying = (0..p.params.dim())
+                .filter(|&i| p.params.lo[i] != p.params.hi[i])
+                .count();
+            Diagnostic::error("E0410", "the design search grows too large for this model")
+                .with_primary(options.span, "no design within the budget")
+                .with_note(format!(
+                    "{} asked for more work than the synthesis may spend: it would have \
+                     reached {:.2e} operations (robc's estimate), and the limit is {:.2e}",
+                    work::Stage::describe(e.stage),
+                    e.reached as f64,
+                    e.limit as f64
+                ))
+                .with_note(format!(
+                    "the closed loop has order N = {}, A** is written over {} functions of \
+                     the parameters, and {varying} of the {} uncertain parameters vary",
+                    p.a_star_star.size.saturating_sub(1),
+                    p.basis.len(),
+                    p.params.dim()
+                ))
+                .with_help(
+                    "give T and the epsilons (`epsilon = fraction` or a list) to skip the \
+                     searches, declare fewer varying parameters (a parameter whose interval \
+                     is one point costs nothing), or use a lower reference order",
+                )
+        }
     }
 }
 
@@ -1028,7 +1110,11 @@ pub fn report(d: &Design) -> String {
             .iter()
             .map(|x| match &x.outcome {
                 positivity::Positivity::Proven { boxes } => {
-                    format!("{} > 0 proven ({boxes} boxes)", x.what)
+                    format!(
+                        "{} > 0 proven ({})",
+                        x.what,
+                        crate::verify::plural(*boxes, "box")
+                    )
                 }
                 other => format!("{}: {other:?}", x.what),
             })
@@ -1165,6 +1251,7 @@ pub fn design_with(
         states: d.states.clone(),
         output: spec.model.output.name.clone(),
         span: spec.design.span,
+        work: Default::default(),
     };
     synthesise_with(&p, &spec.design, feasible)
         .map(|mut design| {

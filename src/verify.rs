@@ -616,11 +616,12 @@ pub fn report(c: &Certificate) -> String {
     out.push_str(&match &c.proof {
         Proof::Proven { boxes } => format!(
             "certified: det(sI - A~(q) - b~(q) f) is Hurwitz for every q in Q \
-             (interval proof, {} on {boxes} boxes)\n",
+             (interval proof, {} on {})\n",
             match c.method {
                 Method::Symbolic => "symbolic Lienard-Chipart conditions",
                 Method::Kharitonov => "Kharitonov",
-            }
+            },
+            plural(*boxes, "box")
         ),
         Proof::Counterexample { q, abscissa, exact } => format!(
             "NOT certified: counterexample at {}: the closed loop is not Hurwitz there \

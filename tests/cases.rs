@@ -295,6 +295,13 @@ const EXEMPT: &[(&str, &str, &str)] = &[
         "src/verify/tests.rs: a_gain_that_destabilises_part_of_q_gets_a_counterexample",
     ),
     (
+        "E0410",
+        "the synthesis's work budget is about 20 s of a release build; a spec that spends it \
+         takes minutes in the debug build the cases run in",
+        "src/synth/tests.rs: a_spent_work_budget_is_a_coded_error_naming_the_stage, and \
+         scripts/resource-test.sh (tests/data/every_limit.rt, release build)",
+    ),
+    (
         "E0503",
         "the gains come from `robc simulate --gains`, not from a spec; a case simulates the \
          designed gains, which always fit",

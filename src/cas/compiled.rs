@@ -158,6 +158,17 @@ impl Compiled {
         self.n_inputs
     }
 
+    /// The operations of one evaluation (slots, powers, and every term's factors and
+    /// coefficient), an estimate for the work budgets of the stages that evaluate it.
+    pub fn cost(&self) -> u64 {
+        let terms: usize = self
+            .polys
+            .iter()
+            .flat_map(|p| p.iter().map(|t| t.factors.len() + 1))
+            .sum();
+        (self.slots.len() + self.powers.len() + terms) as u64
+    }
+
     pub fn n_outputs(&self) -> usize {
         self.n_outputs
     }

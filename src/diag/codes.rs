@@ -463,6 +463,24 @@ pub static REGISTRY: &[CodeInfo] = &[
                       Raise the bound or give the epsilons explicitly.",
     },
     CodeInfo {
+        code: "E0410",
+        title: "the design search grows too large",
+        explanation: "The synthesis's work grows with the model: the search for T proves \
+                      positivity conditions by interval branch and bound over Q (its probes \
+                      alone visit the 2^p vertices of a box of p varying parameters), the \
+                      Hurwitz conditions of a step of degree d have up to 2^(d-1) terms to \
+                      expand, and the eps regions and the optimised eps choice evaluate them \
+                      on a grid of Q. robc estimates the operations of each piece before it \
+                      does it and stops with this error when the synthesis would pass its \
+                      budget (2e10 operations, about half a minute), instead of running for \
+                      hours or out of memory. The notes name the stage that asked for more, \
+                      the operations it would have reached, and the size of the problem. \
+                      Give T and the epsilons in the design block (a given T is only \
+                      checked, and `epsilon = fraction` needs one region per step instead \
+                      of the optimiser's search), hold parameters that hardly matter at one \
+                      value, or lower the reference order.",
+    },
+    CodeInfo {
         code: "E0408",
         title: "design not certified",
         explanation: "The verification (method.md section 6, independent of the synthesis) \

@@ -28,6 +28,15 @@ pub trait FunctionBasis {
     }
     /// A printable name of phi_m (e.g. `1`, `CLa`, `sin(q1)`).
     fn name(&self, m: usize) -> String;
+    /// The operations of one [`FunctionBasis::eval_interval`], an estimate for the
+    /// synthesis's work budget ([`super::work`]).
+    fn cost(&self) -> u64 {
+        self.len() as u64
+    }
+    /// The operations of one [`FunctionBasis::gradient_interval`] (0 when there is none).
+    fn gradient_cost(&self) -> u64 {
+        0
+    }
 }
 
 /// The box Q: names and intervals of the uncertain parameters.
@@ -154,6 +163,11 @@ impl CoefficientMatrix {
     }
 }
 
+/// The cost of one outward-rounded interval operation in the work budget's operations
+/// (measured: the staircase proofs' interval evaluations run at about an eighth of the
+/// rate of the eps stages' floating-point operations).
+pub const INTERVAL_OP: u64 = 8;
+
 /// Encloses an exact rational in an f64 interval.
 pub fn rational_interval(x: &BigRational) -> Interval {
     if x.is_zero() {
@@ -205,11 +219,29 @@ impl Combination {
         }
         acc
     }
+    /// The operations of one [`Combination::enclose`] over a box (`point`: over a box of
+    /// one point, which needs no mean-value form), for the work budget.
+    pub fn enclosure_cost(&self, basis: &dyn FunctionBasis, point: bool) -> u64 {
+        let terms = self.weights.iter().filter(|w| !w.is_zero()).count() as u64;
+        let natural = basis.cost() + terms;
+        let ops = if point || basis.gradient_cost() == 0 {
+            natural
+        } else {
+            let per_function = basis.gradient_cost() / basis.len().max(1) as u64 + 1;
+            2 * natural + basis.gradient_cost() + terms * per_function
+        };
+        ops.saturating_mul(INTERVAL_OP)
+    }
     /// The tightest enclosure robc has of g over the box: the natural extension intersected
     /// with the mean-value form g(mid) + sum_p g_p(box) (q_p - mid_p) when the basis gives
-    /// gradients.
+    /// gradients. Over a box of one point the mean-value form is the natural extension at
+    /// that point plus a sum of terms times [0, 0], which the intersection discards, so it
+    /// is not formed.
     pub fn enclose(&self, basis: &dyn FunctionBasis, q: &IntervalBox) -> Interval {
         let natural = self.enclose_with(&basis.eval_interval(q));
+        if q.max_width() == 0.0 {
+            return natural;
+        }
         let Some(grad) = basis.gradient_interval(q) else {
             return natural;
         };

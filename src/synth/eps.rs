@@ -7,6 +7,7 @@
 use super::basis::{FunctionBasis, ParamBox};
 use super::hurwitz;
 use super::staircase::Staircase;
+use super::work::{Stage, Work};
 use crate::numeric::math;
 
 /// A* evaluated at one q: `cols[k][row]`.
@@ -25,6 +26,12 @@ pub fn a_star_at(st: &Staircase, basis: &dyn FunctionBasis, q: &[f64]) -> AStarA
             .map(|c| c.rows.iter().map(|r| r.eval_with(&phi)).collect())
             .collect(),
     }
+}
+
+/// The operations of one [`a_star_at`] for a staircase of `rows` rows: the basis at q and
+/// the staircase's rows over it (an estimate for the work budget).
+pub fn a_star_cost(basis: &dyn FunctionBasis, rows: usize) -> u64 {
+    basis.cost().saturating_mul(1 + rows as u64)
 }
 
 /// A coefficient vector, on the stack for the degrees robc meets (the optimiser builds
@@ -377,9 +384,24 @@ pub fn region(
     params: &ParamBox,
     j: usize,
     earlier: &[f64],
+    work: &Work,
 ) -> Region {
     let per_dim = params.per_dim_for(REGION_GRID_BUDGET).min(65);
     let grid = params.grid(per_dim);
+    // One point's work: A* there (the basis and the staircase's rows), then the admissible
+    // set of the step polynomial (rows K-1-j..N).
+    let rows = st.columns.first().map_or(0, |c| c.rows.len());
+    let step_len = rows.saturating_sub(st.columns.len().saturating_sub(1 + j));
+    let point_cost = a_star_cost(basis, rows) + hurwitz::admissible_cost(step_len);
+    if !work.charge(
+        Stage::EpsRegions,
+        point_cost.saturating_mul(grid.len() as u64),
+    ) {
+        // The synthesis reports the budget.
+        return Region {
+            intervals: Vec::new(),
+        };
+    }
     let spans_at = |q: &[f64]| {
         let a = a_star_at(st, basis, q);
         let (lead, rest) = step_polynomial(&a, j, earlier);
@@ -412,6 +434,9 @@ pub fn region(
         };
         let sign = if kind == Kind::Upper { 1.0 } else { -1.0 };
         let objective = |q: &[f64]| -> f64 {
+            if !work.charge(Stage::EpsRegions, point_cost) {
+                return sign * value;
+            }
             nearest_end(&spans_at(q), kind, value).map_or(sign * value, |v| sign * v)
         };
         let (q, v) = minimise_in_box(params, &grid[i], &cell, &objective);

@@ -64,6 +64,12 @@ impl FunctionBasis for DerivedBasis {
     fn name(&self, m: usize) -> String {
         self.names[m].clone()
     }
+    fn cost(&self) -> u64 {
+        self.values.cost()
+    }
+    fn gradient_cost(&self) -> u64 {
+        self.gradient.as_ref().map_or(0, Compiled::cost)
+    }
 }
 
 /// A** of a derivation over its basis, exactly.

@@ -172,10 +172,62 @@ pub fn conditions_in_eps(a: &[f64], b: &[f64]) -> Vec<EpsPoly> {
     };
     let mut k = d.saturating_sub(1);
     while k >= 2 {
-        out.push(poly_det(k, &entry));
+        if k > POLY_LAPLACE_MAX {
+            // Not formed (see POLY_LAPLACE_MAX): a condition that cannot be evaluated
+            // admits nothing, so no eps is claimed admissible here.
+            out.push(smallvec![f64::NAN]);
+        } else {
+            out.push(poly_det(k, &entry));
+        }
         k = k.saturating_sub(2);
     }
     out
+}
+
+/// The largest Hurwitz minor [`conditions_in_eps`] expands (by Laplace over its 2^k
+/// column subsets, with 2^k minors of up to k + 1 coefficients in memory: 176 MiB at 20).
+/// A step polynomial of degree above 21, which only loops of order 22 and more have, is
+/// refused by the work budget ([`admissible_cost`] saturates) before its minors would be
+/// formed. Division-free alternatives lose the minors to cancellation in f64 (Berkowitz's
+/// powers of a 17 x 17 Hurwitz matrix reach 1e27 for a minor of 0.1).
+const POLY_LAPLACE_MAX: usize = 20;
+
+/// The operations of one [`is_hurwitz`] of a coefficient vector of length `len` (its
+/// Hurwitz minors by elimination), an estimate for the synthesis's work budget.
+pub fn hurwitz_test_cost(len: usize) -> u64 {
+    let d = len.saturating_sub(1) as u64;
+    let mut ops = d + 1;
+    let mut k = d.saturating_sub(1);
+    while k >= 2 {
+        ops += k * k * k / 3 + k;
+        k -= 2;
+    }
+    ops
+}
+
+/// The operations of one [`spectral_abscissa`] of a coefficient vector of length `len`
+/// (the QR iteration on its companion matrix), for the work budget.
+pub fn abscissa_cost(len: usize) -> u64 {
+    let d = len.saturating_sub(1) as u64;
+    10 * d * d * d + 1
+}
+
+/// The operations of one admissible set of eps for a step polynomial of length `len`
+/// ([`conditions_in_eps`] by Laplace over 2^k column subsets, the roots of every condition,
+/// and the Hurwitz tests between them), for the work budget.
+pub fn admissible_cost(len: usize) -> u64 {
+    let d = len.saturating_sub(1) as u64;
+    let mut ops = d + 1;
+    let mut k = d.saturating_sub(1);
+    while k >= 2 {
+        if k as usize > POLY_LAPLACE_MAX {
+            return u64::MAX;
+        }
+        // Measured: about 5e8 of these per second.
+        ops = ops.saturating_add((1u64 << k) * k * k / 2 + 10 * k * k * k);
+        k -= 2;
+    }
+    ops.saturating_add(d * d * hurwitz_test_cost(len))
 }
 
 /// Evaluates a polynomial in eps (lowest power first) by Horner's rule.
@@ -336,6 +388,20 @@ mod tests {
                 assert!((eval_poly(&conds[i], eps) - c[i]).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn minors_past_the_laplace_limit_are_refused_not_formed() {
+        // Degree 22: Delta_21 would need 2^21 minors. Its cost saturates (the work budget
+        // refuses it), and a direct call admits nothing instead of allocating them.
+        let d = POLY_LAPLACE_MAX + 2;
+        assert_eq!(admissible_cost(d + 1), u64::MAX);
+        assert!(admissible_cost(d) < u64::MAX);
+        let a: Vec<f64> = (0..=d).map(|i| 1.0 + 0.1 * i as f64).collect();
+        let b = vec![0.5; d + 1];
+        let conds = conditions_in_eps(&a, &b);
+        assert!(conds[d + 1].iter().all(|x| x.is_nan()));
+        assert!(super::super::eps::admissible_at(&b, &a).is_empty());
     }
 
     #[test]

@@ -14,6 +14,7 @@
 use super::eps::{self, AStarAt};
 use super::hurwitz;
 use super::staircase::Staircase;
+use super::work::{Stage, Work};
 use super::{ParamBox, gains_with, max_abs, t_f64};
 use crate::numeric::math;
 
@@ -87,6 +88,17 @@ pub fn closed_loop(a: &AStarAt, e: &[f64]) -> eps::Coeffs {
         .collect()
 }
 
+/// The operations of assessing one point for a staircase: the Hurwitz test of every
+/// intermediate step and the spectral abscissa of the closed loop.
+fn point_cost(st: &Staircase) -> u64 {
+    let rows = st.columns.first().map_or(0, |c| c.rows.len());
+    let k = st.columns.len();
+    (1..k)
+        .map(|j| hurwitz::hurwitz_test_cost(rows + 1 + j - k))
+        .sum::<u64>()
+        + hurwitz::abscissa_cost(rows)
+}
+
 /// The penalised objective's pieces at one eps vector over a set of points.
 struct Assessed {
     /// Points where an intermediate step is not Hurwitz (or the abscissa is not finite).
@@ -114,6 +126,10 @@ pub struct Search<'a> {
     /// Nelder–Mead iterations per round of [`Search::minimise`], and its rounds.
     pub iterations: usize,
     pub rounds: usize,
+    /// The synthesis's work budget, and the operations of assessing one point of the grid
+    /// (every step's Hurwitz test and the closed loop's abscissa).
+    work: &'a Work,
+    point_cost: u64,
 }
 
 impl<'a> Search<'a> {
@@ -126,6 +142,7 @@ impl<'a> Search<'a> {
         params: &ParamBox,
         start: &[f64],
         bound: f64,
+        work: &'a Work,
     ) -> Search<'a> {
         // The vertices of Q (the grid's corner points) always take part: the worst case of
         // a closed loop over a box is often at a corner.
@@ -149,12 +166,22 @@ impl<'a> Search<'a> {
             hint: std::cell::Cell::new(0),
             iterations: NM_ITERATIONS,
             rounds: MAX_ROUNDS,
+            work,
+            point_cost: point_cost(st),
         };
         let all: Vec<usize> = (0..s.grid.len()).collect();
         if let Some(i) = s.assess(start, &all).worst_at {
             s.activate(i);
         }
         s
+    }
+
+    /// Charges the assessment of `points` grid points to the work budget.
+    fn charge(&self, points: usize) -> bool {
+        self.work.charge(
+            Stage::EpsChoice,
+            self.point_cost.saturating_mul(points as u64),
+        )
     }
 
     fn activate(&mut self, i: usize) {
@@ -174,6 +201,12 @@ impl<'a> Search<'a> {
             worst: f64::NEG_INFINITY,
             worst_at: None,
         };
+        if !self.charge(on.len()) {
+            // Every point counts as a violation: the search stops improving, and the
+            // synthesis reports the budget.
+            out.violations = on.len().max(1);
+            return out;
+        }
         let mut worst_pos = usize::MAX;
         let first = on.iter().position(|&i| i == self.hint.get());
         let rest = (0..on.len()).filter(|&p| Some(p) != first);
@@ -236,7 +269,8 @@ impl<'a> Search<'a> {
     /// it. Returns whether one did.
     fn join_worse(&mut self, e: &[f64], full: f64, on_active: f64) -> bool {
         let mut added = false;
-        if full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6 {
+        if (full > on_active * (1.0 + 1e-12) + 1e-12 || full >= 1e6) && self.charge(self.grid.len())
+        {
             for (i, a) in self.grid.iter().enumerate() {
                 if self.active.contains(&i) {
                     continue;

@@ -48,16 +48,19 @@ fn point_box(q: &[f64]) -> IntervalBox {
 }
 
 /// Decides g > 0 on `q` with `enclose` (an enclosure of g over a box; must contain every
-/// value of g on it). Vertices and the centre are tried first as counterexamples.
+/// value of g on it; None when the work budget allows no more enclosures, which leaves the
+/// question undecided). Vertices and the centre are tried first as counterexamples.
 pub fn prove_positive(
     q: &IntervalBox,
     limits: Limits,
-    enclose: &dyn Fn(&IntervalBox) -> Interval,
+    enclose: &dyn Fn(&IntervalBox) -> Option<Interval>,
 ) -> Positivity {
     let mut probes = q.vertices();
     probes.push(q.midpoint());
     for p in probes {
-        let v = enclose(&point_box(&p));
+        let Some(v) = enclose(&point_box(&p)) else {
+            return Positivity::Undecided { point: p };
+        };
         if v.hi <= 0.0 {
             return Positivity::Refuted {
                 point: p,
@@ -69,12 +72,16 @@ pub fn prove_positive(
     let mut boxes = 0usize;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        let v = enclose(&b);
+        let mid = b.midpoint();
+        let Some(v) = enclose(&b) else {
+            return Positivity::Undecided { point: mid };
+        };
         if v.lo > 0.0 {
             continue;
         }
-        let mid = b.midpoint();
-        let vm = enclose(&point_box(&mid));
+        let Some(vm) = enclose(&point_box(&mid)) else {
+            return Positivity::Undecided { point: mid };
+        };
         if vm.hi <= 0.0 {
             return Positivity::Refuted {
                 point: mid,
@@ -100,10 +107,10 @@ mod tests {
     }
 
     // g(x) = (x - 1)^2 + c written naively (dependency problem: needs subdivision).
-    fn shifted_square(c: f64) -> impl Fn(&IntervalBox) -> Interval {
+    fn shifted_square(c: f64) -> impl Fn(&IntervalBox) -> Option<Interval> {
         move |b: &IntervalBox| {
             let x = b.0[0];
-            x * x - Interval::point(2.0) * x + Interval::point(1.0 + c)
+            Some(x * x - Interval::point(2.0) * x + Interval::point(1.0 + c))
         }
     }
 
@@ -144,15 +151,31 @@ mod tests {
     }
 
     #[test]
+    fn a_spent_budget_leaves_the_question_undecided() {
+        // The enclosure stops answering after `n` calls (the work budget is spent): the
+        // proof that needs subdivision ends undecided, never proven or refuted.
+        for n in [0, 1, 3, 5] {
+            let calls = std::cell::Cell::new(0);
+            let g = shifted_square(0.01);
+            let r = prove_positive(&q1(0.0, 3.0), Limits::default(), &|b| {
+                calls.set(calls.get() + 1);
+                if calls.get() > n { None } else { g(b) }
+            });
+            assert!(matches!(r, Positivity::Undecided { .. }), "{n}: {r:?}");
+            assert_eq!(calls.get(), n + 1);
+        }
+    }
+
+    #[test]
     fn two_parameter_box() {
         // g = 1 + x*y - 0.5 (x + y) on [0,1]^2 is >= 0.25 ... minimum at corners (0,1),(1,0): 0.5
         let b = IntervalBox::new(vec![Interval::new(0.0, 1.0), Interval::new(0.0, 1.0)]);
         let g = |b: &IntervalBox| {
             let (x, y) = (b.0[0], b.0[1]);
-            Interval::point(1.0) + x * y - Interval::point(0.5) * (x + y)
+            Some(Interval::point(1.0) + x * y - Interval::point(0.5) * (x + y))
         };
         assert!(prove_positive(&b, Limits::default(), &g).is_proven());
-        let h = |b: &IntervalBox| g(b) - Interval::point(0.6);
+        let h = |b: &IntervalBox| g(b).map(|v| v - Interval::point(0.6));
         assert!(matches!(
             prove_positive(&b, Limits::default(), &h),
             Positivity::Refuted { .. }

@@ -8,9 +8,12 @@ use super::basis::{CoefficientMatrix, Combination, FunctionBasis, ParamBox};
 use super::hurwitz::hurwitz_matrix;
 use super::linalg;
 use super::positivity::{Limits, Positivity, prove_positive};
+use super::work::{Stage, Work};
 use crate::cas::interval::{Interval, IntervalBox};
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
+use std::cell::RefCell;
+use std::sync::Arc;
 
 /// How a positivity condition on a column of A* was decided.
 #[derive(Clone, Debug)]
@@ -27,8 +30,9 @@ pub struct Column {
     pub t_column: usize,
     /// Its first row that is not identically zero (k for the k-th staircase column).
     pub leading_row: usize,
-    /// Rows of A** t as functions of q.
-    pub rows: Vec<Combination>,
+    /// Rows of A** t as functions of q (shared between the staircases a search combines:
+    /// over a large basis they are most of a staircase's memory).
+    pub rows: Arc<Vec<Combination>>,
     /// The proofs of its positivity conditions.
     pub conditions: Vec<Condition>,
 }
@@ -135,12 +139,13 @@ fn explain(what: &str, outcome: &Positivity, params: &ParamBox) -> String {
     }
 }
 
-/// Decides whether the combination is positive on Q.
+/// Decides whether the combination is positive on Q, each enclosure charged to `work`.
 fn prove_combination(
     g: &Combination,
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
     limits: Limits,
+    work: &Work,
 ) -> Positivity {
     if g.is_zero() {
         return Positivity::Refuted {
@@ -148,7 +153,30 @@ fn prove_combination(
             value: 0.0,
         };
     }
-    prove_positive(q, limits, &|b| g.enclose(basis, b))
+    let (point_cost, box_cost) = (
+        g.enclosure_cost(basis, true),
+        g.enclosure_cost(basis, false),
+    );
+    prove_positive(q, limits, &|b| {
+        let cost = if b.max_width() == 0.0 {
+            point_cost
+        } else {
+            box_cost
+        };
+        work.charge(Stage::TSearch, cost)
+            .then(|| g.enclose(basis, b))
+    })
+}
+
+/// The operations of one [`interval_det`] of a k x k matrix (Laplace over its 2^k column
+/// subsets up to [`LAPLACE_MAX`], Berkowitz's O(k^4) above).
+fn interval_det_cost(k: usize) -> u64 {
+    let ops = if k > LAPLACE_MAX {
+        (k as u64).pow(4)
+    } else {
+        (1u64 << k) * k as u64
+    };
+    ops * super::basis::INTERVAL_OP
 }
 
 /// The largest interval matrix whose determinant is expanded by Laplace (2^k stored
@@ -191,11 +219,12 @@ fn prove_core(
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
     limits: Limits,
+    work: &Work,
 ) -> Vec<Condition> {
     let mut out = Vec::new();
     let d = coeffs.len() - 1;
     for (i, c) in coeffs.iter().enumerate() {
-        let outcome = prove_combination(c, basis, q, limits);
+        let outcome = prove_combination(c, basis, q, limits, work);
         let failed = !outcome.is_proven();
         out.push(Condition {
             what: format!("core coefficient of s^{}", d - i),
@@ -205,11 +234,22 @@ fn prove_core(
             return out;
         }
     }
+    let coeffs_cost =
+        |point: bool| -> u64 { coeffs.iter().map(|c| c.enclosure_cost(basis, point)).sum() };
+    let (point_cost, box_cost) = (coeffs_cost(true), coeffs_cost(false));
     let mut k = d.saturating_sub(1);
     while k >= 2 {
         let delta = |b: &IntervalBox| {
+            let cost = if b.max_width() == 0.0 {
+                point_cost
+            } else {
+                box_cost
+            };
+            if !work.charge(Stage::TSearch, cost.saturating_add(interval_det_cost(k))) {
+                return None;
+            }
             let a: Vec<Interval> = coeffs.iter().map(|c| c.enclose(basis, b)).collect();
-            interval_det(&hurwitz_matrix(&a, &Interval::ZERO, k))
+            Some(interval_det(&hurwitz_matrix(&a, &Interval::ZERO, k)))
         };
         let outcome = prove_positive(q, limits, &delta);
         let failed = !outcome.is_proven();
@@ -226,22 +266,74 @@ fn prove_core(
 }
 
 /// The conditions a column with leading row `k` must satisfy: row k positive, or, for the
-/// core of degree d (k = N - d), the core polynomial rows k..=N robustly Hurwitz.
+/// core of degree d (k = N - d), the core polynomial rows k..=N robustly Hurwitz. `tail`
+/// holds rows k.. of A** t (only row k when not `core`).
 fn column_conditions(
-    rows: &[Combination],
+    tail: &[Combination],
     k: usize,
     core: bool,
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
     limits: Limits,
+    work: &Work,
 ) -> Vec<Condition> {
     if core {
-        prove_core(&rows[k..], basis, q, limits)
+        prove_core(tail, basis, q, limits, work)
     } else {
         vec![Condition {
             what: format!("row {k} of A** t"),
-            outcome: prove_combination(&rows[k], basis, q, limits),
+            outcome: prove_combination(&tail[0], basis, q, limits, work),
         }]
+    }
+}
+
+/// The estimated cost of one exact rational operation, in the work budget's operations
+/// (a rational of small integers takes some tens of nanoseconds, an interval operation a
+/// few).
+const RATIONAL_OP: u64 = 20;
+
+/// The nullspaces of the conditions "t_0 = 0 and rows 0..k-1 of A** t vanish
+/// identically", for growing k. The row space for k + 1 is that for k plus row k's
+/// conditions, so each is reduced from the previous one's reduced rows instead of from all
+/// of its conditions: the same space, hence the same reduced echelon form and the same
+/// nullspace basis ([`linalg::nullspace`] depends only on the row space), at a fraction of
+/// the work (A** over a basis of M functions has M conditions per row).
+///
+/// It also carries the search's work budget, which its reductions are charged to.
+struct VanishingSpaces<'a> {
+    a: &'a CoefficientMatrix,
+    work: &'a Work,
+    /// `reduced[k]`: the nonzero rows of the reduced echelon form for k.
+    reduced: RefCell<Vec<Vec<Vec<BigRational>>>>,
+}
+
+impl<'a> VanishingSpaces<'a> {
+    fn new(a: &'a CoefficientMatrix, work: &'a Work) -> VanishingSpaces<'a> {
+        VanishingSpaces {
+            a,
+            work,
+            reduced: RefCell::new(vec![vec![unit(a.size, 0)]]),
+        }
+    }
+
+    /// The nullspace basis for `k`, or None when the work budget does not allow it.
+    fn nullspace(&self, k: usize) -> Option<Vec<Vec<BigRational>>> {
+        let work = self.work;
+        let size = self.a.size;
+        let mut reduced = self.reduced.borrow_mut();
+        while reduced.len() <= k {
+            let i = reduced.len() - 1;
+            let mut m = reduced[i].clone();
+            m.extend(self.a.vanishing_conditions(i));
+            let ops = (m.len() * size * size) as u64;
+            if !work.charge(Stage::TSearch, ops.saturating_mul(RATIONAL_OP)) {
+                return None;
+            }
+            let pivots = linalg::rref(&mut m);
+            m.truncate(pivots.len());
+            reduced.push(m);
+        }
+        Some(linalg::nullspace(&reduced[k], size))
     }
 }
 
@@ -334,7 +426,7 @@ fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRatio
 /// Searches for the staircase column with leading row `k` (core of degree `d` when
 /// `core`). Returns the column or the reasons for failure.
 fn search_column(
-    a: &CoefficientMatrix,
+    spaces: &VanishingSpaces,
     basis: &dyn FunctionBasis,
     params: &ParamBox,
     k: usize,
@@ -342,13 +434,13 @@ fn search_column(
     opts: &SearchOptions,
     want: usize,
 ) -> Result<Vec<(Vec<BigRational>, Column)>, Vec<String>> {
+    let (a, work) = (spaces.a, spaces.work);
     let size = a.size;
     let q = params.to_box();
-    let mut conds = vec![unit(size, 0)];
-    for i in 0..k {
-        conds.extend(a.vanishing_conditions(i));
-    }
-    let ns = linalg::nullspace(&conds, size);
+    let Some(ns) = spaces.nullspace(k) else {
+        // The synthesis reports the budget.
+        return Err(Vec::new());
+    };
     if ns.is_empty() {
         return Err(vec![format!(
             "no column t with t_0 = 0 makes rows 0..{} of A** t vanish identically",
@@ -365,28 +457,46 @@ fn search_column(
     let mut reasons = Vec::new();
     let mut all_zero = true;
     let mut found = Vec::new();
+    // Only the rows the conditions need are formed for a candidate (row k, or the core's
+    // rows k..); all of them only for an admissible one.
+    let row_cost = |v: &[BigRational]| {
+        let nonzero = v.iter().filter(|x| !x.is_zero()).count();
+        ((nonzero + 1) * a.basis_len) as u64 * RATIONAL_OP
+    };
     for v in candidates(&ns, opts.max_candidates) {
-        let rows = a.times(&v);
-        if rows[k].is_zero() {
+        let needed = if core { size - k } else { 1 };
+        if !work.charge(Stage::TSearch, row_cost(&v).saturating_mul(needed as u64)) {
+            // The synthesis reports the budget; the proofs left would all be undecided.
+            break;
+        }
+        let lead = a.row_times(k, &v);
+        if lead.is_zero() {
             continue;
         }
         all_zero = false;
-        // Flip the sign so that the leading entry is positive at the centre of Q.
-        let (v, rows) = if rows[k].eval_with(&phi_mid) < 0.0 {
-            let w: Vec<BigRational> = v.iter().map(|x| -x).collect();
-            let r = a.times(&w);
-            (w, r)
+        // Flip the sign so that the leading entry is positive at the centre of Q (the
+        // rows of A** (-t) are exactly the negated rows of A** t).
+        let v = if lead.eval_with(&phi_mid) < 0.0 {
+            v.iter().map(|x| -x).collect()
         } else {
-            (v, rows)
+            v
         };
-        let conditions = column_conditions(&rows, k, core, basis, &q, opts.limits);
+        let tail: Vec<Combination> = if core {
+            (k..size).map(|i| a.row_times(i, &v)).collect()
+        } else {
+            vec![a.row_times(k, &v)]
+        };
+        let conditions = column_conditions(&tail, k, core, basis, &q, opts.limits, work);
         if all_proven(&conditions) {
+            if !work.charge(Stage::TSearch, row_cost(&v).saturating_mul(size as u64)) {
+                break;
+            }
             found.push((
-                v,
+                v.clone(),
                 Column {
                     t_column: 0,
                     leading_row: k,
-                    rows,
+                    rows: Arc::new(a.times(&v)),
                     conditions,
                 },
             ));
@@ -448,8 +558,9 @@ pub fn search(
     basis: &dyn FunctionBasis,
     params: &ParamBox,
     opts: &SearchOptions,
+    work: &Work,
 ) -> Result<Staircase, StaircaseError> {
-    search_all(a, basis, params, opts, 1, 1).map(|mut v| v.remove(0))
+    search_all(a, basis, params, opts, 1, 1, work).map(|mut v| v.remove(0))
 }
 
 /// Like [`search`], but keeps up to `per_row` admissible columns for every staircase row
@@ -463,13 +574,15 @@ pub fn search_all(
     opts: &SearchOptions,
     per_row: usize,
     max: usize,
+    work: &Work,
 ) -> Result<Vec<Staircase>, StaircaseError> {
     let size = a.size;
     let n_big = size - 1;
     let q = params.to_box();
     let e0 = unit(size, 0);
     let rows0 = a.times(&e0);
-    let cond0 = column_conditions(&rows0, 0, false, basis, &q, opts.limits);
+    let cond0 = column_conditions(&rows0, 0, false, basis, &q, opts.limits, work);
+    let spaces = VanishingSpaces::new(a, work);
     if !all_proven(&cond0) {
         return Err(StaircaseError::NoColumn {
             row: 0,
@@ -481,7 +594,7 @@ pub fn search_all(
         Column {
             t_column: 0,
             leading_row: 0,
-            rows: rows0,
+            rows: Arc::new(rows0),
             conditions: cond0,
         },
     );
@@ -499,7 +612,7 @@ pub fn search_all(
         let mut blocked = None;
         while options.len() < core_row {
             let k = options.len();
-            match search_column(a, basis, params, k, false, opts, per_row) {
+            match search_column(&spaces, basis, params, k, false, opts, per_row) {
                 Ok(c) => options.push(c),
                 Err(reasons) => {
                     blocked = Some((k, reasons));
@@ -515,7 +628,7 @@ pub fn search_all(
             continue;
         }
         options.truncate(core_row);
-        match search_column(a, basis, params, core_row, true, opts, per_row) {
+        match search_column(&spaces, basis, params, core_row, true, opts, per_row) {
             Ok(cores) => {
                 let mut all_rows = options.clone();
                 all_rows.push(cores);
@@ -662,6 +775,7 @@ pub fn check_given(
     params: &ParamBox,
     t: &[Vec<BigRational>],
     opts: &SearchOptions,
+    work: &Work,
 ) -> Result<Staircase, StaircaseError> {
     let size = a.size;
     let n_big = size - 1;
@@ -705,12 +819,13 @@ pub fn check_given(
             let mut reasons = Vec::new();
             let mut found = None;
             for j in (0..size).filter(|&j| leading[j] == Some(k)) {
-                let conditions = column_conditions(&cols[j], k, core, basis, &q, opts.limits);
+                let tail = if core { &cols[j][k..] } else { &cols[j][k..=k] };
+                let conditions = column_conditions(tail, k, core, basis, &q, opts.limits, work);
                 if all_proven(&conditions) {
                     found = Some(Column {
                         t_column: j,
                         leading_row: k,
-                        rows: cols[j].clone(),
+                        rows: Arc::new(cols[j].clone()),
                         conditions,
                     });
                     break;
@@ -778,6 +893,41 @@ mod tests {
     }
 
     #[test]
+    fn incremental_nullspaces_are_those_of_all_the_conditions() {
+        // A random sparse integer A** over a basis of 3 functions: the nullspace for every
+        // k, reduced incrementally, is exactly the one of all of its conditions at once.
+        let mut rng = crate::sim::core::SplitMix64::new(18);
+        for _ in 0..20 {
+            let size = 6;
+            let mut a = CoefficientMatrix::zeros(size, 3);
+            for i in 0..size {
+                for j in 0..size {
+                    for m in 0..3 {
+                        if rng.next_open01() < 0.3 {
+                            let v = (rng.next_open01() * 7.0).floor() as i64 - 3;
+                            a.set(i, j, m, int(v));
+                        }
+                    }
+                }
+            }
+            let work = Work::default();
+            let spaces = VanishingSpaces::new(&a, &work);
+            for k in 0..size {
+                let mut conds = vec![unit(size, 0)];
+                for i in 0..k {
+                    conds.extend(a.vanishing_conditions(i));
+                }
+                assert_eq!(
+                    spaces.nullspace(k),
+                    Some(linalg::nullspace(&conds, size)),
+                    "k = {k}"
+                );
+            }
+            assert!(work.spent() > 0);
+        }
+    }
+
+    #[test]
     fn higher_degree_cores_are_proven_by_lienard_chipart() {
         let q = IntervalBox::new(vec![Interval::new(0.0, 1.0)]);
         // s^2 + (2 + q) s + 1: robustly Hurwitz.
@@ -786,6 +936,7 @@ mod tests {
             &Affine1,
             &q,
             Limits::default(),
+            &Work::default(),
         );
         assert!(all_proven(&c) && c.len() == 3, "{c:?}");
         // s^3 + (1 + q) s^2 + s + 1.5: Delta_2 = 1 + q - 1.5 < 0 at q = 0.
@@ -795,6 +946,7 @@ mod tests {
             &Affine1,
             &q,
             Limits::default(),
+            &Work::default(),
         );
         assert!(!all_proven(&c));
         assert!(c.last().unwrap().what.contains("Delta_2"), "{c:?}");
@@ -804,6 +956,7 @@ mod tests {
             &Affine1,
             &q,
             Limits::default(),
+            &Work::default(),
         );
         assert!(all_proven(&c), "{c:?}");
     }

@@ -280,6 +280,7 @@ fn f16_problem<'a>(
         states: vec!["alpha".into(), "q".into(), "de".into()],
         output: "alpha".into(),
         span: Span::new(0, 5),
+        work: Default::default(),
     }
 }
 
@@ -466,6 +467,7 @@ fn an_input_gain_of_unknown_sign_has_no_staircase() {
         states: vec!["x".into()],
         output: "x".into(),
         span: Span::new(3, 9),
+        work: Default::default(),
     };
     let opts = design_options(None, ir::EpsChoice::Optimise);
     let err = synthesise(&p, &opts).unwrap_err();
@@ -616,6 +618,7 @@ fn two_parameter_regions_are_the_worst_case_over_the_box() {
         states: vec!["alpha".into(), "q".into(), "de".into()],
         output: "alpha".into(),
         span: Span::new(0, 1),
+        work: Default::default(),
     };
     let opts = design_options(
         Some(paper_t()),
@@ -791,4 +794,50 @@ fn uncontrollable_modes_are_the_hidden_block_eigenvalues() {
     assert!(input_vanishes(&a, &[0.0, 1e-13]) && !input_vanishes(&a, &[0.0, 1e-3]));
     assert_eq!(describe_mode(Complex::new(1e-12, 0.0)), "s = 0");
     assert_eq!(describe_mode(Complex::new(-0.5, -2.0)), "s = -0.5 ± 2i");
+}
+
+/// Issue 18 item 6: the synthesis's work is metered, and a budget that runs out is the
+/// coded error E0410 naming the stage and the sizes, whatever the stages returned.
+#[test]
+fn a_spent_work_budget_is_a_coded_error_naming_the_stage() {
+    let a = f16_a_star_star();
+    let basis = cla();
+    let params = f16_params();
+    let opts = design_options(None, ir::EpsChoice::Optimise);
+    // With the default budget the search spends a small part of it.
+    let p = f16_problem(&a, &basis, &params);
+    synthesise(&p, &opts).expect("a T exists for the F-16");
+    let spent = p.work.spent();
+    assert!(spent > 0 && spent < work::SYNTH_WORK / 1000, "{spent}");
+    // Budgets too small for each stage in turn: the T search first, then the eps stages.
+    let mut stages = Vec::new();
+    for limit in [10, spent / 4, spent - 1] {
+        let p = Problem {
+            work: work::Work::new(limit),
+            ..f16_problem(&a, &basis, &params)
+        };
+        let err = synthesise(&p, &opts).unwrap_err();
+        let SynthError::TooLarge(e) = &err else {
+            panic!("limit {limit}: {err:?}");
+        };
+        assert_eq!(e.limit, limit);
+        assert!(e.reached > limit);
+        stages.push(e.stage);
+        let d = to_diagnostic(&err, &p, &opts);
+        assert_eq!(d.code, "E0410");
+        assert!(d.notes[0].contains(e.stage.describe()), "{:?}", d.notes);
+        assert!(d.notes[1].contains("order N = 4"), "{:?}", d.notes);
+        assert!(d.notes[1].contains("5 functions"), "{:?}", d.notes);
+        assert!(d.notes[1].contains("1 of the 1 uncertain"), "{:?}", d.notes);
+    }
+    assert_eq!(stages[0], work::Stage::TSearch);
+    assert_ne!(stages[2], work::Stage::TSearch);
+    // The exact budget the design needs is enough: the meter refuses only what passes it.
+    let p = Problem {
+        work: work::Work::new(spent),
+        ..f16_problem(&a, &basis, &params)
+    };
+    let d = synthesise(&p, &opts).expect("the budget it needs");
+    assert_eq!(p.work.spent(), spent);
+    assert!(d.margin <= -1.0);
 }

@@ -218,6 +218,7 @@ fn a_two_parameter_design_from_synth_is_certified_on_the_whole_box() {
         states: vec!["x".into(), "v".into()],
         output: "x".into(),
         span: crate::diag::Span::new(0, 1),
+        work: Default::default(),
     };
     let opts = fx::design_options(None, crate::ir::EpsChoice::Optimise);
     let d = crate::synth::synthesise(&p, &opts).expect("solvable");
