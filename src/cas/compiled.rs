@@ -9,7 +9,7 @@ use super::interval::{DomainError, Interval};
 use super::poly::{Poly, Var};
 use crate::ir::Func;
 use crate::numeric::math;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 /// How one slot (a variable's value) is computed.
 #[derive(Clone, Debug)]
@@ -33,6 +33,9 @@ struct Term {
     /// Per factor, its entry in [`Compiled::powers`] (`NO_POWER` for an exponent of 1).
     powers: Vec<u32>,
 }
+
+/// The largest expansion [`Compiled::tighter`] forms (terms of the centred form).
+const CENTRED_TERMS: usize = 4096;
 
 /// [`Term::powers`] of a factor with exponent 1 (the slot's value itself).
 const NO_POWER: u32 = u32::MAX;
@@ -263,6 +266,72 @@ impl Compiled {
         Ok(sum)
     }
 
+    /// The natural enclosure `natural` of `polys[i]` over the box `q` intersected with its
+    /// centred form, when the poly is a polynomial in the inputs alone: expanded exactly
+    /// in intervals about the box's midpoint m (q = m + t), sum_a c_a t^a with t in q - m
+    /// and even powers of t nonnegative. The expansion meets no cancellation between
+    /// large terms: (q - 1)^2 + 1e-12 expanded about q = 1 is t^2 + 1e-12, which the
+    /// natural extension of q^2 - 2q + 1 + 1e-12 does not show positive on any box of
+    /// width above 1e-12. None when the poly has other factors, an exponent outside 0..=64, or
+    /// more than [`CENTRED_TERMS`] terms in the expansion.
+    fn tighter(&self, i: usize, natural: Interval, q: &[Interval]) -> Option<Interval> {
+        let mid: Vec<f64> = q.iter().map(|x| x.midpoint()).collect();
+        let offset: Vec<Interval> = q
+            .iter()
+            .zip(&mid)
+            .map(|(x, &m)| *x - Interval::point(m))
+            .collect();
+        let mut expanded: BTreeMap<Vec<i32>, Interval> = BTreeMap::new();
+        for t in &self.polys[i] {
+            let mut partial: Vec<(Vec<i32>, Interval)> = vec![(vec![0; q.len()], t.coef_iv)];
+            for &(s, e) in &t.factors {
+                let SlotOp::Input(j) = self.slots[s] else {
+                    return None;
+                };
+                if !(0..=64).contains(&e) || partial.len() * (e as usize + 1) > CENTRED_TERMS {
+                    return None;
+                }
+                let m = Interval::point(mid[j]);
+                let mut next = Vec::with_capacity(partial.len() * (e as usize + 1));
+                for (alpha, c) in &partial {
+                    // (m + t)^e = sum_k binom(e, k) m^(e - k) t^k.
+                    let mut binom: u128 = 1;
+                    for k in 0..=e {
+                        let b = binom as f64;
+                        let b = if binom < (1u128 << 53) {
+                            Interval::point(b)
+                        } else {
+                            Interval::around(b)
+                        };
+                        let mut a = alpha.clone();
+                        a[j] += k;
+                        next.push((a, *c * b * m.powi(e - k).ok()?));
+                        binom = binom * (e - k) as u128 / (k + 1) as u128;
+                    }
+                }
+                partial = next;
+            }
+            for (alpha, c) in partial {
+                let slot = expanded.entry(alpha).or_insert(Interval::ZERO);
+                *slot = *slot + c;
+            }
+            if expanded.len() > CENTRED_TERMS {
+                return None;
+            }
+        }
+        let mut sum = Interval::ZERO;
+        for (alpha, c) in &expanded {
+            let mut x = *c;
+            for (j, &k) in alpha.iter().enumerate() {
+                if k > 0 {
+                    x = x * offset[j].powi(k).ok()?;
+                }
+            }
+            sum = sum + x;
+        }
+        natural.intersect(sum)
+    }
+
     /// Encloses every output over the box `q` into `out`. On a domain error (a denominator
     /// that can vanish, sqrt of something that can be negative, ...) returns the slot whose
     /// evaluation failed (see [`Compiled::slot_var`]) and the reason.
@@ -283,14 +352,33 @@ impl Compiled {
                 SlotOp::Input(i) => q[*i],
                 SlotOp::Const(_, iv) => *iv,
                 SlotOp::Root(a, kk) => {
-                    root_interval(self.poly_interval(*a, scratch)?, *kk).map_err(|d| (k, d))?
+                    let mut arg = self.poly_interval(*a, scratch)?;
+                    // A denominator (`Root(p, 1)`, inverted where it is used) whose natural
+                    // extension contains 0, or an even root's argument that reaches below
+                    // 0: the natural extension may not exclude a value the argument cannot
+                    // take (issue 18 item 8), and its centred form is tighter on small
+                    // boxes. Elsewhere the natural extension is kept as it is.
+                    let doubt = (arg.lo <= 0.0 && arg.hi >= 0.0) || (*kk % 2 == 0 && arg.lo < 0.0);
+                    if doubt && let Some(t) = self.tighter(*a, arg, q) {
+                        arg = t;
+                    }
+                    root_interval(arg, *kk).map_err(|d| (k, d))?
                 }
                 SlotOp::Func(f, args) => {
                     let mut a = [Interval::ZERO; 2];
+                    let n = args.len().min(2);
                     for (j, &ai) in args.iter().enumerate().take(2) {
                         a[j] = self.poly_interval(ai, scratch)?;
                     }
-                    apply_interval(*f, &a[..args.len().min(2)]).map_err(|d| (k, d))?
+                    match apply_interval(*f, &a[..n]) {
+                        Ok(v) => v,
+                        Err(d) => {
+                            for (j, &ai) in args.iter().enumerate().take(2) {
+                                a[j] = self.tighter(ai, a[j], q).unwrap_or(a[j]);
+                            }
+                            apply_interval(*f, &a[..n]).map_err(|_| (k, d))?
+                        }
+                    }
                 }
             };
             scratch[k] = v;
@@ -314,6 +402,96 @@ impl Compiled {
 mod tests {
     use super::*;
     use crate::cas::Rational;
+
+    /// Issue 18 item 8: 1 / ((q - 1)^2 + 1e-12) is continuous on [0, 2]; the natural
+    /// extension of the expanded denominator cannot show it on any box around 1 wider than
+    /// about 1e-12, the centred form can on these.
+    #[test]
+    fn a_denominator_that_cannot_vanish_is_enclosed_near_its_minimum() {
+        let mut ctx = Context::new();
+        let q = ctx.symbol("q");
+        let qp = Poly::var(q);
+        let tiny = Rational::new(1, 1_000_000_000_000);
+        let den = qp
+            .sub(&Poly::one())
+            .pow(2)
+            .add(&Poly::constant(tiny.clone()));
+        let f = ctx.recip(&den).unwrap();
+        let c = Compiled::new(&ctx, std::slice::from_ref(&f), &[q]).unwrap();
+        // Boxes around 1 and a small one with 1 at its edge (on a wide box with the minimum
+        // at its edge the centred form is not enough; the derivation bisects to small ones).
+        for (lo, hi) in [
+            (0.0, 2.0),
+            (0.9, 1.1),
+            (1.0 - 1e-7, 1.0 + 1e-7),
+            (1.0, 1.0 + 1e-7),
+        ] {
+            let v = c
+                .eval_interval(&[Interval::new(lo, hi)])
+                .expect("continuous");
+            // Within 1 % of the true range: the constant term about q = 1 is 1e-12 to the
+            // rounding of terms of size 1.
+            assert!(v[0].lo > 0.0 && v[0].hi <= 1.01e12, "{v:?}");
+            // The value at the minimum lies inside.
+            if lo <= 1.0 && 1.0 <= hi {
+                assert!(v[0].hi >= 1.0e12 * (1.0 - 1e-9), "{v:?}");
+            }
+        }
+        // A denominator that does vanish on the box still fails there.
+        let vanishing = ctx.recip(&qp.sub(&Poly::one()).pow(2)).unwrap();
+        let c = Compiled::new(&ctx, std::slice::from_ref(&vanishing), &[q]).unwrap();
+        assert!(c.eval_interval(&[Interval::new(0.5, 1.5)]).is_err());
+    }
+
+    proptest::proptest! {
+        /// The centred form is an enclosure: on random boxes of random polynomials in two
+        /// inputs (degree up to 6), every value at random points of the box lies in the
+        /// enclosure of 1 / p or sqrt(p) wherever the evaluation succeeds.
+        #[test]
+        fn centred_enclosures_contain_the_values(
+            coefs in proptest::collection::vec(-3i64..=3, 1..8),
+            exps in proptest::collection::vec((0i32..=3, 0i32..=3), 8),
+            shift in -2.0f64..2.0,
+            (lo0, w0, lo1, w1) in (-2.0f64..2.0, 0.0f64..1.0, -2.0f64..2.0, 0.0f64..1.0),
+            ts in proptest::collection::vec((0.0f64..=1.0, 0.0f64..=1.0), 6),
+        ) {
+            let mut ctx = Context::new();
+            let (x, y) = (ctx.symbol("x"), ctx.symbol("y"));
+            let shift = num_rational::BigRational::from_float(shift).unwrap();
+            let mut p = Poly::constant(Rational::from_big(shift));
+            for (c, (ex, ey)) in coefs.iter().zip(&exps) {
+                let term = Poly::var(x).pow(*ex as u32).mul(&Poly::var(y).pow(*ey as u32));
+                p = p.add(&term.scale(&Rational::new(*c, 1)));
+            }
+            if p.is_zero() {
+                return Ok(());
+            }
+            let (Ok(f), Ok(g)) = (ctx.recip(&p), ctx.root(&p, 2)) else {
+                // A negative constant has no square root: nothing to enclose.
+                return Ok(());
+            };
+            let c = Compiled::new(&ctx, &[f.clone(), g.clone()], &[x, y]).unwrap();
+            let bx = [Interval::new(lo0, lo0 + w0), Interval::new(lo1, lo1 + w1)];
+            let Ok(v) = c.eval_interval(&bx) else {
+                return Ok(());
+            };
+            for (tx, ty) in ts {
+                let at = [lo0 + tx * w0, lo1 + ty * w1];
+                let want = [&f, &g].map(|e| {
+                    ctx.eval_f64(e, &|s| Some(if s == x { at[0] } else { at[1] }))
+                });
+                for (iv, w) in v.iter().zip(want) {
+                    if w.is_finite() {
+                        let slack = 1e-9 * w.abs().max(1.0);
+                        proptest::prop_assert!(
+                            iv.lo - slack <= w && w <= iv.hi + slack,
+                            "{w} outside {iv:?} at {at:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn compiled_agrees_with_context_evaluation() {

@@ -471,7 +471,7 @@ fn linear_and_nonlinear_forms_are_checked_for_agreement() {
 
 /// Issue 18 item 8: a continuity failure says what is known: a denominator proved zero at a
 /// point, a value outside f64 (exp(q) down to q = -800), or only that interval bounds did
-/// not decide ((q - 1)^2 + 1e-12, which never vanishes).
+/// not decide ((sin(q) - q)^2 + 1e-30, which never vanishes).
 #[test]
 fn continuity_diagnoses_say_what_is_known() {
     let one = |a: &str, q: &str| {
@@ -485,10 +485,21 @@ fn continuity_diagnoses_say_what_is_known() {
         "{}",
         e.message
     );
-    let e = one("1 / ((p - 1)^2 + 1e-12)", "p in [0, 2]");
+    // (sin(p) - p)^2 + 1e-30 never vanishes, but no interval bound shows it near p = 0
+    // (sin is a symbol of its own, so the centred form of polynomials does not apply).
+    let e = one("1 / ((sin(p) - p)^2 + 1e-30)", "p in [-1, 1]");
     assert_eq!(e.code, "E0301");
     assert!(e.message.starts_with("robc cannot show"), "{}", e.message);
     assert!(!e.message.contains("can vanish") && !e.message.contains("vanishes"));
+    // (p - 1)^2 + 1e-12, a polynomial, is enclosed away from 0 by its centred form.
+    let src = linear_spec(
+        "p in [0, 2]",
+        "[[1 / ((p - 1)^2 + 1e-12), 1], [0, -1]]",
+        "[0, 1]",
+        "[1, 0]",
+        1,
+    );
+    assert!(derive_src(&src).is_ok());
     let e = one("1 / exp(p)", "p in [-800, 800]");
     assert_eq!(e.code, "E0306", "{e:?}");
     assert!(

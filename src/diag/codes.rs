@@ -307,8 +307,9 @@ pub static REGISTRY: &[CodeInfo] = &[
         explanation: "Condition (i) of Theorem 1 needs every entry of A** to be continuous on the \
                       box Q of the uncertain parameters. The entries of A** are polynomials in the \
                       entries of A(q), b(q) and c(q), so robc checks those: it encloses each entry \
-                      with interval arithmetic over Q, subdividing Q where the enclosure is too \
-                      coarse, and reports this error when some denominator cannot be proven to \
+                      with interval arithmetic over Q (a polynomial denominator also by its \
+                      centred form about each box's midpoint), subdividing Q where the \
+                      enclosure is too coarse, and reports this error when some denominator cannot be proven to \
                       stay away from zero (near the reported value of q, or at the operating \
                       point). Narrow the interval of the parameter so the denominator keeps one \
                       sign, or rewrite the model.",
