@@ -473,7 +473,7 @@ pub static REGISTRY: &[CodeInfo] = &[
                       expand, and the eps regions and the optimised eps choice evaluate them \
                       on a grid of Q. robc estimates the operations of each piece before it \
                       does it and stops with this error when the synthesis would pass its \
-                      budget (2e10 operations, about half a minute), instead of running for \
+                      budget (8e9 operations, about 20 s), instead of running for \
                       hours or out of memory. The notes name the stage that asked for more, \
                       the operations it would have reached, and the size of the problem. \
                       Give T and the epsilons in the design block (a given T is only \

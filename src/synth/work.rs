@@ -11,8 +11,8 @@ use std::cell::Cell;
 
 /// The synthesis's default budget, in estimated operations (about one floating-point
 /// operation each; an interval operation counts as eight, an exact rational one as
-/// twenty): about 30 s of one core on the development machine. The examples spend at most
-/// about 2e8 (two_mass); a 12-state chain in three parameters at r = 1 about 5e9.
+/// twenty): about 20 s of one core on the development machine. The examples spend at most
+/// about 5e7 (two_mass); a 12-state chain in three parameters at r = 1 about 5e9.
 pub const SYNTH_WORK: u64 = 8_000_000_000;
 
 /// The stages that charge the meter, named as the user knows them.
