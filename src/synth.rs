@@ -330,10 +330,9 @@ fn by_fraction(
 /// are then computed in full.
 fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
     let grid = p.params.grid(p.params.per_dim_for(27).min(5));
-    let rows = st.columns.first().map_or(0, |c| c.rows.len());
-    let per_point = eps::a_star_cost(p.basis, rows)
+    let per_point = eps::a_star_cost(p.basis, st.size())
         + (1..st.columns.len())
-            .map(|j| hurwitz::admissible_cost(rows + 1 + j - st.columns.len()))
+            .map(|j| hurwitz::admissible_cost(eps::step_len(st, j)))
             .sum::<u64>();
     if !p.work.charge(
         Stage::EpsChoice,

@@ -34,6 +34,12 @@ pub fn a_star_cost(basis: &dyn FunctionBasis, rows: usize) -> u64 {
     basis.cost().saturating_mul(1 + rows as u64)
 }
 
+/// The length of the step-j polynomial of `st` (rows K-1-j..N of A*, as
+/// [`step_polynomial`] forms it).
+pub fn step_len(st: &Staircase, j: usize) -> usize {
+    st.size() - (st.columns.len() - 1 - j)
+}
+
 /// A coefficient vector, on the stack for the degrees robc meets (the optimiser builds
 /// several per point of Q and objective evaluation).
 pub type Coeffs = smallvec::SmallVec<[f64; 16]>;
@@ -390,9 +396,7 @@ pub fn region(
     let grid = params.grid(per_dim);
     // One point's work: A* there (the basis and the staircase's rows), then the admissible
     // set of the step polynomial (rows K-1-j..N).
-    let rows = st.columns.first().map_or(0, |c| c.rows.len());
-    let step_len = rows.saturating_sub(st.columns.len().saturating_sub(1 + j));
-    let point_cost = a_star_cost(basis, rows) + hurwitz::admissible_cost(step_len);
+    let point_cost = a_star_cost(basis, st.size()) + hurwitz::admissible_cost(step_len(st, j));
     if !work.charge(
         Stage::EpsRegions,
         point_cost.saturating_mul(grid.len() as u64),

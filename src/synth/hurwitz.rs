@@ -174,11 +174,12 @@ pub fn conditions_in_eps(a: &[f64], b: &[f64]) -> Vec<EpsPoly> {
     while k >= 2 {
         if k > POLY_LAPLACE_MAX {
             // Not formed (see POLY_LAPLACE_MAX): a condition that cannot be evaluated
-            // admits nothing, so no eps is claimed admissible here.
+            // admits nothing, so no eps is claimed admissible here, and the smaller
+            // minors would not change that.
             out.push(smallvec![f64::NAN]);
-        } else {
-            out.push(poly_det(k, &entry));
+            break;
         }
+        out.push(poly_det(k, &entry));
         k = k.saturating_sub(2);
     }
     out

@@ -91,12 +91,10 @@ pub fn closed_loop(a: &AStarAt, e: &[f64]) -> eps::Coeffs {
 /// The operations of assessing one point for a staircase: the Hurwitz test of every
 /// intermediate step and the spectral abscissa of the closed loop.
 fn point_cost(st: &Staircase) -> u64 {
-    let rows = st.columns.first().map_or(0, |c| c.rows.len());
-    let k = st.columns.len();
-    (1..k)
-        .map(|j| hurwitz::hurwitz_test_cost(rows + 1 + j - k))
+    (1..st.columns.len())
+        .map(|j| hurwitz::hurwitz_test_cost(eps::step_len(st, j)))
         .sum::<u64>()
-        + hurwitz::abscissa_cost(rows)
+        + hurwitz::abscissa_cost(st.size())
 }
 
 /// The penalised objective's pieces at one eps vector over a set of points.

@@ -153,19 +153,24 @@ fn prove_combination(
             value: 0.0,
         };
     }
-    let (point_cost, box_cost) = (
+    let costs = (
         g.enclosure_cost(basis, true),
         g.enclosure_cost(basis, false),
     );
     prove_positive(q, limits, &|b| {
-        let cost = if b.max_width() == 0.0 {
-            point_cost
-        } else {
-            box_cost
-        };
-        work.charge(Stage::TSearch, cost)
-            .then(|| g.enclose(basis, b))
+        charge_enclosure(work, b, costs, 0).then(|| g.enclose(basis, b))
     })
+}
+
+/// Charges one enclosure over `b` to the T search: `costs.0` over a box of one point,
+/// `costs.1` over a wider one, and `extra` either way.
+fn charge_enclosure(work: &Work, b: &IntervalBox, costs: (u64, u64), extra: u64) -> bool {
+    let cost = if b.max_width() == 0.0 {
+        costs.0
+    } else {
+        costs.1
+    };
+    work.charge(Stage::TSearch, cost.saturating_add(extra))
 }
 
 /// The operations of one [`interval_det`] of a k x k matrix (Laplace over its 2^k column
@@ -236,16 +241,11 @@ fn prove_core(
     }
     let coeffs_cost =
         |point: bool| -> u64 { coeffs.iter().map(|c| c.enclosure_cost(basis, point)).sum() };
-    let (point_cost, box_cost) = (coeffs_cost(true), coeffs_cost(false));
+    let costs = (coeffs_cost(true), coeffs_cost(false));
     let mut k = d.saturating_sub(1);
     while k >= 2 {
         let delta = |b: &IntervalBox| {
-            let cost = if b.max_width() == 0.0 {
-                point_cost
-            } else {
-                box_cost
-            };
-            if !work.charge(Stage::TSearch, cost.saturating_add(interval_det_cost(k))) {
+            if !charge_enclosure(work, b, costs, interval_det_cost(k)) {
                 return None;
             }
             let a: Vec<Interval> = coeffs.iter().map(|c| c.enclose(basis, b)).collect();
@@ -476,16 +476,16 @@ fn search_column(
         all_zero = false;
         // Flip the sign so that the leading entry is positive at the centre of Q (the
         // rows of A** (-t) are exactly the negated rows of A** t).
-        let v = if lead.eval_with(&phi_mid) < 0.0 {
-            v.iter().map(|x| -x).collect()
+        let (v, lead) = if lead.eval_with(&phi_mid) < 0.0 {
+            let negated = lead.weights.iter().map(|w| -w).collect();
+            (v.iter().map(|x| -x).collect(), Combination::new(negated))
         } else {
-            v
+            (v, lead)
         };
-        let tail: Vec<Combination> = if core {
-            (k..size).map(|i| a.row_times(i, &v)).collect()
-        } else {
-            vec![a.row_times(k, &v)]
-        };
+        let mut tail = vec![lead];
+        if core {
+            tail.extend((k + 1..size).map(|i| a.row_times(i, &v)));
+        }
         let conditions = column_conditions(&tail, k, core, basis, &q, opts.limits, work);
         if all_proven(&conditions) {
             if !work.charge(Stage::TSearch, row_cost(&v).saturating_mul(size as u64)) {
