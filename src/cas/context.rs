@@ -9,6 +9,7 @@ use super::poly::{Mono, Poly, Var};
 use super::rational::Rational;
 use crate::ir::Func;
 use crate::numeric::math;
+use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 
@@ -17,8 +18,9 @@ use std::fmt;
 pub enum Atom {
     /// An elementary function of polynomial arguments (`sqrt` is a [`Atom::Root`]).
     Func(Func, Vec<Poly>),
-    /// `P^(1/k)`. `k >= 2` is a root; `k == 1` is `P` kept opaque, which appears only with
-    /// negative exponents: `1/(1 + q)` is `Root(1 + q, 1)^-1`.
+    /// `P^(1/k)`. `k >= 2` is a root; `k == 1` is `P` kept opaque: with negative exponents
+    /// a denominator (`1/(1 + q)` is `Root(1 + q, 1)^-1`), with positive ones a large shared
+    /// subexpression ([`Context::share`]).
     Root(Poly, u32),
 }
 
@@ -37,6 +39,10 @@ struct VarInfo {
     /// The atom this one was derived from (by differentiation or substitution), so that
     /// errors found on it can be traced back to the source expression.
     parent: Option<Var>,
+    /// The plain symbols it depends on, ascending (itself for a symbol): an atom's are
+    /// the union of its arguments', formed once when it is interned, so that
+    /// [`Context::depends_on`] does not walk a shared subexpression once per path to it.
+    deps: Box<[u32]>,
 }
 
 /// Errors of the algebra. The CAS has no spans: callers attach them.
@@ -69,14 +75,47 @@ impl fmt::Display for CasError {
 
 impl std::error::Error for CasError {}
 
+/// The printed form of each (variable, style) met in one call of the printer.
+type PrintMemo = HashMap<(Var, Style), String>;
+
+/// Characters of an atom's argument printed before the rest is elided as ` ...`.
+pub const PRINT_ARGUMENT: usize = 400;
+
+/// `s`, or its first [`PRINT_ARGUMENT`] characters followed by ` ...`.
+fn elide(mut s: String) -> String {
+    if s.len() > PRINT_ARGUMENT {
+        let mut cut = PRINT_ARGUMENT;
+        while !s.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        s.truncate(cut);
+        s.push_str(" ...");
+    }
+    s
+}
+
 /// Sort key of a term for printing: (-degree, factor names, monomial, coefficient).
 type PrintKey<'a> = (i64, Vec<(String, i32)>, &'a Mono, &'a Rational);
 
 /// Largest integer exponent expanded symbolically.
 pub const MAX_EXPONENT: i64 = 64;
 
+/// Terms above which a let's value, an atom's derivative or a substituted shared
+/// subexpression is kept as one opaque atom ([`Context::share`]) instead of expanded
+/// into its users (issue 18 item 5). Far above any example's expressions, so their
+/// printed forms are unchanged.
+pub const SHARE_TERMS: usize = 128;
+
+/// Term products above which [`Context::mul`] and [`Context::powi`] keep their operands
+/// opaque: the expanded product of nested shared subexpressions grows exponentially with
+/// the nesting, `(a + q)^2` ten levels deep is a polynomial of degree 1024.
+pub const SHARE_PRODUCT: usize = 4096;
+
+/// Bits of numerator and denominator beyond which [`Context::eval_exact`] gives up.
+pub const EXACT_BITS: u64 = 1 << 16;
+
 /// Printer styles.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Style {
     /// `-C_La*rho*S*U/(2*m)`.
     Plain,
@@ -95,6 +134,10 @@ pub struct Context {
     vars: Vec<VarInfo>,
     atoms: HashMap<Atom, Var>,
     symbols: HashMap<String, Var>,
+    /// Printed forms of the variables met by [`Context::print`] (whose names are the
+    /// symbols' own): an atom is immutable once interned, so its text is too, and a
+    /// report that prints many entries sharing deep atoms prints each atom once.
+    printed: RefCell<PrintMemo>,
 }
 
 impl Context {
@@ -121,6 +164,7 @@ impl Context {
             kind: VarKind::Symbol(name.to_string()),
             positive: false,
             parent: None,
+            deps: Box::new([v.0]),
         });
         self.symbols.insert(name.to_string(), v);
         v
@@ -169,11 +213,24 @@ impl Context {
             Atom::Func(Func::Exp, _) => true,
             _ => false,
         };
+        let mut deps: Vec<u32> = Vec::new();
+        let args: &[Poly] = match &a {
+            Atom::Func(_, args) => args,
+            Atom::Root(p, _) => std::slice::from_ref(p),
+        };
+        for p in args {
+            for w in p.vars() {
+                deps.extend_from_slice(&self.vars[w.index()].deps);
+            }
+        }
+        deps.sort_unstable();
+        deps.dedup();
         let v = Var(self.vars.len() as u32);
         self.vars.push(VarInfo {
             kind: VarKind::Atom(a.clone()),
             positive,
             parent: None,
+            deps: deps.into(),
         });
         self.atoms.insert(a, v);
         v
@@ -210,12 +267,59 @@ impl Context {
         Ok(a.mul(&self.recip(b)?))
     }
 
+    /// `p` itself when it has at most [`SHARE_TERMS`] terms, otherwise the opaque atom
+    /// `Root(p, 1)` (see [`Context::opaque`]). Users of `p` then hold one variable: a subexpression used in many
+    /// places is stored once, differentiated once and evaluated once (issue 18 item 5).
+    pub fn share(&mut self, p: Poly) -> Poly {
+        if p.len() <= SHARE_TERMS {
+            return p;
+        }
+        self.opaque(p)
+    }
+
+    /// `p` as the atom `Root(p, 1)` whatever its length (a single term stays as it is).
+    /// Unlike [`Context::recip`]'s atoms it is not scaled to a leading coefficient of 1:
+    /// that coefficient, kept outside, would be raised to every power the atom enters,
+    /// and its size would double with each level of `(a + q)^2`.
+    fn opaque(&mut self, p: Poly) -> Poly {
+        if p.len() <= 1 {
+            return p;
+        }
+        Poly::var(self.intern_atom(Atom::Root(p, 1)))
+    }
+
+    /// `a * b`, with the larger operand kept opaque while the expanded product would have
+    /// more than [`SHARE_PRODUCT`] terms.
+    pub fn mul(&mut self, a: &Poly, b: &Poly) -> Poly {
+        if a.len().saturating_mul(b.len()) <= SHARE_PRODUCT {
+            return a.mul(b);
+        }
+        let (big, small) = if a.len() >= b.len() { (a, b) } else { (b, a) };
+        let big = self.opaque(big.clone());
+        if small.len() <= SHARE_PRODUCT {
+            return big.mul(small);
+        }
+        let small = self.opaque(small.clone());
+        big.mul(&small)
+    }
+
     /// `p^n` for any integer `n`.
     pub fn powi(&mut self, p: &Poly, n: i64) -> Result<Poly, CasError> {
         if n.abs() > MAX_EXPONENT {
             return Err(CasError::ExponentTooLarge);
         }
         if n >= 0 {
+            if p.len() > 1 {
+                // p^n has at most binom(len - 1 + n, n) terms.
+                let t = p.len() as u128;
+                let bound = (1..=n as u128).try_fold(1u128, |acc, k| {
+                    let next = acc * (t - 1 + k) / k;
+                    (next <= SHARE_PRODUCT as u128).then_some(next)
+                });
+                if bound.is_none() {
+                    return Ok(self.opaque(p.clone()).pow(n as u32));
+                }
+            }
             Ok(p.pow(n as u32))
         } else {
             Ok(self.recip(p)?.pow((-n) as u32))
@@ -349,11 +453,29 @@ impl Context {
         if w == v {
             return true;
         }
-        match &self.vars[w.index()].kind {
-            VarKind::Symbol(_) => false,
-            VarKind::Atom(Atom::Func(_, args)) => args.iter().any(|a| self.poly_depends_on(a, v)),
-            VarKind::Atom(Atom::Root(p, _)) => self.poly_depends_on(p, v),
+        if let VarKind::Symbol(_) = self.vars[v.index()].kind {
+            return self.vars[w.index()].deps.binary_search(&v.0).is_ok();
         }
+        // `v` is an atom: one walk over the atoms below `w`, each visited once (an atom's
+        // arguments were interned before it, so nothing below `v`'s id can contain `v`).
+        let mut seen = vec![false; self.vars.len()];
+        let mut stack = vec![w];
+        while let Some(u) = stack.pop() {
+            if u == v {
+                return true;
+            }
+            if u.0 < v.0 || std::mem::replace(&mut seen[u.index()], true) {
+                continue;
+            }
+            match &self.vars[u.index()].kind {
+                VarKind::Symbol(_) => {}
+                VarKind::Atom(Atom::Func(_, args)) => {
+                    stack.extend(args.iter().flat_map(|a| a.vars()));
+                }
+                VarKind::Atom(Atom::Root(p, _)) => stack.extend(p.vars()),
+            }
+        }
+        false
     }
 
     pub fn poly_depends_on(&self, p: &Poly, v: Var) -> bool {
@@ -363,6 +485,14 @@ impl Context {
     /// d p / d v, through atoms by the chain rule.
     pub fn diff(&mut self, p: &Poly, v: Var) -> Poly {
         let mut memo: HashMap<Var, Poly> = HashMap::new();
+        self.diff_memo(p, v, &mut memo)
+    }
+
+    /// [`Context::diff`] with the derivatives of the atoms met so far: one memo for the
+    /// whole recursion, so an atom reached along many paths is differentiated once, and
+    /// each atom's derivative is shared ([`Context::share`]) rather than expanded into
+    /// every product it enters (issue 18 item 5).
+    fn diff_memo(&mut self, p: &Poly, v: Var, memo: &mut HashMap<Var, Poly>) -> Poly {
         // Every chain-rule term is collected and the sum formed once: adding each term's
         // polynomial to a running sum copies the sum every time, quadratic in its length
         // (minutes for the Hurwitz determinants of a 7th-order loop in six parameters).
@@ -376,7 +506,8 @@ impl Context {
                     Some(d) => d.clone(),
                     None => {
                         let since = self.vars.len();
-                        let d = self.diff_var_atom(w, v);
+                        let d = self.diff_var_atom(w, v, memo);
+                        let d = self.share(d);
                         self.adopt(since, w);
                         memo.insert(w, d.clone());
                         d
@@ -404,7 +535,7 @@ impl Context {
     }
 
     /// d w / d v for a single variable.
-    fn diff_var_atom(&mut self, w: Var, v: Var) -> Poly {
+    fn diff_var_atom(&mut self, w: Var, v: Var, memo: &mut HashMap<Var, Poly>) -> Poly {
         if w == v {
             return Poly::one();
         }
@@ -418,7 +549,7 @@ impl Context {
         match atom {
             Atom::Root(p, k) => {
                 // d P^(1/k) = (1/k) P^(1/k) / P * dP; with w = P^(1/k): w^(1-k) * dP / k.
-                let dp = self.diff(&p, v);
+                let dp = self.diff_memo(&p, v, memo);
                 if k == 1 {
                     return dp;
                 }
@@ -427,7 +558,7 @@ impl Context {
                     .scale(&Rational::new(1, k as i64))
             }
             Atom::Func(f, args) => {
-                let da: Vec<Poly> = args.iter().map(|a| self.diff(a, v)).collect();
+                let da: Vec<Poly> = args.iter().map(|a| self.diff_memo(a, v, memo)).collect();
                 if da.iter().all(|d| d.is_zero()) {
                     return Poly::zero();
                 }
@@ -454,20 +585,21 @@ impl Context {
                         wp.mul(&r)
                     }
                     Func::Atan => {
-                        let d = Poly::one().add(&a.pow(2));
+                        let a2 = self.mul(&a, &a);
+                        let d = Poly::one().add(&a2);
                         self.recip(&d).unwrap_or_else(|_| Poly::zero())
                     }
                     Func::Tanh => Poly::one().sub(&wp.pow(2)),
                     Func::Atan2 => {
                         // d atan2(y, x) = (x dy - y dx) / (x^2 + y^2).
                         let (y, x) = (&args[0], &args[1]);
-                        let num = x.mul(&da[0]).sub(&y.mul(&da[1]));
-                        let den = x.pow(2).add(&y.pow(2));
+                        let num = self.mul(x, &da[0]).sub(&self.mul(y, &da[1]));
+                        let den = self.mul(x, x).add(&self.mul(y, y));
                         let r = self.recip(&den).unwrap_or_else(|_| Poly::zero());
                         return num.mul(&r);
                     }
                 };
-                outer.mul(&da[0])
+                self.mul(&outer, &da[0])
             }
         }
     }
@@ -494,7 +626,8 @@ impl Context {
                 if img == Poly::var(w) {
                     keep.push((w, e));
                 } else {
-                    t = t.mul(&self.powi(&img, e as i64)?);
+                    let power = self.powi(&img, e as i64)?;
+                    t = self.mul(&t, &power);
                 }
             }
             acc = acc.add(&t.mul_term(&keep, &Rational::ONE));
@@ -521,8 +654,9 @@ impl Context {
                 VarKind::Atom(Atom::Root(p, k)) => {
                     let q = self.subs_memo(&p, map, memo)?;
                     if k == 1 {
-                        // The opaque P itself (it appears as P^-1, inverted by powi).
-                        q
+                        // The opaque P itself (inverted by powi where it appears as P^-1),
+                        // opaque again while it is large.
+                        self.share(q)
                     } else {
                         self.root(&q, k)?
                     }
@@ -604,7 +738,8 @@ impl Context {
 
     /// The exact value of `p` when every symbol has an exact value and every atom is
     /// rational there (quotients, and roots that happen to be exact); `None` otherwise (a
-    /// transcendental function, an irrational root, a division by zero).
+    /// transcendental function, an irrational root, a division by zero, or a value of more
+    /// than [`EXACT_BITS`] bits: nested shared subexpressions can be doubly exponential).
     pub fn eval_exact(
         &self,
         p: &Poly,
@@ -638,9 +773,16 @@ impl Context {
                         x
                     }
                 };
-                t = &t * &x?.pow(e)?;
+                let x = x?;
+                if x.bits().saturating_mul(e.unsigned_abs() as u64) > EXACT_BITS {
+                    return None;
+                }
+                t = &t * &x.pow(e)?;
             }
             sum = &sum + &t;
+            if sum.bits() > EXACT_BITS {
+                return None;
+            }
         }
         Some(sum)
     }
@@ -706,11 +848,28 @@ impl Context {
     /// Prints `p` in the given style. Terms are ordered by descending degree, then by the
     /// names of their factors, so the output does not depend on interning order.
     pub fn print(&self, p: &Poly, style: Style) -> String {
-        self.print_with(p, style, &|s: &str| s.to_string())
+        let mut memo = self.printed.take();
+        let s = self.print_memo(p, style, &|s: &str| s.to_string(), &mut memo, usize::MAX);
+        self.printed.replace(memo);
+        s
     }
 
     /// Like [`Context::print`], with symbol names mapped by `name` (for generated code).
     pub fn print_with(&self, p: &Poly, style: Style, name: &dyn Fn(&str) -> String) -> String {
+        self.print_memo(p, style, name, &mut HashMap::new(), usize::MAX)
+    }
+
+    /// The printer with the printed form of every variable met so far: an atom shared by
+    /// many terms (or by other atoms) is printed once per call, not once per path to it.
+    /// Terms after the output has passed `limit` bytes are not printed (the caller elides).
+    fn print_memo(
+        &self,
+        p: &Poly,
+        style: Style,
+        name: &dyn Fn(&str) -> String,
+        memo: &mut PrintMemo,
+        limit: usize,
+    ) -> String {
         if p.is_zero() {
             return match style {
                 Style::Rust => "0.0".into(),
@@ -724,7 +883,7 @@ impl Context {
                 let deg: i64 = m.iter().map(|&(_, e)| e as i64).sum();
                 let mut key: Vec<(String, i32)> = m
                     .iter()
-                    .map(|&(v, e)| (self.print_var(v, Style::Plain, name), -e))
+                    .map(|&(v, e)| (self.print_var_memo(v, Style::Plain, name, memo), -e))
                     .collect();
                 key.sort();
                 (-deg, key, m, c)
@@ -733,7 +892,10 @@ impl Context {
         keyed.sort_by(|a, b| (a.0, &a.1, a.3).cmp(&(b.0, &b.1, b.3)));
         let mut out = String::new();
         for (i, (_, _, m, c)) in keyed.iter().enumerate() {
-            let t = self.print_term(m, c, style, name);
+            if out.len() > limit {
+                break;
+            }
+            let t = self.print_term(m, c, style, name, memo);
             if i == 0 {
                 out.push_str(&t);
             } else if let Some(rest) = t.strip_prefix('-') {
@@ -753,6 +915,7 @@ impl Context {
         c: &Rational,
         style: Style,
         name: &dyn Fn(&str) -> String,
+        memo: &mut PrintMemo,
     ) -> String {
         let neg = c.is_negative();
         let c = c.abs();
@@ -769,7 +932,7 @@ impl Context {
         let mut pos: Vec<(String, i32)> = Vec::new();
         let mut negf: Vec<(String, i32)> = Vec::new();
         for &(v, e) in m.iter() {
-            let s = self.print_var(v, style, name);
+            let s = self.print_var_memo(v, style, name, memo);
             if e > 0 {
                 pos.push((s, e));
             } else {
@@ -853,13 +1016,44 @@ impl Context {
 
     /// One variable as a printable factor (atoms parenthesised as needed).
     pub fn print_var(&self, v: Var, style: Style, name: &dyn Fn(&str) -> String) -> String {
+        self.print_var_memo(v, style, name, &mut HashMap::new())
+    }
+
+    fn print_var_memo(
+        &self,
+        v: Var,
+        style: Style,
+        name: &dyn Fn(&str) -> String,
+        memo: &mut PrintMemo,
+    ) -> String {
+        if let Some(s) = memo.get(&(v, style)) {
+            return s.clone();
+        }
+        let s = self.print_var_new(v, style, name, memo);
+        memo.insert((v, style), s.clone());
+        s
+    }
+
+    fn print_var_new(
+        &self,
+        v: Var,
+        style: Style,
+        name: &dyn Fn(&str) -> String,
+        memo: &mut PrintMemo,
+    ) -> String {
+        // An atom's argument longer than PRINT_ARGUMENT is elided: a subexpression shared
+        // at every level of a nested chain would otherwise print exponentially long.
+        let mut arg = |p: &Poly| {
+            let full = self.print_memo(p, style, name, memo, PRINT_ARGUMENT);
+            elide(full)
+        };
         match &self.vars[v.index()].kind {
             VarKind::Symbol(s) => match style {
                 Style::Latex => latex_name(s),
                 _ => name(s),
             },
             VarKind::Atom(Atom::Root(p, k)) => {
-                let inner = self.print_with(p, style, name);
+                let inner = arg(p);
                 match (style, k) {
                     (_, 1) => format!("({inner})"),
                     (Style::Plain | Style::Decimal, 2) => format!("sqrt({inner})"),
@@ -872,10 +1066,7 @@ impl Context {
                 }
             }
             VarKind::Atom(Atom::Func(f, args)) => {
-                let a: Vec<String> = args
-                    .iter()
-                    .map(|a| self.print_with(a, style, name))
-                    .collect();
+                let a: Vec<String> = args.iter().map(&mut arg).collect();
                 match style {
                     Style::Plain | Style::Decimal => format!("{}({})", f.name(), a.join(", ")),
                     Style::Rust => match f {

@@ -89,8 +89,12 @@ impl IrEnv {
             pi,
             origins: RefCell::new(BTreeMap::new()),
         };
+        // A let is a shared subexpression: a large value is kept as one atom, so that a
+        // chain of lets each using the previous one grows with the chain, not exponentially
+        // (issue 18 item 5).
         for l in &model.lets {
             let p = env.convert(ctx, &l.expr)?;
+            let p = ctx.share(p);
             env.lets.push(p);
         }
         Ok(env)
@@ -129,7 +133,7 @@ impl IrEnv {
                 match op {
                     BinOp::Add => pa.add(&pb),
                     BinOp::Sub => pa.sub(&pb),
-                    BinOp::Mul => pa.mul(&pb),
+                    BinOp::Mul => ctx.mul(&pa, &pb),
                     BinOp::Div => ctx.div(&pa, &pb).map_err(|err| (err, b.span))?,
                     BinOp::Pow => {
                         let r = pb

@@ -154,6 +154,17 @@ impl Rational {
         }
     }
 
+    /// Bits of the numerator and the denominator together (a size, for budgets).
+    pub fn bits(&self) -> u64 {
+        match self {
+            Rational::Small(n, d) => {
+                (128 - n.unsigned_abs().leading_zeros() + 128 - d.unsigned_abs().leading_zeros())
+                    as u64
+            }
+            Rational::Big(b) => b.numer().bits() + b.denom().bits(),
+        }
+    }
+
     pub fn is_zero(&self) -> bool {
         matches!(self, Rational::Small(0, _))
     }

@@ -195,3 +195,144 @@ proptest::proptest! {
         proptest::prop_assert_eq!(ctx.diff(&whole, xv), by_parts);
     }
 }
+
+/// The chain `a' = (a + q)^2 x + sin(a) a` of `levels` levels from `a = x`, its d/dx, and
+/// the sizes: atoms after building it, atoms after differentiating, printed length of d/dx.
+fn shared_chain(levels: usize) -> (Context, Poly, Poly, [usize; 3]) {
+    let (mut ctx, x, _) = setup();
+    let xv = ctx.lookup("x").unwrap();
+    let q = Poly::var(ctx.symbol("q"));
+    let mut a = x.clone();
+    for _ in 0..levels {
+        let s = ctx.func(Func::Sin, vec![a.clone()]).unwrap();
+        let square = ctx.powi(&a.add(&q), 2).unwrap();
+        let t1 = ctx.mul(&square, &x);
+        let t2 = ctx.mul(&s, &a);
+        a = ctx.share(t1.add(&t2));
+    }
+    assert!(a.len() <= SHARE_TERMS, "{} terms", a.len());
+    let built = ctx.len();
+    let d = ctx.diff(&a, xv);
+    let differentiated = ctx.len();
+    let printed = ctx.print(&d, Style::Plain).len();
+    (ctx, a, d, [built, differentiated, printed])
+}
+
+/// Issue 18 item 5: a chain of subexpressions, each level using the previous one three
+/// times, grows linearly with its length through construction, differentiation and
+/// printing (doubling the chain at most about doubles every size; expanded, each level
+/// would multiply them), and keeps its value and derivative: both are checked against
+/// the same recursion run in f64 with forward-mode derivatives.
+#[test]
+fn nested_shared_subexpressions_grow_linearly_and_keep_their_values() {
+    use crate::numeric::math;
+    const LEVELS: usize = 40;
+    let (_, _, _, half) = shared_chain(LEVELS / 2);
+    let (ctx, a, d, whole) = shared_chain(LEVELS);
+    for k in 0..3 {
+        assert!(
+            whole[k] <= 3 * half[k],
+            "size {k}: {} at {LEVELS} levels, {} at half",
+            whole[k],
+            half[k]
+        );
+    }
+    assert!(whole[1] < 20 * LEVELS, "{} atoms", whole[1]);
+
+    let (xv, qv) = (ctx.lookup("x").unwrap(), ctx.lookup("q").unwrap());
+    let (px, pq) = (0.3, 0.2);
+    let (mut v, mut dv) = (px, 1.0);
+    for _ in 0..LEVELS {
+        let (s, c) = (math::sin(v), math::cos(v));
+        let w = v + pq;
+        let next = w * w * px + s * v;
+        dv = 2.0 * w * dv * px + w * w + c * dv * v + s * dv;
+        v = next;
+    }
+    let at = |w: Var| {
+        if w == xv {
+            Some(px)
+        } else if w == qv {
+            Some(pq)
+        } else {
+            None
+        }
+    };
+    let (got, dgot) = (ctx.eval_f64(&a, &at), ctx.eval_f64(&d, &at));
+    assert!((got - v).abs() <= 1e-12 * v.abs().max(1.0), "{got} vs {v}");
+    assert!(
+        (dgot - dv).abs() <= 1e-9 * dv.abs().max(1.0),
+        "{dgot} vs {dv}"
+    );
+}
+
+/// A doubly exponential exact value is refused, not computed: ((q + 1)^2)^2... thirty
+/// levels deep at q = 1 has 2^30 bits.
+#[test]
+fn exact_evaluation_gives_up_on_huge_values() {
+    let mut ctx = Context::new();
+    let qv = ctx.symbol("q");
+    let mut a = Poly::var(qv);
+    for _ in 0..30 {
+        let sq = ctx.powi(&a.add(&Poly::one()), 2).unwrap();
+        a = ctx.share(sq);
+    }
+    assert_eq!(ctx.eval_exact(&a, &|_| Some(Rational::ONE)), None);
+    // A few levels are still exact: ((1 + 1)^2 + 1)^2 = 25.
+    let two = ctx.powi(&Poly::var(qv).add(&Poly::one()), 2).unwrap();
+    let b = ctx.powi(&two.add(&Poly::one()), 2).unwrap();
+    assert_eq!(
+        ctx.eval_exact(&b, &|_| Some(Rational::ONE)),
+        Some(Rational::int(25))
+    );
+}
+
+/// Random polynomials in three symbols, as (exponents, coefficient) lists.
+fn random_poly(ctx: &mut Context, terms: &[(u32, u32, u32, i64)]) -> Poly {
+    let v: Vec<Poly> = ["x", "y", "z"]
+        .iter()
+        .map(|n| Poly::var(ctx.symbol(n)))
+        .collect();
+    terms.iter().fold(Poly::zero(), |acc, &(i, j, k, c)| {
+        acc.add(
+            &v[0]
+                .pow(i)
+                .mul(&v[1].pow(j))
+                .mul(&v[2].pow(k))
+                .scale(&Rational::int(c)),
+        )
+    })
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+
+    /// Sharing is exact: a product whose operands [`Context::mul`] keeps opaque, and a
+    /// shared power, have the values of the expanded product and power at every rational
+    /// point; and substituting into a shared polynomial gives exactly (as a polynomial)
+    /// what substituting into the expanded one gives, so results that end small are in
+    /// the same canonical form as without sharing.
+    #[test]
+    fn shared_products_and_powers_are_exact(
+        ta in proptest::collection::vec((0u32..9, 0u32..9, 0u32..3, -9i64..10), 70..90),
+        tb in proptest::collection::vec((0u32..9, 0u32..9, 0u32..3, -9i64..10), 70..90),
+        pt in proptest::collection::vec((-5i64..6, 1i64..4), 3),
+    ) {
+        let mut ctx = Context::new();
+        let a = random_poly(&mut ctx, &ta);
+        let b = random_poly(&mut ctx, &tb);
+        proptest::prop_assume!(a.len() * b.len() > SHARE_PRODUCT);
+        let shared = ctx.mul(&a, &b);
+        proptest::prop_assert!(shared.len() < a.len() * b.len());
+        let power = ctx.powi(&a, 3).unwrap();
+        let vars: Vec<Var> = ["x", "y", "z"].iter().map(|n| ctx.lookup(n).unwrap()).collect();
+        let value = |w: Var| vars.iter().position(|&v| v == w).map(|k| Rational::new(pt[k].0, pt[k].1));
+        proptest::prop_assert_eq!(ctx.eval_exact(&shared, &value), ctx.eval_exact(&a.mul(&b), &value));
+        proptest::prop_assert_eq!(ctx.eval_exact(&power, &value), ctx.eval_exact(&a.pow(3), &value));
+        // x = 0 and y = 0 leave a polynomial in z of degree < 3 times ...: small.
+        let map: BTreeMap<Var, Poly> = [(vars[0], Poly::zero()), (vars[1], Poly::zero())].into();
+        let by_share = ctx.subs(&shared, &map).unwrap();
+        let expanded = ctx.subs(&a.mul(&b), &map).unwrap();
+        proptest::prop_assert_eq!(by_share, expanded);
+    }
+}
