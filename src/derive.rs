@@ -14,6 +14,7 @@ use crate::cas::{
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
+use crate::numeric::sort::CompactSort;
 use std::collections::BTreeMap;
 
 mod json;
@@ -1294,7 +1295,7 @@ fn basis_expansion(ctx: &Context, m: &Matrix<Poly>) -> (Vec<Mono>, Vec<Vec<Basis
         .iter()
         .flat_map(|p| p.terms().iter().map(|t| t.0.clone()))
         .collect();
-    monos.sort();
+    monos.compact_sort();
     monos.dedup();
     let key = |mono: &Mono| {
         let deg: i64 = mono.iter().map(|&(_, e)| e as i64).sum();
@@ -1304,7 +1305,7 @@ fn basis_expansion(ctx: &Context, m: &Matrix<Poly>) -> (Vec<Mono>, Vec<Vec<Basis
         )
     };
     let mut keyed: Vec<_> = monos.into_iter().map(|mo| (key(&mo), mo)).collect();
-    keyed.sort_by(|a, b| a.0.cmp(&b.0));
+    keyed.compact_sort_by(|a, b| a.0.cmp(&b.0));
     let basis: Vec<Mono> = keyed.into_iter().map(|(_, mo)| mo).collect();
     let index: BTreeMap<&Mono, usize> = basis.iter().enumerate().map(|(i, mo)| (mo, i)).collect();
     let rows = (0..m.rows)
@@ -1317,7 +1318,7 @@ fn basis_expansion(ctx: &Context, m: &Matrix<Poly>) -> (Vec<Mono>, Vec<Vec<Basis
                         .iter()
                         .map(|(mo, c)| (index[mo], c.clone()))
                         .collect();
-                    e.sort_by_key(|t| t.0);
+                    e.compact_sort_by_key(|t| t.0);
                     e
                 })
                 .collect()

@@ -12,6 +12,7 @@ pub use names::{did_you_mean, edit_distance};
 
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
+use crate::numeric::sort::CompactSort;
 use crate::syntax::ast::{self, DesignItem, MatrixLit, ModelItem, SignalKind};
 use crate::syntax::limits::{MAX_DECLS, MAX_ORDER, MAX_PARAMS, MAX_STATES};
 use num_rational::BigRational;
@@ -26,7 +27,7 @@ pub fn check(file: &ast::File) -> Result<ir::Spec, Diagnostics> {
         Some(spec) if !cx.diags.iter().any(Diagnostic::is_error) => Ok(spec),
         _ => {
             cx.diags
-                .sort_by_key(|d| d.primary_span().unwrap_or_default());
+                .compact_sort_by_key(|d| d.primary_span().unwrap_or_default());
             Err(cx.diags)
         }
     }
@@ -899,7 +900,7 @@ impl Checker {
                 if let Some(e) = e {
                     collect_lets(e, &mut d);
                 }
-                d.sort_unstable();
+                d.compact_sort();
                 d.dedup();
                 d
             })

@@ -37,6 +37,7 @@ pub mod progress;
 
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
+use crate::numeric::sort::CompactSort;
 use num_traits::ToPrimitive;
 use std::io;
 
@@ -577,7 +578,7 @@ fn signals(math: &Math, model: &Model, scenario: &Scenario) -> Vec<Signal> {
             },
             SignalShape::Table(points) => {
                 let mut p = points.clone();
-                p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                p.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
                 Signal::Table(p)
             }
             SignalShape::Dryden {
@@ -1213,7 +1214,7 @@ pub fn outline(spec: &Spec, scenario: &Scenario, options: &SimOptions) -> Trace 
                 .filter(|l| l.rate.is_some() && l.state < model.states.len())
                 .map(|l| l.state)
                 .collect();
-            v.sort_unstable();
+            v.compact_sort();
             v.dedup();
             v
         },

@@ -8,6 +8,7 @@ mod lower;
 pub(crate) mod tokens;
 
 use crate::diag::{Diagnostic, Span};
+use crate::numeric::sort::CompactSort;
 use pest::Parser;
 
 #[derive(pest_derive::Parser)]
@@ -176,7 +177,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let expected = match &e.variant {
         ErrorVariant::ParsingError { positives, .. } => {
             let mut names: Vec<&str> = positives.iter().filter_map(|r| describe(*r)).collect();
-            names.sort_unstable();
+            names.compact_sort();
             names.dedup();
             names
         }

@@ -22,6 +22,7 @@ pub mod work;
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::numeric::math;
+use crate::numeric::sort::CompactSort;
 use basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use eps::Region;
 use num_rational::BigRational;
@@ -456,7 +457,7 @@ fn optimised_design(
         })
         .collect();
     // Best first; ties keep the search's order (sparsest staircases first).
-    candidates.sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
+    candidates.compact_sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
     // The scouting ranked the candidates; the best few are searched to the end.
     for c in candidates.iter_mut().take(FINALISTS) {
         if c.free.1 >= 1e6 {
@@ -469,7 +470,7 @@ fn optimised_design(
             c.free = (x.iter().map(|&v| math::exp(v)).collect(), v);
         }
     }
-    candidates.sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
+    candidates.compact_sort_by(|a, b| a.free.1.total_cmp(&b.free.1));
     let rule = |limits: bool| Rule::Optimised {
         gain_bound: bound,
         limits,
@@ -553,7 +554,7 @@ fn optimised_design(
                 // Another run limits this design: the test has learnt it; once more.
             }
         }
-        passing.sort_by(|a, b| a.0.total_cmp(&b.0));
+        passing.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
         if let Some(found) = settle(
             passing.into_iter().map(|(_, st, e)| (st, e)).collect(),
             &rule(true),

@@ -9,6 +9,7 @@ use super::poly::{Mono, Poly, Var};
 use super::rational::Rational;
 use crate::ir::Func;
 use crate::numeric::math;
+use crate::numeric::sort::CompactSort;
 use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
@@ -223,7 +224,7 @@ impl Context {
                 deps.extend_from_slice(&self.vars[w.index()].deps);
             }
         }
-        deps.sort_unstable();
+        deps.compact_sort();
         deps.dedup();
         let v = Var(self.vars.len() as u32);
         self.vars.push(VarInfo {
@@ -885,11 +886,11 @@ impl Context {
                     .iter()
                     .map(|&(v, e)| (self.print_var_memo(v, Style::Plain, name, memo), -e))
                     .collect();
-                key.sort();
+                key.compact_sort();
                 (-deg, key, m, c)
             })
             .collect();
-        keyed.sort_by(|a, b| (a.0, &a.1, a.3).cmp(&(b.0, &b.1, b.3)));
+        keyed.compact_sort_by(|a, b| (a.0, &a.1, a.3).cmp(&(b.0, &b.1, b.3)));
         let mut out = String::new();
         for (i, (_, _, m, c)) in keyed.iter().enumerate() {
             if out.len() > limit {
@@ -939,8 +940,8 @@ impl Context {
                 negf.push((s, -e));
             }
         }
-        pos.sort();
-        negf.sort();
+        pos.compact_sort();
+        negf.compact_sort();
         let sign = if neg { "-" } else { "" };
         match style {
             Style::Plain | Style::Rust | Style::Decimal => {

@@ -7,6 +7,7 @@ use super::rust::{array, comment, f64_lit, str_lit};
 use super::{DesignSummary, SIM_CORE};
 use crate::diag::Diagnostic;
 use crate::ir::{SignalShape, Spec};
+use crate::numeric::sort::CompactSort;
 use crate::sim::{
     self,
     core::{Math, Method},
@@ -149,7 +150,7 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
                 ),
                 Some(SignalShape::Table(points)) => {
                     let mut p = points.clone();
-                    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    p.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
                     let items: Vec<String> = p
                         .iter()
                         .map(|(t, v)| format!("({}, {})", f64_lit(*t), f64_lit(*v)))

@@ -3,6 +3,7 @@
 //! produces strings; never touches the terminal itself.
 
 use super::{Diagnostic, Severity, Span};
+use crate::numeric::sort::CompactSort;
 use codespan_reporting::diagnostic as cs;
 use codespan_reporting::files;
 use codespan_reporting::term::{self, Config, Styles, StylesWriter, termcolor};
@@ -98,7 +99,7 @@ fn stand_in(c: char) -> Option<char> {
 
 impl<'s> Shown<'s> {
     fn new(name: &'s str, source: &'s str, points: &mut Vec<usize>) -> Shown<'s> {
-        points.sort_unstable();
+        points.compact_sort();
         points.dedup();
         let mut shown = Shown {
             name,

@@ -1027,6 +1027,7 @@ impl<P: Plant> Rhs for ClosedLoop<'_, P> {
 /// the copies of a vector routine for the small closed loops robc usually simulates, with
 /// the size known at compile time so that the loops unroll. Each routine reads
 /// `N == 0` as "any size" and then takes the size from its argument.
+#[cfg(not(target_arch = "wasm32"))]
 macro_rules! by_size {
     ($n:expr, $N:ident => $body:expr) => {
         by_size!(@arms $n, $N, $body; 1 2 3 4 5 6 7 8)
@@ -1043,6 +1044,16 @@ macro_rules! by_size {
             }
         }
     };
+}
+
+/// In WebAssembly, size over speed: one copy, for any size (the same arithmetic in the
+/// same order, so the same bits).
+#[cfg(target_arch = "wasm32")]
+macro_rules! by_size {
+    ($n:expr, $N:ident => $body:expr) => {{
+        const $N: usize = 0;
+        $body
+    }};
 }
 
 /// Factors `a` in place (L unit lower, U upper, row swaps in `piv`). Returns false if a

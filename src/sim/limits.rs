@@ -7,6 +7,7 @@
 
 use crate::diag::Diagnostics;
 use crate::ir::{Limits, Scenario, Spec};
+use crate::numeric::sort::CompactSort;
 use crate::sim::core::{self, Plant};
 use crate::sim::{
     MathLib, SimOptions, WithJacobian, eval, loop_config, run_points, settings, validate,
@@ -517,7 +518,7 @@ impl<'a> LimitSearch<'a> {
         }
         if all {
             // Worst first; equal ratios keep the earlier order (stable sort).
-            ratios.sort_by(|a, b| b.1.total_cmp(&a.1));
+            ratios.compact_sort_by(|a, b| b.1.total_cmp(&a.1));
             // The screening keeps its length: its worst runs, worst first.
             let keep = order.len();
             *self.screen.borrow_mut() = ratios.iter().map(|r| r.0).take(keep).collect();

@@ -7,6 +7,7 @@
 
 use super::ast;
 use crate::diag::Span;
+use crate::numeric::sort::CompactSort;
 use std::collections::BTreeSet;
 
 /// The tokens of `src`, using its syntax tree when it parsed (without one, strings are found
@@ -16,7 +17,7 @@ pub(crate) fn lex_file(src: &str, file: Option<&ast::File>) -> Vec<Tok> {
     if let Some(f) = file {
         f.visit(&mut marks);
     }
-    marks.opaque.sort();
+    marks.opaque.compact_sort();
     lex(src, &marks.opaque, &marks.unary, file.is_none())
 }
 

@@ -9,6 +9,7 @@ use super::hurwitz;
 use super::staircase::Staircase;
 use super::work::{Stage, Work};
 use crate::numeric::math;
+use crate::numeric::sort::CompactSort;
 
 /// A* evaluated at one q: `cols[k][row]`.
 #[derive(Clone, Debug)]
@@ -137,7 +138,7 @@ pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
         );
     }
     breaks.push(0.0);
-    breaks.sort_by(f64::total_cmp);
+    breaks.compact_sort_by(f64::total_cmp);
     breaks.dedup();
     let test = |e: f64| hurwitz::is_hurwitz(&combine(lead, rest, e));
     let mut out: Vec<Span> = Vec::new();
@@ -183,7 +184,7 @@ pub fn intersect(a: &[Span], b: &[Span]) -> Vec<Span> {
             }
         }
     }
-    out.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out.compact_sort_by(|x, y| x.0.total_cmp(&y.0));
     out
 }
 
@@ -333,7 +334,7 @@ pub fn nelder_mead(
         simplex.push((x, v));
     }
     for _ in 0..max_iter {
-        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        simplex.compact_sort_by(|a, b| a.1.total_cmp(&b.1));
         let spread = (simplex[n].1 - simplex[0].1).abs();
         if spread <= 1e-12 * simplex[0].1.abs().max(1e-12) {
             break;
@@ -374,7 +375,7 @@ pub fn nelder_mead(
             }
         }
     }
-    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+    simplex.compact_sort_by(|a, b| a.1.total_cmp(&b.1));
     simplex.into_iter().next()
 }
 

@@ -9,6 +9,7 @@
 //! the controllable subspace; in a basis that completes it, A~ is block upper triangular and
 //! the uncontrollable modes are the eigenvalues of its lower right block.
 
+use crate::numeric::sort::CompactSort;
 use nalgebra::Complex;
 
 /// The modes of the single-input pair (a, b) (a row-major n x n) that b cannot move, by the
@@ -83,7 +84,7 @@ pub fn uncontrollable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>>
         return Vec::new();
     };
     let mut modes: Vec<Complex<f64>> = eigs.iter().map(|&(re, im)| Complex::new(re, im)).collect();
-    modes.sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
+    modes.compact_sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
     modes
 }
 

@@ -10,6 +10,7 @@ use super::linalg;
 use super::positivity::{Limits, Positivity, prove_positive};
 use super::work::{Stage, Work};
 use crate::cas::interval::{Interval, IntervalBox};
+use crate::numeric::sort::CompactSort;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
 use std::cell::RefCell;
@@ -407,7 +408,7 @@ fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRatio
             }
         }
     }
-    out.sort_by(|a, b| {
+    out.compact_sort_by(|a, b| {
         let key = |v: &Vec<BigRational>| {
             let nnz = v.iter().filter(|x| !x.is_zero()).count();
             let max = v
