@@ -311,3 +311,113 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
         }
     }
 }
+
+/// One let of [`nested_lets_derive_in_time_and_linearise_right`]: `op(a_j, a_k) + x / 2`.
+#[derive(Clone, Copy, Debug)]
+struct Let {
+    op: usize,
+    j: usize,
+    k: usize,
+}
+
+impl Let {
+    fn source(&self, i: usize) -> String {
+        let (j, k) = (self.j, self.k);
+        let body = match self.op {
+            0 => format!("sin(a{j}) * a{k}"),
+            1 => format!("cos(a{j}) + a{k} * q"),
+            2 => format!("(a{j} + q)^2 - q^2"),
+            3 => format!("a{j} * a{k}"),
+            4 => format!("a{j} / (1 + a{k}^2)"),
+            _ => format!("exp(-a{j}^2) * a{k}"),
+        };
+        format!("  let a{i} = {body} + x / 2\n")
+    }
+
+    /// Value and d/dx of this let from those of the earlier ones (forward mode in f64).
+    fn eval(&self, v: &[(f64, f64)], q: f64) -> (f64, f64) {
+        use robc::numeric::math::{cos, exp, sin};
+        let ((a, da), (b, db)) = (v[self.j], v[self.k]);
+        let (value, d) = match self.op {
+            0 => (sin(a) * b, cos(a) * da * b + sin(a) * db),
+            1 => (cos(a) + b * q, -sin(a) * da + db * q),
+            2 => ((a + q) * (a + q) - q * q, 2.0 * (a + q) * da),
+            3 => (a * b, da * b + a * db),
+            4 => {
+                let den = 1.0 + b * b;
+                (a / den, da / den - a * 2.0 * b * db / (den * den))
+            }
+            _ => {
+                let g = exp(-a * a);
+                (g * b, -2.0 * a * da * g * b + g * db)
+            }
+        };
+        (value + 0.5 * x_at_op(), d + 0.5)
+    }
+}
+
+/// The operating point's x in [`nested_lets_derive_in_time_and_linearise_right`].
+fn x_at_op() -> f64 {
+    0.1
+}
+
+/// Issue 18 item 5, as a generator: chains of 12 to 40 lets, each built from one or two of
+/// the previous ones (sin, cos, products, squares, quotients, exponentials), so that the
+/// expanded expressions grow exponentially with the chain. Each derivation ends under a
+/// watchdog, every rejection carries a registered code, and the exact linearisation
+/// d(der v)/dx = -q + 0.001 d a_N/dx at the operating point agrees, at three points of Q,
+/// with the same chain differentiated in f64 by forward mode.
+#[test]
+fn nested_lets_derive_in_time_and_linearise_right() {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    for _ in 0..16 {
+        let count = 12 + rng.below(29);
+        let lets: Vec<Let> = (1..=count)
+            .map(|i| Let {
+                op: rng.below(6),
+                j: i - 1,
+                k: i - 1 - rng.below(i.min(3)),
+            })
+            .collect();
+        let body: String = lets
+            .iter()
+            .enumerate()
+            .map(|(i, l)| l.source(i + 1))
+            .collect();
+        let src = format!(
+            "model m {{\n  uncertain q in [0.5, 1]\n  state x\n  state v\n  input u\n  \
+             output x\n  let a0 = x\n{body}  der x = v\n  der v = -q * x - v + u + 0.001 * a{count}\n  \
+             operating point {{ x = {}, v = 0, u = 0 }}\n}}\ndesign {{ track x order 1 }}\n",
+            x_at_op()
+        );
+        let spec = robc::check("lets.rt", &src).unwrap_or_else(|d| panic!("{src}\n{d:?}"));
+        let derived = within(&src, 60, move || robc::derive::derive(&spec));
+        let d = match derived {
+            Ok(d) => d,
+            Err(diags) => {
+                for e in &diags {
+                    assert!(
+                        robc::diag::codes::lookup(e.code).is_some(),
+                        "{}: {src}",
+                        e.code
+                    );
+                }
+                continue;
+            }
+        };
+        for q in [0.5, 0.75, 1.0] {
+            let mut values = vec![(x_at_op(), 1.0)];
+            for l in &lets {
+                let next = l.eval(&values, q);
+                values.push(next);
+            }
+            let want = -q + 0.001 * values[count].1;
+            let entry = d.numeric.a.get(1, 0);
+            let got = d.ctx.eval_f64(entry, &|v| (v == d.params[0]).then_some(q));
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "q = {q}: exact {got}, forward mode {want}\n{src}"
+            );
+        }
+    }
+}

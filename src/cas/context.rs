@@ -76,6 +76,19 @@ impl fmt::Display for CasError {
 
 impl std::error::Error for CasError {}
 
+/// `m` with the exponent of its `i`-th factor lowered by one (the factor dropped at 1).
+fn without_one(m: &Mono, i: usize) -> Mono {
+    let mut rest = Mono::new();
+    for (j, &(u, k)) in m.iter().enumerate() {
+        if j != i {
+            rest.push((u, k));
+        } else if k != 1 {
+            rest.push((u, k - 1));
+        }
+    }
+    rest
+}
+
 /// The printed form of each (variable, style) met in one call of the printer.
 type PrintMemo = HashMap<(Var, Style), String>;
 
@@ -103,14 +116,16 @@ pub const MAX_EXPONENT: i64 = 64;
 
 /// Terms above which a let's value, an atom's derivative or a substituted shared
 /// subexpression is kept as one opaque atom ([`Context::share`]) instead of expanded
-/// into its users (issue 18 item 5). Far above any example's expressions, so their
-/// printed forms are unchanged.
-pub const SHARE_TERMS: usize = 128;
+/// into its users (issue 18 item 5). Above the examples' expressions, so their reports
+/// are unchanged; each atom's polynomial stays small, so that many of them (a long chain
+/// of lets makes thousands) fit in memory: at 128 terms and 4096 products, a chain of 30
+/// random lets reached 16 GB.
+pub const SHARE_TERMS: usize = 32;
 
 /// Term products above which [`Context::mul`] and [`Context::powi`] keep their operands
 /// opaque: the expanded product of nested shared subexpressions grows exponentially with
 /// the nesting, `(a + q)^2` ten levels deep is a polynomial of degree 1024.
-pub const SHARE_PRODUCT: usize = 4096;
+pub const SHARE_PRODUCT: usize = 256;
 
 /// Bits of numerator and denominator beyond which [`Context::eval_exact`] gives up.
 pub const EXACT_BITS: u64 = 1 << 16;
@@ -139,6 +154,11 @@ pub struct Context {
     /// symbols' own): an atom is immutable once interned, so its text is too, and a
     /// report that prints many entries sharing deep atoms prints each atom once.
     printed: RefCell<PrintMemo>,
+    /// d w / d v of every atom w differentiated so far, per variable v: an atom never
+    /// changes once interned, so neither does its derivative, and the many polynomials of
+    /// one model (the entries of A, the basis functions of A** and their gradients) share
+    /// their atoms' derivatives instead of forming them once per call.
+    derivatives: HashMap<Var, HashMap<Var, Poly>>,
 }
 
 impl Context {
@@ -485,8 +505,10 @@ impl Context {
 
     /// d p / d v, through atoms by the chain rule.
     pub fn diff(&mut self, p: &Poly, v: Var) -> Poly {
-        let mut memo: HashMap<Var, Poly> = HashMap::new();
-        self.diff_memo(p, v, &mut memo)
+        let mut memo = self.derivatives.remove(&v).unwrap_or_default();
+        let d = self.diff_memo(p, v, &mut memo);
+        self.derivatives.insert(v, memo);
+        d
     }
 
     /// [`Context::diff`] with the derivatives of the atoms met so far: one memo for the
@@ -498,9 +520,21 @@ impl Context {
         // polynomial to a running sum copies the sum every time, quadratic in its length
         // (minutes for the Hurwitz determinants of a 7th-order loop in six parameters).
         let mut acc: Vec<(Mono, Rational)> = Vec::new();
+        // A long polynomial multiplies each factor's derivative into many terms: past
+        // SHARE_PRODUCT term products the derivative enters as one atom (formed once here).
+        let many = p.len();
+        let mut opaque: HashMap<Var, Poly> = HashMap::new();
         for (m, c) in p.terms() {
             for (i, &(w, e)) in m.iter().enumerate() {
                 if !self.depends_on(w, v) {
+                    continue;
+                }
+                if let Some(d) = opaque.get(&w) {
+                    let rest = without_one(m, i);
+                    acc.extend(
+                        d.mul_term(&rest, &(c * &Rational::int(e as i64)))
+                            .into_terms(),
+                    );
                     continue;
                 }
                 let dw = match memo.get(&w) {
@@ -517,17 +551,15 @@ impl Context {
                 if dw.is_zero() {
                     continue;
                 }
+                let dw = if many.saturating_mul(dw.len()) > SHARE_PRODUCT {
+                    let d = self.opaque(dw);
+                    opaque.insert(w, d.clone());
+                    d
+                } else {
+                    dw
+                };
                 // c * e * w^(e-1) * (other factors) * dw
-                let mut rest: Mono = Mono::new();
-                for (j, &(u, k)) in m.iter().enumerate() {
-                    if j == i {
-                        if k != 1 {
-                            rest.push((u, k - 1));
-                        }
-                    } else {
-                        rest.push((u, k));
-                    }
-                }
+                let rest = without_one(m, i);
                 let coef = c * &Rational::int(e as i64);
                 acc.extend(dw.mul_term(&rest, &coef).into_terms());
             }
@@ -618,7 +650,10 @@ impl Context {
         map: &BTreeMap<Var, Poly>,
         memo: &mut HashMap<Var, Poly>,
     ) -> Result<Poly, CasError> {
-        let mut acc = Poly::zero();
+        // The terms' images are collected and combined once (adding each to a running sum
+        // is quadratic in the length), and an image of more than SHARE_TERMS terms enters
+        // as one atom, so that the result has at most as many terms as `p`.
+        let mut acc: Vec<(Mono, Rational)> = Vec::new();
         for (m, c) in p.terms() {
             let mut t = Poly::constant(c.clone());
             let mut keep = Mono::new();
@@ -631,9 +666,10 @@ impl Context {
                     t = self.mul(&t, &power);
                 }
             }
-            acc = acc.add(&t.mul_term(&keep, &Rational::ONE));
+            let t = self.share(t);
+            acc.extend(t.mul_term(&keep, &Rational::ONE).into_terms());
         }
-        Ok(acc)
+        Ok(Poly::from_terms(acc))
     }
 
     fn subs_var(
