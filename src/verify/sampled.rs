@@ -801,7 +801,14 @@ fn box_proven(
         return false;
     };
     // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
-    for (chunk, first) in derivs.chunks(4).zip((0..).step_by(4)) {
+    // In WebAssembly one pass per parameter, so that the dual-number code has one copy
+    // (35 KB for four): the components of a dual number never mix, so the bits are the
+    // same (every example's report is identical either way).
+    let per_pass = if cfg!(target_arch = "wasm32") { 1 } else { 4 };
+    for (chunk, first) in derivs.chunks(per_pass).zip((0..).step_by(per_pass)) {
+        #[cfg(target_arch = "wasm32")]
+        let slopes = slopes::<1>(&at, &bt, chunk, r, gains, timing, m);
+        #[cfg(not(target_arch = "wasm32"))]
         let slopes = match chunk.len() {
             1 => slopes::<1>(&at, &bt, chunk, r, gains, timing, m),
             2 => slopes::<2>(&at, &bt, chunk, r, gains, timing, m),
