@@ -529,17 +529,9 @@ impl Context {
                 if !self.depends_on(w, v) {
                     continue;
                 }
-                if let Some(d) = opaque.get(&w) {
-                    let rest = without_one(m, i);
-                    acc.extend(
-                        d.mul_term(&rest, &(c * &Rational::int(e as i64)))
-                            .into_terms(),
-                    );
-                    continue;
-                }
-                let dw = match memo.get(&w) {
-                    Some(d) => d.clone(),
-                    None => {
+                let dw = match (opaque.get(&w), memo.get(&w)) {
+                    (Some(d), _) | (None, Some(d)) => d.clone(),
+                    (None, None) => {
                         let since = self.vars.len();
                         let d = self.diff_var_atom(w, v, memo);
                         let d = self.share(d);
@@ -551,7 +543,7 @@ impl Context {
                 if dw.is_zero() {
                     continue;
                 }
-                let dw = if many.saturating_mul(dw.len()) > SHARE_PRODUCT {
+                let dw = if dw.len() > 1 && many.saturating_mul(dw.len()) > SHARE_PRODUCT {
                     let d = self.opaque(dw);
                     opaque.insert(w, d.clone());
                     d
@@ -652,7 +644,7 @@ impl Context {
     ) -> Result<Poly, CasError> {
         // The terms' images are collected and combined once (adding each to a running sum
         // is quadratic in the length), and an image of more than SHARE_TERMS terms enters
-        // as one atom, so that the result has at most as many terms as `p`.
+        // as one atom, so that each term of `p` gives at most SHARE_TERMS terms.
         let mut acc: Vec<(Mono, Rational)> = Vec::new();
         for (m, c) in p.terms() {
             let mut t = Poly::constant(c.clone());
@@ -1056,6 +1048,7 @@ impl Context {
         self.print_var_memo(v, style, name, &mut HashMap::new())
     }
 
+    /// [`Context::print_var`], each variable's text formed once per memo.
     fn print_var_memo(
         &self,
         v: Var,
@@ -1066,25 +1059,13 @@ impl Context {
         if let Some(s) = memo.get(&(v, style)) {
             return s.clone();
         }
-        let s = self.print_var_new(v, style, name, memo);
-        memo.insert((v, style), s.clone());
-        s
-    }
-
-    fn print_var_new(
-        &self,
-        v: Var,
-        style: Style,
-        name: &dyn Fn(&str) -> String,
-        memo: &mut PrintMemo,
-    ) -> String {
         // An atom's argument longer than PRINT_ARGUMENT is elided: a subexpression shared
         // at every level of a nested chain would otherwise print exponentially long.
         let mut arg = |p: &Poly| {
             let full = self.print_memo(p, style, name, memo, PRINT_ARGUMENT);
             elide(full)
         };
-        match &self.vars[v.index()].kind {
+        let text = match &self.vars[v.index()].kind {
             VarKind::Symbol(s) => match style {
                 Style::Latex => latex_name(s),
                 _ => name(s),
@@ -1122,7 +1103,9 @@ impl Context {
                     },
                 }
             }
-        }
+        };
+        memo.insert((v, style), text.clone());
+        text
     }
 }
 
