@@ -7,6 +7,7 @@
 //!   sqrt(..), 1/(1+q)); the context does division, roots, functions, differentiation,
 //!   substitution, evaluation and printing;
 //! - [`matrix`]: characteristic polynomial (Berkowitz), determinant, adj(sI - M) b;
+//! - [`roots`]: exact isolation of the real roots of a univariate polynomial;
 //! - [`interval`]: outward-rounded interval arithmetic;
 //! - [`from_ir`]: `ir::Expr` to `Poly`.
 
@@ -19,6 +20,7 @@ pub mod matrix;
 pub(crate) mod packed;
 pub mod poly;
 pub mod rational;
+pub mod roots;
 
 pub use compiled::{Compiled, UnboundSymbol};
 pub use context::{Atom, CasError, Context, Style, VarKind};

@@ -19,6 +19,7 @@ pub mod stabilisable;
 pub mod staircase;
 pub mod work;
 
+use crate::cas::{Interval, Rational};
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::numeric::math;
@@ -1293,28 +1294,35 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         4..=6 => 2,
         _ => 0,
     };
-    let mut points = vec![d.nominal()];
+    // The grid exactly (the lines of the search below pass through its points), and its
+    // f64 points.
+    let mut exact_points: Vec<Vec<Rational>> =
+        vec![d.uncertain.iter().map(|p| p.nominal.clone()).collect()];
     if levels > 0 {
         let count = levels.pow(d.uncertain.len() as u32);
         for index in 0..count {
             let mut rest = index;
-            let q: Vec<f64> = d
+            let q: Vec<Rational> = d
                 .uncertain
                 .iter()
                 .map(|p| {
-                    let (lo, hi) = (p.min.to_f64(), p.max.to_f64());
                     let level = rest % levels;
                     rest /= levels;
-                    lo + (hi - lo) * level as f64 / (levels - 1) as f64
+                    let step = Rational::new(level as i64, (levels - 1) as i64);
+                    &p.min + &(&(&p.max - &p.min) * &step)
                 })
                 .collect();
-            points.push(q);
+            exact_points.push(q);
         }
     }
-    let test = |points: &[Vec<f64>]| {
+    let points: Vec<Vec<f64>> = exact_points
+        .iter()
+        .map(|q| q.iter().map(Rational::to_f64).collect())
+        .collect();
+    let test = |points: &[stabilisable::Loss]| {
         let mut bad = Vec::new();
-        for q in points {
-            let (a, b) = d.a_tilde_at(q);
+        for stabilisable::Loss { q, pair } in points {
+            let (a, b) = pair.clone().unwrap_or_else(|| d.a_tilde_at(q));
             let modes = stabilisable::unstabilisable_modes(&a, &b, n);
             if !modes.is_empty() {
                 bad.push((q.clone(), modes, stabilisable::input_vanishes(&a, &b)));
@@ -1322,24 +1330,64 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         }
         bad
     };
-    let mut bad = test(&points);
+    let grid: Vec<stabilisable::Loss> = points
+        .iter()
+        .map(|q| stabilisable::Loss {
+            q: q.clone(),
+            pair: None,
+        })
+        .collect();
+    let mut bad = test(&grid);
     let between = bad.is_empty();
+    let mut method = stabilisable::Method::Exact;
     if between {
         // Where the pair loses controllability between the grid's points (issue 14 item
         // 10): along the axis lines through the nominal point (and, up to two parameters,
-        // through every grid point).
-        let (lo, hi): (Vec<f64>, Vec<f64>) = d
+        // through every grid point), exactly where the dependence is polynomial.
+        let (lo, hi): (Vec<Rational>, Vec<Rational>) = d
             .uncertain
             .iter()
-            .map(|p| (p.min.to_f64(), p.max.to_f64()))
+            .map(|p| (p.min.clone(), p.max.clone()))
             .unzip();
-        let bases: Vec<Vec<f64>> = if d.uncertain.len() <= 2 {
-            points.clone()
+        let bases = if d.uncertain.len() <= 2 {
+            &exact_points[..]
         } else {
-            points[..1].to_vec()
+            &exact_points[..1]
         };
-        let pair_at = |q: &[f64]| d.a_tilde_at(q);
-        let losses = stabilisable::controllability_losses(&pair_at, n, &lo, &hi, &bases);
+        // One line per axis and position of the other coordinates.
+        let mut lines: Vec<stabilisable::Line> = Vec::new();
+        for base in bases {
+            for axis in 0..base.len() {
+                let line = stabilisable::Line {
+                    base: base.clone(),
+                    axis,
+                };
+                let same = |l: &stabilisable::Line| {
+                    l.axis == axis
+                        && l.base
+                            .iter()
+                            .enumerate()
+                            .all(|(k, v)| k == axis || *v == base[k])
+                };
+                if !lines.iter().any(same) {
+                    lines.push(line);
+                }
+            }
+        }
+        let at = |q: &[f64]| d.a_tilde_at(q);
+        let over = |q: &[Interval]| d.a_tilde_eval.eval_interval(q).ok();
+        let pair = stabilisable::Pair {
+            a: &d.numeric.a_tilde,
+            b: &d.numeric.b_tilde,
+            params: &d.params,
+            at: &at,
+            over: &over,
+            n,
+            lo: &lo,
+            hi: &hi,
+        };
+        let (losses, how) = stabilisable::controllability_losses(&pair, &lines);
+        method = how;
         bad = test(&losses);
     }
     let (q, modes_at, no_input) = bad.first()?;
@@ -1380,10 +1428,16 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         if count > 1 { "they are" } else { "it is" },
     );
     if between {
-        note.push_str(
-            " (found between the points of the sample grid, where the controllability \
-             determinant of (A~, b~) vanishes",
-        );
+        note.push_str(match method {
+            stabilisable::Method::Exact => {
+                " (found between the points of the sample grid, as an exact root of the \
+                 controllability determinant of (A~, b~)"
+            }
+            stabilisable::Method::Interval | stabilisable::Method::Sampled => {
+                " (found between the points of the sample grid, where the controllability \
+                 determinant of (A~, b~) vanishes"
+            }
+        });
         if bad.len() > 1 {
             note.push_str(&format!("; and at {} more such points", bad.len() - 1));
         }

@@ -421,3 +421,65 @@ fn nested_lets_derive_in_time_and_linearise_right() {
         }
     }
 }
+
+/// Where a plant zero at s = 0 (an uncontrollable integrator mode, so no fixed gain can
+/// work) occurs only between the points of the sample grid, the failed design's note names
+/// that q (issue 14 item 10): random irrational roots, simple or double, steep or flat,
+/// polynomial in q (found exactly) or through sin(q) (found inside interval enclosures).
+#[test]
+fn critical_parameter_values_between_grid_points_are_named() {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    for i in 0..16 {
+        let power = 1 + rng.below(3);
+        let scale = 10u64.pow(rng.below(8) as u32);
+        let transcendental = i % 4 == 3;
+        // g(q) = 0 only at the root, inside [lo, hi] and off the grid's five points.
+        let (g, lo, hi, on_root): (String, f64, f64, Box<dyn Fn(f64) -> f64>) = if transcendental {
+            let s0 = (10 + rng.below(80)) as f64 / 100.0;
+            (
+                format!("sin(q) - {s0}"),
+                0.0,
+                1.5,
+                Box::new(move |q| robc::numeric::math::sin(q) - s0),
+            )
+        } else {
+            let k = loop {
+                let k = 2 + rng.below(60);
+                if (k as f64).sqrt().fract() != 0.0 {
+                    break k;
+                }
+            };
+            let root = (k as f64).sqrt();
+            (
+                format!("q^2 - {k}"),
+                (root - 0.3).floor(),
+                (root + 0.3).ceil(),
+                Box::new(move |q| (q * q - k as f64) / (2.0 * root)),
+            )
+        };
+        let src = format!(
+            "model m {{\n  uncertain q in [{lo}, {hi}] nominal {hi}\n  state x1\n  state x2\n  \
+             input u\n  output x1\n  A = [[0, 1], [-1, -1]]\n  b = [0, 1]\n  \
+             c = [{scale} * ({g})^{power}, 1]\n}}\ndesign {{ track x1 order 1 }}\n"
+        );
+        let s = src.clone();
+        let result = within(&src, 60, move || robc::compile("zero.rt", &s).map(|_| ()));
+        let diags = result.expect_err(&src);
+        let note = diags
+            .iter()
+            .flat_map(|d| &d.notes)
+            .find(|n| n.starts_with("at q = "))
+            .unwrap_or_else(|| panic!("no note names the critical q: {diags:?}\n{src}"));
+        let q: f64 = note["at q = ".len()..]
+            .split(',')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{note}"));
+        // Six significant digits: within 1e-5 of the root.
+        assert!(
+            on_root(q).abs() <= 1e-5,
+            "q = {q} is not the root: {note}\n{src}"
+        );
+        assert!(note.contains("s = 0"), "{note}");
+    }
+}

@@ -4,24 +4,34 @@
 //! loop there and the staircase search cannot succeed. A plant zero at s = 0 is the common
 //! case: it makes the integrator's mode s = 0 uncontrollable.
 //!
-//! The test is numeric (f64), used to explain a failed search, never to reject a spec on its
-//! own: an orthonormal Krylov basis of b~ (Arnoldi with twice-repeated Gram-Schmidt) spans
-//! the controllable subspace; in a basis that completes it, A~ is block upper triangular and
-//! the uncontrollable modes are the eigenvalues of its lower right block.
+//! The test at a point is numeric (f64), used to explain a failed search, never to reject a
+//! spec on its own: an orthonormal Krylov basis of b~ (Arnoldi with twice-repeated
+//! Gram-Schmidt) spans the controllable subspace; in a basis that completes it, A~ is block
+//! upper triangular and the uncontrollable modes are the eigenvalues of its lower right block.
+//!
+//! The points to test between a grid's points come from the controllability determinant
+//! det[b~, A~ b~, ...] on lines of Q ([`controllability_losses`]): its exact real roots where
+//! A~ and b~ are polynomial in the parameters (the pair is then evaluated exactly at each
+//! root, to far beyond f64 precision, so that what vanishes there is 0), interval exclusion
+//! of the rest of the line where they are not.
 
+use crate::cas::roots::real_roots_within;
+use crate::cas::{Budget, Interval, Matrix, Mono, Poly, Rational, Ring, Var, charpoly_within};
 use crate::numeric::sort::CompactSort;
 use nalgebra::Complex;
 
 /// The modes of the single-input pair (a, b) (a row-major n x n) that b cannot move, by the
-/// controllability staircase; empty when the pair is controllable. A Krylov direction counts
-/// as new only if it is longer than `1e-9 * max(|A|_F, |b|, 1)` after orthogonalisation.
+/// controllability staircase; empty when the pair is controllable. b counts as a direction
+/// if it is longer than `1e-12 * max(|A|_F, 1)` (as in [`input_vanishes`]); each further
+/// Krylov direction `A q` counts as new only if its part outside the basis is longer than
+/// `1e-9 |A q|`. A tolerance at the scale of |A| instead would call b negligible wherever
+/// one entry of A is large, and report modes at points where the pair is controllable.
 pub fn uncontrollable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>> {
     if n == 0 || a.len() != n * n || b.len() != n {
         return Vec::new();
     }
     let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let scale = norm(a).max(norm(b)).max(1.0);
-    let tol = 1e-9 * scale;
+    let tol = 1e-12 * norm(a).max(1.0);
     let mut basis: Vec<Vec<f64>> = Vec::with_capacity(n);
     // Adds v to the basis if it has a part of length > tol outside it.
     let push = |basis: &mut Vec<Vec<f64>>, mut v: Vec<f64>, tol: f64| -> bool {
@@ -42,11 +52,13 @@ pub fn uncontrollable_modes(a: &[f64], b: &[f64], n: usize) -> Vec<Complex<f64>>
         }
     };
     let mut next = b.to_vec();
-    while basis.len() < n && push(&mut basis, next, tol) {
+    let mut next_tol = tol;
+    while basis.len() < n && push(&mut basis, next, next_tol) {
         let q = &basis[basis.len() - 1];
         next = (0..n)
             .map(|i| (0..n).map(|j| a[i * n + j] * q[j]).sum())
             .collect();
+        next_tol = 1e-9 * norm(&next);
     }
     let k = basis.len();
     if k == n {
@@ -127,11 +139,20 @@ pub fn describe_mode(s: Complex<f64>) -> String {
     }
 }
 
-/// Samples per line of [`controllability_losses`].
+/// Samples per line of the sampled search in [`controllability_losses`].
 const LINE_SAMPLES: usize = 257;
 /// Most points [`controllability_losses`] returns (a pair that is uncontrollable on a whole
 /// line would otherwise give every sample).
 const MAX_LOSSES: usize = 64;
+/// Budget of the exact controllability determinant on one line, in term products and words
+/// (see [`crate::cas::Budget`]).
+const EXACT_WORK: u64 = 4_000_000;
+const EXACT_WORDS: u64 = 4_000_000;
+/// Budget of the exact root isolation on one line, in rational operations.
+const ROOT_WORK: u64 = 1 << 26;
+/// The width (relative to the line's) below which a piece of the line whose enclosure of
+/// the controllability determinant contains 0 is not split further.
+const INTERVAL_LEAF: f64 = 1.0 / 4096.0;
 
 /// The sign of det[b, A b, ..., A^(n-1) b] with every column scaled to unit length (so the
 /// value lies in [-1, 1] whatever the scale of b), 0 when a column vanishes: zero exactly
@@ -154,92 +175,524 @@ fn controllability_measure(a: &[f64], b: &[f64], n: usize) -> f64 {
     super::hurwitz::det(cols)
 }
 
+/// The Krylov vectors b, A b, ..., A^(n-1) b of a pair over any ring (a row-major).
+fn krylov<R: Ring>(a: &[R], b: &[R], n: usize) -> Vec<Vec<R>> {
+    let mut cols: Vec<Vec<R>> = Vec::with_capacity(n);
+    let mut v = b.to_vec();
+    for _ in 0..n {
+        let next = (0..n)
+            .map(|i| {
+                (0..n).fold(R::zero(), |acc, j| {
+                    if a[i * n + j].is_zero() || v[j].is_zero() {
+                        acc
+                    } else {
+                        acc.add(&a[i * n + j].mul(&v[j]))
+                    }
+                })
+            })
+            .collect();
+        cols.push(std::mem::replace(&mut v, next));
+    }
+    cols
+}
+
 /// A function giving the pair (A~, b~) (row-major A~) at a point of Q.
 pub type PairAt<'a> = dyn Fn(&[f64]) -> (Vec<f64>, Vec<f64>) + 'a;
+/// A function enclosing the pair (row-major A~, then b~) over a box of Q, `None` where it
+/// cannot (a domain error).
+pub type PairOver<'a> = dyn Fn(&[Interval]) -> Option<Vec<Interval>> + 'a;
 
-/// Points of the box [lo, hi] where the pair returned by `pair_at` loses controllability or
-/// its input vector vanishes, which a grid of sample points misses when they lie between
-/// its points (issue 14 item 10). Searched along the lines parallel to each axis through
-/// each of `bases`: a sign change of the controllability determinant between two samples
-/// is refined by bisection, a local minimum of its magnitude or of |b| by golden section.
-/// Each point is a candidate for [`unstabilisable_modes`], which decides.
-pub fn controllability_losses(
-    pair_at: &PairAt<'_>,
-    n: usize,
-    lo: &[f64],
-    hi: &[f64],
-    bases: &[Vec<f64>],
-) -> Vec<Vec<f64>> {
-    let mut found: Vec<Vec<f64>> = Vec::new();
-    let width: Vec<f64> = lo.iter().zip(hi).map(|(l, h)| h - l).collect();
-    let mut keep = |q: Vec<f64>| {
+/// The pair (A~(q), b~(q)) of a derivation in the three forms the search uses.
+pub struct Pair<'a> {
+    /// A~ (N x N) and b~ as polynomials over the parameters' symbols `params` and atoms.
+    pub a: &'a Matrix<Poly>,
+    pub b: &'a [Poly],
+    pub params: &'a [Var],
+    pub at: &'a PairAt<'a>,
+    pub over: &'a PairOver<'a>,
+    /// N.
+    pub n: usize,
+    /// The box Q, exactly.
+    pub lo: &'a [Rational],
+    pub hi: &'a [Rational],
+}
+
+/// A point of Q where the pair may lose controllability, with the pair there when it was
+/// evaluated exactly (at an exact root the f64 evaluation of an expanded polynomial can
+/// cancel into noise larger than the entry it should give).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loss {
+    pub q: Vec<f64>,
+    /// (row-major A~, b~) at `q`, rounded from exact values.
+    pub pair: Option<PairValue>,
+}
+
+/// The pair at a point: (row-major A~, b~).
+pub type PairValue = (Vec<f64>, Vec<f64>);
+
+/// A line of Q searched by [`controllability_losses`]: through `base`, along `axis`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Line {
+    pub base: Vec<Rational>,
+    pub axis: usize,
+}
+
+/// How a line was searched, the strongest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Method {
+    /// The real roots of the controllability determinant restricted to the line, isolated
+    /// exactly ([`crate::cas::roots`]): every point of the line where the pair loses
+    /// controllability.
+    Exact,
+    /// Interval enclosures of the determinant exclude every other part of the line (every
+    /// such point lies in one of the pieces left); inside those pieces, the points are
+    /// found from the f64 determinant (sign changes, local minima).
+    Interval,
+    /// Samples, sign changes and local minima of the determinant: may miss a point.
+    Sampled,
+}
+
+/// Points of the box Q where the pair loses controllability or its input vector vanishes,
+/// which a grid of sample points misses when they lie between its points (issue 14 item
+/// 10), searched on each of `lines`: exactly where A~ and b~ are polynomial (or Laurent) in
+/// the parameters, by interval exclusion otherwise, by sampling when neither finishes
+/// within its budget. Each point is a candidate for [`unstabilisable_modes`], which
+/// decides; returned with the weakest method any line needed.
+pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Method) {
+    let mut found: Vec<Loss> = Vec::new();
+    let mut weakest = Method::Exact;
+    let width: Vec<f64> = pair
+        .lo
+        .iter()
+        .zip(pair.hi)
+        .map(|(l, h)| h.to_f64() - l.to_f64())
+        .collect();
+    let mut keep = |q: Vec<f64>, pair: Option<PairValue>| {
         if found.len() >= MAX_LOSSES {
             return;
         }
-        let near = |p: &Vec<f64>| {
-            p.iter()
+        let near = |p: &Loss| {
+            p.q.iter()
                 .zip(&q)
                 .zip(&width)
                 .all(|((a, b), w)| (a - b).abs() <= 1e-9 * w.max(1e-300))
         };
         if !found.iter().any(near) {
-            found.push(q);
+            found.push(Loss { q, pair });
         }
     };
-    for base in bases {
-        for axis in 0..lo.len() {
-            if width[axis].is_nan() || width[axis] <= 0.0 {
+    for line in lines {
+        let axis = line.axis;
+        if axis >= pair.lo.len() || pair.lo[axis] >= pair.hi[axis] {
+            continue;
+        }
+        let base: Vec<f64> = line.base.iter().map(Rational::to_f64).collect();
+        let at = |t: f64| {
+            let mut q = base.clone();
+            q[axis] = t;
+            q
+        };
+        if let Some(roots) = exact_on_line(pair, line) {
+            roots.into_iter().for_each(|(t, ab)| keep(at(t), Some(ab)));
+        } else if let Some(ts) = interval_on_line(pair, &base, axis) {
+            weakest = weakest.max(Method::Interval);
+            ts.into_iter().for_each(|t| keep(at(t), None));
+        } else {
+            weakest = weakest.max(Method::Sampled);
+            sampled_on_line(pair, &base, axis, &mut |q| keep(q, None));
+        }
+    }
+    (found, weakest)
+}
+
+/// `p` on the line: the other parameters replaced by their exact values in `base`; `None`
+/// if `p` has an atom (sin(q), sqrt(..): not polynomial) or a parameter at 0 with a
+/// negative power.
+fn restrict(p: &Poly, params: &[Var], base: &[Rational], axis: usize) -> Option<Poly> {
+    let mut terms = Vec::with_capacity(p.len());
+    for (m, c) in p.terms() {
+        let mut coef = c.clone();
+        let mut mono = Mono::new();
+        for &(v, e) in m {
+            let k = params.iter().position(|&w| w == v)?;
+            if k == axis {
+                mono.push((v, e));
+            } else {
+                coef = &coef * &base[k].pow(e)?;
+            }
+        }
+        terms.push((mono, coef));
+    }
+    Some(Poly::from_terms(terms))
+}
+
+/// The points of `line` where det[b~, A~ b~, ...] vanishes, from its exact roots; `None`
+/// when the pair is not polynomial in the parameters, the determinant vanishes on the
+/// whole line, or a budget ends. With each point, the pair there, evaluated exactly at the
+/// rational midpoint of the root's isolating interval.
+fn exact_on_line(pair: &Pair<'_>, line: &Line) -> Option<Vec<(f64, PairValue)>> {
+    let (n, axis) = (pair.n, line.axis);
+    let a: Vec<Poly> = pair
+        .a
+        .data
+        .iter()
+        .map(|p| restrict(p, pair.params, &line.base, axis))
+        .collect::<Option<_>>()?;
+    let b: Vec<Poly> = pair
+        .b
+        .iter()
+        .map(|p| restrict(p, pair.params, &line.base, axis))
+        .collect::<Option<_>>()?;
+    if a.len() != n * n || b.len() != n {
+        return None;
+    }
+    let cols = krylov(&a, &b, n);
+    let v = pair.params[axis];
+    let words: u64 = cols.iter().flatten().map(Poly::size_in_words).sum();
+    if words > EXACT_WORDS {
+        return None;
+    }
+    let mut budget = Budget::new(EXACT_WORK, EXACT_WORDS);
+    let m = Matrix::from_rows(cols);
+    let cp = charpoly_within(&m, &mut budget).ok()?;
+    let det = if n % 2 == 1 {
+        cp[n].neg()
+    } else {
+        cp[n].clone()
+    };
+    if det.is_zero() {
+        return None;
+    }
+    // A Laurent polynomial in the axis parameter: times its lowest power, the same roots
+    // (the parameter's value 0, where a negative power is undefined, is not one of them).
+    let low = det.low_degree_in(v).min(0);
+    let shifted = det.mul(&Poly::var_pow(v, -low));
+    let dense: Vec<Rational> = shifted
+        .coeffs_in(v)?
+        .iter()
+        .map(|c| c.as_constant().unwrap_or(Rational::ZERO))
+        .collect();
+    // Each root to 2^-256 of the line: the pair evaluated exactly there rounds to its
+    // values at the root, so an entry that vanishes at the root is 0 or nearly.
+    let width = &(&pair.hi[axis] - &pair.lo[axis]) * &Rational::new(1, 1 << 32).pow(8)?;
+    let roots = real_roots_within(
+        &dense,
+        &pair.lo[axis],
+        &pair.hi[axis],
+        ROOT_WORK,
+        Some(&width),
+    )?;
+    let at = |p: &Poly, x: &Rational| -> Option<f64> {
+        let mut sum = Rational::ZERO;
+        for (m, c) in p.terms() {
+            let e = m.first().map_or(0, |&(_, e)| e);
+            sum = &sum + &(c * &x.pow(e)?);
+        }
+        Some(sum.to_f64())
+    };
+    roots
+        .iter()
+        .map(|r| {
+            let x = &(&r.lo + &r.hi) * &Rational::new(1, 2);
+            let a_at = a.iter().map(|p| at(p, &x)).collect::<Option<Vec<_>>>()?;
+            let b_at = b.iter().map(|p| at(p, &x)).collect::<Option<Vec<_>>>()?;
+            Some((r.to_f64(), (a_at, b_at)))
+        })
+        .collect()
+}
+
+/// The points of the line through `base` along `axis` where the controllability
+/// determinant vanishes (or nearly): the pieces of the line on which its interval
+/// enclosure contains 0, split down to 1/4096 of the line (so at most 8191 enclosures),
+/// exclude the rest of the line; inside each run of adjacent pieces, a sign change of the
+/// f64 determinant between piece ends is refined by bisection, a local minimum of its
+/// magnitude by golden section. `None` when the enclosures cannot be formed.
+fn interval_on_line(pair: &Pair<'_>, base: &[f64], axis: usize) -> Option<Vec<f64>> {
+    let n = pair.n;
+    let (lo, hi) = (
+        pair.lo[axis].to_interval().lo,
+        pair.hi[axis].to_interval().hi,
+    );
+    let leaf = INTERVAL_LEAF * (hi - lo);
+    if !leaf.is_finite() || leaf <= 0.0 {
+        return None;
+    }
+    let mut enclosed_any = false;
+    let mut may_vanish = |x: Interval| -> bool {
+        let mut q: Vec<Interval> = base.iter().map(|&v| Interval::point(v)).collect();
+        q[axis] = x;
+        let Some(v) = (pair.over)(&q) else {
+            return true;
+        };
+        if v.len() != n * n + n {
+            return true;
+        }
+        enclosed_any = true;
+        let (a, b) = v.split_at(n * n);
+        let m = Matrix::from_rows(krylov(a, b, n));
+        let det = crate::cas::charpoly(&m)[n];
+        det.is_nan() || det.contains_zero()
+    };
+    let mut pieces: Vec<Interval> = Vec::new();
+    let mut stack = vec![Interval::new(lo, hi)];
+    while let Some(x) = stack.pop() {
+        if !may_vanish(x) {
+            continue;
+        }
+        if x.width() <= leaf {
+            pieces.push(x);
+            continue;
+        }
+        let (l, r) = x.bisect();
+        stack.push(r);
+        stack.push(l);
+    }
+    if !enclosed_any {
+        return None;
+    }
+    // |det| of the raw Krylov vectors: the determinant itself, not the normalised
+    // measure, which also falls where the Krylov vectors grow large.
+    let det = |t: f64| {
+        let mut q = base.to_vec();
+        q[axis] = t;
+        let (a, b) = (pair.at)(&q);
+        super::hurwitz::det(krylov(&a, &b, n))
+    };
+    // Depth-first, left first: the pieces are in order.
+    let mut points = Vec::new();
+    let mut k = 0;
+    while k < pieces.len() {
+        let mut ends = vec![pieces[k].lo.max(lo), pieces[k].hi.min(hi)];
+        while k + 1 < pieces.len() && pieces[k + 1].lo <= ends[ends.len() - 1] {
+            k += 1;
+            ends.push(pieces[k].hi.min(hi));
+        }
+        k += 1;
+        let values: Vec<f64> = ends.iter().map(|&t| det(t)).collect();
+        let last = ends.len() - 1;
+        for i in 0..=last {
+            if values[i] == 0.0 {
+                points.push(ends[i]);
                 continue;
             }
-            let at = |t: f64| {
-                let mut q = base.clone();
-                q[axis] = lo[axis] + t * width[axis];
-                q
-            };
-            let measures = |t: f64| {
-                let (a, b) = pair_at(&at(t));
-                let scale = a.iter().chain(&b).map(|x| x.abs()).fold(1.0, f64::max);
-                let b_size = b.iter().map(|x| x.abs()).fold(0.0, f64::max) / scale;
-                (controllability_measure(&a, &b, n), b_size)
-            };
-            let ts: Vec<f64> = (0..LINE_SAMPLES)
-                .map(|i| i as f64 / (LINE_SAMPLES - 1) as f64)
-                .collect();
-            let values: Vec<(f64, f64)> = ts.iter().map(|&t| measures(t)).collect();
-            for i in 0..LINE_SAMPLES {
-                let (g, bs) = values[i];
-                if g == 0.0 || bs == 0.0 {
-                    keep(at(ts[i]));
-                    continue;
-                }
-                if i + 1 < LINE_SAMPLES && g * values[i + 1].0 < 0.0 {
-                    let (mut a, mut b) = (ts[i], ts[i + 1]);
-                    for _ in 0..60 {
-                        let m = 0.5 * (a + b);
-                        if measures(m).0 * g > 0.0 {
-                            a = m;
-                        } else {
-                            b = m;
-                        }
+            if i < last && values[i] * values[i + 1] < 0.0 {
+                let (mut a, mut b) = (ends[i], ends[i + 1]);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    if det(m) * values[i] > 0.0 {
+                        a = m;
+                    } else {
+                        b = m;
                     }
-                    keep(at(0.5 * (a + b)));
                 }
-                if i == 0 || i + 1 == LINE_SAMPLES {
-                    continue;
+                points.push(0.5 * (a + b));
+            }
+            // A local minimum of |det| among the piece ends (ends of the run included):
+            // a root of even multiplicity, or a near miss the caller's test rejects.
+            let left = if i > 0 {
+                values[i - 1].abs()
+            } else {
+                f64::INFINITY
+            };
+            let right = if i < last {
+                values[i + 1].abs()
+            } else {
+                f64::INFINITY
+            };
+            let c = values[i].abs();
+            if c < left && c <= right {
+                let (a, b) = (ends[i.saturating_sub(1)], ends[(i + 1).min(last)]);
+                let (t, _) = super::eps::golden_section(a, b, &|t| det(t).abs());
+                points.push(t);
+            }
+        }
+        if points.len() >= MAX_LOSSES {
+            break;
+        }
+    }
+    Some(points)
+}
+
+/// The sampled search on one line: a sign change of the controllability determinant
+/// between two samples is refined by bisection, a local minimum of its magnitude or of |b|
+/// by golden section.
+fn sampled_on_line(pair: &Pair<'_>, base: &[f64], axis: usize, keep: &mut dyn FnMut(Vec<f64>)) {
+    let n = pair.n;
+    let (lo, hi) = (pair.lo[axis].to_f64(), pair.hi[axis].to_f64());
+    let width = hi - lo;
+    if width.is_nan() || width <= 0.0 {
+        return;
+    }
+    let at = |t: f64| {
+        let mut q = base.to_vec();
+        q[axis] = lo + t * width;
+        q
+    };
+    let measures = |t: f64| {
+        let (a, b) = (pair.at)(&at(t));
+        let scale = a.iter().chain(&b).map(|x| x.abs()).fold(1.0, f64::max);
+        let b_size = b.iter().map(|x| x.abs()).fold(0.0, f64::max) / scale;
+        (controllability_measure(&a, &b, n), b_size)
+    };
+    let ts: Vec<f64> = (0..LINE_SAMPLES)
+        .map(|i| i as f64 / (LINE_SAMPLES - 1) as f64)
+        .collect();
+    let values: Vec<(f64, f64)> = ts.iter().map(|&t| measures(t)).collect();
+    for i in 0..LINE_SAMPLES {
+        let (g, bs) = values[i];
+        if g == 0.0 || bs == 0.0 {
+            keep(at(ts[i]));
+            continue;
+        }
+        if i + 1 < LINE_SAMPLES && g * values[i + 1].0 < 0.0 {
+            let (mut a, mut b) = (ts[i], ts[i + 1]);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if measures(m).0 * g > 0.0 {
+                    a = m;
+                } else {
+                    b = m;
                 }
-                // Local minima of |g| and of |b| (roots of even multiplicity, b -> 0).
-                for which in [0, 1] {
-                    let pick = |v: (f64, f64)| if which == 0 { v.0.abs() } else { v.1 };
-                    let (l, c, r) = (pick(values[i - 1]), pick(values[i]), pick(values[i + 1]));
-                    if !(c < l && c <= r && c < 1e-2) {
-                        continue;
-                    }
-                    let f = |t: f64| pick(measures(t));
-                    let (t, _) = super::eps::golden_section(ts[i - 1], ts[i + 1], &f);
-                    keep(at(t));
-                }
+            }
+            keep(at(0.5 * (a + b)));
+        }
+        if i == 0 || i + 1 == LINE_SAMPLES {
+            continue;
+        }
+        // Local minima of |g| and of |b| (roots of even multiplicity, b -> 0).
+        for which in [0, 1] {
+            let pick = |v: (f64, f64)| if which == 0 { v.0.abs() } else { v.1 };
+            let (l, c, r) = (pick(values[i - 1]), pick(values[i]), pick(values[i + 1]));
+            if !(c < l && c <= r && c < 1e-2) {
+                continue;
+            }
+            let f = |t: f64| pick(measures(t));
+            let (t, _) = super::eps::golden_section(ts[i - 1], ts[i + 1], &f);
+            keep(at(t));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The augmented pair of x1' = x2, x2' = -x1 - x2 + u with output c1(q) x1 + x2 and one
+    /// integrator: it loses controllability exactly where c1(q) = 0 (a plant zero at s = 0).
+    fn pair_with(c1: Poly) -> (Matrix<Poly>, Vec<Poly>) {
+        let (z, one) = (Poly::zero(), Poly::one());
+        let a = Matrix::from_rows(vec![
+            vec![z.clone(), one.clone(), z.clone()],
+            vec![one.neg(), one.neg(), z.clone()],
+            vec![c1.neg(), one.neg(), z.clone()],
+        ]);
+        (a, vec![z.clone(), one, z])
+    }
+
+    /// `scale * (q^2 - k)^mult` over the symbol `q`.
+    fn c1_poly(q: Var, k: i64, scale: i64, mult: u32) -> Poly {
+        Poly::var(q)
+            .pow(2)
+            .sub(&Poly::int(k))
+            .pow(mult)
+            .scale(&Rational::int(scale))
+    }
+
+    fn search(
+        c1: &Poly,
+        params: &[Var],
+        lo: f64,
+        hi: f64,
+        f: &dyn Fn(f64) -> f64,
+    ) -> (Vec<Vec<f64>>, Method) {
+        let (found, how) = search_losses(c1, params, lo, hi, f);
+        (found.into_iter().map(|l| l.q).collect(), how)
+    }
+
+    fn search_losses(
+        c1: &Poly,
+        params: &[Var],
+        lo: f64,
+        hi: f64,
+        f: &dyn Fn(f64) -> f64,
+    ) -> (Vec<Loss>, Method) {
+        let (a, b) = pair_with(c1.clone());
+        let numeric = |c: f64| {
+            let a = vec![0.0, 1.0, 0.0, -1.0, -1.0, 0.0, -c, -1.0, 0.0];
+            (a, vec![0.0, 1.0, 0.0])
+        };
+        let at = |q: &[f64]| numeric(f(q[0]));
+        // An enclosure of c1 over a box by its monotone pieces is not available here; the
+        // natural one of the expanded square (the dependency problem included) is what the
+        // compiled form gives too.
+        let over = |q: &[Interval]| -> Option<Vec<Interval>> {
+            let x = q[0];
+            let c = c1.eval_interval(&[x]).ok()?;
+            let (z, one) = (Interval::ZERO, Interval::ONE);
+            Some(vec![z, one, z, -one, -one, z, -c, -one, z, z, one, z])
+        };
+        let (lo, hi) = (
+            Rational::parse(&format!("{lo}")).unwrap(),
+            Rational::parse(&format!("{hi}")).unwrap(),
+        );
+        let pair = Pair {
+            a: &a,
+            b: &b,
+            params,
+            at: &at,
+            over: &over,
+            n: 3,
+            lo: std::slice::from_ref(&lo),
+            hi: std::slice::from_ref(&hi),
+        };
+        let line = Line {
+            base: vec![lo.clone()],
+            axis: 0,
+        };
+        controllability_losses(&pair, &[line])
+    }
+
+    proptest! {
+        /// A simple or double root at sqrt(k), however steep: found exactly when the pair is
+        /// polynomial in q, by interval exclusion when it is not (the parameter list does not
+        /// name q, as for an atom), to the last bits or close to them.
+        #[test]
+        fn finds_roots_between_samples(k in 2i64..40, mult in 1u32..3, scale_exp in 0u32..10) {
+            let root = (k as f64).sqrt();
+            prop_assume!(root.fract() != 0.0);
+            let q = Var(0);
+            let scale = 10i64.pow(scale_exp);
+            let c1 = c1_poly(q, k, scale, mult);
+            let f = |x: f64| scale as f64 * (x * x - k as f64).powi(mult as i32);
+            let (lo, hi) = ((root - 0.7).floor(), (root + 0.9).ceil());
+            let (exact, how) = search(&c1, &[q], lo, hi, &f);
+            prop_assert_eq!(how, Method::Exact);
+            prop_assert_eq!(exact.len(), 1);
+            prop_assert!((exact[0][0] - root).abs() <= 4.0 * f64::EPSILON * root);
+            let (enclosed, how) = search(&c1, &[Var(1)], lo, hi, &f);
+            prop_assert_eq!(how, Method::Interval);
+            prop_assert!(
+                enclosed.iter().any(|p| (p[0] - root).abs() <= 1e-6 * root),
+                "{:?} misses {}", enclosed, root
+            );
+            // Every point found is where the pair is (numerically) uncontrollable.
+            for p in &enclosed {
+                prop_assert!(f(p[0]).abs() <= 1e-3 * scale as f64, "{:?}", p);
             }
         }
     }
-    found
+
+    #[test]
+    fn no_loss_is_no_point() {
+        // c1 = q^2 + 1 never vanishes: nothing on either path.
+        let q = Var(0);
+        let c1 = Poly::var(q).pow(2).add(&Poly::one());
+        let f = |x: f64| x * x + 1.0;
+        assert_eq!(search(&c1, &[q], -3.0, 3.0, &f), (vec![], Method::Exact));
+        assert_eq!(
+            search(&c1, &[Var(1)], -3.0, 3.0, &f),
+            (vec![], Method::Interval)
+        );
+    }
 }
