@@ -2,7 +2,12 @@
 //! (`// expect: ok` or `// expect: error E0103 [E0201 ...]`) and may name the command it
 //! runs in its second (`// run: check`, the default; `// run: compile`, every stage through
 //! code generation; `// run: simulate`, the designed gains on the first scenario, streamed);
-//! the rendered diagnostics (or what an `ok` run produced) are insta snapshots. Every case
+//! the rendered diagnostics (or what an `ok` run produced) are insta snapshots. A case can
+//! also run the `robc` binary itself (`// run: robc ARGS`, `{spec}` standing for the case's
+//! file): the case is copied into a fresh directory (under the name of an optional third
+//! line `// as: NAME`) and robc runs there; the snapshot holds its exit code, stdout, stderr
+//! and the directory's files afterwards, for what only the command line does (which files it
+//! writes and refuses to write, one JSON document on stdout). Every case
 //! runs in-process under a watchdog, so a case that would hang fails instead (issue 14:
 //! "a test that would hang runs under a watchdog"). Also checks that every code from E0001
 //! to E0599 has a case, or an exemption that says why none can trigger it.
@@ -20,11 +25,13 @@ use std::path::Path;
 const WATCHDOG_SECS: u64 = 120;
 
 /// The command a case runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 enum Command {
     Check,
     Compile,
     Simulate,
+    /// The binary with these arguments.
+    Robc(Vec<String>),
 }
 
 /// The command of a case, from its optional second line `// run: COMMAND`.
@@ -38,10 +45,13 @@ fn command(source: &[u8], path: &Path) -> Command {
         "check" => Command::Check,
         "compile" => Command::Compile,
         "simulate" => Command::Simulate,
-        other => panic!(
-            "{}: `// run: {other}`: expected check, compile or simulate",
-            path.display()
-        ),
+        other => match other.strip_prefix("robc ") {
+            Some(args) => Command::Robc(args.split_whitespace().map(str::to_string).collect()),
+            None => panic!(
+                "{}: `// run: {other}`: expected check, compile, simulate or robc ARGS",
+                path.display()
+            ),
+        },
     }
 }
 
@@ -171,6 +181,86 @@ fn run_simulate(name: &str, bytes: &[u8]) -> Ran {
     }
 }
 
+/// `robc ARGS` in a fresh directory holding the case as `file`: the exit code, stdout,
+/// stderr and the files left in the directory (the spec marked as changed or not), and
+/// whether it succeeded. With `--message-format json`, stdout must be exactly one JSON
+/// document (issue 14 item 7); no temporary file may be left behind (item 6).
+fn run_robc(name: &str, bytes: &[u8], file: &str, args: &[String]) -> (String, bool) {
+    use std::fmt::Write;
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cases")
+        .join(name.replace(['/', '.'], "_"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(file), bytes).unwrap();
+    let args: Vec<String> = args.iter().map(|a| a.replace("{spec}", file)).collect();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_robc"))
+        .args(&args)
+        .current_dir(&dir)
+        .env_remove("NO_COLOR")
+        .output()
+        .expect("run robc");
+    // The directory differs between machines: `$DIR` in the snapshot.
+    let here = |b: &[u8]| {
+        let mut t = String::from_utf8_lossy(b).into_owned();
+        for d in [dir.canonicalize().unwrap(), dir.clone()] {
+            t = t.replace(d.to_str().unwrap(), "$DIR");
+        }
+        t
+    };
+    let (stdout, stderr) = (here(&out.stdout), here(&out.stderr));
+    if args
+        .windows(2)
+        .any(|w| w[0] == "--message-format" && w[1] == "json")
+    {
+        let documents = serde_json::Deserializer::from_str(&stdout)
+            .into_iter::<serde_json::Value>()
+            .collect::<Result<Vec<_>, _>>()
+            .unwrap_or_else(|e| panic!("{name}: stdout is not JSON ({e}):\n{stdout}"));
+        assert_eq!(
+            documents.len(),
+            1,
+            "{name}: stdout holds {} JSON documents",
+            documents.len()
+        );
+    }
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    for f in &files {
+        assert!(
+            !f.ends_with(".tmp"),
+            "{name}: a temporary file is left: {f}"
+        );
+    }
+    let listed: Vec<String> = files
+        .iter()
+        .map(|f| {
+            if f == file {
+                let same = std::fs::read(dir.join(f)).unwrap() == bytes;
+                format!(
+                    "{f} (the spec, {})",
+                    if same { "unchanged" } else { "CHANGED" }
+                )
+            } else {
+                f.clone()
+            }
+        })
+        .collect();
+    let mut text = format!(
+        "$ robc {}\nexit: {}\n",
+        args.join(" "),
+        out.status.code().unwrap_or(-1)
+    );
+    let _ = write!(text, "--- stdout\n{stdout}--- stderr\n{stderr}--- files\n");
+    for f in listed {
+        let _ = writeln!(text, "{f}");
+    }
+    (text, out.status.success())
+}
+
 /// The expected codes of a case (empty for `ok`), from its header line.
 fn expectation(source: &[u8], path: &Path) -> Vec<String> {
     let first = source.split(|&b| b == b'\n').next().unwrap_or_default();
@@ -211,12 +301,46 @@ fn cases() {
         let expected = expectation(&bytes, path);
         let name = case_name(path);
         let run = command(&bytes, path);
+        if let Command::Robc(args) = &run {
+            let file = bytes
+                .split(|&b| b == b'\n')
+                .nth(2)
+                .and_then(|l| {
+                    String::from_utf8_lossy(l)
+                        .strip_prefix("// as:")
+                        .map(|n| n.trim().to_string())
+                })
+                .unwrap_or_else(|| path.file_name().unwrap().to_string_lossy().into_owned());
+            let (text, success) = within(&name, WATCHDOG_SECS, {
+                let (name, args, file) = (name.clone(), args.clone(), file.clone());
+                move || run_robc(&name, &bytes, &file, &args)
+            });
+            if expected.is_empty() {
+                assert!(success, "{name}: expected ok, got\n{text}");
+            } else {
+                assert!(
+                    !success,
+                    "{name}: expected {expected:?}, but it passes\n{text}"
+                );
+                for code in &expected {
+                    let plain = format!("[{code}]");
+                    let json = format!("\"code\": \"{code}\"");
+                    assert!(
+                        text.contains(&plain) || text.contains(&json),
+                        "{name}: expected {code}, got\n{text}"
+                    );
+                }
+            }
+            insta::assert_snapshot!(text);
+            return;
+        }
         let (source, result) = within(&name, WATCHDOG_SECS, {
             let name = name.clone();
             move || match run {
                 Command::Check => run_check(&name, &bytes),
                 Command::Compile => run_compile(&name, &bytes),
                 Command::Simulate => run_simulate(&name, &bytes),
+                Command::Robc(_) => unreachable!("run above"),
             }
         });
         let rendered = match &result {
