@@ -1342,14 +1342,14 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
     let mut method = stabilisable::Method::Exact;
     if between {
         // Where the pair loses controllability between the grid's points (issue 14 item
-        // 10): along the axis lines through the nominal point (and, up to two parameters,
+        // 10): along the axis lines through the nominal point (and, up to three parameters,
         // through every grid point), exactly where the dependence is polynomial.
         let (lo, hi): (Vec<Rational>, Vec<Rational>) = d
             .uncertain
             .iter()
             .map(|p| (p.min.clone(), p.max.clone()))
             .unzip();
-        let bases = if d.uncertain.len() <= 2 {
+        let bases = if d.uncertain.len() <= 3 {
             &exact_points[..]
         } else {
             &exact_points[..1]

@@ -150,6 +150,9 @@ const EXACT_WORK: u64 = 4_000_000;
 const EXACT_WORDS: u64 = 4_000_000;
 /// Budget of the exact root isolation on one line, in rational operations.
 const ROOT_WORK: u64 = 1 << 26;
+/// Most lines searched by interval exclusion or sampling (exact searches are cheap and
+/// not counted).
+const INEXACT_LINES: usize = 12;
 /// The width (relative to the line's) below which a piece of the line whose enclosure of
 /// the controllability determinant contains 0 is not split further.
 const INTERVAL_LEAF: f64 = 1.0 / 4096.0;
@@ -256,7 +259,8 @@ pub enum Method {
 /// which a grid of sample points misses when they lie between its points (issue 14 item
 /// 10), searched on each of `lines`: exactly where A~ and b~ are polynomial (or Laurent) in
 /// the parameters, by interval exclusion otherwise, by sampling when neither finishes
-/// within its budget. Each point is a candidate for [`unstabilisable_modes`], which
+/// within its budget (those two on the first [`INEXACT_LINES`] lines that need them
+/// only). Each point is a candidate for [`unstabilisable_modes`], which
 /// decides; returned with the weakest method any line needed.
 pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Method) {
     let mut found: Vec<Loss> = Vec::new();
@@ -281,6 +285,7 @@ pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Me
             found.push(Loss { q, pair });
         }
     };
+    let mut inexact = 0;
     for line in lines {
         let axis = line.axis;
         if axis >= pair.lo.len() || pair.lo[axis] >= pair.hi[axis] {
@@ -294,7 +299,15 @@ pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Me
         };
         if let Some(roots) = exact_on_line(pair, line) {
             roots.into_iter().for_each(|(t, ab)| keep(at(t), Some(ab)));
-        } else if let Some(ts) = interval_on_line(pair, &base, axis) {
+            continue;
+        }
+        // The other searches cost up to thousands of evaluations a line: the first lines
+        // only (the caller lists the ones through the nominal point first).
+        inexact += 1;
+        if inexact > INEXACT_LINES {
+            continue;
+        }
+        if let Some(ts) = interval_on_line(pair, &base, axis) {
             weakest = weakest.max(Method::Interval);
             ts.into_iter().for_each(|t| keep(at(t), None));
         } else {
