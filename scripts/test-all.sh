@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs every check robc has: formatting (Rust and the .rt examples), lints, the whole test
+# Runs every check robc has: formatting (Rust and the .rt examples), lints, the API docs (no warning), the whole test
 # suite, the resource test (scripts/resource-test.sh: a spec at every documented limit,
 # release build, under a memory cap and a watchdog), the editor tests (editors/test.sh: the TextMate grammar in vscode-textmate, robc lsp
 # in headless Neovim) and the playground's browser test (wasm/test.sh: builds the
@@ -22,6 +22,9 @@ echo "== cargo fmt --check" >&2
 cargo fmt --all --check
 echo "== cargo clippy --all-targets -- -D warnings" >&2
 cargo clippy --workspace --all-targets -- -D warnings
+# The public API's docs, and the generated module's (examples/f16-controller includes it).
+echo "== cargo doc --no-deps --workspace (warnings are errors)" >&2
+RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --workspace
 echo "== cargo test --workspace" >&2
 cargo test --workspace
 echo "== bash scripts/resource-test.sh" >&2

@@ -1,4 +1,4 @@
-//! Rust code generation (issue 6): consumes the checked model ([`ir::Spec`]) and a finished
+//! Rust code generation (issue 6): consumes the checked model ([`crate::ir::Spec`]) and a finished
 //! design ([`DesignSummary`]: gains, eps regions, certificate) and produces one Rust module
 //! per model ([`Generated`]), as source text that touches no files.
 //!
@@ -36,7 +36,7 @@ const SIM_CORE: &str = include_str!("sim/core.rs");
 #[derive(Clone, Debug, PartialEq)]
 pub struct DesignSummary {
     /// f = [f_1..f_r, f_(r+1)..f_(r+n)] in x~ coordinates: the r integral gains first (f_i
-    /// multiplies I^(r-i+1)[e]), then one gain per state in declaration order.
+    /// multiplies `I^(r-i+1)[e]`), then one gain per state in declaration order.
     pub gains: Vec<f64>,
     /// The eps steps, step 1 first.
     pub eps: Vec<EpsStep>,
@@ -362,7 +362,7 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
     // The gains with their provenance.
     let mut doc = format!(
         "The robust tracking gains f = [f_1..f_r | f_(r+1)..f_(r+n)] (method.md sections 2 \
-         and 5): f_i multiplies I^(r-i+1)[e], the (r-i+1)-fold integral of e = y - y_ref, then \
+         and 5): f_i multiplies `I^(r-i+1)[e]`, the (r-i+1)-fold integral of e = y - y_ref, then \
          one gain per state in the order of [`STATE_NAMES`].\n\nDesign: {}.\n",
         design.provenance
     );
@@ -555,7 +555,7 @@ impl Controller {
         self.last = self.u_op;
     }
 
-    /// The integrator states z_1..z_r (z_k = I^k[e]).
+    /// The integrator states z_1..z_r (`z_k = I^k[e]`).
     pub fn integrators(&self) -> &[f64; ORDER] {
         &self.z
     }

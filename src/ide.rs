@@ -755,7 +755,7 @@ fn show_exact(v: &num_rational::BigRational) -> String {
 }
 
 /// The linearised row of every state (method.md sections 2 and 7): `der x_i` at the
-/// operating point is sum_j A[i, j](q) x_j + b[i](q) u, with the constants substituted;
+/// operating point is `sum_j A[i, j](q) x_j + b[i](q) u`, with the constants substituted;
 /// each row as Markdown with the entries' values at the nominal point.
 pub fn derived_rows(d: &derive::Derivation, spec: &ir::Spec) -> Vec<String> {
     use crate::cas::Style;

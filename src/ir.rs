@@ -350,7 +350,7 @@ pub enum SignalShape {
     },
     /// Piecewise linear through (t, value) points, constant outside.
     Table(Vec<(f64, f64)>),
-    /// Dryden turbulence: intensity sigma, length scale L [m], airspeed V [m/s], seed.
+    /// Dryden turbulence: intensity sigma, length scale L (m), airspeed V (m/s), seed.
     Dryden {
         sigma: f64,
         length_scale: f64,

@@ -1,4 +1,4 @@
-//! Semantic checks: [`ast::File`](crate::syntax::ast::File) -> [`ir::Spec`], the checked
+//! Semantic checks: [`ast::File`] -> [`ir::Spec`], the checked
 //! model. Resolves names and roles, orders lets, checks intervals, shapes, the reference
 //! order, design options and scenarios, and collects every error it finds in one run
 //! (language.md, "Errors the front end must report").

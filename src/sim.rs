@@ -5,7 +5,7 @@
 //!
 //! The closed loop is simulated in original coordinates: the plant (its nonlinear form if
 //! the spec has one, else the linear form) with r integrators of e = y - y_r and the static
-//! law u = sum f_i I^(r-i+1)[e] + f_state (x - x_op) (method.md section 2). The numerical
+//! law `u = sum f_i I^(r-i+1)[e] + f_state (x - x_op)` (method.md section 2). The numerical
 //! work is in [`core`], a self-contained file that code generation emits verbatim; this
 //! module only translates the IR into it ([`eval`] compiles the model's expressions).
 //!

@@ -1054,7 +1054,7 @@ fn integral_term(k: usize, e: &str) -> String {
 }
 
 /// The control law in original coordinates, like the paper's (27):
-/// u = sum_i f_1,i I^(r-i+1)[e] + f_2 x (method.md section 2).
+/// `u = sum_i f_1,i I^(r-i+1)[e] + f_2 x` (method.md section 2).
 pub fn control_law(d: &Design) -> String {
     let e = format!("{} - {}_ref", d.output, d.output);
     let mut terms = Vec::new();

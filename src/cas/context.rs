@@ -289,7 +289,7 @@ impl Context {
     }
 
     /// `p` itself when it has at most [`SHARE_TERMS`] terms, otherwise the opaque atom
-    /// `Root(p, 1)` (see [`Context::opaque`]). Users of `p` then hold one variable: a subexpression used in many
+    /// `Root(p, 1)` (see `Context::opaque`). Users of `p` then hold one variable: a subexpression used in many
     /// places is stored once, differentiated once and evaluated once (issue 18 item 5).
     pub fn share(&mut self, p: Poly) -> Poly {
         if p.len() <= SHARE_TERMS {

@@ -165,7 +165,7 @@ impl Ring for Poly {
         Poly::sum_of_products(pairs)
     }
     /// On packed integer polynomials over one layout set up for the whole computation
-    /// ([`charpoly_and_adj_b_packed`]); the generic route only if the exponents cannot be
+    /// (`charpoly_and_adj_b_packed`); the generic route only if the exponents cannot be
     /// packed at all.
     fn charpoly_and_adj_b_in(
         m: &Matrix<Self>,

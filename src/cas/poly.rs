@@ -291,7 +291,7 @@ impl Poly {
     }
 
     /// `sum_k a_k * b_k`, accumulated in one pass by the packed engine
-    /// ([`super::packed`]: packed monomials, flat integer coefficients, a dense accumulator
+    /// (`cas::packed`: packed monomials, flat integer coefficients, a dense accumulator
     /// when the exponent box is small, sorting otherwise). The term-by-term merge below is
     /// only for exponents too large to pack (bounds beyond 2^62).
     pub fn sum_of_products(pairs: &[(&Poly, &Poly)]) -> Poly {

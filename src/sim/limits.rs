@@ -501,7 +501,7 @@ impl<'a> LimitSearch<'a> {
             .any(|g| g.as_slice() == gains)
     }
 
-    /// The test as a number: the worst [`LimitSearch::ratio`] over the runs that were worst
+    /// The test as a number: the worst `LimitSearch::ratio` over the runs that were worst
     /// so far ([`MEASURE_RUNS`] of them), or (`all`) over every run, which then orders the
     /// screening list worst first. None when the budget is spent.
     pub fn measure(&self, gains: &[f64], all: bool) -> Option<f64> {

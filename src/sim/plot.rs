@@ -221,7 +221,7 @@ impl<L> KeptRun<L> {
 }
 
 /// Keeps what the plots of a scenario draw while its samples stream past (a [`Sink`]):
-/// the decimated lines of every run, at most [`points_per_line`] + 1 points each, and the
+/// the decimated lines of every run, at most `points_per_line` + 1 points each, and the
 /// rate estimators' last two samples. Its memory is bounded by the number of runs and
 /// lines, never by the number of samples.
 #[derive(Clone, Debug)]

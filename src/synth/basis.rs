@@ -107,7 +107,7 @@ impl ParamBox {
 }
 
 /// A** as exact coefficients: `entry(i, j)` is the weight vector over the basis of
-/// A**[i, j](q) = sum_m C_i[m, j] phi_m(q).
+/// `A**[i, j](q) = sum_m C_i[m, j] phi_m(q)`.
 #[derive(Clone, Debug)]
 pub struct CoefficientMatrix {
     /// N + 1 (rows and columns).

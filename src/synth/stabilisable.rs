@@ -259,7 +259,7 @@ pub enum Method {
 /// which a grid of sample points misses when they lie between its points (issue 14 item
 /// 10), searched on each of `lines`: exactly where A~ and b~ are polynomial (or Laurent) in
 /// the parameters, by interval exclusion otherwise, by sampling when neither finishes
-/// within its budget (those two on the first [`INEXACT_LINES`] lines that need them
+/// within its budget (those two on the first `INEXACT_LINES` (12) lines that need them
 /// only). Each point is a candidate for [`unstabilisable_modes`], which
 /// decides; returned with the weakest method any line needed.
 pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Method) {
