@@ -7,11 +7,15 @@
 //!
 //! ```no_run
 //! // build.rs
-//! fn main() -> std::io::Result<()> {
-//!     robc::Config::new().compile(&["../f16.rt"])
+//! fn main() -> Result<(), robc::Error> {
+//!     robc::compile_specs(&["../f16.rt"])
 //! }
 //! // src/lib.rs: pub mod f16 { include!(concat!(env!("OUT_DIR"), "/robc/f16.rs")); }
 //! ```
+//!
+//! A failure is a value, [`Error`]: its `Display` (and `Debug`, which a `main` returning it
+//! prints) is the rendered diagnostics of every spec that failed, the same text as
+//! `robc check`; [`Error::specs`] gives the diagnostics themselves.
 
 use crate::codegen::{self, DesignSummary, Generated};
 use crate::diag::{self, Diagnostics};
@@ -104,11 +108,94 @@ pub fn write_generated(dir: &Path, generated: &Generated) -> io::Result<Vec<Path
     Ok(written)
 }
 
-/// Builder for build scripts: `Config::new().out_dir(..).compile(&[..])`.
+/// The specs of a [`Config::compile`] that failed, with their diagnostics as values.
+#[derive(Clone, PartialEq)]
+pub struct SpecErrors {
+    /// The spec's path as given.
+    pub file: String,
+    /// Its text, which the diagnostics' spans point into (empty if it could not be decoded).
+    pub source: String,
+    pub diagnostics: Diagnostics,
+}
+
+impl SpecErrors {
+    /// The diagnostics rendered as `robc check` prints them (no colour), with the count.
+    pub fn render(&self) -> String {
+        diag::render::for_terminal(&self.file, &self.source, &self.diagnostics, false)
+    }
+}
+
+/// Why [`Config::compile`] (or [`compile_specs`]) failed.
+pub enum Error {
+    /// Not in a build script (`OUT_DIR` unset) and no [`Config::out_dir`] given.
+    NoOutDir,
+    /// A spec could not be read, or an output not written.
+    Io { path: PathBuf, source: io::Error },
+    /// Specs with errors (every spec is tried before this is returned). Specs whose models
+    /// share a name, so that they would write one module, are one of them (E0603).
+    Specs(Vec<SpecErrors>),
+}
+
+impl Error {
+    /// The specs that failed with diagnostics (empty for the other kinds).
+    pub fn specs(&self) -> &[SpecErrors] {
+        match self {
+            Error::Specs(s) => s,
+            _ => &[],
+        }
+    }
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::NoOutDir => write!(
+                f,
+                "robc::Config: OUT_DIR is not set (not in a build script); call out_dir()"
+            ),
+            Error::Io { path, source } => write!(f, "robc: `{}`: {source}", path.display()),
+            Error::Specs(specs) => {
+                for s in specs {
+                    write!(f, "{}", s.render())?;
+                }
+                let names: Vec<&str> = specs.iter().map(|s| s.file.as_str()).collect();
+                write!(f, "robc: {} has errors", names.join(", "))
+            }
+        }
+    }
+}
+
+/// The rendered text, as `Display`: a build script's `main` that returns the error prints
+/// it with `Debug`, and the user should see the diagnostics, not a struct dump.
+impl std::fmt::Debug for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(self, f)
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// `Config::new().compile(specs)`: every spec with the defaults, into `$OUT_DIR/robc` (the
+/// one-call form for a build script, like `prost_build::compile_protos`).
+pub fn compile_specs(specs: &[impl AsRef<Path>]) -> Result<(), Error> {
+    Config::new().compile(specs)
+}
+
+/// Builder for build scripts: `Config::new().out_dir(..).compile(&[..])`. The setters
+/// compose: their order does not matter.
 #[derive(Clone, Debug, Default)]
 pub struct Config {
     out_dir: Option<PathBuf>,
-    options: codegen::Options,
+    /// What was asked for; `None` is the default.
+    plant: Option<bool>,
+    simulator: Option<bool>,
     no_rerun: bool,
     design_snapshot: bool,
 }
@@ -126,23 +213,18 @@ impl Config {
         self
     }
 
-    /// Whether to emit `pub mod sim` (the scenario simulator, needs `std`; default on).
-    /// Turning it on also turns on the plant.
+    /// Whether to emit `pub mod sim` (the scenario simulator, needs `std`): default on
+    /// unless `emit_plant(false)`. The simulator runs the plant, so `emit_simulator(true)`
+    /// keeps the plant whatever `emit_plant` says, before or after.
     pub fn emit_simulator(&mut self, on: bool) -> &mut Config {
-        self.options.simulator = on;
-        if on {
-            self.options.plant = true;
-        }
+        self.simulator = Some(on);
         self
     }
 
-    /// Whether to emit `pub mod plant` (needs `std`; default on). With the plant and the
-    /// simulator off the module uses `core` only and fits a `no_std` crate.
+    /// Whether to emit `pub mod plant` (needs `std`; default on). With the plant off (and
+    /// the simulator not asked for) the module uses `core` only and fits a `no_std` crate.
     pub fn emit_plant(&mut self, on: bool) -> &mut Config {
-        self.options.plant = on;
-        if !on {
-            self.options.simulator = false;
-        }
+        self.plant = Some(on);
         self
     }
 
@@ -160,32 +242,35 @@ impl Config {
         self
     }
 
-    /// The generation options this configuration stands for.
-    pub fn options(&self) -> &codegen::Options {
-        &self.options
+    /// The generation options this configuration stands for (the same whatever order the
+    /// setters were called in).
+    pub fn options(&self) -> codegen::Options {
+        let simulator = self.simulator.unwrap_or(self.plant != Some(false));
+        codegen::Options {
+            simulator,
+            plant: simulator || self.plant.unwrap_or(true),
+        }
     }
 
     /// Pure generation with this configuration's options (no files touched).
     pub fn generate(&self, name: &str, source: &str) -> Result<Generated, Diagnostics> {
-        generate_with(name, source, &self.options)
+        generate_with(name, source, &self.options())
     }
 
     /// Compiles every spec and writes `<model>.rs` for each into the output directory,
-    /// only when its content changed. A spec with errors prints the same rendered
-    /// diagnostics as `robc check` to stderr (cargo shows them when the build fails) and
-    /// makes the call return an error after all specs were tried.
-    pub fn compile(&self, specs: &[impl AsRef<Path>]) -> io::Result<()> {
+    /// only when its content changed. Every spec is tried; the ones with errors are
+    /// returned together in [`Error::Specs`] (nothing is printed: the error's `Display` is
+    /// the rendered diagnostics). A spec that cannot be read, or an output that cannot be
+    /// written, stops at once with [`Error::Io`].
+    pub fn compile(&self, specs: &[impl AsRef<Path>]) -> Result<(), Error> {
         let dir = match &self.out_dir {
             Some(d) => d.clone(),
             None => match std::env::var_os("OUT_DIR") {
                 Some(d) => PathBuf::from(d).join("robc"),
-                None => {
-                    return Err(io::Error::other(
-                        "robc::Config: OUT_DIR is not set (not in a build script); call out_dir()",
-                    ));
-                }
+                None => return Err(Error::NoOutDir),
             },
         };
+        let options = self.options();
         let mut failed = Vec::new();
         // Which spec wrote each generated file: two models of one name would otherwise
         // write one path, the second silently replacing the first (issue 14 item 8). The
@@ -197,10 +282,12 @@ impl Config {
                 println!("cargo:rerun-if-changed={}", path.display());
             }
             let name = path.display().to_string();
-            let bytes = std::fs::read(path)
-                .map_err(|e| io::Error::new(e.kind(), format!("cannot read `{name}`: {e}")))?;
+            let bytes = std::fs::read(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
             let mut outcome =
-                crate::pipeline::run_bytes(&name, &bytes, &generate_options(&name, &self.options));
+                crate::pipeline::run_bytes(&name, &bytes, &generate_options(&name, &options));
             let source = outcome.source.clone();
             // The snapshot is written from this run's design: the spec is designed once.
             let files = outcome.generated.take();
@@ -219,39 +306,45 @@ impl Config {
                     })
             });
             if let Some((file, first)) = clash {
-                eprintln!(
-                    "error[E0603]: `{name}` and `{first}` both generate `{file}` (their models have one \
-                     name); rename one of the models"
-                );
-                failed.push(name);
+                let d = diag::Diagnostic::error(
+                    "E0603",
+                    format!(
+                        "`{name}` and `{first}` both generate `{file}` (their models have one name)"
+                    ),
+                )
+                .with_help("rename one of the models");
+                failed.push(SpecErrors {
+                    file: name,
+                    source,
+                    diagnostics: vec![d],
+                });
                 continue;
             }
+            let io = |source: io::Error| Error::Io {
+                path: dir.clone(),
+                source,
+            };
             match result {
                 Ok((compilation, generated)) => {
                     for f in &generated.files {
                         written.insert(f.path.clone(), name.clone());
                     }
-                    write_generated(&dir, &generated)?;
+                    write_generated(&dir, &generated).map_err(io)?;
                     if self.design_snapshot {
-                        crate::report::snapshot::write(&dir, &compilation)?;
+                        crate::report::snapshot::write(&dir, &compilation).map_err(io)?;
                     }
                 }
-                Err(diags) => {
-                    eprint!(
-                        "{}",
-                        diag::render::for_terminal(&name, &source, &diags, false)
-                    );
-                    failed.push(name);
-                }
+                Err(diagnostics) => failed.push(SpecErrors {
+                    file: name,
+                    source,
+                    diagnostics,
+                }),
             }
         }
         if failed.is_empty() {
             Ok(())
         } else {
-            Err(io::Error::other(format!(
-                "robc: {} has errors (diagnostics above)",
-                failed.join(", ")
-            )))
+            Err(Error::Specs(failed))
         }
     }
 }
@@ -287,8 +380,58 @@ mod tests {
         assert!(dir.join("robc_sim_core.rs").exists());
         let bad = dir.join("bad.rt");
         std::fs::write(&bad, "model m {").unwrap();
-        assert!(config.compile(&[&bad]).is_err());
+        // The diagnostics are values; Display and Debug are their rendering, as robc check
+        // prints it.
+        let e = config
+            .compile(&[&bad, Path::new("examples/f16.rt")])
+            .unwrap_err();
+        let specs = e.specs();
+        assert_eq!(specs.len(), 1);
+        assert_eq!(specs[0].file, bad.display().to_string());
+        assert_eq!(specs[0].diagnostics[0].code, "E0001");
+        assert!(e.to_string().starts_with("error[E0001]"), "{e}");
+        assert!(e.to_string().ends_with("bad.rt has errors"), "{e}");
+        assert_eq!(format!("{e:?}"), e.to_string());
+        let missing = config.compile(&[dir.join("absent.rt")]).unwrap_err();
+        assert!(matches!(&missing, Error::Io { path, .. } if path.ends_with("absent.rt")));
+        assert!(std::error::Error::source(&missing).is_some());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The setters compose: every order of the same calls gives the same options, and the
+    /// simulator, which runs the plant, keeps it.
+    #[test]
+    fn setters_give_the_same_options_in_any_order() {
+        let choices = [None, Some(false), Some(true)];
+        for plant in choices {
+            for simulator in choices {
+                let (mut a, mut b) = (Config::new(), Config::new());
+                if let Some(p) = plant {
+                    a.emit_plant(p);
+                }
+                if let Some(s) = simulator {
+                    a.emit_simulator(s);
+                    b.emit_simulator(s);
+                }
+                if let Some(p) = plant {
+                    b.emit_plant(p);
+                }
+                let (oa, ob) = (a.options(), b.options());
+                assert_eq!((oa.plant, oa.simulator), (ob.plant, ob.simulator));
+                let expect_sim = simulator.unwrap_or(plant != Some(false));
+                assert_eq!(oa.simulator, expect_sim, "{plant:?} {simulator:?}");
+                assert_eq!(
+                    oa.plant,
+                    expect_sim || plant.unwrap_or(true),
+                    "{plant:?} {simulator:?}"
+                );
+            }
+        }
+        // The defaults, and no_std: the plant off alone turns the simulator off too.
+        let d = Config::new().options();
+        assert!(d.plant && d.simulator);
+        let core_only = Config::new().emit_plant(false).options();
+        assert!(!core_only.plant && !core_only.simulator);
     }
 
     /// Issue 14 item 8: two specs whose models share a name are refused rather than one
@@ -312,6 +455,8 @@ mod tests {
         config.out_dir(&out).emit_rerun_directives(false);
         let e = config.compile(&[&a, &b]).unwrap_err();
         assert!(e.to_string().contains("b.rt"), "{e}");
+        assert_eq!(e.specs().len(), 1);
+        assert_eq!(e.specs()[0].diagnostics[0].code, "E0603");
         // The first spec's module stands.
         let first = generate(&a.display().to_string(), &spec("m", 1)).unwrap();
         assert_eq!(

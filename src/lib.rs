@@ -41,7 +41,7 @@ pub mod syntax;
 pub mod synth;
 pub mod verify;
 
-pub use build::{Config, generate};
+pub use build::{Config, Error, compile_specs, generate};
 
 /// The version written into reports and generated files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -3,7 +3,7 @@
 //! it changes; cargo reruns this script when the spec changes), and writes the design
 //! snapshot `$OUT_DIR/robc/f16.design.txt` that tests/design.rs keeps under review.
 
-fn main() -> std::io::Result<()> {
+fn main() -> Result<(), robc::Error> {
     robc::Config::new()
         .design_snapshot(true)
         .compile(&["f16.rt"])
