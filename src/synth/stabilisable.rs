@@ -150,9 +150,11 @@ const EXACT_WORK: u64 = 4_000_000;
 const EXACT_WORDS: u64 = 4_000_000;
 /// Budget of the exact root isolation on one line, in rational operations.
 const ROOT_WORK: u64 = 1 << 26;
-/// Most lines searched by interval exclusion or sampling (exact searches are cheap and
-/// not counted).
+/// Most lines searched by interval exclusion (the others that exact roots cannot serve
+/// are sampled), and the enclosures after which a line where none excluded anything falls
+/// back to sampling (every piece of 1/128 of the line tried).
 const INEXACT_LINES: usize = 12;
+const HOPELESS_AFTER: usize = 255;
 /// The width (relative to the line's) below which a piece of the line whose enclosure of
 /// the controllability determinant contains 0 is not split further.
 const INTERVAL_LEAF: f64 = 1.0 / 4096.0;
@@ -259,8 +261,8 @@ pub enum Method {
 /// which a grid of sample points misses when they lie between its points (issue 14 item
 /// 10), searched on each of `lines`: exactly where A~ and b~ are polynomial (or Laurent) in
 /// the parameters, by interval exclusion otherwise, by sampling when neither finishes
-/// within its budget (those two on the first `INEXACT_LINES` (12) lines that need them
-/// only). Each point is a candidate for [`unstabilisable_modes`], which
+/// within its budget (interval exclusion on the first `INEXACT_LINES` (12) lines that
+/// need it, sampling on the others). Each point is a candidate for [`unstabilisable_modes`], which
 /// decides; returned with the weakest method any line needed.
 pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Method) {
     let mut found: Vec<Loss> = Vec::new();
@@ -301,13 +303,16 @@ pub fn controllability_losses(pair: &Pair<'_>, lines: &[Line]) -> (Vec<Loss>, Me
             roots.into_iter().for_each(|(t, ab)| keep(at(t), Some(ab)));
             continue;
         }
-        // The other searches cost up to thousands of evaluations a line: the first lines
-        // only (the caller lists the ones through the nominal point first).
+        // Interval exclusion costs up to thousands of enclosures a line: on the first
+        // lines only (the caller lists the ones through the nominal point first); the
+        // others are sampled (257 f64 evaluations).
         inexact += 1;
-        if inexact > INEXACT_LINES {
-            continue;
-        }
-        if let Some(ts) = interval_on_line(pair, &base, axis) {
+        let enclosed = if inexact <= INEXACT_LINES {
+            interval_on_line(pair, &base, axis)
+        } else {
+            None
+        };
+        if let Some(ts) = enclosed {
             weakest = weakest.max(Method::Interval);
             ts.into_iter().for_each(|t| keep(at(t), None));
         } else {
@@ -448,8 +453,16 @@ fn interval_on_line(pair: &Pair<'_>, base: &[f64], axis: usize) -> Option<Vec<f6
     };
     let mut pieces: Vec<Interval> = Vec::new();
     let mut stack = vec![Interval::new(lo, hi)];
+    let (mut evaluated, mut excluded) = (0, 0);
     while let Some(x) = stack.pop() {
+        // Pieces of 1/128 of the line and not one excluded: the enclosures are too wide
+        // here (wrapping grows with N), and splitting further would only cost time.
+        if evaluated == HOPELESS_AFTER && excluded == 0 {
+            return None;
+        }
+        evaluated += 1;
         if !may_vanish(x) {
+            excluded += 1;
             continue;
         }
         if x.width() <= leaf {
@@ -619,7 +632,7 @@ mod tests {
         hi: f64,
         f: &dyn Fn(f64) -> f64,
     ) -> (Vec<Vec<f64>>, Method) {
-        let (found, how) = search_losses(c1, params, lo, hi, f);
+        let (found, how) = search_losses(c1, params, lo, hi, f, false);
         (found.into_iter().map(|l| l.q).collect(), how)
     }
 
@@ -629,6 +642,7 @@ mod tests {
         lo: f64,
         hi: f64,
         f: &dyn Fn(f64) -> f64,
+        hopeless: bool,
     ) -> (Vec<Loss>, Method) {
         let (a, b) = pair_with(c1.clone());
         let numeric = |c: f64| {
@@ -641,7 +655,11 @@ mod tests {
         // compiled form gives too.
         let over = |q: &[Interval]| -> Option<Vec<Interval>> {
             let x = q[0];
-            let c = c1.eval_interval(&[x]).ok()?;
+            let c = if hopeless {
+                Interval::ENTIRE
+            } else {
+                c1.eval_interval(&[x]).ok()?
+            };
             let (z, one) = (Interval::ZERO, Interval::ONE);
             Some(vec![z, one, z, -one, -one, z, -c, -one, z, z, one, z])
         };
@@ -694,6 +712,22 @@ mod tests {
                 prop_assert!(f(p[0]).abs() <= 1e-3 * scale as f64, "{:?}", p);
             }
         }
+    }
+
+    /// Enclosures that never exclude anything (as the wrapping effect gives for a large N)
+    /// are given up after the pieces of 1/128 of the line, and the line is sampled instead.
+    #[test]
+    fn hopeless_enclosures_fall_back_to_sampling() {
+        let c1 = c1_poly(Var(0), 2, 1, 1);
+        let f = |x: f64| x * x - 2.0;
+        let (found, how) = search_losses(&c1, &[Var(1)], 1.0, 2.0, &f, true);
+        assert_eq!(how, Method::Sampled);
+        assert!(
+            found
+                .iter()
+                .any(|l| (l.q[0] - std::f64::consts::SQRT_2).abs() < 1e-12),
+            "{found:?}"
+        );
     }
 
     #[test]
