@@ -16,6 +16,7 @@
 //! A failure is a value, [`Error`]: its `Display` (and `Debug`, which a `main` returning it
 //! prints) is the rendered diagnostics of every spec that failed, the same text as
 //! `robc check`; [`Error::specs`] gives the diagnostics themselves.
+#![warn(missing_docs)]
 
 use crate::codegen::{self, DesignSummary, Generated};
 use crate::diag::{self, Diagnostics};
@@ -115,6 +116,7 @@ pub struct SpecErrors {
     pub file: String,
     /// Its text, which the diagnostics' spans point into (empty if it could not be decoded).
     pub source: String,
+    /// What is wrong with it, as values.
     pub diagnostics: Diagnostics,
 }
 
@@ -130,7 +132,12 @@ pub enum Error {
     /// Not in a build script (`OUT_DIR` unset) and no [`Config::out_dir`] given.
     NoOutDir,
     /// A spec could not be read, or an output not written.
-    Io { path: PathBuf, source: io::Error },
+    Io {
+        /// The spec read or the directory written.
+        path: PathBuf,
+        /// The error of the operating system.
+        source: io::Error,
+    },
     /// Specs with errors (every spec is tried before this is returned). Specs whose models
     /// share a name, so that they would write one module, are one of them (E0603).
     Specs(Vec<SpecErrors>),

@@ -1,6 +1,7 @@
 //! Diagnostics: every stage's errors as data (`Diagnostic`), one registry of codes
 //! (`codes`), and the renderers (plain text, colour, JSON). codespan-reporting is used
 //! only here.
+#![warn(missing_docs)]
 
 pub mod codes;
 pub mod render;
@@ -10,11 +11,14 @@ use serde::Serialize;
 /// A byte range in the spec source. The CAS has no spans; callers attach them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct Span {
+    /// The first byte.
     pub start: u32,
+    /// One past the last byte.
     pub end: u32,
 }
 
 impl Span {
+    /// The bytes `start..end`.
     pub fn new(start: usize, end: usize) -> Span {
         Span {
             start: start as u32,
@@ -28,40 +32,55 @@ impl Span {
             end: self.end.max(other.end),
         }
     }
+    /// The span as a range of byte offsets, for slicing the source.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
     }
 }
 
+/// How serious a diagnostic is: an error stops the pipeline, a warning does not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Severity {
+    /// The spec cannot be used as it is (exit code 1).
     Error,
+    /// Worth knowing; the result stands.
     Warning,
+    /// Information only.
     Note,
 }
 
 /// A label on a span: the primary one says what is wrong where, secondary ones add context.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct Label {
+    /// Where, in the spec's source.
     pub span: Span,
+    /// What the label says there.
     pub message: String,
+    /// Whether this is the primary label (the location of the problem).
     pub primary: bool,
 }
 
 /// One problem found in a spec. Built with [`Diagnostic::error`] and the `with_*` methods.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct Diagnostic {
+    /// Error, warning or note.
     pub severity: Severity,
     /// A code from [`codes::REGISTRY`], e.g. `E0101`.
     pub code: &'static str,
+    /// The one-line headline.
     pub message: String,
+    /// The source locations, the primary one first as a rule.
     pub labels: Vec<Label>,
+    /// Further facts, one line each (printed as `= note:`).
     pub notes: Vec<String>,
+    /// What the user can do about it (printed as `= help:`).
     pub help: Option<String>,
 }
 
 impl Diagnostic {
+    /// An error with a registered `code` and its headline; add labels, notes and help with
+    /// the `with_*` methods.
     pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
         debug_assert!(codes::lookup(code).is_some(), "unregistered code {code}");
         Diagnostic {
@@ -73,6 +92,7 @@ impl Diagnostic {
             help: None,
         }
     }
+    /// A warning, otherwise as [`Diagnostic::error`].
     pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             severity: Severity::Warning,
@@ -97,14 +117,17 @@ impl Diagnostic {
         });
         self
     }
+    /// Adds a note: a further fact.
     pub fn with_note(mut self, note: impl Into<String>) -> Diagnostic {
         self.notes.push(escape(&note.into()));
         self
     }
+    /// Sets the help: what to do about it.
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(escape(&help.into()));
         self
     }
+    /// Whether the severity is [`Severity::Error`].
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }

@@ -9,6 +9,7 @@
 //! Every entry point runs the stages through here: `robc compile` and `robc simulate`, the
 //! build-script API ([`crate::build`]), the wasm playground and the tests, so that the same
 //! spec gives the same design everywhere (issue 12).
+#![warn(missing_docs)]
 
 use crate::codegen::{self, DesignSummary, Generated};
 use crate::diag::{self, Diagnostic, Diagnostics};
@@ -120,12 +121,19 @@ pub struct Outcome {
     /// The source text diagnostics are rendered against (lossy when the bytes were not
     /// UTF-8).
     pub source: String,
+    /// The checked model (stage check).
     pub spec: Option<ir::Spec>,
+    /// A~, A** and their evaluators (stage derive).
     pub derivation: Option<derive::Derivation>,
+    /// T, eps and the gains (stage synth).
     pub design: Option<synth::Design>,
+    /// The continuous-time certificate over Q (stage verify).
     pub certificate: Option<verify::Certificate>,
+    /// The sampled-data certificate (stage sampled).
     pub sampled: Option<verify::sampled::SampledCertificate>,
+    /// Each limited scenario's check against its actuator limits (stage limits).
     pub limits: Option<Vec<sim::limits::ScenarioLimits>>,
+    /// The generated Rust files (stage generate).
     pub generated: Option<Generated>,
     /// Every diagnostic of the stages that ran (errors stop the pipeline).
     pub diagnostics: Diagnostics,

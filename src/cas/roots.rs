@@ -8,6 +8,7 @@
 //! `V(a) - V(b)` (sign variations, zeros dropped), and bisection at rational midpoints splits
 //! an interval until each piece holds one root, then narrows that piece by the sign of the
 //! polynomial until both ends round to the same f64 (or the work budget ends).
+#![warn(missing_docs)]
 
 use super::rational::Rational;
 use std::cmp::Ordering;
@@ -15,7 +16,9 @@ use std::cmp::Ordering;
 /// A real root isolated in `[lo, hi]` (`lo == hi` when the root is that rational).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct IsolatedRoot {
+    /// The lower end of the isolating interval.
     pub lo: Rational,
+    /// The upper end.
     pub hi: Rational,
 }
 

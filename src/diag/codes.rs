@@ -6,8 +6,11 @@
 /// One registered code with its one-line title and long explanation (`robc explain CODE`).
 #[derive(Debug)]
 pub struct CodeInfo {
+    /// `E0101` and the like.
     pub code: &'static str,
+    /// One line, shown in the JSON and by `robc explain`.
     pub title: &'static str,
+    /// The long text of `robc explain`: what it means, why, and what to do.
     pub explanation: &'static str,
 }
 
@@ -16,6 +19,7 @@ pub fn lookup(code: &str) -> Option<&'static CodeInfo> {
     REGISTRY.iter().find(|c| c.code.eq_ignore_ascii_case(code))
 }
 
+/// Every diagnostic code robc can emit, in order.
 pub static REGISTRY: &[CodeInfo] = &[
     // ---- E00xx: syntax and input limits -------------------------------------------------
     CodeInfo {

@@ -353,7 +353,9 @@ pub fn for_terminal(file_name: &str, source: &str, diags: &[Diagnostic], colour:
 /// A position as 1-based line and column (columns count characters).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct LineCol {
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column, in characters.
     pub column: usize,
 }
 

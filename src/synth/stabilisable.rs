@@ -14,6 +14,7 @@
 //! A~ and b~ are polynomial in the parameters (the pair is then evaluated exactly at each
 //! root, to far beyond f64 precision, so that what vanishes there is 0), interval exclusion
 //! of the rest of the line where they are not.
+#![warn(missing_docs)]
 
 use crate::cas::roots::real_roots_within;
 use crate::cas::{Budget, Interval, Matrix, Mono, Poly, Rational, Ring, Var, charpoly_within};
@@ -209,16 +210,21 @@ pub type PairOver<'a> = dyn Fn(&[Interval]) -> Option<Vec<Interval>> + 'a;
 
 /// The pair (A~(q), b~(q)) of a derivation in the three forms the search uses.
 pub struct Pair<'a> {
-    /// A~ (N x N) and b~ as polynomials over the parameters' symbols `params` and atoms.
+    /// A~ (N x N) as polynomials over the parameters' symbols `params` and atoms.
     pub a: &'a Matrix<Poly>,
+    /// b~, the same way.
     pub b: &'a [Poly],
+    /// The uncertain parameters' symbols, in the order of the points of Q.
     pub params: &'a [Var],
+    /// The pair in f64 at a point.
     pub at: &'a PairAt<'a>,
+    /// Enclosures of the pair over a box.
     pub over: &'a PairOver<'a>,
     /// N.
     pub n: usize,
-    /// The box Q, exactly.
+    /// The lower corner of the box Q, exactly.
     pub lo: &'a [Rational],
+    /// The upper corner.
     pub hi: &'a [Rational],
 }
 
@@ -227,6 +233,7 @@ pub struct Pair<'a> {
 /// cancel into noise larger than the entry it should give).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loss {
+    /// The point.
     pub q: Vec<f64>,
     /// (row-major A~, b~) at `q`, rounded from exact values.
     pub pair: Option<PairValue>,
@@ -238,7 +245,9 @@ pub type PairValue = (Vec<f64>, Vec<f64>);
 /// A line of Q searched by [`controllability_losses`]: through `base`, along `axis`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Line {
+    /// A point of the line; its coordinate along `axis` does not matter.
     pub base: Vec<Rational>,
+    /// The parameter that varies along the line.
     pub axis: usize,
 }
 
