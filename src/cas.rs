@@ -10,6 +10,7 @@
 //! - [`roots`]: exact isolation of the real roots of a univariate polynomial;
 //! - [`interval`]: outward-rounded interval arithmetic;
 //! - [`from_ir`]: `ir::Expr` to `Poly`.
+#![warn(missing_docs)]
 
 pub mod compiled;
 pub mod context;

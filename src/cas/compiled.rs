@@ -157,6 +157,7 @@ impl Compiled {
         Ok(s)
     }
 
+    /// The number of inputs (one per parameter, in order).
     pub fn n_inputs(&self) -> usize {
         self.n_inputs
     }
@@ -172,6 +173,7 @@ impl Compiled {
         (self.slots.len() + self.powers.len() + terms) as u64
     }
 
+    /// The number of outputs (one per compiled polynomial).
     pub fn n_outputs(&self) -> usize {
         self.n_outputs
     }

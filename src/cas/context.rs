@@ -28,7 +28,9 @@ pub enum Atom {
 /// What a variable is.
 #[derive(Clone, Debug)]
 pub enum VarKind {
+    /// A plain symbol, with its name.
     Symbol(String),
+    /// An atom: a function, root or reciprocal that the polynomial arithmetic treats as a variable.
     Atom(Atom),
 }
 
@@ -162,6 +164,7 @@ pub struct Context {
 }
 
 impl Context {
+    /// An empty context.
     pub fn new() -> Context {
         Context::default()
     }
@@ -171,6 +174,7 @@ impl Context {
         self.vars.len()
     }
 
+    /// Whether nothing has been interned yet.
     pub fn is_empty(&self) -> bool {
         self.vars.is_empty()
     }
@@ -202,10 +206,12 @@ impl Context {
         self.vars[v.index()].positive = positive;
     }
 
+    /// Whether `v` was marked positive (see [`Context::set_positive`]).
     pub fn is_positive(&self, v: Var) -> bool {
         self.vars[v.index()].positive
     }
 
+    /// Whether `v` is a symbol or an atom, and which.
     pub fn kind(&self, v: Var) -> &VarKind {
         &self.vars[v.index()].kind
     }
@@ -218,6 +224,7 @@ impl Context {
         }
     }
 
+    /// The atom `v` stands for, or `None` for a symbol.
     pub fn atom(&self, v: Var) -> Option<&Atom> {
         match &self.vars[v.index()].kind {
             VarKind::Atom(a) => Some(a),
@@ -284,6 +291,7 @@ impl Context {
         Ok(Poly::var_pow(v, -1).scale(&ci))
     }
 
+    /// `a / b`: `a` times the reciprocal of `b` (see [`Context::recip`]).
     pub fn div(&mut self, a: &Poly, b: &Poly) -> Result<Poly, CasError> {
         Ok(a.mul(&self.recip(b)?))
     }
@@ -499,6 +507,7 @@ impl Context {
         false
     }
 
+    /// Whether `p` depends on `v`, through its atoms too.
     pub fn poly_depends_on(&self, p: &Poly, v: Var) -> bool {
         p.vars().into_iter().any(|w| self.depends_on(w, v))
     }

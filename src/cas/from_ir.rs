@@ -26,14 +26,21 @@ pub const PI: &str = "pi";
 /// What every name of a model stands for in the CAS.
 #[derive(Clone, Debug)]
 pub struct IrEnv {
+    /// The constants' values (or their symbols, in `Symbols` mode), in declaration order.
     pub consts: Vec<Poly>,
     /// The constants' symbols (also in `Values` mode, for printing and substitution).
     pub const_vars: Vec<Var>,
+    /// The uncertain parameters' symbols.
     pub params: Vec<Var>,
+    /// The states' symbols.
     pub states: Vec<Var>,
+    /// The input's symbol.
     pub input: Var,
+    /// The disturbances' symbols.
     pub disturbances: Vec<Var>,
+    /// The lets' values, in declaration order.
     pub lets: Vec<Poly>,
+    /// The symbol of the constant pi.
     pub pi: Var,
     /// The source span of the expression that created each atom (the first time).
     pub origins: RefCell<BTreeMap<Var, Span>>,

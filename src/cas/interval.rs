@@ -34,7 +34,9 @@ pub const LIBM_ULPS: u32 = 4;
 /// A closed interval `[lo, hi]` of reals, `lo <= hi`; bounds may be infinite.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
+    /// The lower bound.
     pub lo: f64,
+    /// The upper bound.
     pub hi: f64,
 }
 
@@ -109,7 +111,9 @@ impl Interval {
         lo: f64::NEG_INFINITY,
         hi: f64::INFINITY,
     };
+    /// The point 0.
     pub const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
+    /// The point 1.
     pub const ONE: Interval = Interval { lo: 1.0, hi: 1.0 };
 
     /// `[lo, hi]`; the bounds are swapped if given in the wrong order.
@@ -149,6 +153,7 @@ impl Interval {
         }
     }
 
+    /// Whether a bound is NaN (an undefined result).
     pub fn is_nan(self) -> bool {
         self.lo.is_nan() || self.hi.is_nan()
     }
@@ -163,6 +168,7 @@ impl Interval {
         self.lo <= other.lo && other.hi <= self.hi
     }
 
+    /// Whether 0 lies in the interval.
     pub fn contains_zero(self) -> bool {
         self.contains(0.0)
     }
@@ -342,6 +348,7 @@ impl Interval {
         }
     }
 
+    /// Encloses sqrt over the interval; a domain error if it reaches below 0.
     pub fn sqrt(self) -> Result<Interval, DomainError> {
         if self.is_nan() {
             return Err(DomainError::NotANumber);
@@ -356,6 +363,7 @@ impl Interval {
         })
     }
 
+    /// Encloses exp over the interval.
     pub fn exp(self) -> Interval {
         let r = Self::libm(math::exp(self.lo), math::exp(self.hi));
         Interval {
@@ -364,6 +372,7 @@ impl Interval {
         }
     }
 
+    /// Encloses ln over the interval; a domain error unless it is positive.
     pub fn ln(self) -> Result<Interval, DomainError> {
         if self.is_nan() {
             return Err(DomainError::NotANumber);
@@ -374,10 +383,12 @@ impl Interval {
         Ok(Self::libm(math::ln(self.lo), math::ln(self.hi)))
     }
 
+    /// Encloses sin over the interval.
     pub fn sin(self) -> Interval {
         self.periodic(Trig::Sin)
     }
 
+    /// Encloses cos over the interval.
     pub fn cos(self) -> Interval {
         self.periodic(Trig::Cos)
     }
@@ -461,6 +472,7 @@ impl Interval {
         }
     }
 
+    /// Encloses atan over the interval.
     pub fn atan(self) -> Interval {
         use std::f64::consts::FRAC_PI_2;
         let r = Self::libm(math::atan(self.lo), math::atan(self.hi));
@@ -471,6 +483,7 @@ impl Interval {
         }
     }
 
+    /// Encloses tanh over the interval.
     pub fn tanh(self) -> Interval {
         let r = Self::libm(math::tanh(self.lo), math::tanh(self.hi));
         Interval {
@@ -726,10 +739,12 @@ impl Div for Interval {
 pub struct IntervalBox(pub Vec<Interval>);
 
 impl IntervalBox {
+    /// The box of these intervals, one per coordinate.
     pub fn new(intervals: Vec<Interval>) -> IntervalBox {
         IntervalBox(intervals)
     }
 
+    /// The number of coordinates.
     pub fn dim(&self) -> usize {
         self.0.len()
     }
@@ -807,6 +822,7 @@ impl IntervalBox {
             .collect()
     }
 
+    /// Whether the point (of the same dimension) lies in the box.
     pub fn contains(&self, point: &[f64]) -> bool {
         point.len() == self.0.len() && self.0.iter().zip(point).all(|(i, &x)| i.contains(x))
     }

@@ -42,8 +42,11 @@ pub enum Measure {
 /// it would have reached and the limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TooLarge {
+    /// What ran out: work or size.
     pub measure: Measure,
+    /// The total the computation would have reached.
     pub reached: u64,
+    /// The limit.
     pub limit: u64,
 }
 
@@ -95,12 +98,19 @@ impl Budget {
 
 /// The ring operations the division-free algorithms need.
 pub trait Ring: Clone {
+    /// The additive identity.
     fn zero() -> Self;
+    /// The multiplicative identity.
     fn one() -> Self;
+    /// `self + o`.
     fn add(&self, o: &Self) -> Self;
+    /// `self - o`.
     fn sub(&self, o: &Self) -> Self;
+    /// `self * o`.
     fn mul(&self, o: &Self) -> Self;
+    /// `-self`.
     fn neg(&self) -> Self;
+    /// Whether the value is exactly zero (used to skip products).
     fn is_zero(&self) -> bool;
     /// The number of terms, the unit of a [`Budget`]'s work (1 for a number).
     fn terms(&self) -> u64 {
@@ -474,12 +484,16 @@ impl Ring for super::Interval {
 /// A dense row-major matrix.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Matrix<R> {
+    /// The number of rows.
     pub rows: usize,
+    /// The number of columns.
     pub cols: usize,
+    /// The entries, row by row.
     pub data: Vec<R>,
 }
 
 impl<R: Ring> Matrix<R> {
+    /// The `rows x cols` zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Matrix<R> {
         Matrix {
             rows,
@@ -488,6 +502,7 @@ impl<R: Ring> Matrix<R> {
         }
     }
 
+    /// The matrix of these rows (all of one length).
     pub fn from_rows(rows: Vec<Vec<R>>) -> Matrix<R> {
         let r = rows.len();
         let c = rows.first().map_or(0, |x| x.len());
@@ -498,14 +513,17 @@ impl<R: Ring> Matrix<R> {
         }
     }
 
+    /// The entry at row `i`, column `j`.
     pub fn get(&self, i: usize, j: usize) -> &R {
         &self.data[i * self.cols + j]
     }
 
+    /// Sets the entry at row `i`, column `j`.
     pub fn set(&mut self, i: usize, j: usize, v: R) {
         self.data[i * self.cols + j] = v;
     }
 
+    /// Row `i`.
     pub fn row(&self, i: usize) -> &[R] {
         &self.data[i * self.cols..(i + 1) * self.cols]
     }

@@ -23,6 +23,7 @@ use std::cmp::Ordering;
 pub struct Var(pub u32);
 
 impl Var {
+    /// The variable's position in its context.
     pub fn index(self) -> usize {
         self.0 as usize
     }
@@ -75,14 +76,17 @@ pub fn mono_mul(a: &Mono, b: &Mono) -> Mono {
 }
 
 impl Poly {
+    /// The zero polynomial.
     pub fn zero() -> Poly {
         Poly { terms: Vec::new() }
     }
 
+    /// The constant 1.
     pub fn one() -> Poly {
         Poly::constant(Rational::ONE)
     }
 
+    /// The constant `c`.
     pub fn constant(c: Rational) -> Poly {
         if c.is_zero() {
             Poly::zero()
@@ -93,6 +97,7 @@ impl Poly {
         }
     }
 
+    /// The integer `n`.
     pub fn int(n: i64) -> Poly {
         Poly::constant(Rational::int(n))
     }
@@ -109,6 +114,7 @@ impl Poly {
         }
     }
 
+    /// The variable `v`.
     pub fn var(v: Var) -> Poly {
         Poly::var_pow(v, 1)
     }
@@ -153,14 +159,17 @@ impl Poly {
         Poly { terms }
     }
 
+    /// The terms, in canonical order.
     pub fn terms(&self) -> &[(Mono, Rational)] {
         &self.terms
     }
 
+    /// The terms, by value.
     pub fn into_terms(self) -> Vec<(Mono, Rational)> {
         self.terms
     }
 
+    /// The number of terms.
     pub fn len(&self) -> usize {
         self.terms.len()
     }
@@ -171,10 +180,12 @@ impl Poly {
         self.terms.iter().map(|(m, _)| 7 + m.len() as u64).sum()
     }
 
+    /// Whether there are no terms (the polynomial is zero).
     pub fn is_empty(&self) -> bool {
         self.terms.is_empty()
     }
 
+    /// Whether the polynomial is zero.
     pub fn is_zero(&self) -> bool {
         self.terms.is_empty()
     }
@@ -232,10 +243,12 @@ impl Poly {
         }
     }
 
+    /// `self + o`.
     pub fn add(&self, o: &Poly) -> Poly {
         self.add_scaled(o, &Rational::ONE)
     }
 
+    /// `self - o`.
     pub fn sub(&self, o: &Poly) -> Poly {
         self.add_scaled(o, &Rational::int(-1))
     }
@@ -273,10 +286,12 @@ impl Poly {
         Poly { terms: out }
     }
 
+    /// `-self`.
     pub fn neg(&self) -> Poly {
         self.scale(&Rational::int(-1))
     }
 
+    /// `self * o`.
     pub fn mul(&self, o: &Poly) -> Poly {
         if self.is_zero() || o.is_zero() {
             return Poly::zero();

@@ -20,6 +20,7 @@ use std::sync::Arc;
 /// An exact rational number in canonical form (see the module docs).
 #[derive(Clone, PartialEq, Eq, Hash)]
 pub enum Rational {
+    /// Numerator and denominator, reduced, the denominator positive.
     Small(i128, i128),
     /// Shared: a value is immutable, so a clone is a reference count, not three
     /// allocations (the box and the two limb vectors).
@@ -37,9 +38,12 @@ fn gcd_i128(a: i128, b: i128) -> i128 {
 }
 
 impl Rational {
+    /// Zero.
     pub const ZERO: Rational = Rational::Small(0, 1);
+    /// One.
     pub const ONE: Rational = Rational::Small(1, 1);
 
+    /// The integer `n`.
     pub fn int(n: i64) -> Rational {
         Rational::Small(n as i128, 1)
     }
@@ -147,6 +151,7 @@ impl Rational {
         }
     }
 
+    /// The value as a `BigRational`.
     pub fn to_big(&self) -> BigRational {
         match self {
             Rational::Small(n, d) => BigRational::new_raw(BigInt::from(*n), BigInt::from(*d)),
@@ -165,14 +170,17 @@ impl Rational {
         }
     }
 
+    /// Whether the value is 0.
     pub fn is_zero(&self) -> bool {
         matches!(self, Rational::Small(0, _))
     }
 
+    /// Whether the value is 1.
     pub fn is_one(&self) -> bool {
         matches!(self, Rational::Small(1, 1))
     }
 
+    /// Whether the denominator is 1.
     pub fn is_integer(&self) -> bool {
         match self {
             Rational::Small(_, d) => *d == 1,
@@ -180,6 +188,7 @@ impl Rational {
         }
     }
 
+    /// Whether the value is below 0.
     pub fn is_negative(&self) -> bool {
         match self {
             Rational::Small(n, _) => *n < 0,
@@ -227,6 +236,7 @@ impl Rational {
         }
     }
 
+    /// The absolute value.
     pub fn abs(&self) -> Rational {
         if self.is_negative() {
             -self
