@@ -3,7 +3,7 @@
 //! det(sI - A~), adj(sI - A~) b~ and the closed-loop coefficient matrix A** (method.md
 //! sections 2, 3 and 7), each with the constants as named symbols and with their exact
 //! values, plus the continuity check of condition (i) and flat evaluators for later stages.
-
+#![warn(missing_docs)]
 // Index loops mirror the matrix formulas of method.md; iterators would hide them.
 #![allow(clippy::needless_range_loop)]
 
@@ -23,10 +23,15 @@ pub use json::{report, to_json};
 /// An uncertain parameter q_i with its interval and nominal value.
 #[derive(Clone, Debug)]
 pub struct ParamInfo {
+    /// The name in the spec.
     pub name: String,
+    /// The lower end of its interval, exactly.
     pub min: Rational,
+    /// The upper end.
     pub max: Rational,
+    /// The nominal value (the operating point's).
     pub nominal: Rational,
+    /// Its declaration in the spec.
     pub span: Span,
 }
 
@@ -35,10 +40,13 @@ pub struct ParamInfo {
 pub struct Forms {
     /// A(q), n x n.
     pub a: Matrix<Poly>,
+    /// b(q), the input gains (n entries).
     pub b: Vec<Poly>,
+    /// c(q), the tracked output's row (n entries).
     pub c: Vec<Poly>,
     /// A~(q), N x N with N = n + r.
     pub a_tilde: Matrix<Poly>,
+    /// b~(q) = [b; 0] (N entries).
     pub b_tilde: Vec<Poly>,
     /// Coefficients of det(sI - A), s^n first (monic).
     pub open_loop: Vec<Poly>,
@@ -57,12 +65,15 @@ pub type BasisExpansion = Vec<(usize, Rational)>;
 /// Everything derived from a spec (see the module docs).
 #[derive(Clone, Debug)]
 pub struct Derivation {
+    /// The model's name.
     pub model: String,
     /// Plant order n.
     pub n: usize,
     /// Reference order r.
     pub r: usize,
+    /// The states' names, in declaration order.
     pub states: Vec<String>,
+    /// The uncertain parameters, in declaration order.
     pub uncertain: Vec<ParamInfo>,
     /// The algebra context holding every symbol and atom of both forms.
     pub ctx: Context,

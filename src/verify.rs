@@ -9,6 +9,7 @@
 //!   Faddeev–LeVerrier and the determinant lemma in interval arithmetic, and the coefficient box is shown Hurwitz by
 //!   Kharitonov's theorem with an exact rational Routh test of the four Kharitonov
 //!   polynomials; boxes that fail are bisected (proven, or a counterexample, or undecided).
+#![warn(missing_docs)]
 
 pub mod from_derive;
 pub mod pointwise;
@@ -64,17 +65,28 @@ impl Default for Options {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Proof {
     /// Every box of a subdivision of Q has a Hurwitz coefficient enclosure.
-    Proven { boxes: usize },
+    Proven {
+        /// How many boxes the subdivision has.
+        boxes: usize,
+    },
     /// The closed loop is not Hurwitz at `q`, proven by a Routh test on its exact (or
     /// interval-enclosed, `exact == false`) characteristic polynomial there; `abscissa` is
     /// its spectral abscissa (>= 0; proven to about 1e-7 relative when it could be).
     Counterexample {
+        /// The point of Q.
         q: Vec<f64>,
+        /// The spectral abscissa there.
         abscissa: f64,
+        /// Whether the Routh test ran on the exact polynomial.
         exact: bool,
     },
     /// Not decided within the limits near `q`.
-    Undecided { q: Vec<f64>, reason: String },
+    Undecided {
+        /// Where the proof stopped.
+        q: Vec<f64>,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The verification result.
@@ -84,11 +96,13 @@ pub struct Certificate {
     pub certified: bool,
     /// How the proof was (or was last) attempted.
     pub method: Method,
+    /// What the proof found.
     pub proof: Proof,
     /// Largest real part of a closed-loop eigenvalue over the grid, and where. The grid is
     /// swept with f64 eigenvalues; the worst point's value is then checked by Routh tests
     /// on shifted exact (or enclosed) polynomials, and replaced when the f64 value is wrong.
     pub worst_spectral_abscissa: f64,
+    /// Where, a point of Q.
     pub worst_at: Vec<f64>,
     /// Whether `worst_spectral_abscissa` was proven (to about 1e-7 relative) at `worst_at`;
     /// false leaves it an f64 estimate.
@@ -97,12 +111,17 @@ pub struct Certificate {
     /// points checked). When some were wrong, the worst value reported is the worst
     /// proven one and the damping ratio is only an f64 estimate.
     pub sweep_misses: usize,
+    /// How many grid points were checked that way.
     pub sweep_checked: usize,
     /// Smallest damping ratio -Re(l)/|l| over the grid, and where.
     pub min_damping_ratio: f64,
+    /// Where, a point of Q.
     pub damping_at: Vec<f64>,
+    /// The size of the grid swept.
     pub grid_points: usize,
+    /// The uncertain parameters' names (the coordinates of the points above).
     pub param_names: Vec<String>,
+    /// The gains verified.
     pub gains: Vec<f64>,
 }
 

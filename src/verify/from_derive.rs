@@ -7,6 +7,7 @@ use crate::derive::Derivation;
 
 /// A~ and b~ of a derivation, evaluated by its compiled evaluator.
 pub struct DerivedPlant<'a> {
+    /// The derivation whose evaluators give the plant.
     pub derivation: &'a Derivation,
 }
 

@@ -14,14 +14,18 @@ use crate::numeric::math;
 /// The closed-loop polynomial at one point, highest power first.
 #[derive(Clone, Debug)]
 pub enum PointPoly {
+    /// The exact coefficients (the point and the gains are exact).
     Exact(Vec<Rational>),
+    /// Enclosures of the coefficients.
     Enclosed(Vec<Interval>),
 }
 
 /// Whether a polynomial (or every polynomial of an enclosure) is Hurwitz.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
+    /// Every root in the open left half-plane.
     Hurwitz,
+    /// A root with real part >= 0.
     NotHurwitz,
     /// The enclosure holds both kinds (or could not be decided).
     Unknown,
@@ -304,14 +308,18 @@ fn taylor_shift_enclosed(c: &[Interval], sigma: f64) -> Vec<Interval> {
 /// figure to print (the f64 estimate when it was confirmed, else the midpoint).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Abscissa {
+    /// A proven lower bound.
     pub lo: f64,
+    /// A proven strict upper bound.
     pub hi: f64,
+    /// The figure to print.
     pub value: f64,
 }
 
 /// What robc may say about the closed loop at one point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointCheck {
+    /// Hurwitz, not, or undecided.
     pub verdict: Verdict,
     /// Whether the verdict came from exact arithmetic (else from an interval enclosure).
     pub exact: bool,

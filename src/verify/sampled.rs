@@ -89,11 +89,24 @@ impl Default for Options {
 #[derive(Clone, Debug, PartialEq)]
 pub enum SampledProof {
     /// Every box of a subdivision of Q has a Stein certificate.
-    Proven { boxes: usize },
+    Proven {
+        /// How many boxes the subdivision has.
+        boxes: usize,
+    },
     /// The discrete closed loop has an eigenvalue of modulus `radius` >= 1 at `q`.
-    Counterexample { q: Vec<f64>, radius: f64 },
+    Counterexample {
+        /// The point of Q.
+        q: Vec<f64>,
+        /// The spectral radius there.
+        radius: f64,
+    },
     /// Not decided within the limits near `q`.
-    Undecided { q: Vec<f64>, reason: String },
+    Undecided {
+        /// Where the proof stopped.
+        q: Vec<f64>,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The largest period found by [`max_certified_period`].
@@ -123,10 +136,13 @@ pub struct SampledCertificate {
     /// The largest spectral radius of the discrete closed loop over Q at the declared
     /// period (grid with vertices, refined; an estimate), and where.
     pub worst_spectral_radius: Option<f64>,
+    /// Where, a point of Q.
     pub worst_at: Vec<f64>,
+    /// The size of the grid screened.
     pub grid_points: usize,
     /// The largest period at which the loop is proven Schur stable, at `delay`.
     pub search: PeriodSearch,
+    /// The uncertain parameters' names (the coordinates of the points above).
     pub param_names: Vec<String>,
 }
 
@@ -1273,6 +1289,8 @@ pub struct DerivedSampledPlant<'a> {
 }
 
 impl<'a> DerivedSampledPlant<'a> {
+    /// The sampled plant of a derivation (its evaluators, with the derivatives the
+    /// discretisation needs).
     pub fn new(d: &'a Derivation) -> DerivedSampledPlant<'a> {
         let mut ctx = d.ctx.clone();
         let entries: Vec<&Poly> = d
