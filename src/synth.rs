@@ -7,6 +7,7 @@
 //! The maths is reached through small interfaces ([`basis::FunctionBasis`],
 //! [`basis::CoefficientMatrix`]) so that the derivation adapter is thin. Verification lives
 //! in `verify` and shares no code path with this module.
+#![warn(missing_docs)]
 
 pub mod basis;
 pub mod eps;
@@ -52,8 +53,11 @@ pub fn sig(x: f64, digits: usize) -> String {
 
 /// What synthesis needs besides the design options: A** over its basis, Q, and names.
 pub struct Problem<'a> {
+    /// A** as weights over the basis functions (method.md section 4).
     pub a_star_star: &'a CoefficientMatrix,
+    /// The basis functions phi_m(q).
     pub basis: &'a dyn FunctionBasis,
+    /// The box Q.
     pub params: &'a ParamBox,
     /// Reference order r.
     pub order: usize,
@@ -83,14 +87,25 @@ pub enum Rule {
     /// Jointly optimised: the smallest worst-case spectral abscissa over a grid of Q with
     /// every |gain| <= `gain_bound`; `limits` when the design was also required to pass a
     /// [`Feasibility`] test (the scenarios' actuator limits).
-    Optimised { gain_bound: f64, limits: bool },
+    Optimised {
+        /// The bound on every |gain|.
+        gain_bound: f64,
+        /// Whether the scenarios' actuator limits were part of the search.
+        limits: bool,
+    },
     /// [`Rule::Optimised`] under a [`Feasibility`] test the caller names: `constraint` says
     /// what the test required (the pipeline relabels the steps when its test is more than
     /// the scenarios' actuator limits, e.g. the sampled loop stable at the controller's rate).
-    Constrained { gain_bound: f64, constraint: String },
+    Constrained {
+        /// The bound on every |gain|.
+        gain_bound: f64,
+        /// What the caller's test required, in words.
+        constraint: String,
+    },
 }
 
 impl Rule {
+    /// The rule in words, as the report prints it.
     pub fn describe(&self) -> String {
         match self {
             Rule::Explicit => "explicit (spec)".into(),
@@ -118,14 +133,18 @@ impl Rule {
 /// One eps step: its admissible region over Q, the value chosen, and why.
 #[derive(Clone, Debug)]
 pub struct Step {
+    /// The admissible eps over Q (method.md section 5).
     pub region: Region,
+    /// The eps chosen.
     pub eps: f64,
+    /// How it was chosen.
     pub rule: Rule,
 }
 
 /// A finished synthesis.
 #[derive(Clone, Debug)]
 pub struct Design {
+    /// T and the staircase of A* = A** T (method.md section 4).
     pub staircase: Staircase,
     /// Steps 1..K-1, step 1 first.
     pub steps: Vec<Step>,
@@ -136,10 +155,15 @@ pub struct Design {
     /// Worst spectral abscissa of A** [1, f] over a grid of Q (an estimate; `verify`
     /// proves) and where.
     pub margin: f64,
+    /// Where, a point of Q.
     pub margin_at: Vec<f64>,
+    /// The reference order r.
     pub order: usize,
+    /// The states' names, in declaration order.
     pub states: Vec<String>,
+    /// The tracked output's name.
     pub output: String,
+    /// The uncertain parameters' names (the coordinates of `margin_at`).
     pub param_names: Vec<String>,
     /// What the limit-aware eps search did (the [`Feasibility`] test's account), when the
     /// optimised rule ran under one.
@@ -147,6 +171,7 @@ pub struct Design {
 }
 
 impl Design {
+    /// The eps of every step, step 1 first.
     pub fn eps(&self) -> Vec<f64> {
         self.steps.iter().map(|s| s.eps).collect()
     }
@@ -155,26 +180,35 @@ impl Design {
 /// Everything that can stop synthesis, before it becomes a located [`Diagnostic`].
 #[derive(Clone, Debug)]
 pub enum SynthError {
+    /// No staircase (or the given T gives none).
     Staircase(StaircaseError),
     /// The spec gives a different number of eps values than the staircase has steps.
     EpsCount {
+        /// The number of steps.
         expected: usize,
+        /// The number of eps given.
         given: usize,
     },
     /// A given eps is outside its admissible region (step is 1-based).
     EpsOutside {
+        /// The step.
         step: usize,
+        /// The eps given.
         value: f64,
+        /// Where it had to be.
         region: Region,
     },
     /// A step has no admissible eps at all on Q (step is 1-based).
     EmptyRegion {
+        /// The step.
         step: usize,
     },
     /// The spec's `gain bound` cannot be met; `needed` is the largest |gain| of the best
     /// design robc found.
     GainBound {
+        /// The spec's bound.
         bound: f64,
+        /// The best design's largest |gain|.
         needed: f64,
     },
     /// The synthesis's work budget ran out ([`work`]).

@@ -42,12 +42,16 @@ pub trait FunctionBasis {
 /// The box Q: names and intervals of the uncertain parameters.
 #[derive(Clone, Debug)]
 pub struct ParamBox {
+    /// The parameters' names.
     pub names: Vec<String>,
+    /// The lower ends, one per parameter.
     pub lo: Vec<f64>,
+    /// The upper ends.
     pub hi: Vec<f64>,
 }
 
 impl ParamBox {
+    /// The number of parameters.
     pub fn dim(&self) -> usize {
         self.lo.len()
     }
@@ -127,9 +131,11 @@ impl CoefficientMatrix {
             coeffs: vec![BigRational::zero(); size * size * basis_len],
         }
     }
+    /// The weight of basis function `m` in entry (i, j).
     pub fn get(&self, i: usize, j: usize, m: usize) -> &BigRational {
         &self.coeffs[(i * self.size + j) * self.basis_len + m]
     }
+    /// Sets the weight of basis function `m` in entry (i, j).
     pub fn set(&mut self, i: usize, j: usize, m: usize, v: BigRational) {
         self.coeffs[(i * self.size + j) * self.basis_len + m] = v;
     }
@@ -183,12 +189,14 @@ pub fn rational_interval(x: &BigRational) -> Interval {
 /// A function g(q) = sum_m w_m phi_m(q) with exact weights (a row of A** t).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Combination {
+    /// w_m, one per basis function.
     pub weights: Vec<BigRational>,
     weights_f64: Vec<f64>,
     weights_iv: Vec<Interval>,
 }
 
 impl Combination {
+    /// The combination with these weights (their f64 and interval forms are kept too).
     pub fn new(weights: Vec<BigRational>) -> Combination {
         let weights_f64 = weights
             .iter()

@@ -14,6 +14,7 @@ use crate::numeric::sort::CompactSort;
 /// A* evaluated at one q: `cols[k][row]`.
 #[derive(Clone, Debug)]
 pub struct AStarAt {
+    /// The staircase's columns, each a vector over the rows.
     pub cols: Vec<Vec<f64>>,
 }
 
@@ -86,6 +87,7 @@ pub fn step_at(a: &AStarAt, j: usize, e: &[f64]) -> Coeffs {
     out
 }
 
+/// `eps * lead + rest`, entry by entry: one step's coefficients at an eps.
 pub fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Coeffs {
     lead.iter().zip(rest).map(|(a, b)| eps * a + b).collect()
 }
@@ -191,6 +193,7 @@ pub fn intersect(a: &[Span], b: &[Span]) -> Vec<Span> {
 /// One end of an interval of E_k with the q where it is attained.
 #[derive(Clone, Debug, PartialEq)]
 pub struct End {
+    /// The value of the end.
     pub value: f64,
     /// The q attaining it (None for 0 and inf, which every q shares).
     pub at: Option<Vec<f64>>,
@@ -204,6 +207,7 @@ pub struct Region {
 }
 
 impl Region {
+    /// Whether `eps` lies in one of the open intervals.
     pub fn contains(&self, eps: f64) -> bool {
         self.intervals
             .iter()

@@ -16,6 +16,7 @@ pub struct DerivedBasis {
 }
 
 impl DerivedBasis {
+    /// The basis functions of a derivation's A**, compiled; `None` if they cannot be.
     pub fn new(d: &Derivation) -> Option<DerivedBasis> {
         let polys: Vec<Poly> = d
             .basis

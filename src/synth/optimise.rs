@@ -123,6 +123,7 @@ pub struct Search<'a> {
     hint: std::cell::Cell<usize>,
     /// Nelder–Mead iterations per round of [`Search::minimise`], and its rounds.
     pub iterations: usize,
+    /// Rounds of restarts.
     pub rounds: usize,
     /// The synthesis's work budget, and the operations of assessing one point of the grid
     /// (every step's Hurwitz test and the closed loop's abscissa).

@@ -10,16 +10,28 @@ use crate::cas::interval::{Interval, IntervalBox};
 pub enum Positivity {
     /// Every sub-box of a subdivision of Q has a positive lower bound; `boxes` is how many
     /// sub-boxes the proof needed.
-    Proven { boxes: usize },
+    Proven {
+        /// How many sub-boxes.
+        boxes: usize,
+    },
     /// g(point) <= value bound `value` (an upper bound of an enclosure of g at the point,
     /// so the point is a rigorous counterexample).
-    Refuted { point: Vec<f64>, value: f64 },
+    Refuted {
+        /// The counterexample.
+        point: Vec<f64>,
+        /// The upper bound of g there.
+        value: f64,
+    },
     /// Neither proven nor refuted within the limits; `point` is where a sub-box stayed
     /// undecided.
-    Undecided { point: Vec<f64> },
+    Undecided {
+        /// Where.
+        point: Vec<f64>,
+    },
 }
 
 impl Positivity {
+    /// Whether it is [`Positivity::Proven`].
     pub fn is_proven(&self) -> bool {
         matches!(self, Positivity::Proven { .. })
     }

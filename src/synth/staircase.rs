@@ -21,6 +21,7 @@ use std::sync::Arc;
 pub struct Condition {
     /// What is positive, e.g. `row 2` or `Delta_2 of the core`.
     pub what: String,
+    /// How the proof ended.
     pub outcome: Positivity,
 }
 
@@ -41,6 +42,7 @@ pub struct Column {
 /// A staircase: T (rows as printed in the paper) and the columns of A** T that form A*.
 #[derive(Clone, Debug)]
 pub struct Staircase {
+    /// T, (N+1) x (N+1), rows as printed in the paper.
     pub t: Vec<Vec<BigRational>>,
     /// Whether T came from the spec (checked) or from the search.
     pub given: bool,
@@ -65,17 +67,30 @@ impl Staircase {
 #[derive(Clone, Debug, PartialEq)]
 pub enum StaircaseError {
     /// The search found no admissible column for staircase row `row`.
-    NoColumn { row: usize, reasons: Vec<String> },
+    NoColumn {
+        /// The staircase row.
+        row: usize,
+        /// Why the candidates failed, one line each.
+        reasons: Vec<String>,
+    },
     /// The given T is not (N+1) x (N+1).
     GivenShape {
+        /// N + 1.
         expected: usize,
+        /// The rows given.
         rows: usize,
+        /// The columns given (of the widest row).
         cols: usize,
     },
     /// The given T is singular.
     GivenSingular,
     /// The given T has no admissible column for staircase row `row`.
-    GivenNoColumn { row: usize, reasons: Vec<String> },
+    GivenNoColumn {
+        /// The staircase row.
+        row: usize,
+        /// Why its columns failed, one line each.
+        reasons: Vec<String>,
+    },
 }
 
 /// Options of the search.
@@ -83,6 +98,7 @@ pub enum StaircaseError {
 pub struct SearchOptions {
     /// Highest core degree tried (`None`: up to N - 1).
     pub max_core_degree: Option<usize>,
+    /// The positivity proofs' limits.
     pub limits: Limits,
     /// Largest number of candidate columns proved per staircase row.
     pub max_candidates: usize,

@@ -41,8 +41,11 @@ impl Stage {
 /// reached, and the limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Exceeded {
+    /// The stage that asked for more.
     pub stage: Stage,
+    /// The operations it would have reached.
     pub reached: u64,
+    /// The limit.
     pub limit: u64,
 }
 
