@@ -17,6 +17,7 @@
 //!
 //! The controller implements method.md section 2's law
 //! `u = u_op + sum_i f_i I^(r-i+1)[e] + sum_j f_(r+j) (x_j - x_op,j)`.
+#![warn(missing_docs)]
 
 pub mod expr;
 pub mod rust;
@@ -58,7 +59,9 @@ pub struct DesignSummary {
 /// `(lo, hi)` (`None` for +inf) and the value chosen.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpsStep {
+    /// The admissible open intervals.
     pub region: Vec<(f64, Option<f64>)>,
+    /// The eps chosen.
     pub value: f64,
     /// Why this value (explicit, fraction rule, optimised).
     pub rule: String,
@@ -85,7 +88,9 @@ impl Default for Options {
 /// One generated file: a path relative to the output directory and its contents.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GeneratedFile {
+    /// Relative to the output directory.
     pub path: String,
+    /// The Rust source.
     pub contents: String,
 }
 
@@ -94,6 +99,7 @@ pub struct GeneratedFile {
 pub struct Generated {
     /// The model's name (the module's file stem).
     pub model: String,
+    /// The files: the model's module first, then the simulator core when it is emitted.
     pub files: Vec<GeneratedFile>,
 }
 

@@ -30,6 +30,7 @@ pub enum P {
     Lit(f64),
     /// A reference to statement `id` (a let, a binding or a temporary).
     Var(usize),
+    /// Unary minus.
     Neg(Box<P>),
     /// `+ - * /`.
     Bin(char, Box<P>, Box<P>),

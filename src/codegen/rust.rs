@@ -83,6 +83,7 @@ pub struct Scope {
 }
 
 impl Scope {
+    /// A scope in which the `reserved` names are already taken.
     pub fn new(reserved: &[&str]) -> Scope {
         Scope {
             taken: reserved.iter().map(|s| s.to_string()).collect(),

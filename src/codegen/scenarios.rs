@@ -298,6 +298,7 @@ pub const CORE_FILE: &str = "robc_sim_core.rs";
 /// `src/sim/core.rs` taken apart for `include!`: an included file may not carry inner
 /// attributes, so its leading `//!` docs and `#![...]` attributes move into `mod sim`.
 pub struct CoreParts {
+    /// The leading `//!` lines.
     pub docs: Vec<String>,
     /// Inner attributes with the comments in front of them.
     pub attrs: Vec<String>,
@@ -305,6 +306,7 @@ pub struct CoreParts {
     pub body: String,
 }
 
+/// [`CoreParts`] of `src/sim/core.rs`.
 pub fn split_core() -> CoreParts {
     let lines: Vec<&str> = SIM_CORE.lines().collect();
     let head_end = lines
