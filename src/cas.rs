@@ -28,7 +28,7 @@ pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
 pub use matrix::{
     Budget, Matrix, Measure, Ring, TooLarge, adj_b_with_charpoly, adj_b_with_charpoly_within,
-    charpoly, charpoly_and_adj_b, charpoly_within, det, unlimited,
+    charpoly, charpoly_and_adj_b, charpoly_within, det, det_within, unlimited,
 };
 pub use poly::{Mono, Poly, Var};
 pub use rational::Rational;

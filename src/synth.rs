@@ -1328,8 +1328,7 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         4..=6 => 2,
         _ => 0,
     };
-    // The grid exactly (the lines of the search below pass through its points), and its
-    // f64 points.
+    // The grid exactly: the lines of the search below pass through its points.
     let mut exact_points: Vec<Vec<Rational>> =
         vec![d.uncertain.iter().map(|p| p.nominal.clone()).collect()];
     if levels > 0 {
@@ -1349,10 +1348,6 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
             exact_points.push(q);
         }
     }
-    let points: Vec<Vec<f64>> = exact_points
-        .iter()
-        .map(|q| q.iter().map(Rational::to_f64).collect())
-        .collect();
     let test = |points: &[stabilisable::Loss]| {
         let mut bad = Vec::new();
         for stabilisable::Loss { q, pair } in points {
@@ -1364,10 +1359,10 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         }
         bad
     };
-    let grid: Vec<stabilisable::Loss> = points
+    let grid: Vec<stabilisable::Loss> = exact_points
         .iter()
         .map(|q| stabilisable::Loss {
-            q: q.clone(),
+            q: q.iter().map(Rational::to_f64).collect(),
             pair: None,
         })
         .collect();
@@ -1480,7 +1475,7 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         note.push_str(&format!(
             " (the same at {} more of the {} points tested: the nominal point and a grid of Q)",
             bad.len() - 1,
-            points.len()
+            grid.len()
         ));
     }
     if *no_input {

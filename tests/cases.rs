@@ -312,7 +312,7 @@ fn cases() {
                 })
                 .unwrap_or_else(|| path.file_name().unwrap().to_string_lossy().into_owned());
             let (text, success) = within(&name, WATCHDOG_SECS, {
-                let (name, args, file) = (name.clone(), args.clone(), file.clone());
+                let (name, args) = (name.clone(), args.clone());
                 move || run_robc(&name, &bytes, &file, &args)
             });
             if expected.is_empty() {

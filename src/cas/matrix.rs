@@ -678,9 +678,14 @@ fn krylov_with<O: RingOps>(
 
 /// det(M), from the characteristic polynomial: det M = (-1)^n c_n.
 pub fn det<R: Ring>(m: &Matrix<R>) -> R {
-    let cp = charpoly(m);
+    unlimited(det_within(m, &mut Budget::unlimited()))
+}
+
+/// [`det`] within `budget`.
+pub fn det_within<R: Ring>(m: &Matrix<R>, budget: &mut Budget) -> Result<R, TooLarge> {
+    let cp = charpoly_within(m, budget)?;
     let cn = cp[m.rows].clone();
-    if m.rows % 2 == 1 { cn.neg() } else { cn }
+    Ok(if m.rows % 2 == 1 { cn.neg() } else { cn })
 }
 
 /// adj(sI - M) b in Krylov form, given `cp = charpoly(M)`: returns `v_0..v_(n-1)` with

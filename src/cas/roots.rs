@@ -26,7 +26,12 @@ impl IsolatedRoot {
     /// The nearest f64 to the midpoint of the isolating interval (within one rounding step
     /// of the root once the interval is narrowed).
     pub fn to_f64(&self) -> f64 {
-        midpoint(&self.lo, &self.hi).to_f64()
+        self.midpoint().to_f64()
+    }
+
+    /// The midpoint of the isolating interval, exactly: the point that stands for the root.
+    pub fn midpoint(&self) -> Rational {
+        midpoint(&self.lo, &self.hi)
     }
 
     /// Whether the root is known exactly (a rational root).

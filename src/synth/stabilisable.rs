@@ -17,7 +17,7 @@
 #![warn(missing_docs)]
 
 use crate::cas::roots::real_roots_within;
-use crate::cas::{Budget, Interval, Matrix, Mono, Poly, Rational, Ring, Var, charpoly_within};
+use crate::cas::{Budget, Interval, Matrix, Mono, Poly, Rational, Ring, Var, det_within};
 use crate::numeric::sort::CompactSort;
 use nalgebra::Complex;
 
@@ -380,13 +380,7 @@ fn exact_on_line(pair: &Pair<'_>, line: &Line) -> Option<Vec<(f64, PairValue)>> 
         return None;
     }
     let mut budget = Budget::new(EXACT_WORK, EXACT_WORDS);
-    let m = Matrix::from_rows(cols);
-    let cp = charpoly_within(&m, &mut budget).ok()?;
-    let det = if n % 2 == 1 {
-        cp[n].neg()
-    } else {
-        cp[n].clone()
-    };
+    let det = det_within(&Matrix::from_rows(cols), &mut budget).ok()?;
     if det.is_zero() {
         return None;
     }
@@ -394,11 +388,12 @@ fn exact_on_line(pair: &Pair<'_>, line: &Line) -> Option<Vec<(f64, PairValue)>> 
     // (the parameter's value 0, where a negative power is undefined, is not one of them).
     let low = det.low_degree_in(v).min(0);
     let shifted = det.mul(&Poly::var_pow(v, -low));
+    // Every coefficient is a constant: the line's restriction left only `v`.
     let dense: Vec<Rational> = shifted
         .coeffs_in(v)?
         .iter()
-        .map(|c| c.as_constant().unwrap_or(Rational::ZERO))
-        .collect();
+        .map(Poly::as_constant)
+        .collect::<Option<_>>()?;
     // Each root to 2^-256 of the line: the pair evaluated exactly there rounds to its
     // values at the root, so an entry that vanishes at the root is 0 or nearly.
     let width = &(&pair.hi[axis] - &pair.lo[axis]) * &Rational::new(1, 1 << 32).pow(8)?;
@@ -420,7 +415,7 @@ fn exact_on_line(pair: &Pair<'_>, line: &Line) -> Option<Vec<(f64, PairValue)>> 
     roots
         .iter()
         .map(|r| {
-            let x = &(&r.lo + &r.hi) * &Rational::new(1, 2);
+            let x = r.midpoint();
             let a_at = a.iter().map(|p| at(p, &x)).collect::<Option<Vec<_>>>()?;
             let b_at = b.iter().map(|p| at(p, &x)).collect::<Option<Vec<_>>>()?;
             Some((r.to_f64(), (a_at, b_at)))
@@ -511,16 +506,7 @@ fn interval_on_line(pair: &Pair<'_>, base: &[f64], axis: usize) -> Option<Vec<f6
                 continue;
             }
             if i < last && values[i] * values[i + 1] < 0.0 {
-                let (mut a, mut b) = (ends[i], ends[i + 1]);
-                for _ in 0..60 {
-                    let m = 0.5 * (a + b);
-                    if det(m) * values[i] > 0.0 {
-                        a = m;
-                    } else {
-                        b = m;
-                    }
-                }
-                points.push(0.5 * (a + b));
+                points.push(sign_change(&det, ends[i], ends[i + 1], values[i]));
             }
             // A local minimum of |det| among the piece ends (ends of the run included):
             // a root of even multiplicity, or a near miss the caller's test rejects.
@@ -546,6 +532,20 @@ fn interval_on_line(pair: &Pair<'_>, base: &[f64], axis: usize) -> Option<Vec<f6
         }
     }
     Some(points)
+}
+
+/// The point in [a, b] where `f` changes sign (`f(a) = fa`, `f(b)` of the other sign),
+/// by 60 bisections.
+fn sign_change(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, fa: f64) -> f64 {
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if f(m) * fa > 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
 }
 
 /// The sampled search on one line: a sign change of the controllability determinant
@@ -580,16 +580,7 @@ fn sampled_on_line(pair: &Pair<'_>, base: &[f64], axis: usize, keep: &mut dyn Fn
             continue;
         }
         if i + 1 < LINE_SAMPLES && g * values[i + 1].0 < 0.0 {
-            let (mut a, mut b) = (ts[i], ts[i + 1]);
-            for _ in 0..60 {
-                let m = 0.5 * (a + b);
-                if measures(m).0 * g > 0.0 {
-                    a = m;
-                } else {
-                    b = m;
-                }
-            }
-            keep(at(0.5 * (a + b)));
+            keep(at(sign_change(&|t| measures(t).0, ts[i], ts[i + 1], g)));
         }
         if i == 0 || i + 1 == LINE_SAMPLES {
             continue;
