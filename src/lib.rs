@@ -34,6 +34,7 @@ pub mod ir;
 pub mod numeric;
 pub mod output;
 pub mod pipeline;
+pub mod program;
 pub mod report;
 pub mod sema;
 pub mod sim;

@@ -7,7 +7,7 @@
 //! the spec has one, else the linear form) with r integrators of e = y - y_r and the static
 //! law `u = sum f_i I^(r-i+1)[e] + f_state (x - x_op)` (method.md section 2). The numerical
 //! work is in [`core`], a self-contained file that code generation emits verbatim; this
-//! module only translates the IR into it ([`eval`] compiles the model's expressions).
+//! module only translates the IR into it ([`crate::program`] compiles the model's expressions).
 //!
 //! Default integrator: Rodas5P, an L-stable Rosenbrock method of order 5 with step-size
 //! control and the exact Jacobian of the compiled model ([`core::Method`] documents all
@@ -28,8 +28,8 @@
 
 pub mod core;
 pub mod csv;
-pub mod eval;
 pub mod limits;
+pub mod plant;
 pub mod plot;
 // The terminal bar reads the clock, which wasm32-unknown-unknown does not have.
 #[cfg(not(target_arch = "wasm32"))]
@@ -43,6 +43,7 @@ use std::io;
 
 use self::core::{Failure, LoopConfig, Math, Method, Plant, Settings, Signal, StateLimit, Stats};
 use crate::numeric::math;
+use crate::program;
 
 /// Default relative tolerance of the adaptive methods. With dense output it keeps the
 /// paper scenario's alpha within about 1e-10 of a tight reference at every sample and
@@ -108,7 +109,7 @@ pub struct SimOptions {
     /// the integrator exactly at every output sample (`robc simulate --no-dense`).
     pub dense_output: bool,
     /// Rosenbrock methods only: use the plant's exact Jacobian (forward-mode differentiation
-    /// of the compiled model, [`eval::compile_with_gradient`]) instead of finite
+    /// of the compiled model, [`crate::program::compile_with_gradient`]) instead of finite
     /// differences. On by default; the simulators robc generates print the same program, so
     /// `robc simulate` and generated code agree bit for bit. Off, each step needs n + r + 1
     /// more evaluations of the model.
@@ -865,9 +866,9 @@ pub fn operating_point(math: &'static Math, model: &Model, params: &[f64]) -> (V
             nl.operating_point
                 .states
                 .iter()
-                .map(|e| eval::eval_const(math, model, params, e))
+                .map(|e| program::eval_const(math, model, params, e))
                 .collect(),
-            eval::eval_const(math, model, params, &nl.operating_point.input),
+            program::eval_const(math, model, params, &nl.operating_point.input),
         ),
         None => (vec![0.0; model.states.len()], 0.0),
     }
@@ -929,7 +930,7 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
             .last()
             .filter(|_| !(points.len() - 1).is_multiple_of(step)),
     );
-    let jacobians = eval::Jacobians::new(math, model);
+    let jacobians = plant::Jacobians::new(math, model);
     for params in picked {
         let (x0, u0) = operating_point(math, model, params);
         let w0: Vec<f64> = match &model.nonlinear {
@@ -937,13 +938,15 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
                 .operating_point
                 .disturbances
                 .iter()
-                .map(|e| eval::eval_const(math, model, params, e))
+                .map(|e| program::eval_const(math, model, params, e))
                 .collect(),
             None => vec![0.0; model.disturbances.len()],
         };
         let mut plant: Box<dyn Plant> = match (&model.nonlinear, &jacobians) {
-            (Some(_), Some(j)) => Box::new(eval::NonlinearPlant::with_jacobians(model, params, j)?),
-            _ => Box::new(eval::LinearPlant::new(math, model, params)?),
+            (Some(_), Some(j)) => {
+                Box::new(plant::NonlinearPlant::with_jacobians(model, params, j)?)
+            }
+            _ => Box::new(plant::LinearPlant::new(math, model, params)?),
         };
         let (mut dx, mut jx, mut ju) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
         plant.derivatives(&x0, u0, &w0, &mut dx);
@@ -1008,7 +1011,7 @@ pub fn simulate_run(
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunTrace, Diagnostic> {
-    let jacobians = eval::Jacobians::new(options.math.table(), &spec.model);
+    let jacobians = plant::Jacobians::new(options.math.table(), &spec.model);
     let mut collect = Collect::default();
     let run = RunStart {
         index: 0,
@@ -1064,7 +1067,7 @@ fn run_with(
     gains: &[f64],
     scenario: &Scenario,
     run: RunStart<'_>,
-    jacobians: Option<&eval::Jacobians>,
+    jacobians: Option<&plant::Jacobians>,
     options: &SimOptions,
     progress: &mut dyn FnMut(f64),
     sink: &mut dyn Sink,
@@ -1115,11 +1118,11 @@ fn run_with(
     };
     let exact = options.exact_jacobian;
     let (duration, step) = (scenario.duration, scenario.step);
-    let compiled = jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j));
+    let compiled = jacobians.and_then(|j| plant::NonlinearPlant::with_jacobians(model, params, j));
     let result = if let Some(plant) = compiled {
         let mut plant = WithJacobian { plant, exact };
         core::run_while(&mut plant, &config, settings, duration, step, &mut record)
-    } else if let Some(plant) = eval::LinearPlant::new(math, model, params) {
+    } else if let Some(plant) = plant::LinearPlant::new(math, model, params) {
         let mut plant = WithJacobian { plant, exact };
         core::run_while(&mut plant, &config, settings, duration, step, &mut record)
     } else {
@@ -1242,7 +1245,7 @@ pub fn simulate_into(
     let total = points.len() as f64;
     let mut summaries = Vec::with_capacity(points.len());
     let mut errors = Vec::new();
-    let jacobians = eval::Jacobians::new(options.math.table(), model);
+    let jacobians = plant::Jacobians::new(options.math.table(), model);
     let mut discard = Discard;
     for (i, (label, params)) in points.iter().enumerate() {
         let mut p = |f: f64| progress((i as f64 + f) / total);

@@ -90,7 +90,8 @@ fn std_maths_tables_are_used_only_by_simulate_and_code_generation() {
     let allowed = |p: &str| {
         p == "src/sim.rs"
             || p == "src/sim/core.rs"
-            || p == "src/sim/eval.rs"
+            || p == "src/program.rs"
+            || p.starts_with("src/program/")
             || p == "src/sim/tests.rs"
             || p == "src/numeric/math.rs"
             || p == "src/codegen.rs"

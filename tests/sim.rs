@@ -746,7 +746,7 @@ fn every_function_plant() -> robc::ir::Model {
 #[test]
 fn exact_jacobian_matches_central_differences() {
     use robc::sim::core::{ClosedLoop, LoopConfig, Plant, Reference, Rhs, StateLimit};
-    use robc::sim::eval::NonlinearPlant;
+    use robc::sim::plant::NonlinearPlant;
     let m = every_function_plant();
     let mut plant = NonlinearPlant::new(&Math::STD, &m, &[2.5]).unwrap();
     let mut rng = robc::sim::core::SplitMix64::new(7);
@@ -846,7 +846,7 @@ fn exact_jacobian_matches_central_differences() {
 #[test]
 fn exact_jacobian_of_a_parameter_exponent() {
     use robc::sim::core::Plant;
-    use robc::sim::eval::NonlinearPlant;
+    use robc::sim::plant::NonlinearPlant;
     let m = model(&ModelSrc {
         name: "pow",
         consts: &[],
@@ -969,7 +969,7 @@ fn random_expression(rng: &mut robc::sim::core::SplitMix64, depth: u32) -> Strin
 /// every-function plant.
 #[test]
 fn fused_programs_compute_the_same_bits() {
-    use robc::sim::eval::compile;
+    use robc::program::compile;
     let mut rng = robc::sim::core::SplitMix64::new(23);
     let mut removed = 0;
     for case in 0..60 {

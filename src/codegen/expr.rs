@@ -3,18 +3,19 @@
 //! what the in-process simulator's compiled program computes (same operations in the same
 //! order, so the same bits), laid out within rustfmt's widths.
 //!
-//! The simulator (`sim::eval`) folds constant operands and simplifies `x + 0`, `x * 1`,
-//! `x / 1`, `x ^ 1`, `x ^ 2 = x * x`, integer powers (`powi`) and other powers (`powf`).
-//! This module makes the same choices: a value known when robc runs (numbers and constants)
-//! is printed as the constant expression or, for calls and powers, as its folded literal; a
-//! value that depends on the uncertain parameters is computed at run time with the same
-//! operations (`powv` mirrors the simulator's power rule for a parameter exponent); a value
-//! that depends on the signals is computed at run time.
+//! The folding decisions are not repeated here: every binary operation asks
+//! [`fold::binary`], the rule the expression compiler (`crate::program`) follows, and known
+//! calls and `deg` fold with [`fold::call`] and [`fold::degrees`]. A value known when robc
+//! runs (numbers and constants) is printed as the constant expression or, for calls and
+//! powers, as its folded literal; a value that depends on the uncertain parameters is
+//! computed at run time with the operation the simulator folds it with (`powv` repeats the
+//! power rule for a parameter exponent); a value that depends on the signals is computed at
+//! run time as the rule says.
 
 use super::rust::{self, Scope, f64_lit};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
+use crate::program::fold::{self, Operand, Rule};
 use crate::sim::core::Math;
-use crate::sim::eval::{binop, call1};
 use num_traits::ToPrimitive;
 
 /// Longest method call or helper call kept on one line (rustfmt's `fn_call_width` and
@@ -147,10 +148,10 @@ impl<'m> Lowering<'m> {
                 let (p, k) = self.lower(inner);
                 let pi = || P::Atom("core::f64::consts::PI".into());
                 match k {
-                    // The simulator folds c * PI / 180 (left to right).
+                    // Folded as the simulator folds it, c * PI / 180 (left to right).
                     Kind::Known(c) => (
                         bin('/', bin('*', p, pi()), P::Lit(180.0)),
-                        Kind::Known(c * std::f64::consts::PI / 180.0),
+                        Kind::Known(fold::degrees(c)),
                     ),
                     // Signal or parameter times the folded constant PI / 180.
                     _ => (bin('*', p, bin('/', pi(), P::Lit(180.0))), k),
@@ -265,11 +266,7 @@ impl<'m> Lowering<'m> {
         let known: Option<Vec<f64>> = vals.iter().map(|(_, k)| k.known()).collect();
         if let Some(v) = known {
             // Folded when robc runs, as the simulator folds it.
-            let value = match (f, v.as_slice()) {
-                (Func::Atan2, [a, b]) => (Math::STD.atan2)(*a, *b),
-                (_, [a]) => call1(&Math::STD, f, *a),
-                _ => f64::NAN,
-            };
+            let value = fold::call(&Math::STD, f, &v);
             return (P::Lit(value), Kind::Known(value));
         }
         let kind = vals
@@ -284,51 +281,50 @@ impl<'m> Lowering<'m> {
     }
 
     fn binary(&mut self, op: BinOp, (a, ka): (P, Kind), (b, kb): (P, Kind)) -> (P, Kind) {
-        if let (Kind::Known(x), Kind::Known(y)) = (ka, kb) {
-            let v = binop(&Math::STD, op, x, y);
-            return match op {
-                BinOp::Pow => (P::Lit(v), Kind::Known(v)),
-                _ => (bin(op_char(op), a, b), Kind::Known(v)),
-            };
-        }
         let kind = ka.join(kb);
-        let sig_a = ka == Kind::Signal;
-        let sig_b = kb == Kind::Signal;
-        match op {
-            BinOp::Add if sig_a && kb.known() == Some(0.0) => (a, ka),
-            BinOp::Add if sig_b && ka.known() == Some(0.0) => (b, kb),
-            BinOp::Sub if sig_a && kb.known() == Some(0.0) => (a, ka),
-            BinOp::Mul if sig_a && kb.known() == Some(1.0) => (a, ka),
-            BinOp::Mul if sig_b && ka.known() == Some(1.0) => (b, kb),
-            // x * -1 is exactly -x.
-            BinOp::Mul if sig_a && kb.known() == Some(-1.0) => (neg(a), ka),
-            BinOp::Mul if sig_b && ka.known() == Some(-1.0) => (neg(b), kb),
-            BinOp::Div if sig_a && kb.known() == Some(1.0) => (a, ka),
-            BinOp::Pow if sig_a => match kb {
-                Kind::Known(1.0) => (a, ka),
-                Kind::Known(2.0) => {
-                    let a = self.atom(a);
-                    (bin('*', a.clone(), a), kind)
-                }
-                Kind::Known(c) if c == c.trunc() && c.abs() <= 64.0 => (
-                    P::Method(Box::new(a), "powi", vec![P::Atom(format!("{}", c as i32))]),
-                    kind,
-                ),
-                Kind::Known(_) => (P::Method(Box::new(a), "powf", vec![b]), kind),
-                Kind::Param => {
+        if kind == Kind::Param {
+            // Constant in time, depends on the parameters: the simulator's program has the
+            // parameters folded in, so it folds this too, with `binop`; the generated code
+            // computes the same operation at run time (`powv` repeats the power rule).
+            return match op {
+                BinOp::Pow => {
                     self.uses_powv = true;
                     (P::Call("powv", vec![a, b]), kind)
                 }
-                Kind::Signal => (P::Method(Box::new(a), "powf", vec![b]), kind),
+                _ => (bin(op_char(op), a, b), kind),
+            };
+        }
+        let operand = |k: Kind| match k {
+            Kind::Known(v) => Operand::Const(v),
+            Kind::Param => Operand::Fixed,
+            Kind::Signal => Operand::Varying,
+        };
+        match fold::binary(&Math::STD, op, operand(ka), operand(kb)) {
+            // Known when robc runs: a power prints as its folded literal, the rest as the
+            // constant expression (rustc folds it to the same bits).
+            Rule::Fold(v) => match op {
+                BinOp::Pow => (P::Lit(v), Kind::Known(v)),
+                _ => (bin(op_char(op), a, b), Kind::Known(v)),
             },
-            BinOp::Pow if sig_b => (P::Method(Box::new(a), "powf", vec![b]), kind),
-            BinOp::Pow => {
-                // Both constant in time, at least one depends on the parameters: the
-                // simulator folds with its power rule, which `powv` repeats.
+            Rule::Left => (a, ka),
+            Rule::Right => (b, kb),
+            Rule::Square => {
+                let a = self.atom(a);
+                (bin('*', a.clone(), a), kind)
+            }
+            Rule::Powi(k) => (
+                P::Method(Box::new(a), "powi", vec![P::Atom(format!("{k}"))]),
+                kind,
+            ),
+            Rule::Powv => {
                 self.uses_powv = true;
                 (P::Call("powv", vec![a, b]), kind)
             }
-            _ => (bin(op_char(op), a, b), kind),
+            Rule::Powf => (P::Method(Box::new(a), "powf", vec![b]), kind),
+            // x * -1 prints as -x: the same bits (multiplying by -1 is exact).
+            Rule::Apply if op == BinOp::Mul && kb.known() == Some(-1.0) => (neg(a), ka),
+            Rule::Apply if op == BinOp::Mul && ka.known() == Some(-1.0) => (neg(b), kb),
+            Rule::Apply => (bin(op_char(op), a, b), kind),
         }
     }
 

@@ -1,12 +1,12 @@
 //! The plant's exact Jacobian as generated Rust: consumes the model, compiles its
-//! derivatives with forward-mode differentiation (`sim::eval::compile_with_gradient`, the
+//! derivatives with forward-mode differentiation (`program::compile_with_gradient`, the
 //! program robc's in-process simulator runs for its stiff integrator) and prints that
 //! program instruction by instruction, so that generated simulators compute the same bits.
 
 use super::rust::f64_lit;
 use crate::ir::{ExprKind, Model};
+use crate::program::{Op, Program, compile_with_gradient};
 use crate::sim::core::Math;
-use crate::sim::eval::{Op, Program, compile_with_gradient};
 use std::fmt::Write;
 
 /// Lints that straight-line generated arithmetic can trip without being wrong: a folded

@@ -10,7 +10,7 @@ use crate::ir::{Limits, Scenario, Spec};
 use crate::numeric::sort::CompactSort;
 use crate::sim::core::{self, Plant};
 use crate::sim::{
-    MathLib, SimOptions, WithJacobian, eval, loop_config, run_points, settings, validate,
+    MathLib, SimOptions, WithJacobian, loop_config, plant, run_points, settings, validate,
 };
 
 /// One limited state in one run.
@@ -45,7 +45,7 @@ pub fn check(
     scenario: &Scenario,
     options: &SimOptions,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
-    let jacobians = eval::Jacobians::new(options.math.table(), &spec.model);
+    let jacobians = plant::Jacobians::new(options.math.table(), &spec.model);
     check_until(
         spec,
         gains,
@@ -64,7 +64,7 @@ fn check_until(
     gains: &[f64],
     scenario: &Scenario,
     options: &SimOptions,
-    jacobians: Option<&eval::Jacobians>,
+    jacobians: Option<&plant::Jacobians>,
     go_on: &mut dyn FnMut(&[LimitCheck]) -> bool,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
     validate(spec, scenario).map_err(|d| vec![d])?;
@@ -110,7 +110,7 @@ fn run_peaks_of(
     label: &str,
     params: &[f64],
     options: &SimOptions,
-    jacobians: Option<&eval::Jacobians>,
+    jacobians: Option<&plant::Jacobians>,
     stop_above: Option<f64>,
 ) -> Result<RunPeaks, Diagnostics> {
     let model = &spec.model;
@@ -141,8 +141,8 @@ fn run_peaks_of(
             .collect()
     });
     let result = match (
-        jacobians.and_then(|j| eval::NonlinearPlant::with_jacobians(model, params, j)),
-        eval::LinearPlant::new(math, model, params),
+        jacobians.and_then(|j| plant::NonlinearPlant::with_jacobians(model, params, j)),
+        plant::LinearPlant::new(math, model, params),
     ) {
         (Some(plant), _) => {
             // The rates of the limited states only: a program with just their
@@ -153,7 +153,7 @@ fn run_peaks_of(
                 .iter()
                 .flat_map(|nl| limited.iter().filter_map(|l| nl.der.get(l.state)))
                 .collect();
-            let mut prog = eval::compile(math, model, params, &ders);
+            let mut prog = crate::program::compile(math, model, params, &ders);
             let mut rates = |x: &[f64], u: f64, w: &[f64], out: &mut [f64]| {
                 prog.run(x, u, w);
                 for (k, o) in out.iter_mut().enumerate() {
@@ -354,7 +354,7 @@ struct SearchRun {
 pub struct LimitSearch<'a> {
     spec: &'a Spec,
     options: SimOptions,
-    jacobians: Option<eval::Jacobians>,
+    jacobians: Option<plant::Jacobians>,
     runs: Vec<SearchRun>,
     /// Indices into `runs` screened, most recently failed first.
     screen: std::cell::RefCell<Vec<usize>>,
@@ -398,7 +398,7 @@ impl<'a> LimitSearch<'a> {
         LimitSearch {
             spec,
             options,
-            jacobians: eval::Jacobians::new(options.math.table(), &spec.model),
+            jacobians: plant::Jacobians::new(options.math.table(), &spec.model),
             runs,
             screen: std::cell::RefCell::new(screen),
             confirmed: std::cell::RefCell::new(Vec::new()),
