@@ -1,6 +1,7 @@
 //! Syntax: source text -> [`ast::File`] (owned, with byte spans). Runs the input limits
 //! first (`limits::precheck`), then the pest grammar `grammar/robc.pest`, then lowers the
 //! pairs at once (`lower`). Parsing stops at the first syntax error.
+#![warn(missing_docs)]
 
 pub mod ast;
 pub mod limits;
@@ -11,9 +12,17 @@ use crate::diag::{Diagnostic, Span};
 use crate::numeric::sort::CompactSort;
 use pest::Parser;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../grammar/robc.pest"]
-struct RobcParser;
+/// The parser pest derives from `grammar/robc.pest`. Its generated `Rule` (one variant per
+/// grammar rule, named as in the grammar) carries no docs of its own, so the module that
+/// holds it is exempt from `missing_docs`.
+#[allow(missing_docs)]
+mod parser {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../grammar/robc.pest"]
+    pub(super) struct RobcParser;
+}
+use parser::RobcParser;
+pub use parser::Rule;
 
 /// The span of a pair without the whitespace and comments the parser skipped at its end
 /// (pest includes them when a rule ends in an optional part that was absent).

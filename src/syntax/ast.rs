@@ -8,120 +8,187 @@ use num_rational::BigRational;
 /// A name as written, with its span.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
+    /// The name's text.
     pub name: String,
+    /// Where it is written.
     pub span: Span,
 }
 
 /// A string literal (descriptions, titles) or a bracketed unit (`[m/s]`), without delimiters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Str {
+    /// The text between the quotes or brackets.
     pub value: String,
+    /// The literal including its delimiters.
     pub span: Span,
 }
 
 /// A whole `.rt` file: models, design blocks and scenarios in source order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct File {
+    /// The top-level blocks in source order (how many of each is checked by `sema`).
     pub items: Vec<Item>,
 }
 
+/// A top-level block of a file.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Item {
+    /// `model NAME ["title"] { ... }`.
     Model(Model),
+    /// `design { ... }`.
     Design(Design),
+    /// `scenario NAME ["title"] { ... }`.
     Scenario(Scenario),
 }
 
 /// `model NAME ["title"] { ... }`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
+    /// The name after `model`.
     pub name: Ident,
+    /// The quoted title, if written.
     pub title: Option<Str>,
+    /// The statements inside the braces, in source order.
     pub items: Vec<ModelItem>,
+    /// The whole block, from `model` to its `}`.
     pub span: Span,
 }
 
 /// Unit and description that may follow a declaration: `state alpha [rad] "angle"`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Doc {
+    /// The bracketed unit `[...]`, free text.
     pub unit: Option<Str>,
+    /// The quoted description.
     pub description: Option<Str>,
 }
 
+/// A statement inside `model { ... }`. Each `span` covers the whole statement.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelItem {
     /// `const NAME = expr [unit] ["description"]`
     Const {
+        /// The constant's name.
         name: Ident,
+        /// Its value as written.
         expr: Expr,
+        /// Its unit and description.
         doc: Doc,
+        /// The whole statement.
         span: Span,
     },
     /// `uncertain NAME in [min, max] [nominal v] [unit] ["description"]`
     Uncertain {
+        /// The parameter's name.
         name: Ident,
+        /// The lower end of the interval as written.
         min: Expr,
+        /// The upper end of the interval as written.
         max: Expr,
+        /// The bracketed interval `[min, max]`.
         interval_span: Span,
+        /// The expression after `nominal`; None: the midpoint.
         nominal: Option<Expr>,
+        /// Its unit and description.
         doc: Doc,
+        /// The whole statement.
         span: Span,
     },
     /// `state NAME`, `input NAME`, `disturbance NAME` (with optional unit and description).
     Signal {
+        /// Which of the three keywords.
         kind: SignalKind,
+        /// The signal's name.
         name: Ident,
+        /// Its unit and description.
         doc: Doc,
+        /// The whole statement.
         span: Span,
     },
     /// `output NAME` or `output NAME = expr`.
     Output {
+        /// The output's name (a state's when there is no `= expr`).
         name: Ident,
+        /// The expression after `=`; None: the output is the state `name`.
         expr: Option<Expr>,
+        /// Its unit and description.
         doc: Doc,
+        /// The whole statement.
         span: Span,
     },
     /// `let NAME = expr`
-    Let { name: Ident, expr: Expr, span: Span },
+    Let {
+        /// The let's name.
+        name: Ident,
+        /// Its expression.
+        expr: Expr,
+        /// The whole statement.
+        span: Span,
+    },
     /// `der STATE = expr`
-    Der { name: Ident, expr: Expr, span: Span },
+    Der {
+        /// The state whose derivative this is.
+        name: Ident,
+        /// The right-hand side f_i(x, u, w, q).
+        expr: Expr,
+        /// The whole statement.
+        span: Span,
+    },
     /// `operating point { NAME = expr, ... }`
-    OperatingPoint { bindings: Vec<Binding>, span: Span },
+    OperatingPoint {
+        /// The bindings in source order.
+        bindings: Vec<Binding>,
+        /// The whole statement.
+        span: Span,
+    },
     /// `A = [[...]]`, `b = [...]`, `c = [...]`.
     Matrix(MatrixAssign),
 }
 
+/// Which keyword declared a signal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SignalKind {
+    /// `state NAME`: a component of the state vector x.
     State,
+    /// `input NAME`: the control input u.
     Input,
+    /// `disturbance NAME`: an input used only in simulation.
     Disturbance,
 }
 
 /// `NAME = expr` inside an operating point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Binding {
+    /// The state, input or disturbance given a value.
     pub name: Ident,
+    /// Its value at the operating point.
     pub expr: Expr,
+    /// `NAME = expr`.
     pub span: Span,
 }
 
 /// `NAME = [ ... ]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatrixAssign {
+    /// The matrix's name (`A`, `b`, `c` or `T`; others are reported by `sema`).
     pub name: Ident,
+    /// The bracketed literal.
     pub value: MatrixLit,
+    /// The whole statement.
     pub span: Span,
 }
 
 /// A bracketed literal: a list of scalars (vector) or of lists (matrix rows).
 #[derive(Clone, Debug, PartialEq)]
 pub enum MatrixLit {
+    /// An entry.
     Scalar(Expr),
+    /// `[a, b, ...]`: its elements, and the span including the brackets.
     List(Vec<MatrixLit>, Span),
 }
 
 impl MatrixLit {
+    /// The entry's span, or the list's including its brackets.
     pub fn span(&self) -> Span {
         match self {
             MatrixLit::Scalar(e) => e.span,
@@ -130,46 +197,81 @@ impl MatrixLit {
     }
 }
 
+/// An expression as written (names not yet resolved).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
+    /// What the node is.
     pub kind: ExprKind,
+    /// The node's source text.
     pub span: Span,
 }
 
+/// The node of an expression.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
     /// A decimal literal, exact.
     Num(BigRational),
+    /// A name: a constant, parameter, signal or let (`sema` resolves it).
     Name(String),
+    /// `-a`.
     Neg(Box<Expr>),
     /// `x deg`
     Deg(Box<Expr>),
+    /// `a op b`.
     Binary(BinOp, Box<Expr>, Box<Expr>),
+    /// `f(a, ...)`: the function's name as written and the arguments.
     Call(Ident, Vec<Expr>),
 }
 
 /// `design { ... }`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Design {
+    /// The statements inside the braces, in source order.
     pub items: Vec<DesignItem>,
+    /// The whole block, from `design` to its `}`.
     pub span: Span,
 }
 
+/// A statement inside `design { ... }`. Each `span` covers the whole statement.
 #[derive(Clone, Debug, PartialEq)]
 pub enum DesignItem {
     /// `track NAME order R`
-    Track { name: Ident, order: Qty, span: Span },
+    Track {
+        /// The tracked output.
+        name: Ident,
+        /// The reference order r.
+        order: Qty,
+        /// The whole statement.
+        span: Span,
+    },
     /// `T = [[...]]` (any other name is reported by sema).
     Matrix(MatrixAssign),
     /// `epsilon = [..] | fraction F | optimise`
-    Epsilon { choice: EpsAst, span: Span },
+    Epsilon {
+        /// Which of the three forms.
+        choice: EpsAst,
+        /// The whole statement.
+        span: Span,
+    },
     /// `core degree D`
-    CoreDegree { value: Qty, span: Span },
+    CoreDegree {
+        /// D.
+        value: Qty,
+        /// The whole statement.
+        span: Span,
+    },
     /// `gain bound G`
-    GainBound { value: Qty, span: Span },
+    GainBound {
+        /// G.
+        value: Qty,
+        /// The whole statement.
+        span: Span,
+    },
     /// `controller { ... }`: how the generated controller runs (issue 13).
     Controller {
+        /// The statements inside the braces, in source order.
         items: Vec<ControllerItem>,
+        /// The whole block.
         span: Span,
     },
 }
@@ -180,55 +282,96 @@ pub enum DesignItem {
 #[allow(clippy::large_enum_variant)]
 pub enum ControllerItem {
     /// `rate F` (Hz, kHz)
-    Rate { value: Qty, span: Span },
+    Rate {
+        /// F.
+        value: Qty,
+        /// The whole statement.
+        span: Span,
+    },
     /// `period H` (s, ms, us)
-    Period { value: Qty, span: Span },
+    Period {
+        /// H.
+        value: Qty,
+        /// The whole statement.
+        span: Span,
+    },
     /// `delay D sample`; `sample` is whether the word was written.
     Delay {
+        /// D.
         value: Qty,
+        /// Whether `sample` (or `samples`) follows D.
         sample: bool,
+        /// The whole statement.
         span: Span,
     },
     /// `limit INPUT [in [lo, hi]] [rate R]`: the command's range and slew rate.
     Limit {
+        /// The limited input.
         input: Ident,
+        /// `in [lo, hi]`, if written.
         range: Option<(Qty, Qty)>,
+        /// `rate R`, if written.
         rate: Option<Qty>,
+        /// The whole statement.
         span: Span,
     },
     /// `antiwindup MODE`
-    AntiWindup { mode: Ident, span: Span },
+    AntiWindup {
+        /// MODE as written (`sema` accepts `stop` and `none`).
+        mode: Ident,
+        /// The whole statement.
+        span: Span,
+    },
 }
 
+/// The right-hand side of `epsilon = ...` in a design block.
 #[derive(Clone, Debug, PartialEq)]
 pub enum EpsAst {
+    /// `[e1, e2, ...]`: explicit values, step 1 first.
     List(Vec<Qty>),
+    /// `fraction F`: each eps the fraction F of its admissible interval's upper end.
     Fraction(Qty),
+    /// `optimise` (or `optimize`).
     Optimise,
 }
 
 /// A signed number with an optional unit (`10 s`, `-25 deg`, `60 deg/s`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Qty {
+    /// The number with its sign, exact (a fraction `p/q` already divided), in the unit as
+    /// written (not converted).
     pub value: BigRational,
+    /// The unit and where it is written; None: a plain number.
     pub unit: Option<(Unit, Span)>,
+    /// From the sign (or number) to the unit's end.
     pub span: Span,
 }
 
+/// A unit written after a scenario or design quantity; `sema` converts to SI.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Unit {
+    /// `s`.
     Second,
+    /// `ms`.
     Millisecond,
+    /// `Hz`.
     Hertz,
+    /// `deg`.
     Degree,
+    /// `rad`.
     Radian,
+    /// `deg/s`.
     DegreePerSecond,
+    /// `rad/s`.
     RadianPerSecond,
+    /// `us`.
     Microsecond,
+    /// `kHz`.
     Kilohertz,
 }
 
 impl Unit {
+    /// The unit as written in a spec (`deg/s`).
     pub fn text(self) -> &'static str {
         match self {
             Unit::Second => "s",
@@ -247,66 +390,104 @@ impl Unit {
 /// `scenario NAME ["title"] { ... }`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
+    /// The name after `scenario`.
     pub name: Ident,
+    /// The quoted title, if written.
     pub title: Option<Str>,
+    /// The statements inside the braces, in source order.
     pub items: Vec<ScenarioItem>,
+    /// The whole block, from `scenario` to its `}`.
     pub span: Span,
 }
 
+/// A statement inside `scenario { ... }`. Each `span` covers the whole statement.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ScenarioItem {
+    /// `duration T`
     Duration {
+        /// T.
         value: Qty,
+        /// The whole statement.
         span: Span,
     },
+    /// `step H`: the output sample interval.
     Step {
+        /// H.
         value: Qty,
+        /// The whole statement.
         span: Span,
     },
+    /// `reference OUTPUT = SIGNAL`
     Reference {
+        /// The output named.
         name: Ident,
+        /// The reference signal.
         signal: SignalCall,
+        /// The whole statement.
         span: Span,
     },
+    /// `disturbance NAME = SIGNAL`
     Disturbance {
+        /// The disturbance named.
         name: Ident,
+        /// Its signal.
         signal: SignalCall,
+        /// The whole statement.
         span: Span,
     },
     /// `fault INPUT efficiency E during [a, b]`
     Fault {
+        /// The input named.
         input: Ident,
+        /// E.
         efficiency: Qty,
+        /// a, when the fault begins.
         start: Qty,
+        /// b, when it ends.
         end: Qty,
+        /// The whole statement.
         span: Span,
     },
     /// `limit STATE [in [lo, hi]] [rate R]`
     Limit {
+        /// The limited state.
         state: Ident,
+        /// `in [lo, hi]`, if written.
         range: Option<(Qty, Qty)>,
+        /// `rate R`, if written.
         rate: Option<Qty>,
+        /// The whole statement.
         span: Span,
     },
     /// `run P at v, v, ...`
     RunValues {
+        /// The uncertain parameter P.
         param: Ident,
+        /// The values in the order written.
         values: Vec<RunValueAst>,
+        /// The whole statement.
         span: Span,
     },
     /// `run grid N`
     RunGrid {
+        /// N.
         count: Qty,
+        /// The whole statement.
         span: Span,
     },
+    /// `integrator NAME`
     Integrator {
+        /// NAME as written (`sema` accepts `stiff`, `rk4` and `dopri`).
         name: Ident,
+        /// The whole statement.
         span: Span,
     },
 }
 
+/// One value of `run P at ...`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunValueAst {
+    /// A number.
     Qty(Qty),
     /// `min`, `nominal`, `max` (checked by sema).
     Name(Ident),
@@ -315,20 +496,29 @@ pub enum RunValueAst {
 /// `name(arg, name = arg, ...)` in a scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SignalCall {
+    /// The signal's name (`step`, `sine`, ...; checked by `sema`).
     pub name: Ident,
+    /// The arguments in source order.
     pub args: Vec<Arg>,
+    /// From the name to the closing `)`.
     pub span: Span,
 }
 
+/// One argument of a signal: `value` or `name = value`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Arg {
+    /// The argument's name; None: positional.
     pub name: Option<Ident>,
+    /// The value.
     pub value: ArgValue,
+    /// The whole argument, name included.
     pub span: Span,
 }
 
+/// The value of a signal argument.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ArgValue {
+    /// A number with an optional unit.
     Qty(Qty),
     /// `(t, v)` in `table(...)`.
     Point(Qty, Qty, Span),
@@ -338,8 +528,11 @@ pub enum ArgValue {
 /// need: every expression node (outermost first), every quantity and every string or unit.
 /// The default methods do nothing, so a visitor implements only what it needs.
 pub trait Visit {
+    /// Called on every expression node.
     fn expr(&mut self, _e: &Expr) {}
+    /// Called on every quantity (design and scenario numbers).
     fn qty(&mut self, _q: &Qty) {}
+    /// Called on every title, description and unit.
     fn text(&mut self, _s: &Str) {}
 }
 
