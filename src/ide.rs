@@ -7,6 +7,7 @@
 //! The analysis runs the fast stages only (syntax and `sema`). What the heavy stages found
 //! (the derived rows of A(q), the design) is handed in as [`Stages`] by the caller, which
 //! runs them elsewhere so that typing never waits for a design.
+#![warn(missing_docs)]
 
 mod builtins;
 mod line_index;
@@ -25,20 +26,30 @@ use std::collections::BTreeMap;
 /// What a declared name is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SymbolKind {
+    /// `model NAME`.
     Model,
+    /// `const NAME = ...`.
     Const,
+    /// `uncertain NAME in [lo, hi]`: an uncertain parameter q_i.
     Uncertain,
+    /// `state NAME`.
     State,
+    /// `input NAME`.
     Input,
+    /// `disturbance NAME`.
     Disturbance,
+    /// `output NAME = expr` (`output x` of a state declares no name).
     Output,
+    /// `let NAME = ...`.
     Let,
+    /// `scenario NAME`.
     Scenario,
     /// The design block (a document symbol, never a name).
     Design,
 }
 
 impl SymbolKind {
+    /// The kind in words for hovers and completions (`uncertain parameter`).
     pub fn noun(self) -> &'static str {
         match self {
             SymbolKind::Model => "model",
@@ -58,13 +69,17 @@ impl SymbolKind {
 /// A declared name.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Symbol {
+    /// The name as declared.
     pub name: String,
+    /// What it declares.
     pub kind: SymbolKind,
     /// The name in its declaration.
     pub name_span: Span,
     /// The whole declaration.
     pub span: Span,
+    /// The declaration's bracketed unit, without brackets.
     pub unit: Option<String>,
+    /// The declaration's quoted description, without quotes.
     pub description: Option<String>,
     /// Its position among the declarations of its kind (state 0 is x_1).
     pub index: usize,
@@ -92,7 +107,9 @@ pub enum Target {
 /// One word of the source and what it stands for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Occurrence {
+    /// The word.
     pub span: Span,
+    /// What it stands for.
     pub target: Target,
     /// Whether this is the declaration.
     pub declaration: bool,
@@ -103,7 +120,9 @@ pub struct Occurrence {
 pub enum Stage<T> {
     /// Not run, and why (the spec has errors, ...).
     NotRun(String),
+    /// Started for this text, not finished yet.
     Running,
+    /// Finished with this result.
     Ready(T),
     /// The stage reported errors (they are published as diagnostics too): a summary.
     Failed(String),
@@ -131,44 +150,67 @@ impl Default for Stages {
 /// A hover: Markdown text for the word at `span`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hover {
+    /// The text shown, Markdown.
     pub markdown: String,
+    /// The word or statement the hover is about.
     pub span: Span,
 }
 
+/// What a completion inserts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CompletionKind {
+    /// A name declared in the model.
     Symbol(SymbolKind),
+    /// A function of expressions (`sin`).
     Function,
+    /// A signal of scenarios (`step`).
     Signal,
+    /// A keyword, a matrix name or `deg`.
     Keyword,
+    /// A value word: `min`, `nominal`, `max`, an integrator.
     Value,
 }
 
+/// One thing that may be typed at the cursor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Completion {
+    /// The text inserted.
     pub label: String,
+    /// What it is.
     pub kind: CompletionKind,
+    /// A one-line description shown beside it.
     pub detail: String,
 }
 
 /// A document outline entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DocumentSymbol {
+    /// The declared name (`design` for the design block).
     pub name: String,
+    /// What it declares.
     pub kind: SymbolKind,
+    /// The title of a model or scenario, the kind in words for a declaration.
     pub detail: Option<String>,
+    /// The whole declaration or block.
     pub span: Span,
+    /// The name (the keyword `design` for the design block).
     pub name_span: Span,
+    /// A model's declarations; empty for the others.
     pub children: Vec<DocumentSymbol>,
 }
 
 /// The classes of semantic tokens, in the order of [`TokenClass::ALL`] (the server's legend).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TokenClass {
+    /// A keyword, or a word the analysis cannot place.
     Keyword,
+    /// A `//` comment.
     Comment,
+    /// A quoted title or description.
     String,
+    /// A number.
     Number,
+    /// `+ - * / ^ =`.
     Operator,
     /// A unit: `[kg/m^3]`, `deg/s`.
     Unit,
@@ -187,6 +229,7 @@ pub enum TokenClass {
 }
 
 impl TokenClass {
+    /// Every class, in legend order: a class's index here is its number in the protocol.
     pub const ALL: [TokenClass; 12] = [
         TokenClass::Keyword,
         TokenClass::Comment,
@@ -207,23 +250,32 @@ impl TokenClass {
 /// are the modifiers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SemanticToken {
+    /// The piece of source.
     pub span: Span,
+    /// Its class.
     pub class: TokenClass,
+    /// Whether it is a name in its declaration.
     pub declaration: bool,
+    /// Whether it is a constant.
     pub readonly: bool,
+    /// Whether it is a built-in function or signal.
     pub builtin: bool,
 }
 
 /// One document, analysed.
 #[derive(Debug)]
 pub struct Analysis {
+    /// The text analysed.
     pub source: String,
+    /// Its line starts, for converting spans to editor positions.
     pub lines: LineIndex,
     /// The syntax error, or every error `sema` found (empty when the spec checks).
     pub diagnostics: Vec<Diagnostic>,
+    /// The syntax tree; None after a syntax error.
     pub file: Option<ast::File>,
     /// The checked model, when the spec checks.
     pub spec: Option<ir::Spec>,
+    /// Every declared name, in source order (a model's name before its declarations).
     pub symbols: Vec<Symbol>,
     /// Every name in the source, by position.
     pub occurrences: Vec<Occurrence>,
@@ -256,10 +308,12 @@ impl Analysis {
         a
     }
 
+    /// The editor position (line, UTF-16 column) of byte `offset` of the source.
     pub fn position(&self, offset: usize) -> Position {
         self.lines.position(&self.source, offset)
     }
 
+    /// The byte offset of an editor position ([`LineIndex::offset`]).
     pub fn offset(&self, pos: Position) -> usize {
         self.lines.offset(&self.source, pos)
     }

@@ -90,6 +90,7 @@ pub fn check_bytes(file_name: &str, bytes: &[u8]) -> (String, Result<ir::Spec, d
 /// Everything `robc compile` produces for one spec, stage by stage (method.md sections 2-6).
 #[derive(Clone, Debug)]
 pub struct Compilation {
+    /// The checked model the later stages worked from.
     pub spec: ir::Spec,
     /// A~, b~, det(sI - A~), adj(sI - A~) b~ and A** (method.md sections 2-3).
     pub derivation: derive::Derivation,

@@ -204,6 +204,7 @@ fn resolve(path: &Path) -> PathBuf {
 }
 
 impl Outputs {
+    /// No inputs recorded and no outputs planned yet.
     pub fn new() -> Outputs {
         Outputs::default()
     }

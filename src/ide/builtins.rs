@@ -24,18 +24,24 @@ pub fn function_doc(f: Func) -> &'static str {
 /// Where a signal may be used in a scenario.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SignalUse {
+    /// Only as `reference y = ...`.
     Reference,
+    /// Only as `disturbance w = ...`.
     Disturbance,
+    /// As either.
     Both,
 }
 
 /// A signal of scenarios: `reference y = NAME(...)` or `disturbance w = NAME(...)`.
 #[derive(Debug, PartialEq)]
 pub struct SignalDoc {
+    /// The signal's name as written (`one_minus_cosine`).
     pub name: &'static str,
+    /// Where `sema` accepts it.
     pub usable: SignalUse,
     /// The signature as docs/language.md writes it.
     pub signature: &'static str,
+    /// What the signal is, in one line.
     pub doc: &'static str,
     /// Named arguments: (name, description).
     pub args: &'static [(&'static str, &'static str)],
@@ -44,6 +50,7 @@ pub struct SignalDoc {
 const AMPLITUDE: (&str, &str) = ("amplitude", "the size of the signal (a number, or `deg`)");
 const START: (&str, &str) = ("start", "when the signal starts, in seconds (default 0)");
 
+/// Every signal of scenarios, with its arguments (`Target::Signal` indexes this table).
 pub static SIGNALS: &[SignalDoc] = &[
     SignalDoc {
         name: "step",
@@ -120,6 +127,7 @@ pub static SIGNALS: &[SignalDoc] = &[
     },
 ];
 
+/// The index into [`SIGNALS`] of the signal called `name`.
 pub fn signal(name: &str) -> Option<usize> {
     SIGNALS.iter().position(|s| s.name == name)
 }
@@ -161,20 +169,28 @@ pub const VALUE_WORDS: &[&str] = &["min", "nominal", "max", "stiff", "rk4", "dop
 
 /// Where a keyword begins a statement, and what it does.
 pub struct KeywordDoc {
+    /// The keyword, with the words that follow it when they are fixed (`core degree`).
     pub word: &'static str,
+    /// The block the statement belongs in.
     pub block: Block,
+    /// What the statement does, in one line.
     pub doc: &'static str,
 }
 
 /// The block a statement belongs in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Block {
+    /// The top level, outside every block.
     File,
+    /// `model { ... }`.
     Model,
+    /// `design { ... }`.
     Design,
+    /// `scenario { ... }`.
     Scenario,
 }
 
+/// The words that begin a statement, per block.
 pub static KEYWORDS: &[KeywordDoc] = &[
     kw(
         "model",

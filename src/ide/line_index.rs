@@ -14,11 +14,14 @@ pub struct LineIndex {
 /// A zero-based line and a column in UTF-16 code units.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Position {
+    /// The line, from 0.
     pub line: u32,
+    /// The column in UTF-16 code units from the line's start, from 0.
     pub column: u32,
 }
 
 impl LineIndex {
+    /// Indexes the lines of `text`.
     pub fn new(text: &str) -> LineIndex {
         let mut starts = vec![0];
         starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
