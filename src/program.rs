@@ -14,6 +14,7 @@
 //! [`Math::STD`] for `robc simulate` and code generation (generated code calls the standard
 //! library, and both must agree bit for bit), `sim::PORTABLE` for the simulations that decide
 //! a design or a verdict (the same bits on every platform).
+#![warn(missing_docs)]
 
 mod compile;
 pub mod fold;
@@ -291,6 +292,7 @@ impl Program {
     pub fn len(&self) -> usize {
         self.ops.len()
     }
+    /// Whether the program has no instructions (every output a constant or an input).
     pub fn is_empty(&self) -> bool {
         self.ops.is_empty()
     }

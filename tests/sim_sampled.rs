@@ -211,3 +211,61 @@ fn a_design_is_bounded_below_its_certified_period_and_diverges_past_the_boundary
         Err(d) => assert!(d.iter().any(|d| d.code == "E0501"), "{d:?}"),
     }
 }
+
+/// The compile's verdict on the actuator limits is on the loop that flies (issue 13 item
+/// 5): with a declared rate and delay, the peaks it reports are those of the sampled loop
+/// that `robc simulate` runs (the same portable maths, so the same numbers), not those of
+/// the continuous-time law the design was tuned with, which for this design under-states
+/// the elevator's travel.
+#[test]
+fn the_limit_check_simulates_the_sampled_loop_that_flies() {
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/f16-controller/f16.rt"
+    ))
+    .unwrap();
+    let c = robc::compile("f16.rt", &src).unwrap();
+    assert!(
+        c.spec.design.controller.is_some(),
+        "the example declares its rate"
+    );
+    let gains = c.design.gains.clone();
+    let checks = robc::sim::limits::check_all(&c.spec, &gains).unwrap();
+    let scenario = &c.spec.scenarios[0];
+    let portable = SimOptions {
+        math: robc::sim::MathLib::Portable,
+        ..SimOptions::default()
+    };
+    let trace = robc::sim::simulate(&c.spec, &gains, scenario, &portable, &mut |_| {}).unwrap();
+    let mut continuous = c.spec.clone();
+    continuous.design.controller = None;
+    let continuous_checks = robc::sim::limits::check_all(&continuous, &gains).unwrap();
+    assert_eq!(checks[0].checks.len(), trace.runs.len());
+    for ((check, run), cont) in checks[0]
+        .checks
+        .iter()
+        .zip(&trace.runs)
+        .zip(&continuous_checks[0].checks)
+    {
+        assert!(check.within(), "{}: {check:?}", run.label);
+        // The limits do not act on a run that stays within them, so the limited run
+        // `robc simulate` records and the check's unlimited one are the same trajectory.
+        let peak = run.states[check.state]
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            (peak - check.peak).abs() <= 1e-12 * peak,
+            "{}: simulated peak {peak}, checked {}",
+            run.label,
+            check.peak
+        );
+        // ... and the continuous-time law's differs by far more than the integration error.
+        assert!(
+            (cont.peak - check.peak).abs() > 0.01 * check.peak,
+            "{}: sampled {} vs continuous {}",
+            run.label,
+            check.peak,
+            cont.peak
+        );
+    }
+}

@@ -23,9 +23,11 @@ pub struct LimitCheck {
     /// Peak |x| of the unlimited response, and the position bound max(|min|, |max|)
     /// that applies on the side where the peak is (infinite when there is none).
     pub peak: f64,
+    /// The position bound the peak is compared with.
     pub bound: f64,
     /// Peak |dx/dt| of the unlimited response and the rate bound (infinite if none).
     pub peak_rate: f64,
+    /// The rate bound the peak rate is compared with.
     pub rate_bound: f64,
 }
 
@@ -36,7 +38,8 @@ impl LimitCheck {
     }
 }
 
-/// Simulates every run of `scenario` without its limits and compares the peaks of each
+/// Simulates every run of `scenario` without its limits, in the loop the design declares
+/// (the sampled controller when it states a rate), and compares the peaks of each
 /// limited state and of its rate with the bounds. The rate is the model's exact derivative
 /// at every output sample (with the fault's efficiency applied), not a difference quotient.
 pub fn check(
@@ -72,7 +75,16 @@ fn check_until(
     let mut out = Vec::new();
     for (label, params) in run_points(&spec.model, scenario) {
         let run = run_peaks_of(
-            spec, gains, scenario, &free, &label, &params, options, jacobians, None,
+            spec,
+            gains,
+            scenario,
+            &free,
+            &label,
+            &params,
+            options,
+            jacobians,
+            None,
+            Law::AsDeclared,
         )?;
         let first = out.len();
         out.extend(run.checks);
@@ -97,6 +109,19 @@ struct RunPeaks {
     stopped: bool,
 }
 
+/// Which control law a limit simulation runs when the design declares a controller rate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Law {
+    /// The loop that flies: the sampled controller, its command held between samples and
+    /// delayed as declared (what `robc simulate` and the generated simulators run). The
+    /// compile's verdict on the limits ([`check_all`]) is on this loop.
+    AsDeclared,
+    /// The continuous-time law the eps search tunes (the sampled loop is certified
+    /// separately, method.md section 6a): cheaper, since the sampled loop restarts the
+    /// integrator at every sample; the final check confirms on the declared loop.
+    Continuous,
+}
+
 /// Simulates one run (`label`, `params`) of `scenario` without its limits (`free`) and
 /// returns the peak of each limited state and of its rate. With `stop_above = Some(m)` the
 /// run stops as soon as a peak reaches m times its bound (the checks then hold the peaks so
@@ -112,6 +137,7 @@ fn run_peaks_of(
     options: &SimOptions,
     jacobians: Option<&plant::Jacobians>,
     stop_above: Option<f64>,
+    law: Law,
 ) -> Result<RunPeaks, Diagnostics> {
     let model = &spec.model;
     let n = model.states.len();
@@ -123,10 +149,9 @@ fn run_peaks_of(
         .collect();
     let math = options.math.table();
     let mut config = loop_config(math, spec, gains, free, params).map_err(|d| vec![d])?;
-    // The design's limit test keeps the continuous-time law it was tuned with (the sampled
-    // loop is certified separately, method.md section 6a); `robc simulate` and the
-    // generated simulators run the sampled loop.
-    config.sampling = None;
+    if law == Law::Continuous {
+        config.sampling = None;
+    }
     let set = settings(free, options);
     let exact = options.exact_jacobian;
     let mut peaks = vec![(0.0f64, 0.0f64, 0.0f64); limited.len()];
@@ -278,7 +303,9 @@ fn record(peaks: &mut [(f64, f64, f64)], limited: &[&crate::ir::Limit], x: &[f64
 /// The limit checks of one scenario (issue 5 item 3): every run and limited state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScenarioLimits {
+    /// The scenario's name.
     pub scenario: String,
+    /// One check per run and limited state, runs in the scenario's order.
     pub checks: Vec<LimitCheck>,
 }
 
@@ -435,6 +462,7 @@ impl<'a> LimitSearch<'a> {
             &self.options,
             self.jacobians.as_ref(),
             Some(stop),
+            Law::Continuous,
         ))
     }
 
@@ -630,7 +658,21 @@ pub fn report(spec: &Spec, limits: &[ScenarioLimits]) -> String {
     if limits.is_empty() {
         return s;
     }
-    s.push_str("Actuator limits (simulated with the designed gains, limits removed):\n");
+    match super::sampling(spec) {
+        Some(sampled) => s.push_str(&format!(
+            "Actuator limits (simulated with the designed gains, limits removed, in the loop \
+             that flies: the sampled controller every {} s, its command held{}):\n",
+            sampled.period,
+            if sampled.delay == 1 {
+                " and applied one sample late"
+            } else {
+                ""
+            }
+        )),
+        None => {
+            s.push_str("Actuator limits (simulated with the designed gains, limits removed):\n")
+        }
+    }
     for sl in limits {
         s.push_str(&format!(
             "  scenario {}: {}\n",

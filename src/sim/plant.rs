@@ -166,8 +166,11 @@ impl Plant for NonlinearPlant {
 /// Disturbances do not enter the linear form.
 #[derive(Clone, Debug)]
 pub struct LinearPlant {
+    /// A, row by row (n x n).
     pub a: Vec<Vec<f64>>,
+    /// The input column b (n entries).
     pub b: Vec<f64>,
+    /// The output row c (n entries).
     pub c: Vec<f64>,
     m: usize,
     /// The functions the matrices are evaluated with and the loop around the plant uses.
