@@ -10,7 +10,7 @@ use crate::sim::core::Math;
 /// A unary function as the simulator evaluates (and folds) it with `math`; code generation
 /// folds with the same function ([`Math::STD`]) so that generated plants compute the same
 /// bits.
-pub(crate) fn call1(math: &Math, f: Func, a: f64) -> f64 {
+pub fn call1(math: &Math, f: Func, a: f64) -> f64 {
     match f {
         Func::Sin => (math.sin)(a),
         Func::Cos => (math.cos)(a),
@@ -47,7 +47,7 @@ pub fn degrees(c: f64) -> f64 {
 pub const PER_DEGREE: f64 = std::f64::consts::PI / 180.0;
 
 /// A binary operation as the simulator folds it with `math` (shared with code generation).
-pub(crate) fn binop(math: &Math, op: BinOp, a: f64, b: f64) -> f64 {
+pub fn binop(math: &Math, op: BinOp, a: f64, b: f64) -> f64 {
     match op {
         BinOp::Add => a + b,
         BinOp::Sub => a - b,
@@ -57,9 +57,9 @@ pub(crate) fn binop(math: &Math, op: BinOp, a: f64, b: f64) -> f64 {
     }
 }
 
-/// [`Op::Powv`]: a^b exactly as the folding compiler computes it for a known exponent b.
+/// `Op::Powv`: a^b exactly as the folding compiler computes it for a known exponent b.
 #[inline]
-pub(crate) fn powv(math: &Math, a: f64, b: f64) -> f64 {
+pub fn powv(math: &Math, a: f64, b: f64) -> f64 {
     if b == 1.0 {
         a
     } else if b == 2.0 {
@@ -70,7 +70,7 @@ pub(crate) fn powv(math: &Math, a: f64, b: f64) -> f64 {
 }
 
 /// a^b with integer exponents done exactly as the compiled program does them.
-pub(crate) fn pow_value(math: &Math, a: f64, b: f64) -> f64 {
+pub fn pow_value(math: &Math, a: f64, b: f64) -> f64 {
     if b == b.trunc() && b.abs() <= 64.0 {
         (math.powi)(a, b as i32)
     } else {
@@ -186,10 +186,10 @@ mod tests {
                     || (got == 0.0 && want == 0.0);
                 prop_assert!(same, "{op:?} {x:?} {y:?} at ({va}, {vb}): rule {got}, folded {want}");
             }
-            prop_assert_eq!(
-                binary(math, op, Operand::Const(a), Operand::Const(b)),
-                Rule::Fold(folded)
-            );
+            let Rule::Fold(v) = binary(math, op, Operand::Const(a), Operand::Const(b)) else {
+                return Err(TestCaseError::fail("two known operands must fold"));
+            };
+            prop_assert!(v.to_bits() == folded.to_bits() || (v.is_nan() && folded.is_nan()));
         }
     }
 
