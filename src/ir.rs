@@ -16,7 +16,7 @@ pub struct Spec {
     /// The plant: its constants, uncertain parameters, signals and equations.
     pub model: Model,
     /// What to track and how to choose the controller (the `design { ... }` block).
-    pub design: Design,
+    pub design: DesignOptions,
     /// The simulations, in source order (possibly none).
     pub scenarios: Vec<Scenario>,
 }
@@ -35,11 +35,11 @@ pub struct Model {
     /// The uncertain parameters q_1..q_l; together their intervals form the box Q.
     pub params: Vec<Param>,
     /// The states in declaration order: this order is the state vector x.
-    pub states: Vec<Signal>,
+    pub states: Vec<Variable>,
     /// The single control input u.
-    pub input: Signal,
+    pub input: Variable,
     /// Disturbance inputs (gusts): used only in simulation, zero in the design.
-    pub disturbances: Vec<Signal>,
+    pub disturbances: Vec<Variable>,
     /// The tracked output y.
     pub output: Output,
     /// `let` bindings in dependency order: a let's expression refers only to earlier lets.
@@ -102,8 +102,8 @@ pub struct Param {
 
 /// A declared state, input or disturbance (`state NAME [unit] ["description"]`, ...).
 #[derive(Clone, Debug)]
-pub struct Signal {
-    /// The signal's name.
+pub struct Variable {
+    /// The variable's name.
     pub name: String,
     /// The bracketed unit, without brackets (documentation only).
     pub unit: Option<String>,
@@ -293,7 +293,7 @@ impl Func {
 
 /// The `design { ... }` block. Everything but `track` is optional.
 #[derive(Clone, Debug)]
-pub struct Design {
+pub struct DesignOptions {
     /// Reference order r >= 1 (1 step, 2 ramp, 3 parabola, ...).
     pub order: u32,
     /// The R of `track OUTPUT order R`.
@@ -397,7 +397,7 @@ pub struct Scenario {
     /// Actuator efficiency faults on the input, in source order.
     pub faults: Vec<Fault>,
     /// Position and rate limits on states.
-    pub limits: Limits,
+    pub limits: ActuatorLimits,
     /// The `run` lines in source order; none: one run at the nominal point.
     pub runs: Vec<Run>,
     /// The `integrator` chosen; None: the stiff default.
@@ -491,7 +491,7 @@ pub struct Fault {
 
 /// Position and rate limits on a state (an actuator); radians where `deg` was written.
 #[derive(Clone, Debug, Default)]
-pub struct Limits {
+pub struct ActuatorLimits {
     /// One entry per limited state, in source order (each state at most once).
     pub entries: Vec<Limit>,
 }

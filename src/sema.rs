@@ -619,7 +619,7 @@ impl Checker {
         let signal = |item: &ModelItem| match item {
             ModelItem::Signal {
                 name, doc, span, ..
-            } => ir::Signal {
+            } => ir::Variable {
                 name: name.name.clone(),
                 unit: doc.unit.as_ref().map(|s| s.value.clone()),
                 description: doc.description.as_ref().map(|s| s.value.clone()),
@@ -627,8 +627,8 @@ impl Checker {
             },
             _ => unreachable!("only signal items are collected as signals"),
         };
-        let ir_states: Vec<ir::Signal> = states.iter().map(|s| signal(s)).collect();
-        let ir_dists: Vec<ir::Signal> = disturbances.iter().map(|s| signal(s)).collect();
+        let ir_states: Vec<ir::Variable> = states.iter().map(|s| signal(s)).collect();
+        let ir_dists: Vec<ir::Variable> = disturbances.iter().map(|s| signal(s)).collect();
         if ir_states.is_empty() {
             self.error(missing_declaration(
                 m,
@@ -1066,7 +1066,7 @@ impl Checker {
     fn linear(
         &mut self,
         matrices: &BTreeMap<&str, &ast::MatrixAssign>,
-        states: &[ir::Signal],
+        states: &[ir::Variable],
         output: Option<&ir::Output>,
         m: &ast::Model,
     ) -> Option<ir::Linear> {
@@ -1267,7 +1267,7 @@ impl Checker {
 
     // ---- design -----------------------------------------------------------------------------
 
-    fn design(&mut self, d: &ast::Design, model: Option<&ir::Model>) -> Option<ir::Design> {
+    fn design(&mut self, d: &ast::Design, model: Option<&ir::Model>) -> Option<ir::DesignOptions> {
         let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
         let mut order = None;
         let mut t_ast = None;
@@ -1461,7 +1461,7 @@ impl Checker {
         if !ok {
             return None;
         }
-        Some(ir::Design {
+        Some(ir::DesignOptions {
             order,
             order_span,
             t,

@@ -1189,7 +1189,7 @@ fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings)
 /// writes or draws needs it first ([`csv::Writer::new`], [`plot::Keeper::new`]).
 pub fn outline(spec: &Spec, scenario: &Scenario, options: &SimOptions) -> Trace {
     let model = &spec.model;
-    let channel = |s: &ir::Signal| Channel {
+    let channel = |s: &ir::Variable| Channel {
         name: s.name.clone(),
         unit: s.unit.clone(),
     };

@@ -217,7 +217,7 @@ pub enum SynthError {
 
 /// The fraction rule on a region ([`fraction_pick_spans`]).
 fn fraction_pick(region: &Region, theta: f64) -> Option<f64> {
-    let spans: Vec<eps::Span> = region
+    let spans: Vec<eps::EpsInterval> = region
         .intervals
         .iter()
         .map(|(lo, hi)| (lo.value, hi.value))
@@ -382,7 +382,7 @@ fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
         .collect();
     let mut e: Vec<f64> = Vec::new();
     for j in 1..st.columns.len() {
-        let mut acc: Vec<eps::Span> = vec![(0.0, f64::INFINITY)];
+        let mut acc: Vec<eps::EpsInterval> = vec![(0.0, f64::INFINITY)];
         for a in &a_grid {
             let (lead, rest) = eps::step_polynomial(a, j, &e);
             acc = eps::intersect(&acc, &eps::admissible_at(&lead, &rest));
@@ -398,7 +398,7 @@ fn quick_start(st: &Staircase, p: &Problem) -> Option<Vec<f64>> {
 /// The fraction rule (method.md section 8) on a union of open intervals: theta times the
 /// upper end of the interval that starts at 0 (1 when it is unbounded), else theta of the way
 /// into the first interval (past its lower end when it is unbounded).
-fn fraction_pick_spans(spans: &[eps::Span], theta: f64) -> Option<f64> {
+fn fraction_pick_spans(spans: &[eps::EpsInterval], theta: f64) -> Option<f64> {
     if let Some(&(_, hi)) = spans.iter().find(|(lo, _)| *lo == 0.0) {
         return Some(if hi.is_finite() { theta * hi } else { 1.0 });
     }
@@ -819,7 +819,7 @@ fn single_staircase(
 }
 
 /// Runs the synthesis: T (checked when given, else searched), eps regions and choice, gains.
-pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthError> {
+pub fn synthesise(p: &Problem, options: &ir::DesignOptions) -> Result<Design, SynthError> {
     synthesise_with(p, options, None)
 }
 
@@ -832,7 +832,7 @@ pub fn synthesise(p: &Problem, options: &ir::Design) -> Result<Design, SynthErro
 /// [`SynthError::TooLarge`] whatever the stages returned.
 pub fn synthesise_with(
     p: &Problem,
-    options: &ir::Design,
+    options: &ir::DesignOptions,
     feasible: Option<Feasibility<'_>>,
 ) -> Result<Design, SynthError> {
     let result = synthesise_within(p, options, feasible);
@@ -845,7 +845,7 @@ pub fn synthesise_with(
 /// [`synthesise_with`] before the budget's verdict.
 fn synthesise_within(
     p: &Problem,
-    options: &ir::Design,
+    options: &ir::DesignOptions,
     feasible: Option<Feasibility<'_>>,
 ) -> Result<Design, SynthError> {
     let opts = SearchOptions {
@@ -956,7 +956,7 @@ fn synthesise_within(
 }
 
 /// Turns a synthesis error into a located diagnostic (codes E0401-E0406).
-pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::Design) -> Diagnostic {
+pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::DesignOptions) -> Diagnostic {
     let t_span = options.t.as_ref().map_or(options.span, |t| t.span);
     match err {
         SynthError::Staircase(StaircaseError::NoColumn { row, reasons }) => {

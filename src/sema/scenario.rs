@@ -656,7 +656,7 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
     let mut reference_value = None;
     let mut disturbances = Vec::new();
     let mut faults = Vec::new();
-    let mut limits = ir::Limits::default();
+    let mut limits = ir::ActuatorLimits::default();
     let mut runs = Vec::new();
     let mut integrator = None;
     for item in &s.items {

@@ -6,7 +6,7 @@
 //! stage can use this to keep its eps choice inside the limits (method.md section 8).
 
 use crate::diag::Diagnostics;
-use crate::ir::{Limits, Scenario, Spec};
+use crate::ir::{ActuatorLimits, Scenario, Spec};
 use crate::numeric::sort::CompactSort;
 use crate::sim::core::{self, Plant};
 use crate::sim::{
@@ -98,7 +98,7 @@ fn check_until(
 /// The scenario without its limits (what the checks simulate).
 fn unlimited(scenario: &Scenario) -> Scenario {
     let mut free = scenario.clone();
-    free.limits = Limits::default();
+    free.limits = ActuatorLimits::default();
     free
 }
 

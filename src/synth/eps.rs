@@ -93,7 +93,7 @@ pub fn combine(lead: &[f64], rest: &[f64], eps: f64) -> Coeffs {
 }
 
 /// An open interval (lo, hi) of admissible eps; `hi = inf` when unbounded.
-pub type Span = (f64, f64);
+pub type EpsInterval = (f64, f64);
 
 /// Polishes a root of `p` (lowest power first) near `x` by a few Newton steps, keeping the
 /// start when Newton wanders off.
@@ -124,7 +124,7 @@ fn polish(p: &[f64], x: f64) -> f64 {
 /// polished by Newton; each piece between breakpoints is tested with the Hurwitz test
 /// itself, and adjacent admissible pieces are merged when their common breakpoint is
 /// admissible too.
-pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
+pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<EpsInterval> {
     let mut breaks: Coeffs = Coeffs::new();
     for p in hurwitz::conditions_in_eps(rest, lead) {
         // A condition whose roots cannot be computed (non-finite coefficients) admits
@@ -143,7 +143,7 @@ pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
     breaks.compact_sort_by(f64::total_cmp);
     breaks.dedup();
     let test = |e: f64| hurwitz::is_hurwitz(&combine(lead, rest, e));
-    let mut out: Vec<Span> = Vec::new();
+    let mut out: Vec<EpsInterval> = Vec::new();
     let mut open: Option<f64> = None;
     for (i, &lo) in breaks.iter().enumerate() {
         let hi = breaks.get(i + 1).copied().unwrap_or(f64::INFINITY);
@@ -175,7 +175,7 @@ pub fn admissible_at(lead: &[f64], rest: &[f64]) -> Vec<Span> {
 }
 
 /// Intersection of two sorted unions of open intervals.
-pub fn intersect(a: &[Span], b: &[Span]) -> Vec<Span> {
+pub fn intersect(a: &[EpsInterval], b: &[EpsInterval]) -> Vec<EpsInterval> {
     let mut out = Vec::new();
     for &(alo, ahi) in a {
         for &(blo, bhi) in b {
@@ -246,7 +246,7 @@ enum Kind {
 }
 
 /// The end of E(q) of the given kind closest to `target` (in ratio).
-fn nearest_end(spans: &[Span], kind: Kind, target: f64) -> Option<f64> {
+fn nearest_end(spans: &[EpsInterval], kind: Kind, target: f64) -> Option<f64> {
     spans
         .iter()
         .map(|s| if kind == Kind::Lower { s.0 } else { s.1 })
@@ -416,8 +416,8 @@ pub fn region(
         let (lead, rest) = step_polynomial(&a, j, earlier);
         admissible_at(&lead, &rest)
     };
-    let per_point: Vec<Vec<Span>> = grid.iter().map(|q| spans_at(q)).collect();
-    let mut acc: Vec<Span> = vec![(0.0, f64::INFINITY)];
+    let per_point: Vec<Vec<EpsInterval>> = grid.iter().map(|q| spans_at(q)).collect();
+    let mut acc: Vec<EpsInterval> = vec![(0.0, f64::INFINITY)];
     for s in &per_point {
         acc = intersect(&acc, s);
     }

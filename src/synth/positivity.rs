@@ -37,18 +37,18 @@ impl Positivity {
     }
 }
 
-/// Limits of the branch and bound.
+/// The work budget of the branch and bound (how deep and how many boxes it may go).
 #[derive(Clone, Copy, Debug)]
-pub struct Limits {
+pub struct SearchBudget {
     /// Largest number of bisections along any path.
     pub max_depth: u32,
     /// Largest number of boxes examined.
     pub max_boxes: usize,
 }
 
-impl Default for Limits {
-    fn default() -> Limits {
-        Limits {
+impl Default for SearchBudget {
+    fn default() -> SearchBudget {
+        SearchBudget {
             max_depth: 40,
             max_boxes: 20_000,
         }
@@ -64,7 +64,7 @@ fn point_box(q: &[f64]) -> IntervalBox {
 /// question undecided). Vertices and the centre are tried first as counterexamples.
 pub fn prove_positive(
     q: &IntervalBox,
-    limits: Limits,
+    limits: SearchBudget,
     enclose: &dyn Fn(&IntervalBox) -> Option<Interval>,
 ) -> Positivity {
     let mut probes = q.vertices();
@@ -128,7 +128,11 @@ mod tests {
 
     #[test]
     fn proves_a_positive_function_that_needs_subdivision() {
-        let r = prove_positive(&q1(0.0, 3.0), Limits::default(), &shifted_square(0.01));
+        let r = prove_positive(
+            &q1(0.0, 3.0),
+            SearchBudget::default(),
+            &shifted_square(0.01),
+        );
         assert!(
             matches!(r, Positivity::Proven { boxes } if boxes > 1),
             "{r:?}"
@@ -137,7 +141,11 @@ mod tests {
 
     #[test]
     fn refutes_with_a_real_counterexample() {
-        let r = prove_positive(&q1(0.0, 3.0), Limits::default(), &shifted_square(-0.01));
+        let r = prove_positive(
+            &q1(0.0, 3.0),
+            SearchBudget::default(),
+            &shifted_square(-0.01),
+        );
         match r {
             Positivity::Refuted { point, value } => {
                 assert!(value <= 0.0);
@@ -153,7 +161,7 @@ mod tests {
         // before the depth limit ... except that midpoints are dyadic; use [0, 2.9].
         let r = prove_positive(
             &q1(0.1, 2.9),
-            Limits {
+            SearchBudget {
                 max_depth: 12,
                 max_boxes: 10_000,
             },
@@ -169,7 +177,7 @@ mod tests {
         for n in [0, 1, 3, 5] {
             let calls = std::cell::Cell::new(0);
             let g = shifted_square(0.01);
-            let r = prove_positive(&q1(0.0, 3.0), Limits::default(), &|b| {
+            let r = prove_positive(&q1(0.0, 3.0), SearchBudget::default(), &|b| {
                 calls.set(calls.get() + 1);
                 if calls.get() > n { None } else { g(b) }
             });
@@ -186,10 +194,10 @@ mod tests {
             let (x, y) = (b.0[0], b.0[1]);
             Some(Interval::point(1.0) + x * y - Interval::point(0.5) * (x + y))
         };
-        assert!(prove_positive(&b, Limits::default(), &g).is_proven());
+        assert!(prove_positive(&b, SearchBudget::default(), &g).is_proven());
         let h = |b: &IntervalBox| g(b).map(|v| v - Interval::point(0.6));
         assert!(matches!(
-            prove_positive(&b, Limits::default(), &h),
+            prove_positive(&b, SearchBudget::default(), &h),
             Positivity::Refuted { .. }
         ));
     }

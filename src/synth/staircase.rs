@@ -7,7 +7,7 @@
 use super::basis::{CoefficientMatrix, Combination, FunctionBasis, ParamBox};
 use super::hurwitz::hurwitz_matrix;
 use super::linalg;
-use super::positivity::{Limits, Positivity, prove_positive};
+use super::positivity::{Positivity, SearchBudget, prove_positive};
 use super::work::{Stage, Work};
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::numeric::sort::CompactSort;
@@ -99,7 +99,7 @@ pub struct SearchOptions {
     /// Highest core degree tried (`None`: up to N - 1).
     pub max_core_degree: Option<usize>,
     /// The positivity proofs' limits.
-    pub limits: Limits,
+    pub limits: SearchBudget,
     /// Largest number of candidate columns proved per staircase row.
     pub max_candidates: usize,
 }
@@ -108,7 +108,7 @@ impl Default for SearchOptions {
     fn default() -> SearchOptions {
         SearchOptions {
             max_core_degree: None,
-            limits: Limits::default(),
+            limits: SearchBudget::default(),
             max_candidates: 400,
         }
     }
@@ -161,7 +161,7 @@ fn prove_combination(
     g: &Combination,
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
-    limits: Limits,
+    limits: SearchBudget,
     work: &Work,
 ) -> Positivity {
     if g.is_zero() {
@@ -240,7 +240,7 @@ fn prove_core(
     coeffs: &[Combination],
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
-    limits: Limits,
+    limits: SearchBudget,
     work: &Work,
 ) -> Vec<Condition> {
     let mut out = Vec::new();
@@ -291,7 +291,7 @@ fn column_conditions(
     core: bool,
     basis: &dyn FunctionBasis,
     q: &IntervalBox,
-    limits: Limits,
+    limits: SearchBudget,
     work: &Work,
 ) -> Vec<Condition> {
     if core {
@@ -952,7 +952,7 @@ mod tests {
             &[comb(1, 0), comb(2, 1), comb(1, 0)],
             &Affine1,
             &q,
-            Limits::default(),
+            SearchBudget::default(),
             &Work::default(),
         );
         assert!(all_proven(&c) && c.len() == 3, "{c:?}");
@@ -962,7 +962,7 @@ mod tests {
             &[comb(1, 0), comb(1, 1), comb(1, 0), half.clone()],
             &Affine1,
             &q,
-            Limits::default(),
+            SearchBudget::default(),
             &Work::default(),
         );
         assert!(!all_proven(&c));
@@ -972,7 +972,7 @@ mod tests {
             &[comb(1, 0), comb(2, 1), comb(1, 0), half],
             &Affine1,
             &q,
-            Limits::default(),
+            SearchBudget::default(),
             &Work::default(),
         );
         assert!(all_proven(&c), "{c:?}");

@@ -251,8 +251,8 @@ pub(crate) fn paper_t() -> Vec<Vec<Q>> {
     .collect()
 }
 
-pub(crate) fn design_options(t: Option<Vec<Vec<Q>>>, epsilon: ir::EpsChoice) -> ir::Design {
-    ir::Design {
+pub(crate) fn design_options(t: Option<Vec<Vec<Q>>>, epsilon: ir::EpsChoice) -> ir::DesignOptions {
+    ir::DesignOptions {
         order: 1,
         order_span: Span::default(),
         t: t.map(|rows| ir::Matrix {

@@ -95,7 +95,7 @@ pub fn model(src: &ModelSrc<'_>) -> Model {
 pub fn spec(model: Model, order: u32, scenarios: Vec<Scenario>) -> Spec {
     Spec {
         model,
-        design: Design {
+        design: DesignOptions {
             order,
             order_span: Span::default(),
             t: None,
@@ -123,7 +123,7 @@ pub fn step_scenario(name: &str, duration: f64, step: f64, amplitude: f64) -> Sc
         },
         disturbances: vec![],
         faults: vec![],
-        limits: Limits::default(),
+        limits: ActuatorLimits::default(),
         runs: vec![],
         integrator: None,
     }

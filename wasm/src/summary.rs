@@ -9,7 +9,7 @@ use crate::schema::{
 };
 use num_traits::ToPrimitive;
 use robc::cas::{Matrix, Poly, Rational, Style};
-use robc::ir::{EpsChoice, Scenario, Signal, Spec};
+use robc::ir::{EpsChoice, Scenario, Spec, Variable};
 use robc::synth::Design;
 use robc::verify::{Certificate, Proof};
 
@@ -19,7 +19,7 @@ fn f64_of(r: &num_rational::BigRational) -> f64 {
     r.to_f64().unwrap_or(f64::NAN)
 }
 
-fn signal(s: &Signal) -> SignalInfo {
+fn signal(s: &Variable) -> SignalInfo {
     SignalInfo {
         name: s.name.clone(),
         unit: s.unit.clone(),
