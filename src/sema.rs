@@ -4,6 +4,7 @@
 //! (language.md, "Errors the front end must report").
 
 mod controller;
+mod design;
 mod exact;
 mod model;
 mod names;
@@ -14,8 +15,8 @@ pub use names::{did_you_mean, edit_distance};
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
 use crate::numeric::sort::CompactSort;
-use crate::syntax::ast::{self, DesignItem, MatrixLit, ModelItem};
-use crate::syntax::limits::{MAX_DECLS, MAX_ORDER, MAX_STATES};
+use crate::syntax::ast::{self, MatrixLit, ModelItem};
+use crate::syntax::limits::{MAX_DECLS, MAX_STATES};
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::collections::BTreeMap;
@@ -773,212 +774,6 @@ impl Checker {
     }
 
     // ---- design -----------------------------------------------------------------------------
-
-    fn design(&mut self, d: &ast::Design, model: Option<&ir::Model>) -> Option<ir::DesignOptions> {
-        let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
-        let mut order = None;
-        let mut t_ast = None;
-        let mut epsilon = ir::EpsChoice::Optimise;
-        let mut core_degree = None;
-        let mut gain_bound = None;
-        let mut controller = None;
-        let mut ok = true;
-        for item in &d.items {
-            let (key, span) = match item {
-                DesignItem::Track { span, .. } => ("`track`", *span),
-                DesignItem::Matrix(m) if m.name.name == "epsilon" => ("`epsilon`", m.span),
-                DesignItem::Matrix(m) => ("`T`", m.span),
-                DesignItem::Epsilon { span, .. } => ("`epsilon`", *span),
-                DesignItem::CoreDegree { span, .. } => ("`core degree`", *span),
-                DesignItem::GainBound { span, .. } => ("`gain bound`", *span),
-                DesignItem::Controller { span, .. } => ("`controller`", *span),
-            };
-            if let DesignItem::Matrix(m) = item
-                && m.name.name != "T"
-                && m.name.name != "epsilon"
-            {
-                self.error(
-                    Diagnostic::error("E0112", format!("unknown design matrix `{}`", m.name.name))
-                        .with_primary(m.name.span, "not a design option")
-                        .with_help(
-                            names::suggestion(&m.name.name, ["T"])
-                                .unwrap_or_else(|| "the design block assigns only `T`".into()),
-                        ),
-                );
-                ok = false;
-                continue;
-            }
-            if let Some(first) = seen.get(key) {
-                self.error(given_twice(span, *first, key));
-                ok = false;
-                continue;
-            }
-            seen.insert(key, span);
-            match item {
-                DesignItem::Track {
-                    name,
-                    order: r,
-                    span,
-                } => {
-                    ok &= self.check_tracked(name, "track");
-                    match positive_integer(r) {
-                        Some(v) if v > MAX_ORDER as u64 => {
-                            self.error(
-                                Diagnostic::error(
-                                    "E0006",
-                                    format!("reference order {v} is above the limit of {MAX_ORDER}"),
-                                )
-                                .with_primary(r.span, "order too high")
-                                .with_help("the augmented system has n + r states; robc's exact algebra grows quickly with it"),
-                            );
-                            ok = false;
-                        }
-                        Some(v) if r.unit.is_none() => order = Some((v as u32, r.span)),
-                        _ => {
-                            self.error(
-                                Diagnostic::error(
-                                    "E0213",
-                                    "the reference order must be a whole number r >= 1",
-                                )
-                                .with_primary(r.span, format!("found {}", show_qty(r)))
-                                .with_note("r = 1 tracks steps, r = 2 ramps, r = 3 parabolas")
-                                .with_help("write e.g. `track y order 1`"),
-                            );
-                            ok = false;
-                        }
-                    }
-                    let _ = span;
-                }
-                // `epsilon = [...]` with expressions in it (`k/2` with a constant k): the
-                // same exact values as T's entries, and the same reasons when refused.
-                DesignItem::Matrix(m) if m.name.name == "epsilon" => match self.epsilon_exprs(m) {
-                    Some(vals) => epsilon = ir::EpsChoice::Explicit(vals),
-                    None => ok = false,
-                },
-                DesignItem::Matrix(m) => t_ast = Some(m),
-                DesignItem::Epsilon { choice, .. } => match choice {
-                    ast::EpsAst::Optimise => epsilon = ir::EpsChoice::Optimise,
-                    ast::EpsAst::Fraction(q) => {
-                        let v = exact::to_f64(&q.value);
-                        if q.unit.is_some() || !(v > 0.0 && v < 1.0) {
-                            self.error(
-                                Diagnostic::error("E0216", "the epsilon fraction must lie strictly between 0 and 1")
-                                    .with_primary(q.span, format!("found {}", show_qty(q)))
-                                    .with_help("e.g. `epsilon = fraction 0.25` takes a quarter of each admissible bound"),
-                            );
-                            ok = false;
-                        } else {
-                            epsilon = ir::EpsChoice::Fraction(v, q.span);
-                        }
-                    }
-                    ast::EpsAst::List(qs) => {
-                        let mut vals = Vec::new();
-                        for q in qs {
-                            if q.unit.is_some() || !q.value.is_positive() {
-                                self.error(epsilon_not_positive(
-                                    q.span,
-                                    format!("found {}", show_qty(q)),
-                                ));
-                                ok = false;
-                            } else {
-                                vals.push((q.value.clone(), q.span));
-                            }
-                        }
-                        if qs.is_empty() {
-                            self.error(epsilon_list_empty(span));
-                            ok = false;
-                        }
-                        epsilon = ir::EpsChoice::Explicit(vals);
-                    }
-                },
-                DesignItem::CoreDegree { value, .. } => match positive_integer(value) {
-                    Some(v) if value.unit.is_none() && v <= MAX_STATES as u64 => {
-                        core_degree = Some(v as u32)
-                    }
-                    _ => {
-                        self.error(out_of_range(
-                            value.span,
-                            "the core degree",
-                            &format!("a whole number from 1 to {MAX_STATES}"),
-                        ));
-                        ok = false;
-                    }
-                },
-                DesignItem::Controller { items, span } => {
-                    controller = controller::check(self, items, *span);
-                    ok &= controller.is_some();
-                }
-                DesignItem::GainBound { value, .. } => {
-                    let v = exact::to_f64(&value.value);
-                    if value.unit.is_some() || !(v > 0.0 && v.is_finite()) {
-                        self.error(out_of_range(
-                            value.span,
-                            "the gain bound",
-                            "a positive number",
-                        ));
-                        ok = false;
-                    } else {
-                        gain_bound = Some(v);
-                    }
-                }
-            }
-        }
-        let Some((order, order_span)) = order else {
-            if !seen.contains_key("`track`") {
-                self.error(
-                    Diagnostic::error("E0110", "the design block does not say what to track")
-                        .with_primary(d.span, "no `track` here")
-                        .with_help("add `track OUTPUT order 1` (r = 1 for steps, 2 for ramps)"),
-                );
-            }
-            return None;
-        };
-        let t = match (t_ast, model) {
-            (Some(m), Some(model)) => {
-                let big_n = model.states.len() + order as usize;
-                let ctx = Ctx::Exact("an entry of T");
-                let shape = format!("(n + r + 1) x (n + r + 1) = {0} x {0}", big_n + 1);
-                let rows = self.matrix_2d(m, big_n + 1, big_n + 1, ctx, &shape, "E0214");
-                let mut exact_rows = Vec::new();
-                let mut t_ok = rows.is_some();
-                for row in rows.unwrap_or_default() {
-                    let mut out = Vec::new();
-                    for e in row {
-                        match exact::eval(&e, &self.const_values) {
-                            Ok(v) => out.push(v),
-                            Err(x) => {
-                                self.error(x.diagnostic("an entry of T"));
-                                t_ok = false;
-                            }
-                        }
-                    }
-                    exact_rows.push(out);
-                }
-                if !t_ok {
-                    return None;
-                }
-                Some(ir::Matrix {
-                    rows: exact_rows,
-                    span: m.span,
-                })
-            }
-            (Some(_), None) => return None,
-            (None, _) => None,
-        };
-        if !ok {
-            return None;
-        }
-        Some(ir::DesignOptions {
-            order,
-            order_span,
-            t,
-            epsilon,
-            core_degree,
-            gain_bound,
-            controller,
-            span: d.span,
-        })
-    }
 
     /// The values of `epsilon = [e1, e2, ...]` whose entries are constant expressions
     /// rather than plain numbers: each must be an exact positive rational (E0204, E0205,
