@@ -551,18 +551,114 @@ fn suggested_step(duration: f64) -> String {
 }
 
 /// Checks one scenario against the checked model and design.
+/// What a scenario's items gave so far (after its timing).
+struct Parts {
+    reference: Option<ir::Reference>,
+    disturbances: Vec<(usize, ir::SignalShape)>,
+    faults: Vec<ir::Fault>,
+    limits: ir::ActuatorLimits,
+    runs: Vec<ir::Run>,
+    integrator: Option<ir::Integrator>,
+    /// False once an item had an error (the scenario is then not returned).
+    ok: bool,
+}
+
+/// The checked scenario, or None after an error (every error found is in `cx.diags`).
+/// Passes, in the order that fixes the order of the diagnostics: the timing (duration
+/// first: other items, such as a sine's `stop`, default to it; then the output step), every
+/// other item with one function per kind, the total work of its runs, and its reference.
 pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario> {
-    let output = cx.output.as_ref().map(|(n, _)| n.clone());
-    let mut ok = true;
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
-    // Duration first: other items (sine `stop`) default to it.
+    let Timing {
+        duration,
+        duration_span,
+        step,
+        mut ok,
+    } = timing_items(cx, s, &mut seen);
+    if duration.is_none() && !seen.contains_key("duration") {
+        cx.error(
+            Diagnostic::error(
+                "E0110",
+                format!("scenario `{}` has no duration", s.name.name),
+            )
+            .with_primary(s.name.span, "no `duration` in this scenario")
+            .with_help("add e.g. `duration 10 s`"),
+        );
+        ok = false;
+    }
+    let dur = duration.unwrap_or(1.0);
+    let (step_value, step_ok) = output_step(cx, step, dur, duration_span);
+    let mut parts = Parts {
+        reference: None,
+        disturbances: Vec::new(),
+        faults: Vec::new(),
+        limits: ir::ActuatorLimits::default(),
+        runs: Vec::new(),
+        integrator: None,
+        ok: ok && step_ok,
+    };
+    for item in &s.items {
+        scenario_item(cx, item, dur, &mut seen, &mut parts);
+    }
+    if parts.runs.len() > MAX_DECLS {
+        parts.ok = false;
+    }
+    if parts.ok && !runs_within_budget(cx, s, &parts.runs, dur, step_value) {
+        parts.ok = false;
+    }
+    if parts.reference.is_none() && !seen.contains_key("reference") {
+        let output = cx.output.as_ref().map(|(n, _)| n.clone());
+        cx.error(
+            Diagnostic::error(
+                "E0110",
+                format!("scenario `{}` has no reference", s.name.name),
+            )
+            .with_primary(s.name.span, "no `reference` in this scenario")
+            .with_help(format!(
+                "add e.g. `reference {} = step(1)`",
+                output.as_deref().unwrap_or("OUTPUT")
+            )),
+        );
+        parts.ok = false;
+    }
+    if !parts.ok {
+        return None;
+    }
+    Some(ir::Scenario {
+        name: s.name.name.clone(),
+        title: s.title.as_ref().map(|t| t.value.clone()),
+        span: s.span,
+        duration: duration?,
+        step: step_value,
+        reference: parts.reference?,
+        disturbances: parts.disturbances,
+        faults: parts.faults,
+        limits: parts.limits,
+        runs: parts.runs,
+        integrator: parts.integrator,
+    })
+}
+
+/// A scenario's `duration` and `step` as given.
+struct Timing {
+    duration: Option<f64>,
+    duration_span: Option<Span>,
+    /// The output step with its span.
+    step: Option<(f64, Span)>,
+    /// Whether both checked.
+    ok: bool,
+}
+
+/// `duration T` and `step h`, each once and a positive time.
+fn timing_items(cx: &mut Checker, s: &ast::Scenario, seen: &mut BTreeMap<String, Span>) -> Timing {
+    let mut ok = true;
     let mut duration = None;
     let mut duration_span = None;
     let mut step = None;
     for item in &s.items {
         match item {
             ScenarioItem::Duration { value, span } => {
-                if once(cx, &mut seen, "duration".into(), *span, "`duration`") {
+                if once(cx, seen, "duration".into(), *span, "`duration`") {
                     match si(cx, value, Dim::Time) {
                         Some(v) if v > 0.0 && v.is_finite() => {
                             duration = Some(v);
@@ -579,7 +675,7 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
                 }
             }
             ScenarioItem::Step { value, span } => {
-                if once(cx, &mut seen, "step".into(), *span, "`step`") {
+                if once(cx, seen, "step".into(), *span, "`step`") {
                     match si(cx, value, Dim::Time) {
                         Some(v) if v > 0.0 && v.is_finite() => step = Some((v, value.span)),
                         Some(_) => {
@@ -595,19 +691,25 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
             _ => {}
         }
     }
-    if duration.is_none() && !seen.contains_key("duration") {
-        cx.error(
-            Diagnostic::error(
-                "E0110",
-                format!("scenario `{}` has no duration", s.name.name),
-            )
-            .with_primary(s.name.span, "no `duration` in this scenario")
-            .with_help("add e.g. `duration 10 s`"),
-        );
-        ok = false;
+    Timing {
+        duration,
+        duration_span,
+        step,
+        ok,
     }
-    let dur = duration.unwrap_or(1.0);
-    let step_value = match step {
+}
+
+/// The output sample interval: the given step (no longer than the duration, at most
+/// `MAX_SAMPLES` samples: E0006) or the default, min(duration / 1000, 1 ms), under the same
+/// limit (issue 14 item 2). The value, and whether it checked.
+fn output_step(
+    cx: &mut Checker,
+    step: Option<(f64, Span)>,
+    dur: f64,
+    duration_span: Option<Span>,
+) -> (f64, bool) {
+    let mut ok = true;
+    let v = match step {
         Some((v, span)) => {
             if v > dur {
                 cx.error(out_of_range(
@@ -652,222 +754,280 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
             v
         }
     };
+    (v, ok)
+}
 
-    let mut reference_value = None;
-    let mut disturbances = Vec::new();
-    let mut faults = Vec::new();
-    let mut limits = ir::ActuatorLimits::default();
-    let mut runs = Vec::new();
-    let mut integrator = None;
-    for item in &s.items {
-        match item {
-            ScenarioItem::Duration { .. } | ScenarioItem::Step { .. } => {}
-            ScenarioItem::Reference { name, signal, span } => {
-                if !once(cx, &mut seen, "reference".into(), *span, "`reference`") {
-                    ok = false;
-                    continue;
-                }
-                if cx.syms.contains_key(&name.name) || Some(&name.name) == output.as_ref() {
-                    ok &= cx.check_tracked(name, "reference");
-                } else {
-                    lookup(cx, name, Role::State, "a reference");
-                    ok = false;
-                }
-                match reference(cx, signal) {
-                    Some(r) => reference_value = Some(r),
-                    None => ok = false,
-                }
+/// One item of a scenario other than its timing, checked into `parts`.
+fn scenario_item(
+    cx: &mut Checker,
+    item: &ScenarioItem,
+    dur: f64,
+    seen: &mut BTreeMap<String, Span>,
+    parts: &mut Parts,
+) {
+    match item {
+        ScenarioItem::Duration { .. } | ScenarioItem::Step { .. } => {}
+        ScenarioItem::Reference { name, signal, span } => {
+            if !once(cx, seen, "reference".into(), *span, "`reference`") {
+                parts.ok = false;
+                return;
             }
-            ScenarioItem::Disturbance { name, signal, span } => {
-                let index = lookup(cx, name, Role::Disturbance, "`disturbance NAME = ...`");
-                let shape = disturbance(cx, signal, dur);
-                match (index, shape) {
-                    (Some(i), Some(sh)) => {
-                        if once(
-                            cx,
-                            &mut seen,
-                            format!("disturbance {i}"),
-                            *span,
-                            &format!("a signal for `{}`", name.name),
-                        ) {
-                            disturbances.push((i, sh));
-                        } else {
-                            ok = false;
-                        }
-                    }
-                    _ => ok = false,
-                }
+            let output = cx.output.as_ref().map(|(n, _)| n.clone());
+            if cx.syms.contains_key(&name.name) || Some(&name.name) == output.as_ref() {
+                parts.ok &= cx.check_tracked(name, "reference");
+            } else {
+                lookup(cx, name, Role::State, "a reference");
+                parts.ok = false;
             }
-            ScenarioItem::Fault {
-                input,
-                efficiency,
-                start,
-                end,
-                span,
-            } => {
-                let is_input = lookup(cx, input, Role::Input, "`fault`").is_some();
-                let eta = si(cx, efficiency, Dim::Plain);
-                let window = interval(cx, start, end, Dim::Time, "the fault window");
-                if let Some(e) = eta
-                    && !(0.0..=1.0).contains(&e)
-                {
-                    cx.error(out_of_range(
-                        efficiency.span,
-                        "the efficiency",
-                        "a number from 0 to 1 (1 = healthy)",
-                    ));
-                    ok = false;
-                    continue;
-                }
-                match (is_input, eta, window) {
-                    (true, Some(efficiency), Some((start, end))) => faults.push(ir::Fault {
-                        efficiency,
-                        start,
-                        end,
-                        span: *span,
-                    }),
-                    _ => ok = false,
-                }
-            }
-            ScenarioItem::Limit {
-                state,
-                range,
-                rate,
-                span,
-            } => {
-                let index = lookup(cx, state, Role::State, "`limit`");
-                let bounds = limit_bounds(cx, &state.name, range.as_ref(), rate.as_ref(), *span);
-                match (bounds, index) {
-                    (Some((min, max, r)), Some(i)) => {
-                        if once(
-                            cx,
-                            &mut seen,
-                            format!("limit {i}"),
-                            *span,
-                            &format!("a limit on `{}`", state.name),
-                        ) {
-                            limits.entries.push(ir::Limit {
-                                state: i,
-                                min,
-                                max,
-                                rate: r,
-                                span: *span,
-                            });
-                        } else {
-                            ok = false;
-                        }
-                    }
-                    _ => ok = false,
-                }
-            }
-            ScenarioItem::RunValues { param, values, .. } => {
-                let Some(p) = lookup(cx, param, Role::Param, "`run`") else {
-                    ok = false;
-                    continue;
-                };
-                // A parameter whose interval has errors (already reported): skip its values.
-                let Some(info) = cx.param_ranges.get(p).cloned().flatten() else {
-                    ok = false;
-                    continue;
-                };
-                let (lo, hi) = (
-                    super::exact::to_f64(&info.min),
-                    super::exact::to_f64(&info.max),
-                );
-                let mut vals = Vec::new();
-                for v in values {
-                    match v {
-                        RunValueAst::Name(n) => match n.name.as_str() {
-                            "min" => vals.push(ir::RunValue::Min),
-                            "nominal" => vals.push(ir::RunValue::Nominal),
-                            "max" => vals.push(ir::RunValue::Max),
-                            other => {
-                                let help = suggestion(other, ["min", "nominal", "max"])
-                                    .unwrap_or_else(|| {
-                                        "write `min`, `nominal`, `max` or a number".into()
-                                    });
-                                cx.error(
-                                    Diagnostic::error(
-                                        "E0113",
-                                        format!("unknown run value `{other}`"),
-                                    )
-                                    .with_primary(n.span, "not min, nominal, max or a number")
-                                    .with_help(help),
-                                );
-                                ok = false;
-                            }
-                        },
-                        RunValueAst::Qty(q) => match si(cx, q, Dim::Plain) {
-                            Some(x) if x >= lo && x <= hi => vals.push(ir::RunValue::Value(x)),
-                            Some(_) => {
-                                cx.error(
-                                    Diagnostic::error(
-                                        "E0219",
-                                        format!(
-                                            "run value {} is outside the interval of `{}`",
-                                            show_qty(q),
-                                            info.name
-                                        ),
-                                    )
-                                    .with_primary(q.span, format!("not in [{lo}, {hi}]"))
-                                    .with_secondary(info.span, "the interval is declared here")
-                                    .with_help(
-                                        "robc certifies the design only on the declared box Q",
-                                    ),
-                                );
-                                ok = false;
-                            }
-                            None => ok = false,
-                        },
-                    }
-                }
-                runs.push(ir::Run::Values {
-                    param: p,
-                    values: vals,
-                });
-            }
-            ScenarioItem::RunGrid { count, .. } => {
-                let n = super::exact::to_f64(&count.value);
-                if count.unit.is_some() || !((1.0..=50.0).contains(&n) && n.fract() == 0.0) {
-                    cx.error(out_of_range(
-                        count.span,
-                        "the grid size",
-                        "a whole number from 1 to 50",
-                    ));
-                    ok = false;
-                } else {
-                    runs.push(ir::Run::Grid(n as u32));
-                }
-            }
-            ScenarioItem::Integrator { name, span } => {
-                if !once(cx, &mut seen, "integrator".into(), *span, "`integrator`") {
-                    ok = false;
-                    continue;
-                }
-                integrator = match name.name.as_str() {
-                    "stiff" => Some(ir::Integrator::Stiff),
-                    "rk4" => Some(ir::Integrator::Rk4),
-                    "dopri" => Some(ir::Integrator::DormandPrince),
-                    other => {
-                        let help = suggestion(other, ["stiff", "rk4", "dopri"])
-                            .unwrap_or_else(|| "the integrators are stiff, rk4 and dopri".into());
-                        cx.error(
-                            Diagnostic::error("E0113", format!("unknown integrator `{other}`"))
-                                .with_primary(name.span, "not an integrator")
-                                .with_help(help),
-                        );
-                        ok = false;
-                        None
-                    }
-                };
+            match reference(cx, signal) {
+                Some(r) => parts.reference = Some(r),
+                None => parts.ok = false,
             }
         }
+        ScenarioItem::Disturbance { name, signal, span } => {
+            disturbance_item(cx, name, signal, *span, dur, seen, parts)
+        }
+        ScenarioItem::Fault {
+            input,
+            efficiency,
+            start,
+            end,
+            span,
+        } => match fault(cx, input, efficiency, start, end, *span) {
+            Some(f) => parts.faults.push(f),
+            None => parts.ok = false,
+        },
+        ScenarioItem::Limit {
+            state,
+            range,
+            rate,
+            span,
+        } => limit_item(cx, state, range.as_ref(), rate.as_ref(), *span, seen, parts),
+        ScenarioItem::RunValues { param, values, .. } => run_values(cx, param, values, parts),
+        ScenarioItem::RunGrid { count, .. } => {
+            let n = super::exact::to_f64(&count.value);
+            if count.unit.is_some() || !((1.0..=50.0).contains(&n) && n.fract() == 0.0) {
+                cx.error(out_of_range(
+                    count.span,
+                    "the grid size",
+                    "a whole number from 1 to 50",
+                ));
+                parts.ok = false;
+            } else {
+                parts.runs.push(ir::Run::Grid(n as u32));
+            }
+        }
+        ScenarioItem::Integrator { name, span } => {
+            if !once(cx, seen, "integrator".into(), *span, "`integrator`") {
+                parts.ok = false;
+                return;
+            }
+            parts.integrator = integrator(cx, name);
+            parts.ok &= parts.integrator.is_some();
+        }
     }
-    if runs.len() > MAX_DECLS {
-        ok = false;
+}
+
+/// `disturbance NAME = signal(...)`: a declared disturbance, one signal each.
+fn disturbance_item(
+    cx: &mut Checker,
+    name: &ast::Ident,
+    signal: &SignalCall,
+    span: Span,
+    dur: f64,
+    seen: &mut BTreeMap<String, Span>,
+    parts: &mut Parts,
+) {
+    let index = lookup(cx, name, Role::Disturbance, "`disturbance NAME = ...`");
+    let shape = disturbance(cx, signal, dur);
+    match (index, shape) {
+        (Some(i), Some(sh)) => {
+            if once(
+                cx,
+                seen,
+                format!("disturbance {i}"),
+                span,
+                &format!("a signal for `{}`", name.name),
+            ) {
+                parts.disturbances.push((i, sh));
+            } else {
+                parts.ok = false;
+            }
+        }
+        _ => parts.ok = false,
     }
-    // The total work of the scenario (issue 14 item 3): every run's samples are kept for
-    // the CSV and the plots, so runs x samples is bounded, not only the samples of one run.
+}
+
+/// `limit STATE in [lo, hi] rate R`: a declared state, one limit each.
+fn limit_item(
+    cx: &mut Checker,
+    state: &ast::Ident,
+    range: Option<&(Qty, Qty)>,
+    rate: Option<&Qty>,
+    span: Span,
+    seen: &mut BTreeMap<String, Span>,
+    parts: &mut Parts,
+) {
+    let index = lookup(cx, state, Role::State, "`limit`");
+    let bounds = limit_bounds(cx, &state.name, range, rate, span);
+    match (bounds, index) {
+        (Some((min, max, r)), Some(i)) => {
+            if once(
+                cx,
+                seen,
+                format!("limit {i}"),
+                span,
+                &format!("a limit on `{}`", state.name),
+            ) {
+                parts.limits.entries.push(ir::Limit {
+                    state: i,
+                    min,
+                    max,
+                    rate: r,
+                    span,
+                });
+            } else {
+                parts.ok = false;
+            }
+        }
+        _ => parts.ok = false,
+    }
+}
+
+/// `fault INPUT efficiency e during [start, end]`: the model's input, 0 <= e <= 1 (E0217
+/// otherwise) and a time window.
+fn fault(
+    cx: &mut Checker,
+    input: &ast::Ident,
+    efficiency: &Qty,
+    start: &Qty,
+    end: &Qty,
+    span: Span,
+) -> Option<ir::Fault> {
+    let is_input = lookup(cx, input, Role::Input, "`fault`").is_some();
+    let eta = si(cx, efficiency, Dim::Plain);
+    let window = interval(cx, start, end, Dim::Time, "the fault window");
+    if let Some(e) = eta
+        && !(0.0..=1.0).contains(&e)
+    {
+        cx.error(out_of_range(
+            efficiency.span,
+            "the efficiency",
+            "a number from 0 to 1 (1 = healthy)",
+        ));
+        return None;
+    }
+    match (is_input, eta, window) {
+        (true, Some(efficiency), Some((start, end))) => Some(ir::Fault {
+            efficiency,
+            start,
+            end,
+            span,
+        }),
+        _ => None,
+    }
+}
+
+/// `run PARAM at v1, v2, ...`: `min`, `nominal`, `max` or numbers inside the parameter's
+/// interval (E0113, E0219). The values that checked are kept (as before) with `parts.ok`
+/// false after an error.
+fn run_values(cx: &mut Checker, param: &ast::Ident, values: &[RunValueAst], parts: &mut Parts) {
+    let Some(p) = lookup(cx, param, Role::Param, "`run`") else {
+        parts.ok = false;
+        return;
+    };
+    // A parameter whose interval has errors (already reported): skip its values.
+    let Some(info) = cx.param_ranges.get(p).cloned().flatten() else {
+        parts.ok = false;
+        return;
+    };
+    let (lo, hi) = (
+        super::exact::to_f64(&info.min),
+        super::exact::to_f64(&info.max),
+    );
+    let mut vals = Vec::new();
+    for v in values {
+        let value = match v {
+            RunValueAst::Name(n) => run_value_name(cx, n),
+            RunValueAst::Qty(q) => match si(cx, q, Dim::Plain) {
+                Some(x) if x >= lo && x <= hi => Some(ir::RunValue::Value(x)),
+                Some(_) => {
+                    cx.error(
+                        Diagnostic::error(
+                            "E0219",
+                            format!(
+                                "run value {} is outside the interval of `{}`",
+                                show_qty(q),
+                                info.name
+                            ),
+                        )
+                        .with_primary(q.span, format!("not in [{lo}, {hi}]"))
+                        .with_secondary(info.span, "the interval is declared here")
+                        .with_help("robc certifies the design only on the declared box Q"),
+                    );
+                    None
+                }
+                None => None,
+            },
+        };
+        match value {
+            Some(v) => vals.push(v),
+            None => parts.ok = false,
+        }
+    }
+    parts.runs.push(ir::Run::Values {
+        param: p,
+        values: vals,
+    });
+}
+
+/// `min`, `nominal` or `max` in a `run` line (E0113 for another name).
+fn run_value_name(cx: &mut Checker, n: &ast::Ident) -> Option<ir::RunValue> {
+    match n.name.as_str() {
+        "min" => Some(ir::RunValue::Min),
+        "nominal" => Some(ir::RunValue::Nominal),
+        "max" => Some(ir::RunValue::Max),
+        other => {
+            let help = suggestion(other, ["min", "nominal", "max"])
+                .unwrap_or_else(|| "write `min`, `nominal`, `max` or a number".into());
+            cx.error(
+                Diagnostic::error("E0113", format!("unknown run value `{other}`"))
+                    .with_primary(n.span, "not min, nominal, max or a number")
+                    .with_help(help),
+            );
+            None
+        }
+    }
+}
+
+/// `integrator stiff | rk4 | dopri` (E0113 for another name).
+fn integrator(cx: &mut Checker, name: &ast::Ident) -> Option<ir::Integrator> {
+    match name.name.as_str() {
+        "stiff" => Some(ir::Integrator::Stiff),
+        "rk4" => Some(ir::Integrator::Rk4),
+        "dopri" => Some(ir::Integrator::DormandPrince),
+        other => {
+            let help = suggestion(other, ["stiff", "rk4", "dopri"])
+                .unwrap_or_else(|| "the integrators are stiff, rk4 and dopri".into());
+            cx.error(
+                Diagnostic::error("E0113", format!("unknown integrator `{other}`"))
+                    .with_primary(name.span, "not an integrator")
+                    .with_help(help),
+            );
+            None
+        }
+    }
+}
+
+/// The total work of the scenario (issue 14 item 3): every run's samples are kept for the
+/// CSV and the plots, so runs x samples is bounded (E0006), not only the samples of one run.
+fn runs_within_budget(
+    cx: &mut Checker,
+    s: &ast::Scenario,
+    runs: &[ir::Run],
+    dur: f64,
+    step_value: f64,
+) -> bool {
     let n_params = cx.param_ranges.len() as i32;
     let run_count: f64 = runs
         .iter()
@@ -878,61 +1038,32 @@ pub(super) fn check(cx: &mut Checker, s: &ast::Scenario) -> Option<ir::Scenario>
         .sum::<f64>()
         .max(1.0);
     let samples = (dur / step_value).floor() + 1.0;
-    if ok && run_count > 1.0 && run_count * samples > MAX_SAMPLES {
-        let span = s
-            .items
-            .iter()
-            .find_map(|i| match i {
-                ScenarioItem::RunGrid { span, .. } | ScenarioItem::RunValues { span, .. } => {
-                    Some(*span)
-                }
-                _ => None,
-            })
-            .unwrap_or(s.name.span);
-        cx.error(
-            Diagnostic::error("E0006", "too many output samples in all runs together")
-                .with_primary(
-                    span,
-                    format!(
-                        "{run_count} runs of {samples} samples each are {:.3e} samples, more than {MAX_SAMPLES:e}",
-                        run_count * samples
-                    ),
-                )
-                .with_note("every run's samples are kept for the CSV and the plots, so the limit is on the total")
-                .with_help("use fewer runs (a smaller `run grid`), a larger `step` or a shorter duration"),
-        );
-        ok = false;
+    if run_count <= 1.0 || run_count * samples <= MAX_SAMPLES {
+        return true;
     }
-    if reference_value.is_none() && !seen.contains_key("reference") {
-        cx.error(
-            Diagnostic::error(
-                "E0110",
-                format!("scenario `{}` has no reference", s.name.name),
+    let span = s
+        .items
+        .iter()
+        .find_map(|i| match i {
+            ScenarioItem::RunGrid { span, .. } | ScenarioItem::RunValues { span, .. } => {
+                Some(*span)
+            }
+            _ => None,
+        })
+        .unwrap_or(s.name.span);
+    cx.error(
+        Diagnostic::error("E0006", "too many output samples in all runs together")
+            .with_primary(
+                span,
+                format!(
+                    "{run_count} runs of {samples} samples each are {:.3e} samples, more than {MAX_SAMPLES:e}",
+                    run_count * samples
+                ),
             )
-            .with_primary(s.name.span, "no `reference` in this scenario")
-            .with_help(format!(
-                "add e.g. `reference {} = step(1)`",
-                output.as_deref().unwrap_or("OUTPUT")
-            )),
-        );
-        ok = false;
-    }
-    if !ok {
-        return None;
-    }
-    Some(ir::Scenario {
-        name: s.name.name.clone(),
-        title: s.title.as_ref().map(|t| t.value.clone()),
-        span: s.span,
-        duration: duration?,
-        step: step_value,
-        reference: reference_value?,
-        disturbances,
-        faults,
-        limits,
-        runs,
-        integrator,
-    })
+            .with_note("every run's samples are kept for the CSV and the plots, so the limit is on the total")
+            .with_help("use fewer runs (a smaller `run grid`), a larger `step` or a shorter duration"),
+    );
+    false
 }
 
 #[cfg(test)]
