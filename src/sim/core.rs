@@ -30,16 +30,25 @@
 /// same bits everywhere (robc's `sim::PORTABLE`).
 #[derive(Clone, Copy)]
 pub struct Math {
+    /// `exp(x)`, e to the power x.
     pub exp: fn(f64) -> f64,
+    /// `ln(x)`, the natural logarithm.
     pub ln: fn(f64) -> f64,
+    /// `sin(x)`, x in radians.
     pub sin: fn(f64) -> f64,
+    /// `cos(x)`, x in radians.
     pub cos: fn(f64) -> f64,
+    /// `tan(x)`, x in radians.
     pub tan: fn(f64) -> f64,
+    /// `atan(x)`, in radians.
     pub atan: fn(f64) -> f64,
+    /// `tanh(x)`, the hyperbolic tangent.
     pub tanh: fn(f64) -> f64,
     /// `atan2(y, x)`.
     pub atan2: fn(f64, f64) -> f64,
+    /// `powf(x, y)`, x to the real power y.
     pub powf: fn(f64, f64) -> f64,
+    /// `powi(x, n)`, x to the integer power n.
     pub powi: fn(f64, i32) -> f64,
 }
 
@@ -78,9 +87,11 @@ pub struct SplitMix64 {
 }
 
 impl SplitMix64 {
+    /// The generator whose sequence `seed` fixes.
     pub fn new(seed: u64) -> SplitMix64 {
         SplitMix64 { state: seed }
     }
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.state;
@@ -107,25 +118,36 @@ impl SplitMix64 {
 /// smooth input (the driver integrates exactly to every breakpoint).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Signal {
+    /// w = 0 at all times (a disturbance the scenario does not drive).
     Zero,
-    /// `amplitude` for t >= start.
+    /// `amplitude` for t >= start, 0 before.
     Step {
+        /// The value from `start` on, in the disturbance's units.
         amplitude: f64,
+        /// When it switches on, seconds.
         start: f64,
     },
     /// `amplitude / 2 * (1 - cos(2 pi (t - start) / length))` on [start, start + length):
     /// a single gust with peak `amplitude` at its middle.
     OneMinusCosine {
+        /// The peak, at t = start + length / 2, in the disturbance's units.
         amplitude: f64,
+        /// When the gust begins, seconds.
         start: f64,
+        /// How long it lasts, seconds.
         length: f64,
     },
     /// `amplitude * sin(2 pi frequency (t - start) + phase)` on [start, stop), phase in rad.
     Sine {
+        /// The peak value, in the disturbance's units.
         amplitude: f64,
+        /// Hz (cycles per second, not rad/s).
         frequency: f64,
+        /// The phase at t = start, rad.
         phase: f64,
+        /// When it switches on, seconds.
         start: f64,
+        /// When it switches off, seconds (0 from then on).
         stop: f64,
     },
     /// Piecewise linear through (t, value) points sorted by t, constant outside.
@@ -133,8 +155,11 @@ pub enum Signal {
     /// Piecewise linear through `values[k]` at `t0 + k dt`, constant outside (pre-sampled
     /// Dryden turbulence).
     Sampled {
+        /// The time of `values[0]`, seconds.
         t0: f64,
+        /// The sample spacing, seconds.
         dt: f64,
+        /// The samples, in the disturbance's units.
         values: Vec<f64>,
     },
 }
@@ -391,15 +416,27 @@ fn table_value(points: &[(f64, f64)], t: f64, side: f64) -> f64 {
 /// The reference y_r(t) for the output.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reference {
-    /// `amplitude` for t >= start.
-    Step { amplitude: f64, start: f64 },
-    /// `slope (t - start)` for t >= start.
-    Ramp { slope: f64, start: f64 },
+    /// `amplitude` for t >= start, 0 before.
+    Step {
+        /// The value from `start` on, in absolute output units.
+        amplitude: f64,
+        /// When the step is taken, seconds.
+        start: f64,
+    },
+    /// `slope (t - start)` for t >= start, 0 before.
+    Ramp {
+        /// Output units per second.
+        slope: f64,
+        /// When the ramp begins, seconds.
+        start: f64,
+    },
     /// c0 + c1 t + c2 t^2 + ...
     Poly(Vec<f64>),
 }
 
 impl Reference {
+    /// y_r(t) on the smooth piece that contains `side` (which decides the branch at a
+    /// step or the start of a ramp).
     pub fn value(&self, t: f64, side: f64) -> f64 {
         match self {
             Reference::Step { amplitude, start } => {
@@ -433,6 +470,7 @@ impl Reference {
             Reference::Poly(c) => c.iter().skip(1).all(|ci| *ci == 0.0),
         }
     }
+    /// Appends the time where the reference is not smooth (a step's or a ramp's start).
     pub fn breakpoints(&self, out: &mut Vec<f64>) {
         match self {
             Reference::Step { start, .. } | Reference::Ramp { start, .. } => out.push(*start),
@@ -448,7 +486,9 @@ impl Reference {
 /// The plant's right-hand side x' = f(x, u, w) and output y = h(x, w), with the uncertain
 /// parameters already fixed for the run.
 pub trait Plant {
+    /// The number n of plant states: the length of `x` and `dx`.
     fn n_states(&self) -> usize;
+    /// The number of disturbance inputs: the length of `w`.
     fn n_disturbances(&self) -> usize;
     /// Writes f(x, u, w) into `dx`; `u` is the input actually applied (after faults).
     fn derivatives(&mut self, x: &[f64], u: f64, w: &[f64], dx: &mut [f64]);
@@ -483,8 +523,12 @@ pub trait Plant {
 /// An actuator efficiency fault: the applied input is `efficiency * u` on [start, end).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fault {
+    /// The factor on u while the fault is active (0.2: 80% of the actuator lost); the
+    /// factors of overlapping faults multiply.
     pub efficiency: f64,
+    /// When the fault begins, seconds (included).
     pub start: f64,
+    /// When it ends, seconds (excluded).
     pub end: f64,
 }
 
@@ -494,9 +538,13 @@ pub struct Fault {
 /// infinities for absent limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StateLimit {
+    /// Index of the limited state in the plant's state vector (0 first).
     pub state: usize,
+    /// The lower position bound, in the state's units (negative infinity: none).
     pub min: f64,
+    /// The upper position bound, in the state's units (infinity: none).
     pub max: f64,
+    /// The bound on |dx/dt|, the state's units per second (infinity: none).
     pub rate: f64,
 }
 
@@ -512,12 +560,18 @@ pub struct LoopConfig {
     pub order: usize,
     /// f = [f_1..f_r, f_(r+1)..f_(r+n)]: integral gains first, then state gains.
     pub gains: Vec<f64>,
+    /// The plant's operating point x_op (n states; zero for a linear-only model): its
+    /// initial state and the point the state gains measure deviations from.
     pub x0: Vec<f64>,
+    /// The input at the operating point, added to the law.
     pub u0: f64,
+    /// The output's reference y_r(t).
     pub reference: Reference,
     /// One signal per plant disturbance.
     pub disturbances: Vec<Signal>,
+    /// The actuator efficiency faults.
     pub faults: Vec<Fault>,
+    /// Position and rate limits on plant states.
     pub limits: Vec<StateLimit>,
     /// How the controller runs when the design declares a rate: then the run is the
     /// sampled-data loop ([`Sampling`]); None simulates the continuous-time law above.
@@ -536,9 +590,11 @@ pub struct Sampling {
     pub period: f64,
     /// 0: the command computed from the samples at t_k acts from t_k; 1: from t_(k+1).
     pub delay: usize,
-    /// The command's range and slew rate (infinite when not declared).
+    /// The command's lower bound (negative infinity when not declared).
     pub command_min: f64,
+    /// The command's upper bound (infinity when not declared).
     pub command_max: f64,
+    /// The command's slew limit, input units per second (infinity when not declared).
     pub command_rate: f64,
     /// Conditional integration while the command is limited (`antiwindup stop`).
     pub anti_windup: bool,
@@ -706,10 +762,12 @@ impl LoopConfig {
 
 /// A right-hand side y' = F(t, y) for the integrators.
 pub trait Rhs {
+    /// The dimension of y.
     fn dim(&self) -> usize;
     /// Announces that the next evaluations lie in [t0, t1], an interval with no breakpoint
     /// inside it.
     fn set_interval(&mut self, t0: f64, t1: f64);
+    /// Writes F(t, y) into `dy`.
     fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]);
     /// Whether F does not depend on t explicitly on the current interval (then the
     /// Rosenbrock method skips its dF/dt evaluation).
@@ -729,7 +787,9 @@ pub trait Rhs {
 
 /// The plant in closed loop with the controller: an [`Rhs`] of dimension n + r.
 pub struct ClosedLoop<'a, P: Plant> {
+    /// The plant, its parameters fixed for the run.
     pub plant: &'a mut P,
+    /// The controller and the scenario's inputs around the plant.
     pub config: &'a LoopConfig,
     /// The plant's functions ([`Plant::math`]).
     math: Math,
@@ -764,6 +824,8 @@ struct SampleColumns {
 }
 
 impl<'a, P: Plant> ClosedLoop<'a, P> {
+    /// The loop of `plant` and `config` under the continuous-time law (no command held),
+    /// its inputs on the piece at t = 0 until [`Rhs::set_interval`] announces another.
     pub fn new(plant: &'a mut P, config: &'a LoopConfig) -> ClosedLoop<'a, P> {
         let w = vec![0.0; plant.n_disturbances()];
         let n = config.x0.len();
@@ -1211,37 +1273,65 @@ impl Method {
 /// Counters of the work done.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
+    /// Accepted steps (RK4: every step).
     pub steps: u64,
+    /// Steps the error control rejected.
     pub rejected: u64,
+    /// Evaluations of the right-hand side, those of finite-difference Jacobians and dF/dt
+    /// included; an exact Jacobian, with F alongside, counts as one.
     pub rhs_evals: u64,
+    /// Jacobians of the Rosenbrock methods, exact or by differences: one at each point a
+    /// step starts from, none more when a rejected step is retried.
     pub jacobians: u64,
 }
 
 /// Why an integration stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Failure {
-    /// A state became NaN, infinite or larger than the blow-up bound.
-    Diverged { t: f64 },
+    /// A state became NaN, infinite or larger than the blow-up bound, or the command or
+    /// the error at an output sample was not finite.
+    Diverged {
+        /// When it was detected, seconds.
+        t: f64,
+    },
     /// The step-size control drove the step below round-off.
-    StepTooSmall { t: f64 },
+    StepTooSmall {
+        /// Where the step would have started, seconds.
+        t: f64,
+    },
     /// The iteration matrix of the implicit method was singular.
-    Singular { t: f64 },
+    Singular {
+        /// Where the step started, seconds.
+        t: f64,
+    },
     /// More steps than the configured maximum.
-    TooManySteps { t: f64 },
+    TooManySteps {
+        /// The end of the step that was one too many, seconds.
+        t: f64,
+    },
     /// The sample callback of [`run_while`] asked to stop after the block ending at `t`.
-    Stopped { t: f64 },
+    Stopped {
+        /// The time of the block's last sample, seconds.
+        t: f64,
+    },
 }
 
 /// Integrator settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
+    /// The integration method.
     pub method: Method,
+    /// Relative tolerance of the adaptive methods; RK4 ignores it.
     pub rtol: f64,
+    /// Absolute tolerance of the adaptive methods, the same for every component of the
+    /// closed-loop state (plant states and integrators); RK4 ignores it.
     pub atol: f64,
     /// RK4's step; also the largest step of the adaptive methods.
     pub h_max: f64,
     /// |state| above this counts as divergence.
     pub blow_up: f64,
+    /// Most steps a [`Stepper`] takes ([`Stats::steps`]; one stepper per [`run`]) before
+    /// [`Failure::TooManySteps`].
     pub max_steps: u64,
     /// Rosenbrock methods only: step past output times and sample them with the method's
     /// continuous extension (order 3 for Rodas4, 4 for Rodas5P) instead of stopping at each.
@@ -1535,7 +1625,9 @@ pub type DenseSink<'a, R> = dyn FnMut(&mut R, usize, &[f64], &[f64]) -> Result<(
 /// An integrator with its work arrays and its step-size proposal, which it carries from one
 /// interval to the next.
 pub struct Stepper {
+    /// The method and its tolerances.
     pub settings: Settings,
+    /// The work done so far, over every interval.
     pub stats: Stats,
     n: usize,
     h: f64,
@@ -1555,6 +1647,7 @@ pub struct Stepper {
 }
 
 impl Stepper {
+    /// A stepper for a system of dimension `n`, with no step size proposed yet.
     pub fn new(settings: Settings, n: usize) -> Stepper {
         Stepper {
             settings,
@@ -1989,7 +2082,9 @@ impl Stepper {
 /// The output samples of one stretch of a run (those inside one accepted step, or one
 /// exact stop): sample k of the block is sample `first + k` of the run.
 pub struct Samples<'a> {
+    /// The run's index of the block's first sample (sample 0 is at t = 0).
     pub first: usize,
+    /// The samples' times, seconds.
     pub t: &'a [f64],
     /// Closed-loop states (the plant's n, then the r integrators), `stride` per sample.
     rows: &'a [f64],
@@ -1997,6 +2092,7 @@ pub struct Samples<'a> {
     n: usize,
     /// The controller's command (before any efficiency fault).
     pub u: &'a [f64],
+    /// The reference y_r, in absolute output units.
     pub reference: &'a [f64],
     /// e = y - y_r.
     pub error: &'a [f64],
@@ -2012,6 +2108,7 @@ impl<'a> Samples<'a> {
     pub fn len(&self) -> usize {
         self.t.len()
     }
+    /// Whether the block has no sample.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
@@ -2042,14 +2139,17 @@ impl<'a> Samples<'a> {
 pub struct Sample<'a> {
     /// Index of the sample (t = index * step, the last one clipped to the duration).
     pub index: usize,
+    /// Its time, seconds.
     pub t: f64,
     /// The plant states.
     pub x: &'a [f64],
     /// The controller's command (before any efficiency fault).
     pub u: f64,
+    /// The reference y_r, in absolute output units.
     pub reference: f64,
     /// e = y - y_r.
     pub error: f64,
+    /// The disturbances, one per plant disturbance.
     pub w: &'a [f64],
 }
 
