@@ -25,6 +25,7 @@
 //! flies: the discrete controller of the generated `Controller::step` at every sample
 //! instant, its command held (and with a delay applied one sample late) in between, the
 //! plant integrated continuously ([`core::run_while`]).
+#![warn(missing_docs)]
 
 pub mod core;
 pub mod csv;
@@ -99,10 +100,15 @@ impl MathLib {
 pub struct SimOptions {
     /// Overrides the scenario's `integrator` (default: the scenario's, else Rodas5P).
     pub integrator: Option<Integrator>,
+    /// Relative tolerance of the adaptive methods (default [`DEFAULT_RTOL`]); RK4 ignores it.
     pub rtol: f64,
+    /// Absolute tolerance of the adaptive methods, the same for every component of the
+    /// closed-loop state (default [`DEFAULT_ATOL`]); RK4 ignores it.
     pub atol: f64,
     /// RK4's fixed step; default the scenario's output step.
     pub rk4_step: Option<f64>,
+    /// Most integrator steps per run (accepted ones; every step for RK4) before the run
+    /// fails with E0502 (default 50 million).
     pub max_steps: u64,
     /// Rosenbrock methods only: sample output times from the continuous extension instead
     /// of stopping at each (see [`core::Settings::dense`]). On by default; `false` stops
@@ -180,54 +186,72 @@ pub struct RunTrace {
     pub label: String,
     /// The values of all uncertain parameters in this run, in declaration order.
     pub params: Vec<f64>,
+    /// The output times in seconds: 0, step, 2 step, ..., the last clipped to the duration.
     pub t: Vec<f64>,
     /// `states[i][k]`: state i at sample k.
     pub states: Vec<Vec<f64>>,
     /// The controller's command (before efficiency faults).
     pub input: Vec<f64>,
+    /// The reference y_r at each sample, in absolute output units.
     pub reference: Vec<f64>,
     /// e = y - y_r.
     pub error: Vec<f64>,
-    /// `disturbances[j][k]`.
+    /// `disturbances[j][k]`: disturbance j at sample k.
     pub disturbances: Vec<Vec<f64>>,
     /// The product of the active faults' efficiencies (1 without a fault).
     pub efficiency: Vec<f64>,
+    /// The integrator's counters for the run.
     pub stats: Stats,
 }
 
 /// A name with its unit, for headers and axis labels.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Channel {
+    /// The name in the spec.
     pub name: String,
+    /// The bracketed unit of the spec, without brackets; None when not given.
     pub unit: Option<String>,
 }
 
 /// All runs of one scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
+    /// The model's name.
     pub model: String,
+    /// The scenario's name.
     pub scenario: String,
+    /// The scenario's quoted title, without quotes; None when not given.
     pub title: Option<String>,
+    /// The plant states, in declaration order.
     pub states: Vec<Channel>,
+    /// The control input u.
     pub input: Channel,
+    /// The tracked output y: its unit is the state's when `output NAME` names a state, else
+    /// None.
     pub output: Channel,
     /// Index of the output among the states when `output NAME` names a state.
     pub output_state: Option<usize>,
+    /// The disturbance inputs, in declaration order.
     pub disturbances: Vec<Channel>,
     /// The states the scenario gives a rate limit, in state order (their rates get a panel
     /// of the response plot, like the elevator rate of the paper's Fig. 4).
     pub rate_limited: Vec<usize>,
+    /// The integration method (the scenario's, or [`SimOptions::integrator`]).
     pub method: Method,
+    /// The runs, in the order of [`run_points`]; none in an [`outline`].
     pub runs: Vec<RunTrace>,
 }
 
 /// A run about to start, as a [`Sink`] is told of it.
 #[derive(Clone, Copy, Debug)]
 pub struct RunStart<'a> {
-    /// The run's place among the scenario's runs (0 first) and how many there are.
+    /// The run's place among the scenario's runs (0 first).
     pub index: usize,
+    /// How many runs the scenario has.
     pub runs: usize,
+    /// The run's label, as [`RunTrace::label`].
     pub label: &'a str,
+    /// The values of all uncertain parameters in the run, in declaration order.
     pub params: &'a [f64],
     /// How many rows the run has when it succeeds (a failed run stops early).
     pub samples: usize,
@@ -236,11 +260,13 @@ pub struct RunStart<'a> {
 /// One output sample of a run: the columns of a CSV row.
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'a> {
+    /// The sample's time, seconds.
     pub t: f64,
     /// The plant states.
     pub x: &'a [f64],
     /// The controller's command (before efficiency faults).
     pub u: f64,
+    /// The reference y_r, in absolute output units.
     pub reference: f64,
     /// e = y - y_r.
     pub error: f64,
@@ -255,8 +281,11 @@ pub struct Row<'a> {
 /// are still simulated (to report every failure) but their rows go nowhere, since the
 /// output is not used. An error stops the simulation ([`SimError::Io`]).
 pub trait Sink {
+    /// A run starts; its rows follow.
     fn begin_run(&mut self, run: &RunStart<'_>) -> io::Result<()>;
+    /// The next output sample of the current run.
     fn row(&mut self, row: &Row<'_>) -> io::Result<()>;
+    /// The current run succeeded, with these integrator counters; the default does nothing.
     fn end_run(&mut self, _stats: &Stats) -> io::Result<()> {
         Ok(())
     }
@@ -418,17 +447,23 @@ pub fn replay(trace: &Trace, sink: &mut dyn Sink) -> io::Result<()> {
 /// sink could not take the output (writing the CSV failed).
 #[derive(Debug)]
 pub enum SimError {
+    /// The coded diagnostics: the scenario cannot be simulated (E0306, E0503, E0505), or
+    /// one per failed run (E0501, E0502).
     Diagnostics(Diagnostics),
+    /// The sink's error; the simulation stopped there.
     Io(io::Error),
 }
 
 /// What `robc simulate` says about a finished run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSummary {
+    /// The run's label, as [`RunTrace::label`].
     pub label: String,
-    /// The last sample's time and tracking error.
+    /// The last sample's time, seconds.
     pub t_end: f64,
+    /// The tracking error e = y - y_r at the last sample.
     pub error_end: f64,
+    /// The integrator's counters for the run.
     pub stats: Stats,
 }
 
@@ -739,8 +774,9 @@ pub fn settings(scenario: &Scenario, options: &SimOptions) -> Settings {
     }
 }
 
-/// Most output samples per run, and most runs per scenario, the simulator accepts.
+/// Most output samples per run (duration / step) the simulator accepts; more is E0505.
 pub const MAX_SAMPLES_PER_RUN: f64 = 1e8;
+/// Most runs per scenario the simulator accepts; more is E0505.
 pub const MAX_RUNS: usize = 100_000;
 /// Most sample instants of the sampled controller per run: each one stops and restarts the
 /// integrator, so a period far below the output step costs at least a step per instant.
@@ -1319,8 +1355,11 @@ pub fn simulate(
 /// Fig. 3 style plot of efficiency and disturbances.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rendered {
+    /// Every run's samples as CSV ([`csv::to_csv`]).
     pub csv: String,
+    /// The response of every run, paper Fig. 4 style ([`plot::response_svg`]).
     pub response_svg: String,
+    /// The efficiency and the disturbances, paper Fig. 3 style ([`plot::inputs_svg`]).
     pub inputs_svg: String,
 }
 

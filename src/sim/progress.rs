@@ -36,6 +36,7 @@ impl Default for ProgressBar {
 }
 
 impl ProgressBar {
+    /// A bar whose half-second delay starts now; it draws only if stderr is a terminal.
     pub fn new() -> ProgressBar {
         ProgressBar {
             start: Instant::now(),
