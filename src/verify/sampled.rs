@@ -134,7 +134,8 @@ pub struct SampledCertificate {
     /// True exactly when a rate is declared and the proof at it succeeded.
     pub certified: bool,
     /// The largest spectral radius of the discrete closed loop over Q at the declared
-    /// period (grid with vertices, refined; an estimate), and where.
+    /// period, or without one at the largest certified period (grid with vertices, refined;
+    /// an estimate); None when there is no such period.
     pub worst_spectral_radius: Option<f64>,
     /// Where, a point of Q.
     pub worst_at: Vec<f64>,
@@ -1262,6 +1263,16 @@ pub fn verify(
     {
         search.certified = Some(t.period);
     }
+    // Without a declared rate, the worst radius is the one at the largest certified period
+    // (issue 13 item 2: every compile reports both): how close to the unit circle the loop
+    // run at that rate comes, and where.
+    if timing.is_none()
+        && let Some(h) = search.certified
+    {
+        let t = Timing { period: h, delay };
+        let (rho, at, pts) = worst_radius(plant, r, gains, t, q, opts.grid_budget);
+        (worst, worst_at, grid_points) = (Some(rho), at, pts);
+    }
     SampledCertificate {
         timing,
         delay,
@@ -1498,12 +1509,22 @@ pub fn report(c: &SampledCertificate) -> String {
         ),
     }
     out.push_str(&format!("  {}\n", search_text(c)));
+    if let (None, Some(rho), Some(h)) = (c.timing, c.worst_spectral_radius, c.search.certified) {
+        out.push_str(&format!(
+            "  at {}: worst discrete spectral radius {} at {} ({}, refined)\n",
+            period_text(h),
+            radius_text(rho),
+            super::at(&c.param_names, &c.worst_at),
+            super::plural(c.grid_points, "grid point")
+        ));
+    }
     out
 }
 
 /// The "sampled" object of `--emit json` (issue 13 item 1): `period`, `delay`, `certified`,
 /// `worst_spectral_radius`, `worst_at`, `max_certified_period` (seconds; null where the spec
-/// declares no rate or nothing was found), plus `unstable_period` and `proof`.
+/// declares no rate or nothing was found), plus `unstable_period` and `proof`. Without a
+/// declared rate, `worst_spectral_radius` and `worst_at` are those at `max_certified_period`.
 pub fn to_json(c: &SampledCertificate) -> serde_json::Value {
     use serde_json::{Value, json};
     let declared = c.timing.is_some();
@@ -1527,7 +1548,7 @@ pub fn to_json(c: &SampledCertificate) -> serde_json::Value {
         "delay": c.delay,
         "certified": if declared { Value::Bool(c.certified) } else { Value::Null },
         "worst_spectral_radius": opt(c.worst_spectral_radius),
-        "worst_at": if declared { super::point_json(&c.param_names, &c.worst_at) } else { Value::Null },
+        "worst_at": if c.worst_spectral_radius.is_some() { super::point_json(&c.param_names, &c.worst_at) } else { Value::Null },
         "max_certified_period": opt(c.search.certified),
         "unstable_period": opt(c.search.unstable),
         "proof": proof,

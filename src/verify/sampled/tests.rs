@@ -635,3 +635,39 @@ fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
     let certified = search.certified.expect("a certified period");
     assert!(certified < 0.99 * edge, "{certified} vs {edge}");
 }
+
+/// Without a declared rate the certificate still reports a worst spectral radius (issue 13
+/// item 2): the one at the largest certified period, below 1 (the loop is proven Schur
+/// stable there), at least the maximum of the independent discretisation (a Padé
+/// exponential) on a dense grid of C_La, and at a point of Q.
+#[test]
+fn without_a_rate_the_worst_radius_is_reported_at_the_largest_certified_period() {
+    for gains in [&PAPER, &AUTO] {
+        let c = verify(
+            &f16(),
+            1,
+            gains,
+            None,
+            &f16_box(),
+            &names(),
+            &Options::default(),
+        );
+        let h = c.max_certified_period().expect("a period is certified");
+        let rho = c.worst_spectral_radius.expect("reported at that period");
+        assert!(rho < 1.0, "{gains:?}: {rho} at {h}");
+        let dense = dense_grid()
+            .into_iter()
+            .map(|cla| independent_radius(gains, cla, h, 0))
+            .fold(0.0f64, f64::max);
+        assert!(
+            rho >= dense - 1e-9 && rho <= dense + 1e-6,
+            "{gains:?}: reported {rho}, dense grid {dense} at {h}"
+        );
+        assert!((1.5..=6.0).contains(&c.worst_at[0]), "{:?}", c.worst_at);
+        let report = report(&c);
+        assert!(
+            report.contains("worst discrete spectral radius"),
+            "{report}"
+        );
+    }
+}
