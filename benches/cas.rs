@@ -10,7 +10,7 @@ use std::hint::black_box;
 
 fn f16_derivation(c: &mut Criterion) {
     let src = include_str!("../examples/f16.rt");
-    let spec = robc::check("f16.rt", src).expect("f16.rt checks");
+    let spec = robc::check(src).expect("f16.rt checks");
     c.bench_function(
         "derive/f16 (symbolic and numeric A**, continuity, evaluators)",
         |b| b.iter(|| robc::derive::derive(black_box(&spec)).expect("derives")),

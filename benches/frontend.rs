@@ -8,7 +8,7 @@ fn frontend(c: &mut Criterion) {
         let path = format!("examples/{name}.rt");
         let src = std::fs::read_to_string(&path).expect("example exists");
         c.bench_function(&format!("check {name}"), |b| {
-            b.iter(|| robc::check(&path, black_box(&src)).is_ok())
+            b.iter(|| robc::check(black_box(&src)).is_ok())
         });
     }
 }

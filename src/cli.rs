@@ -396,7 +396,7 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
         }
         let Ok(source) = std::str::from_utf8(&bytes) else {
             // The checker's diagnostic for the bytes (E0009, or E0002 when too large).
-            let (text, result) = robc::check_bytes(&name, &bytes);
+            let (text, result) = robc::check_bytes(&bytes);
             out.diagnostics(&name, &text, result.err().as_deref().unwrap_or_default());
             code = code.max(EXIT_SPEC_ERRORS);
             continue;
@@ -934,7 +934,7 @@ fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
         out.error(&format!("cannot read `{name}`: {e}"));
         return Err(EXIT_USAGE);
     }
-    let (source, result) = robc::check_bytes(&name, &bytes);
+    let (source, result) = robc::check_bytes(&bytes);
     Ok(Loaded {
         name,
         source,

@@ -51,8 +51,7 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// ([`ir::Spec`]). Stops after parsing at the first syntax error; otherwise returns every
 /// error `sema` finds, then every scenario the simulator would refuse (E0505: too many runs
 /// or samples), so that no design work is spent on a spec whose scenarios cannot run.
-pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostics> {
-    let _ = file_name; // diagnostics carry spans; the renderer attaches the file name
+pub fn check(source: &str) -> Result<ir::Spec, diag::Diagnostics> {
     let file = syntax::parse(source).map_err(|d| vec![d])?;
     let spec = sema::check(&file)?;
     let refused: diag::Diagnostics = spec
@@ -70,13 +69,13 @@ pub fn check(file_name: &str, source: &str) -> Result<ir::Spec, diag::Diagnostic
 /// Like [`check`] for raw file contents: decodes UTF-8 first (E0009 on invalid bytes) and
 /// returns the text used for rendering diagnostics (lossy when it was not UTF-8) with the
 /// result.
-pub fn check_bytes(file_name: &str, bytes: &[u8]) -> (String, Result<ir::Spec, diag::Diagnostics>) {
+pub fn check_bytes(bytes: &[u8]) -> (String, Result<ir::Spec, diag::Diagnostics>) {
     if bytes.len() > syntax::limits::MAX_FILE_BYTES {
         // Refuse before decoding, and render without the (huge) source text.
         return (String::new(), Err(vec![syntax::limits::file_too_large()]));
     }
     match std::str::from_utf8(bytes) {
-        Ok(source) => (source.to_string(), check(file_name, source)),
+        Ok(source) => (source.to_string(), check(source)),
         Err(e) => {
             let at = e.valid_up_to();
             let d = diag::Diagnostic::error("E0009", "the file is not valid UTF-8")

@@ -118,6 +118,9 @@ impl<'a> Options<'a> {
 /// What the pipeline produced: the result of every stage that ran, and the diagnostics.
 #[derive(Clone, Debug, Default)]
 pub struct Outcome {
+    /// The name the source goes by in rendered diagnostics: the `file_name` given to
+    /// [`run`] or [`run_bytes`] (empty after [`run_spec`], which has no source).
+    pub file_name: String,
     /// The source text diagnostics are rendered against (lossy when the bytes were not
     /// UTF-8).
     pub source: String,
@@ -188,13 +191,14 @@ impl Outcome {
 /// Runs the pipeline on source text named `file_name` in diagnostics.
 pub fn run(file_name: &str, source: &str, options: &Options) -> Outcome {
     let mut out = Outcome {
+        file_name: file_name.to_string(),
         source: source.to_string(),
         ..Outcome::default()
     };
     if stop_before(&mut out.cancelled, Stage::Check, options) {
         return out;
     }
-    match crate::check(file_name, source) {
+    match crate::check(source) {
         Ok(spec) => {
             out.completed.push(Stage::Check);
             continue_with(out, spec, options)
@@ -208,11 +212,14 @@ pub fn run(file_name: &str, source: &str, options: &Options) -> Outcome {
 
 /// Runs the pipeline on raw file contents: decodes UTF-8 first (E0009 on invalid bytes).
 pub fn run_bytes(file_name: &str, bytes: &[u8], options: &Options) -> Outcome {
-    let mut out = Outcome::default();
+    let mut out = Outcome {
+        file_name: file_name.to_string(),
+        ..Outcome::default()
+    };
     if stop_before(&mut out.cancelled, Stage::Check, options) {
         return out;
     }
-    let (source, checked) = crate::check_bytes(file_name, bytes);
+    let (source, checked) = crate::check_bytes(bytes);
     out.source = source;
     match checked {
         Ok(spec) => {

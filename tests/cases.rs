@@ -69,8 +69,8 @@ fn the_watchdog_fails_a_case_that_hangs() {
 type Ran = (String, Result<String, Diagnostics>);
 
 /// `robc check`: the front end only.
-fn run_check(name: &str, bytes: &[u8]) -> Ran {
-    let (source, result) = robc::check_bytes(name, bytes);
+fn run_check(bytes: &[u8]) -> Ran {
+    let (source, result) = robc::check_bytes(bytes);
     (source, result.map(|_| "ok\n".to_string()))
 }
 
@@ -337,7 +337,7 @@ fn cases() {
         let (source, result) = within(&name, WATCHDOG_SECS, {
             let name = name.clone();
             move || match run {
-                Command::Check => run_check(&name, &bytes),
+                Command::Check => run_check(&bytes),
                 Command::Compile => run_compile(&name, &bytes),
                 Command::Simulate => run_simulate(&name, &bytes),
                 Command::Robc(_) => unreachable!("run above"),

@@ -50,7 +50,7 @@ fn simulate_writes_csv_and_both_plots() {
 
     // The CLI prints exactly what the library computes for the parsed spec.
     let src = std::fs::read_to_string("examples/f16.rt").unwrap();
-    let spec = robc::check("examples/f16.rt", &src).unwrap();
+    let spec = robc::check(&src).unwrap();
     let gains = robc::sim::parse_gains(GAINS).unwrap();
     let trace = robc::sim::simulate(
         &spec,

@@ -37,7 +37,7 @@ struct Example {
 fn load(path: &Path) -> Example {
     let name = path.display().to_string();
     let source = std::fs::read_to_string(path).unwrap();
-    let spec = robc::check(&name, &source).unwrap();
+    let spec = robc::check(&source).unwrap();
     Example { name, source, spec }
 }
 

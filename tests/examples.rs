@@ -6,7 +6,7 @@ use robc::ir;
 
 fn check(path: &std::path::Path) -> ir::Spec {
     let src = std::fs::read_to_string(path).unwrap();
-    match robc::check(&path.display().to_string(), &src) {
+    match robc::check(&src) {
         Ok(spec) => spec,
         Err(diags) => panic!(
             "{} has diagnostics:\n{}",

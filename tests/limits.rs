@@ -2,7 +2,7 @@
 //! out-of-memory (syntax::limits).
 
 fn codes(src: &str) -> Vec<&'static str> {
-    match robc::check("limits.rt", src) {
+    match robc::check(src) {
         Ok(_) => Vec::new(),
         Err(d) => d.iter().map(|d| d.code).collect(),
     }
@@ -74,7 +74,7 @@ fn many_lets_in_reverse_order_are_sorted() {
         "  der x = EXPR\n",
         &format!("{lets}  der x = -a{}\n", n - 1),
     );
-    let spec = robc::check("lets.rt", &src).unwrap();
+    let spec = robc::check(&src).unwrap();
     assert_eq!(spec.model.lets[0].name, "a0");
     assert_eq!(spec.model.lets[n - 1].name, format!("a{}", n - 1));
 }

@@ -27,7 +27,7 @@ fn cli_json_build_api_and_library_give_the_same_gains() {
         let name = path.to_string_lossy().into_owned();
         let src = std::fs::read_to_string(&path).unwrap();
         let lib = robc::compile(&name, &src).unwrap_or_else(|d| panic!("{name}: {d:?}"));
-        let spec = robc::check(&name, &src).expect("checks");
+        let spec = robc::check(&src).expect("checks");
         let build = robc::build::design_summary(&spec).expect("designs");
         assert_eq!(
             bits(&build.gains),

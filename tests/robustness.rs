@@ -140,7 +140,7 @@ fn random_bytes(rng: &mut Rng) -> Vec<u8> {
 
 /// Checks one input; returns whether it was rejected.
 fn check_one(input: &[u8]) -> bool {
-    let (source, result) = robc::check_bytes("fuzz.rt", input);
+    let (source, result) = robc::check_bytes(input);
     if let Err(diags) = result {
         assert!(!diags.is_empty(), "rejected without a diagnostic");
         for d in &diags {
@@ -281,7 +281,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
              scenario s {{ duration {secs} s  reference x = step(1)  run grid {grid} }}\n"
         );
         let s = src.clone();
-        let result = within(&src, 60, move || robc::check("grid.rt", &s).map(|_| ()));
+        let result = within(&src, 60, move || robc::check(&s).map(|_| ()));
         let runs = robc::numeric::math::powi(grid as f64, params as i32);
         let total = runs * (secs as f64 / 1e-3 + 1.0);
         match result {
@@ -300,7 +300,7 @@ fn overflowing_entries_and_long_durations_are_coded_errors_not_hangs() {
              scenario s {{ duration {secs:.3} s  reference x = step(1) }}\n"
         );
         let s = src.clone();
-        let result = within(&src, 60, move || robc::check("long.rt", &s).map(|_| ()));
+        let result = within(&src, 60, move || robc::check(&s).map(|_| ()));
         let samples = secs / 1e-3;
         match result {
             Ok(()) => assert!(samples <= 1e7 * (1.0 + 1e-9), "{src}"),
@@ -390,7 +390,7 @@ fn nested_lets_derive_in_time_and_linearise_right() {
              operating point {{ x = {}, v = 0, u = 0 }}\n}}\ndesign {{ track x order 1 }}\n",
             x_at_op()
         );
-        let spec = robc::check("lets.rt", &src).unwrap_or_else(|d| panic!("{src}\n{d:?}"));
+        let spec = robc::check(&src).unwrap_or_else(|d| panic!("{src}\n{d:?}"));
         let derived = within(&src, 60, move || robc::derive::derive(&spec));
         let d = match derived {
             Ok(d) => d,

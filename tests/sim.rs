@@ -633,7 +633,7 @@ fn parsed_example_matches_the_hand_built_paper_scenario() {
     // examples/f16.rt through the front end gives the same simulation as the hand-built
     // spec: units (deg, Hz), gusts, fault, limits and runs are read the same way.
     let src = std::fs::read_to_string("examples/f16.rt").unwrap();
-    let parsed = robc::check("examples/f16.rt", &src).unwrap();
+    let parsed = robc::check(&src).unwrap();
     let mut short = parsed.scenarios[0].clone();
     short.duration = 1.0;
     let mut hand = f16_paper_scenario();

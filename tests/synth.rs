@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 fn pipeline(path: &Path) -> (String, Result<(ir::Spec, derive::Derivation), String>) {
     let src = std::fs::read_to_string(path).unwrap();
     let name = path.display().to_string();
-    let spec = match robc::check(&name, &src) {
+    let spec = match robc::check(&src) {
         Ok(s) => s,
         Err(d) => return (src.clone(), Err(robc::diag::render::plain(&name, &src, &d))),
     };
@@ -110,7 +110,7 @@ fn reported_points_lie_in_q_as_stated() {
     let src = std::fs::read_to_string("examples/f16.rt")
         .unwrap()
         .replace("CLa in [1.5, 6.0]", "CLa in [1.5, 6.1]");
-    let spec = robc::check("f16b.rt", &src).unwrap();
+    let spec = robc::check(&src).unwrap();
     let d = robc::derive::derive(&spec).unwrap();
     let hi = d.q_box().0[0].hi;
     assert!(hi > 6.1, "the enclosure reaches past 6.1: {hi}");

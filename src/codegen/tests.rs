@@ -5,7 +5,7 @@ use super::*;
 
 fn spec(path: &str) -> Spec {
     let src = std::fs::read_to_string(path).unwrap();
-    crate::check(path, &src).unwrap_or_else(|d| panic!("{path}: {d:?}"))
+    crate::check(&src).unwrap_or_else(|d| panic!("{path}: {d:?}"))
 }
 
 #[test]

@@ -8,11 +8,11 @@ fn read(path: &str) -> String {
 }
 
 fn load(path: &str) -> ir::Spec {
-    crate::check(path, &read(path)).unwrap_or_else(|d| panic!("{d:?}"))
+    crate::check(&read(path)).unwrap_or_else(|d| panic!("{d:?}"))
 }
 
 fn derive_src(src: &str) -> Result<Derivation, Diagnostics> {
-    derive(&crate::check("test.rt", src).unwrap_or_else(|d| panic!("{d:?}")))
+    derive(&crate::check(src).unwrap_or_else(|d| panic!("{d:?}")))
 }
 
 /// A tiny parser for transcribed formulas: numbers, names, + - * / ^ and parentheses.
@@ -629,7 +629,7 @@ fn derivation_snapshots_of_every_example() {
     assert!(!files.is_empty());
     for path in files {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
-        let spec = crate::check(&name, &std::fs::read_to_string(&path).unwrap()).unwrap();
+        let spec = crate::check(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let d = derive(&spec).unwrap();
         insta::assert_json_snapshot!(format!("derive_{name}"), to_json(&d));
         insta::assert_snapshot!(format!("report_{name}"), report(&d));

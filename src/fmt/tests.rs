@@ -7,7 +7,7 @@ fn fmt(src: &str) -> String {
 
 /// The checked model of a source, positions aside, or the codes of its errors.
 fn checked_shape(src: &str) -> String {
-    match crate::check("t.rt", src) {
+    match crate::check(src) {
         Ok(spec) => erase_spans(&format!("{spec:?}")),
         Err(d) => format!("{:?}", d.iter().map(|d| d.code).collect::<Vec<_>>()),
     }

@@ -347,7 +347,7 @@ fn the_tables_agree_with_the_checker() {
                 "reference x = step(1)"
             };
             let src = format!("{model}scenario s {{ duration 2 s {place} = {call} {other} }}");
-            let r = crate::check("t.rt", &src);
+            let r = crate::check(&src);
             assert_eq!(r.is_ok(), ok, "{src}: {:?}", r.err());
         }
     }
@@ -394,7 +394,7 @@ fn the_tables_agree_with_the_checker() {
             "model m {{ uncertain p in [1, 2] state x input u output x der x = p * u operating point {{ x = 0 }} }}\n\
              design {{ track x order 1 }}\nscenario s {{ duration 1 s reference x = step(1) run p at {word} }}"
         );
-        assert_eq!(crate::check("t.rt", &src).is_ok(), ok, "{word}");
+        assert_eq!(crate::check(&src).is_ok(), ok, "{word}");
         assert_eq!(builtins::RUN_VALUES.contains(&word), ok);
     }
     for i in builtins::INTEGRATORS {
@@ -402,7 +402,7 @@ fn the_tables_agree_with_the_checker() {
             "model m {{ state x input u output x der x = u operating point {{ x = 0 }} }}\n\
              design {{ track x order 1 }}\nscenario s {{ duration 1 s reference x = step(1) integrator {i} }}"
         );
-        assert!(crate::check("t.rt", &src).is_ok(), "{i}");
+        assert!(crate::check(&src).is_ok(), "{i}");
     }
 }
 

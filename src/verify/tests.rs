@@ -332,8 +332,7 @@ fn entries_of_very_different_sizes_get_a_true_verdict() {
 }
 
 fn robc_spec(src: &str) -> crate::ir::Spec {
-    crate::check("t.rt", src)
-        .unwrap_or_else(|d| panic!("{}", crate::diag::render::plain("t.rt", src, &d)))
+    crate::check(src).unwrap_or_else(|d| panic!("{}", crate::diag::render::plain("t.rt", src, &d)))
 }
 
 #[test]

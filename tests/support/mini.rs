@@ -78,7 +78,7 @@ pub fn model_text(src: &ModelSrc<'_>) -> String {
 pub fn model(src: &ModelSrc<'_>) -> Model {
     let text = model_text(src);
     let name = format!("{}.rt", src.name);
-    let spec = robc::check(&name, &text)
+    let spec = robc::check(&text)
         .unwrap_or_else(|d| panic!("{text}\n{}", robc::diag::render::plain(&name, &text, &d)));
     let mut m = spec.model;
     let unit = |u: &str| Some(u.to_string());

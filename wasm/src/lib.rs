@@ -91,7 +91,7 @@ pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
         robc_version: VERSION,
         ..SimulateResult::default()
     };
-    let diagnostics = match robc::check(FILE_NAME, source) {
+    let diagnostics = match robc::check(source) {
         Ok(spec) => simulate_checked(&spec, scenario, None, &mut result),
         Err(errors) => errors,
     };
@@ -107,7 +107,7 @@ pub fn simulate_with_gains_result(source: &str, scenario: &str, gains: &[f64]) -
         robc_version: VERSION,
         ..SimulateResult::default()
     };
-    let diagnostics = match robc::check(FILE_NAME, source) {
+    let diagnostics = match robc::check(source) {
         Ok(spec) => simulate_checked(&spec, scenario, Some(gains), &mut result),
         Err(errors) => errors,
     };

@@ -169,7 +169,7 @@ const F16_PAPER_GAINS: [f64; 4] = [4450.0, 2250.0, 0.0, -300.0];
 #[test]
 fn f16_traces_become_panels_with_the_output_its_reference_and_the_fault() {
     let f16 = f16_source();
-    let spec = robc::check("f16.rt", f16).expect("f16 checks");
+    let spec = robc::check(f16).expect("f16 checks");
     let scenario = spec.scenarios.first().expect("f16 has a scenario");
     let runs = robc_wasm::simulate_spec(&spec, scenario, &F16_PAPER_GAINS)
         .expect("the paper's loop simulates");
