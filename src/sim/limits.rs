@@ -707,34 +707,33 @@ pub fn report(spec: &Spec, limits: &[ScenarioLimits]) -> String {
     s
 }
 
-fn num(x: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(x)
-        .map(serde_json::Value::Number)
-        .unwrap_or(serde_json::Value::Null)
-}
-
 /// The JSON field "limits": one object per limited scenario, {"scenario", "within",
 /// "runs": [{"run", "state", "peak", "bound", "peak_rate", "rate_bound", "within"}]} in SI
 /// units of the state; an absent bound is null.
 pub fn to_json(spec: &Spec, limits: &[ScenarioLimits]) -> serde_json::Value {
-    serde_json::Value::Array(
-        limits
-            .iter()
-            .map(|sl| {
-                serde_json::json!({
-                    "scenario": sl.scenario,
-                    "within": sl.within(),
-                    "runs": sl.checks.iter().map(|c| serde_json::json!({
-                        "run": c.run,
-                        "state": spec.model.states[c.state].name,
-                        "peak": num(c.peak),
-                        "bound": num(c.bound),
-                        "peak_rate": num(c.peak_rate),
-                        "rate_bound": num(c.rate_bound),
-                        "within": c.within(),
-                    })).collect::<Vec<_>>(),
+    crate::view::to_value(&view(spec, limits))
+}
+
+/// The checks as the view of their JSON section ([`to_json`]).
+pub fn view(spec: &Spec, limits: &[ScenarioLimits]) -> Vec<crate::view::ScenarioLimits> {
+    limits
+        .iter()
+        .map(|sl| crate::view::ScenarioLimits {
+            scenario: sl.scenario.clone(),
+            within: sl.within(),
+            runs: sl
+                .checks
+                .iter()
+                .map(|c| crate::view::LimitRun {
+                    run: c.run.clone(),
+                    state: spec.model.states[c.state].name.clone(),
+                    peak: c.peak,
+                    bound: c.bound,
+                    peak_rate: c.peak_rate,
+                    rate_bound: c.rate_bound,
+                    within: c.within(),
                 })
-            })
-            .collect(),
-    )
+                .collect(),
+        })
+        .collect()
 }

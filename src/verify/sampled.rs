@@ -1526,33 +1526,33 @@ pub fn report(c: &SampledCertificate) -> String {
 /// declares no rate or nothing was found), plus `unstable_period` and `proof`. Without a
 /// declared rate, `worst_spectral_radius` and `worst_at` are those at `max_certified_period`.
 pub fn to_json(c: &SampledCertificate) -> serde_json::Value {
-    use serde_json::{Value, json};
-    let declared = c.timing.is_some();
-    let proof = match &c.proof {
-        None => Value::Null,
-        Some(SampledProof::Proven { boxes }) => json!({"result": "proven", "boxes": boxes}),
-        Some(SampledProof::Counterexample { q, radius }) => json!({
-            "result": "counterexample",
-            "at": super::point_json(&c.param_names, q),
-            "radius": super::num(*radius)
+    crate::view::to_value(&view(c))
+}
+
+/// The certificate as the view of its JSON section ([`to_json`]).
+pub fn view(c: &SampledCertificate) -> crate::view::Sampled {
+    use crate::view::{self, SampledProof as Proof};
+    let at = |q: &[f64]| view::point(&c.param_names, q);
+    crate::view::Sampled {
+        period: c.timing.map(|t| t.period),
+        delay: c.delay,
+        certified: c.timing.map(|_| c.certified),
+        worst_spectral_radius: c.worst_spectral_radius,
+        worst_at: c.worst_spectral_radius.map(|_| at(&c.worst_at)),
+        max_certified_period: c.search.certified,
+        unstable_period: c.search.unstable,
+        proof: c.proof.as_ref().map(|p| match p {
+            SampledProof::Proven { boxes } => Proof::Proven { boxes: *boxes },
+            SampledProof::Counterexample { q, radius } => Proof::Counterexample {
+                at: at(q),
+                radius: *radius,
+            },
+            SampledProof::Undecided { q, reason } => Proof::Undecided {
+                at: at(q),
+                reason: reason.clone(),
+            },
         }),
-        Some(SampledProof::Undecided { q, reason }) => json!({
-            "result": "undecided",
-            "at": super::point_json(&c.param_names, q),
-            "reason": reason
-        }),
-    };
-    let opt = |x: Option<f64>| x.map_or(Value::Null, super::num);
-    json!({
-        "period": opt(c.timing.map(|t| t.period)),
-        "delay": c.delay,
-        "certified": if declared { Value::Bool(c.certified) } else { Value::Null },
-        "worst_spectral_radius": opt(c.worst_spectral_radius),
-        "worst_at": if c.worst_spectral_radius.is_some() { super::point_json(&c.param_names, &c.worst_at) } else { Value::Null },
-        "max_certified_period": opt(c.search.certified),
-        "unstable_period": opt(c.search.unstable),
-        "proof": proof,
-    })
+    }
 }
 
 /// E0420 for a declared rate the design is not certified at, or None. `optimised`: the eps

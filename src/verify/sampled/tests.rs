@@ -671,3 +671,61 @@ fn without_a_rate_the_worst_radius_is_reported_at_the_largest_certified_period()
         );
     }
 }
+
+/// The JSON section of a failed and an undecided proof, field for field as the documents
+/// have it (issue 15 item 4: the view layer keeps the JSON the same; the snapshots in
+/// tests/json_documents.rs cover the proven case).
+#[test]
+fn the_sampled_json_of_a_counterexample_and_an_undecided_proof() {
+    let mut c = verify(
+        &f16(),
+        1,
+        &PAPER,
+        Some(timing(1e-3, 0)),
+        &f16_box(),
+        &names(),
+        &Options::default(),
+    );
+    let Some(SampledProof::Counterexample { q, radius }) = c.proof.clone() else {
+        panic!("the paper's gains diverge at 1 kHz: {:?}", c.proof);
+    };
+    let rho = c.worst_spectral_radius.unwrap();
+    let num = |x: f64| serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, Into::into);
+    let opt = |x: Option<f64>| x.map_or(serde_json::Value::Null, num);
+    let want = serde_json::json!({
+        "period": 1e-3,
+        "delay": 0,
+        "certified": false,
+        "worst_spectral_radius": rho,
+        "worst_at": {"CLa": c.worst_at[0]},
+        "max_certified_period": opt(c.search.certified),
+        "unstable_period": opt(c.search.unstable),
+        "proof": {"result": "counterexample", "at": {"CLa": q[0]}, "radius": radius},
+    });
+    assert_eq!(to_json(&c), want);
+    c.proof = Some(SampledProof::Undecided {
+        q: vec![2.0],
+        reason: "the box budget is spent".into(),
+    });
+    let mut want = want;
+    want["proof"] = serde_json::json!({
+        "result": "undecided", "at": {"CLa": 2.0}, "reason": "the box budget is spent"
+    });
+    assert_eq!(to_json(&c), want);
+    // Without a rate and without a certified period, every optional field is null.
+    c.timing = None;
+    c.proof = None;
+    c.worst_spectral_radius = None;
+    c.search.certified = None;
+    let j = to_json(&c);
+    for field in [
+        "period",
+        "certified",
+        "worst_spectral_radius",
+        "worst_at",
+        "max_certified_period",
+        "proof",
+    ] {
+        assert!(j[field].is_null(), "{field}: {j}");
+    }
+}

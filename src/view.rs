@@ -1,0 +1,110 @@
+//! The view layer (issue 15 item 4): sections of the JSON documents robc writes, as typed
+//! `Serialize` structs built from the stages' results, instead of `serde_json::Value`s
+//! assembled by hand in each stage. A view holds exactly the fields of its section, with
+//! the same names and values: objects serialise through `serde_json::Value`, whose maps
+//! keep their keys sorted, so the document is the same byte for byte whatever the field
+//! order here (tests/json_documents.rs holds it as reviewed snapshots).
+//!
+//! Numbers are plain `f64`: a non-finite one serialises as `null`, as the hand-built
+//! documents had it. A point of Q is an object from parameter name to value ([`Point`]).
+//!
+//! So far: the sampled-data certificate ([`Sampled`]) and the actuator-limit checks
+//! ([`ScenarioLimits`]).
+#![warn(missing_docs)]
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A point of the box Q: each uncertain parameter's name with its value.
+pub type Point = BTreeMap<String, f64>;
+
+/// The point `q` of Q under the parameters' `names`.
+pub fn point(names: &[String], q: &[f64]) -> Point {
+    names.iter().cloned().zip(q.iter().copied()).collect()
+}
+
+/// The "sampled" object of `robc compile --emit json` (method.md section 6a): the
+/// sampled-data certificate at the declared rate and the largest certified period (every
+/// time in seconds; null where the spec declares no rate or nothing was found).
+#[derive(Clone, Debug, Serialize)]
+pub struct Sampled {
+    /// The declared sample period.
+    pub period: Option<f64>,
+    /// The declared delay in samples (0 without a rate).
+    pub delay: usize,
+    /// Whether the sampled loop is proven Schur stable on Q at the declared rate.
+    pub certified: Option<bool>,
+    /// The worst discrete spectral radius over Q, at the declared period or, without a
+    /// rate, at the largest certified period.
+    pub worst_spectral_radius: Option<f64>,
+    /// Where that radius is attained.
+    pub worst_at: Option<Point>,
+    /// The largest period at which the proof holds, at `delay`.
+    pub max_certified_period: Option<f64>,
+    /// The first period the screening grid finds unstable.
+    pub unstable_period: Option<f64>,
+    /// The proof at the declared period.
+    pub proof: Option<SampledProof>,
+}
+
+/// The outcome of the sampled-data proof at the declared period, tagged by `result`.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "result", rename_all = "lowercase")]
+pub enum SampledProof {
+    /// Proven on a subdivision of Q.
+    Proven {
+        /// How many boxes the subdivision has.
+        boxes: usize,
+    },
+    /// The loop diverges at `at`.
+    Counterexample {
+        /// The point of Q.
+        at: Point,
+        /// The discrete spectral radius there (>= 1).
+        radius: f64,
+    },
+    /// Not decided within the limits.
+    Undecided {
+        /// Where the proof stopped.
+        at: Point,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One limited scenario in the "limits" array of `robc compile --emit json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScenarioLimits {
+    /// The scenario's name.
+    pub scenario: String,
+    /// Whether every run keeps every limited state strictly inside its bounds.
+    pub within: bool,
+    /// One entry per run and limited state.
+    pub runs: Vec<LimitRun>,
+}
+
+/// One run's peaks against one limited state's bounds, in SI units of the state (an
+/// absent bound is null).
+#[derive(Clone, Debug, Serialize)]
+pub struct LimitRun {
+    /// The run's label (`CLa=1.5`).
+    pub run: String,
+    /// The limited state's name.
+    pub state: String,
+    /// Peak |x| of the unlimited response.
+    pub peak: f64,
+    /// The position bound on the side of the peak.
+    pub bound: f64,
+    /// Peak |dx/dt|.
+    pub peak_rate: f64,
+    /// The rate bound.
+    pub rate_bound: f64,
+    /// Whether both peaks stay strictly inside their bounds.
+    pub within: bool,
+}
+
+/// A view as the JSON value the documents embed. Views hold strings, numbers, options,
+/// vectors and string-keyed maps, which always serialise.
+pub fn to_value<T: Serialize>(view: &T) -> serde_json::Value {
+    serde_json::to_value(view).unwrap_or(serde_json::Value::Null)
+}
