@@ -686,48 +686,45 @@ pub fn report(c: &Certificate) -> String {
     out
 }
 
-fn num(x: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
-}
-
-fn point_json(names: &[String], q: &[f64]) -> serde_json::Value {
-    serde_json::Value::Object(
-        names
-            .iter()
-            .zip(q)
-            .map(|(n, v)| (n.clone(), num(*v)))
-            .collect(),
-    )
-}
-
 /// The "verification" object of `--emit json` (issue 4 item 6).
 pub fn to_json(c: &Certificate) -> serde_json::Value {
-    let proof = match &c.proof {
-        Proof::Proven { boxes } => serde_json::json!({
-            "result": "proven",
-            "method": match c.method {
-                Method::Symbolic => "lienard-chipart-symbolic",
-                Method::Kharitonov => "kharitonov",
+    crate::view::to_value(&view(c))
+}
+
+/// The certificate as the view of its JSON section ([`to_json`]).
+pub fn view(c: &Certificate) -> crate::view::Verification {
+    use crate::view::{self, VerificationProof as P};
+    let at = |q: &[f64]| view::point(&c.param_names, q);
+    view::Verification {
+        certified: c.certified,
+        worst_spectral_abscissa: c.worst_spectral_abscissa,
+        worst_at: at(&c.worst_at),
+        min_damping_ratio: c.min_damping_ratio,
+        damping_at: at(&c.damping_at),
+        grid_points: c.grid_points,
+        proof: match &c.proof {
+            Proof::Proven { boxes } => P::Proven {
+                method: match c.method {
+                    Method::Symbolic => "lienard-chipart-symbolic",
+                    Method::Kharitonov => "kharitonov",
+                },
+                boxes: *boxes,
             },
-            "boxes": boxes
-        }),
-        Proof::Counterexample { q, abscissa, exact } => serde_json::json!({
-            "result": "counterexample", "at": point_json(&c.param_names, q), "abscissa": num(*abscissa),
-            "confirmed_by": if *exact { "exact Routh test" } else { "interval Routh test" }
-        }),
-        Proof::Undecided { q, reason } => serde_json::json!({
-            "result": "undecided", "at": point_json(&c.param_names, q), "reason": reason
-        }),
-    };
-    serde_json::json!({
-        "certified": c.certified,
-        "worst_spectral_abscissa": num(c.worst_spectral_abscissa),
-        "worst_at": point_json(&c.param_names, &c.worst_at),
-        "min_damping_ratio": num(c.min_damping_ratio),
-        "damping_at": point_json(&c.param_names, &c.damping_at),
-        "grid_points": c.grid_points,
-        "proof": proof,
-    })
+            Proof::Counterexample { q, abscissa, exact } => P::Counterexample {
+                at: at(q),
+                abscissa: *abscissa,
+                confirmed_by: if *exact {
+                    "exact Routh test"
+                } else {
+                    "interval Routh test"
+                },
+            },
+            Proof::Undecided { q, reason } => P::Undecided {
+                at: at(q),
+                reason: reason.clone(),
+            },
+        },
+    }
 }
 
 /// A diagnostic for a design that is not certified (E0408), or None when it is.

@@ -8,8 +8,8 @@
 //! Numbers are plain `f64`: a non-finite one serialises as `null`, as the hand-built
 //! documents had it. A point of Q is an object from parameter name to value ([`Point`]).
 //!
-//! So far: the sampled-data certificate ([`Sampled`]) and the actuator-limit checks
-//! ([`ScenarioLimits`]).
+//! So far: the certificate ([`Verification`]), the sampled-data certificate ([`Sampled`])
+//! and the actuator-limit checks ([`ScenarioLimits`]).
 #![warn(missing_docs)]
 
 use serde::Serialize;
@@ -21,6 +21,55 @@ pub type Point = BTreeMap<String, f64>;
 /// The point `q` of Q under the parameters' `names`.
 pub fn point(names: &[String], q: &[f64]) -> Point {
     names.iter().cloned().zip(q.iter().copied()).collect()
+}
+
+/// The "verification" object of `robc compile --emit json` (method.md section 6): the
+/// eigenvalue sweep's worst points and the interval proof.
+#[derive(Clone, Debug, Serialize)]
+pub struct Verification {
+    /// Whether the interval proof succeeded: the closed loop is Hurwitz for every q in Q.
+    pub certified: bool,
+    /// The largest real part of a closed-loop eigenvalue over the grid.
+    pub worst_spectral_abscissa: f64,
+    /// Where it is attained.
+    pub worst_at: Point,
+    /// The smallest damping ratio over the grid.
+    pub min_damping_ratio: f64,
+    /// Where it is attained.
+    pub damping_at: Point,
+    /// The size of the grid swept.
+    pub grid_points: usize,
+    /// What the interval proof found.
+    pub proof: VerificationProof,
+}
+
+/// The outcome of the interval proof over Q, tagged by `result`.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "result", rename_all = "lowercase")]
+pub enum VerificationProof {
+    /// Hurwitz on every box of a subdivision of Q.
+    Proven {
+        /// `lienard-chipart-symbolic` or `kharitonov`.
+        method: &'static str,
+        /// How many boxes the subdivision has.
+        boxes: usize,
+    },
+    /// A closed-loop eigenvalue in the closed right half plane at `at`.
+    Counterexample {
+        /// The point of Q.
+        at: Point,
+        /// The spectral abscissa there.
+        abscissa: f64,
+        /// `exact Routh test` or `interval Routh test`.
+        confirmed_by: &'static str,
+    },
+    /// Not decided within the limits.
+    Undecided {
+        /// Where the proof stopped.
+        at: Point,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The "sampled" object of `robc compile --emit json` (method.md section 6a): the

@@ -367,3 +367,42 @@ fn the_kharitonov_fallback_budget_shrinks_with_the_order() {
     assert_eq!(kharitonov_fallback_boxes(200), 1);
     assert_eq!(kharitonov_fallback_boxes(0), KHARITONOV_FALLBACK_BOXES);
 }
+
+/// The "verification" JSON of a counterexample and an undecided proof, field for field as
+/// the documents have it (issue 15 item 4: the view keeps the JSON; the snapshots in
+/// tests/json_documents.rs cover a proven certificate).
+#[test]
+fn the_verification_json_of_a_counterexample_and_an_undecided_proof() {
+    let f = [3500.0, 2250.0, 0.0, -1250.0];
+    let mut c = verify(&f16(), &f, &f16_box(), &names(), &Options::default());
+    let Proof::Counterexample { q, abscissa, exact } = c.proof.clone() else {
+        panic!("expected a counterexample, got {:?}", c.proof);
+    };
+    let mut want = serde_json::json!({
+        "certified": false,
+        "worst_spectral_abscissa": c.worst_spectral_abscissa,
+        "worst_at": {"CLa": c.worst_at[0]},
+        "min_damping_ratio": c.min_damping_ratio,
+        "damping_at": {"CLa": c.damping_at[0]},
+        "grid_points": c.grid_points,
+        "proof": {
+            "result": "counterexample",
+            "at": {"CLa": q[0]},
+            "abscissa": abscissa,
+            "confirmed_by": if exact { "exact Routh test" } else { "interval Routh test" }
+        },
+    });
+    assert_eq!(to_json(&c), want);
+    c.proof = Proof::Undecided {
+        q: vec![2.0],
+        reason: "the box budget is spent".into(),
+    };
+    want["proof"] = serde_json::json!({
+        "result": "undecided", "at": {"CLa": 2.0}, "reason": "the box budget is spent"
+    });
+    assert_eq!(to_json(&c), want);
+    // A non-finite figure is null, as before.
+    c.min_damping_ratio = f64::NAN;
+    want["min_damping_ratio"] = serde_json::Value::Null;
+    assert_eq!(to_json(&c), want);
+}
