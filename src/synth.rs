@@ -1190,68 +1190,47 @@ pub fn report(d: &Design) -> String {
     out
 }
 
-fn num(x: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
-}
-
 /// The synthesis fields of `--emit json` (issue 4 item 6): "t", "staircase_columns",
 /// "eps_regions", "eps", "gains", plus "core_degree", "eps_rules" and "margin".
 pub fn to_json(d: &Design) -> serde_json::Value {
-    use serde_json::{Value, json};
-    let t: Vec<Value> = d
-        .staircase
-        .t
-        .iter()
-        .map(|r| {
-            Value::Array(
-                r.iter()
-                    .map(|x| num(x.to_f64().unwrap_or(f64::NAN)))
-                    .collect(),
-            )
-        })
-        .collect();
-    let regions: Vec<Value> = d
-        .steps
-        .iter()
-        .map(|s| {
-            Value::Array(
+    crate::view::to_value(&view(d))
+}
+
+/// The design as the view of its JSON fields ([`to_json`]).
+pub fn view(d: &Design) -> crate::view::Synthesis {
+    crate::view::Synthesis {
+        t: d.staircase
+            .t
+            .iter()
+            .map(|r| r.iter().map(|x| x.to_f64().unwrap_or(f64::NAN)).collect())
+            .collect(),
+        staircase_columns: d.staircase.staircase_columns(),
+        core_degree: d.staircase.core_degree,
+        eps_regions: d
+            .steps
+            .iter()
+            .map(|s| {
                 s.region
                     .intervals
                     .iter()
-                    .map(|(lo, hi)| {
-                        json!([
-                            num(lo.value),
-                            if hi.value.is_finite() {
-                                num(hi.value)
-                            } else {
-                                Value::Null
-                            }
-                        ])
-                    })
-                    .collect(),
-            )
-        })
-        .collect();
-    let mut doc = json!({
-        "t": t,
-        "staircase_columns": d.staircase.staircase_columns(),
-        "core_degree": d.staircase.core_degree,
-        "eps_regions": regions,
-        "eps": d.steps.iter().map(|s| num(s.eps)).collect::<Vec<_>>(),
-        "eps_rules": d.steps.iter().map(|s| s.rule.describe()).collect::<Vec<_>>(),
-        "gains": d.gains.iter().map(|g| num(*g)).collect::<Vec<_>>(),
-        // The exact rationals when the design knows them (null otherwise): the floats in
-        // "gains" are their nearest f64s.
-        "gains_exact": d.gains_exact.as_ref().map(|g| g.iter().map(|x| x.to_string()).collect::<Vec<_>>()),
-        "control_law": control_law(d),
-        "margin": {"worst_spectral_abscissa": num(d.margin),
-                   "at": d.param_names.iter().zip(&d.margin_at).map(|(n, v)| (n.clone(), num(*v))).collect::<serde_json::Map<_, _>>()},
-    });
-    // Only designs of the limit-aware search say what it did.
-    if let (Some(account), Value::Object(fields)) = (&d.limit_search, &mut doc) {
-        fields.insert("limit_search".into(), Value::String(account.clone()));
+                    .map(|(lo, hi)| (lo.value, hi.value.is_finite().then_some(hi.value)))
+                    .collect()
+            })
+            .collect(),
+        eps: d.steps.iter().map(|s| s.eps).collect(),
+        eps_rules: d.steps.iter().map(|s| s.rule.describe()).collect(),
+        gains: d.gains.clone(),
+        gains_exact: d
+            .gains_exact
+            .as_ref()
+            .map(|g| g.iter().map(|x| x.to_string()).collect()),
+        control_law: control_law(d),
+        margin: crate::view::Margin {
+            worst_spectral_abscissa: d.margin,
+            at: crate::view::point(&d.param_names, &d.margin_at),
+        },
+        limit_search: d.limit_search.clone(),
     }
-    doc
 }
 
 /// The synthesis stage of the pipeline: designs a gain for a checked spec from its

@@ -8,8 +8,9 @@
 //! Numbers are plain `f64`: a non-finite one serialises as `null`, as the hand-built
 //! documents had it. A point of Q is an object from parameter name to value ([`Point`]).
 //!
-//! So far: the certificate ([`Verification`]), the sampled-data certificate ([`Sampled`])
-//! and the actuator-limit checks ([`ScenarioLimits`]).
+//! So far: the design ([`Synthesis`], whose fields are top-level fields of the document),
+//! the certificate ([`Verification`]), the sampled-data certificate ([`Sampled`]) and the
+//! actuator-limit checks ([`ScenarioLimits`]).
 #![warn(missing_docs)]
 
 use serde::Serialize;
@@ -21,6 +22,45 @@ pub type Point = BTreeMap<String, f64>;
 /// The point `q` of Q under the parameters' `names`.
 pub fn point(names: &[String], q: &[f64]) -> Point {
     names.iter().cloned().zip(q.iter().copied()).collect()
+}
+
+/// The design's fields of `robc compile --emit json` (method.md sections 4, 5 and 8), merged
+/// into the top level of the document.
+#[derive(Clone, Debug, Serialize)]
+pub struct Synthesis {
+    /// T, row by row, as f64.
+    pub t: Vec<Vec<f64>>,
+    /// The columns of A** T that form the staircase.
+    pub staircase_columns: Vec<usize>,
+    /// The degree of the staircase's core.
+    pub core_degree: usize,
+    /// Per step, the admissible eps intervals (lo, hi); hi is null when unbounded.
+    pub eps_regions: Vec<Vec<(f64, Option<f64>)>>,
+    /// The chosen eps of each step.
+    pub eps: Vec<f64>,
+    /// How each eps was chosen.
+    pub eps_rules: Vec<String>,
+    /// The gains f: integral gains first, then state gains.
+    pub gains: Vec<f64>,
+    /// The exact rationals of the gains when the design knows them (null otherwise): the
+    /// floats in `gains` are their nearest f64s.
+    pub gains_exact: Option<Vec<String>>,
+    /// The control law u = ... in the spec's names.
+    pub control_law: String,
+    /// The grid estimate of the worst spectral abscissa and where.
+    pub margin: Margin,
+    /// What the limit-aware eps search did; absent when it did not run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub limit_search: Option<String>,
+}
+
+/// The design's margin: the worst spectral abscissa over the grid, and where.
+#[derive(Clone, Debug, Serialize)]
+pub struct Margin {
+    /// The largest real part of a closed-loop eigenvalue on the grid.
+    pub worst_spectral_abscissa: f64,
+    /// Where.
+    pub at: Point,
 }
 
 /// The "verification" object of `robc compile --emit json` (method.md section 6): the
