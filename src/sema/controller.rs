@@ -3,7 +3,6 @@
 //! command's range in radians where `deg` was written). Implements the controller part of
 //! docs/language.md.
 
-use super::names::suggestion;
 use super::scenario::{Dim, limit_bounds, once, si};
 use super::{Checker, Role, show_qty};
 use crate::diag::{Diagnostic, Span};
@@ -16,7 +15,10 @@ use std::collections::BTreeMap;
 const MAX_PERIOD: f64 = 3600.0;
 const MIN_PERIOD: f64 = 1e-9;
 
-const ANTI_WINDUP: [&str; 2] = ["stop", "none"];
+const ANTI_WINDUP: [(&str, ir::AntiWindup); 2] = [
+    ("stop", ir::AntiWindup::Stop),
+    ("none", ir::AntiWindup::None),
+];
 
 /// Checks a `controller` block; None when it has errors (all reported).
 pub(super) fn check(
@@ -156,25 +158,16 @@ pub(super) fn check(
                     ok = false;
                     continue;
                 }
-                anti_windup = match mode.name.as_str() {
-                    "stop" => ir::AntiWindup::Stop,
-                    "none" => ir::AntiWindup::None,
-                    other => {
-                        let help = suggestion(other, ANTI_WINDUP).unwrap_or_else(|| {
-                            "the modes are `stop` (the default) and `none`".into()
-                        });
-                        cx.error(
-                            Diagnostic::error(
-                                "E0121",
-                                format!("unknown anti-windup mode `{other}`"),
-                            )
-                            .with_primary(mode.span, "not an anti-windup mode")
-                            .with_help(help),
-                        );
-                        ok = false;
-                        ir::AntiWindup::Stop
-                    }
-                };
+                let error = (
+                    "E0121",
+                    "anti-windup mode",
+                    "not an anti-windup mode",
+                    "the modes are `stop` (the default) and `none`",
+                );
+                match super::scenario::keyword(cx, mode, &ANTI_WINDUP, error) {
+                    Some(mode) => anti_windup = mode,
+                    None => ok = false,
+                }
             }
         }
     }

@@ -981,42 +981,57 @@ fn run_values(cx: &mut Checker, param: &ast::Ident, values: &[RunValueAst], part
     });
 }
 
+/// The value a keyword names in `table`, or a coded error (`code`, "unknown NOUN `x`",
+/// labelled `label`) with a did-you-mean among the table's keywords, else `fallback`.
+pub(super) fn keyword<T: Copy>(
+    cx: &mut Checker,
+    name: &ast::Ident,
+    table: &[(&str, T)],
+    (code, noun, label, fallback): (&'static str, &str, &str, &str),
+) -> Option<T> {
+    if let Some((_, v)) = table.iter().find(|(k, _)| *k == name.name) {
+        return Some(*v);
+    }
+    let help = suggestion(&name.name, table.iter().map(|(k, _)| *k))
+        .unwrap_or_else(|| fallback.to_string());
+    cx.error(
+        Diagnostic::error(code, format!("unknown {noun} `{}`", name.name))
+            .with_primary(name.span, label.to_string())
+            .with_help(help),
+    );
+    None
+}
+
 /// `min`, `nominal` or `max` in a `run` line (E0113 for another name).
 fn run_value_name(cx: &mut Checker, n: &ast::Ident) -> Option<ir::RunValue> {
-    match n.name.as_str() {
-        "min" => Some(ir::RunValue::Min),
-        "nominal" => Some(ir::RunValue::Nominal),
-        "max" => Some(ir::RunValue::Max),
-        other => {
-            let help = suggestion(other, ["min", "nominal", "max"])
-                .unwrap_or_else(|| "write `min`, `nominal`, `max` or a number".into());
-            cx.error(
-                Diagnostic::error("E0113", format!("unknown run value `{other}`"))
-                    .with_primary(n.span, "not min, nominal, max or a number")
-                    .with_help(help),
-            );
-            None
-        }
-    }
+    let table = [
+        ("min", ir::RunValue::Min),
+        ("nominal", ir::RunValue::Nominal),
+        ("max", ir::RunValue::Max),
+    ];
+    let error = (
+        "E0113",
+        "run value",
+        "not min, nominal, max or a number",
+        "write `min`, `nominal`, `max` or a number",
+    );
+    keyword(cx, n, &table, error)
 }
 
 /// `integrator stiff | rk4 | dopri` (E0113 for another name).
 fn integrator(cx: &mut Checker, name: &ast::Ident) -> Option<ir::Integrator> {
-    match name.name.as_str() {
-        "stiff" => Some(ir::Integrator::Stiff),
-        "rk4" => Some(ir::Integrator::Rk4),
-        "dopri" => Some(ir::Integrator::DormandPrince),
-        other => {
-            let help = suggestion(other, ["stiff", "rk4", "dopri"])
-                .unwrap_or_else(|| "the integrators are stiff, rk4 and dopri".into());
-            cx.error(
-                Diagnostic::error("E0113", format!("unknown integrator `{other}`"))
-                    .with_primary(name.span, "not an integrator")
-                    .with_help(help),
-            );
-            None
-        }
-    }
+    let table = [
+        ("stiff", ir::Integrator::Stiff),
+        ("rk4", ir::Integrator::Rk4),
+        ("dopri", ir::Integrator::DormandPrince),
+    ];
+    let error = (
+        "E0113",
+        "integrator",
+        "not an integrator",
+        "the integrators are stiff, rk4 and dopri",
+    );
+    keyword(cx, name, &table, error)
 }
 
 /// The total work of the scenario (issue 14 item 3): every run's samples are kept for the
