@@ -10,6 +10,8 @@
 use crate::diag::Span;
 use num_rational::BigRational;
 
+mod constants;
+
 /// A whole checked `.rt` file: one model, its design options and its scenarios.
 #[derive(Clone, Debug)]
 pub struct Spec {

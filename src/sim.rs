@@ -951,9 +951,11 @@ const MAX_FINITE_CHECK_POINTS: usize = 512;
 /// evaluate it (as written: no reassociation, no cancellation), is not finite at the
 /// operating point for one of the parameter vectors `points` (issue 18 item 4): the value
 /// of a `der` equation, its derivative with respect to a state or the input, or the output.
-/// Such a spec can be exact to the derivation, which simplifies `1e200 * q * 1e200 / 1e200`
-/// to `1e200 * q`, and still overflow in floating point; without this the simulator would
-/// fail later with a misleading message, and the generated plant would compute inf or NaN.
+/// Such a spec can be exact to the derivation, which cancels `exp(800 * q) / exp(800 * q)`,
+/// and still overflow in floating point; without this the simulator would fail later with a
+/// misleading message, and the generated plant would compute inf or NaN. (Constant factors
+/// that overflow as written, `1e200 * q * 1e200 / 1e200`, never get here: the checked model
+/// holds them combined exactly, `ir::Model::combine_constant_factors`.)
 /// Evaluated with the standard library's functions ([`Math::STD`]), as `robc simulate` and
 /// the generated plant are.
 pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnostic> {
@@ -1029,8 +1031,9 @@ pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnosti
                  simulator and the generated plant evaluate it in f64 as written",
             )
             .with_help(
-                "combine or reorder the constants so that no intermediate value exceeds about \
-                 1e308 (or rescale the model)",
+                "rewrite the expression so that no intermediate value exceeds about 1e308, or \
+                 rescale the model (robc combines constant factors exactly by itself, but not \
+                 functions such as exp(800 * q))",
             ),
         );
     }

@@ -370,8 +370,9 @@ pub static REGISTRY: &[CodeInfo] = &[
                       parameter's interval. The same code names a `der` equation, a linear \
                       entry or the output that is not finite at the operating point when \
                       evaluated in f64 as written (the simulator and the generated plant do \
-                      not simplify: `1e200 * q * 1e200 / 1e200` overflows although its exact \
-                      value does not); `robc check` finds it for every scenario's runs, code \
+                      not simplify: `exp(800 * q) / exp(800 * q)` overflows although its exact \
+                      value is 1; constant factors, as in `1e200 * q * 1e200 / 1e200`, robc \
+                      combines exactly when they would overflow as written); `robc check` finds it for every scenario's runs, code \
                       generation at the nominal point and the corners of Q.",
     },
     CodeInfo {

@@ -81,7 +81,7 @@ impl Checker {
         if nonlinear.is_none() && linear.is_none() {
             return None;
         }
-        Some(ir::Model {
+        let mut model = ir::Model {
             name: m.name.name.clone(),
             title: m.title.as_ref().map(|t| t.value.clone()),
             span: m.span,
@@ -94,7 +94,11 @@ impl Checker {
             lets,
             nonlinear,
             linear,
-        })
+        };
+        // The numeric stages compute in f64 as written; where that overflows in the
+        // constants alone, they compute from the exactly combined constant instead.
+        model.combine_constant_factors();
+        Some(model)
     }
 
     /// Declares every name first, so that lets, `der` equations and the output may refer

@@ -1,0 +1,299 @@
+//! Constant factors combined exactly where f64 cannot hold them as written (issue 18 item 4).
+//!
+//! The derivation computes exactly, so `1e200 * q * 1e200 / 1e200 / 1e200` is q to it; the
+//! simulator and the generated plant compute in f64 as written, where the second product is
+//! already infinite. [`Model::combine_constant_factors`] rewrites such a product once, in
+//! the checked model, so that every numeric consumer (the expression compiler, code
+//! generation, the finite-value check) computes from the same exactly simplified form: the
+//! product of its constant factors, taken exactly and rounded once, times the product's
+//! other factors as written. A product whose constants stay within f64 as written is left
+//! alone, so that its bits (and the generated code's text) do not change.
+
+use super::{BinOp, Expr, ExprKind, Model};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+
+/// Largest numerator or denominator, in bits, of a constant or of a partial product of
+/// constants robc forms exactly here (f64 spans 2^-1074 to 2^1024; the margin lets a product
+/// pass through 1e-1400 on its way back into range). Beyond it the product is left as
+/// written, so the cost stays bounded.
+const MAX_BITS: u64 = 1 << 16;
+
+/// Largest |exponent| a factor can reach through nested integer powers (`((c x)^64)^64`).
+const MAX_EXPONENT: i64 = 4096;
+
+impl Model {
+    /// Rewrites every product (`*`, `/`, unary minus and integer powers over them) of the
+    /// model's lets, `der` equations, linear form, operating point and output whose constant
+    /// factors, multiplied as written in f64, overflow or underflow, when their exact product
+    /// is a normal f64: the product becomes that constant, rounded once, times the product
+    /// of its other factors in their written order. The exact value of every expression is
+    /// unchanged.
+    pub fn combine_constant_factors(&mut self) {
+        let consts: Vec<BigRational> = self.consts.iter().map(|c| c.value.clone()).collect();
+        let cx = Combiner { consts: &consts };
+        let mut exprs: Vec<&mut Expr> = Vec::new();
+        exprs.extend(self.lets.iter_mut().map(|l| &mut l.expr));
+        if let Some(nl) = &mut self.nonlinear {
+            exprs.extend(nl.der.iter_mut());
+            let op = &mut nl.operating_point;
+            exprs.extend(op.states.iter_mut());
+            exprs.push(&mut op.input);
+            exprs.extend(op.disturbances.iter_mut());
+        }
+        if let Some(lin) = &mut self.linear {
+            exprs.extend(lin.a.iter_mut().flatten());
+            exprs.extend(lin.b.iter_mut());
+            exprs.extend(lin.c.iter_mut());
+        }
+        exprs.push(&mut self.output.expr);
+        for e in exprs {
+            cx.rewrite(e);
+        }
+    }
+}
+
+struct Combiner<'a> {
+    consts: &'a [BigRational],
+}
+
+impl Combiner<'_> {
+    /// Rewrites `e` in place: the product at its top if it needs it, else its children.
+    fn rewrite(&self, e: &mut Expr) {
+        if !is_product(e) {
+            return self.rewrite_children(e);
+        }
+        let Some(c) = self.needed_constant(e) else {
+            return self.rewrite_factors(e);
+        };
+        let span = e.span;
+        let constant = Expr {
+            kind: ExprKind::Num(c),
+            span,
+        };
+        *e = match self.ones_for_constants(e) {
+            None => constant,
+            Some(rest) => Expr {
+                kind: ExprKind::Binary(BinOp::Mul, Box::new(constant), Box::new(rest)),
+                span,
+            },
+        };
+    }
+
+    /// Recurses into the factors of a product that is left as written.
+    fn rewrite_factors(&self, e: &mut Expr) {
+        match &mut e.kind {
+            ExprKind::Binary(BinOp::Mul | BinOp::Div, a, b) => {
+                self.rewrite_factors(a);
+                self.rewrite_factors(b);
+            }
+            ExprKind::Neg(a) => self.rewrite_factors(a),
+            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+                self.rewrite_factors(a)
+            }
+            _ => self.rewrite_children(e),
+        }
+    }
+
+    fn rewrite_children(&self, e: &mut Expr) {
+        match &mut e.kind {
+            ExprKind::Deg(a) | ExprKind::Neg(a) => self.rewrite(a),
+            ExprKind::Binary(_, a, b) => {
+                self.rewrite(a);
+                self.rewrite(b);
+            }
+            ExprKind::Call(_, args) => args.iter_mut().for_each(|a| self.rewrite(a)),
+            _ => {}
+        }
+    }
+
+    /// The exact product of the constant factors of the product `e`, when multiplying them
+    /// as written leaves the range of normal f64 numbers and the exact product is inside it.
+    fn needed_constant(&self, e: &Expr) -> Option<BigRational> {
+        if self.partial_products_stay_normal(e) {
+            return None;
+        }
+        let mut factors = Vec::new();
+        self.factors(e, 1, &mut factors)?;
+        let mut product = BigRational::one();
+        for (v, power) in &factors {
+            if v.is_zero() || bits(v).saturating_mul(power.unsigned_abs()) > MAX_BITS {
+                return None;
+            }
+            product *= num_traits::pow::Pow::pow(v, i32::try_from(*power).ok()?);
+            if bits(&product) > MAX_BITS {
+                return None;
+            }
+        }
+        is_normal(product.to_f64()?).then_some(product)
+    }
+
+    /// Collects the constant factors of the product `e` with their exponents; None when an
+    /// exponent is out of bounds.
+    fn factors(&self, e: &Expr, power: i64, out: &mut Vec<(BigRational, i64)>) -> Option<()> {
+        if power.abs() > MAX_EXPONENT {
+            return None;
+        }
+        match &e.kind {
+            ExprKind::Binary(BinOp::Mul, a, b) => {
+                self.factors(a, power, out)?;
+                self.factors(b, power, out)
+            }
+            ExprKind::Binary(BinOp::Div, a, b) => {
+                self.factors(a, power, out)?;
+                self.factors(b, -power, out)
+            }
+            ExprKind::Neg(a) => {
+                out.push((-BigRational::one(), power));
+                self.factors(a, power, out)
+            }
+            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+                let k = integer_exponent(k)?;
+                self.factors(a, power.checked_mul(k)?, out)
+            }
+            _ => {
+                if let Some(v) = self.exact(e) {
+                    out.push((v, power));
+                }
+                Some(())
+            }
+        }
+    }
+
+    /// Whether every intermediate product of `e`, computed as written with every factor
+    /// that is not constant taken as 1, stays a normal f64 (exactly what the compiled
+    /// program computes when those factors are 1, up to the rounding of each step, which
+    /// does not move a value across the range's ends by more than an ulp).
+    fn partial_products_stay_normal(&self, e: &Expr) -> bool {
+        fn walk(cx: &Combiner, e: &Expr) -> Option<BigRational> {
+            let v = match &e.kind {
+                ExprKind::Binary(BinOp::Mul, a, b) => walk(cx, a)? * walk(cx, b)?,
+                ExprKind::Binary(BinOp::Div, a, b) => walk(cx, a)? / walk(cx, b)?,
+                ExprKind::Neg(a) => -walk(cx, a)?,
+                ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+                    let k = i32::try_from(integer_exponent(k)?).ok()?;
+                    let a = walk(cx, a)?;
+                    if bits(&a).saturating_mul(u64::from(k.unsigned_abs())) > MAX_BITS {
+                        return None;
+                    }
+                    num_traits::pow::Pow::pow(&a, k)
+                }
+                _ => match cx.exact(e) {
+                    Some(v) if v.is_zero() => return None,
+                    Some(v) => v,
+                    None => BigRational::one(),
+                },
+            };
+            (bits(&v) <= MAX_BITS && v.to_f64().is_some_and(is_normal)).then_some(v)
+        }
+        walk(self, e).is_some()
+    }
+
+    /// `e` without the constant factors of its product and its signs (both are in the
+    /// combined constant): a constant divisor disappears, a constant dividend becomes 1;
+    /// None when every factor is constant.
+    fn ones_for_constants(&self, e: &Expr) -> Option<Expr> {
+        let one = || Expr {
+            kind: ExprKind::Num(BigRational::one()),
+            span: e.span,
+        };
+        let kind = match &e.kind {
+            ExprKind::Binary(op @ (BinOp::Mul | BinOp::Div), a, b) => {
+                match (self.ones_for_constants(a), self.ones_for_constants(b), op) {
+                    (None, None, _) => return None,
+                    (Some(a), None, _) => return Some(a),
+                    (None, Some(b), BinOp::Mul) => return Some(b),
+                    (a, b, _) => ExprKind::Binary(
+                        *op,
+                        Box::new(a.unwrap_or_else(one)),
+                        Box::new(b.unwrap_or_else(one)),
+                    ),
+                }
+            }
+            ExprKind::Neg(a) => return self.ones_for_constants(a),
+            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+                ExprKind::Binary(BinOp::Pow, Box::new(self.ones_for_constants(a)?), k.clone())
+            }
+            _ if self.exact(e).is_some() => return None,
+            _ => {
+                let mut other = e.clone();
+                self.rewrite_children(&mut other);
+                return Some(other);
+            }
+        };
+        Some(Expr { kind, span: e.span })
+    }
+
+    /// The exact value of a constant expression of numbers and constants (+, -, *, /,
+    /// integer powers); None for anything else or a value too large to matter.
+    fn exact(&self, e: &Expr) -> Option<BigRational> {
+        let v = match &e.kind {
+            ExprKind::Num(v) => v.clone(),
+            ExprKind::Const(i) => self.consts.get(*i)?.clone(),
+            ExprKind::Neg(a) => -self.exact(a)?,
+            ExprKind::Binary(op, a, b) => {
+                let a = self.exact(a)?;
+                match op {
+                    BinOp::Add => a + self.exact(b)?,
+                    BinOp::Sub => a - self.exact(b)?,
+                    BinOp::Mul => a * self.exact(b)?,
+                    BinOp::Div => {
+                        let b = self.exact(b)?;
+                        if b.is_zero() {
+                            return None;
+                        }
+                        a / b
+                    }
+                    BinOp::Pow => {
+                        let k = i32::try_from(integer_exponent(b)?).ok()?;
+                        if (a.is_zero() && k < 0)
+                            || bits(&a).saturating_mul(u64::from(k.unsigned_abs())) > MAX_BITS
+                        {
+                            return None;
+                        }
+                        num_traits::pow::Pow::pow(&a, k)
+                    }
+                }
+            }
+            _ => return None,
+        };
+        (bits(&v) <= MAX_BITS).then_some(v)
+    }
+}
+
+fn is_product(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Binary(BinOp::Mul | BinOp::Div, ..) | ExprKind::Neg(_) => true,
+        ExprKind::Binary(BinOp::Pow, _, k) => integer_exponent(k).is_some(),
+        _ => false,
+    }
+}
+
+/// The exponent of `x ^ k` when k is a literal integer of at most 64 in magnitude (the
+/// powers the expression compiler computes with `powi`).
+fn integer_exponent(k: &Expr) -> Option<i64> {
+    let v = match &k.kind {
+        ExprKind::Num(v) => v.clone(),
+        ExprKind::Neg(a) => match &a.kind {
+            ExprKind::Num(v) => -v.clone(),
+            _ => return None,
+        },
+        _ => return None,
+    };
+    if !v.is_integer() || v.abs() > BigRational::from_integer(BigInt::from(64)) {
+        return None;
+    }
+    v.to_integer().to_i64()
+}
+
+fn bits(v: &BigRational) -> u64 {
+    v.numer().bits().max(v.denom().bits())
+}
+
+fn is_normal(v: f64) -> bool {
+    v.is_finite() && v.abs() >= f64::MIN_POSITIVE
+}
+
+#[cfg(test)]
+mod tests;
