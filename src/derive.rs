@@ -513,7 +513,7 @@ fn equilibrium_warnings(
             .with_secondary(nl.operating_point.span, "the operating point")
             .with_note(format!(
                 "der {state} there: {}",
-                ctx.print(&r, Style::Plain)
+                ctx.print_brief(&r, Style::Plain)
             ))
             .with_help(
                 "choose states, input and disturbances at which every `der` is zero; robc \
@@ -784,10 +784,10 @@ fn check_agreement(
             .with_note(format!(
                 "the Jacobian of the nonlinear model at the operating point gives {lin_val:.6e}{at_s}"
             ))
-            .with_note(format!("linearised: {}", ctx.print(&xv, Style::Plain)))
+            .with_note(format!("linearised: {}", ctx.print_brief(&xv, Style::Plain)))
             .with_note(format!(
                 "difference (linearised - given): {}",
-                ctx.print(&diff, Style::Plain)
+                ctx.print_brief(&diff, Style::Plain)
             ));
         if let Some(bound) = how {
             diag = diag.with_note(format!(

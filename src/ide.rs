@@ -840,7 +840,7 @@ pub fn derived_rows(d: &derive::Derivation, spec: &ir::Spec) -> Vec<String> {
                 if p.is_zero() {
                     continue;
                 }
-                let entry = d.ctx.print(p, Style::Decimal);
+                let entry = d.ctx.print_brief(p, Style::Decimal);
                 md.push_str(&format!(
                     "{}({entry}) {var}",
                     if first { " " } else { "\n     + " }

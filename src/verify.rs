@@ -338,30 +338,40 @@ pub fn prove_hurwitz(
         opts,
         "the coefficient enclosure stayed non-Hurwitz",
         &|b| {
-            plant.enclose(b).is_some_and(|(a, bt)| {
+            Some(plant.enclose(b).is_some_and(|(a, bt)| {
                 kharitonov_hurwitz(&closed_loop_charpoly_interval(&a, &bt, &f_iv))
-            })
+            }))
         },
     )
 }
 
-/// The branch and bound shared by both proofs: a box is done when `box_ok` proves it;
-/// otherwise its centre is checked for a counterexample (an eigenvalue of A~ + b~ f with
-/// positive real part) and it is bisected, up to the depth and box limits.
+/// The branch and bound shared by both proofs: a box is done when `box_ok` proves it
+/// (`Some(true)`); otherwise its centre is checked for a counterexample (an eigenvalue of
+/// A~ + b~ f with positive real part) and it is bisected, up to the depth and box limits.
+/// `box_ok` gives None when the proof's work budget is spent: the proof is then undecided.
 pub(crate) fn subdivide(
     plant: &dyn ClosedLoopPlant,
     f: &[f64],
     q: &IntervalBox,
     opts: &Options,
     failure: &str,
-    box_ok: &dyn Fn(&IntervalBox) -> bool,
+    box_ok: &dyn Fn(&IntervalBox) -> Option<bool>,
 ) -> Proof {
     let mut stack = vec![(q.clone(), 0u32)];
     let mut boxes = 0usize;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        if box_ok(&b) {
-            continue;
+        match box_ok(&b) {
+            Some(true) => continue,
+            Some(false) => {}
+            None => {
+                return Proof::Undecided {
+                    q: b.midpoint(),
+                    reason: format!(
+                        "{failure}: the proof's work budget ran out after {boxes} boxes"
+                    ),
+                };
+            }
         }
         let mid = b.midpoint();
         let sa = abscissa(&eigenvalues(plant, f, &mid));

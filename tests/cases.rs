@@ -413,12 +413,6 @@ const EXEMPT: &[(&str, &str, &str)] = &[
         "no test",
     ),
     (
-        "E0408",
-        "synthesis only returns designs it has certified itself, so an uncertified design needs \
-         gains that synthesis did not choose",
-        "src/verify/tests.rs: a_gain_that_destabilises_part_of_q_gets_a_counterexample",
-    ),
-    (
         "E0410",
         "the synthesis's work budget is about 20 s of a release build; a spec that spends it \
          takes minutes in the debug build the cases run in",

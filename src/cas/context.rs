@@ -94,6 +94,10 @@ fn without_one(m: &Mono, i: usize) -> Mono {
 /// The printed form of each (variable, style) met in one call of the printer.
 type PrintMemo = HashMap<(Var, Style), String>;
 
+/// Characters of a whole printed form that messages and the report show
+/// ([`Context::print_brief`]).
+pub const PRINT_BRIEF: usize = 2000;
+
 /// Characters of an atom's argument printed before the rest is elided as ` ...`.
 pub const PRINT_ARGUMENT: usize = 400;
 
@@ -881,6 +885,22 @@ impl Context {
                 apply_interval(*f, &a).map_err(|d| (w, d))
             }
         }
+    }
+
+    /// [`Context::print`] for messages and the report: a form longer than [`PRINT_BRIEF`]
+    /// shows its first half and its length (issue 18 item 5: deeply nested lets give forms
+    /// of tens of thousands of characters, which made reports hundreds of kilobytes and
+    /// diagnostics unreadable). The JSON keeps every form whole.
+    pub fn print_brief(&self, p: &Poly, style: Style) -> String {
+        let text = self.print(p, style);
+        if text.len() <= PRINT_BRIEF {
+            return text;
+        }
+        let mut end = PRINT_BRIEF / 2;
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        format!("{} ... ({} characters in all)", &text[..end], text.len())
     }
 
     /// Prints `p` in the given style. Terms are ordered by descending degree, then by the

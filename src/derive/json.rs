@@ -53,27 +53,6 @@ pub fn to_json(d: &Derivation) -> Value {
     })
 }
 
-/// Longest printed form of one entry in the report; `--emit json` keeps every form whole.
-const REPORT_ENTRY_CHARS: usize = 2000;
-
-/// `text` as the report shows it: whole up to [`REPORT_ENTRY_CHARS`], else its beginning and
-/// how much was left out (issue 18 item 5: a model of deeply nested lets gives entries of
-/// tens of thousands of characters, which made the report hundreds of kilobytes).
-fn shown(text: String) -> String {
-    if text.len() <= REPORT_ENTRY_CHARS {
-        return text;
-    }
-    let mut end = REPORT_ENTRY_CHARS / 2;
-    while !text.is_char_boundary(end) {
-        end -= 1;
-    }
-    format!(
-        "{} ... ({} characters in all; `--emit json` has the whole form)",
-        &text[..end],
-        text.len()
-    )
-}
-
 /// The human-readable derivation section of the report.
 pub fn report(d: &Derivation) -> String {
     use std::fmt::Write;
@@ -110,7 +89,7 @@ pub fn report(d: &Derivation) -> String {
             .a
             .row(i)
             .iter()
-            .map(|p| shown(d.ctx.print(p, Style::Decimal)))
+            .map(|p| d.ctx.print_brief(p, Style::Decimal))
             .collect();
         let _ = writeln!(s, "  A[{}] = [{}]", i + 1, row.join(", "));
     }
@@ -118,13 +97,13 @@ pub fn report(d: &Derivation) -> String {
         .numeric
         .b
         .iter()
-        .map(|p| shown(d.ctx.print(p, Style::Decimal)))
+        .map(|p| d.ctx.print_brief(p, Style::Decimal))
         .collect();
     let c: Vec<String> = d
         .numeric
         .c
         .iter()
-        .map(|p| shown(d.ctx.print(p, Style::Decimal)))
+        .map(|p| d.ctx.print_brief(p, Style::Decimal))
         .collect();
     let _ = writeln!(s, "  b = [{}]\n  c = [{}]", b.join(", "), c.join(", "));
     let _ = writeln!(s, "\nOpen loop det(sI - A), s^{} first:", d.n);
@@ -133,8 +112,8 @@ pub fn report(d: &Derivation) -> String {
             s,
             "  s^{}: {}    = {}",
             d.n - k,
-            shown(d.ctx.print(p, Style::Plain)),
-            shown(d.ctx.print(&d.numeric.open_loop[k], Style::Decimal))
+            d.ctx.print_brief(p, Style::Plain),
+            d.ctx.print_brief(&d.numeric.open_loop[k], Style::Decimal)
         );
     }
     let _ = writeln!(s, "\nA** (rows s^{nn} .. s^0; columns 1, f_1 .. f_{nn}):");
@@ -150,8 +129,9 @@ pub fn report(d: &Derivation) -> String {
             let _ = writeln!(
                 s,
                 "    [{i},{j}] {}\n          = {}  (nominal {:.6})",
-                shown(d.ctx.print(d.symbolic.a_star_star.get(i, j), Style::Plain)),
-                shown(d.ctx.print(p, Style::Decimal)),
+                d.ctx
+                    .print_brief(d.symbolic.a_star_star.get(i, j), Style::Plain),
+                d.ctx.print_brief(p, Style::Decimal),
                 vals[i * (nn + 1) + j]
             );
         }

@@ -493,7 +493,8 @@ pub static REGISTRY: &[CodeInfo] = &[
                       could not prove that det(sI - A~(q) - b~(q) f) is Hurwitz for every q in \
                       Q. Either a counterexample q was found (the closed loop is unstable \
                       there) or the interval proof stayed undecided within its subdivision \
-                      limit; the message says which, and where.",
+                      limit or its work budget (docs/language.md, Limits); the message says \
+                      which, and where.",
     },
     CodeInfo {
         code: "E0420",

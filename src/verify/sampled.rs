@@ -775,7 +775,28 @@ pub trait SampledPlant: ClosedLoopPlant {
         q: &IntervalBox,
         p: usize,
     ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)>;
+
+    /// [`SampledPlant::enclose_derivative`] for every parameter, in order. A plant whose
+    /// derivatives come from one evaluation gives them all from it.
+    fn enclose_derivatives(&self, q: &IntervalBox) -> Option<Vec<Derivative>> {
+        (0..q.dim())
+            .map(|p| self.enclose_derivative(q, p))
+            .collect()
+    }
+
+    /// The operations of one box's enclosures (A~ and b~ on the box and at its centre, and
+    /// their derivatives), for the proof's work budget ([`SAMPLED_WORK`]).
+    fn box_cost(&self) -> u64 {
+        1
+    }
 }
+
+/// The enclosure operations the sampled-data proofs of one compile may spend at most:
+/// with [`SampledPlant::box_cost`] it bounds their boxes, so that a plant whose A~ is a
+/// polynomial of tens of thousands of terms (deeply nested lets in several parameters)
+/// costs seconds, not minutes (issue 18 items 5 and 6). Every example's proofs stay far
+/// within it (their boxes are bounded by [`PERIOD_PROOF_BOXES`] and `max_boxes` first).
+pub const SAMPLED_WORK: u64 = 100_000_000;
 
 /// Whether the Schur conditions are proven positive on the box: by their natural interval
 /// extension; else by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of each
@@ -811,10 +832,7 @@ fn box_proven(
     };
     let mut coef_mv = w_polynomial(&centre_delta, m);
     let mut mv: Vec<Interval> = routh_column(&coef_mv);
-    let Some(derivs) = (0..b.dim())
-        .map(|p| plant.enclose_derivative(b, p))
-        .collect::<Option<Vec<_>>>()
-    else {
+    let Some(derivs) = plant.enclose_derivatives(b) else {
         return false;
     };
     // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
@@ -878,7 +896,8 @@ fn kharitonov(coefs: &[Interval]) -> bool {
 }
 
 /// A derivative of A~ and one of b~ along one parameter, over a box.
-type Derivative = (Vec<Vec<Interval>>, Vec<Interval>);
+/// (d A~ / d q_p, d b~ / d q_p) enclosed over a box, for one parameter p.
+pub type Derivative = (Vec<Vec<Interval>>, Vec<Interval>);
 
 /// Per quantity (a Schur condition, or a coefficient of q(w)), one enclosure of its
 /// derivative per parameter.
@@ -1347,6 +1366,25 @@ impl SampledPlant for DerivedSampledPlant<'_> {
         let b = part.split_off(n * n);
         Some((part.chunks(n).map(<[Interval]>::to_vec).collect(), b))
     }
+
+    fn enclose_derivatives(&self, q: &IntervalBox) -> Option<Vec<Derivative>> {
+        let n = self.dim();
+        let all = self.derivatives.as_ref()?.eval_interval(&q.0).ok()?;
+        let per = n * n + n;
+        (0..q.dim())
+            .map(|p| {
+                let mut part = all.get(p * per..(p + 1) * per)?.to_vec();
+                let b = part.split_off(n * n);
+                Some((part.chunks(n).map(<[Interval]>::to_vec).collect(), b))
+            })
+            .collect()
+    }
+
+    fn box_cost(&self) -> u64 {
+        let tilde = self.plant.derivation.a_tilde_eval.cost();
+        let derivatives = self.derivatives.as_ref().map_or(0, Compiled::cost);
+        2 * tilde + derivatives
+    }
 }
 
 /// The sampled-data stage of the pipeline: certifies gains f of a derivation for the
@@ -1355,15 +1393,13 @@ impl SampledPlant for DerivedSampledPlant<'_> {
 pub fn certify(d: &Derivation, gains: &[f64], timing: Option<Timing>) -> SampledCertificate {
     let plant = DerivedSampledPlant::new(d);
     let names: Vec<String> = d.uncertain.iter().map(|p| p.name.clone()).collect();
-    let mut c = verify(
-        &plant,
-        d.r,
-        gains,
-        timing,
-        &d.q_box(),
-        &names,
-        &Options::default(),
-    );
+    let defaults = Options::default();
+    let within_work = usize::try_from(SAMPLED_WORK / plant.box_cost().max(1)).unwrap_or(usize::MAX);
+    let opts = Options {
+        max_boxes: defaults.max_boxes.min(within_work.max(1)),
+        ..defaults
+    };
+    let mut c = verify(&plant, d.r, gains, timing, &d.q_box(), &names, &opts);
     // Reported points lie in Q as the spec states it (Derivation::clamp_into_q).
     d.clamp_into_q(&mut c.worst_at);
     if let Some(SampledProof::Counterexample { q, .. } | SampledProof::Undecided { q, .. }) =

@@ -111,8 +111,12 @@ impl CompiledConditions<'_> {
     }
 
     /// Lower bounds of every condition on the box (mean-value form intersected with the
-    /// natural extension); None on a domain error.
-    fn lower_bounds(&self, q: &IntervalBox) -> Option<Vec<f64>> {
+    /// natural extension); None on a domain error. Adds the operations spent to `spent`
+    /// (the compiled programs' [`Compiled::cost`]): the gradient of conditions over deeply
+    /// nested functions of q can be far larger than the conditions themselves.
+    fn lower_bounds(&self, q: &IntervalBox, spent: &std::cell::Cell<u64>) -> Option<Vec<f64>> {
+        let charge = |c: &Compiled| spent.set(spent.get().saturating_add(c.cost()));
+        charge(&self.values);
         let natural = self.values.eval_interval(&q.0).ok()?;
         if natural.iter().all(|i| i.lo > 0.0) {
             return Some(natural.iter().map(|i| i.lo).collect());
@@ -120,6 +124,8 @@ impl CompiledConditions<'_> {
         let Some(g) = self.gradient() else {
             return Some(natural.iter().map(|i| i.lo).collect());
         };
+        charge(g);
+        charge(&self.values);
         let Ok(grad) = g.eval_interval(&q.0) else {
             return Some(natural.iter().map(|i| i.lo).collect());
         };
@@ -206,6 +212,7 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         max_boxes: box_budget(terms, q, opts.max_boxes),
         ..*opts
     };
+    let spent = std::cell::Cell::new(0u64);
     subdivide(
         &plant,
         f,
@@ -213,8 +220,13 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         &opts,
         "a Lienard-Chipart condition stayed unproven",
         &|b| {
-            cc.lower_bounds(b)
-                .is_some_and(|lb| lb.iter().all(|&x| x > 0.0))
+            if spent.get() > SYMBOLIC_WORK {
+                return None;
+            }
+            let proven = cc
+                .lower_bounds(b, &spent)
+                .is_some_and(|lb| lb.iter().all(|&x| x > 0.0));
+            Some(proven)
         },
     )
 }

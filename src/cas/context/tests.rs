@@ -336,3 +336,24 @@ proptest::proptest! {
         proptest::prop_assert_eq!(by_share, expanded);
     }
 }
+
+/// Messages and the report show a long form's beginning and its length; `print` keeps it
+/// whole (the JSON's form), and a short form is the same either way.
+#[test]
+fn brief_forms_keep_the_beginning_and_say_the_length() {
+    let (ctx, x, y) = setup();
+    let short = x.add(&y);
+    assert_eq!(
+        ctx.print_brief(&short, Style::Plain),
+        ctx.print(&short, Style::Plain)
+    );
+    let long = (0..400).fold(Poly::zero(), |acc, k| acc.add(&x.pow(k).mul(&y)));
+    let whole = ctx.print(&long, Style::Plain);
+    assert!(whole.len() > PRINT_BRIEF, "{}", whole.len());
+    let brief = ctx.print_brief(&long, Style::Plain);
+    let head = &whole[..PRINT_BRIEF / 2];
+    assert_eq!(
+        brief,
+        format!("{head} ... ({} characters in all)", whole.len())
+    );
+}
