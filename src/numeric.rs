@@ -12,6 +12,7 @@
 //! its companion matrix (what `numpy.roots` and MATLAB's `roots` compute).
 
 pub mod math;
+pub mod parallel;
 pub mod sort;
 
 /// The largest dimension handled on the stack; larger problems use a heap buffer.

@@ -48,15 +48,53 @@ pub fn check(
     scenario: &Scenario,
     options: &SimOptions,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
+    let threads = crate::numeric::parallel::threads(run_points(&spec.model, scenario).len());
+    check_on(spec, gains, scenario, options, threads)
+}
+
+/// [`check`] on up to `threads` threads.
+fn check_on(
+    spec: &Spec,
+    gains: &[f64],
+    scenario: &Scenario,
+    options: &SimOptions,
+    threads: usize,
+) -> Result<Vec<LimitCheck>, Diagnostics> {
     let jacobians = plant::Jacobians::new(options.math.table(), &spec.model);
-    check_until(
-        spec,
-        gains,
-        scenario,
-        options,
-        jacobians.as_ref(),
-        &mut |_| true,
-    )
+    let points = run_points(&spec.model, scenario);
+    if threads <= 1 {
+        return check_until(
+            spec,
+            gains,
+            scenario,
+            options,
+            jacobians.as_ref(),
+            &mut |_| true,
+        );
+    }
+    // The runs are independent: simulated on several cores, each as it would be alone, and
+    // collected in run order (the first failing run's diagnostics, as sequentially).
+    validate(spec, scenario).map_err(|d| vec![d])?;
+    let free = unlimited(scenario);
+    let runs = crate::numeric::parallel::map(&points, threads, |(label, params)| {
+        run_peaks_of(
+            spec,
+            gains,
+            scenario,
+            &free,
+            label,
+            params,
+            options,
+            jacobians.as_ref(),
+            None,
+            Law::AsDeclared,
+        )
+    });
+    let mut out = Vec::new();
+    for run in runs {
+        out.extend(run?.checks);
+    }
+    Ok(out)
 }
 
 /// [`check`] with the model's Jacobian programs compiled beforehand (`None` for a model
@@ -736,4 +774,29 @@ pub fn view(spec: &Spec, limits: &[ScenarioLimits]) -> Vec<crate::view::Scenario
                 .collect(),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The runs simulated on several threads give the checks of one thread, bit for bit and
+    /// in run order (examples/f16.rt: three runs of the paper's scenario).
+    #[test]
+    fn threads_do_not_change_the_checks() {
+        let source = std::fs::read_to_string("examples/f16.rt").expect("the F-16 example");
+        let spec = crate::check(&source).expect("it checks");
+        let gains = [4450.0, 2250.0, 0.0, -300.0];
+        let options = SimOptions {
+            math: MathLib::Portable,
+            ..SimOptions::default()
+        };
+        let scenario = &spec.scenarios[0];
+        let one = check_on(&spec, &gains, scenario, &options, 1).expect("simulates");
+        assert_eq!(one.len(), 3, "{one:?}");
+        for threads in [2, 3] {
+            let many = check_on(&spec, &gains, scenario, &options, threads).expect("simulates");
+            assert_eq!(format!("{many:?}"), format!("{one:?}"), "{threads} threads");
+        }
+    }
 }
