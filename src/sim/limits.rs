@@ -363,10 +363,7 @@ pub fn has_limits(spec: &Spec) -> bool {
 /// [`SimOptions`]: the scenario's integrator at its default tolerances), a verdict of the
 /// compile: with the portable functions ([`MathLib::Portable`]), the same on every platform.
 pub fn check_all(spec: &Spec, gains: &[f64]) -> Result<Vec<ScenarioLimits>, Diagnostics> {
-    let options = SimOptions {
-        math: MathLib::Portable,
-        ..SimOptions::default()
-    };
+    let options = check_options();
     let mut out = Vec::new();
     for scenario in spec
         .scenarios
@@ -379,6 +376,15 @@ pub fn check_all(spec: &Spec, gains: &[f64]) -> Result<Vec<ScenarioLimits>, Diag
         });
     }
     Ok(out)
+}
+
+/// The simulation options of the compile's limit check ([`check_all`]): the defaults (the
+/// spec's integrator and tolerances) with the portable maths, the same bits everywhere.
+fn check_options() -> SimOptions {
+    SimOptions {
+        math: MathLib::Portable,
+        ..SimOptions::default()
+    }
 }
 
 /// During the eps search, a candidate must keep its peaks below this fraction of each bound:
@@ -787,10 +793,7 @@ mod tests {
         let source = std::fs::read_to_string("examples/f16.rt").expect("the F-16 example");
         let spec = crate::check(&source).expect("it checks");
         let gains = [4450.0, 2250.0, 0.0, -300.0];
-        let options = SimOptions {
-            math: MathLib::Portable,
-            ..SimOptions::default()
-        };
+        let options = check_options();
         let scenario = &spec.scenarios[0];
         let one = check_on(&spec, &gains, scenario, &options, 1).expect("simulates");
         assert_eq!(one.len(), 3, "{one:?}");
