@@ -1192,6 +1192,11 @@ fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings)
     let (code, what, t) = match f {
         Failure::Diverged { t } => ("E0501", "diverged", t),
         Failure::StepTooSmall { t } => ("E0502", "stalled: step size fell below round-off", t),
+        Failure::NotFinite { t } => (
+            "E0306",
+            "stopped: the model is not a finite number in floating point",
+            t,
+        ),
         Failure::Singular { t } => ("E0502", "stalled: singular iteration matrix", t),
         Failure::TooManySteps { t } => ("E0502", "stalled: too many steps", t),
         Failure::Stopped { t } => ("E0502", "stopped", t),
@@ -1219,6 +1224,16 @@ fn failure_diagnostic(f: Failure, scenario: &Scenario, label: &str, s: Settings)
             "the closed loop itself is unstable for these parameter values, or the limits or \
              the fault make it so; check the design's certificate and the scenario",
         ),
+        ("E0306", _) => d
+            .with_note(
+                "the state is finite there, but a `der` equation or its derivative evaluates \
+                 to inf or NaN in f64 as written (an intermediate value overflows)",
+            )
+            .with_help(
+                "rewrite the expression so that no intermediate value exceeds about 1e308, or \
+                 rescale the model (robc combines constant factors exactly by itself, but not \
+                 functions such as exp(800 * x))",
+            ),
         _ => d.with_help("loosen the tolerances or check the model for a singularity"),
     };
     d

@@ -372,8 +372,11 @@ pub static REGISTRY: &[CodeInfo] = &[
                       evaluated in f64 as written (the simulator and the generated plant do \
                       not simplify: `exp(800 * q) / exp(800 * q)` overflows although its exact \
                       value is 1; constant factors, as in `1e200 * q * 1e200 / 1e200`, robc \
-                      combines exactly when they would overflow as written); `robc check` finds it for every scenario's runs, code \
-                      generation at the nominal point and the corners of Q.",
+                      combines exactly when they would overflow as written); `robc check` \
+                      finds it for every scenario's runs, code generation at the nominal \
+                      point and the corners of Q, and a \
+                      simulation that meets such a value away from the operating point stops \
+                      with this code, naming the run and the time.",
     },
     CodeInfo {
         code: "E0307",

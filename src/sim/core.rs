@@ -1299,6 +1299,12 @@ pub enum Failure {
         /// Where the step would have started, seconds.
         t: f64,
     },
+    /// The model's derivatives or their Jacobian were not finite at a finite state (an
+    /// intermediate value overflowed in f64, as written): the implicit method cannot step.
+    NotFinite {
+        /// Where the step started, seconds.
+        t: f64,
+    },
     /// The iteration matrix of the implicit method was singular.
     Singular {
         /// Where the step started, seconds.
@@ -1952,6 +1958,10 @@ impl Stepper {
                 self.stats.rhs_evals += 1;
             }
             self.stats.jacobians += 1;
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            if !(finite(&self.f0[..n]) && finite(&self.jac[..n * n]) && finite(&self.ft[..n])) {
+                return Err(Failure::NotFinite { t });
+            }
         }
         let fac = 1.0 / (h * tab.gamma);
         for (l, j) in self.lu[..n * n].iter_mut().zip(&self.jac[..n * n]) {
