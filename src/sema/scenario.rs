@@ -318,90 +318,100 @@ fn disturbance(cx: &mut Checker, call: &SignalCall, duration: f64) -> Option<ir:
             start: v[3],
             stop: v[4],
         }),
-        "dryden" => {
-            let v = bind(
-                cx,
-                call,
-                &[
-                    req("sigma", Dim::Plain),
-                    req("length", Dim::Plain),
-                    req("airspeed", Dim::Plain),
-                    opt("seed", Dim::Plain, 0.0),
-                ],
-            )?;
-            let seed = v[3];
-            if !(seed >= 0.0 && seed.fract() == 0.0 && seed < 1.8e19) {
-                cx.error(out_of_range(
-                    call.span,
-                    "the Dryden seed",
-                    "a whole number >= 0",
-                ));
-                return None;
-            }
-            if v[1] <= 0.0 || v[2] <= 0.0 {
-                cx.error(out_of_range(
-                    call.span,
-                    "the Dryden length scale and airspeed",
-                    "positive numbers",
-                ));
-                return None;
-            }
-            Some(S::Dryden {
-                sigma: v[0],
-                length_scale: v[1],
-                airspeed: v[2],
-                seed: seed as u64,
-            })
-        }
-        "table" => {
-            let mut points = Vec::new();
-            let mut ok = true;
-            for a in &call.args {
-                match (&a.name, &a.value) {
-                    (None, ArgValue::Point(t, y, _)) => {
-                        let t = si(cx, t, Dim::Time);
-                        let y = si(cx, y, Dim::Angle);
-                        match (t, y) {
-                            (Some(t), Some(y)) => {
-                                if let Some(&(prev, _)) = points.last()
-                                    && t <= prev
-                                {
-                                    cx.error(out_of_range(
-                                        a.span,
-                                        "a table time",
-                                        "times in increasing order",
-                                    ));
-                                    ok = false;
-                                }
-                                points.push((t, y));
-                            }
-                            _ => ok = false,
-                        }
-                    }
-                    _ => {
-                        cx.error(
-                            Diagnostic::error("E0116", "`table` takes points `(t, v)`")
-                                .with_primary(a.span, "expected `(t, v)`")
-                                .with_help("write e.g. `table((0, 0), (1, 2.5), (3, 0))`"),
-                        );
-                        ok = false;
-                    }
-                }
-            }
-            if points.is_empty() && ok {
-                cx.error(
-                    Diagnostic::error("E0115", "`table` needs at least one point")
-                        .with_primary(call.span, "no points"),
-                );
-                ok = false;
-            }
-            ok.then_some(S::Table(points))
-        }
+        "dryden" => dryden(cx, call),
+        "table" => table(cx, call),
         _ => {
             unknown_shape(cx, call, DISTURBANCE_SHAPES, "disturbance shape");
             None
         }
     }
+}
+
+/// `dryden(sigma, length, airspeed, seed)`: positive length scale and airspeed, a whole
+/// seed (E0217 otherwise).
+fn dryden(cx: &mut Checker, call: &SignalCall) -> Option<ir::SignalShape> {
+    use ir::SignalShape as S;
+    let v = bind(
+        cx,
+        call,
+        &[
+            req("sigma", Dim::Plain),
+            req("length", Dim::Plain),
+            req("airspeed", Dim::Plain),
+            opt("seed", Dim::Plain, 0.0),
+        ],
+    )?;
+    let seed = v[3];
+    if !(seed >= 0.0 && seed.fract() == 0.0 && seed < 1.8e19) {
+        cx.error(out_of_range(
+            call.span,
+            "the Dryden seed",
+            "a whole number >= 0",
+        ));
+        return None;
+    }
+    if v[1] <= 0.0 || v[2] <= 0.0 {
+        cx.error(out_of_range(
+            call.span,
+            "the Dryden length scale and airspeed",
+            "positive numbers",
+        ));
+        return None;
+    }
+    Some(S::Dryden {
+        sigma: v[0],
+        length_scale: v[1],
+        airspeed: v[2],
+        seed: seed as u64,
+    })
+}
+
+/// `table((t, v), ...)`: at least one point (E0115), points only (E0116), times increasing
+/// (E0217).
+fn table(cx: &mut Checker, call: &SignalCall) -> Option<ir::SignalShape> {
+    use ir::SignalShape as S;
+    let mut points = Vec::new();
+    let mut ok = true;
+    for a in &call.args {
+        match (&a.name, &a.value) {
+            (None, ArgValue::Point(t, y, _)) => {
+                let t = si(cx, t, Dim::Time);
+                let y = si(cx, y, Dim::Angle);
+                match (t, y) {
+                    (Some(t), Some(y)) => {
+                        if let Some(&(prev, _)) = points.last()
+                            && t <= prev
+                        {
+                            cx.error(out_of_range(
+                                a.span,
+                                "a table time",
+                                "times in increasing order",
+                            ));
+                            ok = false;
+                        }
+                        points.push((t, y));
+                    }
+                    _ => ok = false,
+                }
+            }
+            _ => {
+                cx.error(
+                    Diagnostic::error("E0116", "`table` takes points `(t, v)`")
+                        .with_primary(a.span, "expected `(t, v)`")
+                        .with_help("write e.g. `table((0, 0), (1, 2.5), (3, 0))`"),
+                );
+                ok = false;
+            }
+        }
+    }
+    if points.is_empty() && ok {
+        cx.error(
+            Diagnostic::error("E0115", "`table` needs at least one point")
+                .with_primary(call.span, "no points"),
+        );
+        ok = false;
+    }
+    ok.then_some(S::Table(points))
 }
 
 /// Looks a scenario name up: E0105 if it does not exist, E0103 if it has another role.
