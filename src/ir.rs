@@ -10,8 +10,6 @@
 use crate::diag::Span;
 use num_rational::BigRational;
 
-mod constants;
-
 /// A whole checked `.rt` file: one model, its design options and its scenarios.
 #[derive(Clone, Debug)]
 pub struct Spec {

@@ -3,6 +3,7 @@
 //! order, design options and scenarios, and collects every error it finds in one run
 //! (language.md, "Errors the front end must report").
 
+mod constants;
 mod controller;
 mod design;
 mod exact;

@@ -955,7 +955,7 @@ const MAX_FINITE_CHECK_POINTS: usize = 512;
 /// and still overflow in floating point; without this the simulator would fail later with a
 /// misleading message, and the generated plant would compute inf or NaN. (Constant factors
 /// that overflow as written, `1e200 * q * 1e200 / 1e200`, never get here: the checked model
-/// holds them combined exactly, `ir::Model::combine_constant_factors`.)
+/// holds them combined exactly, sema's last model pass.)
 /// Evaluated with the standard library's functions ([`Math::STD`]), as `robc simulate` and
 /// the generated plant are.
 pub fn overflow_as_written(spec: &Spec, points: &[Vec<f64>]) -> Option<Diagnostic> {

@@ -97,7 +97,7 @@ impl Checker {
         };
         // The numeric stages compute in f64 as written; where that overflows in the
         // constants alone, they compute from the exactly combined constant instead.
-        model.combine_constant_factors();
+        super::constants::combine_constant_factors(&mut model);
         Some(model)
     }
 

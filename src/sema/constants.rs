@@ -2,17 +2,18 @@
 //!
 //! The derivation computes exactly, so `1e200 * q * 1e200 / 1e200 / 1e200` is q to it; the
 //! simulator and the generated plant compute in f64 as written, where the second product is
-//! already infinite. [`Model::combine_constant_factors`] rewrites such a product once, in
-//! the checked model, so that every numeric consumer (the expression compiler, code
+//! already infinite. [`combine_constant_factors`], sema's last model pass, rewrites such a
+//! product once, in the checked model, so that every numeric consumer (the expression compiler, code
 //! generation, the finite-value check) computes from the same exactly simplified form: the
 //! product of its constant factors, taken exactly and rounded once, times the product's
 //! other factors as written. A product whose constants stay within f64 as written is left
 //! alone, so that its bits (and the generated code's text) do not change.
 
-use super::{BinOp, Expr, ExprKind, Model};
-use num_bigint::BigInt;
+use super::exact;
+use crate::ir::{BinOp, Expr, ExprKind, Model};
+use crate::syntax::limits::MAX_POWER;
 use num_rational::BigRational;
-use num_traits::{One, Signed, ToPrimitive, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 
 /// Largest numerator or denominator, in bits, of a constant or of a partial product of
 /// constants robc forms exactly here (f64 spans 2^-1074 to 2^1024; the margin lets a product
@@ -23,34 +24,32 @@ const MAX_BITS: u64 = 1 << 16;
 /// Largest |exponent| a factor can reach through nested integer powers (`((c x)^64)^64`).
 const MAX_EXPONENT: i64 = 4096;
 
-impl Model {
-    /// Rewrites every product (`*`, `/`, unary minus and integer powers over them) of the
-    /// model's lets, `der` equations, linear form, operating point and output whose constant
-    /// factors, multiplied as written in f64, overflow or underflow, when their exact product
-    /// is a normal f64: the product becomes that constant, rounded once, times the product
-    /// of its other factors in their written order. The exact value of every expression is
-    /// unchanged.
-    pub fn combine_constant_factors(&mut self) {
-        let consts: Vec<BigRational> = self.consts.iter().map(|c| c.value.clone()).collect();
-        let cx = Combiner { consts: &consts };
-        let mut exprs: Vec<&mut Expr> = Vec::new();
-        exprs.extend(self.lets.iter_mut().map(|l| &mut l.expr));
-        if let Some(nl) = &mut self.nonlinear {
-            exprs.extend(nl.der.iter_mut());
-            let op = &mut nl.operating_point;
-            exprs.extend(op.states.iter_mut());
-            exprs.push(&mut op.input);
-            exprs.extend(op.disturbances.iter_mut());
-        }
-        if let Some(lin) = &mut self.linear {
-            exprs.extend(lin.a.iter_mut().flatten());
-            exprs.extend(lin.b.iter_mut());
-            exprs.extend(lin.c.iter_mut());
-        }
-        exprs.push(&mut self.output.expr);
-        for e in exprs {
-            cx.rewrite(e);
-        }
+/// Rewrites every product (`*`, `/`, unary minus and integer powers over them) of the
+/// model's lets, `der` equations, linear form, operating point and output whose constant
+/// factors, multiplied as written in f64, overflow or underflow, when their exact product
+/// is a normal f64: the product becomes that constant, rounded once, times the product
+/// of its other factors in their written order. The exact value of every expression is
+/// unchanged.
+pub(super) fn combine_constant_factors(model: &mut Model) {
+    let consts: Vec<BigRational> = model.consts.iter().map(|c| c.value.clone()).collect();
+    let cx = Combiner { consts: &consts };
+    let mut exprs: Vec<&mut Expr> = Vec::new();
+    exprs.extend(model.lets.iter_mut().map(|l| &mut l.expr));
+    if let Some(nl) = &mut model.nonlinear {
+        exprs.extend(nl.der.iter_mut());
+        let op = &mut nl.operating_point;
+        exprs.extend(op.states.iter_mut());
+        exprs.push(&mut op.input);
+        exprs.extend(op.disturbances.iter_mut());
+    }
+    if let Some(lin) = &mut model.linear {
+        exprs.extend(lin.a.iter_mut().flatten());
+        exprs.extend(lin.b.iter_mut());
+        exprs.extend(lin.c.iter_mut());
+    }
+    exprs.push(&mut model.output.expr);
+    for e in exprs {
+        cx.rewrite(e);
     }
 }
 
@@ -61,7 +60,7 @@ struct Combiner<'a> {
 impl Combiner<'_> {
     /// Rewrites `e` in place: the product at its top if it needs it, else its children.
     fn rewrite(&self, e: &mut Expr) {
-        if !is_product(e) {
+        if !self.is_product(e) {
             return self.rewrite_children(e);
         }
         let Some(c) = self.needed_constant(e) else {
@@ -89,7 +88,7 @@ impl Combiner<'_> {
                 self.rewrite_factors(b);
             }
             ExprKind::Neg(a) => self.rewrite_factors(a),
-            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+            ExprKind::Binary(BinOp::Pow, a, k) if self.integer_exponent(k).is_some() => {
                 self.rewrite_factors(a)
             }
             _ => self.rewrite_children(e),
@@ -118,10 +117,10 @@ impl Combiner<'_> {
         self.factors(e, 1, &mut factors)?;
         let mut product = BigRational::one();
         for (v, power) in &factors {
-            if v.is_zero() || bits(v).saturating_mul(power.unsigned_abs()) > MAX_BITS {
+            if v.is_zero() {
                 return None;
             }
-            product *= num_traits::pow::Pow::pow(v, i32::try_from(*power).ok()?);
+            product *= pow_within(v, *power)?;
             if bits(&product) > MAX_BITS {
                 return None;
             }
@@ -148,8 +147,8 @@ impl Combiner<'_> {
                 out.push((-BigRational::one(), power));
                 self.factors(a, power, out)
             }
-            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
-                let k = integer_exponent(k)?;
+            ExprKind::Binary(BinOp::Pow, a, k) if self.integer_exponent(k).is_some() => {
+                let k = self.integer_exponent(k)?;
                 self.factors(a, power.checked_mul(k)?, out)
             }
             _ => {
@@ -171,13 +170,8 @@ impl Combiner<'_> {
                 ExprKind::Binary(BinOp::Mul, a, b) => walk(cx, a)? * walk(cx, b)?,
                 ExprKind::Binary(BinOp::Div, a, b) => walk(cx, a)? / walk(cx, b)?,
                 ExprKind::Neg(a) => -walk(cx, a)?,
-                ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
-                    let k = i32::try_from(integer_exponent(k)?).ok()?;
-                    let a = walk(cx, a)?;
-                    if bits(&a).saturating_mul(u64::from(k.unsigned_abs())) > MAX_BITS {
-                        return None;
-                    }
-                    num_traits::pow::Pow::pow(&a, k)
+                ExprKind::Binary(BinOp::Pow, a, k) if cx.integer_exponent(k).is_some() => {
+                    pow_within(&walk(cx, a)?, cx.integer_exponent(k)?)?
                 }
                 _ => match cx.exact(e) {
                     Some(v) if v.is_zero() => return None,
@@ -212,7 +206,7 @@ impl Combiner<'_> {
                 }
             }
             ExprKind::Neg(a) => return self.ones_for_constants(a),
-            ExprKind::Binary(BinOp::Pow, a, k) if integer_exponent(k).is_some() => {
+            ExprKind::Binary(BinOp::Pow, a, k) if self.integer_exponent(k).is_some() => {
                 ExprKind::Binary(BinOp::Pow, Box::new(self.ones_for_constants(a)?), k.clone())
             }
             _ if self.exact(e).is_some() => return None,
@@ -225,66 +219,39 @@ impl Combiner<'_> {
         Some(Expr { kind, span: e.span })
     }
 
-    /// The exact value of a constant expression of numbers and constants (+, -, *, /,
-    /// integer powers); None for anything else or a value too large to matter.
+    /// Whether `e` is a product: `*`, `/`, unary minus or an integer power.
+    fn is_product(&self, e: &Expr) -> bool {
+        match &e.kind {
+            ExprKind::Binary(BinOp::Mul | BinOp::Div, ..) | ExprKind::Neg(_) => true,
+            ExprKind::Binary(BinOp::Pow, _, k) => self.integer_exponent(k).is_some(),
+            _ => false,
+        }
+    }
+
+    /// The exact value of a constant expression (numbers, constants, + - * / and integer
+    /// powers: [`exact::eval`]); None for anything else.
     fn exact(&self, e: &Expr) -> Option<BigRational> {
-        let v = match &e.kind {
-            ExprKind::Num(v) => v.clone(),
-            ExprKind::Const(i) => self.consts.get(*i)?.clone(),
-            ExprKind::Neg(a) => -self.exact(a)?,
-            ExprKind::Binary(op, a, b) => {
-                let a = self.exact(a)?;
-                match op {
-                    BinOp::Add => a + self.exact(b)?,
-                    BinOp::Sub => a - self.exact(b)?,
-                    BinOp::Mul => a * self.exact(b)?,
-                    BinOp::Div => {
-                        let b = self.exact(b)?;
-                        if b.is_zero() {
-                            return None;
-                        }
-                        a / b
-                    }
-                    BinOp::Pow => {
-                        let k = i32::try_from(integer_exponent(b)?).ok()?;
-                        if (a.is_zero() && k < 0)
-                            || bits(&a).saturating_mul(u64::from(k.unsigned_abs())) > MAX_BITS
-                        {
-                            return None;
-                        }
-                        num_traits::pow::Pow::pow(&a, k)
-                    }
-                }
-            }
-            _ => return None,
-        };
-        (bits(&v) <= MAX_BITS).then_some(v)
+        exact::eval(e, self.consts).ok()
+    }
+
+    /// The exponent of `x ^ k` when k is a constant integer of at most [`MAX_POWER`] in
+    /// magnitude (the powers the expression compiler computes with `powi`).
+    fn integer_exponent(&self, k: &Expr) -> Option<i64> {
+        let v = self.exact(k)?;
+        v.is_integer()
+            .then(|| v.to_integer().to_i64())
+            .flatten()
+            .filter(|k| k.abs() <= MAX_POWER)
     }
 }
 
-fn is_product(e: &Expr) -> bool {
-    match &e.kind {
-        ExprKind::Binary(BinOp::Mul | BinOp::Div, ..) | ExprKind::Neg(_) => true,
-        ExprKind::Binary(BinOp::Pow, _, k) => integer_exponent(k).is_some(),
-        _ => false,
-    }
-}
-
-/// The exponent of `x ^ k` when k is a literal integer of at most 64 in magnitude (the
-/// powers the expression compiler computes with `powi`).
-fn integer_exponent(k: &Expr) -> Option<i64> {
-    let v = match &k.kind {
-        ExprKind::Num(v) => v.clone(),
-        ExprKind::Neg(a) => match &a.kind {
-            ExprKind::Num(v) => -v.clone(),
-            _ => return None,
-        },
-        _ => return None,
-    };
-    if !v.is_integer() || v.abs() > BigRational::from_integer(BigInt::from(64)) {
+/// v^k exactly; None for 0 to a negative power or a result beyond [`MAX_BITS`].
+fn pow_within(v: &BigRational, k: i64) -> Option<BigRational> {
+    let k32 = i32::try_from(k).ok()?;
+    if (v.is_zero() && k < 0) || bits(v).saturating_mul(k.unsigned_abs()) > MAX_BITS {
         return None;
     }
-    v.to_integer().to_i64()
+    Some(num_traits::pow::Pow::pow(v, k32))
 }
 
 fn bits(v: &BigRational) -> u64 {
