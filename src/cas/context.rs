@@ -104,14 +104,18 @@ pub const PRINT_ARGUMENT: usize = 400;
 /// `s`, or its first [`PRINT_ARGUMENT`] characters followed by ` ...`.
 fn elide(mut s: String) -> String {
     if s.len() > PRINT_ARGUMENT {
-        let mut cut = PRINT_ARGUMENT;
-        while !s.is_char_boundary(cut) {
-            cut -= 1;
-        }
-        s.truncate(cut);
+        s.truncate(char_floor(&s, PRINT_ARGUMENT));
         s.push_str(" ...");
     }
     s
+}
+
+/// The largest char boundary of `s` at or below byte `i` (where a printed form is cut).
+fn char_floor(s: &str, mut i: usize) -> usize {
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
 }
 
 /// Sort key of a term for printing: (-degree, factor names, monomial, coefficient).
@@ -896,10 +900,7 @@ impl Context {
         if text.len() <= PRINT_BRIEF {
             return text;
         }
-        let mut end = PRINT_BRIEF / 2;
-        while !text.is_char_boundary(end) {
-            end -= 1;
-        }
+        let end = char_floor(&text, PRINT_BRIEF / 2);
         format!("{} ... ({} characters in all)", &text[..end], text.len())
     }
 

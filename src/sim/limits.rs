@@ -60,21 +60,11 @@ fn check_on(
     options: &SimOptions,
     threads: usize,
 ) -> Result<Vec<LimitCheck>, Diagnostics> {
-    let jacobians = plant::Jacobians::new(options.math.table(), &spec.model);
-    let points = run_points(&spec.model, scenario);
-    if threads <= 1 {
-        return check_until(
-            spec,
-            gains,
-            scenario,
-            options,
-            jacobians.as_ref(),
-            &mut |_| true,
-        );
-    }
     // The runs are independent: simulated on several cores, each as it would be alone, and
     // collected in run order (the first failing run's diagnostics, as sequentially).
     validate(spec, scenario).map_err(|d| vec![d])?;
+    let jacobians = plant::Jacobians::new(options.math.table(), &spec.model);
+    let points = run_points(&spec.model, scenario);
     let free = unlimited(scenario);
     let runs = crate::numeric::parallel::map(&points, threads, |(label, params)| {
         run_peaks_of(
@@ -93,42 +83,6 @@ fn check_on(
     let mut out = Vec::new();
     for run in runs {
         out.extend(run?.checks);
-    }
-    Ok(out)
-}
-
-/// [`check`] with the model's Jacobian programs compiled beforehand (`None` for a model
-/// without a nonlinear form), calling `go_on` with each run's checks as soon as the run is
-/// done and stopping (with the checks so far) when it returns false.
-fn check_until(
-    spec: &Spec,
-    gains: &[f64],
-    scenario: &Scenario,
-    options: &SimOptions,
-    jacobians: Option<&plant::Jacobians>,
-    go_on: &mut dyn FnMut(&[LimitCheck]) -> bool,
-) -> Result<Vec<LimitCheck>, Diagnostics> {
-    validate(spec, scenario).map_err(|d| vec![d])?;
-    let free = unlimited(scenario);
-    let mut out = Vec::new();
-    for (label, params) in run_points(&spec.model, scenario) {
-        let run = run_peaks_of(
-            spec,
-            gains,
-            scenario,
-            &free,
-            &label,
-            &params,
-            options,
-            jacobians,
-            None,
-            Law::AsDeclared,
-        )?;
-        let first = out.len();
-        out.extend(run.checks);
-        if !go_on(&out[first..]) {
-            break;
-        }
     }
     Ok(out)
 }

@@ -791,11 +791,12 @@ pub trait SampledPlant: ClosedLoopPlant {
     }
 }
 
-/// The enclosure operations the sampled-data proofs of one compile may spend at most:
-/// with [`SampledPlant::box_cost`] it bounds their boxes, so that a plant whose A~ is a
-/// polynomial of tens of thousands of terms (deeply nested lets in several parameters)
-/// costs seconds, not minutes (issue 18 items 5 and 6). Every example's proofs stay far
-/// within it (their boxes are bounded by [`PERIOD_PROOF_BOXES`] and `max_boxes` first).
+/// The enclosure operations one sampled-data proof may spend (the proof at the declared
+/// rate, and each of the period search's; [`certify`] caps `max_boxes` at this over
+/// [`SampledPlant::box_cost`]), so that a plant whose A~ is a polynomial of tens of
+/// thousands of terms (deeply nested lets in several parameters) costs seconds, not minutes
+/// (issue 18 items 5 and 6). Every example's proofs stay far within it (their boxes are
+/// bounded by [`PERIOD_PROOF_BOXES`] and `max_boxes` first).
 pub const SAMPLED_WORK: u64 = 100_000_000;
 
 /// Whether the Schur conditions are proven positive on the box: by their natural interval
@@ -1360,11 +1361,7 @@ impl SampledPlant for DerivedSampledPlant<'_> {
         q: &IntervalBox,
         p: usize,
     ) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
-        let n = self.dim();
-        let all = self.derivatives.as_ref()?.eval_interval(&q.0).ok()?;
-        let mut part = all.get(p * (n * n + n)..(p + 1) * (n * n + n))?.to_vec();
-        let b = part.split_off(n * n);
-        Some((part.chunks(n).map(<[Interval]>::to_vec).collect(), b))
+        self.enclose_derivatives(q)?.into_iter().nth(p)
     }
 
     fn enclose_derivatives(&self, q: &IntervalBox) -> Option<Vec<Derivative>> {
