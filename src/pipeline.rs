@@ -4,7 +4,9 @@
 //! and keeps
 //! every stage's result together with the diagnostics in an [`Outcome`]. It stops at the
 //! first stage that reports an error, after the stage named by [`Options::until`], or when
-//! the caller cancels.
+//! the caller cancels. Natively, with a second core, the limit check (which needs only the
+//! spec and the gains) is computed beside the two certificates; it is still reported, and
+//! announced to [`Options::on_stage`], after them, and not at all when one of them fails.
 //!
 //! Every entry point runs the stages through here: `robc compile` and `robc simulate`, the
 //! build-script API ([`crate::build`]), the wasm playground and the tests, so that the same
@@ -264,10 +266,10 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         spec: spec_slot,
         derivation: derivation_slot,
         design: design_slot,
-        certificate: certificate_slot,
-        sampled: sampled_slot,
-        limits: limits_slot,
-        generated: generated_slot,
+        certificate,
+        sampled,
+        limits,
+        generated,
         diagnostics,
         completed,
         cancelled,
@@ -303,55 +305,120 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
     };
     completed.push(Stage::Design);
 
+    // The limit check needs only the spec and the gains: natively, when it will run and a
+    // second core is there, it runs beside the two certificates (their results and its own
+    // are the same bits as one after the other; a failing certificate still stops the
+    // pipeline before the limits are reported). In WebAssembly everything stays in order.
+    let beside = options.until >= Stage::Limits
+        && sim::limits::has_limits(spec)
+        && crate::numeric::parallel::threads(2) > 1;
+    let gains = &design.gains;
+    let slots = Slots {
+        certificate,
+        sampled,
+        limits,
+        generated,
+        diagnostics,
+        completed,
+    };
+    let rest = (
+        spec,
+        derivation,
+        design,
+        &mut step as &mut dyn FnMut(Stage) -> bool,
+    );
+    if beside {
+        std::thread::scope(|s| {
+            let pending = s.spawn(|| sim::limits::check_all(spec, gains));
+            let joined = || {
+                pending
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e))
+            };
+            certify_onwards(slots, rest, options, joined);
+        });
+    } else {
+        certify_onwards(slots, rest, options, || sim::limits::check_all(spec, gains));
+    }
+    out
+}
+
+/// Where [`certify_onwards`] puts what it produces (fields of the [`Outcome`]).
+struct Slots<'o> {
+    certificate: &'o mut Option<verify::Certificate>,
+    sampled: &'o mut Option<verify::sampled::SampledCertificate>,
+    limits: &'o mut Option<Vec<sim::limits::ScenarioLimits>>,
+    generated: &'o mut Option<Generated>,
+    diagnostics: &'o mut Diagnostics,
+    completed: &'o mut Vec<Stage>,
+}
+
+/// The checked spec, its derivation and design, and the stage gate of [`continue_with`].
+type Designed<'a> = (
+    &'a ir::Spec,
+    &'a derive::Derivation,
+    &'a synth::Design,
+    &'a mut dyn FnMut(Stage) -> bool,
+);
+
+/// The stages from verify on, for a derivation and its design; `limits` yields the limit
+/// check's result when that stage comes (computed beside, or then).
+fn certify_onwards(
+    slots: Slots<'_>,
+    (spec, derivation, design, step): Designed<'_>,
+    options: &Options,
+    limits: impl FnOnce() -> Result<Vec<sim::limits::ScenarioLimits>, Diagnostics>,
+) {
     if !step(Stage::Verify) {
-        return out;
+        return;
     }
-    let certificate = &*certificate_slot.insert(verify::certify(derivation, &design.gains));
+    let certificate = &*slots
+        .certificate
+        .insert(verify::certify(derivation, &design.gains));
     if let Some(d) = verify::to_diagnostic(certificate, spec.design.span) {
-        diagnostics.push(d);
-        return out;
+        slots.diagnostics.push(d);
+        return;
     }
-    completed.push(Stage::Verify);
+    slots.completed.push(Stage::Verify);
 
     if !step(Stage::Sampled) {
-        return out;
+        return;
     }
-    let sampled = &*sampled_slot.insert(verify::sampled::certify(
+    let sampled = &*slots.sampled.insert(verify::sampled::certify(
         derivation,
         &design.gains,
         timing(spec),
     ));
     let optimised = matches!(spec.design.epsilon, ir::EpsChoice::Optimise);
     if let Some(d) = verify::sampled::to_diagnostic(sampled, spec.design.span, optimised) {
-        diagnostics.push(d);
-        return out;
+        slots.diagnostics.push(d);
+        return;
     }
-    completed.push(Stage::Sampled);
+    slots.completed.push(Stage::Sampled);
 
     if !step(Stage::Limits) {
-        return out;
+        return;
     }
-    match sim::limits::check_all(spec, &design.gains) {
-        Ok(limits) => *limits_slot = Some(limits),
+    match limits() {
+        Ok(checks) => *slots.limits = Some(checks),
         Err(diags) => {
-            diagnostics.extend(diags);
-            return out;
+            slots.diagnostics.extend(diags);
+            return;
         }
     }
-    completed.push(Stage::Limits);
+    slots.completed.push(Stage::Limits);
 
     if !step(Stage::Generate) {
-        return out;
+        return;
     }
     let summary = DesignSummary::new(design, certificate).with_sampled(sampled);
     match codegen::generate(spec, &summary, &options.codegen, &options.file_name) {
         Ok(g) => {
-            *generated_slot = Some(g);
-            completed.push(Stage::Generate);
+            *slots.generated = Some(g);
+            slots.completed.push(Stage::Generate);
         }
-        Err(d) => diagnostics.push(d),
+        Err(d) => slots.diagnostics.push(d),
     }
-    out
 }
 
 /// How the spec says the controller runs (`controller { rate ... }`), if it says.
@@ -455,4 +522,69 @@ impl synth::optimise::DesignTest for Limits<'_> {
 /// Renders the outcome's diagnostics for a terminal (the text `robc check` prints).
 pub fn render(file_name: &str, outcome: &Outcome, colour: bool) -> String {
     diag::render::for_terminal(file_name, &outcome.source, &outcome.diagnostics, colour)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The limit check that runs beside the certificates gives what the stages give one
+    /// after the other, and the pipeline reports it after them, in stage order.
+    #[test]
+    fn the_limit_check_beside_the_certificates_is_the_sequential_one() {
+        for path in ["examples/f16.rt", "examples/ramp_satellite.rt"] {
+            let src = std::fs::read_to_string(path).expect("example");
+            let announced = std::cell::RefCell::new(Vec::new());
+            let on_stage = |s: Stage| announced.borrow_mut().push(s);
+            let outcome = run(
+                path,
+                &src,
+                &Options {
+                    on_stage: Some(&on_stage),
+                    ..Options::default()
+                },
+            );
+            assert!(outcome.is_ok(), "{path}: {:?}", outcome.diagnostics);
+            assert_eq!(outcome.completed, Stage::ALL[..6], "{path}");
+            assert_eq!(*announced.borrow(), Stage::ALL[..6], "{path}");
+            let spec = outcome.spec.as_ref().expect("checked");
+            let d = outcome.derivation.as_ref().expect("derived");
+            let gains = &outcome.design.as_ref().expect("designed").gains;
+            assert!(sim::limits::has_limits(spec), "{path} has limits");
+            assert_eq!(
+                format!("{:?}", outcome.certificate),
+                format!("{:?}", Some(verify::certify(d, gains))),
+                "{path}"
+            );
+            assert_eq!(
+                outcome.sampled.as_ref(),
+                Some(&verify::sampled::certify(d, gains, timing(spec))),
+                "{path}"
+            );
+            assert_eq!(
+                outcome.limits,
+                Some(sim::limits::check_all(spec, gains).expect("simulates")),
+                "{path}"
+            );
+        }
+    }
+
+    /// A certificate that fails stops the pipeline before the limits, even when their
+    /// check already ran beside it.
+    #[test]
+    fn a_failed_certificate_reports_no_limits() {
+        let src = std::fs::read_to_string("examples/f16.rt").expect("example");
+        // The paper's design diverges at 1 kHz (method.md section 6a): E0420 at stage
+        // sampled, after the design.
+        let src = src.replace(
+            "epsilon = [0.9, 0.12, 0.0004]",
+            "epsilon = [0.9, 0.12, 0.0004]\n    controller { rate 1 kHz }",
+        );
+        let outcome = run("f16.rt", &src, &Options::default());
+        let codes: Vec<&str> = outcome.diagnostics.iter().map(|d| d.code).collect();
+        assert_eq!(codes, ["E0420"]);
+        assert!(outcome.design.is_some() && outcome.sampled.is_some());
+        assert!(outcome.limits.is_none());
+        assert_eq!(outcome.completed, Stage::ALL[..4]);
+    }
 }
