@@ -317,55 +317,54 @@ fn region_text(region: &[(f64, Option<f64>)]) -> String {
         .join(" U ")
 }
 
+/// The controller's items: the model's sizes and names, the gains with their provenance and
+/// certificate ([`gains_doc`]), the operating point, how the controller runs ([`sampling`])
+/// and the `Controller` itself.
 fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
     let m = &spec.model;
     let n = m.states.len();
     let r = spec.design.order as usize;
-    constant(
-        out,
-        0,
-        "Number of plant states n (the length of x).",
-        "N_STATES",
-        "usize",
-        &n.to_string(),
-    );
-    constant(
-        out,
-        0,
-        "Reference order r: the controller integrates the tracking error r times, so it tracks \
-         every polynomial reference of degree below r with zero steady-state error (method.md \
-         section 2).",
-        "ORDER",
-        "usize",
-        &r.to_string(),
-    );
+    let doc = "Number of plant states n (the length of x).";
+    constant(out, 0, doc, "N_STATES", "usize", &n.to_string());
+    let doc = "Reference order r: the controller integrates the tracking error r times, so it \
+               tracks every polynomial reference of degree below r with zero steady-state \
+               error (method.md section 2).";
+    constant(out, 0, doc, "ORDER", "usize", &r.to_string());
+    let names = strs(m.states.iter().map(|s| s.name.as_str()));
+    let doc = "The states, in the order of the state vector x.";
+    array_const(out, 0, doc, "STATE_NAMES", "&str", &names);
+    let doc = "The control input u.";
+    constant(out, 0, doc, "INPUT_NAME", "&str", &str_lit(&m.input.name));
+    let doc = "The tracked output y.";
+    constant(out, 0, doc, "OUTPUT_NAME", "&str", &str_lit(&m.output.name));
+    out.push('\n');
+
     array_const(
         out,
         0,
-        "The states, in the order of the state vector x.",
-        "STATE_NAMES",
-        "&str",
-        &strs(m.states.iter().map(|s| s.name.as_str())),
-    );
-    constant(
-        out,
-        0,
-        "The control input u.",
-        "INPUT_NAME",
-        "&str",
-        &str_lit(&m.input.name),
-    );
-    constant(
-        out,
-        0,
-        "The tracked output y.",
-        "OUTPUT_NAME",
-        "&str",
-        &str_lit(&m.output.name),
+        &gains_doc(design),
+        "GAINS",
+        "f64",
+        &lits(&design.gains),
     );
     out.push('\n');
 
-    // The gains with their provenance.
+    // The operating point at the nominal parameters.
+    let q = nominal(m);
+    let (x_op, u_op) = sim::operating_point(&sim::core::Math::STD, m, &q);
+    let doc = "The operating point x_op at the nominal uncertain parameters: the law feeds \
+               back x - x_op.";
+    array_const(out, 0, doc, "OPERATING_STATE", "f64", &lits(&x_op));
+    let doc = "The input u_op at the operating point.";
+    constant(out, 0, doc, "OPERATING_INPUT", "f64", &f64_lit(u_op));
+    out.push('\n');
+    sampling(out, spec);
+    out.push_str(CONTROLLER);
+}
+
+/// The docs of `GAINS`: what each gain multiplies, then the design's provenance, its eps
+/// steps, the certificate and the sampled operation.
+fn gains_doc(design: &DesignSummary) -> String {
     let mut doc = format!(
         "The robust tracking gains f = [f_1..f_r | f_(r+1)..f_(r+n)] (method.md sections 2 \
          and 5): f_i multiplies `I^(r-i+1)[e]`, the (r-i+1)-fold integral of e = y - y_ref, then \
@@ -398,32 +397,7 @@ fn controller(out: &mut String, spec: &Spec, design: &DesignSummary) {
     if !design.sampled.is_empty() {
         let _ = write!(doc, "\n\nSampled operation: {}.", design.sampled);
     }
-    array_const(out, 0, &doc, "GAINS", "f64", &lits(&design.gains));
-    out.push('\n');
-
-    // The operating point at the nominal parameters.
-    let q = nominal(m);
-    let (x_op, u_op) = sim::operating_point(&sim::core::Math::STD, m, &q);
-    array_const(
-        out,
-        0,
-        "The operating point x_op at the nominal uncertain parameters: the law feeds back \
-         x - x_op.",
-        "OPERATING_STATE",
-        "f64",
-        &lits(&x_op),
-    );
-    constant(
-        out,
-        0,
-        "The input u_op at the operating point.",
-        "OPERATING_INPUT",
-        "f64",
-        &f64_lit(u_op),
-    );
-    out.push('\n');
-    sampling(out, spec);
-    out.push_str(CONTROLLER);
+    doc
 }
 
 /// How the controller runs (the spec's `controller { ... }`, issue 13): the sample period and
@@ -668,10 +642,10 @@ const PLANT_ITEMS: [&str; 9] = [
     "SIGN",
 ];
 
+/// `pub mod plant`: the spec's constants and parameter box ([`plant_constants`]), `Model`
+/// with its bodies ([`plant_bodies`]) and methods ([`plant_model`]), and the helpers they
+/// call.
 fn plant(out: &mut String, model: &Model) {
-    let n = model.states.len();
-    let md = model.disturbances.len();
-    let l = model.params.len();
     out.push('\n');
     out.push_str(&comment(
         "///",
@@ -681,7 +655,21 @@ fn plant(out: &mut String, model: &Model) {
         0,
     ));
     out.push_str("pub mod plant {\n");
-    // The spec's constants share the module with robc's own items (issue 14 item 8).
+    let const_names = plant_constants(out, model);
+    let bodies = plant_bodies(model, &const_names);
+    let helpers = plant_model(out, model, &bodies);
+    if bodies.uses_powv || helpers.powv {
+        out.push_str(POWV);
+    }
+    if helpers.sign {
+        out.push_str(jacobian::SIGN);
+    }
+    out.push_str("}\n");
+}
+
+/// The spec's constants (named within the module beside robc's own items, issue 14 item 8),
+/// the sizes and the box Q; returns the constants' Rust names.
+fn plant_constants(out: &mut String, model: &Model) -> Vec<String> {
     let mut consts = Scope::new(&PLANT_ITEMS);
     let const_names: Vec<String> = model
         .consts
@@ -697,119 +685,97 @@ fn plant(out: &mut String, model: &Model) {
             let _ = write!(doc, ", unit {u}");
         }
         doc.push_str(if c.description.is_some() { ")." } else { "." });
-        constant(
-            out,
-            4,
-            &doc,
-            name,
-            "f64",
-            &f64_lit(c.value.to_f64().unwrap_or(f64::NAN)),
-        );
+        let value = f64_lit(c.value.to_f64().unwrap_or(f64::NAN));
+        constant(out, 4, &doc, name, "f64", &value);
     }
     if !model.consts.is_empty() {
         out.push('\n');
     }
-    constant(
-        out,
-        4,
-        "Number of uncertain parameters l.",
-        "N_PARAMS",
-        "usize",
-        &l.to_string(),
-    );
-    constant(
-        out,
-        4,
-        "Number of disturbance inputs.",
-        "N_DISTURBANCES",
-        "usize",
-        &md.to_string(),
-    );
+    let (l, md) = (model.params.len(), model.disturbances.len());
+    let doc = "Number of uncertain parameters l.";
+    constant(out, 4, doc, "N_PARAMS", "usize", &l.to_string());
+    let doc = "Number of disturbance inputs.";
+    constant(out, 4, doc, "N_DISTURBANCES", "usize", &md.to_string());
     let f = |q: &num_rational::BigRational| f64_lit(q.to_f64().unwrap_or(f64::NAN));
-    array_const(
-        out,
-        4,
-        "The uncertain parameters q, in declaration order.",
-        "PARAM_NAMES",
-        "&str",
-        &strs(model.params.iter().map(|p| p.name.as_str())),
-    );
-    array_const(
-        out,
-        4,
-        "Lower ends of the box Q.",
-        "PARAM_MIN",
-        "f64",
-        &model.params.iter().map(|p| f(&p.min)).collect::<Vec<_>>(),
-    );
-    array_const(
-        out,
-        4,
-        "Nominal values.",
-        "PARAM_NOMINAL",
-        "f64",
-        &model
-            .params
-            .iter()
-            .map(|p| f(&p.nominal))
-            .collect::<Vec<_>>(),
-    );
-    array_const(
-        out,
-        4,
-        "Upper ends of the box Q.",
-        "PARAM_MAX",
-        "f64",
-        &model.params.iter().map(|p| f(&p.max)).collect::<Vec<_>>(),
-    );
-    array_const(
-        out,
-        4,
-        "The disturbance inputs (used in simulation only).",
-        "DISTURBANCE_NAMES",
-        "&str",
-        &strs(model.disturbances.iter().map(|s| s.name.as_str())),
-    );
+    let names = strs(model.params.iter().map(|p| p.name.as_str()));
+    let doc = "The uncertain parameters q, in declaration order.";
+    array_const(out, 4, doc, "PARAM_NAMES", "&str", &names);
+    let column = |end: fn(&crate::ir::Param) -> &num_rational::BigRational| -> Vec<String> {
+        model.params.iter().map(|p| f(end(p))).collect()
+    };
+    let doc = "Lower ends of the box Q.";
+    array_const(out, 4, doc, "PARAM_MIN", "f64", &column(|p| &p.min));
+    let doc = "Nominal values.";
+    array_const(out, 4, doc, "PARAM_NOMINAL", "f64", &column(|p| &p.nominal));
+    let doc = "Upper ends of the box Q.";
+    array_const(out, 4, doc, "PARAM_MAX", "f64", &column(|p| &p.max));
+    let names = strs(model.disturbances.iter().map(|s| s.name.as_str()));
+    let doc = "The disturbance inputs (used in simulation only).";
+    array_const(out, 4, doc, "DISTURBANCE_NAMES", "&str", &names);
     out.push('\n');
+    const_names
+}
 
+/// The pieces of `Model` that depend on the form of the model.
+struct PlantBodies {
+    /// The struct's fields.
+    fields: String,
+    /// The body of `Model::new`.
+    new_body: String,
+    /// The bodies of `derivatives` and `output`.
+    der_body: String,
+    out_body: String,
+    /// Whether a body calls the `powv` helper.
+    uses_powv: bool,
+}
+
+/// The functions' parameters and the helpers the bodies call (`powv`, `sign`): a local
+/// named like one of them would shadow it.
+const PLANT_RESERVED: [&str; 13] = [
+    "x", "u", "w", "dx", "self", "params", "a", "b", "c", "y", "s", "powv", "sign",
+];
+
+/// [`PlantBodies`] of the model: its expressions lowered with the same folding as robc's
+/// simulator (the nonlinear form on every call, the linear form's entries once per
+/// parameter set).
+fn plant_bodies(model: &Model, const_names: &[String]) -> PlantBodies {
+    let (n, md, l) = (
+        model.states.len(),
+        model.disturbances.len(),
+        model.params.len(),
+    );
     let bindings = |param_src: &str, states: bool, input: bool| expr::Bindings {
-        consts: const_names.clone(),
+        consts: const_names.to_vec(),
         params: (0..l).map(|i| format!("{param_src}[{i}]")).collect(),
         states: states.then(|| (0..n).map(|i| format!("x[{i}]")).collect()),
         input: input.then(|| "u".to_string()),
         disturbances: states.then(|| (0..md).map(|j| format!("w[{j}]")).collect()),
     };
-    // The functions' parameters and the helpers the bodies call (`powv`, `sign`): a local
-    // named like a helper would shadow it.
-    let reserved = [
-        "x", "u", "w", "dx", "self", "params", "a", "b", "c", "y", "s", "powv", "sign",
-    ];
-    let mut uses_powv = false;
-
-    let (fields, new_body, der_body, out_body) = match (&model.nonlinear, &model.linear) {
+    let lowering = |b| expr::Lowering::new(model, b, &PLANT_RESERVED);
+    match (&model.nonlinear, &model.linear) {
         (Some(nl), _) => {
-            let mut low =
-                expr::Lowering::new(model, bindings("self.params", true, true), &reserved);
+            let mut low = lowering(bindings("self.params", true, true));
             let outs: Vec<(String, expr::P)> = nl
                 .der
                 .iter()
                 .enumerate()
                 .map(|(i, e)| (format!("dx[{i}]"), low.lower(e).0))
                 .collect();
-            uses_powv |= low.uses_powv;
-            let der = low.finish(outs, 12);
-            let mut low =
-                expr::Lowering::new(model, bindings("self.params", true, false), &reserved);
+            let mut uses_powv = low.uses_powv;
+            let der_body = low.finish(outs, 12);
+            let mut low = lowering(bindings("self.params", true, false));
             let y = low.lower(&model.output.expr).0;
             uses_powv |= low.uses_powv;
-            let body = low.finish(vec![(String::new(), y)], 12);
-            let fields = format!("        params: [f64; {l}],\n");
-            let new_body = "            Model { params }\n".to_string();
-            (fields, new_body, der, body)
+            PlantBodies {
+                fields: format!("        params: [f64; {l}],\n"),
+                new_body: "            Model { params }\n".to_string(),
+                der_body,
+                out_body: low.finish(vec![(String::new(), y)], 12),
+                uses_powv,
+            }
         }
         (None, Some(lin)) => {
-            // Entries evaluated once per parameter set, then the simulator's loop order.
-            let mut low = expr::Lowering::new(model, bindings("params", false, false), &reserved);
+            let mut low = lowering(bindings("params", false, false));
             let mut outs = Vec::new();
             for (i, row) in lin.a.iter().enumerate() {
                 for (j, e) in row.iter().enumerate() {
@@ -822,28 +788,39 @@ fn plant(out: &mut String, model: &Model) {
             for (i, e) in lin.c.iter().enumerate() {
                 outs.push((format!("c[{i}]"), low.lower(e).0));
             }
-            uses_powv |= low.uses_powv;
+            let uses_powv = low.uses_powv;
             let body = low.finish(outs, 12);
-            let fields = format!(
-                "        a: [[f64; {n}]; {n}],\n        b: [f64; {n}],\n        c: [f64; {n}],\n"
-            );
-            let new_body = format!(
-                "            let mut a = [[0.0; {n}]; {n}];\n            let mut b = [0.0; {n}];\n            let mut c = [0.0; {n}];\n{body}            Model {{ a, b, c }}\n"
-            );
-            (
-                fields,
-                new_body,
-                LINEAR_DER.to_string(),
-                LINEAR_OUT.to_string(),
-            )
+            PlantBodies {
+                fields: format!(
+                    "        a: [[f64; {n}]; {n}],\n        b: [f64; {n}],\n        c: [f64; {n}],\n"
+                ),
+                new_body: format!(
+                    "            let mut a = [[0.0; {n}]; {n}];\n            let mut b = [0.0; {n}];\n            let mut c = [0.0; {n}];\n{body}            Model {{ a, b, c }}\n"
+                ),
+                der_body: LINEAR_DER.to_string(),
+                out_body: LINEAR_OUT.to_string(),
+                uses_powv,
+            }
         }
-        (None, None) => (
-            String::new(),
-            "            Model {}\n".into(),
-            String::new(),
-            "            0.0\n".into(),
-        ),
-    };
+        (None, None) => PlantBodies {
+            fields: String::new(),
+            new_body: "            Model {}\n".into(),
+            der_body: String::new(),
+            out_body: "            0.0\n".into(),
+            uses_powv: false,
+        },
+    }
+}
+
+/// `struct Model` and its methods (`new`, `nominal`, `derivatives`, `output` and the
+/// Jacobian's); returns the helpers the Jacobian calls.
+fn plant_model(out: &mut String, model: &Model, b: &PlantBodies) -> jacobian::Helpers {
+    let (n, md, l) = (
+        model.states.len(),
+        model.disturbances.len(),
+        model.params.len(),
+    );
+    // An argument the body does not read is named `_x`.
     let p = |body: &str, v: &str| {
         if has_token(body, v) {
             v.to_string()
@@ -851,14 +828,13 @@ fn plant(out: &mut String, model: &Model) {
             format!("_{v}")
         }
     };
-
     out.push_str(&comment(
         "///",
         "The plant with the uncertain parameters fixed (one run).",
         4,
     ));
     out.push_str("    #[derive(Clone, Debug, PartialEq)]\n    pub struct Model {\n");
-    out.push_str(&fields);
+    out.push_str(&b.fields);
     out.push_str("    }\n\n    impl Model {\n");
     out.push_str(&comment(
         "///",
@@ -868,9 +844,9 @@ fn plant(out: &mut String, model: &Model) {
     let _ = writeln!(
         out,
         "        pub fn new({}: [f64; {l}]) -> Model {{",
-        p(&new_body, "params")
+        p(&b.new_body, "params")
     );
-    out.push_str(&new_body);
+    out.push_str(&b.new_body);
     out.push_str("        }\n\n");
     out.push_str(&comment("///", "The plant at the nominal parameters.", 8));
     out.push_str(
@@ -883,21 +859,21 @@ fn plant(out: &mut String, model: &Model) {
     ));
     let sig = format!(
         "        pub fn derivatives(&self, {}: &[f64; {n}], {}: f64, {}: &[f64; {md}], dx: &mut [f64; {n}]) {{",
-        p(&der_body, "x"),
-        p(&der_body, "u"),
-        p(&der_body, "w")
+        p(&b.der_body, "x"),
+        p(&b.der_body, "u"),
+        p(&b.der_body, "w")
     );
     out.push_str(&fn_signature(&sig, 8));
-    out.push_str(&der_body);
+    out.push_str(&b.der_body);
     out.push_str("        }\n\n");
     out.push_str(&comment("///", "The tracked output y = h(x, w).", 8));
     let sig = format!(
         "        pub fn output(&self, {}: &[f64; {n}], {}: &[f64; {md}]) -> f64 {{",
-        p(&out_body, "x"),
-        p(&out_body, "w")
+        p(&b.out_body, "x"),
+        p(&b.out_body, "w")
     );
     out.push_str(&fn_signature(&sig, 8));
-    out.push_str(&out_body);
+    out.push_str(&b.out_body);
     out.push_str("        }\n\n");
     let (jac, helpers) = match (&model.nonlinear, &model.linear) {
         (Some(_), _) => jacobian::nonlinear(model),
@@ -906,13 +882,7 @@ fn plant(out: &mut String, model: &Model) {
     };
     out.push_str(&jac);
     out.push_str("    }\n");
-    if uses_powv || helpers.powv {
-        out.push_str(POWV);
-    }
-    if helpers.sign {
-        out.push_str(jacobian::SIGN);
-    }
-    out.push_str("}\n");
+    helpers
 }
 
 /// The linear form's derivative loop, in the in-process simulator's order.

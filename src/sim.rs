@@ -622,24 +622,26 @@ fn signals(math: &Math, model: &Model, scenario: &Scenario) -> Vec<Signal> {
                 length_scale,
                 airspeed,
                 seed,
-            } => {
-                // Sample at a multiple of the output step near tau / 8, so that the sample
-                // points (the signal's breakpoints) coincide with output times.
-                let tau = length_scale / airspeed;
-                let k = (tau / (8.0 * scenario.step)).floor().max(1.0);
-                Signal::dryden_with(
-                    math,
-                    *sigma,
-                    *length_scale,
-                    *airspeed,
-                    *seed,
-                    k * scenario.step,
-                    scenario.duration,
-                )
-            }
+            } => Signal::dryden_with(
+                math,
+                *sigma,
+                *length_scale,
+                *airspeed,
+                *seed,
+                dryden_sample_period(*length_scale, *airspeed, scenario.step),
+                scenario.duration,
+            ),
         };
     }
     out
+}
+
+/// The sample period of a Dryden gust of length scale L at airspeed V in a scenario whose
+/// output step is `step`: the multiple of the step nearest below tau / 8 (tau = L / V), at
+/// least one step, so that the sample points (the signal's breakpoints) are output times.
+pub fn dryden_sample_period(length_scale: f64, airspeed: f64, step: f64) -> f64 {
+    let tau = length_scale / airspeed;
+    (tau / (8.0 * step)).floor().max(1.0) * step
 }
 
 /// Translates the scenario and one run's parameter values into the core's loop

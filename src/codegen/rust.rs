@@ -162,6 +162,24 @@ pub fn array(items: &[String], start: usize, indent: usize, tail: &str) -> Strin
     out
 }
 
+/// A struct (or enum variant) literal laid out like rustfmt over several lines: `name {`,
+/// one `field: value,` line per field at `pad` plus four spaces (an empty value writes the
+/// shorthand `field,`), then `}` at `pad`. A value may span lines; it carries its own
+/// indentation after the first.
+pub fn struct_lit(name: &str, fields: &[(&str, String)], pad: &str) -> String {
+    let mut s = format!("{name} {{\n");
+    for (field, value) in fields {
+        if value.is_empty() {
+            s.push_str(&format!("{pad}    {field},\n"));
+        } else {
+            s.push_str(&format!("{pad}    {field}: {value},\n"));
+        }
+    }
+    s.push_str(pad);
+    s.push('}');
+    s
+}
+
 /// Word-wraps `text` into `///` (or `//!`, `//`) comment lines of at most [`MAX_WIDTH`]
 /// columns at indentation `indent`. Empty lines in `text` are kept as paragraph breaks.
 pub fn comment(prefix: &str, text: &str, indent: usize) -> String {

@@ -3,10 +3,10 @@
 //! loop configuration and integrator settings that `robc simulate` uses, and a CSV writer
 //! with `robc simulate`'s format).
 
-use super::rust::{array, comment, f64_lit, str_lit};
+use super::rust::{array, comment, f64_lit, str_lit, struct_lit};
 use super::{DesignSummary, SIM_CORE};
 use crate::diag::Diagnostic;
-use crate::ir::{SignalShape, Spec};
+use crate::ir::{Model, Scenario, SignalShape, Spec};
 use crate::numeric::sort::CompactSort;
 use crate::sim::{
     self,
@@ -14,11 +14,27 @@ use crate::sim::{
 };
 use std::fmt::Write;
 
-/// Appends `pub mod sim { ... }` for every scenario of `spec`.
+/// Appends `pub mod sim { ... }` for every scenario of `spec`: the core and its plant
+/// binding, the scenario index, one definition per scenario and the CSV header, each from
+/// its own emitter.
 pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Result<(), Diagnostic> {
-    let model = &spec.model;
-    let n = model.states.len();
-    let l = model.params.len();
+    module_head(out, &spec.model);
+    scenario_index(out, spec);
+    for (k, sc) in spec.scenarios.iter().enumerate() {
+        scenario_def(out, spec, design, k, sc)?;
+    }
+    csv_header(out, &spec.model);
+    out.push_str(SIM_API);
+    out.push_str("}\n");
+    Ok(())
+}
+
+/// The indentation of a statement in a generated scenario function.
+const PAD: &str = "        ";
+
+/// `mod sim {`, its docs (the core's own after robc's), the `include!` of the core and the
+/// core's `Plant` for the generated model with the scenario types.
+fn module_head(out: &mut String, model: &Model) {
     let core = split_core();
     out.push_str("\npub mod sim {\n");
     out.push_str(&comment(
@@ -43,16 +59,18 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
     ));
     out.push_str(
         &PLANT_IMPL
-            .replace("{n}", &n.to_string())
-            .replace("{l}", &l.to_string()),
+            .replace("{n}", &model.states.len().to_string())
+            .replace("{l}", &model.params.len().to_string()),
     );
+}
 
+/// `SCENARIOS` and `scenario(name)`.
+fn scenario_index(out: &mut String, spec: &Spec) {
     let names: Vec<String> = spec.scenarios.iter().map(|s| str_lit(&s.name)).collect();
     out.push_str(&comment("///", "The names of the spec's scenarios.", 4));
     let head = format!("    pub const SCENARIOS: [&str; {}] = ", names.len());
     let _ = writeln!(out, "{head}{}", array(&names, head.len(), 4, ";"));
     out.push('\n');
-
     out.push_str(&comment(
         "///",
         "The scenario called `name`, if the spec has one.",
@@ -69,206 +87,319 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         );
     }
     out.push_str("            _ => None,\n        }\n    }\n");
+}
 
-    for (k, sc) in spec.scenarios.iter().enumerate() {
-        let points = sim::run_points(model, sc);
-        let Some((_, first)) = points.first() else {
-            continue;
-        };
-        let config = sim::loop_config(&Math::STD, spec, &design.gains, sc, first)?;
-        let settings = sim::settings(sc, &sim::SimOptions::default());
-        out.push('\n');
-        let title = sc
-            .title
-            .as_deref()
-            .map(|t| format!(": {t}"))
-            .unwrap_or_default();
-        out.push_str(&comment(
-            "///",
-            &format!("Scenario `{}`{title}.", sc.name),
-            4,
-        ));
-        let _ = writeln!(out, "    fn scenario_{k}() -> ScenarioDef {{");
-        let pad = "        ";
-        let reference = match &config.reference {
-            sim::core::Reference::Step { amplitude, start } => format!(
-                "Reference::Step {{\n{pad}    amplitude: {},\n{pad}    start: {},\n{pad}}}",
-                f64_lit(*amplitude),
-                f64_lit(*start)
-            ),
-            sim::core::Reference::Ramp { slope, start } => format!(
-                "Reference::Ramp {{\n{pad}    slope: {},\n{pad}    start: {},\n{pad}}}",
-                f64_lit(*slope),
-                f64_lit(*start)
-            ),
-            sim::core::Reference::Poly(c) => {
-                let items: Vec<String> = c.iter().map(|v| f64_lit(*v)).collect();
-                let head = format!("{pad}let coefficients = vec!");
-                let _ = writeln!(out, "{head}{}", array(&items, head.len(), 8, ";"));
-                "Reference::Poly(coefficients)".to_string()
-            }
-        };
-        let _ = writeln!(out, "{pad}let reference = {reference};");
-        // Disturbances as the in-process simulator builds them from the spec.
-        let mut ws = Vec::new();
-        for (j, _) in model.disturbances.iter().enumerate() {
-            let shape = sc
-                .disturbances
-                .iter()
-                .find(|(i, _)| *i == j)
-                .map(|(_, s)| s);
-            let value = match shape {
-                None => "Signal::Zero".to_string(),
-                Some(SignalShape::Step { amplitude, start }) => format!(
-                    "Signal::Step {{\n{pad}    amplitude: {},\n{pad}    start: {},\n{pad}}}",
-                    f64_lit(*amplitude),
-                    f64_lit(*start)
-                ),
-                Some(SignalShape::OneMinusCosine {
-                    amplitude,
-                    start,
-                    length,
-                }) => format!(
-                    "Signal::OneMinusCosine {{\n{pad}    amplitude: {},\n{pad}    start: {},\n{pad}    length: {},\n{pad}}}",
-                    f64_lit(*amplitude),
-                    f64_lit(*start),
-                    f64_lit(*length)
-                ),
-                Some(SignalShape::Sine {
-                    amplitude,
-                    frequency,
-                    phase,
-                    start,
-                    stop,
-                }) => format!(
-                    "Signal::Sine {{\n{pad}    amplitude: {},\n{pad}    frequency: {},\n{pad}    phase: {},\n{pad}    start: {},\n{pad}    stop: {},\n{pad}}}",
-                    f64_lit(*amplitude),
-                    f64_lit(*frequency),
-                    f64_lit(*phase),
-                    f64_lit(*start),
-                    f64_lit(*stop)
-                ),
-                Some(SignalShape::Table(points)) => {
-                    let mut p = points.clone();
-                    p.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
-                    let items: Vec<String> = p
-                        .iter()
-                        .map(|(t, v)| format!("({}, {})", f64_lit(*t), f64_lit(*v)))
-                        .collect();
-                    let head = format!("{pad}let table_{j} = vec!");
-                    let _ = writeln!(out, "{head}{}", array(&items, head.len(), 8, ";"));
-                    format!("Signal::Table(table_{j})")
-                }
-                Some(SignalShape::Dryden {
-                    sigma,
-                    length_scale,
-                    airspeed,
-                    seed,
-                }) => {
-                    // As `sim::signals`: sampled at a multiple of the output step near tau / 8.
-                    let tau = length_scale / airspeed;
-                    let k = (tau / (8.0 * sc.step)).floor().max(1.0);
-                    let args = [
-                        f64_lit(*sigma),
-                        f64_lit(*length_scale),
-                        f64_lit(*airspeed),
-                        seed.to_string(),
-                        f64_lit(k * sc.step),
-                        f64_lit(sc.duration),
-                    ];
-                    call("Signal::dryden", &args, 8)
-                }
-            };
-            let _ = writeln!(out, "{pad}let w_{j} = {value};");
-            ws.push(format!("w_{j}"));
-        }
-        let mut faults = Vec::new();
-        for (i, f) in config.faults.iter().enumerate() {
-            let _ = writeln!(
-                out,
-                "{pad}let fault_{i} = Fault {{\n{pad}    efficiency: {},\n{pad}    start: {},\n{pad}    end: {},\n{pad}}};",
-                f64_lit(f.efficiency),
-                f64_lit(f.start),
-                f64_lit(f.end)
-            );
-            faults.push(format!("fault_{i}"));
-        }
-        let mut limits = Vec::new();
-        for (i, lim) in config.limits.iter().enumerate() {
-            let _ = writeln!(
-                out,
-                "{pad}let limit_{i} = StateLimit {{\n{pad}    state: {},\n{pad}    min: {},\n{pad}    max: {},\n{pad}    rate: {},\n{pad}}};",
-                lim.state,
-                f64_lit(lim.min),
-                f64_lit(lim.max),
-                f64_lit(lim.rate)
-            );
-            limits.push(format!("limit_{i}"));
-        }
-        let vec_field = |name: &str, items: &[String]| {
-            let head = format!("{pad}    {name}: vec!");
-            format!("{head}{}", array(items, head.len(), 12, ","))
-        };
-        // The sampled controller from the constants the generated `Controller::step` uses,
-        // so that the simulator runs that very controller (issue 13 item 5).
-        let sampling = match &config.sampling {
-            None => "None".to_string(),
-            Some(_) => format!(
-                "Some(Sampling {{\n{pad}        period: super::SAMPLE_PERIOD,\n{pad}        delay: super::DELAY_SAMPLES,\n{pad}        command_min: super::COMMAND_MIN,\n{pad}        command_max: super::COMMAND_MAX,\n{pad}        command_rate: super::COMMAND_RATE,\n{pad}        anti_windup: super::ANTI_WINDUP,\n{pad}    }})"
-            ),
-        };
+/// `fn scenario_K() -> ScenarioDef`: the loop configuration and integrator settings that
+/// `robc simulate` builds for scenario `sc`, and its runs. Nothing for a scenario
+/// without runs.
+fn scenario_def(
+    out: &mut String,
+    spec: &Spec,
+    design: &DesignSummary,
+    k: usize,
+    sc: &Scenario,
+) -> Result<(), Diagnostic> {
+    let points = sim::run_points(&spec.model, sc);
+    let Some((_, first)) = points.first() else {
+        return Ok(());
+    };
+    let config = sim::loop_config(&Math::STD, spec, &design.gains, sc, first)?;
+    out.push('\n');
+    let title = sc
+        .title
+        .as_deref()
+        .map(|t| format!(": {t}"))
+        .unwrap_or_default();
+    out.push_str(&comment(
+        "///",
+        &format!("Scenario `{}`{title}.", sc.name),
+        4,
+    ));
+    let _ = writeln!(out, "    fn scenario_{k}() -> ScenarioDef {{");
+    let reference = reference_value(out, &config.reference);
+    let _ = writeln!(out, "{PAD}let reference = {reference};");
+    let disturbances = disturbance_lets(out, &spec.model, sc);
+    let faults = numbered_lets(out, "fault", config.faults.iter().map(fault_value));
+    let limits = numbered_lets(out, "limit", config.limits.iter().map(limit_value));
+    loop_config_let(out, &config, &disturbances, &faults, &limits);
+    settings_let(out, &sim::settings(sc, &sim::SimOptions::default()));
+    let mut runs = Vec::new();
+    for (i, (label, params)) in points.iter().enumerate() {
+        let c = sim::loop_config(&Math::STD, spec, &design.gains, sc, params)?;
+        let fields = [
+            ("label", str_lit(label)),
+            ("params", array_value("", params, "params")),
+            ("x0", array_value("", &c.x0, "x0")),
+            ("u0", f64_lit(c.u0)),
+        ];
         let _ = writeln!(
             out,
-            "{pad}let config = LoopConfig {{\n{pad}    order: super::ORDER,\n{pad}    gains: super::GAINS.to_vec(),\n{pad}    x0: Vec::new(),\n{pad}    u0: 0.0,\n{pad}    reference,\n{}\n{}\n{}\n{pad}    sampling: {sampling},\n{pad}}};",
-            vec_field("disturbances", &ws),
-            vec_field("faults", &faults),
-            vec_field("limits", &limits),
+            "{PAD}let run_{i} = {};",
+            struct_lit("RunDef", &fields, PAD)
         );
-        let method = match settings.method {
-            Method::Rodas4 => "Rodas4",
-            Method::Rodas5P => "Rodas5P",
-            Method::Rk4 => "Rk4",
-            Method::DormandPrince => "DormandPrince",
-        };
-        let _ = writeln!(
-            out,
-            "{pad}let settings = Settings {{\n{pad}    method: Method::{method},\n{pad}    rtol: {},\n{pad}    atol: {},\n{pad}    h_max: {},\n{pad}    blow_up: {},\n{pad}    max_steps: {},\n{pad}    dense: {},\n{pad}}};",
-            f64_lit(settings.rtol),
-            f64_lit(settings.atol),
-            f64_lit(settings.h_max),
-            f64_lit(settings.blow_up),
-            settings.max_steps,
-            settings.dense
-        );
-        let mut runs = Vec::new();
-        for (i, (label, params)) in points.iter().enumerate() {
-            let c = sim::loop_config(&Math::STD, spec, &design.gains, sc, params)?;
-            let field = |name: &str, items: Vec<String>| {
-                let head = format!("{pad}    {name}: ");
-                format!("{head}{}", array(&items, head.len(), 12, ","))
-            };
-            let _ = writeln!(
-                out,
-                "{pad}let run_{i} = RunDef {{\n{pad}    label: {},\n{}\n{}\n{pad}    u0: {},\n{pad}}};",
-                str_lit(label),
-                field("params", params.iter().map(|v| f64_lit(*v)).collect()),
-                field("x0", c.x0.iter().map(|v| f64_lit(*v)).collect()),
-                f64_lit(c.u0)
-            );
-            runs.push(format!("run_{i}"));
-        }
-        let head = format!("{pad}let runs = vec!");
-        let _ = writeln!(out, "{head}{}", array(&runs, head.len(), 8, ";"));
-        let _ = writeln!(
-            out,
-            "{pad}ScenarioDef {{\n{pad}    name: {},\n{pad}    duration: {},\n{pad}    step: {},\n{pad}    settings,\n{pad}    runs,\n{pad}    config,\n{pad}}}\n    }}",
-            str_lit(&sc.name),
-            f64_lit(sc.duration),
-            f64_lit(sc.step)
-        );
+        runs.push(format!("run_{i}"));
     }
+    let head = format!("{PAD}let runs = vec!");
+    let _ = writeln!(out, "{head}{}", array(&runs, head.len(), 8, ";"));
+    let fields = [
+        ("name", str_lit(&sc.name)),
+        ("duration", f64_lit(sc.duration)),
+        ("step", f64_lit(sc.step)),
+        ("settings", String::new()),
+        ("runs", String::new()),
+        ("config", String::new()),
+    ];
+    let _ = writeln!(
+        out,
+        "{PAD}{}\n    }}",
+        struct_lit("ScenarioDef", &fields, PAD)
+    );
+    Ok(())
+}
 
-    // The CSV writer with `robc simulate`'s header and number format.
+/// The value of a field that is an array of f64 literals, laid out as rustfmt does after
+/// `PAD    field: prefix`.
+fn array_value(prefix: &str, values: &[f64], field: &str) -> String {
+    let items: Vec<String> = values.iter().map(|v| f64_lit(*v)).collect();
+    list_value(prefix, &items, field)
+}
+
+/// The value of a field that is an array of `items`, laid out as rustfmt does after
+/// `PAD    field: prefix` (followed by the field's comma).
+fn list_value(prefix: &str, items: &[String], field: &str) -> String {
+    let start = PAD.len() + 4 + field.len() + 2 + prefix.len();
+    let laid = array(items, start, 12, ",");
+    // `array` ends with the tail it was given; the comma is the struct literal's.
+    format!("{prefix}{}", laid.strip_suffix(',').unwrap_or(&laid))
+}
+
+/// The reference of the loop; a polynomial's coefficients go into a `let` first.
+fn reference_value(out: &mut String, reference: &sim::core::Reference) -> String {
+    match reference {
+        sim::core::Reference::Step { amplitude, start } => struct_lit(
+            "Reference::Step",
+            &[
+                ("amplitude", f64_lit(*amplitude)),
+                ("start", f64_lit(*start)),
+            ],
+            PAD,
+        ),
+        sim::core::Reference::Ramp { slope, start } => struct_lit(
+            "Reference::Ramp",
+            &[("slope", f64_lit(*slope)), ("start", f64_lit(*start))],
+            PAD,
+        ),
+        sim::core::Reference::Poly(c) => {
+            let items: Vec<String> = c.iter().map(|v| f64_lit(*v)).collect();
+            let head = format!("{PAD}let coefficients = vec!");
+            let _ = writeln!(out, "{head}{}", array(&items, head.len(), 8, ";"));
+            "Reference::Poly(coefficients)".to_string()
+        }
+    }
+}
+
+/// `let w_J = ...;` for every disturbance of the model, as the in-process simulator builds
+/// it from the scenario (zero when the scenario does not drive it); their names.
+fn disturbance_lets(out: &mut String, model: &Model, sc: &Scenario) -> Vec<String> {
+    let mut names = Vec::new();
+    for j in 0..model.disturbances.len() {
+        let shape = sc
+            .disturbances
+            .iter()
+            .find(|(i, _)| *i == j)
+            .map(|(_, s)| s);
+        let value = match shape {
+            None => "Signal::Zero".to_string(),
+            Some(shape) => signal_value(out, shape, j, sc),
+        };
+        let _ = writeln!(out, "{PAD}let w_{j} = {value};");
+        names.push(format!("w_{j}"));
+    }
+    names
+}
+
+/// The `Signal` of disturbance `j` of shape `shape`; a table's points go into a `let` first.
+fn signal_value(out: &mut String, shape: &SignalShape, j: usize, sc: &Scenario) -> String {
+    let lit = |fields: &[(&'static str, f64)]| -> Vec<(&'static str, String)> {
+        fields.iter().map(|&(k, v)| (k, f64_lit(v))).collect()
+    };
+    match shape {
+        SignalShape::Step { amplitude, start } => struct_lit(
+            "Signal::Step",
+            &lit(&[("amplitude", *amplitude), ("start", *start)]),
+            PAD,
+        ),
+        SignalShape::OneMinusCosine {
+            amplitude,
+            start,
+            length,
+        } => struct_lit(
+            "Signal::OneMinusCosine",
+            &lit(&[
+                ("amplitude", *amplitude),
+                ("start", *start),
+                ("length", *length),
+            ]),
+            PAD,
+        ),
+        SignalShape::Sine {
+            amplitude,
+            frequency,
+            phase,
+            start,
+            stop,
+        } => struct_lit(
+            "Signal::Sine",
+            &lit(&[
+                ("amplitude", *amplitude),
+                ("frequency", *frequency),
+                ("phase", *phase),
+                ("start", *start),
+                ("stop", *stop),
+            ]),
+            PAD,
+        ),
+        SignalShape::Table(points) => {
+            let mut p = points.clone();
+            p.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
+            let items: Vec<String> = p
+                .iter()
+                .map(|(t, v)| format!("({}, {})", f64_lit(*t), f64_lit(*v)))
+                .collect();
+            let head = format!("{PAD}let table_{j} = vec!");
+            let _ = writeln!(out, "{head}{}", array(&items, head.len(), 8, ";"));
+            format!("Signal::Table(table_{j})")
+        }
+        SignalShape::Dryden {
+            sigma,
+            length_scale,
+            airspeed,
+            seed,
+        } => {
+            let period = sim::dryden_sample_period(*length_scale, *airspeed, sc.step);
+            let args = [
+                f64_lit(*sigma),
+                f64_lit(*length_scale),
+                f64_lit(*airspeed),
+                seed.to_string(),
+                f64_lit(period),
+                f64_lit(sc.duration),
+            ];
+            call("Signal::dryden", &args, 8)
+        }
+    }
+}
+/// `let NAME_I = VALUE;` for each value; their names.
+fn numbered_lets(
+    out: &mut String,
+    name: &str,
+    values: impl Iterator<Item = String>,
+) -> Vec<String> {
+    values
+        .enumerate()
+        .map(|(i, value)| {
+            let _ = writeln!(out, "{PAD}let {name}_{i} = {value};");
+            format!("{name}_{i}")
+        })
+        .collect()
+}
+
+/// An actuator fault of the loop.
+fn fault_value(f: &sim::core::Fault) -> String {
+    let fields = [
+        ("efficiency", f64_lit(f.efficiency)),
+        ("start", f64_lit(f.start)),
+        ("end", f64_lit(f.end)),
+    ];
+    struct_lit("Fault", &fields, PAD)
+}
+
+/// A state limit of the loop.
+fn limit_value(lim: &sim::core::StateLimit) -> String {
+    let fields = [
+        ("state", lim.state.to_string()),
+        ("min", f64_lit(lim.min)),
+        ("max", f64_lit(lim.max)),
+        ("rate", f64_lit(lim.rate)),
+    ];
+    struct_lit("StateLimit", &fields, PAD)
+}
+
+/// `let config = LoopConfig { ... };` over the `let`s already written. The sampled
+/// controller comes from the constants the generated `Controller::step` uses, so that the
+/// simulator runs that very controller (issue 13 item 5).
+fn loop_config_let(
+    out: &mut String,
+    config: &sim::core::LoopConfig,
+    disturbances: &[String],
+    faults: &[String],
+    limits: &[String],
+) {
+    let sampling = match &config.sampling {
+        None => "None".to_string(),
+        Some(_) => {
+            let fields = [
+                ("period", "super::SAMPLE_PERIOD"),
+                ("delay", "super::DELAY_SAMPLES"),
+                ("command_min", "super::COMMAND_MIN"),
+                ("command_max", "super::COMMAND_MAX"),
+                ("command_rate", "super::COMMAND_RATE"),
+                ("anti_windup", "super::ANTI_WINDUP"),
+            ]
+            .map(|(k, v)| (k, v.to_string()));
+            format!(
+                "Some({})",
+                struct_lit("Sampling", &fields, &format!("{PAD}    "))
+            )
+        }
+    };
+    let fields = [
+        ("order", "super::ORDER".to_string()),
+        ("gains", "super::GAINS.to_vec()".to_string()),
+        ("x0", "Vec::new()".to_string()),
+        ("u0", "0.0".to_string()),
+        ("reference", String::new()),
+        (
+            "disturbances",
+            list_value("vec!", disturbances, "disturbances"),
+        ),
+        ("faults", list_value("vec!", faults, "faults")),
+        ("limits", list_value("vec!", limits, "limits")),
+        ("sampling", sampling),
+    ];
+    let _ = writeln!(
+        out,
+        "{PAD}let config = {};",
+        struct_lit("LoopConfig", &fields, PAD)
+    );
+}
+
+/// `let settings = Settings { ... };`: the integrator and tolerances of `robc simulate`.
+fn settings_let(out: &mut String, settings: &sim::core::Settings) {
+    let method = match settings.method {
+        Method::Rodas4 => "Rodas4",
+        Method::Rodas5P => "Rodas5P",
+        Method::Rk4 => "Rk4",
+        Method::DormandPrince => "DormandPrince",
+    };
+    let fields = [
+        ("method", format!("Method::{method}")),
+        ("rtol", f64_lit(settings.rtol)),
+        ("atol", f64_lit(settings.atol)),
+        ("h_max", f64_lit(settings.h_max)),
+        ("blow_up", f64_lit(settings.blow_up)),
+        ("max_steps", settings.max_steps.to_string()),
+        ("dense", settings.dense.to_string()),
+    ];
+    let _ = writeln!(
+        out,
+        "{PAD}let settings = {};",
+        struct_lit("Settings", &fields, PAD)
+    );
+}
+
+/// `CSV_HEADER`: the header row of `robc simulate`'s CSV for the model.
+fn csv_header(out: &mut String, model: &Model) {
     let mut cols = vec!["run".to_string(), "t".to_string()];
     cols.extend(model.states.iter().map(|s| s.name.clone()));
     cols.push(model.input.name.clone());
@@ -286,9 +417,6 @@ pub fn simulator(out: &mut String, spec: &Spec, design: &DesignSummary) -> Resul
         "    pub const CSV_HEADER: &str = {};",
         str_lit(&cols.join(","))
     );
-    out.push_str(SIM_API);
-    out.push_str("}\n");
-    Ok(())
 }
 
 /// The file the generated simulators include: robc's simulator core, the same for every
