@@ -292,42 +292,7 @@ impl Checker {
         use ir::ExprKind as K;
         let kind = match &e.kind {
             A::Num(v) => K::Num(v.clone()),
-            A::Name(n) => {
-                let Some(sym) = self.syms.get(n).copied() else {
-                    let d = self.unknown_name(n, e.span, "declaration");
-                    self.error(d);
-                    return None;
-                };
-                if !ctx.allows(sym.role) {
-                    let d = self.wrong_role(n, e.span, sym, ctx.place(), ctx.allowed());
-                    self.error(d);
-                    return None;
-                }
-                if let (Ctx::Const(before), Role::Const) = (ctx, sym.role)
-                    && sym.index >= before
-                {
-                    self.error(
-                        Diagnostic::error(
-                            "E0109",
-                            format!("constant `{n}` is used before it is defined"),
-                        )
-                        .with_primary(e.span, "used here")
-                        .with_secondary(sym.span, "defined later here")
-                        .with_help("move this constant below the one it uses"),
-                    );
-                    return None;
-                }
-                match sym.role {
-                    Role::Const => K::Const(sym.index),
-                    Role::Param => K::Param(sym.index),
-                    Role::State => K::State(sym.index),
-                    Role::Input => K::Input,
-                    Role::Disturbance => K::Disturbance(sym.index),
-                    Role::Let => K::Let(sym.index),
-                    // Ctx::allows rejects Output in every context.
-                    Role::Output => return None,
-                }
-            }
+            A::Name(n) => self.name_ref(n, e.span, ctx)?,
             A::Neg(a) => K::Neg(Box::new(self.expr(a, ctx)?)),
             A::Deg(a) => K::Deg(Box::new(self.expr(a, ctx)?)),
             A::Binary(op, a, b) => {
@@ -345,40 +310,84 @@ impl Checker {
             A::Call(f, args) => {
                 let resolved: Vec<Option<ir::Expr>> =
                     args.iter().map(|a| self.expr(a, ctx)).collect();
-                let Some(func) = ir::Func::ALL.iter().copied().find(|g| g.name() == f.name) else {
-                    let mut d =
-                        Diagnostic::error("E0106", format!("unknown function `{}`", f.name))
-                            .with_primary(f.span, "not a built-in function");
-                    d = d.with_help(
-                        names::suggestion(&f.name, ir::Func::ALL.iter().map(|g| g.name()))
-                            .unwrap_or_else(|| {
-                                "the functions are sin cos tan exp log sqrt abs atan atan2 tanh"
-                                    .into()
-                            }),
-                    );
-                    self.error(d);
-                    return None;
-                };
-                if args.len() != func.arity() {
-                    self.error(
-                        Diagnostic::error(
-                            "E0107",
-                            format!(
-                                "`{}` takes {} argument{}, not {}",
-                                func.name(),
-                                func.arity(),
-                                if func.arity() == 1 { "" } else { "s" },
-                                args.len()
-                            ),
-                        )
-                        .with_primary(e.span, "wrong number of arguments"),
-                    );
-                    return None;
-                }
+                let func = self.function(f, args.len(), e.span)?;
                 K::Call(func, resolved.into_iter().collect::<Option<Vec<_>>>()?)
             }
         };
         Some(ir::Expr { kind, span: e.span })
+    }
+
+    /// A name used in an expression in context `ctx`: what it refers to, if it is declared,
+    /// allowed there and (for a constant in a constant's value) defined before.
+    fn name_ref(&mut self, n: &str, span: Span, ctx: Ctx) -> Option<ir::ExprKind> {
+        use ir::ExprKind as K;
+        let Some(sym) = self.syms.get(n).copied() else {
+            let d = self.unknown_name(n, span, "declaration");
+            self.error(d);
+            return None;
+        };
+        if !ctx.allows(sym.role) {
+            let d = self.wrong_role(n, span, sym, ctx.place(), ctx.allowed());
+            self.error(d);
+            return None;
+        }
+        if let (Ctx::Const(before), Role::Const) = (ctx, sym.role)
+            && sym.index >= before
+        {
+            self.error(
+                Diagnostic::error(
+                    "E0109",
+                    format!("constant `{n}` is used before it is defined"),
+                )
+                .with_primary(span, "used here")
+                .with_secondary(sym.span, "defined later here")
+                .with_help("move this constant below the one it uses"),
+            );
+            return None;
+        }
+        Some(match sym.role {
+            Role::Const => K::Const(sym.index),
+            Role::Param => K::Param(sym.index),
+            Role::State => K::State(sym.index),
+            Role::Input => K::Input,
+            Role::Disturbance => K::Disturbance(sym.index),
+            Role::Let => K::Let(sym.index),
+            // Ctx::allows rejects Output in every context.
+            Role::Output => return None,
+        })
+    }
+
+    /// The built-in function a call names, if it is one (E0106) and the call (at `span`)
+    /// gives it `arity` arguments (E0107).
+    fn function(&mut self, f: &ast::Ident, arity: usize, span: Span) -> Option<ir::Func> {
+        let Some(func) = ir::Func::ALL.iter().copied().find(|g| g.name() == f.name) else {
+            let mut d = Diagnostic::error("E0106", format!("unknown function `{}`", f.name))
+                .with_primary(f.span, "not a built-in function");
+            d = d.with_help(
+                names::suggestion(&f.name, ir::Func::ALL.iter().map(|g| g.name())).unwrap_or_else(
+                    || "the functions are sin cos tan exp log sqrt abs atan atan2 tanh".into(),
+                ),
+            );
+            self.error(d);
+            return None;
+        };
+        if arity != func.arity() {
+            self.error(
+                Diagnostic::error(
+                    "E0107",
+                    format!(
+                        "`{}` takes {} argument{}, not {}",
+                        func.name(),
+                        func.arity(),
+                        if func.arity() == 1 { "" } else { "s" },
+                        arity
+                    ),
+                )
+                .with_primary(span, "wrong number of arguments"),
+            );
+            return None;
+        }
+        Some(func)
     }
 
     /// Resolves and evaluates an exact expression.
@@ -472,19 +481,23 @@ impl Checker {
         None
     }
 
+    /// The operating point: every state's value (E0208 names those missing), the input's
+    /// and the disturbances' (0 when not given), each binding checked by
+    /// [`Checker::operating_value`].
     fn operating_point(
         &mut self,
         op: &ModelItem,
         states: &[&ModelItem],
-        inputs: &[&ModelItem],
         disturbances: &[&ModelItem],
     ) -> Option<ir::OperatingPoint> {
         let ModelItem::OperatingPoint { bindings, span } = op else {
             return None;
         };
-        let mut st: Vec<Option<ir::Expr>> = vec![None; states.len()];
-        let mut input: Option<ir::Expr> = None;
-        let mut dist: Vec<Option<ir::Expr>> = vec![None; disturbances.len()];
+        let mut point = PointValues {
+            states: vec![None; states.len()],
+            input: None,
+            disturbances: vec![None; disturbances.len()],
+        };
         let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
         let mut ok = true;
         for b in bindings {
@@ -498,59 +511,13 @@ impl Checker {
                 continue;
             }
             seen.insert(&b.name.name, b.span);
-            let value = self.expr(&b.expr, Ctx::Coefficient("an operating-point value"));
-            ok &= value.is_some();
-            match self.syms.get(&b.name.name).copied() {
-                Some(sym) if sym.role == Role::State => st[sym.index] = value,
-                Some(sym) if sym.role == Role::Input => input = value,
-                Some(sym) if sym.role == Role::Disturbance => dist[sym.index] = value,
-                Some(sym) => {
-                    let d = self.wrong_role(
-                        &b.name.name,
-                        b.name.span,
-                        sym,
-                        "an operating point",
-                        "states, the input and disturbances",
-                    );
-                    self.error(d);
-                    ok = false;
-                }
-                None => {
-                    let d =
-                        self.unknown_name(&b.name.name, b.name.span, "state, input or disturbance");
-                    self.error(d);
-                    ok = false;
-                }
-            }
+            ok &= self.operating_value(b, &mut point);
         }
-        let mut missing = Vec::new();
-        for (i, s) in st.iter().enumerate() {
-            if s.is_none() && !seen.contains_key(item_name(states[i])) {
-                missing.push(i);
-            }
-        }
+        let missing: Vec<usize> = (0..states.len())
+            .filter(|&i| point.states[i].is_none() && !seen.contains_key(item_name(states[i])))
+            .collect();
         if !missing.is_empty() {
-            let list: Vec<String> = missing
-                .iter()
-                .map(|&i| format!("`{}`", item_name(states[i])))
-                .collect();
-            let mut d = Diagnostic::error(
-                "E0208",
-                format!("the operating point gives no value for {}", list.join(", ")),
-            )
-            .with_primary(*span, "incomplete operating point");
-            for &i in &missing {
-                d = d.with_secondary(item_name_span(states[i]), "state declared here");
-            }
-            d = d.with_help(format!(
-                "add {} to the operating point",
-                missing
-                    .iter()
-                    .map(|&i| format!("`{} = 0`", item_name(states[i])))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ));
-            self.error(d);
+            self.error(missing_states(*span, states, &missing));
             ok = false;
         }
         if !ok {
@@ -560,16 +527,45 @@ impl Checker {
             kind: ir::ExprKind::Num(BigRational::zero()),
             span: s,
         };
-        let _ = inputs;
         Some(ir::OperatingPoint {
-            states: st.into_iter().flatten().collect(),
-            input: input.unwrap_or_else(|| zero(*span)),
-            disturbances: dist
+            states: point.states.into_iter().flatten().collect(),
+            input: point.input.unwrap_or_else(|| zero(*span)),
+            disturbances: point
+                .disturbances
                 .into_iter()
                 .map(|d| d.unwrap_or_else(|| zero(*span)))
                 .collect(),
             span: *span,
         })
+    }
+
+    /// One `name = value` of the operating point, into the slot of the state, input or
+    /// disturbance it names; false (reported) when the value or the name is wrong.
+    fn operating_value(&mut self, b: &ast::Binding, point: &mut PointValues) -> bool {
+        let value = self.expr(&b.expr, Ctx::Coefficient("an operating-point value"));
+        let ok = value.is_some();
+        match self.syms.get(&b.name.name).copied() {
+            Some(sym) if sym.role == Role::State => point.states[sym.index] = value,
+            Some(sym) if sym.role == Role::Input => point.input = value,
+            Some(sym) if sym.role == Role::Disturbance => point.disturbances[sym.index] = value,
+            Some(sym) => {
+                let d = self.wrong_role(
+                    &b.name.name,
+                    b.name.span,
+                    sym,
+                    "an operating point",
+                    "states, the input and disturbances",
+                );
+                self.error(d);
+                return false;
+            }
+            None => {
+                let d = self.unknown_name(&b.name.name, b.name.span, "state, input or disturbance");
+                self.error(d);
+                return false;
+            }
+        }
+        ok
     }
 
     fn linear(
@@ -991,4 +987,35 @@ fn show_qty(q: &ast::Qty) -> String {
         Some((u, _)) => format!("{} {}", show(&q.value), u.text()),
         None => show(&q.value),
     }
+}
+
+/// The values an operating point gives, by slot (None: not given, or not valid).
+struct PointValues {
+    states: Vec<Option<ir::Expr>>,
+    input: Option<ir::Expr>,
+    disturbances: Vec<Option<ir::Expr>>,
+}
+
+/// E0208: the operating point (at `span`) gives no value for the states `missing`.
+fn missing_states(span: Span, states: &[&ModelItem], missing: &[usize]) -> Diagnostic {
+    let list: Vec<String> = missing
+        .iter()
+        .map(|&i| format!("`{}`", item_name(states[i])))
+        .collect();
+    let mut d = Diagnostic::error(
+        "E0208",
+        format!("the operating point gives no value for {}", list.join(", ")),
+    )
+    .with_primary(span, "incomplete operating point");
+    for &i in missing {
+        d = d.with_secondary(item_name_span(states[i]), "state declared here");
+    }
+    d.with_help(format!(
+        "add {} to the operating point",
+        missing
+            .iter()
+            .map(|&i| format!("`{} = 0`", item_name(states[i])))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
 }

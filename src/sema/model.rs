@@ -568,7 +568,7 @@ impl Checker {
                 }
             }
             let op = match d.ops.first() {
-                Some(op) => self.operating_point(op, &d.states, &d.inputs, &d.disturbances),
+                Some(op) => self.operating_point(op, &d.states, &d.disturbances),
                 None => {
                     self.error(
                         Diagnostic::error("E0209", "the nonlinear model has no operating point")

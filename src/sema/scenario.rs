@@ -118,53 +118,9 @@ fn bind(cx: &mut Checker, call: &SignalCall, formals: &[Formal]) -> Option<Vec<f
             ok = false;
             continue;
         };
-        let index = match &a.name {
-            Some(n) => match formals.iter().position(|f| f.name == n.name) {
-                Some(i) => i,
-                None => {
-                    let help =
-                        suggestion(&n.name, formals.iter().map(|f| f.name)).unwrap_or_else(|| {
-                            format!(
-                                "`{}` takes {}",
-                                call.name.name,
-                                formals
-                                    .iter()
-                                    .map(|f| format!("`{}`", f.name))
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
-                            )
-                        });
-                    cx.error(
-                        Diagnostic::error(
-                            "E0114",
-                            format!("`{}` has no argument `{}`", call.name.name, n.name),
-                        )
-                        .with_primary(n.span, "unknown argument")
-                        .with_help(help),
-                    );
-                    ok = false;
-                    continue;
-                }
-            },
-            None => {
-                positional += 1;
-                if positional > formals.len() {
-                    cx.error(
-                        Diagnostic::error(
-                            "E0107",
-                            format!(
-                                "`{}` takes at most {} arguments",
-                                call.name.name,
-                                formals.len()
-                            ),
-                        )
-                        .with_primary(a.span, "one argument too many"),
-                    );
-                    ok = false;
-                    continue;
-                }
-                positional - 1
-            }
+        let Some(index) = formal_index(cx, call, formals, a, &mut positional) else {
+            ok = false;
+            continue;
         };
         if let Some((_, first)) = slots[index] {
             cx.error(
@@ -204,6 +160,59 @@ fn bind(cx: &mut Checker, call: &SignalCall, formals: &[Formal]) -> Option<Vec<f
         }
     }
     ok.then_some(out)
+}
+
+/// The formal argument that argument `a` of `call` binds: the one it names (E0114 for a
+/// name `call` does not take), else the next positional one (E0107 past the last).
+/// `positional` counts the positional arguments so far.
+fn formal_index(
+    cx: &mut Checker,
+    call: &SignalCall,
+    formals: &[Formal],
+    a: &ast::Arg,
+    positional: &mut usize,
+) -> Option<usize> {
+    let Some(n) = &a.name else {
+        *positional += 1;
+        if *positional > formals.len() {
+            cx.error(
+                Diagnostic::error(
+                    "E0107",
+                    format!(
+                        "`{}` takes at most {} arguments",
+                        call.name.name,
+                        formals.len()
+                    ),
+                )
+                .with_primary(a.span, "one argument too many"),
+            );
+            return None;
+        }
+        return Some(*positional - 1);
+    };
+    if let Some(i) = formals.iter().position(|f| f.name == n.name) {
+        return Some(i);
+    }
+    let help = suggestion(&n.name, formals.iter().map(|f| f.name)).unwrap_or_else(|| {
+        format!(
+            "`{}` takes {}",
+            call.name.name,
+            formals
+                .iter()
+                .map(|f| format!("`{}`", f.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    });
+    cx.error(
+        Diagnostic::error(
+            "E0114",
+            format!("`{}` has no argument `{}`", call.name.name, n.name),
+        )
+        .with_primary(n.span, "unknown argument")
+        .with_help(help),
+    );
+    None
 }
 
 fn unknown_shape(cx: &mut Checker, call: &SignalCall, shapes: &[&str], what: &str) {
