@@ -540,7 +540,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
                     c.design
                         .gains
                         .iter()
-                        .map(|g| robc::synth::sig(*g, 6))
+                        .map(|g| robc::numfmt::significant(*g, 6))
                         .collect::<Vec<_>>()
                         .join(", ")
                 ));

@@ -290,19 +290,6 @@ fn strs<'a>(v: impl IntoIterator<Item = &'a str>) -> Vec<String> {
     v.into_iter().map(str_lit).collect()
 }
 
-/// A number for the docs: 8 significant digits, in exponent form when small or large.
-fn doc_num(x: f64) -> String {
-    if !x.is_finite() || x == 0.0 {
-        return format!("{x}");
-    }
-    let rounded: f64 = format!("{x:.7e}").parse().unwrap_or(x);
-    if (1e-4..1e8).contains(&rounded.abs()) {
-        format!("{rounded}")
-    } else {
-        format!("{rounded:e}")
-    }
-}
-
 fn region_text(region: &[(f64, Option<f64>)]) -> String {
     if region.is_empty() {
         return "not computed".into();
@@ -310,8 +297,12 @@ fn region_text(region: &[(f64, Option<f64>)]) -> String {
     region
         .iter()
         .map(|(lo, hi)| match hi {
-            Some(h) => format!("({}, {})", doc_num(*lo), doc_num(*h)),
-            None => format!("({}, inf)", doc_num(*lo)),
+            Some(h) => format!(
+                "({}, {})",
+                crate::numfmt::doc_number(*lo),
+                crate::numfmt::doc_number(*h)
+            ),
+            None => format!("({}, inf)", crate::numfmt::doc_number(*lo)),
         })
         .collect::<Vec<_>>()
         .join(" U ")
@@ -377,7 +368,7 @@ fn gains_doc(design: &DesignSummary) -> String {
             "\neps_{}: admissible over Q: {}; chosen {} ({}).",
             k + 1,
             region_text(&step.region),
-            doc_num(step.value),
+            crate::numfmt::doc_number(step.value),
             step.rule
         );
     }
@@ -391,7 +382,7 @@ fn gains_doc(design: &DesignSummary) -> String {
         let _ = write!(
             doc,
             " Worst closed-loop spectral abscissa over Q: {}.",
-            doc_num(a)
+            crate::numfmt::doc_number(a)
         );
     }
     if !design.sampled.is_empty() {

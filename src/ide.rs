@@ -805,7 +805,7 @@ fn show_exact(v: &num_rational::BigRational) -> String {
         return format!("{sign}{int}.{frac}");
     }
     let approx = v.to_f64().unwrap_or(f64::NAN);
-    format!("{v} (about {})", crate::synth::sig(approx, 8))
+    format!("{v} (about {})", crate::numfmt::significant(approx, 8))
 }
 
 /// The linearised row of every state (method.md sections 2 and 7): `der x_i` at the
@@ -818,7 +818,7 @@ pub fn derived_rows(d: &derive::Derivation, spec: &ir::Spec) -> Vec<String> {
         .uncertain
         .iter()
         .zip(&nominal)
-        .map(|(p, v)| format!("{} = {}", p.name, crate::synth::sig(*v, 6)))
+        .map(|(p, v)| format!("{} = {}", p.name, crate::numfmt::significant(*v, 6)))
         .collect();
     let input = &spec.model.input.name;
     (0..d.n)
@@ -850,7 +850,10 @@ pub fn derived_rows(d: &derive::Derivation, spec: &ir::Spec) -> Vec<String> {
                     && !at.is_empty()
                     && p.as_constant().is_none()
                 {
-                    md.push_str(&format!("   [nominal {}]", crate::synth::sig(*v, 6)));
+                    md.push_str(&format!(
+                        "   [nominal {}]",
+                        crate::numfmt::significant(*v, 6)
+                    ));
                 }
                 first = false;
             }

@@ -32,6 +32,7 @@ pub mod fmt;
 pub mod ide;
 pub mod ir;
 pub mod numeric;
+pub mod numfmt;
 pub mod output;
 pub mod pipeline;
 pub mod program;

@@ -25,31 +25,13 @@ use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::numeric::math;
 use crate::numeric::sort::CompactSort;
+use crate::numfmt::significant;
 use basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use eps::Region;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 use staircase::{SearchOptions, Staircase, StaircaseError};
 use work::Stage;
-
-/// Formats `x` with `digits` significant digits, without trailing zeros.
-pub fn sig(x: f64, digits: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return if x == 0.0 { "0".into() } else { format!("{x}") };
-    }
-    let mag = math::log10(x.abs()).floor() as i32;
-    let decimals = (digits as i32 - 1 - mag).max(0) as usize;
-    if !(-5..=15).contains(&mag) {
-        return format!("{:.*e}", digits.saturating_sub(1), x);
-    }
-    let s = format!("{:.*}", decimals, x);
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
-    if s == "-0" { "0".into() } else { s }
-}
 
 /// What synthesis needs besides the design options: A** over its basis, Q, and names.
 pub struct Problem<'a> {
@@ -109,10 +91,10 @@ impl Rule {
     pub fn describe(&self) -> String {
         match self {
             Rule::Explicit => "explicit (spec)".into(),
-            Rule::Fraction(t) => format!("fraction rule, theta = {}", sig(*t, 6)),
+            Rule::Fraction(t) => format!("fraction rule, theta = {}", significant(*t, 6)),
             Rule::Optimised { gain_bound, limits } => format!(
                 "optimised: max worst-case decay rate, |gain| <= {}{}",
-                sig(*gain_bound, 6),
+                significant(*gain_bound, 6),
                 if *limits {
                     ", within the scenarios' actuator limits"
                 } else {
@@ -124,7 +106,7 @@ impl Rule {
                 constraint,
             } => format!(
                 "optimised: max worst-case decay rate, |gain| <= {}, {constraint}",
-                sig(*gain_bound, 6)
+                significant(*gain_bound, 6)
             ),
         }
     }
@@ -1029,7 +1011,7 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::DesignOptions)
                 "E0406",
                 format!(
                     "eps_{step} = {} is outside its admissible region {}",
-                    sig(*value, 8),
+                    significant(*value, 8),
                     region.display()
                 ),
             )
@@ -1040,8 +1022,8 @@ pub fn to_diagnostic(err: &SynthError, p: &Problem, options: &ir::DesignOptions)
             "E0409",
             format!(
                 "no admissible design found keeps every |gain| <= {}: the best one needs {}",
-                sig(*bound, 6),
-                sig(*needed, 6)
+                significant(*bound, 6),
+                significant(*needed, 6)
             ),
         )
         .with_primary(options.span, "in this design")
@@ -1098,7 +1080,7 @@ pub fn control_law(d: &Design) -> String {
         } else {
             d.states[i - d.order].clone()
         };
-        terms.push((sig(*g, 6), what));
+        terms.push((significant(*g, 6), what));
     }
     let mut s = String::from("u =");
     for (i, (g, w)) in terms.iter().enumerate() {
@@ -1166,25 +1148,25 @@ pub fn report(d: &Design) -> String {
             j + 1,
             j + 1,
             s.region.display(),
-            sig(s.eps, 6),
+            significant(s.eps, 6),
             s.rule.describe()
         ));
     }
     if let Some(account) = &d.limit_search {
         out.push_str(&format!("{account}\n"));
     }
-    let g: Vec<String> = d.gains.iter().map(|x| sig(*x, 6)).collect();
+    let g: Vec<String> = d.gains.iter().map(|x| significant(*x, 6)).collect();
     out.push_str(&format!("gains f = [{}]\n", g.join(", ")));
     out.push_str(&format!("{}\n", control_law(d)));
     let at: Vec<String> = d
         .param_names
         .iter()
         .zip(&d.margin_at)
-        .map(|(n, v)| format!("{n} = {}", sig(*v, 6)))
+        .map(|(n, v)| format!("{n} = {}", significant(*v, 6)))
         .collect();
     out.push_str(&format!(
         "margin (grid estimate): worst spectral abscissa {} at {}\n",
-        sig(d.margin, 4),
+        significant(d.margin, 4),
         at.join(", ")
     ));
     out
@@ -1403,7 +1385,7 @@ fn unstabilisable_note(d: &crate::derive::Derivation) -> Option<String> {
         .uncertain
         .iter()
         .zip(q)
-        .map(|(p, v)| format!("{} = {}", p.name, sig(*v, 6)))
+        .map(|(p, v)| format!("{} = {}", p.name, significant(*v, 6)))
         .collect();
     let count = modes_at.len();
     // Repeated modes once, with their multiplicity ("s = 0 (twice)").

@@ -18,6 +18,7 @@ pub mod symbolic;
 
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::numeric::math;
+use crate::numfmt::estimate;
 use num_rational::BigRational;
 use num_traits::{Signed, Zero};
 
@@ -614,27 +615,11 @@ fn spread(pts: &[Vec<f64>], budget: usize) -> Vec<usize> {
     out
 }
 
-fn sig(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let mag = math::log10(x.abs()).floor() as i32;
-    if !(-4..=6).contains(&mag) {
-        return format!("{x:.3e}");
-    }
-    let s = format!("{:.*}", (5 - mag).max(0) as usize, x);
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 fn at(names: &[String], q: &[f64]) -> String {
     names
         .iter()
         .zip(q)
-        .map(|(n, v)| format!("{n} = {}", sig(*v)))
+        .map(|(n, v)| format!("{n} = {}", estimate(*v)))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -657,7 +642,7 @@ pub fn report(c: &Certificate) -> String {
              ({} Routh test; closed-loop eigenvalue with real part {})\n",
             at(&c.param_names, q),
             if *exact { "exact" } else { "interval" },
-            sig(*abscissa)
+            estimate(*abscissa)
         ),
         Proof::Undecided { q, reason } => format!(
             "NOT certified: undecided within the proof's budget near {}: {reason}\n",
@@ -688,9 +673,9 @@ pub fn report(c: &Certificate) -> String {
     };
     out.push_str(&format!(
         "eigenvalue sweep ({points}): {worst} {} at {}; min damping ratio{damping} {} at {}\n",
-        sig(c.worst_spectral_abscissa),
+        estimate(c.worst_spectral_abscissa),
         at(&c.param_names, &c.worst_at),
-        sig(c.min_damping_ratio),
+        estimate(c.min_damping_ratio),
         at(&c.param_names, &c.damping_at)
     ));
     out

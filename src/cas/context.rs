@@ -1008,7 +1008,7 @@ impl Context {
                     if rust {
                         rust_float(r)
                     } else if style == Style::Decimal && !r.is_integer() {
-                        decimal(r.to_f64())
+                        crate::numfmt::coefficient(r.to_f64())
                     } else {
                         r.to_string()
                     }
@@ -1151,24 +1151,6 @@ pub fn rust_float(r: &Rational) -> String {
             big.numer().to_string().parse::<f64>().unwrap_or(f64::NAN),
             big.denom().to_string().parse::<f64>().unwrap_or(f64::NAN)
         )
-    }
-}
-
-/// `x` to 6 significant digits, trailing zeros dropped (scientific outside 1e-4..1e9).
-pub fn decimal(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let mag = math::log10(x.abs()).floor() as i32;
-    if (-4..9).contains(&mag) {
-        let s = format!("{:.*}", (5 - mag).max(0) as usize, x);
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    } else {
-        format!("{x:.5e}")
     }
 }
 

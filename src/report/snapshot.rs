@@ -10,7 +10,8 @@
 use crate::Compilation;
 use crate::cas::Style;
 use crate::derive::Derivation;
-use crate::synth::{self, sig};
+use crate::numfmt::significant;
+use crate::synth;
 use crate::verify::{self, Certificate};
 use std::fmt::Write;
 
@@ -117,13 +118,13 @@ fn a_star_star_section(d: &Derivation) -> String {
         .uncertain
         .iter()
         .zip(&nominal)
-        .map(|(p, v)| format!("{} = {}", p.name, sig(*v, DIGITS)))
+        .map(|(p, v)| format!("{} = {}", p.name, significant(*v, DIGITS)))
         .collect();
     let _ = writeln!(s, "\n== A** at the nominal point {}", at.join(", "));
     let vals = d.a_star_star_at(&nominal);
     for i in 0..=nn {
         let row: Vec<String> = (0..=nn)
-            .map(|j| sig(vals[i * (nn + 1) + j], DIGITS))
+            .map(|j| significant(vals[i * (nn + 1) + j], DIGITS))
             .collect();
         let _ = writeln!(s, "row s^{}: [{}]", nn - i, row.join(", "));
     }
@@ -165,11 +166,11 @@ pub fn design_section(d: &synth::Design) -> String {
             .iter()
             .map(|(lo, hi)| {
                 let hi = if hi.value.is_finite() {
-                    sig(hi.value, DIGITS)
+                    significant(hi.value, DIGITS)
                 } else {
                     "inf".into()
                 };
-                format!("({}, {hi})", sig(lo.value, DIGITS))
+                format!("({}, {hi})", significant(lo.value, DIGITS))
             })
             .collect();
         let region = if region.is_empty() {
@@ -181,11 +182,11 @@ pub fn design_section(d: &synth::Design) -> String {
             s,
             "eps_{} in {region}; chosen {} ({})",
             j + 1,
-            sig(step.eps, DIGITS),
+            significant(step.eps, DIGITS),
             step.rule.describe()
         );
     }
-    let g: Vec<String> = d.gains.iter().map(|x| sig(*x, DIGITS)).collect();
+    let g: Vec<String> = d.gains.iter().map(|x| significant(*x, DIGITS)).collect();
     let _ = writeln!(s, "gains f = [{}]", g.join(", "));
     if let Some(exact) = &d.gains_exact {
         let g: Vec<String> = exact.iter().map(|x| x.to_string()).collect();
@@ -201,7 +202,7 @@ pub fn certificate_section(c: &Certificate) -> String {
         c.param_names
             .iter()
             .zip(q)
-            .map(|(n, v)| format!("{n} = {}", sig(*v, DIGITS)))
+            .map(|(n, v)| format!("{n} = {}", significant(*v, DIGITS)))
             .collect::<Vec<_>>()
             .join(", ")
     };
@@ -221,7 +222,7 @@ pub fn certificate_section(c: &Certificate) -> String {
             verify::Proof::Counterexample { q, abscissa, exact } => format!(
                 "NOT certified: counterexample at {} (eigenvalue real part {}; {} Routh test)",
                 at(q),
-                sig(*abscissa, DIGITS),
+                significant(*abscissa, DIGITS),
                 if *exact { "exact" } else { "interval" }
             ),
             verify::Proof::Undecided { q, reason } =>
@@ -231,14 +232,14 @@ pub fn certificate_section(c: &Certificate) -> String {
     let _ = writeln!(
         s,
         "worst spectral abscissa {} at {} ({} points)",
-        sig(c.worst_spectral_abscissa, DIGITS),
+        significant(c.worst_spectral_abscissa, DIGITS),
         at(&c.worst_at),
         c.grid_points
     );
     let _ = writeln!(
         s,
         "min damping ratio {} at {}",
-        sig(c.min_damping_ratio, DIGITS),
+        significant(c.min_damping_ratio, DIGITS),
         at(&c.damping_at)
     );
     s

@@ -274,8 +274,8 @@ fn sample_period(cx: &mut Checker, value: &Qty, is_rate: bool) -> Option<f64> {
             "the sample rate",
             format!(
                 "a rate from {} Hz to {} GHz",
-                show_f64(1.0 / MAX_PERIOD),
-                show_f64(1e-9 / MIN_PERIOD)
+                crate::numfmt::message(1.0 / MAX_PERIOD),
+                crate::numfmt::message(1e-9 / MIN_PERIOD)
             ),
         )
     } else {
@@ -303,15 +303,4 @@ fn describe_delay(value: &Qty, sample: bool) -> String {
         s.push_str(" (without `sample`)");
     }
     s
-}
-
-/// A short decimal for messages (`0.000277778`).
-fn show_f64(x: f64) -> String {
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "0" {
-        format!("{x:e}")
-    } else {
-        s.to_string()
-    }
 }

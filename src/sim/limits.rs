@@ -633,10 +633,16 @@ fn extreme_runs(runs: &[SearchRun], count: usize) -> Vec<usize> {
 
 /// A value in the state's unit, with degrees added for radians.
 fn show(v: f64, unit: &str) -> String {
-    let base = format!("{} {unit}", crate::synth::sig(v, 4));
+    let base = format!("{} {unit}", crate::numfmt::significant(v, 4));
     match unit {
-        "rad" => format!("{base} = {} deg", crate::synth::sig(v.to_degrees(), 4)),
-        "rad/s" => format!("{base} = {} deg/s", crate::synth::sig(v.to_degrees(), 4)),
+        "rad" => format!(
+            "{base} = {} deg",
+            crate::numfmt::significant(v.to_degrees(), 4)
+        ),
+        "rad/s" => format!(
+            "{base} = {} deg/s",
+            crate::numfmt::significant(v.to_degrees(), 4)
+        ),
         _ => base,
     }
 }

@@ -276,9 +276,9 @@ impl Combination {
             }
             let name = basis.name(m);
             parts.push(if name == "1" {
-                crate::synth::sig(*w, 6)
+                crate::numfmt::significant(*w, 6)
             } else {
-                format!("{} {}", crate::synth::sig(*w, 6), name)
+                format!("{} {}", crate::numfmt::significant(*w, 6), name)
             });
         }
         if parts.is_empty() {

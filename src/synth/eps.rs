@@ -227,11 +227,11 @@ impl Region {
             .iter()
             .map(|(lo, hi)| {
                 let h = if hi.value.is_finite() {
-                    super::sig(hi.value, 8)
+                    crate::numfmt::significant(hi.value, 8)
                 } else {
                     "inf".to_string()
                 };
-                format!("({}, {h})", super::sig(lo.value, 8))
+                format!("({}, {h})", crate::numfmt::significant(lo.value, 8))
             })
             .collect();
         parts.join(" U ")

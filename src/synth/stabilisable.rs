@@ -132,11 +132,11 @@ pub fn at_origin(s: Complex<f64>) -> bool {
 pub fn describe_mode(s: Complex<f64>) -> String {
     let clean = |x: f64| if x.abs() < 1e-9 { 0.0 } else { x };
     let (re, im) = (clean(s.re), clean(s.im));
-    let re = super::sig(re, 6);
+    let re = crate::numfmt::significant(re, 6);
     if im == 0.0 {
         format!("s = {re}")
     } else {
-        format!("s = {re} ± {}i", super::sig(im.abs(), 6))
+        format!("s = {re} ± {}i", crate::numfmt::significant(im.abs(), 6))
     }
 }
 

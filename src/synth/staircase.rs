@@ -135,7 +135,7 @@ fn fmt_point(p: &[f64], params: &ParamBox) -> String {
         .names
         .iter()
         .zip(p)
-        .map(|(n, x)| format!("{n} = {}", super::sig(*x, 6)))
+        .map(|(n, x)| format!("{n} = {}", crate::numfmt::significant(*x, 6)))
         .collect();
     parts.join(", ")
 }
@@ -146,7 +146,7 @@ fn explain(what: &str, outcome: &Positivity, params: &ParamBox) -> String {
         Positivity::Proven { .. } => format!("{what} is positive on Q"),
         Positivity::Refuted { point, value } => format!(
             "{what} is not positive on Q: it is {} at {}",
-            super::sig(*value, 6),
+            crate::numfmt::significant(*value, 6),
             fmt_point(point, params)
         ),
         Positivity::Undecided { point } => format!(

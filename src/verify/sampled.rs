@@ -1451,16 +1451,20 @@ pub fn period_text(h: f64) -> String {
     } else {
         (rate, "Hz")
     };
-    format!("{} {unit} ({} {runit})", super::sig(v), super::sig(r))
+    format!(
+        "{} {unit} ({} {runit})",
+        crate::numfmt::estimate(v),
+        crate::numfmt::estimate(r)
+    )
 }
 
 /// A spectral radius for people: 6 significant digits, and the distance to 1 when those
 /// would round to 1 (a radius of 0.9999981 is stable and must not print as 1).
 pub fn radius_text(rho: f64) -> String {
-    let shown = super::sig(rho);
+    let shown = crate::numfmt::estimate(rho);
     if shown.parse::<f64>().is_ok_and(|v| v == 1.0) && rho != 1.0 {
         let sign = if rho < 1.0 { '-' } else { '+' };
-        format!("1 {sign} {}", super::sig((rho - 1.0).abs()))
+        format!("1 {sign} {}", crate::numfmt::estimate((rho - 1.0).abs()))
     } else {
         shown
     }
@@ -1642,9 +1646,9 @@ fn rate_suggestion(h: f64) -> String {
         base *= 10.0;
     };
     if rate >= 1e3 {
-        format!("{} kHz", super::sig(rate / 1e3))
+        format!("{} kHz", crate::numfmt::estimate(rate / 1e3))
     } else {
-        format!("{} Hz", super::sig(rate))
+        format!("{} Hz", crate::numfmt::estimate(rate))
     }
 }
 

@@ -135,17 +135,6 @@ pub fn derivation_view(d: &robc::derive::Derivation) -> Derivation {
     }
 }
 
-/// `x` to 6 significant digits, in exponent form only when very small or large.
-fn sig6(x: f64) -> String {
-    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
-    let a = rounded.abs();
-    if a != 0.0 && !(1e-4..1e7).contains(&a) {
-        format!("{rounded:.5e}")
-    } else {
-        format!("{rounded}")
-    }
-}
-
 /// A polynomial with its coefficients to 6 significant digits, as method.md section 7
 /// prints A** (`0.27197*CLa + 20.5031`): highest degree first, then by the factors' names.
 fn decimal(d: &robc::derive::Derivation, p: &Poly) -> String {
@@ -168,7 +157,7 @@ fn decimal(d: &robc::derive::Derivation, p: &Poly) -> String {
     terms.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
     let mut out = String::new();
     for (i, (_, factors, c)) in terms.iter().enumerate() {
-        let magnitude = sig6(c.abs());
+        let magnitude = robc::numfmt::shortest6(c.abs());
         let term = match (factors.is_empty(), magnitude.as_str()) {
             (true, _) => magnitude,
             (false, "1") => factors.clone(),
@@ -200,7 +189,7 @@ fn named(names: &[String], values: &[f64]) -> Vec<NamedValue> {
 fn at(names: &[String], values: &[f64]) -> String {
     let parts: Vec<String> = named(names, values)
         .iter()
-        .map(|v| format!("{} = {}", v.name, sig6(v.value)))
+        .map(|v| format!("{} = {}", v.name, robc::numfmt::shortest6(v.value)))
         .collect();
     parts.join(", ")
 }
@@ -311,20 +300,5 @@ pub fn verification(c: &Certificate) -> Verification {
         damping: Some(c.min_damping_ratio),
         worst_q: Some(named(&c.param_names, &worst_q)),
         details: lines.collect(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::sig6;
-
-    #[test]
-    fn six_significant_digits() {
-        assert_eq!(sig6(20.503_149), "20.5031");
-        assert_eq!(sig6(0.271_970_4), "0.27197");
-        assert_eq!(sig6(479.272_3), "479.272");
-        assert_eq!(sig6(0.000_446_498_55), "0.000446499");
-        assert_eq!(sig6(1.5e-7), "1.50000e-7");
-        assert_eq!(sig6(0.0), "0");
     }
 }

@@ -163,9 +163,6 @@ fn decimal_style_rounds_coefficients() {
         .scale(&Rational::new(27197, 100000))
         .add(&Poly::constant(Rational::new(205031, 10000)));
     assert_eq!(ctx.print(&p, Style::Decimal), "0.27197*q + 20.5031");
-    assert_eq!(decimal(1.0 / 3.0), "0.333333");
-    assert_eq!(decimal(479.27188910), "479.272");
-    assert_eq!(decimal(-2.5e-7), "-2.50000e-7");
 }
 
 proptest::proptest! {
