@@ -42,7 +42,7 @@ pub mod sim;
 pub mod syntax;
 pub mod synth;
 pub mod verify;
-pub mod view;
+pub(crate) mod view;
 
 pub use build::{Config, Error, compile_specs, generate};
 
