@@ -327,6 +327,8 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         design,
         &mut step as &mut dyn FnMut(Stage) -> bool,
     );
+    // No thread code in WebAssembly, where `beside` is always false.
+    #[cfg(not(target_arch = "wasm32"))]
     if beside {
         std::thread::scope(|s| {
             let pending = s.spawn(|| sim::limits::check_all(spec, gains));
@@ -337,9 +339,10 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
             };
             certify_onwards(slots, rest, options, joined);
         });
-    } else {
-        certify_onwards(slots, rest, options, || sim::limits::check_all(spec, gains));
+        return out;
     }
+    let _ = beside;
+    certify_onwards(slots, rest, options, || sim::limits::check_all(spec, gains));
     out
 }
 
