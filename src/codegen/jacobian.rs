@@ -147,26 +147,7 @@ fn used(body: &str, v: &str) -> String {
 fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut Helpers) -> String {
     let ops = p.ops();
     let outputs = p.outputs();
-    // Which registers are written by an instruction, and which of them are needed.
-    let mut writer = std::collections::HashMap::new();
-    for (k, op) in ops.iter().enumerate() {
-        writer.insert(op.regs().0, k);
-    }
-    let mut live = vec![false; ops.len()];
-    let mut stack: Vec<u32> = outputs
-        .iter()
-        .zip(targets)
-        .filter(|(_, t)| !t.is_empty())
-        .map(|(r, _)| *r)
-        .collect();
-    while let Some(r) = stack.pop() {
-        if let Some(&k) = writer.get(&r)
-            && !live[k]
-        {
-            live[k] = true;
-            stack.extend(ops[k].regs().1.iter().flatten());
-        }
-    }
+    let (writer, live) = live_instructions(ops, outputs, targets);
     let n = model.states.len();
     let md = model.disturbances.len();
     let operand = |r: u32| -> String {
@@ -186,44 +167,8 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
         }
     };
     let mut body = String::new();
-    for (k, op) in ops.iter().enumerate() {
-        if !live[k] {
-            continue;
-        }
-        let o = |r: u32| operand(r);
-        let (d, rhs) = match *op {
-            Op::Add(d, a, b) => (d, format!("{} + {}", o(a), o(b))),
-            Op::Sub(d, a, b) => (d, format!("{} - {}", o(a), o(b))),
-            Op::Mul(d, a, b) => (d, format!("{} * {}", o(a), o(b))),
-            Op::Div(d, a, b) => (d, format!("{} / {}", o(a), o(b))),
-            Op::Pow(d, a, b) => (d, format!("f64::powf({}, {})", o(a), o(b))),
-            Op::Powv(d, a, b) => {
-                helpers.powv = true;
-                (d, format!("powv({}, {})", o(a), o(b)))
-            }
-            Op::Powi(d, a, e) => (d, format!("f64::powi({}, {e})", o(a))),
-            Op::Neg(d, a) => (d, format!("-{}", o(a))),
-            Op::Sin(d, a) => (d, format!("f64::sin({})", o(a))),
-            Op::Cos(d, a) => (d, format!("f64::cos({})", o(a))),
-            Op::Tan(d, a) => (d, format!("f64::tan({})", o(a))),
-            Op::Exp(d, a) => (d, format!("f64::exp({})", o(a))),
-            Op::Log(d, a) => (d, format!("f64::ln({})", o(a))),
-            Op::Sqrt(d, a) => (d, format!("f64::sqrt({})", o(a))),
-            Op::Abs(d, a) => (d, format!("f64::abs({})", o(a))),
-            Op::Atan(d, a) => (d, format!("f64::atan({})", o(a))),
-            Op::Tanh(d, a) => (d, format!("f64::tanh({})", o(a))),
-            Op::Atan2(d, a, b) => (d, format!("f64::atan2({}, {})", o(a), o(b))),
-            Op::MulAdd(d, a, b, c) => (d, format!("{} * {} + {}", o(a), o(b), o(c))),
-            Op::MulSub(d, a, b, c) => (d, format!("{} * {} - {}", o(a), o(b), o(c))),
-            Op::SubMul(d, a, b, c) => (d, format!("{} - {} * {}", o(c), o(a), o(b))),
-            Op::MulMul(d, a, b, c) => (d, format!("{} * {} * {}", o(a), o(b), o(c))),
-            Op::Dot(d, a, b, c, e) => (d, format!("{} * {} + {} * {}", o(a), o(b), o(c), o(e))),
-            Op::DotSub(d, a, b, c, e) => (d, format!("{} * {} - {} * {}", o(a), o(b), o(c), o(e))),
-            Op::Sign(d, a) => {
-                helpers.sign = true;
-                (d, format!("sign({})", o(a)))
-            }
-        };
+    for (op, _) in ops.iter().zip(&live).filter(|(_, live)| **live) {
+        let (d, rhs) = rust_rhs(op, &operand, helpers);
         let _ = writeln!(body, "            let r{d} = {rhs};");
     }
     for (r, t) in outputs.iter().zip(targets) {
@@ -238,6 +183,73 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
         }
     }
     body
+}
+
+/// Which instruction writes each register, and which instructions some output with a
+/// non-empty target needs (transitively).
+fn live_instructions(
+    ops: &[Op],
+    outputs: &[u32],
+    targets: &[String],
+) -> (std::collections::HashMap<u32, usize>, Vec<bool>) {
+    let mut writer = std::collections::HashMap::new();
+    for (k, op) in ops.iter().enumerate() {
+        writer.insert(op.regs().0, k);
+    }
+    let mut live = vec![false; ops.len()];
+    let mut stack: Vec<u32> = outputs
+        .iter()
+        .zip(targets)
+        .filter(|(_, t)| !t.is_empty())
+        .map(|(r, _)| *r)
+        .collect();
+    while let Some(r) = stack.pop() {
+        if let Some(&k) = writer.get(&r)
+            && !live[k]
+        {
+            live[k] = true;
+            stack.extend(ops[k].regs().1.iter().flatten());
+        }
+    }
+    (writer, live)
+}
+
+/// One instruction as its destination register and the Rust expression of its value, the
+/// operands named by `o`; notes the helpers it calls.
+fn rust_rhs(op: &Op, o: &dyn Fn(u32) -> String, helpers: &mut Helpers) -> (u32, String) {
+    match *op {
+        Op::Add(d, a, b) => (d, format!("{} + {}", o(a), o(b))),
+        Op::Sub(d, a, b) => (d, format!("{} - {}", o(a), o(b))),
+        Op::Mul(d, a, b) => (d, format!("{} * {}", o(a), o(b))),
+        Op::Div(d, a, b) => (d, format!("{} / {}", o(a), o(b))),
+        Op::Pow(d, a, b) => (d, format!("f64::powf({}, {})", o(a), o(b))),
+        Op::Powv(d, a, b) => {
+            helpers.powv = true;
+            (d, format!("powv({}, {})", o(a), o(b)))
+        }
+        Op::Powi(d, a, e) => (d, format!("f64::powi({}, {e})", o(a))),
+        Op::Neg(d, a) => (d, format!("-{}", o(a))),
+        Op::Sin(d, a) => (d, format!("f64::sin({})", o(a))),
+        Op::Cos(d, a) => (d, format!("f64::cos({})", o(a))),
+        Op::Tan(d, a) => (d, format!("f64::tan({})", o(a))),
+        Op::Exp(d, a) => (d, format!("f64::exp({})", o(a))),
+        Op::Log(d, a) => (d, format!("f64::ln({})", o(a))),
+        Op::Sqrt(d, a) => (d, format!("f64::sqrt({})", o(a))),
+        Op::Abs(d, a) => (d, format!("f64::abs({})", o(a))),
+        Op::Atan(d, a) => (d, format!("f64::atan({})", o(a))),
+        Op::Tanh(d, a) => (d, format!("f64::tanh({})", o(a))),
+        Op::Atan2(d, a, b) => (d, format!("f64::atan2({}, {})", o(a), o(b))),
+        Op::MulAdd(d, a, b, c) => (d, format!("{} * {} + {}", o(a), o(b), o(c))),
+        Op::MulSub(d, a, b, c) => (d, format!("{} * {} - {}", o(a), o(b), o(c))),
+        Op::SubMul(d, a, b, c) => (d, format!("{} - {} * {}", o(c), o(a), o(b))),
+        Op::MulMul(d, a, b, c) => (d, format!("{} * {} * {}", o(a), o(b), o(c))),
+        Op::Dot(d, a, b, c, e) => (d, format!("{} * {} + {} * {}", o(a), o(b), o(c), o(e))),
+        Op::DotSub(d, a, b, c, e) => (d, format!("{} * {} - {} * {}", o(a), o(b), o(c), o(e))),
+        Op::Sign(d, a) => {
+            helpers.sign = true;
+            (d, format!("sign({})", o(a)))
+        }
+    }
 }
 
 /// A literal for a folded constant; negative ones in parentheses so that they can follow
