@@ -2,7 +2,9 @@
 //! JSON `sampled` object with and without a declared rate, E0420 for the paper's design at
 //! 1 kHz, and a design chosen for the rate when the eps are left to robc.
 
-use robc::verify::sampled::{DerivedSampledPlant, Timing, closed_loop_at, spectral_radius};
+use robc::verify::sampled::{
+    DerivedSampledPlant, SampledProof, Timing, closed_loop_at, spectral_radius,
+};
 
 fn source(path: &str) -> String {
     std::fs::read_to_string(path).unwrap()
@@ -182,4 +184,37 @@ fn a_failed_proof_at_the_edge_still_reports_a_shorter_proven_period() {
             "{text}"
         );
     }
+}
+
+/// When no period is proven, the report says where the search stopped and why: the
+/// shortest period it tried (a hundredth of the screened edge), whose proof stayed
+/// undecided within its box budget. The failing proofs of the search are the ones it
+/// reports: they are recorded, not re-run.
+#[test]
+fn a_search_that_proves_no_period_says_where_it_stopped() {
+    let path = "examples/two_mass.rt";
+    let c = robc::compile(path, &source(path)).unwrap();
+    let search = &c.sampled.search;
+    assert_eq!(search.certified, None, "{path}");
+    let edge = search
+        .unstable
+        .expect("the screen finds an unstable period");
+    let Some((h, proof)) = &search.stopped_at else {
+        panic!("{path}: the search records where it stopped");
+    };
+    assert!(
+        matches!(proof, SampledProof::Undecided { .. }),
+        "{path}: {proof:?}"
+    );
+    // The last attempt is the first of the fallback's, at 1 % of the stable end, which is
+    // below the unstable edge by the bisection's 1e-4.
+    assert!((h / edge - 0.01).abs() < 1e-5, "{path}: {h} against {edge}");
+    let text = robc::report::text(&c);
+    let period = robc::numfmt::estimate(h * 1e3);
+    assert!(
+        text.contains(&format!(
+            "no period is certified with no delay: even the proof at {period} ms"
+        )) && text.contains("stayed undecided within its budget of boxes"),
+        "{text}"
+    );
 }

@@ -119,6 +119,10 @@ pub struct PeriodSearch {
     pub unstable: Option<f64>,
     /// The ceiling of the search: the loop screened stable up to it.
     pub ceiling: f64,
+    /// The shortest period whose proof failed, with how (undecided within the proof's box
+    /// budget, or a counterexample): where the search stopped. None when the first proof
+    /// held or no proof ran.
+    pub stopped_at: Option<(f64, SampledProof)>,
 }
 
 /// The sampled-data result for one design.
@@ -1180,6 +1184,7 @@ pub fn max_certified_period(
                     certified: None,
                     unstable: Some(2.0 * h),
                     ceiling,
+                    stopped_at: None,
                 };
             }
             if screen(h, &mut first) {
@@ -1203,28 +1208,32 @@ pub fn max_certified_period(
     // Bounded budgets of boxes, so that a loop the proof cannot settle costs a bounded time
     // whatever the number of attempts. A proof at `factor` times the stable end with at most
     // `max_boxes` boxes: the period if proven, and the boxes it examined.
-    let attempt = |factor: f64, max_boxes: usize| -> (Option<f64>, usize) {
+    let attempt = |factor: f64, max_boxes: usize| -> (Result<f64, (f64, SampledProof)>, usize) {
         let h = lo * factor;
         let proof_opts = Options {
             max_boxes: max_boxes.max(1),
             ..*opts
         };
         let (proof, boxes) = prove_counted(plant, r, gains, timing(h), q, &proof_opts, true);
-        (
-            matches!(proof, SampledProof::Proven { .. }).then_some(h),
-            boxes,
-        )
+        match proof {
+            SampledProof::Proven { .. } => (Ok(h), boxes),
+            failed => (Err((h, failed)), boxes),
+        }
     };
     // First just below the screened end, where the proof usually holds when the loop keeps
     // some margin there: a small step back gives it room to work with.
     let first_try = if hi.is_some() { 0.99 } else { 1.0 };
-    if let (Some(h), _) = attempt(first_try, opts.max_boxes.min(PERIOD_PROOF_BOXES)) {
-        return PeriodSearch {
-            certified: Some(h),
-            unstable: hi,
-            ceiling,
-        };
-    }
+    let mut stopped_at = match attempt(first_try, opts.max_boxes.min(PERIOD_PROOF_BOXES)) {
+        (Ok(h), _) => {
+            return PeriodSearch {
+                certified: Some(h),
+                unstable: hi,
+                ceiling,
+                stopped_at: None,
+            };
+        }
+        (Err(failed), _) => Some(failed),
+    };
     // Otherwise upwards from a hundredth of it: the interval enclosures widen with h, so the
     // short periods are the cheap ones, and the last proven one is reported. Each attempt
     // may use half of what is left, so a failure near the edge cannot starve the report of
@@ -1238,14 +1247,18 @@ pub fn max_certified_period(
         let (proven, boxes) = attempt(factor, budget.div_ceil(2));
         budget = budget.saturating_sub(boxes);
         match proven {
-            Some(h) => certified = Some(h),
-            None => break,
+            Ok(h) => certified = Some(h),
+            Err(failed) => {
+                stopped_at = Some(failed);
+                break;
+            }
         }
     }
     PeriodSearch {
         certified,
         unstable: hi,
         ceiling,
+        stopped_at,
     }
 }
 
@@ -1496,9 +1509,27 @@ fn search_text(c: &SampledCertificate) -> String {
             period_text(h)
         ),
         None => format!(
-            "no period is certified with {}{unstable}",
-            delay_text(c.delay)
+            "no period is certified with {}{}{unstable}",
+            delay_text(c.delay),
+            stopped_text(s)
         ),
+    }
+}
+
+/// Why the search certified no period: the shortest period it tried and how that proof
+/// ended.
+fn stopped_text(s: &PeriodSearch) -> String {
+    match &s.stopped_at {
+        Some((h, SampledProof::Undecided { .. })) => format!(
+            ": even the proof at {} stayed undecided within its budget of boxes",
+            period_text(*h)
+        ),
+        Some((h, SampledProof::Counterexample { radius, .. })) => format!(
+            ": at {} a box centre has spectral radius {}",
+            period_text(*h),
+            radius_text(*radius)
+        ),
+        _ => String::new(),
     }
 }
 
