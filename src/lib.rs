@@ -22,6 +22,8 @@
 // Unit tests may compare with std's maths functions; the library itself is linted without
 // this (clippy.toml: robc computes with `numeric::math`, the same bits on every platform).
 #![cfg_attr(test, allow(clippy::disallowed_methods))]
+// Every public item is documented (issue 15 item 5).
+#![warn(missing_docs)]
 
 pub mod build;
 pub mod cas;
