@@ -305,13 +305,6 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
     };
     completed.push(Stage::Design);
 
-    // The limit check needs only the spec and the gains: natively, when it will run and a
-    // second core is there, it runs beside the two certificates (their results and its own
-    // are the same bits as one after the other; a failing certificate still stops the
-    // pipeline before the limits are reported). In WebAssembly everything stays in order.
-    let beside = options.until >= Stage::Limits
-        && sim::limits::has_limits(spec)
-        && crate::numeric::parallel::threads(2) > 1;
     let gains = &design.gains;
     let slots = Slots {
         certificate,
@@ -327,9 +320,15 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         design,
         &mut step as &mut dyn FnMut(Stage) -> bool,
     );
-    // No thread code in WebAssembly, where `beside` is always false.
+    // The limit check needs only the spec and the gains: natively, when it will run and a
+    // second core is there, it runs beside the two certificates (their results and its own
+    // are the same bits as one after the other; a failing certificate still stops the
+    // pipeline before the limits are reported). WebAssembly has one thread: no thread code.
     #[cfg(not(target_arch = "wasm32"))]
-    if beside {
+    if options.until >= Stage::Limits
+        && sim::limits::has_limits(spec)
+        && crate::numeric::parallel::threads(2) > 1
+    {
         std::thread::scope(|s| {
             let pending = s.spawn(|| sim::limits::check_all(spec, gains));
             let joined = || {
@@ -341,7 +340,6 @@ fn continue_with(mut out: Outcome, spec: ir::Spec, options: &Options) -> Outcome
         });
         return out;
     }
-    let _ = beside;
     certify_onwards(slots, rest, options, || sim::limits::check_all(spec, gains));
     out
 }

@@ -7,10 +7,9 @@ use super::rust::{array, comment, f64_lit, str_lit, struct_lit};
 use super::{DesignSummary, SIM_CORE};
 use crate::diag::Diagnostic;
 use crate::ir::{Model, Scenario, SignalShape, Spec};
-use crate::numeric::sort::CompactSort;
 use crate::sim::{
     self,
-    core::{Math, Method},
+    core::{Math, Method, Signal},
 };
 use std::fmt::Write;
 
@@ -118,19 +117,21 @@ fn scenario_def(
     let _ = writeln!(out, "    fn scenario_{k}() -> ScenarioDef {{");
     let reference = reference_value(out, &config.reference);
     let _ = writeln!(out, "{PAD}let reference = {reference};");
-    let disturbances = disturbance_lets(out, &spec.model, sc);
+    let disturbances = disturbance_lets(out, &config, sc);
     let faults = numbered_lets(out, "fault", config.faults.iter().map(fault_value));
     let limits = numbered_lets(out, "limit", config.limits.iter().map(limit_value));
     loop_config_let(out, &config, &disturbances, &faults, &limits);
     settings_let(out, &sim::settings(sc, &sim::SimOptions::default()));
     let mut runs = Vec::new();
     for (i, (label, params)) in points.iter().enumerate() {
-        let c = sim::loop_config(&Math::STD, spec, &design.gains, sc, params)?;
+        // A run differs from the shared loop only in its operating point (what
+        // `sim::loop_config` computes for it), not in its signals.
+        let (x0, u0) = sim::operating_point(&Math::STD, &spec.model, params);
         let fields = [
             ("label", str_lit(label)),
             ("params", array_value("", params, "params")),
-            ("x0", array_value("", &c.x0, "x0")),
-            ("u0", f64_lit(c.u0)),
+            ("x0", array_value("", &x0, "x0")),
+            ("u0", f64_lit(u0)),
         ];
         let _ = writeln!(
             out,
@@ -198,38 +199,38 @@ fn reference_value(out: &mut String, reference: &sim::core::Reference) -> String
     }
 }
 
-/// `let w_J = ...;` for every disturbance of the model, as the in-process simulator builds
-/// it from the scenario (zero when the scenario does not drive it); their names.
-fn disturbance_lets(out: &mut String, model: &Model, sc: &Scenario) -> Vec<String> {
+/// `let w_J = ...;` for every disturbance of the loop, printed from the signals the
+/// in-process simulator built from the scenario (`config.disturbances`), so that both run
+/// the same signal; their names.
+fn disturbance_lets(
+    out: &mut String,
+    config: &sim::core::LoopConfig,
+    sc: &Scenario,
+) -> Vec<String> {
     let mut names = Vec::new();
-    for j in 0..model.disturbances.len() {
-        let shape = sc
-            .disturbances
-            .iter()
-            .find(|(i, _)| *i == j)
-            .map(|(_, s)| s);
-        let value = match shape {
-            None => "Signal::Zero".to_string(),
-            Some(shape) => signal_value(out, shape, j, sc),
-        };
+    for (j, signal) in config.disturbances.iter().enumerate() {
+        let value = signal_value(out, signal, j, sc);
         let _ = writeln!(out, "{PAD}let w_{j} = {value};");
         names.push(format!("w_{j}"));
     }
     names
 }
 
-/// The `Signal` of disturbance `j` of shape `shape`; a table's points go into a `let` first.
-fn signal_value(out: &mut String, shape: &SignalShape, j: usize, sc: &Scenario) -> String {
+/// The Rust value of disturbance `j`'s signal; a table's points go into a `let` first. A
+/// pre-sampled Dryden gust is written as the call that samples it again (the generated
+/// core's `Signal::dryden`), from the scenario's shape.
+fn signal_value(out: &mut String, signal: &Signal, j: usize, sc: &Scenario) -> String {
     let lit = |fields: &[(&'static str, f64)]| -> Vec<(&'static str, String)> {
         fields.iter().map(|&(k, v)| (k, f64_lit(v))).collect()
     };
-    match shape {
-        SignalShape::Step { amplitude, start } => struct_lit(
+    match signal {
+        Signal::Zero => "Signal::Zero".to_string(),
+        Signal::Step { amplitude, start } => struct_lit(
             "Signal::Step",
             &lit(&[("amplitude", *amplitude), ("start", *start)]),
             PAD,
         ),
-        SignalShape::OneMinusCosine {
+        Signal::OneMinusCosine {
             amplitude,
             start,
             length,
@@ -242,7 +243,7 @@ fn signal_value(out: &mut String, shape: &SignalShape, j: usize, sc: &Scenario) 
             ]),
             PAD,
         ),
-        SignalShape::Sine {
+        Signal::Sine {
             amplitude,
             frequency,
             phase,
@@ -259,10 +260,8 @@ fn signal_value(out: &mut String, shape: &SignalShape, j: usize, sc: &Scenario) 
             ]),
             PAD,
         ),
-        SignalShape::Table(points) => {
-            let mut p = points.clone();
-            p.compact_sort_by(|a, b| a.0.total_cmp(&b.0));
-            let items: Vec<String> = p
+        Signal::Table(points) => {
+            let items: Vec<String> = points
                 .iter()
                 .map(|(t, v)| format!("({}, {})", f64_lit(*t), f64_lit(*v)))
                 .collect();
@@ -270,25 +269,43 @@ fn signal_value(out: &mut String, shape: &SignalShape, j: usize, sc: &Scenario) 
             let _ = writeln!(out, "{head}{}", array(&items, head.len(), 8, ";"));
             format!("Signal::Table(table_{j})")
         }
-        SignalShape::Dryden {
-            sigma,
-            length_scale,
-            airspeed,
-            seed,
-        } => {
-            let period = sim::dryden_sample_period(*length_scale, *airspeed, sc.step);
-            let args = [
-                f64_lit(*sigma),
-                f64_lit(*length_scale),
-                f64_lit(*airspeed),
-                seed.to_string(),
-                f64_lit(period),
-                f64_lit(sc.duration),
-            ];
-            call("Signal::dryden", &args, 8)
+        Signal::Sampled { t0, dt, values } => {
+            let dryden = sc.disturbances.iter().find_map(|(i, shape)| match shape {
+                SignalShape::Dryden {
+                    sigma,
+                    length_scale,
+                    airspeed,
+                    seed,
+                } if *i == j => Some((*sigma, *length_scale, *airspeed, *seed)),
+                _ => None,
+            });
+            match dryden {
+                Some((sigma, length_scale, airspeed, seed)) => {
+                    let period = sim::dryden_sample_period(length_scale, airspeed, sc.step);
+                    let args = [
+                        f64_lit(sigma),
+                        f64_lit(length_scale),
+                        f64_lit(airspeed),
+                        seed.to_string(),
+                        f64_lit(period),
+                        f64_lit(sc.duration),
+                    ];
+                    call("Signal::dryden", &args, 8)
+                }
+                // Only a Dryden gust is pre-sampled; any other samples are written out.
+                None => {
+                    let fields = [
+                        ("t0", f64_lit(*t0)),
+                        ("dt", f64_lit(*dt)),
+                        ("values", array_value("vec!", values, "values")),
+                    ];
+                    struct_lit("Signal::Sampled", &fields, PAD)
+                }
+            }
         }
     }
 }
+
 /// `let NAME_I = VALUE;` for each value; their names.
 fn numbered_lets(
     out: &mut String,

@@ -119,8 +119,9 @@ pub struct PeriodSearch {
     pub unstable: Option<f64>,
     /// The ceiling of the search: the loop screened stable up to it.
     pub ceiling: f64,
-    /// The shortest period whose proof failed, with how (undecided within the proof's box
-    /// budget, or a counterexample): where the search stopped. None when the first proof
+    /// The period whose failed proof ended the search, with how it ended (undecided within
+    /// its box budget, or a counterexample): the first shorter period the fallback could
+    /// not prove, else the one just below the screened edge. None when that first proof
     /// held or no proof ran.
     pub stopped_at: Option<(f64, SampledProof)>,
 }
