@@ -516,13 +516,12 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
                 let (n, r) = (spec.model.states.len(), spec.design.order as usize);
                 out.error(&format!(
-                    "--gains: {} gains given, but model `{}` needs n + r = {} \
-                     (f_1..f_{r} integral gains, then f_{}..f_{} state gains)",
+                    "--gains: {} gains given, but model `{}` needs n + r = {} ({}, then {})",
                     g.len(),
                     spec.model.name,
                     n + r,
-                    r + 1,
-                    n + r
+                    gain_range(1, r, "integral"),
+                    gain_range(r + 1, n + r, "state"),
                 ));
                 return EXIT_USAGE;
             }
@@ -647,6 +646,16 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             EXIT_OK
         }
         Err(code) => code,
+    }
+}
+
+/// The gains f_lo..f_hi of one kind, in words: "f_1 integral gain" for one of them,
+/// "f_2..f_4 state gains" for several.
+fn gain_range(lo: usize, hi: usize, kind: &str) -> String {
+    if lo == hi {
+        format!("f_{lo} {kind} gain")
+    } else {
+        format!("f_{lo}..f_{hi} {kind} gains")
     }
 }
 

@@ -12,6 +12,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// new ones, never a truncated file: the bytes go to a uniquely named temporary file in the
 /// same directory (so the rename stays on one file system), which is then renamed over
 /// `path`. An interrupt or a full disk leaves at worst a stray `.NAME.robc-*.tmp` file.
+/// A `path` that is not a regular file (`/dev/stdout`, `/dev/null`, a named pipe) is
+/// written to directly: renaming over it would replace the device with a plain file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     let mut file = AtomicFile::create(path)?;
     file.write_all(contents)?;
@@ -26,7 +28,9 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
 pub struct AtomicFile {
     /// The file a commit replaces (a symlink's target: see [`AtomicFile::create`]).
     target: PathBuf,
-    tmp: PathBuf,
+    /// The temporary written in place of `target`; `None` when `target` is a device or a
+    /// pipe, which is written directly (there is nothing to replace atomically).
+    tmp: Option<PathBuf>,
     /// The open temporary; `None` after [`AtomicFile::close`].
     file: Option<std::fs::File>,
     /// Renamed into place: nothing left to clean up.
@@ -36,6 +40,25 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Creates the temporary file next to `path`; nothing at `path` changes yet.
     pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        // A device or a pipe (also behind a link, as /dev/stdout is) is written directly.
+        match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => {
+                return Err(io::Error::new(
+                    io::ErrorKind::IsADirectory,
+                    "it is a directory, not a file",
+                ));
+            }
+            Ok(m) if !m.is_file() => {
+                let file = std::fs::OpenOptions::new().write(true).open(path)?;
+                return Ok(AtomicFile {
+                    target: path.to_path_buf(),
+                    tmp: None,
+                    file: Some(file),
+                    committed: false,
+                });
+            }
+            _ => {}
+        }
         // A symlinked output is written through, as a plain write would: the rename replaces
         // the link's target, not the link.
         let target = match std::fs::symlink_metadata(path) {
@@ -52,7 +75,7 @@ impl AtomicFile {
         let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
         Ok(AtomicFile {
             target,
-            tmp,
+            tmp: Some(tmp),
             file: Some(file),
             committed: false,
         })
@@ -68,7 +91,10 @@ impl AtomicFile {
     /// a descriptor each). Writing after it is an error.
     pub fn close(&mut self) -> io::Result<()> {
         if let Some(file) = self.file.take() {
-            file.sync_all()?;
+            // A device or a pipe has nothing to sync (and may refuse to).
+            if self.tmp.is_some() {
+                file.sync_all()?;
+            }
         }
         Ok(())
     }
@@ -78,11 +104,15 @@ impl AtomicFile {
     pub fn commit(mut self) -> io::Result<()> {
         let done = (|| {
             self.close()?;
+            let Some(tmp) = &self.tmp else {
+                // Written directly: every byte is already there.
+                return Ok(());
+            };
             // Keep the permissions of the file being replaced (a rename would drop them).
             if let Ok(old) = std::fs::metadata(&self.target) {
-                std::fs::set_permissions(&self.tmp, old.permissions())?;
+                std::fs::set_permissions(tmp, old.permissions())?;
             }
-            std::fs::rename(&self.tmp, &self.target)
+            std::fs::rename(tmp, &self.target)
         })();
         // On success there is no temporary left; on an error `drop` removes it.
         self.committed = done.is_ok();
@@ -109,7 +139,9 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if !self.committed {
             self.file = None;
-            let _ = std::fs::remove_file(&self.tmp);
+            if let Some(tmp) = &self.tmp {
+                let _ = std::fs::remove_file(tmp);
+            }
         }
     }
 }
@@ -302,9 +334,29 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
-        // A directory that does not exist is an error, not a panic.
+        // A directory that does not exist is an error, not a panic; so is a directory.
         assert!(write_atomic(&d.join("no/such/b.txt"), b"x").is_err());
+        let e = write_atomic(&d, b"x").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::IsADirectory, "{e}");
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A device is written to, never replaced: `--csv /dev/null` keeps /dev/null a device,
+    /// and a device that refuses the bytes (/dev/full: no space left) is an error, not a
+    /// success with the device replaced by a plain file.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_device_is_written_through_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        write_atomic(Path::new("/dev/null"), b"discarded").unwrap();
+        let kind = std::fs::metadata("/dev/null").unwrap().file_type();
+        assert!(kind.is_char_device());
+        if Path::new("/dev/full").exists() {
+            let e = write_atomic(Path::new("/dev/full"), &[b'x'; 1 << 16]).unwrap_err();
+            assert_eq!(e.raw_os_error(), Some(28), "{e}"); // ENOSPC
+            let kind = std::fs::metadata("/dev/full").unwrap().file_type();
+            assert!(kind.is_char_device());
+        }
     }
 
     #[test]

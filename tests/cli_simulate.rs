@@ -101,7 +101,10 @@ fn simulate_reports_errors_with_codes() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains("2 gains given, but model `f16` needs n + r = 4"),
+        err.contains(
+            "2 gains given, but model `f16` needs n + r = 4 \
+             (f_1 integral gain, then f_2..f_4 state gains)"
+        ),
         "{err}"
     );
     let out = robc(&[
@@ -392,4 +395,38 @@ fn a_failed_run_leaves_the_previous_csv_and_no_temporary() {
     let rows = text(&out.stdout).lines().count();
     assert!(rows > 1 + 10_001 && rows < 1 + 2 * 10_001, "{rows}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--csv` may name a device: /dev/null stays /dev/null (robc writes through it rather than
+/// renaming a plain file over it), and a device that refuses the bytes (/dev/full) is a
+/// usage error naming it, not "wrote /dev/full".
+#[cfg(target_os = "linux")]
+#[test]
+fn a_device_as_csv_is_written_to_not_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let to = |device: &str| {
+        let out = robc(&[
+            "simulate",
+            "examples/f16.rt",
+            "--gains",
+            GAINS,
+            "--csv",
+            device,
+        ]);
+        let kind = std::fs::metadata(device).unwrap().file_type();
+        assert!(kind.is_char_device(), "{device} was replaced");
+        (out.status.code(), text(&out.stderr))
+    };
+    let (code, err) = to("/dev/null");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("wrote /dev/null"), "{err}");
+    if std::path::Path::new("/dev/full").exists() {
+        let (code, err) = to("/dev/full");
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("cannot write `/dev/full`: No space left"),
+            "{err}"
+        );
+        assert!(!err.contains("wrote"), "{err}");
+    }
 }
