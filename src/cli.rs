@@ -668,14 +668,8 @@ struct Output {
     doc: std::cell::RefCell<JsonDoc>,
 }
 
-/// What a JSON-mode run collects for its one document.
-#[derive(Default)]
-struct JsonDoc {
-    diagnostics: Vec<serde_json::Value>,
-    errors: Vec<String>,
-    files: Vec<String>,
-    outputs: serde_json::Map<String, serde_json::Value>,
-}
+/// What a JSON-mode run collects for its one document (its exit code is set at the end).
+type JsonDoc = robc::view::Run;
 
 impl Output {
     fn new(color: ColorChoice, format: MessageFormat) -> Output {
@@ -700,9 +694,8 @@ impl Output {
     /// Reports diagnostics (human: stderr; JSON: the document's `diagnostics`).
     fn diagnostics(&self, name: &str, source: &str, diags: &[Diagnostic]) {
         if self.json() {
-            if let serde_json::Value::Array(items) = diag::render::json_value(name, source, diags) {
-                self.doc.borrow_mut().diagnostics.extend(items);
-            }
+            let items = diag::render::view(name, source, diags);
+            self.doc.borrow_mut().diagnostics.extend(items);
         } else {
             // The same text a build script prints through robc::Config.
             say_err(&diag::render::for_terminal(
@@ -782,15 +775,11 @@ impl Output {
     /// Ends the run with exit code `code`; in JSON mode prints its one document.
     fn finish(&self, code: i32) -> i32 {
         if self.json() {
-            let doc = std::mem::take(&mut *self.doc.borrow_mut());
-            let value = serde_json::json!({
-                "exit_code": code,
-                "diagnostics": doc.diagnostics,
-                "errors": doc.errors,
-                "files": doc.files,
-                "outputs": doc.outputs,
-            });
-            let mut text = serde_json::to_string_pretty(&value)
+            let doc = robc::view::Run {
+                exit_code: code,
+                ..std::mem::take(&mut *self.doc.borrow_mut())
+            };
+            let mut text = serde_json::to_string_pretty(&robc::view::to_value(&doc))
                 .expect("a serde_json::Value always serialises");
             text.push('\n');
             say_out(&text);

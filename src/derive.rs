@@ -18,7 +18,7 @@ use crate::numeric::sort::CompactSort;
 use std::collections::BTreeMap;
 
 mod json;
-pub use json::{report, to_json};
+pub use json::{report, to_json, view};
 
 /// An uncertain parameter q_i with its interval and nominal value.
 #[derive(Clone, Debug)]

@@ -44,7 +44,7 @@ pub mod sim;
 pub mod syntax;
 pub mod synth;
 pub mod verify;
-pub(crate) mod view;
+pub mod view;
 
 pub use build::{Config, Error, compile_specs, generate};
 

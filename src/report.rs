@@ -14,23 +14,19 @@ use serde_json::Value;
 /// [`crate::verify::sampled::to_json`]; "limits": per limited scenario and run, the peak |value| and
 /// |rate| against each bound, see [`crate::sim::limits::to_json`]), plus "robc" (the version).
 pub fn json(c: &Compilation) -> Value {
-    let mut doc = serde_json::Map::new();
-    doc.insert("robc".into(), Value::String(crate::VERSION.into()));
-    merge(&mut doc, crate::derive::to_json(&c.derivation));
-    merge(&mut doc, crate::synth::to_json(&c.design));
-    doc.insert(
-        "verification".into(),
-        crate::verify::to_json(&c.certificate),
-    );
-    doc.insert(
-        "sampled".into(),
-        crate::verify::sampled::to_json(&c.sampled),
-    );
-    doc.insert(
-        "limits".into(),
-        crate::sim::limits::to_json(&c.spec, &c.limits),
-    );
-    Value::Object(doc)
+    crate::view::to_value(&view(c))
+}
+
+/// The document of [`json`] as its view.
+pub fn view(c: &Compilation) -> crate::view::Compile {
+    crate::view::Compile {
+        robc: crate::VERSION,
+        derivation: crate::derive::view(&c.derivation),
+        synthesis: crate::synth::view(&c.design),
+        verification: crate::verify::view(&c.certificate),
+        sampled: crate::verify::sampled::view(&c.sampled),
+        limits: crate::sim::limits::view(&c.spec, &c.limits),
+    }
 }
 
 /// The human report: a title line, then each stage's section.
@@ -60,10 +56,4 @@ pub fn text(c: &Compilation) -> String {
         s.push_str(&limits);
     }
     s
-}
-
-fn merge(doc: &mut serde_json::Map<String, Value>, part: Value) {
-    if let Value::Object(fields) = part {
-        doc.extend(fields);
-    }
 }

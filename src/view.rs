@@ -8,9 +8,12 @@
 //! Numbers are plain `f64`: a non-finite one serialises as `null`, as the hand-built
 //! documents had it. A point of Q is an object from parameter name to value ([`Point`]).
 //!
-//! So far: the design ([`Synthesis`], whose fields are top-level fields of the document),
-//! the certificate ([`Verification`]), the sampled-data certificate ([`Sampled`]) and the
-//! actuator-limit checks ([`ScenarioLimits`]).
+//! The documents: `robc compile --emit json` is a [`Compile`], made of the derivation
+//! ([`Derivation`]) and the design ([`Synthesis`]), whose fields are top-level fields of
+//! the document, the certificate ([`Verification`]), the sampled-data certificate
+//! ([`Sampled`]) and the actuator-limit checks ([`ScenarioLimits`]). Diagnostics are
+//! [`Diagnostic`]s, alone (`robc::diag::render::json`) or in the one document a
+//! `--message-format json` run prints ([`Run`]).
 #![warn(missing_docs)]
 
 use serde::Serialize;
@@ -22,6 +25,85 @@ pub type Point = BTreeMap<String, f64>;
 /// The point `q` of Q under the parameters' `names`.
 pub fn point(names: &[String], q: &[f64]) -> Point {
     names.iter().cloned().zip(q.iter().copied()).collect()
+}
+
+/// The whole document of `robc compile --emit json` (README.md, "Machine-readable output").
+#[derive(Clone, Debug, Serialize)]
+pub struct Compile {
+    /// The robc version that wrote it.
+    pub robc: &'static str,
+    /// The derivation's fields, at the top level.
+    #[serde(flatten)]
+    pub derivation: Derivation,
+    /// The design's fields, at the top level.
+    #[serde(flatten)]
+    pub synthesis: Synthesis,
+    /// The continuous-time certificate.
+    pub verification: Verification,
+    /// The sampled-data certificate.
+    pub sampled: Sampled,
+    /// One entry per scenario that declares actuator limits.
+    pub limits: Vec<ScenarioLimits>,
+}
+
+/// The derivation's fields of `robc compile --emit json` (method.md sections 3 and 7),
+/// merged into the top level of the document. "symbolic" strings keep the constants as
+/// named symbols; "numeric" strings have them substituted; "nominal" numbers are at the
+/// nominal q.
+#[derive(Clone, Debug, Serialize)]
+pub struct Derivation {
+    /// The model's name.
+    pub model: String,
+    /// The plant order.
+    pub n: usize,
+    /// The reference order.
+    pub r: usize,
+    /// The states' names, in declaration order.
+    pub states: Vec<String>,
+    /// The uncertain parameters, in declaration order.
+    pub uncertain: Vec<Uncertain>,
+    /// The open loop det(sI - A), s^n first.
+    pub open_loop: Forms<Vec<String>, Vec<f64>>,
+    /// A**, row by row (rows s^N .. s^0; columns 1, f_1 .. f_N).
+    pub a_star_star: Forms<Vec<Vec<String>>, Vec<Vec<f64>>>,
+    /// The linearised plant, constants substituted.
+    pub linear_model: LinearModel,
+}
+
+/// One uncertain parameter's interval and nominal value (nearest f64s of the exact ones).
+#[derive(Clone, Debug, Serialize)]
+pub struct Uncertain {
+    /// The name in the spec.
+    pub name: String,
+    /// The lower end.
+    pub min: f64,
+    /// The upper end.
+    pub max: f64,
+    /// The nominal value.
+    pub nominal: f64,
+}
+
+/// One derived quantity in its three forms.
+#[derive(Clone, Debug, Serialize)]
+pub struct Forms<S, N> {
+    /// Printed with the constants as named symbols.
+    pub symbolic: S,
+    /// Printed with the constants substituted.
+    pub numeric: S,
+    /// Evaluated at the nominal q.
+    pub nominal: N,
+}
+
+/// The linearised plant x' = A x + b u, y = c x, printed with the constants substituted.
+#[derive(Clone, Debug, Serialize)]
+pub struct LinearModel {
+    /// A, row by row.
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<String>>,
+    /// b.
+    pub b: Vec<String>,
+    /// c.
+    pub c: Vec<String>,
 }
 
 /// The design's fields of `robc compile --emit json` (method.md sections 4, 5 and 8), merged
@@ -190,6 +272,64 @@ pub struct LimitRun {
     pub rate_bound: f64,
     /// Whether both peaks stay strictly inside their bounds.
     pub within: bool,
+}
+
+/// The one document a `--message-format json` run of the command line prints on stdout
+/// (README.md, "Machine-readable output"), whichever stage stopped it.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Run {
+    /// The process's exit code.
+    pub exit_code: i32,
+    /// Every diagnostic of the run, in order.
+    pub diagnostics: Vec<Diagnostic>,
+    /// Problems without a code (I/O, usage).
+    pub errors: Vec<String>,
+    /// The files written.
+    pub files: Vec<String>,
+    /// What the command produced, by kind: text (a report, a CSV) or a JSON document.
+    pub outputs: BTreeMap<String, serde_json::Value>,
+}
+
+/// One diagnostic of `--message-format json` and of the playground: code, message,
+/// labels (byte spans plus their positions), notes and help. Its text is escaped as the
+/// terminal rendering is (`robc::diag::escape`). A position is a 1-based line and column
+/// ([`crate::diag::render::LineCol`]) on the command line; the playground's also carry the
+/// UTF-16 offset its editor needs (`robc::diag::render::view_with`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Diagnostic<P = crate::diag::render::LineCol> {
+    /// The file's name as the run was given it ("" for a problem with no source).
+    pub file: String,
+    /// Error, warning or note.
+    pub severity: crate::diag::Severity,
+    /// The registered code (E0001...).
+    pub code: &'static str,
+    /// The registry's one-line title of the code ("" when unregistered).
+    pub title: &'static str,
+    /// The message.
+    pub message: String,
+    /// The places in the source, in the order the stage attached them.
+    pub labels: Vec<Label<P>>,
+    /// Notes.
+    pub notes: Vec<String>,
+    /// How to fix it.
+    pub help: Option<String>,
+}
+
+/// A place in the source a [`Diagnostic`] points at.
+#[derive(Clone, Debug, Serialize)]
+pub struct Label<P = crate::diag::render::LineCol> {
+    /// Whether it is the diagnostic's primary place.
+    pub primary: bool,
+    /// What is there.
+    pub message: String,
+    /// The byte offset where it starts.
+    pub start: u32,
+    /// The byte offset where it ends (exclusive).
+    pub end: u32,
+    /// The position of `start`.
+    pub start_pos: P,
+    /// The position of `end`.
+    pub end_pos: P,
 }
 
 /// A view as the JSON value the documents embed. Views hold strings, numbers, options,

@@ -4,53 +4,54 @@
 
 use super::Derivation;
 use crate::cas::Style;
-use serde_json::{Value, json};
 
-/// Round-trips an f64 into JSON (non-finite values become null).
-fn num(x: f64) -> Value {
-    serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
+/// The derivation's JSON fields, as [`view`] has them.
+pub fn to_json(d: &Derivation) -> serde_json::Value {
+    crate::view::to_value(&view(d))
 }
 
-/// The derivation's JSON fields. "symbolic" strings keep the constants as named symbols;
-/// "numeric" strings have them substituted; "nominal" numbers are at the nominal q.
-pub fn to_json(d: &Derivation) -> Value {
+/// The derivation as the view of its JSON fields ([`to_json`]).
+pub fn view(d: &Derivation) -> crate::view::Derivation {
+    use crate::view::{Forms, LinearModel, Uncertain};
     let nominal = d.nominal();
     let nn = d.big_n() + 1;
     let ass = d.a_star_star_at(&nominal);
-    let ol = d.open_loop_eval.eval_f64(&nominal);
     let sym = |p: &crate::cas::Poly| d.ctx.print(p, Style::Plain);
+    let all = |ps: &[crate::cas::Poly]| -> Vec<String> { ps.iter().map(sym).collect() };
     let rows = |m: &crate::cas::Matrix<crate::cas::Poly>| -> Vec<Vec<String>> {
-        (0..m.rows)
-            .map(|i| m.row(i).iter().map(sym).collect())
-            .collect()
+        (0..m.rows).map(|i| all(m.row(i))).collect()
     };
-    json!({
-        "model": d.model,
-        "n": d.n,
-        "r": d.r,
-        "states": d.states,
-        "uncertain": d.uncertain.iter().map(|p| json!({
-            "name": p.name,
-            "min": num(p.min.to_f64()),
-            "max": num(p.max.to_f64()),
-            "nominal": num(p.nominal.to_f64()),
-        })).collect::<Vec<_>>(),
-        "open_loop": {
-            "symbolic": d.symbolic.open_loop.iter().map(sym).collect::<Vec<_>>(),
-            "numeric": d.numeric.open_loop.iter().map(sym).collect::<Vec<_>>(),
-            "nominal": ol.iter().map(|&x| num(x)).collect::<Vec<_>>(),
+    crate::view::Derivation {
+        model: d.model.clone(),
+        n: d.n,
+        r: d.r,
+        states: d.states.clone(),
+        uncertain: d
+            .uncertain
+            .iter()
+            .map(|p| Uncertain {
+                name: p.name.clone(),
+                min: p.min.to_f64(),
+                max: p.max.to_f64(),
+                nominal: p.nominal.to_f64(),
+            })
+            .collect(),
+        open_loop: Forms {
+            symbolic: all(&d.symbolic.open_loop),
+            numeric: all(&d.numeric.open_loop),
+            nominal: d.open_loop_eval.eval_f64(&nominal),
         },
-        "a_star_star": {
-            "symbolic": rows(&d.symbolic.a_star_star),
-            "numeric": rows(&d.numeric.a_star_star),
-            "nominal": (0..nn).map(|i| (0..nn).map(|j| num(ass[i * nn + j])).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        a_star_star: Forms {
+            symbolic: rows(&d.symbolic.a_star_star),
+            numeric: rows(&d.numeric.a_star_star),
+            nominal: ass.chunks(nn).map(<[f64]>::to_vec).collect(),
         },
-        "linear_model": {
-            "A": rows(&d.numeric.a),
-            "b": d.numeric.b.iter().map(sym).collect::<Vec<_>>(),
-            "c": d.numeric.c.iter().map(sym).collect::<Vec<_>>(),
+        linear_model: LinearModel {
+            a: rows(&d.numeric.a),
+            b: all(&d.numeric.b),
+            c: all(&d.numeric.c),
         },
-    })
+    }
 }
 
 /// The human-readable derivation section of the report.

@@ -377,52 +377,32 @@ pub fn line_col(source: &str, offset: usize) -> LineCol {
     }
 }
 
-#[derive(Serialize)]
-struct JsonLabel {
-    primary: bool,
-    message: String,
-    start: u32,
-    end: u32,
-    start_pos: LineCol,
-    end_pos: LineCol,
-}
-
-#[derive(Serialize)]
-struct JsonDiagnostic<'a> {
-    file: &'a str,
-    severity: Severity,
-    code: &'a str,
-    title: &'a str,
-    message: String,
-    labels: Vec<JsonLabel>,
-    notes: Vec<String>,
-    help: Option<String>,
-}
-
 /// JSON for `--message-format json` and the playground: an array of diagnostics, each with
 /// code, message, labels (byte spans plus 1-based line/column ranges), notes and help.
 pub fn json(file_name: &str, source: &str, diags: &[Diagnostic]) -> String {
     // Serialising plain structs of strings and numbers cannot fail.
-    serde_json::to_string_pretty(&json_items(file_name, source, diags))
-        .unwrap_or_else(|_| "[]".into())
+    serde_json::to_string_pretty(&view(file_name, source, diags)).unwrap_or_else(|_| "[]".into())
 }
 
-/// The diagnostics of [`json`] as a value, for embedding them in a larger document (the
-/// `diagnostics` field of `robc --message-format json`).
-pub fn json_value(file_name: &str, source: &str, diags: &[Diagnostic]) -> serde_json::Value {
-    serde_json::to_value(json_items(file_name, source, diags))
-        .unwrap_or_else(|_| serde_json::Value::Array(Vec::new()))
+/// The diagnostics of [`json`] as views, for embedding them in a larger document (the
+/// `diagnostics` field of `robc --message-format json`, [`crate::view::Run`]).
+pub fn view(file_name: &str, source: &str, diags: &[Diagnostic]) -> Vec<crate::view::Diagnostic> {
+    view_with(file_name, source, diags, line_col)
 }
 
-fn json_items<'a>(
-    file_name: &'a str,
+/// The diagnostics as views whose label positions come from `position(source, offset)`:
+/// [`line_col`] for [`view`]; the playground adds the UTF-16 offsets of its editor.
+pub fn view_with<P>(
+    file_name: &str,
     source: &str,
-    diags: &'a [Diagnostic],
-) -> Vec<JsonDiagnostic<'a>> {
+    diags: &[Diagnostic],
+    position: impl Fn(&str, usize) -> P,
+) -> Vec<crate::view::Diagnostic<P>> {
+    use crate::view::{Diagnostic as View, Label};
     diags
         .iter()
-        .map(|d| JsonDiagnostic {
-            file: file_name,
+        .map(|d| View {
+            file: file_name.to_string(),
             severity: d.severity,
             code: d.code,
             title: super::codes::lookup(d.code).map_or("", |c| c.title),
@@ -430,13 +410,13 @@ fn json_items<'a>(
             labels: d
                 .labels
                 .iter()
-                .map(|l| JsonLabel {
+                .map(|l| Label {
                     primary: l.primary,
                     message: super::escape(&l.message),
                     start: l.span.start,
                     end: l.span.end,
-                    start_pos: line_col(source, l.span.start as usize),
-                    end_pos: line_col(source, l.span.end as usize),
+                    start_pos: position(source, l.span.start as usize),
+                    end_pos: position(source, l.span.end as usize),
                 })
                 .collect(),
             notes: d.notes.iter().map(|n| super::escape(n)).collect(),

@@ -12,11 +12,11 @@ pub mod schema;
 mod summary;
 pub mod traces;
 
-use robc::diag::{Diagnostic, Diagnostics, Severity};
+use robc::diag::{Diagnostic, Diagnostics};
 use robc::ir::{Scenario, Spec};
 use robc::pipeline::Stage;
 use robc::sim::SimOptions;
-use schema::{CompileResult, Diag, DiagLabel, SimRun, SimulateResult};
+use schema::{CompileResult, Diag, SimRun, SimulateResult};
 use wasm_bindgen::prelude::*;
 
 pub use robc::VERSION;
@@ -180,34 +180,9 @@ pub fn simulate_spec(
 /// The diagnostics for the page, and as the command line renders them.
 fn convert_diagnostics(source: &str, diagnostics: &[Diagnostic]) -> (Vec<Diag>, String) {
     (
-        diagnostics.iter().map(|d| to_diag(source, d)).collect(),
+        robc::diag::render::view_with(FILE_NAME, source, diagnostics, position::position),
         robc::diag::render::plain(FILE_NAME, source, diagnostics),
     )
-}
-
-fn to_diag(source: &str, d: &Diagnostic) -> Diag {
-    Diag {
-        severity: match d.severity {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
-            Severity::Note => "note",
-        },
-        code: d.code,
-        title: robc::diag::codes::lookup(d.code).map(|c| c.title),
-        message: d.message.clone(),
-        labels: d
-            .labels
-            .iter()
-            .map(|l| DiagLabel {
-                primary: l.primary,
-                message: l.message.clone(),
-                start: position::position(source, l.span.start as usize),
-                end: position::position(source, l.span.end as usize),
-            })
-            .collect(),
-        notes: d.notes.clone(),
-        help: d.help.clone(),
-    }
 }
 
 fn to_json<T: serde::Serialize>(value: &T) -> String {
@@ -238,9 +213,9 @@ pub fn simulate_with_gains(source: &str, scenario: &str, gains: Vec<f64>) -> Str
 /// `examples()`: JSON array of `{name, file, source}`, sorted by file name.
 #[wasm_bindgen]
 pub fn examples() -> String {
-    let list: Vec<serde_json::Value> = examples_list()
+    let list: Vec<schema::Example> = examples_list()
         .iter()
-        .map(|(name, file, source)| serde_json::json!({"name": name, "file": file, "source": source}))
+        .map(|&(name, file, source)| schema::Example { file, name, source })
         .collect();
     to_json(&list)
 }

@@ -33,26 +33,19 @@ pub struct CompileResult {
     pub generated: Option<Vec<GeneratedFile>>,
 }
 
-/// One diagnostic, with positions resolved for the editor.
-#[derive(Debug, Serialize)]
-pub struct Diag {
-    /// `"error"`, `"warning"` or `"note"`.
-    pub severity: &'static str,
-    pub code: &'static str,
-    /// The registry's one-line title of the code.
-    pub title: Option<&'static str>,
-    pub message: String,
-    pub labels: Vec<DiagLabel>,
-    pub notes: Vec<String>,
-    pub help: Option<String>,
-}
+/// One diagnostic: the command line's `--message-format json` diagnostic
+/// (`robc::view::Diagnostic`), whose positions also carry the editor's UTF-16 offsets.
+pub type Diag = robc::view::Diagnostic<Position>;
 
+/// One bundled example of the playground's menu (fields in the order they print).
 #[derive(Debug, Serialize)]
-pub struct DiagLabel {
-    pub primary: bool,
-    pub message: String,
-    pub start: Position,
-    pub end: Position,
+pub struct Example {
+    /// Its file name under examples/.
+    pub file: &'static str,
+    /// The name the menu shows.
+    pub name: &'static str,
+    /// The spec's text.
+    pub source: &'static str,
 }
 
 /// What the front end established about the spec.

@@ -208,7 +208,7 @@ try {
     const first = r.diagnostics.find((d) => d.severity === 'error');
     const primary = first && first.labels.find((l) => l.primary);
     check('the introduced error is reported', !!first, r.rendered);
-    check(`the error points at line ${expectedLine}`, !!primary && primary.start.line === expectedLine, primary ? `line ${primary.start.line}` : 'no primary label');
+    check(`the error points at line ${expectedLine}`, !!primary && primary.start_pos.line === expectedLine, primary ? `line ${primary.start_pos.line}` : 'no primary label');
     check('the problems list shows it at that line', (await page.locator(`#view-problems .diag.error[data-line="${expectedLine}"]`).count()) >= 1);
     const inline = await page.evaluate(() => {
       const { view } = window.robcPlayground;

@@ -2,6 +2,7 @@
 //! Rust runs in the browser): every embedded example compiles, errors carry editor
 //! positions, every slot the page reads is present, simulation requests are answered.
 
+use robc::diag::Severity;
 use robc_wasm::{compile, compile_result, examples_list, simulate_result};
 use std::path::Path;
 
@@ -46,7 +47,7 @@ fn every_example_compiles_without_errors_and_is_summarised() {
         let r = compile_result(source);
         assert!(r.ok, "{file}:\n{}", r.rendered);
         assert!(
-            r.diagnostics.iter().all(|d| d.severity != "error"),
+            r.diagnostics.iter().all(|d| d.severity != Severity::Error),
             "{file}"
         );
         assert_eq!(r.stages.first(), Some(&"check"), "{file}");
@@ -98,21 +99,23 @@ fn an_introduced_error_is_located_at_its_line_in_every_unit() {
     let d = r
         .diagnostics
         .iter()
-        .find(|d| d.severity == "error")
+        .find(|d| d.severity == Severity::Error)
         .expect("an error");
     let label = d
         .labels
         .iter()
         .find(|l| l.primary)
         .expect("a primary label");
-    assert_eq!(label.start.line, at + 3, "{}", r.rendered);
-    let byte = label.start.offset;
-    assert_eq!(label.start.utf16, source[..byte].encode_utf16().count());
+    assert_eq!(label.start_pos.line, at + 3, "{}", r.rendered);
+    let byte = label.start as usize;
+    assert_eq!(label.start_pos.offset, byte);
+    assert_eq!(label.start_pos.utf16, source[..byte].encode_utf16().count());
     assert!(
         r.rendered.contains(d.code),
         "the rendered text names the code"
     );
-    assert!(d.title.is_some(), "the code is registered");
+    assert!(!d.title.is_empty(), "the code is registered");
+    assert_eq!(d.file, robc_wasm::FILE_NAME);
 }
 
 #[test]

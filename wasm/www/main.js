@@ -103,8 +103,8 @@ function showCompile(current) {
     for (const d of r.diagnostics) {
       const l = d.labels.find((x) => x.primary) || d.labels[0];
       if (!l) continue;
-      const to = Math.max(l.end.utf16, l.start.utf16);
-      diags.push({ from: l.start.utf16, to, severity: d.severity === 'note' ? 'info' : d.severity, source: d.code, message: d.message + (d.help ? `\nhelp: ${d.help}` : '') });
+      const to = Math.max(l.end_pos.utf16, l.start_pos.utf16);
+      diags.push({ from: l.start_pos.utf16, to, severity: d.severity === 'note' ? 'info' : d.severity, source: d.code, message: d.message + (d.help ? `\nhelp: ${d.help}` : '') });
     }
     view.dispatch(setDiagnostics(view.state, diags));
   }
@@ -138,7 +138,7 @@ function showCompile(current) {
 }
 
 function jumpTo(label) {
-  const pos = Math.min(label.start.utf16, view.state.doc.length);
+  const pos = Math.min(label.start_pos.utf16, view.state.doc.length);
   view.dispatch({ selection: { anchor: pos, head: Math.min(label.end.utf16, view.state.doc.length) }, scrollIntoView: true });
   view.focus();
 }

@@ -47,14 +47,14 @@ export function renderProblems(root, result, { onJump, onExplain }) {
   }
   for (const d of list) {
     const primary = d.labels.find((l) => l.primary) || d.labels[0];
-    const where = primary ? `line ${primary.start.line}, column ${primary.start.column}` : '';
-    const item = h('article', { class: `diag ${d.severity}`, dataset: primary ? { line: primary.start.line, column: primary.start.column, code: d.code } : { code: d.code } },
+    const where = primary ? `line ${primary.start_pos.line}, column ${primary.start_pos.column}` : '';
+    const item = h('article', { class: `diag ${d.severity}`, dataset: primary ? { line: primary.start_pos.line, column: primary.start_pos.column, code: d.code } : { code: d.code } },
       h('header', {},
         h('span', { class: 'sev' }, d.severity),
         h('button', { class: 'code', title: 'Explain this code', onclick: () => onExplain(d.code, item) }, d.code),
         h('span', { class: 'msg' }, d.message),
         primary ? h('button', { class: 'where', onclick: () => onJump(primary) }, where) : null),
-      d.labels.map((l) => h('div', { class: `label ${l.primary ? 'primary' : 'secondary'}` }, h('span', { class: 'lc' }, `${l.start.line}:${l.start.column}`), ' ', l.message)),
+      d.labels.map((l) => h('div', { class: `label ${l.primary ? 'primary' : 'secondary'}` }, h('span', { class: 'lc' }, `${l.start_pos.line}:${l.start_pos.column}`), ' ', l.message)),
       d.notes.map((n) => h('div', { class: 'note' }, h('b', {}, 'note: '), n)),
       d.help ? h('div', { class: 'help' }, h('b', {}, 'help: '), d.help) : null);
     root.append(item);
