@@ -512,20 +512,17 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     };
     let gains = match args.gains {
         Some(list) => match robc::sim::parse_gains(list) {
-            // A wrong count is as much a usage error as a malformed number.
-            Ok(g) if g.len() != spec.model.states.len() + spec.design.order as usize => {
-                let (n, r) = (spec.model.states.len(), spec.design.order as usize);
-                out.error(&format!(
-                    "--gains: {} gains given, but model `{}` needs n + r = {} ({}, then {})",
-                    g.len(),
-                    spec.model.name,
-                    n + r,
-                    gain_range(1, r, "integral"),
-                    gain_range(r + 1, n + r, "state"),
-                ));
-                return EXIT_USAGE;
-            }
-            Ok(g) => g,
+            // A wrong count is as much a usage error as a malformed number (exit code 2),
+            // reported with its code.
+            Ok(g) => match robc::sim::check_gains(spec, &g) {
+                Ok(()) => g,
+                Err(mut d) => {
+                    // About the command line, not a place in the spec: no excerpt.
+                    d.labels.clear();
+                    out.coded_error(&d);
+                    return EXIT_USAGE;
+                }
+            },
             Err(e) => {
                 out.error(&format!("--gains: {e}"));
                 return EXIT_USAGE;
@@ -646,16 +643,6 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             EXIT_OK
         }
         Err(code) => code,
-    }
-}
-
-/// The gains f_lo..f_hi of one kind, in words: "f_1 integral gain" for one of them,
-/// "f_2..f_4 state gains" for several.
-fn gain_range(lo: usize, hi: usize, kind: &str) -> String {
-    if lo == hi {
-        format!("f_{lo} {kind} gain")
-    } else {
-        format!("f_{lo}..f_{hi} {kind} gains")
     }
 }
 

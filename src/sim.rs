@@ -644,6 +644,43 @@ pub fn dryden_sample_period(length_scale: f64, airspeed: f64, step: f64) -> f64 
     (tau / (8.0 * step)).floor().max(1.0) * step
 }
 
+/// E0503 unless `gains` fit the model: n + r finite numbers, the r integral gains f_1..f_r
+/// first, then one gain per state (method.md section 2). `robc simulate --gains` and every
+/// simulation check it.
+pub fn check_gains(spec: &Spec, gains: &[f64]) -> Result<(), Diagnostic> {
+    let model = &spec.model;
+    let n = model.states.len();
+    let r = spec.design.order as usize;
+    if gains.len() != n + r || r == 0 {
+        let kinds = |lo: usize, hi: usize, kind: &str| match hi - lo {
+            0 => format!("f_{lo} {kind} gain"),
+            _ => format!("f_{lo}..f_{hi} {kind} gains"),
+        };
+        return Err(Diagnostic::error(
+            "E0503",
+            format!(
+                "{} gains given, but model `{}` needs n + r = {}",
+                gains.len(),
+                model.name,
+                n + r
+            ),
+        )
+        .with_primary(model.span, "this model needs n + r gains")
+        .with_note(format!(
+            "{n} states and reference order {r}: {}, then {}",
+            kinds(1, r.max(1), "integral"),
+            kinds(r + 1, n + r, "state")
+        )));
+    }
+    if let Some(g) = gains.iter().find(|g| !g.is_finite()) {
+        return Err(
+            Diagnostic::error("E0503", format!("gain {g} is not a finite number"))
+                .with_primary(model.span, "gains for this model"),
+        );
+    }
+    Ok(())
+}
+
 /// Translates the scenario and one run's parameter values into the core's loop
 /// configuration, its operating point and pre-sampled signals computed with `math`. Errors
 /// if the gains do not match the model.
@@ -654,30 +691,9 @@ pub fn loop_config(
     scenario: &Scenario,
     params: &[f64],
 ) -> Result<LoopConfig, Diagnostic> {
+    check_gains(spec, gains)?;
     let model = &spec.model;
-    let n = model.states.len();
-    let r = spec.design.order as usize;
-    if gains.len() != n + r || r == 0 {
-        return Err(Diagnostic::error(
-            "E0503",
-            format!(
-                "{} gains given, but the model has {n} states and reference order {r}",
-                gains.len()
-            ),
-        )
-        .with_primary(model.span, "this model needs n + r gains")
-        .with_note(format!(
-            "the gain vector is f = [f_1..f_{r} (integral gains), f_{}..f_{} (state gains)]",
-            r + 1,
-            n + r
-        )));
-    }
-    if let Some(g) = gains.iter().find(|g| !g.is_finite()) {
-        return Err(
-            Diagnostic::error("E0503", format!("gain {g} is not a finite number"))
-                .with_primary(model.span, "gains for this model"),
-        );
-    }
+    let (n, r) = (model.states.len(), spec.design.order as usize);
     let (x0, u0) = operating_point(math, model, params);
     let reference = match &scenario.reference {
         ir::Reference::Step { amplitude, start } => core::Reference::Step {

@@ -420,12 +420,6 @@ const EXEMPT: &[(&str, &str, &str)] = &[
          scripts/resource-test.sh (tests/data/every_limit.rt, release build)",
     ),
     (
-        "E0503",
-        "the gains come from `robc simulate --gains`, not from a spec; a case simulates the \
-         designed gains, which always fit",
-        "tests/sim.rs: wrong_gain_count_is_an_error",
-    ),
-    (
         "E0504",
         "a failure of the SVG plot backend (an I/O error or a backend bug), not of a spec",
         "no test",

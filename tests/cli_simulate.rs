@@ -101,10 +101,8 @@ fn simulate_reports_errors_with_codes() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains(
-            "2 gains given, but model `f16` needs n + r = 4 \
-             (f_1 integral gain, then f_2..f_4 state gains)"
-        ),
+        err.contains("error[E0503]: 2 gains given, but model `f16` needs n + r = 4")
+            && err.contains("f_1 integral gain, then f_2..f_4 state gains"),
         "{err}"
     );
     let out = robc(&[
