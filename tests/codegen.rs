@@ -402,7 +402,9 @@ fn cargo(dir: &Path) -> Command {
 
 /// Writes a small workspace that includes every example's generated module (a std crate
 /// with a binary that prints a scenario's CSV, and a `no_std` crate with the controller
-/// only), builds it, lints it and runs it against the in-process simulator.
+/// only), builds it, lints it and runs it against the in-process simulator. The std crate
+/// is on edition 2021 and the `no_std` one on 2024, so that generated code (the simulator
+/// core included, which is robc's own `sim/core.rs`) keeps compiling on both.
 #[test]
 fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
     let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("codegen-check");
@@ -462,7 +464,7 @@ fn generated_code_compiles_lints_and_matches_the_in_process_simulator() {
         ),
         (
             "std/Cargo.toml",
-            "[package]\nname = \"gen-std\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n"
+            "[package]\nname = \"gen-std\"\nversion = \"0.0.0\"\nedition = \"2021\"\npublish = false\n"
                 .to_string(),
         ),
         (

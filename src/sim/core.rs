@@ -2327,9 +2327,9 @@ pub fn run_while<P: Plant>(
             dense,
             on_samples,
         )?;
-        if let Some(c) = &mut clock
-            && c.due(seg.end)
-        {
+        // No let chain: this file is generated code too, which a crate on edition 2021
+        // must compile.
+        if let Some(c) = clock.as_mut().filter(|c| c.due(seg.end)) {
             c.tick(&mut sys, seg.end, &mut y);
         }
         if let Some(k) = seg.at_end {
