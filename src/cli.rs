@@ -975,11 +975,19 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
         Err(code) => return code,
     };
     out.status(&format!("checked {}", summary(&loaded.name, spec)));
-    if let Some(dir) = out_dir
-        && let Err(e) = std::fs::create_dir_all(dir)
-    {
-        out.error(&format!("cannot create `{}`: {e}", dir.display()));
-        return EXIT_USAGE;
+    if let Some(dir) = out_dir {
+        // -o names the directory the outputs go to, not a file.
+        if dir.exists() && !dir.is_dir() {
+            out.error(&format!(
+                "-o `{}` is a file, not a directory: give the directory the outputs go to",
+                dir.display()
+            ));
+            return EXIT_USAGE;
+        }
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            out.error(&format!("cannot create `{}`: {e}", dir.display()));
+            return EXIT_USAGE;
+        }
     }
     if robc::sim::limits::has_limits(spec)
         && matches!(spec.design.epsilon, robc::ir::EpsChoice::Optimise)

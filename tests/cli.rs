@@ -431,3 +431,18 @@ fn outputs_are_replaced_atomically() {
     names.sort();
     assert_eq!(names, ["f16.json", "f16.txt"]);
 }
+
+/// `-o` names a directory: a file there is a usage error that says so (it was "cannot
+/// create: File exists"), and the file is left alone.
+#[test]
+fn an_output_directory_that_is_a_file_is_a_usage_error() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-o-is-a-file");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("out");
+    std::fs::write(&file, "mine").unwrap();
+    let out = robc(&["compile", "examples/f16.rt", "-o", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(err.contains("is a file, not a directory"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+}
