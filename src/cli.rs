@@ -912,7 +912,7 @@ fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
     let read = std::fs::File::open(file).and_then(|f| {
         // Read one byte past the limit so that an over-large file is detected without
         // reading all of it.
-        f.take(robc::syntax::limits::MAX_FILE_BYTES as u64 + 1)
+        f.take(robc::syntax::input_limits::MAX_FILE_BYTES as u64 + 1)
             .read_to_end(&mut bytes)
     });
     if let Err(e) = read {

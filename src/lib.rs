@@ -74,9 +74,12 @@ pub fn check(source: &str) -> Result<ir::Spec, diag::Diagnostics> {
 /// returns the text used for rendering diagnostics (lossy when it was not UTF-8) with the
 /// result.
 pub fn check_bytes(bytes: &[u8]) -> (String, Result<ir::Spec, diag::Diagnostics>) {
-    if bytes.len() > syntax::limits::MAX_FILE_BYTES {
+    if bytes.len() > syntax::input_limits::MAX_FILE_BYTES {
         // Refuse before decoding, and render without the (huge) source text.
-        return (String::new(), Err(vec![syntax::limits::file_too_large()]));
+        return (
+            String::new(),
+            Err(vec![syntax::input_limits::file_too_large()]),
+        );
     }
     match std::str::from_utf8(bytes) {
         Ok(source) => (source.to_string(), check(source)),

@@ -17,7 +17,7 @@ use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
 use crate::numeric::sort::CompactSort;
 use crate::syntax::ast::{self, MatrixLit, ModelItem};
-use crate::syntax::limits::{MAX_DECLS, MAX_STATES};
+use crate::syntax::input_limits::{MAX_DECLS, MAX_STATES};
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::collections::BTreeMap;

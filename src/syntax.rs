@@ -1,10 +1,10 @@
 //! Syntax: source text -> [`ast::File`] (owned, with byte spans). Runs the input limits
-//! first (`limits::precheck`), then the pest grammar `grammar/robc.pest`, then lowers the
+//! first (`input_limits::precheck`), then the pest grammar `grammar/robc.pest`, then lowers the
 //! pairs at once (`lower`). Parsing stops at the first syntax error.
 #![warn(missing_docs)]
 
 pub mod ast;
-pub mod limits;
+pub mod input_limits;
 mod lower;
 pub(crate) mod tokens;
 
@@ -61,7 +61,7 @@ fn trimmed_len(text: &str) -> usize {
 /// Parses a whole `.rt` source into its syntax tree, or returns the first error
 /// (a limit E0002..E0008 or the syntax error E0001).
 pub fn parse(source: &str) -> Result<ast::File, Diagnostic> {
-    limits::precheck(source)?;
+    input_limits::precheck(source)?;
     let mut pairs = RobcParser::parse(Rule::file, source).map_err(|e| syntax_error(source, e))?;
     // `file` always yields exactly one pair when parsing succeeds.
     let file = pairs.next().expect("pest returns the file pair on success");

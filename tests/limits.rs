@@ -1,5 +1,5 @@
 //! Hostile input: limits give coded diagnostics, never a hang, stack overflow or
-//! out-of-memory (syntax::limits).
+//! out-of-memory (syntax::input_limits).
 
 fn codes(src: &str) -> Vec<&'static str> {
     match robc::check(src) {
@@ -12,7 +12,10 @@ const BASE: &str = "model m {\n  state x\n  input u\n  output x\n  der x = EXPR\
 
 #[test]
 fn file_too_large() {
-    let src = format!("{BASE}{}", " ".repeat(robc::syntax::limits::MAX_FILE_BYTES));
+    let src = format!(
+        "{BASE}{}",
+        " ".repeat(robc::syntax::input_limits::MAX_FILE_BYTES)
+    );
     assert_eq!(codes(&src), ["E0002"]);
 }
 
@@ -30,7 +33,7 @@ fn deep_nesting_is_refused_before_parsing() {
 
 #[test]
 fn nesting_at_the_limit_is_accepted() {
-    let depth = robc::syntax::limits::MAX_NESTING - 1; // the operating point's braces count one
+    let depth = robc::syntax::input_limits::MAX_NESTING - 1; // the operating point's braces count one
     let src = BASE.replace(
         "EXPR",
         &format!("{}x{}", "(".repeat(depth), ")".repeat(depth)),

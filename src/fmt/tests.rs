@@ -289,7 +289,7 @@ fn a_layout_robc_could_not_read_back_is_refused() {
     // Just under the 1 MiB limit, written densely: the canonical layout (indentation, a
     // line per statement) would make it too large to parse, so its tree would change.
     let stmt = "const k=1 ";
-    let n = (crate::syntax::limits::MAX_FILE_BYTES - 20) / stmt.len();
+    let n = (crate::syntax::input_limits::MAX_FILE_BYTES - 20) / stmt.len();
     let src = format!("model m {{ {} }}", stmt.repeat(n));
     assert!(syntax::parse(&src).is_ok());
     let d = format(&src).unwrap_err();

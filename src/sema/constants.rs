@@ -11,7 +11,7 @@
 
 use super::exact;
 use crate::ir::{BinOp, Expr, ExprKind, Model};
-use crate::syntax::limits::MAX_POWER;
+use crate::syntax::input_limits::MAX_POWER;
 use num_rational::BigRational;
 use num_traits::{One, ToPrimitive, Zero};
 

@@ -9,7 +9,7 @@ use super::{
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::syntax::ast::{self, DesignItem};
-use crate::syntax::limits::{MAX_ORDER, MAX_STATES};
+use crate::syntax::input_limits::{MAX_ORDER, MAX_STATES};
 use num_traits::Signed;
 use std::collections::BTreeMap;
 
@@ -30,7 +30,7 @@ impl Checker {
     /// `self.diags`). `model` is None when the model has errors; then T is not checked.
     pub(super) fn design(
         &mut self,
-        d: &ast::Design,
+        d: &ast::DesignBlock,
         model: Option<&ir::Model>,
     ) -> Option<ir::DesignOptions> {
         let mut seen: BTreeMap<&str, Span> = BTreeMap::new();

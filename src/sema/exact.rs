@@ -3,7 +3,7 @@
 
 use crate::diag::{Diagnostic, Span};
 use crate::ir::{BinOp, Expr, ExprKind};
-use crate::syntax::limits::{MAX_EXACT_BITS, MAX_POWER};
+use crate::syntax::input_limits::{MAX_EXACT_BITS, MAX_POWER};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{Signed, ToPrimitive, Zero};

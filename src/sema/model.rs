@@ -12,7 +12,7 @@ use super::{
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::syntax::ast::{self, ModelItem, SignalKind};
-use crate::syntax::limits::{MAX_DECLS, MAX_PARAMS, MAX_STATES};
+use crate::syntax::input_limits::{MAX_DECLS, MAX_PARAMS, MAX_STATES};
 use num_rational::BigRational;
 use num_traits::Zero;
 use std::collections::BTreeMap;

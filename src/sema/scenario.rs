@@ -8,7 +8,7 @@ use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::numeric::math;
 use crate::syntax::ast::{self, ArgValue, Qty, RunValueAst, ScenarioItem, SignalCall, Unit};
-use crate::syntax::limits::{MAX_DECLS, MAX_SAMPLES};
+use crate::syntax::input_limits::{MAX_DECLS, MAX_SAMPLES};
 use std::collections::BTreeMap;
 
 /// What a quantity measures; decides which units it accepts.

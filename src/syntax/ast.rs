@@ -36,7 +36,7 @@ pub enum Item {
     /// `model NAME ["title"] { ... }`.
     Model(Model),
     /// `design { ... }`.
-    Design(Design),
+    Design(DesignBlock),
     /// `scenario NAME ["title"] { ... }`.
     Scenario(Scenario),
 }
@@ -225,7 +225,7 @@ pub enum ExprKind {
 
 /// `design { ... }`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Design {
+pub struct DesignBlock {
     /// The statements inside the braces, in source order.
     pub items: Vec<DesignItem>,
     /// The whole block, from `design` to its `}`.

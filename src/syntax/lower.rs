@@ -3,7 +3,7 @@
 //! the first diagnostic (number literal and expression size limits are checked here).
 
 use super::ast::*;
-use super::limits::{MAX_EXPR_NODES, MAX_NUMBER_EXPONENT, MAX_NUMBER_LEN};
+use super::input_limits::{MAX_EXPR_NODES, MAX_NUMBER_EXPONENT, MAX_NUMBER_LEN};
 use super::{Rule, span_of};
 use crate::diag::{Diagnostic, Span};
 use num_bigint::BigInt;
@@ -284,7 +284,7 @@ fn matrix(pair: Pair<Rule>) -> Res<MatrixLit> {
     Ok(MatrixLit::List(elems, span))
 }
 
-fn design(pair: Pair<Rule>) -> Res<Design> {
+fn design(pair: Pair<Rule>) -> Res<DesignBlock> {
     let span = span_of(&pair);
     let mut items = Vec::new();
     for p in Kids::of(pair).rest() {
@@ -341,7 +341,7 @@ fn design(pair: Pair<Rule>) -> Res<Design> {
             _ => unreachable!("design_item alternatives are listed above: {rule:?}"),
         });
     }
-    Ok(Design { items, span })
+    Ok(DesignBlock { items, span })
 }
 
 /// A limit's range and rate, when written.
