@@ -111,23 +111,27 @@ impl Derivation {
         self.n + self.r
     }
 
-    /// The box Q with outward-rounded ends.
-    /// The box Q as intervals (outward-rounded), with a parameter that does not enter A**
-    /// held at its nominal value (see [`Derivation::used`]).
-    pub fn q_box(&self) -> IntervalBox {
-        IntervalBox::new(
+    /// The box Q (method.md section 2) in its exact, f64 and interval views, with a
+    /// parameter that does not enter A** held at its nominal value (see
+    /// [`Derivation::used`]): the one box synthesis and both certificates work on.
+    pub fn param_box(&self) -> crate::param_box::ParamBox {
+        crate::param_box::ParamBox::new(
+            self.uncertain.iter().map(|p| p.name.clone()).collect(),
             self.uncertain
                 .iter()
                 .zip(&self.used)
-                .map(|(p, &used)| {
-                    if used {
-                        p.min.to_interval().hull(p.max.to_interval())
-                    } else {
-                        p.nominal.to_interval()
-                    }
+                .map(|(p, &used)| match used {
+                    true => (p.min.clone(), p.max.clone()),
+                    false => (p.nominal.clone(), p.nominal.clone()),
                 })
                 .collect(),
         )
+    }
+
+    /// The box Q as intervals (outward-rounded): the interval view of
+    /// [`Derivation::param_box`].
+    pub fn q_box(&self) -> IntervalBox {
+        self.param_box().interval()
     }
 
     /// Moves a point of [`Self::q_box`] into Q as reported: each coordinate clamped to the

@@ -36,6 +36,7 @@ pub mod ir;
 pub mod numeric;
 pub mod numfmt;
 pub mod output;
+pub mod param_box;
 pub mod pipeline;
 pub mod program;
 pub mod report;

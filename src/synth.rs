@@ -1238,7 +1238,7 @@ pub fn design_with(
         ]);
     };
     let a = from_derive::coefficient_matrix(d);
-    let params = from_derive::param_box(d);
+    let params = d.param_box();
     let p = Problem {
         a_star_star: &a,
         basis: &basis,

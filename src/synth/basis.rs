@@ -4,7 +4,6 @@
 //! search proves positive on Q.
 
 use crate::cas::interval::{Interval, IntervalBox};
-use crate::numeric::math;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 
@@ -39,76 +38,8 @@ pub trait FunctionBasis {
     }
 }
 
-/// The box Q: names and intervals of the uncertain parameters.
-#[derive(Clone, Debug)]
-pub struct ParamBox {
-    /// The parameters' names.
-    pub names: Vec<String>,
-    /// The lower ends, one per parameter.
-    pub lo: Vec<f64>,
-    /// The upper ends.
-    pub hi: Vec<f64>,
-}
-
-impl ParamBox {
-    /// The number of parameters.
-    pub fn dim(&self) -> usize {
-        self.lo.len()
-    }
-    /// Q as an interval box, widened by one ulp at each end so that it contains the exact
-    /// box even when the decimal ends were rounded to f64.
-    pub fn to_box(&self) -> IntervalBox {
-        IntervalBox::new(
-            self.lo
-                .iter()
-                .zip(&self.hi)
-                .map(|(&a, &b)| Interval::new(a.next_down(), b.next_up()))
-                .collect(),
-        )
-    }
-    /// A tensor grid with `per_dim` points per parameter (vertices included, `per_dim >= 2`),
-    /// in lexicographic order.
-    /// A parameter whose interval is one point (held at its nominal value) has one level.
-    pub fn grid(&self, per_dim: usize) -> Vec<Vec<f64>> {
-        let per_dim = per_dim.max(2);
-        let d = self.dim();
-        let levels: Vec<usize> = (0..d)
-            .map(|p| if self.lo[p] == self.hi[p] { 1 } else { per_dim })
-            .collect();
-        let total: usize = levels.iter().product();
-        (0..total)
-            .map(|mut idx| {
-                (0..d)
-                    .map(|p| {
-                        let k = levels[p];
-                        let i = idx % k;
-                        idx /= k;
-                        if k == 1 {
-                            return self.lo[p];
-                        }
-                        let t = i as f64 / (k - 1) as f64;
-                        self.lo[p] + t * (self.hi[p] - self.lo[p])
-                    })
-                    .collect()
-            })
-            .collect()
-    }
-    /// Points per dimension so that a grid has at most about `budget` points (counting only
-    /// the parameters whose interval is not one point).
-    pub fn per_dim_for(&self, budget: usize) -> usize {
-        let d = (0..self.dim())
-            .filter(|&p| self.lo[p] != self.hi[p])
-            .count()
-            .max(1) as f64;
-        (math::powf(budget as f64, 1.0 / d).floor() as usize).max(2)
-    }
-    /// Clamps a point into Q.
-    pub fn clamp(&self, q: &mut [f64]) {
-        for (p, x) in q.iter_mut().enumerate() {
-            *x = x.clamp(self.lo[p], self.hi[p]);
-        }
-    }
-}
+/// The box Q: the crate's one parameter-box type.
+pub use crate::param_box::ParamBox;
 
 /// A** as exact coefficients: `entry(i, j)` is the weight vector over the basis of
 /// `A**[i, j](q) = sum_m C_i[m, j] phi_m(q)`.

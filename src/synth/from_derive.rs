@@ -1,8 +1,9 @@
 //! The adapter from the derivation: consumes a [`Derivation`] (A** over its basis of
 //! monomials in q and atoms, with compiled evaluators) and produces the synthesis inputs
-//! ([`FunctionBasis`], [`CoefficientMatrix`], [`ParamBox`]).
+//! ([`FunctionBasis`], [`CoefficientMatrix`]; the box Q comes from
+//! [`Derivation::param_box`]).
 
-use super::basis::{CoefficientMatrix, FunctionBasis, ParamBox};
+use super::basis::{CoefficientMatrix, FunctionBasis};
 use crate::cas::{Compiled, Interval, IntervalBox, Poly, Rational, Style};
 use crate::derive::Derivation;
 
@@ -85,24 +86,4 @@ pub fn coefficient_matrix(d: &Derivation) -> CoefficientMatrix {
         }
     }
     cm
-}
-
-/// The box Q of a derivation.
-pub fn param_box(d: &Derivation) -> ParamBox {
-    // A parameter that does not enter A** is held at its nominal value: it changes nothing,
-    // and a grid over it would multiply the work (issue 18 item 7).
-    let (lo, hi) = d
-        .uncertain
-        .iter()
-        .zip(&d.used)
-        .map(|(p, &used)| match used {
-            true => (p.min.to_f64(), p.max.to_f64()),
-            false => (p.nominal.to_f64(), p.nominal.to_f64()),
-        })
-        .unzip();
-    ParamBox {
-        names: d.uncertain.iter().map(|p| p.name.clone()).collect(),
-        lo,
-        hi,
-    }
 }

@@ -453,7 +453,7 @@ fn search_column(
 ) -> Result<Vec<(Vec<BigRational>, Column)>, Vec<String>> {
     let (a, work) = (spaces.a, spaces.work);
     let size = a.size;
-    let q = params.to_box();
+    let q = params.interval();
     let Some(ns) = spaces.nullspace(k) else {
         // The synthesis reports the budget.
         return Err(Vec::new());
@@ -595,7 +595,7 @@ pub fn search_all(
 ) -> Result<Vec<Staircase>, StaircaseError> {
     let size = a.size;
     let n_big = size - 1;
-    let q = params.to_box();
+    let q = params.interval();
     let e0 = unit(size, 0);
     let rows0 = a.times(&e0);
     let cond0 = column_conditions(&rows0, 0, false, basis, &q, opts.limits, work);
@@ -806,7 +806,7 @@ pub fn check_given(
     if !linalg::is_invertible(t) {
         return Err(StaircaseError::GivenSingular);
     }
-    let q = params.to_box();
+    let q = params.interval();
     let cols: Vec<Vec<Combination>> = (0..size)
         .map(|j| {
             let tj: Vec<BigRational> = t.iter().map(|r| r[j].clone()).collect();

@@ -227,11 +227,7 @@ pub(crate) fn f16_plant2(cla: &Q, cma: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
 }
 
 pub(crate) fn f16_params() -> ParamBox {
-    ParamBox {
-        names: vec!["CLa".into()],
-        lo: vec![1.5],
-        hi: vec![6.0],
-    }
+    ParamBox::from_f64(vec!["CLa".into()], vec![1.5], vec![6.0])
 }
 
 pub(crate) fn f16_a_star_star() -> CoefficientMatrix {
@@ -454,11 +450,7 @@ fn an_input_gain_of_unknown_sign_has_no_staircase() {
         degree: 2,
         name: "b".into(),
     };
-    let params = ParamBox {
-        names: vec!["b".into()],
-        lo: vec![-1.0],
-        hi: vec![1.0],
-    };
+    let params = ParamBox::from_f64(vec!["b".into()], vec![-1.0], vec![1.0]);
     let p = Problem {
         a_star_star: &a,
         basis: &basis,
@@ -484,11 +476,7 @@ fn an_input_gain_of_unknown_sign_has_no_staircase() {
         diag.notes
     );
     // With b in [0.5, 2] the same plant is solvable.
-    let params = ParamBox {
-        names: vec!["b".into()],
-        lo: vec![0.5],
-        hi: vec![2.0],
-    };
+    let params = ParamBox::from_f64(vec!["b".into()], vec![0.5], vec![2.0]);
     let p = Problem {
         params: &params,
         ..p
@@ -590,11 +578,7 @@ pub(crate) fn spring_plant(k: &Q, c: &Q) -> (Vec<Vec<Q>>, Vec<Q>) {
 }
 
 pub(crate) fn spring_params() -> ParamBox {
-    ParamBox {
-        names: vec!["k".into(), "c".into()],
-        lo: vec![1.0, 0.5],
-        hi: vec![4.0, 2.0],
-    }
+    ParamBox::from_f64(vec!["k".into(), "c".into()], vec![1.0, 0.5], vec![4.0, 2.0])
 }
 
 #[test]
@@ -605,11 +589,11 @@ fn two_parameter_regions_are_the_worst_case_over_the_box() {
         degree: 2,
         names: ["CLa".into(), "Cma100".into()],
     };
-    let params = ParamBox {
-        names: vec!["CLa".into(), "Cma100".into()],
-        lo: vec![1.5, 10.0],
-        hi: vec![6.0, 13.0],
-    };
+    let params = ParamBox::from_f64(
+        vec!["CLa".into(), "Cma100".into()],
+        vec![1.5, 10.0],
+        vec![6.0, 13.0],
+    );
     let p = Problem {
         a_star_star: &a,
         basis: &basis,
