@@ -50,12 +50,12 @@ pub enum MessageFormat {
 pub enum Command {
     /// Parse and check a spec; print its diagnostics.
     Check {
-        /// The .rt file.
+        /// The .rt file; `-` reads the spec from stdin.
         file: PathBuf,
     },
     /// Check a spec and produce the requested outputs.
     Compile {
-        /// The .rt file.
+        /// The .rt file; `-` reads the spec from stdin.
         file: PathBuf,
         /// Directory for output files (default: the report goes to stdout).
         #[arg(short = 'o', long = "out-dir")]
@@ -66,7 +66,7 @@ pub enum Command {
     },
     /// Simulate a scenario of a spec in closed loop; write CSV and SVG plots.
     Simulate {
-        /// The .rt file.
+        /// The .rt file; `-` reads the spec from stdin.
         file: PathBuf,
         /// The scenario to run (default: the first).
         #[arg(long)]
@@ -905,16 +905,27 @@ struct Loaded {
     result: Result<robc::ir::Spec, Diagnostics>,
 }
 
-/// Reads and checks a file. I/O problems are reported here and give `Err(EXIT_USAGE)`.
+/// The name diagnostics give a spec read from stdin (`robc check -`).
+const STDIN_NAME: &str = "<stdin>";
+
+/// Reads and checks a file (`-`: stdin). I/O problems are reported here and give
+/// `Err(EXIT_USAGE)`.
 fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
-    let name = file.display().to_string();
+    let from_stdin = file == Path::new("-");
+    let name = if from_stdin {
+        STDIN_NAME.to_string()
+    } else {
+        file.display().to_string()
+    };
     let mut bytes = Vec::new();
-    let read = std::fs::File::open(file).and_then(|f| {
-        // Read one byte past the limit so that an over-large file is detected without
-        // reading all of it.
-        f.take(robc::syntax::input_limits::MAX_FILE_BYTES as u64 + 1)
-            .read_to_end(&mut bytes)
-    });
+    // Read one byte past the limit so that an over-large file is detected without reading
+    // all of it.
+    let limit = robc::syntax::input_limits::MAX_FILE_BYTES as u64 + 1;
+    let read = if from_stdin {
+        std::io::stdin().lock().take(limit).read_to_end(&mut bytes)
+    } else {
+        std::fs::File::open(file).and_then(|f| f.take(limit).read_to_end(&mut bytes))
+    };
     if let Err(e) = read {
         out.error(&format!("cannot read `{name}`: {e}"));
         return Err(EXIT_USAGE);
@@ -1097,8 +1108,10 @@ fn emit_one(
     out_dir: Option<&Path>,
     out: &Output,
 ) -> Result<Emitted, i32> {
-    let stem = Path::new(&loaded.name)
-        .file_stem()
+    // Outputs are named after the spec's file, or after its model when it came from stdin.
+    let stem = Some(loaded.name.as_str())
+        .filter(|&n| n != STDIN_NAME)
+        .and_then(|n| Path::new(n).file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| compilation.spec.model.name.clone());
     Ok(match kind {

@@ -446,3 +446,55 @@ fn an_output_directory_that_is_a_file_is_a_usage_error() {
     assert!(err.contains("is a file, not a directory"), "{err}");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }
+
+/// `-` reads the spec from stdin: diagnostics name it `<stdin>`, and outputs are named after
+/// the model (there is no file name to take them from).
+#[test]
+fn a_spec_from_stdin() {
+    use std::io::Write;
+    let with_stdin = |args: &[&str], input: &[u8]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_robc"))
+            .args(args)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(input).unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let spec = std::fs::read("examples/f16_linear.rt").unwrap();
+    let out = with_stdin(&["check", "-"], &spec);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("ok: `<stdin>`"));
+    let out = with_stdin(&["check", "-"], b"model m {\n  stat x\n}\n");
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("<stdin>:2:3") && err.contains("E0001"),
+        "{err}"
+    );
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-stdin");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = with_stdin(
+        &[
+            "compile",
+            "-",
+            "-o",
+            dir.to_str().unwrap(),
+            "--emit",
+            "json",
+        ],
+        &spec,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let model = robc::check(&String::from_utf8(spec).unwrap())
+        .unwrap()
+        .model
+        .name;
+    assert_eq!(names, vec![format!("{model}.json")]);
+}
