@@ -84,7 +84,7 @@ fn generated(outcome: Outcome) -> Result<Generated, Diagnostics> {
 
 /// Writes `contents` to `path` unless the file already holds exactly these bytes (so that
 /// cargo and editors see no change). Returns whether it wrote. The write is atomic
-/// ([`crate::output::write_atomic`]): an interrupted build never leaves a truncated module.
+/// (`output::write_atomic`): an interrupted build never leaves a truncated module.
 pub fn write_if_changed(path: &Path, contents: &str) -> io::Result<bool> {
     if std::fs::read(path).is_ok_and(|old| old == contents.as_bytes()) {
         return Ok(false);

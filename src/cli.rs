@@ -3,10 +3,10 @@
 //! (0 success, 1 the spec has errors, 2 usage or I/O problems).
 //!
 //! Later stages plug in here: each `--emit` kind dispatches to one function in
-//! [`emit_one`]; a new subcommand is one more [`Command`] variant and one `run_*` function.
+//! `emit_one`; a new subcommand is one more [`Command`] variant and one `run_*` function.
 
+use crate::diag::{self, Diagnostic, Diagnostics, codes};
 use clap::{Parser, Subcommand, ValueEnum};
-use robc::diag::{self, Diagnostic, Diagnostics, codes};
 use std::io::{IsTerminal, Read, Write};
 use std::path::{Path, PathBuf};
 
@@ -127,7 +127,7 @@ pub enum IntegratorChoice {
     Dopri,
 }
 
-/// The outputs of `robc compile`. Each dispatches to one function in [`emit_one`].
+/// The outputs of `robc compile`. Each dispatches to one function in `emit_one`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, PartialOrd, Ord, ValueEnum)]
 pub enum Emit {
     /// Human-readable design report (A**, T, eps regions, gains, certificate).
@@ -156,7 +156,7 @@ impl Emit {
 }
 
 /// What one emit function produced. Files are written only after every kind has been
-/// computed and every path checked (see [`write_planned`]).
+/// computed and every path checked (see `write_planned`).
 pub enum Emitted {
     /// Output for stdout (when no output directory was given).
     Stdout(Stdout),
@@ -186,7 +186,7 @@ enum Contents {
     Text(String),
     /// Already written to its temporary (a CSV streamed while simulating); only the
     /// rename is left.
-    Staged(robc::output::AtomicFile),
+    Staged(crate::output::AtomicFile),
 }
 
 impl Planned {
@@ -198,7 +198,7 @@ impl Planned {
         }
     }
 
-    fn staged(path: PathBuf, file: robc::output::AtomicFile) -> Planned {
+    fn staged(path: PathBuf, file: crate::output::AtomicFile) -> Planned {
         Planned {
             path,
             contents: Contents::Staged(file),
@@ -213,7 +213,7 @@ fn check_outputs<'a>(
     inputs: &[&Path],
     paths: impl IntoIterator<Item = &'a Path>,
 ) -> Result<(), i32> {
-    let mut outputs = robc::output::Outputs::new();
+    let mut outputs = crate::output::Outputs::new();
     for input in inputs {
         outputs.input(input);
     }
@@ -235,9 +235,9 @@ fn write_planned(out: &Output, inputs: &[&Path], files: Vec<Planned>) -> Result<
     for f in files {
         let result = match f.contents {
             Contents::Text(text) if f.if_changed => {
-                robc::build::write_if_changed(&f.path, &text).map(|_| ())
+                crate::build::write_if_changed(&f.path, &text).map(|_| ())
             }
-            Contents::Text(text) => robc::output::write_atomic(&f.path, text.as_bytes()),
+            Contents::Text(text) => crate::output::write_atomic(&f.path, text.as_bytes()),
             Contents::Staged(file) => file.commit(),
         };
         if let Err(e) = result {
@@ -254,26 +254,32 @@ fn write_planned(out: &Output, inputs: &[&Path], files: Vec<Planned>) -> Result<
 /// bound of docs/language.md, "Limits". Returns the plots' keeper and the runs' summaries;
 /// `csv` has been flushed.
 fn stream_simulation(
-    spec: &robc::ir::Spec,
+    spec: &crate::ir::Spec,
     gains: &[f64],
-    scenario: &robc::ir::Scenario,
-    options: &robc::sim::SimOptions,
+    scenario: &crate::ir::Scenario,
+    options: &crate::sim::SimOptions,
     csv: Option<&mut dyn Write>,
     plots: bool,
     progress: &mut dyn FnMut(f64),
-) -> Result<(Option<robc::sim::plot::Keeper>, Vec<robc::sim::RunSummary>), robc::sim::SimError> {
-    use robc::sim::SimError;
-    let outline = robc::sim::outline(spec, scenario, options);
+) -> Result<
+    (
+        Option<crate::sim::plot::Keeper>,
+        Vec<crate::sim::RunSummary>,
+    ),
+    crate::sim::SimError,
+> {
+    use crate::sim::SimError;
+    let outline = crate::sim::outline(spec, scenario, options);
     let mut writer = match csv {
         Some(w) => Some(
-            robc::sim::csv::Writer::new(std::io::BufWriter::with_capacity(1 << 16, w), &outline)
+            crate::sim::csv::Writer::new(std::io::BufWriter::with_capacity(1 << 16, w), &outline)
                 .map_err(SimError::Io)?,
         ),
         None => None,
     };
-    let mut keeper = plots.then(|| robc::sim::plot::Keeper::new(&outline));
-    let sink = &mut robc::sim::Tee(&mut writer, &mut keeper);
-    let summaries = robc::sim::simulate_into(spec, gains, scenario, options, progress, sink)?;
+    let mut keeper = plots.then(|| crate::sim::plot::Keeper::new(&outline));
+    let sink = &mut crate::sim::Tee(&mut writer, &mut keeper);
+    let summaries = crate::sim::simulate_into(spec, gains, scenario, options, progress, sink)?;
     if let Some(w) = writer {
         // `into_inner` flushes the buffer and reports what a drop would swallow.
         let inner = w
@@ -396,12 +402,12 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
         }
         let Ok(source) = std::str::from_utf8(&bytes) else {
             // The checker's diagnostic for the bytes (E0009, or E0002 when too large).
-            let (text, result) = robc::check_bytes(&bytes);
+            let (text, result) = crate::check_bytes(&bytes);
             out.diagnostics(&name, &text, result.err().as_deref().unwrap_or_default());
             code = code.max(EXIT_SPEC_ERRORS);
             continue;
         };
-        let formatted = match robc::fmt::format(source) {
+        let formatted = match crate::fmt::format(source) {
             Ok(f) => f,
             Err(d) => {
                 out.diagnostics(&name, source, &[d]);
@@ -426,7 +432,7 @@ fn run_fmt(out: &Output, files: &[PathBuf], check: bool) -> i32 {
             out.text("formatted", &formatted);
         } else if formatted != source {
             // Formatting rewrites its input on purpose.
-            if let Err(e) = robc::output::write_atomic(file, formatted.as_bytes()) {
+            if let Err(e) = crate::output::write_atomic(file, formatted.as_bytes()) {
                 out.error(&format!("cannot write `{name}`: {e}"));
                 code = code.max(EXIT_USAGE);
                 continue;
@@ -464,7 +470,7 @@ struct SimulateArgs<'a> {
 }
 
 /// The checked spec of a loaded file, or its diagnostics printed and the exit code.
-fn checked<'a>(out: &Output, loaded: &'a Loaded) -> Result<&'a robc::ir::Spec, i32> {
+fn checked<'a>(out: &Output, loaded: &'a Loaded) -> Result<&'a crate::ir::Spec, i32> {
     match &loaded.result {
         Ok(spec) => Ok(spec),
         Err(diags) => {
@@ -494,7 +500,7 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         return code;
     }
     // The scenario first: a misspelt name should not wait for a whole design.
-    let Some(scenario) = robc::sim::find_scenario(spec, args.scenario) else {
+    let Some(scenario) = crate::sim::find_scenario(spec, args.scenario) else {
         let names: Vec<&str> = spec.scenarios.iter().map(|s| s.name.as_str()).collect();
         out.error(&match args.scenario {
             Some(n) => format!(
@@ -511,10 +517,10 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         return EXIT_USAGE;
     };
     let gains = match args.gains {
-        Some(list) => match robc::sim::parse_gains(list) {
+        Some(list) => match crate::sim::parse_gains(list) {
             // A wrong count is as much a usage error as a malformed number (exit code 2),
             // reported with its code.
-            Ok(g) => match robc::sim::check_gains(spec, &g) {
+            Ok(g) => match crate::sim::check_gains(spec, &g) {
                 Ok(()) => g,
                 Err(mut d) => {
                     // About the command line, not a place in the spec: no excerpt.
@@ -529,14 +535,14 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             }
         },
         // No override: the designed gains of the whole pipeline.
-        None => match with_ticker(|| robc::compile_spec(spec.clone())) {
+        None => match with_ticker(|| crate::compile_spec(spec.clone())) {
             Ok(c) => {
                 out.status(&format!(
                     "designed gains f = [{}]",
                     c.design
                         .gains
                         .iter()
-                        .map(|g| robc::numfmt::significant(*g, 6))
+                        .map(|g| crate::numfmt::significant(*g, 6))
                         .collect::<Vec<_>>()
                         .join(", ")
                 ));
@@ -548,20 +554,20 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
             }
         },
     };
-    let options = robc::sim::SimOptions {
+    let options = crate::sim::SimOptions {
         integrator: args.integrator.map(|i| match i {
-            IntegratorChoice::Stiff => robc::ir::Integrator::Stiff,
-            IntegratorChoice::Rk4 => robc::ir::Integrator::Rk4,
-            IntegratorChoice::Dopri => robc::ir::Integrator::DormandPrince,
+            IntegratorChoice::Stiff => crate::ir::Integrator::Stiff,
+            IntegratorChoice::Rk4 => crate::ir::Integrator::Rk4,
+            IntegratorChoice::Dopri => crate::ir::Integrator::DormandPrince,
         }),
         dense_output: args.dense,
-        ..robc::sim::SimOptions::default()
+        ..crate::sim::SimOptions::default()
     };
     // The CSV streams into its destination as the runs are computed: a temporary that is
     // renamed over --csv only when everything succeeded, stdout row by row, or (JSON mode)
     // memory for the document's `outputs.csv`.
     let mut staged = match args.csv {
-        Some(path) => match robc::output::AtomicFile::create(path) {
+        Some(path) => match crate::output::AtomicFile::create(path) {
             Ok(f) => Some(f),
             Err(e) => {
                 out.error(&format!("cannot write `{}`: {e}", path.display()));
@@ -579,9 +585,9 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
         None if to_stdout => Some(&mut stdout),
         None => None,
     };
-    let mut bar = robc::sim::progress::ProgressBar::new();
-    out.status(&robc::sim::describe_integration(scenario, &options));
-    if let Some(line) = robc::sim::describe_loop(spec) {
+    let mut bar = crate::sim::progress::ProgressBar::new();
+    out.status(&crate::sim::describe_integration(scenario, &options));
+    if let Some(line) = crate::sim::describe_loop(spec) {
         out.status(&line);
     }
     let result = stream_simulation(
@@ -596,11 +602,11 @@ fn run_simulate(out: &Output, args: &SimulateArgs<'_>) -> i32 {
     bar.finish();
     let (keeper, summaries) = match result {
         Ok(r) => r,
-        Err(robc::sim::SimError::Diagnostics(diags)) => {
+        Err(crate::sim::SimError::Diagnostics(diags)) => {
             out.diagnostics(&loaded.name, &loaded.source, &diags);
             return EXIT_SPEC_ERRORS;
         }
-        Err(robc::sim::SimError::Io(e)) => {
+        Err(crate::sim::SimError::Io(e)) => {
             // A failed stdout is reported once, by `finish_stdout`.
             if let Some(path) = args.csv {
                 out.error(&format!("cannot write `{}`: {e}", path.display()));
@@ -656,7 +662,7 @@ struct Output {
 }
 
 /// What a JSON-mode run collects for its one document (its exit code is set at the end).
-type JsonDoc = robc::view::Run;
+type JsonDoc = crate::view::Run;
 
 impl Output {
     fn new(color: ColorChoice, format: MessageFormat) -> Output {
@@ -762,11 +768,11 @@ impl Output {
     /// Ends the run with exit code `code`; in JSON mode prints its one document.
     fn finish(&self, code: i32) -> i32 {
         if self.json() {
-            let doc = robc::view::Run {
+            let doc = crate::view::Run {
                 exit_code: code,
                 ..std::mem::take(&mut *self.doc.borrow_mut())
             };
-            let mut text = serde_json::to_string_pretty(&robc::view::to_value(&doc))
+            let mut text = serde_json::to_string_pretty(&crate::view::to_value(&doc))
                 .expect("a serde_json::Value always serialises");
             text.push('\n');
             say_out(&text);
@@ -902,7 +908,7 @@ fn say_err(s: &str) {
 struct Loaded {
     name: String,
     source: String,
-    result: Result<robc::ir::Spec, Diagnostics>,
+    result: Result<crate::ir::Spec, Diagnostics>,
 }
 
 /// The name diagnostics give a spec read from stdin (`robc check -`).
@@ -920,7 +926,7 @@ fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
     let mut bytes = Vec::new();
     // Read one byte past the limit so that an over-large file is detected without reading
     // all of it.
-    let limit = robc::syntax::input_limits::MAX_FILE_BYTES as u64 + 1;
+    let limit = crate::syntax::input_limits::MAX_FILE_BYTES as u64 + 1;
     let read = if from_stdin {
         std::io::stdin().lock().take(limit).read_to_end(&mut bytes)
     } else {
@@ -930,7 +936,7 @@ fn load(out: &Output, file: &Path) -> Result<Loaded, i32> {
         out.error(&format!("cannot read `{name}`: {e}"));
         return Err(EXIT_USAGE);
     }
-    let (source, result) = robc::check_bytes(&bytes);
+    let (source, result) = crate::check_bytes(&bytes);
     Ok(Loaded {
         name,
         source,
@@ -955,7 +961,7 @@ fn run_check(out: &Output, file: &Path) -> i32 {
     }
 }
 
-fn summary(name: &str, spec: &robc::ir::Spec) -> String {
+fn summary(name: &str, spec: &crate::ir::Spec) -> String {
     let m = &spec.model;
     let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
     format!(
@@ -1000,8 +1006,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
             return EXIT_USAGE;
         }
     }
-    if robc::sim::limits::has_limits(spec)
-        && matches!(spec.design.epsilon, robc::ir::EpsChoice::Optimise)
+    if crate::sim::limits::has_limits(spec)
+        && matches!(spec.design.epsilon, crate::ir::EpsChoice::Optimise)
     {
         // The limit-aware eps search simulates candidate designs: say why this takes a while.
         out.status(
@@ -1013,15 +1019,15 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
     let wants_code = emit
         .iter()
         .any(|k| matches!(k, Emit::Rust | Emit::Simulator));
-    let options = robc::pipeline::Options {
+    let options = crate::pipeline::Options {
         file_name: loaded.name.clone(),
-        ..robc::pipeline::Options::until(if wants_code {
-            robc::pipeline::Stage::Generate
+        ..crate::pipeline::Options::until(if wants_code {
+            crate::pipeline::Stage::Generate
         } else {
-            robc::pipeline::Stage::Limits
+            crate::pipeline::Stage::Limits
         })
     };
-    let mut outcome = with_ticker(|| robc::pipeline::run_spec(spec.clone(), &options));
+    let mut outcome = with_ticker(|| crate::pipeline::run_spec(spec.clone(), &options));
     let generated = outcome.generated.take();
     let compilation = match outcome.compilation() {
         Ok(c) => c,
@@ -1102,8 +1108,8 @@ fn run_compile(out: &Output, file: &Path, out_dir: Option<&Path>, emit: &[Emit])
 /// function has printed its diagnostics.
 fn emit_one(
     kind: Emit,
-    compilation: &robc::Compilation,
-    generated: Option<&robc::codegen::Generated>,
+    compilation: &crate::Compilation,
+    generated: Option<&crate::codegen::Generated>,
     loaded: &Loaded,
     out_dir: Option<&Path>,
     out: &Output,
@@ -1115,9 +1121,9 @@ fn emit_one(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| compilation.spec.model.name.clone());
     Ok(match kind {
-        Emit::Report => text_output(robc::report::text(compilation), out_dir, &stem, "txt")?,
+        Emit::Report => text_output(crate::report::text(compilation), out_dir, &stem, "txt")?,
         Emit::Json => {
-            let value = robc::report::json(compilation);
+            let value = crate::report::json(compilation);
             match out_dir {
                 None => Emitted::Stdout(Stdout::Json(value)),
                 Some(_) => {
@@ -1139,7 +1145,7 @@ fn emit_one(
 /// produced by the pipeline's last stage), written into the output directory, or printed to
 /// stdout without one.
 fn emit_rust(
-    generated: Option<&robc::codegen::Generated>,
+    generated: Option<&crate::codegen::Generated>,
     out_dir: Option<&Path>,
 ) -> Result<Emitted, i32> {
     let Some(generated) = generated else {
@@ -1174,7 +1180,7 @@ fn emit_rust(
 /// output directory ([`run_compile`] refuses `--emit plots` without one).
 fn plots(
     out: &Output,
-    compilation: &robc::Compilation,
+    compilation: &crate::Compilation,
     loaded: &Loaded,
     out_dir: Option<&Path>,
     stem: &str,
@@ -1195,7 +1201,7 @@ fn plots(
         let base = format!("{stem}-{}", scenario.name);
         let csv_path = dir.join(format!("{base}.csv"));
         // Streamed into its temporary while simulating; renamed with the other outputs.
-        let mut staged = match robc::output::AtomicFile::create(&csv_path) {
+        let mut staged = match crate::output::AtomicFile::create(&csv_path) {
             Ok(f) => f,
             Err(e) => {
                 out.error(&format!("cannot write `{}`: {e}", csv_path.display()));
@@ -1206,7 +1212,7 @@ fn plots(
             spec,
             &compilation.design.gains,
             scenario,
-            &robc::sim::SimOptions::default(),
+            &crate::sim::SimOptions::default(),
             Some(&mut staged),
             true,
             &mut |_| {},
@@ -1217,8 +1223,8 @@ fn plots(
                 .and_then(|r| Ok((r, keeper.inputs_svg()?)))
                 .map_err(|d| vec![d]),
             Ok((None, _)) => Ok((String::new(), String::new())),
-            Err(robc::sim::SimError::Diagnostics(diags)) => Err(diags),
-            Err(robc::sim::SimError::Io(e)) => {
+            Err(crate::sim::SimError::Diagnostics(diags)) => Err(diags),
+            Err(crate::sim::SimError::Io(e)) => {
                 out.error(&format!("cannot write `{}`: {e}", csv_path.display()));
                 return Err(EXIT_USAGE);
             }
@@ -1273,9 +1279,10 @@ fn run_explain(out: &Output, code: &str) -> i32 {
             EXIT_OK
         }
         None => {
-            let suggestion = robc::sema::did_you_mean(code, codes::REGISTRY.iter().map(|c| c.code))
-                .map(|c| format!(" (did you mean {c}?)"))
-                .unwrap_or_default();
+            let suggestion =
+                crate::sema::did_you_mean(code, codes::REGISTRY.iter().map(|c| c.code))
+                    .map(|c| format!(" (did you mean {c}?)"))
+                    .unwrap_or_default();
             out.error(&format!("unknown diagnostic code `{code}`{suggestion}"));
             EXIT_USAGE
         }

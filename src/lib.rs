@@ -18,6 +18,13 @@
 //!
 //! For build scripts, [`Config`] compiles specs into `$OUT_DIR/robc/<model>.rs` and the pure
 //! [`generate`] returns the same files as text ([`build`], [`codegen`]).
+//!
+//! Where to start: [`check`] and [`compile`] for one spec, [`pipeline`] to stop after any
+//! stage, [`view`] for the JSON documents, [`Config`] in a `build.rs`. The stage modules
+//! stay public because their results are the pipeline's (A** in [`derive::Derivation`],
+//! the gains in [`synth::Design`], the certificate in [`verify::Certificate`]); what only
+//! robc itself uses (the semantic passes, the output writer, the parameter box) is
+//! crate-private, and the `robc` binary's own modules are hidden.
 
 // Unit tests may compare with std's maths functions; the library itself is linted without
 // this (clippy.toml: robc computes with `numeric::math`, the same bits on every platform).
@@ -27,20 +34,31 @@
 
 pub mod build;
 pub mod cas;
+// The `robc` binary's command line and language server: in the library so that the
+// modules only they use can stay crate-private; not an API (src/main.rs is their caller).
+#[cfg(feature = "cli")]
+#[doc(hidden)]
+pub mod cli;
 pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod fmt;
 pub mod ide;
 pub mod ir;
+#[cfg(feature = "cli")]
+#[doc(hidden)]
+pub mod lsp;
 pub mod numeric;
 pub mod numfmt;
-pub mod output;
-pub mod param_box;
+// Atomic, collision-checked output files: the build API's writer; the collision check is
+// the command line's.
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
+pub(crate) mod output;
+pub(crate) mod param_box;
 pub mod pipeline;
 pub mod program;
 pub mod report;
-pub mod sema;
+pub(crate) mod sema;
 pub mod sim;
 pub mod syntax;
 pub mod synth;

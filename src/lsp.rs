@@ -14,11 +14,11 @@
 //! server down. Results carry the document version they were computed for and are dropped
 //! when the document has moved on.
 
+use crate::diag::Diagnostic;
+use crate::ide::{self, Analysis, Stage, Stages, TokenClass};
 use crossbeam_channel::{Receiver, Sender, never, select, unbounded};
 use lsp_server::{Connection, ErrorCode, Message, Notification, Request, Response};
 use lsp_types as lsp;
-use robc::diag::Diagnostic;
-use robc::ide::{self, Analysis, Stage, Stages, TokenClass};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{BufRead, Write};
@@ -48,7 +48,7 @@ fn serve(connection: &Connection) -> Result<(), Box<dyn std::error::Error>> {
         capabilities: capabilities(),
         server_info: Some(lsp::ServerInfo {
             name: "robc".into(),
-            version: Some(robc::VERSION.into()),
+            version: Some(crate::VERSION.into()),
         }),
     };
     connection.initialize_finish(id, serde_json::to_value(result)?)?;
@@ -432,10 +432,10 @@ impl Server {
                 let p: lsp::DocumentFormattingParams = params(req)?;
                 let doc = self.doc(&p.text_document.uri)?;
                 let a = &doc.analysis;
-                match robc::fmt::format(&a.source) {
+                match crate::fmt::format(&a.source) {
                     Ok(text) if text == a.source => json(serde_json::to_value(Vec::<()>::new())),
                     Ok(text) => json(serde_json::to_value(vec![lsp::TextEdit {
-                        range: range(a, robc::diag::Span::new(0, a.source.len())),
+                        range: range(a, crate::diag::Span::new(0, a.source.len())),
                         new_text: text,
                     }])),
                     Err(d) => Err((
@@ -467,7 +467,7 @@ fn position(a: &Analysis, offset: usize) -> lsp::Position {
     }
 }
 
-fn range(a: &Analysis, span: robc::diag::Span) -> lsp::Range {
+fn range(a: &Analysis, span: crate::diag::Span) -> lsp::Range {
     lsp::Range {
         start: position(a, span.start as usize),
         end: position(a, span.end as usize),
@@ -579,8 +579,8 @@ struct WireSpan {
 }
 
 impl WireSpan {
-    fn span(self) -> robc::diag::Span {
-        robc::diag::Span::new(self.start as usize, self.end as usize)
+    fn span(self) -> crate::diag::Span {
+        crate::diag::Span::new(self.start as usize, self.end as usize)
     }
 }
 
@@ -642,7 +642,7 @@ fn to_lsp(d: &Wire, uri: &lsp::Uri, a: &Analysis) -> lsp::Diagnostic {
     lsp::Diagnostic {
         range: range(
             a,
-            primary.map_or(robc::diag::Span::default(), |l| l.span.span()),
+            primary.map_or(crate::diag::Span::default(), |l| l.span.span()),
         ),
         severity: Some(match d.severity.as_str() {
             "warning" => lsp::DiagnosticSeverity::WARNING,
@@ -853,7 +853,7 @@ fn spawn(exe: &PathBuf, text: &str) -> Result<(Child, Receiver<String>), String>
 /// through the derivation, whose rows are shown at once, and once through the actuator
 /// limits (the derivation again, milliseconds against the design's seconds).
 pub fn stage_worker() -> i32 {
-    use robc::pipeline::{self, Options, Stage};
+    use crate::pipeline::{self, Options, Stage};
     let mut text = String::new();
     if std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).is_err() {
         return 2;

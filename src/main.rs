@@ -1,7 +1,7 @@
-//! The `robc` command-line tool: argv -> exit code (see `cli.rs`; `robc lsp` is `lsp.rs`).
+//! The `robc` command-line tool: argv -> exit code (see `src/cli.rs`; `robc lsp` is
+//! `src/lsp.rs`; both live in the library so that what only they use stays crate-private).
 
-mod cli;
-mod lsp;
+use robc::{cli, lsp};
 
 use clap::Parser;
 

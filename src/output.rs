@@ -81,11 +81,6 @@ impl AtomicFile {
         })
     }
 
-    /// The path a commit replaces.
-    pub fn path(&self) -> &Path {
-        &self.target
-    }
-
     /// Ends the writing: syncs and closes the temporary, which stays pending until
     /// [`AtomicFile::commit`] (so that many files can wait for their commit without holding
     /// a descriptor each). Writing after it is an error.

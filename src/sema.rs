@@ -11,7 +11,9 @@ mod model;
 mod names;
 mod scenario;
 
-pub use names::{did_you_mean, edit_distance};
+// For `robc explain`'s suggestion of a code.
+#[cfg(feature = "cli")]
+pub use names::did_you_mean;
 
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
