@@ -773,6 +773,15 @@ impl IntervalBox {
         (a, b)
     }
 
+    /// The two halves of the box along side `i` (which must exist).
+    pub fn bisect_side(&self, i: usize) -> (IntervalBox, IntervalBox) {
+        let (l, r) = self.0[i].bisect();
+        let (mut a, mut b) = (self.clone(), self.clone());
+        a.0[i] = l;
+        b.0[i] = r;
+        (a, b)
+    }
+
     /// Splits at its midpoint the side that is widest relative to the same side of `scale`
     /// (the box a branch and bound started from), so that parameters of very different sizes
     /// are refined alike; sides of zero width in `scale` are never split. Falls back to
@@ -792,11 +801,7 @@ impl IntervalBox {
         let Some((i, _)) = best else {
             return self.bisect_widest();
         };
-        let (l, r) = self.0[i].bisect();
-        let (mut a, mut b) = (self.clone(), self.clone());
-        a.0[i] = l;
-        b.0[i] = r;
-        (a, b)
+        self.bisect_side(i)
     }
 
     /// The centre point.

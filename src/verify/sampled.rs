@@ -815,32 +815,36 @@ fn box_proven(
     gains: &[f64],
     timing: Timing,
     b: &IntervalBox,
-) -> bool {
+) -> BoxVerdict {
+    let unproven = BoxVerdict::Unproven { split: None };
     let m = plant.dim() + timing.delay;
     let Some((at, bt)) = plant.enclose(b) else {
-        return false;
+        return unproven;
     };
     let Some(natural_delta) = delta(&at, &bt, r, gains, timing) else {
-        return false;
+        return unproven;
     };
     let natural_w = w_polynomial(&natural_delta, m);
     let natural = routh_column(&natural_w);
     let mut lower: Vec<f64> = natural.iter().map(|v| v.lower()).collect();
     if lower.iter().all(|&v| v > 0.0) {
-        return true;
+        return BoxVerdict::Proven;
     }
     let centre = IntervalBox::new(b.midpoint().into_iter().map(Interval::point).collect());
     let Some((ac, bc)) = plant.enclose(&centre) else {
-        return false;
+        return unproven;
     };
     let Some(centre_delta) = delta(&ac, &bc, r, gains, timing) else {
-        return false;
+        return unproven;
     };
     let mut coef_mv = w_polynomial(&centre_delta, m);
     let mut mv: Vec<Interval> = routh_column(&coef_mv);
     let Some(derivs) = plant.enclose_derivatives(b) else {
-        return false;
+        return unproven;
     };
+    // Per Schur condition and parameter, how wide that parameter's slope term makes the
+    // condition's enclosure on this box: where a bisection narrows it most.
+    let mut spread = vec![vec![0.0f64; b.0.len()]; mv.len()];
     // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
     // In WebAssembly one pass per parameter, so that the dual-number code has one copy
     // (35 KB for four): the components of a dual number never mix, so the bits are the
@@ -857,12 +861,14 @@ fn box_proven(
             _ => slopes::<4>(&at, &bt, chunk, r, gains, timing, m),
         };
         let Some((routh_slopes, coef_slopes)) = slopes else {
-            return false;
+            return unproven;
         };
         for (k, side) in b.0[first..first + chunk.len()].iter().enumerate() {
             let offset = *side - Interval::point(side.midpoint());
-            for (acc, g) in mv.iter_mut().zip(&routh_slopes) {
-                *acc = *acc + g[k] * offset;
+            for ((acc, g), spread) in mv.iter_mut().zip(&routh_slopes).zip(&mut spread) {
+                let term = g[k] * offset;
+                spread[first + k] = term.mag();
+                *acc = *acc + term;
             }
             for (acc, g) in coef_mv.iter_mut().zip(&coef_slopes) {
                 *acc = *acc + g[k] * offset;
@@ -873,19 +879,46 @@ fn box_proven(
         *l = l.max(v.lower());
     }
     if lower.iter().all(|&v| v > 0.0) {
-        return true;
+        return BoxVerdict::Proven;
     }
     // Both coefficient enclosures hold every q(w) of the box: their intersection does too
     // (an empty one means no enclosure is trustworthy here; nothing is claimed).
-    let Some(coefs) = coef_mv
+    let proven = coef_mv
         .iter()
         .zip(&natural_w)
         .map(|(a, b)| a.intersect(*b))
         .collect::<Option<Vec<Interval>>>()
-    else {
-        return false;
-    };
-    kharitonov(&coefs)
+        .is_some_and(|coefs| kharitonov(&coefs));
+    if proven {
+        return BoxVerdict::Proven;
+    }
+    // The Routh conditions form a chain (each divides by the one before), so the first
+    // unproven one is what to narrow.
+    let split = lower
+        .iter()
+        .position(|&v| v <= 0.0 || v.is_nan())
+        .and_then(|i| {
+            spread[i]
+                .iter()
+                .enumerate()
+                .filter(|&(_, w)| w.is_finite() && *w > 0.0)
+                .fold(None, |best: Option<(usize, f64)>, (p, &w)| match best {
+                    Some((_, bw)) if bw >= w => best,
+                    _ => Some((p, w)),
+                })
+        })
+        .map(|(p, _)| p);
+    BoxVerdict::Unproven { split }
+}
+
+/// What [`box_proven`] concluded on a box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum BoxVerdict {
+    /// Every Schur condition is positive on the box.
+    Proven,
+    /// Not proven; `split` is the parameter whose slope term widens the Schur conditions
+    /// most (None when the mean-value form did not run), the side a bisection should halve.
+    Unproven { split: Option<usize> },
 }
 
 /// Kharitonov's theorem on interval coefficients (highest power first): every polynomial
@@ -1000,10 +1033,13 @@ fn prove_counted(
     let mut proven = 0.0f64;
     while let Some((b, depth)) = stack.pop() {
         boxes += 1;
-        if box_proven(plant, r, gains, timing, &b) {
-            proven += math::powi(0.5, depth as i32);
-            continue;
-        }
+        let split = match box_proven(plant, r, gains, timing, &b) {
+            BoxVerdict::Proven => {
+                proven += math::powi(0.5, depth as i32);
+                continue;
+            }
+            BoxVerdict::Unproven { split } => split,
+        };
         if paced
             && boxes >= PACE_AFTER
             && proven * PACE_MARGIN * (opts.max_boxes as f64) < boxes as f64
@@ -1034,7 +1070,10 @@ fn prove_counted(
             };
             return (undecided, boxes);
         }
-        let (lo, hi) = b.bisect_relative(q);
+        let (lo, hi) = match split {
+            Some(p) => b.bisect_side(p),
+            None => b.bisect_relative(q),
+        };
         stack.push((hi, depth + 1));
         stack.push((lo, depth + 1));
     }

@@ -568,27 +568,26 @@ impl SampledPlant for Motor {
     }
 }
 
+/// The unpaced proof for the motor at `fraction` of its screened stable edge, with at most
+/// `max_boxes` boxes: the outcome and the boxes examined.
+fn motor_proof(fraction: f64, max_boxes: usize) -> (SampledProof, usize) {
+    let q = Motor::q_box();
+    let search = max_certified_period(&Motor, 1, &MOTOR_GAINS, 0, &q, None, &Options::default());
+    let edge = search.unstable.expect("an unstable period");
+    let opts = Options {
+        max_boxes,
+        ..Options::default()
+    };
+    let h = fraction * edge;
+    prove_counted(&Motor, 1, &MOTOR_GAINS, timing(h, 0), &q, &opts, false)
+}
+
 /// The Kharitonov test on the coefficients of q(w) settles boxes the Routh array's interval
 /// conditions could not: the motor's loop at a tenth of its stable edge is proven over Q in
 /// about 330 boxes, where the Routh conditions alone needed about 4,200.
 #[test]
 fn the_coefficient_test_proves_in_few_boxes() {
-    let q = Motor::q_box();
-    let search = max_certified_period(&Motor, 1, &MOTOR_GAINS, 0, &q, None, &Options::default());
-    let edge = search.unstable.expect("an unstable period");
-    let opts = Options {
-        max_boxes: 600,
-        ..Options::default()
-    };
-    let (proof, boxes) = prove_counted(
-        &Motor,
-        1,
-        &MOTOR_GAINS,
-        timing(0.1 * edge, 0),
-        &q,
-        &opts,
-        false,
-    );
+    let (proof, boxes) = motor_proof(0.1, 600);
     assert!(
         matches!(proof, SampledProof::Proven { .. }),
         "{proof:?} after {boxes} boxes"
@@ -728,4 +727,15 @@ fn the_sampled_json_of_a_counterexample_and_an_undecided_proof() {
     ] {
         assert!(j[field].is_null(), "{field}: {j}");
     }
+}
+
+/// The proof halves each unproven box along the parameter whose slope term widens the
+/// first unproven Schur condition most, not along the relatively widest side: for the
+/// motor, whose loop depends on J far more than on bf near its edge, the proof at half the
+/// stable edge needs about a quarter fewer boxes (7,197; relative bisection: 9,531).
+#[test]
+fn bisection_follows_the_widest_slope_term() {
+    let (proof, boxes) = motor_proof(0.5, 100_000);
+    assert!(matches!(proof, SampledProof::Proven { .. }), "{proof:?}");
+    assert!(boxes < 8_000, "{boxes} boxes");
 }
