@@ -25,7 +25,6 @@ pub mod rust;
 use crate::diag::Diagnostic;
 use crate::ir::{Model, Spec};
 use crate::sim;
-use num_traits::ToPrimitive;
 use rust::{Scope, array, comment, f64_lit, str_lit};
 use std::fmt::Write;
 
@@ -212,11 +211,7 @@ pub fn generate(
 }
 
 fn nominal(model: &Model) -> Vec<f64> {
-    model
-        .params
-        .iter()
-        .map(|p| p.nominal.to_f64().unwrap_or(f64::NAN))
-        .collect()
+    model.params.iter().map(|p| p.nominal.to_f64()).collect()
 }
 
 fn header(out: &mut String, spec: &Spec, file_name: &str) {
@@ -676,7 +671,7 @@ fn plant_constants(out: &mut String, model: &Model) -> Vec<String> {
             let _ = write!(doc, ", unit {u}");
         }
         doc.push_str(if c.description.is_some() { ")." } else { "." });
-        let value = f64_lit(c.value.to_f64().unwrap_or(f64::NAN));
+        let value = f64_lit(c.value.to_f64());
         constant(out, 4, &doc, name, "f64", &value);
     }
     if !model.consts.is_empty() {
@@ -687,11 +682,11 @@ fn plant_constants(out: &mut String, model: &Model) -> Vec<String> {
     constant(out, 4, doc, "N_PARAMS", "usize", &l.to_string());
     let doc = "Number of disturbance inputs.";
     constant(out, 4, doc, "N_DISTURBANCES", "usize", &md.to_string());
-    let f = |q: &num_rational::BigRational| f64_lit(q.to_f64().unwrap_or(f64::NAN));
+    let f = |q: &crate::cas::Rational| f64_lit(q.to_f64());
     let names = strs(model.params.iter().map(|p| p.name.as_str()));
     let doc = "The uncertain parameters q, in declaration order.";
     array_const(out, 4, doc, "PARAM_NAMES", "&str", &names);
-    let column = |end: fn(&crate::ir::Param) -> &num_rational::BigRational| -> Vec<String> {
+    let column = |end: fn(&crate::ir::Param) -> &crate::cas::Rational| -> Vec<String> {
         model.params.iter().map(|p| f(end(p))).collect()
     };
     let doc = "Lower ends of the box Q.";

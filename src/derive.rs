@@ -216,7 +216,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         .const_vars
         .iter()
         .zip(&model.consts)
-        .map(|(&v, c)| (v, Rational::from(&c.value)))
+        .map(|(&v, c)| (v, c.value.clone()))
         .collect();
     let const_map: BTreeMap<Var, Poly> = consts
         .iter()
@@ -311,9 +311,9 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         .iter()
         .map(|p| ParamInfo {
             name: p.name.clone(),
-            min: Rational::from(&p.min),
-            max: Rational::from(&p.max),
-            nominal: Rational::from(&p.nominal),
+            min: p.min.clone(),
+            max: p.max.clone(),
+            nominal: p.nominal.clone(),
             span: p.span,
         })
         .collect();
@@ -620,10 +620,7 @@ fn compare(
                     worst = (
                         d,
                         mid.iter()
-                            .map(|&m| {
-                                num_rational::BigRational::from_float(m)
-                                    .map_or(Rational::ZERO, |r| Rational::from(&r))
-                            })
+                            .map(|&m| crate::cas::Rational::from_f64(m).unwrap_or(Rational::ZERO))
                             .collect(),
                     );
                 }
@@ -650,21 +647,9 @@ fn witness_points(model: &ir::Model) -> (Vec<Vec<Rational>>, Vec<Interval>) {
     // inside Q. A non-zero polynomial difference is non-zero at almost every point, so one
     // of them is a witness; where atoms make exact evaluation impossible, a point
     // interval enclosure that excludes 0 is one.
-    let lo: Vec<Rational> = model
-        .params
-        .iter()
-        .map(|p| Rational::from(&p.min))
-        .collect();
-    let hi: Vec<Rational> = model
-        .params
-        .iter()
-        .map(|p| Rational::from(&p.max))
-        .collect();
-    let nominal: Vec<Rational> = model
-        .params
-        .iter()
-        .map(|p| Rational::from(&p.nominal))
-        .collect();
+    let lo: Vec<Rational> = model.params.iter().map(|p| p.min.clone()).collect();
+    let hi: Vec<Rational> = model.params.iter().map(|p| p.max.clone()).collect();
+    let nominal: Vec<Rational> = model.params.iter().map(|p| p.nominal.clone()).collect();
     let mut points: Vec<Vec<Rational>> = Vec::new();
     for corner in 0..1usize << lo.len().min(10) {
         points.push(
@@ -1161,10 +1146,7 @@ fn at_point(ctx: &Context, comp: &Compiled, params: &[Var], at: &[f64]) -> Found
     let Err((slot, _)) = comp.eval_interval_into(&point_box(at), &mut scratch, &mut out) else {
         return Found::Undecided;
     };
-    let exact: Vec<Option<Rational>> = at
-        .iter()
-        .map(|&m| num_rational::BigRational::from_float(m).map(|r| Rational::from(&r)))
-        .collect();
+    let exact: Vec<Option<Rational>> = at.iter().map(|&m| Rational::from_f64(m)).collect();
     let value = |p: &Poly| {
         ctx.eval_exact(p, &|v: Var| {
             params

@@ -778,11 +778,11 @@ fn is_keyword(w: &str) -> bool {
 
 /// An exact number for people: its decimal expansion when that is finite and short, else
 /// p/q with an approximation.
-fn show_exact(v: &num_rational::BigRational) -> String {
+fn show_exact(v: &crate::cas::Rational) -> String {
     use num_bigint::BigInt;
-    use num_traits::{Signed, ToPrimitive, Zero};
+    use num_traits::{Signed, Zero};
     if v.is_integer() {
-        return v.to_integer().to_string();
+        return v.trunc().to_string();
     }
     // p/q has a finite decimal expansion when q = 2^a 5^b; then v 10^max(a, b) is whole.
     let mut d = v.denom().clone();
@@ -797,14 +797,13 @@ fn show_exact(v: &num_rational::BigRational) -> String {
     let places = count[0].max(count[1]);
     if d == BigInt::from(1) && places <= 30 {
         let scaled =
-            (v * num_rational::BigRational::from_integer(BigInt::from(10).pow(places as u32)))
-                .to_integer();
+            (v * crate::cas::Rational::from_integer(BigInt::from(10).pow(places as u32))).trunc();
         let digits = format!("{:0>width$}", scaled.abs(), width = places + 1);
         let (int, frac) = digits.split_at(digits.len() - places);
         let sign = if v.is_negative() { "-" } else { "" };
         return format!("{sign}{int}.{frac}");
     }
-    let approx = v.to_f64().unwrap_or(f64::NAN);
+    let approx = v.to_f64();
     format!("{v} (about {})", crate::numfmt::significant(approx, 8))
 }
 

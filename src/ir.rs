@@ -1,14 +1,14 @@
 //! The checked model (`Spec`): what `sema` produces from the AST and every later stage
 //! consumes. Names are resolved to indices, roles are known, shapes match the states,
 //! intervals are non-empty, and lets are in dependency order. Exact numbers are
-//! `BigRational` (decimal literals are exact: 0.65381 is 65381/100000).
+//! `Rational` (decimal literals are exact: 0.65381 is 65381/100000).
 //!
 //! Spans point back into the source so that later stages can locate their diagnostics at
 //! the declaration an error comes from.
 #![warn(missing_docs)]
 
+use crate::cas::Rational;
 use crate::diag::Span;
-use num_rational::BigRational;
 
 /// A whole checked `.rt` file: one model, its design options and its scenarios.
 #[derive(Clone, Debug)]
@@ -55,10 +55,7 @@ impl Model {
     /// exact stages use it as it is, but the simulator and the generated code compute in
     /// f64, so they refuse it (issue 18 item 4) rather than compute with an infinity.
     pub fn constant_outside_f64(&self) -> Option<&Const> {
-        use num_traits::ToPrimitive;
-        self.consts
-            .iter()
-            .find(|c| !c.value.to_f64().is_some_and(f64::is_finite))
+        self.consts.iter().find(|c| !c.value.to_f64().is_finite())
     }
 }
 
@@ -69,7 +66,7 @@ pub struct Const {
     /// The constant's name.
     pub name: String,
     /// The exact value of `expr`.
-    pub value: BigRational,
+    pub value: Rational,
     /// The expression as written, resolved.
     pub expr: Expr,
     /// The bracketed unit, without brackets (documentation only, never converted).
@@ -87,11 +84,11 @@ pub struct Param {
     /// The parameter's name (method.md's q_i is the i-th of `Model::params`, from 1).
     pub name: String,
     /// The lower end of its interval, exact.
-    pub min: BigRational,
+    pub min: Rational,
     /// The upper end of its interval, exact.
-    pub max: BigRational,
+    pub max: Rational,
     /// The nominal value, exact: as given, else the interval's midpoint.
-    pub nominal: BigRational,
+    pub nominal: Rational,
     /// The bracketed unit, without brackets (documentation only).
     pub unit: Option<String>,
     /// The quoted description, without quotes.
@@ -190,7 +187,7 @@ pub struct Expr {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
     /// An exact number.
-    Num(BigRational),
+    Num(Rational),
     /// `x deg`: x * pi / 180. Kept apart so that the exact part stays exact.
     Deg(Box<Expr>),
     /// Index into `Model::consts`.
@@ -361,7 +358,7 @@ pub enum AntiWindup {
 #[derive(Clone, Debug)]
 pub struct Matrix {
     /// The exact entries, row by row.
-    pub rows: Vec<Vec<BigRational>>,
+    pub rows: Vec<Vec<Rational>>,
     /// The whole `NAME = [...]` statement.
     pub span: Span,
 }
@@ -372,7 +369,7 @@ pub enum EpsChoice {
     /// The default: maximise the worst-case decay rate over Q within the stated limits.
     Optimise,
     /// `epsilon = [e1, e2, ...]`, step 1 first. Spans are per value.
-    Explicit(Vec<(BigRational, Span)>),
+    Explicit(Vec<(Rational, Span)>),
     /// `epsilon = fraction 0.25`: eps_k = theta * upper end of the region starting at 0.
     Fraction(f64, Span),
 }

@@ -7,7 +7,6 @@
 use crate::cas::Rational;
 use crate::cas::interval::IntervalBox;
 use crate::numeric::math;
-use num_rational::BigRational;
 
 /// The box Q: each uncertain parameter's name and interval. A parameter held at its
 /// nominal value (one that does not enter A**, issue 18 item 7) has an interval of one
@@ -39,9 +38,7 @@ impl ParamBox {
     /// The box whose ends are exactly these finite f64s (hand-built boxes of tests and
     /// benches). A non-finite end is an empty interval view: no proof can succeed on it.
     pub fn from_f64(names: Vec<String>, lo: Vec<f64>, hi: Vec<f64>) -> ParamBox {
-        let exact = |x: f64| {
-            BigRational::from_float(x).map_or_else(|| Rational::new(0, 1), Rational::from_big)
-        };
+        let exact = |x: f64| Rational::from_f64(x).unwrap_or(Rational::ZERO);
         let ends = lo
             .iter()
             .zip(&hi)

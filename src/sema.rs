@@ -15,13 +15,13 @@ mod scenario;
 #[cfg(feature = "cli")]
 pub use names::did_you_mean;
 
+use crate::cas::Rational;
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
 use crate::numeric::sort::CompactSort;
 use crate::syntax::ast::{self, MatrixLit, ModelItem};
 use crate::syntax::input_limits::{MAX_DECLS, MAX_STATES};
-use num_rational::BigRational;
-use num_traits::{One, Signed, ToPrimitive, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 use std::collections::BTreeMap;
 
 /// Checks a parsed file and produces the checked model, or every error found.
@@ -129,7 +129,7 @@ impl Ctx {
 struct Checker {
     diags: Diagnostics,
     syms: BTreeMap<String, Sym>,
-    const_values: Vec<BigRational>,
+    const_values: Vec<Rational>,
     /// The output's name and declaration, once known (even if its expression has errors).
     output: Option<(String, Span)>,
     /// Interval of each declared uncertain parameter (by declaration index), if it checked.
@@ -140,8 +140,8 @@ struct Checker {
 #[derive(Clone, Debug)]
 struct ParamRange {
     name: String,
-    min: BigRational,
-    max: BigRational,
+    min: Rational,
+    max: Rational,
     span: Span,
 }
 
@@ -393,7 +393,7 @@ impl Checker {
     }
 
     /// Resolves and evaluates an exact expression.
-    fn exact(&mut self, e: &ast::Expr, ctx: Ctx, what: &str) -> Option<(BigRational, ir::Expr)> {
+    fn exact(&mut self, e: &ast::Expr, ctx: Ctx, what: &str) -> Option<(Rational, ir::Expr)> {
         let r = self.expr(e, ctx)?;
         match exact::eval(&r, &self.const_values) {
             Ok(v) => Some((v, r)),
@@ -526,7 +526,7 @@ impl Checker {
             return None;
         }
         let zero = |s: Span| ir::Expr {
-            kind: ir::ExprKind::Num(BigRational::zero()),
+            kind: ir::ExprKind::Num(Rational::zero()),
             span: s,
         };
         Some(ir::OperatingPoint {
@@ -611,9 +611,9 @@ impl Checker {
                     (0..n)
                         .map(|j| ir::Expr {
                             kind: ir::ExprKind::Num(if j == *i {
-                                BigRational::one()
+                                Rational::one()
                             } else {
-                                BigRational::zero()
+                                Rational::zero()
                             }),
                             span: output.map_or_else(Span::default, |o| o.span),
                         })
@@ -777,7 +777,7 @@ impl Checker {
     /// The values of `epsilon = [e1, e2, ...]` whose entries are constant expressions
     /// rather than plain numbers: each must be an exact positive rational (E0204, E0205,
     /// E0215 otherwise).
-    fn epsilon_exprs(&mut self, m: &ast::MatrixAssign) -> Option<Vec<(BigRational, Span)>> {
+    fn epsilon_exprs(&mut self, m: &ast::MatrixAssign) -> Option<Vec<(Rational, Span)>> {
         let MatrixLit::List(es, span) = &m.value else {
             return None;
         };
@@ -860,7 +860,7 @@ fn epsilon_list_empty(span: Span) -> Diagnostic {
 
 fn positive_integer(q: &ast::Qty) -> Option<u64> {
     if q.value.is_integer() && q.value.is_positive() {
-        q.value.to_integer().to_u64()
+        q.value.trunc().to_u64()
     } else {
         None
     }
@@ -975,9 +975,9 @@ fn out_of_range(span: Span, what: &str, expected: &str) -> Diagnostic {
 }
 
 /// An exact number as a short decimal for messages.
-fn show(v: &BigRational) -> String {
+fn show(v: &Rational) -> String {
     if v.is_integer() {
-        v.to_integer().to_string()
+        v.trunc().to_string()
     } else {
         let f = exact::to_f64(v);
         format!("{f}")

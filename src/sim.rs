@@ -39,7 +39,6 @@ pub mod progress;
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir::{self, Integrator, Model, Run, RunValue, Scenario, SignalShape, Spec};
 use crate::numeric::sort::CompactSort;
-use num_traits::ToPrimitive;
 use std::io;
 
 use self::core::{Failure, LoopConfig, Math, Method, Plant, Settings, Signal, StateLimit, Stats};
@@ -526,8 +525,8 @@ pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)>
     out
 }
 
-fn to_f64(q: &num_rational::BigRational) -> f64 {
-    q.to_f64().unwrap_or(f64::NAN)
+fn to_f64(q: &crate::cas::Rational) -> f64 {
+    q.to_f64()
 }
 
 /// The integrator method the scenario (or the options) ask for.

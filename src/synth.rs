@@ -28,8 +28,7 @@ use crate::numeric::sort::CompactSort;
 use crate::numfmt::significant;
 use basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use eps::Region;
-use num_rational::BigRational;
-use num_traits::{ToPrimitive, Zero};
+use num_traits::Zero;
 use staircase::{SearchOptions, Staircase, StaircaseError};
 use work::Stage;
 
@@ -133,7 +132,7 @@ pub struct Design {
     /// The gains f_1..f_N in x~ coordinates (the r integral gains first).
     pub gains: Vec<f64>,
     /// The gains exactly, when every eps was given exactly.
-    pub gains_exact: Option<Vec<BigRational>>,
+    pub gains_exact: Option<Vec<Rational>>,
     /// Worst spectral abscissa of A** [1, f] over a grid of Q (an estimate; `verify`
     /// proves) and where.
     pub margin: f64,
@@ -226,7 +225,7 @@ pub fn gains(st: &Staircase, eps: &[f64]) -> Vec<f64> {
 /// T of `st` in f64 (NaN where an entry does not convert), for [`gains_with`].
 fn t_f64(st: &Staircase) -> Vec<Vec<f64>> {
     st.t.iter()
-        .map(|row| row.iter().map(|a| a.to_f64().unwrap_or(f64::NAN)).collect())
+        .map(|row| row.iter().map(|a| a.to_f64()).collect())
         .collect()
 }
 
@@ -245,24 +244,24 @@ fn gains_with(st: &Staircase, t: &[Vec<f64>], eps: &[f64]) -> Vec<f64> {
 }
 
 /// The same gains exactly for exact epsilons.
-pub fn gains_exact(st: &Staircase, eps: &[BigRational]) -> Option<Vec<BigRational>> {
+pub fn gains_exact(st: &Staircase, eps: &[Rational]) -> Option<Vec<Rational>> {
     let size = st.size();
     let k = eps.len() + 1;
-    let mut f_tilde = vec![BigRational::zero(); size];
+    let mut f_tilde = vec![Rational::zero(); size];
     for (c, col) in st.columns.iter().enumerate() {
         let idx = k - 1 - c;
         f_tilde[col.t_column] = if idx == 0 {
-            BigRational::from_integer(1.into())
+            Rational::from_integer(1.into())
         } else {
             eps[idx - 1].clone()
         };
     }
-    let v: Vec<BigRational> =
+    let v: Vec<Rational> =
         st.t.iter()
             .map(|row| {
                 row.iter()
                     .zip(&f_tilde)
-                    .fold(BigRational::zero(), |acc, (a, b)| acc + a * b)
+                    .fold(Rational::zero(), |acc, (a, b)| acc + a * b)
             })
             .collect();
     if v[0].is_zero() {
@@ -878,7 +877,7 @@ fn synthesise_within(
             for (j, (v, _)) in values.iter().enumerate() {
                 let earlier: Vec<f64> = steps.iter().map(|s| s.eps).collect();
                 let region = eps::region(&st, p.basis, p.params, j + 1, &earlier, &p.work);
-                let e = v.to_f64().unwrap_or(f64::NAN);
+                let e = v.to_f64();
                 if !region.contains(e) {
                     return Err(SynthError::EpsOutside {
                         step: j + 1,
@@ -892,7 +891,7 @@ fn synthesise_within(
                     rule: Rule::Explicit,
                 });
             }
-            let ev: Vec<BigRational> = values.iter().map(|(v, _)| v.clone()).collect();
+            let ev: Vec<Rational> = values.iter().map(|(v, _)| v.clone()).collect();
             let exact = gains_exact(&st, &ev);
             (st, steps, exact)
         }
@@ -904,7 +903,7 @@ fn synthesise_within(
     };
     let e: Vec<f64> = steps.iter().map(|s| s.eps).collect();
     let f = match &exact {
-        Some(x) => x.iter().map(|v| v.to_f64().unwrap_or(f64::NAN)).collect(),
+        Some(x) => x.iter().map(|v| v.to_f64()).collect(),
         None => gains(&st, &e),
     };
     let grid = p.params.grid(p.params.per_dim_for(4096).min(257));
@@ -1184,7 +1183,7 @@ pub fn view(d: &Design) -> crate::view::Synthesis {
         t: d.staircase
             .t
             .iter()
-            .map(|r| r.iter().map(|x| x.to_f64().unwrap_or(f64::NAN)).collect())
+            .map(|r| r.iter().map(|x| x.to_f64()).collect())
             .collect(),
         staircase_columns: d.staircase.staircase_columns(),
         core_degree: d.staircase.core_degree,

@@ -16,11 +16,11 @@ pub mod pointwise;
 pub mod sampled;
 pub mod symbolic;
 
+use crate::cas::Rational;
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::numeric::math;
 use crate::numfmt::estimate;
-use num_rational::BigRational;
-use num_traits::{Signed, Zero};
+use num_traits::Zero;
 
 /// The augmented plant of method.md section 2, as the verifier sees it.
 pub trait ClosedLoopPlant {
@@ -260,16 +260,16 @@ pub fn closed_loop_charpoly_interval(
 pub fn routh_hurwitz_exact(coeffs: &[f64]) -> bool {
     let Some(c) = coeffs
         .iter()
-        .map(|&x| BigRational::from_float(x))
-        .collect::<Option<Vec<BigRational>>>()
+        .map(|&x| Rational::from_f64(x))
+        .collect::<Option<Vec<Rational>>>()
     else {
         return false;
     };
     if c.is_empty() || !c[0].is_positive() {
         return false;
     }
-    let mut r0: Vec<BigRational> = c.iter().step_by(2).cloned().collect();
-    let mut r1: Vec<BigRational> = c.iter().skip(1).step_by(2).cloned().collect();
+    let mut r0: Vec<Rational> = c.iter().step_by(2).cloned().collect();
+    let mut r1: Vec<Rational> = c.iter().skip(1).step_by(2).cloned().collect();
     for _ in 1..c.len() {
         let Some(lead) = r1.first().cloned() else {
             return false;
@@ -277,10 +277,10 @@ pub fn routh_hurwitz_exact(coeffs: &[f64]) -> bool {
         if !lead.is_positive() {
             return false;
         }
-        let next: Vec<BigRational> = (0..r0.len().saturating_sub(1))
+        let next: Vec<Rational> = (0..r0.len().saturating_sub(1))
             .map(|i| {
-                let a = r0.get(i + 1).cloned().unwrap_or_else(BigRational::zero);
-                let b = r1.get(i + 1).cloned().unwrap_or_else(BigRational::zero);
+                let a = r0.get(i + 1).cloned().unwrap_or_else(Rational::zero);
+                let b = r1.get(i + 1).cloned().unwrap_or_else(Rational::zero);
                 a - &r0[0] * b / &lead
             })
             .collect();

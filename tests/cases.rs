@@ -93,7 +93,7 @@ fn run_compile(name: &str, bytes: &[u8]) -> Ran {
     let mut text = "ok\n".to_string();
     if let (Some(spec), Some(c)) = (&outcome.spec, &outcome.certificate) {
         for (p, q) in spec.model.params.iter().zip(&c.worst_at) {
-            let f = |v: &num_rational::BigRational| num_traits::ToPrimitive::to_f64(v).unwrap();
+            let f = |v: &robc::cas::Rational| v.to_f64();
             let (lo, hi) = (f(&p.min), f(&p.max));
             assert!(
                 (lo..=hi).contains(q),

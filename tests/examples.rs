@@ -1,7 +1,7 @@
 //! Every file in examples/ checks with no diagnostics, and the F-16 checked model has the
 //! shape the paper describes (method.md sections 7 and 9).
 
-use num_rational::BigRational;
+use robc::cas::Rational;
 use robc::ir;
 
 fn check(path: &std::path::Path) -> ir::Spec {
@@ -32,8 +32,8 @@ fn every_example_checks_clean() {
     assert!(n >= 5, "expected at least five examples, found {n}");
 }
 
-fn rat(n: i64, d: i64) -> BigRational {
-    BigRational::new(n.into(), d.into())
+fn rat(n: i64, d: i64) -> Rational {
+    Rational::new(n, d)
 }
 
 #[test]
@@ -76,11 +76,11 @@ fn f16_checked_model() {
     let t = d.t.as_ref().unwrap();
     assert_eq!(t.rows.len(), 5);
     assert!(t.rows.iter().all(|r| r.len() == 5));
-    let one = || BigRational::from_integer(1.into());
+    let one = || Rational::from_integer(1.into());
     assert_eq!(
         t.rows[1],
         [
-            BigRational::from_integer(0.into()),
+            Rational::from_integer(0.into()),
             -one(),
             one(),
             one(),

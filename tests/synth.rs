@@ -131,8 +131,8 @@ fn reported_points_lie_in_q_as_stated() {
     let exact = doc["gains_exact"].as_array().expect("gains_exact");
     assert_eq!(exact.len(), doc["gains"].as_array().unwrap().len());
     for (e, g) in exact.iter().zip(doc["gains"].as_array().unwrap()) {
-        let r: num_rational::BigRational = e.as_str().unwrap().parse().unwrap();
-        let f = num_traits::ToPrimitive::to_f64(&r).unwrap();
+        let r = robc::cas::Rational::parse(e.as_str().unwrap()).unwrap();
+        let f = r.to_f64();
         assert_eq!(f, g.as_f64().unwrap(), "{e} is the exact value of {g}");
     }
 }

@@ -60,7 +60,7 @@ impl IrEnv {
         let mut const_vars = Vec::with_capacity(model.consts.len());
         for c in &model.consts {
             let v = ctx.symbol(&c.name);
-            let value = Rational::from(&c.value);
+            let value = c.value.clone();
             ctx.set_positive(v, !value.is_negative() && !value.is_zero());
             const_vars.push(v);
             consts.push(match mode {
@@ -73,7 +73,7 @@ impl IrEnv {
             .iter()
             .map(|p| {
                 let v = ctx.symbol(&p.name);
-                let lo = Rational::from(&p.min);
+                let lo = p.min.clone();
                 ctx.set_positive(v, !lo.is_negative() && !lo.is_zero());
                 v
             })
@@ -122,7 +122,7 @@ impl IrEnv {
     fn convert_inner(&self, ctx: &mut Context, e: &ir::Expr) -> Result<Poly, (CasError, Span)> {
         let at = |err: CasError| (err, e.span);
         Ok(match &e.kind {
-            ExprKind::Num(r) => Poly::constant(Rational::from(r)),
+            ExprKind::Num(r) => Poly::constant(r.clone()),
             ExprKind::Deg(x) => {
                 let x = self.convert(ctx, x)?;
                 x.mul(&Poly::var(self.pi)).scale(&Rational::new(1, 180))

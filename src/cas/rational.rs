@@ -14,7 +14,7 @@ use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::borrow::Cow;
 use std::cmp::Ordering;
 use std::fmt;
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 use std::sync::Arc;
 
 /// An exact rational number in canonical form (see the module docs).
@@ -92,6 +92,17 @@ impl Rational {
         }
     }
 
+    /// `n / d` for any integers, `d` not 0 (reduced here; 0 for `d == 0` rather than
+    /// panicking, as [`Rational::new`]).
+    pub fn ratio(n: BigInt, d: BigInt) -> Rational {
+        Rational::from_big(BigRational::new_raw(n, d))
+    }
+
+    /// The value of a finite f64, exactly (None for NaN and infinities).
+    pub fn from_f64(x: f64) -> Option<Rational> {
+        BigRational::from_float(x).map(Rational::from_big)
+    }
+
     /// The integer `n` (small when it fits in i128).
     pub fn from_integer(n: BigInt) -> Rational {
         match n.to_i128() {
@@ -130,6 +141,14 @@ impl Rational {
         match self {
             Rational::Small(n, _) => BigInt::from(*n),
             Rational::Big(b) => b.numer().clone(),
+        }
+    }
+
+    /// The integer part, rounded towards zero.
+    pub fn trunc(&self) -> BigInt {
+        match self {
+            Rational::Small(n, d) => BigInt::from(n / d),
+            Rational::Big(b) => b.to_integer(),
         }
     }
 
@@ -186,6 +205,11 @@ impl Rational {
             Rational::Small(_, d) => *d == 1,
             Rational::Big(b) => b.is_integer(),
         }
+    }
+
+    /// Whether the value is above 0.
+    pub fn is_positive(&self) -> bool {
+        !self.is_zero() && !self.is_negative()
     }
 
     /// Whether the value is below 0.
@@ -508,18 +532,100 @@ impl Mul for Rational {
     }
 }
 
+impl Div for &Rational {
+    type Output = Rational;
+    /// `self / o`. Panics when `o` is 0, as `BigRational`'s division does: callers divide
+    /// only by what they have checked is not 0 ([`Rational::checked_div`] otherwise).
+    fn div(self, o: &Rational) -> Rational {
+        match self.checked_div(o) {
+            Some(q) => q,
+            None => panic!("Rational division by zero"),
+        }
+    }
+}
+
+impl Div for Rational {
+    type Output = Rational;
+    fn div(self, o: Rational) -> Rational {
+        &self / &o
+    }
+}
+
+/// The mixed forms `a op &b` and `&a op b` of the four operations.
+macro_rules! mixed_ops {
+    ($($tr:ident $f:ident),*) => {$(
+        impl $tr<&Rational> for Rational {
+            type Output = Rational;
+            fn $f(self, o: &Rational) -> Rational {
+                (&self).$f(o)
+            }
+        }
+        impl $tr<Rational> for &Rational {
+            type Output = Rational;
+            fn $f(self, o: Rational) -> Rational {
+                self.$f(&o)
+            }
+        }
+    )*};
+}
+mixed_ops!(Add add, Sub sub, Mul mul, Div div);
+
+/// The compound assignments `a op= &b` and `a op= b` of the four operations.
+macro_rules! assign_ops {
+    ($($tr:ident $f:ident $op:tt),*) => {$(
+        impl $tr<&Rational> for Rational {
+            fn $f(&mut self, o: &Rational) {
+                *self = &*self $op o;
+            }
+        }
+        impl $tr for Rational {
+            fn $f(&mut self, o: Rational) {
+                *self = &*self $op &o;
+            }
+        }
+    )*};
+}
+assign_ops!(AddAssign add_assign +, SubAssign sub_assign -, MulAssign mul_assign *, DivAssign div_assign /);
+
+impl num_traits::Zero for Rational {
+    fn zero() -> Rational {
+        Rational::ZERO
+    }
+    fn is_zero(&self) -> bool {
+        Rational::is_zero(self)
+    }
+}
+
+impl num_traits::One for Rational {
+    fn one() -> Rational {
+        Rational::ONE
+    }
+}
+
+impl std::iter::Sum for Rational {
+    fn sum<I: Iterator<Item = Rational>>(iter: I) -> Rational {
+        iter.fold(Rational::ZERO, |acc, x| &acc + &x)
+    }
+}
+
+/// `n` or `n/d`, honouring width, fill, alignment and sign flags as integers do (and as
+/// `BigRational` does: `{:>3}` of 1 is `  1`).
 impl fmt::Display for Rational {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Rational::Small(n, 1) => write!(f, "{n}"),
-            Rational::Small(n, d) => write!(f, "{n}/{d}"),
+        let text = match self {
+            Rational::Small(n, 1) => n.to_string(),
+            Rational::Small(n, d) => format!("{n}/{d}"),
             Rational::Big(b) => {
                 if b.is_integer() {
-                    write!(f, "{}", b.numer())
+                    b.numer().to_string()
                 } else {
-                    write!(f, "{}/{}", b.numer(), b.denom())
+                    format!("{}/{}", b.numer(), b.denom())
                 }
             }
+        };
+        match text.strip_prefix('-') {
+            Some(magnitude) => f.pad_integral(false, "", magnitude),
+            None => f.pad_integral(true, "", &text),
         }
     }
 }
@@ -567,6 +673,34 @@ mod tests {
             prop_assert_eq!(&x + &y, Rational::from_big(&bx + &by));
             prop_assert_eq!(&x - &y, Rational::from_big(&bx - &by));
             prop_assert_eq!((&x * &y).to_big(), &bx * &by);
+        }
+    }
+
+    proptest! {
+        /// What the front end, the IR and the synthesis took from `BigRational` before they
+        /// used this type: division, truncation, the f64 value and the text (with width and
+        /// sign flags, which the report's matrices use), on small and big values alike.
+        #[test]
+        fn replaces_bigrational(a in any::<i64>(), b in 1i64..i64::MAX, c in any::<i64>(), d in 1i64..i64::MAX, cube: bool) {
+            let k = if cube { 3 } else { 1 };
+            let (x, y) = (Rational::new(a, b).pow(k).unwrap(), Rational::new(c, d).pow(k).unwrap());
+            let (bx, by) = (big(a, b).pow(k), big(c, d).pow(k));
+            if c != 0 {
+                prop_assert_eq!((&x / &y).to_big(), &bx / &by);
+                let mut z = x.clone();
+                z /= &y;
+                prop_assert_eq!(z.to_big(), &bx / &by);
+            }
+            prop_assert_eq!(x.trunc(), bx.to_integer());
+            prop_assert_eq!(x.to_f64(), num_traits::ToPrimitive::to_f64(&bx).unwrap());
+            prop_assert_eq!(x.is_positive(), num_traits::Signed::is_positive(&bx));
+            prop_assert_eq!(format!("{x}"), format!("{bx}"));
+            prop_assert_eq!(format!("{x:>40}"), format!("{bx:>40}"));
+            prop_assert_eq!(format!("{x:<30}|"), format!("{bx:<30}|"));
+            prop_assert_eq!(format!("{x:+}"), format!("{bx:+}"));
+            prop_assert_eq!(format!("{x:08}"), format!("{bx:08}"));
+            prop_assert_eq!(Rational::ratio(BigInt::from(a), BigInt::from(b)), Rational::new(a, b));
+            prop_assert_eq!(Rational::from_f64(x.to_f64()).map(|r| r.to_big()), BigRational::from_float(x.to_f64()));
         }
     }
 

@@ -16,7 +16,6 @@ use super::rust::{self, Scope, f64_lit};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
 use crate::program::fold::{self, Operand, Rule};
 use crate::sim::core::Math;
-use num_traits::ToPrimitive;
 
 /// Longest method call or helper call kept on one line (rustfmt's `fn_call_width` and
 /// `chain_width` defaults are 60).
@@ -141,7 +140,7 @@ impl<'m> Lowering<'m> {
         let model = self.model;
         match &e.kind {
             ExprKind::Num(q) => {
-                let v = q.to_f64().unwrap_or(f64::NAN);
+                let v = q.to_f64();
                 (P::Lit(v), Kind::Known(v))
             }
             ExprKind::Deg(inner) => {
@@ -158,11 +157,7 @@ impl<'m> Lowering<'m> {
                 }
             }
             ExprKind::Const(i) => {
-                let v = model
-                    .consts
-                    .get(*i)
-                    .and_then(|c| c.value.to_f64())
-                    .unwrap_or(f64::NAN);
+                let v = model.consts.get(*i).map_or(f64::NAN, |c| c.value.to_f64());
                 match self.bind.consts.get(*i) {
                     Some(name) => (P::Atom(name.clone()), Kind::Known(v)),
                     None => (P::Lit(v), Kind::Known(v)),

@@ -408,7 +408,7 @@ fn the_tables_agree_with_the_checker() {
 
 #[test]
 fn exact_values_read_as_people_write_them() {
-    let r = |n: i64, d: i64| num_rational::BigRational::new(n.into(), d.into());
+    let r = |n: i64, d: i64| crate::cas::Rational::new(n, d);
     assert_eq!(show_exact(&r(65381, 100000)), "0.65381");
     assert_eq!(show_exact(&r(-2382, 1000)), "-2.382");
     assert_eq!(show_exact(&r(7, 2)), "3.5");

@@ -4,8 +4,6 @@
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use num_traits::ToPrimitive;
-
 use super::fold::{self, Operand, Rule, call1};
 use super::{Op, Program};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
@@ -166,7 +164,7 @@ impl<'m> Compiler<'m> {
     fn compile(&mut self, e: &Expr) -> Val {
         let n = self.model.states.len();
         match &e.kind {
-            ExprKind::Num(q) => Val::Const(q.to_f64().unwrap_or(f64::NAN)),
+            ExprKind::Num(q) => Val::Const(q.to_f64()),
             ExprKind::Deg(inner) => match self.compile(inner) {
                 Val::Const(c) => Val::Const(fold::degrees(c)),
                 v => self.bin(BinOp::Mul, v, Val::Const(fold::PER_DEGREE)),
@@ -175,8 +173,7 @@ impl<'m> Compiler<'m> {
                 self.model
                     .consts
                     .get(*i)
-                    .and_then(|c| c.value.to_f64())
-                    .unwrap_or(f64::NAN),
+                    .map_or(f64::NAN, |c| c.value.to_f64()),
             ),
             ExprKind::Param(i) if self.generic => {
                 Val::Reg((n + 1 + self.model.disturbances.len() + i) as u32)

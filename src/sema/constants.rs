@@ -10,10 +10,10 @@
 //! alone, so that its bits (and the generated code's text) do not change.
 
 use super::exact;
+use crate::cas::Rational;
 use crate::ir::{BinOp, Expr, ExprKind, Model};
 use crate::syntax::input_limits::MAX_POWER;
-use num_rational::BigRational;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, ToPrimitive};
 
 /// Largest numerator or denominator, in bits, of a constant or of a partial product of
 /// constants robc forms exactly here (f64 spans 2^-1074 to 2^1024; the margin lets a product
@@ -31,7 +31,7 @@ const MAX_EXPONENT: i64 = 4096;
 /// of its other factors in their written order. The exact value of every expression is
 /// unchanged.
 pub(super) fn combine_constant_factors(model: &mut Model) {
-    let consts: Vec<BigRational> = model.consts.iter().map(|c| c.value.clone()).collect();
+    let consts: Vec<Rational> = model.consts.iter().map(|c| c.value.clone()).collect();
     let cx = Combiner { consts: &consts };
     let mut exprs: Vec<&mut Expr> = Vec::new();
     exprs.extend(model.lets.iter_mut().map(|l| &mut l.expr));
@@ -54,7 +54,7 @@ pub(super) fn combine_constant_factors(model: &mut Model) {
 }
 
 struct Combiner<'a> {
-    consts: &'a [BigRational],
+    consts: &'a [Rational],
 }
 
 impl Combiner<'_> {
@@ -109,13 +109,13 @@ impl Combiner<'_> {
 
     /// The exact product of the constant factors of the product `e`, when multiplying them
     /// as written leaves the range of normal f64 numbers and the exact product is inside it.
-    fn needed_constant(&self, e: &Expr) -> Option<BigRational> {
+    fn needed_constant(&self, e: &Expr) -> Option<Rational> {
         if self.partial_products_stay_normal(e) {
             return None;
         }
         let mut factors = Vec::new();
         self.factors(e, 1, &mut factors)?;
-        let mut product = BigRational::one();
+        let mut product = Rational::one();
         for (v, power) in &factors {
             if v.is_zero() {
                 return None;
@@ -125,12 +125,12 @@ impl Combiner<'_> {
                 return None;
             }
         }
-        is_normal(product.to_f64()?).then_some(product)
+        is_normal(product.to_f64()).then_some(product)
     }
 
     /// Collects the constant factors of the product `e` with their exponents; None when an
     /// exponent is out of bounds.
-    fn factors(&self, e: &Expr, power: i64, out: &mut Vec<(BigRational, i64)>) -> Option<()> {
+    fn factors(&self, e: &Expr, power: i64, out: &mut Vec<(Rational, i64)>) -> Option<()> {
         if power.abs() > MAX_EXPONENT {
             return None;
         }
@@ -144,7 +144,7 @@ impl Combiner<'_> {
                 self.factors(b, -power, out)
             }
             ExprKind::Neg(a) => {
-                out.push((-BigRational::one(), power));
+                out.push((-Rational::one(), power));
                 self.factors(a, power, out)
             }
             ExprKind::Binary(BinOp::Pow, a, k) if self.integer_exponent(k).is_some() => {
@@ -165,7 +165,7 @@ impl Combiner<'_> {
     /// program computes when those factors are 1, up to the rounding of each step, which
     /// does not move a value across the range's ends by more than an ulp).
     fn partial_products_stay_normal(&self, e: &Expr) -> bool {
-        fn walk(cx: &Combiner, e: &Expr) -> Option<BigRational> {
+        fn walk(cx: &Combiner, e: &Expr) -> Option<Rational> {
             let v = match &e.kind {
                 ExprKind::Binary(BinOp::Mul, a, b) => walk(cx, a)? * walk(cx, b)?,
                 ExprKind::Binary(BinOp::Div, a, b) => walk(cx, a)? / walk(cx, b)?,
@@ -176,10 +176,10 @@ impl Combiner<'_> {
                 _ => match cx.exact(e) {
                     Some(v) if v.is_zero() => return None,
                     Some(v) => v,
-                    None => BigRational::one(),
+                    None => Rational::one(),
                 },
             };
-            (bits(&v) <= MAX_BITS && v.to_f64().is_some_and(is_normal)).then_some(v)
+            (bits(&v) <= MAX_BITS && is_normal(v.to_f64())).then_some(v)
         }
         walk(self, e).is_some()
     }
@@ -189,7 +189,7 @@ impl Combiner<'_> {
     /// None when every factor is constant.
     fn ones_for_constants(&self, e: &Expr) -> Option<Expr> {
         let one = || Expr {
-            kind: ExprKind::Num(BigRational::one()),
+            kind: ExprKind::Num(Rational::one()),
             span: e.span,
         };
         let kind = match &e.kind {
@@ -230,7 +230,7 @@ impl Combiner<'_> {
 
     /// The exact value of a constant expression (numbers, constants, + - * / and integer
     /// powers: [`exact::eval`]); None for anything else.
-    fn exact(&self, e: &Expr) -> Option<BigRational> {
+    fn exact(&self, e: &Expr) -> Option<Rational> {
         exact::eval(e, self.consts).ok()
     }
 
@@ -239,22 +239,22 @@ impl Combiner<'_> {
     fn integer_exponent(&self, k: &Expr) -> Option<i64> {
         let v = self.exact(k)?;
         v.is_integer()
-            .then(|| v.to_integer().to_i64())
+            .then(|| v.trunc().to_i64())
             .flatten()
             .filter(|k| k.abs() <= MAX_POWER)
     }
 }
 
 /// v^k exactly; None for 0 to a negative power or a result beyond [`MAX_BITS`].
-fn pow_within(v: &BigRational, k: i64) -> Option<BigRational> {
+fn pow_within(v: &Rational, k: i64) -> Option<Rational> {
     let k32 = i32::try_from(k).ok()?;
     if (v.is_zero() && k < 0) || bits(v).saturating_mul(k.unsigned_abs()) > MAX_BITS {
         return None;
     }
-    Some(num_traits::pow::Pow::pow(v, k32))
+    v.pow(k32)
 }
 
-fn bits(v: &BigRational) -> u64 {
+fn bits(v: &Rational) -> u64 {
     v.numer().bits().max(v.denom().bits())
 }
 

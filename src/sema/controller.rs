@@ -156,7 +156,7 @@ fn timing<'a>(
 
 /// `delay N sample`: 0 or 1 (E0231 otherwise).
 fn delay(cx: &mut Checker, value: &Qty, sample: bool) -> Option<u32> {
-    let whole = value.value.is_integer().then(|| value.value.to_integer());
+    let whole = value.value.is_integer().then(|| value.value.trunc());
     match (value.unit, sample, whole) {
         (None, true, Some(v)) if v == 0.into() => Some(0),
         (None, true, Some(v)) if v == 1.into() => Some(1),

@@ -10,7 +10,6 @@ use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::syntax::ast::{self, DesignItem};
 use crate::syntax::input_limits::{MAX_ORDER, MAX_STATES};
-use num_traits::Signed;
 use std::collections::BTreeMap;
 
 /// What the design block's items gave so far.

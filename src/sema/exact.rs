@@ -1,12 +1,12 @@
 //! Exact evaluation of constant expressions (numbers and constants only) for `sema`:
 //! constant values, interval bounds, nominal values, T entries and exponent checks.
 
+use crate::cas::Rational;
 use crate::diag::{Diagnostic, Span};
 use crate::ir::{BinOp, Expr, ExprKind};
 use crate::syntax::input_limits::{MAX_EXACT_BITS, MAX_POWER};
 use num_bigint::BigInt;
-use num_rational::BigRational;
-use num_traits::{Signed, ToPrimitive, Zero};
+use num_traits::{Signed, ToPrimitive};
 
 /// Why a constant expression has no exact rational value.
 #[derive(Debug)]
@@ -58,7 +58,7 @@ pub fn power_too_large(span: Span) -> Diagnostic {
         ))
 }
 
-fn bits(v: &BigRational) -> u64 {
+fn bits(v: &Rational) -> u64 {
     v.numer().bits() + v.denom().bits()
 }
 
@@ -74,7 +74,7 @@ pub fn is_constant(e: &Expr) -> bool {
 }
 
 /// The exact value of `e`, given the values of the constants it may refer to.
-pub fn eval(e: &Expr, consts: &[BigRational]) -> Result<BigRational, NotExact> {
+pub fn eval(e: &Expr, consts: &[Rational]) -> Result<Rational, NotExact> {
     let v = match &e.kind {
         ExprKind::Num(v) => v.clone(),
         // Only constants checked so far are referenced (sema resolves in order).
@@ -114,15 +114,18 @@ pub fn eval(e: &Expr, consts: &[BigRational]) -> Result<BigRational, NotExact> {
                         ));
                     }
                     let n = y
-                        .to_integer()
+                        .trunc()
                         .to_i64()
                         .filter(|n| n.abs() <= MAX_POWER)
                         .ok_or(NotExact::PowerTooLarge(b.span))?;
                     if x.is_zero() && n < 0 {
                         return Err(NotExact::DivisionByZero(e.span));
                     }
-                    let p = num_traits::pow(x, n.unsigned_abs() as usize);
-                    if n < 0 { p.recip() } else { p }
+                    // |n| <= MAX_POWER fits in i32, and 0 to a negative power is ruled out.
+                    i32::try_from(n)
+                        .ok()
+                        .and_then(|n| x.pow(n))
+                        .ok_or(NotExact::DivisionByZero(e.span))?
                 }
             }
         }
@@ -137,7 +140,7 @@ pub fn eval(e: &Expr, consts: &[BigRational]) -> Result<BigRational, NotExact> {
 /// Checks `base ^ exp`: a constant exponent against the power limit (`x ^ 100000` is
 /// refused), and a constant power against the size of exact values (`(10^60)^60` would be
 /// expanded exactly by the computer algebra).
-pub fn check_power(base: &Expr, exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> {
+pub fn check_power(base: &Expr, exp: &Expr, consts: &[Rational]) -> Result<(), Diagnostic> {
     check_exponent(exp, consts)?;
     if is_constant(base) && is_constant(exp) {
         let whole = Expr {
@@ -152,14 +155,14 @@ pub fn check_power(base: &Expr, exp: &Expr, consts: &[BigRational]) -> Result<()
 }
 
 /// Checks a constant exponent against the power limit.
-fn check_exponent(exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> {
+fn check_exponent(exp: &Expr, consts: &[Rational]) -> Result<(), Diagnostic> {
     if !is_constant(exp) {
         return Ok(());
     }
     match eval(exp, consts) {
         Ok(v) => {
             let limit = BigInt::from(MAX_POWER);
-            if v.numer().abs() > limit || v.denom() > &limit {
+            if v.numer().abs() > limit || v.denom() > limit {
                 Err(power_too_large(exp.span))
             } else {
                 Ok(())
@@ -175,6 +178,6 @@ fn check_exponent(exp: &Expr, consts: &[BigRational]) -> Result<(), Diagnostic> 
 }
 
 /// f64 value of an exact rational (for scenario quantities).
-pub fn to_f64(v: &BigRational) -> f64 {
-    v.to_f64().unwrap_or(f64::NAN)
+pub fn to_f64(v: &Rational) -> f64 {
+    v.to_f64()
 }

@@ -9,11 +9,11 @@ use super::{
     Checker, Ctx, ParamRange, Role, declared_twice, given_twice, item_name_span, item_span,
     missing_declaration, names, remap_lets, show, too_many,
 };
+use crate::cas::Rational;
 use crate::diag::{Diagnostic, Span};
 use crate::ir;
 use crate::syntax::ast::{self, ModelItem, SignalKind};
 use crate::syntax::input_limits::{MAX_DECLS, MAX_PARAMS, MAX_STATES};
-use num_rational::BigRational;
 use num_traits::Zero;
 use std::collections::BTreeMap;
 
@@ -215,9 +215,9 @@ impl Checker {
                 Some(x) => x,
                 // Keep indices aligned; the error is already reported.
                 None => (
-                    BigRational::zero(),
+                    Rational::zero(),
                     ir::Expr {
-                        kind: ir::ExprKind::Num(BigRational::zero()),
+                        kind: ir::ExprKind::Num(Rational::zero()),
                         span: expr.span,
                     },
                 ),
@@ -287,7 +287,7 @@ impl Checker {
             return None;
         }
         let nominal = match nom {
-            None => (&lo + &hi) / BigRational::from_integer(2.into()),
+            None => (&lo + &hi) / Rational::from_integer(2.into()),
             Some((_, None)) => return None,
             Some((nspan, Some((v, _)))) => {
                 if v < lo || v > hi {
@@ -322,8 +322,8 @@ impl Checker {
         &mut self,
         name: &ast::Ident,
         interval_span: Span,
-        lo: &BigRational,
-        hi: &BigRational,
+        lo: &Rational,
+        hi: &Rational,
     ) -> bool {
         if lo > hi {
             self.error(
@@ -514,7 +514,7 @@ impl Checker {
                         // Mark as given so that it is not also reported missing.
                         der[sym.index] = Some((
                             ir::Expr {
-                                kind: ir::ExprKind::Num(BigRational::zero()),
+                                kind: ir::ExprKind::Num(Rational::zero()),
                                 span: *span,
                             },
                             *span,

@@ -1,9 +1,9 @@
 //! The owned syntax tree: what `syntax::parse` produces from source text and `sema`
 //! consumes. Every node carries its byte span; no pest types appear here.
 
+use crate::cas::Rational;
 use crate::diag::Span;
 pub use crate::ir::BinOp;
-use num_rational::BigRational;
 
 /// A name as written, with its span.
 #[derive(Clone, Debug, PartialEq)]
@@ -210,7 +210,7 @@ pub struct Expr {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
     /// A decimal literal, exact.
-    Num(BigRational),
+    Num(Rational),
     /// A name: a constant, parameter, signal or let (`sema` resolves it).
     Name(String),
     /// `-a`.
@@ -340,7 +340,7 @@ pub enum EpsAst {
 pub struct Qty {
     /// The number with its sign, exact (a fraction `p/q` already divided), in the unit as
     /// written (not converted).
-    pub value: BigRational,
+    pub value: Rational,
     /// The unit and where it is written; None: a plain number.
     pub unit: Option<(Unit, Span)>,
     /// From the sign (or number) to the unit's end.

@@ -5,9 +5,9 @@
 use super::ast::*;
 use super::input_limits::{MAX_EXPR_NODES, MAX_NUMBER_EXPONENT, MAX_NUMBER_LEN};
 use super::{Rule, span_of};
+use crate::cas::Rational;
 use crate::diag::{Diagnostic, Span};
 use num_bigint::BigInt;
-use num_rational::BigRational;
 use num_traits::Zero;
 use pest::iterators::{Pair, Pairs};
 use pest::pratt_parser::{Assoc, Op, PrattParser};
@@ -526,7 +526,7 @@ fn qty(pair: Pair<Rule>) -> Res<Qty> {
         .reduce(Span::to)
         .unwrap_or_else(|| span_of(&pair));
     let mut negative = false;
-    let mut value = BigRational::zero();
+    let mut value = Rational::zero();
     let mut over = None;
     let mut unit = None;
     for p in pair.into_inner() {
@@ -568,7 +568,7 @@ fn qty(pair: Pair<Rule>) -> Res<Qty> {
 }
 
 /// An exact decimal literal: `0.65381` is 65381/100000, `1.5e-3` is 3/2000.
-pub fn number(p: &Pair<Rule>) -> Res<BigRational> {
+pub fn number(p: &Pair<Rule>) -> Res<Rational> {
     let s = p.as_str();
     let span = span_of(p);
     let too_big = |why: String| {
@@ -601,9 +601,9 @@ pub fn number(p: &Pair<Rule>) -> Res<BigRational> {
     let n: BigInt = digits.parse().map_err(|_| too_big("digits".into()))?;
     let ten_pow = num_traits::pow(BigInt::from(10), scale.unsigned_abs() as usize);
     Ok(if scale >= 0 {
-        BigRational::from_integer(n * ten_pow)
+        Rational::from_integer(n * ten_pow)
     } else {
-        BigRational::new(n, ten_pow)
+        Rational::ratio(n, ten_pow)
     })
 }
 

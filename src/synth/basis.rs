@@ -3,9 +3,9 @@
 //! intervals), produces linear combinations g(q) = sum_m w_m phi_m(q) that the staircase
 //! search proves positive on Q.
 
+use crate::cas::Rational;
 use crate::cas::interval::{Interval, IntervalBox};
-use num_rational::BigRational;
-use num_traits::{ToPrimitive, Zero};
+use num_traits::Zero;
 
 /// The functions phi_0..phi_(M-1) of q over which A** is written. Implemented by the
 /// derivation adapter; tests implement it by hand.
@@ -50,7 +50,7 @@ pub struct CoefficientMatrix {
     /// M.
     pub basis_len: usize,
     /// `coeffs[(i * size + j) * basis_len + m]` = C_i[m, j].
-    pub coeffs: Vec<BigRational>,
+    pub coeffs: Vec<Rational>,
 }
 
 impl CoefficientMatrix {
@@ -59,20 +59,20 @@ impl CoefficientMatrix {
         CoefficientMatrix {
             size,
             basis_len,
-            coeffs: vec![BigRational::zero(); size * size * basis_len],
+            coeffs: vec![Rational::zero(); size * size * basis_len],
         }
     }
     /// The weight of basis function `m` in entry (i, j).
-    pub fn get(&self, i: usize, j: usize, m: usize) -> &BigRational {
+    pub fn get(&self, i: usize, j: usize, m: usize) -> &Rational {
         &self.coeffs[(i * self.size + j) * self.basis_len + m]
     }
     /// Sets the weight of basis function `m` in entry (i, j).
-    pub fn set(&mut self, i: usize, j: usize, m: usize, v: BigRational) {
+    pub fn set(&mut self, i: usize, j: usize, m: usize, v: Rational) {
         self.coeffs[(i * self.size + j) * self.basis_len + m] = v;
     }
     /// The weights of row `i` of A** t (a function of q) for a q-independent column t.
-    pub fn row_times(&self, i: usize, t: &[BigRational]) -> Combination {
-        let mut w = vec![BigRational::zero(); self.basis_len];
+    pub fn row_times(&self, i: usize, t: &[Rational]) -> Combination {
+        let mut w = vec![Rational::zero(); self.basis_len];
         for (j, tj) in t.iter().enumerate() {
             if tj.is_zero() {
                 continue;
@@ -87,15 +87,15 @@ impl CoefficientMatrix {
         Combination::new(w)
     }
     /// Every row of A** t.
-    pub fn times(&self, t: &[BigRational]) -> Vec<Combination> {
+    pub fn times(&self, t: &[Rational]) -> Vec<Combination> {
         (0..self.size).map(|i| self.row_times(i, t)).collect()
     }
     /// The linear conditions "row i of A** t vanishes identically" as rows over t, one per
     /// basis function.
-    pub fn vanishing_conditions(&self, i: usize) -> Vec<Vec<BigRational>> {
+    pub fn vanishing_conditions(&self, i: usize) -> Vec<Vec<Rational>> {
         (0..self.basis_len)
             .map(|m| (0..self.size).map(|j| self.get(i, j, m).clone()).collect())
-            .filter(|r: &Vec<BigRational>| r.iter().any(|x| !x.is_zero()))
+            .filter(|r: &Vec<Rational>| r.iter().any(|x| !x.is_zero()))
             .collect()
     }
 }
@@ -106,13 +106,13 @@ impl CoefficientMatrix {
 pub const INTERVAL_OP: u64 = 8;
 
 /// Encloses an exact rational in an f64 interval.
-pub fn rational_interval(x: &BigRational) -> Interval {
+pub fn rational_interval(x: &Rational) -> Interval {
     if x.is_zero() {
         return Interval::ZERO;
     }
     match x.to_f64() {
-        Some(v) if v.is_finite() && x.is_integer() && v.abs() < 9.0e15 => Interval::point(v),
-        Some(v) if v.is_finite() => Interval::around(v),
+        v if v.is_finite() && x.is_integer() && v.abs() < 9.0e15 => Interval::point(v),
+        v if v.is_finite() => Interval::around(v),
         _ => Interval::ENTIRE,
     }
 }
@@ -121,18 +121,15 @@ pub fn rational_interval(x: &BigRational) -> Interval {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Combination {
     /// w_m, one per basis function.
-    pub weights: Vec<BigRational>,
+    pub weights: Vec<Rational>,
     weights_f64: Vec<f64>,
     weights_iv: Vec<Interval>,
 }
 
 impl Combination {
     /// The combination with these weights (their f64 and interval forms are kept too).
-    pub fn new(weights: Vec<BigRational>) -> Combination {
-        let weights_f64 = weights
-            .iter()
-            .map(|w| w.to_f64().unwrap_or(f64::NAN))
-            .collect();
+    pub fn new(weights: Vec<Rational>) -> Combination {
+        let weights_f64 = weights.iter().map(|w| w.to_f64()).collect();
         let weights_iv = weights.iter().map(rational_interval).collect();
         Combination {
             weights,

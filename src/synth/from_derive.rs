@@ -81,7 +81,7 @@ pub fn coefficient_matrix(d: &Derivation) -> CoefficientMatrix {
     for (i, row) in d.a_star_star_basis.iter().enumerate() {
         for (j, entry) in row.iter().enumerate() {
             for (m, c) in entry {
-                cm.set(i, j, *m, c.to_big());
+                cm.set(i, j, *m, c.clone());
             }
         }
     }

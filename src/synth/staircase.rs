@@ -9,10 +9,10 @@ use super::hurwitz::hurwitz_matrix;
 use super::linalg;
 use super::positivity::{Positivity, SearchBudget, prove_positive};
 use super::work::{Stage, Work};
+use crate::cas::Rational;
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::numeric::sort::CompactSort;
-use num_rational::BigRational;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Zero};
 use std::cell::RefCell;
 use std::sync::Arc;
 
@@ -43,7 +43,7 @@ pub struct Column {
 #[derive(Clone, Debug)]
 pub struct Staircase {
     /// T, (N+1) x (N+1), rows as printed in the paper.
-    pub t: Vec<Vec<BigRational>>,
+    pub t: Vec<Vec<Rational>>,
     /// Whether T came from the spec (checked) or from the search.
     pub given: bool,
     /// Staircase order: `columns[k]` has leading row k; the last one is the core.
@@ -114,18 +114,18 @@ impl Default for SearchOptions {
     }
 }
 
-fn int(n: i64) -> BigRational {
-    BigRational::from_integer(n.into())
+fn int(n: i64) -> Rational {
+    Rational::from_integer(n.into())
 }
 
-fn unit(size: usize, i: usize) -> Vec<BigRational> {
-    let mut v = vec![BigRational::zero(); size];
-    v[i] = BigRational::one();
+fn unit(size: usize, i: usize) -> Vec<Rational> {
+    let mut v = vec![Rational::zero(); size];
+    v[i] = Rational::one();
     v
 }
 
 /// Formats an exact integer vector like `[0, -1, 0, 0, -1]`.
-pub fn fmt_vec(v: &[BigRational]) -> String {
+pub fn fmt_vec(v: &[Rational]) -> String {
     let parts: Vec<String> = v.iter().map(|x| x.to_string()).collect();
     format!("[{}]", parts.join(", "))
 }
@@ -321,7 +321,7 @@ struct VanishingSpaces<'a> {
     a: &'a CoefficientMatrix,
     work: &'a Work,
     /// `reduced[k]`: the nonzero rows of the reduced echelon form for k.
-    reduced: RefCell<Vec<Vec<Vec<BigRational>>>>,
+    reduced: RefCell<Vec<Vec<Vec<Rational>>>>,
 }
 
 impl<'a> VanishingSpaces<'a> {
@@ -334,7 +334,7 @@ impl<'a> VanishingSpaces<'a> {
     }
 
     /// The nullspace basis for `k`, or None when the work budget does not allow it.
-    fn nullspace(&self, k: usize) -> Option<Vec<Vec<BigRational>>> {
+    fn nullspace(&self, k: usize) -> Option<Vec<Vec<Rational>>> {
         let work = self.work;
         let size = self.a.size;
         let mut reduced = self.reduced.borrow_mut();
@@ -361,12 +361,12 @@ fn all_proven(c: &[Condition]) -> bool {
 /// Candidate integer columns in the nullspace spanned by `basis_vecs`: combinations of up to
 /// three basis vectors with coefficients in -2..=2, made primitive, sign-normalised
 /// (first nonzero entry positive), deduplicated, sparsest and smallest first.
-fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRational>> {
+fn candidates(basis_vecs: &[Vec<Rational>], limit: usize) -> Vec<Vec<Rational>> {
     let p = basis_vecs.len();
     let size = basis_vecs.first().map_or(0, Vec::len);
     let coeffs = [1i64, 2, -1, -2];
-    let mut out: Vec<Vec<BigRational>> = Vec::new();
-    let push = |v: Vec<BigRational>, out: &mut Vec<Vec<BigRational>>| {
+    let mut out: Vec<Vec<Rational>> = Vec::new();
+    let push = |v: Vec<Rational>, out: &mut Vec<Vec<Rational>>| {
         if v.iter().all(Zero::is_zero) {
             return;
         }
@@ -388,7 +388,7 @@ fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRatio
         for j in i + 1..p {
             for &a in &coeffs[..2] {
                 for &b in &coeffs {
-                    let v: Vec<BigRational> = (0..size)
+                    let v: Vec<Rational> = (0..size)
                         .map(|x| &basis_vecs[i][x] * int(a) + &basis_vecs[j][x] * int(b))
                         .collect();
                     push(v, &mut out);
@@ -406,7 +406,7 @@ fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRatio
                     for &a in &coeffs[..2] {
                         for &b in &coeffs {
                             for &c in &coeffs {
-                                let v: Vec<BigRational> = (0..size)
+                                let v: Vec<Rational> = (0..size)
                                     .map(|x| {
                                         &basis_vecs[i][x] * int(a)
                                             + &basis_vecs[j][x] * int(b)
@@ -425,13 +425,13 @@ fn candidates(basis_vecs: &[Vec<BigRational>], limit: usize) -> Vec<Vec<BigRatio
         }
     }
     out.compact_sort_by(|a, b| {
-        let key = |v: &Vec<BigRational>| {
+        let key = |v: &Vec<Rational>| {
             let nnz = v.iter().filter(|x| !x.is_zero()).count();
             let max = v
                 .iter()
                 .map(|x| x.abs())
                 .max()
-                .unwrap_or_else(BigRational::zero);
+                .unwrap_or_else(Rational::zero);
             (nnz, max, linalg::l1(v))
         };
         key(a).cmp(&key(b)).then_with(|| a.cmp(b))
@@ -450,7 +450,7 @@ fn search_column(
     core: bool,
     opts: &SearchOptions,
     want: usize,
-) -> Result<Vec<(Vec<BigRational>, Column)>, Vec<String>> {
+) -> Result<Vec<(Vec<Rational>, Column)>, Vec<String>> {
     let (a, work) = (spaces.a, spaces.work);
     let size = a.size;
     let q = params.interval();
@@ -476,7 +476,7 @@ fn search_column(
     let mut found = Vec::new();
     // Only the rows the conditions need are formed for a candidate (row k, or the core's
     // rows k..); all of them only for an admissible one.
-    let row_cost = |v: &[BigRational]| {
+    let row_cost = |v: &[Rational]| {
         let nonzero = v.iter().filter(|x| !x.is_zero()).count();
         ((nonzero + 1) * a.basis_len) as u64 * RATIONAL_OP
     };
@@ -550,7 +550,7 @@ fn search_column(
 }
 
 /// Completes independent columns to an invertible T with unit vectors; returns T's rows.
-fn complete(columns: &[Vec<BigRational>]) -> Vec<Vec<BigRational>> {
+fn complete(columns: &[Vec<Rational>]) -> Vec<Vec<Rational>> {
     let size = columns[0].len();
     let mut cols = columns.to_vec();
     for i in 0..size {
@@ -615,7 +615,7 @@ pub fn search_all(
             conditions: cond0,
         },
     );
-    let mut options: Vec<Vec<(Vec<BigRational>, Column)>> = vec![vec![col0]];
+    let mut options: Vec<Vec<(Vec<Rational>, Column)>> = vec![vec![col0]];
     let max_d = opts
         .max_core_degree
         .unwrap_or(n_big - 1)
@@ -701,14 +701,14 @@ fn deepest_failure(
 
 /// The first `max` combinations of one admissible column per row, completed: first
 /// choices first ([`first_picks`]).
-fn combine(rows: &[Vec<(Vec<BigRational>, Column)>], d: usize, max: usize) -> Vec<Staircase> {
+fn combine(rows: &[Vec<(Vec<Rational>, Column)>], d: usize, max: usize) -> Vec<Staircase> {
     let lens: Vec<usize> = rows.iter().map(Vec::len).collect();
     first_picks(&lens, max)
         .into_iter()
         .map(|p| {
-            let cols: Vec<&(Vec<BigRational>, Column)> =
+            let cols: Vec<&(Vec<Rational>, Column)> =
                 p.iter().zip(rows).map(|(&i, r)| &r[i]).collect();
-            let vecs: Vec<Vec<BigRational>> = cols.iter().map(|c| c.0.clone()).collect();
+            let vecs: Vec<Vec<Rational>> = cols.iter().map(|c| c.0.clone()).collect();
             // Distinct leading rows make the columns of A** T, hence of T, independent.
             debug_assert_eq!(linalg::rank(&vecs), vecs.len());
             let t = complete(&vecs);
@@ -790,7 +790,7 @@ pub fn check_given(
     a: &CoefficientMatrix,
     basis: &dyn FunctionBasis,
     params: &ParamBox,
-    t: &[Vec<BigRational>],
+    t: &[Vec<Rational>],
     opts: &SearchOptions,
     work: &Work,
 ) -> Result<Staircase, StaircaseError> {
@@ -809,7 +809,7 @@ pub fn check_given(
     let q = params.interval();
     let cols: Vec<Vec<Combination>> = (0..size)
         .map(|j| {
-            let tj: Vec<BigRational> = t.iter().map(|r| r[j].clone()).collect();
+            let tj: Vec<Rational> = t.iter().map(|r| r[j].clone()).collect();
             a.times(&tj)
         })
         .collect();
@@ -957,7 +957,7 @@ mod tests {
         );
         assert!(all_proven(&c) && c.len() == 3, "{c:?}");
         // s^3 + (1 + q) s^2 + s + 1.5: Delta_2 = 1 + q - 1.5 < 0 at q = 0.
-        let half = Combination::new(vec![BigRational::new(3.into(), 2.into()), int(0)]);
+        let half = Combination::new(vec![Rational::new(3.into(), 2.into()), int(0)]);
         let c = prove_core(
             &[comb(1, 0), comb(1, 1), comb(1, 0), half.clone()],
             &Affine1,

@@ -7,11 +7,11 @@
 
 use super::basis::{CoefficientMatrix, FunctionBasis, ParamBox};
 use super::*;
+use crate::cas::Rational;
 use crate::cas::interval::{Interval, IntervalBox};
-use num_rational::BigRational;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, Zero};
 
-pub(crate) type Q = BigRational;
+pub(crate) type Q = Rational;
 
 pub(crate) fn dec(s: &str) -> Q {
     let neg = s.starts_with('-');
@@ -19,7 +19,7 @@ pub(crate) fn dec(s: &str) -> Q {
     let (i, f) = s.split_once('.').unwrap_or((s, ""));
     let digits: num_bigint::BigInt = format!("{i}{f}").parse().unwrap();
     let den = num_bigint::BigInt::from(10u32).pow(f.len() as u32);
-    let v = Q::new(digits, den);
+    let v = Q::ratio(digits, den);
     if neg { -v } else { v }
 }
 
@@ -294,7 +294,7 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 #[test]
 fn f16_a_star_star_matches_method_section_7() {
     let a = f16_a_star_star();
-    let at = |i, j, m| a.get(i, j, m).to_f64().unwrap();
+    let at = |i, j, m| a.get(i, j, m).to_f64();
     // (row, col, constant, CLa coefficient) from method.md section 7
     let table = [
         (1, 0, 20.5031, 0.27197),

@@ -33,7 +33,7 @@ pub enum Verdict {
 
 /// An exact rational from a finite f64; None for NaN and infinities.
 pub fn exact_f64(x: f64) -> Option<Rational> {
-    num_rational::BigRational::from_float(x).map(Rational::from_big)
+    Rational::from_f64(x)
 }
 
 /// det(sI - A~(q) - b~(q) f) at `q`: exact when the plant is rational at q, else enclosed.

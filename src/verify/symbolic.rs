@@ -11,7 +11,6 @@ use crate::cas::{
     charpoly_within,
 };
 use crate::derive::Derivation;
-use num_rational::BigRational;
 
 /// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
 /// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
@@ -26,7 +25,7 @@ pub fn conditions(
     let n = d.big_n();
     let fr: Vec<Rational> = f
         .iter()
-        .map(|&x| BigRational::from_float(x).map(Rational::from_big))
+        .map(|&x| Rational::from_f64(x))
         .collect::<Option<_>>()?;
     let at = &d.numeric.a_tilde;
     let bt = &d.numeric.b_tilde;

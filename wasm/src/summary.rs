@@ -7,16 +7,15 @@ use crate::schema::{
     Derivation, EpsRegion, Gains, Interval, MatrixView, ModelSummary, NamedValue, Param, Quantity,
     ScenarioInfo, SignalInfo, Verification,
 };
-use num_traits::ToPrimitive;
 use robc::cas::{Matrix, Poly, Rational, Style};
 use robc::ir::{EpsChoice, Scenario, Spec, Variable};
 use robc::synth::Design;
 use robc::verify::{Certificate, Proof};
 
-fn f64_of(r: &num_rational::BigRational) -> f64 {
+fn f64_of(r: &robc::cas::Rational) -> f64 {
     // Exact rationals from decimal literals always have an f64 approximation; an absurdly
     // large one becomes infinity, which JSON shows as null.
-    r.to_f64().unwrap_or(f64::NAN)
+    r.to_f64()
 }
 
 fn signal(s: &Variable) -> SignalInfo {

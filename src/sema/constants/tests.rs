@@ -1,5 +1,5 @@
+use crate::cas::Rational;
 use crate::ir::{BinOp, Expr, ExprKind, Spec};
-use num_rational::BigRational;
 
 fn spec(der: &str) -> Spec {
     let src = format!(
@@ -88,23 +88,20 @@ type Term = (bool, u8, i32);
 type Part = (bool, Vec<Term>, i32);
 
 /// One generated product: its source text and its exact value at q = 3/2.
-fn product(parts: &[Part]) -> (String, BigRational) {
+fn product(parts: &[Part]) -> (String, Rational) {
     use num_traits::One;
-    let q = BigRational::new(3.into(), 2.into());
-    let ten = BigRational::from_integer(10.into());
-    let term = |kind: u8, k: i32| -> (String, BigRational) {
+    let q = Rational::new(3.into(), 2.into());
+    let ten = Rational::from_integer(10.into());
+    let term = |kind: u8, k: i32| -> (String, Rational) {
         match kind % 3 {
-            0 => (
-                format!("1e{}", 40 * k),
-                num_traits::pow::Pow::pow(&ten, 40 * k),
-            ),
+            0 => (format!("1e{}", 40 * k), ten.pow(40 * k).unwrap()),
             1 => ("q".into(), q.clone()),
-            _ => ("big".into(), num_traits::pow::Pow::pow(&ten, 200)),
+            _ => ("big".into(), ten.pow(200).unwrap()),
         }
     };
-    let (mut text, mut value) = (String::new(), BigRational::one());
+    let (mut text, mut value) = (String::new(), Rational::one());
     for (i, (divide, terms, power)) in parts.iter().enumerate() {
-        let (mut sub, mut v) = (String::new(), BigRational::one());
+        let (mut sub, mut v) = (String::new(), Rational::one());
         for (j, (div, kind, k)) in terms.iter().enumerate() {
             let (t, tv) = term(*kind, *k);
             match (j, div) {
@@ -118,10 +115,7 @@ fn product(parts: &[Part]) -> (String, BigRational) {
         } else if *power == 1 {
             (format!("({sub})"), v)
         } else {
-            (
-                format!("({sub})^{power}"),
-                num_traits::pow::Pow::pow(&v, *power),
-            )
+            (format!("({sub})^{power}"), v.pow(*power).unwrap())
         };
         match (i, divide) {
             (0, _) => (text, value) = (part, pv),
@@ -149,7 +143,6 @@ proptest::proptest! {
             1..5,
         ),
     ) {
-        use num_traits::ToPrimitive;
         let (text, exact) = product(&parts);
         let src = format!(
             "model m {{\n  const big = 1e200\n  uncertain q in [1, 2] nominal 1.5\n  state x\n  \
@@ -164,7 +157,7 @@ proptest::proptest! {
         let math = &crate::sim::PORTABLE;
         let k = &spec.model.lets[0].expr;
         let got = crate::program::eval_const(math, &spec.model, &[1.5], k);
-        let want = exact.to_f64().unwrap_or(f64::NAN);
+        let want = exact.to_f64();
         if want.is_finite() && want != 0.0 && want.abs() > 1e-290 && want.abs() < 1e290 {
             let rel = ((got - want) / want).abs();
             proptest::prop_assert!(rel < 1e-12, "{text}: {got} against exact {want}");
