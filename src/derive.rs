@@ -20,21 +20,6 @@ use std::collections::BTreeMap;
 mod json;
 pub use json::{report, to_json, view};
 
-/// An uncertain parameter q_i with its interval and nominal value.
-#[derive(Clone, Debug)]
-pub struct ParamInfo {
-    /// The name in the spec.
-    pub name: String,
-    /// The lower end of its interval, exactly.
-    pub min: Rational,
-    /// The upper end.
-    pub max: Rational,
-    /// The nominal value (the operating point's).
-    pub nominal: Rational,
-    /// Its declaration in the spec.
-    pub span: Span,
-}
-
 /// One complete set of derived matrices (method.md sections 2-3), in one constant mode.
 #[derive(Clone, Debug)]
 pub struct Forms {
@@ -74,7 +59,7 @@ pub struct Derivation {
     /// The states' names, in declaration order.
     pub states: Vec<String>,
     /// The uncertain parameters, in declaration order.
-    pub uncertain: Vec<ParamInfo>,
+    pub uncertain: Vec<ir::Param>,
     /// The algebra context holding every symbol and atom of both forms.
     pub ctx: Context,
     /// The symbols of the uncertain parameters, in declaration order (the inputs of every
@@ -306,17 +291,7 @@ pub fn derive(spec: &ir::Spec) -> Result<Derivation, Diagnostics> {
         .map(|p| subs_consts(&mut ctx, p))
         .collect::<Result<_, _>>()?;
 
-    let uncertain: Vec<ParamInfo> = model
-        .params
-        .iter()
-        .map(|p| ParamInfo {
-            name: p.name.clone(),
-            min: p.min.clone(),
-            max: p.max.clone(),
-            nominal: p.nominal.clone(),
-            span: p.span,
-        })
-        .collect();
+    let uncertain = model.params.clone();
     let params = env.params.clone();
 
     // Condition (i): A, b, c continuous on Q implies A** (polynomial in them) is too.
@@ -811,7 +786,7 @@ fn check_continuity(
     b: &[Poly],
     c: &[Poly],
     params: &[Var],
-    uncertain: &[ParamInfo],
+    uncertain: &[ir::Param],
     spans: &EntrySpans,
 ) -> Result<(), Diagnostics> {
     let n = b.len();
@@ -950,7 +925,7 @@ fn check_continuity(
 /// not finite at the point found.
 fn a_star_star_in_range(
     comp: &Compiled,
-    uncertain: &[ParamInfo],
+    uncertain: &[ir::Param],
     size: usize,
     model_span: Span,
 ) -> Result<(), Diagnostics> {
@@ -996,7 +971,7 @@ fn a_star_star_in_range(
 }
 
 /// `q1 = 1.5, q2 = 3`: a point of Q in the parameters' names.
-fn point_text(uncertain: &[ParamInfo], at: &[f64]) -> String {
+fn point_text(uncertain: &[ir::Param], at: &[f64]) -> String {
     let parts: Vec<String> = uncertain
         .iter()
         .zip(at)
@@ -1006,7 +981,7 @@ fn point_text(uncertain: &[ParamInfo], at: &[f64]) -> String {
 }
 
 /// A secondary label on each uncertain parameter's declaration giving its interval.
-fn with_ranges(mut diag: Diagnostic, uncertain: &[ParamInfo]) -> Diagnostic {
+fn with_ranges(mut diag: Diagnostic, uncertain: &[ir::Param]) -> Diagnostic {
     for p in uncertain {
         diag = diag.with_secondary(
             p.span,
