@@ -842,9 +842,13 @@ fn box_proven(
     let Some(derivs) = plant.enclose_derivatives(b) else {
         return unproven;
     };
-    // Per Schur condition and parameter, how wide that parameter's slope term makes the
-    // condition's enclosure on this box: where a bisection narrows it most.
-    let mut spread = vec![vec![0.0f64; b.0.len()]; mv.len()];
+    // Per parameter, how much its slope terms widen the coefficients of q(w) relative to
+    // their values at the centre: the side whose halving narrows the enclosure most. The
+    // coefficients, not the Routh conditions, because the coefficient test is what proves
+    // the boxes of every multi-parameter example (the Routh conditions' interval forms
+    // almost never do there).
+    let centre_coefs = coef_mv.clone();
+    let mut spread = vec![0.0f64; b.0.len()];
     // Up to four parameters' derivatives in one pass of dual numbers, in parameter order.
     // In WebAssembly one pass per parameter, so that the dual-number code has one copy
     // (35 KB for four): the components of a dual number never mix, so the bits are the
@@ -865,13 +869,13 @@ fn box_proven(
         };
         for (k, side) in b.0[first..first + chunk.len()].iter().enumerate() {
             let offset = *side - Interval::point(side.midpoint());
-            for ((acc, g), spread) in mv.iter_mut().zip(&routh_slopes).zip(&mut spread) {
-                let term = g[k] * offset;
-                spread[first + k] = term.mag();
-                *acc = *acc + term;
-            }
-            for (acc, g) in coef_mv.iter_mut().zip(&coef_slopes) {
+            for (acc, g) in mv.iter_mut().zip(&routh_slopes) {
                 *acc = *acc + g[k] * offset;
+            }
+            for ((acc, g), c) in coef_mv.iter_mut().zip(&coef_slopes).zip(&centre_coefs) {
+                let term = g[k] * offset;
+                spread[first + k] += term.mag() / c.mag().max(f64::MIN_POSITIVE);
+                *acc = *acc + term;
             }
         }
     }
@@ -892,20 +896,13 @@ fn box_proven(
     if proven {
         return BoxVerdict::Proven;
     }
-    // The Routh conditions form a chain (each divides by the one before), so the first
-    // unproven one is what to narrow.
-    let split = lower
+    let split = spread
         .iter()
-        .position(|&v| v <= 0.0 || v.is_nan())
-        .and_then(|i| {
-            spread[i]
-                .iter()
-                .enumerate()
-                .filter(|&(_, w)| w.is_finite() && *w > 0.0)
-                .fold(None, |best: Option<(usize, f64)>, (p, &w)| match best {
-                    Some((_, bw)) if bw >= w => best,
-                    _ => Some((p, w)),
-                })
+        .enumerate()
+        .filter(|&(_, w)| w.is_finite() && *w > 0.0)
+        .fold(None, |best: Option<(usize, f64)>, (p, &w)| match best {
+            Some((_, bw)) if bw >= w => best,
+            _ => Some((p, w)),
         })
         .map(|(p, _)| p);
     BoxVerdict::Unproven { split }
@@ -916,8 +913,9 @@ fn box_proven(
 enum BoxVerdict {
     /// Every Schur condition is positive on the box.
     Proven,
-    /// Not proven; `split` is the parameter whose slope term widens the Schur conditions
-    /// most (None when the mean-value form did not run), the side a bisection should halve.
+    /// Not proven; `split` is the parameter whose slope terms widen the coefficients of
+    /// q(w) most (None when the mean-value form did not run), the side a bisection should
+    /// halve.
     Unproven { split: Option<usize> },
 }
 

@@ -729,13 +729,13 @@ fn the_sampled_json_of_a_counterexample_and_an_undecided_proof() {
     }
 }
 
-/// The proof halves each unproven box along the parameter whose slope term widens the
-/// first unproven Schur condition most, not along the relatively widest side: for the
+/// The proof halves each unproven box along the parameter whose slope terms widen the
+/// coefficients of q(w) most, not along the relatively widest side: for the
 /// motor, whose loop depends on J far more than on bf near its edge, the proof at half the
-/// stable edge needs about a quarter fewer boxes (7,197; relative bisection: 9,531).
+/// stable edge needs about 40 % fewer boxes (5,913; relative bisection: 9,531).
 #[test]
 fn bisection_follows_the_widest_slope_term() {
     let (proof, boxes) = motor_proof(0.5, 100_000);
     assert!(matches!(proof, SampledProof::Proven { .. }), "{proof:?}");
-    assert!(boxes < 8_000, "{boxes} boxes");
+    assert!(boxes < 6_500, "{boxes} boxes");
 }
