@@ -979,7 +979,7 @@ fn show(v: &Rational) -> String {
     if v.is_integer() {
         v.trunc().to_string()
     } else {
-        let f = exact::to_f64(v);
+        let f = v.to_f64();
         format!("{f}")
     }
 }

@@ -469,7 +469,7 @@ pub struct RunSummary {
 /// The uncertain-parameter values of every run of `scenario`, with their labels, in the
 /// order written (grid: first parameter varies slowest). No `run` line: one nominal run.
 pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)> {
-    let nominal: Vec<f64> = model.params.iter().map(|p| to_f64(&p.nominal)).collect();
+    let nominal: Vec<f64> = model.params.iter().map(|p| p.nominal.to_f64()).collect();
     let mut out = Vec::new();
     for run in &scenario.runs {
         match run {
@@ -479,9 +479,9 @@ pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)>
                 };
                 for v in values {
                     let value = match v {
-                        RunValue::Min => to_f64(&p.min),
-                        RunValue::Nominal => to_f64(&p.nominal),
-                        RunValue::Max => to_f64(&p.max),
+                        RunValue::Min => p.min.to_f64(),
+                        RunValue::Nominal => p.nominal.to_f64(),
+                        RunValue::Max => p.max.to_f64(),
                         RunValue::Value(x) => *x,
                     };
                     let mut q = nominal.clone();
@@ -501,7 +501,7 @@ pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)>
                         let i = rest % k;
                         rest /= k;
                         if k > 1 {
-                            let (lo, hi) = (to_f64(&p.min), to_f64(&p.max));
+                            let (lo, hi) = (p.min.to_f64(), p.max.to_f64());
                             q[j] = lo + (hi - lo) * i as f64 / (k - 1) as f64;
                         }
                         label.push(format!("{}={}", p.name, q[j]));
@@ -523,10 +523,6 @@ pub fn run_points(model: &Model, scenario: &Scenario) -> Vec<(String, Vec<f64>)>
         out.push((label, nominal));
     }
     out
-}
-
-fn to_f64(q: &crate::cas::Rational) -> f64 {
-    q.to_f64()
 }
 
 /// The integrator method the scenario (or the options) ask for.
@@ -931,11 +927,11 @@ pub fn operating_point(math: &'static Math, model: &Model, params: &[f64]) -> (V
 /// parameter at its bounds with the others nominal): where [`overflow_as_written`] looks
 /// when no scenario says which runs will be made (code generation).
 pub fn nominal_and_corners(model: &Model) -> Vec<Vec<f64>> {
-    let nominal: Vec<f64> = model.params.iter().map(|p| to_f64(&p.nominal)).collect();
+    let nominal: Vec<f64> = model.params.iter().map(|p| p.nominal.to_f64()).collect();
     let bounds: Vec<(f64, f64)> = model
         .params
         .iter()
-        .map(|p| (to_f64(&p.min), to_f64(&p.max)))
+        .map(|p| (p.min.to_f64(), p.max.to_f64()))
         .collect();
     let mut out = vec![nominal.clone()];
     if bounds.len() <= 9 {

@@ -159,7 +159,7 @@ impl Checker {
                 parts.ok &= parts.controller.is_some();
             }
             DesignItem::GainBound { value, .. } => {
-                let v = exact::to_f64(&value.value);
+                let v = value.value.to_f64();
                 if value.unit.is_some() || !(v > 0.0 && v.is_finite()) {
                     self.error(out_of_range(
                         value.span,
@@ -213,7 +213,7 @@ impl Checker {
         match choice {
             ast::EpsAst::Optimise => (Some(ir::EpsChoice::Optimise), true),
             ast::EpsAst::Fraction(q) => {
-                let v = exact::to_f64(&q.value);
+                let v = q.value.to_f64();
                 if q.unit.is_some() || !(v > 0.0 && v < 1.0) {
                     self.error(
                         Diagnostic::error("E0216", "the epsilon fraction must lie strictly between 0 and 1")

@@ -176,8 +176,3 @@ fn check_exponent(exp: &Expr, consts: &[Rational]) -> Result<(), Diagnostic> {
         Err(NotExact::NotRational(..)) => Ok(()),
     }
 }
-
-/// f64 value of an exact rational (for scenario quantities).
-pub fn to_f64(v: &Rational) -> f64 {
-    v.to_f64()
-}

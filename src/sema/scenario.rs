@@ -44,7 +44,7 @@ impl Dim {
 
 /// The SI value of a quantity, or E0218 if its unit does not fit.
 pub(super) fn si(cx: &mut Checker, q: &Qty, dim: Dim) -> Option<f64> {
-    let v = super::exact::to_f64(&q.value);
+    let v = q.value.to_f64();
     let Some((unit, uspan)) = q.unit else {
         return Some(v);
     };
@@ -824,7 +824,7 @@ fn scenario_item(
         } => limit_item(cx, state, range.as_ref(), rate.as_ref(), *span, seen, parts),
         ScenarioItem::RunValues { param, values, .. } => run_values(cx, param, values, parts),
         ScenarioItem::RunGrid { count, .. } => {
-            let n = super::exact::to_f64(&count.value);
+            let n = count.value.to_f64();
             if count.unit.is_some() || !((1.0..=50.0).contains(&n) && n.fract() == 0.0) {
                 cx.error(out_of_range(
                     count.span,
@@ -960,10 +960,7 @@ fn run_values(cx: &mut Checker, param: &ast::Ident, values: &[RunValueAst], part
         parts.ok = false;
         return;
     };
-    let (lo, hi) = (
-        super::exact::to_f64(&info.min),
-        super::exact::to_f64(&info.max),
-    );
+    let (lo, hi) = (info.min.to_f64(), info.max.to_f64());
     let mut vals = Vec::new();
     for v in values {
         let value = match v {

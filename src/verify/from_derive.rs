@@ -25,7 +25,7 @@ impl ClosedLoopPlant for DerivedPlant<'_> {
         let n = self.dim();
         let qr: Vec<Rational> = q
             .iter()
-            .map(|&x| super::pointwise::exact_f64(x))
+            .map(|&x| Rational::from_f64(x))
             .collect::<Option<_>>()?;
         let symbol = |v: Var| d.params.iter().position(|&w| w == v).map(|k| qr[k].clone());
         let eval = |p: &Poly| d.ctx.eval_exact(p, &symbol);

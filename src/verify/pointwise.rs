@@ -31,16 +31,11 @@ pub enum Verdict {
     Unknown,
 }
 
-/// An exact rational from a finite f64; None for NaN and infinities.
-pub fn exact_f64(x: f64) -> Option<Rational> {
-    Rational::from_f64(x)
-}
-
 /// det(sI - A~(q) - b~(q) f) at `q`: exact when the plant is rational at q, else enclosed.
 pub fn closed_loop_at(plant: &dyn ClosedLoopPlant, f: &[f64], q: &[f64]) -> Option<PointPoly> {
     let n = plant.dim();
     if let Some((a, b)) = plant.exact(q) {
-        let fr: Option<Vec<Rational>> = f.iter().map(|&x| exact_f64(x)).collect();
+        let fr: Option<Vec<Rational>> = f.iter().map(|&x| Rational::from_f64(x)).collect();
         if let Some(fr) = fr {
             let mut m: Matrix<Rational> = Matrix::zeros(n, n);
             for i in 0..n {
@@ -143,7 +138,7 @@ impl PointPoly {
     fn shifted_verdict(&self, sigma: f64) -> Verdict {
         match self {
             PointPoly::Exact(c) => {
-                let Some(s) = exact_f64(sigma) else {
+                let Some(s) = Rational::from_f64(sigma) else {
                     return Verdict::Unknown;
                 };
                 if routh_exact(&taylor_shift(c, &s)) {

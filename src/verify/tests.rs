@@ -271,7 +271,7 @@ impl ClosedLoopPlant for Lying {
         q: &[f64],
     ) -> Option<(Vec<Vec<crate::cas::Rational>>, Vec<crate::cas::Rational>)> {
         let (a, b) = self.truth.eval(q);
-        let r = |x: f64| pointwise::exact_f64(x);
+        let r = |x: f64| crate::cas::Rational::from_f64(x);
         Some((
             a.iter()
                 .map(|row| row.iter().map(|&x| r(x)).collect::<Option<_>>())
