@@ -13,8 +13,12 @@
 //! the document, the certificate ([`Verification`]), the sampled-data certificate
 //! ([`Sampled`]) and the actuator-limit checks ([`ScenarioLimits`]). Diagnostics are
 //! [`Diagnostic`]s, alone (`robc::diag::render::json`) or in the one document a
-//! `--message-format json` run prints ([`Run`]).
+//! `--message-format json` run prints ([`Run`]). The playground's documents, built from the
+//! same stage results for reading rather than for machines, are in [`playground`]; the wasm
+//! crate only binds them.
 #![warn(missing_docs)]
+
+pub mod playground;
 
 use serde::Serialize;
 use std::collections::BTreeMap;

@@ -1,22 +1,22 @@
 //! robc-wasm: the robc compiler for the browser playground. Consumes spec source text (and a
-//! scenario name), produces the JSON documents of [`schema`]: structured diagnostics with
-//! editor positions, the rendered text, and one slot per pipeline stage.
+//! scenario name), produces the JSON documents of [`schema`] (robc's view layer,
+//! `robc::view::playground`): structured diagnostics with editor positions, the rendered
+//! text, and one slot per pipeline stage. This crate holds only the bindings: the
+//! documents and their construction from the pipeline's results are robc's.
 //!
 //! The wasm-bindgen exports are thin wrappers over plain Rust functions ([`compile_result`],
 //! [`simulate_result`]) that the native tests call directly. A panic in wasm32 traps (the
 //! crate is built with `panic = "abort"`); the panic hook hands the message to JavaScript
 //! first, and the playground's worker reports it and starts a fresh instance.
 
-pub mod position;
-pub mod schema;
-mod summary;
-pub mod traces;
+/// The documents the page receives (robc's `view::playground`).
+pub use robc::view::playground as schema;
 
 use robc::diag::{Diagnostic, Diagnostics};
 use robc::ir::{Scenario, Spec};
 use robc::pipeline::Stage;
 use robc::sim::SimOptions;
-use schema::{CompileResult, Diag, SimRun, SimulateResult};
+use schema::{CompileResult, SimRun, SimulateResult};
 use wasm_bindgen::prelude::*;
 
 pub use robc::VERSION;
@@ -45,43 +45,11 @@ pub fn compile_result(source: &str) -> CompileResult {
         file_name: FILE_NAME.to_string(),
         ..robc::pipeline::Options::until(Stage::Generate)
     };
-    let outcome = robc::pipeline::run(FILE_NAME, source, &options);
-    let mut result = CompileResult {
-        robc_version: VERSION,
-        pending_stages: PENDING_STAGES.to_vec(),
-        stages: outcome.completed.iter().map(|s| s.name()).collect(),
-        ..CompileResult::default()
-    };
-    if let Some(spec) = &outcome.spec {
-        result.model = Some(summary::model_summary(spec));
-    }
-    if let Some(derivation) = &outcome.derivation {
-        let mut view = summary::derivation_view(derivation);
-        if let Some(design) = &outcome.design {
-            summary::add_staircase(&mut view, design);
-            result.eps_regions = Some(summary::eps_regions(design));
-            result.gains = Some(summary::gains(design));
-        }
-        result.derivation = Some(view);
-    }
-    if let Some(certificate) = &outcome.certificate {
-        result.verification = Some(summary::verification(certificate));
-    }
-    result.ok = outcome.is_ok();
-    if let Some(generated) = outcome.generated {
-        result.generated = Some(
-            generated
-                .files
-                .into_iter()
-                .map(|f| schema::GeneratedFile {
-                    file_name: f.path,
-                    code: f.contents,
-                })
-                .collect(),
-        );
-    }
-    (result.diagnostics, result.rendered) = convert_diagnostics(source, &outcome.diagnostics);
-    result
+    schema::compile_result(
+        robc::pipeline::run(FILE_NAME, source, &options),
+        VERSION,
+        PENDING_STAGES,
+    )
 }
 
 /// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
@@ -96,7 +64,7 @@ pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
         Err(errors) => errors,
     };
     result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
-    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    (result.diagnostics, result.rendered) = schema::diagnostics(FILE_NAME, source, &diagnostics);
     result
 }
 
@@ -112,7 +80,7 @@ pub fn simulate_with_gains_result(source: &str, scenario: &str, gains: &[f64]) -
         Err(errors) => errors,
     };
     result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
-    (result.diagnostics, result.rendered) = convert_diagnostics(source, &diagnostics);
+    (result.diagnostics, result.rendered) = schema::diagnostics(FILE_NAME, source, &diagnostics);
     result
 }
 
@@ -139,7 +107,7 @@ fn simulate_checked(
         });
         return Vec::new();
     };
-    result.scenario = Some(summary::scenario_info(s));
+    result.scenario = Some(schema::scenario_info(s));
     let Some(gains) = given.map(<[f64]>::to_vec).or_else(|| design_gains(spec)) else {
         result.error = Some(
             "the spec has no design to simulate (see the Problems view); type gains to try some"
@@ -174,15 +142,7 @@ pub fn simulate_spec(
 ) -> Result<Vec<SimRun>, Diagnostics> {
     let trace = robc::sim::simulate(spec, gains, scenario, &SimOptions::default(), &mut |_| {})?;
     let names: Vec<String> = spec.model.params.iter().map(|p| p.name.clone()).collect();
-    Ok(traces::sim_runs(&trace, &names))
-}
-
-/// The diagnostics for the page, and as the command line renders them.
-fn convert_diagnostics(source: &str, diagnostics: &[Diagnostic]) -> (Vec<Diag>, String) {
-    (
-        robc::diag::render::view_with(FILE_NAME, source, diagnostics, position::position),
-        robc::diag::render::plain(FILE_NAME, source, diagnostics),
-    )
+    Ok(schema::sim_runs(&trace, &names))
 }
 
 fn to_json<T: serde::Serialize>(value: &T) -> String {

@@ -189,7 +189,7 @@ fn f16_traces_become_panels_with_the_output_its_reference_and_the_fault() {
         .output_state
         .expect("f16's output is the state alpha");
     for (run, raw) in runs.iter().zip(&direct.runs) {
-        assert!(run.t.len() <= robc_wasm::traces::MAX_SAMPLES && run.samples == raw.t.len());
+        assert!(run.t.len() <= robc_wasm::schema::MAX_SAMPLES && run.samples == raw.t.len());
         assert_eq!(run.t.first(), raw.t.first());
         assert_eq!(run.t.last(), raw.t.last(), "the last sample is kept");
         assert_eq!(run.params.len(), spec.model.params.len());
