@@ -12,7 +12,7 @@
 //! power rule for a parameter exponent); a value that depends on the signals is computed at
 //! run time as the rule says.
 
-use super::rust::{self, Scope, f64_lit};
+use super::rust::{self, Scope, Writer, f64_lit};
 use crate::ir::{BinOp, Expr, ExprKind, Func, Model};
 use crate::program::fold::{self, Operand, Rule};
 use crate::sim::core::Math;
@@ -331,10 +331,11 @@ impl<'m> Lowering<'m> {
         }
     }
 
-    /// Prints the statements that `outputs` need (in dependency order) followed by one line
-    /// per output, `target = expr;` (`targets[k]` names output k), at `indent` spaces.
-    /// Statements nothing uses are left out, so the function has no unused variables.
-    pub fn finish(mut self, outputs: Vec<(String, P)>, indent: usize) -> String {
+    /// Writes the statements that `outputs` need (in dependency order) followed by one line
+    /// per output, `target = expr;` (`targets[k]` names output k), into `w` (whose
+    /// indentation counts in the widths). Statements nothing uses are left out, so the
+    /// function has no unused variables.
+    pub(crate) fn finish(mut self, outputs: Vec<(String, P)>, w: &mut Writer) {
         // A tail expression that is just a bound name is inlined (no `let x = ..; x`).
         let outputs: Vec<(String, P)> = outputs
             .into_iter()
@@ -357,13 +358,14 @@ impl<'m> Lowering<'m> {
                 vars(&self.stmts[id].value, &mut stack);
             }
         }
-        let mut out = String::new();
+        let indent = w.indent();
+        let mut lines = Vec::new();
         let stmts = std::mem::take(&mut self.stmts);
         for (id, s) in stmts.iter().enumerate() {
             if used[id] {
                 let head = format!("let {} = ", s.name);
                 let stem = s.name.clone();
-                self.line(&head, &stem, s.value.clone(), &stmts, indent, &mut out);
+                self.line(&head, &stem, s.value.clone(), &stmts, indent, &mut lines);
             }
         }
         for (target, p) in outputs {
@@ -373,17 +375,20 @@ impl<'m> Lowering<'m> {
             } else {
                 format!("{target} = ")
             };
-            self.line(&head, "t", p, &stmts, indent, &mut out);
+            self.line(&head, "t", p, &stmts, indent, &mut lines);
         }
-        if out.ends_with(";\n") && outputs_tail(&out) {
-            out.truncate(out.len() - 2);
-            out.push('\n');
+        if let Some(last) = lines.last_mut()
+            && is_tail(last)
+        {
+            last.pop();
         }
-        out
+        for line in &lines {
+            w.line(line);
+        }
     }
 
-    /// Prints `head expr;`, first moving subexpressions into temporaries until the line and
-    /// every call on it are within rustfmt's widths.
+    /// Prints `head expr;` as a line to be written at `indent`, first moving subexpressions
+    /// into temporaries until the line and every call on it are within rustfmt's widths.
     fn line(
         &mut self,
         head: &str,
@@ -391,7 +396,7 @@ impl<'m> Lowering<'m> {
         p: P,
         stmts: &[Stmt],
         indent: usize,
-        out: &mut String,
+        out: &mut Vec<String>,
     ) {
         let mut p = p;
         loop {
@@ -399,12 +404,12 @@ impl<'m> Lowering<'m> {
             // The statement and its `;` within the width.
             let fits = indent + head.len() + text.len() < rust::MAX_WIDTH;
             if fits && calls_fit(&p, stmts) {
-                out.push_str(&format!("{}{head}{text};\n", " ".repeat(indent)));
+                out.push(format!("{head}{text};"));
                 return;
             }
             // Hoist the largest compound subexpression (a call that is too wide first).
             let Some(path) = hoist_target(&p, stmts, !fits) else {
-                out.push_str(&format!("{}{head}{text};\n", " ".repeat(indent)));
+                out.push(format!("{head}{text};"));
                 return;
             };
             let sub = take_at(&mut p, &path, P::Atom(String::new()));
@@ -416,15 +421,10 @@ impl<'m> Lowering<'m> {
     }
 }
 
-/// Whether the last printed line is a tail expression (no `let`, no assignment).
-fn outputs_tail(out: &str) -> bool {
-    let last = out
-        .trim_end()
-        .rsplit('\n')
-        .next()
-        .unwrap_or("")
-        .trim_start();
-    !last.starts_with("let ") && !last.contains(" = ")
+/// Whether a printed statement is the function's tail expression (no `let`, no
+/// assignment), which takes no `;`.
+fn is_tail(line: &str) -> bool {
+    line.ends_with(';') && !line.starts_with("let ") && !line.contains(" = ")
 }
 
 fn method_name(f: Func) -> &'static str {

@@ -3,11 +3,11 @@
 //! program robc's in-process simulator runs for its stiff integrator) and prints that
 //! program instruction by instruction, so that generated simulators compute the same bits.
 
-use super::rust::f64_lit;
+use super::arg_name;
+use super::rust::{Writer, f64_lit};
 use crate::ir::{ExprKind, Model};
 use crate::program::{Op, Program, compile_with_gradient};
 use crate::sim::core::Math;
-use std::fmt::Write;
 
 /// Lints that straight-line generated arithmetic can trip without being wrong: a folded
 /// literal equal to a `consts` value, `r * -1.0` from a power rule, `a - a` from a model.
@@ -21,10 +21,10 @@ pub struct Helpers {
 }
 
 /// The generated `jacobian` and `output_gradient` methods of the nonlinear plant's `Model`
-/// (indented for the `impl` block), and the helpers they use.
-pub fn nonlinear(model: &Model) -> (String, Helpers) {
+/// (inside its `impl` block); returns the helpers they use.
+pub(crate) fn emit_nonlinear(w: &mut Writer, model: &Model) -> Helpers {
     let Some(nl) = model.nonlinear.as_ref() else {
-        return (String::new(), Helpers::default());
+        return Helpers::default();
     };
     let n = model.states.len();
     let md = model.disturbances.len();
@@ -38,113 +38,108 @@ pub fn nonlinear(model: &Model) -> (String, Helpers) {
         targets.push(format!("ju[{i}]"));
     }
     let mut helpers = Helpers::default();
-    let body = straight_line(&der, model, &targets, &mut helpers);
-    let mut out = String::new();
-    out.push_str(
-        "        /// Writes f(x, u, w) into `dx`, df/dx (row-major) into `jx` and df/du into `ju`:\n        /// forward-mode derivatives of the model, printed from the program robc's simulator\n        /// runs for its stiff integrator, so both compute the same bits.\n",
+    let mut body = w.nested();
+    straight_line(&der, model, &targets, &mut helpers, &mut body);
+    // Wrapped by hand: `Writer::doc` would move "runs" up a line and change the output.
+    w.line("/// Writes f(x, u, w) into `dx`, df/dx (row-major) into `jx` and df/du into `ju`:");
+    w.line("/// forward-mode derivatives of the model, printed from the program robc's simulator");
+    w.line("/// runs for its stiff integrator, so both compute the same bits.");
+    w.line(ALLOW);
+    let arg = |v| arg_name(body.text(), v);
+    w.function(
+        &jacobian_sig(n, md, [&arg("x"), &arg("u"), &arg("w"), "dx", "jx", "ju"]),
+        body,
     );
-    let _ = writeln!(out, "        {ALLOW}");
-    let sig = format!(
-        "        pub fn jacobian(&self, {}: &[f64; {n}], {}: f64, {}: &[f64; {md}], dx: &mut [f64; {n}], jx: &mut [f64; {}], ju: &mut [f64; {n}]) {{",
-        used(&body, "x"),
-        used(&body, "u"),
-        used(&body, "w"),
-        n * n
-    );
-    out.push_str(&super::fn_signature(&sig, 8));
-    out.push_str(&body);
-    out.push_str("        }\n\n");
+    w.blank();
 
-    out.push_str("        /// Writes the gradient dh/dx of the tracked output into `g`.\n");
-    let body = if let ExprKind::State(k) = model.output.expr.kind {
-        format!("            *g = [0.0; {n}];\n            g[{k}] = 1.0;\n")
+    w.doc(
+        "///",
+        "Writes the gradient dh/dx of the tracked output into `g`.",
+    );
+    let mut body = w.nested();
+    if let ExprKind::State(k) = model.output.expr.kind {
+        body.line(&format!("*g = [0.0; {n}];"));
+        body.line(&format!("g[{k}] = 1.0;"));
     } else {
         let p = compile_with_gradient(&Math::STD, model, &[&model.output.expr], n);
         let mut targets = vec![String::new()];
         targets.extend((0..n).map(|j| format!("g[{j}]")));
-        let body = straight_line(&p, model, &targets, &mut helpers);
-        let _ = writeln!(out, "        {ALLOW}");
-        body
-    };
-    let sig = format!(
-        "        pub fn output_gradient(&self, {}: &[f64; {n}], {}: &[f64; {md}], g: &mut [f64; {n}]) {{",
-        used(&body, "x"),
-        used(&body, "w"),
-    );
-    out.push_str(&super::fn_signature(&sig, 8));
-    out.push_str(&body);
-    out.push_str("        }\n");
-    (out, helpers)
+        straight_line(&p, model, &targets, &mut helpers, &mut body);
+        w.line(ALLOW);
+    }
+    let arg = |v| arg_name(body.text(), v);
+    w.function(&gradient_sig(n, md, [&arg("x"), &arg("w"), "g"]), body);
+    helpers
 }
 
 /// The same two methods for the linear form x' = A x + b u, y = c x (as the in-process
 /// `LinearPlant` computes them).
-pub fn linear(model: &Model) -> String {
+pub(crate) fn emit_linear(w: &mut Writer, model: &Model) {
     let n = model.states.len();
     let md = model.disturbances.len();
-    format!(
-        "        /// Writes f(x, u, w) into `dx`, df/dx = A (row-major) into `jx` and df/du = b into `ju`.
-{sig}            self.derivatives(x, u, w, dx);
-            for (chunk, row) in jx.chunks_exact_mut({n}).zip(&self.a) {{
-                chunk.copy_from_slice(row);
-            }}
-            ju.copy_from_slice(&self.b);
-        }}
-
-        /// Writes the gradient dh/dx = c of the tracked output into `g`.
-{sig2}            g.copy_from_slice(&self.c);
-        }}
-",
-        sig = super::fn_signature(
-            &format!(
-                "        pub fn jacobian(&self, x: &[f64; {n}], u: f64, w: &[f64; {md}], dx: &mut [f64; {n}], jx: &mut [f64; {}], ju: &mut [f64; {n}]) {{",
-                n * n
-            ),
-            8
-        ),
-        sig2 = super::fn_signature(
-            &format!(
-                "        pub fn output_gradient(&self, _x: &[f64; {n}], _w: &[f64; {md}], g: &mut [f64; {n}]) {{"
-            ),
-            8
-        ),
-    )
+    w.doc(
+        "///",
+        "Writes f(x, u, w) into `dx`, df/dx = A (row-major) into `jx` and df/du = b into `ju`.",
+    );
+    w.open_fn(&jacobian_sig(n, md, ["x", "u", "w", "dx", "jx", "ju"]));
+    w.line("self.derivatives(x, u, w, dx);");
+    w.open(&format!(
+        "for (chunk, row) in jx.chunks_exact_mut({n}).zip(&self.a)"
+    ));
+    w.line("chunk.copy_from_slice(row);");
+    w.close("");
+    w.line("ju.copy_from_slice(&self.b);");
+    w.close("");
+    w.blank();
+    w.doc(
+        "///",
+        "Writes the gradient dh/dx = c of the tracked output into `g`.",
+    );
+    w.open_fn(&gradient_sig(n, md, ["_x", "_w", "g"]));
+    w.line("g.copy_from_slice(&self.c);");
+    w.close("");
 }
 
 /// The two methods for a model without dynamics (which has nothing to simulate).
-pub fn none(model: &Model) -> String {
+pub(crate) fn emit_none(w: &mut Writer, model: &Model) {
     let n = model.states.len();
     let md = model.disturbances.len();
-    let sig = super::fn_signature(
-        &format!(
-            "        pub fn jacobian(&self, _x: &[f64; {n}], _u: f64, _w: &[f64; {md}], _dx: &mut [f64; {n}], _jx: &mut [f64; {}], _ju: &mut [f64; {n}]) {{}}",
-            n * n
-        ),
-        8,
-    );
-    let sig2 = super::fn_signature(
-        &format!(
-            "        pub fn output_gradient(&self, _x: &[f64; {n}], _w: &[f64; {md}], _g: &mut [f64; {n}]) {{}}"
-        ),
-        8,
-    );
+    w.doc("///", "No dynamics: nothing to write.");
+    let names = ["_x", "_u", "_w", "_dx", "_jx", "_ju"];
+    w.signature(&format!("{} {{}}", jacobian_sig(n, md, names)));
+    w.blank();
+    w.doc("///", "No output gradient.");
+    w.signature(&format!("{} {{}}", gradient_sig(n, md, ["_x", "_w", "_g"])));
+}
+
+/// The signature of `jacobian` (without its body), its arguments named `names`: x, u, w,
+/// dx, jx, ju.
+fn jacobian_sig(n: usize, md: usize, names: [&str; 6]) -> String {
+    let [x, u, w, dx, jx, ju] = names;
     format!(
-        "        /// No dynamics: nothing to write.\n{sig}\n        /// No output gradient.\n{sig2}"
+        "pub fn jacobian(&self, {x}: &[f64; {n}], {u}: f64, {w}: &[f64; {md}], {dx}: &mut [f64; {n}], {jx}: &mut [f64; {}], {ju}: &mut [f64; {n}])",
+        n * n
     )
 }
 
-/// `v`, or `_v` when the body does not use it.
-fn used(body: &str, v: &str) -> String {
-    if super::has_token(body, v) {
-        v.to_string()
-    } else {
-        format!("_{v}")
-    }
+/// The signature of `output_gradient` (without its body), its arguments named `names`: x,
+/// w, g.
+fn gradient_sig(n: usize, md: usize, names: [&str; 3]) -> String {
+    let [x, w, g] = names;
+    format!(
+        "pub fn output_gradient(&self, {x}: &[f64; {n}], {w}: &[f64; {md}], {g}: &mut [f64; {n}])"
+    )
 }
 
 /// The program as `let` statements (only the instructions some result needs) followed by
 /// `target = register;` for every non-empty target, noting the helpers it calls.
-fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut Helpers) -> String {
+fn straight_line(
+    p: &Program,
+    model: &Model,
+    targets: &[String],
+    helpers: &mut Helpers,
+    w: &mut Writer,
+) {
     let ops = p.ops();
     let outputs = p.outputs();
     let (writer, live) = live_instructions(ops, outputs, targets);
@@ -166,10 +161,9 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
             literal(p.initial(r))
         }
     };
-    let mut body = String::new();
     for (op, _) in ops.iter().zip(&live).filter(|(_, live)| **live) {
         let (d, rhs) = rust_rhs(op, &operand, helpers);
-        let _ = writeln!(body, "            let r{d} = {rhs};");
+        w.line(&format!("let r{d} = {rhs};"));
     }
     for (r, t) in outputs.iter().zip(targets) {
         if !t.is_empty() {
@@ -179,10 +173,9 @@ fn straight_line(p: &Program, model: &Model, targets: &[String], helpers: &mut H
                 Some(rest) => format!("-{}", rest.trim_end_matches(')')),
                 None => v,
             };
-            let _ = writeln!(body, "            {t} = {v};");
+            w.line(&format!("{t} = {v};"));
         }
     }
-    body
 }
 
 /// Which instruction writes each register, and which instructions some output with a
@@ -265,14 +258,14 @@ fn literal(v: f64) -> String {
 
 /// The simulator's `Op::Sign`: the derivative of `abs`, with sign(0) = 0.
 pub const SIGN: &str = r#"
-    /// The derivative of `abs` as robc's simulator computes it: -1, 0 or 1 (and NaN stays NaN).
-    fn sign(v: f64) -> f64 {
-        if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            v
-        }
+/// The derivative of `abs` as robc's simulator computes it: -1, 0 or 1 (and NaN stays NaN).
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        v
     }
+}
 "#;
