@@ -203,7 +203,7 @@ pub(crate) fn call(name: &str, args: &[String], indent: usize) -> String {
 }
 
 /// The value of field `field` of a struct literal on a line at indentation `indent`: the
-/// array of `items` after `prefix` (e.g. `vec!`), laid out by [`array`] from the column it
+/// array of `items` after `prefix` (e.g. `vec!`), laid out by [`array()`] from the column it
 /// starts at (followed by the field's comma, which [`struct_lit`] writes).
 pub(crate) fn field_array(indent: usize, field: &str, prefix: &str, items: &[String]) -> String {
     let field_indent = indent + INDENT;
@@ -373,7 +373,7 @@ impl Writer {
         self.line(&format!("pub const {name}: {ty} = {value};"));
     }
 
-    /// `pub const NAME: [ELEM; LEN] = [...];` with its docs, the array laid out by [`array`].
+    /// `pub const NAME: [ELEM; LEN] = [...];` with its docs, the array laid out by [`array()`].
     pub(crate) fn array_const(&mut self, doc: &str, name: &str, elem: &str, items: &[String]) {
         self.doc("///", doc);
         let head = format!("pub const {name}: [{elem}; {}] = ", items.len());
@@ -381,7 +381,7 @@ impl Writer {
     }
 
     /// `head` followed by the array of `items` and `tail` (e.g. `let runs = vec!` ... `;`),
-    /// laid out by [`array`] from where it starts.
+    /// laid out by [`array()`] from where it starts.
     pub(crate) fn array_line(&mut self, head: &str, items: &[String], tail: &str) {
         let laid = array(items, self.column_after(head), self.indent, tail);
         self.line(&format!("{head}{laid}"));
