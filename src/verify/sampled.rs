@@ -34,10 +34,8 @@
 //! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
 //! numbers) through the same computation; failing that, the coefficients of q(w), enclosed
 //! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
-//! divisions widen interval conditions far more than they widen the coefficients); last,
-//! the same test on the coefficients computed in first-order affine forms of the
-//! parameters' deviations (`Affine`), which enclose a coefficient that cancels to first
-//! order about as tightly as it varies. Boxes that none of these settles are bisected; a box centre with spectral radius at least 1 is
+//! divisions widen interval conditions far more than they widen the coefficients). Boxes
+//! that none of these settles are bisected; a box centre with spectral radius at least 1 is
 //! a counterexample. (A single quadratic Lyapunov function per box, Stein's test, was tried
 //! first: it tolerates only perturbations of M as small as its stability margin, and the
 //! paper's lightly damped design needed thousands of boxes.)
@@ -341,147 +339,6 @@ impl<const P: usize> Scalar for Dual<P> {
     }
     fn is_exact_zero(self) -> bool {
         self.v.is_exact_zero() && self.d.iter().all(|d| d.is_exact_zero())
-    }
-}
-
-/// How many parameters an [`Affine`] form tracks: boxes of plants with more uncertain
-/// parameters skip the affine test.
-const AFFINE_PARAMS: usize = 4;
-
-/// A first-order affine form over a box B of Q: the set of values
-/// `c + sum_p l_p e_p + r` with `e_p = (q_p - q0_p) / w_p` in [-1, 1] (q0 the centre of B,
-/// w_p its half-width), every part an enclosure. Products keep the part linear in the e_p
-/// exactly (up to rounding) and move only the products of deviations into `r`, so a
-/// quantity whose value cancels to first order (a coefficient of q(w) that is a small
-/// difference of large terms) is enclosed about as tightly as it varies, where the natural
-/// interval extension and the mean-value form over-estimate it by orders of magnitude.
-/// Parameters beyond the plant's are exact zeros throughout, so the bits do not depend on
-/// how many are tracked.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Affine {
-    c: Interval,
-    l: [Interval; AFFINE_PARAMS],
-    r: Interval,
-}
-
-impl Affine {
-    const ZERO: Affine = Affine {
-        c: Interval::ZERO,
-        l: [Interval::ZERO; AFFINE_PARAMS],
-        r: Interval::ZERO,
-    };
-
-    /// An upper bound of |sum_p l_p e_p| over the box.
-    fn linear_mag(&self) -> f64 {
-        self.l
-            .iter()
-            .fold(Interval::ZERO, |acc, l| acc + Interval::point(l.mag()))
-            .hi
-    }
-
-    /// An enclosure of every value of the form.
-    fn range(&self) -> Interval {
-        let a = self.linear_mag();
-        let linear = if a > 0.0 {
-            Interval::new(-a, a)
-        } else {
-            Interval::ZERO
-        };
-        self.c + linear + self.r
-    }
-}
-
-impl Add for Affine {
-    type Output = Affine;
-    fn add(self, o: Affine) -> Affine {
-        Affine {
-            c: self.c + o.c,
-            l: std::array::from_fn(|p| self.l[p] + o.l[p]),
-            r: self.r + o.r,
-        }
-    }
-}
-
-impl Sub for Affine {
-    type Output = Affine;
-    fn sub(self, o: Affine) -> Affine {
-        Affine {
-            c: self.c - o.c,
-            l: std::array::from_fn(|p| self.l[p] - o.l[p]),
-            r: self.r - o.r,
-        }
-    }
-}
-
-impl Mul for Affine {
-    type Output = Affine;
-    // (cx + ex + rx)(cy + ey + ry) = cx cy + (cx ly + cy lx) e
-    //   + [ex ey + (cx + ex) ry + (cy + ey + ry) rx], the bracket bounded as an interval.
-    #[allow(clippy::suspicious_arithmetic_impl)]
-    fn mul(self, o: Affine) -> Affine {
-        if self.is_exact_zero() || o.is_exact_zero() {
-            return Affine::ZERO;
-        }
-        let (ax, ay) = (self.linear_mag(), o.linear_mag());
-        let quadratic = (Interval::point(ax) * Interval::point(ay)).hi;
-        let mut r = if quadratic > 0.0 {
-            Interval::new(-quadratic, quadratic)
-        } else {
-            Interval::ZERO
-        };
-        if self.r != Interval::ZERO || o.r != Interval::ZERO {
-            let x_affine = Affine {
-                r: Interval::ZERO,
-                ..self
-            };
-            r = r + x_affine.range() * o.r + o.range() * self.r;
-        }
-        Affine {
-            c: self.c * o.c,
-            l: std::array::from_fn(|p| self.c * o.l[p] + o.c * self.l[p]),
-            r,
-        }
-    }
-}
-
-impl Scalar for Affine {
-    fn constant(x: f64) -> Affine {
-        Affine {
-            c: Interval::point(x),
-            ..Affine::ZERO
-        }
-    }
-    fn div_int(self, k: u32) -> Affine {
-        Affine {
-            c: self.c.div_int(k),
-            l: self.l.map(|l| l.div_int(k)),
-            r: self.r.div_int(k),
-        }
-    }
-    // Only the Routh array divides, and the affine test uses q(w)'s coefficients: the
-    // quotient of the ranges is sound, if loose.
-    fn div(self, o: Affine) -> Affine {
-        Affine {
-            r: self.range() / o.range(),
-            ..Affine::ZERO
-        }
-    }
-    fn mag(self) -> f64 {
-        self.range().mag()
-    }
-    fn with_tail(self, value: f64, _: &[f64]) -> Affine {
-        Affine {
-            r: self.r + Interval::new(-value, value),
-            ..self
-        }
-    }
-    fn lower(self) -> f64 {
-        self.range().lower()
-    }
-    fn is_exact_zero(self) -> bool {
-        // Affine's Mul returns ZERO for a ZERO factor and its Add is Interval's, part by
-        // part, which returns the other operand for a ZERO term.
-        self == Affine::ZERO
     }
 }
 
@@ -951,9 +808,7 @@ pub const SAMPLED_WORK: u64 = 100_000_000;
 /// extension; else by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of each
 /// condition, the derivatives enclosed in dual numbers; else by Kharitonov's theorem on the
 /// coefficients of q(w) enclosed the same two ways and intersected (the Routh array's
-/// divisions widen interval conditions far more than they widen the coefficients); else by
-/// Kharitonov's theorem on those coefficients intersected with their affine forms
-/// ([`affine_w_polynomial`]).
+/// divisions widen interval conditions far more than they widen the coefficients).
 fn box_proven(
     plant: &dyn SampledPlant,
     r: usize,
@@ -1041,21 +896,6 @@ fn box_proven(
     if proven {
         return BoxVerdict::Proven;
     }
-    // Last, the coefficients as affine forms in the parameters' deviations: tight where
-    // the coefficients cancel to first order (see [`Affine`]).
-    let affine = affine_w_polynomial(plant, b, (&ac, &bc), &derivs, r, gains, timing, m);
-    let proven = affine.is_some_and(|coefs| {
-        coefs
-            .iter()
-            .zip(&coef_mv)
-            .zip(&natural_w)
-            .map(|((a, mv), nat)| a.intersect(*mv).and_then(|x| x.intersect(*nat)))
-            .collect::<Option<Vec<Interval>>>()
-            .is_some_and(|coefs| kharitonov(&coefs))
-    });
-    if proven {
-        return BoxVerdict::Proven;
-    }
     let split = spread
         .iter()
         .enumerate()
@@ -1066,80 +906,6 @@ fn box_proven(
         })
         .map(|(p, _)| p);
     BoxVerdict::Unproven { split }
-}
-
-/// The coefficients of q(w) over the box `b` computed in [`Affine`] forms, each enclosed by
-/// its form's range. The entries of A~ and b~ enter as their centre values plus the
-/// derivatives at the centre times the deviations, the rest bounded by the mean-value
-/// theorem: f(q) - f(q0) - f'(q0)(q - q0) = (f'(xi) - f'(q0))(q - q0) with xi in the box,
-/// so the remainder lies in sum_p (df/dq_p(B) - df/dq_p(q0)) (B_p - q0_p). None when the box
-/// has more than [`AFFINE_PARAMS`] parameters or an enclosure is not finite.
-#[allow(clippy::too_many_arguments)]
-fn affine_w_polynomial(
-    plant: &dyn SampledPlant,
-    b: &IntervalBox,
-    (ac, bc): (&[Vec<Interval>], &[Interval]),
-    derivs: &[Derivative],
-    r: usize,
-    gains: &[f64],
-    timing: Timing,
-    m: usize,
-) -> Option<Vec<Interval>> {
-    let params = b.0.len();
-    if params > AFFINE_PARAMS || derivs.len() != params {
-        return None;
-    }
-    let centre = IntervalBox::new(b.midpoint().into_iter().map(Interval::point).collect());
-    let at_centre = plant.enclose_derivatives(&centre)?;
-    // |q_p - q0_p| <= w_p: the outward-rounded offsets' magnitudes.
-    let offsets: Vec<Interval> =
-        b.0.iter()
-            .map(|side| *side - Interval::point(side.midpoint()))
-            .collect();
-    let half: Vec<f64> = offsets.iter().map(|o| o.mag()).collect();
-    let form = |value: Interval, slope: &dyn Fn(&Derivative) -> Interval| -> Affine {
-        let mut l = [Interval::ZERO; AFFINE_PARAMS];
-        let mut rest = Interval::ZERO;
-        for p in 0..params {
-            let at_q0 = slope(&at_centre[p]);
-            l[p] = at_q0 * Interval::point(half[p]);
-            rest = rest + (slope(&derivs[p]) - at_q0) * offsets[p];
-        }
-        Affine {
-            c: value,
-            l,
-            r: rest,
-        }
-    };
-    let shaped = |d: &Derivative| {
-        d.0.len() == ac.len()
-            && d.1.len() == bc.len()
-            && d.0.iter().zip(ac).all(|(row, a)| row.len() == a.len())
-    };
-    if !(derivs.iter().all(shaped) && at_centre.iter().all(shaped)) {
-        return None;
-    }
-    let affine_a: Vec<Vec<Affine>> = ac
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            row.iter()
-                .enumerate()
-                .map(|(j, &v)| form(v, &|d: &Derivative| d.0[i][j]))
-                .collect()
-        })
-        .collect();
-    let affine_b: Vec<Affine> = bc
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| form(v, &|d: &Derivative| d.1[i]))
-        .collect();
-    let d = delta(&affine_a, &affine_b, r, gains, timing)?;
-    let coefs: Vec<Interval> = w_polynomial(&d, m).iter().map(Affine::range).collect();
-    coefs
-        .iter()
-        .all(|c| c.lo.is_finite() && c.hi.is_finite())
-        .then_some(coefs)
 }
 
 /// What [`box_proven`] concluded on a box.

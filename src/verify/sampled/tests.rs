@@ -597,7 +597,7 @@ fn the_coefficient_test_proves_in_few_boxes() {
 /// A paced proof that cannot settle a period gives up after [`PACE_AFTER`] boxes instead of
 /// spending its budget, and one that is on its way to a proof is not stopped. The motor's
 /// loop near its stable edge is the first kind (about 0.05 % of Q proven after 2,000 boxes);
-/// at a fifth of the edge it is the second (a few hundred boxes).
+/// at a tenth of the edge it is the second (about 330 boxes).
 #[test]
 fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
     let q = Motor::q_box();
@@ -618,7 +618,7 @@ fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
         "{paced:?}"
     );
     assert!(full_boxes >= opts.max_boxes, "{full_boxes}");
-    let inside = timing(0.2 * edge, 0);
+    let inside = timing(0.1 * edge, 0);
     let unpaced = prove_counted(&Motor, 1, &MOTOR_GAINS, inside, &q, &opts, false);
     assert!(
         matches!(unpaced.0, SampledProof::Proven { .. }),
@@ -738,73 +738,4 @@ fn bisection_follows_the_widest_slope_term() {
     let (proof, boxes) = motor_proof(0.5, 100_000);
     assert!(matches!(proof, SampledProof::Proven { .. }), "{proof:?}");
     assert!(boxes < 6_500, "{boxes} boxes");
-}
-
-/// The affine forms of q(w)'s coefficients contain every q(w) of their box: on random
-/// sub-boxes of the motor's Q, at random periods up to its stable edge and both delays, the
-/// coefficients at random points of the box (each computed on the point) lie inside them.
-#[test]
-fn affine_coefficient_forms_enclose_every_point_of_the_box() {
-    let q = Motor::q_box();
-    let mut rng = crate::sim::core::SplitMix64::new(13);
-    let mut checked = 0;
-    for _ in 0..200 {
-        let sides: Vec<Interval> =
-            q.0.iter()
-                .map(|side| {
-                    let w = side.hi - side.lo;
-                    // Half of the boxes are all of the side, where the forms' remainders are
-                    // largest.
-                    if rng.next_open01() < 0.5 {
-                        return *side;
-                    }
-                    let a = side.lo + w * rng.next_open01();
-                    let b = a + (side.hi - a) * rng.next_open01();
-                    Interval::new(a, b)
-                })
-                .collect();
-        let b = IntervalBox::new(sides);
-        let t = timing(2.0 * rng.next_open01(), (rng.next_open01() < 0.5) as usize);
-        let m = Motor.dim() + t.delay;
-        let centre = IntervalBox::new(b.midpoint().into_iter().map(Interval::point).collect());
-        let (ac, bc) = Motor.enclose(&centre).unwrap();
-        let derivs = Motor.enclose_derivatives(&b).unwrap();
-        let Some(coefs) =
-            affine_w_polynomial(&Motor, &b, (&ac, &bc), &derivs, 1, &MOTOR_GAINS, t, m)
-        else {
-            continue;
-        };
-        // The vertices (where the linear part's error is largest), then random points.
-        let vertices = b.vertices();
-        for k in 0..vertices.len() + 8 {
-            let point: Vec<Interval> = match vertices.get(k) {
-                Some(v) => v.iter().map(|&x| Interval::point(x)).collect(),
-                None => {
-                    b.0.iter()
-                        .map(|s| Interval::point(s.lo + (s.hi - s.lo) * rng.next_open01()))
-                        .collect()
-                }
-            };
-            let (ap, bp) = Motor.enclose(&IntervalBox::new(point)).unwrap();
-            let at_point = w_polynomial(&delta(&ap, &bp, 1, &MOTOR_GAINS, t).unwrap(), m);
-            for (k, (c, v)) in coefs.iter().zip(&at_point).enumerate() {
-                assert!(
-                    c.lo <= v.lo && v.hi <= c.hi,
-                    "coefficient {k}: {v:?} outside {c:?} on {b:?} at h = {}",
-                    t.period
-                );
-            }
-            checked += 1;
-        }
-    }
-    assert!(checked > 1000, "{checked} points checked");
-}
-
-/// The affine test settles boxes the interval and mean-value forms could not: the motor's
-/// loop at half its stable edge is proven in about 1,900 boxes (5,913 without it).
-#[test]
-fn affine_coefficients_prove_in_fewer_boxes() {
-    let (proof, boxes) = motor_proof(0.5, 100_000);
-    assert!(matches!(proof, SampledProof::Proven { .. }), "{proof:?}");
-    assert!(boxes < 2_500, "{boxes} boxes");
 }
