@@ -1,5 +1,6 @@
-//! The benchmark inputs rebuilt in Rust equal `shared/bench/matrices.json`, and robc's
-//! characteristic polynomial and adj(sI - A) b hit the file's exact check values.
+//! The benchmark inputs rebuilt in Rust equal `shared/bench/matrices.json` (vendored as
+//! `tests/data/bench_matrices.json`), and robc's characteristic polynomial and adj(sI - A) b
+//! hit the file's exact check values.
 
 #[path = "../benches/matrices.rs"]
 mod matrices;
@@ -7,33 +8,14 @@ mod matrices;
 use robc::cas::{Poly, Rational, Var, charpoly_and_adj_b};
 use serde_json::Value;
 
-/// The vendored copy (`tests/data/bench_matrices.json`), so the check runs on a fresh
-/// clone without `../shared`; `vendored_copy_is_current` keeps it equal to the shared file
-/// wherever that exists.
+/// The vendored copy of `../shared/bench/matrices.json` (tests read nothing outside the
+/// repository; `scripts/check-vendored.sh` compares the copy with the shared file where it
+/// exists). The tests below rebuild every matrix with the generator of benches/matrices.rs
+/// and check it against this copy, so a stale or edited copy fails them.
 const VENDORED: &str = include_str!("data/bench_matrices.json");
 
 fn json() -> Value {
     serde_json::from_str(VENDORED).expect("tests/data/bench_matrices.json parses")
-}
-
-/// The shared file next to the repository, when this machine has it.
-fn shared() -> Option<String> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/bench/matrices.json");
-    std::fs::read_to_string(path).ok()
-}
-
-#[test]
-fn vendored_copy_is_current() {
-    match shared() {
-        Some(text) => assert_eq!(
-            serde_json::from_str::<Value>(&text).expect("shared matrices.json parses"),
-            json(),
-            "tests/data/bench_matrices.json differs from ../shared/bench/matrices.json: copy it again"
-        ),
-        None => {
-            eprintln!("../shared/bench/matrices.json absent: only the vendored copy is checked")
-        }
-    }
 }
 
 fn terms_poly(v: &Value) -> Poly {
