@@ -163,80 +163,52 @@ impl<'m> Lowering<'m> {
                     None => (P::Lit(v), Kind::Known(v)),
                 }
             }
-            ExprKind::Param(i) => {
-                let id = match self.params.get(*i).copied().flatten() {
-                    Some(id) => id,
+            ExprKind::Param(i) => (P::Var(self.param(*i)), Kind::Param),
+            ExprKind::State(i) => {
+                let slot = match self.states.get(*i).copied().flatten() {
+                    Some(id) => Some(id),
                     None => {
-                        let src = self.bind.params.get(*i).cloned().unwrap_or_default();
-                        let name = model.params.get(*i).map_or("param", |p| p.name.as_str());
-                        let id = self.bind(name, P::Atom(src));
-                        if let Some(slot) = self.params.get_mut(*i) {
-                            *slot = Some(id);
+                        let src = self.bind.states.as_ref().map(|s| s.get(*i).cloned());
+                        let id = self.bind_signal(src.map(Option::unwrap_or_default), || {
+                            &model.states[*i].name
+                        });
+                        if let (Some(id), Some(cached)) = (id, self.states.get_mut(*i)) {
+                            *cached = Some(id);
                         }
                         id
                     }
                 };
-                (P::Var(id), Kind::Param)
-            }
-            ExprKind::State(i) => {
-                let slot = match (self.states.get(*i).copied().flatten(), &self.bind.states) {
-                    (Some(id), _) => Some(id),
-                    (None, Some(src)) => {
-                        let src = src.get(*i).cloned().unwrap_or_default();
-                        let id = self.bind(&model.states[*i].name, P::Atom(src));
-                        self.states[*i] = Some(id);
-                        Some(id)
-                    }
-                    (None, None) => None,
-                };
                 Self::signal(slot)
             }
             ExprKind::Input => {
-                let slot = match (self.input, &self.bind.input) {
-                    (Some(id), _) => Some(id),
-                    (None, Some(src)) => {
-                        let src = src.clone();
-                        let id = self.bind(&model.input.name, P::Atom(src));
-                        self.input = Some(id);
-                        Some(id)
+                let slot = match self.input {
+                    Some(id) => Some(id),
+                    None => {
+                        let src = self.bind.input.clone();
+                        let id = self.bind_signal(src, || &model.input.name);
+                        self.input = id;
+                        id
                     }
-                    (None, None) => None,
                 };
                 Self::signal(slot)
             }
             ExprKind::Disturbance(j) => {
-                let slot = match (
-                    self.disturbances.get(*j).copied().flatten(),
-                    &self.bind.disturbances,
-                ) {
-                    (Some(id), _) => Some(id),
-                    (None, Some(src)) => {
-                        let src = src.get(*j).cloned().unwrap_or_default();
-                        let id = self.bind(&model.disturbances[*j].name, P::Atom(src));
-                        self.disturbances[*j] = Some(id);
-                        Some(id)
+                let slot = match self.disturbances.get(*j).copied().flatten() {
+                    Some(id) => Some(id),
+                    None => {
+                        let src = self.bind.disturbances.as_ref().map(|s| s.get(*j).cloned());
+                        let id = self.bind_signal(src.map(Option::unwrap_or_default), || {
+                            &model.disturbances[*j].name
+                        });
+                        if let (Some(id), Some(cached)) = (id, self.disturbances.get_mut(*j)) {
+                            *cached = Some(id);
+                        }
+                        id
                     }
-                    (None, None) => None,
                 };
                 Self::signal(slot)
             }
-            ExprKind::Let(i) => {
-                if let Some(Some(done)) = self.lets.get(*i) {
-                    return done.clone();
-                }
-                let Some(l) = model.lets.get(*i) else {
-                    return (P::Lit(f64::NAN), Kind::Known(f64::NAN));
-                };
-                let (p, k) = self.lower(&l.expr);
-                // A known let stays an expression of constants (so that folding decisions
-                // downstream see its value); others get a named statement.
-                let done = match (k, &p) {
-                    (Kind::Known(_), _) | (_, P::Var(_)) => (p, k),
-                    _ => (P::Var(self.bind(&l.name, p)), k),
-                };
-                self.lets[*i] = Some(done.clone());
-                done
-            }
+            ExprKind::Let(i) => self.lower_let(*i),
             ExprKind::Neg(a) => {
                 let (p, k) = self.lower(a);
                 let k = match k {
@@ -255,6 +227,51 @@ impl<'m> Lowering<'m> {
                 self.call(*f, vals)
             }
         }
+    }
+
+    /// The variable of parameter `i`, bound on first use.
+    fn param(&mut self, i: usize) -> usize {
+        if let Some(id) = self.params.get(i).copied().flatten() {
+            return id;
+        }
+        let model = self.model;
+        let src = self.bind.params.get(i).cloned().unwrap_or_default();
+        let name = model.params.get(i).map_or("param", |p| p.name.as_str());
+        let id = self.bind(name, P::Atom(src));
+        if let Some(slot) = self.params.get_mut(i) {
+            *slot = Some(id);
+        }
+        id
+    }
+
+    /// A signal (state, input or disturbance) not bound yet: bound to its source `src`
+    /// under its model name, or None when this lowering has no source for it (its value is
+    /// then 0).
+    fn bind_signal<'n>(
+        &mut self,
+        src: Option<String>,
+        name: impl FnOnce() -> &'n str,
+    ) -> Option<usize> {
+        src.map(|src| self.bind(name(), P::Atom(src)))
+    }
+
+    /// Let `i`, lowered once: a known let stays an expression of constants (so that folding
+    /// decisions downstream see its value); others get a named statement.
+    fn lower_let(&mut self, i: usize) -> (P, Kind) {
+        if let Some(Some(done)) = self.lets.get(i) {
+            return done.clone();
+        }
+        let model = self.model;
+        let Some(l) = model.lets.get(i) else {
+            return (P::Lit(f64::NAN), Kind::Known(f64::NAN));
+        };
+        let (p, k) = self.lower(&l.expr);
+        let done = match (k, &p) {
+            (Kind::Known(_), _) | (_, P::Var(_)) => (p, k),
+            _ => (P::Var(self.bind(&l.name, p)), k),
+        };
+        self.lets[i] = Some(done.clone());
+        done
     }
 
     fn call(&mut self, f: Func, vals: Vec<(P, Kind)>) -> (P, Kind) {
