@@ -9,7 +9,7 @@
 //! - `pub mod plant` (needs `std` for the `f64` functions): the model's constants with their
 //!   descriptions, the uncertain parameters, and `Model` with the plant's derivatives
 //!   (nonlinear form when the spec has one, else the linear form) and its output, computing
-//!   exactly what the in-process simulator computes (see [`expr`]);
+//!   exactly what the in-process simulator computes (see `codegen/expr.rs`);
 //! - `pub mod sim` (needs `std`): the simulator's numerical core (`src/sim/core.rs`
 //!   verbatim, in a second file `robc_sim_core.rs` that the module `include!`s, shared by
 //!   every model), every scenario of the spec, and a CSV writer that prints what
@@ -28,8 +28,8 @@
 //! `u = u_op + sum_i f_i I^(r-i+1)[e] + sum_j f_(r+j) (x_j - x_op,j)`.
 #![warn(missing_docs)]
 
-pub mod expr;
-pub mod rust;
+pub(crate) mod expr;
+pub(crate) mod rust;
 
 use crate::diag::Diagnostic;
 use crate::ir::{Model, Spec};
@@ -899,7 +899,7 @@ fn powv(a: f64, b: f64) -> f64 {
 "#;
 
 mod jacobian;
-pub mod scenarios;
+pub(crate) mod scenarios;
 
 #[cfg(test)]
 mod tests;

@@ -23,8 +23,9 @@
 //! stage, [`view`] for the JSON documents, [`Config`] in a `build.rs`. The stage modules
 //! stay public because their results are the pipeline's (A** in [`derive::Derivation`],
 //! the gains in [`synth::Design`], the certificate in [`verify::Certificate`]); what only
-//! robc itself uses (the semantic passes, the output writer, the parameter box) is
-//! crate-private, and the `robc` binary's own modules are hidden.
+//! robc itself uses (the semantic passes, the output writer, the parameter box, the
+//! expression compiler, the number styles, code generation's writers) is crate-private, and
+//! the `robc` binary's own modules are hidden.
 
 // Unit tests may compare with std's maths functions; the library itself is linted without
 // this (clippy.toml: robc computes with `numeric::math`, the same bits on every platform).
@@ -49,14 +50,14 @@ pub mod ir;
 #[doc(hidden)]
 pub mod lsp;
 pub mod numeric;
-pub mod numfmt;
+pub(crate) mod numfmt;
 // Atomic, collision-checked output files: the build API's writer; the collision check is
 // the command line's.
 #[cfg_attr(not(feature = "cli"), allow(dead_code))]
 pub(crate) mod output;
 pub(crate) mod param_box;
 pub mod pipeline;
-pub mod program;
+pub(crate) mod program;
 pub mod report;
 pub(crate) mod sema;
 pub mod sim;

@@ -288,13 +288,9 @@ impl Program {
     pub(crate) fn initial(&self, r: u32) -> f64 {
         self.regs.get(r as usize).copied().unwrap_or(f64::NAN)
     }
-    /// Number of instructions (for tests and benchmarks).
+    /// Number of instructions (for tests).
     pub fn len(&self) -> usize {
         self.ops.len()
-    }
-    /// Whether the program has no instructions (every output a constant or an input).
-    pub fn is_empty(&self) -> bool {
-        self.ops.is_empty()
     }
 }
 
@@ -331,3 +327,6 @@ impl Op {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -7,7 +7,7 @@
 //! the spec has one, else the linear form) with r integrators of e = y - y_r and the static
 //! law `u = sum f_i I^(r-i+1)[e] + f_state (x - x_op)` (method.md section 2). The numerical
 //! work is in [`core`], a self-contained file that code generation emits verbatim; this
-//! module only translates the IR into it ([`crate::program`] compiles the model's expressions).
+//! module only translates the IR into it (`crate::program` compiles the model's expressions).
 //!
 //! Default integrator: Rodas5P, an L-stable Rosenbrock method of order 5 with step-size
 //! control and the exact Jacobian of the compiled model ([`core::Method`] documents all
@@ -114,7 +114,7 @@ pub struct SimOptions {
     /// the integrator exactly at every output sample (`robc simulate --no-dense`).
     pub dense_output: bool,
     /// Rosenbrock methods only: use the plant's exact Jacobian (forward-mode differentiation
-    /// of the compiled model, [`crate::program::compile_with_gradient`]) instead of finite
+    /// of the compiled model, `crate::program::compile_with_gradient`) instead of finite
     /// differences. On by default; the simulators robc generates print the same program, so
     /// `robc simulate` and generated code agree bit for bit. Off, each step needs n + r + 1
     /// more evaluations of the model.

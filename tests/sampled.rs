@@ -210,11 +210,16 @@ fn a_search_that_proves_no_period_says_where_it_stopped() {
     // below the unstable edge by the bisection's 1e-4.
     assert!((h / edge - 0.01).abs() < 1e-5, "{path}: {h} against {edge}");
     let text = robc::report::text(&c);
-    let period = robc::numfmt::estimate(h * 1e3);
+    // The report names that period in ms, to 6 significant digits.
+    let lead = "no period is certified with no delay: even the proof at ";
+    let period: f64 = text
+        .split_once(lead)
+        .and_then(|(_, rest)| rest.split_once(" ms"))
+        .and_then(|(number, _)| number.parse().ok())
+        .unwrap_or_else(|| panic!("no period in the report:\n{text}"));
     assert!(
-        text.contains(&format!(
-            "no period is certified with no delay: even the proof at {period} ms"
-        )) && text.contains("stayed undecided within its budget of boxes"),
-        "{text}"
+        ((period - h * 1e3) / (h * 1e3)).abs() < 1e-5
+            && text.contains("stayed undecided within its budget of boxes"),
+        "{period} ms against {h} s:\n{text}"
     );
 }

@@ -1,6 +1,6 @@
 //! The simulator's plants compiled from the checked model: [`NonlinearPlant`] (the
 //! nonlinear form with its exact Jacobian) and [`LinearPlant`] (A, b, c evaluated), both
-//! running programs of the expression compiler ([`crate::program`]).
+//! running programs of the expression compiler (`crate::program`).
 
 use crate::ir::{Expr, ExprKind, Model};
 use crate::program::{Program, compile, compile_with_gradient, eval_const};
@@ -12,8 +12,8 @@ fn with_params(mut p: Program, params: &[f64]) -> Program {
 }
 
 /// The parameter-independent part of a compiled nonlinear plant: the programs of its exact
-/// Jacobian and output gradient ([`compile_with_gradient`]), compiled once per model and
-/// shared by every run.
+/// Jacobian and output gradient (`crate::program::compile_with_gradient`), compiled once per
+/// model and shared by every run.
 #[derive(Clone, Debug)]
 pub struct Jacobians {
     der_jac: Program,
