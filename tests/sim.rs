@@ -713,34 +713,18 @@ fn limit_check_reports_the_unlimited_peaks() {
     }
 }
 
-/// A plant with states a, b, d, input u, disturbance w, parameter p in [1, 3], constant
-/// c = 0.7 and one let `s`: the right-hand sides `ders`.
-fn abd_plant(name: &str, let_s: &str, ders: &[&str]) -> robc::ir::Model {
-    model(&ModelSrc {
-        name,
-        consts: &[("c", "0.7")],
-        params: &[("p", "1", "3", "2")],
-        states: &[("a", "-"), ("b", "-"), ("d", "-")],
-        input: ("u", "-"),
-        disturbances: &[("w", "-")],
-        output: "a",
-        lets: &[("s", let_s)],
-        ders,
-        linear: None,
-    })
-}
-
-/// A plant using every function and operator the compiler knows, for the exact Jacobian.
+/// A plant using every function and operator the compiler knows, for the exact Jacobian
+/// (tests/data/every_function.rt).
 fn every_function_plant() -> robc::ir::Model {
-    abd_plant(
-        "funcs",
-        "sqrt(a^2 + 1 + w^2)",
-        &[
-            "sin(a) * cos(b) + tan(d / 3) - exp(-a * b) + log(2 + b^2) / s + u * p",
-            "abs(a - 0.3) * atan(b) + tanh(d) * u - atan2(a, 2 + b^2) + (1.5 + d^2)^c",
-            "-a / (1 + d^2) + b^3 * u - 4 * d + w * a^(-2)",
-        ],
-    )
+    let text = include_str!("data/every_function.rt");
+    robc::check(text)
+        .unwrap_or_else(|d| {
+            panic!(
+                "{}",
+                robc::diag::render::plain("every_function.rt", text, &d)
+            )
+        })
+        .model
 }
 
 #[test]

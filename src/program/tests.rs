@@ -51,17 +51,16 @@ fn abd_plant(name: &str, let_s: &str, ders: &[&str]) -> crate::ir::Model {
     )
 }
 
-/// Every function and operator the compiler knows.
+/// Every function and operator the compiler knows (tests/data/every_function.rt).
 fn every_function_plant() -> crate::ir::Model {
-    abd_plant(
-        "funcs",
-        "sqrt(a^2 + 1 + w^2)",
-        &[
-            "sin(a) * cos(b) + tan(d / 3) - exp(-a * b) + log(2 + b^2) / s + u * p",
-            "abs(a - 0.3) * atan(b) + tanh(d) * u - atan2(a, 2 + b^2) + (1.5 + d^2)^c",
-            "-a / (1 + d^2) + b^3 * u - 4 * d + w * a^(-2)",
-        ],
-    )
+    let text = include_str!("../../tests/data/every_function.rt");
+    match crate::check(text) {
+        Ok(spec) => spec.model,
+        Err(d) => panic!(
+            "{}",
+            crate::diag::render::plain("every_function.rt", text, &d)
+        ),
+    }
 }
 
 /// A random expression over a, b, d, u, w, p heavy in sums, differences and products (what
