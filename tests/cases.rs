@@ -424,12 +424,6 @@ const EXEMPT: &[(&str, &str, &str)] = &[
         "a failure of the SVG plot backend (an I/O error or a backend bug), not of a spec",
         "no test",
     ),
-    (
-        "E0505",
-        "the front end refuses every scenario the simulator cannot run first (E0006, E0217, ...); \
-         E0505 guards the simulator called on a hand-built spec",
-        "tests/sim.rs: impossible_scenarios_are_errors_not_panics",
-    ),
 ];
 
 /// The codes named in the `// expect:` lines of every case.
