@@ -846,9 +846,17 @@ pub fn validate(spec: &Spec, scenario: &Scenario) -> Result<(), Diagnostic> {
         if d / p > MAX_CONTROLLER_SAMPLES {
             return bad(format!(
                 "{:.3e} controller samples per run (at most {MAX_CONTROLLER_SAMPLES:e}: a \
-                 period of {p} s over {d} s)",
-                d / p
-            ));
+                 period of {} s over {} s)",
+                d / p,
+                crate::numfmt::estimate(p),
+                crate::numfmt::estimate(d)
+            ))
+            .map_err(|e: Diagnostic| {
+                e.with_help(
+                    "each controller sample restarts the integrator: declare a lower rate \
+                     or a shorter scenario",
+                )
+            });
         }
     }
     let runs: f64 = scenario
