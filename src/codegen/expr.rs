@@ -164,50 +164,16 @@ impl<'m> Lowering<'m> {
                 }
             }
             ExprKind::Param(i) => (P::Var(self.param(*i)), Kind::Param),
-            ExprKind::State(i) => {
-                let slot = match self.states.get(*i).copied().flatten() {
-                    Some(id) => Some(id),
-                    None => {
-                        let src = self.bind.states.as_ref().map(|s| s.get(*i).cloned());
-                        let id = self.bind_signal(src.map(Option::unwrap_or_default), || {
-                            &model.states[*i].name
-                        });
-                        if let (Some(id), Some(cached)) = (id, self.states.get_mut(*i)) {
-                            *cached = Some(id);
-                        }
-                        id
-                    }
-                };
-                Self::signal(slot)
-            }
+            ExprKind::State(i) => Self::signal(self.indexed_signal(false, *i)),
             ExprKind::Input => {
-                let slot = match self.input {
-                    Some(id) => Some(id),
-                    None => {
-                        let src = self.bind.input.clone();
-                        let id = self.bind_signal(src, || &model.input.name);
-                        self.input = id;
-                        id
-                    }
-                };
-                Self::signal(slot)
+                if self.input.is_none()
+                    && let Some(src) = self.bind.input.clone()
+                {
+                    self.input = Some(self.bind(&model.input.name, P::Atom(src)));
+                }
+                Self::signal(self.input)
             }
-            ExprKind::Disturbance(j) => {
-                let slot = match self.disturbances.get(*j).copied().flatten() {
-                    Some(id) => Some(id),
-                    None => {
-                        let src = self.bind.disturbances.as_ref().map(|s| s.get(*j).cloned());
-                        let id = self.bind_signal(src.map(Option::unwrap_or_default), || {
-                            &model.disturbances[*j].name
-                        });
-                        if let (Some(id), Some(cached)) = (id, self.disturbances.get_mut(*j)) {
-                            *cached = Some(id);
-                        }
-                        id
-                    }
-                };
-                Self::signal(slot)
-            }
+            ExprKind::Disturbance(j) => Self::signal(self.indexed_signal(true, *j)),
             ExprKind::Let(i) => self.lower_let(*i),
             ExprKind::Neg(a) => {
                 let (p, k) = self.lower(a);
@@ -244,15 +210,34 @@ impl<'m> Lowering<'m> {
         id
     }
 
-    /// A signal (state, input or disturbance) not bound yet: bound to its source `src`
-    /// under its model name, or None when this lowering has no source for it (its value is
+    /// The variable of state `i` (of disturbance `i` when `disturbance`), bound to its
+    /// source on first use; None when this lowering has no source for it (its value is
     /// then 0).
-    fn bind_signal<'n>(
-        &mut self,
-        src: Option<String>,
-        name: impl FnOnce() -> &'n str,
-    ) -> Option<usize> {
-        src.map(|src| self.bind(name(), P::Atom(src)))
+    fn indexed_signal(&mut self, disturbance: bool, i: usize) -> Option<usize> {
+        let model = self.model;
+        let (cache, sources, decls) = if disturbance {
+            (
+                &self.disturbances,
+                &self.bind.disturbances,
+                &model.disturbances,
+            )
+        } else {
+            (&self.states, &self.bind.states, &model.states)
+        };
+        if let Some(id) = cache.get(i).copied().flatten() {
+            return Some(id);
+        }
+        let src = sources.as_ref()?.get(i).cloned().unwrap_or_default();
+        let id = self.bind(&decls[i].name, P::Atom(src));
+        let cache = if disturbance {
+            &mut self.disturbances
+        } else {
+            &mut self.states
+        };
+        if let Some(slot) = cache.get_mut(i) {
+            *slot = Some(id);
+        }
+        Some(id)
     }
 
     /// Let `i`, lowered once: a known let stays an expression of constants (so that folding
