@@ -55,28 +55,23 @@ pub fn compile_result(source: &str) -> CompileResult {
 /// Runs one scenario of a spec (the first when `scenario` is empty) with the gains of its
 /// design.
 pub fn simulate_result(source: &str, scenario: &str) -> SimulateResult {
-    let mut result = SimulateResult {
-        robc_version: VERSION,
-        ..SimulateResult::default()
-    };
-    let diagnostics = match robc::check(source) {
-        Ok(spec) => simulate_checked(&spec, scenario, None, &mut result),
-        Err(errors) => errors,
-    };
-    result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
-    (result.diagnostics, result.rendered) = schema::diagnostics(FILE_NAME, source, &diagnostics);
-    result
+    simulate_source(source, scenario, None)
 }
 
 /// Runs one scenario with gains the caller gives (integral gains first, then the states), to
 /// try gains other than the design's: the same result as [`simulate_result`] otherwise.
 pub fn simulate_with_gains_result(source: &str, scenario: &str, gains: &[f64]) -> SimulateResult {
+    simulate_source(source, scenario, Some(gains))
+}
+
+/// Checks the source and simulates: the design's gains unless `given`.
+fn simulate_source(source: &str, scenario: &str, given: Option<&[f64]>) -> SimulateResult {
     let mut result = SimulateResult {
         robc_version: VERSION,
         ..SimulateResult::default()
     };
     let diagnostics = match robc::check(source) {
-        Ok(spec) => simulate_checked(&spec, scenario, Some(gains), &mut result),
+        Ok(spec) => simulate_checked(&spec, scenario, given, &mut result),
         Err(errors) => errors,
     };
     result.ok = result.error.is_none() && !diagnostics.iter().any(Diagnostic::is_error);
