@@ -42,24 +42,29 @@ impl Layout {
     /// stays below 2^63. `None` only if one exponent bound alone needs more than 63 bits.
     pub(crate) fn new(vars: Vec<Var>, max: &[u64]) -> Option<Layout> {
         let mut word = Vec::with_capacity(vars.len());
-        let mut stride = Vec::with_capacity(vars.len());
         let mut radix = Vec::with_capacity(vars.len());
         let (mut w, mut size) = (0usize, 1u64);
         for &m in max {
             let r = m.checked_add(1).filter(|&r| r < 1 << 63)?;
             match size.checked_mul(r).filter(|&s| s < 1 << 63) {
-                Some(s) => {
-                    stride.push(size);
-                    size = s;
-                }
+                Some(s) => size = s,
                 None => {
                     w += 1;
-                    stride.push(1);
                     size = r;
                 }
             }
             word.push(w);
             radix.push(r);
+        }
+        // Within a word the first variable is the most significant digit, and keys
+        // compare word by word from the first, so the order of keys is the
+        // lexicographic order of exponent vectors (what `unpack` relies on). Each
+        // stride is below its word's radix product (< 2^63).
+        let mut stride = vec![1u64; radix.len()];
+        for i in (0..radix.len().saturating_sub(1)).rev() {
+            if word[i] == word[i + 1] {
+                stride[i] = stride[i + 1] * radix[i + 1];
+            }
         }
         let recip = radix.iter().map(|&r| u64::MAX / r).collect();
         Some(Layout {
@@ -98,13 +103,13 @@ impl Layout {
     }
 
     /// The exponents of `key` with `shift[i]` added to that of `vars[i]`, into `out`. The
-    /// digits of a word are its remainders by the radices in turn (strides grow in
-    /// variable order within a word).
-    #[inline]
+    /// digits of a word are its remainders by the radices in turn, from its last
+    /// variable (the least significant digit) back.
+    #[inline(always)]
     fn decode(&self, key: &[u64], shift: &[i64], out: &mut [i64]) {
         let mut word = usize::MAX;
         let mut rest = 0u64;
-        for (i, o) in out.iter_mut().enumerate() {
+        for (i, o) in out.iter_mut().enumerate().rev() {
             if self.word[i] != word {
                 word = self.word[i];
                 rest = key[word];
@@ -126,55 +131,95 @@ impl Layout {
 /// Reusable buffers for [`PackedPoly::unpack`].
 #[derive(Default)]
 pub(crate) struct Unpacker {
+    /// Exponent rows, one per term in key order (lexicographic), `nv` per row.
     exps: Vec<i64>,
-    lo: Vec<i64>,
-    hi: Vec<i64>,
-    radix: Vec<u64>,
-    order: Vec<(u64, usize)>,
+    /// Per row, one past its last non-zero exponent (0 for the constant).
+    ends: Vec<usize>,
+    /// The rows in canonical `Mono` order.
+    order: Vec<usize>,
 }
 
-impl Unpacker {
-    /// Sort keys for the exponent rows in `exps` (over the sorted variables) that put
-    /// them in the canonical `Mono` order, into `order` as (key, row); false if they do
-    /// not fit a word. `Mono` compares the sparse `(var, exp)` lists lexicographically,
-    /// so at the first variable where two rows differ, a present exponent compares by
-    /// value, and an absent one (0) is below every present one when nothing follows it
-    /// and above every one otherwise (the other list's next variable is a later one).
-    /// Digit i is 0 for "absent, nothing after", e - lo + 1 for a present e in [lo, hi],
-    /// and hi - lo + 2 for "absent, something after"; the first variable is the most
-    /// significant digit.
-    fn mono_order(&mut self, nv: usize, len: usize) -> bool {
-        self.radix.clear();
-        self.radix
-            .extend((0..nv).map(|i| (self.hi[i] - self.lo[i] + 3) as u64));
-        if self
-            .radix
-            .iter()
-            .try_fold(1u64, |acc, &r| acc.checked_mul(r))
-            .is_none()
-        {
-            return false;
-        }
-        self.order.clear();
-        for t in 0..len {
-            let e = &self.exps[t * nv..(t + 1) * nv];
-            let (mut key, mut mult, mut tail) = (0u64, 1u64, false);
-            for i in (0..nv).rev() {
-                let digit = if e[i] != 0 {
-                    (e[i] - self.lo[i] + 1) as u64
-                } else if tail {
-                    self.radix[i] - 1
-                } else {
-                    0
-                };
-                key += digit * mult;
-                mult *= self.radix[i];
-                tail |= e[i] != 0;
+/// The exponent rows of one [`PackedPoly::unpack`], read while its `order` is written.
+struct Rows<'a> {
+    exps: &'a [i64],
+    ends: &'a [usize],
+    nv: usize,
+}
+
+impl Rows<'_> {
+    /// Appends rows `lo..hi` of `exps` to `order` in the canonical `Mono` order. The rows
+    /// are distinct, sorted lexicographically and equal in variables `0..i`. `Mono`
+    /// compares the sparse `(var, exp)` lists lexicographically, so among such rows the
+    /// one that is zero from variable `i` on (its list is a prefix of the others') comes
+    /// first, then the rows by their exponent of variable `i` with the zero exponents
+    /// last (an absent variable meets a later variable of the other list, which
+    /// compares greater), each group ordered the same way from variable `i + 1`.
+    /// `prefix_done`: that first row, if the range has one, is already in `order`.
+    /// Linear in the rows times the variables: the lexicographic order of the keys
+    /// already does the sorting.
+    fn mono_order(
+        &self,
+        order: &mut Vec<usize>,
+        (lo, hi): (usize, usize),
+        i: usize,
+        prefix_done: bool,
+    ) {
+        let nv = self.nv;
+        if hi - lo == 1 || i == nv {
+            // Distinct rows equal in every variable: one row.
+            for r in lo..hi {
+                if !(prefix_done && self.ends[r] <= i) {
+                    order.push(r);
+                }
             }
-            self.order.push((key, t));
+            return;
         }
-        self.order.sort_unstable();
-        true
+        let col = |r: usize| self.exps[r * nv + i];
+        if i + 1 == nv {
+            // Rows differing only in the last variable: its zero row (the one zero from
+            // i on) first, then the others in order.
+            let zero = (lo..hi).find(|&r| col(r) == 0);
+            if let Some(z) = zero.filter(|_| !prefix_done) {
+                order.push(z);
+            }
+            order.extend((lo..hi).filter(|&r| Some(r) != zero));
+            return;
+        }
+        // The rows lo..hi are sorted by their exponent of variable i: the zero ones are
+        // zs..ze (found by a scan only when negative exponents precede them).
+        let (mut zs, mut ze) = (lo, lo);
+        if col(lo) < 0 {
+            zs = (lo..hi).find(|&r| col(r) >= 0).unwrap_or(hi);
+            ze = zs;
+        }
+        while ze < hi && col(ze) == 0 {
+            ze += 1;
+        }
+        if !prefix_done {
+            // The row that is zero from i on has a zero exponent of i.
+            if let Some(r) = (zs..ze).find(|&r| self.ends[r] <= i) {
+                order.push(r);
+            }
+        }
+        for (a, b) in [(lo, zs), (ze, hi)] {
+            let mut g = a;
+            while g < b {
+                let e = col(g);
+                let mut g2 = g + 1;
+                while g2 < b && col(g2) == e {
+                    g2 += 1;
+                }
+                if g2 - g == 1 {
+                    order.push(g);
+                } else {
+                    self.mono_order(order, (g, g2), i + 1, false);
+                }
+                g = g2;
+            }
+        }
+        if ze > zs {
+            self.mono_order(order, (zs, ze), i + 1, true);
+        }
     }
 }
 
@@ -505,23 +550,25 @@ impl PackedPoly {
         let (w, nv) = (layout.words, layout.vars.len());
         buf.exps.clear();
         buf.exps.resize(self.len * nv, 0);
-        buf.lo.clear();
-        buf.lo.resize(nv, 0);
-        buf.hi.clear();
-        buf.hi.resize(nv, 0);
+        buf.ends.clear();
         for t in 0..self.len {
             let e = &mut buf.exps[t * nv..(t + 1) * nv];
             layout.decode(self.key(t, w), shift, e);
-            for ((lo, hi), &x) in buf.lo.iter_mut().zip(buf.hi.iter_mut()).zip(e.iter()) {
-                *lo = (*lo).min(x);
-                *hi = (*hi).max(x);
-            }
+            buf.ends
+                .push(e.iter().rposition(|&x| x != 0).map_or(0, |p| p + 1));
         }
-        let sorted = buf.mono_order(nv, self.len);
+        buf.order.clear();
+        if self.len > 0 {
+            let rows = Rows {
+                exps: &buf.exps,
+                ends: &buf.ends,
+                nv,
+            };
+            rows.mono_order(&mut buf.order, (0, self.len), 0, false);
+        }
         let mut terms: Vec<(Mono, Rational)> = Vec::with_capacity(self.len);
-        for r in 0..self.len {
-            let t = if sorted { buf.order[r].1 } else { r };
-            let e = &buf.exps[t * nv..(t + 1) * nv];
+        for &t in &buf.order {
+            let e = &buf.exps[t * nv..t * nv + buf.ends[t]];
             let mut m = Mono::new();
             for (i, &x) in e.iter().enumerate() {
                 if x != 0 {
@@ -530,9 +577,6 @@ impl PackedPoly {
                 }
             }
             terms.push((m, coef(Int::read(self.coef(t)))));
-        }
-        if !sorted {
-            terms.sort_unstable_by(|a, b| a.0.cmp(&b.0));
         }
         Poly::from_sorted_terms(terms)
     }

@@ -127,6 +127,43 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    /// Packing and unpacking restore a polynomial exactly, terms in the canonical order:
+    /// the unpacker's ordering of key-ordered rows (absent variables, Laurent exponents
+    /// below and above zero, rows that are prefixes of others) against `Poly`'s sort, in
+    /// one word and across several (radix 2^31 + 1 fits two variables per word).
+    #[test]
+    fn pack_then_unpack_is_the_identity(
+        terms in proptest::collection::vec(
+            (-9i64..=9, proptest::collection::vec((0u32..6, -2i32..=2), 0..6)),
+            1..24,
+        ),
+        wide in any::<bool>(),
+    ) {
+        let p = build(
+            &terms
+                .iter()
+                .map(|(c, m)| (Rational::int(*c), m.clone()))
+                .collect::<Vec<_>>(),
+        );
+        let vars = vars_of([&p]);
+        let nv = vars.len();
+        let (mut lo, mut hi) = (vec![0i64; nv], vec![0i64; nv]);
+        exponent_range(&p, &vars, &mut lo, &mut hi);
+        let max: Vec<u64> = (0..nv)
+            .map(|i| if wide { 1 << 31 } else { (hi[i] - lo[i]) as u64 })
+            .collect();
+        let layout = Layout::new(vars, &max).expect("packs");
+        let packed = PackedPoly::pack(&p, &layout, &lo, |c| Some(Int::of_big(c.numer())))
+            .expect("fits its own layout");
+        let back = packed.unpack(&layout, &lo, &mut Unpacker::default(), |c| {
+            Rational::from_integer(c.to_big())
+        });
+        prop_assert_eq!(back, p);
+    }
+}
+
 #[test]
 fn layouts_spill_into_further_words() {
     let vars: Vec<Var> = (0..70).map(Var).collect();
