@@ -742,8 +742,13 @@ impl Engine {
             }
         }
         let acc = std::mem::take(&mut self.acc);
-        let mut keys = Vec::new();
-        let mut vals = Vec::new();
+        // Counted first, so both vectors are allocated once.
+        let len = acc
+            .chunks(limbs)
+            .filter(|c| c.iter().any(|&l| l != 0))
+            .count();
+        let mut keys = Vec::with_capacity(len);
+        let mut vals = Vec::with_capacity(len * limbs);
         for (i, c) in acc.chunks(limbs).enumerate() {
             if c.iter().any(|&l| l != 0) {
                 keys.push(lo + i as u64);
@@ -785,8 +790,9 @@ impl Engine {
         }
         let mut order: Vec<usize> = (0..t).collect();
         order.sort_unstable_by(|&i, &j| keys[i * w..(i + 1) * w].cmp(&keys[j * w..(j + 1) * w]));
-        let mut out_keys = Vec::new();
-        let mut out_vals: Vec<u64> = Vec::new();
+        // At most one term per product: allocated once.
+        let mut out_keys = Vec::with_capacity(order.len() * w);
+        let mut out_vals: Vec<u64> = Vec::with_capacity(order.len() * limbs);
         let mut run = 0;
         while run < order.len() {
             let first = order[run];
@@ -818,14 +824,16 @@ impl Engine {
             .max()
             .unwrap_or(0);
         let narrow = limbs_for(bits);
-        let coefs = if narrow == limbs {
-            vals
-        } else {
-            // Two's complement truncation keeps the value when it fits the narrow width.
-            vals.chunks(limbs)
-                .flat_map(|c| c[..narrow].iter().copied())
-                .collect()
-        };
+        let mut coefs = vals;
+        if narrow < limbs {
+            // Two's complement truncation keeps the value when it fits the narrow width;
+            // compacted in place (term t's narrow limbs move down from t * limbs to
+            // t * narrow, never over a limb still to be read).
+            for t in 0..len {
+                coefs.copy_within(t * limbs..t * limbs + narrow, t * narrow);
+            }
+            coefs.truncate(len * narrow);
+        }
         PackedPoly {
             len,
             keys,
