@@ -20,8 +20,9 @@
 
 use super::poly::{Mono, Poly, Var};
 use super::rational::Rational;
-use num_bigint::{BigInt, BigUint, Sign};
+use num_bigint::{BigInt, Sign};
 use num_traits::ToPrimitive;
+use smallvec::SmallVec;
 
 /// Where each variable's exponent lives in a packed monomial: variable `vars[i]` is the
 /// digit of radix `radix[i]` at `stride[i]` in word `word[i]`.
@@ -269,6 +270,14 @@ impl Int {
         }
     }
 
+    /// The value as a `BigInt`, moved out when it is one already.
+    pub(crate) fn into_big(self) -> BigInt {
+        match self {
+            Int::Small(n) => BigInt::from(n),
+            Int::Big(b) => b,
+        }
+    }
+
     /// Bit length of the magnitude.
     fn bits(&self) -> u32 {
         match self {
@@ -308,16 +317,13 @@ impl Int {
             [a] => Int::Small(i128::from(*a as i64)),
             [a, b] => Int::Small(i128::from(*a) | (i128::from(*b as i64) << 64)),
             _ => {
-                let mut mag = x.to_vec();
+                // On the stack up to 16 limbs: the one allocation is the BigUint's.
+                let mut mag: SmallVec<[u64; 16]> = SmallVec::from_slice(x);
                 let neg = is_negative(x);
                 if neg {
                     negate(&mut mag);
                 }
-                let digits: Vec<u32> = mag
-                    .iter()
-                    .flat_map(|&l| [l as u32, (l >> 32) as u32])
-                    .collect();
-                let m = BigUint::new(digits);
+                let m = super::gcd::biguint_from_limbs(&mag);
                 let b = BigInt::from_biguint(if neg { Sign::Minus } else { Sign::Plus }, m);
                 // Normalise: a value that fits a word pair is `Small`.
                 match b.to_i128() {
@@ -496,6 +502,21 @@ impl PackedPoly {
         let len = coefs.len();
         let bits = coefs.iter().map(Int::bits).max().unwrap_or(0);
         let limbs = limbs_for(bits);
+        let mut out_coefs = vec![0u64; len * limbs];
+        // A polynomial whose canonical order is already the key order (no variable
+        // absent from some terms before a later one that is present) needs no permutation.
+        if keys.chunks(words.max(1)).is_sorted() {
+            for (t, c) in coefs.iter().enumerate() {
+                c.write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
+            }
+            return PackedPoly {
+                len,
+                keys,
+                coefs: out_coefs,
+                limbs,
+                bits,
+            };
+        }
         let mut order: Vec<usize> = (0..len).collect();
         if words == 1 {
             order.sort_unstable_by_key(|&i| keys[i]);
@@ -505,7 +526,6 @@ impl PackedPoly {
             });
         }
         let mut out_keys = Vec::with_capacity(len * words);
-        let mut out_coefs = vec![0u64; len * limbs];
         for (t, &i) in order.iter().enumerate() {
             out_keys.extend_from_slice(&keys[i * words..(i + 1) * words]);
             coefs[i].write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
@@ -963,8 +983,8 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
         match (&c, &l) {
             (Int::Small(n), Int::Small(1)) => Rational::Small(*n, 1),
             (Int::Small(n), Int::Small(d)) => Rational::from_i128(*n, *d),
-            _ if matches!(l, Int::Small(1)) => Rational::from_integer(c.to_big()),
-            _ => Rational::from_big(num_rational::BigRational::new(c.to_big(), l.to_big())),
+            _ if matches!(l, Int::Small(1)) => Rational::from_integer(c.into_big()),
+            _ => Rational::from_big(num_rational::BigRational::new(c.into_big(), l.to_big())),
         }
     }))
 }

@@ -507,9 +507,9 @@ impl<'a> PowerDivisor<'a> {
             (Int::Small(n), Some(1)) => Rational::Small(n, 1),
             // Word-sized: one i128 gcd.
             (Int::Small(n), Some(sd)) => Rational::from_i128(n, sd),
-            (c, _) if self.big_d.is_one() => Rational::from_integer(c.to_big()),
+            (c, _) if self.big_d.is_one() => Rational::from_integer(c.into_big()),
             (c, _) => {
-                let ci = c.to_big();
+                let ci = c.into_big();
                 let one = BigInt::one();
                 let d = self.d_pows.get(1).unwrap_or(&one);
                 let ge = if self.e.is_one() {
