@@ -259,7 +259,10 @@ impl Int {
                 Some(p) => Int::Small(p),
                 None => Int::Big(BigInt::from(*a) * b),
             },
-            _ => Int::Big(self.to_big() * s.to_big()),
+            // A word times a big one: one scalar product, no clone of either.
+            (Int::Small(a), Int::Big(b)) => Int::Big(b * *a),
+            (Int::Big(a), Int::Small(b)) => Int::Big(a * *b),
+            (Int::Big(a), Int::Big(b)) => Int::Big(a * b),
         }
     }
 
@@ -999,6 +1002,15 @@ pub(crate) fn scale_to_int(c: &Rational, s: &Int) -> Int {
     match (c, s) {
         (Rational::Small(n, 1), _) => Int::Small(*n).scaled(s),
         (Rational::Small(n, d), Int::Small(s)) => Int::Small(*n).scaled(&Int::Small(s / d)),
+        (Rational::Small(n, d), Int::Big(s)) => {
+            // n (s / d): d divides s, so one word division of s's limbs, then the
+            // scalar product (instead of the big product n s and a big division).
+            let mut q: SmallVec<[u64; 16]> = s.magnitude().iter_u64_digits().collect();
+            // d > 0 (a reduced denominator).
+            super::gcd::div_rem_limbs(&mut q, d.unsigned_abs());
+            let q = BigInt::from_biguint(s.sign(), super::gcd::biguint_from_limbs(&q));
+            Int::of_big(q * *n)
+        }
         _ => Int::of_big(super::gcd::div_big(&(c.numer() * s.to_big()), &c.denom())),
     }
 }

@@ -164,6 +164,26 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+    /// Scaling a coefficient by a multiple of its denominator, every combination of word
+    /// and big operands, against the product in `BigRational`s.
+    #[test]
+    fn scaling_to_integers_matches_big_rationals(
+        n in any::<i64>(),
+        wide_n in any::<bool>(),
+        d in 1u64..=u64::MAX,
+        m in boundary_coef(),
+    ) {
+        let n = if wide_n { BigInt::from(n) << 70 } else { BigInt::from(n) };
+        let c = Rational::from_big(num_rational::BigRational::new(n, BigInt::from(d)));
+        // s: the denominator times a factor at and across the word boundaries.
+        let s = c.denom() * m.numer();
+        let want = (c.to_big() * num_rational::BigRational::from_integer(s.clone())).to_integer();
+        prop_assert_eq!(scale_to_int(&c, &Int::of_big(s)).to_big(), want);
+    }
+}
+
 #[test]
 fn layouts_spill_into_further_words() {
     let vars: Vec<Var> = (0..70).map(Var).collect();
