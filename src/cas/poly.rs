@@ -288,7 +288,11 @@ impl Poly {
 
     /// `-self`.
     pub fn neg(&self) -> Poly {
-        self.scale(&Rational::int(-1))
+        // Negation keeps the order and every coefficient non-zero; a big coefficient is
+        // negated, not multiplied by -1 and reduced again.
+        Poly {
+            terms: self.terms.iter().map(|(m, k)| (m.clone(), -k)).collect(),
+        }
     }
 
     /// `self * o`.
@@ -603,6 +607,25 @@ mod tests {
                 Poly::sum_of_products(&[(&a, &b), (&b, &a)]),
                 a.mul(&b).scale(&Rational::int(2))
             );
+        }
+
+        /// Negation equals scaling by -1, with big coefficients (beyond i128, where the
+        /// Small form's negation overflows, and big fractions) as well as small ones.
+        #[test]
+        fn negation_is_scaling_by_minus_one(
+            ts in proptest::collection::vec((proptest::num::i64::ANY, 1i64..=7, 0u32..3, -1i32..=2), 0..6),
+        ) {
+            let p = ts.iter().fold(Poly::zero(), |p, &(n, d, wide, e)| {
+                let n = BigInt::from(n) << (70 * wide as usize);
+                let c = match wide {
+                    // i128::MIN itself: its negation does not fit the Small form.
+                    2 => Rational::Small(i128::MIN, 1),
+                    _ => Rational::from_big(num_rational::BigRational::new(n, BigInt::from(d))),
+                };
+                p.add(&Poly::var_pow(Var(0), e).scale(&c))
+            });
+            proptest::prop_assert_eq!(p.neg(), p.scale(&Rational::int(-1)));
+            proptest::prop_assert!(p.add(&p.neg()).is_zero());
         }
     }
 
