@@ -363,8 +363,10 @@ fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt
         }
         rounds += 1;
     }
-    let d = BigInt::from(dw);
-    let mut den = power(&d, k - rounds, d_pows);
+    let mut den = match d_pows.get((k - rounds) as usize) {
+        Some(p) => p.clone(),
+        None => num_traits::pow(BigInt::from(dw), (k - rounds) as usize),
+    };
     if den_w != 1 {
         den *= den_w;
     }

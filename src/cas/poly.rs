@@ -494,7 +494,8 @@ impl<'a> PowerDivisor<'a> {
     pub(crate) fn new(d_pows: &'a [BigInt], k: u32, e: &'a BigInt) -> PowerDivisor<'a> {
         let one = BigInt::one();
         let d = d_pows.get(1).unwrap_or(&one);
-        let big_d = e * power(d, k, d_pows);
+        let dk = power(d, k, d_pows);
+        let big_d = if e.is_one() { dk } else { e * dk };
         let small_d = big_d.to_i128();
         PowerDivisor {
             d_pows,
