@@ -506,36 +506,33 @@ impl PackedPoly {
         let bits = coefs.iter().map(Int::bits).max().unwrap_or(0);
         let limbs = limbs_for(bits);
         let mut out_coefs = vec![0u64; len * limbs];
-        // A polynomial whose canonical order is already the key order (no variable
-        // absent from some terms before a later one that is present) needs no permutation.
-        if keys.chunks(words.max(1)).is_sorted() {
+        // Terms that arrive in key order (the usual case: `Poly`'s canonical order and
+        // the lexicographic key order differ only around absent variables) keep their
+        // keys and need no permutation. `words >= 1` for every layout.
+        let keys = if keys.chunks(words).is_sorted() {
             for (t, c) in coefs.iter().enumerate() {
                 c.write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
             }
-            return PackedPoly {
-                len,
-                keys,
-                coefs: out_coefs,
-                limbs,
-                bits,
-            };
-        }
-        let mut order: Vec<usize> = (0..len).collect();
-        if words == 1 {
-            order.sort_unstable_by_key(|&i| keys[i]);
+            keys
         } else {
-            order.sort_unstable_by(|&i, &j| {
-                keys[i * words..(i + 1) * words].cmp(&keys[j * words..(j + 1) * words])
-            });
-        }
-        let mut out_keys = Vec::with_capacity(len * words);
-        for (t, &i) in order.iter().enumerate() {
-            out_keys.extend_from_slice(&keys[i * words..(i + 1) * words]);
-            coefs[i].write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
-        }
+            let mut order: Vec<usize> = (0..len).collect();
+            if words == 1 {
+                order.sort_unstable_by_key(|&i| keys[i]);
+            } else {
+                order.sort_unstable_by(|&i, &j| {
+                    keys[i * words..(i + 1) * words].cmp(&keys[j * words..(j + 1) * words])
+                });
+            }
+            let mut out_keys = Vec::with_capacity(len * words);
+            for (t, &i) in order.iter().enumerate() {
+                out_keys.extend_from_slice(&keys[i * words..(i + 1) * words]);
+                coefs[i].write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
+            }
+            out_keys
+        };
         PackedPoly {
             len,
-            keys: out_keys,
+            keys,
             coefs: out_coefs,
             limbs,
             bits,
