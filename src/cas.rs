@@ -27,8 +27,9 @@ pub use compiled::{Compiled, UnboundSymbol};
 pub use context::{Atom, CasError, Context, Style, VarKind};
 pub use interval::{DomainError, Interval, IntervalBox};
 pub use matrix::{
-    Budget, Matrix, Measure, Ring, TooLarge, adj_b_with_charpoly, adj_b_with_charpoly_within,
-    charpoly, charpoly_and_adj_b, charpoly_within, det, det_within, unlimited,
+    Budget, Charpoly, Matrix, Measure, Ring, TooLarge, adj_b_with_charpoly,
+    adj_b_with_charpoly_within, charpoly, charpoly_and_adj_b, charpoly_and_adj_b_of_block_within,
+    charpoly_within, det, det_within, unlimited,
 };
 pub use poly::{Mono, Poly, Var};
 pub use rational::Rational;

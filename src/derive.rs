@@ -10,7 +10,7 @@
 use crate::cas::from_ir::{ConstMode, IrEnv};
 use crate::cas::{
     Atom, Budget, CasError, Compiled, Context, DomainError, Interval, IntervalBox, Matrix, Measure,
-    Mono, Poly, Rational, Style, TooLarge, Var, adj_b_with_charpoly_within, charpoly_within,
+    Mono, Poly, Rational, Style, TooLarge, Var, charpoly_and_adj_b_of_block_within,
 };
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use crate::ir;
@@ -1232,11 +1232,10 @@ pub fn build_forms_within(
         bt[r + i] = bi.clone();
     }
     // A~ = [[N, C], [0, A]] with N the nilpotent r x r shift, so det(sI - A~) =
-    // s^r det(sI - A): one Berkowitz on A serves both, and A~ needs only the Krylov part.
-    let open_loop = charpoly_within(&a, budget)?;
-    let mut det_tilde = open_loop.clone();
-    det_tilde.resize(nn + 1, Poly::zero());
-    let adj_b_tilde = adj_b_with_charpoly_within(&at, &bt, &det_tilde, budget)?;
+    // s^r det(sI - A): one Berkowitz on A serves both, over the packing of A~ that the
+    // Krylov part uses.
+    let (det_tilde, adj_b_tilde) = charpoly_and_adj_b_of_block_within(&at, &bt, r, budget)?;
+    let open_loop = det_tilde[..=n].to_vec();
     let mut ass = Matrix::zeros(nn + 1, nn + 1);
     for (i, d) in det_tilde.iter().enumerate() {
         ass.set(i, 0, d.clone());

@@ -13,6 +13,42 @@ use num_traits::One;
 /// `(det(sI - M) coefficients, adj(sI - M) b)` as [`charpoly_and_adj_b`] returns them.
 pub type CharpolyAdj<R> = (Vec<R>, Vec<Vec<R>>);
 
+/// Where [`Ring::charpoly_and_adj_b_in`] takes the characteristic polynomial of M from.
+#[derive(Debug)]
+pub enum Charpoly<'a, R> {
+    /// Berkowitz's algorithm on M.
+    Berkowitz,
+    /// It is known: `[1, c_1, ..., c_n]`.
+    Given(&'a [R]),
+    /// M = [[N, C], [0, A]] with N an r x r strictly upper triangular block (the augmented
+    /// A~ of method.md section 2, N the integrators' shift), so det(sI - M) = s^r
+    /// det(sI - A): Berkowitz runs on A alone. The structure is checked; without it,
+    /// Berkowitz runs on M.
+    Block(usize),
+}
+
+// By hand: the derives would require R: Copy, and only a reference is copied.
+impl<R> Clone for Charpoly<'_, R> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<R> Copy for Charpoly<'_, R> {}
+
+impl<R: Ring> Charpoly<'_, R> {
+    /// The r of a [`Charpoly::Block`] whose structure `m` has (None otherwise).
+    fn block_of(&self, m: &Matrix<R>) -> Option<usize> {
+        let Charpoly::Block(r) = *self else {
+            return None;
+        };
+        let n = m.rows;
+        // Zero below the diagonal of N and under N: column j < r is zero from row j on.
+        let structured = r <= n && (0..r).all(|j| (j..n).all(|i| m.get(i, j).is_zero()));
+        structured.then_some(r)
+    }
+}
+
 /// A budget for the division-free algorithms (issue 18 item 6: a 10 x 10 matrix of
 /// distinct symbols has a characteristic polynomial of 10! terms), in two measures:
 /// - work, in term products: a sum of products `sum x_i y_i` costs
@@ -128,15 +164,15 @@ pub trait Ring: Clone {
         }
         acc
     }
-    /// [`charpoly_and_adj_b`] in this ring, with two shortcuts: a known characteristic
-    /// polynomial `cp` skips Berkowitz, and an empty `b` skips adj(sI - M) b (the second
-    /// result is then empty). Rings with a cheaper route than the generic one
-    /// ([`charpoly_and_adj_b_generic`]) override it. Stops with [`TooLarge`] when the
-    /// work would exceed `budget`.
+    /// [`charpoly_and_adj_b`] in this ring, with shortcuts: a known characteristic
+    /// polynomial or a block structure (`cp`, [`Charpoly`]) skips Berkowitz or shortens
+    /// it, and an empty `b` skips adj(sI - M) b (the second result is then empty). Rings
+    /// with a cheaper route than the generic one ([`charpoly_and_adj_b_generic`]) override
+    /// it. Stops with [`TooLarge`] when the work would exceed `budget`.
     fn charpoly_and_adj_b_in(
         m: &Matrix<Self>,
         b: &[Self],
-        cp: Option<&[Self]>,
+        cp: Charpoly<'_, Self>,
         budget: &mut Budget,
     ) -> Result<CharpolyAdj<Self>, TooLarge> {
         charpoly_and_adj_b_generic(m, b, cp, budget)
@@ -180,7 +216,7 @@ impl Ring for Poly {
     fn charpoly_and_adj_b_in(
         m: &Matrix<Self>,
         b: &[Self],
-        cp: Option<&[Self]>,
+        cp: Charpoly<'_, Self>,
         budget: &mut Budget,
     ) -> Result<CharpolyAdj<Self>, TooLarge> {
         match charpoly_and_adj_b_packed(m, b, cp, budget)? {
@@ -196,7 +232,9 @@ impl Ring for Poly {
 /// c_k(M) = c_k(dM) / d^k and v_k(M, b) = v_k(dM, eb) / (e d^k) (c_k and v_k are
 /// homogeneous of degree k in M and v_k is linear in b: induction on the Krylov
 /// recurrence), so the O(n^4) products run on integers with no gcd and only the results
-/// are divided, once per term. Negative exponents are cleared the same way by monomials:
+/// are divided, once per term. With a block structure ([`Charpoly::Block`]) Berkowitz runs on
+/// the packed trailing block and the Krylov recurrence on the whole M over the same
+/// packing. Negative exponents are cleared the same way by monomials:
 /// with x^lo the lowest power of each variable in M (lo <= 0) and x^lb in b,
 /// M' = x^(-lo) M and b' = x^(-lb) b are polynomials and c_k(M) = x^(k lo) c_k(M'),
 /// v_k = x^(k lo + lb) v_k(M', b'). A known `cp` enters as c_k(M') = d^k x^(-k lo) c_k(M).
@@ -211,7 +249,7 @@ impl Ring for Poly {
 fn charpoly_and_adj_b_packed(
     m: &Matrix<Poly>,
     b: &[Poly],
-    cp: Option<&[Poly]>,
+    cp: Charpoly<'_, Poly>,
     budget: &mut Budget,
 ) -> Result<Option<CharpolyAdj<Poly>>, TooLarge> {
     let before = budget.clone();
@@ -226,10 +264,15 @@ fn charpoly_and_adj_b_packed(
 fn charpoly_and_adj_b_packed_within(
     m: &Matrix<Poly>,
     b: &[Poly],
-    cp: Option<&[Poly]>,
+    cp: Charpoly<'_, Poly>,
     budget: &mut Budget,
 ) -> Result<Option<CharpolyAdj<Poly>>, TooLarge> {
     let n = m.rows;
+    let block = cp.block_of(m).unwrap_or(0);
+    let cp = match cp {
+        Charpoly::Given(cp) => Some(cp),
+        Charpoly::Berkowitz | Charpoly::Block(_) => None,
+    };
     let vars = vars_of(m.data.iter().chain(b).chain(cp.into_iter().flatten()));
     let nv = vars.len();
     let range_of = |ps: &[Poly]| {
@@ -299,7 +342,12 @@ fn charpoly_and_adj_b_packed_within(
             }
             out
         }
-        None => berkowitz_with(&mut ops, n, &m_packed, budget)?,
+        None => {
+            // Of the trailing block, times s^block (zeros after its last coefficient).
+            let mut cp = berkowitz_with(&mut ops, Square::block(&m_packed, n, block), budget)?;
+            cp.resize_with(n + 1, PackedPoly::zero);
+            cp
+        }
     };
     let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
         .take(n + 1)
@@ -563,7 +611,7 @@ pub fn charpoly<R: Ring>(m: &Matrix<R>) -> Vec<R> {
 
 /// [`charpoly`] within `budget`.
 pub fn charpoly_within<R: Ring>(m: &Matrix<R>, budget: &mut Budget) -> Result<Vec<R>, TooLarge> {
-    Ok(R::charpoly_and_adj_b_in(m, &[], None, budget)?.0)
+    Ok(R::charpoly_and_adj_b_in(m, &[], Charpoly::Berkowitz, budget)?.0)
 }
 
 /// The result of a computation run with [`Budget::unlimited`].
@@ -594,23 +642,57 @@ fn dot_with<O: RingOps>(
     ops.dot_within(&pairs, budget)
 }
 
-/// Berkowitz's algorithm on the n x n row-major matrix `m`.
+/// A square block of a row-major matrix: rows and columns `off..off + n` of a matrix with
+/// `stride` columns.
+#[derive(Clone, Copy)]
+struct Square<'a, E> {
+    data: &'a [E],
+    stride: usize,
+    off: usize,
+    n: usize,
+}
+
+impl<'a, E> Square<'a, E> {
+    /// The trailing block of the `size` x `size` row-major `data` without its first `r`
+    /// rows and columns.
+    fn block(data: &'a [E], size: usize, r: usize) -> Square<'a, E> {
+        Square {
+            data,
+            stride: size,
+            off: r,
+            n: size - r,
+        }
+    }
+
+    /// Entry (i, j) of the block.
+    fn at(&self, i: usize, j: usize) -> &'a E {
+        &self.data[(self.off + i) * self.stride + self.off + j]
+    }
+
+    /// The first `k` entries of row `i` of the block.
+    fn row_head(&self, i: usize, k: usize) -> &'a [E] {
+        let start = (self.off + i) * self.stride + self.off;
+        &self.data[start..start + k]
+    }
+}
+
+/// Berkowitz's algorithm on the square block `m`.
 fn berkowitz_with<O: RingOps>(
     ops: &mut O,
-    n: usize,
-    m: &[O::E],
+    m: Square<'_, O::E>,
     budget: &mut Budget,
 ) -> Result<Vec<O::E>, TooLarge> {
+    let n = m.n;
     if n == 0 {
         return Ok(vec![ops.one()]);
     }
     // Leading 1x1 block: s - m00.
-    let mut poly = vec![ops.one(), ops.neg(&m[0])];
+    let mut poly = vec![ops.one(), ops.neg(m.at(0, 0))];
     for k in 1..n {
         // Leading (k+1)x(k+1) block [[A_k, C], [R, a]] with A_k the leading k x k block.
-        let c: Vec<O::E> = (0..k).map(|i| m[i * n + k].clone()).collect();
-        let r: Vec<O::E> = (0..k).map(|j| ops.neg(&m[k * n + j])).collect();
-        let a = ops.neg(&m[k * n + k]);
+        let c: Vec<O::E> = (0..k).map(|i| m.at(i, k).clone()).collect();
+        let r: Vec<O::E> = (0..k).map(|j| ops.neg(m.at(k, j))).collect();
+        let a = ops.neg(m.at(k, k));
         // items = [1, a, R C, R A C, ..., R A^(k-1) C]  (k + 2 entries).
         let mut items = Vec::with_capacity(k + 2);
         items.push(ops.one());
@@ -620,7 +702,7 @@ fn berkowitz_with<O: RingOps>(
             items.push(dot_with(ops, &r, &v, budget)?);
             if i + 1 < k {
                 v = (0..k)
-                    .map(|row| dot_with(ops, &m[row * n..row * n + k], &v, budget))
+                    .map(|row| dot_with(ops, m.row_head(row, k), &v, budget))
                     .collect::<Result<_, _>>()?;
             }
         }
@@ -719,7 +801,7 @@ pub fn charpoly_and_adj_b<R: Ring>(m: &Matrix<R>, b: &[R]) -> CharpolyAdj<R> {
     unlimited(R::charpoly_and_adj_b_in(
         m,
         b,
-        None,
+        Charpoly::Berkowitz,
         &mut Budget::unlimited(),
     ))
 }
@@ -742,7 +824,20 @@ pub fn adj_b_with_charpoly_within<R: Ring>(
     cp: &[R],
     budget: &mut Budget,
 ) -> Result<Vec<Vec<R>>, TooLarge> {
-    Ok(R::charpoly_and_adj_b_in(m, b, Some(cp), budget)?.1)
+    Ok(R::charpoly_and_adj_b_in(m, b, Charpoly::Given(cp), budget)?.1)
+}
+
+/// [`charpoly_and_adj_b`] of M = [[N, C], [0, A]] with N an r x r strictly upper
+/// triangular block ([`Charpoly::Block`]): Berkowitz runs on A alone, and for polynomials
+/// both parts share one packing. Without that structure, the same as
+/// [`charpoly_and_adj_b`]. Within `budget`.
+pub fn charpoly_and_adj_b_of_block_within<R: Ring>(
+    m: &Matrix<R>,
+    b: &[R],
+    r: usize,
+    budget: &mut Budget,
+) -> Result<CharpolyAdj<R>, TooLarge> {
+    R::charpoly_and_adj_b_in(m, b, Charpoly::Block(r), budget)
 }
 
 /// [`Ring::charpoly_and_adj_b_in`] by Berkowitz (unless `cp` is given) and the Krylov
@@ -750,17 +845,21 @@ pub fn adj_b_with_charpoly_within<R: Ring>(
 pub fn charpoly_and_adj_b_generic<R: Ring>(
     m: &Matrix<R>,
     b: &[R],
-    cp: Option<&[R]>,
+    cp: Charpoly<'_, R>,
     budget: &mut Budget,
 ) -> Result<CharpolyAdj<R>, TooLarge> {
+    let r = cp.block_of(m).unwrap_or(0);
     let cp = match cp {
-        Some(cp) => cp.to_vec(),
-        None => berkowitz_with(
-            &mut Plain(std::marker::PhantomData),
-            m.rows,
-            &m.data,
-            budget,
-        )?,
+        Charpoly::Given(cp) => cp.to_vec(),
+        Charpoly::Berkowitz | Charpoly::Block(_) => {
+            let mut cp = berkowitz_with(
+                &mut Plain(std::marker::PhantomData),
+                Square::block(&m.data, m.rows, r),
+                budget,
+            )?;
+            cp.resize(m.rows + 1, R::zero());
+            cp
+        }
     };
     if b.is_empty() {
         return Ok((cp, Vec::new()));

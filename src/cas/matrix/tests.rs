@@ -126,7 +126,7 @@ proptest! {
         ))
     ) {
         let m = Matrix { rows: n, cols: n, data };
-        let direct = charpoly_and_adj_b_generic(&m, &b, None, &mut Budget::unlimited()).unwrap();
+        let direct = charpoly_and_adj_b_generic(&m, &b, Charpoly::Berkowitz, &mut Budget::unlimited()).unwrap();
         prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &direct);
         prop_assert_eq!(&charpoly(&m), &direct.0);
         // A known characteristic polynomial enters the integer recurrence scaled by d^k.
@@ -209,12 +209,91 @@ proptest! {
         let m = Matrix { rows: n, cols: n, data };
         let naive_m = m.map(|p| Naive(p.clone()));
         let naive_b: Vec<Naive> = b.iter().map(|p| Naive(p.clone())).collect();
-        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, None, &mut Budget::unlimited()).unwrap();
+        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, Charpoly::Berkowitz, &mut Budget::unlimited()).unwrap();
         let cp: Vec<Poly> = cp.into_iter().map(|p| p.0).collect();
         let adj: Vec<Vec<Poly>> = adj.into_iter().map(|e| e.into_iter().map(|p| p.0).collect()).collect();
         prop_assert_eq!(&charpoly_and_adj_b(&m, &b), &(cp.clone(), adj.clone()));
         prop_assert_eq!(&adj_b_with_charpoly(&m, &b, &cp), &adj);
     }
+}
+
+/// An augmented matrix [[N, C], [0, A]] of method.md section 2 (N the r x r shift, C with
+/// the output row r - 1) from random entries: `data` fills C and A, `extra` (if any) is put
+/// at (r + 1, 0) below N, which breaks the structure the block route relies on.
+fn augmented(n: usize, r: usize, data: &[Poly], extra: Option<&Poly>) -> Matrix<Poly> {
+    let size = n + r;
+    let mut m = Matrix::zeros(size, size);
+    for i in 0..r.saturating_sub(1) {
+        m.set(i, i + 1, Poly::one());
+    }
+    let mut it = data.iter().cycle();
+    for i in r - 1..size {
+        for j in r..size {
+            m.set(i, j, it.next().cloned().unwrap_or_else(Poly::zero));
+        }
+    }
+    if let Some(x) = extra.filter(|_| size > r + 1) {
+        m.set(r + 1, 0, x.clone());
+    }
+    m
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// The block route (Berkowitz on A alone, det(sI - A~) = s^r det(sI - A), one packing
+    /// for both parts) equals Berkowitz and Krylov on the whole matrix computed term by
+    /// term, and a matrix without the structure falls back to the whole Berkowitz.
+    #[test]
+    fn block_route_matches_the_whole_matrix(
+        (n, r, data, b, extra) in (1usize..=4, 1usize..=3).prop_flat_map(|(n, r)| (
+            Just(n),
+            Just(r),
+            proptest::collection::vec(laurent_poly_strategy(), (n + 1) * n),
+            proptest::collection::vec(laurent_poly_strategy(), n + r),
+            proptest::option::of(laurent_poly_strategy()),
+        ))
+    ) {
+        let m = augmented(n, r, &data, extra.as_ref());
+        let naive_m = m.map(|p| Naive(p.clone()));
+        let naive_b: Vec<Naive> = b.iter().map(|p| Naive(p.clone())).collect();
+        let (cp, adj) = charpoly_and_adj_b_generic(&naive_m, &naive_b, Charpoly::Berkowitz, &mut Budget::unlimited()).unwrap();
+        let cp: Vec<Poly> = cp.into_iter().map(|p| p.0).collect();
+        let adj: Vec<Vec<Poly>> = adj.into_iter().map(|e| e.into_iter().map(|p| p.0).collect()).collect();
+        let block = charpoly_and_adj_b_of_block_within(&m, &b, r, &mut Budget::unlimited()).unwrap();
+        prop_assert_eq!(&block, &(cp.clone(), adj.clone()));
+        // The generic route takes the same shortcut.
+        let generic = charpoly_and_adj_b_generic(&naive_m, &naive_b, Charpoly::Block(r), &mut Budget::unlimited()).unwrap();
+        let generic_cp: Vec<Poly> = generic.0.into_iter().map(|p| p.0).collect();
+        prop_assert_eq!(&generic_cp, &cp);
+        // Without b: the characteristic polynomial alone.
+        let alone = charpoly_and_adj_b_of_block_within(&m, &[], r, &mut Budget::unlimited()).unwrap();
+        prop_assert_eq!(&alone.0, &cp);
+        prop_assert!(alone.1.is_empty());
+    }
+}
+
+/// The structure check of [`Charpoly::Block`]: a non-zero entry on or below N's diagonal,
+/// or under N, makes it run Berkowitz on the whole matrix.
+#[test]
+fn block_structure_is_checked() {
+    let x = Poly::var(Var(0));
+    let m = augmented(2, 2, std::slice::from_ref(&x), None);
+    assert_eq!(Charpoly::<Poly>::Block(2).block_of(&m), Some(2));
+    assert_eq!(Charpoly::<Poly>::Block(5).block_of(&m), None);
+    for (i, j) in [(0, 0), (1, 0), (1, 1), (2, 0), (3, 1)] {
+        let mut broken = m.clone();
+        broken.set(i, j, x.clone());
+        assert_eq!(
+            Charpoly::<Poly>::Block(2).block_of(&broken),
+            None,
+            "({i}, {j})"
+        );
+    }
+    // Above N's diagonal and in C, entries are free.
+    let mut free = m.clone();
+    free.set(0, 1, x.clone());
+    free.set(0, 3, x);
+    assert_eq!(Charpoly::<Poly>::Block(2).block_of(&free), Some(2));
 }
 
 /// A budget stops Berkowitz and the Krylov recurrence before the work or the size passes
