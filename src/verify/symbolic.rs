@@ -86,6 +86,8 @@ struct CompiledConditions<'a> {
     /// Compiled on first need (most proofs finish with the natural extension).
     gradient: std::cell::OnceCell<Option<Compiled>>,
     n_params: usize,
+    /// N: the conditions begin with the coefficients c_1..c_N ([`conditions`]).
+    n_coefficients: usize,
 }
 
 impl CompiledConditions<'_> {
@@ -109,41 +111,63 @@ impl CompiledConditions<'_> {
             .as_ref()
     }
 
-    /// Lower bounds of every condition on the box (mean-value form intersected with the
-    /// natural extension); None on a domain error. Adds the operations spent to `spent`
-    /// (the compiled programs' [`Compiled::cost`]): the gradient of conditions over deeply
-    /// nested functions of q can be far larger than the conditions themselves.
-    fn lower_bounds(&self, q: &IntervalBox, spent: &std::cell::Cell<u64>) -> Option<Vec<f64>> {
+    /// Whether the box is proven: every condition bounded below by a positive number (its
+    /// natural extension, else that intersected with its mean-value form), else Kharitonov's
+    /// theorem on the closed-loop coefficients c_1..c_N (the first N conditions) enclosed the
+    /// same two ways. Lightly damped loops make the Hurwitz determinants small differences of
+    /// large terms, far harder to bound than the coefficients they come from. None on a
+    /// domain error. Adds the operations spent to `spent` (the compiled programs'
+    /// [`Compiled::cost`]): the gradient of conditions over deeply nested functions of q can
+    /// be far larger than the conditions themselves.
+    fn box_proven(&self, q: &IntervalBox, spent: &std::cell::Cell<u64>) -> Option<bool> {
         let charge = |c: &Compiled| spent.set(spent.get().saturating_add(c.cost()));
         charge(&self.values);
         let natural = self.values.eval_interval(&q.0).ok()?;
         if natural.iter().all(|i| i.lo > 0.0) {
-            return Some(natural.iter().map(|i| i.lo).collect());
+            return Some(true);
         }
+        let coefficients_proven = |enclosed: &[Interval]| {
+            let coefs: Vec<Interval> = std::iter::once(Interval::ONE)
+                .chain(enclosed.iter().take(self.n_coefficients).copied())
+                .collect();
+            coefs.len() == self.n_coefficients + 1 && super::kharitonov_hurwitz_rounded(&coefs)
+        };
         let Some(g) = self.gradient() else {
-            return Some(natural.iter().map(|i| i.lo).collect());
+            return Some(coefficients_proven(&natural));
         };
         charge(g);
         charge(&self.values);
         let Ok(grad) = g.eval_interval(&q.0) else {
-            return Some(natural.iter().map(|i| i.lo).collect());
+            return Some(coefficients_proven(&natural));
         };
         let mid = q.midpoint();
         let mid_iv: Vec<Interval> = mid.iter().map(|&x| Interval::point(x)).collect();
         let at_mid = self.values.eval_interval(&mid_iv).ok()?;
-        Some(
-            natural
-                .iter()
-                .enumerate()
-                .map(|(c, nat)| {
-                    let mut mv = at_mid[c];
-                    for p in 0..self.n_params {
-                        mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
-                    }
-                    nat.lo.max(mv.lo)
-                })
-                .collect(),
-        )
+        let mean_value: Vec<Interval> = (0..natural.len())
+            .map(|c| {
+                let mut mv = at_mid[c];
+                for p in 0..self.n_params {
+                    mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
+                }
+                mv
+            })
+            .collect();
+        if natural
+            .iter()
+            .zip(&mean_value)
+            .all(|(nat, mv)| nat.lo.max(mv.lo) > 0.0)
+        {
+            return Some(true);
+        }
+        // Both enclose every coefficient on the box, so their intersection does (an empty
+        // one means neither is trustworthy here: nothing is claimed).
+        let coefs: Option<Vec<Interval>> = natural
+            .iter()
+            .zip(&mean_value)
+            .take(self.n_coefficients)
+            .map(|(nat, mv)| nat.intersect(*mv))
+            .collect();
+        Some(coefs.is_some_and(|c| coefficients_proven(&c)))
     }
 }
 
@@ -204,6 +228,7 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         values,
         gradient: std::cell::OnceCell::new(),
         n_params: d.params.len(),
+        n_coefficients: d.big_n(),
     };
     let plant = DerivedPlant { derivation: d };
     let terms = conds.iter().map(Poly::len).sum();
@@ -222,10 +247,7 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
             if spent.get() > SYMBOLIC_WORK {
                 return None;
             }
-            let proven = cc
-                .lower_bounds(b, &spent)
-                .is_some_and(|lb| lb.iter().all(|&x| x > 0.0));
-            Some(proven)
+            Some(cc.box_proven(b, &spent).unwrap_or(false))
         },
     )
 }

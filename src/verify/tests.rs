@@ -406,3 +406,56 @@ fn the_verification_json_of_a_counterexample_and_an_undecided_proof() {
     want["min_damping_ratio"] = serde_json::Value::Null;
     assert_eq!(to_json(&c), want);
 }
+
+/// A lightly damped loop (min damping ratio about 0.027 on Q, found by a fuzz of random
+/// plants): its Hurwitz determinants are small differences of large terms, whose interval
+/// forms used up the symbolic proof's budget (the design was refused with E0408); the
+/// closed-loop coefficients, enclosed by the same forms, prove it by Kharitonov's theorem.
+/// The verdict is checked against the closed loop's eigenvalues on a grid of Q.
+#[test]
+fn a_lightly_damped_loop_is_proven_by_its_coefficients() {
+    let spec = robc_spec(
+        "model fz {\n uncertain q1 in [2, 3.0]\n uncertain q2 in [2, 4]\n\
+         state x1\n state x2\n state x3\n state x4\n input u\n output x1\n\
+         A = [[-2/q2 + 1.5*sin(q2), 1, 0, 0], [1 + -2/q2, 0, 2*q1*q2, 0], \
+         [1.5*sqrt(q1), 0, 0, 2*sqrt(q2) + -2*q2^2], [3/q2, 0, 2, 1.5]]\n\
+         b = [0, 0, 0, 2 + q1]\n}\ndesign { track x1 order 2 }\n",
+    );
+    let d = crate::derive::derive(&spec).unwrap();
+    // robc's own design for this spec.
+    let f = [
+        722.7499508461991,
+        722.7499508461991,
+        232.4195656999372,
+        30.99877670329869,
+        29.664768035701027,
+        -6.2334020730404145,
+    ];
+    let c = certify(&d, &f);
+    assert!(c.certified, "{}", report(&c));
+    assert!(matches!(c.method, Method::Symbolic), "{}", report(&c));
+    // Independently: nalgebra's eigenvalues of A~(q) + b~(q) f on a 41 x 41 grid.
+    let plant = from_derive::DerivedPlant { derivation: &d };
+    let (mut worst, mut least_damping) = (f64::NEG_INFINITY, f64::INFINITY);
+    for i in 0..=40 {
+        for j in 0..=40 {
+            let q = [2.0 + f64::from(i) / 40.0, 2.0 + 2.0 * f64::from(j) / 40.0];
+            let (a, b) = plant.eval(&q);
+            let n = a.len();
+            let m = nalgebra::DMatrix::from_fn(n, n, |r, s| a[r][s] + b[r] * f[s]);
+            for e in m.complex_eigenvalues().iter() {
+                worst = worst.max(e.re);
+                least_damping = least_damping.min(-e.re / e.norm());
+            }
+        }
+    }
+    assert!(
+        worst < -1.6 && least_damping > 0.02,
+        "{worst} {least_damping}"
+    );
+    assert!(
+        (worst - c.worst_spectral_abscissa).abs() < 1e-6,
+        "{worst} vs {}",
+        report(&c)
+    );
+}
