@@ -299,43 +299,6 @@ pub fn kharitonov_hurwitz(coeffs: &[Interval]) -> bool {
     kharitonov_polynomials(coeffs).is_some_and(|ps| ps.iter().all(|p| routh_hurwitz_exact(p)))
 }
 
-/// Kharitonov's theorem on interval coefficients (highest power first) as
-/// [`kharitonov_hurwitz`], each Kharitonov polynomial tested by the Routh array in
-/// outward-rounded interval arithmetic on its exact f64 coefficients: tight, and far cheaper
-/// than the exact rational test. It proves Hurwitz or nothing (an entry whose enclosure is
-/// not positive leaves the question open).
-pub(crate) fn kharitonov_hurwitz_rounded(coeffs: &[Interval]) -> bool {
-    kharitonov_polynomials(coeffs).is_some_and(|ps| {
-        ps.iter().all(|p| {
-            let p: Vec<Interval> = p.iter().map(|&c| Interval::point(c)).collect();
-            routh_column_interval(&p)
-                .iter()
-                .all(|v| !v.is_nan() && v.lo > 0.0)
-        })
-    })
-}
-
-/// The first column of the Routh array of a polynomial (highest power first), in
-/// outward-rounded interval arithmetic: every entry encloses the exact one.
-fn routh_column_interval(q: &[Interval]) -> Vec<Interval> {
-    let mut r0: Vec<Interval> = q.iter().step_by(2).copied().collect();
-    let mut r1: Vec<Interval> = q.iter().skip(1).step_by(2).copied().collect();
-    let mut col = q.first().copied().into_iter().collect::<Vec<_>>();
-    while let Some(&lead) = r1.first() {
-        col.push(lead);
-        let next: Vec<Interval> = (0..r0.len().saturating_sub(1))
-            .map(|i| {
-                let a = r0.get(i + 1).copied().unwrap_or(Interval::ZERO);
-                let b = r1.get(i + 1).copied().unwrap_or(Interval::ZERO);
-                (lead * a - r0[0] * b) / lead
-            })
-            .collect();
-        r0 = r1;
-        r1 = next;
-    }
-    col
-}
-
 /// The four Kharitonov polynomials of interval coefficients (highest power first): per
 /// power i of s (0 the constant), the lower or upper ends in the patterns lo lo hi hi,
 /// hi hi lo lo, lo hi hi lo, hi lo lo hi, repeating with period 4. None when the theorem

@@ -320,10 +320,16 @@ pub fn cancel_power(c: &BigInt, d: &BigInt, k: u32, d_pows: &[BigInt]) -> (BigIn
 
 /// d^j, from the table `d_pows` (d^0, d^1, ..) when it is long enough.
 pub fn power(d: &BigInt, j: u32, d_pows: &[BigInt]) -> BigInt {
+    power_with(j, d_pows, || d.clone())
+}
+
+/// [`power`] with d built only when the table is too short (a word-sized d then costs no
+/// BigInt on a table hit).
+fn power_with(j: u32, d_pows: &[BigInt], d: impl FnOnce() -> BigInt) -> BigInt {
     d_pows
         .get(j as usize)
         .cloned()
-        .unwrap_or_else(|| num_traits::pow(d.clone(), j as usize))
+        .unwrap_or_else(|| num_traits::pow(d(), j as usize))
 }
 
 /// [`cancel_power`] for a word-sized `d = dw > 1`. g_(i+1) divides g_i (its valuations
@@ -363,10 +369,7 @@ fn cancel_power_word(c: &BigInt, dw: u128, k: u32, d_pows: &[BigInt]) -> (BigInt
         }
         rounds += 1;
     }
-    let mut den = match d_pows.get((k - rounds) as usize) {
-        Some(p) => p.clone(),
-        None => num_traits::pow(BigInt::from(dw), (k - rounds) as usize),
-    };
+    let mut den = power_with(k - rounds, d_pows, || BigInt::from(dw));
     if den_w != 1 {
         den *= den_w;
     }

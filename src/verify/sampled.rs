@@ -892,7 +892,7 @@ fn box_proven(
         .zip(&natural_w)
         .map(|(a, b)| a.intersect(*b))
         .collect::<Option<Vec<Interval>>>()
-        .is_some_and(|coefs| super::kharitonov_hurwitz_rounded(&coefs));
+        .is_some_and(|coefs| kharitonov(&coefs));
     if proven {
         return BoxVerdict::Proven;
     }
@@ -917,6 +917,21 @@ enum BoxVerdict {
     /// q(w) most (None when the mean-value form did not run), the side a bisection should
     /// halve.
     Unproven { split: Option<usize> },
+}
+
+/// Kharitonov's theorem on interval coefficients (highest power first): every polynomial
+/// with coefficients in them is Hurwitz when the four Kharitonov polynomials are, each
+/// tested by the Routh array in outward-rounded interval arithmetic on its exact f64
+/// coefficients (tight, and far cheaper than the exact rational test). It proves Hurwitz
+/// or nothing: an entry whose enclosure is not positive leaves the question open. Also the
+/// continuous symbolic proof's coefficient test.
+pub(super) fn kharitonov(coefs: &[Interval]) -> bool {
+    super::kharitonov_polynomials(coefs).is_some_and(|ps| {
+        ps.iter().all(|p| {
+            let p: Vec<Interval> = p.iter().map(|&c| Interval::point(c)).collect();
+            routh_column(&p).iter().all(|v| v.lower() > 0.0)
+        })
+    })
 }
 
 /// A derivative of A~ and one of b~ along one parameter, over a box.

@@ -130,7 +130,7 @@ impl CompiledConditions<'_> {
             let coefs: Vec<Interval> = std::iter::once(Interval::ONE)
                 .chain(enclosed.iter().take(self.n_coefficients).copied())
                 .collect();
-            coefs.len() == self.n_coefficients + 1 && super::kharitonov_hurwitz_rounded(&coefs)
+            coefs.len() == self.n_coefficients + 1 && super::sampled::kharitonov(&coefs)
         };
         let Some(g) = self.gradient() else {
             return Some(coefficients_proven(&natural));

@@ -473,12 +473,12 @@ proptest::proptest! {
         widths in proptest::collection::vec(0.0f64..0.3, 1..7),
     ) {
         let coefs = widened_polynomial(&roots, &widths);
-        let fast = crate::verify::kharitonov_hurwitz_rounded(&coefs);
+        let fast = kharitonov(&coefs);
         let exact = crate::verify::kharitonov_hurwitz(&coefs);
         proptest::prop_assert!(!fast || exact, "interval test claims {:?}", coefs);
         if roots.iter().all(|r| r.0 < -0.1) {
             let tight = widened_polynomial(&roots, &[1e-6]);
-            proptest::prop_assert!(crate::verify::kharitonov_hurwitz_rounded(&tight), "stable {:?} not proven", tight);
+            proptest::prop_assert!(kharitonov(&tight), "stable {:?} not proven", tight);
         }
     }
 }
@@ -493,17 +493,17 @@ fn kharitonov_rejects_what_is_not_hurwitz_for_every_coefficient() {
             Interval::point(1.0),
         ]
     };
-    assert!(crate::verify::kharitonov_hurwitz_rounded(&p(0.5)));
-    assert!(!crate::verify::kharitonov_hurwitz_rounded(&p(-0.1)));
+    assert!(kharitonov(&p(0.5)));
+    assert!(!kharitonov(&p(-0.1)));
     // s^3 + s^2 + s + [0.5, 1.5]: the Routh condition a1 a2 > a3 fails at the top end.
     let cubic = [1.0, 1.0, 1.0].map(Interval::point);
     let mut c = cubic.to_vec();
     c.push(Interval::new(0.5, 1.5));
-    assert!(!crate::verify::kharitonov_hurwitz_rounded(&c));
+    assert!(!kharitonov(&c));
     c[3] = Interval::new(0.5, 0.99);
-    assert!(crate::verify::kharitonov_hurwitz_rounded(&c));
+    assert!(kharitonov(&c));
     // An enclosure that does not exclude a zero leading coefficient proves nothing.
-    assert!(!crate::verify::kharitonov_hurwitz_rounded(&[
+    assert!(!kharitonov(&[
         Interval::new(-1e-9, 1.0),
         Interval::point(1.0)
     ]));
