@@ -3,7 +3,8 @@
 //! 1 kHz, and a design chosen for the rate when the eps are left to robc.
 
 use robc::verify::sampled::{
-    DerivedSampledPlant, SampledProof, Timing, closed_loop_at, spectral_radius,
+    DerivedSampledPlant, Options, SampledProof, Timing, closed_loop_at, max_certified_period,
+    spectral_radius,
 };
 
 fn source(path: &str) -> String {
@@ -189,11 +190,21 @@ fn a_failed_proof_at_the_edge_still_reports_a_shorter_proven_period() {
 /// When no period is proven, the report says where the search stopped and why: the
 /// shortest period it tried (a hundredth of the screened edge), whose proof stayed
 /// undecided within its box budget. The failing proofs of the search are the ones it
-/// reports: they are recorded, not re-run.
+/// reports: they are recorded, not re-run. two_mass's three parameters with a budget of 20
+/// boxes (at the default budgets its proof at 1 % of the edge holds: see
+/// `the_proof_for_short_periods_certifies_two_mass`).
 #[test]
 fn a_search_that_proves_no_period_says_where_it_stopped() {
     let path = "examples/two_mass.rt";
-    let c = robc::compile(path, &source(path)).unwrap();
+    let mut c = robc::compile(path, &source(path)).unwrap();
+    let plant = DerivedSampledPlant::new(&c.derivation);
+    let opts = Options {
+        max_boxes: 20,
+        ..Options::default()
+    };
+    let q = c.derivation.q_box();
+    c.sampled.search =
+        max_certified_period(&plant, c.derivation.r, &c.design.gains, 0, &q, None, &opts);
     let search = &c.sampled.search;
     assert_eq!(search.certified, None, "{path}");
     let edge = search
@@ -222,4 +233,39 @@ fn a_search_that_proves_no_period_says_where_it_stopped() {
             && text.contains("stayed undecided within its budget of boxes"),
         "{period} ms against {h} s:\n{text}"
     );
+}
+
+/// Three parameters: the Schur conditions' interval forms at short periods are far wider
+/// than the continuous loop's exact coefficients, so two_mass had no certified period at
+/// all. The proof for short periods (the continuous coefficients plus h times the enclosed
+/// h-derivative) proves one; and the loop is stable there on an independent dense grid.
+#[test]
+fn the_proof_for_short_periods_certifies_two_mass() {
+    let path = "examples/two_mass.rt";
+    let c = robc::compile(path, &source(path)).unwrap();
+    let search = &c.sampled.search;
+    let h = search.certified.expect("a proven period");
+    let edge = search.unstable.expect("an unstable period");
+    assert!(h >= 0.009 * edge && h < edge, "{h} against {edge}");
+    let plant = DerivedSampledPlant::new(&c.derivation);
+    let q = c.derivation.q_box();
+    let timing = Timing {
+        period: h,
+        delay: 0,
+    };
+    let steps = 8;
+    for i in 0..=steps {
+        for j in 0..=steps {
+            for k in 0..=steps {
+                let at: Vec<f64> =
+                    q.0.iter()
+                        .zip([i, j, k])
+                        .map(|(side, t)| side.lo + (side.hi - side.lo) * t as f64 / steps as f64)
+                        .collect();
+                let m = closed_loop_at(&plant, c.derivation.r, &c.design.gains, timing, &at);
+                let rho = spectral_radius(&m);
+                assert!(rho < 1.0, "{path}: radius {rho} at {at:?}");
+            }
+        }
+    }
 }

@@ -34,8 +34,12 @@
 //! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
 //! numbers) through the same computation; failing that, the coefficients of q(w), enclosed
 //! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
-//! divisions widen interval conditions far more than they widen the coefficients). Boxes
-//! that none of these settles are bisected; a box centre with spectral radius at least 1 is
+//! divisions widen interval conditions far more than they widen the coefficients). For
+//! short periods without delay (the proof for short periods), those coefficients, scaled
+//! by h^-j, are also enclosed as the continuous loop's exact coefficients plus h times an
+//! enclosure of their h-derivative over [0, h], computed through (M - I) / h without
+//! dividing by h: the cancellation a small coefficient suffers in the interval computation
+//! is then multiplied by h. Boxes that none of these settles are bisected; a box centre with spectral radius at least 1 is
 //! a counterexample. (A single quadratic Lyapunov function per box, Stein's test, was tried
 //! first: it tolerates only perturbations of M as small as its stability margin, and the
 //! paper's lightly damped design needed thousands of boxes.)
@@ -46,10 +50,12 @@
 
 use super::ClosedLoopPlant;
 use super::from_derive::DerivedPlant;
+use super::symbolic::ClosedLoopCoefficients;
 use crate::cas::interval::{Interval, IntervalBox};
 use crate::cas::{Compiled, Poly};
 use crate::derive::Derivation;
 use crate::numeric::math;
+use std::cell::RefCell;
 use std::ops::{Add, Mul, Sub};
 
 /// How the controller runs: its sample period and its computation delay.
@@ -451,6 +457,52 @@ fn taylor_tail(theta: Interval, k: u32) -> Interval {
 /// j theta^(j-1) ||dY||, so the derivative's tail is at most ||dY|| times the tail of
 /// degree k - 1. None when a bound is not finite.
 fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
+    let plan = series_plan(x, dim)?;
+    let y: Vec<T> = x.iter().map(|&v| v * T::constant(plan.scale)).collect();
+    let zero = T::constant(0.0);
+    let h = psi_polynomial(&y, dim, plan.k);
+    let mut tmp = vec![zero; dim * dim];
+    let mut e1 = vec![zero; dim * dim];
+    mat_mul_into(&y, &h, dim, &mut e1);
+    let tail = taylor_tail(plan.theta, plan.k).hi;
+    let below = taylor_tail(plan.theta, plan.k - 1);
+    let dtails: Vec<f64> = plan
+        .dnorms
+        .iter()
+        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(plan.scale) * below).hi)
+        .collect();
+    for v in &mut e1[..(dim - 1) * dim] {
+        *v = v.with_tail(tail, &dtails);
+    }
+    let two = T::constant(2.0);
+    // h is free now: it holds e^Y - I + 2I.
+    let mut plus = h;
+    for _ in 0..plan.s {
+        plus.copy_from_slice(&e1);
+        for i in 0..dim {
+            plus[i * dim + i] = plus[i * dim + i] + two;
+        }
+        mat_mul_into(&e1, &plus, dim, &mut tmp);
+        std::mem::swap(&mut e1, &mut tmp);
+    }
+    Some(e1)
+}
+
+/// The scaling and Taylor degree of a series in the augmented X ([`expm_plan`] on its
+/// infinity norm), with the norms of its derivatives.
+struct SeriesPlan {
+    s: u32,
+    k: u32,
+    /// 2^-s.
+    scale: f64,
+    /// The norm of X / 2^s, enclosed.
+    theta: Interval,
+    /// Per derivative part, the norm of dX.
+    dnorms: Vec<f64>,
+}
+
+/// [`SeriesPlan`] for X (dim x dim); None when a norm is not finite.
+fn series_plan<T: Scalar>(x: &[T], dim: usize) -> Option<SeriesPlan> {
     // part None: the value's row sums; Some(p): those of derivative p.
     let row_sum = |i: usize, part: Option<usize>| {
         x[i * dim..(i + 1) * dim]
@@ -469,44 +521,84 @@ fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
     let (s, k) = expm_plan(norm);
     let scale = math::powi(0.5f64, s as i32);
     let theta = Interval::point(norm) * Interval::point(scale);
-    let tail = taylor_tail(theta, k).hi;
-    let below = taylor_tail(theta, k - 1);
-    let dtails: Vec<f64> = dnorms
-        .iter()
-        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(scale) * below).hi)
-        .collect();
-    let y: Vec<T> = x.iter().map(|&v| v * T::constant(scale)).collect();
+    Some(SeriesPlan {
+        s,
+        k,
+        scale,
+        theta,
+        dnorms,
+    })
+}
+
+/// Horner's form of psi(Y) = I + Y/2! + ... + Y^(k-1)/k! (so that e^Y - I = Y psi(Y) up to
+/// the series' tail): H = I + Y/2 (I + Y/3 (... (I + Y/k))).
+fn psi_polynomial<T: Scalar>(y: &[T], dim: usize, k: u32) -> Vec<T> {
     let zero = T::constant(0.0);
     let one = T::constant(1.0);
-    // H = I + Y/2 (I + Y/3 (... (I + Y/k))), e^Y - I = Y H.
     let mut h: Vec<T> = (0..dim * dim)
         .map(|i| if i % (dim + 1) == 0 { one } else { zero })
         .collect();
     let mut tmp = vec![zero; dim * dim];
     for j in (2..=k).rev() {
-        mat_mul_into(&y, &h, dim, &mut tmp);
+        mat_mul_into(y, &h, dim, &mut tmp);
         for (i, (hv, &v)) in h.iter_mut().zip(&tmp).enumerate() {
             let e = if i % (dim + 1) == 0 { one } else { zero };
             *hv = e + v.div_int(j);
         }
     }
-    let mut e1 = vec![zero; dim * dim];
-    mat_mul_into(&y, &h, dim, &mut e1);
-    for v in &mut e1[..(dim - 1) * dim] {
+    h
+}
+
+/// (e^(Z h) - I) / h for the augmented Z = [[A, b], [0, 0]] (dim x dim) and a period h that
+/// may be an interval containing 0: Z psi(Z h) with psi(X) = sum_j X^j / (j+1)!, computed
+/// without dividing by h. psi(Y) of Y = Z h / 2^s by its Taylor polynomial and a bounded
+/// tail (sum_(j >= k) theta^j / (j+1)! is at most the exponential's tail after degree k - 1;
+/// a derivative's, ||dY|| times the tail after k - 2), then s doublings
+/// psi(2Y) = psi(Y) (I + (e^Y - I) / 2), e^(2Y) - I = (e^Y - I)(e^Y - I + 2I). The blocks
+/// are (Phi - I) / h and Gamma / h: the loop's Delta / h, whose limit as h goes to 0 is the
+/// continuous closed loop. None when a bound is not finite.
+fn expm1_over_h_augmented<T: Scalar>(z: &[T], h: T, dim: usize) -> Option<Vec<T>> {
+    let x: Vec<T> = z.iter().map(|&v| v * h).collect();
+    let plan = series_plan(&x, dim)?;
+    let k = plan.k.max(2);
+    let y: Vec<T> = x.iter().map(|&v| v * T::constant(plan.scale)).collect();
+    let zero = T::constant(0.0);
+    let mut psi = psi_polynomial(&y, dim, k);
+    let tail = taylor_tail(plan.theta, k - 1).hi;
+    let below = taylor_tail(plan.theta, k - 2);
+    let dtails: Vec<f64> = plan
+        .dnorms
+        .iter()
+        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(plan.scale) * below).hi)
+        .collect();
+    // The last row of every power of X is zero: psi's is exact there.
+    for v in &mut psi[..(dim - 1) * dim] {
         *v = v.with_tail(tail, &dtails);
     }
-    let two = T::constant(2.0);
-    // h is free now: it holds e^Y - I + 2I.
-    let mut plus = h;
-    for _ in 0..s {
-        plus.copy_from_slice(&e1);
-        for i in 0..dim {
-            plus[i * dim + i] = plus[i * dim + i] + two;
+    let mut e1 = vec![zero; dim * dim];
+    mat_mul_into(&y, &psi, dim, &mut e1);
+    let (half, two) = (T::constant(0.5), T::constant(2.0));
+    let mut factor = vec![zero; dim * dim];
+    let mut tmp = vec![zero; dim * dim];
+    for _ in 0..plan.s {
+        for (f, &e) in factor.iter_mut().zip(&e1) {
+            *f = e * half;
         }
-        mat_mul_into(&e1, &plus, dim, &mut tmp);
+        for i in 0..dim {
+            factor[i * dim + i] = factor[i * dim + i] + T::constant(1.0);
+        }
+        mat_mul_into(&psi, &factor, dim, &mut tmp);
+        std::mem::swap(&mut psi, &mut tmp);
+        factor.copy_from_slice(&e1);
+        for i in 0..dim {
+            factor[i * dim + i] = factor[i * dim + i] + two;
+        }
+        mat_mul_into(&e1, &factor, dim, &mut tmp);
         std::mem::swap(&mut e1, &mut tmp);
     }
-    Some(e1)
+    let mut out = vec![zero; dim * dim];
+    mat_mul_into(z, &psi, dim, &mut out);
+    Some(out)
 }
 
 /// The augmented X = [[A h, b h], [0, 0]].
@@ -574,6 +666,7 @@ fn loop_minus_identity<T: Scalar>(
     n: usize,
     r: usize,
     delay: usize,
+    over_h: bool,
 ) -> Vec<T> {
     let zero = T::constant(0.0);
     let m = n + r + delay;
@@ -581,15 +674,27 @@ fn loop_minus_identity<T: Scalar>(
     // chain, E[k][k-j] = h^j / j!, and g[k] = h^(k+1) / (k+1)! (0-based).
     let mut e1 = vec![zero; r * r];
     let mut g = vec![zero; r];
+    // Their rows of Delta / h (`over_h`): E[k][k-j] / h = h^(j-1) / j!, g[k] / h = h^k / (k+1)!.
+    let mut e1_row = vec![zero; r * r];
+    let mut g_row = vec![zero; r];
     for k in 0..r {
         let mut term = T::constant(1.0);
+        let mut scaled = T::constant(1.0);
         for j in 0..=k {
             if j > 0 {
                 e1[k * r + (k - j)] = term;
+                e1_row[k * r + (k - j)] = scaled;
+                scaled = scaled * h;
             }
             term = (term * h).div_int(j as u32 + 1);
+            scaled = scaled.div_int(j as u32 + 1);
         }
         g[k] = term;
+        g_row[k] = scaled;
+    }
+    if !over_h {
+        e1_row.copy_from_slice(&e1);
+        g_row.copy_from_slice(&g);
     }
     // F_z[j] multiplies z_j (0-based): the generated law sums GAINS[i] z[r-1-i].
     let fz: Vec<T> = (0..r).map(|j| T::constant(gains[r - 1 - j])).collect();
@@ -620,10 +725,10 @@ fn loop_minus_identity<T: Scalar>(
     }
     for k in 0..r {
         for j in 0..n {
-            out[(n + k) * m + j] = g[k] * c[j];
+            out[(n + k) * m + j] = g_row[k] * c[j];
         }
         for j in 0..r {
-            out[(n + k) * m + n + j] = e1[k * r + j];
+            out[(n + k) * m + n + j] = e1_row[k * r + j];
         }
     }
     if delay == 1 {
@@ -659,6 +764,32 @@ fn delta<T: Scalar>(
         n,
         r,
         timing.delay,
+        false,
+    ))
+}
+
+/// Delta / h for the loop without delay at A, b, c (from A~, b~), for a period h that may
+/// be an interval containing 0 (module docs: the proof for short periods). None with a
+/// delay (the delayed command's row of Delta is not O(h)) or when the discretisation has no
+/// finite enclosure.
+fn delta_over_h<T: Scalar>(
+    a_tilde: &[Vec<T>],
+    b_tilde: &[T],
+    r: usize,
+    gains: &[f64],
+    h: T,
+    delay: usize,
+) -> Option<Vec<T>> {
+    if delay != 0 {
+        return None;
+    }
+    let (a, b, c) = split(a_tilde, b_tilde, r);
+    let n = b.len();
+    let z = augmented(&a, &b, T::constant(1.0), n);
+    let e1 = expm1_over_h_augmented(&z, h, n + 1)?;
+    let (phi1, gamma) = blocks(&e1, n);
+    Some(loop_minus_identity(
+        &phi1, &gamma, &c, h, gains, n, r, 0, true,
     ))
 }
 
@@ -794,6 +925,13 @@ pub trait SampledPlant: ClosedLoopPlant {
     fn box_cost(&self) -> u64 {
         1
     }
+
+    /// The continuous closed loop's coefficients c_1..c_N of det(sI - A~(q) - b~(q) f) for
+    /// gains f, enclosed on the box (tightly: the proof for short periods rests on them).
+    /// None when unavailable (the proof then does without).
+    fn continuous_coefficients(&self, _gains: &[f64], _q: &IntervalBox) -> Option<Vec<Interval>> {
+        None
+    }
 }
 
 /// The enclosure operations one sampled-data proof may spend (the proof at the declared
@@ -893,7 +1031,11 @@ fn box_proven(
         .map(|(a, b)| a.intersect(*b))
         .collect::<Option<Vec<Interval>>>()
         .is_some_and(|coefs| kharitonov(&coefs));
-    if proven {
+    let short_period = || {
+        short_period_coefficients(plant, r, gains, timing, &at, &bt, b, &natural_w, &coef_mv)
+            .is_some_and(|coefs| kharitonov(&coefs))
+    };
+    if proven || short_period() {
         return BoxVerdict::Proven;
     }
     let split = spread
@@ -906,6 +1048,107 @@ fn box_proven(
         })
         .map(|(p, _)| p);
     BoxVerdict::Unproven { split }
+}
+
+/// The coefficients of the proof for short periods (module docs): with v = w / h,
+/// q(w) = h^m Q(v) where Q(v) = sum_k p_k v^(m-k) (1 - h v / 2)^k and p_k are the coefficients of det(lambda I -
+/// Delta / h), so Q is Hurwitz exactly when q is, and Q tends to the continuous loop's
+/// characteristic polynomial as h goes to 0. Each coefficient is enclosed by the mean-value
+/// theorem in the period, Q_j(h) = Q_j(0) + h dQ_j/dh(theta) for some theta in (0, h): Q_j(0)
+/// is the continuous coefficient c_j, exact in q ([`SampledPlant::continuous_coefficients`]),
+/// and dQ_j/dh is enclosed over [0, h] and the box by dual numbers in h through
+/// Delta / h ([`delta_over_h`]), so the interval computation's overestimate is multiplied by
+/// h. Intersected with the enclosures of q(w) / h^j already computed, the coefficients are
+/// tested by Kharitonov's theorem. Without delay only. Highest power first; None with a
+/// delay, without the continuous coefficients or a finite enclosure, or when the enclosures
+/// do not meet.
+#[allow(clippy::too_many_arguments)]
+fn short_period_coefficients(
+    plant: &dyn SampledPlant,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    at: &[Vec<Interval>],
+    bt: &[Interval],
+    b: &IntervalBox,
+    natural_w: &[Interval],
+    coef_mv: &[Interval],
+) -> Option<Vec<Interval>> {
+    if timing.delay != 0 {
+        return None;
+    }
+    let continuous = plant.continuous_coefficients(gains, b)?;
+    let m = bt.len();
+    if continuous.len() != m || natural_w.len() != m + 1 || coef_mv.len() != m + 1 {
+        return None;
+    }
+    let slope = short_period_slopes(at, bt, r, gains, timing)?;
+    let h = Interval::point(timing.period);
+    let mut h_pow = Interval::ONE;
+    let mut coefs = Vec::with_capacity(m + 1);
+    for j in 0..=m {
+        let at_zero = if j == 0 {
+            Interval::ONE
+        } else {
+            continuous[j - 1]
+        };
+        let by_slope = at_zero + h * slope[j];
+        // q_j = h^j Q_j (h > 0).
+        let c = by_slope
+            .intersect(natural_w[j] / h_pow)?
+            .intersect(coef_mv[j] / h_pow)?;
+        coefs.push(c);
+        h_pow = h_pow * h;
+    }
+    Some(coefs)
+}
+
+/// dQ_j / dh enclosed over h in [0, timing.period] and A~, b~ in `at`, `bt`, for
+/// j = 0..m ([`short_period_coefficients`]). None with a delay or without a finite enclosure.
+fn short_period_slopes(
+    at: &[Vec<Interval>],
+    bt: &[Interval],
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+) -> Option<Vec<Interval>> {
+    let lift = |v: Interval| Dual::<1> {
+        v,
+        d: [Interval::ZERO],
+    };
+    let dual_a: Vec<Vec<Dual>> = at
+        .iter()
+        .map(|row| row.iter().map(|&v| lift(v)).collect())
+        .collect();
+    let dual_b: Vec<Dual> = bt.iter().map(|&v| lift(v)).collect();
+    let h = Dual::<1> {
+        v: Interval::new(0.0, timing.period),
+        d: [Interval::ONE],
+    };
+    let m = bt.len();
+    let d = delta_over_h(&dual_a, &dual_b, r, gains, h, timing.delay)?;
+    let p = charpoly(&d, m);
+    // (-h/2)^i for i = 0..m.
+    let minus_half = h * Dual::constant(-0.5);
+    let mut powers = vec![Dual::constant(1.0)];
+    for i in 1..=m {
+        powers.push(powers[i - 1] * minus_half);
+    }
+    // Q_j = sum_(k >= j) p_k binomial(k, k - j) (-h/2)^(k - j); binomials exact in f64.
+    let binomial = |k: usize, i: usize| -> f64 {
+        (0..i).fold(1.0f64, |acc, t| acc * (k - t) as f64 / (t + 1) as f64)
+    };
+    Some(
+        (0..=m)
+            .map(|j| {
+                (j..=m)
+                    .fold(Dual::constant(0.0), |acc, k| {
+                        acc + p[k] * Dual::constant(binomial(k, k - j)) * powers[k - j]
+                    })
+                    .d[0]
+            })
+            .collect(),
+    )
 }
 
 /// What [`box_proven`] concluded on a box.
@@ -1370,7 +1613,18 @@ pub struct DerivedSampledPlant<'a> {
     /// Per parameter p: d A~ / d q_p (row-major, N^2 outputs) then d b~ / d q_p (N), one
     /// after the other.
     derivatives: Option<Compiled>,
+    /// The continuous loop's coefficients for the gains (their bits) last asked for: built
+    /// on first need, None when too large to expand or to evaluate per box.
+    coefficients: CoefficientCache<'a>,
 }
+
+/// [`DerivedSampledPlant`]'s coefficients of the continuous loop, keyed by the gains' bits.
+type CoefficientCache<'a> = RefCell<Option<(Vec<u64>, Option<ClosedLoopCoefficients<'a>>)>>;
+
+/// The continuous loop's coefficients serve the proof for short periods only while one
+/// enclosure of them costs at most this many times a box's other enclosures, so that the
+/// proof's work stays bounded by [`SAMPLED_WORK`] up to that factor.
+const COEFFICIENT_COST_FACTOR: u64 = 4;
 
 impl<'a> DerivedSampledPlant<'a> {
     /// The sampled plant of a derivation (its evaluators, with the derivatives the
@@ -1392,6 +1646,7 @@ impl<'a> DerivedSampledPlant<'a> {
         DerivedSampledPlant {
             plant: DerivedPlant { derivation: d },
             derivatives: Compiled::new(&ctx, &polys, &d.params).ok(),
+            coefficients: RefCell::new(None),
         }
     }
 }
@@ -1434,6 +1689,18 @@ impl SampledPlant for DerivedSampledPlant<'_> {
         let tilde = self.plant.derivation.a_tilde_eval.cost();
         let derivatives = self.derivatives.as_ref().map_or(0, Compiled::cost);
         2 * tilde + derivatives
+    }
+
+    fn continuous_coefficients(&self, gains: &[f64], q: &IntervalBox) -> Option<Vec<Interval>> {
+        let key: Vec<u64> = gains.iter().map(|g| g.to_bits()).collect();
+        let mut cache = self.coefficients.borrow_mut();
+        if cache.as_ref().is_none_or(|(k, _)| *k != key) {
+            let within = COEFFICIENT_COST_FACTOR.saturating_mul(self.box_cost().max(1));
+            let built = ClosedLoopCoefficients::new(self.plant.derivation, gains)
+                .filter(|c| c.cost() <= within);
+            *cache = Some((key, built));
+        }
+        cache.as_ref()?.1.as_ref()?.enclose(q)
     }
 }
 

@@ -12,12 +12,9 @@ use crate::cas::{
 };
 use crate::derive::Derivation;
 
-/// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
-/// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
-/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite; `TooLarge` when
-/// the expansion would pass `budget` (a closed loop of order N in many symbols has
-/// determinants of millions of terms).
-pub fn conditions(
+/// det(sI - A~(q) - b~(q) f) as exact polynomials in q, s^N first (the coefficients 1, c_1,
+/// ..., c_N). None when a gain is not finite; `TooLarge` past `budget`.
+fn closed_loop_charpoly(
     d: &Derivation,
     f: &[f64],
     budget: &mut Budget,
@@ -35,7 +32,21 @@ pub fn conditions(
             m.set(i, j, at.get(i, j).add(&bi.scale(fj)));
         }
     }
-    let cp = match charpoly_within(&m, budget) {
+    Some(charpoly_within(&m, budget))
+}
+
+/// The closed-loop Lienard–Chipart conditions as exact polynomials: the coefficients
+/// c_1..c_N of det(sI - A~ - b~ f) = s^N + c_1 s^(N-1) + ..., then Delta_(N-1),
+/// Delta_(N-3), ... of its Hurwitz matrix. None when a gain is not finite; `TooLarge` when
+/// the expansion would pass `budget` (a closed loop of order N in many symbols has
+/// determinants of millions of terms).
+pub fn conditions(
+    d: &Derivation,
+    f: &[f64],
+    budget: &mut Budget,
+) -> Option<Result<Vec<Poly>, TooLarge>> {
+    let n = d.big_n();
+    let cp = match closed_loop_charpoly(d, f, budget)? {
         Ok(cp) => cp,
         Err(e) => return Some(Err(e)),
     };
@@ -79,9 +90,11 @@ fn conditions_budget() -> Budget {
     )
 }
 
+/// Polynomials in q compiled for bounds on boxes: the first `n_coefficients` are the
+/// closed-loop coefficients c_1..c_N (Kharitonov's theorem applies to them).
 struct CompiledConditions<'a> {
     d: &'a Derivation,
-    conds: &'a [Poly],
+    conds: Vec<Poly>,
     values: Compiled,
     /// Compiled on first need (most proofs finish with the natural extension).
     gradient: std::cell::OnceCell<Option<Compiled>>,
@@ -90,7 +103,19 @@ struct CompiledConditions<'a> {
     n_coefficients: usize,
 }
 
-impl CompiledConditions<'_> {
+impl<'a> CompiledConditions<'a> {
+    fn new(d: &'a Derivation, conds: Vec<Poly>) -> Option<CompiledConditions<'a>> {
+        let values = d.compile(&conds).ok()?;
+        Some(CompiledConditions {
+            d,
+            conds,
+            values,
+            gradient: std::cell::OnceCell::new(),
+            n_params: d.params.len(),
+            n_coefficients: d.big_n(),
+        })
+    }
+
     fn gradient(&self) -> Option<&Compiled> {
         self.gradient
             .get_or_init(|| {
@@ -111,6 +136,44 @@ impl CompiledConditions<'_> {
             .as_ref()
     }
 
+    /// The natural interval extension of every condition on the box.
+    fn natural(&self, q: &IntervalBox, spent: &std::cell::Cell<u64>) -> Option<Vec<Interval>> {
+        charge(spent, &self.values);
+        self.values.eval_interval(&q.0).ok()
+    }
+
+    /// The mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of every condition on the
+    /// box B with centre q0: Ok(None) when the gradient is not available (not compiled, or
+    /// not finite on the box), Err(()) on a domain error at the centre.
+    fn mean_value(
+        &self,
+        q: &IntervalBox,
+        spent: &std::cell::Cell<u64>,
+    ) -> Result<Option<Vec<Interval>>, ()> {
+        let Some(g) = self.gradient() else {
+            return Ok(None);
+        };
+        charge(spent, g);
+        charge(spent, &self.values);
+        let Ok(grad) = g.eval_interval(&q.0) else {
+            return Ok(None);
+        };
+        let mid = q.midpoint();
+        let mid_iv: Vec<Interval> = mid.iter().map(|&x| Interval::point(x)).collect();
+        let at_mid = self.values.eval_interval(&mid_iv).map_err(|_| ())?;
+        Ok(Some(
+            (0..at_mid.len())
+                .map(|c| {
+                    let mut mv = at_mid[c];
+                    for p in 0..self.n_params {
+                        mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
+                    }
+                    mv
+                })
+                .collect(),
+        ))
+    }
+
     /// Whether the box is proven: every condition bounded below by a positive number (its
     /// natural extension, else that intersected with its mean-value form), else Kharitonov's
     /// theorem on the closed-loop coefficients c_1..c_N (the first N conditions) enclosed the
@@ -120,9 +183,7 @@ impl CompiledConditions<'_> {
     /// [`Compiled::cost`]): the gradient of conditions over deeply nested functions of q can
     /// be far larger than the conditions themselves.
     fn box_proven(&self, q: &IntervalBox, spent: &std::cell::Cell<u64>) -> Option<bool> {
-        let charge = |c: &Compiled| spent.set(spent.get().saturating_add(c.cost()));
-        charge(&self.values);
-        let natural = self.values.eval_interval(&q.0).ok()?;
+        let natural = self.natural(q, spent)?;
         if natural.iter().all(|i| i.lo > 0.0) {
             return Some(true);
         }
@@ -132,26 +193,11 @@ impl CompiledConditions<'_> {
                 .collect();
             coefs.len() == self.n_coefficients + 1 && super::sampled::kharitonov(&coefs)
         };
-        let Some(g) = self.gradient() else {
-            return Some(coefficients_proven(&natural));
+        let mean_value = match self.mean_value(q, spent) {
+            Ok(Some(mv)) => mv,
+            Ok(None) => return Some(coefficients_proven(&natural)),
+            Err(()) => return None,
         };
-        charge(g);
-        charge(&self.values);
-        let Ok(grad) = g.eval_interval(&q.0) else {
-            return Some(coefficients_proven(&natural));
-        };
-        let mid = q.midpoint();
-        let mid_iv: Vec<Interval> = mid.iter().map(|&x| Interval::point(x)).collect();
-        let at_mid = self.values.eval_interval(&mid_iv).ok()?;
-        let mean_value: Vec<Interval> = (0..natural.len())
-            .map(|c| {
-                let mut mv = at_mid[c];
-                for p in 0..self.n_params {
-                    mv = mv + grad[c * self.n_params + p] * (q.0[p] - Interval::point(mid[p]));
-                }
-                mv
-            })
-            .collect();
         if natural
             .iter()
             .zip(&mean_value)
@@ -168,6 +214,51 @@ impl CompiledConditions<'_> {
             .map(|(nat, mv)| nat.intersect(*mv))
             .collect();
         Some(coefs.is_some_and(|c| coefficients_proven(&c)))
+    }
+}
+
+/// Adds a compiled program's [`Compiled::cost`] to `spent`.
+fn charge(spent: &std::cell::Cell<u64>, c: &Compiled) {
+    spent.set(spent.get().saturating_add(c.cost()));
+}
+
+/// The continuous closed loop's coefficients c_1..c_N of det(sI - A~(q) - b~(q) f) as exact
+/// polynomials in q, compiled, for enclosures on boxes (the sampled-data proof's limit as
+/// the period goes to 0, method.md section 6a).
+pub struct ClosedLoopCoefficients<'a> {
+    compiled: CompiledConditions<'a>,
+}
+
+impl<'a> ClosedLoopCoefficients<'a> {
+    /// The coefficients for gains f, within the symbolic proof's budget; None when a gain is
+    /// not finite, the expansion is too large or cannot be compiled.
+    pub fn new(d: &'a Derivation, f: &[f64]) -> Option<ClosedLoopCoefficients<'a>> {
+        let cp = closed_loop_charpoly(d, f, &mut conditions_budget())?.ok()?;
+        let compiled = CompiledConditions::new(d, cp[1..].to_vec())?;
+        Some(ClosedLoopCoefficients { compiled })
+    }
+
+    /// The operations of one [`ClosedLoopCoefficients::enclose`] (values, gradient and
+    /// values at the centre).
+    pub fn cost(&self) -> u64 {
+        let gradient = self.compiled.gradient().map_or(0, Compiled::cost);
+        2 * self.compiled.values.cost() + gradient
+    }
+
+    /// c_1..c_N enclosed on the box: the natural extension intersected with the mean-value
+    /// form (when the gradient is finite there). None on a domain error or when the two do
+    /// not meet.
+    pub fn enclose(&self, q: &IntervalBox) -> Option<Vec<Interval>> {
+        let spent = std::cell::Cell::new(0);
+        let natural = self.compiled.natural(q, &spent)?;
+        match self.compiled.mean_value(q, &spent).ok()? {
+            None => Some(natural),
+            Some(mv) => natural
+                .iter()
+                .zip(&mv)
+                .map(|(a, b)| a.intersect(*b))
+                .collect(),
+        }
     }
 }
 
@@ -216,22 +307,14 @@ pub fn prove(d: &Derivation, f: &[f64], q: &IntervalBox, opts: &Options) -> Proo
         }
         Some(Ok(c)) => c,
     };
-    let Ok(values) = d.compile(&conds) else {
+    let terms = conds.iter().map(Poly::len).sum();
+    let Some(cc) = CompiledConditions::new(d, conds) else {
         return Proof::Undecided {
             q: q.midpoint(),
             reason: "the closed-loop conditions could not be compiled".into(),
         };
     };
-    let cc = CompiledConditions {
-        d,
-        conds: &conds,
-        values,
-        gradient: std::cell::OnceCell::new(),
-        n_params: d.params.len(),
-        n_coefficients: d.big_n(),
-    };
     let plant = DerivedPlant { derivation: d };
-    let terms = conds.iter().map(Poly::len).sum();
     let opts = Options {
         max_boxes: box_budget(terms, q, opts.max_boxes),
         ..*opts

@@ -739,3 +739,178 @@ fn bisection_follows_the_widest_slope_term() {
     assert!(matches!(proof, SampledProof::Proven { .. }), "{proof:?}");
     assert!(boxes < 6_500, "{boxes} boxes");
 }
+
+/// Delta / h is Delta divided by h (the F-16 at several C_La, periods and both designs),
+/// and as h goes to 0 its characteristic polynomial is the continuous loop's,
+/// det(sI - A~ - b~ f), computed independently by nalgebra's determinant at several s.
+#[test]
+fn delta_over_h_is_delta_divided_by_h_and_tends_to_the_continuous_loop() {
+    let plant = f16();
+    for gains in [PAPER, AUTO] {
+        for cla in [1.5, 3.5, 6.0] {
+            let (at, bt) = plant.eval(&[cla]);
+            for h in [1e-5, 1e-3, 2e-2] {
+                let full = delta::<f64>(&at, &bt, 1, &gains, timing(h, 0)).unwrap();
+                let over = delta_over_h::<f64>(&at, &bt, 1, &gains, h, 0).unwrap();
+                let scale = full.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (f, o) in full.iter().zip(&over) {
+                    assert!(
+                        (f - o * h).abs() <= 1e-12 * scale,
+                        "{f} against {o} h at h = {h}"
+                    );
+                }
+                assert!(delta_over_h::<f64>(&at, &bt, 1, &gains, h, 1).is_none());
+            }
+            let n = bt.len();
+            let d = delta_over_h::<f64>(&at, &bt, 1, &gains, 1e-10, 0).unwrap();
+            let p = charpoly(&d, n);
+            for s in [-2.0, 0.3, 1.7, 5.0] {
+                let cl = DMatrix::from_fn(n, n, |i, j| {
+                    let e = if i == j { s } else { 0.0 };
+                    e - at[i][j] - bt[i] * gains[j]
+                });
+                let direct = cl.determinant();
+                let horner = p.iter().fold(0.0, |acc, c| acc * s + c);
+                assert!(
+                    (direct - horner).abs() <= 1e-6 * direct.abs().max(1.0),
+                    "at s = {s}: {direct} against {horner}"
+                );
+            }
+        }
+    }
+}
+
+/// examples/two_mass.rt compiled: its derived plant, gains and screened stable edge.
+fn two_mass() -> (crate::Compilation, f64) {
+    let path = "examples/two_mass.rt";
+    let src = std::fs::read_to_string(path).unwrap();
+    let c = crate::compile(path, &src).unwrap();
+    let edge = c.sampled.search.unstable.expect("an unstable period");
+    (c, edge)
+}
+
+/// The enclosure of Q(v)'s coefficients for short periods holds Q at every point tried of
+/// every box tried (two_mass, three parameters, boxes of several sizes at 0.1 %, 1 % and 10 %
+/// of the edge), and at short periods one coefficient (the one whose interval computation
+/// cancels) is far narrower than the interval computation's; the others are as wide as the
+/// coefficients really vary on the box.
+#[test]
+fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
+    let (c, edge) = two_mass();
+    let plant = DerivedSampledPlant::new(&c.derivation);
+    let (r, gains) = (c.derivation.r, &c.design.gains);
+    let q = c.derivation.q_box();
+    let m = plant.dim();
+    let entire = vec![Interval::ENTIRE; m + 1];
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        // SplitMix64.
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut narrower = 0;
+    for fraction in [0.001, 0.01, 0.1] {
+        let h = fraction * edge;
+        let t = timing(h, 0);
+        for size in [1.0, 0.25, 0.05] {
+            // A sub-box of Q of relative size `size` at a random place.
+            let sides: Vec<Interval> =
+                q.0.iter()
+                    .map(|side| {
+                        let w = (side.hi - side.lo) * size;
+                        let lo = side.lo + (side.hi - side.lo - w) * uniform();
+                        Interval::new(lo, lo + w)
+                    })
+                    .collect();
+            let bx = IntervalBox::new(sides.clone());
+            let (at, bt) = plant.enclose(&bx).unwrap();
+            let coefs =
+                short_period_coefficients(&plant, r, gains, t, &at, &bt, &bx, &entire, &entire)
+                    .expect("an enclosure");
+            let natural = w_polynomial(&delta(&at, &bt, r, gains, t).unwrap(), m);
+            for _ in 0..20 {
+                let point: Vec<f64> = sides
+                    .iter()
+                    .map(|s| s.lo + (s.hi - s.lo) * uniform())
+                    .collect();
+                let (af, bf) = plant.eval(&point);
+                let w = w_polynomial(&delta::<f64>(&af, &bf, r, gains, t).unwrap(), m);
+                for (j, (wj, cj)) in w.iter().zip(&coefs).enumerate() {
+                    let value = wj / crate::numeric::math::powi(h, j as i32);
+                    let slack = 1e-9 * value.abs() + 1e-12;
+                    assert!(
+                        cj.lo - slack <= value && value <= cj.hi + slack,
+                        "Q_{j} = {value} outside {cj:?} at {point:?}, h = {h}"
+                    );
+                }
+            }
+            // Where the interval computation cancels (two_mass: the coefficient of v), the
+            // continuous coefficient's exact form is far narrower.
+            if fraction <= 0.01 {
+                let best = (0..=m)
+                    .map(|j| {
+                        let hj = crate::numeric::math::powi(h, j as i32);
+                        (coefs[j].hi - coefs[j].lo) * hj / (natural[j].hi - natural[j].lo)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if best < 0.1 {
+                    narrower += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(
+        narrower, 6,
+        "a coefficient is ten times narrower at every short period"
+    );
+}
+
+/// [`DerivedSampledPlant`] without its continuous coefficients.
+struct WithoutCoefficients<'a>(&'a DerivedSampledPlant<'a>);
+
+impl ClosedLoopPlant for WithoutCoefficients<'_> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn eval(&self, q: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        self.0.eval(q)
+    }
+    fn enclose(&self, q: &IntervalBox) -> Option<(Vec<Vec<Interval>>, Vec<Interval>)> {
+        self.0.enclose(q)
+    }
+}
+
+impl SampledPlant for WithoutCoefficients<'_> {
+    fn enclose_derivative(&self, q: &IntervalBox, p: usize) -> Option<Derivative> {
+        self.0.enclose_derivative(q, p)
+    }
+    fn enclose_derivatives(&self, q: &IntervalBox) -> Option<Vec<Derivative>> {
+        self.0.enclose_derivatives(q)
+    }
+}
+
+/// two_mass's loop at a thousandth of its stable edge: the proof for short periods settles
+/// it in about 60 boxes, where without it the proof needed about 2,800.
+#[test]
+fn the_short_period_proof_settles_two_mass_in_few_boxes() {
+    let (c, edge) = two_mass();
+    let plant = DerivedSampledPlant::new(&c.derivation);
+    let (r, gains) = (c.derivation.r, &c.design.gains);
+    let q = c.derivation.q_box();
+    let opts = Options {
+        max_boxes: 400,
+        ..Options::default()
+    };
+    let t = timing(0.001 * edge, 0);
+    let (with, boxes) = prove_counted(&plant, r, gains, t, &q, &opts, false);
+    assert!(
+        matches!(with, SampledProof::Proven { .. }),
+        "{with:?} after {boxes} boxes"
+    );
+    let without = WithoutCoefficients(&plant);
+    let (alone, _) = prove_counted(&without, r, gains, t, &q, &opts, false);
+    assert!(!matches!(alone, SampledProof::Proven { .. }), "{alone:?}");
+}
