@@ -796,7 +796,30 @@ fn two_mass() -> (crate::Compilation, f64) {
 /// coefficients really vary on the box.
 #[test]
 fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
-    let (c, edge) = two_mass();
+    let mut narrower = 0;
+    for path in [
+        "examples/two_mass.rt",
+        "examples/motor_two_params.rt",
+        "examples/maglev.rt",
+    ] {
+        let narrow = short_period_enclosures_hold(path);
+        if path == "examples/two_mass.rt" {
+            narrower = narrow;
+        }
+    }
+    assert_eq!(
+        narrower, 6,
+        "a coefficient is ten times narrower at every short period"
+    );
+}
+
+/// The containment check of [`the_short_period_enclosure_holds_every_point_and_is_narrow`]
+/// on one example; returns at how many boxes of the two shortest periods a coefficient is
+/// ten times narrower than the interval computation's.
+fn short_period_enclosures_hold(path: &str) -> usize {
+    let src = std::fs::read_to_string(path).unwrap();
+    let c = crate::compile(path, &src).unwrap();
+    let edge = c.sampled.search.unstable.expect("an unstable period");
     let plant = DerivedSampledPlant::new(&c.derivation);
     let (r, gains) = (c.derivation.r, &c.design.gains);
     let q = c.derivation.q_box();
@@ -843,7 +866,7 @@ fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
                     let slack = 1e-9 * value.abs() + 1e-12;
                     assert!(
                         cj.lo - slack <= value && value <= cj.hi + slack,
-                        "Q_{j} = {value} outside {cj:?} at {point:?}, h = {h}"
+                        "{path}: Q_{j} = {value} outside {cj:?} at {point:?}, h = {h}"
                     );
                 }
             }
@@ -862,10 +885,7 @@ fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
             }
         }
     }
-    assert_eq!(
-        narrower, 6,
-        "a coefficient is ten times narrower at every short period"
-    );
+    narrower
 }
 
 /// [`DerivedSampledPlant`] without its continuous coefficients.
