@@ -1082,8 +1082,21 @@ fn short_period_coefficients(
     if continuous.len() != m || natural_w.len() != m + 1 || coef_mv.len() != m + 1 {
         return None;
     }
-    let slope = short_period_slopes(at, bt, r, gains, timing)?;
     let h = Interval::point(timing.period);
+    // The enclosure is c_j plus h times a slope, never narrower than c_j: where no c_j is
+    // much narrower than what the box already has, the slopes (the costly part) are not
+    // computed (a skipped test claims nothing; no example's box count changes).
+    let mut h_pow = h;
+    let promising = continuous.iter().enumerate().any(|(i, c)| {
+        let j = i + 1;
+        let known = natural_w[j].intersect(coef_mv[j]).map(|k| k / h_pow);
+        h_pow = h_pow * h;
+        known.is_none_or(|k| c.hi - c.lo < 0.5 * (k.hi - k.lo))
+    });
+    if !promising {
+        return None;
+    }
+    let slope = short_period_slopes(at, bt, r, gains, timing)?;
     let mut h_pow = Interval::ONE;
     let mut coefs = Vec::with_capacity(m + 1);
     for j in 0..=m {
