@@ -34,15 +34,15 @@
 //! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
 //! numbers) through the same computation; failing that, the coefficients of q(w), enclosed
 //! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
-//! divisions widen interval conditions far more than they widen the coefficients). For
-//! short periods without delay (the proof for short periods), those coefficients, scaled
-//! by h^-j, are also enclosed as the continuous loop's exact coefficients plus h times an
-//! enclosure of their h-derivative over [0, h], computed through (M - I) / h without
-//! dividing by h: the cancellation a small coefficient suffers in the interval computation
-//! is then multiplied by h. Boxes that none of these settles are bisected; a box centre with spectral radius at least 1 is
-//! a counterexample. (A single quadratic Lyapunov function per box, Stein's test, was tried
-//! first: it tolerates only perturbations of M as small as its stability margin, and the
-//! paper's lightly damped design needed thousands of boxes.)
+//! divisions widen interval conditions far more than they widen the coefficients). For short
+//! periods without delay (the proof for short periods), those coefficients, scaled by h^-j, are
+//! also enclosed as the continuous loop's exact coefficients plus h times an enclosure of their
+//! h-derivative over [0, h], computed through (M - I) / h without dividing by h: the cancellation a
+//! small coefficient suffers in the interval computation is then multiplied by h. Boxes that none
+//! of these settles are bisected; a box centre with spectral radius at least 1 is a counterexample.
+//! (A single quadratic Lyapunov function per box, Stein's test, was tried first: it tolerates only
+//! perturbations of M as small as its stability margin, and the paper's lightly damped design
+//! needed thousands of boxes.)
 //!
 //! The worst spectral radius over Q is an estimate (a grid with the vertices, refined around
 //! its worst point); the largest certified period is found by bisection on a screening grid
@@ -1050,18 +1050,17 @@ fn box_proven(
     BoxVerdict::Unproven { split }
 }
 
-/// The coefficients of the proof for short periods (module docs): with v = w / h,
-/// q(w) = h^m Q(v) where Q(v) = sum_k p_k v^(m-k) (1 - h v / 2)^k and p_k are the coefficients of det(lambda I -
+/// The coefficients of the proof for short periods (module docs): with v = w / h, q(w) = h^m Q(v)
+/// where Q(v) = sum_k p_k v^(m-k) (1 - h v / 2)^k and p_k are the coefficients of det(lambda I -
 /// Delta / h), so Q is Hurwitz exactly when q is, and Q tends to the continuous loop's
-/// characteristic polynomial as h goes to 0. Each coefficient is enclosed by the mean-value
-/// theorem in the period, Q_j(h) = Q_j(0) + h dQ_j/dh(theta) for some theta in (0, h): Q_j(0)
-/// is the continuous coefficient c_j, exact in q ([`SampledPlant::continuous_coefficients`]),
-/// and dQ_j/dh is enclosed over [0, h] and the box by dual numbers in h through
-/// Delta / h ([`delta_over_h`]), so the interval computation's overestimate is multiplied by
-/// h. Intersected with the enclosures of q(w) / h^j already computed, the coefficients are
-/// tested by Kharitonov's theorem. Without delay only. Highest power first; None with a
-/// delay, without the continuous coefficients or a finite enclosure, or when the enclosures
-/// do not meet.
+/// characteristic polynomial as h goes to 0. Each coefficient is enclosed by the mean-value theorem
+/// in the period, Q_j(h) = Q_j(0) + h dQ_j/dh(theta) for some theta in (0, h): Q_j(0) is the
+/// continuous coefficient c_j, exact in q ([`SampledPlant::continuous_coefficients`]), and dQ_j/dh
+/// is enclosed over [0, h] and the box by dual numbers in h through Delta / h ([`delta_over_h`]),
+/// so the interval computation's overestimate is multiplied by h. Intersected with the enclosures
+/// of q(w) / h^j already computed, the coefficients are tested by Kharitonov's theorem. Without
+/// delay only. Highest power first; None with a delay, without the continuous coefficients or a
+/// finite enclosure, or when the enclosures do not meet.
 #[allow(clippy::too_many_arguments)]
 fn short_period_coefficients(
     plant: &dyn SampledPlant,

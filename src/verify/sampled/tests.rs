@@ -780,6 +780,44 @@ fn delta_over_h_is_delta_divided_by_h_and_tends_to_the_continuous_loop() {
     }
 }
 
+/// The same limit for r = 2 and r = 3 (examples/ramp_satellite.rt, and a triple
+/// integrator chain): the integrator chain's rows of Delta / h tend to the continuous chain.
+#[test]
+fn delta_over_h_tends_to_the_continuous_loop_for_every_order() {
+    let triple = "model t {\n uncertain p in [1, 2]\n state x\n state v\n input u\n \
+                  output x\n A = [[0, 1], [-p, -1]]\n b = [0, 1]\n}\n\
+                  design { track x order 3 }\n";
+    let ramp = std::fs::read_to_string("examples/ramp_satellite.rt").unwrap();
+    for (path, src) in [
+        ("examples/ramp_satellite.rt", ramp.as_str()),
+        ("triple.rt", triple),
+    ] {
+        let c = crate::compile(path, src).unwrap();
+        let plant = DerivedSampledPlant::new(&c.derivation);
+        let (r, gains) = (c.derivation.r, &c.design.gains);
+        assert!(r >= 2, "{path}: r = {r}");
+        let q = c.derivation.q_box();
+        for point in [q.midpoint(), q.0.iter().map(|s| s.lo).collect()] {
+            let (at, bt) = plant.eval(&point);
+            let n = bt.len();
+            let d = delta_over_h::<f64>(&at, &bt, r, gains, 1e-10, 0).unwrap();
+            let p = charpoly(&d, n);
+            for s in [-2.0, 0.3, 1.7] {
+                let cl = DMatrix::from_fn(n, n, |i, j| {
+                    let e = if i == j { s } else { 0.0 };
+                    e - at[i][j] - bt[i] * gains[j]
+                });
+                let direct = cl.determinant();
+                let horner = p.iter().fold(0.0, |acc, c| acc * s + c);
+                assert!(
+                    (direct - horner).abs() <= 1e-6 * direct.abs().max(1.0),
+                    "{path} at s = {s}: {direct} against {horner}"
+                );
+            }
+        }
+    }
+}
+
 /// examples/two_mass.rt compiled: its derived plant, gains and screened stable edge.
 fn two_mass() -> (crate::Compilation, f64) {
     let path = "examples/two_mass.rt";
