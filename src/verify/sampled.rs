@@ -464,28 +464,25 @@ fn expm1_augmented<T: Scalar>(x: &[T], dim: usize) -> Option<Vec<T>> {
     let mut tmp = vec![zero; dim * dim];
     let mut e1 = vec![zero; dim * dim];
     mat_mul_into(&y, &h, dim, &mut e1);
-    let tail = taylor_tail(plan.theta, plan.k).hi;
-    let below = taylor_tail(plan.theta, plan.k - 1);
-    let dtails: Vec<f64> = plan
-        .dnorms
-        .iter()
-        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(plan.scale) * below).hi)
-        .collect();
-    for v in &mut e1[..(dim - 1) * dim] {
-        *v = v.with_tail(tail, &dtails);
-    }
-    let two = T::constant(2.0);
+    plan.add_tails(&mut e1, dim, plan.k);
     // h is free now: it holds e^Y - I + 2I.
     let mut plus = h;
     for _ in 0..plan.s {
-        plus.copy_from_slice(&e1);
-        for i in 0..dim {
-            plus[i * dim + i] = plus[i * dim + i] + two;
-        }
-        mat_mul_into(&e1, &plus, dim, &mut tmp);
-        std::mem::swap(&mut e1, &mut tmp);
+        double_expm1(&mut e1, &mut plus, &mut tmp, dim);
     }
     Some(e1)
+}
+
+/// One doubling e^(2Y) - I = (e^Y - I)(e^Y - I + 2I) of `e1` = e^Y - I, in place (`plus`
+/// and `tmp` are scratch of the same size).
+fn double_expm1<T: Scalar>(e1: &mut Vec<T>, plus: &mut [T], tmp: &mut Vec<T>, dim: usize) {
+    let two = T::constant(2.0);
+    plus.copy_from_slice(e1);
+    for i in 0..dim {
+        plus[i * dim + i] = plus[i * dim + i] + two;
+    }
+    mat_mul_into(e1, plus, dim, tmp);
+    std::mem::swap(e1, tmp);
 }
 
 /// The scaling and Taylor degree of a series in the augmented X ([`expm_plan`] on its
@@ -499,6 +496,25 @@ struct SeriesPlan {
     theta: Interval,
     /// Per derivative part, the norm of dX.
     dnorms: Vec<f64>,
+}
+
+impl SeriesPlan {
+    /// Adds the enclosure of a truncated series' tail to every entry of the first dim - 1
+    /// rows of `m` (the last row of every power of X is zero: exact there): [-R, R] with R
+    /// the exponential's tail after degree `after`, and for derivative p ||dY|| times the
+    /// tail after `after - 1` (d(Y^j) has norm at most j theta^(j-1) ||dY||).
+    fn add_tails<T: Scalar>(&self, m: &mut [T], dim: usize, after: u32) {
+        let tail = taylor_tail(self.theta, after).hi;
+        let below = taylor_tail(self.theta, after - 1);
+        let dtails: Vec<f64> = self
+            .dnorms
+            .iter()
+            .map(|&dnorm| (Interval::point(dnorm) * Interval::point(self.scale) * below).hi)
+            .collect();
+        for v in &mut m[..(dim - 1) * dim] {
+            *v = v.with_tail(tail, &dtails);
+        }
+    }
 }
 
 /// [`SeriesPlan`] for X (dim x dim); None when a norm is not finite.
@@ -564,20 +580,10 @@ fn expm1_over_h_augmented<T: Scalar>(z: &[T], h: T, dim: usize) -> Option<Vec<T>
     let y: Vec<T> = x.iter().map(|&v| v * T::constant(plan.scale)).collect();
     let zero = T::constant(0.0);
     let mut psi = psi_polynomial(&y, dim, k);
-    let tail = taylor_tail(plan.theta, k - 1).hi;
-    let below = taylor_tail(plan.theta, k - 2);
-    let dtails: Vec<f64> = plan
-        .dnorms
-        .iter()
-        .map(|&dnorm| (Interval::point(dnorm) * Interval::point(plan.scale) * below).hi)
-        .collect();
-    // The last row of every power of X is zero: psi's is exact there.
-    for v in &mut psi[..(dim - 1) * dim] {
-        *v = v.with_tail(tail, &dtails);
-    }
+    plan.add_tails(&mut psi, dim, k - 1);
     let mut e1 = vec![zero; dim * dim];
     mat_mul_into(&y, &psi, dim, &mut e1);
-    let (half, two) = (T::constant(0.5), T::constant(2.0));
+    let (half, one) = (T::constant(0.5), T::constant(1.0));
     let mut factor = vec![zero; dim * dim];
     let mut tmp = vec![zero; dim * dim];
     for _ in 0..plan.s {
@@ -585,16 +591,11 @@ fn expm1_over_h_augmented<T: Scalar>(z: &[T], h: T, dim: usize) -> Option<Vec<T>
             *f = e * half;
         }
         for i in 0..dim {
-            factor[i * dim + i] = factor[i * dim + i] + T::constant(1.0);
+            factor[i * dim + i] = factor[i * dim + i] + one;
         }
         mat_mul_into(&psi, &factor, dim, &mut tmp);
         std::mem::swap(&mut psi, &mut tmp);
-        factor.copy_from_slice(&e1);
-        for i in 0..dim {
-            factor[i * dim + i] = factor[i * dim + i] + two;
-        }
-        mat_mul_into(&e1, &factor, dim, &mut tmp);
-        std::mem::swap(&mut e1, &mut tmp);
+        double_expm1(&mut e1, &mut factor, &mut tmp, dim);
     }
     let mut out = vec![zero; dim * dim];
     mat_mul_into(z, &psi, dim, &mut out);

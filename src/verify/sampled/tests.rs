@@ -761,22 +761,33 @@ fn delta_over_h_is_delta_divided_by_h_and_tends_to_the_continuous_loop() {
                 }
                 assert!(delta_over_h::<f64>(&at, &bt, 1, &gains, h, 1).is_none());
             }
-            let n = bt.len();
-            let d = delta_over_h::<f64>(&at, &bt, 1, &gains, 1e-10, 0).unwrap();
-            let p = charpoly(&d, n);
-            for s in [-2.0, 0.3, 1.7, 5.0] {
-                let cl = DMatrix::from_fn(n, n, |i, j| {
-                    let e = if i == j { s } else { 0.0 };
-                    e - at[i][j] - bt[i] * gains[j]
-                });
-                let direct = cl.determinant();
-                let horner = p.iter().fold(0.0, |acc, c| acc * s + c);
-                assert!(
-                    (direct - horner).abs() <= 1e-6 * direct.abs().max(1.0),
-                    "at s = {s}: {direct} against {horner}"
-                );
-            }
+            assert_limit_is_the_continuous_loop(&at, &bt, 1, &gains, "examples/f16.rt");
         }
+    }
+}
+
+/// det(lambda I - Delta / h) at h = 1e-10 against nalgebra's det(sI - A~ - b~ f) at several s.
+fn assert_limit_is_the_continuous_loop(
+    at: &[Vec<f64>],
+    bt: &[f64],
+    r: usize,
+    gains: &[f64],
+    label: &str,
+) {
+    let n = bt.len();
+    let d = delta_over_h::<f64>(at, bt, r, gains, 1e-10, 0).unwrap();
+    let p = charpoly(&d, n);
+    for s in [-2.0, 0.3, 1.7, 5.0] {
+        let cl = DMatrix::from_fn(n, n, |i, j| {
+            let e = if i == j { s } else { 0.0 };
+            e - at[i][j] - bt[i] * gains[j]
+        });
+        let direct = cl.determinant();
+        let horner = p.iter().fold(0.0, |acc, c| acc * s + c);
+        assert!(
+            (direct - horner).abs() <= 1e-6 * direct.abs().max(1.0),
+            "{label} at s = {s}: {direct} against {horner}"
+        );
     }
 }
 
@@ -799,28 +810,13 @@ fn delta_over_h_tends_to_the_continuous_loop_for_every_order() {
         let q = c.derivation.q_box();
         for point in [q.midpoint(), q.0.iter().map(|s| s.lo).collect()] {
             let (at, bt) = plant.eval(&point);
-            let n = bt.len();
-            let d = delta_over_h::<f64>(&at, &bt, r, gains, 1e-10, 0).unwrap();
-            let p = charpoly(&d, n);
-            for s in [-2.0, 0.3, 1.7] {
-                let cl = DMatrix::from_fn(n, n, |i, j| {
-                    let e = if i == j { s } else { 0.0 };
-                    e - at[i][j] - bt[i] * gains[j]
-                });
-                let direct = cl.determinant();
-                let horner = p.iter().fold(0.0, |acc, c| acc * s + c);
-                assert!(
-                    (direct - horner).abs() <= 1e-6 * direct.abs().max(1.0),
-                    "{path} at s = {s}: {direct} against {horner}"
-                );
-            }
+            assert_limit_is_the_continuous_loop(&at, &bt, r, gains, path);
         }
     }
 }
 
-/// examples/two_mass.rt compiled: its derived plant, gains and screened stable edge.
-fn two_mass() -> (crate::Compilation, f64) {
-    let path = "examples/two_mass.rt";
+/// An example compiled, with its screened stable edge (no delay).
+fn compiled_with_edge(path: &str) -> (crate::Compilation, f64) {
     let src = std::fs::read_to_string(path).unwrap();
     let c = crate::compile(path, &src).unwrap();
     let edge = c.sampled.search.unstable.expect("an unstable period");
@@ -855,9 +851,7 @@ fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
 /// on one example; returns at how many boxes of the two shortest periods a coefficient is
 /// ten times narrower than the interval computation's.
 fn short_period_enclosures_hold(path: &str) -> usize {
-    let src = std::fs::read_to_string(path).unwrap();
-    let c = crate::compile(path, &src).unwrap();
-    let edge = c.sampled.search.unstable.expect("an unstable period");
+    let (c, edge) = compiled_with_edge(path);
     let plant = DerivedSampledPlant::new(&c.derivation);
     let (r, gains) = (c.derivation.r, &c.design.gains);
     let q = c.derivation.q_box();
@@ -954,7 +948,7 @@ impl SampledPlant for WithoutCoefficients<'_> {
 /// it in about 60 boxes, where without it the proof needed about 2,800.
 #[test]
 fn the_short_period_proof_settles_two_mass_in_few_boxes() {
-    let (c, edge) = two_mass();
+    let (c, edge) = compiled_with_edge("examples/two_mass.rt");
     let plant = DerivedSampledPlant::new(&c.derivation);
     let (r, gains) = (c.derivation.r, &c.design.gains);
     let q = c.derivation.q_box();
