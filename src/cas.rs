@@ -21,6 +21,7 @@ pub mod matrix;
 pub(crate) mod packed;
 pub mod poly;
 pub mod rational;
+pub(crate) mod reduce;
 pub mod roots;
 
 pub use compiled::{Compiled, UnboundSymbol};

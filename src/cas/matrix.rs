@@ -5,10 +5,12 @@
 use super::packed::{
     Engine, Int, Layout, PackedPoly, Unpacker, exponent_range, scale_to_int, vars_of,
 };
-use super::poly::{Poly, PowerDivisor, denominator_lcm_of};
+use super::poly::{Poly, denominator_lcm_of};
 use super::rational::Rational;
+use super::reduce::{PowerDivisors, Split};
 use num_bigint::BigInt;
 use num_traits::One;
+use smallvec::SmallVec;
 
 /// `(det(sI - M) coefficients, adj(sI - M) b)` as [`charpoly_and_adj_b`] returns them.
 pub type CharpolyAdj<R> = (Vec<R>, Vec<Vec<R>>);
@@ -275,9 +277,12 @@ fn charpoly_and_adj_b_packed_within(
     };
     let vars = vars_of(m.data.iter().chain(b).chain(cp.into_iter().flatten()));
     let nv = vars.len();
+    // Exponent ranges per variable, on the stack for a few variables.
+    type Exps = SmallVec<[i64; 8]>;
+    let zeros = || -> Exps { SmallVec::from_elem(0, nv) };
     let range_of = |ps: &[Poly]| {
-        let (mut lo, mut hi) = (vec![0i64; nv], vec![0i64; nv]);
-        let (mut l, mut h) = (vec![0i64; nv], vec![0i64; nv]);
+        let (mut lo, mut hi) = (zeros(), zeros());
+        let (mut l, mut h) = (zeros(), zeros());
         for p in ps {
             exponent_range(p, &vars, &mut l, &mut h);
             for i in 0..nv {
@@ -291,9 +296,9 @@ fn charpoly_and_adj_b_packed_within(
     let (lo_b, hi_b) = range_of(b);
     let n64 = n as i64;
     // Degrees of the known c_k(M') = x^(-k lo) c_k(M).
-    let mut deg_c = vec![0i64; nv];
+    let mut deg_c = zeros();
     if let Some(cp) = cp {
-        let (mut l, mut h) = (vec![0i64; nv], vec![0i64; nv]);
+        let (mut l, mut h) = (zeros(), zeros());
         for (k, c) in cp.iter().enumerate() {
             exponent_range(c, &vars, &mut l, &mut h);
             for i in 0..nv {
@@ -324,7 +329,11 @@ fn charpoly_and_adj_b_packed_within(
     let (Some(m_packed), Some(b_packed)) = (m_packed, b_packed) else {
         return Ok(None);
     };
-    let origin_k = |k: usize| -> Vec<i64> { lo_m.iter().map(|&l| k as i64 * l).collect() };
+    // The exponent origin of c_k (k lo_m) for k = 0..=n, flat: row k is origin_k(k).
+    let origins: Vec<i64> = (0..=n as i64)
+        .flat_map(|k| lo_m.iter().map(move |&l| k * l))
+        .collect();
+    let origin_k = |k: usize| &origins[k * nv..(k + 1) * nv];
     let mut ops = PackedOps {
         engine: Engine::new(&layout),
         words,
@@ -334,7 +343,7 @@ fn charpoly_and_adj_b_packed_within(
             let mut dk = BigInt::one();
             let mut out = Vec::with_capacity(cp.len());
             for (k, c) in cp.iter().enumerate() {
-                let Some(c) = pack(c, &origin_k(k), &Int::of_big(dk.clone())) else {
+                let Some(c) = pack(c, origin_k(k), &Int::of_big(dk.clone())) else {
                     return Ok(None);
                 };
                 out.push(c);
@@ -349,21 +358,17 @@ fn charpoly_and_adj_b_packed_within(
             cp
         }
     };
-    let d_pows: Vec<BigInt> = std::iter::successors(Some(BigInt::one()), |p| Some(p * &d))
-        .take(n + 1)
-        .collect();
+    let split_d = Split::of(&d);
     let mut buf = Unpacker::default();
     let cp_out: Vec<Poly> = match cp {
         Some(cp) => cp.to_vec(),
         None => {
             let one = BigInt::one();
+            let divisors = PowerDivisors::new(&d, split_d.as_ref(), &one, n + 1);
             cp_packed
                 .iter()
                 .enumerate()
-                .map(|(k, c)| {
-                    let div = PowerDivisor::new(&d_pows, k as u32, &one);
-                    c.unpack(&layout, &origin_k(k), &mut buf, |x| div.divide(x))
-                })
+                .map(|(k, c)| c.unpack(&layout, origin_k(k), &mut buf, |x| divisors.divide(k, x)))
                 .collect()
         }
     };
@@ -371,16 +376,16 @@ fn charpoly_and_adj_b_packed_within(
         return Ok(Some((cp_out, Vec::new())));
     }
     let vs = krylov_with(&mut ops, n, &m_packed, &b_packed, &cp_packed, budget)?;
-    let shifts: Vec<Vec<i64>> = (0..n)
-        .map(|k| origin_k(k).iter().zip(&lo_b).map(|(a, c)| a + c).collect())
+    // The origins of the Krylov vectors' entries, k lo_m + lo_b, flat as `origins`.
+    let shifts: Vec<i64> = (0..n)
+        .flat_map(|k| origin_k(k).iter().zip(&lo_b).map(|(a, c)| a + c))
         .collect();
-    let divisors: Vec<PowerDivisor<'_>> = (0..n)
-        .map(|k| PowerDivisor::new(&d_pows, k as u32, &e))
-        .collect();
+    let shift_k = |k: usize| &shifts[k * nv..(k + 1) * nv];
+    let divisors = PowerDivisors::new(&d, split_d.as_ref(), &e, n);
     let entries = (0..n)
         .map(|i| {
             (0..n)
-                .map(|k| vs[k][i].unpack(&layout, &shifts[k], &mut buf, |x| divisors[k].divide(x)))
+                .map(|k| vs[k][i].unpack(&layout, shift_k(k), &mut buf, |x| divisors.divide(k, x)))
                 .collect()
         })
         .collect();
@@ -546,7 +551,8 @@ impl<R: Ring> Matrix<R> {
         Matrix {
             rows,
             cols,
-            data: vec![R::zero(); rows * cols],
+            // Built, not cloned: a clone per entry costs more than a zero.
+            data: std::iter::repeat_with(R::zero).take(rows * cols).collect(),
         }
     }
 

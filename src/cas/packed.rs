@@ -229,8 +229,11 @@ impl Rows<'_> {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct PackedPoly {
     len: usize,
-    keys: Vec<u64>,
-    coefs: Vec<u64>,
+    /// The keys (`len * words` words) and then the coefficients (`len * limbs` limbs),
+    /// in one allocation.
+    data: Vec<u64>,
+    /// Where the coefficients start in `data`.
+    split: usize,
     limbs: usize,
     /// The largest bit length of a coefficient's magnitude.
     bits: u32,
@@ -315,7 +318,7 @@ impl Int {
     }
 
     /// The value of a two's complement limb slice.
-    fn read(x: &[u64]) -> Int {
+    pub(crate) fn read(x: &[u64]) -> Int {
         match x {
             [a] => Int::Small(i128::from(*a as i64)),
             [a, b] => Int::Small(i128::from(*a) | (i128::from(*b as i64) << 64)),
@@ -449,8 +452,8 @@ impl PackedPoly {
     pub(crate) fn zero() -> PackedPoly {
         PackedPoly {
             len: 0,
-            keys: Vec::new(),
-            coefs: Vec::new(),
+            data: Vec::new(),
+            split: 0,
             limbs: 1,
             bits: 0,
         }
@@ -458,10 +461,12 @@ impl PackedPoly {
 
     /// The constant 1 over a layout with `words` key words.
     pub(crate) fn one(words: usize) -> PackedPoly {
+        let mut data = vec![0; words + 1];
+        data[words] = 1;
         PackedPoly {
             len: 1,
-            keys: vec![0; words],
-            coefs: vec![1],
+            data,
+            split: words,
             limbs: 1,
             bits: 1,
         }
@@ -478,22 +483,31 @@ impl PackedPoly {
 
     /// The words its keys and coefficients take.
     pub(crate) fn size_in_words(&self) -> u64 {
-        (self.keys.len() + self.coefs.len()) as u64
+        self.data.len() as u64
+    }
+
+    fn keys(&self) -> &[u64] {
+        &self.data[..self.split]
+    }
+
+    fn coefs(&self) -> &[u64] {
+        &self.data[self.split..]
     }
 
     fn key(&self, i: usize, words: usize) -> &[u64] {
-        &self.keys[i * words..(i + 1) * words]
+        &self.data[i * words..(i + 1) * words]
     }
 
     fn coef(&self, i: usize) -> &[u64] {
-        &self.coefs[i * self.limbs..(i + 1) * self.limbs]
+        let at = self.split + i * self.limbs;
+        &self.data[at..at + self.limbs]
     }
 
     /// `-self`.
     pub(crate) fn neg(&self) -> PackedPoly {
         let mut out = self.clone();
         // The width leaves room for the sign (see `limbs_for`), so -c fits.
-        for c in out.coefs.chunks_mut(self.limbs) {
+        for c in out.data[self.split..].chunks_mut(self.limbs) {
             negate(c);
         }
         out
@@ -501,21 +515,23 @@ impl PackedPoly {
 
     /// From `(key, coefficient)` pairs with distinct keys, non-zero coefficients, any
     /// order.
-    fn from_terms(words: usize, keys: Vec<u64>, coefs: Vec<Int>) -> PackedPoly {
+    fn from_terms(words: usize, keys: &[u64], coefs: &[Int]) -> PackedPoly {
         let len = coefs.len();
         let bits = coefs.iter().map(Int::bits).max().unwrap_or(0);
         let limbs = limbs_for(bits);
-        let mut out_coefs = vec![0u64; len * limbs];
+        let split = len * words;
+        let mut data = Vec::with_capacity(split + len * limbs);
         // Terms that arrive in key order (the usual case: `Poly`'s canonical order and
         // the lexicographic key order differ only around absent variables) keep their
         // keys and need no permutation. `words >= 1` for every layout.
-        let keys = if keys.chunks(words).is_sorted() {
+        if keys.chunks(words).is_sorted() {
+            data.extend_from_slice(keys);
+            data.resize(split + len * limbs, 0);
             for (t, c) in coefs.iter().enumerate() {
-                c.write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
+                c.write(&mut data[split + t * limbs..split + (t + 1) * limbs]);
             }
-            keys
         } else {
-            let mut order: Vec<usize> = (0..len).collect();
+            let mut order: SmallVec<[usize; 16]> = (0..len).collect();
             if words == 1 {
                 order.sort_unstable_by_key(|&i| keys[i]);
             } else {
@@ -523,17 +539,18 @@ impl PackedPoly {
                     keys[i * words..(i + 1) * words].cmp(&keys[j * words..(j + 1) * words])
                 });
             }
-            let mut out_keys = Vec::with_capacity(len * words);
-            for (t, &i) in order.iter().enumerate() {
-                out_keys.extend_from_slice(&keys[i * words..(i + 1) * words]);
-                coefs[i].write(&mut out_coefs[t * limbs..(t + 1) * limbs]);
+            for &i in &order {
+                data.extend_from_slice(&keys[i * words..(i + 1) * words]);
             }
-            out_keys
-        };
+            data.resize(split + len * limbs, 0);
+            for (t, &i) in order.iter().enumerate() {
+                coefs[i].write(&mut data[split + t * limbs..split + (t + 1) * limbs]);
+            }
+        }
         PackedPoly {
             len,
-            keys,
-            coefs: out_coefs,
+            data,
+            split,
             limbs,
             bits,
         }
@@ -549,13 +566,14 @@ impl PackedPoly {
         coef: impl Fn(&Rational) -> Option<Int>,
     ) -> Option<PackedPoly> {
         let w = layout.words;
-        let mut keys = vec![0u64; p.len() * w];
-        let mut coefs = Vec::with_capacity(p.len());
+        // On the stack for small polynomials: the one allocation is the result's.
+        let mut keys: SmallVec<[u64; 16]> = SmallVec::from_elem(0, p.len() * w);
+        let mut coefs: SmallVec<[Int; 8]> = SmallVec::with_capacity(p.len());
         for (t, (m, c)) in p.terms().iter().enumerate() {
             layout.pack_mono(m, origin, &mut keys[t * w..(t + 1) * w])?;
             coefs.push(coef(c)?);
         }
-        Some(PackedPoly::from_terms(w, keys, coefs))
+        Some(PackedPoly::from_terms(w, &keys, &coefs))
     }
 
     /// Back to a [`Poly`]: exponents shifted by `shift`, coefficients mapped by `coef`
@@ -565,7 +583,7 @@ impl PackedPoly {
         layout: &Layout,
         shift: &[i64],
         buf: &mut Unpacker,
-        mut coef: impl FnMut(Int) -> Rational,
+        mut coef: impl FnMut(&[u64]) -> Rational,
     ) -> Poly {
         let (w, nv) = (layout.words, layout.vars.len());
         buf.exps.clear();
@@ -596,7 +614,7 @@ impl PackedPoly {
                     m.push((layout.vars[i], x as i32));
                 }
             }
-            terms.push((m, coef(Int::read(self.coef(t)))));
+            terms.push((m, coef(self.coef(t))));
         }
         Poly::from_sorted_terms(terms)
     }
@@ -611,6 +629,8 @@ pub(crate) struct Engine {
     mag_a: Vec<u64>,
     mag_b: Vec<u64>,
     prod: Vec<u64>,
+    /// A result's coefficients while its keys go to the front of its one vector.
+    coefs: Vec<u64>,
 }
 
 /// A dense accumulator is used when its key range is at most this many slots per product
@@ -630,6 +650,7 @@ impl Engine {
             mag_a: Vec::new(),
             mag_b: Vec::new(),
             prod: Vec::new(),
+            coefs: Vec::new(),
         }
     }
 
@@ -651,8 +672,8 @@ impl Engine {
             bits = bits.max(a.bits + b.bits + clog2(a.len) + clog2(b.len));
             small &= a.limbs == 1 && b.limbs == 1;
             if w == 1 {
-                lo = lo.min(a.keys[0] + b.keys[0]);
-                hi = hi.max(a.keys[a.len - 1] + b.keys[b.len - 1]);
+                lo = lo.min(a.data[0] + b.data[0]);
+                hi = hi.max(a.data[a.len - 1] + b.data[b.len - 1]);
             }
         }
         if live == 0 {
@@ -690,16 +711,17 @@ impl Engine {
         acc.clear();
         acc.resize(range, 0);
         for (a, b) in pairs {
-            for (&ka, &ca) in a.keys.iter().zip(&a.coefs) {
+            for (&ka, &ca) in a.keys().iter().zip(a.coefs()) {
                 let base = ka.wrapping_sub(lo);
                 let ca = i128::from(ca as i64);
-                for (&kb, &cb) in b.keys.iter().zip(&b.coefs) {
+                for (&kb, &cb) in b.keys().iter().zip(b.coefs()) {
                     // lo <= ka + kb <= hi, and no partial sum reaches 2^127.
                     acc[base.wrapping_add(kb) as usize] += ca * i128::from(cb as i64);
                 }
             }
         }
         small_result(
+            &mut self.coefs,
             acc.iter()
                 .enumerate()
                 .filter(|t| *t.1 != 0)
@@ -712,9 +734,9 @@ impl Engine {
         prods.clear();
         prods.reserve(work);
         for (a, b) in pairs {
-            for (&ka, &ca) in a.keys.iter().zip(&a.coefs) {
+            for (&ka, &ca) in a.keys().iter().zip(a.coefs()) {
                 let ca = i128::from(ca as i64);
-                for (&kb, &cb) in b.keys.iter().zip(&b.coefs) {
+                for (&kb, &cb) in b.keys().iter().zip(b.coefs()) {
                     prods.push((ka + kb, ca * i128::from(cb as i64)));
                 }
             }
@@ -732,7 +754,7 @@ impl Engine {
             }
         }
         prods.truncate(out);
-        small_result(prods.iter().copied().filter(|t| t.1 != 0))
+        small_result(&mut self.coefs, prods.iter().copied().filter(|t| t.1 != 0))
     }
 
     fn dense_wide(
@@ -747,10 +769,10 @@ impl Engine {
         for (a, b) in pairs {
             for i in 0..a.len {
                 let neg_a = load_magnitude(a.coef(i), &mut self.mag_a);
-                let base = a.keys[i].wrapping_sub(lo);
+                let base = a.data[i].wrapping_sub(lo);
                 for j in 0..b.len {
                     let neg_b = load_magnitude(b.coef(j), &mut self.mag_b);
-                    let slot = base.wrapping_add(b.keys[j]) as usize;
+                    let slot = base.wrapping_add(b.data[j]) as usize;
                     mul_add_into(
                         &mut self.acc[slot * limbs..(slot + 1) * limbs],
                         &self.mag_a,
@@ -767,16 +789,18 @@ impl Engine {
             .chunks(limbs)
             .filter(|c| c.iter().any(|&l| l != 0))
             .count();
-        let mut keys = Vec::with_capacity(len);
-        let mut vals = Vec::with_capacity(len * limbs);
+        // One pass: keys into the result, coefficients into scratch, appended after.
+        let mut data = Vec::with_capacity(len * (1 + limbs));
+        self.coefs.clear();
         for (i, c) in acc.chunks(limbs).enumerate() {
             if c.iter().any(|&l| l != 0) {
-                keys.push(lo + i as u64);
-                vals.extend_from_slice(c);
+                data.push(lo + i as u64);
+                self.coefs.extend_from_slice(c);
             }
         }
+        data.extend_from_slice(&self.coefs);
         self.acc = acc;
-        self.wide_result(keys, vals, limbs)
+        self.wide_result(data, len, limbs)
     }
 
     fn sparse_wide(
@@ -831,20 +855,24 @@ impl Engine {
                 out_keys.extend_from_slice(key);
             }
         }
-        self.wide_result(out_keys, out_vals, limbs)
+        let len = out_vals.len() / limbs;
+        let mut data = out_keys;
+        data.extend_from_slice(&out_vals);
+        self.wide_result(data, len, limbs)
     }
 
-    /// The result from keys and coefficients of width `limbs`, narrowed to the width its
-    /// largest coefficient needs.
-    fn wide_result(&mut self, keys: Vec<u64>, vals: Vec<u64>, limbs: usize) -> PackedPoly {
-        let len = vals.len() / limbs;
-        let bits = vals
+    /// The result from `data` (the keys of `len` terms, one word each or `words`, then
+    /// their coefficients of width `limbs`), narrowed to the width its largest
+    /// coefficient needs.
+    fn wide_result(&mut self, mut data: Vec<u64>, len: usize, limbs: usize) -> PackedPoly {
+        let split = data.len() - len * limbs;
+        let coefs = &mut data[split..];
+        let bits = coefs
             .chunks(limbs)
             .map(|c| magnitude_bits(c, &mut self.mag_a))
             .max()
             .unwrap_or(0);
         let narrow = limbs_for(bits);
-        let mut coefs = vals;
         if narrow < limbs {
             // Two's complement truncation keeps the value when it fits the narrow width;
             // compacted in place (term t's narrow limbs move down from t * limbs to
@@ -852,12 +880,12 @@ impl Engine {
             for t in 0..len {
                 coefs.copy_within(t * limbs..t * limbs + narrow, t * narrow);
             }
-            coefs.truncate(len * narrow);
+            data.truncate(split + len * narrow);
         }
         PackedPoly {
             len,
-            keys,
-            coefs,
+            data,
+            split,
             limbs: narrow,
             bits,
         }
@@ -866,26 +894,31 @@ impl Engine {
 
 /// A result of the `i128` paths from its non-zero terms in key order: one limb per
 /// coefficient unless one needs two. Two passes, so both vectors are allocated once.
-fn small_result<I: Iterator<Item = (u64, i128)> + Clone>(terms: I) -> PackedPoly {
+fn small_result<I: Iterator<Item = (u64, i128)> + Clone>(
+    scratch: &mut Vec<u64>,
+    terms: I,
+) -> PackedPoly {
     let (mut len, mut bits) = (0usize, 0u32);
     for (_, c) in terms.clone() {
         len += 1;
         bits = bits.max(128 - c.unsigned_abs().leading_zeros());
     }
     let limbs = limbs_for(bits);
-    let mut keys = Vec::with_capacity(len);
-    let mut coefs = Vec::with_capacity(len * limbs);
+    // One pass: keys into the result, coefficients into scratch, appended after.
+    let mut data = Vec::with_capacity(len * (1 + limbs));
+    scratch.clear();
     for (k, c) in terms {
-        keys.push(k);
-        coefs.push(c as u64);
+        data.push(k);
+        scratch.push(c as u64);
         if limbs == 2 {
-            coefs.push((c >> 64) as u64);
+            scratch.push((c >> 64) as u64);
         }
     }
+    data.extend_from_slice(scratch);
     PackedPoly {
         len,
-        keys,
-        coefs,
+        data,
+        split: len,
         limbs,
         bits,
     }
@@ -980,6 +1013,7 @@ pub(crate) fn poly_sum_of_products(pairs: &[(&Poly, &Poly)]) -> Option<Poly> {
     let mut engine = Engine::new(&layout);
     let sum = engine.sum_of_products(&refs);
     Some(sum.unpack(&layout, &origin, &mut Unpacker::default(), |c| {
+        let c = Int::read(c);
         match (&c, &l) {
             (Int::Small(n), Int::Small(1)) => Rational::Small(*n, 1),
             (Int::Small(n), Int::Small(d)) => Rational::from_i128(*n, *d),

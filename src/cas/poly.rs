@@ -295,6 +295,14 @@ impl Poly {
         }
     }
 
+    /// `-self`, by value: the terms are negated in place (see `Neg for Rational`).
+    pub fn negated(mut self) -> Poly {
+        for (_, k) in self.terms.iter_mut() {
+            *k = -std::mem::take(k);
+        }
+        self
+    }
+
     /// `self * o`.
     pub fn mul(&self, o: &Poly) -> Poly {
         if self.is_zero() || o.is_zero() {

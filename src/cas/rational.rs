@@ -506,8 +506,21 @@ impl Neg for &Rational {
 
 impl Neg for Rational {
     type Output = Rational;
+    /// By value: a big value not shared elsewhere is negated in place, with no clone.
     fn neg(self) -> Rational {
-        -&self
+        match self {
+            Rational::Big(mut b) => {
+                let r = Arc::make_mut(&mut b);
+                let v = std::mem::take(r);
+                *r = -v;
+                // -(2^127) fits an i128 although 2^127 does not.
+                match (r.numer().to_i128(), r.denom().to_i128()) {
+                    (Some(n), Some(d)) => Rational::Small(n, d),
+                    _ => Rational::Big(b),
+                }
+            }
+            small => -&small,
+        }
     }
 }
 
@@ -740,5 +753,27 @@ mod tests {
             Rational::new(1, 4).to_interval(),
             super::super::Interval::point(0.25)
         );
+    }
+
+    /// Negation by value: in place when the big value is not shared, a copy when it is
+    /// (the other holder keeps its value), and canonical at the i128 boundary.
+    #[test]
+    fn negation_by_value() {
+        let two127: BigInt = BigInt::one() << 127;
+        let big_pos = Rational::from_integer(two127.clone());
+        assert!(matches!(big_pos, Rational::Big(_)));
+        assert_eq!(-big_pos, Rational::Small(i128::MIN, 1));
+        let shared = Rational::ratio(two127.clone() + 1, BigInt::from(3));
+        let other = shared.clone();
+        let neg = -shared;
+        assert_eq!(neg.to_big(), -other.to_big());
+        assert!(!other.is_negative() && neg.is_negative());
+        assert_eq!(-neg.clone(), other);
+        assert_eq!(-&neg, other);
+        assert_eq!(
+            -Rational::Small(i128::MIN, 7),
+            Rational::ratio(two127, BigInt::from(7))
+        );
+        assert_eq!(-Rational::new(-3, 4), Rational::new(3, 4));
     }
 }

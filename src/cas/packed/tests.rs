@@ -158,7 +158,7 @@ proptest! {
         let packed = PackedPoly::pack(&p, &layout, &lo, |c| Some(Int::of_big(c.numer())))
             .expect("fits its own layout");
         let back = packed.unpack(&layout, &lo, &mut Unpacker::default(), |c| {
-            Rational::from_integer(c.to_big())
+            Rational::from_integer(Int::read(c).to_big())
         });
         prop_assert_eq!(back, p);
     }
