@@ -24,9 +24,9 @@ fn f16_derivation(c: &mut Criterion) {
         c.bench_function(&format!("derive/f16 A** from A, b, c ({label})"), |bench| {
             bench.iter(|| {
                 robc::derive::build_forms(
-                    black_box(forms.a.clone()),
-                    black_box(forms.b.clone()),
-                    black_box(forms.c.clone()),
+                    black_box(forms.a()),
+                    black_box(forms.b().to_vec()),
+                    black_box(forms.c().to_vec()),
                     1,
                 )
             })

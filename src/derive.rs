@@ -23,25 +23,62 @@ pub use json::{report, to_json, view};
 /// One complete set of derived matrices (method.md sections 2-3), in one constant mode.
 #[derive(Clone, Debug)]
 pub struct Forms {
-    /// A(q), n x n.
-    pub a: Matrix<Poly>,
-    /// b(q), the input gains (n entries).
-    pub b: Vec<Poly>,
-    /// c(q), the tracked output's row (n entries).
-    pub c: Vec<Poly>,
-    /// A~(q), N x N with N = n + r.
+    /// A~(q) = [[N, C], [0, A]], N x N with N = n + r: it holds A(q) and c(q) (see
+    /// [`Forms::a`], [`Forms::c`]).
     pub a_tilde: Matrix<Poly>,
-    /// b~(q) = [b; 0] (N entries).
+    /// b~(q) = [0; b] (N entries): it holds b(q) ([`Forms::b`]).
     pub b_tilde: Vec<Poly>,
+    /// The reference order r.
+    pub r: usize,
     /// Coefficients of det(sI - A), s^n first (monic).
     pub open_loop: Vec<Poly>,
-    /// Coefficients of det(sI - A~) = s^r det(sI - A), s^N first.
-    pub det_tilde: Vec<Poly>,
-    /// `adj_b_tilde[j]`: the N coefficients of entry j of adj(sI - A~) b~, s^(N-1) first.
-    pub adj_b_tilde: Vec<Vec<Poly>>,
     /// A**, (N+1) x (N+1): rows s^N .. s^0; column 0 = det(sI - A~), column j = minus
-    /// entry j-1 of adj(sI - A~) b~.
+    /// entry j-1 of adj(sI - A~) b~ (so A** holds both, once).
     pub a_star_star: Matrix<Poly>,
+}
+
+impl Forms {
+    /// A(q), n x n (a copy of A~'s trailing block).
+    pub fn a(&self) -> Matrix<Poly> {
+        let n = self.b().len();
+        let mut a = Matrix::zeros(n, n);
+        for i in 0..n {
+            for (j, p) in self.a_row(i).iter().enumerate() {
+                a.set(i, j, p.clone());
+            }
+        }
+        a
+    }
+
+    /// Row i of A(q).
+    pub fn a_row(&self, i: usize) -> &[Poly] {
+        &self.a_tilde.row(self.r + i)[self.r..]
+    }
+
+    /// b(q), the input gains (n entries).
+    pub fn b(&self) -> &[Poly] {
+        &self.b_tilde[self.r..]
+    }
+
+    /// c(q), the tracked output's row (n entries): row r - 1 of A~ after its first r.
+    pub fn c(&self) -> &[Poly] {
+        &self.a_tilde.row(self.r - 1)[self.r..]
+    }
+
+    /// Coefficients of det(sI - A~) = s^r det(sI - A), s^N first: column 0 of A**.
+    pub fn det_tilde(&self) -> Vec<Poly> {
+        let m = &self.a_star_star;
+        (0..m.rows).map(|i| m.get(i, 0).clone()).collect()
+    }
+
+    /// Entry j of the result: the N coefficients of entry j of adj(sI - A~) b~, s^(N-1)
+    /// first (minus column j + 1 of A**, rows 1..).
+    pub fn adj_b_tilde(&self) -> Vec<Vec<Poly>> {
+        let m = &self.a_star_star;
+        (1..m.cols)
+            .map(|j| (1..m.rows).map(|k| m.get(k, j).neg()).collect())
+            .collect()
+    }
 }
 
 /// One entry of a numeric A** written over the basis: `sum (coef * basis[index])`.
@@ -1215,45 +1252,42 @@ pub fn build_forms_within(
 ) -> Result<Forms, TooLarge> {
     let n = b.len();
     let nn = n + r;
+    // A, b and c move into A~ and b~ (Forms reads them back from there).
     let mut at = Matrix::zeros(nn, nn);
     for i in 0..r.saturating_sub(1) {
         at.set(i, i + 1, Poly::one());
     }
-    for (j, cj) in c.iter().enumerate() {
-        at.set(r - 1, r + j, cj.clone());
+    for (j, cj) in c.into_iter().enumerate() {
+        at.set(r - 1, r + j, cj);
     }
+    let mut a = a;
     for i in 0..n {
         for j in 0..n {
-            at.set(r + i, r + j, a.get(i, j).clone());
+            at.set(r + i, r + j, std::mem::take(&mut a.data[i * a.cols + j]));
         }
     }
-    let mut bt = vec![Poly::zero(); nn];
-    for (i, bi) in b.iter().enumerate() {
-        bt[r + i] = bi.clone();
-    }
+    let mut bt: Vec<Poly> = std::iter::repeat_with(Poly::zero).take(r).collect();
+    bt.extend(b);
     // A~ = [[N, C], [0, A]] with N the nilpotent r x r shift, so det(sI - A~) =
     // s^r det(sI - A): one Berkowitz on A serves both, over the packing of A~ that the
     // Krylov part uses.
     let (det_tilde, adj_b_tilde) = charpoly_and_adj_b_of_block_within(&at, &bt, r, budget)?;
     let open_loop = det_tilde[..=n].to_vec();
+    // Moved into A**, negated in place: no coefficient is copied.
     let mut ass = Matrix::zeros(nn + 1, nn + 1);
-    for (i, d) in det_tilde.iter().enumerate() {
-        ass.set(i, 0, d.clone());
+    for (i, d) in det_tilde.into_iter().enumerate() {
+        ass.set(i, 0, d);
     }
-    for (j, entry) in adj_b_tilde.iter().enumerate() {
-        for (k, coef) in entry.iter().enumerate() {
-            ass.set(k + 1, j + 1, coef.neg());
+    for (j, entry) in adj_b_tilde.into_iter().enumerate() {
+        for (k, coef) in entry.into_iter().enumerate() {
+            ass.set(k + 1, j + 1, coef.negated());
         }
     }
     Ok(Forms {
-        a,
-        b,
-        c,
         a_tilde: at,
         b_tilde: bt,
+        r,
         open_loop,
-        det_tilde,
-        adj_b_tilde,
         a_star_star: ass,
     })
 }

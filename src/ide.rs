@@ -822,8 +822,8 @@ pub fn derived_rows(d: &derive::Derivation, spec: &ir::Spec) -> Vec<String> {
     let input = &spec.model.input.name;
     (0..d.n)
         .map(|i| {
-            let mut polys: Vec<crate::cas::Poly> = d.numeric.a.row(i).to_vec();
-            polys.push(d.numeric.b[i].clone());
+            let mut polys: Vec<crate::cas::Poly> = d.numeric.a_row(i).to_vec();
+            polys.push(d.numeric.b()[i].clone());
             let values = d
                 .compile(&polys)
                 .map(|c| c.eval_f64(&nominal))

@@ -412,7 +412,7 @@ fn nested_lets_derive_in_time_and_linearise_right() {
                 values.push(next);
             }
             let want = -q + 0.001 * values[count].1;
-            let entry = d.numeric.a.get(1, 0);
+            let entry = &d.numeric.a_row(1)[0];
             let got = d.ctx.eval_f64(entry, &|v| (v == d.params[0]).then_some(q));
             assert!(
                 (got - want).abs() <= 1e-9 * want.abs().max(1.0),

@@ -47,9 +47,9 @@ pub fn view(d: &Derivation) -> crate::view::Derivation {
             nominal: ass.chunks(nn).map(<[f64]>::to_vec).collect(),
         },
         linear_model: LinearModel {
-            a: rows(&d.numeric.a),
-            b: all(&d.numeric.b),
-            c: all(&d.numeric.c),
+            a: rows(&d.numeric.a()),
+            b: all(d.numeric.b()),
+            c: all(d.numeric.c()),
         },
     }
 }
@@ -87,8 +87,7 @@ pub fn report(d: &Derivation) -> String {
     for i in 0..d.n {
         let row: Vec<String> = d
             .numeric
-            .a
-            .row(i)
+            .a_row(i)
             .iter()
             .map(|p| d.ctx.print_brief(p, Style::Decimal))
             .collect();
@@ -96,13 +95,13 @@ pub fn report(d: &Derivation) -> String {
     }
     let b: Vec<String> = d
         .numeric
-        .b
+        .b()
         .iter()
         .map(|p| d.ctx.print_brief(p, Style::Decimal))
         .collect();
     let c: Vec<String> = d
         .numeric
-        .c
+        .c()
         .iter()
         .map(|p| d.ctx.print_brief(p, Style::Decimal))
         .collect();

@@ -146,15 +146,12 @@ fn linearised_f16_is_the_papers_model_19() {
     for (i, row) in a19.iter().enumerate() {
         for (j, f) in row.iter().enumerate() {
             let want = paper(&mut d.ctx, f);
-            let got = d.symbolic.a.get(i, j).clone();
+            let got = d.symbolic.a_row(i)[j].clone();
             assert_identical(&mut d.ctx, &got, &want, &format!("A[{i},{j}]"));
         }
     }
-    assert_eq!(
-        d.symbolic.b,
-        vec![Poly::zero(), Poly::zero(), Poly::int(20)]
-    );
-    assert_eq!(d.symbolic.c, vec![Poly::one(), Poly::zero(), Poly::zero()]);
+    assert_eq!(d.symbolic.b(), [Poly::zero(), Poly::zero(), Poly::int(20)]);
+    assert_eq!(d.symbolic.c(), [Poly::one(), Poly::zero(), Poly::zero()]);
     // The linear spec of the same plant derives the identical A** (printing is canonical
     // across contexts).
     let lin = derive(&load("examples/f16_linear.rt")).unwrap();
@@ -352,8 +349,8 @@ fn closed_loop_coefficients_match_numeric_charpoly_for_any_r() {
         // Berkowitz and Krylov on A~, exactly, in both forms.
         for forms in [&d.numeric, &d.symbolic] {
             let (cp, adj) = crate::cas::charpoly_and_adj_b(&forms.a_tilde, &forms.b_tilde);
-            assert_eq!(forms.det_tilde, cp, "r={r} det(sI - A~)");
-            assert_eq!(forms.adj_b_tilde, adj, "r={r} adj(sI - A~) b~");
+            assert_eq!(forms.det_tilde(), cp, "r={r} det(sI - A~)");
+            assert_eq!(forms.adj_b_tilde(), adj, "r={r} adj(sI - A~) b~");
         }
         // Structural facts of method.md section 3.
         for k in 0..r as usize {

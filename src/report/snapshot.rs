@@ -79,11 +79,11 @@ fn plant_section(d: &Derivation) -> String {
     let mut s =
         String::from("== linearised plant (constants substituted, coefficients to 6 digits)\n");
     for i in 0..d.n {
-        let row: Vec<String> = d.numeric.a.row(i).iter().map(dec).collect();
+        let row: Vec<String> = d.numeric.a_row(i).iter().map(dec).collect();
         let _ = writeln!(s, "A[{}] = [{}]", i + 1, row.join(", "));
     }
-    let b: Vec<String> = d.numeric.b.iter().map(dec).collect();
-    let c: Vec<String> = d.numeric.c.iter().map(dec).collect();
+    let b: Vec<String> = d.numeric.b().iter().map(dec).collect();
+    let c: Vec<String> = d.numeric.c().iter().map(dec).collect();
     let _ = writeln!(s, "b = [{}]", b.join(", "));
     let _ = writeln!(s, "c = [{}]", c.join(", "));
     let _ = writeln!(s, "\n== open loop det(sI - A), s^{} first", d.n);
