@@ -172,7 +172,7 @@ struct PrimeTables {
     chunk: [u32; SMALL_PRIMES.len()],
 }
 
-const TABLES: PrimeTables = {
+static TABLES: PrimeTables = {
     let mut t = PrimeTables {
         pow: [[0; MAX_CHUNK + 1]; SMALL_PRIMES.len()],
         inv: [[0; MAX_CHUNK + 1]; SMALL_PRIMES.len()],
