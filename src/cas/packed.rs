@@ -346,12 +346,12 @@ fn limbs_for(bits: u32) -> usize {
     (bits as usize + 1).div_ceil(64).max(1)
 }
 
-fn is_negative(x: &[u64]) -> bool {
+pub(crate) fn is_negative(x: &[u64]) -> bool {
     x.last().is_some_and(|&t| t >> 63 == 1)
 }
 
 /// Two's complement negation in place.
-fn negate(x: &mut [u64]) {
+pub(crate) fn negate(x: &mut [u64]) {
     let mut carry = true;
     for l in x.iter_mut() {
         let (v, c) = (!*l).overflowing_add(u64::from(carry));

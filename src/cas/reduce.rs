@@ -15,7 +15,7 @@
 //! cofactors that do not fit a word.
 
 use super::gcd::gcd_u64;
-use super::packed::Int;
+use super::packed::{Int, is_negative, negate};
 use super::poly::PowerDivisor;
 use super::rational::Rational;
 use num_bigint::{BigInt, Sign};
@@ -368,22 +368,14 @@ impl WordReducer {
         }
         if self.twos == 0 && self.odd.is_empty() && self.cof_e == 1 && self.cof_d == 1 {
             // e d^k = 1: the integer itself.
-            return Some(match Int::read(c) {
-                Int::Small(n) => Rational::Small(n, 1),
-                Int::Big(b) => Rational::from_integer(b),
-            });
+            return Some(integer(c));
         }
-        let negative = c.last().is_some_and(|&t| t >> 63 == 1);
+        let negative = is_negative(c);
         let Scratch { a, b, den } = scratch;
         a.w[..c.len()].copy_from_slice(c);
         a.len = c.len();
         if negative {
-            let mut carry = true;
-            for l in &mut a.w[..a.len] {
-                let (v, o) = (!*l).overflowing_add(u64::from(carry));
-                *l = v;
-                carry = o;
-            }
+            negate(&mut a.w[..a.len]);
         }
         a.trim();
         if a.len == 0 {
@@ -514,10 +506,7 @@ impl<'a> PowerDivisors<'a> {
     /// `c / (e d^k)` reduced, `c` in two's complement limbs; `k < n`.
     pub(crate) fn divide(&self, k: usize, c: &[u64]) -> Rational {
         if self.ones {
-            return match Int::read(c) {
-                Int::Small(n) => Rational::Small(n, 1),
-                Int::Big(b) => Rational::from_integer(b),
-            };
+            return integer(c);
         }
         let words = self.words.get(k);
         if let Some(r) = words.and_then(|w| w.divide(c, &mut self.scratch.borrow_mut())) {
@@ -529,6 +518,14 @@ impl<'a> PowerDivisors<'a> {
                 .collect()
         });
         PowerDivisor::new(d_pows, k as u32, self.e).divide(Int::read(c))
+    }
+}
+
+/// The integer of the two's complement limbs `c`.
+fn integer(c: &[u64]) -> Rational {
+    match Int::read(c) {
+        Int::Small(n) => Rational::Small(n, 1),
+        Int::Big(b) => Rational::from_integer(b),
     }
 }
 
