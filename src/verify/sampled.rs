@@ -33,8 +33,11 @@
 //! interval arithmetic) and by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p),
 //! the derivatives enclosed by forward-mode differentiation in interval arithmetic (dual
 //! numbers) through the same computation; failing that, the coefficients of q(w), enclosed
-//! the same two ways and intersected, are tested by Kharitonov's theorem (the Routh array's
-//! divisions widen interval conditions far more than they widen the coefficients). For short
+//! the same two ways and a third, in affine arithmetic (`AffineForm`: first-order Taylor
+//! models in q through the whole computation, which keep the correlation between the
+//! entries of A~ that interval products lose), and intersected, are tested by Kharitonov's
+//! theorem (the Routh array's divisions widen interval conditions far more than they widen
+//! the coefficients). For short
 //! periods without delay (the proof for short periods), those coefficients, scaled by h^-j, are
 //! also enclosed as the continuous loop's exact coefficients plus h times an enclosure of their
 //! h-derivative over [0, h], computed through (M - I) / h without dividing by h: the cancellation a
@@ -346,6 +349,265 @@ impl<const P: usize> Scalar for Dual<P> {
     fn is_exact_zero(self) -> bool {
         self.v.is_exact_zero() && self.d.iter().all(|d| d.is_exact_zero())
     }
+}
+
+/// How many parameters an [`AffineForm`] keeps as symbols at most; the first-order terms of
+/// any further ones join its error radius (still an enclosure, only wider).
+const AFFINE_PARAMS: usize = 4;
+
+/// The unit roundoff of f64, 2^-53.
+const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
+
+/// A bound computed in f64 from a few non-negative terms, made an upper bound of the exact
+/// one: the relative error of such a sum or product is a few units of roundoff, far below
+/// 2^-40, and MIN_POSITIVE covers an underflow.
+fn bound_up(x: f64) -> f64 {
+    x * (1.0 + 1.0 / (1u64 << 40) as f64) + f64::MIN_POSITIVE
+}
+
+/// A first-order Taylor model over a box (affine arithmetic): the set
+/// c + sum_p l_p eps_p + [-e, e], where the box's parameters are q_p = q0_p + rho_p eps_p with
+/// eps_p in [-1, 1], shared by every number of one computation. Sums and products carry the
+/// linear terms and move only the second-order terms and the rounding errors into e. So the
+/// correlation between the entries of A~(q) survives the Taylor series, the doublings of
+/// e^X - I and Berkowitz's products, where the natural interval extension loses it at every
+/// product and the mean-value form loses it in its derivatives, enclosed over the whole box
+/// the same way (issue 13). c and l are f64; the rounding of each operation (at most
+/// 2^-53 of each rounded result, as round-to-nearest guarantees) is bounded and added to e.
+/// Parameters beyond P have zero linear terms and a form with more P has the same bits for
+/// finite values (x 0 and + 0 are exact, and the error terms do not depend on P), so the
+/// WebAssembly build keeps one copy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct AffineForm<const P: usize> {
+    c: f64,
+    l: [f64; P],
+    e: f64,
+    /// An upper bound of sum_p |l_p| + e, kept so that a product reads it once.
+    r: f64,
+}
+
+impl<const P: usize> AffineForm<P> {
+    fn new(c: f64, l: [f64; P], e: f64) -> AffineForm<P> {
+        let r = bound_up(l.iter().fold(e, |acc, l| acc + l.abs()));
+        AffineForm { c, l, e, r }
+    }
+
+    /// The interval the form ranges over, rounded outwards.
+    fn range(self) -> Interval {
+        if self.c.is_nan() || self.r.is_nan() {
+            return Interval::new(f64::NAN, f64::NAN);
+        }
+        Interval::new((self.c - self.r).next_down(), (self.c + self.r).next_up())
+    }
+
+    /// The form at one point eps of the parameters (|eps_p| <= 1), enclosed: what the form
+    /// claims of the number there.
+    #[cfg(test)]
+    fn at(self, eps: &[f64; P]) -> Interval {
+        let lin = self
+            .l
+            .iter()
+            .zip(eps)
+            .fold(Interval::point(self.c), |acc, (&l, &x)| {
+                acc + Interval::point(l) * Interval::point(x)
+            });
+        lin + Interval::new(-self.e, self.e)
+    }
+
+    /// An interval as a form without linear terms (its midpoint and radius).
+    fn from_range(x: Interval) -> AffineForm<P> {
+        let mid = x.midpoint();
+        let e = if x.is_nan() {
+            f64::NAN
+        } else {
+            bound_up((mid - x.lo).max(x.hi - mid))
+        };
+        AffineForm::new(mid, [0.0; P], e)
+    }
+
+    /// A value enclosed in `value`, plus linear terms `l` (f64 products of `slopes` and
+    /// `scales`, rounded) and an error `e`: as a form, with the widths of `value` and the
+    /// rounding of `l` moved into e.
+    fn enclosing(value: Interval, l: [f64; P], e: f64) -> AffineForm<P> {
+        let c = value.midpoint();
+        let width = (c - value.lo).max(value.hi - c);
+        let rounding = l.iter().fold(0.0, |acc, l| acc + l.abs()) * (2.0 * UNIT_ROUNDOFF);
+        AffineForm::new(c, l, bound_up(e + width + rounding))
+    }
+}
+
+impl<const P: usize> Add for AffineForm<P> {
+    type Output = AffineForm<P>;
+    fn add(self, o: AffineForm<P>) -> AffineForm<P> {
+        let c = self.c + o.c;
+        let l: [f64; P] = std::array::from_fn(|p| self.l[p] + o.l[p]);
+        let rounded = l.iter().fold(c.abs(), |acc, l| acc + l.abs());
+        AffineForm::new(
+            c,
+            l,
+            bound_up(self.e + o.e + rounded * (2.0 * UNIT_ROUNDOFF)),
+        )
+    }
+}
+
+impl<const P: usize> Sub for AffineForm<P> {
+    type Output = AffineForm<P>;
+    // a - b is a + (-b) bit for bit, and negation is exact.
+    fn sub(self, o: AffineForm<P>) -> AffineForm<P> {
+        self + AffineForm {
+            c: -o.c,
+            l: o.l.map(|l| -l),
+            ..o
+        }
+    }
+}
+
+impl<const P: usize> Mul for AffineForm<P> {
+    type Output = AffineForm<P>;
+    // (c + l.eps + [e]) (c' + l'.eps + [e']) = c c' + (c l' + c' l).eps + the rest, whose
+    // magnitude is at most |c| e' + |c'| e + (|l| + e)(|l'| + e'). The rounding: of c c', at
+    // most 2u |c c'|; of each l_p = c l'_p + c' l_p, at most 2u (|c l'_p| + |c' l_p| + |l_p|)
+    // <= 5u (|c l'_p| + |c' l_p|).
+    fn mul(self, o: AffineForm<P>) -> AffineForm<P> {
+        let c = self.c * o.c;
+        let mut products = 0.0;
+        let l: [f64; P] = std::array::from_fn(|p| {
+            let (t1, t2) = (self.c * o.l[p], o.c * self.l[p]);
+            products += t1.abs() + t2.abs();
+            t1 + t2
+        });
+        let rest = self.c.abs() * o.e + o.c.abs() * self.e + self.r * o.r;
+        let rounding = c.abs() * (2.0 * UNIT_ROUNDOFF) + products * (5.0 * UNIT_ROUNDOFF);
+        AffineForm::new(c, l, bound_up(rest + rounding))
+    }
+}
+
+impl<const P: usize> Scalar for AffineForm<P> {
+    fn constant(x: f64) -> AffineForm<P> {
+        AffineForm {
+            c: x,
+            l: [0.0; P],
+            e: 0.0,
+            r: 0.0,
+        }
+    }
+    fn div_int(self, k: u32) -> AffineForm<P> {
+        let k = f64::from(k);
+        let c = self.c / k;
+        let l = self.l.map(|l| l / k);
+        let rounded = l.iter().fold(c.abs(), |acc, l| acc + l.abs());
+        AffineForm::new(c, l, bound_up(self.e / k + rounded * (2.0 * UNIT_ROUNDOFF)))
+    }
+    fn div(self, o: AffineForm<P>) -> AffineForm<P> {
+        AffineForm::from_range(self.range() / o.range())
+    }
+    fn mag(self) -> f64 {
+        self.range().mag()
+    }
+    fn with_tail(self, value: f64, _: &[f64]) -> AffineForm<P> {
+        AffineForm::new(self.c, self.l, bound_up(self.e + value))
+    }
+    fn lower(self) -> f64 {
+        self.range().lower()
+    }
+    fn is_exact_zero(self) -> bool {
+        // A zero constant: its products are exact zeros (x 0 = 0, no rounding to bound) and
+        // adding it changes no bit of c or l; only e would gain MIN_POSITIVE.
+        self.r == 0.0 && self.c == 0.0
+    }
+}
+
+/// [`affine_coefficients`] with one symbol per parameter (up to [`AFFINE_PARAMS`]); in
+/// WebAssembly always that many, one copy of the code (the same bits: module docs of
+/// [`AffineForm`]).
+#[allow(clippy::too_many_arguments)]
+fn affine_w_polynomial(
+    centre_a: &[Vec<Interval>],
+    centre_b: &[Interval],
+    derivs: &[Derivative],
+    b: &IntervalBox,
+    r: usize,
+    gains: &[f64],
+    timing: Timing,
+    m: usize,
+) -> Option<Vec<Interval>> {
+    let args = (centre_a, centre_b, derivs, b, r, gains, timing, m);
+    #[cfg(target_arch = "wasm32")]
+    return affine_coefficients::<AFFINE_PARAMS>(args);
+    #[cfg(not(target_arch = "wasm32"))]
+    match derivs.len() {
+        0 | 1 => affine_coefficients::<1>(args),
+        2 => affine_coefficients::<2>(args),
+        3 => affine_coefficients::<3>(args),
+        _ => affine_coefficients::<AFFINE_PARAMS>(args),
+    }
+}
+
+/// The arguments of [`affine_coefficients`]: A~ and b~ at the box's centre, their derivatives
+/// over the box, the box, r, the gains, the timing and m.
+type AffineArgs<'a> = (
+    &'a [Vec<Interval>],
+    &'a [Interval],
+    &'a [Derivative],
+    &'a IntervalBox,
+    usize,
+    &'a [f64],
+    Timing,
+    usize,
+);
+
+/// The coefficients of q(w) ([`w_polynomial`]) enclosed over the box `b` in [`AffineForm`]
+/// arithmetic: each entry of A~ and b~ as its value at the box's centre (`centre_a`,
+/// `centre_b`, enclosed) plus the mean-value terms of `derivs` (their midpoints times the
+/// parameter's offset linear, their radii in the error). None when an enclosure is not
+/// finite or the shapes disagree.
+fn affine_coefficients<const P: usize>(
+    (centre_a, centre_b, derivs, b, r, gains, timing, m): AffineArgs,
+) -> Option<Vec<Interval>> {
+    let centre = b.midpoint();
+    // |q_p - q0_p| <= rho_p on the box.
+    let rho: Vec<f64> =
+        b.0.iter()
+            .zip(&centre)
+            .map(|(side, &q0)| (*side - Interval::point(q0)).mag())
+            .collect();
+    if derivs.len() != rho.len() {
+        return None;
+    }
+    // A~_ij(q) = A~_ij(q0) + sum_p dA~_ij/dq_p(xi) (q_p - q0_p) for some xi in the box: the
+    // derivative's midpoint times rho_p is the linear term, its radius times rho_p joins e.
+    let form =
+        |value: Interval, slope: &dyn Fn(usize) -> Option<Interval>| -> Option<AffineForm<P>> {
+            let mut l = [0.0; P];
+            let mut e = 0.0;
+            for (p, &rho_p) in rho.iter().enumerate() {
+                let d = slope(p)?;
+                if p < P {
+                    let mid = d.midpoint();
+                    l[p] = mid * rho_p;
+                    e += (mid - d.lo).max(d.hi - mid) * rho_p;
+                } else {
+                    e += d.mag() * rho_p;
+                }
+            }
+            Some(AffineForm::enclosing(value, l, e))
+        };
+    let mut aa = Vec::with_capacity(centre_a.len());
+    for (i, row) in centre_a.iter().enumerate() {
+        let mut out = Vec::with_capacity(row.len());
+        for (j, &v) in row.iter().enumerate() {
+            out.push(form(v, &|p| derivs[p].0.get(i)?.get(j).copied())?);
+        }
+        aa.push(out);
+    }
+    let ab = centre_b
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| form(v, &|p| derivs[p].1.get(i).copied()))
+        .collect::<Option<Vec<AffineForm<P>>>>()?;
+    let d = delta(&aa, &ab, r, gains, timing)?;
+    let w: Vec<Interval> = w_polynomial(&d, m).iter().map(|v| v.range()).collect();
+    w.iter().all(|v| !v.is_nan()).then_some(w)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -944,10 +1206,12 @@ pub trait SampledPlant: ClosedLoopPlant {
 pub const SAMPLED_WORK: u64 = 100_000_000;
 
 /// Whether the Schur conditions are proven positive on the box: by their natural interval
-/// extension; else by the mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of each
-/// condition, the derivatives enclosed in dual numbers; else by Kharitonov's theorem on the
-/// coefficients of q(w) enclosed the same two ways and intersected (the Routh array's
-/// divisions widen interval conditions far more than they widen the coefficients).
+/// extension; else by Kharitonov's theorem on the coefficients of q(w) enclosed naturally
+/// and in affine arithmetic ([`affine_w_polynomial`]) and intersected; else by the
+/// mean-value form g(q0) + sum_p dg/dq_p(B) (B_p - q0_p) of each condition, the derivatives
+/// enclosed in dual numbers; else by Kharitonov's theorem on the coefficients enclosed all
+/// three ways (the Routh array's divisions widen interval conditions far more than they
+/// widen the coefficients), or those of the proof for short periods.
 fn box_proven(
     plant: &dyn SampledPlant,
     r: usize,
@@ -973,14 +1237,29 @@ fn box_proven(
     let Some((ac, bc)) = plant.enclose(&centre) else {
         return unproven;
     };
+    let Some(derivs) = plant.enclose_derivatives(b) else {
+        return unproven;
+    };
+    // The affine enclosure of q(w), intersected with the natural one (both hold every q(w)
+    // of the box; an empty intersection means neither is trustworthy and nothing is
+    // claimed), tested by Kharitonov's theorem before the costlier mean-value forms.
+    let affine = affine_w_polynomial(&ac, &bc, &derivs, b, r, gains, timing, m);
+    let natural_w = match &affine {
+        Some(aw) => natural_w
+            .iter()
+            .zip(aw)
+            .map(|(a, b)| a.intersect(*b))
+            .collect::<Option<Vec<Interval>>>(),
+        None => Some(natural_w),
+    };
+    if natural_w.as_deref().is_some_and(kharitonov) {
+        return BoxVerdict::Proven;
+    }
     let Some(centre_delta) = delta(&ac, &bc, r, gains, timing) else {
         return unproven;
     };
     let mut coef_mv = w_polynomial(&centre_delta, m);
     let mut mv: Vec<Interval> = routh_column(&coef_mv);
-    let Some(derivs) = plant.enclose_derivatives(b) else {
-        return unproven;
-    };
     // Per parameter, how much its slope terms widen the coefficients of q(w) relative to
     // their values at the centre: the side whose halving narrows the enclosure most. The
     // coefficients, not the Routh conditions, because the coefficient test is what proves
@@ -1024,8 +1303,10 @@ fn box_proven(
     if lower.iter().all(|&v| v > 0.0) {
         return BoxVerdict::Proven;
     }
-    // Both coefficient enclosures hold every q(w) of the box: their intersection does too
-    // (an empty one means no enclosure is trustworthy here; nothing is claimed).
+    // Both coefficient enclosures hold every q(w) of the box: their intersection does too.
+    let Some(natural_w) = natural_w else {
+        return unproven_with(&spread);
+    };
     let proven = coef_mv
         .iter()
         .zip(&natural_w)
@@ -1039,6 +1320,12 @@ fn box_proven(
     if proven || short_period() {
         return BoxVerdict::Proven;
     }
+    unproven_with(&spread)
+}
+
+/// Unproven, to be split along the parameter whose slope terms widen the coefficients most
+/// (`spread`, per parameter; none when no spread is positive and finite).
+fn unproven_with(spread: &[f64]) -> BoxVerdict {
     let split = spread
         .iter()
         .enumerate()

@@ -584,7 +584,8 @@ fn motor_proof(fraction: f64, max_boxes: usize) -> (SampledProof, usize) {
 
 /// The Kharitonov test on the coefficients of q(w) settles boxes the Routh array's interval
 /// conditions could not: the motor's loop at a tenth of its stable edge is proven over Q in
-/// about 330 boxes, where the Routh conditions alone needed about 4,200.
+/// 125 boxes (213 before the affine enclosure), where the Routh conditions alone needed
+/// about 4,200.
 #[test]
 fn the_coefficient_test_proves_in_few_boxes() {
     let (proof, boxes) = motor_proof(0.1, 600);
@@ -596,8 +597,8 @@ fn the_coefficient_test_proves_in_few_boxes() {
 
 /// A paced proof that cannot settle a period gives up after [`PACE_AFTER`] boxes instead of
 /// spending its budget, and one that is on its way to a proof is not stopped. The motor's
-/// loop near its stable edge is the first kind (about 0.05 % of Q proven after 2,000 boxes);
-/// at a tenth of the edge it is the second (about 330 boxes).
+/// loop near its stable edge is the first kind (its proof needs about 19,600 boxes); at 40 %
+/// of the edge it is the second (about 1,200).
 #[test]
 fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
     let q = Motor::q_box();
@@ -618,7 +619,7 @@ fn a_paced_proof_gives_up_early_only_when_it_is_hopeless() {
         "{paced:?}"
     );
     assert!(full_boxes >= opts.max_boxes, "{full_boxes}");
-    let inside = timing(0.1 * edge, 0);
+    let inside = timing(0.4 * edge, 0);
     let unpaced = prove_counted(&Motor, 1, &MOTOR_GAINS, inside, &q, &opts, false);
     assert!(
         matches!(unpaced.0, SampledProof::Proven { .. }),
@@ -847,6 +848,50 @@ fn the_short_period_enclosure_holds_every_point_and_is_narrow() {
     );
 }
 
+/// Uniform numbers in [0, 1) from SplitMix64, reproducible from `seed`.
+fn splitmix(mut state: u64) -> impl FnMut() -> f64 {
+    move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The sides of a sub-box of `q` of relative size `size` at a random place.
+fn sub_box(q: &IntervalBox, size: f64, uniform: &mut impl FnMut() -> f64) -> Vec<Interval> {
+    q.0.iter()
+        .map(|side| {
+            let w = (side.hi - side.lo) * size;
+            let lo = side.lo + (side.hi - side.lo - w) * uniform();
+            Interval::new(lo, lo + w)
+        })
+        .collect()
+}
+
+/// The coefficients of q(w) in f64 at 20 random points of the box `sides`, with the points.
+fn w_at_random_points(
+    plant: &DerivedSampledPlant,
+    sides: &[Interval],
+    r: usize,
+    gains: &[f64],
+    t: Timing,
+    uniform: &mut impl FnMut() -> f64,
+) -> Vec<(Vec<f64>, Vec<f64>)> {
+    (0..20)
+        .map(|_| {
+            let point: Vec<f64> = sides
+                .iter()
+                .map(|s| s.lo + (s.hi - s.lo) * uniform())
+                .collect();
+            let (af, bf) = plant.eval(&point);
+            let w = w_polynomial(&delta::<f64>(&af, &bf, r, gains, t).unwrap(), plant.dim());
+            (point, w)
+        })
+        .collect()
+}
+
 /// The containment check of [`the_short_period_enclosure_holds_every_point_and_is_narrow`]
 /// on one example; returns at how many boxes of the two shortest periods a coefficient is
 /// ten times narrower than the interval computation's.
@@ -857,42 +902,20 @@ fn short_period_enclosures_hold(path: &str) -> usize {
     let q = c.derivation.q_box();
     let m = plant.dim();
     let entire = vec![Interval::ENTIRE; m + 1];
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut uniform = move || {
-        // SplitMix64.
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = splitmix(0x9e37_79b9_7f4a_7c15);
     let mut narrower = 0;
     for fraction in [0.001, 0.01, 0.1] {
         let h = fraction * edge;
         let t = timing(h, 0);
         for size in [1.0, 0.25, 0.05] {
-            // A sub-box of Q of relative size `size` at a random place.
-            let sides: Vec<Interval> =
-                q.0.iter()
-                    .map(|side| {
-                        let w = (side.hi - side.lo) * size;
-                        let lo = side.lo + (side.hi - side.lo - w) * uniform();
-                        Interval::new(lo, lo + w)
-                    })
-                    .collect();
+            let sides = sub_box(&q, size, &mut uniform);
             let bx = IntervalBox::new(sides.clone());
             let (at, bt) = plant.enclose(&bx).unwrap();
             let coefs =
                 short_period_coefficients(&plant, r, gains, t, &at, &bt, &bx, &entire, &entire)
                     .expect("an enclosure");
             let natural = w_polynomial(&delta(&at, &bt, r, gains, t).unwrap(), m);
-            for _ in 0..20 {
-                let point: Vec<f64> = sides
-                    .iter()
-                    .map(|s| s.lo + (s.hi - s.lo) * uniform())
-                    .collect();
-                let (af, bf) = plant.eval(&point);
-                let w = w_polynomial(&delta::<f64>(&af, &bf, r, gains, t).unwrap(), m);
+            for (point, w) in w_at_random_points(&plant, &sides, r, gains, t, &mut uniform) {
                 for (j, (wj, cj)) in w.iter().zip(&coefs).enumerate() {
                     let value = wj / crate::numeric::math::powi(h, j as i32);
                     let slack = 1e-9 * value.abs() + 1e-12;
@@ -965,4 +988,128 @@ fn the_short_period_proof_settles_two_mass_in_few_boxes() {
     let without = WithoutCoefficients(&plant);
     let (alone, _) = prove_counted(&without, r, gains, t, &q, &opts, false);
     assert!(!matches!(alone, SampledProof::Proven { .. }), "{alone:?}");
+}
+
+/// The affine enclosure of q(w) (first-order Taylor models through the discretisation)
+/// settles boxes the natural and mean-value enclosures could not: the motor's loop at 40 %
+/// of its stable edge is proven in about 1,200 boxes (3,479 without it) and at 80 % in about
+/// 6,600 (undecided after 20,000 without it).
+#[test]
+fn the_affine_enclosure_proves_the_motor_near_its_edge() {
+    for (fraction, max_boxes) in [(0.4, 1500), (0.8, 8000)] {
+        let (proof, boxes) = motor_proof(fraction, max_boxes);
+        assert!(
+            matches!(proof, SampledProof::Proven { .. }),
+            "{fraction}: {proof:?} after {boxes} boxes"
+        );
+    }
+}
+
+/// A form in affine arithmetic from arbitrary parts (two parameters).
+fn affine_form(c: f64, l0: f64, l1: f64, e: f64) -> AffineForm<2> {
+    AffineForm::new(c, [l0, l1], e)
+}
+
+/// Whether `outer` holds `inner`, up to a relative 1e-12 for the rounding of the check's
+/// own interval operations.
+fn holds(outer: Interval, inner: Interval) -> bool {
+    let slack = 1e-12 * (inner.lo.abs().max(inner.hi.abs()) + 1.0);
+    outer.lo - slack <= inner.lo && inner.hi <= outer.hi + slack
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+
+    /// Every operation of [`AffineForm`] holds, at every point eps of the parameters, every
+    /// result of the operation on the numbers its operands stand for there (the interval
+    /// operation on their values at eps, whose error terms are independent), and its range
+    /// holds it at every point.
+    #[test]
+    fn affine_operations_hold_their_results_at_every_point(
+        x in (-1e3f64..1e3, -10f64..10.0, -10f64..10.0, 0f64..1.0),
+        y in (-1e3f64..1e3, -10f64..10.0, -10f64..10.0, 0f64..1.0),
+        eps in (-1f64..=1.0, -1f64..=1.0),
+        k in 1u32..40,
+        tail in 0f64..1.0,
+    ) {
+        let (a, b) = (affine_form(x.0, x.1, x.2, x.3), affine_form(y.0, y.1, y.2, y.3));
+        let eps = [eps.0, eps.1];
+        let (av, bv) = (a.at(&eps), b.at(&eps));
+        for (name, got, want) in [
+            ("+", a + b, av + bv),
+            ("-", a - b, av - bv),
+            ("*", a * b, av * bv),
+            ("/k", a.div_int(k), av.div_int(k)),
+            ("/", a.div(b), av / bv),
+            ("tail", a.with_tail(tail, &[]), av + Interval::new(-tail, tail)),
+        ] {
+            if want.is_nan() || !want.lo.is_finite() || !want.hi.is_finite() {
+                continue;
+            }
+            proptest::prop_assert!(holds(got.at(&eps), want), "{} at {:?}: {:?} vs {}", name, eps, got, want);
+            proptest::prop_assert!(holds(got.range(), got.at(&eps)), "{} range", name);
+        }
+    }
+}
+
+/// The affine enclosure of q(w)'s coefficients holds q at every point tried of every box
+/// tried (two_mass with three parameters, motor_two_params and maglev, boxes of several sizes,
+/// periods from a tenth of the edge to just below it), and on the small boxes, where the
+/// proof spends its time, it is narrower than the natural interval enclosure in most
+/// coefficients of every box.
+#[test]
+fn the_affine_enclosure_holds_every_point_and_is_narrow() {
+    for path in [
+        "examples/two_mass.rt",
+        "examples/motor_two_params.rt",
+        "examples/maglev.rt",
+    ] {
+        let (c, edge) = compiled_with_edge(path);
+        let plant = DerivedSampledPlant::new(&c.derivation);
+        let (r, gains) = (c.derivation.r, &c.design.gains);
+        let q = c.derivation.q_box();
+        let m = plant.dim();
+        let mut uniform = splitmix(0x2545_f491_4f6c_dd1d);
+        for fraction in [0.1, 0.5, 0.99] {
+            let t = timing(fraction * edge, 0);
+            for size in [1.0, 0.25, 0.02] {
+                let sides = sub_box(&q, size, &mut uniform);
+                let bx = IntervalBox::new(sides.clone());
+                let centre =
+                    IntervalBox::new(bx.midpoint().into_iter().map(Interval::point).collect());
+                let (ac, bc) = plant.enclose(&centre).unwrap();
+                let derivs = plant.enclose_derivatives(&bx).unwrap();
+                let Some(coefs) = affine_w_polynomial(&ac, &bc, &derivs, &bx, r, gains, t, m)
+                else {
+                    // No finite enclosure claims nothing; only the whole box may be that wide.
+                    assert!(size == 1.0, "{path}: no enclosure on a box of size {size}");
+                    continue;
+                };
+                for (point, w) in w_at_random_points(&plant, &sides, r, gains, t, &mut uniform) {
+                    for (j, (wj, cj)) in w.iter().zip(&coefs).enumerate() {
+                        let slack = 1e-9 * wj.abs() + 1e-300;
+                        assert!(
+                            cj.lo - slack <= *wj && *wj <= cj.hi + slack,
+                            "{path}: q_{j} = {wj} outside {cj:?} at {point:?}, h = {}",
+                            t.period
+                        );
+                    }
+                }
+                if size < 0.05 {
+                    let (at, bt) = plant.enclose(&bx).unwrap();
+                    let natural = w_polynomial(&delta(&at, &bt, r, gains, t).unwrap(), m);
+                    let narrower = coefs
+                        .iter()
+                        .zip(&natural)
+                        .filter(|(a, n)| a.hi - a.lo < n.hi - n.lo)
+                        .count();
+                    assert!(
+                        2 * narrower > m + 1,
+                        "{path} at {fraction} of the edge: narrower in {narrower} of {}",
+                        m + 1
+                    );
+                }
+            }
+        }
+    }
 }
