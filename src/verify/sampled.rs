@@ -1691,17 +1691,18 @@ pub fn worst_radius(
 pub const PERIOD_PROOF_BOXES: usize = 2500;
 
 /// The boxes the proofs at shorter periods may examine together when the one just below
-/// the screened end fails ([`max_certified_period`]).
+/// the screened end fails, besides what that one left of [`PERIOD_PROOF_BOXES`]
+/// ([`max_certified_period`]).
 pub const PERIOD_FALLBACK_BOXES: usize = 500;
 
 /// The largest period at which the sampled loop is proven Schur stable on Q, for a delay of
 /// `delay` samples, searched from `start` (a period to begin the bracket with; the declared
 /// one when there is one). The screen (spectral radius below 1 on a grid of Q) brackets the
 /// first unstable period and bisects it to 1e-4 relative; then the proof runs at 99% of the
-/// stable end; if that fails, upwards from a hundredth of it until a proof fails, reporting
-/// the last proven period ([`PERIOD_PROOF_BOXES`] boxes for the first proof,
-/// [`PERIOD_FALLBACK_BOXES`] for the others together; every proof paced: see
-/// [`PACE_AFTER`]). A point of the grid found unstable joins the small set that screens
+/// stable end; if that fails, upwards from a hundredth of it until a proof fails or fewer
+/// boxes are left than twice what the last proof took, reporting the last proven period
+/// ([`PERIOD_PROOF_BOXES`] boxes for the first proof, [`PERIOD_FALLBACK_BOXES`] and what
+/// the first left for the others together; every proof paced: see [`PACE_AFTER`]). A point of the grid found unstable joins the small set that screens
 /// first, so most screens stop after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
@@ -1806,7 +1807,8 @@ pub fn max_certified_period(
     // First just below the screened end, where the proof usually holds when the loop keeps
     // some margin there: a small step back gives it room to work with.
     let first_try = if hi.is_some() { 0.99 } else { 1.0 };
-    let mut stopped_at = match attempt(first_try, opts.max_boxes.min(PERIOD_PROOF_BOXES)) {
+    let first_budget = opts.max_boxes.min(PERIOD_PROOF_BOXES);
+    let (mut stopped_at, first_used) = match attempt(first_try, first_budget) {
         (Ok(h), _) => {
             return PeriodSearch {
                 certified: Some(h),
@@ -1815,21 +1817,32 @@ pub fn max_certified_period(
                 stopped_at: None,
             };
         }
-        (Err(failed), _) => Some(failed),
+        (Err(failed), used) => (Some(failed), used),
     };
     // Otherwise upwards from a hundredth of it: the interval enclosures widen with h, so the
-    // short periods are the cheap ones, and the last proven one is reported. Each attempt
-    // may use half of what is left, so a failure near the edge cannot starve the report of
-    // a shorter period already proven. This phase has its own, smaller budget.
-    let mut budget = opts.max_boxes.min(PERIOD_FALLBACK_BOXES);
+    // short periods are the cheap ones, and the last proven one is reported. This phase has
+    // its own, smaller budget plus what the first proof left (a paced proof that gave up
+    // early leaves most of its budget), so that all the proofs of a search never examine
+    // more than PERIOD_PROOF_BOXES + PERIOD_FALLBACK_BOXES boxes. Each attempt may use all
+    // that is left: the first one to fail ends the search, and what it spent is lost either
+    // way.
+    let mut budget = opts.max_boxes.min(PERIOD_FALLBACK_BOXES)
+        + first_budget.saturating_sub(first_used).min(opts.max_boxes);
     let mut certified = None;
     for factor in [0.01, 0.03, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 0.97] {
         if budget == 0 {
             break;
         }
-        let (proven, boxes) = attempt(factor, budget.div_ceil(2));
+        let (proven, boxes) = attempt(factor, budget);
         budget = budget.saturating_sub(boxes);
         match proven {
+            // A longer period needs more boxes than this one took (the enclosures widen
+            // with h): with less than twice as many left, the next proof would most likely
+            // spend them all and fail.
+            Ok(h) if budget < 2 * boxes => {
+                certified = Some(h);
+                break;
+            }
             Ok(h) => certified = Some(h),
             Err(failed) => {
                 stopped_at = Some(failed);

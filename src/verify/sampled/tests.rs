@@ -993,7 +993,8 @@ fn the_short_period_proof_settles_two_mass_in_few_boxes() {
 /// The affine enclosure of q(w) (first-order Taylor models through the discretisation)
 /// settles boxes the natural and mean-value enclosures could not: the motor's loop at 40 %
 /// of its stable edge is proven in about 1,200 boxes (3,479 without it) and at 80 % in about
-/// 6,600 (undecided after 20,000 without it).
+/// 6,600 (undecided after 20,000 without it); and the period search, with the budget the
+/// first proof leaves, certifies at least 40 % of the edge (10 % before).
 #[test]
 fn the_affine_enclosure_proves_the_motor_near_its_edge() {
     for (fraction, max_boxes) in [(0.4, 1500), (0.8, 8000)] {
@@ -1003,6 +1004,14 @@ fn the_affine_enclosure_proves_the_motor_near_its_edge() {
             "{fraction}: {proof:?} after {boxes} boxes"
         );
     }
+    let q = Motor::q_box();
+    let search = max_certified_period(&Motor, 1, &MOTOR_GAINS, 0, &q, None, &Options::default());
+    let edge = search.unstable.expect("an unstable period");
+    let certified = search.certified.expect("a certified period");
+    assert!(
+        (0.39 * edge..0.99 * edge).contains(&certified),
+        "{certified} vs {edge}"
+    );
 }
 
 /// A form in affine arithmetic from arbitrary parts (two parameters).
