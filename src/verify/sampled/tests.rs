@@ -1122,3 +1122,46 @@ fn the_affine_enclosure_holds_every_point_and_is_narrow() {
         }
     }
 }
+
+/// A form with more symbols than parameters gives the same bits (the WebAssembly build runs
+/// [`AFFINE_PARAMS`] symbols for every spec): motor_two_params' two parameters and two_mass'
+/// three, on boxes of several sizes and periods up to just below the edge.
+#[test]
+fn affine_forms_with_spare_symbols_give_the_same_bits() {
+    for path in ["examples/motor_two_params.rt", "examples/two_mass.rt"] {
+        let (c, edge) = compiled_with_edge(path);
+        let plant = DerivedSampledPlant::new(&c.derivation);
+        let (r, gains) = (c.derivation.r, &c.design.gains);
+        let q = c.derivation.q_box();
+        let m = plant.dim();
+        let mut uniform = splitmix(0x0123_4567_89ab_cdef);
+        let mut compared = 0;
+        for fraction in [0.01, 0.4, 0.99] {
+            let t = timing(fraction * edge, 0);
+            for size in [1.0, 0.1, 0.01] {
+                let bx = IntervalBox::new(sub_box(&q, size, &mut uniform));
+                let centre =
+                    IntervalBox::new(bx.midpoint().into_iter().map(Interval::point).collect());
+                let (ac, bc) = plant.enclose(&centre).unwrap();
+                let derivs = plant.enclose_derivatives(&bx).unwrap();
+                let args = (&ac[..], &bc[..], &derivs[..], &bx, r, &gains[..], t, m);
+                let spare = affine_coefficients::<AFFINE_PARAMS>(args);
+                let exact = match derivs.len() {
+                    2 => affine_coefficients::<2>(args),
+                    _ => affine_coefficients::<3>(args),
+                };
+                let bits = |w: &Option<Vec<Interval>>| -> Option<Vec<(u64, u64)>> {
+                    w.as_ref()
+                        .map(|w| w.iter().map(|v| (v.lo.to_bits(), v.hi.to_bits())).collect())
+                };
+                assert_eq!(
+                    bits(&spare),
+                    bits(&exact),
+                    "{path} at {fraction}, size {size}"
+                );
+                compared += usize::from(exact.is_some());
+            }
+        }
+        assert!(compared >= 6, "{path}: only {compared} finite enclosures");
+    }
+}
