@@ -365,6 +365,11 @@ fn bound_up(x: f64) -> f64 {
     x * (1.0 + 1.0 / (1u64 << 40) as f64) + f64::MIN_POSITIVE
 }
 
+/// start + sum_p |l_p|, summed in that order.
+fn abs_sum(start: f64, l: &[f64]) -> f64 {
+    l.iter().fold(start, |acc, l| acc + l.abs())
+}
+
 /// A first-order Taylor model over a box (affine arithmetic): the set
 /// c + sum_p l_p eps_p + [-e, e], where the box's parameters are q_p = q0_p + rho_p eps_p with
 /// eps_p in [-1, 1], shared by every number of one computation. Sums and products carry the
@@ -388,7 +393,7 @@ struct AffineForm<const P: usize> {
 
 impl<const P: usize> AffineForm<P> {
     fn new(c: f64, l: [f64; P], e: f64) -> AffineForm<P> {
-        let r = bound_up(l.iter().fold(e, |acc, l| acc + l.abs()));
+        let r = bound_up(abs_sum(e, &l));
         AffineForm { c, l, e, r }
     }
 
@@ -425,13 +430,13 @@ impl<const P: usize> AffineForm<P> {
         AffineForm::new(mid, [0.0; P], e)
     }
 
-    /// A value enclosed in `value`, plus linear terms `l` (f64 products of `slopes` and
-    /// `scales`, rounded) and an error `e`: as a form, with the widths of `value` and the
-    /// rounding of `l` moved into e.
+    /// A value enclosed in `value`, plus linear terms `l` (each one f64 product, rounded) and
+    /// an error `e`: as a form, with the width of `value` and the rounding of `l` moved into
+    /// e.
     fn enclosing(value: Interval, l: [f64; P], e: f64) -> AffineForm<P> {
         let c = value.midpoint();
         let width = (c - value.lo).max(value.hi - c);
-        let rounding = l.iter().fold(0.0, |acc, l| acc + l.abs()) * (2.0 * UNIT_ROUNDOFF);
+        let rounding = abs_sum(0.0, &l) * (2.0 * UNIT_ROUNDOFF);
         AffineForm::new(c, l, bound_up(e + width + rounding))
     }
 }
@@ -441,7 +446,7 @@ impl<const P: usize> Add for AffineForm<P> {
     fn add(self, o: AffineForm<P>) -> AffineForm<P> {
         let c = self.c + o.c;
         let l: [f64; P] = std::array::from_fn(|p| self.l[p] + o.l[p]);
-        let rounded = l.iter().fold(c.abs(), |acc, l| acc + l.abs());
+        let rounded = abs_sum(c.abs(), &l);
         AffineForm::new(
             c,
             l,
@@ -495,7 +500,7 @@ impl<const P: usize> Scalar for AffineForm<P> {
         let k = f64::from(k);
         let c = self.c / k;
         let l = self.l.map(|l| l / k);
-        let rounded = l.iter().fold(c.abs(), |acc, l| acc + l.abs());
+        let rounded = abs_sum(c.abs(), &l);
         AffineForm::new(c, l, bound_up(self.e / k + rounded * (2.0 * UNIT_ROUNDOFF)))
     }
     fn div(self, o: AffineForm<P>) -> AffineForm<P> {
@@ -1245,11 +1250,7 @@ fn box_proven(
     // claimed), tested by Kharitonov's theorem before the costlier mean-value forms.
     let affine = affine_w_polynomial(&ac, &bc, &derivs, b, r, gains, timing, m);
     let natural_w = match &affine {
-        Some(aw) => natural_w
-            .iter()
-            .zip(aw)
-            .map(|(a, b)| a.intersect(*b))
-            .collect::<Option<Vec<Interval>>>(),
+        Some(aw) => intersection(&natural_w, aw),
         None => Some(natural_w),
     };
     if natural_w.as_deref().is_some_and(kharitonov) {
@@ -1307,12 +1308,7 @@ fn box_proven(
     let Some(natural_w) = natural_w else {
         return unproven_with(&spread);
     };
-    let proven = coef_mv
-        .iter()
-        .zip(&natural_w)
-        .map(|(a, b)| a.intersect(*b))
-        .collect::<Option<Vec<Interval>>>()
-        .is_some_and(|coefs| kharitonov(&coefs));
+    let proven = intersection(&coef_mv, &natural_w).is_some_and(|coefs| kharitonov(&coefs));
     let short_period = || {
         short_period_coefficients(plant, r, gains, timing, &at, &bt, b, &natural_w, &coef_mv)
             .is_some_and(|coefs| kharitonov(&coefs))
@@ -1321,6 +1317,12 @@ fn box_proven(
         return BoxVerdict::Proven;
     }
     unproven_with(&spread)
+}
+
+/// Two enclosures of the same numbers intersected entry by entry; None when one of the
+/// intersections is empty (then neither enclosure is trustworthy).
+fn intersection(a: &[Interval], b: &[Interval]) -> Option<Vec<Interval>> {
+    a.iter().zip(b).map(|(x, y)| x.intersect(*y)).collect()
 }
 
 /// Unproven, to be split along the parameter whose slope terms widen the coefficients most
@@ -1702,8 +1704,9 @@ pub const PERIOD_FALLBACK_BOXES: usize = 500;
 /// stable end; if that fails, upwards from a hundredth of it until a proof fails or fewer
 /// boxes are left than twice what the last proof took, reporting the last proven period
 /// ([`PERIOD_PROOF_BOXES`] boxes for the first proof, [`PERIOD_FALLBACK_BOXES`] and what
-/// the first left for the others together; every proof paced: see [`PACE_AFTER`]). A point of the grid found unstable joins the small set that screens
-/// first, so most screens stop after one point.
+/// the first left for the others together; every proof paced: see [`PACE_AFTER`]). A point
+/// of the grid found unstable joins the small set that screens first, so most screens stop
+/// after one point.
 pub fn max_certified_period(
     plant: &dyn SampledPlant,
     r: usize,
@@ -1826,8 +1829,8 @@ pub fn max_certified_period(
     // more than PERIOD_PROOF_BOXES + PERIOD_FALLBACK_BOXES boxes. Each attempt may use all
     // that is left: the first one to fail ends the search, and what it spent is lost either
     // way.
-    let mut budget = opts.max_boxes.min(PERIOD_FALLBACK_BOXES)
-        + first_budget.saturating_sub(first_used).min(opts.max_boxes);
+    let mut budget =
+        opts.max_boxes.min(PERIOD_FALLBACK_BOXES) + first_budget.saturating_sub(first_used);
     let mut certified = None;
     for factor in [0.01, 0.03, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 0.97] {
         if budget == 0 {
@@ -1836,14 +1839,15 @@ pub fn max_certified_period(
         let (proven, boxes) = attempt(factor, budget);
         budget = budget.saturating_sub(boxes);
         match proven {
-            // A longer period needs more boxes than this one took (the enclosures widen
-            // with h): with less than twice as many left, the next proof would most likely
-            // spend them all and fail.
-            Ok(h) if budget < 2 * boxes => {
+            Ok(h) => {
                 certified = Some(h);
-                break;
+                // A longer period needs more boxes than this one took (the enclosures widen
+                // with h): with less than twice as many left, the next proof would most
+                // likely spend them all and fail.
+                if budget < 2 * boxes {
+                    break;
+                }
             }
-            Ok(h) => certified = Some(h),
             Err(failed) => {
                 stopped_at = Some(failed);
                 break;

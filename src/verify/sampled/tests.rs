@@ -1061,6 +1061,17 @@ proptest::proptest! {
     }
 }
 
+/// What [`affine_w_polynomial`] takes of a box: A~ and b~ enclosed at its centre and their
+/// derivatives enclosed over it.
+fn affine_inputs(
+    plant: &DerivedSampledPlant,
+    bx: &IntervalBox,
+) -> (Vec<Vec<Interval>>, Vec<Interval>, Vec<Derivative>) {
+    let centre = IntervalBox::new(bx.midpoint().into_iter().map(Interval::point).collect());
+    let (ac, bc) = plant.enclose(&centre).unwrap();
+    (ac, bc, plant.enclose_derivatives(bx).unwrap())
+}
+
 /// The affine enclosure of q(w)'s coefficients holds q at every point tried of every box
 /// tried (two_mass with three parameters, motor_two_params and maglev, boxes of several sizes,
 /// periods from a tenth of the edge to just below it), and on the small boxes, where the
@@ -1084,10 +1095,7 @@ fn the_affine_enclosure_holds_every_point_and_is_narrow() {
             for size in [1.0, 0.25, 0.02] {
                 let sides = sub_box(&q, size, &mut uniform);
                 let bx = IntervalBox::new(sides.clone());
-                let centre =
-                    IntervalBox::new(bx.midpoint().into_iter().map(Interval::point).collect());
-                let (ac, bc) = plant.enclose(&centre).unwrap();
-                let derivs = plant.enclose_derivatives(&bx).unwrap();
+                let (ac, bc, derivs) = affine_inputs(&plant, &bx);
                 let Some(coefs) = affine_w_polynomial(&ac, &bc, &derivs, &bx, r, gains, t, m)
                 else {
                     // No finite enclosure claims nothing; only the whole box may be that wide.
@@ -1140,10 +1148,7 @@ fn affine_forms_with_spare_symbols_give_the_same_bits() {
             let t = timing(fraction * edge, 0);
             for size in [1.0, 0.1, 0.01] {
                 let bx = IntervalBox::new(sub_box(&q, size, &mut uniform));
-                let centre =
-                    IntervalBox::new(bx.midpoint().into_iter().map(Interval::point).collect());
-                let (ac, bc) = plant.enclose(&centre).unwrap();
-                let derivs = plant.enclose_derivatives(&bx).unwrap();
+                let (ac, bc, derivs) = affine_inputs(&plant, &bx);
                 let args = (&ac[..], &bc[..], &derivs[..], &bx, r, &gains[..], t, m);
                 let spare = affine_coefficients::<AFFINE_PARAMS>(args);
                 let exact = match derivs.len() {
